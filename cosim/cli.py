@@ -1,0 +1,46 @@
+"""The ``arnn-cosim`` command line.
+
+Each subcommand lives in the package that owns its work; this module only
+dispatches.  A subcommand module exposes ``configure(parser)`` (add its
+arguments to an :class:`argparse.ArgumentParser`) and ``main(args) -> int``.
+Modules are imported only when their subcommand runs, so ``arnn-cosim --help``
+stays fast and importing this module has no side effects.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+#: subcommand -> (module implementing it, one-line help)
+SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    "verify": ("plant.verify_cli", "check Properties 1-3 of the derived and the printed manipulator models"),
+    "build": ("fmu_src.build_cli", "generate, compile and package the FMUs into build/fmus/"),
+    "run": ("cosim.run_cli", "run the paper's scenarios: results, metric table and figures"),
+}
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="arnn-cosim",
+        description="ARNN robot controller and manipulator plant as FMI 2.0 co-simulation components.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name, (module_name, help_text) in SUBCOMMANDS.items():
+        sp = sub.add_parser(name, help=help_text, description=help_text)
+        sp.set_defaults(_module=module_name)
+        module = importlib.import_module(module_name)
+        module.configure(sp)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse ``argv`` and run the chosen subcommand; return its exit status."""
+    args = _parser().parse_args(argv)
+    module = importlib.import_module(args._module)
+    return int(module.main(args) or 0)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

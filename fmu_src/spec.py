@@ -1,0 +1,194 @@
+"""What a model must provide to become an FMU: the variable table and the symbolic functions.
+
+Every FMU this project builds hosts a *held-input ODE*
+
+.. math::
+
+    \\dot x = f(t, x, u, p), \\qquad y = g(t, x, u, p), \\qquad x(t_0) = x_0(p),
+
+where ``u`` is held constant over each communication step.  A :class:`ModelSpec`
+carries the three CasADi functions and one table of variables.  That one table is
+the single source of truth: the packager derives from it both the C value
+references and ``modelDescription.xml``, so the two cannot disagree.
+
+Value references are assigned by the packager in table order:
+parameters, then inputs, then outputs (the entries of ``y``), then states.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+
+import casadi
+
+from fmu_src.errors import SpecError
+
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\[[0-9]+(,[0-9]+)*\])?$")
+_IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One scalar FMU variable.
+
+    Parameters
+    ----------
+    name
+        Structured FMI name, for example ``"q[1]"``, ``"L1[2]"``, ``"W_norm_M"``.
+    start
+        Start value (SI units).  Required for parameters and inputs; for
+        outputs and states it is informative only (the FMU computes them).
+    unit
+        SI unit string, ``""`` when dimensionless.
+    description
+        One sentence a user of another FMI tool can act on.
+    lower, upper
+        Accepted range.  ``lower_strict`` makes ``lower`` exclusive (for example
+        a width that must be > 0); the FMU refuses values outside the range
+        with ``fmi2Error`` and a message naming the variable and the range.
+    variability
+        For parameters: ``"fixed"`` (settable only before initialisation) or
+        ``"tunable"``.  Inputs, outputs and states are ``"continuous"``.
+    """
+
+    name: str
+    start: float | None = None
+    unit: str = ""
+    description: str = ""
+    lower: float | None = None
+    upper: float | None = None
+    lower_strict: bool = False
+    variability: str = "fixed"
+
+    def __post_init__(self) -> None:
+        if not _NAME.match(self.name):
+            raise SpecError(
+                f"variable name {self.name!r} is not a structured FMI name like 'q' or 'q[1]'"
+            )
+        if self.start is not None and not math.isfinite(self.start):
+            raise SpecError(f"variable {self.name!r} has a non-finite start value {self.start!r}")
+        if self.variability not in ("fixed", "tunable", "continuous"):
+            raise SpecError(
+                f"variable {self.name!r}: variability must be 'fixed', 'tunable' or "
+                f"'continuous', not {self.variability!r}"
+            )
+
+    def accepts(self, value: float) -> bool:
+        """Whether ``value`` is finite and inside ``[lower, upper]`` (``lower`` exclusive if strict)."""
+        if not math.isfinite(value):
+            return False
+        if self.lower is not None:
+            if value < self.lower or (self.lower_strict and value == self.lower):
+                return False
+        if self.upper is not None and value > self.upper:
+            return False
+        return True
+
+    def range_text(self) -> str:
+        """The accepted range in words, for error messages (e.g. ``"> 0"``, ``"in [0, 1]"``)."""
+        lo, hi = self.lower, self.upper
+        if lo is None and hi is None:
+            return "finite"
+        if hi is None:
+            return f"{'>' if self.lower_strict else '>='} {lo:g}"
+        if lo is None:
+            return f"<= {hi:g}"
+        return f"in {'(' if self.lower_strict else '['}{lo:g}, {hi:g}]"
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """A model ready for the packager.
+
+    Parameters
+    ----------
+    model_identifier
+        C identifier and FMU file name, for example ``"ManipulatorPlant"``.
+        It also prefixes every generated C symbol, so two FMUs never clash.
+    description
+        The modelDescription ``description`` attribute.
+    parameters, inputs, outputs, states
+        The variable table.  ``len(parameters) == ode.size1_in(3)``,
+        ``len(inputs) == ode.size1_in(2)``, ``len(states) == ode.size1_in(1)``,
+        ``len(outputs) == output.size1_out(0)``.  States are exposed as local
+        variables (readable, not settable); outputs with
+        ``causality="local"`` listed in ``local_outputs`` are observables that
+        are not connected to anything (for example ``qdd`` or ``W_norm_M``).
+    ode
+        ``casadi.Function`` ``(t, x, u, p) -> (xdot)`` with those names.
+    output
+        ``casadi.Function`` ``(t, x, u, p) -> (y)``.  An output that depends on
+        ``u`` is direct feedthrough: the runtime evaluates ``y`` at the
+        communication point from the inputs just set.
+    initial_state
+        ``casadi.Function`` ``(p) -> (x0)``, evaluated at
+        ``fmi2ExitInitializationMode``.
+    local_outputs
+        Names of entries of ``outputs`` exposed with causality ``local``
+        instead of ``output``.
+    default_max_internal_step
+        Default of the runtime parameter ``max_internal_step`` (s): RK4 takes
+        ``N = ceil(h / max_internal_step)`` equal internal steps of ``h / N``.
+    max_internal_step_reason
+        Why that default: it goes into the parameter's description.
+    """
+
+    model_identifier: str
+    description: str
+    parameters: tuple[Variable, ...]
+    inputs: tuple[Variable, ...]
+    outputs: tuple[Variable, ...]
+    states: tuple[Variable, ...]
+    ode: casadi.Function
+    output: casadi.Function
+    initial_state: casadi.Function
+    local_outputs: frozenset[str] = field(default_factory=frozenset)
+    default_max_internal_step: float = 1e-4
+    max_internal_step_reason: str = ""
+
+    def __post_init__(self) -> None:
+        if not _IDENTIFIER.match(self.model_identifier):
+            raise SpecError(
+                f"model identifier {self.model_identifier!r} must be a C identifier"
+            )
+        names = [v.name for v in (*self.parameters, *self.inputs, *self.outputs, *self.states)]
+        dupes = sorted({n for n in names if names.count(n) > 1})
+        if dupes:
+            raise SpecError(f"{self.model_identifier}: duplicate variable names {dupes}")
+        for fun, expected in (
+            (self.ode, ["t", "x", "u", "p"]),
+            (self.output, ["t", "x", "u", "p"]),
+            (self.initial_state, ["p"]),
+        ):
+            if fun.name_in() != expected:
+                raise SpecError(
+                    f"{self.model_identifier}: function {fun.name()!r} must take inputs "
+                    f"{expected}, it takes {fun.name_in()}"
+                )
+        checks = [
+            ("states", len(self.states), self.ode.size1_in(1)),
+            ("inputs", len(self.inputs), self.ode.size1_in(2)),
+            ("parameters", len(self.parameters), self.ode.size1_in(3)),
+            ("state derivatives", len(self.states), self.ode.size1_out(0)),
+            ("outputs", len(self.outputs), self.output.size1_out(0)),
+            ("initial states", len(self.states), self.initial_state.size1_out(0)),
+        ]
+        for what, declared, actual in checks:
+            if declared != actual:
+                raise SpecError(
+                    f"{self.model_identifier}: {declared} {what} declared but the "
+                    f"functions have {actual}"
+                )
+        for v in self.parameters:
+            if v.start is None or not v.accepts(v.start):
+                raise SpecError(
+                    f"{self.model_identifier}: parameter {v.name!r} has start {v.start!r}, "
+                    f"which is not {v.range_text()}"
+                )
+        unknown = set(self.local_outputs) - {v.name for v in self.outputs}
+        if unknown:
+            raise SpecError(f"{self.model_identifier}: local_outputs names unknown outputs {sorted(unknown)}")
+        if not (self.default_max_internal_step > 0 and math.isfinite(self.default_max_internal_step)):
+            raise SpecError(f"{self.model_identifier}: default_max_internal_step must be > 0")

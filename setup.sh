@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# One command from a fresh clone: make the virtual environment, install the
+# project into it, then run the main job (pass --install-only to skip it).
+set -euo pipefail
+cd "$(dirname "$0")"
+PYTHON=${PYTHON:-python3}
+if [ ! -x .venv/bin/python ]; then
+  "$PYTHON" -m venv .venv
+fi
+.venv/bin/python -m pip install --quiet --upgrade pip
+.venv/bin/python -m pip install --quiet -e .
+if [ "${1:-}" = "--install-only" ]; then
+  exit 0
+fi
+exec .venv/bin/arnn-cosim verify
