@@ -1,1 +1,37 @@
-"""plant package."""
+"""The manipulator plant: data, symbolic derivation, the paper's printed model, properties.
+
+Public API
+----------
+``paper_arm(link_model="tip")``
+    The paper's three-link arm, derived; attributes ``M``, ``C``, ``G``, ``F``,
+    ``tau_d``, ``forward_dynamics``, ``energy`` are ``casadi.Function`` objects.
+``paper_manipulator(link_model)``, ``Manipulator``, ``Link``
+    The arm as data; ``derive_model(Manipulator(...))`` builds the same for any
+    parameter values and any ``n``.
+``printed_model()``
+    The paper's printed M, C, G transcribed literally (for comparison only).
+``verify_properties(model)``
+    Properties 1-3 (:mod:`plant.properties`).
+
+Importing the package imports CasADi but builds nothing.
+"""
+
+from plant.arm import Link, Manipulator, parameter_names
+from plant.errors import ConfigurationError, ModelicaError, ParameterError, PlantError
+from plant.lagrangian import derive_model
+from plant.paper import paper_arm, paper_manipulator
+from plant.symbolic_model import SymbolicModel
+
+__all__ = [
+    "ConfigurationError",
+    "Link",
+    "Manipulator",
+    "ModelicaError",
+    "ParameterError",
+    "PlantError",
+    "SymbolicModel",
+    "derive_model",
+    "paper_arm",
+    "paper_manipulator",
+    "parameter_names",
+]

@@ -1,0 +1,256 @@
+"""The manipulator as data: a serial chain of revolute links in a vertical plane.
+
+Joint angles are measured from the downward vertical (``q = 0`` hangs down),
+each relative to the previous link.  Link ``k`` has mass ``m[k]``, length
+``l[k]``, its centre of mass at distance ``r_c[k]`` from its joint along the
+link, and rotational inertia ``I_c[k]`` about its centre of mass.  The joints
+carry Coulomb friction ``F_c[k]`` and viscous friction ``F_v[k]``; a disturbance
+``tau_d[k] = d_amp[k] sin(d_omega t)`` acts on every joint.
+
+Nothing here is specific to the paper's arm: :func:`plant.paper.paper_manipulator`
+is one parameter set.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from plant.errors import ConfigurationError, ParameterError
+from plant.parameters import Parameter, check_value
+
+#: The parameter vector ``p`` of the symbolic model and of the FMU, in order:
+#: (symbol, per joint?, unit, description, lower, lower_strict).
+PARAMETER_KINDS: tuple[tuple[str, bool, str, str, float | None, bool], ...] = (
+    ("m", True, "kg", "mass of link {k}", 0.0, True),
+    ("l", True, "m", "length of link {k} (joint {k} to joint {k1})", 0.0, True),
+    ("r_c", True, "m", "distance from joint {k} to the centre of mass of link {k}, along the link", 0.0, False),
+    ("I_c", True, "kg.m2", "rotational inertia of link {k} about its centre of mass", 0.0, False),
+    ("g", False, "m/s2", "gravitational acceleration (acts along the downward vertical, q = 0)", 0.0, False),
+    ("F_c", True, "N.m", "Coulomb friction amplitude of joint {k}: F = F_c sign(qd) + F_v qd", 0.0, False),
+    ("F_v", True, "N.m.s/rad", "viscous friction coefficient of joint {k}", 0.0, False),
+    ("d_amp", True, "N.m", "disturbance amplitude on joint {k}: tau_d = d_amp sin(d_omega t)", None, False),
+    ("d_omega", False, "rad/s", "disturbance angular frequency", 0.0, False),
+    ("q0", True, "rad", "initial angle of joint {k} (from the downward vertical, relative to link {km})", None, False),
+    ("qd0", True, "rad/s", "initial angular velocity of joint {k}", None, False),
+)
+
+
+def parameter_names(n: int) -> tuple[str, ...]:
+    """The structured names of the parameter vector ``p`` for ``n`` links, in order."""
+    names: list[str] = []
+    for symbol, per_joint, *_ in PARAMETER_KINDS:
+        names.extend([f"{symbol}[{k}]" for k in range(1, n + 1)] if per_joint else [symbol])
+    return tuple(names)
+
+
+def parameter_slices(n: int) -> dict[str, slice]:
+    """Where each parameter kind sits in ``p``: ``{"m": slice(0, n), ..., "g": slice(4n, 4n+1), ...}``."""
+    out: dict[str, slice] = {}
+    i = 0
+    for symbol, per_joint, *_ in PARAMETER_KINDS:
+        size = n if per_joint else 1
+        out[symbol] = slice(i, i + size)
+        i += size
+    return out
+
+
+@dataclass(frozen=True)
+class Link:
+    """One rigid link.
+
+    Parameters
+    ----------
+    m
+        Mass (kg), > 0.
+    l
+        Length from its joint to the next joint (m), > 0.
+    r_c
+        Distance from its joint to its centre of mass along the link (m), >= 0.
+    I_c
+        Rotational inertia about its centre of mass (kg m^2), >= 0.
+    """
+
+    m: float
+    l: float
+    r_c: float
+    I_c: float
+
+    @classmethod
+    def point_mass_at_tip(cls, m: float, l: float) -> Link:
+        """Mass lumped at the distal end: ``r_c = l``, ``I_c = 0`` (the paper's printed G)."""
+        return cls(m=m, l=l, r_c=l, I_c=0.0)
+
+    @classmethod
+    def uniform_rod(cls, m: float, l: float) -> Link:
+        """Uniform slender rod: ``r_c = l / 2``, ``I_c = m l^2 / 12``."""
+        return cls(m=m, l=l, r_c=l / 2.0, I_c=m * l * l / 12.0)
+
+
+def _per_joint(name: str, value: float | Sequence[float], n: int) -> tuple[object, ...]:
+    """A per-joint value: a scalar applies to every joint, a sequence must have length ``n``."""
+    if isinstance(value, (str, bytes)):
+        raise ParameterError(f"parameter {name!r} = {value!r} must be a number or {n} numbers")
+    if np.ndim(value) == 0:
+        return (value,) * n
+    seq = tuple(np.asarray(value, dtype=object).ravel())
+    if len(seq) != n:
+        raise ConfigurationError(
+            f"parameter {name!r} has {len(seq)} entries but the arm has n = {n} joints; "
+            f"give one number (used for every joint) or {n} numbers"
+        )
+    return seq
+
+
+@dataclass(frozen=True, init=False)
+class Manipulator:
+    """A planar serial manipulator with n revolute joints, as data.
+
+    Parameters
+    ----------
+    links
+        The links from the base outwards; ``n = len(links) >= 1``.
+    g
+        Gravitational acceleration (m/s^2), >= 0.
+    F_c, F_v
+        Coulomb amplitude (N m) and viscous coefficient (N m s/rad) per joint,
+        >= 0; one number applies to every joint.
+    d_amp, d_omega
+        Disturbance ``tau_d = d_amp sin(d_omega t)`` per joint (N m; rad/s).
+        ``d_amp = 0`` switches it off.
+    q0, qd0
+        Initial state (rad, rad/s); one number applies to every joint.
+    name
+        A label for tables and file names.
+
+    Raises
+    ------
+    ConfigurationError
+        ``links`` empty or not :class:`Link` objects, per-joint data of the wrong length.
+    ParameterError
+        A value non-finite or out of range (the message names the parameter and
+        the range), or a link with ``r_c = 0`` and ``I_c = 0`` (its joint would
+        have no inertia and ``M`` would be singular).
+    """
+
+    links: tuple[Link, ...]
+    g: float
+    F_c: tuple[float, ...]
+    F_v: tuple[float, ...]
+    d_amp: tuple[float, ...]
+    d_omega: float
+    q0: tuple[float, ...]
+    qd0: tuple[float, ...]
+    name: str
+
+    def __init__(
+        self,
+        links: Sequence[Link],
+        g: float = 9.81,
+        F_c: float | Sequence[float] = 0.0,
+        F_v: float | Sequence[float] = 0.0,
+        d_amp: float | Sequence[float] = 0.0,
+        d_omega: float = 1.0,
+        q0: float | Sequence[float] = 0.0,
+        qd0: float | Sequence[float] = 0.0,
+        name: str = "manipulator",
+    ) -> None:
+        try:
+            links = tuple(links)
+        except TypeError:
+            raise ConfigurationError(f"links must be a sequence of plant.Link, not {links!r}") from None
+        n = len(links)
+        if n < 1:
+            raise ConfigurationError("a manipulator needs n >= 1 links; 'links' is empty")
+        for k, link in enumerate(links, start=1):
+            if not isinstance(link, Link):
+                raise ConfigurationError(f"links[{k}] is {link!r}, not a plant.Link")
+        checked: dict[str, object] = {}
+        raw = {
+            "m": [lk.m for lk in links],
+            "l": [lk.l for lk in links],
+            "r_c": [lk.r_c for lk in links],
+            "I_c": [lk.I_c for lk in links],
+            "g": g,
+            "F_c": F_c,
+            "F_v": F_v,
+            "d_amp": d_amp,
+            "d_omega": d_omega,
+            "q0": q0,
+            "qd0": qd0,
+        }
+        for symbol, per_joint, _unit, _desc, lower, strict in PARAMETER_KINDS:
+            if per_joint:
+                values = _per_joint(symbol, raw[symbol], n)
+                checked[symbol] = tuple(
+                    check_value(f"{symbol}[{k}]", v, lower, None, strict)
+                    for k, v in enumerate(values, start=1)
+                )
+            else:
+                if np.ndim(raw[symbol]) != 0:
+                    raise ConfigurationError(f"parameter {symbol!r} must be one number, not {raw[symbol]!r}")
+                checked[symbol] = check_value(symbol, raw[symbol], lower, None, strict)
+        for k in range(n):
+            if checked["r_c"][k] == 0.0 and checked["I_c"][k] == 0.0:  # type: ignore[index]
+                raise ParameterError(
+                    f"link {k + 1} has r_c[{k + 1}] = 0 and I_c[{k + 1}] = 0: joint {k + 1} would have "
+                    "no inertia and M(q) would be singular; give r_c > 0 or I_c > 0"
+                )
+        object.__setattr__(
+            self,
+            "links",
+            tuple(
+                Link(m=m, l=l, r_c=r, I_c=i)
+                for m, l, r, i in zip(checked["m"], checked["l"], checked["r_c"], checked["I_c"])  # type: ignore[call-overload]
+            ),
+        )
+        for symbol in ("g", "F_c", "F_v", "d_amp", "d_omega", "q0", "qd0"):
+            object.__setattr__(self, symbol, checked[symbol])
+        object.__setattr__(self, "name", str(name))
+
+    @property
+    def n(self) -> int:
+        """Number of links (joints)."""
+        return len(self.links)
+
+    def parameter_vector(self) -> np.ndarray:
+        """The values of ``p`` in the order of :func:`parameter_names`."""
+        values: list[float] = []
+        for symbol, per_joint, *_ in PARAMETER_KINDS:
+            if symbol in ("m", "l", "r_c", "I_c"):
+                values.extend(getattr(lk, symbol) for lk in self.links)
+            elif per_joint:
+                values.extend(getattr(self, symbol))
+            else:
+                values.append(getattr(self, symbol))
+        return np.array(values, dtype=float)
+
+    def parameters(self) -> tuple[Parameter, ...]:
+        """The Modelica-style declaration of every parameter (name, value, unit, description, range)."""
+        out: list[Parameter] = []
+        values = iter(self.parameter_vector())
+        n = self.n
+        for symbol, per_joint, unit, desc, lower, strict in PARAMETER_KINDS:
+            joints = range(1, n + 1) if per_joint else [0]
+            for k in joints:
+                name = f"{symbol}[{k}]" if per_joint else symbol
+                text = desc.format(k=k, k1=k + 1, km=("the vertical" if k == 1 else f"link {k - 1}"))
+                if symbol == "l" and k == n:
+                    text = f"length of link {k} (joint {k} to the tip)"
+                out.append(Parameter(name, float(next(values)), unit, text, lower, None, strict))
+        return tuple(out)
+
+    def with_values(self, **changes: object) -> Manipulator:
+        """A copy with some of the constructor's arguments changed (validated again)."""
+        base = dict(
+            links=self.links, g=self.g, F_c=self.F_c, F_v=self.F_v, d_amp=self.d_amp,
+            d_omega=self.d_omega, q0=self.q0, qd0=self.qd0, name=self.name,
+        )
+        unknown = set(changes) - set(base)
+        if unknown:
+            raise ConfigurationError(f"unknown Manipulator argument(s) {sorted(unknown)}; known: {sorted(base)}")
+        base.update(changes)
+        return Manipulator(**base)  # type: ignore[arg-type]
+

@@ -1,0 +1,146 @@
+"""The plant as an FMU model: the variable table and the held-input ODE for the packager.
+
+The FMU ``ManipulatorPlant`` hosts eq. (1) of the paper as
+
+.. math::
+
+    x = (q, \\dot q), \\quad u = \\tau, \\quad
+    \\dot x = f(t, x, u, p) = (\\dot q,\\; \\ddot q(t, q, \\dot q, \\tau, p)), \\quad
+    y = (q, \\dot q, \\ddot q, E), \\quad x(0) = (q_0, \\dot q_0),
+
+with ``qdd`` from the linear solve of :attr:`plant.symbolic_model.SymbolicModel.qdd_expr`
+and ``E = T + V`` the mechanical energy.  ``p`` is the full parameter vector
+of :func:`plant.arm.parameter_names` (masses, lengths, centre-of-mass
+positions, inertias, g, friction, disturbance, initial state), so one FMU
+binary serves every parameter set of the same ``n``.
+"""
+
+from __future__ import annotations
+
+import casadi
+
+from fmu_src.spec import ModelSpec, Variable
+from plant.arm import Manipulator
+from plant.errors import ConfigurationError
+from plant.lagrangian import derive_model
+from plant.paper import paper_manipulator
+from plant.symbolic_model import SymbolicModel
+
+#: RK4 internal step default (s) and why; see :func:`manipulator_spec`.
+DEFAULT_MAX_INTERNAL_STEP = 1e-4
+MAX_INTERNAL_STEP_REASON = (
+    "1e-4 s: the paper arm's fastest small-oscillation mode is 10.8 rad/s (tip links; 15.4 rad/s "
+    "with rods), so h*omega = 1e-3, far inside RK4's stability limit 2.8 and with a relative local "
+    "error near 1e-17; the Coulomb term sign(qd) makes the solution non-smooth at qd = 0, where the "
+    "velocity jitters by about h*F_c/M_33 = 3e-3 rad/s; use 1e-5 s for finer friction stick phases"
+)
+
+
+def _derived(arm: Manipulator | SymbolicModel | None) -> SymbolicModel:
+    if arm is None:
+        return derive_model(paper_manipulator("tip"))
+    if isinstance(arm, Manipulator):
+        return derive_model(arm)
+    if isinstance(arm, SymbolicModel):
+        if arm.manipulator is None or arm.energy_expr is None:
+            raise ConfigurationError(
+                f"{arm.name!r} is not derived from a plant.Manipulator (the printed model has no "
+                "parameter declarations or energy); pass a Manipulator or a derived model"
+            )
+        return arm
+    raise ConfigurationError(f"manipulator_spec needs a plant.Manipulator or a derived model, not {arm!r}")
+
+
+def parameter_values(arm: Manipulator | SymbolicModel | None = None) -> dict[str, float]:
+    """``{FMU parameter name: value}`` for ``arm`` (default: the paper arm, tip links)."""
+    model = _derived(arm)
+    return {name: float(v) for name, v in zip(model.p_names, model.p_values)}
+
+
+def manipulator_spec(
+    arm: Manipulator | SymbolicModel | None = None,
+    model_identifier: str = "ManipulatorPlant",
+) -> ModelSpec:
+    """The :class:`fmu_src.spec.ModelSpec` of the plant FMU.
+
+    Parameters
+    ----------
+    arm
+        A :class:`plant.Manipulator` or a derived model (``plant.paper_arm()``);
+        its values become the parameter defaults.  Default: the paper arm with
+        tip masses.
+    model_identifier
+        The FMU's model identifier; it also prefixes the CasADi function names
+        (``<id>_ode``, ``<id>_output``, ``<id>_initial_state``), which are C identifiers.
+
+    Returns
+    -------
+    ModelSpec
+        Parameters (all ``fixed``) in the order of ``p``; inputs ``tau[i]``;
+        outputs ``q[i]``, ``qd[i]`` (causality output) and ``qdd[i]``,
+        ``energy`` (local observables; ``qdd`` depends on ``tau``, direct
+        feedthrough); states ``x[1..2n] = (q, qd)``.
+    """
+    model = _derived(arm)
+    n = model.n
+    decl = model.manipulator.parameters()  # type: ignore[union-attr]
+    parameters = tuple(
+        Variable(
+            name=pd.name, start=pd.value, unit=pd.unit, description=pd.description,
+            lower=pd.lower, upper=pd.upper, lower_strict=pd.lower_strict, variability="fixed",
+        )
+        for pd in decl
+    )
+    inputs = tuple(
+        Variable(f"tau[{k}]", start=0.0, unit="N.m", description=f"torque applied at joint {k}",
+                 variability="continuous")
+        for k in range(1, n + 1)
+    )
+    outputs = (
+        *(Variable(f"q[{k}]", unit="rad", description=f"angle of joint {k} (link {k} from the downward "
+                   "vertical for k = 1, else relative to link k-1)", variability="continuous")
+          for k in range(1, n + 1)),
+        *(Variable(f"qd[{k}]", unit="rad/s", description=f"angular velocity of joint {k}",
+                   variability="continuous") for k in range(1, n + 1)),
+        *(Variable(f"qdd[{k}]", unit="rad/s2", description=f"angular acceleration of joint {k} "
+                   "(depends on tau: direct feedthrough)", variability="continuous")
+          for k in range(1, n + 1)),
+        Variable("energy", unit="J", description="mechanical energy T + V (V = 0 at the base height)",
+                 variability="continuous"),
+    )
+    states = tuple(
+        Variable(f"x[{i + 1}]", unit=("rad" if i < n else "rad/s"),
+                 description=f"state {'q' if i < n else 'qd'}[{i % n + 1}]", variability="continuous")
+        for i in range(2 * n)
+    )
+    local = frozenset([f"qdd[{k}]" for k in range(1, n + 1)] + ["energy"])
+
+    t, p = model.t, model.p
+    x = casadi.vertcat(model.q, model.qd)
+    u = model.tau
+    qdd = model.qdd_expr
+    xdot = casadi.vertcat(model.qd, qdd)
+    y = casadi.vertcat(model.q, model.qd, qdd, model.energy_expr)
+    names = list(model.p_names)
+    x0 = casadi.vertcat(*[p[names.index(f"q0[{k}]")] for k in range(1, n + 1)],
+                        *[p[names.index(f"qd0[{k}]")] for k in range(1, n + 1)])
+    ode = casadi.Function(f"{model_identifier}_ode", [t, x, u, p], [xdot], ["t", "x", "u", "p"], ["xdot"])
+    output = casadi.Function(f"{model_identifier}_output", [t, x, u, p], [y], ["t", "x", "u", "p"], ["y"])
+    initial_state = casadi.Function(f"{model_identifier}_initial_state", [p], [x0], ["p"], ["x0"])
+    return ModelSpec(
+        model_identifier=model_identifier,
+        description=(
+            f"{n}-link planar manipulator in a vertical plane ({model.name}), eq. (1) of Vu Thi Yen "
+            "(2022): M(q) qdd + C(q, qd) qd + G(q) + F(qd) + tau_d(t) = tau, derived from its Lagrangian"
+        ),
+        parameters=parameters,
+        inputs=inputs,
+        outputs=outputs,
+        states=states,
+        ode=ode,
+        output=output,
+        initial_state=initial_state,
+        local_outputs=local,
+        default_max_internal_step=DEFAULT_MAX_INTERNAL_STEP,
+        max_internal_step_reason=MAX_INTERNAL_STEP_REASON,
+    )
