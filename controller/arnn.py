@@ -1,0 +1,163 @@
+"""The ARNN law: adaptive robust RBF-network backstepping control, eqs. (22)-(38).
+
+State layout (the adaptive weights, all starting at 0), ``n`` joints, ``m`` nodes:
+
+============  =====================  =========================================
+block         FMU names              index of entry (0-based, ``l`` fastest)
+============  =====================  =========================================
+``W_M``       ``W_M[k,j,l]``         ``((k-1) n + (j-1)) m + (l-1)``
+``W_C``       ``W_C[k,j,l]``         ``n^2 m + ((k-1) n + (j-1)) m + (l-1)``
+``W_G``       ``W_G[k,l]``           ``2 n^2 m + (k-1) m + (l-1)``
+``W_F``       ``W_F[k,l]``           ``2 n^2 m + n m + (k-1) m + (l-1)``
+============  =====================  =========================================
+
+``W_M[k,j,:]`` is the weight vector of the element ``Mhat_kj`` over the basis
+``Xi_M(q)``; likewise ``W_C`` over ``Xi_C(q, qd)``, ``W_G[k,:]`` over
+``Xi_G(q)``, ``W_F[k,:]`` over ``Xi_F(qd)`` (the Ge-Lee partitioned form).
+That is ``2 m n (n + 1)`` weights: 120 for ``n = 3, m = 5``.
+"""
+
+from __future__ import annotations
+
+import casadi
+
+from controller import parameters
+from controller.rbf import gaussian_basis
+from controller.robust import limit_torque, robust_term
+from controller.symbolic import (
+    Q_D, TAU, TAU_SMC, Z1, Z2, ControllerFunctions, Signal, build_functions,
+)
+from controller.tracking import backstepping_errors
+from controller.trajectory import desired_trajectory
+
+MODEL_IDENTIFIER = "ARNNController"
+
+SIGNALS: tuple[Signal, ...] = (
+    TAU, Q_D, Z1, Z2,
+    Signal("y_hat", "joint", "N.m",
+           "Network approximation y_hat = Mhat alpha1' + Chat alpha1 + Ghat + Fhat, eq. (35)."),
+    TAU_SMC,
+    Signal("W_norm_M", "scalar", "", "Frobenius norm of the weights W_M."),
+    Signal("W_norm_C", "scalar", "", "Frobenius norm of the weights W_C."),
+    Signal("W_norm_G", "scalar", "", "Frobenius norm of the weights W_G."),
+    Signal("W_norm_F", "scalar", "", "Frobenius norm of the weights W_F."),
+)
+
+
+def weight_count(n: int, m: int = 5) -> int:
+    """Number of adaptive weights, ``2 m n (n + 1)`` (120 for ``n = 3, m = 5``)."""
+    return 2 * m * n * n + 2 * m * n
+
+
+def state_names(n: int, m: int = 5) -> tuple[str, ...]:
+    """FMU names of the weights in state order (see the module docstring)."""
+    names = []
+    for block in ("W_M", "W_C"):
+        names += [f"{block}[{k},{j},{l}]" for k in range(1, n + 1)
+                  for j in range(1, n + 1) for l in range(1, m + 1)]
+    for block in ("W_G", "W_F"):
+        names += [f"{block}[{k},{l}]" for k in range(1, n + 1) for l in range(1, m + 1)]
+    return tuple(names)
+
+
+def split_weights(x, n: int, m: int) -> tuple:
+    """Cut the state into ``W_M``, ``W_C`` (each ``n*n`` rows of ``m``), ``W_G``, ``W_F`` (``n`` rows).
+
+    Returns lists of ``m x 1`` SX columns: ``W_M[k*n + j]``, ``W_C[k*n + j]``,
+    ``W_G[k]``, ``W_F[k]`` (0-based ``k, j``).
+    """
+    nm2 = n * n * m
+    W_M = [x[(r * m):(r * m + m)] for r in range(n * n)]
+    W_C = [x[nm2 + r * m:nm2 + r * m + m] for r in range(n * n)]
+    W_G = [x[2 * nm2 + k * m:2 * nm2 + k * m + m] for k in range(n)]
+    W_F = [x[2 * nm2 + n * m + k * m:2 * nm2 + n * m + k * m + m] for k in range(n)]
+    return W_M, W_C, W_G, W_F
+
+
+def law(t, x, u, p, n: int, m: int):
+    """The ARNN control law (33) and adaptation laws (38) on SX symbols.
+
+    .. math::
+
+        \\tau &= \\hat y + L_2 z_2 + z_1 + \\tau_{SMC}  &(33)\\\\
+        \\hat y &= \\hat M \\dot\\alpha_1 + \\hat C \\alpha_1 + \\hat G + \\hat F,
+        \\quad \\hat M_{kj} = W_{M,kj}^T \\Xi_M(q), \\;
+        \\hat C_{kj} = W_{C,kj}^T \\Xi_C(q, \\dot q), \\;
+        \\hat G_k = W_{G,k}^T \\Xi_G(q), \\; \\hat F_k = W_{F,k}^T \\Xi_F(\\dot q) &(29)-(32), (35)\\\\
+        \\dot W_{M,kj} &= k_M \\Xi_M \\dot\\alpha_{1,j} z_{2,k} - \\eta_M k_M \\|z_2\\| W_{M,kj} &(38)\\\\
+        \\dot W_{C,kj} &= k_C \\Xi_C \\alpha_{1,j} z_{2,k} - \\eta_C k_C \\|z_2\\| W_{C,kj} \\\\
+        \\dot W_{G,k} &= k_G \\Xi_G z_{2,k} - \\eta_G k_G \\|z_2\\| W_{G,k} \\\\
+        \\dot W_{F,k} &= k_F \\Xi_F z_{2,k} - \\eta_F k_F \\|z_2\\| W_{F,k}
+
+    Readings of the printed text (see ``controller/README_section.md``): the
+    leakage ``eta k z2 W`` of (38) is ``eta k ||z2|| W`` (e-modification; the
+    proof's step (42)-(43) needs the norm); ``tau_SMC`` is 0 where ``z2 = 0``.
+    The torque limit (``tau_limit > 0``) clips ``tau`` after (33); ``y_hat``
+    and ``tau_smc`` are reported unclipped.
+
+    Parameters
+    ----------
+    t, x, u, p
+        Time, weights, ``u = (q, qd)``, parameters in the order of
+        :data:`controller.parameters.ARNN_PARAMETERS`.
+    n, m
+        Joints and RBF nodes.
+
+    Returns
+    -------
+    xdot, signals
+        Weight derivatives and the dict of :data:`SIGNALS` expressions.
+    """
+    P = parameters.split(MODEL_IDENTIFIER, p, n, m)
+    q, qd = u[:n], u[n:]
+    q_d, qd_d, qdd_d = desired_trajectory(
+        t, P["traj_offset"], P["traj_amplitude"], P["traj_omega"], P["traj_phase"]
+    )
+    z1, alpha1, z2, alpha1_dot = backstepping_errors(q, qd, q_d, qd_d, qdd_d, P["L1"])
+
+    centres, width = P["rbf_centre"], P["rbf_width"]
+    Xi_M = gaussian_basis(q, centres, width)
+    Xi_C = gaussian_basis(casadi.vertcat(q, qd), centres, width)
+    Xi_G = gaussian_basis(q, centres, width)
+    Xi_F = gaussian_basis(qd, centres, width)
+
+    W_M, W_C, W_G, W_F = split_weights(x, n, m)
+    M_hat = casadi.vertcat(*[casadi.horzcat(*[casadi.dot(W_M[k * n + j], Xi_M) for j in range(n)])
+                             for k in range(n)])
+    C_hat = casadi.vertcat(*[casadi.horzcat(*[casadi.dot(W_C[k * n + j], Xi_C) for j in range(n)])
+                             for k in range(n)])
+    G_hat = casadi.vertcat(*[casadi.dot(W_G[k], Xi_G) for k in range(n)])
+    F_hat = casadi.vertcat(*[casadi.dot(W_F[k], Xi_F) for k in range(n)])
+    y_hat = casadi.mtimes(M_hat, alpha1_dot) + casadi.mtimes(C_hat, alpha1) + G_hat + F_hat
+
+    tau_smc = robust_term(z2, P["eta_P"], P["xi"], P["boundary_layer"])
+    tau = limit_torque(y_hat + P["L2"] * z2 + z1 + tau_smc, P["tau_limit"])
+
+    z2_norm = casadi.norm_2(z2)
+    k_M, k_C, k_G, k_F = P["k_M"], P["k_C"], P["k_G"], P["k_F"]
+    dW_M = [k_M * Xi_M * alpha1_dot[j] * z2[k] - P["eta_M"] * k_M * z2_norm * W_M[k * n + j]
+            for k in range(n) for j in range(n)]
+    dW_C = [k_C * Xi_C * alpha1[j] * z2[k] - P["eta_C"] * k_C * z2_norm * W_C[k * n + j]
+            for k in range(n) for j in range(n)]
+    dW_G = [k_G * Xi_G * z2[k] - P["eta_G"] * k_G * z2_norm * W_G[k] for k in range(n)]
+    dW_F = [k_F * Xi_F * z2[k] - P["eta_F"] * k_F * z2_norm * W_F[k] for k in range(n)]
+    xdot = casadi.vertcat(*dW_M, *dW_C, *dW_G, *dW_F)
+
+    def frobenius(blocks):
+        return casadi.sqrt(sum(casadi.sumsqr(b) for b in blocks))
+
+    signals = {
+        "tau": tau, "q_d": q_d, "z1": z1, "z2": z2, "y_hat": y_hat, "tau_smc": tau_smc,
+        "W_norm_M": frobenius(W_M), "W_norm_C": frobenius(W_C),
+        "W_norm_G": frobenius(W_G), "W_norm_F": frobenius(W_F),
+    }
+    return xdot, signals
+
+
+def arnn_functions(n: int = 3, m: int = 5) -> ControllerFunctions:
+    """The ARNN controller as CasADi functions ``ode``, ``output``, ``initial_state`` for ``n`` joints."""
+    parameters.check_dimensions(n, m)
+    return build_functions(
+        MODEL_IDENTIFIER, law, SIGNALS, state_names(n, m),
+        parameters.size(MODEL_IDENTIFIER, n, m), n, m,
+    )

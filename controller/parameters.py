@@ -1,0 +1,419 @@
+"""The controllers' parameter tables: one source of truth for names, defaults, units and ranges.
+
+Each controller has an ordered table of :class:`ParameterDef`.  The same table gives
+
+* the order of the parameter vector ``p`` that the symbolic functions take
+  (:func:`split`),
+* the FMU parameter variables (names such as ``L1[2]``, units, start values and
+  the lower bounds the runtime enforces), built in :mod:`controller.fmu_spec`,
+* the validated value sets the master and the tests use
+  (:class:`ParameterSet`, :func:`parameter_values`).
+
+Numbers the paper gives (section 4) are the defaults; numbers it leaves out are
+exposed here with the reason for the default in the description.  A joint
+parameter (one value per joint) whose paper default has three entries is
+extended to ``n`` joints by repeating the pattern: joint ``i`` takes the paper's
+value for joint ``((i - 1) mod 3) + 1``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+
+from controller.errors import DimensionError, ParameterError
+
+#: Sizes a parameter can have: one value per joint, per RBF node, or one value.
+SIZES = ("joint", "node", "scalar")
+
+
+@dataclass(frozen=True)
+class ParameterDef:
+    """One controller parameter (a scalar, or a vector over joints or RBF nodes).
+
+    Parameters
+    ----------
+    name
+        Base name, for example ``"L1"``; FMU names are ``L1[1]..L1[n]``.
+    size
+        ``"joint"`` (``n`` values), ``"node"`` (``m`` values) or ``"scalar"``.
+    default
+        Callable ``(n, m) -> tuple`` giving the default values.
+    unit
+        SI unit of each value.
+    description
+        What the parameter does and where its default comes from.
+    lower, lower_strict
+        Accepted range ``value >= lower`` (``> lower`` when strict); ``None``
+        means any finite value.
+    """
+
+    name: str
+    size: str
+    default: Callable[[int, int], tuple[float, ...]]
+    unit: str
+    description: str
+    lower: float | None = None
+    lower_strict: bool = False
+
+    def length(self, n: int, m: int) -> int:
+        """Number of scalar values for ``n`` joints and ``m`` RBF nodes."""
+        return {"joint": n, "node": m, "scalar": 1}[self.size]
+
+    def fmu_names(self, n: int, m: int) -> list[str]:
+        """Structured FMU names: ``[name]`` for a scalar, else ``name[1]..name[k]``."""
+        if self.size == "scalar":
+            return [self.name]
+        return [f"{self.name}[{i + 1}]" for i in range(self.length(n, m))]
+
+    def accepts(self, value: float) -> bool:
+        """Whether ``value`` is finite and inside the range."""
+        if not math.isfinite(value):
+            return False
+        if self.lower is None:
+            return True
+        return value > self.lower if self.lower_strict else value >= self.lower
+
+    def range_text(self) -> str:
+        """The range in words, e.g. ``"> 0"``."""
+        if self.lower is None:
+            return "finite"
+        return f"{'>' if self.lower_strict else '>='} {self.lower:g}"
+
+
+def _pattern(*values: float) -> Callable[[int, int], tuple[float, ...]]:
+    """Default for a joint parameter: the paper's 3-joint values, repeated for ``n`` joints."""
+    return lambda n, m: tuple(float(values[i % len(values)]) for i in range(n))
+
+
+def _scalar(value: float) -> Callable[[int, int], tuple[float, ...]]:
+    return lambda n, m: (float(value),)
+
+
+def _centres(n: int, m: int) -> tuple[float, ...]:
+    """Default centres: ``m`` equally spaced values on [-1, 1] ((-1, -0.5, 0, 0.5, 1) for m = 5)."""
+    if m == 1:
+        return (0.0,)
+    return tuple(float(c) for c in np.linspace(-1.0, 1.0, m))
+
+
+# --- groups shared by several controllers -------------------------------------------------
+
+L1 = ParameterDef(
+    "L1", "joint", _pattern(80.0), "1/s",
+    "Backstepping gain lambda_q1 of alpha1 = q_d' + L1 z1, eqs. (6), (8); paper section 4: "
+    "diag(80, 80, 80).",
+    lower=0.0, lower_strict=True,
+)
+L2 = ParameterDef(
+    "L2", "joint", _pattern(60.0), "N.m.s/rad",
+    "Backstepping gain lambda_q2 on z2 in the control law (18)/(33); paper section 4: "
+    "diag(60, 60, 60) (the second printed diag(40, 40, 40) is read as a typo).",
+    lower=0.0,
+)
+ETA_P = ParameterDef(
+    "eta_P", "joint", _pattern(0.5, 0.07, 0.05), "N.m",
+    "Gain of the sign term eta_P sgn(z2) of the robust term (37); paper section 4: "
+    "diag(0.5, 0.07, 0.05).",
+    lower=0.0,
+)
+XI = ParameterDef(
+    "xi", "scalar", _scalar(0.5), "N.m",
+    "Gain of the unit-vector term xi z2/||z2|| of the robust term (37). The paper's "
+    "xi = sum eta_i ||W_i||^2/4 needs the unknown ideal weights; default 0.5 N.m, the size of "
+    "the largest eta_P entry (see controller/README_section.md).",
+    lower=0.0,
+)
+RBF_WIDTH = ParameterDef(
+    "rbf_width", "scalar", _scalar(1.0), "",
+    "Width d of every Gaussian basis function exp(-||s - c_j||^2/(2 d^2)), eq. (22); not given "
+    "in the paper. Default 1: every point of the paper's operating region activates some node "
+    "by at least exp(-2) (see controller/README_section.md).",
+    lower=0.0, lower_strict=True,
+)
+RBF_CENTRE = ParameterDef(
+    "rbf_centre", "node", _centres, "",
+    "Centre of RBF node j: every coordinate of the node's centre vector equals this value "
+    "(the paper's printed 'initial weights' rows (-1, -0.5, 0, 0.5, 1) read as centres).",
+)
+BOUNDARY_LAYER = ParameterDef(
+    "boundary_layer", "scalar", _scalar(0.0), "rad/s",
+    "Boundary layer phi of the discontinuous robust terms: 0 (default) is the paper's law "
+    "z2/||z2|| and sgn(z2); phi > 0 uses z2/max(||z2||, phi) and sat(z2/phi).",
+    lower=0.0,
+)
+TAU_LIMIT = ParameterDef(
+    "tau_limit", "scalar", _scalar(0.0), "N.m",
+    "Symmetric limit on each joint torque, tau_i in [-tau_limit, tau_limit]; 0 (default) means "
+    "no limit, as in the paper.",
+    lower=0.0,
+)
+TRAJ_OFFSET = ParameterDef(
+    "traj_offset", "joint", _pattern(0.0), "rad",
+    "Offset of the desired trajectory q_d = offset + amplitude sin(omega t + phase).",
+)
+TRAJ_AMPLITUDE = ParameterDef(
+    "traj_amplitude", "joint", _pattern(1.0, 0.5, 1.0), "rad",
+    "Amplitude of the desired trajectory; paper: q_d = (sin 1.5t, 0.5 sin 2t, sin 1.5t).",
+)
+TRAJ_OMEGA = ParameterDef(
+    "traj_omega", "joint", _pattern(1.5, 2.0, 1.5), "rad/s",
+    "Angular frequency of the desired trajectory; paper: (1.5, 2, 1.5) rad/s.",
+    lower=0.0,
+)
+TRAJ_PHASE = ParameterDef(
+    "traj_phase", "joint", _pattern(0.0), "rad",
+    "Phase of the desired trajectory; paper: 0.",
+)
+TRAJECTORY = (TRAJ_OFFSET, TRAJ_AMPLITUDE, TRAJ_OMEGA, TRAJ_PHASE)
+
+
+def _rate(name: str, value: float, what: str) -> ParameterDef:
+    return ParameterDef(
+        name, "scalar", _scalar(value), "",
+        f"Adaptation rate of {what} in the e-modification law (38); paper section 4 "
+        "'K_M = K_C = K_G = K_F = diag(15, 25, 25, 20)' read as k_M, k_C, k_G, k_F.",
+        lower=0.0,
+    )
+
+
+def _emod(name: str, what: str) -> ParameterDef:
+    return ParameterDef(
+        name, "scalar", _scalar(0.5), "s/rad",
+        f"e-modification gain of {what} in (38) (leakage -eta k ||z2|| W); paper: 0.5.",
+        lower=0.0,
+    )
+
+
+ARNN_PARAMETERS: tuple[ParameterDef, ...] = (
+    L1, L2,
+    _rate("k_M", 15.0, "W_M"), _rate("k_C", 25.0, "W_C"),
+    _rate("k_G", 25.0, "W_G"), _rate("k_F", 20.0, "W_F"),
+    _emod("eta_M", "W_M"), _emod("eta_C", "W_C"), _emod("eta_G", "W_G"), _emod("eta_F", "W_F"),
+    ETA_P, XI, RBF_WIDTH, RBF_CENTRE, BOUNDARY_LAYER, TAU_LIMIT, *TRAJECTORY,
+)
+
+RBFNN_PARAMETERS: tuple[ParameterDef, ...] = (
+    replace(L1, description="Filtered-error gain Lambda of r = z1' + Lambda z1 (= z2), Lewis "
+            "form of RBFNN [3]; default the ARNN's L1 = 80."),
+    replace(L2, description="Gain K_v on r in tau = W^T Xi(x) + K_v r + v, Lewis form of RBFNN "
+            "[3]; default the ARNN's L2 = 60."),
+    ParameterDef(
+        "k_W", "scalar", _scalar(20.0), "",
+        "Adaptation rate F of W' = k_W Xi r^T - eta_W k_W ||r|| W (Lewis form of RBFNN [3]); "
+        "default 20, the ARNN's four rates (15, 25, 25, 20) averaged and rounded.",
+        lower=0.0,
+    ),
+    ParameterDef(
+        "eta_W", "scalar", _scalar(0.5), "s/rad",
+        "e-modification gain kappa of the RBFNN weight law; default the ARNN's eta = 0.5.",
+        lower=0.0,
+    ),
+    replace(ETA_P, description="Gain of the robust compensator v = eta_P sgn(r) of RBFNN [3]; "
+            "default the ARNN's eta_P = diag(0.5, 0.07, 0.05)."),
+    RBF_WIDTH, RBF_CENTRE, BOUNDARY_LAYER, TAU_LIMIT, *TRAJECTORY,
+)
+
+BACKSTEPPING_PARAMETERS: tuple[ParameterDef, ...] = (
+    L1, L2,
+    replace(ETA_P, description="Gain of the sign term eta_P sgn(z2) of tau_SMC in law (18); "
+            "default the ARNN's diag(0.5, 0.07, 0.05); 0 gives the pure model-based law."),
+    replace(XI, default=_scalar(0.0), description="Gain of the unit-vector term xi z2/||z2|| of "
+            "tau_SMC in law (18); default 0: with the true model there is no network error to "
+            "cover."),
+    BOUNDARY_LAYER, TAU_LIMIT, *TRAJECTORY,
+)
+
+PD_PARAMETERS: tuple[ParameterDef, ...] = (
+    L1,
+    replace(L2, description="Gain on z2 in tau = L2 z2 + z1 (the ARNN's law (33) without "
+            "y_hat and tau_SMC); default the ARNN's 60."),
+    TAU_LIMIT, *TRAJECTORY,
+)
+
+#: Parameter table of each controller, by FMU model identifier.
+TABLES: Mapping[str, tuple[ParameterDef, ...]] = {
+    "ARNNController": ARNN_PARAMETERS,
+    "RBFNNController": RBFNN_PARAMETERS,
+    "BacksteppingController": BACKSTEPPING_PARAMETERS,
+    "PDController": PD_PARAMETERS,
+}
+
+
+def table(controller: str) -> tuple[ParameterDef, ...]:
+    """The parameter table of ``controller`` (a model identifier such as ``"ARNNController"``)."""
+    try:
+        return TABLES[controller]
+    except KeyError:
+        raise ParameterError(
+            f"unknown controller {controller!r}: use one of {sorted(TABLES)}"
+        ) from None
+
+
+def check_dimensions(n: int, m: int) -> None:
+    """Refuse ``n < 1`` joints or ``m < 1`` RBF nodes."""
+    if not (isinstance(n, (int, np.integer)) and n >= 1):
+        raise DimensionError(f"number of joints n = {n!r}: give an integer >= 1")
+    if not (isinstance(m, (int, np.integer)) and m >= 1):
+        raise DimensionError(f"number of RBF nodes m = {m!r}: give an integer >= 1")
+
+
+def split(controller: str, p, n: int, m: int) -> dict:
+    """Cut a parameter vector into named pieces (column slices; SX, MX or numpy).
+
+    Parameters
+    ----------
+    controller
+        Model identifier.
+    p
+        Parameter vector in table order, length :func:`size`.
+    n, m
+        Joints and RBF nodes.
+
+    Returns
+    -------
+    dict
+        ``name -> p[a:b]`` for vector parameters, ``name -> p[a]`` for scalars.
+    """
+    out = {}
+    k = 0
+    for d in table(controller):
+        length = d.length(n, m)
+        out[d.name] = p[k] if d.size == "scalar" else p[k:k + length]
+        k += length
+    return out
+
+
+def size(controller: str, n: int, m: int) -> int:
+    """Length of the parameter vector of ``controller``."""
+    return sum(d.length(n, m) for d in table(controller))
+
+
+@dataclass(frozen=True)
+class ParameterSet:
+    """A validated set of values for one controller's parameters.
+
+    Build it with :meth:`default` and change it with :meth:`replace`; every
+    value is checked against the table's range.
+
+    Examples
+    --------
+    >>> p = ParameterSet.default("ARNNController").replace(L2=40.0, rbf_width=0.8)
+    >>> p.flat()["L2[3]"]
+    40.0
+    """
+
+    controller: str
+    n: int
+    m: int
+    values: tuple[tuple[str, tuple[float, ...]], ...]
+
+    def __post_init__(self) -> None:
+        check_dimensions(self.n, self.m)
+        defs = table(self.controller)
+        names = [name for name, _ in self.values]
+        if names != [d.name for d in defs]:
+            raise ParameterError(
+                f"{self.controller}: parameters {names} do not match the table "
+                f"{[d.name for d in defs]}; build sets with ParameterSet.default(...)"
+            )
+        for d, (_, vals) in zip(defs, self.values):
+            if len(vals) != d.length(self.n, self.m):
+                raise ParameterError(
+                    f"{self.controller} parameter {d.name!r} has {len(vals)} values; it needs "
+                    f"{d.length(self.n, self.m)} (one per {d.size if d.size != 'scalar' else 'value'})"
+                )
+            for fmu_name, v in zip(d.fmu_names(self.n, self.m), vals):
+                if not d.accepts(v):
+                    raise ParameterError(
+                        f"{self.controller} parameter {fmu_name!r} = {v!r} is out of range: it "
+                        f"must be {d.range_text()} ({d.description.split(';')[0]})"
+                    )
+
+    @classmethod
+    def default(cls, controller: str, n: int = 3, m: int = 5) -> "ParameterSet":
+        """The defaults of ``controller`` for ``n`` joints and ``m`` RBF nodes."""
+        check_dimensions(n, m)
+        return cls(controller, n, m, tuple((d.name, d.default(n, m)) for d in table(controller)))
+
+    def replace(self, **changes: float | Sequence[float]) -> "ParameterSet":
+        """A copy with some parameters changed.
+
+        A scalar given for a joint or node parameter sets every entry; a
+        sequence must have the parameter's length.
+        """
+        defs = {d.name: d for d in table(self.controller)}
+        unknown = sorted(set(changes) - set(defs))
+        if unknown:
+            raise ParameterError(
+                f"{self.controller} has no parameter(s) {unknown}; its parameters are "
+                f"{sorted(defs)}"
+            )
+        new = []
+        for name, vals in self.values:
+            if name in changes:
+                given = np.atleast_1d(np.asarray(changes[name], dtype=float))
+                if given.ndim != 1:
+                    raise ParameterError(f"{self.controller} parameter {name!r}: give a number or a 1-D sequence")
+                length = defs[name].length(self.n, self.m)
+                if given.size == 1 and length > 1:
+                    given = np.full(length, given[0])
+                vals = tuple(float(v) for v in given)
+            new.append((name, vals))
+        return ParameterSet(self.controller, self.n, self.m, tuple(new))
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        for key, vals in self.values:
+            if key == name:
+                return np.array(vals)
+        raise ParameterError(f"{self.controller} has no parameter {name!r}")
+
+    def flat(self) -> dict[str, float]:
+        """FMU variable name -> value, for example ``{"L1[1]": 80.0, ..., "xi": 0.5}``."""
+        out: dict[str, float] = {}
+        for d, (_, vals) in zip(table(self.controller), self.values):
+            out.update(zip(d.fmu_names(self.n, self.m), vals))
+        return out
+
+    def vector(self) -> np.ndarray:
+        """The parameter vector ``p`` in table order, as the symbolic functions take it."""
+        return np.concatenate([np.asarray(vals, dtype=float) for _, vals in self.values])
+
+
+def parameter_values(
+    controller: str = "ARNNController", n: int = 3, m: int = 5, **changes: float | Sequence[float]
+) -> dict[str, float]:
+    """FMU parameter name -> value for ``controller``: the defaults with ``changes`` applied.
+
+    This is the dictionary the co-simulation master sets on the FMU.
+
+    Examples
+    --------
+    >>> parameter_values("PDController", L2=40.0)["L2[1]"]
+    40.0
+    """
+    return ParameterSet.default(controller, n, m).replace(**changes).flat()
+
+
+def xi_from_weight_bounds(eta: Sequence[float], weight_norms: Sequence[float]) -> float:
+    """The paper's robust gain from bounds on the ideal weight norms, eq. (37).
+
+    .. math::
+
+        \\xi = \\sum_{i \\in \\{M, C, G, F\\}} \\frac{\\eta_i \\|W_i\\|^2}{4}
+
+    Parameters
+    ----------
+    eta
+        ``(eta_M, eta_C, eta_G, eta_F)``.
+    weight_norms
+        Bounds on the Frobenius norms of the ideal weights ``(W_M, W_C, W_G, W_F)``.
+    """
+    eta_a = np.asarray(eta, dtype=float)
+    w = np.asarray(weight_norms, dtype=float)
+    if eta_a.shape != (4,) or w.shape != (4,) or np.any(eta_a < 0) or np.any(w < 0):
+        raise ParameterError("xi_from_weight_bounds takes four eta >= 0 and four norm bounds >= 0")
+    return float(np.sum(eta_a * w**2) / 4.0)

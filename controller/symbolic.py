@@ -1,0 +1,119 @@
+"""Turn a controller law into the held-input ODE functions an FMU hosts.
+
+Every controller is ``xdot = f(t, x, u, p)``, ``y = g(t, x, u, p)`` with
+``u = (q, qd)`` and ``x`` the adaptive weights (empty for a static law).  A
+law is a Python function ``law(t, x, u, p, n, m) -> (xdot, signals)`` on
+CasADi SX symbols, where ``signals`` maps each :class:`Signal` name to its
+expression; ``y`` stacks the signals in the order the law's signal table gives
+(``tau`` first).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import casadi
+
+
+@dataclass(frozen=True)
+class Signal:
+    """One (vector) entry of the controller output ``y``.
+
+    Parameters
+    ----------
+    name
+        Base name (``"tau"``, ``"z1"``, ``"W_norm_M"``).
+    size
+        ``"joint"`` (``n`` values, FMU names ``name[1]..name[n]``) or ``"scalar"``.
+    unit, description
+        For the FMU variable.
+    """
+
+    name: str
+    size: str
+    unit: str
+    description: str
+
+    def fmu_names(self, n: int) -> list[str]:
+        """Structured FMU names of the entries."""
+        if self.size == "scalar":
+            return [self.name]
+        return [f"{self.name}[{i + 1}]" for i in range(n)]
+
+
+TAU = Signal("tau", "joint", "N.m", "Joint torque command (direct feedthrough from q, qd).")
+Q_D = Signal("q_d", "joint", "rad", "Desired joint position q_d(t).")
+Z1 = Signal("z1", "joint", "rad", "Tracking error z1 = q_d - q, eq. (5).")
+Z2 = Signal("z2", "joint", "rad/s", "Second backstepping error z2 = alpha1 - qd, eq. (8).")
+TAU_SMC = Signal("tau_smc", "joint", "N.m", "Robust term tau_SMC, eq. (37).")
+
+
+@dataclass(frozen=True)
+class ControllerFunctions:
+    """The CasADi functions of one controller and the names of their entries.
+
+    Attributes
+    ----------
+    ode, output, initial_state
+        ``(t, x, u, p) -> xdot``, ``(t, x, u, p) -> y``, ``(p) -> x0``.
+    states
+        FMU names of the entries of ``x``, in order.
+    signals
+        The entries of ``y``, in order (``tau`` first).
+    """
+
+    model_identifier: str
+    n: int
+    m: int
+    ode: casadi.Function
+    output: casadi.Function
+    initial_state: casadi.Function
+    states: tuple[str, ...]
+    signals: tuple[Signal, ...]
+
+    def output_names(self) -> list[str]:
+        """FMU names of the entries of ``y``."""
+        return [name for s in self.signals for name in s.fmu_names(self.n)]
+
+    def output_slices(self) -> dict[str, slice]:
+        """Signal name -> slice of ``y``."""
+        out, k = {}, 0
+        for s in self.signals:
+            width = self.n if s.size == "joint" else 1
+            out[s.name] = slice(k, k + width)
+            k += width
+        return out
+
+
+def build_functions(
+    model_identifier: str,
+    law: Callable,
+    signals: tuple[Signal, ...],
+    states: tuple[str, ...],
+    n_parameters: int,
+    n: int,
+    m: int,
+) -> ControllerFunctions:
+    """Evaluate ``law`` on SX symbols and wrap it as named CasADi functions.
+
+    The weights start at zero, so ``initial_state`` returns zeros whatever ``p`` is.
+    """
+    t = casadi.SX.sym("t")
+    x = casadi.SX.sym("x", len(states))
+    u = casadi.SX.sym("u", 2 * n)
+    p = casadi.SX.sym("p", n_parameters)
+    xdot, values = law(t, x, u, p, n, m)
+    missing = [s.name for s in signals if s.name not in values]
+    if missing:
+        raise KeyError(f"{model_identifier}: the law gives no value for signals {missing}")
+    y = casadi.densify(casadi.vertcat(*[values[s.name] for s in signals]))
+    xdot = casadi.densify(casadi.reshape(xdot, len(states), 1))
+    names_in = ["t", "x", "u", "p"]
+    ode = casadi.Function(f"{model_identifier}_ode", [t, x, u, p], [xdot], names_in, ["xdot"])
+    output = casadi.Function(f"{model_identifier}_output", [t, x, u, p], [y], names_in, ["y"])
+    x0 = casadi.SX.zeros(len(states), 1)
+    initial_state = casadi.Function(
+        f"{model_identifier}_initial_state", [p], [casadi.densify(x0)], ["p"], ["x0"]
+    )
+    return ControllerFunctions(model_identifier, n, m, ode, output, initial_state, states, signals)

@@ -1,0 +1,30 @@
+"""Shared helpers of the controller tests: random samples and the reference in dict form."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controller.parameters import ParameterSet
+
+
+def as_dict(ps: ParameterSet) -> dict[str, np.ndarray]:
+    """Parameter name -> numpy array, the form the numpy references take."""
+    return {name: ps[name] for name, _ in ps.values}
+
+
+def stacked(signals: dict, order) -> np.ndarray:
+    """Stack reference signals in the symbolic output order."""
+    return np.concatenate([np.atleast_1d(signals[s.name]) for s in order])
+
+
+def random_inputs(rng: np.random.Generator, n: int) -> tuple[float, np.ndarray, np.ndarray]:
+    """A time in [0, 10] s and (q, qd) over and beyond the paper's operating region."""
+    return float(rng.uniform(0, 10)), rng.uniform(-1.5, 1.5, n), rng.uniform(-2.0, 2.0, n)
+
+
+def assert_close(actual, expected, rtol=1e-12, what=""):
+    """Relative agreement with an absolute floor of rtol (entries near 0)."""
+    actual, expected = np.asarray(actual, float), np.asarray(expected, float)
+    scale = np.maximum(np.abs(expected), 1.0)
+    err = np.max(np.abs(actual - expected) / scale) if actual.size else 0.0
+    assert err <= rtol, f"{what}: max relative difference {err:.3g} > {rtol:g}"
