@@ -130,8 +130,9 @@ XI = ParameterDef(
 RBF_WIDTH = ParameterDef(
     "rbf_width", "scalar", _scalar(1.0), "",
     "Width d of every Gaussian basis function exp(-||s - c_j||^2/(2 d^2)), eq. (22); not given "
-    "in the paper. Default 1: every point of the paper's operating region activates some node "
-    "by at least exp(-2) (see controller/README_section.md).",
+    "in the paper. Default 1: on |q_i| <= 1 the best node of Xi_M, Xi_G gives >= 0.27 and along "
+    "the paper's trajectory the best node of Xi_C(q, qd) gives >= 0.077, while the five nodes "
+    "stay distinct (see controller/README_section.md).",
     lower=0.0, lower_strict=True,
 )
 RBF_CENTRE = ParameterDef(
@@ -214,7 +215,11 @@ RBFNN_PARAMETERS: tuple[ParameterDef, ...] = (
     ),
     replace(ETA_P, description="Gain of the robust compensator v = eta_P sgn(r) of RBFNN [3]; "
             "default the ARNN's eta_P = diag(0.5, 0.07, 0.05)."),
-    RBF_WIDTH, RBF_CENTRE, BOUNDARY_LAYER, TAU_LIMIT, *TRAJECTORY,
+    replace(RBF_WIDTH, default=_scalar(2.0), description="Width d of the RBFNN's Gaussian "
+            "basis over the 5n inputs (z1, z1', q_d, q_d', q_d''). Default 2: the ARNN's coverage "
+            "rule (best node >= ~0.1 along the paper's trajectory) in 15 dimensions; d = 1 "
+            "would give 4e-4."),
+    RBF_CENTRE, BOUNDARY_LAYER, TAU_LIMIT, *TRAJECTORY,
 )
 
 BACKSTEPPING_PARAMETERS: tuple[ParameterDef, ...] = (

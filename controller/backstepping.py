@@ -1,0 +1,69 @@
+"""The model-based backstepping baseline, law (18), built from the plant's own functions.
+
+.. math::
+
+    \\tau = M(q) \\dot\\alpha_1 + C(q, \\dot q) \\alpha_1 + G(q) + F(\\dot q)
+           + L_2 z_2 + z_1 + \\tau_{SMC} \\qquad (17), (18)
+
+with ``z1, z2, alpha1, alpha1_dot`` of eqs. (5)-(8) and ``tau_SMC`` the
+robust term (37) (defaults: the ARNN's ``eta_P``, ``xi = 0``; set
+``eta_P = 0`` for the pure model-based law).  ``M, C, G, F`` are the true
+model: the ``casadi.Function`` objects of a :class:`plant.SymbolicModel`
+(default :func:`plant.paper_arm`), called on SX symbols so the law and the
+plant share one derivation.  The disturbance ``tau_d`` is unknown to the
+controller.  It has no state.
+"""
+
+from __future__ import annotations
+
+import casadi
+
+from controller import parameters
+from controller.robust import limit_torque, robust_term
+from controller.symbolic import (
+    Q_D, TAU, TAU_SMC, Z1, Z2, ControllerFunctions, Signal, build_functions,
+)
+from controller.tracking import backstepping_errors
+from controller.trajectory import desired_trajectory
+
+MODEL_IDENTIFIER = "BacksteppingController"
+
+SIGNALS: tuple[Signal, ...] = (
+    TAU, Q_D, Z1, Z2,
+    Signal("y_hat", "joint", "N.m",
+           "Model term y = M alpha1' + C alpha1 + G + F, eq. (17), from the true model."),
+    TAU_SMC,
+)
+
+
+def backstepping_functions(arm=None) -> ControllerFunctions:
+    """Law (18) as CasADi functions, for ``arm`` (default ``plant.paper_arm()``).
+
+    Parameters
+    ----------
+    arm
+        Any object with ``casadi.Function`` attributes ``M(q)``, ``C(q, qd)``,
+        ``G(q)``, ``F(qd)`` of the same ``n``.
+    """
+    if arm is None:
+        import plant  # the plant package builds its model only when asked
+
+        arm = plant.paper_arm()
+    n = arm.M.size1_in(0)
+    parameters.check_dimensions(n, 1)
+
+    def law(t, x, u, p, n_, m_):
+        P = parameters.split(MODEL_IDENTIFIER, p, n, 1)
+        q, qd = u[:n], u[n:]
+        q_d, qd_d, qdd_d = desired_trajectory(
+            t, P["traj_offset"], P["traj_amplitude"], P["traj_omega"], P["traj_phase"]
+        )
+        z1, alpha1, z2, alpha1_dot = backstepping_errors(q, qd, q_d, qd_d, qdd_d, P["L1"])
+        y = (casadi.mtimes(arm.M(q), alpha1_dot) + casadi.mtimes(arm.C(q, qd), alpha1)
+             + arm.G(q) + arm.F(qd))
+        tau_smc = robust_term(z2, P["eta_P"], P["xi"], P["boundary_layer"])
+        tau = limit_torque(y + P["L2"] * z2 + z1 + tau_smc, P["tau_limit"])
+        return casadi.SX(0, 1), {"tau": tau, "q_d": q_d, "z1": z1, "z2": z2, "y_hat": y,
+                                 "tau_smc": tau_smc}
+
+    return build_functions(MODEL_IDENTIFIER, law, SIGNALS, (), parameters.size(MODEL_IDENTIFIER, n, 1), n, 1)

@@ -1,0 +1,141 @@
+"""The four controllers as :class:`fmu_src.spec.ModelSpec` objects, ready for the packager.
+
+Every controller FMU has the same interface:
+
+* inputs ``q[1..n]`` (rad), ``qd[1..n]`` (rad/s), the measured joint state;
+* output ``tau[1..n]`` (N.m), direct feedthrough: the runtime computes it
+  from ``(t, x, u, p)`` at the communication point, from the inputs just set;
+* local observables (``q_d``, ``z1``, ``z2``, and per controller ``y_hat``,
+  ``tau_smc``, weight norms);
+* parameters from :mod:`controller.parameters` (all ``fixed``: set them
+  before initialisation), with lower bounds the runtime enforces;
+* states: the adaptive weights (ARNN: ``W_M[k,j,l]``, ``W_C[k,j,l]``,
+  ``W_G[k,l]``, ``W_F[k,l]``, order in :mod:`controller.arnn`; RBFNN:
+  ``W[k,l]``), starting at 0.  Backstepping and PD have no state (a
+  zero-length state vector).
+
+Held-input integration.  Inside ``doStep(t, h)`` the runtime integrates the
+weights ``W' = f(t, W, u, p)`` by classic RK4 with ``u = (q, qd)`` held at the
+values sampled at ``t`` and ``t`` itself advancing, so ``q_d(t)`` and its
+derivatives (known analytically to the controller) are exact inside the step.
+That is the sampled-data reading of the continuous law: the controller has no
+measurement between communication points, so it evaluates its law on the
+zero-order-held sample, exactly as the plant sees the zero-order-held torque;
+only information the controller really has (the reference) varies in the step.
+"""
+
+from __future__ import annotations
+
+from fmu_src.spec import ModelSpec, Variable
+
+from controller import arnn, backstepping, pd, rbfnn
+from controller.errors import ParameterError
+from controller.parameters import ParameterSet, table
+from controller.symbolic import ControllerFunctions
+
+#: Default RK4 sub-step for the weights (s), and why.
+MAX_INTERNAL_STEP = 1e-3
+MAX_INTERNAL_STEP_REASON = (
+    "RK4 sub-step for the adaptive weights. With inputs held the weight ODE is linear in W with "
+    "leakage rate eta k ||z2||; RK4 is stable for rate*dt < 2.78, i.e. ||z2|| < 220 rad/s at "
+    "dt = 1 ms with the paper's gains, and a communication step of 1 ms or less takes one sub-step."
+)
+
+_DESCRIPTIONS = {
+    "ARNNController": "ARNN: adaptive robust RBF neural-network backstepping controller "
+                      "(Vu Thi Yen 2022, eqs. (33)-(38)), partitioned networks for M, C, G, F.",
+    "RBFNNController": "RBFNN baseline (the paper's reference [3]) in the Lewis form: one RBF "
+                       "network, tau = W Xi(s) + K_v r + eta_P sgn(r).",
+    "BacksteppingController": "Model-based backstepping, law (18), with the true plant model "
+                              "M, C, G, F.",
+    "PDController": "PD baseline tau = L2 z2 + z1 (law (33) without network and robust term).",
+}
+
+
+def _parameter_variables(params: ParameterSet) -> tuple[Variable, ...]:
+    values = params.flat()
+    out = []
+    for d in table(params.controller):
+        for name in d.fmu_names(params.n, params.m):
+            out.append(Variable(name, start=values[name], unit=d.unit, description=d.description,
+                                lower=d.lower, lower_strict=d.lower_strict, variability="fixed"))
+    return tuple(out)
+
+
+def _input_variables(n: int) -> tuple[Variable, ...]:
+    q = [Variable(f"q[{i}]", start=0.0, unit="rad", variability="continuous",
+                  description=f"Measured position of joint {i}.") for i in range(1, n + 1)]
+    qd = [Variable(f"qd[{i}]", start=0.0, unit="rad/s", variability="continuous",
+                   description=f"Measured velocity of joint {i}.") for i in range(1, n + 1)]
+    return tuple(q + qd)
+
+
+def _spec(functions: ControllerFunctions, params: ParameterSet) -> ModelSpec:
+    if params.controller != functions.model_identifier or params.n != functions.n or (
+            params.m != functions.m):
+        raise ParameterError(
+            f"parameter set for {params.controller} (n={params.n}, m={params.m}) does not fit "
+            f"{functions.model_identifier} (n={functions.n}, m={functions.m}); build it with "
+            f"ParameterSet.default({functions.model_identifier!r}, n, m)"
+        )
+    n = functions.n
+    outputs = []
+    for s in functions.signals:
+        for name in s.fmu_names(n):
+            outputs.append(Variable(name, unit=s.unit, description=s.description,
+                                    variability="continuous"))
+    states = tuple(Variable(name, start=0.0, variability="continuous",
+                            description="Adaptive RBF weight (starts at 0).")
+                   for name in functions.states)
+    return ModelSpec(
+        model_identifier=functions.model_identifier,
+        description=_DESCRIPTIONS[functions.model_identifier],
+        parameters=_parameter_variables(params),
+        inputs=_input_variables(n),
+        outputs=tuple(outputs),
+        states=states,
+        ode=functions.ode,
+        output=functions.output,
+        initial_state=functions.initial_state,
+        local_outputs=frozenset(v.name for v in outputs if not v.name.startswith("tau[")),
+        default_max_internal_step=MAX_INTERNAL_STEP,
+        max_internal_step_reason=MAX_INTERNAL_STEP_REASON,
+    )
+
+
+def arnn_spec(n: int = 3, m: int = 5, params: ParameterSet | None = None) -> ModelSpec:
+    """The ARNN controller FMU ``ARNNController`` for ``n`` joints and ``m`` RBF nodes.
+
+    Parameters
+    ----------
+    n, m
+        Joints and RBF nodes; ``2 m n (n + 1)`` weights (120 for the defaults).
+    params
+        Start values of the parameters (default: the paper's,
+        ``ParameterSet.default("ARNNController", n, m)``).
+    """
+    params = params or ParameterSet.default("ARNNController", n, m)
+    return _spec(arnn.arnn_functions(n, m), params)
+
+
+def rbfnn_spec(n: int = 3, m: int = 5, params: ParameterSet | None = None) -> ModelSpec:
+    """The RBFNN baseline FMU ``RBFNNController`` (``n m`` weights)."""
+    params = params or ParameterSet.default("RBFNNController", n, m)
+    return _spec(rbfnn.rbfnn_functions(n, m), params)
+
+
+def backstepping_spec(arm=None, params: ParameterSet | None = None) -> ModelSpec:
+    """The model-based backstepping FMU ``BacksteppingController`` for ``arm``.
+
+    ``arm`` defaults to ``plant.paper_arm()``; its ``M, C, G, F`` functions are
+    generated into the FMU.
+    """
+    functions = backstepping.backstepping_functions(arm)
+    params = params or ParameterSet.default("BacksteppingController", functions.n, 1)
+    return _spec(functions, params)
+
+
+def pd_spec(n: int = 3, params: ParameterSet | None = None) -> ModelSpec:
+    """The PD baseline FMU ``PDController``."""
+    params = params or ParameterSet.default("PDController", n, 1)
+    return _spec(pd.pd_functions(n), params)

@@ -1,0 +1,41 @@
+"""The PD baseline: the ARNN's law (33) without the network and the robust term.
+
+.. math::
+
+    \\tau = L_2 z_2 + z_1 = L_2 (\\dot z_1 + L_1 z_1) + z_1
+
+i.e. a PD law on the tracking error with ``K_P = L2 L1 + 1`` and ``K_D = L2``
+(per joint), and no model, feedforward or adaptation.  It has no state.
+"""
+
+from __future__ import annotations
+
+import casadi
+
+from controller import parameters
+from controller.robust import limit_torque
+from controller.symbolic import Q_D, TAU, Z1, Z2, ControllerFunctions, Signal, build_functions
+from controller.tracking import backstepping_errors
+from controller.trajectory import desired_trajectory
+
+MODEL_IDENTIFIER = "PDController"
+
+SIGNALS: tuple[Signal, ...] = (TAU, Q_D, Z1, Z2)
+
+
+def law(t, x, u, p, n: int, m: int):
+    """``tau = L2 z2 + z1`` on SX symbols."""
+    P = parameters.split(MODEL_IDENTIFIER, p, n, m)
+    q, qd = u[:n], u[n:]
+    q_d, qd_d, qdd_d = desired_trajectory(
+        t, P["traj_offset"], P["traj_amplitude"], P["traj_omega"], P["traj_phase"]
+    )
+    z1, _, z2, _ = backstepping_errors(q, qd, q_d, qd_d, qdd_d, P["L1"])
+    tau = limit_torque(P["L2"] * z2 + z1, P["tau_limit"])
+    return casadi.SX(0, 1), {"tau": tau, "q_d": q_d, "z1": z1, "z2": z2}
+
+
+def pd_functions(n: int = 3) -> ControllerFunctions:
+    """The PD baseline as CasADi functions for ``n`` joints (no states)."""
+    parameters.check_dimensions(n, 1)
+    return build_functions(MODEL_IDENTIFIER, law, SIGNALS, (), parameters.size(MODEL_IDENTIFIER, n, 1), n, 1)
