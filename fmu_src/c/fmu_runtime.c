@@ -1,0 +1,468 @@
+/*
+ * fmu_runtime.c -- instance life cycle, logging, lazy evaluation, the RK4 communication step and
+ * the FMU state snapshot with its serialised form.  Model-independent: the model is FMU_MODEL.
+ */
+#include <float.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "fmu_runtime.h"
+
+const char *const FMU_LOG_CATEGORY_NAMES[LOG_N_CATEGORIES] = {
+    "logStatusError", "logStatusWarning", "logCalls", "logStep"
+};
+
+static const char *status_category(fmi2Status status, fmu_log_category cat)
+{
+    (void)status;
+    return FMU_LOG_CATEGORY_NAMES[cat];
+}
+
+void fmu_log(const fmu_instance *inst, fmi2Status status, fmu_log_category cat, const char *fmt, ...)
+{
+    char message[1024];
+    va_list ap;
+    if (inst == NULL || inst->cb.logger == NULL || !inst->log_on[cat]) {
+        return;
+    }
+    va_start(ap, fmt);
+    vsnprintf(message, sizeof message, fmt, ap);
+    va_end(ap);
+    /* the logger formats its message argument like printf: pass the text through "%s" */
+    inst->cb.logger(inst->cb.componentEnvironment, inst->instance_name, status,
+                    status_category(status, cat), "%s", message);
+}
+
+double fmu_time(const fmu_instance *inst)
+{
+    return inst->s.t_base + (double)inst->s.k * inst->s.h_current;
+}
+
+/* ------------------------------------------------------------------------------------------ */
+/* Instance                                                                                   */
+/* ------------------------------------------------------------------------------------------ */
+
+static size_t at_least_one(size_t n) { return n > 0 ? n : 1; }
+
+static size_t n_doubles(void)
+{
+    const fmu_model *m = &FMU_MODEL;
+    size_t nk = m->n_x + m->n_u + m->n_p;
+    return m->n_p + m->n_u + m->n_x      /* snapshot p, u, x */
+         + m->n_y + m->n_x               /* y, xdot */
+         + 6 * m->n_x                    /* RK4 scratch */
+         + (m->n_x + m->n_y) * nk;       /* Jacobian blocks */
+}
+
+fmu_instance *fmu_instance_new(const char *name, const fmi2CallbackFunctions *cb)
+{
+    const fmu_model *m = &FMU_MODEL;
+    const fmu_work_size *ws = &m->work_size;
+    fmu_instance *inst;
+    double *d;
+    size_t len = strlen(name);
+    size_t nk = m->n_x + m->n_u + m->n_p;
+    unsigned char *wb;
+
+    inst = (fmu_instance *)cb->allocateMemory(1, sizeof(fmu_instance));
+    if (inst == NULL) {
+        return NULL;
+    }
+    inst->cb = *cb;
+    inst->instance_name = (char *)cb->allocateMemory(len + 1, 1);
+    d = (double *)cb->allocateMemory(at_least_one(n_doubles()), sizeof(double));
+    inst->work_block = cb->allocateMemory(1, at_least_one(ws->n_arg * sizeof(double *)
+                                                          + ws->n_res * sizeof(double *)
+                                                          + ws->n_iw * sizeof(fmu_int)
+                                                          + ws->n_w * sizeof(double)));
+    if (inst->instance_name == NULL || d == NULL || inst->work_block == NULL) {
+        if (inst->instance_name) cb->freeMemory(inst->instance_name);
+        if (d) cb->freeMemory(d);
+        if (inst->work_block) cb->freeMemory(inst->work_block);
+        cb->freeMemory(inst);
+        return NULL;
+    }
+    memcpy(inst->instance_name, name, len + 1);
+    inst->s.p = d;
+    inst->s.u = inst->s.p + m->n_p;
+    inst->s.x = inst->s.u + m->n_u;
+    inst->y = inst->s.x + m->n_x;
+    inst->xdot = inst->y + m->n_y;
+    inst->rk = inst->xdot + m->n_x;
+    inst->jac = inst->rk + 6 * m->n_x;
+    (void)nk;
+    /* work arrays: pointers first (largest alignment), then integers, then doubles */
+    wb = (unsigned char *)inst->work_block;
+    inst->work.arg = (const double **)(void *)wb;
+    wb += ws->n_arg * sizeof(double *);
+    inst->work.res = (double **)(void *)wb;
+    wb += ws->n_res * sizeof(double *);
+    inst->work.iw = (fmu_int *)(void *)wb;
+    wb += ws->n_iw * sizeof(fmu_int);
+    inst->work.w = (double *)(void *)wb;
+    return inst;
+}
+
+void fmu_instance_free(fmu_instance *inst)
+{
+    fmi2CallbackFreeMemory free_memory = inst->cb.freeMemory;
+    free_memory(inst->s.p);
+    free_memory(inst->work_block);
+    free_memory(inst->instance_name);
+    free_memory(inst);
+}
+
+void fmu_instance_reset(fmu_instance *inst)
+{
+    const fmu_model *m = &FMU_MODEL;
+    size_t i;
+    for (i = 0; i < m->n_vars; i++) {
+        const fmu_variable *v = &m->vars[i];
+        if (v->kind == FMU_PARAMETER) inst->s.p[v->index] = v->start;
+        else if (v->kind == FMU_INPUT) inst->s.u[v->index] = v->start;
+    }
+    inst->s.owner = &FMU_MODEL;
+    inst->s.machine_state = ST_INSTANTIATED;
+    inst->s.stop_time_defined = 0;
+    inst->s.start_time = 0.0;
+    inst->s.stop_time = 0.0;
+    inst->s.t_base = 0.0;
+    inst->s.h_current = 0.0;
+    inst->s.k = 0;
+    inst->s.last_successful_time = 0.0;
+    inst->s.max_internal_step = m->default_max_internal_step;
+    memset(inst->s.x, 0, m->n_x * sizeof(double));
+    inst->dirty = 1;
+}
+
+int fmu_update(fmu_instance *inst)
+{
+    const fmu_model *m = &FMU_MODEL;
+    double t = fmu_time(inst);
+    if (!inst->dirty) {
+        return 0;
+    }
+    if (inst->s.machine_state & (ST_INSTANTIATED | ST_INITIALIZATION_MODE)) {
+        /* before initialisation the states follow the parameters: x = x0(p) */
+        if (m->initial_state(inst->s.p, inst->s.x, &inst->work)) return 1;
+    }
+    if (m->output(t, inst->s.x, inst->s.u, inst->s.p, inst->y, &inst->work)) return 1;
+    if (m->ode(t, inst->s.x, inst->s.u, inst->s.p, inst->xdot, &inst->work)) return 1;
+    inst->dirty = 0;
+    return 0;
+}
+
+int fmu_accepts(const fmu_variable *v, double value)
+{
+    if (!isfinite(value)) return 0;
+    if (v->has_lower && (value < v->lower || (v->lower_strict && value == v->lower))) return 0;
+    if (v->has_upper && value > v->upper) return 0;
+    return 1;
+}
+
+fmi2Status fmu_check_parameters(fmu_instance *inst, const char *function)
+{
+    const fmu_model *m = &FMU_MODEL;
+    size_t i;
+    for (i = 0; i < m->n_vars; i++) {
+        const fmu_variable *v = &m->vars[i];
+        double value;
+        if (v->kind == FMU_PARAMETER) value = inst->s.p[v->index];
+        else if (v->kind == FMU_INPUT) value = inst->s.u[v->index];
+        else if (v->kind == FMU_MAX_STEP) value = inst->s.max_internal_step;
+        else continue;
+        if (!fmu_accepts(v, value)) {
+            fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
+                    "%s: variable %s (vr %u) = %.17g is not accepted: the value must be %s",
+                    function, v->name, (unsigned)i, value, v->range);
+            return fmi2Error;
+        }
+    }
+    return fmi2OK;
+}
+
+/* ------------------------------------------------------------------------------------------ */
+/* Communication step                                                                         */
+/* ------------------------------------------------------------------------------------------ */
+
+static int all_finite(const double *v, size_t n)
+{
+    size_t i;
+    for (i = 0; i < n; i++) {
+        if (!isfinite(v[i])) return 0;
+    }
+    return 1;
+}
+
+/* Largest number of internal steps one doStep may take (guards against a hang on a tiny
+   max_internal_step): 1e8 RK4 steps. */
+#define FMU_MAX_INTERNAL_STEPS 100000000.0
+
+/*
+ * Integrate x' = f(t, x, u, p) over [t0, t0 + h] with u held, by N = ceil(h / max_internal_step)
+ * equal classical RK4 steps of dt = h / N (N is computed with a relative guard of a few ulps so
+ * that h = 10 * max_internal_step gives N = 10, not 11).  Internal times are t0 + j * dt from the
+ * integer count j.  The new state replaces x only if every stage succeeded and every value is
+ * finite; otherwise the pre-step state is kept and fmi2Discard returned (the step "failed": the
+ * master can read fmi2LastSuccessfulTime, restore an FMU state or terminate).
+ */
+fmi2Status fmu_do_step(fmu_instance *inst, double h)
+{
+    const fmu_model *m = &FMU_MODEL;
+    const size_t n = m->n_x;
+    double *k1 = inst->rk, *k2 = k1 + n, *k3 = k2 + n, *k4 = k3 + n, *xs = k4 + n, *xc = xs + n;
+    const double *u = inst->s.u, *p = inst->s.p;
+    const fmu_work *w = &inst->work;
+    double t0 = fmu_time(inst);
+    double ratio = h / inst->s.max_internal_step;
+    double dt;
+    long long N, j;
+    size_t i;
+
+    if (!(ratio <= FMU_MAX_INTERNAL_STEPS)) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
+                "fmi2DoStep: communicationStepSize / max_internal_step = %g / %g needs more than "
+                "%.0f internal steps; increase max_internal_step",
+                h, inst->s.max_internal_step, FMU_MAX_INTERNAL_STEPS);
+        return fmi2Error;
+    }
+    N = (long long)ceil(ratio * (1.0 - 8.0 * DBL_EPSILON));
+    if (N < 1) N = 1;
+    dt = h / (double)N;
+    fmu_log(inst, fmi2OK, LOG_STEP, "fmi2DoStep: t = %.17g, h = %.17g: %lld RK4 steps of %.17g",
+            t0, h, N, dt);
+
+    memcpy(xc, inst->s.x, n * sizeof(double));
+    for (j = 0; j < N; j++) {
+        double tj = t0 + (double)j * dt;
+        int fail = 0;
+        fail |= m->ode(tj, xc, u, p, k1, w);
+        for (i = 0; i < n; i++) xs[i] = xc[i] + 0.5 * dt * k1[i];
+        fail |= m->ode(tj + 0.5 * dt, xs, u, p, k2, w);
+        for (i = 0; i < n; i++) xs[i] = xc[i] + 0.5 * dt * k2[i];
+        fail |= m->ode(tj + 0.5 * dt, xs, u, p, k3, w);
+        for (i = 0; i < n; i++) xs[i] = xc[i] + dt * k3[i];
+        fail |= m->ode(tj + dt, xs, u, p, k4, w);
+        for (i = 0; i < n; i++) xc[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        if (fail || !all_finite(xc, n)) {
+            fmu_log(inst, fmi2Discard, LOG_STATUS_ERROR,
+                    "fmi2DoStep: the state became non-finite (or the model evaluation failed) in "
+                    "internal step %lld of %lld at t = %.17g; the step from t = %.17g is rejected "
+                    "and the state before it kept (fmi2LastSuccessfulTime = %.17g). Check the "
+                    "inputs and parameters, or reduce the step",
+                    j + 1, N, tj, t0, t0);
+            return fmi2Discard;
+        }
+    }
+    memcpy(inst->s.x, xc, n * sizeof(double));
+    if (h != inst->s.h_current) {
+        /* a new communication step size: restart the integer count from the current time */
+        inst->s.t_base = t0;
+        inst->s.h_current = h;
+        inst->s.k = 0;
+    }
+    inst->s.k += 1;
+    inst->s.last_successful_time = fmu_time(inst);
+    inst->dirty = 1;
+    return fmi2OK;
+}
+
+/* ------------------------------------------------------------------------------------------ */
+/* FMU state                                                                                  */
+/* ------------------------------------------------------------------------------------------ */
+
+fmu_snapshot *fmu_snapshot_new(const fmu_instance *inst)
+{
+    const fmu_model *m = &FMU_MODEL;
+    size_t nd = m->n_p + m->n_u + m->n_x;
+    fmu_snapshot *snap = (fmu_snapshot *)inst->cb.allocateMemory(
+        1, sizeof(fmu_snapshot) + at_least_one(nd) * sizeof(double));
+    if (snap == NULL) return NULL;
+    snap->owner = &FMU_MODEL;
+    snap->p = (double *)(void *)(snap + 1);
+    snap->u = snap->p + m->n_p;
+    snap->x = snap->u + m->n_u;
+    return snap;
+}
+
+void fmu_snapshot_free(const fmu_instance *inst, fmu_snapshot *snap)
+{
+    inst->cb.freeMemory(snap);
+}
+
+void fmu_snapshot_copy(const fmu_instance *inst, fmu_snapshot *dst, const fmu_snapshot *src)
+{
+    const fmu_model *m = &FMU_MODEL;
+    double *p = dst->p, *u = dst->u, *x = dst->x;
+    (void)inst;
+    *dst = *src;
+    dst->p = p;
+    dst->u = u;
+    dst->x = x;
+    memcpy(p, src->p, m->n_p * sizeof(double));
+    memcpy(u, src->u, m->n_u * sizeof(double));
+    memcpy(x, src->x, m->n_x * sizeof(double));
+}
+
+/*
+ * Serialised layout (native byte order), FMU_BLOB_VERSION 1:
+ *   char[8]  tag "ARNNFMUS"
+ *   uint32   format version
+ *   uint32   total size in bytes
+ *   char[48] GUID of the model (zero padded): a blob of another model is refused
+ *   uint32   n_p, n_u, n_x
+ *   int32    machine state, stop_time_defined
+ *   double   start_time, stop_time, t_base, h_current, last_successful_time, max_internal_step
+ *   int64    k
+ *   double   p[n_p], u[n_u], x[n_x]
+ *   uint64   FNV-1a checksum of all bytes before it
+ */
+#define FMU_BLOB_TAG "ARNNFMUS"
+#define FMU_BLOB_VERSION 1u
+#define FMU_GUID_BYTES 48
+
+static size_t header_size(void)
+{
+    return 8 + 4 + 4 + FMU_GUID_BYTES + 3 * 4 + 2 * 4 + 6 * 8 + 8;
+}
+
+size_t fmu_serialized_size(void)
+{
+    const fmu_model *m = &FMU_MODEL;
+    return header_size() + (m->n_p + m->n_u + m->n_x) * sizeof(double) + 8;
+}
+
+static unsigned long long fnv1a(const unsigned char *data, size_t n)
+{
+    unsigned long long hsh = 14695981039346656037ULL;
+    size_t i;
+    for (i = 0; i < n; i++) {
+        hsh ^= data[i];
+        hsh *= 1099511628211ULL;
+    }
+    return hsh;
+}
+
+#define PUT(ptr, value) do { memcpy((ptr), &(value), sizeof(value)); (ptr) += sizeof(value); } while (0)
+#define GET(ptr, value) do { memcpy(&(value), (ptr), sizeof(value)); (ptr) += sizeof(value); } while (0)
+
+void fmu_serialize(const fmu_snapshot *snap, unsigned char *out)
+{
+    const fmu_model *m = &FMU_MODEL;
+    unsigned char *q = out;
+    unsigned int version = FMU_BLOB_VERSION, size = (unsigned int)fmu_serialized_size();
+    unsigned int np = (unsigned int)m->n_p, nu = (unsigned int)m->n_u, nx = (unsigned int)m->n_x;
+    char guid[FMU_GUID_BYTES];
+    long long k = snap->k;
+    int ms = snap->machine_state, std = snap->stop_time_defined;
+    unsigned long long sum;
+
+    memset(guid, 0, sizeof guid);
+    strncpy(guid, m->guid, sizeof guid - 1);
+    memcpy(q, FMU_BLOB_TAG, 8);
+    q += 8;
+    PUT(q, version);
+    PUT(q, size);
+    memcpy(q, guid, sizeof guid);
+    q += sizeof guid;
+    PUT(q, np);
+    PUT(q, nu);
+    PUT(q, nx);
+    PUT(q, ms);
+    PUT(q, std);
+    PUT(q, snap->start_time);
+    PUT(q, snap->stop_time);
+    PUT(q, snap->t_base);
+    PUT(q, snap->h_current);
+    PUT(q, snap->last_successful_time);
+    PUT(q, snap->max_internal_step);
+    PUT(q, k);
+    memcpy(q, snap->p, m->n_p * sizeof(double));
+    q += m->n_p * sizeof(double);
+    memcpy(q, snap->u, m->n_u * sizeof(double));
+    q += m->n_u * sizeof(double);
+    memcpy(q, snap->x, m->n_x * sizeof(double));
+    q += m->n_x * sizeof(double);
+    sum = fnv1a(out, (size_t)(q - out));
+    PUT(q, sum);
+}
+
+static int valid_snapshot_state(int ms)
+{
+    return ms == ST_INSTANTIATED || ms == ST_INITIALIZATION_MODE || ms == ST_STEP_COMPLETE
+        || ms == ST_STEP_FAILED || ms == ST_STEP_CANCELED || ms == ST_TERMINATED || ms == ST_ERROR;
+}
+
+int fmu_deserialize(const unsigned char *blob, size_t size, fmu_snapshot *snap, const char **why)
+{
+    const fmu_model *m = &FMU_MODEL;
+    const unsigned char *q = blob;
+    unsigned int version, stored_size, np, nu, nx;
+    char guid[FMU_GUID_BYTES], own[FMU_GUID_BYTES];
+    unsigned long long sum, expected;
+    fmu_snapshot tmp;
+    size_t i;
+    const size_t body = fmu_serialized_size() - 8;
+
+    if (size < header_size() + 8) { *why = "the blob is shorter than the header (truncated?)"; return 1; }
+    if (memcmp(q, FMU_BLOB_TAG, 8) != 0) { *why = "the blob does not start with the format tag ARNNFMUS (not an FMU state of this runtime)"; return 1; }
+    q += 8;
+    GET(q, version);
+    GET(q, stored_size);
+    if (version != FMU_BLOB_VERSION) { *why = "the blob has an unknown format version"; return 1; }
+    if (stored_size != size) { *why = "the blob size does not match the size it records (truncated or padded)"; return 1; }
+    if (size != fmu_serialized_size()) { *why = "the blob size does not fit this model (a state of another model?)"; return 1; }
+    memcpy(&sum, blob + body, sizeof sum);
+    expected = fnv1a(blob, body);
+    if (sum != expected) { *why = "the blob checksum does not match its content (corrupted)"; return 1; }
+    memcpy(guid, q, sizeof guid);
+    q += sizeof guid;
+    memset(own, 0, sizeof own);
+    strncpy(own, m->guid, sizeof own - 1);
+    if (memcmp(guid, own, sizeof guid) != 0) { *why = "the blob was saved by an FMU with another GUID"; return 1; }
+    GET(q, np);
+    GET(q, nu);
+    GET(q, nx);
+    if (np != m->n_p || nu != m->n_u || nx != m->n_x) { *why = "the blob sizes do not fit this model"; return 1; }
+    GET(q, tmp.machine_state);
+    GET(q, tmp.stop_time_defined);
+    GET(q, tmp.start_time);
+    GET(q, tmp.stop_time);
+    GET(q, tmp.t_base);
+    GET(q, tmp.h_current);
+    GET(q, tmp.last_successful_time);
+    GET(q, tmp.max_internal_step);
+    GET(q, tmp.k);
+    if (!valid_snapshot_state(tmp.machine_state)) { *why = "the blob records an invalid machine state"; return 1; }
+    if (!(isfinite(tmp.start_time) && isfinite(tmp.stop_time) && isfinite(tmp.t_base)
+          && isfinite(tmp.h_current) && tmp.h_current >= 0.0 && isfinite(tmp.last_successful_time)
+          && isfinite(tmp.max_internal_step) && tmp.max_internal_step > 0.0 && tmp.k >= 0)) {
+        *why = "the blob holds a non-finite or out-of-range time or step value";
+        return 1;
+    }
+    for (i = 0; i < m->n_p + m->n_u + m->n_x; i++) {
+        double v;
+        memcpy(&v, q + i * sizeof(double), sizeof v);
+        if (!isfinite(v)) { *why = "the blob holds a non-finite parameter, input or state"; return 1; }
+    }
+    for (i = 0; i < m->n_vars; i++) {
+        const fmu_variable *var = &m->vars[i];
+        double v;
+        if (var->kind != FMU_PARAMETER) continue;
+        memcpy(&v, q + (size_t)var->index * sizeof(double), sizeof v);
+        if (!fmu_accepts(var, v)) { *why = "the blob holds a parameter outside its accepted range"; return 1; }
+    }
+    tmp.owner = &FMU_MODEL;
+    tmp.p = snap->p;
+    tmp.u = snap->u;
+    tmp.x = snap->x;
+    *snap = tmp;
+    memcpy(snap->p, q, m->n_p * sizeof(double));
+    q += m->n_p * sizeof(double);
+    memcpy(snap->u, q, m->n_u * sizeof(double));
+    q += m->n_u * sizeof(double);
+    memcpy(snap->x, q, m->n_x * sizeof(double));
+    return 0;
+}

@@ -1,0 +1,209 @@
+"""``modelDescription.xml`` (FMI 2.0 Co-Simulation) from the variable table.
+
+The same :func:`fmu_src.variables.variable_table` rows that give the C value references give the
+``ModelVariables`` here (ScalarVariable index = value reference + 1), so the two cannot disagree.
+``ModelStructure`` comes from the CasADi sparsity patterns (:mod:`fmu_src.codegen`):
+
+* ``Outputs``: every causality="output" variable; ``dependencies`` = the inputs and the states
+  (the states listed in ``Derivatives``) that ``y = g(t, x, u, p)`` structurally depends on.
+* ``Derivatives``: ``der(x_i)`` with dependencies from the sparsity of ``f`` in ``x`` and ``u``.
+* ``InitialUnknowns``: outputs, states and derivatives (all ``initial="calculated"``), with
+  dependencies on the inputs and parameters through ``x = x0(p)``, sorted by index.
+"""
+
+from __future__ import annotations
+
+import re
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+from fmu_src.codegen import Generated
+from fmu_src.spec import ModelSpec
+from fmu_src.variables import FmuVariable
+
+#: Log categories, in the order of ``FMU_LOG_CATEGORY_NAMES`` in ``c/fmu_runtime.c``.
+LOG_CATEGORIES = (
+    ("logStatusError", "Errors: illegal call sequence, refused values, failed steps "
+                       "(logged unless switched off with fmi2SetDebugLogging)"),
+    ("logStatusWarning", "Warnings, for example an unsupported status kind"),
+    ("logCalls", "Every FMI function call"),
+    ("logStep", "Each doStep: time, step size, number and size of the internal RK4 steps"),
+)
+
+_BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+_DERIVED = {
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "J": {"kg": 1, "m": 2, "s": -2},
+    "W": {"kg": 1, "m": 2, "s": -3},
+    "Hz": {"s": -1},
+    "g": {"kg": 1},  # with factor 1e-3, handled below
+}
+_FACTOR = re.compile(r"^([A-Za-z]+)(-?[0-9]+)?$")
+
+
+def base_units(unit: str) -> tuple[dict[str, int], float] | None:
+    """SI base-unit exponents of a Modelica unit string (``"kg.m2"``, ``"N.m"``, ``"m/s2"``,
+    ``"1/s"``), with its factor; ``None`` when the string is not understood."""
+    if unit in ("", "1"):
+        return {}, 1.0
+    num, _, den = unit.partition("/")
+    if den.startswith("(") and den.endswith(")"):
+        den = den[1:-1]
+    exps: dict[str, int] = {}
+    factor = 1.0
+    for part, sign in ((num, 1), (den, -1)):
+        if part in ("", "1"):
+            if sign == 1 and part == "":
+                return None
+            continue
+        for tok in part.replace("*", ".").split("."):
+            m = _FACTOR.match(tok)
+            if not m:
+                return None
+            name, power = m.group(1), int(m.group(2) or 1) * sign
+            if name in _BASE:
+                exps[name] = exps.get(name, 0) + power
+            elif name in _DERIVED:
+                for b, e in _DERIVED[name].items():
+                    exps[b] = exps.get(b, 0) + e * power
+                if name == "g":
+                    factor *= 1e-3 ** power
+            else:
+                return None
+    return {k: v for k, v in exps.items() if v != 0}, factor
+
+
+def _unit_definitions(units: list[str]) -> str:
+    lines = ["  <UnitDefinitions>"]
+    for unit in units:
+        parsed = base_units(unit)
+        if parsed is None:
+            lines.append(f"    <Unit name={quoteattr(unit)}/>")
+            continue
+        exps, factor = parsed
+        attrs = "".join(f' {k}="{v}"' for k, v in exps.items())
+        if factor != 1.0:
+            attrs += f' factor="{factor!r}"'
+        lines.append(f"    <Unit name={quoteattr(unit)}><BaseUnit{attrs}/></Unit>")
+    lines.append("  </UnitDefinitions>")
+    return "\n".join(lines)
+
+
+def _g(value: float) -> str:
+    return repr(float(value))
+
+
+def _scalar_variable(row: FmuVariable, index_of: dict[int, int]) -> str:
+    v = row.variable
+    attrs = [f"name={quoteattr(row.name)}", f'valueReference="{row.vr}"']
+    if v.description:
+        attrs.append(f"description={quoteattr(v.description)}")
+    attrs.append(f'causality="{row.causality}"')
+    attrs.append(f'variability="{row.variability}"')
+    if row.initial is not None:
+        attrs.append(f'initial="{row.initial}"')
+    real = []
+    if v.unit:
+        real.append(f"unit={quoteattr(v.unit)}")
+    if row.kind in ("parameter", "input", "max_step"):
+        if v.lower is not None:
+            real.append(f'min="{_g(v.lower)}"')
+        if v.upper is not None:
+            real.append(f'max="{_g(v.upper)}"')
+        real.append(f'start="{_g(v.start)}"')
+    if row.derivative_of is not None:
+        real.append(f'derivative="{index_of[row.derivative_of]}"')
+    return (f"    <ScalarVariable {' '.join(attrs)}>\n"
+            f"      <Real{''.join(' ' + a for a in real)}/>\n"
+            f"    </ScalarVariable>")
+
+
+def _unknown(index: int, deps: list[int]) -> str:
+    return f'      <Unknown index="{index}" dependencies="{" ".join(str(d) for d in sorted(deps))}"/>'
+
+
+def model_description_xml(spec: ModelSpec, table: tuple[FmuVariable, ...], generated: Generated,
+                          guid: str, generation_tool: str, source_files: list[str],
+                          generation_date: str) -> str:
+    """The text of ``modelDescription.xml``."""
+    index_of = {row.vr: row.vr + 1 for row in table}
+    by_kind: dict[str, list[FmuVariable]] = {}
+    for row in table:
+        by_kind.setdefault(row.kind, []).append(row)
+    inputs = by_kind.get("input", [])
+    params = by_kind.get("parameter", [])
+    states = by_kind.get("state", [])
+    outputs = by_kind.get("output", [])
+    derivs = by_kind.get("derivative", [])
+    up_index = [index_of[r.vr] for r in inputs] + [index_of[r.vr] for r in params]
+
+    def deps(pattern: np.ndarray, row: int, cols: list[int]) -> list[int]:
+        return [cols[j] for j in np.flatnonzero(pattern[row])]
+
+    x_idx = [index_of[r.vr] for r in states]
+    u_idx = [index_of[r.vr] for r in inputs]
+    out_lines, der_lines, init = [], [], []
+    for r in outputs:
+        if r.causality == "output":
+            d = deps(generated.dgdx, r.index, x_idx) + deps(generated.dgdu, r.index, u_idx)
+            out_lines.append(_unknown(index_of[r.vr], d))
+            init.append((index_of[r.vr], deps(generated.init_g_up, r.index, up_index)))
+    for r in derivs:
+        d = deps(generated.dfdx, r.index, x_idx) + deps(generated.dfdu, r.index, u_idx)
+        der_lines.append(_unknown(index_of[r.vr], d))
+        init.append((index_of[r.vr], deps(generated.init_f_up, r.index, up_index)))
+    for r in states:
+        init.append((index_of[r.vr], deps(generated.init_x_up, r.index, up_index)))
+    init_lines = [_unknown(i, d) for i, d in sorted(init)]
+
+    units = sorted({row.variable.unit for row in table if row.variable.unit})
+    mid = spec.model_identifier
+    parts = [
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        "<fmiModelDescription",
+        '  fmiVersion="2.0"',
+        f"  modelName={quoteattr(mid)}",
+        f"  guid={quoteattr(guid)}",
+        f"  description={quoteattr(spec.description)}",
+        f"  generationTool={quoteattr(generation_tool)}",
+        f"  generationDateAndTime={quoteattr(generation_date)}",
+        '  variableNamingConvention="structured"',
+        f'  numberOfEventIndicators="0">',
+        "  <CoSimulation",
+        f"    modelIdentifier={quoteattr(mid)}",
+        '    needsExecutionTool="false"',
+        '    canHandleVariableCommunicationStepSize="true"',
+        '    canInterpolateInputs="false"',
+        '    maxOutputDerivativeOrder="0"',
+        '    canRunAsynchronuously="false"',
+        '    canBeInstantiatedOnlyOncePerProcess="false"',
+        '    canNotUseMemoryManagementFunctions="false"',
+        '    canGetAndSetFMUstate="true"',
+        '    canSerializeFMUstate="true"',
+        '    providesDirectionalDerivative="true">',
+        "    <SourceFiles>",
+        *[f"      <File name={quoteattr(f)}/>" for f in source_files],
+        "    </SourceFiles>",
+        "  </CoSimulation>",
+    ]
+    if units:
+        parts.append(_unit_definitions(units))
+    parts.append("  <LogCategories>")
+    parts += [f"    <Category name={quoteattr(n)} description={quoteattr(d)}/>"
+              for n, d in LOG_CATEGORIES]
+    parts.append("  </LogCategories>")
+    parts.append('  <DefaultExperiment startTime="0.0" stopTime="1.0" stepSize="0.001"/>')
+    parts.append("  <ModelVariables>")
+    parts += [_scalar_variable(row, index_of) for row in table]
+    parts.append("  </ModelVariables>")
+    parts.append("  <ModelStructure>")
+    if out_lines:
+        parts += ["    <Outputs>", *out_lines, "    </Outputs>"]
+    if der_lines:
+        parts += ["    <Derivatives>", *der_lines, "    </Derivatives>"]
+    if init_lines:
+        parts += ["    <InitialUnknowns>", *init_lines, "    </InitialUnknowns>"]
+    parts.append("  </ModelStructure>")
+    parts.append("</fmiModelDescription>")
+    return "\n".join(parts) + "\n"

@@ -1,0 +1,170 @@
+"""The packager: :class:`ModelSpec` → ``<out_dir>/<model_identifier>.fmu``.
+
+Steps (each in its own module): variable table (``variables.py``) → CasADi C code
+(``codegen.py``) → per-FMU glue (``model_c.py``) → compile with the shared runtime in ``c/``
+(``compile.py``) → ``modelDescription.xml`` (``model_description.py``) → zip.
+
+The FMU holds ``binaries/<platform>/<id>.so`` and ``sources/`` with everything needed to rebuild
+that binary (the runtime, the generated C and the FMI headers; the compilation units are listed in
+``<SourceFiles>``), so ``fmpy compile`` or any FMI importer can rebuild it.
+
+The GUID is derived from a SHA-256 of everything that determines the FMU (the spec's variable
+table and serialised CasADi functions, the runtime sources, the compiler flags and this packager's
+version); an existing FMU with the same GUID is not rebuilt.
+"""
+
+from __future__ import annotations
+
+import datetime
+import hashlib
+import os
+import shutil
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+
+from fmu_src import codegen
+from fmu_src.compile import CFLAGS, compile_shared
+from fmu_src.errors import BuildError
+from fmu_src.model_c import model_c_source
+from fmu_src.model_description import model_description_xml
+from fmu_src.spec import ModelSpec
+from fmu_src.variables import variable_table
+
+#: Bump when the packager's output changes for the same spec.
+PACKAGER_VERSION = "1"
+
+C_DIR = Path(__file__).resolve().parent / "c"
+#: Shared runtime files, copied into every FMU's sources/.
+RUNTIME_FILES = ("fmu_runtime.h", "fmu_runtime.c", "fmi2_functions.c")
+#: The FMI 2.0 standard headers (Modelica Association, 2-clause BSD), in c/fmi2/.
+FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+
+
+def platform() -> str:
+    """FMI 2.0 platform folder name of this machine (``linux64`` here)."""
+    import fmpy
+
+    return fmpy.platform
+
+
+def spec_hash(spec: ModelSpec) -> str:
+    """SHA-256 (hex) of everything that determines the FMU built from ``spec``."""
+    h = hashlib.sha256()
+
+    def put(text: str | bytes) -> None:
+        data = text.encode() if isinstance(text, str) else text
+        h.update(len(data).to_bytes(8, "little"))
+        h.update(data)
+
+    put(f"arnn-cosim fmu_src packager {PACKAGER_VERSION}")
+    put(" ".join(CFLAGS))
+    put(spec.model_identifier)
+    put(spec.description)
+    for group in (spec.parameters, spec.inputs, spec.outputs, spec.states):
+        put(repr(group))
+    put(repr(sorted(spec.local_outputs)))
+    put(repr(spec.default_max_internal_step))
+    put(spec.max_internal_step_reason)
+    for fun in (spec.ode, spec.output, spec.initial_state):
+        put(fun.serialize())
+    for name in RUNTIME_FILES:
+        put((C_DIR / name).read_bytes())
+    for name in FMI_HEADERS:
+        put((C_DIR / "fmi2" / name).read_bytes())
+    return h.hexdigest()
+
+
+def guid_of_hash(digest: str) -> str:
+    """The modelDescription GUID for a spec hash: ``{uuid}`` from its first 128 bits."""
+    return "{" + str(uuid.UUID(hex=digest[:32])) + "}"
+
+
+def fmu_guid(fmu: Path) -> str | None:
+    """GUID recorded in an FMU's modelDescription.xml, or None if unreadable."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        with zipfile.ZipFile(fmu) as zf:
+            root = ET.fromstring(zf.read("modelDescription.xml"))
+    except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError):
+        return None
+    return root.get("guid")
+
+
+def write_sources(spec: ModelSpec, work: Path, guid: str, digest: str) -> tuple[list[str], str]:
+    """Fill ``work/sources`` (runtime, headers, generated C); return the compilation units and
+    the modelDescription text."""
+    mid = spec.model_identifier
+    src = work / "sources"
+    src.mkdir(parents=True, exist_ok=True)
+    for name in RUNTIME_FILES:
+        shutil.copyfile(C_DIR / name, src / name)
+    for name in FMI_HEADERS:
+        shutil.copyfile(C_DIR / "fmi2" / name, src / name)
+    table = variable_table(spec)
+    generated = codegen.generate(spec, src)
+    (src / f"{mid}_model.c").write_text(model_c_source(spec, table, generated, guid))
+    units = ["fmu_runtime.c", "fmi2_functions.c", f"{mid}_model.c"]
+    xml = model_description_xml(
+        spec, table, generated, guid,
+        generation_tool=f"arnn-cosim fmu_src packager {PACKAGER_VERSION} (spec sha256 {digest})",
+        source_files=units,
+        generation_date=datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+    )
+    return units, xml
+
+
+def build_fmu(spec: ModelSpec, out_dir: str | os.PathLike, *,
+              build_dir: str | os.PathLike | None = None, force: bool = False) -> Path:
+    """Build ``out_dir/<model_identifier>.fmu`` from ``spec`` and return its path.
+
+    Parameters
+    ----------
+    spec
+        The model.
+    out_dir
+        Folder for the FMU (created if missing).
+    build_dir
+        Keep the generated sources and the binary there (emptied first); by default a
+        temporary folder that is removed afterwards.
+    force
+        Rebuild even if ``out_dir`` already holds an FMU with the same GUID (same spec hash).
+
+    Raises
+    ------
+    BuildError
+        The compiler failed (its output is in the message) or the FMU could not be written.
+    SpecError
+        The spec uses a name the packager reserves.
+    """
+    out_dir = Path(out_dir)
+    mid = spec.model_identifier
+    target = out_dir / f"{mid}.fmu"
+    digest = spec_hash(spec)
+    guid = guid_of_hash(digest)
+    if not force and target.exists() and fmu_guid(target) == guid:
+        return target
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=f"{mid}-build-") as tmp:
+        work = Path(build_dir) if build_dir is not None else Path(tmp)
+        if build_dir is not None and work.exists():
+            shutil.rmtree(work)
+        work.mkdir(parents=True, exist_ok=True)
+        units, xml = write_sources(spec, work, guid, digest)
+        (work / "modelDescription.xml").write_text(xml)
+        binary = work / "binaries" / platform() / f"{mid}.so"
+        compile_shared([work / "sources" / u for u in units], work / "sources", binary)
+        partial = out_dir / f".{mid}.fmu.{os.getpid()}.part"
+        try:
+            with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
+                zf.write(work / "modelDescription.xml", "modelDescription.xml")
+                zf.write(binary, f"binaries/{platform()}/{mid}.so")
+                for f in sorted((work / "sources").iterdir()):
+                    zf.write(f, f"sources/{f.name}")
+            os.replace(partial, target)
+        except OSError as exc:
+            partial.unlink(missing_ok=True)
+            raise BuildError(f"writing {target} failed: {exc}") from exc
+    return target
