@@ -8,6 +8,8 @@ Public API
 ``paper_manipulator(link_model)``, ``Manipulator``, ``Link``
     The arm as data; ``derive_model(Manipulator(...))`` builds the same for any
     parameter values and any ``n``.
+``example_arm(n, link_model="rod")``
+    An n-link arm built from the paper's links, for n-link checks.
 ``printed_model()``
     The paper's printed M, C, G transcribed literally (for comparison only).
 ``verify_properties(model)``
@@ -18,8 +20,11 @@ Importing the package imports CasADi but builds nothing.
 
 from plant.arm import Link, Manipulator, parameter_names
 from plant.errors import ConfigurationError, ModelicaError, ParameterError, PlantError
+from plant.examples import example_arm
 from plant.lagrangian import derive_model
 from plant.paper import paper_arm, paper_manipulator
+from plant.printed import printed_model
+from plant.properties import verify_properties
 from plant.symbolic_model import SymbolicModel
 
 __all__ = [
@@ -31,7 +36,10 @@ __all__ = [
     "PlantError",
     "SymbolicModel",
     "derive_model",
+    "example_arm",
     "paper_arm",
     "paper_manipulator",
     "parameter_names",
+    "printed_model",
+    "verify_properties",
 ]

@@ -1,0 +1,124 @@
+"""``arnn-cosim verify``: Properties 1-3 of the derived and the printed manipulator models.
+
+Prints a table for people (default) or JSON for programs (``--json``).  The
+exit status is 0 when every model comes out as expected (the derived models:
+M symmetric positive definite and Property 2 PROVEN; the printed model:
+Property 2 FAILS), 1 otherwise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+#: name on the command line -> (what it is, expected Property 2 verdict)
+MODELS: dict[str, tuple[str, str]] = {
+    "tip": ("paper arm, point masses at the link tips (default link model)", "PROVEN"),
+    "rod": ("paper arm, uniform rods", "PROVEN"),
+    "printed": ("the paper's printed M, C, G, transcribed literally", "FAILS"),
+    "n2": ("example 2-link arm (the paper's links 1-2, rods)", "PROVEN"),
+    "n6": ("example 6-link arm (the paper's links repeated, rods)", "PROVEN"),
+}
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """Add the ``verify`` options (no heavy imports here)."""
+    parser.add_argument("--model", action="append", choices=sorted(MODELS), dest="models",
+                        help="model to check (repeatable; default: all of " + ", ".join(MODELS) + ")")
+    parser.add_argument("--samples", type=int, default=2000,
+                        help="workspace samples for Properties 1 and 3 (default 2000)")
+    parser.add_argument("-K", type=int, default=1000, dest="K",
+                        help="random (q, qd, x) for the numerical part of Property 2 (default 1000)")
+    parser.add_argument("--seed", type=int, default=2022, help="seed of numpy.random.default_rng (default 2022)")
+    parser.add_argument("--qd-max", type=float, default=5.0,
+                        help="velocity range |qd_i| <= qd_max for Properties 2 and 3 (rad/s, default 5)")
+    parser.add_argument("--no-proof", action="store_true", help="skip the exact (sympy) proof of Property 2")
+    parser.add_argument("--json", action="store_true", help="print JSON instead of the table")
+
+
+def _build(name: str):
+    import plant
+    from plant.examples import example_arm
+    from plant.printed import printed_model
+
+    if name in ("tip", "rod"):
+        return plant.paper_arm(name)
+    if name == "printed":
+        return printed_model()
+    return plant.derive_model(example_arm(int(name[1:]), "rod"))
+
+
+def _table(reports, expected) -> str:
+    from plant.properties import PROOF_METHOD
+
+    r0 = reports[0][1]
+    lines = [
+        "Properties 1-3 (eqs. (2)-(4)); workspace q uniform in [-pi, pi]^n, |qd_i| <= "
+        f"{r0.property3.qd_max:g} rad/s, seed {r0.property1.seed}, {r0.property1.samples} samples "
+        f"(Properties 1, 3), K = {r0.property2.K} (Property 2)",
+        "",
+        f"{'model':<30} {'n':>2}  {'M = M^T':<8} {'M > 0':<6} {'g1':>9} {'g2':>8}  "
+        f"{'Property 2':<18} {'max|xNx|':>9}  {'C_k':>7} {'G_k':>7} {'F_k':>6}  {'as expected'}",
+    ]
+    for key, r in reports:
+        p1, p2, p3 = r.property1, r.property2, r.property3
+        ok = "yes" if expected[key] else "NO"
+        lines.append(
+            f"{r.model:<30} {r.n:>2}  {p1.symmetric.split()[0]:<8} {'yes' if p1.positive_definite else 'NO':<6} "
+            f"{p1.g1:>9.4g} {p1.g2:>8.4g}  {p2.verdict:<18} {p2.max_abs_xT_N_x:>9.2g}  "
+            f"{p3.C_k:>7.4g} {p3.G_k:>7.4g} {p3.F_k:>6.4g}  {ok}"
+        )
+    lines += ["", "Property 2 evidence:"]
+    for key, r in reports:
+        p2 = r.property2
+        if p2.verdict == "PROVEN":
+            how = f"PROVEN in {p2.proof_seconds:.2f} s"
+            lines.append(f"  {r.model}: {how}; numerically max ||N + N^T||_F = {p2.max_norm_N_plus_NT:.2g}")
+        elif p2.verdict == "FAILS":
+            ce = p2.counterexample
+            fmt = lambda v: "(" + ", ".join(f"{x:.4f}" for x in v) + ")"  # noqa: E731
+            lines.append(f"  {r.model}: FAILS, counterexample q = {fmt(ce['q'])}, qd = {fmt(ce['qd'])}, "
+                         f"x = {fmt(ce['x'])}: x^T N x = {ce['xT_N_x']:.6g}")
+            entries = ", ".join(f"[{e['row']},{e['col']}] = {e['value']:.4g}" for e in ce["N_plus_NT_nonzero"])
+            lines.append(f"      nonzero entries of N + N^T: {entries}")
+        else:
+            lines.append(f"  {r.model}: {p2.verdict}: max ||N + N^T||_F = {p2.max_norm_N_plus_NT:.2g} over K = {p2.K}; "
+                         f"{p2.method}")
+        for note in r.notes:
+            lines.append(f"      {note}")
+    lines += ["", f"PROVEN means: {PROOF_METHOD}."]
+    return "\n".join(lines)
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run the checks; print the table or JSON; 0 if every model is as expected."""
+    from plant.errors import PlantError
+    from plant.properties import verify_properties
+
+    names = args.models or list(MODELS)
+    reports = []
+    expected: dict[str, bool] = {}
+    try:
+        for name in names:
+            model = _build(name)
+            r = verify_properties(model, samples=args.samples, K=args.K, seed=args.seed, qd_max=args.qd_max,
+                                  prove=not args.no_proof)
+            want = MODELS[name][1]
+            if want == "PROVEN":
+                good = r.property2.verdict in (("PROVEN",) if not args.no_proof else ("HOLDS NUMERICALLY",))
+                good = good and r.property1.positive_definite
+            else:
+                good = r.property2.verdict == "FAILS"
+            expected[name] = good
+            reports.append((name, r))
+    except PlantError as exc:
+        print(f"arnn-cosim verify: {exc}", file=sys.stderr)
+        return 2
+    if args.json:
+        out = [{"key": k, "expected_property2": MODELS[k][1], "as_expected": expected[k], **r.to_dict()}
+               for k, r in reports]
+        print(json.dumps(out, indent=2))
+    else:
+        print(_table(reports, expected))
+    return 0 if all(expected.values()) else 1
