@@ -3,8 +3,9 @@
 Each subcommand lives in the package that owns its work; this module only
 dispatches.  A subcommand module exposes ``configure(parser)`` (add its
 arguments to an :class:`argparse.ArgumentParser`) and ``main(args) -> int``.
-Modules are imported only when their subcommand runs, so ``arnn-cosim --help``
-stays fast and importing this module has no side effects.
+Each module keeps its top-level imports light (CasADi, FMPy and the like are
+imported inside ``main``), so ``arnn-cosim --help`` stays fast; importing this
+module has no side effects.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "verify": ("plant.verify_cli", "check Properties 1-3 of the derived and the printed manipulator models"),
     "build": ("fmu_src.build_cli", "generate, compile and package the FMUs into build/fmus/"),
     "run": ("cosim.run_cli", "run the paper's scenarios: results, metric table and figures"),
+    "export-ssp": ("cosim.ssp_cli", "write the coupled plant and ARNN controller as an SSP 1.0 file"),
 }
 
 
