@@ -1,0 +1,66 @@
+"""Atomic file writing: a file is either absent, the old version, or complete.
+
+Every result file is written to a temporary file in the destination folder,
+flushed and ``fsync``-ed, then moved over the destination with
+:func:`os.replace` (atomic on POSIX and on Windows for a same-volume move).
+A crash or a Ctrl-C in the middle of writing leaves at most a stray
+``.<name>.*.tmp`` file, never a half-written result.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import IO
+
+
+@contextlib.contextmanager
+def atomic_open(path: str | os.PathLike, mode: str = "w", encoding: str | None = "utf-8") -> Iterator[IO]:
+    """Open a temporary file that replaces ``path`` only when the block ends without error.
+
+    Parameters
+    ----------
+    path
+        Destination file.  Its folder is created if missing.
+    mode
+        ``"w"`` (text) or ``"wb"`` (binary).
+    encoding
+        Text encoding (ignored in binary mode).
+
+    Yields
+    ------
+    file
+        The open temporary file; write to it as to ``path``.
+    """
+    if mode not in ("w", "wb"):
+        raise ValueError(f"atomic_open mode must be 'w' or 'wb', not {mode!r}")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, mode, encoding=None if "b" in mode else encoding) as f:
+            yield f
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically; return the path."""
+    with atomic_open(path, "w") as f:
+        f.write(text)
+    return Path(path)
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically; return the path."""
+    with atomic_open(path, "wb") as f:
+        f.write(data)
+    return Path(path)

@@ -1,0 +1,40 @@
+"""Errors of the co-simulation master.
+
+Every message names the thing that is wrong (FMU instance, variable,
+connection, file) and says what to do about it.
+"""
+
+from __future__ import annotations
+
+
+class CosimError(RuntimeError):
+    """Base class of every error raised by :mod:`cosim`."""
+
+
+class ConnectionConfigError(CosimError, ValueError):
+    """The declared connections do not fit the FMUs' model descriptions.
+
+    Raised before anything runs: an unknown instance or variable name, a
+    type or causality mismatch, an input connected twice, or an input left
+    unconnected.
+    """
+
+
+class FMULoadError(CosimError):
+    """An FMU file is missing, is not a zip archive, or has an unreadable model description."""
+
+
+class FMUCallError(CosimError):
+    """An FMI call returned ``fmi2Error``/``fmi2Fatal`` outside the stepping loop (set-up or initialisation)."""
+
+
+class ParameterError(CosimError, ValueError):
+    """A parameter value names an unknown variable, a non-parameter, or is not a finite number."""
+
+
+class ScenarioError(CosimError, ValueError):
+    """A scenario or run name is unknown, or a scenario's data is inconsistent."""
+
+
+class ResultFileError(CosimError):
+    """A saved result cannot be read back (missing or inconsistent files)."""

@@ -1,0 +1,127 @@
+"""Figures like the paper's Figures 4 and 5, as PNG (matplotlib, Agg backend).
+
+Per scenario, one figure per quantity, one panel per joint, one line per run:
+
+``<scenario>_tracking.png``  q_d and q (position tracking),
+``<scenario>_errors.png``    tracking errors e = q_d - q (eq. (5)),
+``<scenario>_torques.png``   control torques tau (eq. (33)),
+``<scenario>_robust.png``    the robust term tau_smc (eq. (37)) of the runs that have it,
+``<scenario>_yhat.png``      the approximation function y_hat (eqs. (35)/(36)) of the runs that have it.
+
+A diverged run is drawn up to its last finite sample and labelled so.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from pathlib import Path
+
+import numpy as np
+
+from cosim.atomic import atomic_open
+from cosim.metrics import tracking_error
+from cosim.result import SimulationResult, qualified
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _label(label: str, result: SimulationResult) -> str:
+    if result.diverged:
+        return f"{label} (diverged at t={result.divergence.time:.3g} s)"
+    if result.interrupted:
+        return f"{label} (interrupted)"
+    return label
+
+
+def plot_joints(
+    results: Mapping[str, SimulationResult],
+    signal: Callable[[SimulationResult, int], np.ndarray | None],
+    n_joints: int,
+    ylabel: str,
+    title: str,
+    path: str | Path,
+    reference: Callable[[SimulationResult, int], np.ndarray | None] | None = None,
+    t_max: float | None = None,
+) -> Path | None:
+    """One panel per joint: ``signal(result, joint)`` of every run against time.
+
+    Runs for which ``signal`` returns ``None`` are left out; if no run has
+    the signal, no file is written and ``None`` is returned.  ``reference``
+    (for example ``q_d``) is drawn once, dashed, from the first run.
+    """
+    plt = _pyplot()
+    curves = {
+        label: [signal(r, j) for j in range(1, n_joints + 1)]
+        for label, r in results.items()
+        if len(r) and signal(r, 1) is not None
+    }
+    if not curves:
+        return None
+    fig, axes = plt.subplots(n_joints, 1, figsize=(8.0, 2.2 * n_joints + 0.6), sharex=True, squeeze=False)
+    for j in range(n_joints):
+        ax = axes[j, 0]
+        if reference is not None:
+            first = next(iter(results.values()))
+            ref = reference(first, j + 1)
+            if ref is not None:
+                ax.plot(first.time, ref, "k--", lw=1.0, label="desired")
+        for label, ys in curves.items():
+            r = results[label]
+            ax.plot(r.time, ys[j], lw=1.0, label=_label(label, r))
+        ax.set_ylabel(f"{ylabel} {j + 1}")
+        ax.grid(True, alpha=0.3)
+        if t_max is not None:
+            ax.set_xlim(0.0, t_max)
+    axes[0, 0].legend(loc="upper right", fontsize=8)
+    axes[0, 0].set_title(title)
+    axes[-1, 0].set_xlabel("time t [s]")
+    fig.tight_layout()
+    path = Path(path)
+    with atomic_open(path, "wb") as f:
+        fig.savefig(f, format="png", dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _maybe(result: SimulationResult, name: str) -> np.ndarray | None:
+    return result[name] if name in result else None
+
+
+def scenario_figures(
+    results: Mapping[str, SimulationResult],
+    scenario: str,
+    title: str,
+    n_joints: int,
+    folder: str | Path,
+    plant: str = "plant",
+    controller: str = "controller",
+    t_max: float | None = None,
+) -> list[Path]:
+    """Write the scenario's five figures into ``folder``; return the written paths."""
+    folder = Path(folder)
+    specs = [
+        ("tracking", lambda r, j: _maybe(r, qualified(plant, f"q[{j}]")), "q [rad], joint",
+         f"{title}: position tracking",
+         lambda r, j: _maybe(r, qualified(controller, f"q_d[{j}]"))),
+        ("errors", lambda r, j: tracking_error(r, j, plant, controller), "e [rad], joint",
+         f"{title}: tracking errors e = q_d - q", None),
+        ("torques", lambda r, j: _maybe(r, qualified(controller, f"tau[{j}]")), "tau [N m], joint",
+         f"{title}: control torques", None),
+        ("robust", lambda r, j: _maybe(r, qualified(controller, f"tau_smc[{j}]")), "tau_smc [N m], joint",
+         f"{title}: robust term tau_smc (37)", None),
+        ("yhat", lambda r, j: _maybe(r, qualified(controller, f"y_hat[{j}]")), "y_hat [N m], joint",
+         f"{title}: approximation function y_hat (35)", None),
+    ]
+    written = []
+    for kind, sig, ylabel, ttl, ref in specs:
+        p = plot_joints(results, sig, n_joints, ylabel, ttl, folder / f"{scenario}_{kind}.png", ref, t_max)
+        if p is not None:
+            written.append(p)
+    return written

@@ -1,0 +1,450 @@
+"""References for the co-simulation: the same closed loop without FMUs.
+
+Both references take the models' :class:`fmu_src.spec.ModelSpec` (the very
+CasADi functions the FMUs are generated from: ``ode``, ``output``,
+``initial_state``) and the same connections and parameter values as the
+master, so they differ from a co-simulation only in what they are meant to
+differ in.
+
+:class:`SampledReference` (monolithic, sampled)
+    One process, one CasADi function per communication step that does what
+    the master and the FMU runtime do: at ``t_k = t0 + k h`` the exchange in
+    Gauss-Seidel (or Jacobi) order with inputs held over the step (zero-order
+    hold), then for each model ``N = ceil(h / max_internal_step)`` classical
+    RK4 steps of ``h / N`` with internal times ``t_k + j h/N``, written in the
+    same floating-point operation order as ``fmu_src/c/fmu_runtime.c``
+    (``x + 0.5*dt*k1``, ..., ``x + dt/6*(k1 + 2 k2 + 2 k3 + k4)``).  The
+    initialisation is the master's: inputs at their start values, then two
+    dependency-order exchanges at ``t0`` (one in initialisation mode, one
+    after it).  A Gauss-Seidel co-simulation therefore reproduces it to
+    round-off, and a Jacobi co-simulation differs from it by O(h).
+    ``mapaccum`` rolls ``chunk`` steps into one call; with ``jit=True`` (the
+    default) CasADi compiles that loop with the system C compiler, which
+    makes a 10 s run at ``h = 1e-5`` (a million steps) take seconds.
+
+:class:`ContinuousReference` (continuous time)
+    The controller evaluated inside the integrator: one ODE for the stacked
+    state of all models, the connections resolved at every evaluation in
+    dependency order (no hold, no delay), integrated by
+    :func:`scipy.integrate.solve_ivp` with an adaptive step.  This is the
+    limit ``h -> 0`` of the sampled loop.  The robust terms ``sgn(z2)`` and
+    ``z2/||z2||`` (37) and the Coulomb friction ``sign(qd)`` are
+    discontinuous: an adaptive solver then crawls (or chatters) along the
+    sliding surface, so for this reference set the controller's
+    ``boundary_layer`` parameter (for example 1e-3 rad/s, which replaces the
+    discontinuities by ``sat(z2/phi)`` and ``z2/max(||z2||, phi)``) and
+    compare with co-simulations run with the same value.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from cosim.connections import Connection, as_connections
+from cosim.errors import ConnectionConfigError, CosimError, ParameterError
+from cosim.master import DEFAULT_BOUND, SCHEMES, package_versions
+from cosim.result import Divergence, SimulationResult, qualified, split_qualified
+
+MAX_STEP_NAME = "max_internal_step"
+_EPS = np.finfo(float).eps
+
+
+def internal_steps(h: float, max_internal_step: float) -> int:
+    """``N = ceil(h / max_internal_step)`` with the runtime's guard of 8 ulps (fmu_runtime.c)."""
+    return max(1, int(math.ceil((h / max_internal_step) * (1.0 - 8.0 * _EPS))))
+
+
+@dataclass
+class _Model:
+    name: str
+    spec: object
+    p: np.ndarray
+    max_internal_step: float
+    inputs: list[str]
+    outputs: list[str]
+    states: list[str]
+
+
+def _models(specs: Mapping[str, object], parameters: Mapping[str, Mapping[str, float]] | None) -> list[_Model]:
+    parameters = parameters or {}
+    unknown = set(parameters) - set(specs)
+    if unknown:
+        raise ParameterError(f"parameters given for unknown instances {sorted(unknown)}; instances: {list(specs)}")
+    out = []
+    for name, spec in specs.items():
+        values = dict(parameters.get(name, {}))
+        mis = float(values.pop(MAX_STEP_NAME, spec.default_max_internal_step))
+        pnames = [v.name for v in spec.parameters]
+        bad = set(values) - set(pnames)
+        if bad:
+            raise ParameterError(f"{name}: unknown parameters {sorted(bad)}")
+        p = np.array([float(values.get(v.name, v.start)) for v in spec.parameters])
+        for v, x in zip(spec.parameters, p):
+            if not v.accepts(x):
+                raise ParameterError(f"{name}.{v.name} = {x!r} is not {v.range_text()}")
+        out.append(_Model(name, spec, p, mis, [v.name for v in spec.inputs],
+                          [v.name for v in spec.outputs], [v.name for v in spec.states]))
+    return out
+
+
+def _wiring(models: list[_Model], connections: list[Connection]) -> dict[tuple[str, str], tuple[str, int]]:
+    """(dst, input name) -> (src, index into src's y)."""
+    by = {m.name: m for m in models}
+    wires = {}
+    for c in connections:
+        if c.src not in by or c.dst not in by:
+            raise ConnectionConfigError(f"connection '{c}' names an unknown instance; instances: {list(by)}")
+        if c.src_var not in by[c.src].outputs:
+            raise ConnectionConfigError(f"connection '{c}': {c.src} has no output {c.src_var!r}")
+        if c.dst_var not in by[c.dst].inputs:
+            raise ConnectionConfigError(f"connection '{c}': {c.dst} has no input {c.dst_var!r}")
+        wires[(c.dst, c.dst_var)] = (c.src, by[c.src].outputs.index(c.src_var))
+    for m in models:
+        for u in m.inputs:
+            if (m.name, u) not in wires:
+                raise ConnectionConfigError(f"input {m.name}.{u} is not connected")
+    return wires
+
+
+def _order(models: list[_Model], wires) -> list[_Model]:
+    """Dependency order: a model comes after the models feeding inputs its *connected* outputs depend on.
+
+    The structural Jacobian of ``output`` with respect to ``u`` says which
+    outputs are direct feedthrough (the plant's ``qdd`` is, but it is not
+    connected; the controller's ``tau`` is).  On an algebraic loop the
+    declared order is kept, as in :func:`cosim.connections.step_order`.
+    """
+    by = {m.name: m for m in models}
+    used = {m.name: sorted({idx for (_, _), (src, idx) in wires.items() if src == m.name}) for m in models}
+    after: dict[str, set[str]] = {m.name: set() for m in models}
+    for m in models:
+        if not m.inputs or not used[m.name]:
+            continue
+        jac = m.spec.output.sparsity_jac(2, 0)  # rows: y entries, columns: u entries
+        feeds = {int(c) for r, c in zip(*jac.get_triplet()) if r in used[m.name]}
+        for k in feeds:
+            src, _ = wires[(m.name, m.inputs[k])]
+            if src != m.name:
+                after[m.name].add(src)
+    order, remaining = [], [m.name for m in models]
+    while remaining:
+        ready = [n for n in remaining if after[n] <= set(order)]
+        if not ready:
+            return list(models)
+        order.append(ready[0])
+        remaining.remove(ready[0])
+    return [by[n] for n in order]
+
+
+class SampledReference:
+    """The monolithic sampled closed loop (see the module docstring).
+
+    Parameters
+    ----------
+    specs
+        Instance name -> :class:`fmu_src.spec.ModelSpec`, the same names the
+        co-simulation uses (``"plant"``, ``"controller"``).
+    connections
+        As for :class:`cosim.master.CoSimulation`.
+    parameters
+        Instance -> {parameter name -> value}; ``max_internal_step`` is
+        accepted as for the FMUs.
+    jit
+        Compile the stepping loop with CasADi's JIT (system C compiler).
+    chunk
+        Communication steps per compiled call.
+    """
+
+    def __init__(
+        self,
+        specs: Mapping[str, object],
+        connections: Iterable[Connection | str],
+        parameters: Mapping[str, Mapping[str, float]] | None = None,
+        jit: bool = True,
+        chunk: int = 2000,
+    ) -> None:
+        self.models = _models(specs, parameters)
+        self.connections = as_connections(connections)
+        self.wires = _wiring(self.models, self.connections)
+        self.ordered = _order(self.models, self.wires)
+        self.jit = jit
+        self.chunk = int(chunk)
+        self._cache: dict = {}
+
+    # -- symbolic construction ---------------------------------------------
+
+    def _exchange(self, t, xs: dict, us: dict, scheme: str) -> dict:
+        """The inputs after one exchange at ``t``: Gauss-Seidel in order, or Jacobi."""
+        import casadi
+
+        us = dict(us)
+        ys_prev = {}
+        if scheme == "jacobi":
+            for m in self.ordered:
+                ys_prev[m.name] = m.spec.output(t, xs[m.name], us[m.name], m.p)
+        for m in self.ordered:
+            if scheme == "gauss-seidel":
+                y = m.spec.output(t, xs[m.name], us[m.name], m.p)
+            else:
+                y = ys_prev[m.name]
+            for dst in self.ordered:
+                entries = []
+                changed = False
+                for k, uname in enumerate(dst.inputs):
+                    src, idx = self.wires[(dst.name, uname)]
+                    if src == m.name:
+                        entries.append(y[idx])
+                        changed = True
+                    else:
+                        entries.append(us[dst.name][k])
+                if changed:
+                    us[dst.name] = casadi.vertcat(*entries)
+        return us
+
+    def _initial(self, t0: float):
+        import casadi
+
+        xs = {m.name: casadi.DM(m.spec.initial_state(m.p)) for m in self.models}
+        us = {m.name: casadi.DM([float(v.start) if v.start is not None else 0.0 for v in m.spec.inputs])
+              for m in self.models}
+        for _ in range(2):  # in initialisation mode, then after exiting it (as the master)
+            us = {k: casadi.DM(v) for k, v in self._exchange(casadi.DM(t0), xs, us, "gauss-seidel").items()}
+        return xs, us
+
+    def _step_function(self, h: float, scheme: str, record: tuple[str, ...]):
+        import casadi
+
+        key = (h, scheme, record)
+        if key in self._cache:
+            return self._cache[key]
+        t = casadi.MX.sym("t")
+        xs = {m.name: casadi.MX.sym(f"x_{m.name}", len(m.states)) for m in self.models}
+        us = {m.name: casadi.MX.sym(f"u_{m.name}", len(m.inputs)) for m in self.models}
+        un = self._exchange(t, xs, us, scheme)
+        ys = {m.name: m.spec.output(t, xs[m.name], un[m.name], m.p) for m in self.models}
+        xn = {m.name: _rk4(m.spec.ode, t, xs[m.name], un[m.name], m.p, h,
+                           internal_steps(h, m.max_internal_step)) for m in self.models}
+        rec = []
+        by = {m.name: m for m in self.models}
+        for name in record:
+            inst, var = split_qualified(name)
+            m = by[inst]
+            if var in m.outputs:
+                rec.append(ys[inst][m.outputs.index(var)])
+            elif var in m.states:
+                rec.append(xs[inst][m.states.index(var)])
+            elif var in m.inputs:
+                rec.append(un[inst][m.inputs.index(var)])
+            else:
+                raise ConnectionConfigError(f"record: {inst} has no output, state or input {var!r}")
+        X = casadi.vertcat(*[xs[m.name] for m in self.models], *[us[m.name] for m in self.models])
+        Xn = casadi.vertcat(*[xn[m.name] for m in self.models], *[un[m.name] for m in self.models])
+        R = casadi.vertcat(*rec) if rec else casadi.MX(0, 1)
+        step = casadi.Function("cosim_reference_step", [X, t], [Xn, R], ["X", "t"], ["X_next", "record"])
+        opts = {}
+        if self.jit:
+            opts = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"], "verbose": False}}
+        loop = step.mapaccum("cosim_reference_loop", self.chunk, [0], [0], opts)
+        self._cache[key] = (step, loop)
+        return self._cache[key]
+
+    # -- running ------------------------------------------------------------
+
+    def default_record(self) -> list[str]:
+        return [qualified(m.name, y) for m in self.models for y in m.outputs]
+
+    def run(
+        self,
+        h: float,
+        t_stop: float,
+        scheme: str = "gauss-seidel",
+        t0: float = 0.0,
+        record: Sequence[str] | None = None,
+        record_every: int = 1,
+        bound: float = DEFAULT_BOUND,
+    ) -> SimulationResult:
+        """Run the sampled loop; same arguments and result type as :meth:`cosim.master.CoSimulation.run`."""
+        if scheme not in SCHEMES:
+            raise CosimError(f"scheme must be one of {SCHEMES}, not {scheme!r}")
+        span = t_stop - t0
+        n_steps = round(span / h)
+        if n_steps < 1 or abs(n_steps * h - span) > 1e-9 * max(1.0, abs(span)):
+            raise CosimError(f"t_stop - t0 = {span!r} s is not an integer multiple of h = {h!r} s")
+        record = tuple(record) if record is not None else tuple(self.default_record())
+        wall0 = _time.perf_counter()
+        step, loop = self._step_function(float(h), scheme, record)
+        xs, us = self._initial(t0)
+        X = np.concatenate([np.asarray(xs[m.name]).ravel() for m in self.models]
+                           + [np.asarray(us[m.name]).ravel() for m in self.models])
+        every = int(record_every)
+        times, rows = [], []
+        divergence = None
+        k = 0
+        K = self.chunk
+        while k <= n_steps and divergence is None:
+            ks = np.arange(k, k + K)
+            tk = t0 + ks * h  # t_k = t0 + k h from the integer count
+            Xn, R = loop(X, tk.reshape(1, -1))
+            R = np.asarray(R).reshape(len(record), K) if record else np.zeros((0, K))
+            valid = ks <= n_steps
+            Rv = R[:, valid]
+            bad = ~np.all(np.abs(Rv) < bound, axis=0)
+            if np.any(bad):
+                j = int(np.argmax(bad))
+                col = Rv[:, j]
+                i = int(np.argmax(~(np.abs(col) < bound)))
+                inst, var = split_qualified(record[i])
+                v = float(col[i])
+                divergence = Divergence(float(tk[j]), int(ks[j]), inst, var, v,
+                                        "non-finite" if not math.isfinite(v) else "bound",
+                                        "monolithic sampled reference")
+                valid = ks < ks[j]
+                Rv = R[:, valid]
+            sel = valid & ((ks % every == 0) | (ks == n_steps))
+            times.append(tk[sel])
+            rows.append(R[:, sel])
+            X = np.asarray(Xn)[:, -1]
+            k += K
+        time = np.concatenate(times)
+        data = np.concatenate(rows, axis=1)
+        units = {}
+        by = {m.name: m for m in self.models}
+        for name in record:
+            inst, var = split_qualified(name)
+            table = {v.name: v for v in (*by[inst].spec.outputs, *by[inst].spec.states, *by[inst].spec.inputs)}
+            units[name] = table[var].unit
+        meta = {
+            "reference": "monolithic sampled",
+            "parameters": {m.name: dict(zip([v.name for v in m.spec.parameters], m.p.tolist())) for m in self.models},
+            "max_internal_step": {m.name: m.max_internal_step for m in self.models},
+            "connections": [str(c) for c in self.connections],
+            "order": [m.name for m in self.ordered],
+            "h": h, "t0": t0, "t_stop": t_stop, "n_steps": n_steps, "scheme": scheme,
+            "record_every": every, "bound": bound, "jit": self.jit,
+            "wall_time_s": _time.perf_counter() - wall0, "versions": package_versions(),
+        }
+        return SimulationResult(time=time, signals={n: data[i].copy() for i, n in enumerate(record)},
+                                units=units, divergence=divergence, metadata=meta)
+
+
+def _rk4(ode, t, x, u, p, h: float, n_internal: int):
+    """``n_internal`` classical RK4 steps of ``h / n_internal`` in fmu_runtime.c's operation order."""
+    dt = h / float(n_internal)
+    half, sixth = 0.5 * dt, dt / 6.0
+    xc = x
+    for j in range(n_internal):
+        tj = t + float(j) * dt
+        k1 = ode(tj, xc, u, p)
+        k2 = ode(tj + half, xc + half * k1, u, p)
+        k3 = ode(tj + half, xc + half * k2, u, p)
+        k4 = ode(tj + dt, xc + dt * k3, u, p)
+        xc = xc + sixth * (((k1 + 2.0 * k2) + 2.0 * k3) + k4)
+    return xc
+
+
+class ContinuousReference:
+    """The continuous-time closed loop, solved with an adaptive step (see the module docstring).
+
+    Parameters
+    ----------
+    specs, connections, parameters
+        As for :class:`SampledReference` (``max_internal_step`` is ignored).
+    """
+
+    def __init__(
+        self,
+        specs: Mapping[str, object],
+        connections: Iterable[Connection | str],
+        parameters: Mapping[str, Mapping[str, float]] | None = None,
+    ) -> None:
+        self.models = _models(specs, parameters)
+        self.connections = as_connections(connections)
+        self.wires = _wiring(self.models, self.connections)
+        self.ordered = _order(self.models, self.wires)
+        self._functions = None
+
+    def _build(self):
+        import casadi
+
+        t = casadi.SX.sym("t")
+        sizes = [len(m.states) for m in self.models]
+        Z = casadi.SX.sym("Z", sum(sizes))
+        xs, off = {}, 0
+        for m, s in zip(self.models, sizes):
+            xs[m.name] = Z[off:off + s]
+            off += s
+        # inputs resolved continuously: one pass in dependency order (loop-free wiring)
+        us = {m.name: casadi.SX.zeros(len(m.inputs)) for m in self.models}
+        ys = {}
+        for m in self.ordered:
+            entries = []
+            for uname in m.inputs:
+                src, idx = self.wires[(m.name, uname)]
+                if src not in ys:
+                    raise CosimError(
+                        f"ContinuousReference: input {m.name}.{uname} depends on {src}, which comes "
+                        "later in the dependency order (algebraic loop); not supported"
+                    )
+                entries.append(ys[src][idx])
+            us[m.name] = casadi.vertcat(*entries) if entries else casadi.SX(0, 1)
+            ys[m.name] = m.spec.output(t, xs[m.name], us[m.name], m.p)
+        dZ = casadi.vertcat(*[m.spec.ode(t, xs[m.name], us[m.name], m.p) for m in self.models])
+        Y = casadi.vertcat(*[ys[m.name] for m in self.models])
+        f = casadi.Function("continuous_rhs", [t, Z], [dZ])
+        g = casadi.Function("continuous_out", [t, Z], [Y])
+        self._functions = (f, g)
+        return f, g
+
+    def run(
+        self,
+        t_stop: float,
+        t0: float = 0.0,
+        sample: float = 1e-3,
+        record: Sequence[str] | None = None,
+        method: str = "RK45",
+        rtol: float = 1e-8,
+        atol: float = 1e-10,
+        max_step: float = np.inf,
+    ) -> SimulationResult:
+        """Integrate from ``t0`` to ``t_stop``; sample the outputs every ``sample`` seconds.
+
+        Returns a :class:`~cosim.result.SimulationResult` with the same
+        qualified output names as a co-simulation (``"plant.q[1]"``, ...).
+        """
+        from scipy.integrate import solve_ivp
+
+        f, g = self._functions or self._build()
+        x0 = np.concatenate([np.asarray(m.spec.initial_state(m.p)).ravel() for m in self.models])
+        n = int(round((t_stop - t0) / sample))
+        t_eval = t0 + np.arange(n + 1) * sample
+        wall0 = _time.perf_counter()
+        sol = solve_ivp(lambda t, z: np.asarray(f(t, z)).ravel(), (t0, t_stop), x0, method=method,
+                        t_eval=t_eval, rtol=rtol, atol=atol, max_step=max_step)
+        names = [qualified(m.name, y) for m in self.models for y in m.outputs]
+        units = {qualified(m.name, v.name): v.unit for m in self.models for v in m.spec.outputs}
+        Y = np.column_stack([np.asarray(g(t, z)).ravel() for t, z in zip(sol.t, sol.y.T)]) if sol.t.size else \
+            np.zeros((len(names), 0))
+        finite = np.all(np.isfinite(Y), axis=0)
+        divergence = None
+        if not sol.success or not np.all(finite):
+            j = int(np.argmin(finite)) if not np.all(finite) else sol.t.size
+            divergence = Divergence(float(sol.t[j - 1]) if j else t0, j, self.models[0].name, "", None,
+                                    "fmi-status", f"solve_ivp: {sol.message}")
+            Y, ts = Y[:, :j], sol.t[:j]
+        else:
+            ts = sol.t
+        wanted = list(record) if record is not None else names
+        signals = {nm: Y[names.index(nm)].copy() for nm in wanted}
+        meta = {
+            "reference": "continuous", "method": method, "rtol": rtol, "atol": atol, "sample": sample,
+            "t0": t0, "t_stop": t_stop, "n_rhs": int(sol.nfev), "wall_time_s": _time.perf_counter() - wall0,
+            "parameters": {m.name: dict(zip([v.name for v in m.spec.parameters], m.p.tolist())) for m in self.models},
+            "versions": package_versions(),
+        }
+        return SimulationResult(time=ts, signals=signals, units={k: units[k] for k in wanted},
+                                divergence=divergence, metadata=meta)

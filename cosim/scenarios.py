@@ -1,0 +1,182 @@
+"""The paper's simulation cases as data.
+
+A :class:`Scenario` is a list of :class:`Run` (one controller FMU against the
+plant FMU, with or without the disturbance) plus the stepping and metric
+settings.  Nothing here runs anything; :mod:`cosim.run_cli` and
+:func:`cosim.experiment.run_scenario` do.
+
+==============  ===========================================================  ==========================
+scenario        runs                                                          paper
+==============  ===========================================================  ==========================
+``fig4``        ARNN and RBFNN [3], both with the disturbance                 Figure 4
+``fig5``        ARNN with and without the disturbance                         Figure 5
+``baselines``   exact-model backstepping (law (18)) and PD, with disturbance  (the project's baselines)
+==============  ===========================================================  ==========================
+
+Every run uses the paper's section-4 values (plant: ``plant.fmu_spec``;
+controllers: ``controller.parameters``), the desired trajectory
+``q_d = (sin 1.5t, 0.5 sin 2t, sin 1.5t)`` and ``q(0) = (0.1, 0, -0.1)``.
+"With the disturbance" is the plant's ``tau_d = 2 sin(t)`` on every joint
+(``d_amp[i] = 2``); "without" sets ``d_amp[i] = 0``.
+
+Numbers the paper leaves out, and the choices made here:
+
+``t_stop = 10 s``
+    The paper's plots appear to cover about 10 s: 2.4 periods of the
+    slowest reference component (1.5 rad/s) and 1.6 periods of the
+    disturbance (1 rad/s), long enough to see the errors converge and the
+    adaptation settle.
+``h = 1e-5 s`` (:data:`DEFAULT_H`)
+    The communication step, which is the controller's sampling period.
+    Found by measurement (``benchmarks/cosim_stable_step.py`` on the
+    monolithic sampled reference, 10 s, every controller, with and without
+    the disturbance): with the paper's gains (L1 = 80, L2 = 60 and the ARNN's
+    ``Mhat alpha1'`` term, ``alpha1' = q_d'' + L1 (q_d' - qd)``, which acts
+    as an extra, adaptive, velocity gain) the ARNN diverges within a few
+    steps at h = 1e-4 and is stable at 1e-5; see ``cosim/README_section.md``
+    for the table.  The default is the largest tried step at which every
+    controller of every scenario is stable.
+``transient = 2 s`` (:data:`TRANSIENT`)
+    Metrics "after the transient" use t >= 2 s: the errors of every stable
+    run have fallen below 1 % of their start value by then.
+``record_every = 100``
+    Record every 100th communication point (1 ms at the default h): 10 001
+    rows per run, fine enough for the figures; the chattering index is then a
+    lower bound (see :mod:`cosim.metrics`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+from cosim.connections import Connection, connect_vectors
+from cosim.errors import ScenarioError
+
+#: Default communication step (s); measured, see the module docstring.
+DEFAULT_H = 1e-5
+#: Default stop time (s).
+T_STOP = 10.0
+#: Start of the "after the transient" window of the metrics (s).
+TRANSIENT = 2.0
+#: Recording stride (communication points).
+RECORD_EVERY = 100
+#: Divergence bound on any connected or recorded value.
+BOUND = 1e6
+#: Number of joints of the paper's arm.
+N_JOINTS = 3
+
+#: Controller FMU model identifier -> (module, function) building its ModelSpec.
+CONTROLLERS: Mapping[str, tuple[str, str]] = MappingProxyType({
+    "ARNNController": ("controller.fmu_spec", "arnn_spec"),
+    "RBFNNController": ("controller.fmu_spec", "rbfnn_spec"),
+    "BacksteppingController": ("controller.fmu_spec", "backstepping_spec"),
+    "PDController": ("controller.fmu_spec", "pd_spec"),
+})
+#: The plant FMU model identifier and its ModelSpec builder.
+PLANT: tuple[str, str, str] = ("ManipulatorPlant", "plant.fmu_spec", "manipulator_spec")
+
+
+def disturbance_parameters(on: bool, amplitude: float = 2.0, n: int = N_JOINTS) -> dict[str, float]:
+    """Plant parameters switching ``tau_d = d_amp sin(d_omega t)`` on (paper: 2 N m) or off."""
+    return {f"d_amp[{i}]": (amplitude if on else 0.0) for i in range(1, n + 1)}
+
+
+@dataclass(frozen=True)
+class Run:
+    """One closed loop: a controller FMU against the plant FMU.
+
+    Parameters
+    ----------
+    key
+        Short identifier, used in file names (``"arnn_dist"``).
+    label
+        Legend text (``"ARNN"``).
+    controller
+        Controller FMU model identifier (a key of :data:`CONTROLLERS`).
+    disturbance
+        Whether the plant's ``tau_d`` is on.
+    controller_parameters, plant_parameters
+        Overrides of FMU parameter values (FMU variable names).
+    """
+
+    key: str
+    label: str
+    controller: str
+    disturbance: bool = True
+    controller_parameters: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
+    plant_parameters: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
+
+    def __post_init__(self) -> None:
+        if self.controller not in CONTROLLERS:
+            raise ScenarioError(f"run {self.key!r}: unknown controller {self.controller!r}; use one of {list(CONTROLLERS)}")
+
+    def parameters(self) -> dict[str, dict[str, float]]:
+        """``{"plant": {...}, "controller": {...}}`` for :class:`cosim.master.CoSimulation`."""
+        return {
+            "plant": {**disturbance_parameters(self.disturbance), **dict(self.plant_parameters)},
+            "controller": dict(self.controller_parameters),
+        }
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A set of runs compared in one figure set and one metric table."""
+
+    name: str
+    title: str
+    description: str
+    runs: tuple[Run, ...]
+    t_stop: float = T_STOP
+    h: float = DEFAULT_H
+    transient: float = TRANSIENT
+    record_every: int = RECORD_EVERY
+    bound: float = BOUND
+    n_joints: int = N_JOINTS
+
+
+ARNN_DIST = Run("arnn_dist", "ARNN", "ARNNController", disturbance=True)
+ARNN_NODIST = Run("arnn_nodist", "ARNN without disturbance", "ARNNController", disturbance=False)
+RBFNN_DIST = Run("rbfnn_dist", "RBFNN [3]", "RBFNNController", disturbance=True)
+BACKSTEPPING_DIST = Run("backstepping_dist", "backstepping (exact model)", "BacksteppingController", disturbance=True)
+PD_DIST = Run("pd_dist", "PD", "PDController", disturbance=True)
+
+SCENARIOS: Mapping[str, Scenario] = MappingProxyType({
+    "fig4": Scenario(
+        "fig4", "Figure 4: ARNN vs RBFNN [3]",
+        "ARNN against the RBFNN of [3] (Lewis form), both with the disturbance tau_d = 2 sin t.",
+        (ARNN_DIST, RBFNN_DIST),
+    ),
+    "fig5": Scenario(
+        "fig5", "Figure 5: ARNN with and without disturbance",
+        "The ARNN with the disturbance tau_d = 2 sin t and without it.",
+        (ARNN_DIST, ARNN_NODIST),
+    ),
+    "baselines": Scenario(
+        "baselines", "Baselines: exact-model backstepping and PD",
+        "Law (18) with the true M, C, G, F (an upper bound on what the networks can learn) and the "
+        "PD part of law (33) alone, with the disturbance.",
+        (BACKSTEPPING_DIST, PD_DIST),
+    ),
+})
+
+
+def get_scenario(name: str) -> Scenario:
+    """The scenario called ``name``; a :class:`ScenarioError` listing the known ones otherwise."""
+    try:
+        return SCENARIOS[name]
+    except KeyError:
+        raise ScenarioError(f"unknown scenario {name!r}; known: {', '.join(SCENARIOS)}") from None
+
+
+def loop_connections(n: int = N_JOINTS) -> list[Connection]:
+    """The closed loop: plant ``q, qd`` -> controller ``q, qd``; controller ``tau`` -> plant ``tau``."""
+    return connect_vectors("plant", "controller", ("q", "qd"), n) + connect_vectors("controller", "plant", ("tau",), n)
+
+
+def record_names(n: int = N_JOINTS) -> list[str]:
+    """What the scenarios record: plant q, qd; controller tau, q_d, z1, z2 and (where present) y_hat, tau_smc."""
+    names = [f"plant.{b}[{i}]" for b in ("q", "qd") for i in range(1, n + 1)]
+    names += [f"controller.{b}[{i}]" for b in ("tau", "q_d", "z1", "z2", "y_hat", "tau_smc") for i in range(1, n + 1)]
+    return names
