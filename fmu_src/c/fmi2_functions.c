@@ -154,9 +154,11 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
 static void log_without_instance(const fmi2CallbackFunctions *f, fmi2String name,
                                  const char *message)
 {
+    char escaped[2048];
     if (f != NULL && f->logger != NULL) {
+        fmu_escape_percent(message, escaped, sizeof escaped);
         f->logger(f->componentEnvironment, name ? name : "(NULL)", fmi2Error, "logStatusError",
-                  "%s", message);
+                  escaped);
     }
 }
 
@@ -364,7 +366,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
                         v->name, (unsigned)vr[i]);
         }
         if (!fmu_accepts(v, value[i])) {
-            return fail(inst, "fmi2SetReal: variable %s (vr %u) = %.17g refused: the value must "
+            return fail(inst, "fmi2SetReal: variable %s (vr %u) = %.16g refused: the value must "
                         "be %s; the variable keeps its value", v->name, (unsigned)vr[i],
                         value[i], v->range);
         }
@@ -657,12 +659,12 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
     }
     t = fmu_time(inst);
     if (!(fabs(currentCommunicationPoint - t) <= FMU_TIME_TOLERANCE * h)) {
-        return fail(inst, "fmi2DoStep: currentCommunicationPoint = %.17g does not match the FMU "
-                    "time %.17g (tolerance %g * communicationStepSize); steps must follow each "
+        return fail(inst, "fmi2DoStep: currentCommunicationPoint = %.16g does not match the FMU "
+                    "time %.16g (tolerance %g * communicationStepSize); steps must follow each "
                     "other without gaps", currentCommunicationPoint, t, FMU_TIME_TOLERANCE);
     }
     if (inst->s.stop_time_defined && t + h > inst->s.stop_time + FMU_TIME_TOLERANCE * h) {
-        return fail(inst, "fmi2DoStep: the step to t = %.17g goes past stopTime = %.17g set in "
+        return fail(inst, "fmi2DoStep: the step to t = %.16g goes past stopTime = %.16g set in "
                     "fmi2SetupExperiment", t + h, inst->s.stop_time);
     }
     status = fmu_do_step(inst, h);

@@ -14,15 +14,22 @@ const char *const FMU_LOG_CATEGORY_NAMES[LOG_N_CATEGORIES] = {
     "logStatusError", "logStatusWarning", "logCalls", "logStep"
 };
 
-static const char *status_category(fmi2Status status, fmu_log_category cat)
+/* Copy text into out with every '%' doubled: the logger treats its message as a printf format,
+   and a logger that cannot read variadic arguments (a ctypes callback) then still prints the
+   text itself. */
+void fmu_escape_percent(const char *text, char *out, size_t size)
 {
-    (void)status;
-    return FMU_LOG_CATEGORY_NAMES[cat];
+    size_t i = 0;
+    for (; *text != '\0' && i + 2 < size; text++) {
+        if (*text == '%') out[i++] = '%';
+        out[i++] = *text;
+    }
+    out[i] = '\0';
 }
 
 void fmu_log(const fmu_instance *inst, fmi2Status status, fmu_log_category cat, const char *fmt, ...)
 {
-    char message[1024];
+    char message[1024], escaped[2048];
     va_list ap;
     if (inst == NULL || inst->cb.logger == NULL || !inst->log_on[cat]) {
         return;
@@ -30,9 +37,9 @@ void fmu_log(const fmu_instance *inst, fmi2Status status, fmu_log_category cat, 
     va_start(ap, fmt);
     vsnprintf(message, sizeof message, fmt, ap);
     va_end(ap);
-    /* the logger formats its message argument like printf: pass the text through "%s" */
+    fmu_escape_percent(message, escaped, sizeof escaped);
     inst->cb.logger(inst->cb.componentEnvironment, inst->instance_name, status,
-                    status_category(status, cat), "%s", message);
+                    FMU_LOG_CATEGORY_NAMES[cat], escaped);
 }
 
 double fmu_time(const fmu_instance *inst)
@@ -175,7 +182,7 @@ fmi2Status fmu_check_parameters(fmu_instance *inst, const char *function)
         else continue;
         if (!fmu_accepts(v, value)) {
             fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
-                    "%s: variable %s (vr %u) = %.17g is not accepted: the value must be %s",
+                    "%s: variable %s (vr %u) = %.16g is not accepted: the value must be %s",
                     function, v->name, (unsigned)i, value, v->range);
             return fmi2Error;
         }
@@ -231,7 +238,7 @@ fmi2Status fmu_do_step(fmu_instance *inst, double h)
     N = (long long)ceil(ratio * (1.0 - 8.0 * DBL_EPSILON));
     if (N < 1) N = 1;
     dt = h / (double)N;
-    fmu_log(inst, fmi2OK, LOG_STEP, "fmi2DoStep: t = %.17g, h = %.17g: %lld RK4 steps of %.17g",
+    fmu_log(inst, fmi2OK, LOG_STEP, "fmi2DoStep: t = %.16g, h = %.16g: %lld RK4 steps of %.16g",
             t0, h, N, dt);
 
     memcpy(xc, inst->s.x, n * sizeof(double));
@@ -249,8 +256,8 @@ fmi2Status fmu_do_step(fmu_instance *inst, double h)
         if (fail || !all_finite(xc, n)) {
             fmu_log(inst, fmi2Discard, LOG_STATUS_ERROR,
                     "fmi2DoStep: the state became non-finite (or the model evaluation failed) in "
-                    "internal step %lld of %lld at t = %.17g; the step from t = %.17g is rejected "
-                    "and the state before it kept (fmi2LastSuccessfulTime = %.17g). Check the "
+                    "internal step %lld of %lld at t = %.16g; the step from t = %.16g is rejected "
+                    "and the state before it kept (fmi2LastSuccessfulTime = %.16g). Check the "
                     "inputs and parameters, or reduce the step",
                     j + 1, N, tj, t0, t0);
             return fmi2Discard;

@@ -149,6 +149,9 @@ typedef struct {
     void *work_block;
 } fmu_instance;
 
+/* text with every '%' doubled, for the logger's format argument */
+void fmu_escape_percent(const char *text, char *out, size_t size);
+
 /* Logging through the environment's logger, filtered by category. */
 void fmu_log(const fmu_instance *inst, fmi2Status status, fmu_log_category cat, const char *fmt, ...)
 #if defined(__GNUC__)
