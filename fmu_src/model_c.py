@@ -48,11 +48,16 @@ _TEMPLATE = """\
  * The value-reference table of {mid} (the same table as modelDescription.xml) and the glue that
  * binds the CasADi-generated functions in {mid}_casadi.c to the shared runtime (fmu_runtime.h).
  */
+#include <math.h>
 #include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
 
 #include "fmu_runtime.h"
 
-/* The CasADi-generated code: hidden (never exported) and compiled without the warnings CasADi's
+/* The CasADi-generated code (its system headers are included above, outside the hidden region,
+   so that libm's functions keep their default visibility): hidden (never exported) and compiled without the warnings CasADi's
    generator triggers (unused arguments of its uniform calling convention). */
 #if defined(__GNUC__)
 #pragma GCC visibility push(hidden)
