@@ -159,11 +159,40 @@ def polynomial_outputs(f: casadi.Function):
     return R2, outputs, atoms
 
 
-def vanishes_identically(f: casadi.Function) -> tuple[bool, int]:
+def vanishes_identically(f: casadi.Function, pythagorean: bool = False) -> tuple[bool, int]:
     """Whether every output entry of ``f`` is the zero polynomial; also the number of nonzero entries.
 
-    ``True`` is a proof that the outputs are zero for all inputs (module docstring).
+    ``True`` is a proof that the outputs are zero for all inputs (module
+    docstring).  With ``pythagorean=True`` each entry is first reduced modulo
+    ``sin^2 a + cos^2 a = 1`` (:func:`reduce_pythagorean`), still exact and
+    still a proof, and able to see a little more.
     """
-    _, outputs, _ = polynomial_outputs(f)
-    nonzero = sum(1 for out in outputs for e in out if e != 0)
+    R, outputs, _ = polynomial_outputs(f)
+    entries = [e for out in outputs for e in out]
+    if pythagorean:
+        entries = [reduce_pythagorean(R, e) for e in entries]
+    nonzero = sum(1 for e in entries if e != 0)
     return nonzero == 0, nonzero
+
+
+def pythagorean_basis(R) -> list:
+    """The ideal ``(s_i^2 + c_i^2 - 1)`` of every atom pair in ``R``, as a list of ring elements.
+
+    In the ring's lex order the leading terms ``s_i^2`` are pairwise coprime,
+    so the list is a Groebner basis and remainder on division by it is the
+    unique normal form modulo ``sin^2 + cos^2 = 1``.
+    """
+    names = [str(s) for s in R.symbols]
+    gens = dict(zip(names, R.gens))
+    out = []
+    i = 0
+    while f"s{i}" in gens:
+        out.append(gens[f"s{i}"] ** 2 + gens[f"c{i}"] ** 2 - 1)
+        i += 1
+    return out
+
+
+def reduce_pythagorean(R, poly):
+    """``poly`` in normal form modulo ``sin^2 a + cos^2 a = 1`` (exact; equal as a function)."""
+    basis = pythagorean_basis(R)
+    return poly.rem(basis) if basis else poly
