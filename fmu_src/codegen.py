@@ -11,7 +11,10 @@ Generated functions (all take ``(t, x, u, p)`` unless noted):
 * ``<id>_ode``  → ``xdot = f(t, x, u, p)``
 * ``<id>_output`` → ``y = g(t, x, u, p)``
 * ``<id>_x0(p)`` → ``x0(p)``
-* ``<id>_jac`` → dense ``df/dx, df/du, df/dp, dg/dx, dg/du, dg/dp`` (``casadi.jacobian``)
+* ``<id>_fwd(t, x, u, p, dx, du, dp)`` → ``(dxdot, dy)``, the forward directional derivatives
+  ``J_f [dx; du; dp]`` and ``J_g [dx; du; dp]`` (``casadi.jtimes``, forward mode: a few times
+  the cost of f and g, where dense Jacobians would grow with the number of knowns; for the 6-link
+  arm they are 37 times larger than f)
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ import numpy as np
 
 from fmu_src.spec import ModelSpec
 
-ROLES = ("ode", "output", "x0", "jac")
+ROLES = ("ode", "output", "x0", "fwd")
 
 
 @dataclass(frozen=True)
@@ -88,17 +91,22 @@ def build_functions(spec: ModelSpec) -> tuple[dict[str, casadi.Function], dict[s
     xdot = ode(t, x, u, p)
     y = out(t, x, u, p)
     x0 = x0f(p)
+    dx = sym_kind.sym("dx", nx)
+    du = sym_kind.sym("du", nu)
+    dp = sym_kind.sym("dp", np_)
+    z = casadi.vertcat(x, u, p)
+    dz = casadi.vertcat(dx, du, dp)
     names = ["t", "x", "u", "p"]
     funs = {
         "ode": casadi.Function(f"{mid}_ode", [t, x, u, p], [xdot], names, ["xdot"]),
         "output": casadi.Function(f"{mid}_output", [t, x, u, p], [y], names, ["y"]),
         "x0": casadi.Function(f"{mid}_x0", [p], [x0], ["p"], ["x0"]),
-        "jac": casadi.Function(
-            f"{mid}_jac",
-            [t, x, u, p],
-            [casadi.densify(casadi.jacobian(e, v)) for e in (xdot, y) for v in (x, u, p)],
-            names,
-            ["dfdx", "dfdu", "dfdp", "dgdx", "dgdu", "dgdp"],
+        "fwd": casadi.Function(
+            f"{mid}_fwd",
+            [t, x, u, p, dx, du, dp],
+            [casadi.densify(casadi.jtimes(e, z, dz)) for e in (xdot, y)],
+            [*names, "dx", "du", "dp"],
+            ["dxdot", "dy"],
         ),
     }
     up = casadi.vertcat(u, p)

@@ -117,15 +117,15 @@ static int model_initial_state(const double *p, double *x0, const fmu_work *work
     return call({f_x0}, in, 1, out, 1, work);
 }}
 
-static int model_jacobian(double t, const double *x, const double *u, const double *p,
-                          double *dfdx, double *dfdu, double *dfdp,
-                          double *dgdx, double *dgdu, double *dgdp, const fmu_work *work)
+static int model_directional(double t, const double *x, const double *u, const double *p,
+                             const double *dx, const double *du, const double *dp,
+                             double *dxdot, double *dy, const fmu_work *work)
 {{
-    const double *in[4];
-    double *out[6];
-    in[0] = &t; in[1] = x; in[2] = u; in[3] = p;
-    out[0] = dfdx; out[1] = dfdu; out[2] = dfdp; out[3] = dgdx; out[4] = dgdu; out[5] = dgdp;
-    return call({f_jac}, in, 4, out, 6, work);
+    const double *in[7];
+    double *out[2];
+    in[0] = &t; in[1] = x; in[2] = u; in[3] = p; in[4] = dx; in[5] = du; in[6] = dp;
+    out[0] = dxdot; out[1] = dy;
+    return call({f_fwd}, in, 7, out, 2, work);
 }}
 
 const fmu_model FMU_MODEL = {{
@@ -139,7 +139,7 @@ const fmu_model FMU_MODEL = {{
     model_ode,
     model_output,
     model_initial_state,
-    model_jacobian
+    model_directional
 }};
 """
 
@@ -158,14 +158,14 @@ def model_c_source(spec: ModelSpec, table: tuple[FmuVariable, ...], generated: G
         f_ode=generated.function_names["ode"],
         f_output=generated.function_names["output"],
         f_x0=generated.function_names["x0"],
-        f_jac=generated.function_names["jac"],
+        f_fwd=generated.function_names["fwd"],
         n_p=len(spec.parameters),
         n_u=len(spec.inputs),
         n_y=len(spec.outputs),
         n_x=len(spec.states),
         max_step=_c_double(spec.default_max_internal_step),
-        sz_arg=max(sz_arg, 6),
-        sz_res=max(sz_res, 6),
+        sz_arg=max(sz_arg, 7),
+        sz_res=max(sz_res, 2),
         sz_iw=sz_iw,
         sz_w=sz_w,
     )

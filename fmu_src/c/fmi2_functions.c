@@ -542,7 +542,8 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
 /*
  * dvUnknown = J * dvKnown with J the partial derivatives of the unknowns (outputs y or state
  * derivatives der(x)) with respect to the knowns (inputs u, states x, parameters p), the other
- * knowns held fixed, at the current (t, x, u, p): from the CasADi-generated dense Jacobians.
+ * knowns held fixed, at the current (t, x, u, p): one evaluation of the CasADi forward-mode
+ * function with the seed (dx, du, dp) assembled from dvKnown.
  */
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[],
                                         size_t nUnknown, const fmi2ValueReference vKnown_ref[],
@@ -550,8 +551,8 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
                                         fmi2Real dvUnknown[])
 {
     const fmu_model *m = &FMU_MODEL;
-    const size_t nx = m->n_x, nu = m->n_u, np = m->n_p, ny = m->n_y;
-    double *dfdx, *dfdu, *dfdp, *dgdx, *dgdu, *dgdp;
+    const size_t nx = m->n_x, nu = m->n_u, np = m->n_p;
+    double *dx, *du, *dp, *dxdot, *dy;
     size_t i, j;
     BEGIN("fmi2GetDirectionalDerivative", MASK_GetDirectionalDerivative);
     if (nUnknown == 0) return fmi2OK;
@@ -591,31 +592,24 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
     if (fmu_update(inst) != 0) {
         return fail(inst, "fmi2GetDirectionalDerivative: evaluating the model failed");
     }
-    dfdx = inst->jac;
-    dfdu = dfdx + nx * nx;
-    dfdp = dfdu + nx * nu;
-    dgdx = dfdp + nx * np;
-    dgdu = dgdx + ny * nx;
-    dgdp = dgdu + ny * nu;
-    if (m->jacobian(fmu_time(inst), inst->s.x, inst->s.u, inst->s.p, dfdx, dfdu, dfdp, dgdx, dgdu,
-                    dgdp, &inst->work) != 0) {
-        return fail(inst, "fmi2GetDirectionalDerivative: evaluating the Jacobian failed");
+    dx = inst->seed;
+    du = dx + nx;
+    dp = du + nu;
+    dxdot = dp + np;
+    dy = dxdot + nx;
+    memset(inst->seed, 0, (nx + nu + np) * sizeof(double));
+    for (j = 0; j < nKnown; j++) {
+        const fmu_variable *b = &m->vars[vKnown_ref[j]];
+        double *seed = b->kind == FMU_STATE ? dx : (b->kind == FMU_INPUT ? du : dp);
+        seed[b->index] += dvKnown[j];
+    }
+    if (m->directional(fmu_time(inst), inst->s.x, inst->s.u, inst->s.p, dx, du, dp, dxdot, dy,
+                       &inst->work) != 0) {
+        return fail(inst, "fmi2GetDirectionalDerivative: evaluating the derivative failed");
     }
     for (i = 0; i < nUnknown; i++) {
         const fmu_variable *a = &m->vars[vUnknown_ref[i]];
-        const int is_f = a->kind == FMU_DERIVATIVE;
-        const size_t row = (size_t)a->index, ld = is_f ? nx : ny;
-        double sum = 0.0;
-        for (j = 0; j < nKnown; j++) {
-            const fmu_variable *b = &m->vars[vKnown_ref[j]];
-            const size_t col = (size_t)b->index;
-            const double *block;
-            if (b->kind == FMU_STATE) block = is_f ? dfdx : dgdx;
-            else if (b->kind == FMU_INPUT) block = is_f ? dfdu : dgdu;
-            else block = is_f ? dfdp : dgdp;
-            sum += block[row + col * ld] * dvKnown[j];
-        }
-        dvUnknown[i] = sum;
+        dvUnknown[i] = a->kind == FMU_DERIVATIVE ? dxdot[a->index] : dy[a->index];
     }
     return fmi2OK;
 }

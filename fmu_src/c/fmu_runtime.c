@@ -56,11 +56,10 @@ static size_t at_least_one(size_t n) { return n > 0 ? n : 1; }
 static size_t n_doubles(void)
 {
     const fmu_model *m = &FMU_MODEL;
-    size_t nk = m->n_x + m->n_u + m->n_p;
     return m->n_p + m->n_u + m->n_x      /* snapshot p, u, x */
          + m->n_y + m->n_x               /* y, xdot */
          + 6 * m->n_x                    /* RK4 scratch */
-         + (m->n_x + m->n_y) * nk;       /* Jacobian blocks */
+         + 2 * m->n_x + m->n_u + m->n_p + m->n_y;  /* directional derivative seeds, results */
 }
 
 fmu_instance *fmu_instance_new(const char *name, const fmi2CallbackFunctions *cb)
@@ -70,7 +69,6 @@ fmu_instance *fmu_instance_new(const char *name, const fmi2CallbackFunctions *cb
     fmu_instance *inst;
     double *d;
     size_t len = strlen(name);
-    size_t nk = m->n_x + m->n_u + m->n_p;
     unsigned char *wb;
 
     inst = (fmu_instance *)cb->allocateMemory(1, sizeof(fmu_instance));
@@ -98,8 +96,7 @@ fmu_instance *fmu_instance_new(const char *name, const fmi2CallbackFunctions *cb
     inst->y = inst->s.x + m->n_x;
     inst->xdot = inst->y + m->n_y;
     inst->rk = inst->xdot + m->n_x;
-    inst->jac = inst->rk + 6 * m->n_x;
-    (void)nk;
+    inst->seed = inst->rk + 6 * m->n_x;
     /* work arrays: pointers first (largest alignment), then integers, then doubles */
     wb = (unsigned char *)inst->work_block;
     inst->work.arg = (const double **)(void *)wb;

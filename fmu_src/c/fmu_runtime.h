@@ -78,11 +78,10 @@ typedef struct {
     int (*output)(double t, const double *x, const double *u, const double *p, double *y,
                   const fmu_work *work);
     int (*initial_state)(const double *p, double *x0, const fmu_work *work);
-    /* Dense column-major Jacobians: dfdx (n_x x n_x), dfdu (n_x x n_u), dfdp (n_x x n_p),
-       dgdx (n_y x n_x), dgdu (n_y x n_u), dgdp (n_y x n_p). */
-    int (*jacobian)(double t, const double *x, const double *u, const double *p,
-                    double *dfdx, double *dfdu, double *dfdp,
-                    double *dgdx, double *dgdu, double *dgdp, const fmu_work *work);
+    /* Forward directional derivatives: dxdot = J_f (dx, du, dp), dy = J_g (dx, du, dp). */
+    int (*directional)(double t, const double *x, const double *u, const double *p,
+                       const double *dx, const double *du, const double *dp,
+                       double *dxdot, double *dy, const fmu_work *work);
 } fmu_model;
 
 extern const fmu_model FMU_MODEL;
@@ -144,7 +143,7 @@ typedef struct {
     int dirty;                 /* y, xdot (and x0 before initialisation) need recomputing */
     /* scratch */
     double *rk;                /* 6 * n_x: k1..k4, x_stage, x_new */
-    double *jac;               /* (n_x + n_y) * (n_x + n_u + n_p) */
+    double *seed;              /* n_x + n_u + n_p: (dx, du, dp) then n_x + n_y: (dxdot, dy) */
     fmu_work work;
     void *work_block;
 } fmu_instance;

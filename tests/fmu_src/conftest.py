@@ -37,3 +37,22 @@ def other_toy_fmu(fmu_dir) -> Path:
 @pytest.fixture(scope="session")
 def other_toy_dir(other_toy_fmu, tmp_path_factory) -> Path:
     return unzip(other_toy_fmu, tmp_path_factory.mktemp("twin"))
+
+
+@pytest.fixture(scope="session")
+def plant_spec():
+    """The plant's ModelSpec for the paper arm (plant.fmu_spec, the plant engineer's contract)."""
+    import plant
+    from plant.fmu_spec import manipulator_spec
+
+    return manipulator_spec(plant.paper_arm())
+
+
+@pytest.fixture(scope="session")
+def plant_fmu(plant_spec, fmu_dir) -> Path:
+    return build_fmu(plant_spec, fmu_dir)
+
+
+@pytest.fixture(scope="session")
+def plant_dir(plant_fmu, tmp_path_factory) -> Path:
+    return unzip(plant_fmu, tmp_path_factory.mktemp("plant"))

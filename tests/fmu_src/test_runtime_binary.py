@@ -1,0 +1,151 @@
+"""The shared library itself: exported symbols, linked libraries, leaks, rebuild from sources/."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu
+from fmpy.validation import validate_fmu
+
+from fmu_src import build_fmu
+from fmu_src.package import C_DIR, fmu_guid
+from runtime_harness import unzip
+from runtime_toy import toy_spec
+
+#: FMI 2.0 common functions and Co-Simulation functions (FMI 2.0.x, sections 2.1 and 4.2).
+FMI2_CS_FUNCTIONS = {
+    "fmi2GetTypesPlatform", "fmi2GetVersion", "fmi2SetDebugLogging", "fmi2Instantiate",
+    "fmi2FreeInstance", "fmi2SetupExperiment", "fmi2EnterInitializationMode",
+    "fmi2ExitInitializationMode", "fmi2Terminate", "fmi2Reset", "fmi2GetReal", "fmi2GetInteger",
+    "fmi2GetBoolean", "fmi2GetString", "fmi2SetReal", "fmi2SetInteger", "fmi2SetBoolean",
+    "fmi2SetString", "fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate",
+    "fmi2SerializedFMUstateSize", "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate",
+    "fmi2GetDirectionalDerivative", "fmi2SetRealInputDerivatives",
+    "fmi2GetRealOutputDerivatives", "fmi2DoStep", "fmi2CancelStep", "fmi2GetStatus",
+    "fmi2GetRealStatus", "fmi2GetIntegerStatus", "fmi2GetBooleanStatus", "fmi2GetStringStatus",
+}
+
+
+def binary(unzipdir: Path) -> Path:
+    (so,) = (unzipdir / "binaries" / "linux64").glob("*.so")
+    return so
+
+
+def dynamic_symbols(so: Path) -> set[str]:
+    out = subprocess.run(["nm", "-D", "--defined-only", str(so)], capture_output=True, text=True,
+                         check=True).stdout
+    return {line.split()[-1] for line in out.splitlines() if line.strip()}
+
+
+def test_only_fmi2_functions_exported(toy_dir):
+    assert dynamic_symbols(binary(toy_dir)) == FMI2_CS_FUNCTIONS
+
+
+def test_links_only_libc_and_libm(toy_dir):
+    out = subprocess.run(["readelf", "-d", str(binary(toy_dir))], capture_output=True, text=True,
+                         check=True).stdout
+    needed = {line.split("[")[1].rstrip("]") for line in out.splitlines() if "(NEEDED)" in line}
+    assert needed <= {"libc.so.6", "libm.so.6"}
+
+
+def test_toy_fmu_validates(toy_fmu, other_toy_fmu):
+    assert validate_fmu(str(toy_fmu)) == []
+    assert validate_fmu(str(other_toy_fmu)) == []
+
+
+def test_sources_listed_and_present(toy_dir):
+    md = read_model_description(str(toy_dir))
+    files = md.buildConfigurations[0].sourceFileSets[0].sourceFiles
+    assert set(files) == {"fmu_runtime.c", "fmi2_functions.c", "ToyDuffing_model.c"}
+    present = {p.name for p in (toy_dir / "sources").iterdir()}
+    assert set(files) | {"ToyDuffing_casadi.c", "fmu_runtime.h", "fmi2Functions.h",
+                         "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"} == present
+
+
+def test_rebuild_skipped_for_same_spec_and_forced(tmp_path):
+    first = build_fmu(toy_spec(), tmp_path)
+    stamp = first.stat().st_mtime_ns
+    again = build_fmu(toy_spec(), tmp_path)
+    assert again == first and again.stat().st_mtime_ns == stamp
+    guid = fmu_guid(first)
+    changed = toy_spec()
+    import dataclasses
+
+    changed = dataclasses.replace(changed, default_max_internal_step=5e-4)
+    rebuilt = build_fmu(changed, tmp_path)
+    assert fmu_guid(rebuilt) != guid
+    assert not list(tmp_path.glob(".*part"))  # the atomic write left nothing behind
+
+
+def test_fmpy_compile_from_sources_gives_a_working_fmu(toy_fmu, tmp_path):
+    """Rebuild the binary with FMPy's CMake route from sources/ alone (the runtime folder is
+    not reachable), and compare the simulation with the packaged binary."""
+    if shutil.which("cmake") is None:
+        pytest.skip("cmake not installed: fmpy compile needs it")
+    from fmpy.build import build_platform_binary
+    from fmpy.util import create_zip_archive
+
+    unzipdir = tmp_path / "unzipped"
+    unzip(toy_fmu, unzipdir)
+    (binary(unzipdir)).unlink()
+    (tmp_path / "cmake-build").mkdir()
+    build_platform_binary(unzipdir, build_dir=tmp_path / "cmake-build")
+    rebuilt = tmp_path / "Rebuilt.fmu"
+    create_zip_archive(str(rebuilt), str(unzipdir))
+    assert dynamic_symbols(binary(unzipdir)) == FMI2_CS_FUNCTIONS  # hidden even without -fvisibility
+    kwargs = dict(stop_time=2.0, output_interval=1e-2, output=["pos", "force", "energy"],
+                  start_values={"c": 0.7})
+    a = simulate_fmu(str(toy_fmu), **kwargs)
+    b = simulate_fmu(str(rebuilt), **kwargs)
+    for name in ("pos", "force", "energy"):
+        np.testing.assert_allclose(b[name], a[name], rtol=1e-12, atol=1e-14)
+
+
+@pytest.fixture(scope="module")
+def lifecycle_driver(tmp_path_factory) -> Path:
+    exe = tmp_path_factory.mktemp("driver") / "lifecycle_driver"
+    src = Path(__file__).parent / "c" / "lifecycle_driver.c"
+    subprocess.run(["gcc", "-std=c99", "-O1", "-g", "-Wall", "-Wextra", "-Werror",
+                    "-I", str(C_DIR / "fmi2"), str(src), "-o", str(exe), "-ldl", "-lm"],
+                   check=True)
+    return exe
+
+
+@pytest.mark.slow
+def test_ten_thousand_lifecycles_leak_nothing(toy_dir, lifecycle_driver):
+    if shutil.which("valgrind") is None:
+        pytest.skip("valgrind not installed: the leak test needs memcheck")
+    md = read_model_description(str(toy_dir))
+    proc = subprocess.run(
+        ["valgrind", "--tool=memcheck", "--leak-check=full", "--show-leak-kinds=all",
+         "--errors-for-leak-kinds=all", "--error-exitcode=99",
+         str(lifecycle_driver), str(binary(toy_dir)), md.guid, "10000"],
+        capture_output=True, text=True, timeout=600,
+    )
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "cycles=10000 live_blocks=0" in proc.stdout
+    assert "ERROR SUMMARY: 0 errors" in proc.stderr
+    assert "All heap blocks were freed" in proc.stderr
+
+
+def test_lifecycles_of_the_plant_balance_allocations(plant_dir, lifecycle_driver):
+    """Without valgrind (fast): the driver's own allocation count returns to zero."""
+    md = read_model_description(str(plant_dir))
+    proc = subprocess.run([str(lifecycle_driver), str(binary(plant_dir)), md.guid, "1000"],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "live_blocks=0" in proc.stdout
+
+
+def test_two_fmus_of_the_same_runtime_in_one_process(toy_fmu, other_toy_fmu):
+    kwargs = dict(stop_time=1.0, output_interval=1e-2, output=["pos"])
+    a = simulate_fmu(str(toy_fmu), **kwargs)
+    b = simulate_fmu(str(other_toy_fmu), **kwargs)
+    np.testing.assert_array_equal(a["pos"], b["pos"])
+    with zipfile.ZipFile(other_toy_fmu) as zf:
+        assert "binaries/linux64/ToyDuffingTwin.so" in zf.namelist()
