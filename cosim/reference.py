@@ -248,10 +248,22 @@ class SampledReference:
         step = casadi.Function("cosim_reference_step", [X, t], [Xn, R], ["X", "t"], ["X_next", "record"])
         opts = {}
         if self.jit:
-            opts = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"], "verbose": False}}
+            opts = {"jit": True, "compiler": "shell", "jit_name": "cosim_reference", "jit_cleanup": True,
+                    "jit_options": {"flags": ["-O2"], "verbose": False, "directory": self._jit_dir()}}
         loop = step.mapaccum("cosim_reference_loop", self.chunk, [0], [0], opts)
         self._cache[key] = (step, loop)
         return self._cache[key]
+
+    def _jit_dir(self) -> str:
+        """A private scratch folder for CasADi's JIT files (never the working directory), removed with the object."""
+        if getattr(self, "_scratch", None) is None:
+            import shutil
+            import tempfile
+            import weakref
+
+            self._scratch = tempfile.mkdtemp(prefix="cosim_reference_jit_")
+            weakref.finalize(self, shutil.rmtree, self._scratch, True)
+        return self._scratch
 
     # -- running ------------------------------------------------------------
 

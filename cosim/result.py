@@ -75,6 +75,9 @@ class Divergence:
         ``"non-finite"``, ``"bound"`` or ``"fmi-status"``.
     message
         What the FMU logged around the failure (may be empty).
+    call
+        For ``"fmi-status"``: the failed call and its status, e.g.
+        ``"fmi2DoStep returned Discard"``.
     """
 
     time: float
@@ -84,6 +87,7 @@ class Divergence:
     value: float | None
     reason: str
     message: str = ""
+    call: str = ""
 
     def describe(self) -> str:
         """One line for a user: when, which FMU, which variable, why, and the FMU's log."""
@@ -93,7 +97,7 @@ class Divergence:
         elif self.reason == "bound":
             what = f"|{where}| = {abs(self.value):.6g} exceeded the divergence bound"
         else:
-            what = f"{where} returned an error status"
+            what = f"{where}: {self.call or 'an FMI call returned an error status'}"
         text = f"diverged at t = {self.time:.9g} s (step {self.step}): {what}"
         if self.message:
             text += f"; FMU log: {self.message.strip()}"
@@ -110,6 +114,7 @@ class Divergence:
             "value": None if v is None else (v if math.isfinite(v) else repr(v)),
             "reason": self.reason,
             "message": self.message,
+            "call": self.call,
             "description": self.describe(),
         }
 
@@ -125,6 +130,7 @@ class Divergence:
             value=None if v is None else float(v),
             reason=d["reason"],
             message=d.get("message", ""),
+            call=d.get("call", ""),
         )
 
 

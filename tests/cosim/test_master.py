@@ -1,0 +1,179 @@
+"""The master on a toy closed loop (mass + PID): exactness against the monolithic reference,
+Jacobi's first-order error, divergence, interruption, bad files and bad parameters."""
+
+from __future__ import annotations
+
+import signal
+import zipfile
+
+import numpy as np
+import pytest
+
+from cosim.errors import ConnectionConfigError, CosimError, FMULoadError, ParameterError
+from cosim.master import CoSimulation
+from cosim.reference import SampledReference
+from cosim.result import SimulationResult
+from tests.cosim.toy_loop import CONNECTIONS, toy_controller, toy_plant
+
+RECORD = ["plant.q[1]", "plant.qd[1]", "plant.qdd[1]", "controller.tau[1]", "controller.z1[1]", "controller.x[1]"]
+
+
+@pytest.fixture
+def sim(toy_fmus):
+    with CoSimulation(toy_fmus, CONNECTIONS) as s:
+        yield s
+
+
+@pytest.fixture(scope="module")
+def reference():
+    return SampledReference({"plant": toy_plant(), "controller": toy_controller()}, CONNECTIONS, jit=False)
+
+
+@pytest.mark.parametrize("h", [1e-3, 2.5e-3])  # one internal RK4 step, and three (max_internal_step = 1e-3)
+def test_gauss_seidel_reproduces_the_monolithic_sampled_reference(sim, reference, h):
+    res = sim.run(h=h, t_stop=2.0, record=RECORD)
+    ref = reference.run(h=h, t_stop=2.0, record=RECORD)
+    assert res.complete and len(res) == len(ref) == round(2.0 / h) + 1
+    np.testing.assert_array_equal(res.time, ref.time)
+    for name in RECORD:
+        scale = np.max(np.abs(ref[name]))
+        assert np.max(np.abs(res[name] - ref[name])) <= 1e-12 * scale, name
+
+
+def test_jacobi_reproduces_its_reference_and_differs_from_gauss_seidel_by_order_h(sim, reference):
+    errors = []
+    for h in (4e-3, 2e-3, 1e-3):
+        jac = sim.run(h=h, t_stop=2.0, scheme="jacobi", record=RECORD)
+        np.testing.assert_allclose(jac["plant.q[1]"], reference.run(h=h, t_stop=2.0, scheme="jacobi",
+                                                                  record=RECORD)["plant.q[1]"], rtol=0, atol=1e-12)
+        gs = reference.run(h=h, t_stop=2.0, record=RECORD)
+        errors.append(np.max(np.abs(jac["plant.q[1]"] - gs["plant.q[1]"])))
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert errors[-1] > 1e-6, "Jacobi must differ from Gauss-Seidel (one step of extra delay)"
+    np.testing.assert_allclose(orders, 1.0, atol=0.15)
+
+
+def test_time_comes_from_integer_step_counts(sim):
+    h, every = 1e-3, 9
+    res = sim.run(h=h, t_stop=1.0, t0=0.3, record=["plant.q[1]"], record_every=every)
+    k = np.r_[np.arange(0, 701, every), 700]  # N = 700 steps; the last point is always recorded
+    np.testing.assert_array_equal(res.time, 0.3 + k * h)
+
+
+def test_metadata_names_fmus_parameters_and_settings(sim, toy_fmus):
+    sim.set_parameters({"controller": {"kp": 30.0}})
+    res = sim.run(h=1e-3, t_stop=0.1, record=["plant.q[1]"])
+    meta = res.metadata
+    assert meta["instances"]["plant"]["sha256"] and meta["instances"]["plant"]["guid"].startswith("{")
+    assert meta["parameters"]["controller"] == {"kp": 30.0}
+    assert meta["parameters_in_effect"]["controller"]["kp"] == 30.0
+    assert meta["parameters_in_effect"]["plant"]["m"] == 2.0
+    assert (meta["h"], meta["scheme"], meta["order"]) == (1e-3, "gauss-seidel", ["plant", "controller"])
+    assert meta["versions"]["fmpy"] and meta["wall_time_s"] > 0
+
+
+def test_divergence_beyond_the_bound_is_reported_and_the_partial_result_is_valid(toy_fmus, tmp_path):
+    with CoSimulation(toy_fmus, CONNECTIONS, {"controller": {"kp": 4000.0}}) as s:
+        res = s.run(h=0.05, t_stop=100.0, bound=1e6, record=RECORD)
+    d = res.divergence
+    assert res.diverged and d.reason == "bound" and d.instance in ("plant", "controller")
+    assert 0 < d.time < 100.0 and abs(d.value) >= 1e6
+    assert f"{d.instance}.{d.variable}" in RECORD or d.variable in ("q[1]", "qd[1]", "tau[1]")
+    assert len(res) == d.step and res.time[-1] == pytest.approx(d.time - 0.05)
+    assert all(np.all(np.abs(res[n]) < 1e6) for n in RECORD)
+    res.save(tmp_path, "diverged")
+    back = SimulationResult.load(tmp_path, "diverged")
+    assert back.diverged and back.divergence.describe() == d.describe()
+
+
+def test_non_finite_state_reported_with_the_fmu_log_message(toy_fmus):
+    with CoSimulation(toy_fmus, CONNECTIONS, {"controller": {"kp": 4000.0}}) as s:
+        res = s.run(h=0.05, t_stop=100.0, bound=float("inf"), record=RECORD)
+    d = res.divergence
+    assert d.reason == "fmi-status" and d.call == "fmi2DoStep returned Discard"
+    assert "non-finite" in d.message and d.instance in d.describe()
+    assert all(np.all(np.isfinite(res[n])) for n in RECORD)
+
+
+def test_ctrl_c_leaves_a_valid_partial_result(sim, tmp_path):
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGALRM, interrupt)
+    try:
+        signal.setitimer(signal.ITIMER_REAL, 0.3)
+        res = sim.run(h=1e-4, t_stop=1000.0, record=RECORD, record_every=3)
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+    assert res.interrupted and not res.diverged and 2 < len(res) < 1000.0 / 3e-4
+    np.testing.assert_array_equal(res.time, (np.arange(len(res)) * 3) * 1e-4)  # t = k h, k = 0, 3, 6, ...
+    assert all(np.all(np.isfinite(res[n])) for n in RECORD)
+    res.save(tmp_path, "partial")
+    assert SimulationResult.load(tmp_path, "partial").interrupted
+
+
+def test_missing_fmu_file_is_a_clear_error(toy_fmus, tmp_path):
+    with pytest.raises(FMULoadError, match=r"nothere.fmu does not exist; build the FMUs with 'arnn-cosim build'"):
+        CoSimulation({"plant": tmp_path / "nothere.fmu", "controller": toy_fmus["controller"]}, CONNECTIONS)
+
+
+def test_corrupted_fmu_files_are_clear_errors(toy_fmus, tmp_path):
+    data = toy_fmus["plant"].read_bytes()
+    truncated = tmp_path / "truncated.fmu"
+    truncated.write_bytes(data[: len(data) // 2])
+    with pytest.raises(FMULoadError, match="not a zip archive|corrupted"):
+        CoSimulation({"plant": truncated, "controller": toy_fmus["controller"]}, CONNECTIONS)
+    garbage = tmp_path / "garbage.fmu"
+    garbage.write_bytes(b"this is not an FMU")
+    with pytest.raises(FMULoadError, match="garbage.fmu is not an FMU: it is not a zip archive"):
+        CoSimulation({"plant": garbage, "controller": toy_fmus["controller"]}, CONNECTIONS)
+    no_md = tmp_path / "nomd.fmu"
+    with zipfile.ZipFile(toy_fmus["plant"]) as src, zipfile.ZipFile(no_md, "w") as dst:
+        for item in src.infolist():
+            if item.filename != "modelDescription.xml":
+                dst.writestr(item, src.read(item))
+    with pytest.raises(FMULoadError, match="has no modelDescription.xml"):
+        CoSimulation({"plant": no_md, "controller": toy_fmus["controller"]}, CONNECTIONS)
+    bad_xml = tmp_path / "badxml.fmu"
+    with zipfile.ZipFile(toy_fmus["plant"]) as src, zipfile.ZipFile(bad_xml, "w") as dst:
+        for item in src.infolist():
+            dst.writestr(item, b"<fmiModelDescription" if item.filename == "modelDescription.xml" else src.read(item))
+    with pytest.raises(FMULoadError, match="modelDescription.xml cannot be read"):
+        CoSimulation({"plant": bad_xml, "controller": toy_fmus["controller"]}, CONNECTIONS)
+    no_binary = tmp_path / "nobinary.fmu"
+    with zipfile.ZipFile(toy_fmus["plant"]) as src, zipfile.ZipFile(no_binary, "w") as dst:
+        for item in src.infolist():
+            if not item.filename.startswith("binaries/"):
+                dst.writestr(item, src.read(item))
+    with CoSimulation({"plant": no_binary, "controller": toy_fmus["controller"]}, CONNECTIONS) as s:
+        with pytest.raises(FMULoadError, match="shared library for this platform cannot be loaded"):
+            s.run(h=1e-3, t_stop=0.01)
+
+
+def test_bad_connections_are_refused_before_anything_runs(toy_fmus):
+    with pytest.raises(ConnectionConfigError, match=r"input plant.tau\[1\] is not connected"):
+        CoSimulation(toy_fmus, CONNECTIONS[:2])
+    with pytest.raises(ConnectionConfigError, match=r"unknown variable of controller 'q\[2\]'"):
+        CoSimulation(toy_fmus, CONNECTIONS + ["plant.q[1] -> controller.q[2]"])
+
+
+def test_bad_parameters_are_refused_with_their_message(toy_fmus, sim):
+    with pytest.raises(ParameterError, match=r"plant: no variable 'mass'"):
+        CoSimulation(toy_fmus, CONNECTIONS, {"plant": {"mass": 1.0}})
+    with pytest.raises(ParameterError, match=r"variable of causality 'input', not a parameter: 'tau\[1\]'"):
+        sim.set_parameters({"plant": {"tau[1]": 1.0}})
+    with pytest.raises(ParameterError, match="unknown FMU instance 'plnt'"):
+        sim.set_parameters({"plnt": {"m": 1.0}})
+    sim.set_parameters({"plant": {"m": -1.0}})  # the FMU itself refuses it, with its own words
+    with pytest.raises(ParameterError, match=r"refused the parameter values m=-1.0.*the value must be > 0"):
+        sim.run(h=1e-3, t_stop=0.01)
+
+
+def test_bad_run_settings_are_refused(sim):
+    with pytest.raises(CosimError, match="scheme must be one of"):
+        sim.run(h=1e-3, t_stop=1.0, scheme="gauss")
+    with pytest.raises(CosimError, match="not an integer multiple of h"):
+        sim.run(h=3e-3, t_stop=1.0)
+    with pytest.raises(ConnectionConfigError, match=r"record: plant has no variable 'q\[9\]'"):
+        sim.run(h=1e-3, t_stop=1.0, record=["plant.q[9]"])
