@@ -193,10 +193,14 @@ def property2(
     if prove:
         t0 = time.perf_counter()
         try:
-            proven, nonzero = vanishes_identically(casadi.Function("N_plus_NT", [model.q, model.qd, model.p], [S]))
-            method = PROOF_METHOD if proven else (
-                f"exact polynomial reduction left {nonzero} nonzero entries (not a proof either way)"
-            )
+            f_S = casadi.Function("N_plus_NT", [model.q, model.qd, model.p], [S])
+            proven, nonzero = vanishes_identically(f_S)
+            method = PROOF_METHOD
+            if not proven:  # second, stronger exact attempt: normal form modulo sin^2 + cos^2 = 1
+                proven, nonzero = vanishes_identically(f_S, pythagorean=True)
+                method = PROOF_METHOD + ", after reduction modulo sin^2 + cos^2 = 1"
+            if not proven:
+                method = f"exact polynomial reduction left {nonzero} nonzero entries (not a proof either way)"
         except NotPolynomialError as exc:
             method = f"exact polynomial reduction not applicable ({exc})"
         proof_seconds = time.perf_counter() - t0
