@@ -69,3 +69,14 @@ def test_xi_from_weight_bounds_is_equation_37():
         0.5 * (4 + 16 + 1) / 4)
     with pytest.raises(ParameterError):
         xi_from_weight_bounds([0.5] * 3, [1.0] * 3)
+
+
+def test_every_parameter_is_documented_in_the_readme_section():
+    from pathlib import Path
+
+    import controller
+
+    text = (Path(controller.__file__).parent / "README_section.md").read_text()
+    for defs in TABLES.values():
+        for d in defs:
+            assert f"`{d.name}" in text, f"{d.name} missing from controller/README_section.md"

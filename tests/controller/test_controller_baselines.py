@@ -10,7 +10,7 @@ from controller.pd import pd_functions
 from controller.parameters import ParameterSet
 from controller.rbfnn import rbfnn_functions
 from controller.reference import backstepping_reference, pd_reference, rbfnn_reference
-from tests.controller.helpers import as_dict, assert_close, random_inputs
+from controller_test_helpers import as_dict, assert_close, random_inputs
 
 
 def _evaluate(fun, t, x, q, qd, ps):

@@ -1,0 +1,256 @@
+"""The controller FMUs: the generated C equals the numpy reference, bad input is refused, fmpy accepts them.
+
+The four FMUs are built once per session.  These tests skip (loudly) while
+``fmu_src.build_fmu`` does not exist yet.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from controller import fmu_spec
+from controller.parameters import ParameterSet
+from controller.reference import (
+    arnn_reference, backstepping_reference, pd_reference, rbfnn_reference, rk4_held,
+)
+from controller_test_helpers import as_dict
+
+fmpy = pytest.importorskip("fmpy")
+import fmpy.validation  # noqa: E402
+from ctypes import byref  # noqa: E402
+
+from fmpy.fmi2 import (  # noqa: E402
+    FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE,
+)
+
+IDS = ("ARNNController", "RBFNNController", "BacksteppingController", "PDController")
+
+
+def _build_fmu():
+    try:
+        import fmu_src
+
+        return fmu_src.build_fmu
+    except (ImportError, AttributeError):
+        return None
+
+
+@pytest.fixture(scope="session")
+def arm():
+    import plant
+
+    return plant.paper_arm()
+
+
+@pytest.fixture(scope="session")
+def fmus(tmp_path_factory, arm):
+    """Model identifier -> built .fmu path (n = 3, default parameters)."""
+    build = _build_fmu()
+    if build is None:
+        pytest.skip("fmu_src.build_fmu does not exist yet: the controller FMU tests cannot run")
+    out = tmp_path_factory.mktemp("controller_fmus")
+    specs = {
+        "ARNNController": fmu_spec.arnn_spec(),
+        "RBFNNController": fmu_spec.rbfnn_spec(),
+        "BacksteppingController": fmu_spec.backstepping_spec(arm),
+        "PDController": fmu_spec.pd_spec(),
+    }
+    paths = {}
+    for identifier, spec in specs.items():
+        result = build(spec, out)
+        path = Path(result) if result is not None else out / f"{identifier}.fmu"
+        assert path.is_file(), f"build_fmu gave no file for {identifier}"
+        paths[identifier] = path
+    return paths
+
+
+class Instance:
+    """An instantiated, initialised controller FMU with its log messages captured."""
+
+    def __init__(self, path: Path, parameters: dict[str, float] | None = None, init: bool = True):
+        self.md = fmpy.read_model_description(str(path))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.unzipped = fmpy.extract(str(path))
+        self.messages: list[str] = []
+
+        def logger(component, instance_name, status, category, message):
+            self.messages.append(message.decode("utf-8", "replace"))
+
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        self._callbacks.allocateMemory = defaultCallbacks.allocateMemory
+        self._callbacks.freeMemory = defaultCallbacks.freeMemory
+        try:  # fmpy's proxy formats the variadic message before it reaches the logger
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(byref(self._callbacks))
+        except ImportError:
+            pass
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipped,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier,
+                             instanceName="controller")
+        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        self.fmu.setupExperiment(startTime=0.0)
+        if parameters:
+            self.set(parameters)
+        if init:
+            self.fmu.enterInitializationMode()
+            self.fmu.exitInitializationMode()
+
+    def set(self, values: dict[str, float]) -> None:
+        self.fmu.setReal([self.vr[k] for k in values], list(values.values()))
+
+    def get(self, names) -> np.ndarray:
+        return np.array(self.fmu.getReal([self.vr[k] for k in names]))
+
+    def close(self) -> None:
+        try:
+            self.fmu.terminate()
+        except Exception:  # noqa: BLE001 - an instance in error state cannot terminate
+            pass
+        self.fmu.freeInstance()
+
+
+def _names(base: str, n: int = 3) -> list[str]:
+    return [f"{base}[{i}]" for i in range(1, n + 1)]
+
+
+def _n_sub(h: float, max_step: float) -> int:
+    return max(1, math.ceil(h / max_step * (1.0 - 8.0 * np.finfo(float).eps)))
+
+
+def _compare_run(path, reference, states, signals, ps, rng, steps, h, max_step=None, model=None):
+    """Drive the FMU and the reference with the same random held inputs; return max relative errors."""
+    params = ps.flat()
+    if max_step is not None:
+        params["max_internal_step"] = max_step
+    inst = Instance(path, params)
+    P = as_dict(ps)
+    n_sub = _n_sub(h, max_step if max_step is not None else fmu_spec.MAX_INTERNAL_STEP)
+    ref = (lambda t, x, q, qd, P_: reference(t, x, q, qd, P_, model)) if model else reference
+    x = np.zeros(len(states))
+    out_names = [name for s in signals for name in (_names(s.name) if s.size == "joint" else [s.name])]
+    worst = {"outputs": 0.0, "states": 0.0, "largest_state": 0.0}
+    try:
+        for k in range(steps):
+            t = k * h
+            q_d = np.sin([1.5 * t, 2.0 * t, 1.5 * t]) * [1.0, 0.5, 1.0]
+            q = q_d + rng.normal(0.0, 0.1, 3)
+            qd = rng.normal(0.0, 1.0, 3)
+            inst.set(dict(zip(_names("q") + _names("qd"), np.r_[q, qd])))
+            y = inst.get(out_names)
+            _, sig = ref(t, x, q, qd, P)
+            y_ref = np.concatenate([np.atleast_1d(sig[s.name]) for s in signals])
+            worst["outputs"] = max(worst["outputs"],
+                                   np.max(np.abs(y - y_ref)) / max(np.max(np.abs(y_ref)), 1e-300))
+            inst.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+            if states:
+                x = rk4_held(ref, t, x, q, qd, P, h, n_sub)
+                x_fmu = inst.get(states)
+                worst["states"] = max(worst["states"],
+                                      np.max(np.abs(x_fmu - x)) / max(np.max(np.abs(x)), 1e-300))
+                worst["largest_state"] = max(worst["largest_state"], np.max(np.abs(x)))
+    finally:
+        inst.close()
+    return worst
+
+
+def test_arnn_fmu_equals_numpy_reference_over_thousands_of_steps(fmus, rng):
+    from controller.arnn import SIGNALS, state_names
+
+    worst = _compare_run(fmus["ARNNController"], arnn_reference, state_names(3), SIGNALS,
+                         ParameterSet.default("ARNNController"), rng, steps=2000, h=1e-3)
+    assert worst["outputs"] <= 1e-12, worst
+    assert worst["states"] <= 1e-12, worst
+    assert worst["largest_state"] > 0.1, "the weights hardly moved: the comparison would be weak"
+
+
+def test_arnn_fmu_substeps_equal_reference_rk4(fmus, rng):
+    """max_internal_step = h/3: three RK4 sub-steps per doStep, t advancing, inputs held."""
+    from controller.arnn import SIGNALS, state_names
+
+    ps = ParameterSet.default("ARNNController").replace(boundary_layer=0.05, tau_limit=200.0)
+    worst = _compare_run(fmus["ARNNController"], arnn_reference, state_names(3), SIGNALS, ps,
+                         rng, steps=300, h=3e-3, max_step=1e-3)
+    assert worst["outputs"] <= 1e-12 and worst["states"] <= 1e-12, worst
+
+
+def test_rbfnn_fmu_equals_numpy_reference(fmus, rng):
+    from controller.rbfnn import SIGNALS, state_names
+
+    worst = _compare_run(fmus["RBFNNController"], rbfnn_reference, state_names(3), SIGNALS,
+                         ParameterSet.default("RBFNNController"), rng, steps=1000, h=1e-3)
+    assert worst["outputs"] <= 1e-12 and worst["states"] <= 1e-12, worst
+
+
+def test_backstepping_fmu_equals_reference(fmus, rng, arm):
+    from controller.backstepping import SIGNALS
+
+    model = {k: (lambda *a, _f=getattr(arm, k): np.asarray(_f(*a)).reshape(_f.size_out(0)))
+             for k in "MCGF"}
+    worst = _compare_run(fmus["BacksteppingController"], backstepping_reference, (), SIGNALS,
+                         ParameterSet.default("BacksteppingController", 3, 1), rng, steps=200,
+                         h=1e-3, model=model)
+    assert worst["outputs"] <= 1e-12, worst
+
+
+def test_pd_fmu_equals_reference(fmus, rng):
+    from controller.pd import SIGNALS
+
+    worst = _compare_run(fmus["PDController"], pd_reference, (), SIGNALS,
+                         ParameterSet.default("PDController", 3, 1).replace(L2=40.0), rng,
+                         steps=200, h=1e-3)
+    assert worst["outputs"] <= 1e-12, worst
+
+
+@pytest.mark.parametrize("identifier", IDS)
+def test_fmpy_validate_is_clean(fmus, identifier):
+    assert fmpy.validation.validate_fmu(str(fmus[identifier])) == []
+
+
+@pytest.mark.parametrize("identifier", IDS)
+@pytest.mark.parametrize("bad", [float("nan"), float("inf")])
+def test_non_finite_inputs_are_refused(fmus, identifier, bad):
+    inst = Instance(fmus[identifier])
+    try:
+        with pytest.raises(Exception):
+            inst.set({"qd[2]": bad})
+        assert any("qd[2]" in m and "finite" in m for m in inst.messages), inst.messages
+    finally:
+        inst.close()
+
+
+@pytest.mark.parametrize("name, value", [("rbf_width", 0.0), ("k_M", -1.0), ("L1[2]", 0.0),
+                                         ("eta_P[3]", -0.1), ("tau_limit", -5.0)])
+def test_out_of_range_parameters_are_refused_with_a_message(fmus, name, value):
+    inst = Instance(fmus["ARNNController"], init=False)
+    try:
+        with pytest.raises(Exception):
+            inst.set({name: value})
+            inst.fmu.enterInitializationMode()
+            inst.fmu.exitInitializationMode()
+        assert any(name in m and "must be" in m for m in inst.messages), inst.messages
+    finally:
+        inst.close()
+
+
+@pytest.mark.parametrize("identifier", IDS)
+def test_simulates_alone_in_fmpy_with_an_input_table(fmus, identifier):
+    """fmpy.simulate_fmu with a held (q, qd) table: finite torques; PD's equals its formula."""
+    names = _names("q") + _names("qd")
+    q, qd = np.array([0.1, 0.0, -0.1]), np.array([0.2, -0.1, 0.0])
+    table = np.array([(0.0, *q, *qd), (0.5, *q, *qd)],
+                     dtype=[("time", float)] + [(name, float) for name in names])
+    result = fmpy.simulate_fmu(str(fmus[identifier]), start_time=0.0, stop_time=0.5,
+                               step_size=1e-3, output_interval=1e-3, input=table,
+                               output=_names("tau"))
+    tau = np.column_stack([result[name] for name in _names("tau")])
+    assert tau.shape[0] >= 400 and np.all(np.isfinite(tau))
+    if identifier == "PDController":
+        P = as_dict(ParameterSet.default("PDController", 3, 1))
+        expected = np.array([pd_reference(t, np.zeros(0), q, qd, P)[1]["tau"] for t in result["time"]])
+        np.testing.assert_allclose(tau, expected, rtol=1e-12, atol=1e-9)
