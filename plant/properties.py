@@ -281,8 +281,12 @@ def verify_properties(
     p3 = property3(model, samples, seed, qd_max)
     notes = []
     if not p1.positive_definite:
+        q_bad = np.array(p1.not_pd_example_q)
+        M_bad = np.array(model.M(q_bad))
+        negative = [f"M[{i + 1},{i + 1}] = {M_bad[i, i]:.4g}" for i in range(model.n) if M_bad[i, i] < 0]
         notes.append(
             f"M is NOT positive definite: {p1.not_pd_samples} of {p1.samples} sampled q have "
-            f"lambda_min(M) <= 0 (lowest {p1.g1:.4g} at q = {np.round(p1.not_pd_example_q, 4).tolist()})"
+            f"lambda_min(M) <= 0 (lowest {p1.g1:.4g} at q = {np.round(q_bad, 4).tolist()}"
+            + (f", where {', '.join(negative)}" if negative else "") + ")"
         )
     return PropertyReport(model.name, model.n, p1, p2, p3, time.perf_counter() - t0, notes)

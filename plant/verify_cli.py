@@ -57,6 +57,8 @@ def _table(reports, expected) -> str:
         "Properties 1-3 (eqs. (2)-(4)); workspace q uniform in [-pi, pi]^n, |qd_i| <= "
         f"{r0.property3.qd_max:g} rad/s, seed {r0.property1.seed}, {r0.property1.samples} samples "
         f"(Properties 1, 3), K = {r0.property2.K} (Property 2)",
+        "g1, g2: extreme eigenvalues of M over the sample; C_k = max ||C qd|| / ||qd||^2, "
+        "G_k = max ||G||, F_k = max ||F|| over the sample",
         "",
         f"{'model':<30} {'n':>2}  {'M = M^T':<8} {'M > 0':<6} {'g1':>9} {'g2':>8}  "
         f"{'Property 2':<18} {'max|xNx|':>9}  {'C_k':>7} {'G_k':>7} {'F_k':>6}  {'as expected'}",
