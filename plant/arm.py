@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from plant.errors import ConfigurationError, ParameterError
-from plant.parameters import Parameter, check_value
+from plant.parameters import Parameter, Signal, check_value
 
 #: The parameter vector ``p`` of the symbolic model and of the FMU, in order:
 #: (symbol, per joint?, unit, description, lower, lower_strict).
@@ -240,6 +240,20 @@ class Manipulator:
                 if symbol == "l" and k == n:
                     text = f"length of link {k} (joint {k} to the tip)"
                 out.append(Parameter(name, float(next(values)), unit, text, lower, None, strict))
+        return tuple(out)
+
+    def signals(self) -> tuple[Signal, ...]:
+        """The declaration of the states ``q, qd`` (outputs, with start values ``q0, qd0``) and the input ``tau``."""
+        n = self.n
+        out = [
+            Signal(f"q[{k}]", "output", "rad",
+                   f"angle of joint {k} ({'from the downward vertical' if k == 1 else f'relative to link {k - 1}'})",
+                   self.q0[k - 1], True, f"q0[{k}]")
+            for k in range(1, n + 1)
+        ]
+        out += [Signal(f"qd[{k}]", "output", "rad/s", f"angular velocity of joint {k}", self.qd0[k - 1], True,
+                       f"qd0[{k}]") for k in range(1, n + 1)]
+        out += [Signal(f"tau[{k}]", "input", "N.m", f"torque applied at joint {k}", 0.0) for k in range(1, n + 1)]
         return tuple(out)
 
     def with_values(self, **changes: object) -> Manipulator:

@@ -91,17 +91,14 @@ def manipulator_spec(
         )
         for pd in decl
     )
+    signals = {sg.name: sg for sg in model.manipulator.signals()}  # type: ignore[union-attr]
     inputs = tuple(
-        Variable(f"tau[{k}]", start=0.0, unit="N.m", description=f"torque applied at joint {k}",
-                 variability="continuous")
-        for k in range(1, n + 1)
+        Variable(sg.name, start=sg.start, unit=sg.unit, description=sg.description, variability="continuous")
+        for sg in signals.values() if sg.causality == "input"
     )
     outputs = (
-        *(Variable(f"q[{k}]", unit="rad", description=f"angle of joint {k} (link {k} from the downward "
-                   "vertical for k = 1, else relative to link k-1)", variability="continuous")
-          for k in range(1, n + 1)),
-        *(Variable(f"qd[{k}]", unit="rad/s", description=f"angular velocity of joint {k}",
-                   variability="continuous") for k in range(1, n + 1)),
+        *(Variable(sg.name, unit=sg.unit, description=sg.description, variability="continuous")
+          for sg in signals.values() if sg.causality == "output"),
         *(Variable(f"qdd[{k}]", unit="rad/s2", description=f"angular acceleration of joint {k} "
                    "(depends on tau: direct feedthrough)", variability="continuous")
           for k in range(1, n + 1)),

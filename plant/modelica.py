@@ -147,10 +147,11 @@ def modelica_source(model: SymbolicModel, model_name: str = "ManipulatorPlant") 
             attrs = [f'unit="{unit}"'] + ([f"min={lower!r}"] if lower is not None else [])
             lines.append(f"  parameter Real {symbol}({', '.join(attrs)}) = {decl[symbol].value!r}\n"
                          f'    "{desc}";')
+    unit = {sg.name.split("[")[0]: sg.unit for sg in arm.signals()}
     lines += [
-        f'  input Real tau[{n}](each unit="N.m") "joint torques";',
-        f'  output Real q[{n}](each unit="rad", start=q0, each fixed=true) "joint angles";',
-        f'  output Real qd[{n}](each unit="rad/s", start=qd0, each fixed=true) "joint angular velocities";',
+        f'  input Real tau[{n}](each unit="{unit["tau"]}") "joint torques";',
+        f'  output Real q[{n}](each unit="{unit["q"]}", start=q0, each fixed=true) "joint angles";',
+        f'  output Real qd[{n}](each unit="{unit["qd"]}", start=qd0, each fixed=true) "joint angular velocities";',
         "protected",
         f'  Real M[{n},{n}] "inertia matrix M(q)";',
         f'  Real Cqd[{n}](each unit="N.m") "Coriolis and centripetal torques C(q, qd) qd";',

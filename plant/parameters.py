@@ -86,3 +86,33 @@ def check_value(
     if upper is not None and x > upper:
         raise ParameterError(f"parameter {name!r} = {x:g} is out of range; it must be {accepted}")
     return x
+
+
+@dataclass(frozen=True)
+class Signal:
+    """One scalar state, input or output, declared Modelica-style.
+
+    Parameters
+    ----------
+    name
+        Structured name (``"q[1]"``, ``"tau[2]"``).
+    causality
+        ``"input"`` or ``"output"``.
+    unit, description
+        As for :class:`Parameter`.
+    start
+        Start value: the initial state for states (taken from the parameter
+        named in ``start_parameter``), ``0`` for inputs.
+    is_state
+        Whether the signal is a state (``der(name)`` appears in the model).
+    start_parameter
+        Name of the parameter that holds the start value (``"q0[1]"``), or ``""``.
+    """
+
+    name: str
+    causality: str
+    unit: str
+    description: str
+    start: float | None = None
+    is_state: bool = False
+    start_parameter: str = ""

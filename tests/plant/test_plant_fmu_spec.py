@@ -97,3 +97,13 @@ def test_max_internal_step_justification():
         assert DEFAULT_MAX_INTERNAL_STEP * w < 2.8 / 100  # deep inside RK4's stability interval
     M33 = float(plant.paper_arm().M(np.zeros(3))[2, 2])
     assert DEFAULT_MAX_INTERNAL_STEP * 2.0 / M33 == pytest.approx(3e-3, rel=0.15)
+
+
+def test_signal_declarations():
+    arm = plant.paper_manipulator()
+    sig = {s.name: s for s in arm.signals()}
+    assert sig["q[3]"].start == -0.1 and sig["q[3]"].is_state and sig["q[3]"].start_parameter == "q0[3]"
+    assert sig["qd[1]"].causality == "output" and sig["qd[1]"].unit == "rad/s"
+    assert sig["tau[2]"].causality == "input" and sig["tau[2]"].start == 0.0 and not sig["tau[2]"].is_state
+    spec_desc = {v.name: v.description for v in manipulator_spec().outputs}
+    assert spec_desc["q[2]"] == sig["q[2]"].description
