@@ -29,7 +29,7 @@ from __future__ import annotations
 from fmu_src.spec import ModelSpec, Variable
 
 from controller import arnn, backstepping, pd, rbfnn
-from controller.errors import ParameterError
+from controller.errors import DimensionError, ParameterError
 from controller.parameters import ParameterSet, table
 from controller.symbolic import ControllerFunctions
 
@@ -139,3 +139,27 @@ def pd_spec(n: int = 3, params: ParameterSet | None = None) -> ModelSpec:
     """The PD baseline FMU ``PDController``."""
     params = params or ParameterSet.default("PDController", n, 1)
     return _spec(pd.pd_functions(n), params)
+
+
+def controller_spec(model_identifier: str, n: int = 3, params: ParameterSet | None = None) -> ModelSpec:
+    """The spec of a controller by its model identifier, for ``n`` joints (``m = 5`` nodes).
+
+    ``"BacksteppingController"`` uses the paper's arm, so it needs ``n = 3``;
+    call :func:`backstepping_spec` with another ``arm`` for other arms.
+    """
+    if model_identifier == "ARNNController":
+        return arnn_spec(n, params=params)
+    if model_identifier == "RBFNNController":
+        return rbfnn_spec(n, params=params)
+    if model_identifier == "PDController":
+        return pd_spec(n, params=params)
+    if model_identifier == "BacksteppingController":
+        if n != 3:
+            raise DimensionError(
+                f"BacksteppingController with the paper arm has n = 3 joints, not {n}; call "
+                "backstepping_spec(arm=...) with an arm of the size you need"
+            )
+        return backstepping_spec(params=params)
+    raise ParameterError(
+        f"unknown controller {model_identifier!r}: use one of {sorted(_DESCRIPTIONS)}"
+    )

@@ -254,3 +254,32 @@ def test_simulates_alone_in_fmpy_with_an_input_table(fmus, identifier):
         P = as_dict(ParameterSet.default("PDController", 3, 1))
         expected = np.array([pd_reference(t, np.zeros(0), q, qd, P)[1]["tau"] for t in result["time"]])
         np.testing.assert_allclose(tau, expected, rtol=1e-12, atol=1e-9)
+
+
+def test_directional_derivative_of_tau_matches_finite_differences(fmus, rng):
+    """d tau / d (q, qd) from the FMU (generated Jacobian) against central differences of the reference."""
+    ps = ParameterSet.default("ARNNController")
+    P = as_dict(ps)
+    inst = Instance(fmus["ARNNController"], ps.flat())
+    try:
+        q, qd = np.array([0.3, -0.2, 0.1]), np.array([0.5, 0.4, -0.3])
+        # grow some weights first, so y_hat contributes to the derivative
+        for k in range(20):
+            inst.set(dict(zip(_names("q") + _names("qd"), np.r_[q, qd])))
+            inst.fmu.doStep(currentCommunicationPoint=k * 1e-3, communicationStepSize=1e-3)
+        from controller.arnn import state_names
+
+        t = 20 * 1e-3
+        x = inst.get(state_names(3))
+        assert np.max(np.abs(x)) > 1e-2
+        inst.set(dict(zip(_names("q") + _names("qd"), np.r_[q, qd])))
+        unknown = [inst.vr[name] for name in _names("tau")]
+        direction = rng.normal(size=6)
+        known = [inst.vr[name] for name in _names("q") + _names("qd")]
+        dtau = np.array(inst.fmu.getDirectionalDerivative(unknown, known, list(direction)))
+        eps = 1e-6
+        plus = arnn_reference(t, x, q + eps * direction[:3], qd + eps * direction[3:], P)[1]["tau"]
+        minus = arnn_reference(t, x, q - eps * direction[:3], qd - eps * direction[3:], P)[1]["tau"]
+        np.testing.assert_allclose(dtau, (plus - minus) / (2 * eps), rtol=1e-6, atol=1e-6)
+    finally:
+        inst.close()

@@ -69,3 +69,15 @@ def test_initial_state_is_zero(specs):
     spec = specs["ARNNController"]
     p = np.array([v.start for v in spec.parameters])
     np.testing.assert_array_equal(spec.initial_state(p).full().ravel(), np.zeros(120))
+
+
+def test_controller_spec_dispatches_by_identifier():
+    from controller.errors import DimensionError
+    from controller.fmu_spec import controller_spec
+
+    assert controller_spec("PDController", 2).model_identifier == "PDController"
+    assert len(controller_spec("ARNNController", 2).states) == 60
+    with pytest.raises(DimensionError, match="backstepping_spec\\(arm=...\\)"):
+        controller_spec("BacksteppingController", 6)
+    with pytest.raises(ParameterError, match="unknown controller 'LQR'"):
+        controller_spec("LQR")
