@@ -115,12 +115,36 @@ class PropertyReport:
 
 
 def _check_model(model: object) -> SymbolicModel:
-    if not isinstance(model, SymbolicModel):
+    """``model`` as a :class:`SymbolicModel`.
+
+    Any object with ``casadi.Function`` attributes ``M(q)``, ``C(q, qd)``,
+    ``G(q)`` (and optionally ``F(qd)``) is accepted: the functions are called
+    on SX symbols, so their parameters enter as numbers and a proof holds for
+    those values only.
+    """
+    if isinstance(model, SymbolicModel):
+        return model
+    M, C, G = (getattr(model, a, None) for a in ("M", "C", "G"))
+    if not all(isinstance(f, casadi.Function) for f in (M, C, G)):
         raise ConfigurationError(
-            f"property checks need a plant.SymbolicModel (plant.paper_arm(), plant.derive_model(...), "
-            f"plant.printed_model()), not {model!r}"
+            "property checks need a model with casadi.Function attributes M(q), C(q, qd), G(q) "
+            f"(plant.paper_arm(), plant.derive_model(...), plant.printed_model()), not {model!r}"
         )
-    return model
+    n = M.size1_in(0)
+    q, qd, t, tau = casadi.SX.sym("q", n), casadi.SX.sym("qd", n), casadi.SX.sym("t"), casadi.SX.sym("tau", n)
+    def sx(f: casadi.Function) -> casadi.Function:
+        return f if f.is_a("SXFunction") else f.expand()
+
+    F = getattr(model, "F", None)
+    try:
+        M_e, C_e, G_e = sx(M)(q), sx(C)(q, qd), sx(G)(q)
+        F_e = sx(F)(qd) if isinstance(F, casadi.Function) else casadi.SX.zeros(n)
+    except RuntimeError as exc:
+        raise ConfigurationError(f"the model's M, C, G, F cannot be evaluated on n = {n} symbols: {exc}") from None
+    return SymbolicModel(
+        getattr(model, "name", type(model).__name__), q, qd, t, tau, casadi.SX.sym("p", 0), (), (),
+        casadi.SX(M_e), casadi.SX(C_e), casadi.SX(G_e), casadi.SX(F_e), casadi.SX.zeros(n),
+    )
 
 
 def _count(name: str, value: object) -> int:

@@ -132,3 +132,22 @@ def test_verify_cli_bad_arguments(capsys):
     assert rc == 2 and "samples must be an integer >= 1" in out.err
     rc, out = _run_cli(["--model", "tip", "--qd-max", "nan"], capsys)
     assert rc == 2 and "qd_max" in out.err
+
+
+def test_any_object_with_M_C_G_functions():
+    """The checks accept any model exposing casadi.Functions M, C, G (the controller's arm protocol)."""
+
+    class Bare:
+        pass
+
+    arm = plant.paper_arm()
+    bare = Bare()
+    bare.M, bare.C, bare.G = arm.M.wrap(), arm.C, arm.G  # an MXFunction too
+    r = verify_properties(bare, samples=200, K=100)
+    assert r.property2.verdict == "PROVEN" and r.property1.positive_definite
+    assert r.property3.F_k == 0.0  # no F given: zero friction
+    pm = printed_model()
+    bare.M, bare.C, bare.G = pm.M, pm.C, pm.G
+    assert property2(bare, K=100).verdict == "FAILS"
+    with pytest.raises(plant.ConfigurationError, match="casadi.Function attributes M"):
+        verify_properties(object())
