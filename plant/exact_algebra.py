@@ -71,7 +71,10 @@ def _replay(f: casadi.Function, R, inputs, trig):
             out[o[0]][o[1]] = w[a[0]]
             continue
         if op == "OP_CONST":
-            c = Fraction(f.instruction_constant(k))  # the exact value of the double
+            try:
+                c = Fraction(f.instruction_constant(k))  # the exact value of the double
+            except (OverflowError, ValueError):
+                raise NotPolynomialError(f"{f.name()}: non-finite constant {f.instruction_constant(k)}") from None
             w[o[0]] = R(QQ(c.numerator, c.denominator))
             continue
         args = [w[i] for i in a]

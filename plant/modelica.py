@@ -23,7 +23,9 @@ exactly representable double, printed with ``repr``), reduced modulo
 :func:`load_modelica_dynamics` reads the text back with pymoca
 (``pymoca.backends.casadi.api.transfer_model``, protected variables
 eliminated) and solves the DAE residual ``r(t, x, der(x), u, p) = 0``, which is
-linear in ``der(x)``, for ``qdd``.
+linear in ``der(x)``, for ``qdd``.  pymoca's compile time grows steeply with
+the length of the expressions: about 2 s for n = 3 and 90 s for n = 6 on the
+development machine, so the tests round-trip n = 2 and 3 only.
 """
 
 from __future__ import annotations
