@@ -71,6 +71,9 @@ class Link:
         Distance from its joint to its centre of mass along the link (m), >= 0.
     I_c
         Rotational inertia about its centre of mass (kg m^2), >= 0.
+
+    The values are checked when a :class:`Manipulator` is built from the
+    links, so that the error can name the link (``m[2]``).
     """
 
     m: float

@@ -79,6 +79,10 @@ def test_bad_n(n):
 def test_unknown_link_model():
     with pytest.raises(ConfigurationError, match=r"unknown link_model 'rods'.*'tip', 'rod'"):
         plant.paper_arm("rods")
+    with pytest.raises(ConfigurationError, match=r"unknown link_model 'beam'"):
+        plant.example_arm(4, "beam")
+    with pytest.raises(ConfigurationError, match="n must be an integer >= 1, not 0"):
+        plant.example_arm(0)
 
 
 def test_singular_link_refused():
