@@ -7,7 +7,7 @@ model ManipulatorPlant
   parameter Real r_c[3](each unit="m", each min=0.0) = {0.45, 0.34, 0.22}
     "distance from joint k to the centre of mass of link k, along the link, k = 1..3";
   parameter Real I_c[3](each unit="kg.m2", each min=0.0) = {0.0, 0.0, 0.0}
-    "rotational inertia of link k about its centre of mass, k = 1..3";
+    "rotational inertia of link k about its centre of mass (r_c = I_c = 0 makes M singular), k = 1..3";
   parameter Real g(unit="m/s2", min=0.0) = 10.0
     "gravitational acceleration (acts along the downward vertical, q = 0)";
   parameter Real F_c[3](each unit="N.m", each min=0.0) = {2.0, 2.0, 2.0}

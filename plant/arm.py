@@ -27,7 +27,7 @@ PARAMETER_KINDS: tuple[tuple[str, bool, str, str, float | None, bool], ...] = (
     ("m", True, "kg", "mass of link {k}", 0.0, True),
     ("l", True, "m", "length of link {k} (joint {k} to joint {k1})", 0.0, True),
     ("r_c", True, "m", "distance from joint {k} to the centre of mass of link {k}, along the link", 0.0, False),
-    ("I_c", True, "kg.m2", "rotational inertia of link {k} about its centre of mass", 0.0, False),
+    ("I_c", True, "kg.m2", "rotational inertia of link {k} about its centre of mass (r_c = I_c = 0 makes M singular)", 0.0, False),
     ("g", False, "m/s2", "gravitational acceleration (acts along the downward vertical, q = 0)", 0.0, False),
     ("F_c", True, "N.m", "Coulomb friction amplitude of joint {k}: F = F_c sign(qd) + F_v qd", 0.0, False),
     ("F_v", True, "N.m.s/rad", "viscous friction coefficient of joint {k}", 0.0, False),
