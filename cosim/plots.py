@@ -49,12 +49,17 @@ def plot_joints(
     path: str | Path,
     reference: Callable[[SimulationResult, int], np.ndarray | None] | None = None,
     t_max: float | None = None,
+    clip: bool = False,
 ) -> Path | None:
     """One panel per joint: ``signal(result, joint)`` of every run against time.
 
     Runs for which ``signal`` returns ``None`` are left out; if no run has
     the signal, no file is written and ``None`` is returned.  ``reference``
     (for example ``q_d``) is drawn once, dashed, from the first run.
+    ``clip``: with the paper's gains the torques have a start-up peak up to
+    a hundred times their later size (alpha1' is large while the weights
+    are still zero); clip the axis to the 0.5-99.5 percentile band of the
+    curves (plus margin) and write the true peak into the panel instead.
     """
     plt = _pyplot()
     curves = {
@@ -75,19 +80,37 @@ def plot_joints(
         for label, ys in curves.items():
             r = results[label]
             ax.plot(r.time, ys[j], lw=1.0, label=_label(label, r))
+        if clip:
+            _clip_axis(ax, [ys[j] for ys in curves.values()])
         ax.set_ylabel(f"{ylabel} {j + 1}")
         ax.grid(True, alpha=0.3)
         if t_max is not None:
             ax.set_xlim(0.0, t_max)
-    axes[0, 0].legend(loc="upper right", fontsize=8)
-    axes[0, 0].set_title(title)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.suptitle(title, fontsize=11)
+    fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.955), ncol=len(labels), fontsize=8,
+               frameon=False)
     axes[-1, 0].set_xlabel("time t [s]")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.93))
     path = Path(path)
     with atomic_open(path, "wb") as f:
         fig.savefig(f, format="png", dpi=110)
     plt.close(fig)
     return path
+
+
+def _clip_axis(ax, ys: list[np.ndarray]) -> None:
+    data = np.concatenate([y for y in ys if y.size])
+    if data.size == 0:
+        return
+    lo, hi = np.percentile(data, [0.5, 99.5])
+    span = max(hi - lo, 1e-12)
+    lo, hi = lo - 0.15 * span, hi + 0.15 * span
+    peak = float(np.max(np.abs(data)))
+    if data.min() < lo or data.max() > hi:
+        ax.set_ylim(lo, hi)
+        ax.text(0.01, 0.97, f"axis clipped: start-up peak |value| = {peak:.3g}", transform=ax.transAxes,
+                fontsize=7, va="top", ha="left", color="0.3")
 
 
 def _maybe(result: SimulationResult, name: str) -> np.ndarray | None:
@@ -109,19 +132,19 @@ def scenario_figures(
     specs = [
         ("tracking", lambda r, j: _maybe(r, qualified(plant, f"q[{j}]")), "q [rad], joint",
          f"{title}: position tracking",
-         lambda r, j: _maybe(r, qualified(controller, f"q_d[{j}]"))),
+         lambda r, j: _maybe(r, qualified(controller, f"q_d[{j}]")), False),
         ("errors", lambda r, j: tracking_error(r, j, plant, controller), "e [rad], joint",
-         f"{title}: tracking errors e = q_d - q", None),
+         f"{title}: tracking errors e = q_d - q", None, False),
         ("torques", lambda r, j: _maybe(r, qualified(controller, f"tau[{j}]")), "tau [N m], joint",
-         f"{title}: control torques", None),
+         f"{title}: control torques", None, True),
         ("robust", lambda r, j: _maybe(r, qualified(controller, f"tau_smc[{j}]")), "tau_smc [N m], joint",
-         f"{title}: robust term tau_smc (37)", None),
+         f"{title}: robust term tau_smc (37)", None, False),
         ("yhat", lambda r, j: _maybe(r, qualified(controller, f"y_hat[{j}]")), "y_hat [N m], joint",
-         f"{title}: approximation function y_hat (35)", None),
+         f"{title}: approximation function y_hat (35)", None, True),
     ]
     written = []
-    for kind, sig, ylabel, ttl, ref in specs:
-        p = plot_joints(results, sig, n_joints, ylabel, ttl, folder / f"{scenario}_{kind}.png", ref, t_max)
+    for kind, sig, ylabel, ttl, ref, clip in specs:
+        p = plot_joints(results, sig, n_joints, ylabel, ttl, folder / f"{scenario}_{kind}.png", ref, t_max, clip)
         if p is not None:
             written.append(p)
     return written

@@ -380,6 +380,21 @@ class ContinuousReference:
         self.ordered = _order(self.models, self.wires)
         self._functions = None
 
+    def _loop_free(self) -> bool:
+        """Whether the dependency order resolves every connected feedthrough output."""
+        names = [m.name for m in self.ordered]
+        for pos, m in enumerate(self.ordered):
+            if not m.inputs:
+                continue
+            used = sorted({idx for (_, _), (src, idx) in self.wires.items() if src == m.name})
+            jac = m.spec.output.sparsity_jac(2, 0)
+            for r, c in zip(*jac.get_triplet()):
+                if r in used:
+                    src, _ = self.wires[(m.name, m.inputs[c])]
+                    if names.index(src) >= pos:
+                        return False
+        return True
+
     def _build(self):
         import casadi
 
@@ -390,21 +405,25 @@ class ContinuousReference:
         for m, s in zip(self.models, sizes):
             xs[m.name] = Z[off:off + s]
             off += s
-        # inputs resolved continuously: one pass in dependency order (loop-free wiring)
-        us = {m.name: casadi.SX.zeros(len(m.inputs)) for m in self.models}
-        ys = {}
+        # Inputs resolved continuously, in dependency order: a model's connected outputs are
+        # evaluated once the models they depend on are known; inputs fed by models later in
+        # the order are placeholders (zeros), which is exact because the order guarantees the
+        # connected outputs do not depend on them (the plant's q, qd do not depend on tau).
+        ys: dict = {}
         for m in self.ordered:
             entries = []
             for uname in m.inputs:
                 src, idx = self.wires[(m.name, uname)]
-                if src not in ys:
-                    raise CosimError(
-                        f"ContinuousReference: input {m.name}.{uname} depends on {src}, which comes "
-                        "later in the dependency order (algebraic loop); not supported"
-                    )
-                entries.append(ys[src][idx])
+                entries.append(ys[src][idx] if src in ys else casadi.SX(0))
+            u_m = casadi.vertcat(*entries) if entries else casadi.SX(0, 1)
+            ys[m.name] = m.spec.output(t, xs[m.name], u_m, m.p)
+        us = {}
+        for m in self.models:
+            entries = [ys[src][idx] for src, idx in (self.wires[(m.name, u)] for u in m.inputs)]
             us[m.name] = casadi.vertcat(*entries) if entries else casadi.SX(0, 1)
-            ys[m.name] = m.spec.output(t, xs[m.name], us[m.name], m.p)
+        ys = {m.name: m.spec.output(t, xs[m.name], us[m.name], m.p) for m in self.models}
+        if not self._loop_free():
+            raise CosimError("ContinuousReference: the connected outputs form an algebraic loop; not supported")
         dZ = casadi.vertcat(*[m.spec.ode(t, xs[m.name], us[m.name], m.p) for m in self.models])
         Y = casadi.vertcat(*[ys[m.name] for m in self.models])
         f = casadi.Function("continuous_rhs", [t, Z], [dZ])
