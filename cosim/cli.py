@@ -3,9 +3,9 @@
 Each subcommand lives in the package that owns its work; this module only
 dispatches.  A subcommand module exposes ``configure(parser)`` (add its
 arguments to an :class:`argparse.ArgumentParser`) and ``main(args) -> int``.
-Each module keeps its top-level imports light (CasADi, FMPy and the like are
-imported inside ``main``), so ``arnn-cosim --help`` stays fast; importing this
-module has no side effects.
+Only the chosen subcommand's module is imported, and each keeps its top-level
+imports light (CasADi, FMPy and the like inside ``main``), so ``arnn-cosim
+--help`` is fast; importing this module has no side effects.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
-def _parser() -> argparse.ArgumentParser:
+def _parser(chosen: str | None) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="arnn-cosim",
         description="ARNN robot controller and manipulator plant as FMI 2.0 co-simulation components.",
@@ -33,14 +33,18 @@ def _parser() -> argparse.ArgumentParser:
     for name, (module_name, help_text) in SUBCOMMANDS.items():
         sp = sub.add_parser(name, help=help_text, description=help_text)
         sp.set_defaults(_module=module_name)
-        module = importlib.import_module(module_name)
-        module.configure(sp)
+        # Only the chosen subcommand's module is imported and asked for its
+        # arguments: one subcommand's heavy or broken import never stops another.
+        if name == chosen:
+            importlib.import_module(module_name).configure(sp)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     """Parse ``argv`` and run the chosen subcommand; return its exit status."""
-    args = _parser().parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    chosen = next((a for a in argv if not a.startswith("-")), None)
+    args = _parser(chosen).parse_args(argv)
     module = importlib.import_module(args._module)
     return int(module.main(args) or 0)
 
