@@ -283,3 +283,19 @@ def test_directional_derivative_of_tau_matches_finite_differences(fmus, rng):
         np.testing.assert_allclose(dtau, (plus - minus) / (2 * eps), rtol=1e-6, atol=1e-6)
     finally:
         inst.close()
+
+
+@pytest.mark.parametrize("identifier", ["ARNNController", "BacksteppingController", "RBFNNController"])
+def test_zero_tracking_error_gives_finite_output_and_zero_robust_term(fmus, identifier):
+    """At t = 0, q = q_d(0) = 0 and qd = q_d'(0): z1 = z2 = 0, where z2/||z2|| is taken as 0 (37)."""
+    inst = Instance(fmus[identifier])
+    try:
+        inst.set(dict(zip(_names("q") + _names("qd"), [0.0, 0.0, 0.0, 1.5, 1.0, 1.5])))
+        z2, tau_smc, tau = inst.get(_names("z2")), inst.get(_names("tau_smc")), inst.get(_names("tau"))
+        assert np.all(z2 == 0.0) and np.all(tau_smc == 0.0) and np.all(np.isfinite(tau))
+        if identifier == "ARNNController":
+            assert np.all(tau == 0.0)       # zero weights, zero errors: nothing to apply
+        inst.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-3)
+        assert np.all(np.isfinite(inst.get(_names("tau"))))
+    finally:
+        inst.close()
