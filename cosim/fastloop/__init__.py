@@ -1,0 +1,37 @@
+"""The co-simulation master's stepping loop in compiled code (issue 8).
+
+:func:`advance_fast` has the signature and the semantics of
+:func:`cosim.master.advance` (same FMI call sequence, same checks, same
+recording, same :class:`~cosim.master.Stop`), so its results equal the Python
+loop's bit for bit; it runs ``loop.c``, compiled at first use into
+:func:`~cosim.fastloop.build.cache_dir` with gcc and loaded with ctypes.
+
+Public API::
+
+    from cosim.fastloop import advance_fast, available, FastLoopUnavailable, FastLoopUnsupported
+
+    stop = advance_fast(plan, k_begin, k_end)   # plan: cosim.master.LoopPlan
+
+``available()`` says whether the library builds and loads here (no compiler:
+``False``; the master then runs its Python loop and warns).  A plan whose
+FMI functions are not C function pointers raises :class:`FastLoopUnsupported`.
+"""
+
+from __future__ import annotations
+
+from cosim.fastloop.binding import advance_fast, rows_recorded
+from cosim.fastloop.errors import FastLoopUnavailable, FastLoopUnsupported
+
+
+def available() -> bool:
+    """Whether the compiled loop can be built (or is cached) and loaded in this process."""
+    from cosim.fastloop.build import library
+
+    try:
+        library()
+    except FastLoopUnavailable:
+        return False
+    return True
+
+
+__all__ = ["advance_fast", "available", "rows_recorded", "FastLoopUnavailable", "FastLoopUnsupported"]

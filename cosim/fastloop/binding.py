@@ -1,0 +1,206 @@
+"""The ctypes mirror of ``loop.c``'s structures, and :func:`advance_fast`.
+
+:func:`advance_fast` translates a :class:`cosim.master.LoopPlan` once into
+the C ``fl_plan`` (addresses of the plan's own value-reference arrays and
+buffers, and of the raw ``fmi2*`` functions, taken from the ctypes function
+objects with ``ctypes.cast(fn, c_void_p)``), caches it on the plan, and calls
+``fl_advance``.  C reads and writes the very buffers the Python loop uses
+(input buffers, recording buffers, ``plan.times``, ``plan.rows``), so
+everything the master does around the loop (divergence report, result) works
+unchanged.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from typing import Any
+
+import numpy as np
+
+from cosim.fastloop.build import library
+from cosim.fastloop.errors import FastLoopUnsupported
+
+_vp, _sz, _ll, _int, _dp = ctypes.c_void_p, ctypes.c_size_t, ctypes.c_longlong, ctypes.c_int, ctypes.c_void_p
+
+#: ``fl_stop.reason`` codes -> :attr:`cosim.master.Stop.reason`.
+REASONS = ("fmi-status", "non-finite", "bound")
+#: ``fl_stop.call`` codes: 0 none, 1 fmi2GetReal, 2 fmi2SetReal, 3 fmi2DoStep.
+GET, SET = 1, 2
+CALLS = ("", "fmi2GetReal", "fmi2SetReal", "fmi2DoStep")
+
+
+class _Op(ctypes.Structure):
+    _fields_ = [("kind", _int), ("instance", _int), ("fn", _vp), ("component", _vp),
+                ("vr", _vp), ("n", _sz), ("buf", _vp)]
+
+
+class _Rec(ctypes.Structure):
+    _fields_ = [("instance", _int), ("fn", _vp), ("component", _vp), ("vr", _vp), ("n", _sz),
+                ("buf", _vp), ("col", _ll)]
+
+
+class _Input(ctypes.Structure):
+    _fields_ = [("instance", _int), ("n", _sz), ("buf", _vp)]
+
+
+class _Plan(ctypes.Structure):
+    _fields_ = [("n_ops", _int), ("ops", ctypes.POINTER(_Op)),
+                ("n_fmus", _int), ("do_step", ctypes.POINTER(_vp)), ("components", ctypes.POINTER(_vp)),
+                ("n_inputs", _int), ("inputs", ctypes.POINTER(_Input)),
+                ("n_rec", _int), ("rec", ctypes.POINTER(_Rec)),
+                ("t0", ctypes.c_double), ("h", ctypes.c_double), ("bound", ctypes.c_double),
+                ("n_steps", _ll), ("record_every", _ll),
+                ("times", _dp), ("rows", _dp), ("n_cols", _ll), ("n_rows", _ll)]
+
+
+class _Stop(ctypes.Structure):
+    _fields_ = [("k", _ll), ("reason", _int), ("instance", _int), ("call", _int), ("status", _int), ("op", _int)]
+
+
+def _function_address(fn: Any, what: str) -> int:
+    try:
+        address = ctypes.cast(fn, _vp).value
+    except (TypeError, ctypes.ArgumentError):
+        address = None
+    if not address:
+        raise FastLoopUnsupported(f"{what} is {type(fn).__name__}, not a C function pointer; use the Python loop")
+    return address
+
+
+def _address(obj: Any, what: str) -> int:
+    if isinstance(obj, _vp):
+        if not obj.value:
+            raise FastLoopUnsupported(f"{what} is a NULL pointer")
+        return obj.value
+    if isinstance(obj, int):
+        return obj
+    try:
+        return ctypes.addressof(obj)
+    except TypeError:
+        raise FastLoopUnsupported(f"{what} is {type(obj).__name__}, not a ctypes object; use the Python loop") from None
+
+
+def _array(a: np.ndarray, what: str) -> int:
+    if not (isinstance(a, np.ndarray) and a.dtype == np.float64 and a.flags.c_contiguous and a.flags.writeable):
+        raise FastLoopUnsupported(f"{what} must be a writeable C-contiguous float64 array")
+    return a.ctypes.data
+
+
+class CPlan:
+    """A :class:`~cosim.master.LoopPlan` translated for ``fl_advance``; holds every ctypes object
+    the C structure points into, so none is freed while the plan lives.
+
+    Raises
+    ------
+    FastLoopUnsupported
+        When some part of the plan is not C (see :class:`~cosim.fastloop.errors.FastLoopUnsupported`).
+    """
+
+    def __init__(self, plan: Any) -> None:
+        comps = [_address(c, f"component of {name}") for c, name in zip(plan.components, plan.names)]
+        ops = []
+        self.op_names: list[str] = []
+        for kind, i in plan.ops:
+            if kind == "get":
+                tr = plan.transfers[i]
+                fn = plan.get_real[tr.src]
+                ops.append(_Op(GET, tr.src, _function_address(fn, f"fmi2GetReal of {plan.names[tr.src]}"),
+                               comps[tr.src], _address(tr.vr, "value references"), tr.n, _address(tr.target, "input buffer")))
+            elif kind == "set":
+                fn = plan.set_real[i]
+                ops.append(_Op(SET, i, _function_address(fn, f"fmi2SetReal of {plan.names[i]}"),
+                               comps[i], _address(plan.in_vr[i], "value references"), plan.in_n[i],
+                               _address(plan.in_buf[i], "input buffer")))
+            else:
+                raise FastLoopUnsupported(f"exchange operation {kind!r} is not 'get' or 'set'")
+            self.op_names.append(getattr(fn, "__name__", CALLS[ops[-1].kind]))
+        inputs = [_Input(i, n, _address(buf, "input buffer"))
+                  for i, (buf, n) in enumerate(zip(plan.in_buf, plan.in_n)) if n]
+        rec = [_Rec(i, _function_address(plan.get_real[i], f"fmi2GetReal of {plan.names[i]}"), comps[i],
+                    _address(plan.rec_vr[i], "value references"), plan.rec_n[i],
+                    _address(plan.rec_buf[i], "recording buffer"), a)
+               for i, (a, _b) in enumerate(plan.rec_cols) if plan.rec_n[i]]
+        m = len(comps)
+        self._ops = (_Op * max(1, len(ops)))(*ops)
+        self._inputs = (_Input * max(1, len(inputs)))(*inputs)
+        self._rec = (_Rec * max(1, len(rec)))(*rec)
+        self._do_step = (_vp * max(1, m))(*[_function_address(f, f"fmi2DoStep of {n}")
+                                            for f, n in zip(plan.do_step, plan.names)])
+        self._components = (_vp * max(1, m))(*comps)
+        if plan.rows.ndim != 2 or plan.times.ndim != 1:
+            raise FastLoopUnsupported("plan.rows must be 2-D and plan.times 1-D")
+        self.c = _Plan(
+            n_ops=len(ops), ops=self._ops, n_fmus=m, do_step=self._do_step, components=self._components,
+            n_inputs=len(inputs), inputs=self._inputs, n_rec=len(rec), rec=self._rec,
+            t0=plan.t0, h=plan.h, bound=plan.bound, n_steps=plan.n_steps, record_every=plan.record_every,
+            n_cols=plan.rows.shape[1],
+        )
+        self.stop = _Stop()
+        self.fn = library().fl_advance
+        self.fn.restype = _int
+        self.fn.argtypes = [ctypes.POINTER(_Plan), _ll, _ll, ctypes.POINTER(_Stop)]
+
+    def refresh(self, plan: Any) -> None:
+        """Point at the plan's current result arrays and row count (cheap; done before every call)."""
+        self.c.times = _array(plan.times, "plan.times")
+        self.c.rows = _array(plan.rows, "plan.rows")
+        if plan.rows.shape[1] != self.c.n_cols or plan.times.shape[0] != plan.rows.shape[0]:
+            raise FastLoopUnsupported("plan.rows and plan.times changed shape since the plan was translated")
+        self.c.n_rows = plan.n_rows
+
+
+def prepare(plan: Any) -> CPlan:
+    """The :class:`CPlan` of ``plan`` (translated once, then cached on the plan)."""
+    cplan = getattr(plan, "_fastloop", None)
+    if cplan is None:
+        cplan = CPlan(plan)
+        plan._fastloop = cplan
+    return cplan
+
+
+def rows_recorded(plan: Any, k_begin: int, k_end: int) -> int:
+    """How many rows communication points ``k_begin <= k < k_end`` record: the multiples of
+    ``record_every``, and ``n_steps`` if it is not one."""
+    every = plan.record_every
+    n = (k_end - 1) // every - (k_begin - 1) // every if k_end > k_begin else 0
+    if k_begin <= plan.n_steps < k_end and plan.n_steps % every:
+        n += 1
+    return n
+
+
+def advance_fast(plan: Any, k_begin: int, k_end: int):
+    """:func:`cosim.master.advance` in C: the same calls, checks, recording and :class:`~cosim.master.Stop`.
+
+    Runs communication points ``k_begin <= k < k_end`` (``k_end <= n_steps + 1``)
+    without returning to Python; the caller chunks the range for a progress
+    bar and Ctrl-C (a signal is handled when the chunk returns).
+
+    Raises
+    ------
+    FastLoopUnavailable
+        No compiler, or the library does not build or load.
+    FastLoopUnsupported
+        The plan cannot run in C.
+    """
+    from cosim.master import Stop
+
+    if not 0 <= k_begin <= k_end <= plan.n_steps + 1:
+        raise ValueError(f"need 0 <= k_begin <= k_end <= n_steps + 1 = {plan.n_steps + 1}, "
+                         f"got k_begin = {k_begin}, k_end = {k_end}")
+    if plan.n_rows + rows_recorded(plan, k_begin, k_end) > min(plan.rows.shape[0], plan.times.shape[0]):
+        raise FastLoopUnsupported(f"plan.rows has {plan.rows.shape[0]} rows, {plan.n_rows} of them used; "
+                                  f"steps {k_begin} to {k_end} record {rows_recorded(plan, k_begin, k_end)} more")
+    cplan = prepare(plan)
+    cplan.refresh(plan)
+    try:
+        stopped = cplan.fn(ctypes.byref(cplan.c), k_begin, k_end, ctypes.byref(cplan.stop))
+    finally:
+        plan.n_rows = cplan.c.n_rows  # also when a Ctrl-C arrives as the call returns
+    if not stopped:
+        return None
+    s = cplan.stop
+    if s.reason != 0:
+        return Stop(int(s.k), REASONS[s.reason], int(s.instance))
+    # an exchange call reports the ctypes function's own name, as the Python loop does
+    call = cplan.op_names[s.op] if s.op >= 0 else CALLS[s.call]
+    return Stop(int(s.k), "fmi-status", int(s.instance), call, int(s.status))

@@ -1,0 +1,161 @@
+/*
+ * loop.c -- the co-simulation master's stepping loop in C: cosim.master.advance, statement for
+ * statement, over the same pre-resolved value references and buffers, calling the FMUs' fmi2*
+ * functions through their function pointers.
+ *
+ * At each communication point k (t_k = t0 + k h from the integer k):
+ *   1. the exchange: ops[0..n_ops), each an fmi2GetReal into a slice of an input buffer or an
+ *      fmi2SetReal of an instance's whole input buffer; any status > fmi2Warning stops;
+ *   2. at a recording point (k a multiple of record_every, or k = n_steps): every connected value
+ *      must satisfy |v| < bound (instances in order), then per instance fmi2GetReal of the recorded
+ *      variables, their status, |v| < bound, copy into rows[j, col:col+n]; then times[j] = t_k and
+ *      only then n_rows = j + 1 (a stop leaves the row uncounted);
+ *   3. unless k = n_steps: fmi2DoStep(t_k, h, fmi2True) for every instance in order.
+ * A failed check sets *stop and returns 1 (the Python side turns it into cosim.master.Stop).
+ *
+ * Built by cosim/fastloop/build.py with gcc -O2 -fPIC -shared -ffp-contract=off: no fused
+ * multiply-add, so t0 + k h rounds exactly as in Python.
+ */
+#include <math.h>
+#include <stddef.h>
+
+typedef int (*fl_get_real)(void *c, const unsigned int *vr, size_t nvr, double *value);
+typedef int (*fl_set_real)(void *c, const unsigned int *vr, size_t nvr, const double *value);
+typedef int (*fl_do_step)(void *c, double t, double h, int no_set_prior);
+
+/* what Stop.reason / Stop.call mean; the Python side holds the matching name tables */
+enum { FL_FMI_STATUS = 0, FL_NON_FINITE = 1, FL_BOUND = 2 };
+enum { FL_CALL_NONE = 0, FL_CALL_GET = 1, FL_CALL_SET = 2, FL_CALL_DO_STEP = 3 };
+
+/* one exchange operation: kind FL_CALL_GET (transfer into buf) or FL_CALL_SET (set buf) */
+typedef struct {
+    int kind;
+    int instance;
+    void *fn;
+    void *component;
+    const unsigned int *vr;
+    size_t n;
+    double *buf;
+} fl_op;
+
+/* the recorded variables of one instance, and the first column they fill */
+typedef struct {
+    int instance;
+    void *fn;
+    void *component;
+    const unsigned int *vr;
+    size_t n;
+    double *buf;
+    long long col;
+} fl_rec;
+
+/* the input buffer of one instance, checked at recording points */
+typedef struct {
+    int instance;
+    size_t n;
+    const double *buf;
+} fl_input;
+
+typedef struct {
+    int n_ops;
+    const fl_op *ops;
+    int n_fmus;
+    void *const *do_step;
+    void *const *components;
+    int n_inputs;
+    const fl_input *inputs;
+    int n_rec;
+    const fl_rec *rec;
+    double t0, h, bound;
+    long long n_steps, record_every;
+    double *times;
+    double *rows;
+    long long n_cols;
+    long long n_rows;
+} fl_plan;
+
+typedef struct {
+    long long k;
+    int reason;
+    int instance;
+    int call;
+    int status;
+    int op; /* index into ops of a failed exchange call, else -1 */
+} fl_stop;
+
+static int fl_stopped(fl_stop *stop, long long k, int reason, int instance, int call, int status,
+                  int op)
+{
+    stop->op = op;
+    stop->k = k;
+    stop->reason = reason;
+    stop->instance = instance;
+    stop->call = call;
+    stop->status = status;
+    return 1;
+}
+
+/* 0 if every |v[i]| < bound; else FL_NON_FINITE if any v[i] is not finite, else FL_BOUND
+   (the same classification as np.all(np.abs(v) < bound) then np.all(np.isfinite(v))) */
+static int fl_check(const double *v, size_t n, double bound)
+{
+    size_t i;
+    int out = 0;
+    for (i = 0; i < n; i++) {
+        if (!(fabs(v[i]) < bound)) out = 1;
+    }
+    if (!out) return 0;
+    for (i = 0; i < n; i++) {
+        if (!isfinite(v[i])) return FL_NON_FINITE;
+    }
+    return FL_BOUND;
+}
+
+int fl_advance(fl_plan *p, long long k_begin, long long k_end, fl_stop *stop)
+{
+    const double t0 = p->t0, h = p->h, bound = p->bound;
+    const long long n_steps = p->n_steps, every = p->record_every;
+    long long k, phase = k_begin % every;  /* k mod every, kept by a counter */
+    int i, why;
+    int st;
+
+    for (k = k_begin; k < k_end; k++, phase = (phase + 1 == every) ? 0 : phase + 1) {
+        for (i = 0; i < p->n_ops; i++) {
+            const fl_op *op = &p->ops[i];
+            if (op->kind == FL_CALL_GET) {
+                st = ((fl_get_real)op->fn)(op->component, op->vr, op->n, op->buf);
+            } else {
+                st = ((fl_set_real)op->fn)(op->component, op->vr, op->n, op->buf);
+            }
+            if (st > 1) return fl_stopped(stop, k, FL_FMI_STATUS, op->instance, op->kind, st, i);
+        }
+        if (phase == 0 || k == n_steps) {
+            long long j = p->n_rows;
+            double *row = p->rows + j * p->n_cols;
+            for (i = 0; i < p->n_inputs; i++) {
+                const fl_input *in = &p->inputs[i];
+                why = fl_check(in->buf, in->n, bound);
+                if (why) return fl_stopped(stop, k, why, in->instance, FL_CALL_NONE, 0, -1);
+            }
+            for (i = 0; i < p->n_rec; i++) {
+                const fl_rec *r = &p->rec[i];
+                size_t m;
+                st = ((fl_get_real)r->fn)(r->component, r->vr, r->n, r->buf);
+                if (st > 1) return fl_stopped(stop, k, FL_FMI_STATUS, r->instance, FL_CALL_GET, st, -1);
+                why = fl_check(r->buf, r->n, bound);
+                if (why) return fl_stopped(stop, k, why, r->instance, FL_CALL_NONE, 0, -1);
+                for (m = 0; m < r->n; m++) row[r->col + (long long)m] = r->buf[m];
+            }
+            p->times[j] = t0 + (double)k * h;
+            p->n_rows = j + 1;
+        }
+        if (k < n_steps) {
+            const double t = t0 + (double)k * h;
+            for (i = 0; i < p->n_fmus; i++) {
+                st = ((fl_do_step)p->do_step[i])(p->components[i], t, h, 1);
+                if (st > 1) return fl_stopped(stop, k, FL_FMI_STATUS, i, FL_CALL_DO_STEP, st, -1);
+            }
+        }
+    }
+    return 0;
+}
