@@ -1,0 +1,191 @@
+"""The FMUs in FMI masters this project did not write: libcosim and Ecos.
+
+Each tool runs (a) every FMU alone, inputs held at their start values, and (b) the plant coupled
+with the ARNN controller.  Both tools couple in Jacobi order, so (b) is compared with this
+project's master (:class:`cosim.master.CoSimulation`, ``scheme="jacobi"``), which is itself held
+against the hand-written test reference loop in :mod:`jacobi_reference`.  (a) is compared with
+that reference loop run without connections.
+
+What is compared: the plant's ``q``, ``qd`` and its input ``tau`` (the torque it integrates over
+the next step) at every communication point.  The tools' quirks are in
+:mod:`tool_drivers`' module notes; the ones that shape a comparison are repeated where they do.
+
+Step and horizon: the paper's gains need a small communication step; in Jacobi order (one step
+of extra delay) the loop with the ARNN diverges at h = 2e-5 s within a millisecond (the FMU then
+returns fmi2Discard), and is stable at h = 1e-5 s, used here over 0.2 s (20000 steps).  The FMUs
+alone run at 1e-4 s over 0.2 s.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import CONTROLLERS, SPECS
+from jacobi_reference import run_jacobi
+from tool_drivers import run_ecos, run_libcosim
+
+H_LOOP = 1e-5
+N_LOOP = 20000
+H_ALONE = 1e-4
+N_ALONE = 2000
+N = 3
+
+LOOP = ([f"plant.{v}[{i}] -> controller.{v}[{i}]" for v in ("q", "qd") for i in range(1, N + 1)]
+        + [f"controller.tau[{i}] -> plant.tau[{i}]" for i in range(1, N + 1)])
+PLANT_SIGNALS = [f"plant.{v}[{i}]" for v in ("q", "qd", "tau") for i in range(1, N + 1)]
+#: Non-default parameters, so the comparison also shows each tool applies parameters:
+#: the plant starts with q[2] = 0.05 rad (visible at t = 0), the controller's trajectory has an
+#: offset on joint 2 (its torque at t = 0 changes by about L2 L1 offset = 96 N m).
+PARAMETERS = {"plant": {"q0[2]": 0.05}, "controller": {"traj_offset[2]": 0.02}}
+TOOLS = {"libcosim": run_libcosim, "ecos": run_ecos}
+
+
+def assert_same(actual: dict, expected: dict, names, rtol: float = 1e-9, what: str = "") -> None:
+    """Every signal equal to within ``rtol`` of the signal's largest magnitude."""
+    for name in names:
+        a, e = np.asarray(actual[name]), np.asarray(expected[name])
+        assert a.shape == e.shape, f"{what} {name}: {a.shape} samples, expected {e.shape}"
+        scale = max(1.0, float(np.max(np.abs(e))))
+        err = float(np.max(np.abs(a - e)))
+        assert err <= rtol * scale, f"{what} {name}: max difference {err:.3g} (scale {scale:.3g})"
+
+
+def outputs_of(fmu) -> list[str]:
+    from fmpy import read_model_description
+
+    return [v.name for v in read_model_description(str(fmu)).modelVariables if v.causality == "output"]
+
+
+def tool_fixture(request, name):
+    return request.getfixturevalue({"libcosim": "libcosim", "ecos": "ecospy"}[name])
+
+
+# --------------------------------------------------------------------------- (a) each FMU alone
+
+@pytest.fixture(scope="session")
+def alone_reference(fmu_paths):
+    cache = {}
+
+    def get(ident, clock):
+        if (ident, clock) not in cache:
+            fmus = {"fmu": fmu_paths[ident]}
+            record = [f"fmu.{v}" for v in outputs_of(fmu_paths[ident])]
+            cache[ident, clock] = (record, run_jacobi(fmus, [], H_ALONE, N_ALONE, record, clock=clock))
+        return cache[ident, clock]
+
+    return get
+
+
+#: Which clock each tool's fmi2DoStep arguments follow (see tool_drivers): libcosim converts
+#: integer nanoseconds, Ecos passes h itself (and accumulates its own time, which the FMUs only
+#: check against theirs with a tolerance).
+CLOCK = {"libcosim": "libcosim", "ecos": "kh"}
+
+
+@pytest.mark.parametrize("tool", TOOLS)
+@pytest.mark.parametrize("ident", SPECS)
+def test_fmu_alone_matches_reference(tool, ident, fmu_paths, alone_reference, request):
+    tool_fixture(request, tool)
+    record, (t_ref, ref) = alone_reference(ident, CLOCK[tool])
+    t, got = TOOLS[tool]({"fmu": fmu_paths[ident]}, [], H_ALONE, N_ALONE, record)
+    # Ecos accumulates time (t += h), libcosim counts nanoseconds: both within 1e-12 s of k h.
+    np.testing.assert_allclose(t, t_ref, rtol=0, atol=1e-12)
+    assert_same(got, ref, record, rtol=1e-12, what=f"{tool}, {ident} alone:")
+    # not a trivial match: every FMU's outputs move over the run
+    assert any(np.ptp(ref[r]) > 1e-6 for r in record), f"{ident}: outputs constant, the test shows nothing"
+
+
+def test_libcosim_clock_matters_for_the_plant_alone(libcosim, fmu_paths, alone_reference):
+    # The reason for CLOCK: with the plant alone, the last-bit differences of libcosim's step
+    # sizes are visible (friction chattering near qd = 0), so the reference must use its clock.
+    record, (_, kh) = alone_reference("ManipulatorPlant", "kh")
+    _, (_, ns) = alone_reference("ManipulatorPlant", "libcosim")
+    assert max(np.max(np.abs(kh[r] - ns[r])) for r in record) > 1e-9
+
+
+# --------------------------------------------------------------------------- (b) the closed loop
+
+@pytest.fixture(scope="session")
+def loop_fmus(fmu_paths):
+    return {"plant": fmu_paths["ManipulatorPlant"], "controller": fmu_paths["ARNNController"]}
+
+
+@pytest.fixture(scope="session")
+def master_jacobi(loop_fmus):
+    """The project's master, Jacobi order, the same step, horizon and parameters."""
+    from cosim.master import CoSimulation
+
+    with CoSimulation(loop_fmus, LOOP, PARAMETERS) as sim:
+        res = sim.run(h=H_LOOP, t_stop=N_LOOP * H_LOOP, scheme="jacobi", record=PLANT_SIGNALS,
+                      progress=False)
+    assert res.divergence is None, f"the master diverged: {res.divergence}"
+    return res.time, dict(res.signals)
+
+
+def test_master_jacobi_equals_the_reference_loop(loop_fmus, master_jacobi):
+    t_ref, ref = run_jacobi(loop_fmus, LOOP, H_LOOP, N_LOOP, PLANT_SIGNALS, parameters=PARAMETERS)
+    t, got = master_jacobi
+    np.testing.assert_array_equal(t, t_ref)
+    assert_same(got, ref, PLANT_SIGNALS, rtol=0.0, what="master vs reference loop:")
+
+
+def test_parameters_reach_the_fmus(master_jacobi):
+    _, got = master_jacobi
+    assert got["plant.q[2]"][0] == 0.05
+
+
+@pytest.fixture(scope="session")
+def libcosim_loop(libcosim, loop_fmus):
+    # libcosim's observer samples after each step, before the new inputs are transferred: the
+    # plant's input tau sampled at t_k is what it held over [t_{k-1}, t_k].  The torque the plant
+    # integrates over [t_k, t_{k+1}] is the controller's output sampled at t_k (direct
+    # feedthrough of the q it held during the step).  Record both and map them in the test.
+    record = PLANT_SIGNALS + [f"controller.tau[{i}]" for i in range(1, N + 1)]
+    return run_libcosim(loop_fmus, LOOP, H_LOOP, N_LOOP, record, parameters=PARAMETERS)
+
+
+def test_libcosim_closed_loop_matches_master(libcosim_loop, master_jacobi):
+    t, got = libcosim_loop
+    t_m, master = master_jacobi
+    np.testing.assert_allclose(t, t_m, rtol=0, atol=1e-12)
+    assert got["plant.q[2]"][0] == 0.05
+    states = [s for s in PLANT_SIGNALS if ".tau" not in s]
+    assert_same(got, master, states, what="libcosim vs master:")
+    applied = {f"plant.tau[{i}]": got[f"controller.tau[{i}]"] for i in range(1, N + 1)}
+    assert_same(applied, master, applied, what="libcosim (controller tau at t_k) vs master:")
+    held = {f"plant.tau[{i}]": got[f"plant.tau[{i}]"][1:] for i in range(1, N + 1)}
+    previous = {k: master[k][:-1] for k in held}
+    assert_same(held, previous, held, what="libcosim (plant tau, one sample behind) vs master:")
+
+
+def test_ecos_closed_loop_matches_master(ecospy, loop_fmus, master_jacobi):
+    # Ecos's get_real reads the plant's input tau after the transfer at t_k: the torque it
+    # integrates next, the same sample the master records.
+    t, got = run_ecos(loop_fmus, LOOP, H_LOOP, N_LOOP, PLANT_SIGNALS, parameters=PARAMETERS)
+    t_m, master = master_jacobi
+    np.testing.assert_allclose(t, t_m, rtol=0, atol=1e-12)
+    assert got["plant.q[2]"][0] == 0.05
+    assert_same(got, master, PLANT_SIGNALS, what="Ecos vs master:")
+
+
+def test_ecos_does_not_stop_on_a_failed_fmu_step(ecospy, loop_fmus):
+    # At h = 1e-4 s the Jacobi loop diverges within a few milliseconds: the plant FMU refuses the
+    # step (fmi2Discard: its state would become non-finite) and keeps its last good state.
+    # The project's master stops with a Divergence naming the FMU; Ecos goes on stepping and
+    # returns numbers, so only the numbers tell (here: the plant's state stops changing while
+    # time goes on, or leaves any physical range).
+    from cosim.master import CoSimulation
+
+    h, n = 1e-4, 100
+    with CoSimulation(loop_fmus, LOOP) as sim:
+        res = sim.run(h=h, t_stop=n * h, scheme="jacobi", record=PLANT_SIGNALS, progress=False)
+    assert res.divergence is not None, "expected the h = 1e-4 s Jacobi loop to diverge"
+    t, got = run_ecos(loop_fmus, LOOP, h, n, PLANT_SIGNALS)
+    assert t[-1] == pytest.approx(n * h, abs=1e-12), "Ecos should step on to the end regardless"
+    k_fail = res.divergence.step
+    q = np.column_stack([got[f"plant.q[{i}]"] for i in range(1, N + 1)])
+    tail = q[k_fail + 2:]
+    frozen = np.all(tail == tail[0])
+    wild = not np.all(np.isfinite(tail)) or np.max(np.abs(tail)) > 1e3
+    assert frozen or wild, "Ecos's numbers after the failed step look like a valid run"
