@@ -15,6 +15,8 @@ from typing import Callable
 
 import casadi
 
+from controller.errors import ControllerError
+
 
 @dataclass(frozen=True)
 class Signal:
@@ -106,7 +108,7 @@ def build_functions(
     xdot, values = law(t, x, u, p, n, m)
     missing = [s.name for s in signals if s.name not in values]
     if missing:
-        raise KeyError(f"{model_identifier}: the law gives no value for signals {missing}")
+        raise ControllerError(f"{model_identifier}: the law gives no value for signals {missing}")
     y = casadi.densify(casadi.vertcat(*[values[s.name] for s in signals]))
     xdot = casadi.densify(casadi.reshape(xdot, len(states), 1))
     names_in = ["t", "x", "u", "p"]

@@ -133,15 +133,17 @@ def _compare_run(path, reference, states, signals, ps, rng, steps, h, max_step=N
     n_sub = _n_sub(h, max_step if max_step is not None else fmu_spec.MAX_INTERNAL_STEP)
     ref = (lambda t, x, q, qd, P_: reference(t, x, q, qd, P_, model)) if model else reference
     x = np.zeros(len(states))
-    out_names = [name for s in signals for name in (_names(s.name) if s.size == "joint" else [s.name])]
+    n = ps.n
+    amplitude, omega = P["traj_amplitude"], P["traj_omega"]
+    out_names = [name for s in signals for name in (_names(s.name, n) if s.size == "joint" else [s.name])]
     worst = {"outputs": 0.0, "states": 0.0, "largest_state": 0.0}
     try:
         for k in range(steps):
             t = k * h
-            q_d = np.sin([1.5 * t, 2.0 * t, 1.5 * t]) * [1.0, 0.5, 1.0]
-            q = q_d + rng.normal(0.0, 0.1, 3)
-            qd = rng.normal(0.0, 1.0, 3)
-            inst.set(dict(zip(_names("q") + _names("qd"), np.r_[q, qd])))
+            q_d = amplitude * np.sin(omega * t)
+            q = q_d + rng.normal(0.0, 0.1, n)
+            qd = rng.normal(0.0, 1.0, n)
+            inst.set(dict(zip(_names("q", n) + _names("qd", n), np.r_[q, qd])))
             y = inst.get(out_names)
             _, sig = ref(t, x, q, qd, P)
             y_ref = np.concatenate([np.atleast_1d(sig[s.name]) for s in signals])
@@ -205,6 +207,20 @@ def test_pd_fmu_equals_reference(fmus, rng):
                          ParameterSet.default("PDController", 3, 1).replace(L2=40.0), rng,
                          steps=200, h=1e-3)
     assert worst["outputs"] <= 1e-12, worst
+
+
+@pytest.mark.parametrize("n", [1, 2])
+def test_arnn_fmu_of_other_sizes_equals_reference(tmp_path_factory, rng, n):
+    """The packager takes the ARNN for any n: n = 1 (20 weights) and n = 2 (60 weights)."""
+    from controller.arnn import SIGNALS, state_names
+
+    build = _build_fmu()
+    if build is None:
+        pytest.skip("fmu_src.build_fmu does not exist yet")
+    path = build(fmu_spec.arnn_spec(n), tmp_path_factory.mktemp(f"arnn_n{n}"))
+    worst = _compare_run(path, arnn_reference, state_names(n), SIGNALS,
+                         ParameterSet.default("ARNNController", n), rng, steps=300, h=1e-3)
+    assert worst["outputs"] <= 1e-12 and worst["states"] <= 1e-12, worst
 
 
 @pytest.mark.parametrize("identifier", IDS)
