@@ -56,7 +56,7 @@ def main() -> None:
                 emax = tmax = float("nan")
             stable = not res.diverged and emax < STABLE_ERROR
             status = "stable" if stable else (f"diverged t={res.divergence.time:.4g}s" if res.diverged else "unstable/large error")
-            print(f"{key:<20} {h:>8.0e} {status:<26} {emax:>19.4g} {tmax:>16.4g} {wall:>8.1f}", flush=True)
+            print(f"{key:<20} {h:>8.2g} {status:<26} {emax:>19.4g} {tmax:>16.4g} {wall:>8.1f}", flush=True)
             if stable:
                 largest.setdefault(key, h)
     print()

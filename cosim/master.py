@@ -384,6 +384,7 @@ class CoSimulation:
         stop: Stop | None = None
         interrupted = False
         applied: dict[str, dict[str, float]] = {}
+        loop_time = 0.0
         try:
             names = list(self.order)
             for name in names:
@@ -399,7 +400,9 @@ class CoSimulation:
                 inst.call("fmi2ExitInitializationMode")
             self._propagate(plan, instances)
             applied = {inst.name: self._parameters_in_effect(inst) for inst in instances}
+            loop0 = _time.perf_counter()
             stop, interrupted = self._loop(plan, opts, n_steps)
+            loop_time = _time.perf_counter() - loop0
             if stop is not None and stop.reason == "fmi-status":
                 errored.add(stop.instance)
         finally:
@@ -407,7 +410,9 @@ class CoSimulation:
             for i, inst in enumerate(instances):
                 inst.free(terminate=i not in errored)
         divergence = None if stop is None else self._divergence(stop, plan, instances, record)
-        return self._result(plan, record, divergence, interrupted, opts, n_steps, wall, applied)
+        result = self._result(plan, record, divergence, interrupted, opts, n_steps, wall, applied)
+        result.metadata["loop_time_s"] = loop_time
+        return result
 
     def _check_record(self, record: Sequence[str]) -> None:
         from cosim.errors import ConnectionConfigError
@@ -620,7 +625,7 @@ class CoSimulation:
             "scheme": opts.scheme,
             "record_every": opts.record_every,
             "bound": opts.bound,
-            "wall_time_s": wall,
+            "wall_time_s": wall,  # load-to-free; "loop_time_s": the stepping loop alone
             "versions": package_versions(),
         }
         return SimulationResult(time=plan.times[:n].copy(), signals=signals, units=units,

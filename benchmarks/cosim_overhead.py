@@ -1,0 +1,334 @@
+"""Co-simulation cost, side by side in one run: scenario wall times, master overhead, C lower bound.
+
+    .venv/bin/python benchmarks/cosim_overhead.py [--t-stop 10] [--window 0.2] [--repeats 5] [--skip-scenarios]
+
+Prints, all measured in this process on this machine:
+
+1. The wall time of each scenario run (``arnn-cosim run``'s five runs, at the
+   scenarios' h and t_stop, recording every 100th point), and per step.
+2. The cost of one FMI call three ways (median of 20 000): FMPy's
+   ``FMU2Slave.getReal`` method, FMPy's raw ctypes function (with its
+   ``argtypes``), and the master's raw entry point (no ``argtypes``).
+3. Per closed loop (ARNN and PD against the plant), the median time per
+   communication step over ``--repeats`` windows of ``--window`` seconds of
+   simulated time, of
+   * the master's loop (:func:`cosim.master.advance`, no recording),
+   * a naive master written with FMPy's ``FMU2Slave`` methods (for scale),
+   * the same closed loop as a plain compiled C loop over the same
+     CasADi-generated functions (``casadi.CodeGenerator``, gcc -O2): the
+     Gauss-Seidel exchange, zero-order hold and the runtime's RK4, no FMI
+     and no Python -- the lower bound;
+   and from them the master's overhead per FMU per communication step,
+   ``(t_master - t_C) / n_FMUs`` (microseconds), and the ratio
+   ``t_master / t_C``.  The C loop's final state is checked against the
+   co-simulation's (they run the same arithmetic).
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import statistics
+import subprocess
+import tempfile
+import time
+import timeit
+from pathlib import Path
+
+import numpy as np
+
+from cosim.experiment import build_fmus, cosimulation_for, identifiers_of, reference_for, run_cosim
+from cosim.fmu import FMUInstance
+from cosim.reference import internal_steps
+from cosim.scenarios import ARNN_DIST, PD_DIST, SCENARIOS
+
+
+def scenario_wall_times(fmus, t_stop: float | None) -> None:
+    print("1. scenario runs (Gauss-Seidel, record every 100th point)")
+    print(f"   {'run':<20} {'h [s]':>7} {'t_stop [s]':>10} {'steps':>9} {'wall [s]':>9} {'us/step':>8}")
+    seen = set()
+    total = 0.0
+    for sc in SCENARIOS.values():
+        for run in sc.runs:
+            if run.key in seen:
+                continue
+            seen.add(run.key)
+            res = run_cosim(run, sc, fmus, t_stop=t_stop, progress=False)
+            w, n = res.metadata["wall_time_s"], res.metadata["n_steps"]
+            total += w
+            print(f"   {run.key:<20} {sc.h:>7.2g} {res.metadata['t_stop']:>10g} {n:>9d} {w:>9.2f} {w / n * 1e6:>8.2f}"
+                  + ("  DIVERGED" if res.diverged else ""))
+    print(f"   total {total:.1f} s")
+
+
+def _instance(fmus, ident: str, name: str) -> FMUInstance:
+    from cosim.fmu import load_fmu
+
+    inst = FMUInstance(load_fmu(fmus[ident]), name)
+    inst.call("fmi2SetupExperiment", 0, 0.0, 0.0, 0, 0.0)
+    inst.call("fmi2EnterInitializationMode")
+    inst.call("fmi2ExitInitializationMode")
+    return inst
+
+
+def call_costs(fmus) -> None:
+    from fmpy.fmi2 import fmi2Real, fmi2ValueReference
+
+    inst = _instance(fmus, "ManipulatorPlant", "plant")
+    vr_q1 = int(inst.variables["q[1]"].valueReference)
+    vr = (fmi2ValueReference * 1)(vr_q1)
+    buf = (fmi2Real * 1)()
+    n = 20000
+    fmpy_fn, raw = inst.functions["fmi2GetReal"], inst.raw["fmi2GetReal"]
+    c, rc, one = inst.component, inst.raw_component, ctypes.c_size_t(1)
+    rows = [
+        ("FMU2Slave.getReal([vr])", lambda: inst.slave.getReal([vr_q1])),
+        ("FMPy ctypes fmi2GetReal (argtypes)", lambda: fmpy_fn(c, vr, 1, buf)),
+        ("raw fmi2GetReal (master's loop)", lambda: raw(rc, vr, one, buf)),
+    ]
+    print("2. one fmi2GetReal of one value (median of 5 x 20000 calls)")
+    for label, fn in rows:
+        us = statistics.median(timeit.repeat(fn, number=n, repeat=5)) / n * 1e6
+        print(f"   {label:<36} {us:6.2f} us")
+    inst.free(terminate=True)
+
+
+def master_step_time(run, fmus, h: float, window: float, repeats: int) -> tuple[float, np.ndarray]:
+    """Median seconds per step of the master's loop (no recording), and the final plant state of one window."""
+    times, final = [], None
+    with cosimulation_for(run, fmus) as sim:
+        for _ in range(repeats):
+            res = sim.run(h=h, t_stop=window, record=["plant.q[1]", "plant.q[2]", "plant.q[3]",
+                                                      "plant.qd[1]", "plant.qd[2]", "plant.qd[3]"],
+                          record_every=10 ** 9, progress=False)
+            # wall time includes instantiation and initialisation: time the loop alone
+            times.append(res.metadata["loop_time_s"] / res.metadata["n_steps"])
+            final = np.array([res[n][-1] for n in res.names])
+    return statistics.median(times), final
+
+
+def fmpy_methods_step_time(run, fmus, h: float, window: float) -> float:
+    """A naive Gauss-Seidel master written with FMU2Slave's Python methods, for scale."""
+    plant = _instance(fmus, "ManipulatorPlant", "plant")
+    ctrl = _instance(fmus, run.controller, "controller")
+    pv = plant.variables
+    cv = ctrl.variables
+    y_p = [int(pv[f"{b}[{i}]"].valueReference) for b in ("q", "qd") for i in (1, 2, 3)]
+    u_c = [int(cv[f"{b}[{i}]"].valueReference) for b in ("q", "qd") for i in (1, 2, 3)]
+    y_c = [int(cv[f"tau[{i}]"].valueReference) for i in (1, 2, 3)]
+    u_p = [int(pv[f"tau[{i}]"].valueReference) for i in (1, 2, 3)]
+    n = round(window / h)
+    t0 = time.perf_counter()
+    for k in range(n):
+        t = k * h
+        ctrl.slave.setReal(u_c, plant.slave.getReal(y_p))
+        plant.slave.setReal(u_p, ctrl.slave.getReal(y_c))
+        plant.slave.doStep(t, h)
+        ctrl.slave.doStep(t, h)
+    dt = (time.perf_counter() - t0) / n
+    plant.free(True)
+    ctrl.free(True)
+    return dt
+
+
+_C_MAIN = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <string.h>
+#include <time.h>
+#include "loop.h"
+
+#define NXP %(nxp)d
+#define NXC %(nxc)d
+#define NUP %(nup)d
+#define NUC %(nuc)d
+#define NYP %(nyp)d
+#define NYC %(nyc)d
+static const double PP[] = {%(pp)s};
+static const double PC[] = {%(pc)s};
+static const int UP_SRC[] = {%(up_src)s};  /* plant input k <- controller y[UP_SRC[k]] */
+static const int UC_SRC[] = {%(uc_src)s};  /* controller input k <- plant y[UC_SRC[k]] */
+
+static const casadi_real *arg[%(narg)d];
+static casadi_real *res[%(nres)d];
+static casadi_int iw[%(niw)d];
+static casadi_real w[%(nw)d];
+
+#define CALL(f, t, x, u, p, out) do { double tt = (t); arg[0] = &tt; arg[1] = (x); arg[2] = (u); \
+    arg[3] = (p); res[0] = (out); f(arg, res, iw, w, 0); } while (0)
+
+static void rk4_p(double t0, double h, int N, double *x, const double *u) {
+    double k1[NXP], k2[NXP], k3[NXP], k4[NXP], xs[NXP], xc[NXP];
+    double dt = h / (double)N; int i, j;
+    memcpy(xc, x, sizeof xc);
+    for (j = 0; j < N; j++) {
+        double tj = t0 + (double)j * dt;
+        CALL(p_ode, tj, xc, u, PP, k1);
+        for (i = 0; i < NXP; i++) xs[i] = xc[i] + 0.5 * dt * k1[i];
+        CALL(p_ode, tj + 0.5 * dt, xs, u, PP, k2);
+        for (i = 0; i < NXP; i++) xs[i] = xc[i] + 0.5 * dt * k2[i];
+        CALL(p_ode, tj + 0.5 * dt, xs, u, PP, k3);
+        for (i = 0; i < NXP; i++) xs[i] = xc[i] + dt * k3[i];
+        CALL(p_ode, tj + dt, xs, u, PP, k4);
+        for (i = 0; i < NXP; i++) xc[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    }
+    memcpy(x, xc, sizeof xc);
+}
+
+static void rk4_c(double t0, double h, int N, double *x, const double *u) {
+#if NXC > 0
+    double k1[NXC], k2[NXC], k3[NXC], k4[NXC], xs[NXC], xc[NXC];
+    double dt = h / (double)N; int i, j;
+    memcpy(xc, x, sizeof xc);
+    for (j = 0; j < N; j++) {
+        double tj = t0 + (double)j * dt;
+        CALL(c_ode, tj, xc, u, PC, k1);
+        for (i = 0; i < NXC; i++) xs[i] = xc[i] + 0.5 * dt * k1[i];
+        CALL(c_ode, tj + 0.5 * dt, xs, u, PC, k2);
+        for (i = 0; i < NXC; i++) xs[i] = xc[i] + 0.5 * dt * k2[i];
+        CALL(c_ode, tj + 0.5 * dt, xs, u, PC, k3);
+        for (i = 0; i < NXC; i++) xs[i] = xc[i] + dt * k3[i];
+        CALL(c_ode, tj + dt, xs, u, PC, k4);
+        for (i = 0; i < NXC; i++) xc[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    }
+    memcpy(x, xc, sizeof xc);
+#else
+    (void)t0; (void)h; (void)N; (void)x; (void)u;
+#endif
+}
+
+int main(int argc, char **argv) {
+    double h = %(h).17g;
+    long n = %(n)ld, k;
+    int Np = %(Np)d, Nc = %(Nc)d, i, rep;
+    double xp[NXP], xc[NXC > 0 ? NXC : 1], up[NUP], uc[NUC], yp[NYP], yc[NYC];
+    double best = 1e300;
+    (void)argc; (void)argv;
+    for (rep = 0; rep < %(repeats)d; rep++) {
+        struct timespec a, b;
+        arg[0] = PP; res[0] = xp; p_x0(arg, res, iw, w, 0);
+        memset(xc, 0, sizeof xc);
+        for (i = 0; i < NUP; i++) up[i] = 0.0;
+        for (i = 0; i < NUC; i++) uc[i] = 0.0;
+        clock_gettime(CLOCK_MONOTONIC, &a);
+        for (k = 0; k < n; k++) {
+            double t = 0.0 + (double)k * h;
+            CALL(p_out, t, xp, up, PP, yp);
+            for (i = 0; i < NUC; i++) uc[i] = yp[UC_SRC[i]];
+            CALL(c_out, t, xc, uc, PC, yc);
+            for (i = 0; i < NUP; i++) up[i] = yc[UP_SRC[i]];
+            rk4_p(t, h, Np, xp, up);
+            rk4_c(t, h, Nc, xc, uc);
+        }
+        clock_gettime(CLOCK_MONOTONIC, &b);
+        {
+            double s = (double)(b.tv_sec - a.tv_sec) + 1e-9 * (double)(b.tv_nsec - a.tv_nsec);
+            printf("%%.17g\n", s / (double)n);
+        }
+    }
+    CALL(p_out, (double)n * h, xp, up, PP, yp);
+    for (i = 0; i < 2 * %(nj)d; i++) printf("%%.17g\n", yp[i]);
+    (void)best;
+    return 0;
+}
+"""
+
+
+def c_loop_step_time(run, h: float, window: float, repeats: int) -> tuple[float, np.ndarray]:
+    """Generate, compile and run the plain C closed loop; median seconds per step and the final q, qd."""
+    import casadi
+
+    ref = reference_for(run, jit=False)
+    by = {m.name: m for m in ref.models}
+    p, c = by["plant"], by["controller"]
+    with tempfile.TemporaryDirectory(prefix="cosim_cloop_") as d:
+        gen = casadi.CodeGenerator("loop.c", {"with_header": True, "casadi_int": "long long int"})
+        niw = nw = narg = nres = 0
+        for fn, name in ((p.spec.ode, "p_ode"), (p.spec.output, "p_out"), (p.spec.initial_state, "p_x0"),
+                         (c.spec.ode, "c_ode"), (c.spec.output, "c_out")):
+            f2 = _renamed(fn, name)
+            gen.add(f2)
+            niw, nw = max(niw, f2.sz_iw()), max(nw, f2.sz_w())
+            narg, nres = max(narg, f2.sz_arg()), max(nres, f2.sz_res())
+        gen.generate(d + "/")
+        wires = ref.wires
+        up_src = [wires[("plant", u)][1] for u in p.inputs]
+        uc_src = [wires[("controller", u)][1] for u in c.inputs]
+        n = round(window / h)
+        src = _C_MAIN % dict(
+            nxp=len(p.states), nxc=len(c.states), nup=len(p.inputs), nuc=len(c.inputs),
+            nyp=len(p.outputs), nyc=len(c.outputs), pp=", ".join(f"{v:.17g}" for v in p.p) or "0",
+            pc=", ".join(f"{v:.17g}" for v in c.p) or "0", up_src=", ".join(map(str, up_src)),
+            uc_src=", ".join(map(str, uc_src)), niw=max(niw, 1), nw=max(nw, 1), narg=max(narg, 4),
+            nres=max(nres, 1), h=h, n=n,
+            Np=internal_steps(h, p.max_internal_step), Nc=internal_steps(h, c.max_internal_step),
+            repeats=repeats, nj=3,
+        )
+        Path(d, "main.c").write_text(src)
+        exe = Path(d, "loop")
+        cc = subprocess.run(["gcc", "-std=c99", "-O2", "-o", str(exe), str(Path(d, "main.c")), str(Path(d, "loop.c")),
+                             "-lm"], capture_output=True, text=True)
+        if cc.returncode:
+            raise RuntimeError(f"compiling the C loop failed:\n{cc.stderr[-3000:]}")
+        out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.split()
+    vals = np.array([float(x) for x in out])
+    return float(np.median(vals[:repeats])), vals[repeats:]
+
+
+def _renamed(fn, name: str):
+    """``fn`` under another name (CasADi Functions are immutable): wrap the SX algorithm."""
+    import casadi
+
+    sx_in = [casadi.SX.sym(n, fn.sparsity_in(i)) for i, n in enumerate(fn.name_in())]
+    return casadi.Function(name, sx_in, fn.call(sx_in), fn.name_in(), fn.name_out())
+
+
+def raw_call_cost(fmus) -> float:
+    """Median seconds of one raw fmi2GetReal of one value (the master's call floor)."""
+    from fmpy.fmi2 import fmi2Real, fmi2ValueReference
+
+    inst = _instance(fmus, "ManipulatorPlant", "plant")
+    vr = (fmi2ValueReference * 1)(int(inst.variables["q[1]"].valueReference))
+    buf, rc, one, raw = (fmi2Real * 1)(), inst.raw_component, ctypes.c_size_t(1), inst.raw["fmi2GetReal"]
+    n = 20000
+    us = statistics.median(timeit.repeat(lambda: raw(rc, vr, one, buf), number=n, repeat=5)) / n
+    inst.free(terminate=True)
+    return us
+
+
+def loops(fmus, window: float, repeats: int) -> None:
+    print(f"3. closed loop per communication step (median of {repeats} windows of {window:g} s simulated)")
+    print(f"   {'loop':<6} {'h [s]':>7} {'master [us]':>12} {'FMU2Slave methods [us]':>23} {'C loop [us]':>12} "
+          f"{'overhead/FMU/step [us]':>23} {'master/C':>9} {'max|x_master - x_C|':>20}")
+    call = raw_call_cost(fmus)
+    floor: list[float] = []
+    for run in (ARNN_DIST, PD_DIST):
+        h = SCENARIOS["fig4"].h
+        t_master, x_master = master_step_time(run, fmus, h, window, repeats)
+        t_methods = fmpy_methods_step_time(run, fmus, h, window)
+        t_c, x_c = c_loop_step_time(run, h, window, repeats)
+        overhead = (t_master - t_c) / 2
+        floor.append(overhead - 3 * call)
+        print(f"   {run.controller[:6]:<6} {h:>7.2g} {t_master * 1e6:>12.2f} {t_methods * 1e6:>23.2f} {t_c * 1e6:>12.3f} "
+              f"{overhead * 1e6:>23.2f} {t_master / t_c:>9.1f} {np.max(np.abs(x_master - x_c)):>20.3g}")
+    print(f"   FMI 2.0 needs 3 calls per FMU and step here (get outputs, set inputs, doStep); at {call * 1e6:.2f} us "
+          f"per raw call that is {3 * call * 1e6:.2f} us of the overhead per FMU-step; the master's own Python "
+          f"bookkeeping is the rest: {', '.join(f'{x * 1e6:.2f}' for x in floor)} us per FMU-step")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--t-stop", type=float, default=None, help="scenario runs' t_stop (default: the scenarios', 10 s)")
+    ap.add_argument("--window", type=float, default=0.2, help="simulated seconds per timing window")
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--skip-scenarios", action="store_true")
+    args = ap.parse_args()
+    fmus = build_fmus(identifiers_of(SCENARIOS.values()))
+    if not args.skip_scenarios:
+        scenario_wall_times(fmus, args.t_stop)
+    call_costs(fmus)
+    loops(fmus, args.window, args.repeats)
+
+
+if __name__ == "__main__":
+    main()
