@@ -28,9 +28,7 @@ import casadi
 from controller import parameters
 from controller.rbf import gaussian_basis
 from controller.robust import limit_torque, sign_term
-from controller.symbolic import (
-    Q_D, TAU, TAU_SMC, Z1, Z2, ControllerFunctions, Signal, build_functions,
-)
+from controller.symbolic import Q_D, TAU, Z1, ControllerFunctions, Signal, build_functions
 from controller.trajectory import desired_trajectory
 
 MODEL_IDENTIFIER = "RBFNNController"

@@ -12,11 +12,6 @@ def as_dict(ps: ParameterSet) -> dict[str, np.ndarray]:
     return {name: ps[name] for name, _ in ps.values}
 
 
-def stacked(signals: dict, order) -> np.ndarray:
-    """Stack reference signals in the symbolic output order."""
-    return np.concatenate([np.atleast_1d(signals[s.name]) for s in order])
-
-
 def random_inputs(rng: np.random.Generator, n: int) -> tuple[float, np.ndarray, np.ndarray]:
     """A time in [0, 10] s and (q, qd) over and beyond the paper's operating region."""
     return float(rng.uniform(0, 10)), rng.uniform(-1.5, 1.5, n), rng.uniform(-2.0, 2.0, n)

@@ -10,7 +10,7 @@ import pytest
 from controller.arnn import SIGNALS, arnn_functions, state_names, weight_count
 from controller.parameters import ParameterSet
 from controller.reference import arnn_reference, basis
-from controller_test_helpers import as_dict, assert_close, random_inputs, stacked
+from controller_test_helpers import as_dict, assert_close, random_inputs
 
 ID = "ARNNController"
 
