@@ -118,7 +118,7 @@ def law(t, x, u, p, n: int, m: int):
     centres, width = P["rbf_centre"], P["rbf_width"]
     Xi_M = gaussian_basis(q, centres, width)
     Xi_C = gaussian_basis(casadi.vertcat(q, qd), centres, width)
-    Xi_G = gaussian_basis(q, centres, width)
+    Xi_G = Xi_M  # same input, centres and width: the same basis values, computed once
     Xi_F = gaussian_basis(qd, centres, width)
 
     W_M, W_C, W_G, W_F = split_weights(x, n, m)
