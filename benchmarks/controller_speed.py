@@ -130,6 +130,8 @@ int main(int argc, char **argv)
     qsort(per, repeats, sizeof *per, cmp);
     printf("%.6f\n", per[repeats / 2] * 1e6);
     fmi2FreeInstance(c);
+    free(vu); free(u); free(tau); free(per);
+    dlclose(so);
     return 0;
 }
 """
