@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from cosim.fastloop.build import library
-from cosim.fastloop.errors import FastLoopUnsupported
+from cosim.fastloop.errors import FastLoopUnavailable, FastLoopUnsupported
 
 _vp, _sz, _ll, _int, _dp = ctypes.c_void_p, ctypes.c_size_t, ctypes.c_longlong, ctypes.c_int, ctypes.c_void_p
 
@@ -55,6 +55,26 @@ class _Plan(ctypes.Structure):
 
 class _Stop(ctypes.Structure):
     _fields_ = [("k", _ll), ("reason", _int), ("instance", _int), ("call", _int), ("status", _int), ("op", _int)]
+
+
+#: What ``fl_layout(i)`` returns for i = 0, 1, ...: the ctypes mirror's sizes and offsets.
+LAYOUT = (
+    lambda: ctypes.sizeof(_Op), lambda: _Op.buf.offset, lambda: ctypes.sizeof(_Rec), lambda: _Rec.col.offset,
+    lambda: ctypes.sizeof(_Input), lambda: ctypes.sizeof(_Plan), lambda: _Plan.t0.offset,
+    lambda: _Plan.n_rows.offset, lambda: ctypes.sizeof(_Stop), lambda: _Stop.op.offset,
+)
+
+
+def check_layout(lib: ctypes.CDLL) -> None:
+    """:class:`FastLoopUnavailable` unless every structure has the C compiler's size and offsets."""
+    lib.fl_layout.restype = ctypes.c_size_t
+    lib.fl_layout.argtypes = [ctypes.c_int]
+    bad = [i for i, f in enumerate(LAYOUT) if lib.fl_layout(i) != f()]
+    if bad:
+        raise FastLoopUnavailable(
+            f"the compiled loop's structure layout differs from cosim/fastloop/binding.py (fl_layout items {bad}); "
+            "loop.c and binding.py must declare the same fields"
+        )
 
 
 def _function_address(fn: Any, what: str) -> int:
@@ -136,7 +156,9 @@ class CPlan:
             n_cols=plan.rows.shape[1],
         )
         self.stop = _Stop()
-        self.fn = library().fl_advance
+        lib = library()
+        check_layout(lib)
+        self.fn = lib.fl_advance
         self.fn.restype = _int
         self.fn.argtypes = [ctypes.POINTER(_Plan), _ll, _ll, ctypes.POINTER(_Stop)]
 

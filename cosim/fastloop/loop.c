@@ -159,3 +159,22 @@ int fl_advance(fl_plan *p, long long k_begin, long long k_end, fl_stop *stop)
     }
     return 0;
 }
+
+/* sizes and field offsets, so that the Python side can check its ctypes mirror of these structures
+   against what this compiler laid out (cosim/fastloop/binding.py: LAYOUT) */
+size_t fl_layout(int what)
+{
+    switch (what) {
+    case 0: return sizeof(fl_op);
+    case 1: return offsetof(fl_op, buf);
+    case 2: return sizeof(fl_rec);
+    case 3: return offsetof(fl_rec, col);
+    case 4: return sizeof(fl_input);
+    case 5: return sizeof(fl_plan);
+    case 6: return offsetof(fl_plan, t0);
+    case 7: return offsetof(fl_plan, n_rows);
+    case 8: return sizeof(fl_stop);
+    case 9: return offsetof(fl_stop, op);
+    default: return 0;
+    }
+}

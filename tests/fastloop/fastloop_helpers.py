@@ -1,0 +1,53 @@
+"""Run the master with a chosen stepping loop and keep every Stop the loop returned."""
+
+from __future__ import annotations
+
+import inspect
+
+import numpy as np
+
+from cosim.master import advance as _PYTHON_ADVANCE
+
+
+def run_with(loop_fn, fmus, connections, parameters=None, **run_kw):
+    """``CoSimulation(...).run(**run_kw)`` with ``cosim.master.advance`` replaced by ``loop_fn``.
+
+    Returns ``(result, stops)``: ``stops`` lists what each call of ``loop_fn`` returned.
+    The master is asked for its Python loop when it has that option, so that it calls
+    ``cosim.master.advance``, i.e. ``loop_fn``.
+    """
+    import cosim.master as master
+
+    stops = []
+
+    def recording(plan, k_begin, k_end):
+        stop = loop_fn(plan, k_begin, k_end)
+        stops.append(stop)
+        return stop
+
+    original = master.advance
+    master.advance = recording
+    try:
+        with master.CoSimulation(fmus, connections, parameters) as sim:
+            if "loop" in inspect.signature(sim.run).parameters:
+                run_kw.setdefault("loop", "python")
+            res = sim.run(progress=False, **run_kw)
+    finally:
+        master.advance = original
+    return res, stops
+
+
+def python_loop():
+    """The reference loop, :func:`cosim.master.advance` as imported (never a replacement)."""
+    return _PYTHON_ADVANCE
+
+
+def assert_same_result(a, b) -> None:
+    """Equal bit for bit: times, every signal, divergence, interruption."""
+    assert list(a.signals) == list(b.signals)
+    assert a.time.shape == b.time.shape
+    assert np.array_equal(a.time, b.time)
+    for name in a.signals:
+        assert np.array_equal(a[name], b[name], equal_nan=True), name
+    assert a.divergence == b.divergence
+    assert a.interrupted == b.interrupted
