@@ -1,4 +1,4 @@
-"""Session fixtures of the interop tests: the five FMUs, built once, and the third-party tools.
+"""Session fixtures of the interop tests: the five FMUs, built once, the tools, the master's runs.
 
 The FMUs are built with ``fmu_src.build_fmu`` from the specs the plant and controller packages
 publish (``plant.fmu_spec.manipulator_spec``, ``controller.fmu_spec.*_spec``) into one
@@ -12,29 +12,8 @@ from pathlib import Path
 
 import pytest
 
+from interop_setup import PARAMETERS, SPECS, master_jacobi_run, model_spec
 from interop_tools import ToolUnavailable, import_ecospy, import_libcosim
-
-#: model identifier -> (module, spec function); the plant takes the paper arm.
-SPECS = {
-    "ManipulatorPlant": ("plant.fmu_spec", "manipulator_spec"),
-    "ARNNController": ("controller.fmu_spec", "arnn_spec"),
-    "RBFNNController": ("controller.fmu_spec", "rbfnn_spec"),
-    "BacksteppingController": ("controller.fmu_spec", "backstepping_spec"),
-    "PDController": ("controller.fmu_spec", "pd_spec"),
-}
-CONTROLLERS = tuple(k for k in SPECS if k != "ManipulatorPlant")
-
-
-def model_spec(identifier: str):
-    """The :class:`fmu_src.spec.ModelSpec` of one of :data:`SPECS`."""
-    import importlib
-
-    module, fn = SPECS[identifier]
-    if identifier == "ManipulatorPlant":
-        import plant
-
-        return getattr(importlib.import_module(module), fn)(plant.paper_arm())
-    return getattr(importlib.import_module(module), fn)()
 
 
 @pytest.fixture(scope="session")
@@ -44,6 +23,29 @@ def fmu_paths(tmp_path_factory) -> dict[str, Path]:
 
     out = tmp_path_factory.mktemp("interop_fmus")
     return {ident: Path(build_fmu(model_spec(ident), out)) for ident in SPECS}
+
+
+@pytest.fixture(scope="session")
+def loop_fmus(fmu_paths) -> dict[str, Path]:
+    """The closed loop's instances: ``plant`` and ``controller`` (the ARNN)."""
+    return {"plant": fmu_paths["ManipulatorPlant"], "controller": fmu_paths["ARNNController"]}
+
+
+def _signals(res):
+    assert res.divergence is None, f"the master diverged: {res.divergence}"
+    return res.time, dict(res.signals)
+
+
+@pytest.fixture(scope="session")
+def master_jacobi(loop_fmus):
+    """The project's master, Jacobi order, with :data:`interop_setup.PARAMETERS`."""
+    return _signals(master_jacobi_run(loop_fmus, PARAMETERS))
+
+
+@pytest.fixture(scope="session")
+def master_jacobi_default(loop_fmus):
+    """The project's master, Jacobi order, default parameters."""
+    return _signals(master_jacobi_run(loop_fmus, {}))
 
 
 @pytest.fixture(scope="session")

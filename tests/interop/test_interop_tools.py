@@ -10,10 +10,7 @@ What is compared: the plant's ``q``, ``qd`` and its input ``tau`` (the torque it
 the next step) at every communication point.  The tools' quirks are in
 :mod:`tool_drivers`' module notes; the ones that shape a comparison are repeated where they do.
 
-Step and horizon: the paper's gains need a small communication step; in Jacobi order (one step
-of extra delay) the loop with the ARNN diverges at h = 2e-5 s within a millisecond (the FMU then
-returns fmi2Discard), and is stable at h = 1e-5 s, used here over 0.2 s (20000 steps).  The FMUs
-alone run at 1e-4 s over 0.2 s.
+The step and horizon are in :mod:`interop_setup`.
 """
 
 from __future__ import annotations
@@ -21,34 +18,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import CONTROLLERS, SPECS
+from interop_setup import (
+    H_ALONE, H_LOOP, LOOP, N, N_ALONE, N_LOOP, PARAMETERS, PLANT_SIGNALS, SPECS, master_jacobi_run,
+    assert_same,
+)
 from jacobi_reference import run_jacobi
 from tool_drivers import run_ecos, run_libcosim
 
-H_LOOP = 1e-5
-N_LOOP = 20000
-H_ALONE = 1e-4
-N_ALONE = 2000
-N = 3
-
-LOOP = ([f"plant.{v}[{i}] -> controller.{v}[{i}]" for v in ("q", "qd") for i in range(1, N + 1)]
-        + [f"controller.tau[{i}] -> plant.tau[{i}]" for i in range(1, N + 1)])
-PLANT_SIGNALS = [f"plant.{v}[{i}]" for v in ("q", "qd", "tau") for i in range(1, N + 1)]
-#: Non-default parameters, so the comparison also shows each tool applies parameters:
-#: the plant starts with q[2] = 0.05 rad (visible at t = 0), the controller's trajectory has an
-#: offset on joint 2 (its torque at t = 0 changes by about L2 L1 offset = 96 N m).
-PARAMETERS = {"plant": {"q0[2]": 0.05}, "controller": {"traj_offset[2]": 0.02}}
 TOOLS = {"libcosim": run_libcosim, "ecos": run_ecos}
-
-
-def assert_same(actual: dict, expected: dict, names, rtol: float = 1e-9, what: str = "") -> None:
-    """Every signal equal to within ``rtol`` of the signal's largest magnitude."""
-    for name in names:
-        a, e = np.asarray(actual[name]), np.asarray(expected[name])
-        assert a.shape == e.shape, f"{what} {name}: {a.shape} samples, expected {e.shape}"
-        scale = max(1.0, float(np.max(np.abs(e))))
-        err = float(np.max(np.abs(a - e)))
-        assert err <= rtol * scale, f"{what} {name}: max difference {err:.3g} (scale {scale:.3g})"
 
 
 def outputs_of(fmu) -> list[str]:
@@ -106,23 +83,6 @@ def test_libcosim_clock_matters_for_the_plant_alone(libcosim, fmu_paths, alone_r
 
 # --------------------------------------------------------------------------- (b) the closed loop
 
-@pytest.fixture(scope="session")
-def loop_fmus(fmu_paths):
-    return {"plant": fmu_paths["ManipulatorPlant"], "controller": fmu_paths["ARNNController"]}
-
-
-@pytest.fixture(scope="session")
-def master_jacobi(loop_fmus):
-    """The project's master, Jacobi order, the same step, horizon and parameters."""
-    from cosim.master import CoSimulation
-
-    with CoSimulation(loop_fmus, LOOP, PARAMETERS) as sim:
-        res = sim.run(h=H_LOOP, t_stop=N_LOOP * H_LOOP, scheme="jacobi", record=PLANT_SIGNALS,
-                      progress=False)
-    assert res.divergence is None, f"the master diverged: {res.divergence}"
-    return res.time, dict(res.signals)
-
-
 def test_master_jacobi_equals_the_reference_loop(loop_fmus, master_jacobi):
     t_ref, ref = run_jacobi(loop_fmus, LOOP, H_LOOP, N_LOOP, PLANT_SIGNALS, parameters=PARAMETERS)
     t, got = master_jacobi
@@ -175,11 +135,8 @@ def test_ecos_does_not_stop_on_a_failed_fmu_step(ecospy, loop_fmus):
     # The project's master stops with a Divergence naming the FMU; Ecos goes on stepping and
     # returns numbers, so only the numbers tell (here: the plant's state stops changing while
     # time goes on, or leaves any physical range).
-    from cosim.master import CoSimulation
-
     h, n = 1e-4, 100
-    with CoSimulation(loop_fmus, LOOP) as sim:
-        res = sim.run(h=h, t_stop=n * h, scheme="jacobi", record=PLANT_SIGNALS, progress=False)
+    res = master_jacobi_run(loop_fmus, {}, h=h, n_steps=n)
     assert res.divergence is not None, "expected the h = 1e-4 s Jacobi loop to diverge"
     t, got = run_ecos(loop_fmus, LOOP, h, n, PLANT_SIGNALS)
     assert t[-1] == pytest.approx(n * h, abs=1e-12), "Ecos should step on to the end regardless"

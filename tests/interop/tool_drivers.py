@@ -18,7 +18,10 @@ libcosim (``libcosimpy``)
       ``qd = 0`` where the Coulomb term ``sign(qd)`` chatters, and there those last-bit
       differences grow to 1e-5 rad within 0.2 s; the reference loop run with the same clock
       (``run_jacobi(..., clock="libcosim")``) agrees with libcosim bit for bit.
-    * No stop time reaches the FMUs through this API; the run just ends at the target time.
+    * No stop time reaches the FMUs through this API; the run is ``step(N)``.
+    * From an SSP (``from_ssp_file``, which takes the ``.ssp`` zip itself or an ``.ssd``), the
+      step is the SSD's ``osp:FixedStepAlgorithm baseStepSize`` annotation unless one is given,
+      and inline ``ssd:ParameterBindings`` are applied.
     * Variables are addressed by slave index and value reference (``slave_variables``), and
       parameters are set with ``real_initial_value`` before the run.
     * The time-series observer samples every variable after each step and **before** the new
@@ -76,31 +79,68 @@ def run_libcosim(fmus: Mapping[str, Path], connections: Sequence[str], h: float,
                  ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Run the FMUs in libcosim's fixed-step (Jacobi) algorithm; see the module notes."""
     import_libcosim()
-    from libcosimpy.CosimEnums import CosimVariableType
     from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-    from libcosimpy.CosimObserver import CosimObserver
     from libcosimpy.CosimSlave import CosimLocalSlave
 
-    log_output_level(CosimLogLevel.ERROR)
+    _quiet_libcosim()
     h_ns = _nanoseconds(h)
     execution = CosimExecution.from_step_size(h_ns)
-    index, vr = {}, {}
     for name, path in fmus.items():
-        index[name] = execution.add_local_slave(CosimLocalSlave(str(path), name))
-        vr[name] = {v.name.decode(): v.reference for v in execution.slave_variables(index[name])}
+        execution.add_local_slave(CosimLocalSlave(str(path), name))
+    index, vr = _slaves(execution)
     for name, values in (parameters or {}).items():
         for pname, value in values.items():
             execution.real_initial_value(index[name], vr[name][pname], float(value))
     for c in links(connections):
         execution.connect_real_variables(index[c.src], vr[c.src][c.src_var],
                                          index[c.dst], vr[c.dst][c.dst_var])
+    return _observe(execution, index, vr, h_ns, n_steps, record)
+
+
+def run_libcosim_ssp(ssp: Path, n_steps: int, record: Sequence[str],
+                     h: float | None = None) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Load an ``.ssp`` (zip) or ``SystemStructure.ssd`` in libcosim and run ``n_steps`` steps.
+
+    With ``h=None`` the step is the SSD's OSP annotation ``osp:FixedStepAlgorithm
+    baseStepSize``; the SSD's inline parameter bindings are applied by libcosim itself.  The
+    sampled times are returned, so a caller can check which step libcosim took.
+    """
+    import_libcosim()
+    from libcosimpy.CosimExecution import CosimExecution
+
+    _quiet_libcosim()
+    if h is None:
+        execution = CosimExecution.from_ssp_file(str(ssp))
+    else:
+        execution = CosimExecution.from_ssp_file(str(ssp), _nanoseconds(h))
+    index, vr = _slaves(execution)
+    return _observe(execution, index, vr, None, n_steps, record)
+
+
+def _quiet_libcosim() -> None:
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+
+    log_output_level(CosimLogLevel.ERROR)
+
+
+def _slaves(execution) -> tuple[dict[str, int], dict[str, dict[str, int]]]:
+    index = {info.name.decode(): info.index for info in execution.slave_infos()}
+    vr = {name: {v.name.decode(): v.reference for v in execution.slave_variables(i)}
+          for name, i in index.items()}
+    return index, vr
+
+
+def _observe(execution, index, vr, h_ns: int | None, n_steps: int, record: Sequence[str]):
+    """Observe ``record``, run ``n_steps`` steps, return the samples at steps ``0 .. N``."""
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimObserver import CosimObserver
+
     observer = CosimObserver.create_time_series(buffer_size=n_steps + 2)
     execution.add_observer(observer)
     rec = [r.split(".", 1) for r in record]
     for inst, var in rec:
         observer.start_time_series(index[inst], vr[inst][var], CosimVariableType.REAL)
-    if not execution.simulate_until(n_steps * h_ns):
+    if not execution.step(n_steps):
         raise RuntimeError(f"libcosim stopped early: {execution.status()}")
     out = {}
     times = None
@@ -110,11 +150,10 @@ def run_libcosim(fmus: Mapping[str, Path], connections: Sequence[str], h: float,
         t_last, _, last = observer.time_series_real_samples(index[inst], vr[inst][var],
                                                             from_step=n_steps, sample_count=1)
         values = np.array(list(head) + list(last))
-        t = np.array(list(t_ns) + list(t_last), dtype=np.int64)
         if len(values) != n_steps + 1:
             raise RuntimeError(f"libcosim returned {len(values)} samples of {name}, expected {n_steps + 1}")
         out[name] = values
-        times = t / NS
+        times = np.array(list(t_ns) + list(t_last), dtype=np.int64) / NS
     return times, out
 
 
