@@ -302,9 +302,10 @@ def _timed(fn, acc: list[float]):
 def run_master(loop_fn, run, scenario, fmus, t_stop: float):
     """One master run with ``loop_fn`` as the stepping loop: (result, loop seconds, run() seconds).
 
-    The master calls the module-level ``cosim.master.advance``; it is replaced by a timing
-    wrapper around ``loop_fn`` for this run (and the master is asked for its Python loop, if it
-    has the option, so that it calls exactly that function).
+    The master's stepping loop (its ``advance`` attribute, or the module-level
+    ``cosim.master.advance``) is replaced by a timing wrapper around ``loop_fn`` for this run
+    (and the master is asked for its Python loop, if it has the option, so that it calls
+    exactly that function).
     """
     import inspect
 
@@ -316,6 +317,8 @@ def run_master(loop_fn, run, scenario, fmus, t_stop: float):
     master.advance = _timed(loop_fn, acc)
     try:
         with cosimulation_for(run, fmus) as sim:
+            if hasattr(sim, "advance"):
+                sim.advance = master.advance
             kw = {"loop": "python"} if "loop" in inspect.signature(sim.run).parameters else {}
             t = time.perf_counter()
             res = sim.run(h=scenario.h, t_stop=t_stop, record=record_for(sim, scenario.n_joints),
@@ -351,6 +354,8 @@ def toy_overhead(steps: int, repeat: int) -> float:
             with CoSimulation(fmus, CONNECTIONS) as sim:
                 import inspect
 
+                if hasattr(sim, "advance"):
+                    sim.advance = master.advance
                 kw = {"loop": "python"} if "loop" in inspect.signature(sim.run).parameters else {}
                 sim.run(h=h, t_stop=steps * h, record=["plant.q[1]"], record_every=100, progress=False, **kw)
         finally:

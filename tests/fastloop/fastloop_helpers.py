@@ -10,11 +10,12 @@ from cosim.master import advance as _PYTHON_ADVANCE
 
 
 def run_with(loop_fn, fmus, connections, parameters=None, **run_kw):
-    """``CoSimulation(...).run(**run_kw)`` with ``cosim.master.advance`` replaced by ``loop_fn``.
+    """``CoSimulation(...).run(**run_kw)`` with ``loop_fn`` as the stepping loop.
 
     Returns ``(result, stops)``: ``stops`` lists what each call of ``loop_fn`` returned.
-    The master is asked for its Python loop when it has that option, so that it calls
-    ``cosim.master.advance``, i.e. ``loop_fn``.
+    The loop is plugged in as the master's ``advance`` attribute when it has one, else as
+    the module-level ``cosim.master.advance``; the master is asked for its Python loop when
+    it has that option, so that it calls exactly ``loop_fn``.
     """
     import cosim.master as master
 
@@ -29,6 +30,8 @@ def run_with(loop_fn, fmus, connections, parameters=None, **run_kw):
     master.advance = recording
     try:
         with master.CoSimulation(fmus, connections, parameters) as sim:
+            if hasattr(sim, "advance"):
+                sim.advance = recording
             if "loop" in inspect.signature(sim.run).parameters:
                 run_kw.setdefault("loop", "python")
             res = sim.run(progress=False, **run_kw)

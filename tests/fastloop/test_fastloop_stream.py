@@ -1,0 +1,89 @@
+"""Streaming recorded rows to an .npy file: format, bounds of the row buffer, and a streamed fast
+run that holds exactly the rows of an in-memory Python-loop run."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fastloop_helpers import python_loop, run_with
+
+
+def test_rows_round_trip_through_a_standard_npy_file(tmp_path, rng):
+    from cosim.fastloop.stream import HEADER_BYTES, RowStream
+
+    times, rows = rng.standard_normal(37), rng.standard_normal((37, 5))
+    with RowStream(tmp_path / "r.npy", 5) as s:
+        s.append(times[:10], rows[:10])
+        s.append(times[10:10], rows[10:10])
+        s.append(times[10:], rows[10:])
+    data = np.load(tmp_path / "r.npy")  # numpy's own reader, not ours
+    assert data.shape == (37, 6) and data.dtype == np.float64
+    assert np.array_equal(data[:, 0], times) and np.array_equal(data[:, 1:], rows)
+    assert (tmp_path / "r.npy").stat().st_size == HEADER_BYTES + 37 * 6 * 8
+
+
+def test_an_unclosed_stream_reads_back_as_zero_rows_and_an_empty_one_closes_cleanly(tmp_path):
+    from cosim.fastloop.stream import RowStream
+
+    s = RowStream(tmp_path / "r.npy", 3)
+    s.append(np.zeros(4), np.ones((4, 3)))
+    s._file.flush()  # as if the process were killed now
+    assert np.load(tmp_path / "r.npy").shape == (0, 4)
+    s.close()
+    assert np.load(tmp_path / "r.npy").shape == (4, 4)
+    assert RowStream(tmp_path / "e.npy", 3).close().shape == (0, 4)
+
+
+def test_a_block_of_the_wrong_width_is_refused(tmp_path):
+    from cosim.errors import CosimError
+    from cosim.fastloop.stream import RowStream
+
+    with RowStream(tmp_path / "r.npy", 3) as s, pytest.raises(CosimError, match=r"shape \(2, 2\), expected \(2, 3\)"):
+        s.append(np.zeros(2), np.zeros((2, 2)))
+
+
+@pytest.mark.parametrize("every", [1, 2, 7, 100])
+def test_chunk_rows_is_enough_for_any_chunk(every):
+    """Against the exact count of rows_recorded for every chunk start (including the last point)."""
+    from cosim.fastloop import rows_recorded
+    from cosim.fastloop.stream import chunk_rows
+
+    chunk = 50
+
+    class P:
+        n_steps, record_every = 333, every
+
+    need = max(rows_recorded(P, k, min(k + chunk, P.n_steps + 1)) for k in range(0, P.n_steps + 1))
+    assert chunk_rows(chunk, every) >= need
+    assert chunk_rows(chunk, every) <= need + 1
+
+
+def test_a_streamed_fast_run_holds_the_rows_of_the_in_memory_python_run(toy_fmus, tmp_path, fast_library):
+    """Drained after every chunk (uneven chunks, so the row buffer restarts mid-stride)."""
+    from cosim.fastloop import advance_fast
+    from cosim.fastloop.stream import RowStream, drain
+    from tests.cosim.toy_loop import CONNECTIONS
+
+    record = ["plant.q[1]", "plant.qdd[1]", "controller.tau[1]"]
+    streams = []
+
+    def streamed(plan, k_begin, k_end):
+        if not streams:
+            streams.append(RowStream(tmp_path / "rows.npy", plan.rows.shape[1]))
+        for a in range(k_begin, k_end, 777):
+            stop = advance_fast(plan, a, min(a + 777, k_end))
+            assert plan.n_rows <= 777 // 7 + 2  # the buffer never holds more than one chunk
+            drain(plan, streams[0])
+            if stop is not None:
+                return stop
+        return None
+
+    kw = dict(h=1e-3, t_stop=5.0, record=record, record_every=7)
+    ref, _ = run_with(python_loop(), toy_fmus, CONNECTIONS, **kw)
+    run_with(streamed, toy_fmus, CONNECTIONS, **kw)
+    data = streams[0].close()
+    assert isinstance(data, np.memmap)
+    assert np.array_equal(data[:, 0], ref.time)
+    for j, name in enumerate(record):
+        assert np.array_equal(data[:, 1 + j], ref[name]), name
