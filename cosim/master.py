@@ -167,7 +167,7 @@ def advance(plan: LoopPlan, k_begin: int, k_end: int) -> Stop | None:
         else:
             steps.append((plan.set_real[i], comps[i], plan.in_vr[i], size(plan.in_n[i]), plan.in_buf[i], i))
     stepping = list(zip(do_step, comps, range(len(comps))))
-    h_c, true_c = real(h), ctypes.c_int(1)
+    h_c, t_c, true_c = real(h), real(t0), ctypes.c_int(1)
     inputs = [(np.ctypeslib.as_array(buf)[:n], i) for i, (buf, n) in enumerate(zip(plan.in_buf, plan.in_n)) if n]
     rec = [(get_real[i], comps[i], plan.rec_vr[i], size(plan.rec_n[i]), plan.rec_buf[i], plan.rec_view[i], a, b, i)
            for i, (a, b) in enumerate(plan.rec_cols) if plan.rec_n[i]]
@@ -194,9 +194,9 @@ def advance(plan: LoopPlan, k_begin: int, k_end: int) -> Stop | None:
             times[j] = t0 + k * h
             plan.n_rows = j + 1  # last: a Ctrl-C before this line leaves the row uncounted
         if k < n_steps:
-            t = real(t0 + k * h)
+            t_c.value = t0 + k * h  # one reused c_double: cheaper than a new one per step
             for fn, c, i in stepping:
-                st = fn(c, t, h_c, true_c)
+                st = fn(c, t_c, h_c, true_c)
                 if st > 1:
                     return Stop(k, "fmi-status", i, "fmi2DoStep", st)
     return None
@@ -288,6 +288,9 @@ class CoSimulation:
             raise
         self.parameters: dict[str, dict[str, float]] = {n: {} for n in self.files}
         self.debug_logging = debug_logging
+        #: The stepping loop, ``advance(plan, k_begin, k_end) -> Stop | None``
+        #: (see :func:`advance` and :class:`LoopPlan`); replace it to plug in a fast path.
+        self.advance = advance
         if parameters:
             self.set_parameters(parameters)
 
@@ -546,7 +549,7 @@ class CoSimulation:
         try:
             while k < total:
                 k_end = min(total, k + chunk)
-                stop = advance(plan, k, k_end)
+                stop = self.advance(plan, k, k_end)
                 if stop is not None:
                     return stop, False
                 if bar is not None:
@@ -590,7 +593,17 @@ class CoSimulation:
             message = inst.recent_log(min_status=1)
         else:
             message = inst.recent_log(min_status=1)
+            # name the input that drove it there, if one is non-finite or beyond the bound
+            conns = [rc.connection for rc in self.resolved if rc.connection.dst == inst.name]
+            values = list(plan.in_buf[stop.instance])[: plan.in_n[stop.instance]]
+            worst = max(zip(conns, values), key=lambda cv: abs(cv[1]) if math.isfinite(cv[1]) else math.inf,
+                        default=None)
+            if worst is not None and not abs(worst[1]) < plan.bound:
+                variable, value = worst[0].dst_var, float(worst[1])
         call = f"{stop.call} returned {status_name(stop.status)}" if stop.reason == "fmi-status" else ""
+        if stop.reason == "fmi-status" and variable:
+            src = next(c for c in self.resolved if c.connection.dst == inst.name and c.connection.dst_var == variable)
+            call += f" with input {variable} = {value:.4g} (from {src.connection.src}.{src.connection.src_var})"
         return Divergence(time=t, step=stop.k, instance=inst.name, variable=variable, value=value,
                           reason=stop.reason, message=message, call=call)
 

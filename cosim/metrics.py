@@ -66,6 +66,7 @@ class JointMetrics:
     transient: float
     diverged: bool
     t_last: float
+    diverged_at: float | None = None
 
 
 def tracking_error(result: SimulationResult, joint: int, plant: str = "plant", controller: str = "controller") -> np.ndarray:
@@ -92,7 +93,7 @@ def joint_metrics(
     if len(t) < 2:
         nan = float("nan")
         return JointMetrics(run, joint, nan, nan, nan, nan, nan, nan, transient, result.diverged,
-                            float(t[-1]) if len(t) else nan)
+                            float(t[-1]) if len(t) else nan, _diverged_at(result))
     e = tracking_error(result, joint, plant, controller)
     tau = result[qualified(controller, f"tau[{joint}]")]
     after = t >= transient - 1e-12
@@ -109,7 +110,12 @@ def joint_metrics(
         transient=transient,
         diverged=result.diverged,
         t_last=float(t[-1]),
+        diverged_at=_diverged_at(result),
     )
+
+
+def _diverged_at(result: SimulationResult) -> float | None:
+    return None if result.divergence is None else float(result.divergence.time)
 
 
 def run_metrics(
@@ -125,10 +131,13 @@ def format_table(rows: Sequence[JointMetrics]) -> str:
     head = ["run", "joint"] + [f"{h} [{u}]" for h, u in METRIC_COLUMNS.values()]
     body = []
     for r in rows:
-        label = r.run + (f" (DIVERGED at t={r.t_last:.4g} s)" if r.diverged else "")
+        label = r.run + (f" (DIVERGED at t={r.diverged_at:.4g} s)" if r.diverged else "")
         body.append([label, str(r.joint)] + [f"{getattr(r, k):.4g}" for k in METRIC_COLUMNS])
     widths = [max(len(x) for x in col) for col in zip(head, *body)]
-    line = lambda cells: "  ".join(c.ljust(w) if i < 1 else c.rjust(w) for i, (c, w) in enumerate(zip(cells, widths)))
+
+    def line(cells: list[str]) -> str:
+        return "  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(cells, widths)))
+
     out = [line(head), line(["-" * w for w in widths])]
     out += [line(b) for b in body]
     return "\n".join(out)

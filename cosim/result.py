@@ -97,7 +97,7 @@ class Divergence:
         elif self.reason == "bound":
             what = f"|{where}| = {abs(self.value):.6g} exceeded the divergence bound"
         else:
-            what = f"{where}: {self.call or 'an FMI call returned an error status'}"
+            what = f"{self.instance}: {self.call or 'an FMI call returned an error status'}"
         text = f"diverged at t = {self.time:.9g} s (step {self.step}): {what}"
         if self.message:
             text += f"; FMU log: {self.message.strip()}"

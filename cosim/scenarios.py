@@ -28,17 +28,35 @@ Numbers the paper leaves out, and the choices made here:
     adaptation settle.
 ``h = 1e-5 s`` (:data:`DEFAULT_H`)
     The communication step, which is the controller's sampling period.
-    Found by measurement (``benchmarks/cosim_stable_step.py`` on the
-    monolithic sampled reference, 10 s, every controller, with and without
-    the disturbance): with the paper's gains (L1 = 80, L2 = 60 and the ARNN's
-    ``Mhat alpha1'`` term, ``alpha1' = q_d'' + L1 (q_d' - qd)``, which acts
-    as an extra, adaptive, velocity gain) the ARNN diverges within a few
-    steps at h = 1e-4 and is stable at 1e-5; see ``cosim/README_section.md``
-    for the table.  The default is the largest tried step at which every
-    controller of every scenario is stable.
+    Found by measurement: ``benchmarks/cosim_stable_step.py`` runs every
+    scenario run on the monolithic sampled reference for the full 10 s at
+    h = 1e-3, 5e-4, 2e-4, 1e-4, 5e-5, 4e-5, 2.5e-5, 2e-5, 1e-5 (stable: no
+    value beyond 1e6 and max |e| after the transient below 0.05 rad):
+
+    ========================  ==========================  ======================
+    run                       largest stable h measured   first diverging h
+    ========================  ==========================  ======================
+    ARNN (with/without tau_d) 2.5e-5 s                    4e-5 s (at t = 0.6 ms)
+    RBFNN [3]                 5e-4 s                      1e-3 s (at t = 0.19 s)
+    backstepping, PD          5e-4 s                      1e-3 s (error > 0.3 rad)
+    ========================  ==========================  ======================
+
+    The ARNN's limit is set by its start-up: the ``Mhat alpha1'`` term,
+    ``alpha1' = q_d'' + L1 (q_d' - qd)``, is an extra, adaptive velocity
+    gain (``L1 Mhat``) that grows while the weights adapt to the large initial
+    ``alpha1'``; with L1 = 80 and L2 = 60 the sampled loop blows up within the
+    first millisecond for h >= 4e-5 s.  The default 1e-5 s is a factor 2.5
+    below the largest stable step and 4 below the first diverging one (a
+    margin for changed parameters), and converged: max |e| after the
+    transient differs from the h = 2e-5 s value by 0.5 % (0.01014 vs 0.01019
+    rad for joint 1 of the ARNN).
 ``transient = 2 s`` (:data:`TRANSIENT`)
-    Metrics "after the transient" use t >= 2 s: the errors of every stable
-    run have fallen below 1 % of their start value by then.
+    Metrics "after the transient" use t >= 2 s.  The initial error
+    (e(0) = -0.1 rad on joints 1 and 3) decays with the backstepping time
+    constant 1/L1 = 12.5 ms, and the weakly damped start-up oscillation of
+    the RBFNN and PD runs has died out by about 1 s (see the error figures);
+    2 s leaves a factor 2 of margin, so what remains is the steady tracking
+    error (disturbance, friction, unlearned dynamics).
 ``record_every = 100``
     Record every 100th communication point (1 ms at the default h): 10 001
     rows per run, fine enough for the figures; the chattering index is then a
