@@ -275,6 +275,119 @@ def c_loop_step_time(run, h: float, window: float, repeats: int) -> tuple[float,
     return float(np.median(vals[:repeats])), vals[repeats:]
 
 
+_C_MASTER = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <dlfcn.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+
+typedef void *comp;
+typedef struct {
+    void (*logger)(void *, const char *, int, const char *, const char *, ...);
+    void *(*allocateMemory)(size_t, size_t);
+    void (*freeMemory)(void *);
+    void (*stepFinished)(void *, int);
+    void *componentEnvironment;
+} callbacks;
+typedef comp (*inst_f)(const char *, int, const char *, const char *, const callbacks *, int, int);
+typedef int (*setup_f)(comp, int, double, double, int, double);
+typedef int (*mode_f)(comp);
+typedef int (*real_f)(comp, const unsigned *, size_t, double *);
+typedef int (*step_f)(comp, double, double, int);
+
+static void logger(void *e, const char *n, int s, const char *c, const char *m, ...) {
+    (void)e; (void)n; (void)c; if (s > 1) fprintf(stderr, "%%s\n", m);
+}
+
+typedef struct { comp c; real_f get, set; step_f step; } fmu;
+
+static fmu load(const char *so, const char *name, const char *guid, const char *res, const callbacks *cb) {
+    fmu f;
+    void *h = dlopen(so, RTLD_NOW | RTLD_LOCAL);
+    if (!h) { fprintf(stderr, "%%s\n", dlerror()); exit(2); }
+    f.c = ((inst_f)dlsym(h, "fmi2Instantiate"))(name, 1, guid, res, cb, 0, 0);
+    f.get = (real_f)dlsym(h, "fmi2GetReal");
+    f.set = (real_f)dlsym(h, "fmi2SetReal");
+    f.step = (step_f)dlsym(h, "fmi2DoStep");
+    ((setup_f)dlsym(h, "fmi2SetupExperiment"))(f.c, 0, 0.0, 0.0, 0, 0.0);
+    ((mode_f)dlsym(h, "fmi2EnterInitializationMode"))(f.c);
+    ((mode_f)dlsym(h, "fmi2ExitInitializationMode"))(f.c);
+    return f;
+}
+
+int main(void) {
+    callbacks cb = {logger, calloc, free, NULL, NULL};
+    static const unsigned yp_vr[] = {%(yp_vr)s}, uc_vr[] = {%(uc_vr)s}, yc_vr[] = {%(yc_vr)s}, up_vr[] = {%(up_vr)s};
+    double uc[%(nuc)d], up[%(nup)d], h = %(h).17g;
+    long n = %(n)ld, k;
+    int rep;
+    for (rep = 0; rep < %(repeats)d; rep++) {
+        fmu p = load("%(p_so)s", "plant", "%(p_guid)s", "%(p_res)s", &cb);
+        fmu c = load("%(c_so)s", "controller", "%(c_guid)s", "%(c_res)s", &cb);
+        struct timespec a, b;
+        int st = 0;
+        clock_gettime(CLOCK_MONOTONIC, &a);
+        for (k = 0; k < n; k++) {
+            double t = (double)k * h;
+            st |= p.get(p.c, yp_vr, %(nuc)d, uc);
+            st |= c.set(c.c, uc_vr, %(nuc)d, uc);
+            st |= c.get(c.c, yc_vr, %(nup)d, up);
+            st |= p.set(p.c, up_vr, %(nup)d, up);
+            st |= p.step(p.c, t, h, 1);
+            st |= c.step(c.c, t, h, 1);
+        }
+        clock_gettime(CLOCK_MONOTONIC, &b);
+        printf("%%.17g\n", ((double)(b.tv_sec - a.tv_sec) + 1e-9 * (double)(b.tv_nsec - a.tv_nsec)) / (double)n);
+        p.get(p.c, yp_vr, %(nuc)d, uc);
+        if (rep == %(repeats)d - 1) { int i; for (i = 0; i < %(nuc)d; i++) printf("%%.17g\n", uc[i]); }
+        if (st > 1) { fprintf(stderr, "an FMI call failed\n"); return 3; }
+    }
+    return 0;
+}
+"""
+
+
+def c_master_step_time(run, fmus, h: float, window: float, repeats: int) -> tuple[float, np.ndarray]:
+    """The same Gauss-Seidel master as a C program over the FMUs' own binaries (dlopen): the FMI floor."""
+    from pathlib import Path as _P
+
+    from cosim.fmu import load_fmu
+    from cosim.scenarios import loop_connections
+
+    files = {"plant": load_fmu(fmus["ManipulatorPlant"]), "controller": load_fmu(fmus[run.controller])}
+    try:
+        var = {k: {v.name: int(v.valueReference) for v in f.description.modelVariables} for k, f in files.items()}
+        conns = loop_connections()
+        to_c = [c for c in conns if c.dst == "controller"]
+        to_p = [c for c in conns if c.dst == "plant"]
+        so = {k: str(f.unzipdir / "binaries" / "linux64" / f"{f.model_identifier}.so") for k, f in files.items()}
+        res = {k: _P(f.unzipdir, "resources").as_uri() for k, f in files.items()}
+        src = _C_MASTER % dict(
+            yp_vr=", ".join(str(var["plant"][c.src_var]) for c in to_c),
+            uc_vr=", ".join(str(var["controller"][c.dst_var]) for c in to_c),
+            yc_vr=", ".join(str(var["controller"][c.src_var]) for c in to_p),
+            up_vr=", ".join(str(var["plant"][c.dst_var]) for c in to_p),
+            nuc=len(to_c), nup=len(to_p), h=h, n=round(window / h), repeats=repeats,
+            p_so=so["plant"], c_so=so["controller"], p_guid=files["plant"].guid, c_guid=files["controller"].guid,
+            p_res=res["plant"], c_res=res["controller"],
+        )
+        with tempfile.TemporaryDirectory(prefix="cosim_cmaster_") as d:
+            Path(d, "master.c").write_text(src)
+            exe = Path(d, "master")
+            cc = subprocess.run(["gcc", "-std=c99", "-O2", "-o", str(exe), str(Path(d, "master.c")), "-ldl"],
+                                capture_output=True, text=True)
+            if cc.returncode:
+                raise RuntimeError(f"compiling the C master failed:\n{cc.stderr[-3000:]}")
+            out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.split()
+    finally:
+        for f in files.values():
+            f.close()
+    vals = np.array([float(x) for x in out])
+    return float(np.median(vals[:repeats])), vals[repeats:]
+
+
 def _renamed(fn, name: str):
     """``fn`` under another name (CasADi Functions are immutable): wrap the SX algorithm."""
     import casadi
@@ -297,23 +410,27 @@ def raw_call_cost(fmus) -> float:
 
 
 def loops(fmus, window: float, repeats: int) -> None:
-    print(f"3. closed loop per communication step (median of {repeats} windows of {window:g} s simulated)")
-    print(f"   {'loop':<6} {'h [s]':>7} {'master [us]':>12} {'FMU2Slave methods [us]':>23} {'C loop [us]':>12} "
-          f"{'overhead/FMU/step [us]':>23} {'master/C':>9} {'max|x_master - x_C|':>20}")
+    print(f"3. closed loop per communication step (median of {repeats} windows of {window:g} s simulated), "
+          "Gauss-Seidel, no recording")
+    print(f"   {'loop':<6} {'h [s]':>7} {'Python master':>14} {'FMU2Slave methods':>18} {'C master/FMUs':>14} "
+          f"{'C loop':>8} {'master overhead':>16} {'master/C loop':>14} {'same final state':>17}")
+    print(f"   {'':<6} {'':>7} {'[us/step]':>14} {'[us/step]':>18} {'[us/step]':>14} {'[us]':>8} "
+          f"{'[us/FMU/step]':>16} {'':>14} {'(max |dx|)':>17}")
     call = raw_call_cost(fmus)
-    floor: list[float] = []
     for run in (ARNN_DIST, PD_DIST):
         h = SCENARIOS["fig4"].h
         t_master, x_master = master_step_time(run, fmus, h, window, repeats)
         t_methods = fmpy_methods_step_time(run, fmus, h, window)
+        t_cm, x_cm = c_master_step_time(run, fmus, h, window, repeats)
         t_c, x_c = c_loop_step_time(run, h, window, repeats)
-        overhead = (t_master - t_c) / 2
-        floor.append(overhead - 3 * call)
-        print(f"   {run.controller[:6]:<6} {h:>7.2g} {t_master * 1e6:>12.2f} {t_methods * 1e6:>23.2f} {t_c * 1e6:>12.3f} "
-              f"{overhead * 1e6:>23.2f} {t_master / t_c:>9.1f} {np.max(np.abs(x_master - x_c)):>20.3g}")
-    print(f"   FMI 2.0 needs 3 calls per FMU and step here (get outputs, set inputs, doStep); at {call * 1e6:.2f} us "
-          f"per raw call that is {3 * call * 1e6:.2f} us of the overhead per FMU-step; the master's own Python "
-          f"bookkeeping is the rest: {', '.join(f'{x * 1e6:.2f}' for x in floor)} us per FMU-step")
+        overhead = (t_master - t_cm) / 2
+        dx = max(np.max(np.abs(x_master - x_c)), np.max(np.abs(x_cm - x_c)))
+        print(f"   {run.controller[:6]:<6} {h:>7.2g} {t_master * 1e6:>14.2f} {t_methods * 1e6:>18.2f} {t_cm * 1e6:>14.2f} "
+              f"{t_c * 1e6:>8.2f} {overhead * 1e6:>16.2f} {t_master / t_c:>14.1f} {dx:>17.3g}")
+    print("   master overhead = (Python master - the same master in C over the same FMU binaries) / 2 FMUs: what the")
+    print("   Python loop adds per FMU and step; (C master - C loop) is the FMU runtime's own cost (argument checks,")
+    print(f"   lazy output evaluation).  One raw ctypes FMI call costs {call * 1e6:.2f} us here and the loop makes 3 per")
+    print(f"   FMU and step (get outputs, set inputs, doStep), so {3 * call * 1e6:.2f} us of the overhead is ctypes itself.")
 
 
 def main() -> None:
@@ -323,6 +440,11 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--skip-scenarios", action="store_true")
     args = ap.parse_args()
+    import os
+    import platform
+
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+          f"load average {', '.join(f'{x:.2f}' for x in os.getloadavg())} (timings scale with load)")
     fmus = build_fmus(identifiers_of(SCENARIOS.values()))
     if not args.skip_scenarios:
         scenario_wall_times(fmus, args.t_stop)
