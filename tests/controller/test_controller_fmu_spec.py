@@ -81,3 +81,14 @@ def test_controller_spec_dispatches_by_identifier():
         controller_spec("BacksteppingController", 6)
     with pytest.raises(ParameterError, match="unknown controller 'LQR'"):
         controller_spec("LQR")
+
+
+def test_parameter_values_name_exactly_the_fmu_parameters(specs):
+    """The master sets parameter_values(...) by name: the keys are the spec's parameter names."""
+    from controller.parameters import parameter_values
+
+    for identifier, spec in specs.items():
+        m = 5 if identifier in ("ARNNController", "RBFNNController") else 1
+        values = parameter_values(identifier, 3, m)
+        assert list(values) == [v.name for v in spec.parameters]
+        assert [values[v.name] for v in spec.parameters] == [v.start for v in spec.parameters]
