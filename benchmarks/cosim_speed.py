@@ -24,9 +24,11 @@ every time it updates its outputs, one extra ``ode`` evaluation per FMU per
 step that the plain loop does not need.
 
 Times are of the stepping loop only (the time spent inside ``advance`` or
-``advance_fast``, and inside the C loop function), medians over the
-repetitions; the wall time of a whole ``run()`` (instantiation,
-initialisation, result) is printed beside.  The master overhead per FMU per
+``advance_fast``, and inside the C loop function), as CPU time of the calling
+thread (``time.thread_time``: the loops are single-threaded, and on a shared
+machine wall time also counts the time other processes hold the core),
+medians over the repetitions; the wall time of a whole ``run()``
+(instantiation, initialisation, result) is printed beside.  The master overhead per FMU per
 communication step is ``(b - c) / (steps * n_fmus)``.  Then, for scale, the
 fast path on the toy FMUs of ``tests/cosim/toy_loop.py`` (a mass and a PID:
 nearly no model work, so nearly all of the time per FMU-step is master plus
@@ -61,8 +63,11 @@ _BASELINE_C = r"""
 
 #pragma GCC diagnostic ignored "-Wunused-parameter"
 #pragma GCC diagnostic ignored "-Wunused-function"
+/* hidden, as in the FMUs (fmu_src/model_c.py): direct calls, no PLT, no interposition */
+#pragma GCC visibility push(hidden)
 #include "P/@P@_casadi.c"
 #include "C/@C@_casadi.c"
+#pragma GCC visibility pop
 
 typedef int (*casadi_fn)(const casadi_real **arg, casadi_real **res, casadi_int *iw,
                          casadi_real *w, int mem);
@@ -70,9 +75,9 @@ typedef int (*casadi_work_fn)(casadi_int *sz_arg, casadi_int *sz_res, casadi_int
                               casadi_int *sz_w);
 
 typedef struct {
-    casadi_fn ode, output;
+    casadi_fn ode, output, x0;
     int nx, nu, ny;
-    double *x, *u, *p, *y, *xdot, *rk;
+    double *x, *u, *u0, *p, *y, *xdot, *rk;
     const casadi_real *arg[16];
     casadi_real *res[16];
     casadi_int *iw;
@@ -132,9 +137,9 @@ static int setup(model *m, casadi_fn ode, casadi_fn output, casadi_fn x0, casadi
                  int nx, int nu, int ny, const double *p, int np, const double *u0,
                  double max_internal_step, double h)
 {
-    casadi_int a, r, iw = 0, w = 0, k;
+    casadi_int iw = 0, w = 0;
     int i;
-    m->ode = ode; m->output = output; m->nx = nx; m->nu = nu; m->ny = ny;
+    m->ode = ode; m->output = output; m->x0 = x0; m->nx = nx; m->nu = nu; m->ny = ny;
     for (i = 0; i < 3; i++) {
         casadi_int sa, sr, si, sw;
         work[i](&sa, &sr, &si, &sw);
@@ -142,23 +147,35 @@ static int setup(model *m, casadi_fn ode, casadi_fn output, casadi_fn x0, casadi
         if (si > iw) iw = si;
         if (sw > w) w = sw;
     }
-    (void)a; (void)r; (void)k;
     m->iw = (casadi_int *)calloc((size_t)iw + 1, sizeof(casadi_int));
     m->w = (casadi_real *)calloc((size_t)w + 1, sizeof(casadi_real));
     m->p = (double *)calloc((size_t)np + 1, sizeof(double));
     m->u = (double *)calloc((size_t)nu + 1, sizeof(double));
+    m->u0 = (double *)calloc((size_t)nu + 1, sizeof(double));
     m->x = (double *)calloc((size_t)nx + 1, sizeof(double));
     m->y = (double *)calloc((size_t)ny + 1, sizeof(double));
     m->xdot = (double *)calloc((size_t)nx + 1, sizeof(double));
     m->rk = (double *)calloc(6 * (size_t)nx + 1, sizeof(double));
     memcpy(m->p, p, (size_t)np * sizeof(double));
-    memcpy(m->u, u0, (size_t)nu * sizeof(double));
-    m->arg[0] = m->p; m->res[0] = m->x;
-    if (x0(m->arg, m->res, m->iw, m->w, 0)) return 1;
+    memcpy(m->u0, u0, (size_t)nu * sizeof(double));
     m->N = (long long)ceil(h / max_internal_step * (1.0 - 8.0 * DBL_EPSILON));
     if (m->N < 1) m->N = 1;
     m->dt = h / (double)m->N;
     return 0;
+}
+
+static void release(model *m)
+{
+    free(m->iw); free(m->w); free(m->p); free(m->u); free(m->u0); free(m->x); free(m->y);
+    free(m->xdot); free(m->rk);
+    memset(m, 0, sizeof *m);
+}
+
+static int reset(model *m)  /* x = x0(p), u = the inputs' start values */
+{
+    memcpy(m->u, m->u0, (size_t)m->nu * sizeof(double));
+    m->arg[0] = m->p; m->res[0] = m->x;
+    return m->x0(m->arg, m->res, m->iw, m->w, 0);
 }
 
 int bl_init(const double *p_p, int np_p, const double *u0_p, double mis_p,
@@ -171,6 +188,8 @@ int bl_init(const double *p_p, int np_p, const double *u0_p, double mis_p,
     casadi_work_fn wp[3] = {@P@_ode_work, @P@_output_work, @P@_x0_work};
     casadi_work_fn wc[3] = {@C@_ode_work, @C@_output_work, @C@_x0_work};
     if (n_pc_ > 64 || n_cp_ > 64 || n_rec_ > 256) return 1;
+    release(&P);
+    release(&C);
     n_pc = n_pc_; n_cp = n_cp_; n_rec = n_rec_; with_xdot = with_xdot_;
     memcpy(pc_src, pc_src_, n_pc * sizeof(int)); memcpy(pc_dst, pc_dst_, n_pc * sizeof(int));
     memcpy(cp_src, cp_src_, n_cp * sizeof(int)); memcpy(cp_dst, cp_dst_, n_cp * sizeof(int));
@@ -184,6 +203,17 @@ int bl_init(const double *p_p, int np_p, const double *u0_p, double mis_p,
               @C@_ode_sparsity_in(2)[0], @C@_output_sparsity_out(0)[0], p_c, np_c, u0_c, mis_c, h))
         return 1;
     return 0;
+}
+
+void bl_free(void)
+{
+    release(&P);
+    release(&C);
+}
+
+int bl_reset(void)
+{
+    return reset(&P) | reset(&C);
 }
 
 /* steps k = 0..n_steps; returns the number of rows recorded, or -(k + 1) on failure at k */
@@ -278,28 +308,37 @@ class Baseline:
             raise RuntimeError("bl_init failed")
         self.n_rec = len(record)
 
+    def close(self) -> None:
+        """Free the C loop's arrays."""
+        self.lib.bl_free()
+
     def run(self, t0: float, h: float, n_steps: int, every: int) -> tuple[np.ndarray, np.ndarray, float]:
+        """From ``x0(p)`` over ``n_steps`` steps: (times, rows, CPU seconds of the loop)."""
         n_rows = n_steps // every + 2
         times, rows = np.empty(n_rows), np.empty((n_rows, self.n_rec))
-        t = time.perf_counter()
+        if self.lib.bl_reset():
+            raise RuntimeError("the plain C loop's initial state x0(p) failed")
+        t = time.thread_time()
         j = self.lib.bl_run(t0, h, n_steps, every, times.ctypes.data, rows.ctypes.data)
-        seconds = time.perf_counter() - t
+        seconds = time.thread_time() - t
         if j < 0:
             raise RuntimeError(f"the plain C loop failed at step {-j - 1}")
         return times[:j], rows[:j], seconds
 
 
-def _timed(fn, acc: list[float]):
+def _timed(fn, acc: list[float], plans: list | None = None):
     def wrapper(plan, k_begin, k_end):
-        t = time.perf_counter()
+        if plans is not None and not plans:
+            plans.append(plan)
+        t = time.thread_time()
         try:
             return fn(plan, k_begin, k_end)
         finally:
-            acc[0] += time.perf_counter() - t
+            acc[0] += time.thread_time() - t
     return wrapper
 
 
-def run_master(loop_fn, run, scenario, fmus, t_stop: float):
+def run_master(loop_fn, run, scenario, fmus, t_stop: float, plans: list | None = None):
     """One master run with ``loop_fn`` as the stepping loop: (result, loop seconds, run() seconds).
 
     The master's stepping loop (its ``advance`` attribute, or the module-level
@@ -314,7 +353,7 @@ def run_master(loop_fn, run, scenario, fmus, t_stop: float):
 
     original = master.advance
     acc = [0.0]
-    master.advance = _timed(loop_fn, acc)
+    master.advance = _timed(loop_fn, acc, plans)
     try:
         with cosimulation_for(run, fmus) as sim:
             if hasattr(sim, "advance"):
@@ -329,6 +368,50 @@ def run_master(loop_fn, run, scenario, fmus, t_stop: float):
     if not res.complete:
         raise RuntimeError(f"the benchmark run did not complete: {res.divergence}")
     return res, acc[0], wall
+
+
+_STUB_C = r"""
+#include <stddef.h>
+/* fmi2 functions that do nothing: timing the loop over them leaves only the master's own cost */
+int fmi2GetReal(void *c, const unsigned int *vr, size_t n, double *v) { (void)c; (void)vr; (void)n; (void)v; return 0; }
+int fmi2SetReal(void *c, const unsigned int *vr, size_t n, const double *v) { (void)c; (void)vr; (void)n; (void)v; return 0; }
+int fmi2DoStep(void *c, double t, double h, int b) { (void)c; (void)t; (void)h; (void)b; return 0; }
+"""
+
+
+def master_only(plan, work: Path, steps_fast: int, steps_py: int, repeat: int) -> tuple[float, float]:
+    """Microseconds per FMU-step of the fast path and of the Python loop over no-op fmi2 functions.
+
+    ``plan`` is a real plan of the benchmark run (same exchange, recording and buffers) whose
+    FMU functions and components are replaced by stubs that return ``fmi2OK`` at once.
+    """
+    import cosim.master as master
+    from cosim.fastloop import advance_fast
+
+    (work / "stub.c").write_text(_STUB_C)
+    subprocess.run(["gcc", "-O2", "-fPIC", "-shared", str(work / "stub.c"), "-o", str(work / "libstub.so")],
+                   check=True, capture_output=True, text=True)
+    lib = ctypes.CDLL(str(work / "libstub.so"))
+    fns = {}
+    for name in ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep"):
+        fn = lib[name]
+        fn.restype, fn.argtypes = ctypes.c_int, None
+        fns[name] = fn
+    m = len(plan.components)
+    plan.get_real, plan.set_real, plan.do_step = ([fns[n]] * m for n in ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep"))
+    plan.components = [ctypes.c_void_p(1 + i) for i in range(m)]
+    plan._fastloop = None
+    out = []
+    for fn, steps in ((advance_fast, steps_fast), (master.advance, steps_py)):
+        secs = []
+        for _ in range(repeat):
+            plan.n_rows = 0
+            t = time.thread_time()
+            stop = fn(plan, 0, steps)
+            secs.append(time.thread_time() - t)
+            assert stop is None
+        out.append(statistics.median(secs) / (steps * m) * 1e6)
+    return out[0], out[1]
 
 
 def toy_overhead(steps: int, repeat: int) -> float:
@@ -390,9 +473,9 @@ def main(argv: list[str] | None = None) -> int:
           f"(a): t_stop = {t_py:g} s ({steps_py} steps) x {rep_py}")
 
     # (b) first: its parameters in effect initialise (c), its result is (c)'s check
-    fast, fast_wall = [], []
+    fast, fast_wall, plans = [], [], []
     for _ in range(args.repeat):
-        res_fast, loop_s, wall = run_master(advance_fast, run, scenario, fmus, t_stop)
+        res_fast, loop_s, wall = run_master(advance_fast, run, scenario, fmus, t_stop, plans)
         fast.append(loop_s)
         fast_wall.append(wall)
     record = list(res_fast.signals)
@@ -423,6 +506,8 @@ def main(argv: list[str] | None = None) -> int:
                 scale = np.maximum(np.max(np.abs(ref), axis=0), 1e-300)
                 dev = np.max(np.abs(rows - ref) / scale)
                 n_bits = int(np.sum(rows != ref))
+        baseline.close()
+        stub_fast, stub_py = master_only(plans[0], Path(tmp), steps, min(steps, 200_000), args.repeat)
 
     a = statistics.median(py) * steps / steps_py  # scaled to the (b), (c) run length if shorter
     b, c, cx = statistics.median(fast), plain[False], plain[True]
@@ -443,6 +528,8 @@ def main(argv: list[str] | None = None) -> int:
           f"({n_bits} values differ in any bit)")
     print(f"fast path on the toy FMUs: {toy:.3f} us per FMU-step ({args.toy_steps} steps, master + FMI runtime, "
           "nearly no model work)")
+    print(f"master alone (no-op fmi2 functions, same plan): fast path {stub_fast:.3f} us per FMU-step, "
+          f"Python loop {stub_py:.3f} us per FMU-step")
     print(f"runtime share: (c' - c) / (b - c) = {(cx - c) / (b - c):.2f} of the gap b - c" if b > c else
           "runtime share: b <= c")
     print(f"fast/c = {b / c:.2f}, python/c = {a / c:.2f}, overhead = {overhead:.2f} us/FMU-step, "
