@@ -16,13 +16,11 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
-
 from cosim.experiment import record_for, reference_for, specs_for
 from cosim.metrics import run_metrics
 from cosim.scenarios import SCENARIOS
 
-GRID = (1e-3, 5e-4, 2e-4, 1e-4, 5e-5, 2e-5, 1e-5)
+GRID = (1e-3, 5e-4, 2e-4, 1e-4, 5e-5, 4e-5, 2.5e-5, 2e-5, 1e-5)  # each divides t_stop = 10 s
 STABLE_ERROR = 0.05  # rad
 
 
@@ -36,7 +34,7 @@ def main() -> None:
     for sc in SCENARIOS.values():
         for r in sc.runs:
             runs.setdefault(r.key, (r, sc))
-    print(f"{'run':<20} {'h [s]':>8} {'status':<26} {'max|e| t>=2s [rad]':>19} {'peak|tau| [N m]':>16} {'wall [s]':>8}")
+    print(f"{'run':<20} {'h [s]':>8} {'status':<26} {'max|e| t>=T_tr [rad]':>19} {'peak|tau| [N m]':>16} {'wall [s]':>8}")
     largest = {}
     for key, (run, sc) in runs.items():
         if args.runs and key not in args.runs:
@@ -58,15 +56,13 @@ def main() -> None:
             status = "stable" if stable else (f"diverged t={res.divergence.time:.4g}s" if res.diverged else "unstable/large error")
             print(f"{key:<20} {h:>8.2g} {status:<26} {emax:>19.4g} {tmax:>16.4g} {wall:>8.1f}", flush=True)
             if stable:
-                largest.setdefault(key, h)
+                largest.setdefault(key, h)  # grid is walked from large to small h
     print()
-    for key in runs:
-        if key in largest or not args.runs or key in args.runs:
-            print(f"largest stable h of {key}: {largest.get(key, 'none in the grid')}")
-    if largest:
-        print(f"largest h stable for every run: {min(largest.values()) if len(largest) == len([k for k in runs if not args.runs or k in args.runs]) else 'none'}")
-    np.seterr(all="ignore")
-
+    measured = [k for k in runs if not args.runs or k in args.runs]
+    for key in measured:
+        print(f"largest stable h of {key}: {largest.get(key, 'none in the grid')}")
+    if measured and all(k in largest for k in measured):
+        print(f"largest h stable for every run: {min(largest[k] for k in measured):g} s")
 
 if __name__ == "__main__":
     main()
