@@ -1,0 +1,455 @@
+"""Step-size sensitivity studies: the Python API behind ``arnn-cosim sweep``.
+
+Usage::
+
+    from cosim.sweep import default_loops, run_sweep, DEFAULT_STEPS
+
+    study = run_sweep(default_loops(), fmus={"ManipulatorPlant": "build/fmus/ManipulatorPlant.fmu", ...},
+                      steps=DEFAULT_STEPS, t_stop=2.0, workers=None, cache_dir="results/sweep/cache")
+    print(study.summary())
+    study.save("results/sweep")          # table.csv, table.json, summary.txt, figures/*.png
+
+What a study does, in order:
+
+1. **Grid.** Every (loop, variation, scheme, h) of the grid
+   (:func:`cosim.sweep_plan.plan_grid`) is run once, in parallel
+   (:class:`cosim.sweep_run.Executor`: local processes by default, all cores;
+   a Dask cluster with ``scheduler=``), completed runs read from the cache.
+   Each run gets a verdict (:func:`cosim.stability.classify`).
+2. **Deviation and order.** Per group (loop, variation, scheme), every grid
+   run's ``q`` is compared with the finest grid run's
+   (:func:`cosim.convergence.deviation`, max and RMS per joint), and the
+   observed order is taken from successive halvings among the *stable*
+   grid runs (:func:`cosim.convergence.observed_orders`,
+   :func:`~cosim.convergence.asymptotic_range`).
+3. **Boundary.** Per group, the grid verdicts bracket the largest stable
+   step; the bracket is bisected (one run per group per round, all groups
+   of a round in parallel) to the relative tolerance ``rtol``
+   (:mod:`cosim.stability`).  Which steps are run depends only on
+   verdicts, never on timing or the number of workers, so the study is
+   the same whatever runs it.
+4. **Prediction.** For the PD and exact-backstepping loops, the limit of the
+   linearised sampled loop along the finest run's trajectory
+   (:func:`cosim.stability.predicted_limit`), beside the measured one.
+
+Rows: one per run (grid and bisection), the columns listed in
+:data:`COLUMNS` plus per-joint metrics (``rms_error[i]``,
+``max_error_after[i]`` with the transient ``t_stop/2``, ``peak_torque[i]``,
+``effort[i]``) and deviations (``dev_max[i]``, ``dev_rms[i]``).
+
+Defaults (:data:`DEFAULT_STEPS`, :data:`DEFAULT_T_STOP`, :data:`DEFAULT_RTOL`)
+-------------------------------------------------------------------------
+``t_stop = 2 s``
+    Long enough for every controller's start transient (errors decay with
+    ``exp(-L1 t)`` and the PD's slower mode in well under a second), and for
+    a loop past its limit to blow up (the sampled loops here diverge within
+    tens of steps of an unstable ``h``), short enough that the default
+    study takes about a minute on two cores.
+steps ``4 ms 2^-k``, ``k = 0..10`` (4 ms down to 3.9 us)
+    From past the PD and backstepping limits (about 1.2 ms, predicted) to
+    well inside the ARNN's (between 31 and 63 us), so every controller has a
+    bracket and at least three stable halvings.
+``rtol = 0.02``
+    The bracket's relative width: six rounds from a factor-2 grid bracket.
+both schemes, the four controllers with the disturbance on.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import sys
+import time as _time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from cosim.convergence import OrderRange, asymptotic_range, deviation, observed_orders
+from cosim.stability import Bracket, Prediction, initial_bracket, mass_matrix_function, predicted_limit
+from cosim.sweep_plan import (
+    NOMINAL, Case, Loop, Recording, SweepError, Variation, halving_grid, loop_of_run, plan_grid, with_step,
+)
+from cosim.sweep_run import Executor, Outcome, RunCache
+
+#: Default stop time of every run (s); see the module docstring.
+DEFAULT_T_STOP = 2.0
+#: Default grid: 4 ms 2^-k for k = 0..10.
+DEFAULT_STEPS: tuple[float, ...] = tuple(halving_grid(4e-3, 3.9e-6))
+#: Default relative tolerance of the stability-boundary bisection.
+DEFAULT_RTOL = 0.02
+#: Controllers with a linearised prediction.
+PREDICTABLE = ("PDController", "BacksteppingController")
+
+#: The fixed columns of the table, in order.
+COLUMNS = ("loop", "label", "controller", "variation", "scheme", "h", "t_stop", "phase", "status", "verdict",
+           "t_diverged", "divergence", "error", "n_steps", "steps_done", "e_successive", "wall_s", "cached", "key")
+
+
+def default_loops() -> list[Loop]:
+    """The four controllers of the scenarios against the paper arm, with the disturbance (``tau_d = 2 sin t``)."""
+    from cosim.scenarios import ARNN_DIST, BACKSTEPPING_DIST, PD_DIST, RBFNN_DIST
+
+    return [loop_of_run(r) for r in (ARNN_DIST, RBFNN_DIST, BACKSTEPPING_DIST, PD_DIST)]
+
+
+@dataclass
+class GroupResult:
+    """The derived results of one (loop, variation, scheme) group."""
+
+    loop: str
+    label: str
+    controller: str
+    variation: str
+    scheme: str
+    order: OrderRange
+    bracket: Bracket
+    prediction: Prediction | None = None
+    reference_h: float | None = None
+    n_errors: int = 0
+
+    def to_json(self) -> dict:
+        b = self.bracket
+        d = {
+            "loop": self.loop, "label": self.label, "controller": self.controller, "variation": self.variation,
+            "scheme": self.scheme, "reference_h": self.reference_h, "n_errors": self.n_errors,
+            "order": {"p": _finite(self.order.p), "h_min": _finite(self.order.h_min), "h_max": _finite(self.order.h_max),
+                      "n_halvings": self.order.n_halvings,
+                      "halvings": [{"h": o.h, "e_h": o.e_h, "e_half": o.e_half, "p": _finite(o.p)}
+                                   for o in self.order.orders]},
+            "stable_limit": {"h_lo": b.h_lo, "h_hi": b.h_hi, "relative_width": _finite(b.width()),
+                             "bisection_rounds": b.rounds, "nonmonotone_stable_steps": b.nonmonotone},
+            "prediction": None,
+        }
+        if self.prediction is not None:
+            p = self.prediction
+            d["prediction"] = {"h_limit": _finite(p.h_limit), "lambda_max_Minv": p.lambda_max_Minv,
+                               "q_worst": list(p.q_worst), "n_poses": p.n_poses, "closed_form": p.closed_form}
+        return d
+
+
+def _finite(x):
+    return x if isinstance(x, (int, float)) and math.isfinite(x) else None
+
+
+@dataclass
+class SweepResult:
+    """Rows (one per run) and the derived results per group."""
+
+    rows: list[dict]
+    groups: list[GroupResult]
+    settings: dict
+    wall_s: float = 0.0
+    n_cached: int = 0
+    n_run: int = 0
+    outcomes: dict = field(default_factory=dict, repr=False)
+
+    # -- table -------------------------------------------------------------
+
+    def columns(self) -> list[str]:
+        extra = sorted({k for r in self.rows for k in r} - set(COLUMNS) - {"traceback"}, key=_column_order)
+        return [*COLUMNS, *extra]
+
+    def to_csv(self) -> str:
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=self.columns(), extrasaction="ignore", lineterminator="\n")
+        w.writeheader()
+        for r in self.rows:
+            w.writerow({k: _csv_value(r.get(k)) for k in self.columns()})
+        return buf.getvalue()
+
+    def to_json(self) -> dict:
+        return {"settings": self.settings, "wall_s": self.wall_s, "n_cached": self.n_cached, "n_run": self.n_run,
+                "groups": [g.to_json() for g in self.groups],
+                "rows": [{k: _json_value(v) for k, v in r.items()} for r in self.rows]}
+
+    def save(self, out: str | Path, figures: bool = True) -> dict[str, Path]:
+        """Write ``table.csv``, ``table.json``, ``summary.txt`` and (optionally) ``figures/*.png`` into ``out``."""
+        from cosim.atomic import atomic_write_text
+
+        out = Path(out)
+        written = {
+            "csv": atomic_write_text(out / "table.csv", self.to_csv()),
+            "json": atomic_write_text(out / "table.json", json.dumps(self.to_json(), indent=1) + "\n"),
+            "summary": atomic_write_text(out / "summary.txt", self.summary() + "\n"),
+        }
+        if figures:
+            from cosim.sweep_plots import error_figure, stability_figure
+
+            written["errors"] = error_figure(self, out / "figures" / "sweep_error_vs_h.png")
+            written["stability"] = stability_figure(self, out / "figures" / "sweep_stability_map.png")
+        return written
+
+    # -- summary -------------------------------------------------------------
+
+    def summary(self) -> str:
+        """A short text summary: per group the order, the limit, the prediction; then failures."""
+        s = self.settings
+        lines = [f"step-size study: {len(self.rows)} runs ({self.n_run} run, {self.n_cached} from the cache) "
+                 f"in {self.wall_s:.1f} s on {s['backend']}; t_stop = {s['t_stop']:g} s, "
+                 f"bisection rtol = {s['rtol']:g}, verdict tolerance e_tol = {s['e_tol']:g} rad", ""]
+        head = ["loop", "variation", "scheme", "observed order (stable halvings)", "largest stable h [s]",
+                "predicted (linearised) [s]"]
+        body = []
+        for g in self.groups:
+            b = g.bracket
+            if b.h_hi is None:
+                lim = f">= {b.h_lo:.4g} (all grid steps stable)"
+            elif b.h_lo is None:
+                lim = f"< {b.h_hi:.4g} (no grid step stable)"
+            else:
+                lim = f"{b.h_lo:.4g} .. {b.h_hi:.4g}"
+            if b.nonmonotone:
+                lim += f"; NON-MONOTONE: stable again at {', '.join(f'{h:.3g}' for h in b.nonmonotone)}"
+            pred = "-"
+            if g.prediction is not None:
+                pred = f"{g.prediction.h_limit:.4g}"
+                if b.h_lo is not None and b.h_hi is not None and math.isfinite(g.prediction.h_limit):
+                    pred += f" (measured/predicted {math.sqrt(b.h_lo * b.h_hi) / g.prediction.h_limit:.2f})"
+            order = g.order.describe() if math.isfinite(g.order.p) else "-"
+            body.append([g.label, g.variation, g.scheme, order, lim, pred])
+        widths = [max(len(x) for x in col) for col in zip(head, *body)]
+        fmt = lambda cells: "  ".join(c.ljust(w) for c, w in zip(cells, widths)).rstrip()
+        lines += [fmt(head), fmt(["-" * w for w in widths]), *[fmt(b) for b in body]]
+        counts = {}
+        for r in self.rows:
+            counts[r["verdict"]] = counts.get(r["verdict"], 0) + 1
+        lines += ["", "verdicts: " + ", ".join(f"{v} {n}" for v, n in sorted(counts.items()))]
+        errors = [r for r in self.rows if r["status"] == "error"]
+        for r in errors[:5]:
+            lines.append(f"  ERROR {r['loop']} {r['scheme']} h={r['h']:.4g}: {r['error']}")
+        if len(errors) > 5:
+            lines.append(f"  ... and {len(errors) - 5} more error rows (see the table)")
+        return "\n".join(lines)
+
+
+def _column_order(name: str):
+    base, _, idx = name.partition("[")
+    order = ["dev_max", "dev_rms", "rms_error", "max_error_after", "peak_torque", "effort"]
+    return (order.index(base) if base in order else len(order), base, idx)
+
+
+def _csv_value(v):
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        return repr(v)
+    return v
+
+
+def _json_value(v):
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, (np.floating, np.integer)):
+        return v.item()
+    return v
+
+
+# ---------------------------------------------------------------------------
+# The study
+# ---------------------------------------------------------------------------
+
+
+class _Progress:
+    """A tqdm bar whose total grows as bisection rounds are planned (tqdm shows the time left)."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.bar = None
+        if enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=0, unit="run", desc="sweep", file=sys.stderr, dynamic_ncols=True, smoothing=0.1)
+
+    def __call__(self, done: int, total: int) -> None:
+        if self.bar is None:
+            return
+        if total:
+            self.bar.total += total
+            self.bar.refresh()
+        if done:
+            self.bar.update(done)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def run_sweep(
+    loops: Sequence[Loop],
+    fmus: Mapping[str, str | Path],
+    steps: Sequence[float] | Mapping[str, Sequence[float]] = DEFAULT_STEPS,
+    t_stop: float = DEFAULT_T_STOP,
+    schemes: Sequence[str] = ("gauss-seidel", "jacobi"),
+    variations: Sequence[Variation] = (NOMINAL,),
+    recording: Recording = Recording(),
+    rtol: float = DEFAULT_RTOL,
+    bisect: bool = True,
+    predict: bool = True,
+    workers: int | None = None,
+    scheduler=None,
+    cache_dir: str | Path | None = None,
+    progress: bool = False,
+) -> SweepResult:
+    """Run a step-size study (see the module docstring) and return its rows and derived results.
+
+    Parameters
+    ----------
+    loops
+        The closed loops (:func:`default_loops`, or :class:`~cosim.sweep_plan.Loop` objects).
+    fmus
+        Model identifier -> FMU path, for every plant and controller the loops name.
+    steps
+        Grid steps (s), one list or ``{loop key: list}``.
+    t_stop
+        Stop time of the grid runs (s); bisection runs round it up to whole steps.
+    schemes, variations
+        Crossed with every loop.
+    recording
+        Sampling, divergence bound and verdict tolerance.
+    rtol
+        Relative width of the final stability bracket.
+    bisect, predict
+        Whether to search the boundary / compute the linearised prediction.
+    workers, scheduler
+        Local processes (default all cores) or a Dask scheduler address / client.
+    cache_dir
+        Run cache folder (``None``: no cache).
+    progress
+        Show a progress bar with the estimated time left.
+    """
+    if not (0 < rtol < 1):
+        raise SweepError(f"rtol must be in (0, 1), not {rtol!r}")
+    missing = {x for lp in loops for x in (lp.plant, lp.controller)} - set(fmus)
+    if missing:
+        raise SweepError(f"no FMU given for {sorted(missing)}; pass fmus={{identifier: path}} (arnn-cosim build)")
+    grid = plan_grid(loops, steps, t_stop, schemes, variations, recording)
+    wall0 = _time.perf_counter()
+    bar = _Progress(progress)
+    used = {x for lp in loops for x in (lp.plant, lp.controller)}
+    try:
+        with Executor({k: fmus[k] for k in used}, workers=workers, scheduler=scheduler,
+                      cache=RunCache(cache_dir), progress=bar) as ex:
+            grid_out = ex.run(grid)
+            groups = _groups(grid, grid_out)
+            brackets = {g: initial_bracket([c.h for c, o in members], [o.row["verdict"] == "stable" for c, o in members])
+                        for g, members in groups.items()}
+            bis_out: list[tuple[Case, Outcome]] = []
+            if bisect:
+                bis_out = _bisect(ex, groups, brackets, rtol, t_stop)
+            backend = ex.backend
+            n_cached, n_run = ex.n_cached, ex.n_run
+    finally:
+        bar.close()
+    results = []
+    for g, members in groups.items():
+        case0 = members[0][0]
+        ref = _deviations(members)
+        order = asymptotic_range(observed_orders(*_successive(members)))
+        n_err = sum(o.row["status"] == "error" for _, o in members) + sum(
+            o.row["status"] == "error" for c, o in bis_out if c.group == g)
+        gr = GroupResult(case0.loop.key, case0.loop.label, case0.loop.controller, case0.variation.label,
+                         case0.scheme, order, brackets[g], reference_h=ref, n_errors=n_err)
+        if predict and case0.loop.controller in PREDICTABLE:
+            gr.prediction = _prediction(case0, members)
+        results.append(gr)
+    rows = [o.row for _, members in groups.items() for _, o in members]
+    rows += [o.row for _, o in sorted(bis_out, key=lambda co: (list(groups).index(co[0].group), -co[0].h))]
+    settings = {"t_stop": t_stop, "schemes": list(schemes), "rtol": rtol, "steps": _json_steps(steps),
+                "sample": recording.sample, "bound": recording.bound, "e_tol": recording.e_tol,
+                "variations": [v.label for v in variations], "loops": [lp.key for lp in loops],
+                "backend": backend, "fmus": {k: str(v) for k, v in fmus.items() if k in used}}
+    outcomes = {o.row["key"]: o for _, members in groups.items() for _, o in members}
+    return SweepResult(rows, results, settings, _time.perf_counter() - wall0, n_cached, n_run, outcomes)
+
+
+def _json_steps(steps):
+    if isinstance(steps, Mapping):
+        return {k: [float(h) for h in v] for k, v in steps.items()}
+    return [float(h) for h in steps]
+
+
+def _groups(cases: Sequence[Case], outs: Sequence[Outcome]) -> dict[tuple, list[tuple[Case, Outcome]]]:
+    groups: dict[tuple, list[tuple[Case, Outcome]]] = {}
+    for c, o in zip(cases, outs):
+        groups.setdefault(c.group, []).append((c, o))
+    for g in groups:
+        groups[g].sort(key=lambda co: -co[0].h)
+    return groups
+
+
+def _deviations(members: list[tuple[Case, Outcome]]) -> float | None:
+    """Fill ``dev_max[i]``, ``dev_rms[i]`` of every row against the finest completed grid run; return its h."""
+    usable = [(c, o) for c, o in members if o.row["status"] == "ok" and len(o.time)]
+    if not usable:
+        return None
+    c_ref, o_ref = min(usable, key=lambda co: co[0].h)
+    n = c_ref.loop.n_joints
+    for c, o in members:
+        if o.row["status"] != "ok" or not len(o.time):
+            continue
+        dmax, drms, _ = deviation(o.time, o.q, o_ref.time, o_ref.q)
+        for i in range(n):
+            o.row[f"dev_max[{i + 1}]"] = float(dmax[i])
+            o.row[f"dev_rms[{i + 1}]"] = float(drms[i])
+        o.row["reference_h"] = c_ref.h
+    return c_ref.h
+
+
+def _successive(members: list[tuple[Case, Outcome]]) -> tuple[list[float], list[float]]:
+    """``e_h = max |q_h - q_{h/2}|`` for stable grid runs whose half step is stable too (also put in the rows)."""
+    stable = {round(math.log2(c.h), 9): (c, o) for c, o in members if o.row["verdict"] == "stable"}
+    hs, es = [], []
+    for k, (c, o) in stable.items():
+        half = stable.get(round(k - 1, 9))
+        if half is None:
+            continue
+        dmax, _, n = deviation(o.time, o.q, half[1].time, half[1].q)
+        if n == 0:
+            continue
+        e = float(np.max(dmax))
+        o.row["e_successive"] = e
+        hs.append(c.h)
+        es.append(e)
+    return hs, es
+
+
+def _bisect(ex: Executor, groups, brackets: dict[tuple, Bracket], rtol: float, t_stop: float):
+    """Bisection rounds, one run per unfinished group per round, all groups of a round together."""
+    done: list[tuple[Case, Outcome]] = []
+    for _ in range(60):
+        todo = [(g, b) for g, b in brackets.items() if not b.done(rtol)]
+        if not todo:
+            break
+        cases = [with_step(groups[g][0][0], b.next_step(), t_stop, "bisection") for g, b in todo]
+        outs = ex.run(cases)
+        for (g, b), c, o in zip(todo, cases, outs):
+            b.update(c.h, o.row["verdict"] == "stable")
+            done.append((c, o))
+    return done
+
+
+_M_CACHE: dict = {}
+
+
+def _prediction(case0: Case, members: list[tuple[Case, Outcome]]) -> Prediction | None:
+    """The linearised limit along the finest completed run's recorded ``q`` (at most 40 poses)."""
+    usable = [(c, o) for c, o in members if o.row["status"] == "ok" and len(o.time) > 1 and o.extras]
+    if not usable:
+        return None
+    c, o = min(usable, key=lambda co: co[0].h)
+    n = c.loop.n_joints
+    eff = o.extras.get("parameters_in_effect", {})
+    pv, cv = eff.get("plant", {}), eff.get("controller", {})
+    try:
+        L1 = [cv[f"L1[{i}]"] for i in range(1, n + 1)]
+        L2 = [cv[f"L2[{i}]"] for i in range(1, n + 1)]
+        key = tuple(sorted((k, v) for k, v in pv.items() if k.split("[")[0] in ("m", "l", "r_c", "I_c")))
+        if key not in _M_CACHE:
+            _M_CACHE[key] = mass_matrix_function(pv, n)
+    except KeyError:
+        return None  # not a ManipulatorPlant-like FMU: no prediction
+    idx = np.unique(np.linspace(0, len(o.time) - 1, min(40, len(o.time))).astype(int))
+    return predicted_limit(c.loop.controller, c.scheme, _M_CACHE[key], o.q[idx], L1, L2)

@@ -1,0 +1,326 @@
+"""What a step-size study runs: closed loops, variations, step grids, and one run's inputs as data.
+
+Nothing here runs a simulation (that is :mod:`cosim.sweep_run`); this module
+only says *what* to run, so that a study can be planned, hashed, cached and
+sent to other processes as plain picklable data.
+
+The pieces
+----------
+:class:`Loop`
+    One closed loop: a plant FMU and a controller FMU (by model identifier,
+    looked up in a ``{identifier: path}`` mapping), the number of joints
+    ``n`` and parameter overrides.  :func:`loop_of_run` makes one from a
+    :class:`cosim.scenarios.Run`.
+:class:`Variation`
+    A named set of extra parameter overrides crossed with every loop
+    (payload on the last link, disturbance on or off, RBF width, gains).
+:class:`Case`
+    One run: loop, variation, ``scheme``, ``h``, ``t_stop`` and the
+    recording settings.  :meth:`Case.key` is the sha256 of everything that
+    determines its result (including the sha256 of both FMU files), which
+    names its cache entry, so an interrupted study restarted with the same
+    inputs skips the runs it already has.
+
+Step grids
+----------
+The grid steps are ``h = h_ref 2^-k`` (:func:`halving_grid`): successive
+halvings give the observed order ``p = log2(e_h / e_{h/2})`` directly, and
+with ``h_ref = 4 ms`` every grid step divides every ``t_stop`` that is a
+multiple of 4 ms and the comparison grid, so runs at different ``h`` are
+compared at the same instants without interpolation.  Bisection steps are
+arbitrary; their ``t_stop`` is rounded up to a whole number of steps
+(:func:`steps_for`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, replace
+
+from cosim.errors import CosimError
+
+#: Bump when the meaning of a cached row changes, so old cache entries are not reused.
+ROW_SCHEMA = 1
+
+
+class SweepError(CosimError, ValueError):
+    """A step-size study is set up wrongly (empty grid, unknown controller, bad tolerance, ...).
+
+    (Defined here rather than in :mod:`cosim.errors`, which belongs to the
+    master's owner; it derives from :class:`cosim.errors.CosimError`.)
+    """
+
+
+def _frozen(d) -> tuple[tuple[str, float], ...]:
+    """Parameter overrides as sorted ``(name, value)`` pairs: hashable and picklable (a dict is accepted)."""
+    items = d.items() if isinstance(d, Mapping) else (d or ())
+    return tuple(sorted((str(k), float(v)) for k, v in items))
+
+
+@dataclass(frozen=True)
+class Loop:
+    """One closed loop to study: plant FMU against controller FMU.
+
+    Parameters
+    ----------
+    key
+        Short identifier used in tables and file names (``"pd"``).
+    label
+        Text for plots and the summary (``"PD"``).
+    controller
+        Model identifier of the controller FMU (a key of the FMU mapping).
+    plant
+        Model identifier of the plant FMU (default ``"ManipulatorPlant"``).
+    n_joints
+        Number of joints ``n`` (connections ``q[1..n]``, ``qd[1..n]``, ``tau[1..n]``).
+    plant_parameters, controller_parameters
+        FMU parameter overrides (FMU variable names, ``"d_amp[1]"``), as a
+        dict or ``(name, value)`` pairs; stored as sorted pairs.
+    """
+
+    key: str
+    label: str
+    controller: str
+    plant: str = "ManipulatorPlant"
+    n_joints: int = 3
+    plant_parameters: tuple[tuple[str, float], ...] = ()
+    controller_parameters: tuple[tuple[str, float], ...] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "plant_parameters", _frozen(self.plant_parameters))
+        object.__setattr__(self, "controller_parameters", _frozen(self.controller_parameters))
+        if not self.key or "/" in self.key:
+            raise SweepError(f"loop key {self.key!r} must be a non-empty name without '/'")
+        if int(self.n_joints) != self.n_joints or self.n_joints < 1:
+            raise SweepError(f"loop {self.key!r}: n_joints must be a positive integer, not {self.n_joints!r}")
+
+
+@dataclass(frozen=True)
+class Variation:
+    """Extra parameter overrides crossed with every loop (applied after the loop's own).
+
+    ``payload`` (kg) is added to the mass ``m[n]`` of the last link: the
+    plant FMU's value ``m[n]`` is read from the model description at run
+    time and ``payload`` added to it (or to ``plant_parameters["m[n]"]`` if
+    given).
+    """
+
+    label: str = "nominal"
+    plant_parameters: tuple[tuple[str, float], ...] = ()
+    controller_parameters: tuple[tuple[str, float], ...] = ()
+    payload: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "plant_parameters", _frozen(self.plant_parameters))
+        object.__setattr__(self, "controller_parameters", _frozen(self.controller_parameters))
+        if not (math.isfinite(self.payload) and self.payload >= 0):
+            raise SweepError(f"variation {self.label!r}: payload must be a finite mass >= 0 kg, not {self.payload!r}")
+
+
+NOMINAL = Variation()
+
+
+@dataclass(frozen=True)
+class Recording:
+    """How a run is recorded and judged (shared by every case of a study).
+
+    Parameters
+    ----------
+    sample
+        Spacing (s) of the recorded rows for ``h <= sample`` (every step
+        when ``h > sample``).  Deviations between runs are taken at the
+        instants both recorded.  Default 4 ms, the largest grid step, so
+        every grid run records the same instants (and a recorded row costs
+        the master about 0.2 ms, far more than a step).
+    bound
+        Divergence bound on every connected and recorded value (the
+        master's ``bound``): a run stops at the first communication point
+        where a value exceeds it.  Default 1e6, the scenarios' bound (the
+        ARNN legitimately commands 5e4 N m in its first millisecond).
+    e_tol
+        Tracking-error tolerance (rad) of the verdict, see
+        :func:`cosim.stability.classify`.
+    """
+
+    sample: float = 4e-3
+    bound: float = 1e6
+    e_tol: float = 0.05
+
+    def record_every(self, h: float) -> int:
+        """Recording stride of a run with step ``h``."""
+        return max(1, int(round(self.sample / h))) if h <= self.sample * (1 + 1e-9) else 1
+
+
+@dataclass(frozen=True)
+class Case:
+    """One run of a study (all it needs, as data).
+
+    ``phase`` is ``"grid"`` (a step of the planned grid) or ``"bisection"``
+    (a step chosen by the boundary search); it is part of the row, not of
+    the key, so the same ``h`` is never run twice.
+    """
+
+    loop: Loop
+    variation: Variation
+    scheme: str
+    h: float
+    t_stop: float
+    recording: Recording = Recording()
+    phase: str = "grid"
+
+    @property
+    def group(self) -> tuple[str, str, str]:
+        """``(loop key, variation label, scheme)``: the cases that share one stability boundary."""
+        return (self.loop.key, self.variation.label, self.scheme)
+
+    def parameters(self) -> dict[str, dict[str, float]]:
+        """``{"plant": ..., "controller": ...}`` overrides (payload applied later, by the worker)."""
+        return {
+            "plant": {**dict(self.loop.plant_parameters), **dict(self.variation.plant_parameters)},
+            "controller": {**dict(self.loop.controller_parameters), **dict(self.variation.controller_parameters)},
+        }
+
+    def inputs(self, fmu_sha256: Mapping[str, str]) -> dict:
+        """Everything that determines this run's result, as JSON-ready data."""
+        return {
+            "schema": ROW_SCHEMA,
+            "plant": [self.loop.plant, fmu_sha256[self.loop.plant]],
+            "controller": [self.loop.controller, fmu_sha256[self.loop.controller]],
+            "n_joints": self.loop.n_joints,
+            "parameters": self.parameters(),
+            "payload": self.variation.payload,
+            "scheme": self.scheme,
+            "h": repr(float(self.h)),
+            "t_stop": repr(float(self.t_stop)),
+            "recording": [repr(self.recording.sample), repr(self.recording.bound), repr(self.recording.e_tol)],
+        }
+
+    def key(self, fmu_sha256: Mapping[str, str]) -> str:
+        """sha256 (hex, first 20 digits) of :meth:`inputs`: the name of this run's cache entry."""
+        text = json.dumps(self.inputs(fmu_sha256), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def halving_grid(h_max: float, h_min: float, h_ref: float = 4e-3) -> list[float]:
+    """Steps ``h_ref 2^-k`` with ``h_min <= h <= h_max``, largest first.
+
+    Raises :class:`SweepError` if the range holds no such step.
+    """
+    if not (0 < h_min <= h_max):
+        raise SweepError(f"step range needs 0 < h_min <= h_max, got h_min = {h_min!r}, h_max = {h_max!r}")
+    k_lo = math.ceil(math.log2(h_ref / h_max) - 1e-9)
+    k_hi = math.floor(math.log2(h_ref / h_min) + 1e-9)
+    hs = [h_ref * 2.0 ** -k for k in range(k_lo, k_hi + 1)]
+    if not hs:
+        raise SweepError(f"no step h_ref 2^-k (h_ref = {h_ref:g} s) lies in [{h_min:g}, {h_max:g}] s")
+    return hs
+
+
+def log_grid(h_max: float, h_min: float, count: int) -> list[float]:
+    """``count`` log-spaced steps from ``h_max`` down to ``h_min`` (largest first)."""
+    if count < 2:
+        raise SweepError(f"a log-spaced range needs at least 2 steps, not {count}")
+    if not (0 < h_min < h_max):
+        raise SweepError(f"step range needs 0 < h_min < h_max, got {h_min!r}, {h_max!r}")
+    r = (h_min / h_max) ** (1.0 / (count - 1))
+    return [h_max * r**k for k in range(count)]
+
+
+def steps_for(h: float, t_stop: float) -> float:
+    """The stop time of a run with step ``h``: ``t_stop`` if ``h`` divides it, else rounded up to ``N h``."""
+    n = t_stop / h
+    if abs(n - round(n)) <= 1e-9 * max(1.0, n):
+        return t_stop
+    return math.ceil(n) * h
+
+
+def plan_grid(
+    loops: Sequence[Loop],
+    steps: Mapping[str, Sequence[float]] | Sequence[float],
+    t_stop: float,
+    schemes: Sequence[str] = ("gauss-seidel", "jacobi"),
+    variations: Sequence[Variation] = (NOMINAL,),
+    recording: Recording = Recording(),
+) -> list[Case]:
+    """Every (loop, variation, scheme, h) case of the grid, in a fixed order.
+
+    ``steps`` is one list for every loop or ``{loop key: list}``.
+    """
+    from cosim.master import SCHEMES
+
+    if not loops:
+        raise SweepError("a study needs at least one loop (controller)")
+    for s in schemes:
+        if s not in SCHEMES:
+            raise SweepError(f"scheme must be one of {SCHEMES}, not {s!r}")
+    labels = [v.label for v in variations]
+    if len(set(labels)) != len(labels):
+        raise SweepError(f"variation labels must be unique: {labels}")
+    keys = [lp.key for lp in loops]
+    if len(set(keys)) != len(keys):
+        raise SweepError(f"loop keys must be unique: {keys}")
+    cases = []
+    for lp in loops:
+        hs = steps.get(lp.key) if isinstance(steps, Mapping) else steps
+        if not hs:
+            raise SweepError(f"no steps given for loop {lp.key!r}")
+        for var in variations:
+            for scheme in schemes:
+                for h in sorted(set(float(x) for x in hs), reverse=True):
+                    if not (h > 0 and math.isfinite(h)):
+                        raise SweepError(f"step h must be a positive finite number, not {h!r}")
+                    cases.append(Case(lp, var, scheme, h, steps_for(h, t_stop), recording))
+    return cases
+
+
+def loop_of_run(run, n_joints: int = 3) -> Loop:
+    """The :class:`Loop` of a :class:`cosim.scenarios.Run` (its disturbance setting included)."""
+    params = run.parameters()
+    return Loop(key=run.key, label=run.label, controller=run.controller, n_joints=n_joints,
+                plant_parameters=params["plant"], controller_parameters=params["controller"])
+
+
+def crossed_variations(
+    payloads: Iterable[float] = (0.0,),
+    disturbances: Iterable[bool | None] = (None,),
+    controller_values: Mapping[str, Iterable[float]] | None = None,
+    n_joints: int = 3,
+) -> list[Variation]:
+    """The cross product of payloads, disturbance on/off (``None``: the loop's own) and controller values.
+
+    ``controller_values`` maps a base parameter name to values; per-joint
+    parameters (``L1``, ``L2``) are set on every joint (``L2[1..n]``),
+    scalars (``rbf_width``, ``xi``) as they are.
+    """
+    import itertools
+
+    from cosim.scenarios import disturbance_parameters
+
+    per_joint = {"L1", "L2", "k_M", "eta_M", "traj_amplitude", "traj_omega", "traj_offset", "traj_phase"}
+    axes = [(name, list(vals)) for name, vals in sorted((controller_values or {}).items())]
+    out = []
+    for payload in payloads:
+        for dist in disturbances:
+            for combo in itertools.product(*[vals for _, vals in axes]):
+                parts, plant_p, ctrl_p = [], {}, {}
+                if payload:
+                    parts.append(f"payload={payload:g}kg")
+                if dist is not None:
+                    parts.append("dist" if dist else "nodist")
+                    plant_p.update(disturbance_parameters(bool(dist), n=n_joints))
+                for (name, _), v in zip(axes, combo):
+                    parts.append(f"{name}={v:g}")
+                    if name in per_joint:
+                        ctrl_p.update({f"{name}[{i}]": float(v) for i in range(1, n_joints + 1)})
+                    else:
+                        ctrl_p[name] = float(v)
+                out.append(Variation(",".join(parts) or "nominal", plant_p, ctrl_p, float(payload)))
+    return out
+
+
+def with_step(case: Case, h: float, t_stop: float, phase: str) -> Case:
+    """``case`` at step ``h`` (stop time ``t_stop`` rounded up to whole steps), tagged with ``phase``."""
+    return replace(case, h=float(h), t_stop=steps_for(h, t_stop), phase=phase)

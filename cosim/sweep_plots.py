@@ -1,0 +1,97 @@
+"""Figures of a step-size study: deviation against h (log-log, fitted order) and the stability map."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+_MARK = {"stable": ("o", "tab:green"), "bounded-oscillation": ("s", "tab:orange"),
+         "diverged": ("x", "tab:red"), "error": ("^", "black")}
+
+
+def _figure(*args, **kwargs):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt, plt.subplots(*args, **kwargs)
+
+
+def error_figure(study, path: str | Path) -> Path:
+    """Max over joints of the successive difference ``e_h`` against ``h``, one line per group, with the fitted order.
+
+    The dashed line through each group's asymptotic range is ``c h^p`` with
+    ``p`` the observed order of the summary.
+    """
+    plt, (fig, ax) = _figure(figsize=(7.5, 5))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for k, g in enumerate(study.groups):
+        rows = [r for r in study.rows if (r["loop"], r["variation"], r["scheme"]) == (g.loop, g.variation, g.scheme)
+                and r.get("e_successive") is not None]
+        if not rows:
+            continue
+        h = np.array([r["h"] for r in rows])
+        e = np.array([r["e_successive"] for r in rows])
+        order = np.argsort(h)
+        col = colors[k % len(colors)]
+        ls = "-" if g.scheme == "gauss-seidel" else ":"
+        ax.loglog(h[order], e[order], ls, marker="o", color=col, label=f"{g.label}, {g.scheme}")
+        o = g.order
+        if math.isfinite(o.p):
+            sel = (h >= o.h_min * 2 - 1e-15) & (h <= o.h_max + 1e-15)
+            if sel.sum() >= 1:
+                c = float(np.exp(np.mean(np.log(e[sel]) - o.p * np.log(h[sel]))))
+                hh = np.array([o.h_min * 2, o.h_max])
+                ax.loglog(hh, c * hh**o.p, "--", color=col, lw=1, alpha=0.7)
+                ax.annotate(f"p={o.p:.2f}", (hh[-1], c * hh[-1] ** o.p), fontsize=7, color=col)
+    ax.set_xlabel("communication step h [s]")
+    ax.set_ylabel(r"$e_h = \max_{i,t} |q_i^{(h)} - q_i^{(h/2)}|$ [rad]")
+    ax.set_title("Step-size convergence (stable halvings; dashed: fitted order)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    return _save(plt, fig, path)
+
+
+def stability_figure(study, path: str | Path) -> Path:
+    """Verdict of every run by group and ``h`` (log axis), the bisected bracket and the predicted limit."""
+    plt, (fig, ax) = _figure(figsize=(8, 0.55 * max(3, len(study.groups)) + 1.5))
+    seen = set()
+    for y, g in enumerate(study.groups):
+        rows = [r for r in study.rows if (r["loop"], r["variation"], r["scheme"]) == (g.loop, g.variation, g.scheme)]
+        for r in rows:
+            m, c = _MARK.get(r["verdict"], ("?", "grey"))
+            lab = r["verdict"] if r["verdict"] not in seen else None
+            seen.add(r["verdict"])
+            ax.semilogx([r["h"]], [y], m, color=c, ms=6 if r["phase"] == "grid" else 3.5, label=lab, ls="none")
+        b = g.bracket
+        if b.h_lo is not None and b.h_hi is not None:
+            ax.plot([b.h_lo, b.h_hi], [y + 0.25, y + 0.25], "-", color="tab:blue", lw=3,
+                    label="bisected limit" if "lim" not in seen else None)
+            seen.add("lim")
+        if g.prediction is not None and math.isfinite(g.prediction.h_limit):
+            ax.plot([g.prediction.h_limit], [y - 0.25], "v", color="tab:purple",
+                    label="predicted (linearised)" if "pred" not in seen else None)
+            seen.add("pred")
+    ax.set_yticks(range(len(study.groups)))
+    ax.set_yticklabels([f"{g.label} / {g.scheme}" + (f" / {g.variation}" if g.variation != "nominal" else "")
+                        for g in study.groups], fontsize=8)
+    ax.set_xlabel("communication step h [s]")
+    ax.set_title("Stability map (small markers: bisection runs)")
+    ax.grid(True, axis="x", which="both", alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.tight_layout()
+    return _save(plt, fig, path)
+
+
+def _save(plt, fig, path) -> Path:
+    from cosim.atomic import atomic_write_bytes
+    import io
+
+    path = Path(path)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return atomic_write_bytes(path, buf.getvalue())

@@ -1,0 +1,389 @@
+"""Running the cases of a step-size study: one run in a worker, the cache, local and Dask executors.
+
+One run (:func:`execute`) happens in a worker process: it materialises the
+two FMU files (:class:`FMUSource`: a path on this machine, or the file's
+bytes sent with the task, written once per worker into a private folder
+named by their sha256), co-simulates with :class:`cosim.master.CoSimulation`
+and returns an :class:`Outcome`: one table row (verdict, metrics, timing)
+plus the recorded ``q`` at the sampled instants, from which the parent later
+computes the deviation from the reference run.  It never raises: an
+exception (a bad parameter, a crashed FMU call, ...) becomes a row with
+``status = "error"`` and the error text, and a run that diverges is a normal
+row (``verdict = "diverged"``, ``t_diverged``) that stopped at the step where
+it diverged, so unstable steps cost little.
+
+Executors (:func:`run_cases`): ``workers = 1`` runs in this process;
+``workers > 1`` uses a :class:`concurrent.futures.ProcessPoolExecutor`
+(``spawn`` start method: no FMU library or CasADi state is inherited);
+``scheduler="tcp://host:port"`` (or a :class:`distributed.Client`) sends the
+runs to a Dask distributed cluster, with the FMU bytes scattered to every
+worker once.  A worker that dies turns the runs it held into error rows.
+The results do not depend on the executor or the number of workers: each
+run is a deterministic function of its :class:`~cosim.sweep_plan.Case`, and
+the rows are put back in plan order.
+
+Cache (:class:`RunCache`): ``<folder>/<key>.json`` (the row) and
+``<key>.npz`` (the samples), written atomically, keyed by
+:meth:`cosim.sweep_plan.Case.key` (sha256 of the inputs and of both FMU
+files).  Completed runs (``status = "ok"``, whatever their verdict) are
+cached; error rows are not, so a restart retries them.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import tempfile
+import time as _time
+import traceback
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from cosim.sweep_plan import Case, SweepError
+
+
+@dataclass(frozen=True)
+class FMUSource:
+    """An FMU file for a worker: a local ``path``, or its bytes (``data``) to write on the worker."""
+
+    identifier: str
+    sha256: str
+    path: str = ""
+    data: bytes = b""
+
+    @classmethod
+    def from_path(cls, identifier: str, path: str | os.PathLike, embed: bool = False) -> FMUSource:
+        """Describe ``path``; with ``embed=True`` carry its bytes (for workers on other machines)."""
+        from cosim.fmu import sha256_of
+
+        p = Path(path).resolve()
+        if not p.is_file():
+            raise SweepError(f"FMU file {p} of {identifier!r} does not exist; build it with 'arnn-cosim build'")
+        return cls(identifier, sha256_of(p), str(p), p.read_bytes() if embed else b"")
+
+    def materialise(self) -> Path:
+        """A local path holding this FMU: ``path`` if it exists with the right hash, else the bytes written out."""
+        from cosim.fmu import sha256_of
+
+        if self.path and Path(self.path).is_file() and not self.data:
+            return Path(self.path)
+        if not self.data:
+            raise SweepError(f"FMU {self.identifier!r}: {self.path} is not on this worker and no bytes were sent")
+        folder = Path(tempfile.gettempdir()) / f"arnn_cosim_fmus_{os.getuid() if hasattr(os, 'getuid') else 0}"
+        folder.mkdir(parents=True, exist_ok=True)
+        target = folder / f"{self.identifier}-{self.sha256[:16]}.fmu"
+        if not (target.is_file() and sha256_of(target) == self.sha256):
+            from cosim.atomic import atomic_write_bytes
+
+            atomic_write_bytes(target, self.data)
+        return target
+
+
+@dataclass
+class Outcome:
+    """What one run returns: its row, and ``q`` (rows x n) at the recorded times."""
+
+    row: dict
+    time: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    q: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    extras: dict = field(default_factory=dict)
+
+
+def _base_row(case: Case, key: str) -> dict:
+    return {
+        "key": key,
+        "loop": case.loop.key,
+        "label": case.loop.label,
+        "controller": case.loop.controller,
+        "variation": case.variation.label,
+        "scheme": case.scheme,
+        "h": float(case.h),
+        "t_stop": float(case.t_stop),
+        "phase": case.phase,
+        "status": "ok",
+        "verdict": "",
+        "t_diverged": None,
+        "divergence": "",
+        "error": "",
+        "n_steps": int(round(case.t_stop / case.h)),
+        "wall_s": float("nan"),
+    }
+
+
+def _payload_parameters(sim, case: Case) -> dict[str, dict[str, float]]:
+    params = case.parameters()
+    if case.variation.payload:
+        name = f"m[{case.loop.n_joints}]"
+        base = params["plant"].get(name)
+        if base is None:
+            v = {x.name: x for x in sim.descriptions["plant"].modelVariables}.get(name)
+            if v is None or v.start is None:
+                raise SweepError(f"payload: the plant FMU has no parameter {name!r} with a start value")
+            base = float(v.start)
+        params["plant"][name] = float(base) + case.variation.payload
+    return params
+
+
+#: This process's extracted FMUs by sha256 (filled on first use, removed at exit), so
+#: a worker extracts each FMU once, not once per run.
+_LOADED: dict = {}
+
+
+def _loaded(source: FMUSource):
+    """The extracted :class:`cosim.fmu.FMUFile` of ``source`` in this process."""
+    f = _LOADED.get(source.sha256)
+    if f is None:
+        import atexit
+
+        from cosim.fmu import load_fmu
+
+        if not _LOADED:
+            atexit.register(_close_loaded)
+        f = _LOADED[source.sha256] = load_fmu(source.materialise())
+    return f
+
+
+def _close_loaded() -> None:
+    for f in _LOADED.values():
+        f.close()
+    _LOADED.clear()
+
+
+def execute(case: Case, fmus: Mapping[str, FMUSource]) -> Outcome:
+    """Run ``case`` (in a worker); never raises (an exception becomes an error row)."""
+    from cosim.stability import classify
+
+    sha = {k: s.sha256 for k, s in fmus.items()}
+    row = _base_row(case, case.key(sha))
+    wall0 = _time.perf_counter()
+    try:
+        from cosim.master import CoSimulation
+        from cosim.metrics import run_metrics
+        from cosim.scenarios import loop_connections
+
+        lp, n = case.loop, case.loop.n_joints
+        files = {"plant": _loaded(fmus[lp.plant]), "controller": _loaded(fmus[lp.controller])}
+        sim = CoSimulation(files, loop_connections(n))  # not closed: the extracted FMUs are reused
+        sim.set_parameters(_payload_parameters(sim, case))
+        have = {f"{i}.{v}" for i in sim.files for v in sim.variables(i)}
+        record = [f"plant.{b}[{i}]" for b in ("q", "qd") for i in range(1, n + 1)]
+        record += [f"controller.{b}[{i}]" for b in ("tau", "q_d", "z1", "z2") for i in range(1, n + 1)
+                   if f"controller.{b}[{i}]" in have]
+        res = sim.run(h=case.h, t_stop=case.t_stop, scheme=case.scheme, record=record,
+                      record_every=case.recording.record_every(case.h), bound=case.recording.bound,
+                      progress=False)
+        verdict, t_div = classify(res, n, case.recording.e_tol)
+        row["verdict"] = verdict
+        row["t_diverged"] = t_div
+        if res.divergence is not None:
+            row["divergence"] = res.divergence.describe()
+        row["steps_done"] = int(res.divergence.step) if res.divergence is not None else row["n_steps"]
+        for m in run_metrics(res, lp.key, n, case.t_stop / 2):
+            j = m.joint
+            row[f"rms_error[{j}]"] = m.rms_error
+            row[f"max_error_after[{j}]"] = m.max_error_after
+            row[f"peak_torque[{j}]"] = m.peak_torque
+            row[f"effort[{j}]"] = m.effort
+        q = np.column_stack([res[f"plant.q[{i}]"] for i in range(1, n + 1)]) if len(res) else np.zeros((0, n))
+        extras = {"parameters_in_effect": res.metadata.get("parameters_in_effect", {})}
+        row["wall_s"] = _time.perf_counter() - wall0
+        return Outcome(row, res.time.copy(), q, extras)
+    except Exception as e:  # a failing run is a row, never a crashed study
+        row["status"] = "error"
+        row["verdict"] = "error"
+        row["error"] = f"{type(e).__name__}: {e}"
+        row["traceback"] = traceback.format_exc(limit=6)
+        row["wall_s"] = _time.perf_counter() - wall0
+        return Outcome(row)
+
+
+def error_outcome(case: Case, sha: Mapping[str, str], error: BaseException) -> Outcome:
+    """The row of a run whose worker failed (died, lost, or could not unpickle the task)."""
+    row = _base_row(case, case.key(sha))
+    row.update(status="error", verdict="error", error=f"worker failure: {type(error).__name__}: {error}")
+    return Outcome(row)
+
+
+class RunCache:
+    """Completed runs by key: ``<folder>/<key>.json`` and ``<key>.npz`` (see the module docstring)."""
+
+    def __init__(self, folder: str | os.PathLike | None) -> None:
+        self.folder = Path(folder) if folder is not None else None
+
+    def get(self, key: str) -> Outcome | None:
+        if self.folder is None:
+            return None
+        j, z = self.folder / f"{key}.json", self.folder / f"{key}.npz"
+        if not (j.is_file() and z.is_file()):
+            return None
+        try:
+            entry = json.loads(j.read_text())
+            with np.load(z) as data:
+                return Outcome(entry["row"], data["time"], data["q"], entry.get("extras", {}))
+        except (OSError, ValueError, KeyError):
+            return None  # a damaged entry is simply run again
+
+    def put(self, out: Outcome) -> None:
+        if self.folder is None or out.row.get("status") != "ok":
+            return
+        from cosim.atomic import atomic_write_bytes, atomic_write_text
+
+        self.folder.mkdir(parents=True, exist_ok=True)
+        key = out.row["key"]
+        buf = io.BytesIO()
+        np.savez(buf, time=out.time, q=out.q)
+        atomic_write_bytes(self.folder / f"{key}.npz", buf.getvalue())
+        atomic_write_text(self.folder / f"{key}.json", json.dumps({"row": out.row, "extras": out.extras},
+                                                                   default=_json_default) + "\n")
+
+
+def _json_default(x):
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
+
+
+class Executor:
+    """Runs lists of cases on one of the back ends (see the module docstring); use as a context manager.
+
+    Parameters
+    ----------
+    fmus
+        Model identifier -> FMU path.
+    workers
+        Local processes (``None``: every core, :func:`os.cpu_count`).
+    scheduler
+        Dask scheduler address (``"tcp://host:port"``) or a
+        :class:`distributed.Client`; overrides ``workers``.
+    cache
+        The run cache (skips completed runs).
+    progress
+        A callable ``progress(n_done_increment, n_total_increment)``, or ``None``.
+    """
+
+    def __init__(self, fmus: Mapping[str, str | os.PathLike], workers: int | None = None,
+                 scheduler=None, cache: RunCache | None = None,
+                 progress: Callable[[int, int], None] | None = None) -> None:
+        self.scheduler = scheduler
+        self.workers = int(workers) if workers else (os.cpu_count() or 1)
+        if self.workers < 1:
+            raise SweepError(f"workers must be >= 1, not {workers!r}")
+        embed = scheduler is not None
+        self.sources = {k: FMUSource.from_path(k, p, embed=embed) for k, p in fmus.items()}
+        self.sha = {k: s.sha256 for k, s in self.sources.items()}
+        self.cache = cache or RunCache(None)
+        self.progress = progress
+        self.n_cached = 0
+        self.n_run = 0
+        self._pool = None
+        self._client = None
+        self._own_client = False
+        self._scattered = None
+
+    # -- back ends -------------------------------------------------------
+
+    def __enter__(self) -> Executor:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+        if self._client is not None and self._own_client:
+            self._client.close()
+        self._client = None
+
+    @property
+    def backend(self) -> str:
+        if self.scheduler is not None:
+            return f"dask {self.scheduler if isinstance(self.scheduler, str) else 'client'}"
+        return "in-process" if self.workers == 1 else f"{self.workers} local processes"
+
+    def _dask(self):
+        if self._client is None:
+            try:
+                from distributed import Client
+            except ImportError as e:  # pragma: no cover
+                raise SweepError(f"--scheduler needs the 'distributed' package ({e}); pip install 'dask[distributed]'") from None
+            if isinstance(self.scheduler, str):
+                self._client = Client(self.scheduler, timeout=30)
+                self._own_client = True
+            else:
+                self._client = self.scheduler
+            self._scattered = self._client.scatter(dict(self.sources), broadcast=True)
+        return self._client
+
+    def _local_pool(self):
+        if self._pool is None:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"))
+        return self._pool
+
+    # -- running -----------------------------------------------------------
+
+    def run(self, cases: Sequence[Case]) -> list[Outcome]:
+        """Outcomes of ``cases`` in their order (cached ones read back, the others run)."""
+        out: list[Outcome | None] = [None] * len(cases)
+        todo = []
+        for i, c in enumerate(cases):
+            hit = self.cache.get(c.key(self.sha))
+            if hit is not None:
+                hit.row["cached"] = True
+                out[i] = hit
+                self.n_cached += 1
+            else:
+                todo.append(i)
+        if self.progress:
+            self.progress(len(cases) - len(todo), len(cases))
+        if todo:
+            for i, o in self._run_fresh([cases[i] for i in todo], todo):
+                o.row["cached"] = False
+                self.cache.put(o)
+                out[i] = o
+                self.n_run += 1
+                if self.progress:
+                    self.progress(1, 0)
+        return out  # type: ignore[return-value]
+
+    def _run_fresh(self, cases: Sequence[Case], index: Sequence[int]):
+        if self.scheduler is None and self.workers == 1:
+            for i, c in zip(index, cases):
+                yield i, execute(c, self.sources)
+            return
+        if self.scheduler is not None:
+            from distributed import as_completed
+
+            client = self._dask()
+            futures = {client.submit(execute, c, self._scattered, pure=False): (i, c) for i, c in zip(index, cases)}
+            for fut in as_completed(list(futures)):
+                i, c = futures[fut]
+                try:
+                    yield i, fut.result()
+                except Exception as e:  # the worker died or the task could not run
+                    yield i, error_outcome(c, self.sha, e)
+            return
+        from concurrent.futures import as_completed as done
+        from concurrent.futures.process import BrokenProcessPool
+
+        pool = self._local_pool()
+        futures = {pool.submit(execute, c, self.sources): (i, c) for i, c in zip(index, cases)}
+        broken = False
+        for fut in done(futures):
+            i, c = futures[fut]
+            try:
+                yield i, fut.result()
+            except Exception as e:
+                broken = broken or isinstance(e, BrokenProcessPool)
+                yield i, error_outcome(c, self.sha, e)
+        if broken:  # start a fresh pool for the next round
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = None

@@ -1,0 +1,70 @@
+"""Restart skips cached runs; a failing or diverged run is a row, never a crashed study."""
+
+from __future__ import annotations
+
+import json
+
+from cosim.sweep import run_sweep
+from cosim.sweep_plan import Loop, Recording, Variation
+
+STEPS = [1e-3, 5e-4]
+T_STOP = 0.1
+
+
+def _pd() -> Loop:
+    from cosim.sweep import default_loops
+
+    return next(lp for lp in default_loops() if lp.controller == "PDController")
+
+
+def _strip(study):
+    return [{k: v for k, v in r.items() if k not in ("wall_s", "cached")} for r in study.to_json()["rows"]]
+
+
+def test_restart_skips_completed_runs(paper_fmus, tmp_path):
+    cache = tmp_path / "cache"
+    kw = dict(t_stop=T_STOP, bisect=False, predict=False, workers=1, cache_dir=cache, recording=Recording(sample=1e-3))
+    first = run_sweep([_pd()], paper_fmus, steps=STEPS[:1], **kw)  # "interrupted" after the first step
+    assert (first.n_run, first.n_cached) == (2, 0)  # both schemes
+    assert len(list(cache.glob("*.json"))) == 2
+    full = run_sweep([_pd()], paper_fmus, steps=STEPS, **kw)
+    assert (full.n_run, full.n_cached) == (2, 2)
+    again = run_sweep([_pd()], paper_fmus, steps=STEPS, **kw)
+    assert (again.n_run, again.n_cached) == (0, 4)
+    assert _strip(again) == _strip(full)
+    assert all(r["cached"] for r in again.rows)
+    # any change of input is a different key: a new run
+    other = run_sweep([_pd()], paper_fmus, steps=STEPS[:1], **{**kw, "t_stop": 2 * T_STOP})
+    assert other.n_run == 2
+    # a damaged entry is run again, not trusted
+    victim = cache / f"{full.rows[0]['key']}.json"
+    victim.write_text("{not json")
+    repaired = run_sweep([_pd()], paper_fmus, steps=STEPS, **kw)
+    assert (repaired.n_run, repaired.n_cached) == (1, 3)
+
+
+def test_failing_and_diverged_runs_are_rows(paper_fmus, tmp_path):
+    from cosim.sweep import default_loops
+
+    arnn = next(lp for lp in default_loops() if lp.controller == "ARNNController")
+    bad = Variation("bad-parameter", controller_parameters={"no_such_gain": 1.0})
+    study = run_sweep([_pd(), arnn], paper_fmus, steps=STEPS, t_stop=T_STOP, variations=[Variation(), bad],
+                      schemes=("gauss-seidel",), workers=2, cache_dir=tmp_path / "cache", predict=False,
+                      recording=Recording(sample=1e-3))
+    errors = [r for r in study.rows if r["status"] == "error"]
+    assert len(errors) == 4 and all(r["variation"] == "bad-parameter" for r in errors)
+    assert all("no_such_gain" in r["error"] and r["verdict"] == "error" for r in errors)
+    diverged = [r for r in study.rows if r["verdict"] == "diverged"]
+    assert {r["loop"] for r in diverged} == {arnn.key}
+    assert all(0 < r["t_diverged"] < T_STOP and r["steps_done"] < r["n_steps"] for r in diverged)
+    assert all(r["status"] == "ok" for r in diverged)
+    # error rows are not cached (a restart retries them); diverged ones are results and are
+    keys = {p.stem for p in (tmp_path / "cache").glob("*.json")}
+    assert not keys & {r["key"] for r in errors}
+    assert {r["key"] for r in diverged} <= keys
+    # the table and the summary carry them
+    paths = study.save(tmp_path / "out", figures=False)
+    table = json.loads(paths["json"].read_text())
+    assert sum(r["status"] == "error" for r in table["rows"]) == 4
+    assert "ERROR" in study.summary() and "no_such_gain" in study.summary()
+    assert "error" in paths["csv"].read_text()
