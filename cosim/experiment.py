@@ -58,13 +58,15 @@ def identifiers_of(scenarios: Iterable[Scenario]) -> list[str]:
     return list(dict.fromkeys(ids))
 
 
-def cosimulation_for(run: Run, fmus: Mapping[str, Path], debug_logging: bool = False) -> CoSimulation:
+def cosimulation_for(run: Run, fmus: Mapping[str, Path], debug_logging: bool = False,
+                     loop: str = "auto") -> CoSimulation:
     """The co-simulation of ``run``: instances ``plant`` and ``controller``, the loop connections, the run's parameters."""
     return CoSimulation(
         {"plant": fmus[PLANT[0]], "controller": fmus[run.controller]},
         loop_connections(),
         run.parameters(),
         debug_logging=debug_logging,
+        loop=loop,
     )
 
 
@@ -86,9 +88,10 @@ def run_cosim(
     t_stop: float | None = None,
     scheme: str = "gauss-seidel",
     progress: bool | None = None,
+    loop: str = "auto",
 ) -> SimulationResult:
     """Co-simulate ``run`` with the scenario's settings (``h``/``t_stop`` override them)."""
-    with cosimulation_for(run, fmus) as sim:
+    with cosimulation_for(run, fmus, loop=loop) as sim:
         res = sim.run(
             h=h or scenario.h, t_stop=t_stop or scenario.t_stop, scheme=scheme,
             record=record_for(sim, scenario.n_joints), record_every=scenario.record_every,

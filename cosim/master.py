@@ -202,6 +202,30 @@ def advance(plan: LoopPlan, k_begin: int, k_end: int) -> Stop | None:
     return None
 
 
+#: Choices of the ``loop`` argument of :class:`CoSimulation`.
+LOOPS = ("auto", "python", "fast")
+
+
+def _select_loop(loop: str):
+    """``(advance function, name)`` for ``loop`` (see :class:`CoSimulation`)."""
+    if loop == "python":
+        return advance, "python"
+    from cosim.fastloop import FastLoopUnavailable, advance_fast, available
+
+    if loop == "fast":
+        if not available():
+            raise FastLoopUnavailable("the compiled stepping loop cannot be built or loaded here (is gcc installed?); "
+                                      "use loop='python'")
+        return advance_fast, "fast"
+    if available():
+        return advance_fast, "fast"
+    import warnings
+
+    warnings.warn("the compiled stepping loop (cosim.fastloop) is not available here (no C compiler?); "
+                  "running the Python loop, which is several times slower", RuntimeWarning, stacklevel=3)
+    return advance, "python"
+
+
 # ---------------------------------------------------------------------------
 # The master
 # ---------------------------------------------------------------------------
@@ -259,6 +283,12 @@ class CoSimulation:
         against the model description, then set before initialisation.
     debug_logging
         ``loggingOn`` for every FMU.
+    loop
+        Which stepping loop runs: ``"python"`` (:func:`advance`), ``"fast"``
+        (:func:`cosim.fastloop.advance_fast`, the same loop compiled with
+        gcc at first use; bit-for-bit the same results), or ``"auto"``
+        (default): the compiled loop when it builds here, else the Python
+        loop with a warning.  The metadata records which one ran.
 
     Raises
     ------
@@ -272,7 +302,10 @@ class CoSimulation:
         connections: Iterable[Connection | str],
         parameters: Mapping[str, Mapping[str, float]] | None = None,
         debug_logging: bool = False,
+        loop: str = "auto",
     ) -> None:
+        if loop not in LOOPS:
+            raise CosimError(f"loop must be one of {LOOPS}, not {loop!r}")
         self.files: dict[str, FMUFile] = {}
         try:
             for name, f in fmus.items():
@@ -289,8 +322,9 @@ class CoSimulation:
         self.parameters: dict[str, dict[str, float]] = {n: {} for n in self.files}
         self.debug_logging = debug_logging
         #: The stepping loop, ``advance(plan, k_begin, k_end) -> Stop | None``
-        #: (see :func:`advance` and :class:`LoopPlan`); replace it to plug in a fast path.
-        self.advance = advance
+        #: (see :func:`advance` and :class:`LoopPlan`); ``loop_name`` says which.
+        self.advance, self.loop_name = _select_loop(loop)
+        self._loop_choice = loop
         if parameters:
             self.set_parameters(parameters)
 
@@ -549,7 +583,7 @@ class CoSimulation:
         try:
             while k < total:
                 k_end = min(total, k + chunk)
-                stop = self.advance(plan, k, k_end)
+                stop = self._advance(plan, k, k_end)
                 if stop is not None:
                     return stop, False
                 if bar is not None:
@@ -568,6 +602,24 @@ class CoSimulation:
         finally:
             if bar is not None:
                 bar.close()
+
+    def _advance(self, plan: LoopPlan, k_begin: int, k_end: int) -> Stop | None:
+        """``self.advance``; with ``loop="auto"``, fall back to the Python loop if the compiled one refuses the plan."""
+        if self.advance is advance:
+            return advance(plan, k_begin, k_end)
+        from cosim.fastloop import FastLoopUnsupported
+
+        try:
+            return self.advance(plan, k_begin, k_end)
+        except FastLoopUnsupported as e:
+            if self._loop_choice != "auto":
+                raise
+            import warnings
+
+            warnings.warn(f"the compiled stepping loop cannot run this plan ({e}); running the Python loop",
+                          RuntimeWarning, stacklevel=2)
+            self.advance, self.loop_name = advance, "python"
+            return advance(plan, k_begin, k_end)
 
     def _divergence(self, stop: Stop, plan: LoopPlan, instances: list[FMUInstance], record: list[str]) -> Divergence:
         inst = instances[stop.instance]
@@ -636,6 +688,7 @@ class CoSimulation:
             "t_stop": opts.t_stop,
             "n_steps": n_steps,
             "scheme": opts.scheme,
+            "loop": self.loop_name,
             "record_every": opts.record_every,
             "bound": opts.bound,
             "wall_time_s": wall,  # load-to-free; "loop_time_s": the stepping loop alone

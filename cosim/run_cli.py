@@ -30,6 +30,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--t-stop", type=float, default=None, help="stop time in s (default: the scenarios', 10)")
     parser.add_argument("--scheme", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
                         help="master ordering (default: gauss-seidel, sampled-data control with a zero-order hold)")
+    parser.add_argument("--loop", choices=("auto", "python", "fast"), default="auto",
+                        help="stepping loop: the compiled one (fast), the Python one, or auto (default: the "
+                             "compiled loop when gcc can build it; both give bit-identical results)")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
 
@@ -68,7 +71,8 @@ def main(args: argparse.Namespace) -> int:
             t_stop = args.t_stop or sc.t_stop
             print(f"run {run.key}: {run.label} against the plant, h = {h:g} s, t_stop = {t_stop:g} s, "
                   f"{args.scheme} ...", flush=True)
-            res = run_cosim(run, sc, fmus, h=h, t_stop=t_stop, scheme=args.scheme, progress=progress)
+            res = run_cosim(run, sc, fmus, h=h, t_stop=t_stop, scheme=args.scheme, progress=progress,
+                            loop=args.loop)
             res.save(out / "runs", run.key)
             results[run.key] = res
             wall = res.metadata["wall_time_s"]
@@ -79,7 +83,8 @@ def main(args: argparse.Namespace) -> int:
                 print(f"  interrupted at t = {res.time[-1]:.6g} s; partial result saved", flush=True)
                 break
             else:
-                print(f"  done in {wall:.1f} s ({wall / res.metadata['n_steps'] * 1e6:.1f} us per step)", flush=True)
+                print(f"  done in {wall:.1f} s ({wall / res.metadata['n_steps'] * 1e6:.1f} us per step, "
+                      f"{res.metadata['loop']} loop)", flush=True)
         else:
             continue
         status = 130
