@@ -2,10 +2,10 @@
 
 Usage::
 
-    from cosim.sweep import default_loops, run_sweep, DEFAULT_STEPS
+    from cosim.sweep import default_loops, run_sweep
 
     study = run_sweep(default_loops(), fmus={"ManipulatorPlant": "build/fmus/ManipulatorPlant.fmu", ...},
-                      steps=DEFAULT_STEPS, t_stop=2.0, workers=None, cache_dir="results/sweep/cache")
+                      t_stop=2.0, workers=None, cache_dir="results/sweep/cache")
     print(study.summary())
     study.save("results/sweep")          # table.csv, table.json, summary.txt, figures/*.png
 
@@ -45,10 +45,13 @@ Defaults (:data:`DEFAULT_STEPS`, :data:`DEFAULT_T_STOP`, :data:`DEFAULT_RTOL`)
     a loop past its limit to blow up (the sampled loops here diverge within
     tens of steps of an unstable ``h``), short enough that the default
     study takes about a minute on two cores.
-steps ``4 ms 2^-k``, ``k = 0..10`` (4 ms down to 3.9 us)
-    From past the PD and backstepping limits (about 1.2 ms, predicted) to
-    well inside the ARNN's (between 31 and 63 us), so every controller has a
-    bracket and at least three stable halvings.
+steps ``4 ms 2^-k`` (:func:`default_steps`)
+    From 4 ms, past every limit (PD and backstepping about 1 ms, RBFNN
+    0.9 ms, ARNN 36 us with Gauss-Seidel), down to 15.6 us (``k = 8``) for
+    PD, backstepping and RBFNN, and to 3.9 us (``k = 10``) for the ARNN,
+    whose stable region is two decades lower: every controller gets a
+    bracket for the bisection and at least two stable halvings for the
+    order (four or more for all but the ARNN).
 ``rtol = 0.02``
     The bracket's relative width: six rounds from a factor-2 grid bracket.
 both schemes, the four controllers with the disturbance on.
@@ -65,6 +68,7 @@ import time as _time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
@@ -77,8 +81,19 @@ from cosim.sweep_run import Executor, Outcome, RunCache
 
 #: Default stop time of every run (s); see the module docstring.
 DEFAULT_T_STOP = 2.0
-#: Default grid: 4 ms 2^-k for k = 0..10.
-DEFAULT_STEPS: tuple[float, ...] = tuple(halving_grid(4e-3, 3.9e-6))
+#: Largest default grid step (s): past every controller's limit.
+DEFAULT_H_MAX = 4e-3
+#: Smallest default grid step per controller (s); others: :data:`DEFAULT_H_MIN_OTHERS`.
+DEFAULT_H_MIN: Mapping[str, float] = MappingProxyType({"ARNNController": 3.9e-6})
+DEFAULT_H_MIN_OTHERS = 1.5e-5
+#: The default grid of a controller without an entry in DEFAULT_H_MIN: 4 ms 2^-k, k = 0..8.
+DEFAULT_STEPS: tuple[float, ...] = tuple(halving_grid(DEFAULT_H_MAX, DEFAULT_H_MIN_OTHERS))
+
+
+def default_steps(loops: Sequence[Loop]) -> dict[str, list[float]]:
+    """``{loop key: grid}``: ``4 ms 2^-k`` down to the controller's :data:`DEFAULT_H_MIN` (module docstring)."""
+    return {lp.key: halving_grid(DEFAULT_H_MAX, DEFAULT_H_MIN.get(lp.controller, DEFAULT_H_MIN_OTHERS))
+            for lp in loops}
 #: Default relative tolerance of the stability-boundary bisection.
 DEFAULT_RTOL = 0.02
 #: Controllers with a linearised prediction.
@@ -280,7 +295,7 @@ class _Progress:
 def run_sweep(
     loops: Sequence[Loop],
     fmus: Mapping[str, str | Path],
-    steps: Sequence[float] | Mapping[str, Sequence[float]] = DEFAULT_STEPS,
+    steps: Sequence[float] | Mapping[str, Sequence[float]] | None = None,
     t_stop: float = DEFAULT_T_STOP,
     schemes: Sequence[str] = ("gauss-seidel", "jacobi"),
     variations: Sequence[Variation] = (NOMINAL,),
@@ -302,7 +317,7 @@ def run_sweep(
     fmus
         Model identifier -> FMU path, for every plant and controller the loops name.
     steps
-        Grid steps (s), one list or ``{loop key: list}``.
+        Grid steps (s), one list or ``{loop key: list}``; default :func:`default_steps`.
     t_stop
         Stop time of the grid runs (s); bisection runs round it up to whole steps.
     schemes, variations
@@ -325,6 +340,8 @@ def run_sweep(
     missing = {x for lp in loops for x in (lp.plant, lp.controller)} - set(fmus)
     if missing:
         raise SweepError(f"no FMU given for {sorted(missing)}; pass fmus={{identifier: path}} (arnn-cosim build)")
+    if steps is None:
+        steps = default_steps(loops)
     grid = plan_grid(loops, steps, t_stop, schemes, variations, recording)
     wall0 = _time.perf_counter()
     bar = _Progress(progress)

@@ -28,7 +28,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="controllers to study (default: all four, with the disturbance)")
     g = parser.add_argument_group("steps")
     g.add_argument("--h", type=float, nargs="+", default=None, metavar="H",
-                   help="explicit list of communication steps in s (default: 4 ms 2^-k, k = 0..10)")
+                   help="explicit list of communication steps in s (default: 4 ms 2^-k down to 15.6 us, 3.9 us for the ARNN)")
     g.add_argument("--h-range", type=float, nargs=2, default=None, metavar=("H_MAX", "H_MIN"),
                    help="steps 4 ms 2^-k within [H_MIN, H_MAX] (successive halvings)")
     g.add_argument("--log-range", type=float, nargs=3, default=None, metavar=("H_MAX", "H_MIN", "COUNT"),
@@ -66,7 +66,7 @@ def main(args: argparse.Namespace) -> int:
 
     from cosim.errors import CosimError
     from cosim.experiment import build_fmus
-    from cosim.sweep import DEFAULT_RTOL, DEFAULT_STEPS, DEFAULT_T_STOP, default_loops, run_sweep
+    from cosim.sweep import DEFAULT_RTOL, DEFAULT_T_STOP, default_loops, default_steps, run_sweep
     from cosim.sweep_plan import Recording, crossed_variations, halving_grid, log_grid
 
     try:
@@ -81,7 +81,7 @@ def main(args: argparse.Namespace) -> int:
         elif args.log_range:
             steps = log_grid(args.log_range[0], args.log_range[1], int(args.log_range[2]))
         else:
-            steps = list(DEFAULT_STEPS)
+            steps = default_steps(loops)
         values = {}
         if args.rbf_width:
             values["rbf_width"] = args.rbf_width
@@ -102,9 +102,11 @@ def main(args: argparse.Namespace) -> int:
     fmus = build_fmus(["ManipulatorPlant", *[lp.controller for lp in loops]], args.fmu_dir)
     print(f"  ready in {time.perf_counter() - t0:.1f} s", flush=True)
     t_stop = args.t_stop or DEFAULT_T_STOP
-    n_grid = len(loops) * len(variations) * len(args.schemes) * len(steps)
-    print(f"sweep: {len(loops)} controllers x {len(variations)} variations x {len(args.schemes)} schemes x "
-          f"{len(steps)} steps = {n_grid} grid runs, t_stop = {t_stop:g} s, then the bisection", flush=True)
+    n_steps = sum(len(v) for v in steps.values()) if isinstance(steps, dict) else len(steps) * len(loops)
+    n_grid = len(variations) * len(args.schemes) * n_steps
+    print(f"sweep: {len(loops)} controllers x {len(variations)} variations x {len(args.schemes)} schemes, "
+          f"{n_steps} (controller, h) pairs = {n_grid} grid runs, t_stop = {t_stop:g} s, then the bisection",
+          flush=True)
     try:
         study = run_sweep(loops, fmus, steps=steps, t_stop=t_stop, schemes=args.schemes, variations=variations,
                           recording=rec, rtol=args.rtol or DEFAULT_RTOL, bisect=not args.no_bisect,

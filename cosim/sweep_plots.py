@@ -57,7 +57,7 @@ def error_figure(study, path: str | Path) -> Path:
 
 def stability_figure(study, path: str | Path) -> Path:
     """Verdict of every run by group and ``h`` (log axis), the bisected bracket and the predicted limit."""
-    plt, (fig, ax) = _figure(figsize=(8, 0.55 * max(3, len(study.groups)) + 1.5))
+    plt, (fig, ax) = _figure(figsize=(10, 0.5 * max(3, len(study.groups)) + 1.5))
     seen = set()
     for y, g in enumerate(study.groups):
         rows = [r for r in study.rows if (r["loop"], r["variation"], r["scheme"]) == (g.loop, g.variation, g.scheme)]

@@ -1,0 +1,56 @@
+"""Runs per second of the default step-size study with 1 and 2 local workers (parallel efficiency).
+
+Each measurement runs the default study of ``arnn-cosim sweep`` (the four
+controllers, both schemes, the default grid and bisection, ``t_stop = 2 s``)
+without the cache, ``--repeat`` times per worker count, and prints the
+median wall time, runs per second, the speed-up over one worker and the
+parallel efficiency ``speed-up / workers``.  The runs are unequal (a
+diverging ARNN run stops after a few steps, the finest ARNN run takes
+512 000), so the efficiency also measures how well the longest runs are
+spread.  ``--t-stop`` shortens every run for a quick look.
+
+    .venv/bin/python benchmarks/sweep_speed.py [--workers 1 2] [--repeat 1] [--t-stop 2]
+
+Note: the machine is shared; the figures are only meaningful on an idle
+machine (``uptime`` is printed first).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--t-stop", type=float, default=2.0)
+    ap.add_argument("--fmu-dir", default=os.path.join("build", "fmus"))
+    args = ap.parse_args()
+
+    from cosim.experiment import build_fmus
+    from cosim.sweep import default_loops, run_sweep
+
+    print("load average:", " ".join(f"{x:.2f}" for x in os.getloadavg()), f"({os.cpu_count()} cores)")
+    loops = default_loops()
+    fmus = build_fmus(["ManipulatorPlant", *[lp.controller for lp in loops]], args.fmu_dir)
+    print(f"{'workers':>7} {'runs':>5} {'median wall [s]':>16} {'runs/s':>8} {'speed-up':>9} {'efficiency':>10}")
+    base = None
+    for w in args.workers:
+        walls, n = [], 0
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            study = run_sweep(loops, fmus, t_stop=args.t_stop, workers=w, cache_dir=None)
+            walls.append(time.perf_counter() - t0)
+            n = len(study.rows)
+        wall = statistics.median(walls)
+        base = base or (wall * w if w == 1 else None)
+        speedup = (base / wall) if base else float("nan")
+        print(f"{w:>7} {n:>5} {wall:>16.1f} {n / wall:>8.2f} {speedup:>9.2f} {speedup / w:>10.2f}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
