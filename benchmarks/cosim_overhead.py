@@ -12,7 +12,8 @@ Prints, all measured in this process on this machine:
 3. Per closed loop (ARNN and PD against the plant), the median time per
    communication step over ``--repeats`` windows of ``--window`` seconds of
    simulated time, of
-   * the master's loop (:func:`cosim.master.advance`, no recording),
+   * the master's Python loop (:func:`cosim.master.advance`, no recording),
+   * the master's compiled loop (:func:`cosim.fastloop.advance_fast`, the default),
    * a naive master written with FMPy's ``FMU2Slave`` methods (for scale),
    * the same closed loop as a plain compiled C loop over the same
      CasADi-generated functions (``casadi.CodeGenerator``, gcc -O2): the
@@ -93,10 +94,11 @@ def call_costs(fmus) -> None:
     inst.free(terminate=True)
 
 
-def master_step_time(run, fmus, h: float, window: float, repeats: int) -> tuple[float, np.ndarray]:
+def master_step_time(run, fmus, h: float, window: float, repeats: int, loop: str = "python"
+                     ) -> tuple[float, np.ndarray]:
     """Median seconds per step of the master's loop (no recording), and the final plant state of one window."""
     times, final = [], None
-    with cosimulation_for(run, fmus) as sim:
+    with cosimulation_for(run, fmus, loop=loop) as sim:
         for _ in range(repeats):
             res = sim.run(h=h, t_stop=window, record=["plant.q[1]", "plant.q[2]", "plant.q[3]",
                                                       "plant.qd[1]", "plant.qd[2]", "plant.qd[3]"],
@@ -410,27 +412,33 @@ def raw_call_cost(fmus) -> float:
 
 
 def loops(fmus, window: float, repeats: int) -> None:
+    from cosim.fastloop import available
+
+    fast = available()
     print(f"3. closed loop per communication step (median of {repeats} windows of {window:g} s simulated), "
           "Gauss-Seidel, no recording")
-    print(f"   {'loop':<6} {'h [s]':>7} {'Python master':>14} {'FMU2Slave methods':>18} {'C master/FMUs':>14} "
-          f"{'C loop':>8} {'master overhead':>16} {'master/C loop':>14} {'same final state':>17}")
-    print(f"   {'':<6} {'':>7} {'[us/step]':>14} {'[us/step]':>18} {'[us/step]':>14} {'[us]':>8} "
-          f"{'[us/FMU/step]':>16} {'':>14} {'(max |dx|)':>17}")
+    print(f"   {'loop':<6} {'Python master':>14} {'compiled master':>16} {'FMU2Slave methods':>18} {'C master/FMUs':>14} "
+          f"{'C loop':>8} {'overhead Python':>16} {'overhead compiled':>18} {'Python/C loop':>14} {'compiled/C loop':>16} "
+          f"{'same state':>11}")
+    print(f"   {'':<6} {'[us/step]':>14} {'[us/step]':>16} {'[us/step]':>18} {'[us/step]':>14} {'[us]':>8} "
+          f"{'[us/FMU/step]':>16} {'[us/FMU/step]':>18} {'':>14} {'':>16} {'max|dx|':>11}")
     call = raw_call_cost(fmus)
+    h = SCENARIOS["fig4"].h
     for run in (ARNN_DIST, PD_DIST):
-        h = SCENARIOS["fig4"].h
-        t_master, x_master = master_step_time(run, fmus, h, window, repeats)
+        t_master, x_master = master_step_time(run, fmus, h, window, repeats, "python")
+        t_fast, x_fast = master_step_time(run, fmus, h, window, repeats, "fast") if fast else (float("nan"), x_master)
         t_methods = fmpy_methods_step_time(run, fmus, h, window)
         t_cm, x_cm = c_master_step_time(run, fmus, h, window, repeats)
         t_c, x_c = c_loop_step_time(run, h, window, repeats)
-        overhead = (t_master - t_cm) / 2
-        dx = max(np.max(np.abs(x_master - x_c)), np.max(np.abs(x_cm - x_c)))
-        print(f"   {run.controller[:6]:<6} {h:>7.2g} {t_master * 1e6:>14.2f} {t_methods * 1e6:>18.2f} {t_cm * 1e6:>14.2f} "
-              f"{t_c * 1e6:>8.2f} {overhead * 1e6:>16.2f} {t_master / t_c:>14.1f} {dx:>17.3g}")
-    print("   master overhead = (Python master - the same master in C over the same FMU binaries) / 2 FMUs: what the")
-    print("   Python loop adds per FMU and step; (C master - C loop) is the FMU runtime's own cost (argument checks,")
-    print(f"   lazy output evaluation).  One raw ctypes FMI call costs {call * 1e6:.2f} us here and the loop makes 3 per")
-    print(f"   FMU and step (get outputs, set inputs, doStep), so {3 * call * 1e6:.2f} us of the overhead is ctypes itself.")
+        dx = max(np.max(np.abs(x - x_c)) for x in (x_master, x_fast, x_cm))
+        print(f"   {run.controller[:6]:<6} {t_master * 1e6:>14.2f} {t_fast * 1e6:>16.2f} {t_methods * 1e6:>18.2f} "
+              f"{t_cm * 1e6:>14.2f} {t_c * 1e6:>8.2f} {(t_master - t_cm) / 2 * 1e6:>16.2f} "
+              f"{(t_fast - t_cm) / 2 * 1e6:>18.2f} {t_master / t_c:>14.1f} {t_fast / t_c:>16.1f} {dx:>11.3g}")
+    print(f"   h = {h:g} s.  overhead = (master - the same master in C over the same FMU binaries) / 2 FMUs: what")
+    print("   the master's loop adds per FMU and step; (C master - C loop) is the FMU runtime's own cost (argument")
+    print(f"   checks, lazy output evaluation).  One raw ctypes FMI call costs {call * 1e6:.2f} us here and the Python")
+    print(f"   loop makes 3 per FMU and step (get outputs, set inputs, doStep): {3 * call * 1e6:.2f} us of its overhead.")
+    print("   The compiled master is cosim.fastloop (the master's default when gcc is available).")
 
 
 def main() -> None:
