@@ -9,7 +9,8 @@ to the cheapest.  What is timed:
   the plant's q, qd every step (its default loop, whatever it is configured to use);
 * ``libcosim``: ``CosimExecution.step(N)`` in C, no observer;
 * ``libcosim + observer``: the same with a time-series observer on 6 variables;
-* ``Ecos``: ``EcosSimulation.step_until(t_stop)`` in C (no Python per step);
+* ``Ecos``: ``EcosSimulation.step(N)`` in C (no Python per step; not ``step_until``, which can
+  stop one step short on Ecos's accumulated clock);
 * ``doStep only (floor)``: the two FMUs' ``fmi2DoStep`` called through ctypes, no exchange at
   all (the plant integrates with zero torque, the controller with zero inputs): the FMUs' own
   work, which no master can go below.
@@ -106,7 +107,7 @@ def time_ecos(fmus, n: int) -> float:
     try:
         sim.init()
         t0 = time.perf_counter()
-        sim.step_until(n * H)
+        sim.step(n)
         wall = time.perf_counter() - t0
         if abs(sim.get_real("plant::q[1]")) > 10:
             raise SystemExit("Ecos's run left the physical range (diverged?)")

@@ -146,3 +146,18 @@ def test_ecos_does_not_stop_on_a_failed_fmu_step(ecospy, loop_fmus):
     frozen = np.all(tail == tail[0])
     wild = not np.all(np.isfinite(tail)) or np.max(np.abs(tail)) > 1e3
     assert frozen or wild, "Ecos's numbers after the failed step look like a valid run"
+
+
+def test_ecos_step_until_can_stop_one_step_short(ecospy, fmu_paths):
+    # Why run_ecos counts steps: Ecos's clock is accumulated (t += h), and step_until(t) stops
+    # when t + h would pass t, which the rounding error makes happen one step early here.
+    structure = ecospy.EcosSimulationStructure()
+    structure.add_model("plant", str(fmu_paths["ManipulatorPlant"]))
+    sim = ecospy.EcosSimulation(structure=structure, step_size=1e-5)
+    try:
+        assert sim.init()
+        sim.step_until(0.05)
+        assert round(sim.get_time() / 1e-5) == 4999
+    finally:
+        sim.free()
+        structure.free()

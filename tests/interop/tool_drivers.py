@@ -41,7 +41,8 @@ Ecos (``ecospy``; needs :func:`interop_tools.preload_tbb`)
       applied by ``init(parameter_set=name)``.
     * Time is a double accumulated step by step (``t += h``): after 20000 steps of 1e-5 s it
       reports 0.20000000000005924.  The FMUs accept such communication points (they compare
-      times with a tolerance).
+      times with a tolerance).  For the same reason ``step_until(t)`` can stop one step short
+      (``step_until(0.05)`` with ``h = 1e-5`` takes 4999 steps): drive it with ``step(n)``.
     * ``get_real`` reads the FMU's current value after the outputs were transferred, so a
       direct-feedthrough output (the controller's ``tau``) is recomputed from the *new* inputs;
       the torque the plant integrates next is the plant's input ``tau``, which is what the tests
