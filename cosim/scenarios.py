@@ -52,7 +52,7 @@ Numbers the paper leaves out, and the choices made here:
     rad for joint 1 of the ARNN).
 ``transient = 2 s`` (:data:`TRANSIENT`)
     Metrics "after the transient" use t >= 2 s.  The initial error
-    (e(0) = -0.1 rad on joints 1 and 3) decays with the backstepping time
+    (e(0) = -0.1 rad on joint 1, +0.1 rad on joint 3) decays with the backstepping time
     constant 1/L1 = 12.5 ms, and the weakly damped start-up oscillation of
     the RBFNN and PD runs has died out by about 1 s (see the error figures);
     2 s leaves a factor 2 of margin, so what remains is the steady tracking
