@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import math
 import zipfile
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
@@ -270,35 +270,3 @@ def write_ssp(
         partial.unlink(missing_ok=True)
         raise CosimError(f"writing {path} failed: {exc}") from exc
     return path
-
-
-def loop_connections(n: int = 3) -> list[Connection]:
-    """The closed loop of the paper: plant ``q``, ``qd`` -> controller; controller ``tau`` -> plant."""
-    from cosim.connections import connect_vectors
-
-    return connect_vectors("plant", "controller", ("q", "qd"), n) + connect_vectors("controller", "plant", ("tau",), n)
-
-
-def parse_assignments(items: Sequence[str]) -> dict[str, dict[str, float]]:
-    """``["plant.d_amp[1]=0", ...]`` -> ``{"plant": {"d_amp[1]": 0.0}}``.
-
-    Raises
-    ------
-    ParameterError
-        An item is not ``instance.parameter=value`` with a finite number.
-    """
-    out: dict[str, dict[str, float]] = {}
-    for item in items:
-        left, eq, value = item.partition("=")
-        inst, dot, pname = left.strip().partition(".")
-        try:
-            number = float(value)
-        except ValueError:
-            number = math.nan
-        if not (eq and dot and inst and pname) or not math.isfinite(number):
-            raise ParameterError(
-                f"parameter assignment {item!r} must read 'instance.parameter=value' with a finite "
-                "number, e.g. 'plant.d_amp[1]=0'"
-            )
-        out.setdefault(inst, {})[pname.strip()] = number
-    return out

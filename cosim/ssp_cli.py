@@ -13,17 +13,12 @@ GUID, a hash of everything that determines it, is current).
 from __future__ import annotations
 
 import argparse
+import math
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
-#: Controllers that can be exported with the plant (model identifier -> spec function).
-CONTROLLERS = {
-    "ARNNController": "arnn_spec",
-    "RBFNNController": "rbfnn_spec",
-    "BacksteppingController": "backstepping_spec",
-    "PDController": "pd_spec",
-}
-PLANT = "ManipulatorPlant"
+from cosim.scenarios import CONTROLLERS, PLANT
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -45,31 +40,48 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              "(repeatable; instances: plant, controller)")
 
 
-def _fmus(controller_id: str, fmu_dir: Path) -> dict[str, Path]:
-    import controller.fmu_spec as controller_specs
-    import plant
-    from fmu_src import build_fmu
-    from plant.fmu_spec import manipulator_spec
+def parse_assignments(items: Sequence[str]) -> dict[str, dict[str, float]]:
+    """``["plant.d_amp[1]=0", ...]`` -> ``{"plant": {"d_amp[1]": 0.0}}``.
 
-    specs = {
-        "plant": lambda: manipulator_spec(plant.paper_arm()),
-        "controller": getattr(controller_specs, CONTROLLERS[controller_id]),
-    }
-    return {inst: Path(build_fmu(make(), fmu_dir)) for inst, make in specs.items()}
+    Raises
+    ------
+    ParameterError
+        An item is not ``instance.parameter=value`` with a finite number.
+    """
+    from cosim.errors import ParameterError
+
+    out: dict[str, dict[str, float]] = {}
+    for item in items:
+        left, eq, value = item.partition("=")
+        inst, dot, pname = left.strip().partition(".")
+        try:
+            number = float(value)
+        except ValueError:
+            number = math.nan
+        if not (eq and dot and inst and pname) or not math.isfinite(number):
+            raise ParameterError(
+                f"parameter assignment {item!r} must read 'instance.parameter=value' with a finite "
+                "number, e.g. 'plant.d_amp[1]=0'"
+            )
+        out.setdefault(inst, {})[pname.strip()] = number
+    return out
 
 
 def main(args: argparse.Namespace) -> int:
     """Write the SSP; print its path.  Exit status 2 with a message on a bad argument."""
     from cosim.errors import CosimError
-    from cosim.ssp import loop_connections, parse_assignments, write_ssp
+    from cosim.experiment import build_fmus
+    from cosim.scenarios import loop_connections
+    from cosim.ssp import write_ssp
     from fmu_src.errors import BuildError
 
     try:
         parameters = parse_assignments(args.param or [])
-        fmus = _fmus(args.controller, args.fmu_dir)
+        built = build_fmus([PLANT[0], args.controller], args.fmu_dir)
+        fmus = {"plant": built[PLANT[0]], "controller": built[args.controller]}
         path = write_ssp(args.out, fmus, loop_connections(), h=args.h, t_stop=args.t_stop,
-                         parameters=parameters, name=f"{PLANT}_{args.controller}",
-                         description=f"the paper's 3-link arm ({PLANT}) under {args.controller}, "
+                         parameters=parameters, name=f"{PLANT[0]}_{args.controller}",
+                         description=f"the paper's 3-link arm ({PLANT[0]}) under {args.controller}, "
                                      "coupled q, qd -> controller, tau -> plant")
     except (CosimError, BuildError) as exc:
         print(f"arnn-cosim export-ssp: {exc}", file=sys.stderr)

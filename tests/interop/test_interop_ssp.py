@@ -32,7 +32,7 @@ import numpy as np
 import pytest
 
 from cosim.errors import ConnectionConfigError, CosimError, ParameterError
-from cosim.ssp import SSD_NAME, loop_connections, system_structure_xml, validate_ssd, write_ssp
+from cosim.ssp import SSD_NAME, system_structure_xml, validate_ssd, write_ssp
 from interop_setup import H_LOOP, LOOP, N, N_LOOP, PARAMETERS, PLANT_SIGNALS, assert_same
 from jacobi_reference import run_jacobi
 from tool_drivers import run_libcosim_ssp
@@ -43,7 +43,7 @@ T_STOP = N_LOOP * H_LOOP
 @pytest.fixture(scope="session")
 def loop_ssp(loop_fmus, tmp_path_factory):
     """The closed loop with default parameters."""
-    return write_ssp(tmp_path_factory.mktemp("ssp") / "loop.ssp", loop_fmus, loop_connections(),
+    return write_ssp(tmp_path_factory.mktemp("ssp") / "loop.ssp", loop_fmus, LOOP,
                      h=H_LOOP, t_stop=T_STOP)
 
 
@@ -51,7 +51,7 @@ def loop_ssp(loop_fmus, tmp_path_factory):
 def loop_ssp_with_parameters(loop_fmus, tmp_path_factory):
     """The closed loop with :data:`interop_setup.PARAMETERS` bound in the SSD."""
     return write_ssp(tmp_path_factory.mktemp("ssp") / "loop_parameters.ssp", loop_fmus,
-                     loop_connections(), h=H_LOOP, t_stop=T_STOP, parameters=PARAMETERS)
+                     LOOP, h=H_LOOP, t_stop=T_STOP, parameters=PARAMETERS)
 
 
 # --------------------------------------------------------------------------- the file itself
@@ -112,15 +112,15 @@ def test_schema_check_catches_a_broken_ssd(loop_ssp):
 
 def test_export_refuses_bad_connections_and_parameters(loop_fmus):
     with pytest.raises(ConnectionConfigError, match="not connected"):
-        system_structure_xml(loop_fmus, loop_connections()[:-1], h=H_LOOP, t_stop=T_STOP)
+        system_structure_xml(loop_fmus, LOOP[:-1], h=H_LOOP, t_stop=T_STOP)
     with pytest.raises(ParameterError, match="not a parameter"):
-        system_structure_xml(loop_fmus, loop_connections(), h=H_LOOP, t_stop=T_STOP,
+        system_structure_xml(loop_fmus, LOOP, h=H_LOOP, t_stop=T_STOP,
                              parameters={"plant": {"q[1]": 1.0}})
     with pytest.raises(ParameterError, match="unknown FMU instance"):
-        system_structure_xml(loop_fmus, loop_connections(), h=H_LOOP, t_stop=T_STOP,
+        system_structure_xml(loop_fmus, LOOP, h=H_LOOP, t_stop=T_STOP,
                              parameters={"arm": {"g": 9.81}})
     with pytest.raises(CosimError, match="communication step"):
-        system_structure_xml(loop_fmus, loop_connections(), h=0.0, t_stop=T_STOP)
+        system_structure_xml(loop_fmus, LOOP, h=0.0, t_stop=T_STOP)
 
 
 def test_cli_writes_the_ssp(fmu_paths, tmp_path, capsys):
