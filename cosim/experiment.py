@@ -5,7 +5,8 @@ of the plant or a controller; :func:`build_fmus` turns specs into FMU files
 with ``fmu_src.build_fmu`` (cached by spec hash, so a second call is cheap);
 :func:`cosimulation_for` wires a :class:`~cosim.scenarios.Run` into a
 :class:`~cosim.master.CoSimulation`; :func:`reference_for` gives the same loop
-as a :class:`~cosim.reference.SampledReference`.
+as a :class:`~cosim.reference.SampledReference`; :func:`run_scenarios` is
+``arnn-cosim run`` as a function (results, metric table, figures).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from __future__ import annotations
 import functools
 import importlib
 from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from cosim.errors import ScenarioError
@@ -117,3 +119,147 @@ def continuous_reference_for(run: Run, extra_parameters: Mapping[str, Mapping[st
     for inst, values in (extra_parameters or {}).items():
         params.setdefault(inst, {}).update(values)
     return ContinuousReference(specs_for(run), loop_connections(), params)
+
+
+@dataclass
+class ScenarioRuns:
+    """What :func:`run_scenarios` produced: each run's result, once, and the per-scenario metrics.
+
+    Attributes
+    ----------
+    scenarios
+        The scenarios, in the order they were asked for.
+    results
+        Run key -> :class:`~cosim.result.SimulationResult` (a run shared by two
+        scenarios is simulated once).
+    interrupted
+        Whether Ctrl-C stopped the campaign (the run in progress is kept).
+    files
+        What was written: ``"metrics.txt"``, ``"metrics.json"``, ``"figures"`` (list), runs.
+    """
+
+    scenarios: list[Scenario]
+    results: dict[str, SimulationResult] = field(default_factory=dict)
+    interrupted: bool = False
+    files: dict[str, object] = field(default_factory=dict)
+
+    @property
+    def diverged(self) -> list[str]:
+        """Keys of the runs that diverged."""
+        return [k for k, r in self.results.items() if r.diverged]
+
+    @property
+    def status(self) -> int:
+        """0: every run complete; 1: a run diverged; 130: interrupted (the command's exit status)."""
+        return 130 if self.interrupted else (1 if self.diverged else 0)
+
+    def metrics(self) -> dict[str, list]:
+        """Scenario name -> :class:`~cosim.metrics.JointMetrics` rows of its runs."""
+        from cosim.metrics import run_metrics
+
+        out = {}
+        for sc in self.scenarios:
+            rows = []
+            for run in sc.runs:
+                if run.key in self.results:
+                    rows += run_metrics(self.results[run.key], run.label, sc.n_joints, sc.transient)
+            if rows:
+                out[sc.name] = rows
+        return out
+
+    def table(self) -> str:
+        """The metric tables as text, one block per scenario."""
+        from cosim.metrics import format_table
+
+        by = {sc.name: sc for sc in self.scenarios}
+        lines = []
+        for name, rows in self.metrics().items():
+            sc = by[name]
+            lines += [f"== {sc.name}: {sc.title} (transient T_tr = {sc.transient:g} s) ==", format_table(rows), ""]
+        return "\n".join(lines)
+
+
+def run_scenarios(
+    names: Iterable[str] | None = None,
+    out: str | Path | None = "results",
+    fmu_dir: str | Path = FMU_DIR,
+    h: float | None = None,
+    t_stop: float | None = None,
+    scheme: str = "gauss-seidel",
+    loop: str = "auto",
+    figures: bool = True,
+    progress: bool | None = None,
+    log=print,
+) -> ScenarioRuns:
+    """``arnn-cosim run`` as a function: build the FMUs, run the scenarios, write results, table, figures.
+
+    Parameters
+    ----------
+    names
+        Scenario names (default: all of :data:`cosim.scenarios.SCENARIOS`).
+    out
+        Results folder (``runs/``, ``metrics.txt``, ``metrics.json``, ``figures/``);
+        ``None`` writes nothing.
+    fmu_dir
+        Where the FMUs are built and cached.
+    h, t_stop
+        Override the scenarios' communication step and stop time.
+    scheme, loop
+        As for :meth:`cosim.master.CoSimulation.run` and :class:`~cosim.master.CoSimulation`.
+    figures
+        Write the PNG figures (into ``out/figures``).
+    progress
+        Progress bars (``None``: on runs longer than about two seconds).
+    log
+        Where progress lines go (``print``; pass ``lambda *a, **k: None`` for silence).
+    """
+    import json
+    import time
+
+    from cosim.atomic import atomic_write_text
+    from cosim.metrics import metrics_json
+    from cosim.scenarios import SCENARIOS, get_scenario
+
+    scenarios = [get_scenario(n) for n in (names or list(SCENARIOS))]
+    campaign = ScenarioRuns(scenarios)
+    out = None if out is None else Path(out)
+    t_build = time.perf_counter()
+    log(f"building the FMUs (cached by spec hash) into {fmu_dir}/ ...", flush=True)
+    fmus = build_fmus(identifiers_of(scenarios), fmu_dir)
+    log(f"  {', '.join(p.name for p in fmus.values())} ready in {time.perf_counter() - t_build:.1f} s", flush=True)
+    for sc in scenarios:
+        for run in sc.runs:
+            if run.key in campaign.results or campaign.interrupted:
+                continue
+            h_run, t_run = h or sc.h, t_stop or sc.t_stop
+            log(f"run {run.key}: {run.label} against the plant, h = {h_run:g} s, t_stop = {t_run:g} s, "
+                f"{scheme} ...", flush=True)
+            res = run_cosim(run, sc, fmus, h=h_run, t_stop=t_run, scheme=scheme, progress=progress, loop=loop)
+            if out is not None:
+                campaign.files[f"runs/{run.key}"] = res.save(out / "runs", run.key)
+            campaign.results[run.key] = res
+            wall = res.metadata["wall_time_s"]
+            if res.diverged:
+                log(f"  DIVERGED: {res.divergence.describe()}", flush=True)
+            elif res.interrupted:
+                log(f"  interrupted at t = {res.time[-1]:.6g} s; partial result saved", flush=True)
+                campaign.interrupted = True
+            else:
+                log(f"  done in {wall:.1f} s ({wall / res.metadata['n_steps'] * 1e6:.1f} us per step, "
+                    f"{res.metadata['loop']} loop)", flush=True)
+    if out is not None:
+        table = [{"scenario": name, "title": get_scenario(name).title, "transient": get_scenario(name).transient,
+                  "rows": metrics_json(rows)} for name, rows in campaign.metrics().items()]
+        campaign.files["metrics.txt"] = atomic_write_text(out / "metrics.txt", campaign.table() + "\n")
+        campaign.files["metrics.json"] = atomic_write_text(out / "metrics.json", json.dumps(table, indent=2) + "\n")
+        if figures:
+            from cosim.plots import scenario_figures
+
+            written = []
+            for sc in scenarios:
+                rs = {run.label: campaign.results[run.key] for run in sc.runs if run.key in campaign.results}
+                if rs:
+                    written += scenario_figures(rs, sc.name, sc.title, sc.n_joints, out / "figures",
+                                                t_max=t_stop or sc.t_stop)
+            campaign.files["figures"] = written
+    return campaign

@@ -39,83 +39,24 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Run the scenarios; return 0 when every run completed, 1 when one diverged, 130 on Ctrl-C."""
-    import json
-    import time
-
-    from cosim.atomic import atomic_write_text
-    from cosim.errors import CosimError
-    from cosim.experiment import build_fmus, identifiers_of, run_cosim
-    from cosim.metrics import format_table, metrics_json, run_metrics
-    from cosim.scenarios import SCENARIOS, get_scenario
+    from cosim.errors import ScenarioError
+    from cosim.experiment import run_scenarios
 
     try:
-        scenarios = [get_scenario(n) for n in (args.scenarios or list(SCENARIOS))]
-    except CosimError as e:
+        campaign = run_scenarios(
+            args.scenarios, out=args.out, fmu_dir=args.fmu_dir, h=args.h, t_stop=args.t_stop,
+            scheme=args.scheme, loop=args.loop, figures=not args.no_figures,
+            progress=False if args.no_progress else None,
+        )
+    except ScenarioError as e:
         print(f"arnn-cosim run: {e}")
         return 2
-    out: Path = args.out
-    progress = False if args.no_progress else None
-
-    t_build = time.perf_counter()
-    print(f"building the FMUs (cached by spec hash) into {args.fmu_dir}/ ...", flush=True)
-    fmus = build_fmus(identifiers_of(scenarios), args.fmu_dir)
-    print(f"  {', '.join(p.name for p in fmus.values())} ready in {time.perf_counter() - t_build:.1f} s", flush=True)
-
-    results = {}
-    status = 0
-    for sc in scenarios:
-        for run in sc.runs:
-            if run.key in results:
-                continue
-            h = args.h or sc.h
-            t_stop = args.t_stop or sc.t_stop
-            print(f"run {run.key}: {run.label} against the plant, h = {h:g} s, t_stop = {t_stop:g} s, "
-                  f"{args.scheme} ...", flush=True)
-            res = run_cosim(run, sc, fmus, h=h, t_stop=t_stop, scheme=args.scheme, progress=progress,
-                            loop=args.loop)
-            res.save(out / "runs", run.key)
-            results[run.key] = res
-            wall = res.metadata["wall_time_s"]
-            if res.diverged:
-                print(f"  DIVERGED: {res.divergence.describe()}", flush=True)
-                status = 1
-            elif res.interrupted:
-                print(f"  interrupted at t = {res.time[-1]:.6g} s; partial result saved", flush=True)
-                break
-            else:
-                print(f"  done in {wall:.1f} s ({wall / res.metadata['n_steps'] * 1e6:.1f} us per step, "
-                      f"{res.metadata['loop']} loop)", flush=True)
-        else:
-            continue
-        status = 130
-        break
-
-    lines, table_rows = [], []
-    for sc in scenarios:
-        rows = []
-        for run in sc.runs:
-            if run.key in results:
-                rows += run_metrics(results[run.key], run.label, sc.n_joints, sc.transient)
-        if not rows:
-            continue
-        table_rows.append({"scenario": sc.name, "title": sc.title, "transient": sc.transient,
-                           "rows": metrics_json(rows)})
-        lines += [f"== {sc.name}: {sc.title} (transient T_tr = {sc.transient:g} s) ==", format_table(rows), ""]
-    text = "\n".join(lines)
     print()
-    print(text)
-    atomic_write_text(out / "metrics.txt", text + "\n")
-    atomic_write_text(out / "metrics.json", json.dumps(table_rows, indent=2) + "\n")
-
+    print(campaign.table())
+    out = args.out
     if not args.no_figures:
-        from cosim.plots import scenario_figures
-
-        written = []
-        for sc in scenarios:
-            rs = {run.label: results[run.key] for run in sc.runs if run.key in results}
-            if rs:
-                written += scenario_figures(rs, sc.name, sc.title, sc.n_joints, out / "figures",
-                                            t_max=args.t_stop or sc.t_stop)
-        print(f"figures: {len(written)} PNG files in {out / 'figures'}/")
+        print(f"figures: {len(campaign.files.get('figures', []))} PNG files in {out / 'figures'}/")
     print(f"results: {out}/runs/ (npz, json, csv per run), {out}/metrics.txt, {out}/metrics.json")
-    return status
+    if campaign.diverged:
+        print(f"diverged: {', '.join(campaign.diverged)} (see the table; partial results saved)")
+    return campaign.status

@@ -95,3 +95,18 @@ def test_unknown_scenario_is_refused(capsys):
 def test_specs_record_what_each_controller_has():
     assert "controller.y_hat[1]" in record_for(specs_for(ARNN_DIST))
     assert "controller.y_hat[1]" not in record_for(specs_for(PD_DIST))
+
+
+def test_run_scenarios_is_the_command_as_a_function(paper_fmus, tmp_path, monkeypatch):
+    from cosim.experiment import run_scenarios
+    from tests.cosim.conftest import CACHE
+
+    monkeypatch.chdir(tmp_path)
+    campaign = run_scenarios(["fig5"], out=None, fmu_dir=CACHE, t_stop=0.02, progress=False,
+                             log=lambda *a, **k: None)
+    assert set(campaign.results) == {"arnn_dist", "arnn_nodist"} and campaign.status == 0
+    assert all(r.complete and r.time[-1] == pytest.approx(0.02) for r in campaign.results.values())
+    rows = campaign.metrics()["fig5"]
+    assert [r.run for r in rows] == ["ARNN"] * 3 + ["ARNN without disturbance"] * 3
+    assert "== fig5:" in campaign.table()
+    assert list(tmp_path.iterdir()) == []  # out=None writes nothing
