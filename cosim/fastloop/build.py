@@ -33,11 +33,19 @@ CACHE_ENV = "ARNN_COSIM_FASTLOOP_DIR"
 
 def cache_dir() -> Path:
     """Where the compiled library lives: ``$ARNN_COSIM_FASTLOOP_DIR``, else
-    ``$XDG_CACHE_HOME/arnn-cosim/fastloop`` (default ``~/.cache/arnn-cosim/fastloop``)."""
+    ``$XDG_CACHE_HOME/arnn-cosim/fastloop`` (default ``~/.cache/arnn-cosim/fastloop``); when that
+    cannot be created or written (a read-only home), ``<tempdir>/arnn-cosim-fastloop-<uid>``."""
     if os.environ.get(CACHE_ENV):
         return Path(os.environ[CACHE_ENV])
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "arnn-cosim" / "fastloop"
+    preferred = Path(base) / "arnn-cosim" / "fastloop"
+    try:
+        preferred.mkdir(parents=True, exist_ok=True)
+        if os.access(preferred, os.W_OK):
+            return preferred
+    except OSError:
+        pass
+    return Path(tempfile.gettempdir()) / f"arnn-cosim-fastloop-{os.getuid()}"
 
 
 def compiler() -> str:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ctypes
 import signal
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -51,6 +52,22 @@ def test_built_once_into_the_cache_keyed_by_source_and_flags(fresh_build, tmp_pa
     assert hasattr(lib, "fl_advance")
     monkeypatch.setattr(fresh_build, "CFLAGS", (*fresh_build.CFLAGS, "-DCOSIM_OTHER_FLAGS"))
     assert fresh_build.library_path() != path  # different flags: a different file
+
+
+def test_an_unusable_cache_home_falls_back_to_the_temp_dir(monkeypatch, tmp_path):
+    """XDG_CACHE_HOME names a file, so the cache folder cannot be created (even by root)."""
+    import tempfile
+
+    from cosim.fastloop import build
+
+    not_a_dir = tmp_path / "file"
+    not_a_dir.write_text("")
+    monkeypatch.delenv(build.CACHE_ENV, raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(not_a_dir))
+    where = build.cache_dir()
+    assert where.parent == Path(tempfile.gettempdir()) and where.name.startswith("arnn-cosim-fastloop-")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    assert build.cache_dir() == tmp_path / "cache" / "arnn-cosim" / "fastloop"
 
 
 def _toy_plan(toy_fmus):
