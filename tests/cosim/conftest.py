@@ -20,9 +20,15 @@ def _build(spec) -> Path:
 
 
 @pytest.fixture(scope="session")
+def fmu_cache() -> Path:
+    """The folder the test FMUs are built into (cached by spec hash)."""
+    return CACHE
+
+
+@pytest.fixture(scope="session")
 def toy_fmus() -> dict[str, Path]:
-    """The toy mass plant and toy PID controller FMUs (tests/cosim/toy_loop.py)."""
-    from tests.cosim.toy_loop import toy_controller, toy_plant
+    """The toy mass plant and toy PID controller FMUs (tests/cosim/cosim_toy_loop.py)."""
+    from cosim_toy_loop import toy_controller, toy_plant
 
     return {"plant": _build(toy_plant()), "controller": _build(toy_controller())}
 

@@ -6,7 +6,7 @@ import pytest
 
 from cosim.connections import Connection, check_connections, connect_vectors, step_order
 from cosim.errors import ConnectionConfigError
-from tests.cosim.fakes import description, plant_and_controller
+from cosim_fakes import description, plant_and_controller
 
 N = 2
 

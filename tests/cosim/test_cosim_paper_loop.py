@@ -63,14 +63,13 @@ def test_arnn_at_a_large_step_diverges_with_time_and_variable(paper_fmus, tmp_pa
     assert json.loads(paths["json"].read_text())["status"] == "diverged"
 
 
-def test_run_command_writes_results_table_and_figures(paper_fmus, tmp_path, capsys):
+def test_run_command_writes_results_table_and_figures(paper_fmus, fmu_cache, tmp_path, capsys):
     from cosim import run_cli
-    from tests.cosim.conftest import CACHE
 
     parser = argparse.ArgumentParser()
     run_cli.configure(parser)
     args = parser.parse_args(["--scenarios", "fig5", "--t-stop", "0.02", "--out", str(tmp_path),
-                              "--fmu-dir", str(CACHE), "--no-progress"])
+                              "--fmu-dir", str(fmu_cache), "--no-progress"])
     assert run_cli.main(args) == 0
     out = capsys.readouterr().out
     assert "== fig5:" in out and "ARNN without disturbance" in out and "RMS e [rad]" in out
@@ -97,12 +96,11 @@ def test_specs_record_what_each_controller_has():
     assert "controller.y_hat[1]" not in record_for(specs_for(PD_DIST))
 
 
-def test_run_scenarios_is_the_command_as_a_function(paper_fmus, tmp_path, monkeypatch):
+def test_run_scenarios_is_the_command_as_a_function(paper_fmus, fmu_cache, tmp_path, monkeypatch):
     from cosim.experiment import run_scenarios
-    from tests.cosim.conftest import CACHE
 
     monkeypatch.chdir(tmp_path)
-    campaign = run_scenarios(["fig5"], out=None, fmu_dir=CACHE, t_stop=0.02, progress=False,
+    campaign = run_scenarios(["fig5"], out=None, fmu_dir=fmu_cache, t_stop=0.02, progress=False,
                              log=lambda *a, **k: None)
     assert set(campaign.results) == {"arnn_dist", "arnn_nodist"} and campaign.status == 0
     assert all(r.complete and r.time[-1] == pytest.approx(0.02) for r in campaign.results.values())
