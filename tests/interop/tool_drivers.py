@@ -6,8 +6,8 @@ parameter values, and returns ``(t, {"inst.var": values})`` at ``t_0 .. t_N`` as
 reports them.  Both tools couple in Jacobi order: every FMU steps from ``t_k`` with the inputs
 transferred at ``t_k``, and after all have stepped the outputs at ``t_{k+1}`` are transferred.
 
-The tools' quirks (observed with libcosimpy 0.0.6 and ecospy 0.7.2; the tests check each one
-they rely on):
+The tools' quirks (observed with libcosimpy 0.0.6 and ecospy 0.7.2; the tests check each one,
+``test_interop_calls.py`` from the arguments the FMU actually receives):
 
 libcosim (``libcosimpy``)
     * Time is an integer number of **nanoseconds** (``from_step_size(10_000)`` is
@@ -33,8 +33,10 @@ libcosim (``libcosimpy``)
     * ``time_series_real_samples`` trims its answer by counting zero step numbers, which also
       drops the genuine sample of step 0 from the count: asking for ``N + 1`` samples from step 0
       returns ``N`` (steps ``0 .. N-1``).  :func:`run_libcosim` fetches step ``N`` separately.
-    * Each FMU is unpacked into libcosim's own temporary folder; ``fmi2Instantiate`` gets a
-      ``file://`` resource location inside it (these FMUs have no resources).
+    * Each FMU is unpacked into ``$TMPDIR/libcosim_<uuid>/<...>/``; ``fmi2Instantiate`` gets
+      ``file:///tmp/libcosim_<uuid>/<...>/resources`` (these FMUs have no resources) and
+      ``loggingOn = true``, and no master call to ``fmi2SetDebugLogging`` follows, so the FMU
+      formats a message for every call, which libcosim filters by its own log level.
 
 Ecos (``ecospy``; needs :func:`interop_tools.preload_tbb`)
     * Variables are addressed as ``"instance::variable"``; parameters are a named parameter set
@@ -50,7 +52,9 @@ Ecos (``ecospy``; needs :func:`interop_tools.preload_tbb`)
     * Ecos does not stop on an FMU's ``fmi2Discard``/``fmi2Error``: ``step`` has no status, so a
       failed run shows only in its numbers.  Compare numbers, never exit codes.
     * Each FMU is unpacked into ``$TMPDIR/ecos_<modelIdentifier>_<uuid>``, removed at process
-      exit (not by ``free()``).
+      exit (not by ``free()``); the resource location is ``file:////tmp/ecos_.../resources``
+      (four slashes), the instance name passed to ``fmi2Instantiate`` is the FMU's *path*,
+      not the instance name, and no stop time is passed.
 """
 
 from __future__ import annotations
