@@ -27,8 +27,8 @@ def fmu_cache() -> Path:
 
 @pytest.fixture(scope="session")
 def toy_fmus() -> dict[str, Path]:
-    """The toy mass plant and toy PID controller FMUs (tests/cosim/cosim_toy_loop.py)."""
-    from cosim_toy_loop import toy_controller, toy_plant
+    """The toy mass plant and toy PID controller FMUs (tests/cosim/toy_loop.py)."""
+    from toy_loop import toy_controller, toy_plant
 
     return {"plant": _build(toy_plant()), "controller": _build(toy_controller())}
 

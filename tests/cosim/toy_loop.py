@@ -5,6 +5,9 @@ outputs ``q``, ``qd`` (no feedthrough) and the local ``qdd`` (feedthrough).
 Controller ``ToyPD``: no state... except an integrator state ``s' = q_ref - q``
 so that both FMUs have a state to integrate; ``tau = kp (q_ref - q) - kd qd + ki s``
 (direct feedthrough).  Used to test the master independently of the paper's models.
+
+Imported as ``toy_loop`` by tests/cosim and as ``tests.cosim.toy_loop`` by tests/fastloop
+(keep the name).
 """
 
 from __future__ import annotations
