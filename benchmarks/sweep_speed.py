@@ -11,8 +11,11 @@ spread.  ``--t-stop`` shortens every run for a quick look.
 
     .venv/bin/python benchmarks/sweep_speed.py [--workers 1 2] [--repeat 1] [--t-stop 2]
 
-Note: the machine is shared; the figures are only meaningful on an idle
-machine (``uptime`` is printed first).
+"sum of run walls" adds up the wall time of every run as measured inside its
+worker: when it grows with the number of workers, the runs were slowed by
+CPU contention (other jobs on a shared machine), not by the study's
+scheduling.  The figures are only meaningful on an idle machine (the load
+average is printed before and after each measurement).
 """
 
 from __future__ import annotations
@@ -37,19 +40,23 @@ def main() -> None:
     print("load average:", " ".join(f"{x:.2f}" for x in os.getloadavg()), f"({os.cpu_count()} cores)")
     loops = default_loops()
     fmus = build_fmus(["ManipulatorPlant", *[lp.controller for lp in loops]], args.fmu_dir)
-    print(f"{'workers':>7} {'runs':>5} {'median wall [s]':>16} {'runs/s':>8} {'speed-up':>9} {'efficiency':>10}")
+    print(f"{'workers':>7} {'runs':>5} {'median wall [s]':>16} {'runs/s':>8} {'speed-up':>9} {'efficiency':>10} "
+          f"{'sum of run walls [s]':>21} {'load after':>10}")
     base = None
     for w in args.workers:
-        walls, n = [], 0
+        walls, busy, n = [], [], 0
         for _ in range(args.repeat):
             t0 = time.perf_counter()
             study = run_sweep(loops, fmus, t_stop=args.t_stop, workers=w, cache_dir=None)
             walls.append(time.perf_counter() - t0)
+            busy.append(sum(r["wall_s"] for r in study.rows))
             n = len(study.rows)
         wall = statistics.median(walls)
-        base = base or (wall * w if w == 1 else None)
+        if w == 1:
+            base = wall
         speedup = (base / wall) if base else float("nan")
-        print(f"{w:>7} {n:>5} {wall:>16.1f} {n / wall:>8.2f} {speedup:>9.2f} {speedup / w:>10.2f}", flush=True)
+        print(f"{w:>7} {n:>5} {wall:>16.1f} {n / wall:>8.2f} {speedup:>9.2f} {speedup / w:>10.2f} "
+              f"{statistics.median(busy):>21.1f} {os.getloadavg()[0]:>10.2f}", flush=True)
 
 
 if __name__ == "__main__":

@@ -334,6 +334,13 @@ def run_sweep(
         Run cache folder (``None``: no cache).
     progress
         Show a progress bar with the estimated time left.
+
+    Notes
+    -----
+    Local workers are started with the ``spawn`` method (no inherited FMU
+    library or CasADi state), which re-imports the calling script: call
+    ``run_sweep`` from under ``if __name__ == "__main__":`` in a script, or
+    every run becomes an error row ("worker failure: BrokenProcessPool").
     """
     if not (0 < rtol < 1):
         raise SweepError(f"rtol must be in (0, 1), not {rtol!r}")

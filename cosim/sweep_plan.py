@@ -102,6 +102,10 @@ class Loop:
 class Variation:
     """Extra parameter overrides crossed with every loop (applied after the loop's own).
 
+    A value applies to the loops whose FMU has that parameter (an RBF width
+    changes the ARNN and the RBFNN, not the PD law); the row of a run lists
+    the names it left out in ``ignored_parameters``.
+
     ``payload`` (kg) is added to the mass ``m[n]`` of the last link: the
     plant FMU's value ``m[n]`` is read from the model description at run
     time and ``payload`` added to it (or to ``plant_parameters["m[n]"]`` if

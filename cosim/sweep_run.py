@@ -114,8 +114,23 @@ def _base_row(case: Case, key: str) -> dict:
     }
 
 
-def _payload_parameters(sim, case: Case) -> dict[str, dict[str, float]]:
+def _run_parameters(sim, case: Case) -> tuple[dict[str, dict[str, float]], list[str]]:
+    """The parameters of ``case`` for ``sim``, and the variation's names this loop's FMUs do not have.
+
+    A variation is crossed with every loop, so its values apply where the
+    FMU has the parameter (an RBF width does not apply to the PD law); the
+    names left out are returned (and listed in the row).  The loop's own
+    overrides are not filtered: a wrong name there is an error.
+    """
     params = case.parameters()
+    ignored = []
+    for inst, extra in (("plant", case.variation.plant_parameters), ("controller", case.variation.controller_parameters)):
+        have = {v.name for v in sim.descriptions[inst].modelVariables if v.causality == "parameter"}
+        own = dict(case.loop.plant_parameters if inst == "plant" else case.loop.controller_parameters)
+        for name, _ in extra:
+            if name not in have and name not in own:
+                params[inst].pop(name, None)
+                ignored.append(f"{inst}.{name}")
     if case.variation.payload:
         name = f"m[{case.loop.n_joints}]"
         base = params["plant"].get(name)
@@ -125,7 +140,7 @@ def _payload_parameters(sim, case: Case) -> dict[str, dict[str, float]]:
                 raise SweepError(f"payload: the plant FMU has no parameter {name!r} with a start value")
             base = float(v.start)
         params["plant"][name] = float(base) + case.variation.payload
-    return params
+    return params, ignored
 
 
 #: This process's extracted FMUs by sha256 (filled on first use, removed at exit), so
@@ -168,7 +183,10 @@ def execute(case: Case, fmus: Mapping[str, FMUSource]) -> Outcome:
         lp, n = case.loop, case.loop.n_joints
         files = {"plant": _loaded(fmus[lp.plant]), "controller": _loaded(fmus[lp.controller])}
         sim = CoSimulation(files, loop_connections(n))  # not closed: the extracted FMUs are reused
-        sim.set_parameters(_payload_parameters(sim, case))
+        params, ignored = _run_parameters(sim, case)
+        sim.set_parameters(params)
+        if ignored:
+            row["ignored_parameters"] = " ".join(ignored)
         have = {f"{i}.{v}" for i in sim.files for v in sim.variables(i)}
         record = [f"plant.{b}[{i}]" for b in ("q", "qd") for i in range(1, n + 1)]
         record += [f"controller.{b}[{i}]" for b in ("tau", "q_d", "z1", "z2") for i in range(1, n + 1)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 from cosim.sweep import run_sweep
-from cosim.sweep_plan import Loop, Recording, Variation
+from cosim.sweep_plan import Recording, Variation
 
 STEPS = [1e-3, 5e-4]
 T_STOP = 0.1
@@ -44,16 +44,23 @@ def test_restart_skips_completed_runs(paper_fmus, tmp_path):
 
 
 def test_failing_and_diverged_runs_are_rows(paper_fmus, tmp_path):
+    from dataclasses import replace
+
     from cosim.sweep import default_loops
 
     arnn = next(lp for lp in default_loops() if lp.controller == "ARNNController")
-    bad = Variation("bad-parameter", controller_parameters={"no_such_gain": 1.0})
-    study = run_sweep([_pd(), arnn], paper_fmus, steps=STEPS, t_stop=T_STOP, variations=[Variation(), bad],
+    broken = replace(_pd(), key="pd_broken", controller_parameters={"no_such_gain": 1.0})
+    # a variation's name the PD law lacks is left out for it (and listed), not an error
+    width = Variation("rbf_width=0.8", controller_parameters={"rbf_width": 0.8})
+    study = run_sweep([_pd(), broken, arnn], paper_fmus, steps=STEPS, t_stop=T_STOP, variations=[width],
                       schemes=("gauss-seidel",), workers=2, cache_dir=tmp_path / "cache", predict=False,
                       recording=Recording(sample=1e-3))
     errors = [r for r in study.rows if r["status"] == "error"]
-    assert len(errors) == 4 and all(r["variation"] == "bad-parameter" for r in errors)
+    assert len(errors) == 2 and all(r["loop"] == "pd_broken" for r in errors)
     assert all("no_such_gain" in r["error"] and r["verdict"] == "error" for r in errors)
+    pd_rows = [r for r in study.rows if r["loop"] == _pd().key]
+    assert pd_rows and all(r["status"] == "ok" and r["ignored_parameters"] == "controller.rbf_width" for r in pd_rows)
+    assert all("ignored_parameters" not in r for r in study.rows if r["loop"] == arnn.key)
     diverged = [r for r in study.rows if r["verdict"] == "diverged"]
     assert {r["loop"] for r in diverged} == {arnn.key}
     assert all(0 < r["t_diverged"] < T_STOP and r["steps_done"] < r["n_steps"] for r in diverged)
@@ -65,6 +72,6 @@ def test_failing_and_diverged_runs_are_rows(paper_fmus, tmp_path):
     # the table and the summary carry them
     paths = study.save(tmp_path / "out", figures=False)
     table = json.loads(paths["json"].read_text())
-    assert sum(r["status"] == "error" for r in table["rows"]) == 4
+    assert sum(r["status"] == "error" for r in table["rows"]) == 2
     assert "ERROR" in study.summary() and "no_such_gain" in study.summary()
-    assert "error" in paths["csv"].read_text()
+    assert "no_such_gain" in paths["csv"].read_text()
