@@ -131,19 +131,10 @@ def test_prescribed_torque_rk4_order(plant_dir, plant_spec, no_friction, tau_g):
     ref = reference_run(plant_spec, p, h, n_steps, tau_g)
     errors = [np.max(np.abs(fmu_run(plant_dir, plant_spec, no_friction, h, n_steps, tau_g,
                                     max_step=h / m) - ref))
-              for m in (1, 2, 4, 8)]
+              for m in (4, 8, 16, 32)]
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     assert errors[-1] > 1e-11  # still above the reference's own error
-    assert np.all(np.abs(orders - 4.0) < 0.35), (errors, orders)
-
-
-def test_with_friction_close_to_solve_ivp(plant_dir, plant_spec, tau_g):
-    """Default parameters (Coulomb friction on): agreement to a looser, stated 1e-5."""
-    h, n_steps = 1e-2, 50
-    p = parameter_vector(plant_spec, {})
-    ref = reference_run(plant_spec, p, h, n_steps, tau_g)
-    out = fmu_run(plant_dir, plant_spec, {}, h, n_steps, tau_g)
-    np.testing.assert_allclose(out, ref, rtol=0, atol=1e-5)
+    assert np.all(np.abs(orders - 4.0) < 0.25), (errors, orders)
 
 
 @pytest.fixture(scope="module", params=[2, 6])

@@ -1,0 +1,41 @@
+"""``arnn-cosim build``: builds what is available, names what is missing, exit status says so."""
+
+from __future__ import annotations
+
+import argparse
+
+from fmu_src import build_cli
+
+
+def parse(argv):
+    parser = argparse.ArgumentParser()
+    build_cli.configure(parser)
+    return parser.parse_args(argv)
+
+
+def test_defaults():
+    args = parse([])
+    assert str(args.out) == "build/fmus" and not args.force
+
+
+def test_builds_available_and_reports_missing(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(build_cli, "TARGETS", (
+        ("toy", "runtime_toy", "toy_spec"),
+        ("ghost", "no_such_module_for_the_test", "ghost_spec"),
+    ))
+    status = build_cli.main(parse(["--out", str(tmp_path)]))
+    out = capsys.readouterr().out
+    assert status == 1
+    assert (tmp_path / "ToyDuffing.fmu").exists()
+    assert "not built" in out and "ghost" in out and "no_such_module_for_the_test" in out
+
+
+def test_all_available_exit_zero(tmp_path, monkeypatch):
+    monkeypatch.setattr(build_cli, "TARGETS", (("toy", "runtime_toy", "toy_spec"),))
+    assert build_cli.main(parse(["--out", str(tmp_path), "--keep-sources", str(tmp_path / "src")])) == 0
+    assert (tmp_path / "src" / "ToyDuffing" / "sources" / "ToyDuffing_model.c").exists()
+
+
+def test_project_targets_are_the_five_fmus():
+    assert [t[2] for t in build_cli.TARGETS] == [
+        "manipulator_spec", "arnn_spec", "rbfnn_spec", "backstepping_spec", "pd_spec"]
