@@ -87,3 +87,45 @@ def test_a_streamed_fast_run_holds_the_rows_of_the_in_memory_python_run(toy_fmus
     assert np.array_equal(data[:, 0], ref.time)
     for j, name in enumerate(record):
         assert np.array_equal(data[:, 1 + j], ref[name]), name
+
+
+def _streaming_master():
+    import inspect
+
+    from cosim.master import CoSimulation
+
+    if "stream" not in inspect.signature(CoSimulation.run).parameters:
+        pytest.skip("this cosim.master has no run(stream=...) option yet (the hook that calls cosim.fastloop.stream)")
+
+
+@pytest.mark.parametrize("loop", ["python", "fast"])
+def test_a_streamed_master_run_equals_the_in_memory_run(toy_fmus, tmp_path, loop):
+    _streaming_master()
+    from cosim.master import CoSimulation
+    from tests.cosim.toy_loop import CONNECTIONS
+
+    record = ["plant.q[1]", "plant.qdd[1]", "controller.tau[1]"]
+    kw = dict(h=1e-4, t_stop=5.0, record=record, record_every=3, progress=False)  # 50 000 steps: 3 chunks
+    with CoSimulation(toy_fmus, CONNECTIONS, loop=loop) as sim:
+        ref = sim.run(**kw)
+        res = sim.run(stream=tmp_path / "rows.npy", **kw)
+    assert res.metadata["stream"] == str(tmp_path / "rows.npy") and ref.metadata["stream"] is None
+    assert isinstance(res.time.base, np.memmap) or isinstance(res.time, np.memmap)
+    assert np.array_equal(res.time, ref.time) and len(res) == 50000 // 3 + 2
+    for name in record:
+        assert np.array_equal(res[name], ref[name]), name
+    back = np.load(tmp_path / "rows.npy")
+    assert np.array_equal(back[:, 0], ref.time) and np.array_equal(back[:, 2], ref["plant.qdd[1]"])
+
+
+def test_a_streamed_diverging_run_keeps_its_partial_rows(toy_fmus, tmp_path):
+    _streaming_master()
+    from cosim.master import CoSimulation
+    from tests.cosim.toy_loop import CONNECTIONS
+
+    kw = dict(h=0.05, t_stop=100.0, bound=1e6, record=["plant.q[1]", "controller.tau[1]"], progress=False)
+    with CoSimulation(toy_fmus, CONNECTIONS, {"controller": {"kp": 4000.0}}) as sim:
+        ref = sim.run(**kw)
+        res = sim.run(stream=tmp_path / "d.npy", **kw)
+    assert ref.diverged and res.divergence == ref.divergence
+    assert np.array_equal(res.time, ref.time) and np.array_equal(res["controller.tau[1]"], ref["controller.tau[1]"])
