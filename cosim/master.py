@@ -75,6 +75,10 @@ from cosim.result import Divergence, SimulationResult, qualified, split_qualifie
 
 SCHEMES = ("gauss-seidel", "jacobi")
 
+#: Communication points per call of the stepping loop: between calls the
+#: master updates the progress bar, drains streamed rows and handles Ctrl-C.
+CHUNK = 20000
+
 #: Default divergence bound: any connected or recorded value with a larger
 #: magnitude stops the run.  Far above anything physical here (angles of a
 #: few rad, torques of hundreds of N m), so it only catches blow-up.
@@ -383,6 +387,7 @@ class CoSimulation:
         record_every: int = 1,
         bound: float = DEFAULT_BOUND,
         progress: bool | None = None,
+        stream: str | Path | None = None,
     ) -> SimulationResult:
         """Run one co-simulation from ``t0`` to ``t_stop`` with step ``h``.
 
@@ -404,6 +409,12 @@ class CoSimulation:
         progress
             Show a tqdm bar; ``None``: only when the run is expected to take
             more than about two seconds.
+        stream
+            An ``.npy`` file to stream the recorded rows to (column 0 the time,
+            then the signals in recording order; :mod:`cosim.fastloop.stream`):
+            memory then holds one chunk of rows however long the run, and the
+            result's arrays are read-only memory maps of that file.  ``None``
+            (default): rows in memory.
 
         Returns
         -------
@@ -415,6 +426,7 @@ class CoSimulation:
         n_steps = opts.check()
         record = list(record) if record is not None else self.default_record()
         self._check_record(record)
+        self._stream = None
         instances: list[FMUInstance] = []
         errored: set[int] = set()
         wall0 = _time.perf_counter()
@@ -426,7 +438,11 @@ class CoSimulation:
             names = list(self.order)
             for name in names:
                 instances.append(FMUInstance(self.files[name], name, debug_logging=self.debug_logging))
-            plan = self._plan(instances, opts, n_steps, record)
+            plan = self._plan(instances, opts, n_steps, record, streaming=stream is not None)
+            if stream is not None:
+                from cosim.fastloop.stream import RowStream
+
+                self._stream = RowStream(stream, len(self._record_layout))
             for inst in instances:
                 inst.call("fmi2SetupExperiment", 0, 0.0, float(t0), 1, float(t_stop))
                 inst.set_parameters(self.parameters.get(inst.name, {}))
@@ -446,9 +462,16 @@ class CoSimulation:
             wall = _time.perf_counter() - wall0
             for i, inst in enumerate(instances):
                 inst.free(terminate=i not in errored)
+            if self._stream is not None:
+                from cosim.fastloop.stream import drain
+
+                drain(plan, self._stream)  # the rows of the last (possibly interrupted) chunk
+                streamed = self._stream.close()
         divergence = None if stop is None else self._divergence(stop, plan, instances, record)
-        result = self._result(plan, record, divergence, interrupted, opts, n_steps, wall, applied)
+        data = streamed if stream is not None else None
+        result = self._result(plan, record, divergence, interrupted, opts, n_steps, wall, applied, data)
         result.metadata["loop_time_s"] = loop_time
+        result.metadata["stream"] = None if stream is None else str(stream)
         return result
 
     def _check_record(self, record: Sequence[str]) -> None:
@@ -473,7 +496,8 @@ class CoSimulation:
             if v.type != "Real":
                 raise ConnectionConfigError(f"record: {name} is {v.type}; only Real variables are recorded")
 
-    def _plan(self, instances: list[FMUInstance], opts: RunOptions, n_steps: int, record: list[str]) -> LoopPlan:
+    def _plan(self, instances: list[FMUInstance], opts: RunOptions, n_steps: int, record: list[str],
+              streaming: bool = False) -> LoopPlan:
         from fmpy.fmi2 import fmi2Real, fmi2ValueReference
 
         index = {inst.name: i for i, inst in enumerate(instances)}
@@ -542,7 +566,12 @@ class CoSimulation:
             rec_cols.append((col, col + n))
             self._record_layout += [qualified(instances[i].name, v) for v in vars_i]
             col += n
-        n_rows = n_steps // opts.record_every + 2
+        if streaming:  # drained after every chunk: one chunk's rows
+            from cosim.fastloop.stream import chunk_rows
+
+            n_rows = chunk_rows(CHUNK, opts.record_every)
+        else:
+            n_rows = n_steps // opts.record_every + 2
         return LoopPlan(
             names=[inst.name for inst in instances],
             components=[inst.raw_component for inst in instances],
@@ -575,7 +604,7 @@ class CoSimulation:
     def _loop(self, plan: LoopPlan, opts: RunOptions, n_steps: int) -> tuple[Stop | None, bool]:
         """Drive :func:`advance` in chunks, with a progress bar and Ctrl-C handling."""
         total = n_steps + 1
-        chunk = max(1, min(total, 20000))
+        chunk = max(1, min(total, CHUNK))
         show = opts.progress
         bar = None
         k = 0
@@ -584,6 +613,10 @@ class CoSimulation:
             while k < total:
                 k_end = min(total, k + chunk)
                 stop = self._advance(plan, k, k_end)
+                if self._stream is not None:
+                    from cosim.fastloop.stream import drain
+
+                    drain(plan, self._stream)
                 if stop is not None:
                     return stop, False
                 if bar is not None:
@@ -659,7 +692,8 @@ class CoSimulation:
         return Divergence(time=t, step=stop.k, instance=inst.name, variable=variable, value=value,
                           reason=stop.reason, message=message, call=call)
 
-    def _result(self, plan, record, divergence, interrupted, opts, n_steps, wall, applied) -> SimulationResult:
+    def _result(self, plan, record, divergence, interrupted, opts, n_steps, wall, applied,
+                streamed: np.ndarray | None = None) -> SimulationResult:
         n = plan.n_rows
         layout = self._record_layout
         units = {}
@@ -667,7 +701,12 @@ class CoSimulation:
             inst, var = split_qualified(name)
             v = {x.name: x for x in self.descriptions[inst].modelVariables}[var]
             units[name] = _unit_of(v)
-        signals = {name: plan.rows[:n, j].copy() for j, name in enumerate(layout)}
+        if streamed is not None:  # views of the read-only memory map: nothing copied into memory
+            time_ = streamed[:, 0]
+            signals = {name: streamed[:, 1 + j] for j, name in enumerate(layout)}
+        else:
+            time_ = plan.times[:n].copy()
+            signals = {name: plan.rows[:n, j].copy() for j, name in enumerate(layout)}
         meta = {
             "instances": {
                 name: {
@@ -694,7 +733,7 @@ class CoSimulation:
             "wall_time_s": wall,  # load-to-free; "loop_time_s": the stepping loop alone
             "versions": package_versions(),
         }
-        return SimulationResult(time=plan.times[:n].copy(), signals=signals, units=units,
+        return SimulationResult(time=time_, signals=signals, units=units,
                                 divergence=divergence, interrupted=interrupted, metadata=meta)
 
 
