@@ -28,7 +28,7 @@ Known behaviour of the importers (tested): ``fmpy.ssp.simulate_ssp`` ignores the
 parameter bindings (it takes parameters only through its own ``parameter_set`` argument), starts
 every connected input at 0 for the first step, and labels each result row with the time at the
 *start* of the step whose end values it holds; libcosim applies the bindings and reads the step
-from the annotation.
+from the annotation, but passes no stop time to the FMUs (it ignores ``stopTime``).
 """
 
 from __future__ import annotations
