@@ -11,9 +11,10 @@ to the cheapest.  What is timed:
 * ``libcosim + observer``: the same with a time-series observer on 6 variables;
 * ``Ecos``: ``EcosSimulation.step(N)`` in C (no Python per step; not ``step_until``, which can
   stop one step short on Ecos's accumulated clock);
-* ``doStep only (floor)``: the two FMUs' ``fmi2DoStep`` called through ctypes, no exchange at
-  all (the plant integrates with zero torque, the controller with zero inputs): the FMUs' own
-  work, which no master can go below.
+* ``doStep only, Python loop``: the two FMUs' ``fmi2DoStep`` called from a Python loop through
+  fmpy's ctypes wrappers, no exchange at all (the plant integrates with zero torque, the
+  controller with zero inputs): the FMUs' work plus Python's per-call cost.  It is not a floor:
+  the project's master steps in C (``cosim.fastloop``) and can be cheaper.
 
 Set-up (loading, instantiating, initialising) is excluded where the tool allows it
 (libcosim, Ecos: timed from the first step); the master's ``run`` includes its own set-up, which
@@ -157,7 +158,7 @@ def main() -> None:
         "libcosim": lambda: time_libcosim(fmus, args.steps, observe=False),
         "libcosim + observer": lambda: time_libcosim(fmus, args.steps, observe=True),
         "Ecos": lambda: time_ecos(fmus, args.steps),
-        "doStep only (floor)": lambda: time_dostep_only(fmus, args.steps),
+        "doStep only, Python loop": lambda: time_dostep_only(fmus, args.steps),
     }
     medians = {}
     for name, fn in runs.items():
