@@ -12,9 +12,10 @@ spread.  ``--t-stop`` shortens every run for a quick look.
     .venv/bin/python benchmarks/sweep_speed.py [--workers 1 2] [--repeat 1] [--t-stop 2]
 
 "sum of run walls" adds up the wall time of every run as measured inside its
-worker: when it grows with the number of workers, the runs were slowed by
-CPU contention (other jobs on a shared machine), not by the study's
-scheduling.  The figures are only meaningful on an idle machine (the load
+worker, and "busy" is that sum over ``workers x wall``: the fraction of the
+time the workers had a run to do (the scheduling efficiency).  When the sum
+grows with the number of workers, the runs themselves were slowed by CPU
+contention (other jobs on a shared machine), not by the study's scheduling.  The figures are only meaningful on an idle machine (the load
 average is printed before and after each measurement).
 """
 
@@ -41,7 +42,7 @@ def main() -> None:
     loops = default_loops()
     fmus = build_fmus(["ManipulatorPlant", *[lp.controller for lp in loops]], args.fmu_dir)
     print(f"{'workers':>7} {'runs':>5} {'median wall [s]':>16} {'runs/s':>8} {'speed-up':>9} {'efficiency':>10} "
-          f"{'sum of run walls [s]':>21} {'load after':>10}")
+          f"{'sum of run walls [s]':>21} {'busy':>5} {'load after':>10}")
     base = None
     for w in args.workers:
         walls, busy, n = [], [], 0
@@ -56,7 +57,8 @@ def main() -> None:
             base = wall
         speedup = (base / wall) if base else float("nan")
         print(f"{w:>7} {n:>5} {wall:>16.1f} {n / wall:>8.2f} {speedup:>9.2f} {speedup / w:>10.2f} "
-              f"{statistics.median(busy):>21.1f} {os.getloadavg()[0]:>10.2f}", flush=True)
+              f"{statistics.median(busy):>21.1f} {statistics.median(busy) / (w * wall):>5.2f} "
+              f"{os.getloadavg()[0]:>10.2f}", flush=True)
 
 
 if __name__ == "__main__":

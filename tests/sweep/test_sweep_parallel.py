@@ -57,6 +57,11 @@ def test_dask_local_cluster_gives_identical_results(serial, paper_fmus):
                                   silence_logs=40) as cluster, distributed.Client(cluster) as client:
         via_address = _study(paper_fmus, scheduler=cluster.scheduler_address)
         via_client = _study(paper_fmus, scheduler=client)
+        loaded_paths = client.run(lambda: [str(f.path) for f in __import__("cosim.sweep_run", fromlist=["_LOADED"])._LOADED.values()])
     assert _comparable(via_address) == _comparable(serial)
     assert _comparable(via_client) == _comparable(serial)
     assert via_address.settings["backend"].startswith("dask")
+    # the FMUs travelled as bytes and were written as files on the workers' side, not read from build/
+    assert loaded_paths and all(paths for paths in loaded_paths.values())
+    for paths in loaded_paths.values():
+        assert all("arnn_cosim_fmus" in p and "test-fmus" not in p for p in paths), paths
