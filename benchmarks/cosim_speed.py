@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/cosim_speed.py [--t-stop 10] [--repeat 3] [--python-t-stop T] [--python-repeat R]
+    python benchmarks/cosim_speed.py [--t-stop 10] [--repeat 3] [--python-t-stop T] [--python-repeat R] [--memory]
 
 The paper's ARNN scenario (run ``arnn_dist`` of ``fig4``: ARNN controller FMU
 against the plant FMU, disturbance on, Gauss-Seidel, the scenario's ``h``,
@@ -33,7 +33,14 @@ communication step is ``(b - c) / (steps * n_fmus)``.  Then, for scale, the
 fast path on the toy FMUs of ``tests/cosim/toy_loop.py`` (a mass and a PID:
 nearly no model work, so nearly all of the time per FMU-step is master plus
 FMI runtime).  The peak resident memory is ``getrusage(RUSAGE_SELF).ru_maxrss``
-of this process.  The last line is::
+of this process.  With ``--memory``, two more runs in fresh processes record
+every step (``record_every = 1``) and report their peak RSS at the end of
+the run: rows kept in memory, and rows streamed to an ``.npy`` file
+(``run(stream=path)``).  Reading a streamed result back maps the file's pages
+(kernel read-ahead maps most of it even for a sparse read): they count in RSS
+as file pages, which the kernel can drop at any time, unlike the anonymous
+memory of in-memory rows; both are printed.  The
+last line is::
 
     fast/c = X, python/c = Y, overhead = Z us/FMU-step, peak RSS = W MB
 """
@@ -447,6 +454,48 @@ def toy_overhead(steps: int, repeat: int) -> float:
     return statistics.median(times) / (steps * 2) * 1e6
 
 
+def memory_child(mode: str, t_stop: float) -> int:
+    """One run recording every step (``record_every = 1``), in memory or streamed; print its peak RSS."""
+    import inspect
+
+    from cosim.experiment import build_fmus, cosimulation_for, record_for
+    from cosim.scenarios import ARNN_DIST, PLANT, get_scenario
+
+    scenario, run = get_scenario("fig4"), ARNN_DIST
+    fmus = build_fmus([PLANT[0], run.controller])
+    with tempfile.TemporaryDirectory(prefix="cosim_speed_mem_") as tmp, cosimulation_for(run, fmus) as sim:
+        kw = {}
+        if mode == "stream":
+            if "stream" not in inspect.signature(sim.run).parameters:
+                print("no-stream-option")
+                return 0
+            kw["stream"] = Path(tmp) / "rows.npy"
+        res = sim.run(h=scenario.h, t_stop=t_stop, record=record_for(sim, scenario.n_joints), record_every=1,
+                      bound=scenario.bound, progress=False, **kw)
+        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+        total = sum(float(np.sum(res[s][::1000])) for s in res.signals)  # read the data back
+        status = dict(line.split(":", 1) for line in Path("/proc/self/status").read_text().splitlines() if ":" in line)
+        anon, file = (int(status.get(k, "0 kB").split()[0]) / 1024.0 for k in ("RssAnon", "RssFile"))
+        print(f"{rss:.0f} {anon:.0f} {file:.0f} {len(res)} {len(res.signals)} {total:.3g}")
+    return 0
+
+
+def memory_table(t_stop: float) -> list[str]:
+    """Peak RSS of a run recording every step, in memory and streamed (each in its own process)."""
+    lines = []
+    for mode in ("memory", "stream"):
+        out = subprocess.run([sys.executable, __file__, "--memory-child", mode, "--t-stop", str(t_stop)],
+                             capture_output=True, text=True, check=True).stdout.split()
+        if out[-1] == "no-stream-option":
+            lines.append("  streamed: the master has no run(stream=...) option here")
+            continue
+        rss, anon, file, rows, sigs = float(out[-6]), float(out[-5]), float(out[-4]), int(out[-3]), int(out[-2])
+        lines.append(f"  {mode:8s}: {rows} rows x {sigs} signals ({rows * sigs * 8 / 2**20:.0f} MB of float64), "
+                     f"peak RSS of the run {rss:.0f} MB; after reading every 1000th row back: "
+                     f"{anon:.0f} MB anonymous + {file:.0f} MB file pages")
+    return lines
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--t-stop", type=float, default=None, help="stop time of (b) and (c) (default: the scenario's)")
@@ -454,7 +503,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--python-t-stop", type=float, default=None, help="stop time of (a) (default: --t-stop)")
     ap.add_argument("--python-repeat", type=int, default=None, help="repetitions of (a) (default: --repeat)")
     ap.add_argument("--toy-steps", type=int, default=1_000_000, help="communication steps of the toy-FMU run")
+    ap.add_argument("--memory", action="store_true",
+                    help="also measure peak RSS of a run recording every step, in memory and streamed to disk")
+    ap.add_argument("--memory-child", choices=("memory", "stream"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.memory_child:
+        return memory_child(args.memory_child, args.t_stop or 10.0)
 
     import cosim.master as master
     from cosim.experiment import build_fmus, model_spec, record_for
@@ -532,6 +586,10 @@ def main(argv: list[str] | None = None) -> int:
           f"Python loop {stub_py:.3f} us per FMU-step")
     print(f"runtime share: (c' - c) / (b - c) = {(cx - c) / (b - c):.2f} of the gap b - c" if b > c else
           "runtime share: b <= c")
+    if args.memory:
+        print(f"recording every step of the {t_stop:g} s run (record_every = 1), each in a fresh process:")
+        for line in memory_table(t_stop):
+            print(line)
     print(f"fast/c = {b / c:.2f}, python/c = {a / c:.2f}, overhead = {overhead:.2f} us/FMU-step, "
           f"peak RSS = {rss:.0f} MB")
     return 0
