@@ -19,6 +19,7 @@ import ctypes
 import hashlib
 import shutil
 import tempfile
+import weakref
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -123,7 +124,10 @@ def load_fmu(path: str | Path) -> FMUFile:
     except Exception as e:
         shutil.rmtree(unzipdir, ignore_errors=True)
         raise FMULoadError(f"{path} cannot be extracted ({e}); rebuild it") from e
-    return FMUFile(path=path, description=md, sha256=sha256_of(path), unzipdir=unzipdir)
+    fmu = FMUFile(path=path, description=md, sha256=sha256_of(path), unzipdir=unzipdir)
+    # the extraction folder goes with the object even if close() is never called
+    weakref.finalize(fmu, shutil.rmtree, str(unzipdir), True)
+    return fmu
 
 
 class FMUInstance:
@@ -229,6 +233,7 @@ class FMUInstance:
     def set_parameters(self, values: dict[str, float]) -> None:
         """Set parameters by name, checking names, causality, type and finiteness first."""
         import math
+        import numbers
 
         from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real, fmi2ValueReference
 
@@ -250,9 +255,9 @@ class FMUInstance:
                 )
             if v.type not in groups:
                 raise ParameterError(f"{self.name}.{name} is of type {v.type}, which this master cannot set")
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
-                if not (v.type == "Boolean" and isinstance(value, bool)):
-                    raise ParameterError(f"{self.name}.{name} = {value!r}: a parameter value must be a finite number")
+            is_number = isinstance(value, numbers.Real) and not isinstance(value, bool)
+            if not (is_number and math.isfinite(float(value))) and not (v.type == "Boolean" and isinstance(value, bool)):
+                raise ParameterError(f"{self.name}.{name} = {value!r}: a parameter value must be a finite number")
             groups[v.type].append((int(v.valueReference), value))
         for typ, items in groups.items():
             if not items:
