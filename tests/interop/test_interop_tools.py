@@ -4,7 +4,8 @@ Each tool runs (a) every FMU alone, inputs held at their start values, and (b) t
 with the ARNN controller.  Both tools couple in Jacobi order, so (b) is compared with this
 project's master (:class:`cosim.master.CoSimulation`, ``scheme="jacobi"``), which is itself held
 against the hand-written test reference loop in :mod:`jacobi_reference`.  (a) is compared with
-that reference loop run without connections.
+that reference loop run without connections, over every output and local variable (the
+controllers' adaptive weights included).
 
 What is compared: the plant's ``q``, ``qd`` and its input ``tau`` (the torque it integrates over
 the next step) at every communication point.  The tools' quirks are in
@@ -28,10 +29,12 @@ from tool_drivers import run_ecos, run_libcosim
 TOOLS = {"libcosim": run_libcosim, "ecos": run_ecos}
 
 
-def outputs_of(fmu) -> list[str]:
+def observables_of(fmu) -> list[str]:
+    """Every output and local variable (the controllers' weights and monitored signals too)."""
     from fmpy import read_model_description
 
-    return [v.name for v in read_model_description(str(fmu)).modelVariables if v.causality == "output"]
+    return [v.name for v in read_model_description(str(fmu)).modelVariables
+            if v.causality in ("output", "local")]
 
 
 def tool_fixture(request, name):
@@ -47,7 +50,7 @@ def alone_reference(fmu_paths):
     def get(ident, clock):
         if (ident, clock) not in cache:
             fmus = {"fmu": fmu_paths[ident]}
-            record = [f"fmu.{v}" for v in outputs_of(fmu_paths[ident])]
+            record = [f"fmu.{v}" for v in observables_of(fmu_paths[ident])]
             cache[ident, clock] = (record, run_jacobi(fmus, [], H_ALONE, N_ALONE, record, clock=clock))
         return cache[ident, clock]
 
@@ -69,8 +72,8 @@ def test_fmu_alone_matches_reference(tool, ident, fmu_paths, alone_reference, re
     # Ecos accumulates time (t += h), libcosim counts nanoseconds: both within 1e-12 s of k h.
     np.testing.assert_allclose(t, t_ref, rtol=0, atol=1e-12)
     assert_same(got, ref, record, rtol=1e-12, what=f"{tool}, {ident} alone:")
-    # not a trivial match: every FMU's outputs move over the run
-    assert any(np.ptp(ref[r]) > 1e-6 for r in record), f"{ident}: outputs constant, the test shows nothing"
+    # not a trivial match: the FMU's observables move over the run
+    assert any(np.ptp(ref[r]) > 1e-6 for r in record), f"{ident}: observables constant, the test shows nothing"
 
 
 def test_libcosim_clock_matters_for_the_plant_alone(libcosim, fmu_paths, alone_reference):
