@@ -7,7 +7,7 @@ against the hand-written test reference loop in :mod:`jacobi_reference`.  (a) is
 that reference loop run without connections, over every output and local variable (the
 controllers' adaptive weights included).
 
-What is compared: the plant's ``q``, ``qd`` and its input ``tau`` (the torque it integrates over
+What (b) compares: the plant's ``q``, ``qd`` and its input ``tau`` (the torque it integrates over
 the next step) at every communication point.  The tools' quirks are in
 :mod:`tool_drivers`' module notes; the ones that shape a comparison are repeated where they do.
 
