@@ -72,11 +72,11 @@ def test_time_comes_from_integer_step_counts(sim):
 
 
 def test_metadata_names_fmus_parameters_and_settings(sim, toy_fmus):
-    sim.set_parameters({"controller": {"kp": 30.0}})
+    sim.set_parameters({"controller": {"kp": np.float64(30.0), "kd": np.int64(6)}})  # numpy numbers are numbers
     res = sim.run(h=1e-3, t_stop=0.1, record=["plant.q[1]"])
     meta = res.metadata
     assert meta["instances"]["plant"]["sha256"] and meta["instances"]["plant"]["guid"].startswith("{")
-    assert meta["parameters"]["controller"] == {"kp": 30.0}
+    assert meta["parameters"]["controller"] == {"kp": 30.0, "kd": 6}
     assert meta["parameters_in_effect"]["controller"]["kp"] == 30.0
     assert meta["parameters_in_effect"]["plant"]["m"] == 2.0
     assert (meta["h"], meta["scheme"], meta["order"]) == (1e-3, "gauss-seidel", ["plant", "controller"])
