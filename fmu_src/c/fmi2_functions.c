@@ -243,7 +243,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     inst->s.last_successful_time = startTime;
     inst->s.stop_time_defined = stopTimeDefined ? 1 : 0;
     inst->s.stop_time = stopTimeDefined ? stopTime : 0.0;
-    inst->dirty = 1;
+    fmu_touch(inst);
     return fmi2OK;
 }
 
@@ -255,7 +255,7 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c)
         return fmi2Error;
     }
     inst->s.machine_state = ST_INITIALIZATION_MODE;
-    inst->dirty = 1;
+    fmu_touch(inst);
     return fmi2OK;
 }
 
@@ -267,8 +267,8 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
         inst->s.machine_state = ST_ERROR;
         return fmi2Error;
     }
-    inst->dirty = 1;
-    if (fmu_update(inst) != 0) {
+    fmu_touch(inst);
+    if (fmu_update(inst, 0) != 0) {
         return fail(inst, "fmi2ExitInitializationMode: evaluating the initial state x0(p) failed");
     }
     for (i = 0; i < FMU_MODEL.n_x; i++) {
@@ -282,7 +282,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
     inst->s.h_current = 0.0;
     inst->s.last_successful_time = inst->s.start_time;
     inst->s.machine_state = ST_STEP_COMPLETE;
-    inst->dirty = 1;
+    fmu_touch(inst);
     return fmi2OK;
 }
 
@@ -309,6 +309,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 {
     const fmu_model *m = &FMU_MODEL;
     size_t i;
+    int with_derivatives = 0;
     BEGIN("fmi2GetReal", MASK_Get);
     if (nvr == 0) return fmi2OK;
     NOT_NULL("fmi2GetReal", "vr[]", vr);
@@ -318,8 +319,9 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             return fail(inst, "fmi2GetReal: unknown value reference %u (this FMU has Real value "
                         "references 0 to %zu)", (unsigned)vr[i], m->n_vars - 1);
         }
+        if (m->vars[vr[i]].kind == FMU_DERIVATIVE) with_derivatives = 1;
     }
-    if (fmu_update(inst) != 0) {
+    if (fmu_update(inst, with_derivatives) != 0) {
         return fail(inst, "fmi2GetReal: evaluating the model outputs failed");
     }
     for (i = 0; i < nvr; i++) {
@@ -377,7 +379,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         else if (v->kind == FMU_INPUT) inst->s.u[v->index] = value[i];
         else if (v->kind == FMU_MAX_STEP) inst->s.max_internal_step = value[i];
     }
-    inst->dirty = 1;
+    fmu_touch(inst);
     return fmi2OK;
 }
 
@@ -460,7 +462,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
                     FMU_MODEL.model_identifier);
     }
     fmu_snapshot_copy(inst, &inst->s, snap);
-    inst->dirty = 1;
+    fmu_touch(inst);
     return fmi2OK;
 }
 
@@ -589,7 +591,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
                         dvKnown[j]);
         }
     }
-    if (fmu_update(inst) != 0) {
+    if (fmu_update(inst, 0) != 0) {
         return fail(inst, "fmi2GetDirectionalDerivative: evaluating the model failed");
     }
     dx = inst->seed;

@@ -138,23 +138,32 @@ void fmu_instance_reset(fmu_instance *inst)
     inst->s.last_successful_time = 0.0;
     inst->s.max_internal_step = m->default_max_internal_step;
     memset(inst->s.x, 0, m->n_x * sizeof(double));
-    inst->dirty = 1;
+    fmu_touch(inst);
 }
 
-int fmu_update(fmu_instance *inst)
+void fmu_touch(fmu_instance *inst)
+{
+    inst->dirty = 1;
+    inst->dirty_xdot = 1;
+}
+
+int fmu_update(fmu_instance *inst, int with_derivatives)
 {
     const fmu_model *m = &FMU_MODEL;
     double t = fmu_time(inst);
-    if (!inst->dirty) {
-        return 0;
+    if (inst->dirty) {
+        if (inst->s.machine_state & (ST_INSTANTIATED | ST_INITIALIZATION_MODE)) {
+            /* before initialisation the states follow the parameters: x = x0(p) */
+            if (m->initial_state(inst->s.p, inst->s.x, &inst->work)) return 1;
+            inst->dirty_xdot = 1;
+        }
+        if (m->output(t, inst->s.x, inst->s.u, inst->s.p, inst->y, &inst->work)) return 1;
+        inst->dirty = 0;
     }
-    if (inst->s.machine_state & (ST_INSTANTIATED | ST_INITIALIZATION_MODE)) {
-        /* before initialisation the states follow the parameters: x = x0(p) */
-        if (m->initial_state(inst->s.p, inst->s.x, &inst->work)) return 1;
+    if (with_derivatives && inst->dirty_xdot) {
+        if (m->ode(t, inst->s.x, inst->s.u, inst->s.p, inst->xdot, &inst->work)) return 1;
+        inst->dirty_xdot = 0;
     }
-    if (m->output(t, inst->s.x, inst->s.u, inst->s.p, inst->y, &inst->work)) return 1;
-    if (m->ode(t, inst->s.x, inst->s.u, inst->s.p, inst->xdot, &inst->work)) return 1;
-    inst->dirty = 0;
     return 0;
 }
 
@@ -269,7 +278,7 @@ fmi2Status fmu_do_step(fmu_instance *inst, double h)
     }
     inst->s.k += 1;
     inst->s.last_successful_time = fmu_time(inst);
-    inst->dirty = 1;
+    fmu_touch(inst);
     return fmi2OK;
 }
 

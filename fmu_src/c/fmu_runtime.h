@@ -140,7 +140,8 @@ typedef struct {
     /* derived values, recomputed lazily */
     double *y;                 /* n_y */
     double *xdot;              /* n_x */
-    int dirty;                 /* y, xdot (and x0 before initialisation) need recomputing */
+    int dirty;                 /* y (and x0 before initialisation) need recomputing */
+    int dirty_xdot;            /* xdot needs recomputing (only when a der(x) is read) */
     /* scratch */
     double *rk;                /* 6 * n_x: k1..k4, x_stage, x_new */
     double *seed;              /* n_x + n_u + n_p: (dx, du, dp) then n_x + n_y: (dxdot, dy) */
@@ -168,8 +169,12 @@ void fmu_instance_free(fmu_instance *inst);
 /* Start values for parameters, inputs, time, internal step; x = x0(p). */
 void fmu_instance_reset(fmu_instance *inst);
 
-/* Recompute x0 (before initialisation), y and xdot when something changed. 0 on success. */
-int fmu_update(fmu_instance *inst);
+/* Recompute x0 (before initialisation) and y when something changed, and xdot too if
+   with_derivatives.  0 on success. */
+int fmu_update(fmu_instance *inst, int with_derivatives);
+
+/* Mark every derived value stale (after a change of time, state, input or parameter). */
+void fmu_touch(fmu_instance *inst);
 
 /* Whether value is accepted by variable v (finite and in range). */
 int fmu_accepts(const fmu_variable *v, double value);
