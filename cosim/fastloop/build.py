@@ -76,8 +76,14 @@ def build() -> Path:
     out = library_path()
     if out.exists():
         return out
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".so", dir=out.parent)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(suffix=".so", dir=out.parent)
+    except OSError as e:
+        raise FastLoopUnavailable(
+            f"cannot write the compiled co-simulation loop into {out.parent} ({e}); "
+            f"set {CACHE_ENV} to a writable folder"
+        ) from e
     os.close(fd)
     cmd = [compiler(), *CFLAGS, str(SOURCE), "-o", tmp, "-lm"]
     try:

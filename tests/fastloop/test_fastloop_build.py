@@ -32,6 +32,17 @@ def test_no_compiler_is_a_clear_error_and_available_says_no(fresh_build, monkeyp
     assert available() is False
 
 
+def test_an_unwritable_cache_folder_is_a_clear_error(fresh_build, monkeypatch, tmp_path):
+    from cosim.fastloop import FastLoopUnavailable, available
+
+    not_a_dir = tmp_path / "file"
+    not_a_dir.write_text("")
+    monkeypatch.setenv(fresh_build.CACHE_ENV, str(not_a_dir / "sub"))
+    with pytest.raises(FastLoopUnavailable, match=r"cannot write the compiled .* set ARNN_COSIM_FASTLOOP_DIR"):
+        fresh_build.library()
+    assert available() is False
+
+
 def test_a_compile_error_names_the_command_and_the_compiler_output(fresh_build, monkeypatch, tmp_path):
     from cosim.fastloop import FastLoopUnavailable
 
