@@ -7,7 +7,7 @@ Usage (the whole Python API; :mod:`cosim.run_cli` is built on it)::
     sim = CoSimulation(
         fmus={"plant": "build/fmus/ManipulatorPlant.fmu", "controller": "build/fmus/ARNNController.fmu"},
         connections=["plant.q[1] -> controller.q[1]", ..., "controller.tau[3] -> plant.tau[3]"],
-        parameters={"plant": {"tau_d_amplitude": 2.0}},
+        parameters={"plant": {"d_amp[1]": 0.0, "d_amp[2]": 0.0, "d_amp[3]": 0.0}},  # no disturbance
     )
     result = sim.run(h=1e-5, t_stop=10.0, scheme="gauss-seidel", record_every=100)
     sim.close()
@@ -50,8 +50,10 @@ recorded so far with ``interrupted=True``.
 
 The inner loop is one function, :func:`advance`, over a :class:`LoopPlan` of
 pre-resolved value references, pre-allocated ctypes buffers and the raw
-``fmi2*`` ctypes functions, so it can be replaced (for example by a C fast
-path) without touching the rest.
+``fmi2*`` ctypes functions, so it can be replaced without touching the rest:
+``CoSimulation(loop="auto")`` (the default) runs the same loop compiled
+(:func:`cosim.fastloop.advance_fast`, bit-identical results) when gcc can
+build it, and this Python version otherwise.
 """
 
 from __future__ import annotations
