@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 
+import numpy as np
+import pytest
+
 from fmu_src import build_cli
 
 
@@ -39,3 +42,19 @@ def test_all_available_exit_zero(tmp_path, monkeypatch):
 def test_project_targets_are_the_five_fmus():
     assert [t[2] for t in build_cli.TARGETS] == [
         "manipulator_spec", "arnn_spec", "rbfnn_spec", "backstepping_spec", "pd_spec"]
+
+
+@pytest.mark.slow
+def test_project_build_validates_every_fmu(tmp_path):
+    """The real ``arnn-cosim build``: all five FMUs build, and fmpy validate finds no problem."""
+    from fmpy import simulate_fmu
+    from fmpy.validation import validate_fmu
+
+    assert build_cli.main(parse(["--out", str(tmp_path)])) == 0
+    fmus = sorted(tmp_path.glob("*.fmu"))
+    assert [f.stem for f in fmus] == ["ARNNController", "BacksteppingController",
+                                      "ManipulatorPlant", "PDController", "RBFNNController"]
+    for fmu in fmus:
+        assert validate_fmu(str(fmu)) == [], fmu.name
+        result = simulate_fmu(str(fmu), stop_time=0.05, output_interval=1e-3)
+        assert all(np.all(np.isfinite(result[n])) for n in result.dtype.names), fmu.name
