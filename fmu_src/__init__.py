@@ -1,10 +1,20 @@
 """fmu_src: the generic FMI 2.0 Co-Simulation runtime (C, in ``c/``) and the packager.
 
 Public API: :class:`~fmu_src.spec.ModelSpec` and :class:`~fmu_src.spec.Variable` (the contract a
-model fills in) and :func:`build_fmu` (spec → ``.fmu``).
+model fills in) and :func:`build_fmu` (spec → ``.fmu``).  They are imported on first use, so that
+``import fmu_src.build_cli`` (``arnn-cosim --help``) does not import CasADi.
 """
 
-from fmu_src.package import build_fmu
-from fmu_src.spec import ModelSpec, Variable
+from __future__ import annotations
+
+import importlib
 
 __all__ = ["ModelSpec", "Variable", "build_fmu"]
+
+_HOME = {"ModelSpec": "fmu_src.spec", "Variable": "fmu_src.spec", "build_fmu": "fmu_src.package"}
+
+
+def __getattr__(name: str):
+    if name in _HOME:
+        return getattr(importlib.import_module(_HOME[name]), name)
+    raise AttributeError(f"module 'fmu_src' has no attribute {name!r}")
