@@ -12,4 +12,4 @@ fi
 if [ "${1:-}" = "--install-only" ]; then
   exit 0
 fi
-exec .venv/bin/arnn-cosim verify
+exec .venv/bin/arnn-cosim run
