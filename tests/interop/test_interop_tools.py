@@ -133,11 +133,11 @@ def test_ecos_closed_loop_matches_master(ecospy, loop_fmus, master_jacobi):
 
 
 def test_ecos_does_not_stop_on_a_failed_fmu_step(ecospy, loop_fmus):
-    # At h = 1e-4 s the Jacobi loop diverges within a few milliseconds: the plant FMU refuses the
-    # step (fmi2Discard: its state would become non-finite) and keeps its last good state.
-    # The project's master stops with a Divergence naming the FMU; Ecos goes on stepping and
-    # returns numbers, so only the numbers tell (here: the plant's state stops changing while
-    # time goes on, or leaves any physical range).
+    # At h = 1e-4 s the Jacobi loop diverges within a millisecond.  The project's master stops
+    # with a Divergence (its bound check trips on the controller's torque at t = 0.7 ms).  Ecos
+    # goes on stepping and returns numbers: the plant's q reaches about 1e113 rad and then stays
+    # there, because the plant FMU refuses every further step (fmi2Discard: the state would
+    # become non-finite) and keeps its last state.  Only the numbers tell.
     h, n = 1e-4, 100
     res = master_jacobi_run(loop_fmus, {}, h=h, n_steps=n)
     assert res.divergence is not None, "expected the h = 1e-4 s Jacobi loop to diverge"
