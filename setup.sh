@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # One command from a fresh clone: make the virtual environment, install the
-# project into it, then run the main job (pass --install-only to skip it).
+# project into it (with the independent FMI masters the tests use), then run
+# the main job, the paper's scenarios.  Pass --install-only to skip the run.
 set -euo pipefail
 cd "$(dirname "$0")"
 PYTHON=${PYTHON:-python3}
@@ -8,7 +9,7 @@ if [ ! -x .venv/bin/python ]; then
   "$PYTHON" -m venv .venv
 fi
 .venv/bin/python -m pip install --quiet --upgrade pip
-.venv/bin/python -m pip install --quiet -e .
+.venv/bin/python -m pip install --quiet -e ".[interop]"
 if [ "${1:-}" = "--install-only" ]; then
   exit 0
 fi
