@@ -18,18 +18,16 @@ against the plant FMU, disturbance on, Gauss-Seidel, the scenario's ``h``,
     the zero-order hold, the same recording; compiled with gcc -O2 and called
     through ctypes.  Its trajectory is compared with (b)'s.
 
-One more C variant, (c'), ``c+xdot``, shows what the FMU runtime itself adds:
-the runtime evaluates ``xdot = f(t, x, u, p)`` (the derivative variables)
-every time it updates its outputs, one extra ``ode`` evaluation per FMU per
-step that the plain loop does not need.
-
 Times are of the stepping loop only (the time spent inside ``advance`` or
 ``advance_fast``, and inside the C loop function), as CPU time of the calling
 thread (``time.thread_time``: the loops are single-threaded, and on a shared
 machine wall time also counts the time other processes hold the core),
 medians over the repetitions; the wall time of a whole ``run()``
 (instantiation, initialisation, result) is printed beside.  The master overhead per FMU per
-communication step is ``(b - c) / (steps * n_fmus)``.  Then, for scale, the
+communication step is ``(b - c) / (steps * n_fmus)``.  What that consists of:
+the master alone, timed by running the fast path (and the Python loop) over
+the same plan with its ``fmi2*`` functions replaced by no-op stubs; the rest
+is the FMU runtime's FMI layer.  Then, for scale, the
 fast path on the toy FMUs of ``tests/cosim/toy_loop.py`` (a mass and a PID:
 nearly no model work, so nearly all of the time per FMU-step is master plus
 FMI runtime).  The peak resident memory is ``getrusage(RUSAGE_SELF).ru_maxrss``
@@ -84,7 +82,7 @@ typedef int (*casadi_work_fn)(casadi_int *sz_arg, casadi_int *sz_res, casadi_int
 typedef struct {
     casadi_fn ode, output, x0;
     int nx, nu, ny;
-    double *x, *u, *u0, *p, *y, *xdot, *rk;
+    double *x, *u, *u0, *p, *y, *rk;
     const casadi_real *arg[16];
     casadi_real *res[16];
     casadi_int *iw;
@@ -94,7 +92,6 @@ typedef struct {
 } model;
 
 static model P, C;
-static int with_xdot;
 /* connections and recording, filled by bl_init */
 static int n_pc, n_cp, n_rec;
 static int pc_src[64], pc_dst[64], cp_src[64], cp_dst[64];
@@ -107,11 +104,9 @@ static int call(model *m, casadi_fn f, double t, const double *x, double *out)
     return f(m->arg, m->res, m->iw, m->w, 0);
 }
 
-static int update(model *m, double t)  /* the outputs at t (and, with_xdot, the runtime's xdot) */
+static int update(model *m, double t)  /* the outputs at t */
 {
-    int fail = call(m, m->output, t, m->x, m->y);
-    if (with_xdot) fail |= call(m, m->ode, t, m->x, m->xdot);
-    return fail;
+    return call(m, m->output, t, m->x, m->y);
 }
 
 static int step(model *m, double t0)  /* fmu_do_step's RK4, statement for statement */
@@ -161,7 +156,6 @@ static int setup(model *m, casadi_fn ode, casadi_fn output, casadi_fn x0, casadi
     m->u0 = (double *)calloc((size_t)nu + 1, sizeof(double));
     m->x = (double *)calloc((size_t)nx + 1, sizeof(double));
     m->y = (double *)calloc((size_t)ny + 1, sizeof(double));
-    m->xdot = (double *)calloc((size_t)nx + 1, sizeof(double));
     m->rk = (double *)calloc(6 * (size_t)nx + 1, sizeof(double));
     memcpy(m->p, p, (size_t)np * sizeof(double));
     memcpy(m->u0, u0, (size_t)nu * sizeof(double));
@@ -174,7 +168,7 @@ static int setup(model *m, casadi_fn ode, casadi_fn output, casadi_fn x0, casadi
 static void release(model *m)
 {
     free(m->iw); free(m->w); free(m->p); free(m->u); free(m->u0); free(m->x); free(m->y);
-    free(m->xdot); free(m->rk);
+    free(m->rk);
     memset(m, 0, sizeof *m);
 }
 
@@ -189,15 +183,14 @@ int bl_init(const double *p_p, int np_p, const double *u0_p, double mis_p,
             const double *p_c, int np_c, const double *u0_c, double mis_c, double h,
             int n_pc_, const int *pc_src_, const int *pc_dst_,
             int n_cp_, const int *cp_src_, const int *cp_dst_,
-            int n_rec_, const int *rec_model_, const int *rec_kind_, const int *rec_index_,
-            int with_xdot_)
+            int n_rec_, const int *rec_model_, const int *rec_kind_, const int *rec_index_)
 {
     casadi_work_fn wp[3] = {@P@_ode_work, @P@_output_work, @P@_x0_work};
     casadi_work_fn wc[3] = {@C@_ode_work, @C@_output_work, @C@_x0_work};
     if (n_pc_ > 64 || n_cp_ > 64 || n_rec_ > 256) return 1;
     release(&P);
     release(&C);
-    n_pc = n_pc_; n_cp = n_cp_; n_rec = n_rec_; with_xdot = with_xdot_;
+    n_pc = n_pc_; n_cp = n_cp_; n_rec = n_rec_;
     memcpy(pc_src, pc_src_, n_pc * sizeof(int)); memcpy(pc_dst, pc_dst_, n_pc * sizeof(int));
     memcpy(cp_src, cp_src_, n_cp * sizeof(int)); memcpy(cp_dst, cp_dst_, n_cp * sizeof(int));
     memcpy(rec_model, rec_model_, n_rec * sizeof(int));
@@ -275,7 +268,7 @@ class Baseline:
         self.lib.bl_run.argtypes = [ctypes.c_double, ctypes.c_double, ctypes.c_longlong, ctypes.c_longlong,
                                     ctypes.c_void_p, ctypes.c_void_p]
 
-    def init(self, parameters_in_effect: dict, connections, record: list[str], h: float, with_xdot: bool) -> None:
+    def init(self, parameters_in_effect: dict, connections, record: list[str], h: float) -> None:
         """Parameters as the FMUs had them (the master's ``parameters_in_effect``), the loop's connections."""
         D = ctypes.c_double
         I = ctypes.c_int
@@ -310,7 +303,7 @@ class Baseline:
         pc, cp = pairs[("plant", "controller")], pairs[("controller", "plant")]
         rc = self.lib.bl_init(*args[:4], *args[4:], D(h),
                               len(pc[0]), ints(pc[0]), ints(pc[1]), len(cp[0]), ints(cp[0]), ints(cp[1]),
-                              len(record), ints(models), ints(kinds), ints(index), int(with_xdot))
+                              len(record), ints(models), ints(kinds), ints(index))
         if rc:
             raise RuntimeError("bl_init failed")
         self.n_rec = len(record)
@@ -543,28 +536,24 @@ def main(argv: list[str] | None = None) -> int:
     same = np.array_equal(res_py.time, res_fast.time[:n]) and all(
         np.array_equal(res_py[s], res_fast[s][:n]) for s in record)
 
-    plain = {}
     with tempfile.TemporaryDirectory(prefix="cosim_speed_") as tmp:
         baseline = Baseline(model_spec(PLANT[0]), model_spec(run.controller), Path(tmp))
-        for with_xdot in (False, True):
-            baseline.init(res_fast.metadata["parameters_in_effect"], loop_connections(), record,
-                          scenario.h, with_xdot)
-            secs = []
-            for _ in range(args.repeat):
-                times, rows, s = baseline.run(0.0, scenario.h, steps, scenario.record_every)
-                secs.append(s)
-            plain[with_xdot] = statistics.median(secs)
-            if not with_xdot:
-                np.testing.assert_array_equal(times, res_fast.time)
-                ref = np.column_stack([res_fast[s] for s in record])
-                scale = np.maximum(np.max(np.abs(ref), axis=0), 1e-300)
-                dev = np.max(np.abs(rows - ref) / scale)
-                n_bits = int(np.sum(rows != ref))
+        baseline.init(res_fast.metadata["parameters_in_effect"], loop_connections(), record, scenario.h)
+        secs = []
+        for _ in range(args.repeat):
+            times, rows, s = baseline.run(0.0, scenario.h, steps, scenario.record_every)
+            secs.append(s)
+        c = statistics.median(secs)
+        np.testing.assert_array_equal(times, res_fast.time)
+        ref = np.column_stack([res_fast[s] for s in record])
+        scale = np.maximum(np.max(np.abs(ref), axis=0), 1e-300)
+        dev = np.max(np.abs(rows - ref) / scale)
+        n_bits = int(np.sum(rows != ref))
         baseline.close()
         stub_fast, stub_py = master_only(plans[0], Path(tmp), steps, min(steps, 200_000), args.repeat)
 
     a = statistics.median(py) * steps / steps_py  # scaled to the (b), (c) run length if shorter
-    b, c, cx = statistics.median(fast), plain[False], plain[True]
+    b = statistics.median(fast)
     n_fmus = 2
     overhead = (b - c) / (steps * n_fmus) * 1e6
     toy = toy_overhead(args.toy_steps, args.repeat)
@@ -576,7 +565,6 @@ def main(argv: list[str] | None = None) -> int:
     print(f"(b) fast path:   {b:8.3f} s  ({us(b):6.2f} us/step; run() wall {statistics.median(fast_wall):.3f} s)  "
           f"[{', '.join(f'{x:.3f}' for x in fast)}]")
     print(f"(c) plain C:     {c:8.3f} s  ({us(c):6.2f} us/step)")
-    print(f"(c') plain C + the runtime's xdot evaluation per output update: {cx:8.3f} s  ({us(cx):6.2f} us/step)")
     print(f"(a) == (b) bit for bit over the first {n} rows: {same}")
     print(f"(c) vs (b): times equal; {len(record)} signals x {len(rows)} rows, max |c - b| / max|b| = {dev:.3g} "
           f"({n_bits} values differ in any bit)")
@@ -584,8 +572,7 @@ def main(argv: list[str] | None = None) -> int:
           "nearly no model work)")
     print(f"master alone (no-op fmi2 functions, same plan): fast path {stub_fast:.3f} us per FMU-step, "
           f"Python loop {stub_py:.3f} us per FMU-step")
-    print(f"runtime share: (c' - c) / (b - c) = {(cx - c) / (b - c):.2f} of the gap b - c" if b > c else
-          "runtime share: b <= c")
+    print(f"the gap per FMU-step: master {stub_fast:.3f} us + FMU runtime (FMI layer) {overhead - stub_fast:.3f} us")
     if args.memory:
         print(f"recording every step of the {t_stop:g} s run (record_every = 1), each in a fresh process:")
         for line in memory_table(t_stop):
