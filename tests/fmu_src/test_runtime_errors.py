@@ -226,3 +226,48 @@ def test_status_queries(running):
     assert running.time() == 1e-3
     assert not running.fmu.getBooleanStatus(fmi2Terminated)
     assert status(running.fmu.getStatus, fmi2DoStepStatus) == DISCARD
+
+
+def _to_state(s: Slave, state: str) -> None:
+    if state in ("InitializationMode", "StepComplete", "Terminated"):
+        s.fmu.setupExperiment(startTime=0.0)
+        s.fmu.enterInitializationMode()
+    if state in ("StepComplete", "Terminated"):
+        s.fmu.exitInitializationMode()
+    if state == "Terminated":
+        s.fmu.terminate()
+
+
+# (state, call) pairs the FMI 2.0 CS state machine forbids
+FORBIDDEN = [
+    ("Instantiated", "getReal"), ("Instantiated", "exitInitializationMode"),
+    ("Instantiated", "doStep"), ("Instantiated", "getDirectionalDerivative"),
+    ("InitializationMode", "setupExperiment"), ("InitializationMode", "enterInitializationMode"),
+    ("InitializationMode", "doStep"), ("InitializationMode", "terminate"),
+    ("StepComplete", "setupExperiment"), ("StepComplete", "enterInitializationMode"),
+    ("StepComplete", "exitInitializationMode"),
+    ("Terminated", "doStep"), ("Terminated", "setReal"), ("Terminated", "terminate"),
+    ("Terminated", "exitInitializationMode"),
+]
+
+
+@pytest.mark.parametrize("state, call", FORBIDDEN)
+def test_state_machine_forbidden_calls(toy_dir, state, call):
+    s = Slave(toy_dir, name="machine")
+    _to_state(s, state)
+    f = s.fmu
+    calls = {
+        "getReal": lambda: f.getReal([0]),
+        "setReal": lambda: f.setReal([s.vr["u"]], [1.0]),
+        "exitInitializationMode": f.exitInitializationMode,
+        "enterInitializationMode": f.enterInitializationMode,
+        "setupExperiment": lambda: f.setupExperiment(startTime=0.0),
+        "doStep": lambda: f.doStep(0.0, 1e-3),
+        "terminate": f.terminate,
+        "getDirectionalDerivative": lambda: f.getDirectionalDerivative([s.vr["pos"]],
+                                                                       [s.vr["u"]], [1.0]),
+    }
+    assert status(calls[call]) == ERROR
+    assert f"illegal call sequence: the call is not allowed in state {state}" in s.last_error()
+    assert s.messages[-1][0] == "machine"
+    s.free()
