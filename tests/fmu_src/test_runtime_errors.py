@@ -271,3 +271,9 @@ def test_state_machine_forbidden_calls(toy_dir, state, call):
     assert f"illegal call sequence: the call is not allowed in state {state}" in s.last_error()
     assert s.messages[-1][0] == "machine"
     s.free()
+
+
+def test_too_many_internal_steps_refused(running):
+    running.set(max_internal_step=1e-12)
+    assert status(running.fmu.doStep, 0.0, 1.0) == ERROR
+    assert "internal steps; increase max_internal_step" in running.last_error()
