@@ -13,7 +13,8 @@ Public API::
     stop = advance_fast(plan, k_begin, k_end)   # plan: cosim.master.LoopPlan
 
 ``available()`` says whether the library builds and loads here (no compiler:
-``False``; the master then runs its Python loop and warns).  A plan whose
+``False``; the master then runs its Python loop and warns), ``unavailable_reason()``
+why not.  A plan whose
 FMI functions are not C function pointers raises :class:`FastLoopUnsupported`.
 """
 
@@ -25,13 +26,20 @@ from cosim.fastloop.errors import FastLoopUnavailable, FastLoopUnsupported
 
 def available() -> bool:
     """Whether the compiled loop can be built (or is cached) and loaded in this process."""
+    return unavailable_reason() is None
+
+
+def unavailable_reason() -> str | None:
+    """``None`` when the compiled loop builds and loads here, else why not (the
+    :class:`FastLoopUnavailable` message: no compiler, compile error, unwritable cache folder)."""
     from cosim.fastloop.build import library
 
     try:
         library()
-    except FastLoopUnavailable:
-        return False
-    return True
+    except FastLoopUnavailable as e:
+        return str(e)
+    return None
 
 
-__all__ = ["advance_fast", "available", "rows_recorded", "FastLoopUnavailable", "FastLoopUnsupported"]
+__all__ = ["advance_fast", "available", "unavailable_reason", "rows_recorded", "FastLoopUnavailable",
+           "FastLoopUnsupported"]

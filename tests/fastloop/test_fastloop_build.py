@@ -26,10 +26,13 @@ def fresh_build(tmp_path, monkeypatch):
 def test_no_compiler_is_a_clear_error_and_available_says_no(fresh_build, monkeypatch):
     from cosim.fastloop import FastLoopUnavailable, available
 
+    from cosim.fastloop import unavailable_reason
+
     monkeypatch.setenv("CC", "no-such-compiler-cosim")
     with pytest.raises(FastLoopUnavailable, match="no-such-compiler-cosim.*not found.*install gcc"):
         fresh_build.library()
     assert available() is False
+    assert "no-such-compiler-cosim" in unavailable_reason()
 
 
 def test_an_unwritable_cache_folder_is_a_clear_error(fresh_build, monkeypatch, tmp_path):
