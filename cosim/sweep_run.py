@@ -169,7 +169,11 @@ def _close_loaded() -> None:
 
 
 def execute(case: Case, fmus: Mapping[str, FMUSource]) -> Outcome:
-    """Run ``case`` (in a worker); never raises (an exception becomes an error row)."""
+    """Run ``case`` (in a worker); never raises (an exception becomes an error row), except on Ctrl-C.
+
+    A run interrupted by Ctrl-C raises :class:`KeyboardInterrupt` instead of
+    returning its partial result, so it is neither a row nor cached.
+    """
     from cosim.stability import classify
 
     sha = {k: s.sha256 for k, s in fmus.items()}
@@ -194,6 +198,8 @@ def execute(case: Case, fmus: Mapping[str, FMUSource]) -> Outcome:
         res = sim.run(h=case.h, t_stop=case.t_stop, scheme=case.scheme, record=record,
                       record_every=case.recording.record_every(case.h), bound=case.recording.bound,
                       progress=False)
+        if res.interrupted:  # Ctrl-C: the master returned a partial run; never record or cache it
+            raise KeyboardInterrupt
         verdict, t_div = classify(res, n, case.recording.e_tol)
         row["verdict"] = verdict
         row["t_diverged"] = t_div
