@@ -1,4 +1,6 @@
-"""Compile an FMU's C sources into the shared library of ``binaries/linux64``."""
+"""Compile an FMU's C sources into its shared libraries: ``binaries/linux64/<id>.so`` with the
+host C compiler and, when Debian's mingw-w64 cross compiler is installed, ``binaries/win64/<id>.dll``
+from the same compilation units."""
 
 from __future__ import annotations
 
@@ -24,6 +26,27 @@ CFLAGS = (
     "-static-libgcc",
 )
 
+#: The win64 cross compiler (Debian: ``apt-get install gcc-mingw-w64-x86-64``).
+WIN64_CC = "x86_64-w64-mingw32-gcc"
+
+#: Flags of the win64 build.  No ``-fPIC`` (meaningless for PE) and no ``-fvisibility=hidden``:
+#: a DLL exports only what is marked ``__declspec(dllexport)``, which ``fmi2Functions.h`` does for
+#: the ``fmi2*`` functions on ``_WIN32``.  ``-static-libgcc`` keeps ``libgcc_s_seh-1.dll`` out, so
+#: the DLL imports only ``KERNEL32.dll`` and ``msvcrt.dll``.  ``-D__USE_MINGW_ANSI_STDIO=1``
+#: selects mingw-w64's own C99 printf family (linked statically): the runtime's messages use
+#: ``%zu``, which the old ``msvcrt.dll`` printf does not know; the runtime declares its loggers
+#: ``format(gnu_printf, ...)`` on mingw so ``-Wall -Werror`` checks them against that printf.
+WIN64_CFLAGS = (
+    "-std=c99",
+    "-O2",
+    "-shared",
+    "-Wall",
+    "-Wextra",
+    "-Werror",
+    "-static-libgcc",
+    "-D__USE_MINGW_ANSI_STDIO=1",
+)
+
 
 def compiler() -> str:
     """The C compiler: ``$CC`` or ``gcc``."""
@@ -33,16 +56,35 @@ def compiler() -> str:
     return cc
 
 
-def compile_shared(sources: list[Path], include_dir: Path, output: Path,
-                   extra_flags: tuple[str, ...] = ()) -> None:
-    """``cc CFLAGS -I include_dir sources -o output -lm``; :class:`BuildError` with the
-    compiler's output on failure."""
+def win64_compiler() -> str | None:
+    """Path of :data:`WIN64_CC`, or None if it is not installed (then no win64 binary is built)."""
+    return shutil.which(WIN64_CC)
+
+
+def _run(cmd: list[str], output: Path) -> None:
     output.parent.mkdir(parents=True, exist_ok=True)
-    cmd = [compiler(), *CFLAGS, *extra_flags, "-I", str(include_dir),
-           *[str(s) for s in sources], "-o", str(output), "-lm"]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
         raise BuildError(
             f"compiling {output.name} failed (exit {proc.returncode}):\n{' '.join(cmd)}\n"
             f"{proc.stdout}{proc.stderr}"
         )
+
+
+def compile_shared(sources: list[Path], include_dir: Path, output: Path,
+                   extra_flags: tuple[str, ...] = ()) -> None:
+    """``cc CFLAGS -I include_dir sources -o output -lm``; :class:`BuildError` with the
+    compiler's output on failure."""
+    _run([compiler(), *CFLAGS, *extra_flags, "-I", str(include_dir),
+          *[str(s) for s in sources], "-o", str(output), "-lm"], output)
+
+
+def compile_win64(sources: list[Path], include_dir: Path, output: Path) -> None:
+    """``x86_64-w64-mingw32-gcc WIN64_CFLAGS -I include_dir sources -o output.dll -lm``;
+    :class:`BuildError` if the cross compiler is missing or fails."""
+    cc = win64_compiler()
+    if cc is None:
+        raise BuildError(f"the win64 cross compiler {WIN64_CC} is not installed "
+                         "(apt-get install gcc-mingw-w64-x86-64)")
+    _run([cc, *WIN64_CFLAGS, "-I", str(include_dir), *[str(s) for s in sources],
+          "-o", str(output), "-lm"], output)

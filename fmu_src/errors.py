@@ -7,3 +7,7 @@ class SpecError(ValueError):
 
 class BuildError(RuntimeError):
     """Generating, compiling or zipping an FMU failed; the message carries the compiler's output."""
+
+
+class Win64Unavailable(UserWarning):
+    """The mingw-w64 cross compiler is not installed: FMUs are built for linux64 only."""

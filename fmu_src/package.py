@@ -4,42 +4,59 @@ Steps (each in its own module): variable table (``variables.py``) → CasADi C c
 (``codegen.py``) → per-FMU glue (``model_c.py``) → compile with the shared runtime in ``c/``
 (``compile.py``) → ``modelDescription.xml`` (``model_description.py``) → zip.
 
-The FMU holds ``binaries/<platform>/<id>.so`` and ``sources/`` with everything needed to rebuild
-that binary (the runtime, the generated C and the FMI headers; the compilation units are listed in
+The FMU holds ``binaries/<platform>/<id>.so``, ``binaries/win64/<id>.dll`` when Debian's
+mingw-w64 cross compiler is installed (else a :class:`~fmu_src.errors.Win64Unavailable` warning,
+once per process, and linux64 only), and ``sources/`` with everything needed to rebuild
+those binaries (the runtime, the generated C and the FMI headers; the compilation units are listed in
 ``<SourceFiles>``), so ``fmpy compile`` or any FMI importer can rebuild it.
 
 The GUID is derived from a SHA-256 of everything that determines the FMU (the spec's variable
-table and serialised CasADi functions, the runtime sources, the compiler flags and this packager's
-version); an existing FMU with the same GUID is not rebuilt.
+table and serialised CasADi functions, the runtime sources, the compiler flags, whether a win64
+binary is built and with which flags, and this packager's version); an existing FMU with the same GUID is not rebuilt.
 """
 
 from __future__ import annotations
 
 import datetime
+import functools
 import hashlib
 import os
 import shutil
 import tempfile
 import uuid
+import warnings
 import zipfile
 from pathlib import Path
 
 from fmu_src import codegen
-from fmu_src.compile import CFLAGS, compile_shared
-from fmu_src.errors import BuildError
+from fmu_src.compile import CFLAGS, WIN64_CC, WIN64_CFLAGS, compile_shared, compile_win64, win64_compiler
+from fmu_src.errors import BuildError, Win64Unavailable
 from fmu_src.model_c import model_c_source
 from fmu_src.model_description import model_description_xml
 from fmu_src.spec import ModelSpec
 from fmu_src.variables import variable_table
 
 #: Bump when the packager's output changes for the same spec.
-PACKAGER_VERSION = "1"
+PACKAGER_VERSION = "2"
 
 C_DIR = Path(__file__).resolve().parent / "c"
 #: Shared runtime files, copied into every FMU's sources/.
 RUNTIME_FILES = ("fmu_runtime.h", "fmu_runtime.c", "fmi2_functions.c")
 #: The FMI 2.0 standard headers (Modelica Association, 2-clause BSD), in c/fmi2/.
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+
+
+def builds_win64() -> bool:
+    """Whether :func:`build_fmu` adds ``binaries/win64/<id>.dll`` (the cross compiler is here)."""
+    return win64_compiler() is not None
+
+
+@functools.cache
+def _warn_no_win64() -> None:
+    """Warn that no win64 binary is built; cached, so once per process."""
+    warnings.warn(f"{WIN64_CC} is not installed: the FMUs get binaries/linux64 only, no "
+                  "binaries/win64 (apt-get install gcc-mingw-w64-x86-64 to add them)",
+                  Win64Unavailable, stacklevel=3)
 
 
 def platform() -> str:
@@ -60,6 +77,7 @@ def spec_hash(spec: ModelSpec) -> str:
 
     put(f"arnn-cosim fmu_src packager {PACKAGER_VERSION}")
     put(" ".join(CFLAGS))
+    put("win64 " + " ".join(WIN64_CFLAGS) if builds_win64() else "no win64")
     put(spec.model_identifier)
     put(spec.description)
     for group in (spec.parameters, spec.inputs, spec.outputs, spec.states):
@@ -132,10 +150,16 @@ def build_fmu(spec: ModelSpec, out_dir: str | os.PathLike, *,
     force
         Rebuild even if ``out_dir`` already holds an FMU with the same GUID (same spec hash).
 
+    Warns
+    -----
+    Win64Unavailable
+        Once per process, when ``x86_64-w64-mingw32-gcc`` is not installed: the FMU then holds
+        ``binaries/linux64`` only.
+
     Raises
     ------
     BuildError
-        The compiler failed (its output is in the message) or the FMU could not be written.
+        The compiler (or the win64 cross compiler) failed (its output is in the message) or the FMU could not be written.
     SpecError
         The spec uses a name the packager reserves.
     """
@@ -156,11 +180,19 @@ def build_fmu(spec: ModelSpec, out_dir: str | os.PathLike, *,
         (work / "modelDescription.xml").write_text(xml)
         binary = work / "binaries" / platform() / f"{mid}.so"
         compile_shared([work / "sources" / u for u in units], work / "sources", binary)
+        binaries = [binary]
+        if builds_win64():
+            dll = work / "binaries" / "win64" / f"{mid}.dll"
+            compile_win64([work / "sources" / u for u in units], work / "sources", dll)
+            binaries.append(dll)
+        else:
+            _warn_no_win64()
         partial = out_dir / f".{mid}.fmu.{os.getpid()}.part"
         try:
             with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
                 zf.write(work / "modelDescription.xml", "modelDescription.xml")
-                zf.write(binary, f"binaries/{platform()}/{mid}.so")
+                for b in binaries:
+                    zf.write(b, b.relative_to(work).as_posix())
                 for f in sorted((work / "sources").iterdir()):
                     zf.write(f, f"sources/{f.name}")
             os.replace(partial, target)

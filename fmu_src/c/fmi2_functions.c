@@ -61,7 +61,7 @@ static const char *state_name(int s)
 /* Log an error and move to the Error state. */
 static fmi2Status fail(fmu_instance *inst, const char *fmt, ...)
 #if defined(__GNUC__)
-    __attribute__((format(printf, 2, 3)))
+    __attribute__((format(FMU_PRINTF_FORMAT, 2, 3)))
 #endif
     ;
 

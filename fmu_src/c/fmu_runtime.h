@@ -149,13 +149,22 @@ typedef struct {
     void *work_block;
 } fmu_instance;
 
+/* The printf flavour the format checker assumes: on mingw "printf" means Microsoft's msvcrt
+   printf (no %zu), but the win64 build uses mingw-w64's C99 printf (__USE_MINGW_ANSI_STDIO=1),
+   so the loggers are checked as gnu_printf there. */
+#if defined(__MINGW32__)
+#define FMU_PRINTF_FORMAT gnu_printf
+#else
+#define FMU_PRINTF_FORMAT printf
+#endif
+
 /* text with every '%' doubled, for the logger's format argument */
 void fmu_escape_percent(const char *text, char *out, size_t size);
 
 /* Logging through the environment's logger, filtered by category. */
 void fmu_log(const fmu_instance *inst, fmi2Status status, fmu_log_category cat, const char *fmt, ...)
 #if defined(__GNUC__)
-    __attribute__((format(printf, 4, 5)))
+    __attribute__((format(FMU_PRINTF_FORMAT, 4, 5)))
 #endif
     ;
 

@@ -14,7 +14,9 @@
   removed rebuilds each FMU from its own ``sources/``; the rebuilt binary is as clean and
   computes the same bits as the shipped one (gcc -O2 and -O3 agree here: neither contracts to
   FMA or reassociates on x86-64 without ``-ffast-math``).
-* win64: :mod:`win64_build` cross-compiles the same sources with Debian's mingw-w64.
+* win64: the packager ships ``binaries/win64/<id>.dll``, cross-compiled from the same sources
+  with Debian's mingw-w64 when it is installed; :mod:`win64_build` reads the DLL's export and
+  import tables.  Without mingw-w64 these tests skip, naming the packages to install.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ import pytest
 
 from interop_setup import H_ALONE, N_ALONE, SPECS
 from jacobi_reference import run_jacobi
-from win64_build import build_win64_dll, dll_exports, dll_imports, have_mingw, with_win64_binary
+from win64_build import MINGW_INSTALL, dll_exports, dll_imports, have_mingw, pe_machine, shipped_dll
 
 #: FMI 2.0.x common functions (section 2.1) and Co-Simulation functions (section 4.2).
 FMI2_CS_FUNCTIONS = frozenset({
@@ -182,19 +184,31 @@ def test_fmpy_compile_rebuilds_from_sources(fmu_paths, ident, tmp_path):
 
 # --------------------------------------------------------------------------- win64
 
-@pytest.mark.slow
-@pytest.mark.parametrize("ident", SPECS)
-def test_win64_dll_from_the_same_sources(fmu_paths, ident, tmp_path):
+@pytest.fixture(scope="session")
+def win64_dlls(fmu_paths, tmp_path_factory) -> dict[str, Path]:
     if not have_mingw():
-        pytest.skip("mingw-w64 is not installed: apt-get install gcc-mingw-w64-x86-64 "
-                    "binutils-mingw-w64-x86-64")
+        pytest.skip(f"mingw-w64 is not installed, so the FMUs ship no win64 binary: {MINGW_INSTALL}")
+    out = tmp_path_factory.mktemp("win64")
+    return {ident: shipped_dll(p, out / ident) for ident, p in fmu_paths.items()}
+
+
+@pytest.mark.parametrize("ident", SPECS)
+def test_win64_dll_shipped_exports_only_fmi2_functions(win64_dlls, ident):
+    dll = win64_dlls[ident]
+    assert dll.name == f"{ident}.dll"
+    assert pe_machine(dll) == "pei-x86-64"
+    assert dll_exports(dll) == FMI2_CS_FUNCTIONS
+
+
+@pytest.mark.parametrize("ident", SPECS)
+def test_win64_dll_imports_only_kernel32_and_msvcrt(win64_dlls, ident):
+    assert dll_imports(win64_dlls[ident]) == {"KERNEL32.dll", "msvcrt.dll"}
+
+
+@pytest.mark.parametrize("ident", SPECS)
+def test_fmu_with_both_platforms_validates(fmu_paths, win64_dlls, ident):
     from fmpy import supported_platforms
     from fmpy.validation import validate_fmu
 
-    dll = build_win64_dll(fmu_paths[ident], tmp_path)
-    assert dll.name == f"{ident}.dll"
-    assert dll_exports(dll) == FMI2_CS_FUNCTIONS
-    assert dll_imports(dll) <= {"KERNEL32.dll", "msvcrt.dll"}
-    both = with_win64_binary(fmu_paths[ident], dll, tmp_path / f"{ident}.fmu")
-    assert {"linux64", "win64"} <= set(supported_platforms(str(both)))
-    assert validate_fmu(str(both)) == []
+    assert {"linux64", "win64"} <= set(supported_platforms(str(fmu_paths[ident])))
+    assert validate_fmu(str(fmu_paths[ident])) == []
