@@ -75,3 +75,31 @@ def test_failing_and_diverged_runs_are_rows(paper_fmus, tmp_path):
     assert sum(r["status"] == "error" for r in table["rows"]) == 2
     assert "ERROR" in study.summary() and "no_such_gain" in study.summary()
     assert "no_such_gain" in paths["csv"].read_text()
+
+
+class _KillsTheWorker(Variation):
+    """A variation that terminates the worker process that unpickles it (a stand-in for a crashed worker)."""
+
+    def __reduce__(self):
+        import os
+
+        return (os._exit, (3,))
+
+
+def test_a_dead_worker_is_an_error_row_and_the_study_goes_on(paper_fmus, tmp_path):
+    kw = dict(steps=STEPS, t_stop=T_STOP, schemes=("gauss-seidel",), workers=2, bisect=False, predict=False,
+              cache_dir=tmp_path / "cache", recording=Recording(sample=1e-3))
+    study = run_sweep([_pd()], paper_fmus, variations=[_KillsTheWorker("killer")], **kw)
+    assert len(study.rows) == 2
+    assert all(r["status"] == "error" and r["error"].startswith("worker failure") for r in study.rows)
+    assert "BrokenProcessPool" in study.rows[0]["error"]
+    # the executor recovers: after a dead worker, its next round runs on a fresh pool
+    from cosim.sweep_plan import plan_grid
+    from cosim.sweep_run import Executor
+
+    fmus = {k: paper_fmus[k] for k in ("ManipulatorPlant", "PDController")}
+    with Executor(fmus, workers=2) as ex:
+        lost = ex.run(plan_grid([_pd()], STEPS, T_STOP, ("gauss-seidel",), [_KillsTheWorker("killer")]))
+        fine = ex.run(plan_grid([_pd()], STEPS, T_STOP, ("gauss-seidel",)))
+    assert all(o.row["status"] == "error" for o in lost)
+    assert all(o.row["status"] == "ok" and o.row["verdict"] != "error" for o in fine)
