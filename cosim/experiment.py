@@ -11,10 +11,12 @@ as a :class:`~cosim.reference.SampledReference`; :func:`run_scenarios` is
 
 from __future__ import annotations
 
+import dataclasses
+
 import functools
 import importlib
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from cosim.errors import ScenarioError
@@ -179,6 +181,20 @@ class ScenarioRuns:
         return "\n".join(lines)
 
 
+def _fit_transient(sc: Scenario, t_stop: float | None, log) -> Scenario:
+    """``sc`` with its metric window kept inside a shortened run.
+
+    The "after the transient" metrics use ``t >= T_tr``; a run stopped at or
+    before ``2 T_tr`` would leave that window empty or a single sample, so the
+    window then starts at ``t_stop / 2`` instead, and the table says so.
+    """
+    if t_stop is None or t_stop >= 2 * sc.transient:
+        return sc
+    log(f"note: t_stop = {t_stop:g} s is short for {sc.name}'s transient of {sc.transient:g} s; "
+        f"metrics after the transient use t >= {t_stop / 2:g} s", flush=True)
+    return replace(sc, transient=t_stop / 2)
+
+
 def run_scenarios(
     names: Iterable[str] | None = None,
     out: str | Path | None = "results",
@@ -220,7 +236,7 @@ def run_scenarios(
     from cosim.metrics import metrics_json
     from cosim.scenarios import SCENARIOS, get_scenario
 
-    scenarios = [get_scenario(n) for n in (names or list(SCENARIOS))]
+    scenarios = [_fit_transient(get_scenario(n), t_stop, log) for n in (names or list(SCENARIOS))]
     campaign = ScenarioRuns(scenarios)
     out = None if out is None else Path(out)
     t_build = time.perf_counter()
@@ -248,7 +264,8 @@ def run_scenarios(
                 log(f"  done in {wall:.1f} s ({wall / res.metadata['n_steps'] * 1e6:.1f} us per step, "
                     f"{res.metadata['loop']} loop)", flush=True)
     if out is not None:
-        table = [{"scenario": name, "title": get_scenario(name).title, "transient": get_scenario(name).transient,
+        by_name = {sc.name: sc for sc in scenarios}
+        table = [{"scenario": name, "title": by_name[name].title, "transient": by_name[name].transient,
                   "rows": metrics_json(rows)} for name, rows in campaign.metrics().items()]
         campaign.files["metrics.txt"] = atomic_write_text(out / "metrics.txt", campaign.table() + "\n")
         campaign.files["metrics.json"] = atomic_write_text(out / "metrics.json", json.dumps(table, indent=2) + "\n")

@@ -108,3 +108,9 @@ def test_run_scenarios_is_the_command_as_a_function(paper_fmus, fmu_cache, tmp_p
     assert [r.run for r in rows] == ["ARNN"] * 3 + ["ARNN without disturbance"] * 3
     assert "== fig5:" in campaign.table()
     assert list(tmp_path.iterdir()) == []  # out=None writes nothing
+    # A run shorter than twice the 2 s transient moves the metric window to
+    # t >= t_stop / 2, so "after the transient" covers half the run, not one sample.
+    assert all(r.transient == pytest.approx(0.01) for r in rows)
+    res = campaign.results["arnn_dist"]
+    e = np.abs(res["controller.z1[1]"][res.time >= 0.01 - 1e-12])
+    assert e.size > 1 and rows[0].max_error_after == pytest.approx(e.max(), rel=0, abs=0)
