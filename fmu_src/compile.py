@@ -13,7 +13,8 @@ from fmu_src.errors import BuildError
 
 #: Flags of every build: C99, optimised, position independent, only the fmi2* functions
 #: exported (everything else hidden), all warnings as errors, libgcc linked statically so the
-#: binary needs only libc and libm.
+#: binary needs only libc and libm, and the glibc symbols bound to GLIBC_2.2.5
+#: (``FMU_GLIBC_COMPAT``, see ``c/fmu_runtime.h``) so the binary loads on any x86-64 glibc.
 CFLAGS = (
     "-std=c99",
     "-O2",
@@ -24,6 +25,7 @@ CFLAGS = (
     "-Wextra",
     "-Werror",
     "-static-libgcc",
+    "-DFMU_GLIBC_COMPAT",
 )
 
 #: The win64 cross compiler (Debian: ``apt-get install gcc-mingw-w64-x86-64``).

@@ -17,7 +17,28 @@
 #define FMU_RUNTIME_H
 
 #include <stddef.h>
+#include <string.h>
 #include "fmi2Functions.h"
+
+/* glibc symbol versions (when FMU_GLIBC_COMPAT is defined, as the packager's Linux build does):
+   bind the libc/libm functions that glibc re-versioned after 2.2.5 (memcpy in 2.14; exp, exp2,
+   log, log2, pow in 2.29) to their GLIBC_2.2.5 versions, so a binary built on a new glibc loads on
+   any x86-64 glibc.  The old versions compute the same values: exp@2.2.5 is a wrapper (SVID error
+   handling, which only matters for overflow/underflow) around the same implementation, and
+   memcpy@2.2.5 is memmove, identical for the non-overlapping copies made here; tested bit for bit.
+   Opt-in, because a versioned reference must be resolved at link time: a rebuild from sources/
+   that does not link libm (fmpy compile's CMake project does not) would fail with "no symbol
+   version section for versioned symbol exp@GLIBC_2.2.5"; without the macro such a rebuild binds
+   to the building machine's glibc, like any C build.  Every unit includes this header. */
+#if defined(FMU_GLIBC_COMPAT) && defined(__GLIBC__) && defined(__linux__) && defined(__x86_64__) && !defined(__ILP32__) \
+    && defined(__GNUC__)
+__asm__(".symver memcpy,memcpy@GLIBC_2.2.5");
+__asm__(".symver exp,exp@GLIBC_2.2.5");
+__asm__(".symver exp2,exp2@GLIBC_2.2.5");
+__asm__(".symver log,log@GLIBC_2.2.5");
+__asm__(".symver log2,log2@GLIBC_2.2.5");
+__asm__(".symver pow,pow@GLIBC_2.2.5");
+#endif
 
 #if defined(__GNUC__) && !defined(_WIN32)
 #pragma GCC visibility push(hidden)

@@ -3,13 +3,17 @@
 * Exports: exactly the FMI 2.0 common and Co-Simulation functions (``nm -D --defined-only``), so
   two FMUs of this runtime never clash in one process.
 * Links: only ``libc.so.6`` and ``libm.so.6`` (``readelf -d``, NEEDED).
-* glibc: the newest symbol version each binary needs (``objdump -T``).  With gcc 12 on glibc
-  2.36 the packager's build needs GLIBC_2.14 (``memcpy``) and, where the model calls ``exp``
-  (the RBF controllers), GLIBC_2.29 (glibc 2.29 gave ``exp``, ``log``, ``pow`` new versions).
-  :data:`GLIBC_COMPAT_HEADER` binds those to their GLIBC_2.2.5 versions (the same code, plus
-  the old errno wrapper) and brings every FMU down to GLIBC_2.2.5, any x86-64 glibc; the test
-  shows the result is bit for bit the same.  Adopting it is a one-line packager change
-  (``-include`` it, or put it at the top of ``fmu_runtime.h``), proposed to the runtime engineer.
+* glibc: the newest symbol version each binary needs (``objdump -T``).  gcc 12 on glibc 2.36
+  would bind ``memcpy`` to GLIBC_2.14 and, where the model calls ``exp`` (the RBF controllers),
+  ``exp`` to GLIBC_2.29 (glibc 2.29 gave ``exp``, ``log``, ``pow`` new versions);
+  ``fmu_runtime.h`` binds them to their GLIBC_2.2.5 versions (``.symver``, under
+  ``FMU_GLIBC_COMPAT``, which the packager defines), so every shipped binary needs GLIBC_2.2.5
+  only and loads on any x86-64 glibc.  (Opt-in: ``fmpy compile`` does not link libm, and a
+  versioned ``exp`` must be resolved at link time; its rebuild binds the current versions.)  Two checks that this changes no bit:
+  ``exp@GLIBC_2.2.5`` and ``exp@GLIBC_2.29`` of this machine's libm (``dlvsym``) agree bit for
+  bit over 400,000 arguments, and the RBF controllers rebuilt without ``-DFMU_GLIBC_COMPAT``
+  (newest versions) compute every output bit for bit as the shipped ones.  (The co-simulation's
+  bit-for-bit tests against the monolithic CasADi reference, ``tests/cosim``, run on top.)
 * Rebuild: ``python -m fmpy compile`` (CMake, Release) on a copy whose ``binaries/`` were
   removed rebuilds each FMU from its own ``sources/``; the rebuilt binary is as clean and
   computes the same bits as the shipped one (gcc -O2 and -O3 agree here: neither contracts to
@@ -47,21 +51,11 @@ FMI2_CS_FUNCTIONS = frozenset({
     "fmi2GetRealOutputDerivatives", "fmi2DoStep", "fmi2CancelStep", "fmi2GetStatus",
     "fmi2GetRealStatus", "fmi2GetIntegerStatus", "fmi2GetBooleanStatus", "fmi2GetStringStatus",
 })
-#: The newest glibc symbol version a shipped binary may need today (see the module notes).
-GLIBC_CEILING = (2, 29)
-#: The libm functions that glibc 2.29 re-versioned; only these may need more than GLIBC_2.14.
-REVERSIONED_229 = frozenset({"exp", "exp2", "log", "log2", "pow"})
-#: Binds the re-versioned symbols and memcpy to GLIBC_2.2.5 (x86-64 glibc's first version).
-GLIBC_COMPAT_HEADER = """\
-#if defined(__linux__) && defined(__x86_64__) && defined(__GNUC__)
-__asm__(".symver exp,exp@GLIBC_2.2.5");
-__asm__(".symver exp2,exp2@GLIBC_2.2.5");
-__asm__(".symver log,log@GLIBC_2.2.5");
-__asm__(".symver log2,log2@GLIBC_2.2.5");
-__asm__(".symver pow,pow@GLIBC_2.2.5");
-__asm__(".symver memcpy,memcpy@GLIBC_2.2.5");
-#endif
-"""
+#: The newest glibc symbol version a shipped binary may need (fmu_runtime.h binds the
+#: re-versioned functions to x86-64 glibc's first version).
+GLIBC_CEILING = (2, 2, 5)
+#: What the binaries would need without that binding (no -DFMU_GLIBC_COMPAT): exp@GLIBC_2.29.
+GLIBC_NEWEST_WITHOUT_COMPAT = {"RBFNNController": (2, 29), "ARNNController": (2, 29)}
 
 
 def binary_of(unzipdir: Path) -> Path:
@@ -133,33 +127,55 @@ def test_newest_glibc_version(unpacked, ident):
     symbols = glibc_symbols(binary_of(unpacked[ident]))
     assert symbols, "objdump found no GLIBC-versioned symbol: the parsing is broken"
     newest = max(symbols.values())
-    assert newest <= GLIBC_CEILING, f"{ident} needs GLIBC_{'.'.join(map(str, newest))}"
-    late = {s for s, v in symbols.items() if v > (2, 14)}
-    assert late <= REVERSIONED_229, f"{ident}: {sorted(late)} need more than GLIBC_2.14"
+    assert newest <= GLIBC_CEILING, f"{ident} needs GLIBC_{'.'.join(map(str, newest))}: {symbols}"
 
 
-def test_compat_header_brings_glibc_down_to_2_2_5_with_the_same_bits(fmu_paths, tmp_path):
-    # RBFNNController calls exp (GLIBC_2.29 as built by the packager); rebuilt with the packager's
-    # own compiler and flags plus the header, it needs only GLIBC_2.2.5 and computes the same bits.
+def test_old_and_new_exp_of_this_libm_agree_bit_for_bit(rng):
+    import ctypes
+    import ctypes.util
+
+    libc = ctypes.CDLL(ctypes.util.find_library("c"))
+    libm = ctypes.CDLL(ctypes.util.find_library("m"))
+    libc.dlvsym.restype = ctypes.c_void_p
+    libc.dlvsym.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_char_p]
+    fn = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_double)
+    old = libc.dlvsym(libm._handle, b"exp", b"GLIBC_2.2.5")
+    new = libc.dlvsym(libm._handle, b"exp", b"GLIBC_2.29")
+    if old is None or new is None:
+        pytest.skip("this libm has no exp@GLIBC_2.2.5 and exp@GLIBC_2.29 (not x86-64 glibc >= 2.29)")
+    assert old != new, "both versions resolve to one address: nothing to compare"
+    exp_old, exp_new = fn(old), fn(new)
+    # the RBF arguments -||x - c||^2 / b^2 are <= 0; also the whole finite range and the edges
+    xs = np.concatenate([-rng.exponential(5.0, 300_000), rng.uniform(-745.2, 709.8, 100_000),
+                         [0.0, -0.0, 1e-300, -1e-300, 709.78, -745.13, 1.0, -1.0]])
+    a = np.fromiter((exp_old(x) for x in xs), float, len(xs))
+    b = np.fromiter((exp_new(x) for x in xs), float, len(xs))
+    assert np.array_equal(a.view(np.int64), b.view(np.int64))
+
+
+@pytest.mark.parametrize("ident", sorted(GLIBC_NEWEST_WITHOUT_COMPAT))
+def test_newest_symbol_versions_give_the_same_bits(fmu_paths, ident, tmp_path):
+    # Rebuilt with the packager's own compiler and flags except the .symver binding, the
+    # binary needs GLIBC_2.29 (exp) and computes every output and local bit for bit as shipped.
     from fmu_src.compile import CFLAGS, compiler
 
-    fmu = fmu_paths["RBFNNController"]
-    work = unzip(fmu, tmp_path / "rbfnn")
+    fmu = fmu_paths[ident]
+    work = unzip(fmu, tmp_path / ident)
     so = binary_of(work)
-    assert max(glibc_symbols(so).values()) == (2, 29), "the shipped RBFNN no longer needs 2.29: update the notes"
-    header = tmp_path / "glibc_compat.h"
-    header.write_text(GLIBC_COMPAT_HEADER)
+    assert max(glibc_symbols(so).values()) <= GLIBC_CEILING
     src = work / "sources"
-    units = ["fmu_runtime.c", "fmi2_functions.c", "RBFNNController_model.c"]
+    units = ["fmu_runtime.c", "fmi2_functions.c", f"{ident}_model.c"]
     so.unlink()
-    subprocess.run([compiler(), *CFLAGS, "-include", str(header), "-I", str(src),
+    flags = [f for f in CFLAGS if f != "-DFMU_GLIBC_COMPAT"]
+    assert len(flags) == len(CFLAGS) - 1
+    subprocess.run([compiler(), *flags, "-I", str(src),
                     *[str(src / u) for u in units], "-o", str(so), "-lm"], check=True)
-    assert set(glibc_symbols(so).values()) == {(2, 2, 5)}
+    assert max(glibc_symbols(so).values()) == GLIBC_NEWEST_WITHOUT_COMPAT[ident]
     assert exported(so) == FMI2_CS_FUNCTIONS
-    rebuilt = tmp_path / "RBFNNController.fmu"
+    rebuilt = tmp_path / f"{ident}.fmu"
     shutil.make_archive(str(rebuilt.with_suffix("")), "zip", work)
     rebuilt.with_suffix(".zip").rename(rebuilt)
-    assert_bitwise_equal(alone_run(rebuilt), alone_run(fmu), "RBFNN with GLIBC_2.2.5 symbols")
+    assert_bitwise_equal(alone_run(rebuilt), alone_run(fmu), f"{ident} with the newest glibc symbols")
 
 
 # --------------------------------------------------------------------------- fmpy compile
