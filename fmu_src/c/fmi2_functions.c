@@ -205,8 +205,14 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         log_without_instance(functions, instanceName, "fmi2Instantiate: out of memory");
         return NULL;
     }
+    /* Errors always; loggingOn adds warnings only.  FMI 2.0.x, section 2.1.5: "The FMU
+       enable/disables LogCategories which are useful for debugging according to this argument.
+       Which LogCategories the FMU sets is unspecified."  logCalls and logStep (a message per call)
+       need fmi2SetDebugLogging: masters that instantiate with loggingOn = true and never call it
+       (libcosim) would otherwise have the FMU format 8 messages per step for nothing. */
+    for (j = 0; j < LOG_N_CATEGORIES; j++) inst->log_on[j] = 0;
     inst->log_on[LOG_STATUS_ERROR] = 1;
-    for (j = 1; j < LOG_N_CATEGORIES; j++) inst->log_on[j] = loggingOn ? 1 : 0;
+    inst->log_on[LOG_STATUS_WARNING] = loggingOn ? 1 : 0;
     fmu_instance_reset(inst);
     fmu_log(inst, fmi2OK, LOG_CALLS, "fmi2Instantiate: %s instance \"%s\"", m->model_identifier,
             instanceName);

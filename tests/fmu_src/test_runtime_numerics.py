@@ -63,7 +63,8 @@ def test_rk4_order_when_internal_step_halves(toy_dir):
 @pytest.mark.parametrize("h, max_step, n_internal", [(1e-3, 1e-4, 10), (1e-3, 3e-4, 4),
                                                       (0.3, 0.1, 3), (1e-3, 1e-2, 1)])
 def test_internal_step_count(toy_dir, h, max_step, n_internal):
-    s = Slave(toy_dir, logging_on=True)
+    s = Slave(toy_dir)
+    s.fmu.setDebugLogging(True, ["logStep"])
     s.initialize(max_internal_step=max_step)
     s.fmu.doStep(0.0, h)
     steps = [m[3] for m in s.messages if m[2] == "logStep"]
