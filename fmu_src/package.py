@@ -26,6 +26,7 @@ import tempfile
 import uuid
 import warnings
 import zipfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from fmu_src import codegen
@@ -179,13 +180,19 @@ def build_fmu(spec: ModelSpec, out_dir: str | os.PathLike, *,
         units, xml = write_sources(spec, work, guid, digest)
         (work / "modelDescription.xml").write_text(xml)
         binary = work / "binaries" / platform() / f"{mid}.so"
-        compile_shared([work / "sources" / u for u in units], work / "sources", binary)
+        sources = [work / "sources" / u for u in units]
         binaries = [binary]
         if builds_win64():
+            # the two compilers run side by side (each is one process waiting in a thread)
             dll = work / "binaries" / "win64" / f"{mid}.dll"
-            compile_win64([work / "sources" / u for u in units], work / "sources", dll)
+            with ThreadPoolExecutor(max_workers=2) as pool:
+                jobs = [pool.submit(compile_shared, sources, work / "sources", binary),
+                        pool.submit(compile_win64, sources, work / "sources", dll)]
+                for job in jobs:
+                    job.result()
             binaries.append(dll)
         else:
+            compile_shared(sources, work / "sources", binary)
             _warn_no_win64()
         partial = out_dir / f".{mid}.fmu.{os.getpid()}.part"
         try:

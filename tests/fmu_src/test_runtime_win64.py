@@ -65,3 +65,17 @@ def spec_hash_without_win64(monkeypatch) -> str:
         return spec_hash(toy_spec())
     finally:
         monkeypatch.undo()
+
+
+def test_a_failing_win64_compile_is_a_build_error_and_writes_no_fmu(monkeypatch, tmp_path):
+    if not builds_win64():
+        pytest.skip("x86_64-w64-mingw32-gcc is not installed (apt-get install gcc-mingw-w64-x86-64)")
+    from fmu_src.errors import BuildError
+
+    monkeypatch.setattr(fmu_src.compile, "WIN64_CFLAGS",
+                        (*fmu_src.compile.WIN64_CFLAGS, "-fno-such-option-for-the-test"))
+    with pytest.raises(BuildError, match=r"compiling ToyDuffing\.dll failed") as info:
+        build_fmu(toy_spec(), tmp_path, force=True)
+    assert "x86_64-w64-mingw32-gcc" in str(info.value)
+    assert "unrecognized command-line option" in str(info.value)   # the compiler's own message
+    assert list(tmp_path.iterdir()) == []
