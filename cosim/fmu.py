@@ -166,6 +166,11 @@ class FMUInstance:
             ) from e
         self._callbacks = self._make_callbacks()
         self.slave.instantiate(callbacks=self._callbacks, loggingOn=debug_logging)
+        if debug_logging:
+            # loggingOn alone leaves the categories to the FMU (this project's
+            # runtime then logs warnings and errors only); an empty category
+            # list asks for all of them, call and step traces included.
+            self.slave.setDebugLogging(True, [])
         self.functions = self.slave._functions
         self.component = self.slave.component
         #: Raw entry points without ``argtypes`` for the stepping loop: ctypes then

@@ -194,3 +194,21 @@ def test_bad_run_settings_are_refused(sim):
         sim.run(h=3e-3, t_stop=1.0)
     with pytest.raises(ConnectionConfigError, match=r"record: plant has no variable 'q\[9\]'"):
         sim.run(h=1e-3, t_stop=1.0, record=["plant.q[9]"])
+
+
+def test_debug_logging_turns_on_the_fmus_call_traces(toy_fmus):
+    """``debug_logging=True`` asks for every category (loggingOn alone gives only warnings here)."""
+    from cosim.fmu import FMUInstance, load_fmu
+
+    categories = {}
+    for debug in (False, True):
+        fmu = load_fmu(toy_fmus["plant"])
+        inst = FMUInstance(fmu, "plant", debug_logging=debug)
+        inst.slave.setupExperiment(startTime=0.0)
+        inst.slave.enterInitializationMode()
+        inst.slave.exitInitializationMode()
+        categories[debug] = {cat for _, cat, _ in inst.log}
+        inst.free(terminate=True)
+        fmu.close()
+    assert "logCalls" in categories[True]
+    assert "logCalls" not in categories[False]

@@ -14,8 +14,8 @@ fmpy.ssp           none             accumulated, t += h     h               file
 =================  ===============  ======================  ==============  ====================
 
 Also: libcosim instantiates with ``loggingOn = true`` and never calls ``fmi2SetDebugLogging``,
-so this runtime formats a message for every call (categories logCalls and logStep, 8 per
-step for the loop) which libcosim then filters; Ecos passes the FMU's *path* as the instance
+which in this runtime switches on warnings and errors only (call and step traces need
+fmi2SetDebugLogging), so nothing is formatted per step; Ecos passes the FMU's *path* as the instance
 name (``instanceName="/…/ManipulatorPlant.fmu"``), the others the instance name given; Ecos's
 resource URI has four slashes (``file:////tmp/...``), which a strict URI parser reads as an
 authority-less path starting with ``//`` (these FMUs have no resources, so it does not matter

@@ -35,8 +35,8 @@ libcosim (``libcosimpy``)
       returns ``N`` (steps ``0 .. N-1``).  :func:`run_libcosim` fetches step ``N`` separately.
     * Each FMU is unpacked into ``$TMPDIR/libcosim_<uuid>/<...>/``; ``fmi2Instantiate`` gets
       ``file:///tmp/libcosim_<uuid>/<...>/resources`` (these FMUs have no resources) and
-      ``loggingOn = true``, and no master call to ``fmi2SetDebugLogging`` follows, so the FMU
-      formats a message for every call, which libcosim filters by its own log level.
+      ``loggingOn = true``, and no master call to ``fmi2SetDebugLogging`` follows; in this
+      runtime that enables warnings and errors only, so no per-call message is formatted.
 
 Ecos (``ecospy``; needs :func:`interop_tools.preload_tbb`)
     * Variables are addressed as ``"instance::variable"``; parameters are a named parameter set
