@@ -216,18 +216,16 @@ def _select_loop(loop: str):
     """``(advance function, name)`` for ``loop`` (see :class:`CoSimulation`)."""
     if loop == "python":
         return advance, "python"
-    from cosim.fastloop import FastLoopUnavailable, advance_fast, available
+    from cosim.fastloop import FastLoopUnavailable, advance_fast, unavailable_reason
 
+    reason = unavailable_reason()
+    if reason is None:
+        return advance_fast, "fast"
     if loop == "fast":
-        if not available():
-            raise FastLoopUnavailable("the compiled stepping loop cannot be built or loaded here (is gcc installed?); "
-                                      "use loop='python'")
-        return advance_fast, "fast"
-    if available():
-        return advance_fast, "fast"
+        raise FastLoopUnavailable(f"the compiled stepping loop cannot be used here: {reason}; use loop='python'")
     import warnings
 
-    warnings.warn("the compiled stepping loop (cosim.fastloop) is not available here (no C compiler?); "
+    warnings.warn(f"the compiled stepping loop (cosim.fastloop) is not available here ({reason}); "
                   "running the Python loop, which is several times slower", RuntimeWarning, stacklevel=3)
     return advance, "python"
 

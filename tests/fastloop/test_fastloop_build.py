@@ -174,3 +174,16 @@ def test_a_layout_mismatch_is_refused(fast_library, monkeypatch):
     monkeypatch.setattr(binding, "LAYOUT", (*binding.LAYOUT[:-1], lambda: 12345))
     with pytest.raises(FastLoopUnavailable, match=r"layout differs .* items \[9\]"):
         binding.check_layout(fast_library)
+
+
+def test_the_master_falls_back_with_a_warning_that_names_the_cause(fresh_build, monkeypatch, toy_fmus):
+    from cosim.fastloop import FastLoopUnavailable
+    from cosim.master import CoSimulation
+    from tests.cosim.toy_loop import CONNECTIONS
+
+    monkeypatch.setenv("CC", "no-such-compiler-cosim")
+    with pytest.warns(RuntimeWarning, match="not available here .*no-such-compiler-cosim.*Python loop"):
+        with CoSimulation(toy_fmus, CONNECTIONS) as sim:
+            assert sim.loop_name == "python"
+    with pytest.raises(FastLoopUnavailable, match="no-such-compiler-cosim.*use loop='python'"):
+        CoSimulation(toy_fmus, CONNECTIONS, loop="fast")
