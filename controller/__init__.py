@@ -17,6 +17,6 @@ Public API
     Plain numpy references of the four laws and the runtime's held-input RK4 step.
 
 Importing the package imports nothing else (no CasADi, no model built).
-See ``controller/README_section.md`` for the equations, the readings of the
+See the README, section "The controllers", for the equations, the readings of the
 printed text and the parameter table.
 """

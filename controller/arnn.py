@@ -89,7 +89,7 @@ def law(t, x, u, p, n: int, m: int):
         \\dot W_{G,k} &= k_G \\Xi_G z_{2,k} - \\eta_G k_G \\|z_2\\| W_{G,k} \\\\
         \\dot W_{F,k} &= k_F \\Xi_F z_{2,k} - \\eta_F k_F \\|z_2\\| W_{F,k}
 
-    Readings of the printed text (see ``controller/README_section.md``): the
+    Readings of the printed text (see the README, section "The controllers"): the
     leakage ``eta k z2 W`` of (38) is ``eta k ||z2|| W`` (e-modification; the
     proof's step (42)-(43) needs the norm); ``tau_SMC`` is 0 where ``z2 = 0``.
     The torque limit (``tau_limit > 0``) clips ``tau`` after (33); ``y_hat``

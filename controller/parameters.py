@@ -124,7 +124,7 @@ XI = ParameterDef(
     "xi", "scalar", _scalar(0.5), "N.m",
     "Gain of the unit-vector term xi z2/||z2|| of the robust term (37). The paper's "
     "xi = sum eta_i ||W_i||^2/4 needs the unknown ideal weights; default 0.5 N.m, the size of "
-    "the largest eta_P entry (see controller/README_section.md).",
+    "the largest eta_P entry (see the README, section 'The controllers').",
     lower=0.0,
 )
 RBF_WIDTH = ParameterDef(
@@ -132,7 +132,7 @@ RBF_WIDTH = ParameterDef(
     "Width d of every Gaussian basis function exp(-||s - c_j||^2/(2 d^2)), eq. (22); not given "
     "in the paper. Default 1: on |q_i| <= 1 the best node of Xi_M, Xi_G gives >= 0.27 and along "
     "the paper's trajectory the best node of Xi_C(q, qd) gives >= 0.077, while the five nodes "
-    "stay distinct (see controller/README_section.md).",
+    "stay distinct (see the README, section 'The controllers').",
     lower=0.0, lower_strict=True,
 )
 RBF_CENTRE = ParameterDef(

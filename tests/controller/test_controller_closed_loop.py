@@ -1,4 +1,4 @@
-"""The laws on the true plant, sampled: what the README section reports about step sizes.
+"""The laws on the true plant, sampled: what the README reports about step sizes.
 
 Plant: ``plant.paper_arm().forward_dynamics`` by one RK4 step per sample with
 the torque held; controller: output at the sample, weights by one RK4 step
@@ -70,7 +70,7 @@ def test_arnn_tracks_with_a_small_sample_period(forward_dynamics):
 
 
 def test_arnn_diverges_at_a_tenth_of_a_millisecond(forward_dynamics):
-    """The paper's gains: the M-network loop is unstable when sampled at 1e-4 s (README section)."""
+    """The paper's gains: the M-network loop is unstable when sampled at 1e-4 s (README, "The controllers")."""
     fun = arnn_functions(3)
     z1, _ = _closed_loop(fun, ParameterSet.default("ARNNController").vector(), forward_dynamics,
                          h=1e-4, t_stop=0.01)

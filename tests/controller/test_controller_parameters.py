@@ -71,12 +71,16 @@ def test_xi_from_weight_bounds_is_equation_37():
         xi_from_weight_bounds([0.5] * 3, [1.0] * 3)
 
 
-def test_every_parameter_is_documented_in_the_readme_section():
+def test_every_parameter_is_documented_in_the_readme():
     from pathlib import Path
 
     import controller
 
-    text = (Path(controller.__file__).parent / "README_section.md").read_text()
+    readme = Path(controller.__file__).resolve().parents[1] / "README.md"
+    if not readme.exists():
+        pytest.skip(f"{readme} is not there (an installed copy of the package without its README)")
+    text = readme.read_text()
+    text = text[text.index("## The controllers"):]
     for defs in TABLES.values():
         for d in defs:
-            assert f"`{d.name}" in text, f"{d.name} missing from controller/README_section.md"
+            assert f"`{d.name}" in text, f"{d.name} missing from the README's controller section"
