@@ -39,18 +39,7 @@ from interop_setup import H_ALONE, N_ALONE, SPECS
 from jacobi_reference import run_jacobi
 from win64_build import MINGW_INSTALL, dll_exports, dll_imports, have_mingw, pe_machine, shipped_dll
 
-#: FMI 2.0.x common functions (section 2.1) and Co-Simulation functions (section 4.2).
-FMI2_CS_FUNCTIONS = frozenset({
-    "fmi2GetTypesPlatform", "fmi2GetVersion", "fmi2SetDebugLogging", "fmi2Instantiate",
-    "fmi2FreeInstance", "fmi2SetupExperiment", "fmi2EnterInitializationMode",
-    "fmi2ExitInitializationMode", "fmi2Terminate", "fmi2Reset", "fmi2GetReal", "fmi2GetInteger",
-    "fmi2GetBoolean", "fmi2GetString", "fmi2SetReal", "fmi2SetInteger", "fmi2SetBoolean",
-    "fmi2SetString", "fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate",
-    "fmi2SerializedFMUstateSize", "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate",
-    "fmi2GetDirectionalDerivative", "fmi2SetRealInputDerivatives",
-    "fmi2GetRealOutputDerivatives", "fmi2DoStep", "fmi2CancelStep", "fmi2GetStatus",
-    "fmi2GetRealStatus", "fmi2GetIntegerStatus", "fmi2GetBooleanStatus", "fmi2GetStringStatus",
-})
+from tests.fmi2_standard import FMI2_CS_FUNCTIONS
 #: The newest glibc symbol version a shipped binary may need (fmu_runtime.h binds the
 #: re-versioned functions to x86-64 glibc's first version).
 GLIBC_CEILING = (2, 2, 5)
