@@ -12,8 +12,8 @@ Prints, all measured in this process on this machine:
 3. Per closed loop (ARNN and PD against the plant), the median time per
    communication step over ``--repeats`` windows of ``--window`` seconds of
    simulated time, of
-   * the master's Python loop (:func:`cosim.master.advance`, no recording),
-   * the master's compiled loop (:func:`cosim.fastloop.advance_fast`, the default),
+   * the master's Python loop (:func:`cosim.master.cosimulation.advance`, no recording),
+   * the master's compiled loop (:func:`cosim.master.fastloop.advance_fast`, the default),
    * a naive master written with FMPy's ``FMU2Slave`` methods (for scale),
    * the same closed loop as a plain compiled C loop over the same
      CasADi-generated functions (``casadi.CodeGenerator``, gcc -O2): the
@@ -38,10 +38,10 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.experiment import build_fmus, cosimulation_for, identifiers_of, reference_for, run_cosim
-from cosim.fmu import FMUInstance
-from cosim.reference import internal_steps
-from cosim.scenarios import ARNN_DIST, PD_DIST, SCENARIOS
+from cosim.experiments.experiment import build_fmus, cosimulation_for, identifiers_of, reference_for, run_cosim
+from cosim.master.fmu import FMUInstance
+from cosim.master.reference import internal_steps
+from cosim.experiments.scenarios import ARNN_DIST, PD_DIST, SCENARIOS
 
 
 def scenario_wall_times(fmus, t_stop: float | None) -> None:
@@ -63,7 +63,7 @@ def scenario_wall_times(fmus, t_stop: float | None) -> None:
 
 
 def _instance(fmus, ident: str, name: str) -> FMUInstance:
-    from cosim.fmu import load_fmu
+    from cosim.master.fmu import load_fmu
 
     inst = FMUInstance(load_fmu(fmus[ident]), name)
     inst.call("fmi2SetupExperiment", 0, 0.0, 0.0, 0, 0.0)
@@ -355,8 +355,8 @@ def c_master_step_time(run, fmus, h: float, window: float, repeats: int) -> tupl
     """The same Gauss-Seidel master as a C program over the FMUs' own binaries (dlopen): the FMI floor."""
     from pathlib import Path as _P
 
-    from cosim.fmu import load_fmu
-    from cosim.scenarios import loop_connections
+    from cosim.master.fmu import load_fmu
+    from cosim.experiments.scenarios import loop_connections
 
     files = {"plant": load_fmu(fmus["ManipulatorPlant"]), "controller": load_fmu(fmus[run.controller])}
     try:
@@ -412,7 +412,7 @@ def raw_call_cost(fmus) -> float:
 
 
 def loops(fmus, window: float, repeats: int) -> None:
-    from cosim.fastloop import available
+    from cosim.master.fastloop import available
 
     fast = available()
     print(f"3. closed loop per communication step (median of {repeats} windows of {window:g} s simulated), "
@@ -438,7 +438,7 @@ def loops(fmus, window: float, repeats: int) -> None:
     print("   the master's loop adds per FMU and step; (C master - C loop) is the FMU runtime's own cost (argument")
     print(f"   checks, lazy output evaluation).  One raw ctypes FMI call costs {call * 1e6:.2f} us here and the Python")
     print(f"   loop makes 3 per FMU and step (get outputs, set inputs, doStep): {3 * call * 1e6:.2f} us of its overhead.")
-    print("   The compiled master is cosim.fastloop (the master's default when gcc is available).")
+    print("   The compiled master is cosim.master.fastloop (the master's default when gcc is available).")
 
 
 def main() -> None:

@@ -1,7 +1,7 @@
 """Measure the largest communication step at which each scenario run is stable.
 
-For every run of every scenario (cosim.scenarios) and every h of a grid, run
-the monolithic sampled reference (cosim.reference.SampledReference: the same
+For every run of every scenario (cosim.experiments.scenarios) and every h of a grid, run
+the monolithic sampled reference (cosim.master.reference.SampledReference: the same
 CasADi functions as the FMUs, the same zero-order hold and RK4 stepping, no
 FMU overhead) for the scenario's t_stop and print: diverged (and when), the
 max tracking error after the transient, and the peak torque.  A run counts as
@@ -16,9 +16,9 @@ from __future__ import annotations
 import argparse
 import time
 
-from cosim.experiment import record_for, reference_for, specs_for
-from cosim.metrics import run_metrics
-from cosim.scenarios import SCENARIOS
+from cosim.experiments.experiment import record_for, reference_for, specs_for
+from cosim.experiments.metrics import run_metrics
+from cosim.experiments.scenarios import SCENARIOS
 
 GRID = (1e-3, 5e-4, 2e-4, 1e-4, 5e-5, 4e-5, 2.5e-5, 2e-5, 1e-5)  # each divides t_stop = 10 s
 STABLE_ERROR = 0.05  # rad

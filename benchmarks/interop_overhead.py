@@ -5,7 +5,7 @@ step is one ``fmi2DoStep`` per FMU plus the exchange of 9 values); each master r
 steps, ``--repeat`` times, and the script prints the median wall time per step and its ratio
 to the cheapest.  What is timed:
 
-* ``project master``: :meth:`cosim.master.CoSimulation.run` (``scheme="jacobi"``), recording
+* ``project master``: :meth:`cosim.master.cosimulation.CoSimulation.run` (``scheme="jacobi"``), recording
   the plant's q, qd every step (its default loop, whatever it is configured to use);
 * ``libcosim``: ``CosimExecution.step(N)`` in C, no observer;
 * ``libcosim + observer``: the same with a time-series observer on 6 variables;
@@ -14,7 +14,7 @@ to the cheapest.  What is timed:
 * ``doStep only, Python loop``: the two FMUs' ``fmi2DoStep`` called from a Python loop through
   fmpy's ctypes wrappers, no exchange at all (the plant integrates with zero torque, the
   controller with zero inputs): the FMUs' work plus Python's per-call cost.  It is not a floor:
-  the project's master steps in C (``cosim.fastloop``) and can be cheaper.
+  the project's master steps in C (``cosim.master.fastloop``) and can be cheaper.
 
 Set-up (loading, instantiating, initialising) is excluded where the tool allows it
 (libcosim, Ecos: timed from the first step); the master's ``run`` includes its own set-up, which
@@ -50,7 +50,7 @@ def _loop() -> list[str]:
 
 
 def time_master(fmus, n: int) -> float:
-    from cosim.master import CoSimulation
+    from cosim.master.cosimulation import CoSimulation
 
     record = [f"plant.{v}[{i}]" for v in ("q", "qd") for i in (1, 2, 3)]
     with CoSimulation(fmus, _loop()) as sim:

@@ -35,8 +35,8 @@ def main() -> None:
     ap.add_argument("--fmu-dir", default=os.path.join("build", "fmus"))
     args = ap.parse_args()
 
-    from cosim.experiment import build_fmus
-    from cosim.sweep import default_loops, run_sweep
+    from cosim.experiments.experiment import build_fmus
+    from cosim.studies.sweep import default_loops, run_sweep
 
     print("load average:", " ".join(f"{x:.2f}" for x in os.getloadavg()), f"({os.cpu_count()} cores)")
     loops = default_loops()

@@ -4,15 +4,15 @@ Public API
 ----------
 ``CoSimulation(fmus, connections, parameters)``
     Load FMI 2.0 Co-Simulation FMUs, check the connections, ``.run(h, t_stop, scheme=...)``
-    (:mod:`cosim.master`).
+    (:mod:`cosim.master.cosimulation`).
 ``SimulationResult``
-    Time plus named signals with units; ``.save(folder, stem)`` / ``.load`` (:mod:`cosim.result`).
+    Time plus named signals with units; ``.save(folder, stem)`` / ``.load`` (:mod:`cosim.results.result`).
 ``Connection``, ``connect_vectors``
-    Declared connections (:mod:`cosim.connections`).
+    Declared connections (:mod:`cosim.master.connections`).
 ``SampledReference``, ``ContinuousReference``
-    The same loop without co-simulation (:mod:`cosim.reference`).
+    The same loop without co-simulation (:mod:`cosim.master.reference`).
 ``SCENARIOS``, ``get_scenario``
-    The paper's cases as data (:mod:`cosim.scenarios`); :mod:`cosim.experiment` wires them up.
+    The paper's cases as data (:mod:`cosim.experiments.scenarios`); :mod:`cosim.experiments.experiment` wires them up.
 
 Importing the package imports nothing heavy (no FMPy, CasADi or matplotlib).
 """
@@ -31,14 +31,14 @@ __all__ = [
 ]
 
 _WHERE = {
-    "CoSimulation": "cosim.master",
-    "Connection": "cosim.connections",
-    "connect_vectors": "cosim.connections",
-    "SimulationResult": "cosim.result",
-    "SampledReference": "cosim.reference",
-    "ContinuousReference": "cosim.reference",
-    "SCENARIOS": "cosim.scenarios",
-    "get_scenario": "cosim.scenarios",
+    "CoSimulation": "cosim.master.cosimulation",
+    "Connection": "cosim.master.connections",
+    "connect_vectors": "cosim.master.connections",
+    "SimulationResult": "cosim.results.result",
+    "SampledReference": "cosim.master.reference",
+    "ContinuousReference": "cosim.master.reference",
+    "SCENARIOS": "cosim.experiments.scenarios",
+    "get_scenario": "cosim.experiments.scenarios",
 }
 
 

@@ -2,7 +2,7 @@
 
 Public API: :class:`~fmu_src.spec.ModelSpec` and :class:`~fmu_src.spec.Variable` (the contract a
 model fills in) and :func:`build_fmu` (spec → ``.fmu``).  They are imported on first use, so that
-``import fmu_src.build_cli`` (``arnn-cosim --help``) does not import CasADi.
+``import cosim.commands.build`` (``arnn-cosim --help``) does not import CasADi.
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ import importlib
 
 import pytest
 
-from cosim import cli
+from cosim.commands import cli
 
 
 @pytest.mark.parametrize("name", sorted(cli.SUBCOMMANDS))

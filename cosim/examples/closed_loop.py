@@ -14,7 +14,7 @@ import numpy as np
 
 from controller.fmu_spec import arnn_spec
 from cosim import CoSimulation, connect_vectors
-from cosim.metrics import format_table, run_metrics
+from cosim.experiments.metrics import format_table, run_metrics
 from fmu_src import build_fmu
 from plant.fmu_spec import manipulator_spec
 

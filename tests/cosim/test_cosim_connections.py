@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from cosim.connections import Connection, check_connections, connect_vectors, step_order
+from cosim.master.connections import Connection, check_connections, connect_vectors, step_order
 from cosim.errors import ConnectionConfigError
 from cosim_fakes import description, plant_and_controller
 

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from cosim.errors import ConnectionConfigError, CosimError, FMULoadError, ParameterError
-from cosim.master import CoSimulation
-from cosim.reference import SampledReference
-from cosim.result import SimulationResult
+from cosim.master.cosimulation import CoSimulation
+from cosim.master.reference import SampledReference
+from cosim.results.result import SimulationResult
 from toy_loop import CONNECTIONS, toy_controller, toy_plant
 
 RECORD = ["plant.q[1]", "plant.qd[1]", "plant.qdd[1]", "controller.tau[1]", "controller.z1[1]", "controller.x[1]"]
@@ -20,9 +20,9 @@ RECORD = ["plant.q[1]", "plant.qd[1]", "plant.qdd[1]", "controller.tau[1]", "con
 
 @pytest.fixture(params=["python", "fast"])
 def loop(request):
-    """Both stepping loops: the Python one and the compiled one (cosim.fastloop) must behave the same."""
+    """Both stepping loops: the Python one and the compiled one (cosim.master.fastloop) must behave the same."""
     if request.param == "fast":
-        from cosim.fastloop import available
+        from cosim.master.fastloop import available
 
         if not available():
             pytest.skip("the compiled loop cannot be built here (no C compiler?)")
@@ -198,7 +198,7 @@ def test_bad_run_settings_are_refused(sim):
 
 def test_debug_logging_turns_on_the_fmus_call_traces(toy_fmus):
     """``debug_logging=True`` asks for every category (loggingOn alone gives only warnings here)."""
-    from cosim.fmu import FMUInstance, load_fmu
+    from cosim.master.fmu import FMUInstance, load_fmu
 
     categories = {}
     for debug in (False, True):

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cosim.metrics import format_table, joint_metrics
-from cosim.result import Divergence, SimulationResult
+from cosim.experiments.metrics import format_table, joint_metrics
+from cosim.results.result import Divergence, SimulationResult
 
 
 def result(diverged: bool = False) -> SimulationResult:

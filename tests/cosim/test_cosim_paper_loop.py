@@ -8,8 +8,8 @@ import json
 import numpy as np
 import pytest
 
-from cosim.experiment import continuous_reference_for, cosimulation_for, record_for, reference_for, specs_for
-from cosim.scenarios import ARNN_DIST, PD_DIST, SCENARIOS
+from cosim.experiments.experiment import continuous_reference_for, cosimulation_for, record_for, reference_for, specs_for
+from cosim.experiments.scenarios import ARNN_DIST, PD_DIST, SCENARIOS
 
 pytestmark = pytest.mark.slow
 
@@ -52,7 +52,7 @@ def test_sampled_loop_converges_to_the_continuous_reference_at_first_order():
 
 
 def test_arnn_at_a_large_step_diverges_with_time_and_variable(paper_fmus, tmp_path):
-    """h = 1e-4 is beyond the measured stability limit of the paper's gains (see cosim/scenarios.py)."""
+    """h = 1e-4 is beyond the measured stability limit of the paper's gains (see cosim/experiments/scenarios.py)."""
     with cosimulation_for(ARNN_DIST, paper_fmus) as sim:
         res = sim.run(h=1e-4, t_stop=1.0, record=record_for(sim), bound=1e6)
     d = res.divergence
@@ -64,7 +64,7 @@ def test_arnn_at_a_large_step_diverges_with_time_and_variable(paper_fmus, tmp_pa
 
 
 def test_run_command_writes_results_table_and_figures(paper_fmus, fmu_cache, tmp_path, capsys):
-    from cosim import run_cli
+    from cosim.commands import run as run_cli
 
     parser = argparse.ArgumentParser()
     run_cli.configure(parser)
@@ -83,7 +83,7 @@ def test_run_command_writes_results_table_and_figures(paper_fmus, fmu_cache, tmp
 
 
 def test_unknown_scenario_is_refused(capsys):
-    from cosim import run_cli
+    from cosim.commands import run as run_cli
 
     parser = argparse.ArgumentParser()
     run_cli.configure(parser)
@@ -97,7 +97,7 @@ def test_specs_record_what_each_controller_has():
 
 
 def test_run_scenarios_is_the_command_as_a_function(paper_fmus, fmu_cache, tmp_path, monkeypatch):
-    from cosim.experiment import run_scenarios
+    from cosim.experiments.experiment import run_scenarios
 
     monkeypatch.chdir(tmp_path)
     campaign = run_scenarios(["fig5"], out=None, fmu_dir=fmu_cache, t_stop=0.02, progress=False,

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from fmpy.util import read_csv
 
-from cosim.atomic import atomic_open, atomic_write_text
-from cosim.result import Divergence, SimulationResult
+from cosim.results.atomic import atomic_open, atomic_write_text
+from cosim.results.result import Divergence, SimulationResult
 
 
 def make_result(rng, diverged: bool = False) -> SimulationResult:

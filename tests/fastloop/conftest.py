@@ -26,7 +26,7 @@ def toy_fmus() -> dict[str, Path]:
 @pytest.fixture(scope="session")
 def paper_fmus() -> dict[str, Path]:
     """The paper's plant and ARNN controller FMUs, as instances ``plant`` and ``controller``."""
-    from cosim.experiment import model_spec
+    from cosim.experiments.experiment import model_spec
 
     return {"plant": _build(model_spec("ManipulatorPlant")), "controller": _build(model_spec("ARNNController"))}
 
@@ -34,8 +34,8 @@ def paper_fmus() -> dict[str, Path]:
 @pytest.fixture(scope="session")
 def fast_library():
     """The compiled loop; the tests that need it skip loudly when this machine cannot build it."""
-    from cosim.fastloop import FastLoopUnavailable
-    from cosim.fastloop.build import library
+    from cosim.master.fastloop import FastLoopUnavailable
+    from cosim.master.fastloop.build import library
 
     try:
         return library()

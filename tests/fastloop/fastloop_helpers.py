@@ -6,7 +6,7 @@ import inspect
 
 import numpy as np
 
-from cosim.master import advance as _PYTHON_ADVANCE
+from cosim.master.cosimulation import advance as _PYTHON_ADVANCE
 
 
 def run_with(loop_fn, fmus, connections, parameters=None, **run_kw):
@@ -14,10 +14,10 @@ def run_with(loop_fn, fmus, connections, parameters=None, **run_kw):
 
     Returns ``(result, stops)``: ``stops`` lists what each call of ``loop_fn`` returned.
     The loop is plugged in as the master's ``advance`` attribute when it has one, else as
-    the module-level ``cosim.master.advance``; the master is asked for its Python loop when
+    the module-level ``cosim.master.cosimulation.advance``; the master is asked for its Python loop when
     it has that option, so that it calls exactly ``loop_fn``.
     """
-    import cosim.master as master
+    import cosim.master.cosimulation as master
 
     stops = []
 
@@ -41,7 +41,7 @@ def run_with(loop_fn, fmus, connections, parameters=None, **run_kw):
 
 
 def python_loop():
-    """The reference loop, :func:`cosim.master.advance` as imported (never a replacement)."""
+    """The reference loop, :func:`cosim.master.cosimulation.advance` as imported (never a replacement)."""
     return _PYTHON_ADVANCE
 
 

@@ -15,7 +15,7 @@ from fastloop_helpers import python_loop, run_with
 @pytest.fixture
 def fresh_build(tmp_path, monkeypatch):
     """An empty cache folder and no library loaded yet in this process (restored afterwards)."""
-    from cosim.fastloop import build
+    from cosim.master.fastloop import build
 
     monkeypatch.setenv(build.CACHE_ENV, str(tmp_path))
     build.library.cache_clear()
@@ -24,9 +24,9 @@ def fresh_build(tmp_path, monkeypatch):
 
 
 def test_no_compiler_is_a_clear_error_and_available_says_no(fresh_build, monkeypatch):
-    from cosim.fastloop import FastLoopUnavailable, available
+    from cosim.master.fastloop import FastLoopUnavailable, available
 
-    from cosim.fastloop import unavailable_reason
+    from cosim.master.fastloop import unavailable_reason
 
     monkeypatch.setenv("CC", "no-such-compiler-cosim")
     with pytest.raises(FastLoopUnavailable, match="no-such-compiler-cosim.*not found.*install gcc"):
@@ -36,7 +36,7 @@ def test_no_compiler_is_a_clear_error_and_available_says_no(fresh_build, monkeyp
 
 
 def test_an_unwritable_cache_folder_is_a_clear_error(fresh_build, monkeypatch, tmp_path):
-    from cosim.fastloop import FastLoopUnavailable, available
+    from cosim.master.fastloop import FastLoopUnavailable, available
 
     not_a_dir = tmp_path / "file"
     not_a_dir.write_text("")
@@ -47,7 +47,7 @@ def test_an_unwritable_cache_folder_is_a_clear_error(fresh_build, monkeypatch, t
 
 
 def test_a_compile_error_names_the_command_and_the_compiler_output(fresh_build, monkeypatch, tmp_path):
-    from cosim.fastloop import FastLoopUnavailable
+    from cosim.master.fastloop import FastLoopUnavailable
 
     bad = tmp_path / "loop.c"
     bad.write_text("this is not C;\n")
@@ -72,7 +72,7 @@ def test_an_unusable_cache_home_falls_back_to_the_temp_dir(monkeypatch, tmp_path
     """XDG_CACHE_HOME names a file, so the cache folder cannot be created (even by root)."""
     import tempfile
 
-    from cosim.fastloop import build
+    from cosim.master.fastloop import build
 
     not_a_dir = tmp_path / "file"
     not_a_dir.write_text("")
@@ -99,7 +99,7 @@ def _toy_plan(toy_fmus):
 
 
 def test_python_stand_ins_for_fmi_functions_are_unsupported(toy_fmus, fast_library):
-    from cosim.fastloop import FastLoopUnsupported, advance_fast
+    from cosim.master.fastloop import FastLoopUnsupported, advance_fast
 
     plan = _toy_plan(toy_fmus)
     plan.do_step = [lambda *a: 0 for _ in plan.do_step]
@@ -109,7 +109,7 @@ def test_python_stand_ins_for_fmi_functions_are_unsupported(toy_fmus, fast_libra
 
 
 def test_result_arrays_too_small_for_the_steps_are_refused_before_any_call(toy_fmus, fast_library):
-    from cosim.fastloop import FastLoopUnsupported, advance_fast
+    from cosim.master.fastloop import FastLoopUnsupported, advance_fast
 
     plan = _toy_plan(toy_fmus)
     plan._fastloop = None
@@ -130,7 +130,7 @@ def test_rows_recorded_counts_the_rows_the_python_loop_records(every):
     class P:
         n_steps, record_every = 10, every
 
-    from cosim.fastloop import rows_recorded
+    from cosim.master.fastloop import rows_recorded
 
     for a in range(12):
         for b in range(a, 12):
@@ -139,7 +139,7 @@ def test_rows_recorded_counts_the_rows_the_python_loop_records(every):
 
 
 def test_ctrl_c_during_a_fast_run_leaves_a_valid_partial_result(toy_fmus, fast_library):
-    from cosim.fastloop import advance_fast
+    from cosim.master.fastloop import advance_fast
     from tests.cosim.toy_loop import CONNECTIONS
 
     def interrupt(signum, frame):
@@ -160,7 +160,7 @@ def test_ctrl_c_during_a_fast_run_leaves_a_valid_partial_result(toy_fmus, fast_l
 
 def test_the_ctypes_structures_have_the_c_compilers_layout(fast_library):
     """Sizes and offsets from the compiled library's own sizeof/offsetof (a mismatch would corrupt memory)."""
-    from cosim.fastloop import binding
+    from cosim.master.fastloop import binding
 
     binding.check_layout(fast_library)
     fast_library.fl_layout.restype = ctypes.c_size_t
@@ -169,7 +169,7 @@ def test_the_ctypes_structures_have_the_c_compilers_layout(fast_library):
 
 
 def test_a_layout_mismatch_is_refused(fast_library, monkeypatch):
-    from cosim.fastloop import FastLoopUnavailable, binding
+    from cosim.master.fastloop import FastLoopUnavailable, binding
 
     monkeypatch.setattr(binding, "LAYOUT", (*binding.LAYOUT[:-1], lambda: 12345))
     with pytest.raises(FastLoopUnavailable, match=r"layout differs .* items \[9\]"):
@@ -177,8 +177,8 @@ def test_a_layout_mismatch_is_refused(fast_library, monkeypatch):
 
 
 def test_the_master_falls_back_with_a_warning_that_names_the_cause(fresh_build, monkeypatch, toy_fmus):
-    from cosim.fastloop import FastLoopUnavailable
-    from cosim.master import CoSimulation
+    from cosim.master.fastloop import FastLoopUnavailable
+    from cosim.master.cosimulation import CoSimulation
     from tests.cosim.toy_loop import CONNECTIONS
 
     monkeypatch.setenv("CC", "no-such-compiler-cosim")

@@ -15,7 +15,7 @@ HARNESS = Path(__file__).with_name("c") / "loop_harness.c"
 
 @pytest.fixture(scope="module")
 def harness(tmp_path_factory) -> Path:
-    from cosim.fastloop.build import SOURCE
+    from cosim.master.fastloop.build import SOURCE
 
     gcc = shutil.which("gcc")
     if gcc is None:

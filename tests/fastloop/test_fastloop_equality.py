@@ -16,7 +16,7 @@ TOY_RECORD = ["plant.q[1]", "plant.qd[1]", "plant.qdd[1]", "controller.tau[1]", 
 
 
 def _fast():
-    from cosim.fastloop import advance_fast
+    from cosim.master.fastloop import advance_fast
 
     return advance_fast
 
@@ -79,7 +79,7 @@ def test_a_rejected_step_stops_at_the_same_step_with_the_fmus_message(toy_fmus):
 
 def test_a_non_finite_recorded_value_is_classified_as_the_python_loop_does(toy_fmus):
     """A NaN in a recording buffer: reason "non-finite", not "bound" (checked on a plan directly)."""
-    import cosim.master as master
+    import cosim.master.cosimulation as master
 
     fast = _fast()
     captured = {}
@@ -110,7 +110,7 @@ def test_a_non_finite_recorded_value_is_classified_as_the_python_loop_does(toy_f
 
 @pytest.mark.parametrize("scheme", ["gauss-seidel", "jacobi"])
 def test_paper_loop_equals_the_python_loop(paper_fmus, scheme):
-    from cosim.scenarios import ARNN_DIST, loop_connections, record_names
+    from cosim.experiments.scenarios import ARNN_DIST, loop_connections, record_names
 
     kw = dict(h=1e-5, t_stop=0.03, scheme=scheme, record=record_names(3), record_every=10, bound=1e6)
     ref, _ = run_with(python_loop(), paper_fmus, loop_connections(), ARNN_DIST.parameters(), **kw)
@@ -120,9 +120,9 @@ def test_paper_loop_equals_the_python_loop(paper_fmus, scheme):
 
 
 def test_paper_loop_diverging_at_a_large_step_stops_identically(paper_fmus):
-    """h = 1e-3 s is far beyond the ARNN's stable step (cosim/scenarios.py): both loops stop at the
+    """h = 1e-3 s is far beyond the ARNN's stable step (cosim/experiments/scenarios.py): both loops stop at the
     same step with the same Stop and the same partial rows."""
-    from cosim.scenarios import ARNN_DIST, loop_connections, record_names
+    from cosim.experiments.scenarios import ARNN_DIST, loop_connections, record_names
 
     kw = dict(h=1e-3, t_stop=10.0, record=record_names(3), record_every=1, bound=1e6)
     ref, ref_stops = run_with(python_loop(), paper_fmus, loop_connections(), ARNN_DIST.parameters(), **kw)

@@ -10,7 +10,7 @@ from fastloop_helpers import python_loop, run_with
 
 
 def test_rows_round_trip_through_a_standard_npy_file(tmp_path, rng):
-    from cosim.fastloop.stream import HEADER_BYTES, RowStream
+    from cosim.master.fastloop.stream import HEADER_BYTES, RowStream
 
     times, rows = rng.standard_normal(37), rng.standard_normal((37, 5))
     with RowStream(tmp_path / "r.npy", 5) as s:
@@ -24,7 +24,7 @@ def test_rows_round_trip_through_a_standard_npy_file(tmp_path, rng):
 
 
 def test_an_unclosed_stream_reads_back_as_zero_rows_and_an_empty_one_closes_cleanly(tmp_path):
-    from cosim.fastloop.stream import RowStream
+    from cosim.master.fastloop.stream import RowStream
 
     s = RowStream(tmp_path / "r.npy", 3)
     s.append(np.zeros(4), np.ones((4, 3)))
@@ -37,7 +37,7 @@ def test_an_unclosed_stream_reads_back_as_zero_rows_and_an_empty_one_closes_clea
 
 def test_a_block_of_the_wrong_width_is_refused(tmp_path):
     from cosim.errors import CosimError
-    from cosim.fastloop.stream import RowStream
+    from cosim.master.fastloop.stream import RowStream
 
     with RowStream(tmp_path / "r.npy", 3) as s, pytest.raises(CosimError, match=r"shape \(2, 2\), expected \(2, 3\)"):
         s.append(np.zeros(2), np.zeros((2, 2)))
@@ -46,8 +46,8 @@ def test_a_block_of_the_wrong_width_is_refused(tmp_path):
 @pytest.mark.parametrize("every", [1, 2, 7, 100])
 def test_chunk_rows_is_enough_for_any_chunk(every):
     """Against the exact count of rows_recorded for every chunk start (including the last point)."""
-    from cosim.fastloop import rows_recorded
-    from cosim.fastloop.stream import chunk_rows
+    from cosim.master.fastloop import rows_recorded
+    from cosim.master.fastloop.stream import chunk_rows
 
     chunk = 50
 
@@ -61,8 +61,8 @@ def test_chunk_rows_is_enough_for_any_chunk(every):
 
 def test_a_streamed_fast_run_holds_the_rows_of_the_in_memory_python_run(toy_fmus, tmp_path, fast_library):
     """Drained after every chunk (uneven chunks, so the row buffer restarts mid-stride)."""
-    from cosim.fastloop import advance_fast
-    from cosim.fastloop.stream import RowStream, drain
+    from cosim.master.fastloop import advance_fast
+    from cosim.master.fastloop.stream import RowStream, drain
     from tests.cosim.toy_loop import CONNECTIONS
 
     record = ["plant.q[1]", "plant.qdd[1]", "controller.tau[1]"]
@@ -92,16 +92,16 @@ def test_a_streamed_fast_run_holds_the_rows_of_the_in_memory_python_run(toy_fmus
 def _streaming_master():
     import inspect
 
-    from cosim.master import CoSimulation
+    from cosim.master.cosimulation import CoSimulation
 
     if "stream" not in inspect.signature(CoSimulation.run).parameters:
-        pytest.skip("this cosim.master has no run(stream=...) option yet (the hook that calls cosim.fastloop.stream)")
+        pytest.skip("this cosim.master.cosimulation has no run(stream=...) option yet (the hook that calls cosim.master.fastloop.stream)")
 
 
 @pytest.mark.parametrize("loop", ["python", "fast"])
 def test_a_streamed_master_run_equals_the_in_memory_run(toy_fmus, tmp_path, loop):
     _streaming_master()
-    from cosim.master import CoSimulation
+    from cosim.master.cosimulation import CoSimulation
     from tests.cosim.toy_loop import CONNECTIONS
 
     record = ["plant.q[1]", "plant.qdd[1]", "controller.tau[1]"]
@@ -120,7 +120,7 @@ def test_a_streamed_master_run_equals_the_in_memory_run(toy_fmus, tmp_path, loop
 
 def test_a_streamed_diverging_run_keeps_its_partial_rows(toy_fmus, tmp_path):
     _streaming_master()
-    from cosim.master import CoSimulation
+    from cosim.master.cosimulation import CoSimulation
     from tests.cosim.toy_loop import CONNECTIONS
 
     kw = dict(h=0.05, t_stop=100.0, bound=1e6, record=["plant.q[1]", "controller.tau[1]"], progress=False)

@@ -7,7 +7,7 @@ import argparse
 import numpy as np
 import pytest
 
-from fmu_src import build_cli
+from cosim.commands import build as build_cli
 
 
 def parse(argv):

@@ -48,8 +48,8 @@ def model_spec(identifier: str):
 
 
 def master_jacobi_run(fmus, parameters, h=H_LOOP, n_steps=N_LOOP, record=tuple(PLANT_SIGNALS)):
-    """The project's master (:class:`cosim.master.CoSimulation`) in Jacobi order."""
-    from cosim.master import CoSimulation
+    """The project's master (:class:`cosim.master.cosimulation.CoSimulation`) in Jacobi order."""
+    from cosim.master.cosimulation import CoSimulation
 
     with CoSimulation(fmus, LOOP, parameters) as sim:
         res = sim.run(h=h, t_stop=n_steps * h, scheme="jacobi", record=list(record), progress=False)

@@ -1,6 +1,6 @@
 """TEST REFERENCE: a short, hand-written Jacobi co-simulation loop on ``fmpy.fmi2.FMU2Slave``.
 
-This is not the project's master (that is :class:`cosim.master.CoSimulation`); it is a
+This is not the project's master (that is :class:`cosim.master.cosimulation.CoSimulation`); it is a
 deliberately plain loop, written from the FMI 2.0 standard, that the interop tests hold the
 third-party tools (and the project's master) against.  Its steps, for communication points
 ``t_k = t0 + k h`` (``k = 0 .. N``):

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.ssp import write_ssp
+from cosim.master.ssp import write_ssp
 from interop_setup import LOOP, master_jacobi_run
 from probe import probe_fmu, read_calls
 from tool_drivers import run_ecos, run_libcosim, run_libcosim_ssp

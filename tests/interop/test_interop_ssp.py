@@ -1,4 +1,4 @@
-"""The coupled system as an SSP 1.0 file (``cosim.ssp``, ``arnn-cosim export-ssp``).
+"""The coupled system as an SSP 1.0 file (``cosim.master.ssp``, ``arnn-cosim export-ssp``).
 
 The SSP is checked against the SSP 1.0 schema fmpy ships, then simulated by two importers:
 
@@ -32,7 +32,7 @@ import numpy as np
 import pytest
 
 from cosim.errors import ConnectionConfigError, CosimError, ParameterError
-from cosim.ssp import SSD_NAME, system_structure_xml, validate_ssd, write_ssp
+from cosim.master.ssp import SSD_NAME, system_structure_xml, validate_ssd, write_ssp
 from interop_setup import H_LOOP, LOOP, N, N_LOOP, PARAMETERS, PLANT_SIGNALS, assert_same
 from jacobi_reference import run_jacobi
 from tool_drivers import run_libcosim_ssp
@@ -124,7 +124,7 @@ def test_export_refuses_bad_connections_and_parameters(loop_fmus):
 
 
 def test_cli_writes_the_ssp(fmu_paths, tmp_path, capsys):
-    from cosim.cli import main
+    from cosim.commands.cli import main
 
     out = tmp_path / "cli.ssp"
     fmu_dir = fmu_paths["ManipulatorPlant"].parent

@@ -2,7 +2,7 @@
 
 Each tool runs (a) every FMU alone, inputs held at their start values, and (b) the plant coupled
 with the ARNN controller.  Both tools couple in Jacobi order, so (b) is compared with this
-project's master (:class:`cosim.master.CoSimulation`, ``scheme="jacobi"``), which is itself held
+project's master (:class:`cosim.master.cosimulation.CoSimulation`, ``scheme="jacobi"``), which is itself held
 against the hand-written test reference loop in :mod:`jacobi_reference`.  (a) is compared with
 that reference loop run without connections, over every output and local variable (the
 controllers' adaptive weights included).

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import plant
-from plant import verify_cli
+from cosim.commands import verify as verify_cli
 from plant.examples import example_arm
 from plant.printed import printed_model
 from plant.properties import property1, property2, property3, verify_properties

@@ -44,7 +44,7 @@ def one_link_fmus() -> dict[str, Path]:
 @pytest.fixture(scope="session")
 def paper_fmus() -> dict[str, Path]:
     """The paper's plant and the ARNN and PD controller FMUs, by model identifier."""
-    from cosim.experiment import model_spec
+    from cosim.experiments.experiment import model_spec
 
     return {ident: _build(model_spec(ident), PAPER_CACHE)
             for ident in ("ManipulatorPlant", "ARNNController", "PDController")}

@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import json
 
-from cosim.sweep import run_sweep
-from cosim.sweep_plan import Recording, Variation
+from cosim.studies.sweep import run_sweep
+from cosim.studies.plan import Recording, Variation
 
 STEPS = [1e-3, 5e-4]
 T_STOP = 0.1
 
 
 def _pd() -> Loop:
-    from cosim.sweep import default_loops
+    from cosim.studies.sweep import default_loops
 
     return next(lp for lp in default_loops() if lp.controller == "PDController")
 
@@ -46,7 +46,7 @@ def test_restart_skips_completed_runs(paper_fmus, tmp_path):
 def test_failing_and_diverged_runs_are_rows(paper_fmus, tmp_path):
     from dataclasses import replace
 
-    from cosim.sweep import default_loops
+    from cosim.studies.sweep import default_loops
 
     arnn = next(lp for lp in default_loops() if lp.controller == "ARNNController")
     broken = replace(_pd(), key="pd_broken", controller_parameters={"no_such_gain": 1.0})
@@ -94,8 +94,8 @@ def test_a_dead_worker_is_an_error_row_and_the_study_goes_on(paper_fmus, tmp_pat
     assert all(r["status"] == "error" and r["error"].startswith("worker failure") for r in study.rows)
     assert "BrokenProcessPool" in study.rows[0]["error"]
     # the executor recovers: after a dead worker, its next round runs on a fresh pool
-    from cosim.sweep_plan import plan_grid
-    from cosim.sweep_run import Executor
+    from cosim.studies.plan import plan_grid
+    from cosim.studies.runner import Executor
 
     fmus = {k: paper_fmus[k] for k in ("ManipulatorPlant", "PDController")}
     with Executor(fmus, workers=2) as ex:

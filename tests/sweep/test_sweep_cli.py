@@ -5,7 +5,7 @@ from __future__ import annotations
 import csv
 import json
 
-from cosim.cli import main
+from cosim.commands.cli import main
 
 from tests.sweep.conftest import PAPER_CACHE
 

@@ -1,4 +1,4 @@
-"""Observed order and deviation (cosim.convergence) on data whose order is known by construction."""
+"""Observed order and deviation (cosim.studies.convergence) on data whose order is known by construction."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from cosim.convergence import asymptotic_range, common_instants, deviation, fitted_line, observed_orders
-from cosim.sweep_plan import halving_grid
+from cosim.studies.convergence import asymptotic_range, common_instants, deviation, fitted_line, observed_orders
+from cosim.studies.plan import halving_grid
 
 
 @pytest.mark.parametrize("p", [1.0, 2.0, 0.5])

@@ -23,8 +23,8 @@ import math
 
 import pytest
 
-from cosim.sweep import run_sweep
-from cosim.sweep_plan import Loop, Recording
+from cosim.studies.sweep import run_sweep
+from cosim.studies.plan import Loop, Recording
 
 from tests.sweep.conftest import ONE_LINK_LENGTH, ONE_LINK_MASS
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from cosim.sweep import run_sweep
-from cosim.sweep_plan import Loop, Recording
+from cosim.studies.sweep import run_sweep
+from cosim.studies.plan import Loop, Recording
 
 #: Small but not trivial: the PD is stable at 0.5 ms and not at 2 ms (bisected), the ARNN diverges at all three.
 STEPS = [2e-3, 1e-3, 5e-4]
@@ -14,7 +14,7 @@ RTOL = 0.15
 
 
 def _loops() -> list[Loop]:
-    from cosim.sweep import default_loops
+    from cosim.studies.sweep import default_loops
 
     return [lp for lp in default_loops() if lp.controller in ("PDController", "ARNNController")]
 
@@ -57,7 +57,7 @@ def test_dask_local_cluster_gives_identical_results(serial, paper_fmus):
                                   silence_logs=40) as cluster, distributed.Client(cluster) as client:
         via_address = _study(paper_fmus, scheduler=cluster.scheduler_address)
         via_client = _study(paper_fmus, scheduler=client)
-        loaded_paths = client.run(lambda: [str(f.path) for f in __import__("cosim.sweep_run", fromlist=["_LOADED"])._LOADED.values()])
+        loaded_paths = client.run(lambda: [str(f.path) for f in __import__("cosim.studies.runner", fromlist=["_LOADED"])._LOADED.values()])
     assert _comparable(via_address) == _comparable(serial)
     assert _comparable(via_client) == _comparable(serial)
     assert via_address.settings["backend"].startswith("dask")

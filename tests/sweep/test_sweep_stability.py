@@ -1,4 +1,4 @@
-"""The linearised sampled-loop analysis and the bracket logic (cosim.stability), against closed forms."""
+"""The linearised sampled-loop analysis and the bracket logic (cosim.studies.stability), against closed forms."""
 
 from __future__ import annotations
 
@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from cosim.stability import (
+from cosim.studies.stability import (
     Bracket, gauss_seidel_limit, gains, initial_bracket, limit_at_pose, predicted_limit, sampled_loop_matrix,
     spectral_radius,
 )
-from cosim.sweep_plan import SweepError
+from cosim.studies.plan import SweepError
 
 
 def _scalar(a, Kp, Kd):

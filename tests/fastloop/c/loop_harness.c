@@ -1,5 +1,5 @@
 /*
- * loop_harness.c -- drives fl_advance (cosim/fastloop/loop.c, included) over two fake FMUs, for a
+ * loop_harness.c -- drives fl_advance (cosim/master/fastloop/loop.c, included) over two fake FMUs, for a
  * run under valgrind.  Fake FMU i has one output y = 10 i + (number of doSteps so far) and one
  * input; fake FMU 1 returns fmi2Discard from its doStep number FAIL_AT (argv[1], -1 never).
  * Prints "rows <n>" then each row "t y0 y1 u0 u1", then "stop <k> <reason> <instance> <call>

@@ -45,10 +45,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cosim.connections import Connection, as_connections
+from cosim.master.connections import Connection, as_connections
 from cosim.errors import ConnectionConfigError, CosimError, ParameterError
-from cosim.master import DEFAULT_BOUND, SCHEMES, package_versions
-from cosim.result import Divergence, SimulationResult, qualified, split_qualified
+from cosim.master.cosimulation import DEFAULT_BOUND, SCHEMES, package_versions
+from cosim.results.result import Divergence, SimulationResult, qualified, split_qualified
 
 MAX_STEP_NAME = "max_internal_step"
 _EPS = np.finfo(float).eps
@@ -117,7 +117,7 @@ def _order(models: list[_Model], wires) -> list[_Model]:
     The structural Jacobian of ``output`` with respect to ``u`` says which
     outputs are direct feedthrough (the plant's ``qdd`` is, but it is not
     connected; the controller's ``tau`` is).  On an algebraic loop the
-    declared order is kept, as in :func:`cosim.connections.step_order`.
+    declared order is kept, as in :func:`cosim.master.connections.step_order`.
     """
     by = {m.name: m for m in models}
     used = {m.name: sorted({idx for (_, _), (src, idx) in wires.items() if src == m.name}) for m in models}
@@ -150,7 +150,7 @@ class SampledReference:
         Instance name -> :class:`fmu_src.spec.ModelSpec`, the same names the
         co-simulation uses (``"plant"``, ``"controller"``).
     connections
-        As for :class:`cosim.master.CoSimulation`.
+        As for :class:`cosim.master.cosimulation.CoSimulation`.
     parameters
         Instance -> {parameter name -> value}; ``max_internal_step`` is
         accepted as for the FMUs.
@@ -280,7 +280,7 @@ class SampledReference:
         record_every: int = 1,
         bound: float = DEFAULT_BOUND,
     ) -> SimulationResult:
-        """Run the sampled loop; same arguments and result type as :meth:`cosim.master.CoSimulation.run`."""
+        """Run the sampled loop; same arguments and result type as :meth:`cosim.master.cosimulation.CoSimulation.run`."""
         if scheme not in SCHEMES:
             raise CosimError(f"scheme must be one of {SCHEMES}, not {scheme!r}")
         span = t_stop - t0
@@ -444,7 +444,7 @@ class ContinuousReference:
     ) -> SimulationResult:
         """Integrate from ``t0`` to ``t_stop``; sample the outputs every ``sample`` seconds.
 
-        Returns a :class:`~cosim.result.SimulationResult` with the same
+        Returns a :class:`~cosim.results.result.SimulationResult` with the same
         qualified output names as a co-simulation (``"plant.q[1]"``, ...).
         """
         from scipy.integrate import solve_ivp

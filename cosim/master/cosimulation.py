@@ -1,6 +1,6 @@
 """The fixed-step co-simulation master on FMPy (``fmpy.fmi2.FMU2Slave``).
 
-Usage (the whole Python API; :mod:`cosim.run_cli` is built on it)::
+Usage (the whole Python API; :mod:`cosim.commands.run` is built on it)::
 
     from cosim import CoSimulation
 
@@ -18,7 +18,7 @@ What one run does, in FMI order (style point 8):
    ``fmi2SetupExperiment(startTime=t0, stopTime=t_stop)``, set the
    parameter values;
 2. ``fmi2EnterInitializationMode``; propagate connected values once in
-   dependency order (:func:`cosim.connections.step_order`);
+   dependency order (:func:`cosim.master.connections.step_order`);
    ``fmi2ExitInitializationMode``; propagate once more (this project's FMUs
    compute their initial state ``x0(p)`` at exit, so only now are the
    plant's outputs final);
@@ -44,7 +44,7 @@ and logs why, so a blow-up stops the run at the step where it happens); at
 every recorded row, every connected and recorded value must be finite and
 within ``bound`` (so a value beyond the bound is caught within
 ``record_every`` steps).  On failure the run stops *before* recording the bad
-row and the result carries a :class:`~cosim.result.Divergence` (time, FMU,
+row and the result carries a :class:`~cosim.results.result.Divergence` (time, FMU,
 variable, value, the FMU's log).  Ctrl-C during the loop returns the rows
 recorded so far with ``interrupted=True``.
 
@@ -52,7 +52,7 @@ The inner loop is one function, :func:`advance`, over a :class:`LoopPlan` of
 pre-resolved value references, pre-allocated ctypes buffers and the raw
 ``fmi2*`` ctypes functions, so it can be replaced without touching the rest:
 ``CoSimulation(loop="auto")`` (the default) runs the same loop compiled
-(:func:`cosim.fastloop.advance_fast`, bit-identical results) when gcc can
+(:func:`cosim.master.fastloop.advance_fast`, bit-identical results) when gcc can
 build it, and this Python version otherwise.
 """
 
@@ -70,10 +70,10 @@ from typing import Any
 
 import numpy as np
 
-from cosim.connections import Connection, as_connections, check_connections, step_order
+from cosim.master.connections import Connection, as_connections, check_connections, step_order
 from cosim.errors import CosimError, ParameterError
-from cosim.fmu import FMUFile, FMUInstance, load_fmu, status_name
-from cosim.result import Divergence, SimulationResult, qualified, split_qualified
+from cosim.master.fmu import FMUFile, FMUInstance, load_fmu, status_name
+from cosim.results.result import Divergence, SimulationResult, qualified, split_qualified
 
 SCHEMES = ("gauss-seidel", "jacobi")
 
@@ -108,7 +108,7 @@ class LoopPlan:
     """Everything :func:`advance` needs, resolved once before the loop.
 
     The functions are the raw ``fmi2*`` entry points without ``argtypes``
-    (:attr:`cosim.fmu.FMUInstance.raw`): every argument is a ctypes object.
+    (:attr:`cosim.master.fmu.FMUInstance.raw`): every argument is a ctypes object.
     ``ops`` is the per-step exchange as a list of ``(kind, index)``:
     ``("get", i)`` runs transfer ``i``, ``("set", j)`` sets all inputs of
     instance ``j`` from its buffer.  Gauss-Seidel and Jacobi differ only in
@@ -216,7 +216,7 @@ def _select_loop(loop: str):
     """``(advance function, name)`` for ``loop`` (see :class:`CoSimulation`)."""
     if loop == "python":
         return advance, "python"
-    from cosim.fastloop import FastLoopUnavailable, advance_fast, unavailable_reason
+    from cosim.master.fastloop import FastLoopUnavailable, advance_fast, unavailable_reason
 
     reason = unavailable_reason()
     if reason is None:
@@ -225,7 +225,7 @@ def _select_loop(loop: str):
         raise FastLoopUnavailable(f"the compiled stepping loop cannot be used here: {reason}; use loop='python'")
     import warnings
 
-    warnings.warn(f"the compiled stepping loop (cosim.fastloop) is not available here ({reason}); "
+    warnings.warn(f"the compiled stepping loop (cosim.master.fastloop) is not available here ({reason}); "
                   "running the Python loop, which is several times slower", RuntimeWarning, stacklevel=3)
     return advance, "python"
 
@@ -277,10 +277,10 @@ class CoSimulation:
     ----------
     fmus
         Instance name -> ``.fmu`` path (or an already loaded
-        :class:`~cosim.fmu.FMUFile`).  The declared order is the tie-break
+        :class:`~cosim.master.fmu.FMUFile`).  The declared order is the tie-break
         of the stepping order.
     connections
-        :class:`~cosim.connections.Connection` objects or ``"a.y -> b.u"``
+        :class:`~cosim.master.connections.Connection` objects or ``"a.y -> b.u"``
         strings; checked here, before anything runs.
     parameters
         Instance name -> {parameter name -> value}; checked at each run
@@ -289,7 +289,7 @@ class CoSimulation:
         ``loggingOn`` for every FMU.
     loop
         Which stepping loop runs: ``"python"`` (:func:`advance`), ``"fast"``
-        (:func:`cosim.fastloop.advance_fast`, the same loop compiled with
+        (:func:`cosim.master.fastloop.advance_fast`, the same loop compiled with
         gcc at first use; bit-for-bit the same results), or ``"auto"``
         (default): the compiled loop when it builds here, else the Python
         loop with a warning.  The metadata records which one ran.
@@ -411,7 +411,7 @@ class CoSimulation:
             more than about two seconds.
         stream
             An ``.npy`` file to stream the recorded rows to (column 0 the time,
-            then the signals in recording order; :mod:`cosim.fastloop.stream`):
+            then the signals in recording order; :mod:`cosim.master.fastloop.stream`):
             memory then holds one chunk of rows however long the run, and the
             result's arrays are read-only memory maps of that file.  ``None``
             (default): rows in memory.
@@ -440,7 +440,7 @@ class CoSimulation:
                 instances.append(FMUInstance(self.files[name], name, debug_logging=self.debug_logging))
             plan = self._plan(instances, opts, n_steps, record, streaming=stream is not None)
             if stream is not None:
-                from cosim.fastloop.stream import RowStream
+                from cosim.master.fastloop.stream import RowStream
 
                 self._stream = RowStream(stream, len(self._record_layout))
             for inst in instances:
@@ -463,7 +463,7 @@ class CoSimulation:
             for i, inst in enumerate(instances):
                 inst.free(terminate=i not in errored)
             if self._stream is not None:
-                from cosim.fastloop.stream import drain
+                from cosim.master.fastloop.stream import drain
 
                 drain(plan, self._stream)  # the rows of the last (possibly interrupted) chunk
                 streamed = self._stream.close()
@@ -567,7 +567,7 @@ class CoSimulation:
             self._record_layout += [qualified(instances[i].name, v) for v in vars_i]
             col += n
         if streaming:  # drained after every chunk: one chunk's rows
-            from cosim.fastloop.stream import chunk_rows
+            from cosim.master.fastloop.stream import chunk_rows
 
             n_rows = chunk_rows(CHUNK, opts.record_every)
         else:
@@ -614,7 +614,7 @@ class CoSimulation:
                 k_end = min(total, k + chunk)
                 stop = self._advance(plan, k, k_end)
                 if self._stream is not None:
-                    from cosim.fastloop.stream import drain
+                    from cosim.master.fastloop.stream import drain
 
                     drain(plan, self._stream)
                 if stop is not None:
@@ -640,7 +640,7 @@ class CoSimulation:
         """``self.advance``; with ``loop="auto"``, fall back to the Python loop if the compiled one refuses the plan."""
         if self.advance is advance:
             return advance(plan, k_begin, k_end)
-        from cosim.fastloop import FastLoopUnsupported
+        from cosim.master.fastloop import FastLoopUnsupported
 
         try:
             return self.advance(plan, k_begin, k_end)

@@ -23,7 +23,7 @@ Saving (:meth:`SimulationResult.save`) writes, each file atomically:
     ``fmpy.simulate_fmu`` output of that FMU.
 
 A result never holds a non-finite value: the master stops *before*
-recording a row that contains one (see :mod:`cosim.master`).
+recording a row that contains one (see :mod:`cosim.master.cosimulation`).
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from cosim.atomic import atomic_open, atomic_write_bytes, atomic_write_text
+from cosim.results.atomic import atomic_open, atomic_write_bytes, atomic_write_text
 from cosim.errors import ResultFileError
 
 
@@ -151,7 +151,7 @@ class SimulationResult:
     interrupted
         ``True`` when the run was stopped by Ctrl-C (``KeyboardInterrupt``).
     metadata
-        Everything needed to reproduce the run (see :mod:`cosim.master`).
+        Everything needed to reproduce the run (see :mod:`cosim.master.cosimulation`).
     """
 
     time: np.ndarray

@@ -1,5 +1,5 @@
 /*
- * loop.c -- the co-simulation master's stepping loop in C: cosim.master.advance, statement for
+ * loop.c -- the co-simulation master's stepping loop in C: cosim.master.cosimulation.advance, statement for
  * statement, over the same pre-resolved value references and buffers, calling the FMUs' fmi2*
  * functions through their function pointers.
  *
@@ -11,9 +11,9 @@
  *      variables, their status, |v| < bound, copy into rows[j, col:col+n]; then times[j] = t_k and
  *      only then n_rows = j + 1 (a stop leaves the row uncounted);
  *   3. unless k = n_steps: fmi2DoStep(t_k, h, fmi2True) for every instance in order.
- * A failed check sets *stop and returns 1 (the Python side turns it into cosim.master.Stop).
+ * A failed check sets *stop and returns 1 (the Python side turns it into cosim.master.cosimulation.Stop).
  *
- * Built by cosim/fastloop/build.py with gcc -O2 -fPIC -shared -ffp-contract=off: no fused
+ * Built by cosim/master/fastloop/build.py with gcc -O2 -fPIC -shared -ffp-contract=off: no fused
  * multiply-add, so t0 + k h rounds exactly as in Python.
  */
 #include <math.h>
@@ -161,7 +161,7 @@ int fl_advance(fl_plan *p, long long k_begin, long long k_end, fl_stop *stop)
 }
 
 /* sizes and field offsets, so that the Python side can check its ctypes mirror of these structures
-   against what this compiler laid out (cosim/fastloop/binding.py: LAYOUT) */
+   against what this compiler laid out (cosim/master/fastloop/binding.py: LAYOUT) */
 size_t fl_layout(int what)
 {
     switch (what) {

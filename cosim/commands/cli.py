@@ -16,11 +16,11 @@ import sys
 
 #: subcommand -> (module implementing it, one-line help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
-    "verify": ("plant.verify_cli", "check Properties 1-3 of the derived and the printed manipulator models"),
-    "build": ("fmu_src.build_cli", "generate, compile and package the FMUs into build/fmus/"),
-    "run": ("cosim.run_cli", "run the paper's scenarios: results, metric table and figures"),
-    "sweep": ("cosim.sweep_cli", "step-size sensitivity study: convergence order, stability boundary, tables and plots"),
-    "export-ssp": ("cosim.ssp_cli", "write the coupled plant and ARNN controller as an SSP 1.0 file"),
+    "verify": ("cosim.commands.verify", "check Properties 1-3 of the derived and the printed manipulator models"),
+    "build": ("cosim.commands.build", "generate, compile and package the FMUs into build/fmus/"),
+    "run": ("cosim.commands.run", "run the paper's scenarios: results, metric table and figures"),
+    "sweep": ("cosim.commands.sweep", "step-size sensitivity study: convergence order, stability boundary, tables and plots"),
+    "export-ssp": ("cosim.commands.export_ssp", "write the coupled plant and ARNN controller as an SSP 1.0 file"),
 }
 
 

@@ -3,7 +3,7 @@
 One run (:func:`execute`) happens in a worker process: it materialises the
 two FMU files (:class:`FMUSource`: a path on this machine, or the file's
 bytes sent with the task, written once per worker into a private folder
-named by their sha256), co-simulates with :class:`cosim.master.CoSimulation`
+named by their sha256), co-simulates with :class:`cosim.master.cosimulation.CoSimulation`
 and returns an :class:`Outcome`: one table row (verdict, metrics, timing)
 plus the recorded ``q`` at the sampled instants, from which the parent later
 computes the deviation from the reference run.  It never raises: an
@@ -19,12 +19,12 @@ Executors (:func:`run_cases`): ``workers = 1`` runs in this process;
 runs to a Dask distributed cluster, with the FMU bytes scattered to every
 worker once.  A worker that dies turns the runs it held into error rows.
 The results do not depend on the executor or the number of workers: each
-run is a deterministic function of its :class:`~cosim.sweep_plan.Case`, and
+run is a deterministic function of its :class:`~cosim.studies.plan.Case`, and
 the rows are put back in plan order.
 
 Cache (:class:`RunCache`): ``<folder>/<key>.json`` (the row) and
 ``<key>.npz`` (the samples), written atomically, keyed by
-:meth:`cosim.sweep_plan.Case.key` (sha256 of the inputs and of both FMU
+:meth:`cosim.studies.plan.Case.key` (sha256 of the inputs and of both FMU
 files).  Completed runs (``status = "ok"``, whatever their verdict) are
 cached; error rows are not, so a restart retries them.
 """
@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.sweep_plan import Case, SweepError
+from cosim.studies.plan import Case, SweepError
 
 
 @dataclass(frozen=True)
@@ -58,7 +58,7 @@ class FMUSource:
     @classmethod
     def from_path(cls, identifier: str, path: str | os.PathLike, embed: bool = False) -> FMUSource:
         """Describe ``path``; with ``embed=True`` carry its bytes (for workers on other machines)."""
-        from cosim.fmu import sha256_of
+        from cosim.master.fmu import sha256_of
 
         p = Path(path).resolve()
         if not p.is_file():
@@ -67,7 +67,7 @@ class FMUSource:
 
     def materialise(self) -> Path:
         """A local path holding this FMU: ``path`` if it exists with the right hash, else the bytes written out."""
-        from cosim.fmu import sha256_of
+        from cosim.master.fmu import sha256_of
 
         if self.path and Path(self.path).is_file() and not self.data:
             return Path(self.path)
@@ -77,7 +77,7 @@ class FMUSource:
         folder.mkdir(parents=True, exist_ok=True)
         target = folder / f"{self.identifier}-{self.sha256[:16]}.fmu"
         if not (target.is_file() and sha256_of(target) == self.sha256):
-            from cosim.atomic import atomic_write_bytes
+            from cosim.results.atomic import atomic_write_bytes
 
             atomic_write_bytes(target, self.data)
         return target
@@ -149,12 +149,12 @@ _LOADED: dict = {}
 
 
 def _loaded(source: FMUSource):
-    """The extracted :class:`cosim.fmu.FMUFile` of ``source`` in this process."""
+    """The extracted :class:`cosim.master.fmu.FMUFile` of ``source`` in this process."""
     f = _LOADED.get(source.sha256)
     if f is None:
         import atexit
 
-        from cosim.fmu import load_fmu
+        from cosim.master.fmu import load_fmu
 
         if not _LOADED:
             atexit.register(_close_loaded)
@@ -174,15 +174,15 @@ def execute(case: Case, fmus: Mapping[str, FMUSource]) -> Outcome:
     A run interrupted by Ctrl-C raises :class:`KeyboardInterrupt` instead of
     returning its partial result, so it is neither a row nor cached.
     """
-    from cosim.stability import classify
+    from cosim.studies.stability import classify
 
     sha = {k: s.sha256 for k, s in fmus.items()}
     row = _base_row(case, case.key(sha))
     wall0 = _time.perf_counter()
     try:
-        from cosim.master import CoSimulation
-        from cosim.metrics import run_metrics
-        from cosim.scenarios import loop_connections
+        from cosim.master.cosimulation import CoSimulation
+        from cosim.experiments.metrics import run_metrics
+        from cosim.experiments.scenarios import loop_connections
 
         lp, n = case.loop, case.loop.n_joints
         files = {"plant": _loaded(fmus[lp.plant]), "controller": _loaded(fmus[lp.controller])}
@@ -254,7 +254,7 @@ class RunCache:
     def put(self, out: Outcome) -> None:
         if self.folder is None or out.row.get("status") != "ok":
             return
-        from cosim.atomic import atomic_write_bytes, atomic_write_text
+        from cosim.results.atomic import atomic_write_bytes, atomic_write_text
 
         self.folder.mkdir(parents=True, exist_ok=True)
         key = out.row["key"]

@@ -7,7 +7,7 @@ is written into the source tree.
 
 Flags: ``-O2 -fPIC -shared -std=c99 -ffp-contract=off``.  ``-ffp-contract=off``
 forbids fused multiply-adds, so ``t0 + k h`` rounds as in Python on every
-target (bit-for-bit equality with :func:`cosim.master.advance`).
+target (bit-for-bit equality with :func:`cosim.master.cosimulation.advance`).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-from cosim.fastloop.errors import FastLoopUnavailable
+from cosim.master.fastloop.errors import FastLoopUnavailable
 
 #: The C source of the loop.
 SOURCE = Path(__file__).with_name("loop.c")

@@ -13,7 +13,7 @@ What :func:`system_structure_xml` writes, from the FMUs' own model descriptions:
 * ``ssd:ParameterBindings`` with inline ``ssv:ParameterSet`` values for the parameters given
   (only those: every other parameter keeps the FMU's start value);
 * one ``ssd:Connection`` per connection, checked first exactly as the project's master checks
-  them (:func:`cosim.connections.check_connections`: causality, type, unit, every input driven
+  them (:func:`cosim.master.connections.check_connections`: causality, type, unit, every input driven
   once);
 * ``ssd:Units`` for every unit the connectors use, with SI base-unit exponents from the FMU's
   ``UnitDefinitions``;
@@ -39,7 +39,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from cosim.connections import Connection, as_connections, check_connections
+from cosim.master.connections import Connection, as_connections, check_connections
 from cosim.errors import CosimError, FMULoadError, ParameterError
 
 NS = {
@@ -99,7 +99,7 @@ def system_structure_xml(
         Instance name -> ``.fmu`` path; the component ``source`` is
         ``resources/<file name>``.
     connections
-        ``"a.y -> b.u"`` strings or :class:`~cosim.connections.Connection` objects.
+        ``"a.y -> b.u"`` strings or :class:`~cosim.master.connections.Connection` objects.
     h
         Communication step (s), written as the OSP ``FixedStepAlgorithm`` annotation.
     t_stop, t0
@@ -112,7 +112,7 @@ def system_structure_xml(
     Raises
     ------
     ConnectionConfigError
-        A connection does not fit the FMUs (see :func:`cosim.connections.check_connections`).
+        A connection does not fit the FMUs (see :func:`cosim.master.connections.check_connections`).
     ParameterError
         A parameter names an unknown instance, a non-parameter, or is not finite.
     CosimError

@@ -1,16 +1,16 @@
 """The co-simulation master's stepping loop in compiled code (issue 8).
 
 :func:`advance_fast` has the signature and the semantics of
-:func:`cosim.master.advance` (same FMI call sequence, same checks, same
-recording, same :class:`~cosim.master.Stop`), so its results equal the Python
+:func:`cosim.master.cosimulation.advance` (same FMI call sequence, same checks, same
+recording, same :class:`~cosim.master.cosimulation.Stop`), so its results equal the Python
 loop's bit for bit; it runs ``loop.c``, compiled at first use into
-:func:`~cosim.fastloop.build.cache_dir` with gcc and loaded with ctypes.
+:func:`~cosim.master.fastloop.build.cache_dir` with gcc and loaded with ctypes.
 
 Public API::
 
-    from cosim.fastloop import advance_fast, available, FastLoopUnavailable, FastLoopUnsupported
+    from cosim.master.fastloop import advance_fast, available, FastLoopUnavailable, FastLoopUnsupported
 
-    stop = advance_fast(plan, k_begin, k_end)   # plan: cosim.master.LoopPlan
+    stop = advance_fast(plan, k_begin, k_end)   # plan: cosim.master.cosimulation.LoopPlan
 
 ``available()`` says whether the library builds and loads here (no compiler:
 ``False``; the master then runs its Python loop and warns), ``unavailable_reason()``
@@ -20,8 +20,8 @@ FMI functions are not C function pointers raises :class:`FastLoopUnsupported`.
 
 from __future__ import annotations
 
-from cosim.fastloop.binding import advance_fast, rows_recorded
-from cosim.fastloop.errors import FastLoopUnavailable, FastLoopUnsupported
+from cosim.master.fastloop.binding import advance_fast, rows_recorded
+from cosim.master.fastloop.errors import FastLoopUnavailable, FastLoopUnsupported
 
 
 def available() -> bool:
@@ -32,7 +32,7 @@ def available() -> bool:
 def unavailable_reason() -> str | None:
     """``None`` when the compiled loop builds and loads here, else why not (the
     :class:`FastLoopUnavailable` message: no compiler, compile error, unwritable cache folder)."""
-    from cosim.fastloop.build import library
+    from cosim.master.fastloop.build import library
 
     try:
         library()

@@ -18,9 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.atomic import atomic_open
-from cosim.metrics import tracking_error
-from cosim.result import SimulationResult, qualified
+from cosim.results.atomic import atomic_open
+from cosim.experiments.metrics import tracking_error
+from cosim.results.result import SimulationResult, qualified
 
 
 def _pyplot():

@@ -87,7 +87,7 @@ def stability_figure(study, path: str | Path) -> Path:
 
 
 def _save(plt, fig, path) -> Path:
-    from cosim.atomic import atomic_write_bytes
+    from cosim.results.atomic import atomic_write_bytes
     import io
 
     path = Path(path)

@@ -2,7 +2,7 @@
 
 Usage::
 
-    from cosim.sweep import default_loops, run_sweep
+    from cosim.studies.sweep import default_loops, run_sweep
 
     study = run_sweep(default_loops(), fmus={"ManipulatorPlant": "build/fmus/ManipulatorPlant.fmu", ...},
                       t_stop=2.0, workers=None, cache_dir="results/sweep/cache")
@@ -12,25 +12,25 @@ Usage::
 What a study does, in order:
 
 1. **Grid.** Every (loop, variation, scheme, h) of the grid
-   (:func:`cosim.sweep_plan.plan_grid`) is run once, in parallel
-   (:class:`cosim.sweep_run.Executor`: local processes by default, all cores;
+   (:func:`cosim.studies.plan.plan_grid`) is run once, in parallel
+   (:class:`cosim.studies.runner.Executor`: local processes by default, all cores;
    a Dask cluster with ``scheduler=``), completed runs read from the cache.
-   Each run gets a verdict (:func:`cosim.stability.classify`).
+   Each run gets a verdict (:func:`cosim.studies.stability.classify`).
 2. **Deviation and order.** Per group (loop, variation, scheme), every grid
    run's ``q`` is compared with the finest grid run's
-   (:func:`cosim.convergence.deviation`, max and RMS per joint), and the
+   (:func:`cosim.studies.convergence.deviation`, max and RMS per joint), and the
    observed order is taken from successive halvings among the *stable*
-   grid runs (:func:`cosim.convergence.observed_orders`,
-   :func:`~cosim.convergence.asymptotic_range`).
+   grid runs (:func:`cosim.studies.convergence.observed_orders`,
+   :func:`~cosim.studies.convergence.asymptotic_range`).
 3. **Boundary.** Per group, the grid verdicts bracket the largest stable
    step; the bracket is bisected (one run per group per round, all groups
    of a round in parallel) to the relative tolerance ``rtol``
-   (:mod:`cosim.stability`).  Which steps are run depends only on
+   (:mod:`cosim.studies.stability`).  Which steps are run depends only on
    verdicts, never on timing or the number of workers, so the study is
    the same whatever runs it.
 4. **Prediction.** For the PD and exact-backstepping loops, the limit of the
    linearised sampled loop along the finest run's trajectory
-   (:func:`cosim.stability.predicted_limit`), beside the measured one.
+   (:func:`cosim.studies.stability.predicted_limit`), beside the measured one.
 
 Rows: one per run (grid and bisection), the columns listed in
 :data:`COLUMNS` plus per-joint metrics (``rms_error[i]``,
@@ -72,12 +72,12 @@ from types import MappingProxyType
 
 import numpy as np
 
-from cosim.convergence import OrderRange, asymptotic_range, deviation, observed_orders
-from cosim.stability import Bracket, Prediction, initial_bracket, mass_matrix_function, predicted_limit
-from cosim.sweep_plan import (
+from cosim.studies.convergence import OrderRange, asymptotic_range, deviation, observed_orders
+from cosim.studies.stability import Bracket, Prediction, initial_bracket, mass_matrix_function, predicted_limit
+from cosim.studies.plan import (
     NOMINAL, Case, Loop, Recording, SweepError, Variation, halving_grid, loop_of_run, plan_grid, with_step,
 )
-from cosim.sweep_run import Executor, Outcome, RunCache
+from cosim.studies.runner import Executor, Outcome, RunCache
 
 #: Default stop time of every run (s); see the module docstring.
 DEFAULT_T_STOP = 2.0
@@ -106,7 +106,7 @@ COLUMNS = ("loop", "label", "controller", "variation", "scheme", "h", "t_stop", 
 
 def default_loops() -> list[Loop]:
     """The four controllers of the scenarios against the paper arm, with the disturbance (``tau_d = 2 sin t``)."""
-    from cosim.scenarios import ARNN_DIST, BACKSTEPPING_DIST, PD_DIST, RBFNN_DIST
+    from cosim.experiments.scenarios import ARNN_DIST, BACKSTEPPING_DIST, PD_DIST, RBFNN_DIST
 
     return [loop_of_run(r) for r in (ARNN_DIST, RBFNN_DIST, BACKSTEPPING_DIST, PD_DIST)]
 
@@ -183,7 +183,7 @@ class SweepResult:
 
     def save(self, out: str | Path, figures: bool = True) -> dict[str, Path]:
         """Write ``table.csv``, ``table.json``, ``summary.txt`` and (optionally) ``figures/*.png`` into ``out``."""
-        from cosim.atomic import atomic_write_text
+        from cosim.results.atomic import atomic_write_text
 
         out = Path(out)
         written = {
@@ -192,7 +192,7 @@ class SweepResult:
             "summary": atomic_write_text(out / "summary.txt", self.summary() + "\n"),
         }
         if figures:
-            from cosim.sweep_plots import error_figure, stability_figure
+            from cosim.studies.plots import error_figure, stability_figure
 
             written["errors"] = error_figure(self, out / "figures" / "sweep_error_vs_h.png")
             written["stability"] = stability_figure(self, out / "figures" / "sweep_stability_map.png")
@@ -313,7 +313,7 @@ def run_sweep(
     Parameters
     ----------
     loops
-        The closed loops (:func:`default_loops`, or :class:`~cosim.sweep_plan.Loop` objects).
+        The closed loops (:func:`default_loops`, or :class:`~cosim.studies.plan.Loop` objects).
     fmus
         Model identifier -> FMU path, for every plant and controller the loops name.
     steps

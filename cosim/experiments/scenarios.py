@@ -2,8 +2,8 @@
 
 A :class:`Scenario` is a list of :class:`Run` (one controller FMU against the
 plant FMU, with or without the disturbance) plus the stepping and metric
-settings.  Nothing here runs anything; :mod:`cosim.run_cli` and
-:func:`cosim.experiment.run_scenario` do.
+settings.  Nothing here runs anything; :mod:`cosim.commands.run` and
+:func:`cosim.experiments.experiment.run_scenario` do.
 
 ==============  ===========================================================  ==========================
 scenario        runs                                                          paper
@@ -60,7 +60,7 @@ Numbers the paper leaves out, and the choices made here:
 ``record_every = 100``
     Record every 100th communication point (1 ms at the default h): 10 001
     rows per run, fine enough for the figures; the chattering index is then a
-    lower bound (see :mod:`cosim.metrics`).
+    lower bound (see :mod:`cosim.experiments.metrics`).
 """
 
 from __future__ import annotations
@@ -69,7 +69,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
-from cosim.connections import Connection, connect_vectors
+from cosim.master.connections import Connection, connect_vectors
 from cosim.errors import ScenarioError
 
 #: Default communication step (s); measured, see the module docstring.
@@ -131,7 +131,7 @@ class Run:
             raise ScenarioError(f"run {self.key!r}: unknown controller {self.controller!r}; use one of {list(CONTROLLERS)}")
 
     def parameters(self) -> dict[str, dict[str, float]]:
-        """``{"plant": {...}, "controller": {...}}`` for :class:`cosim.master.CoSimulation`."""
+        """``{"plant": {...}, "controller": {...}}`` for :class:`cosim.master.cosimulation.CoSimulation`."""
         return {
             "plant": {**disturbance_parameters(self.disturbance), **dict(self.plant_parameters)},
             "controller": dict(self.controller_parameters),

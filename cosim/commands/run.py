@@ -40,7 +40,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     """Run the scenarios; return 0 when every run completed, 1 when one diverged, 130 on Ctrl-C."""
     from cosim.errors import ScenarioError
-    from cosim.experiment import run_scenarios
+    from cosim.experiments.experiment import run_scenarios
 
     try:
         campaign = run_scenarios(

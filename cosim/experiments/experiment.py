@@ -3,9 +3,9 @@
 :func:`model_spec` builds (once per process) the :class:`fmu_src.spec.ModelSpec`
 of the plant or a controller; :func:`build_fmus` turns specs into FMU files
 with ``fmu_src.build_fmu`` (cached by spec hash, so a second call is cheap);
-:func:`cosimulation_for` wires a :class:`~cosim.scenarios.Run` into a
-:class:`~cosim.master.CoSimulation`; :func:`reference_for` gives the same loop
-as a :class:`~cosim.reference.SampledReference`; :func:`run_scenarios` is
+:func:`cosimulation_for` wires a :class:`~cosim.experiments.scenarios.Run` into a
+:class:`~cosim.master.cosimulation.CoSimulation`; :func:`reference_for` gives the same loop
+as a :class:`~cosim.master.reference.SampledReference`; :func:`run_scenarios` is
 ``arnn-cosim run`` as a function (results, metric table, figures).
 """
 
@@ -20,10 +20,10 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from cosim.errors import ScenarioError
-from cosim.master import CoSimulation
-from cosim.reference import ContinuousReference, SampledReference
-from cosim.result import SimulationResult
-from cosim.scenarios import CONTROLLERS, PLANT, Run, Scenario, loop_connections, record_names
+from cosim.master.cosimulation import CoSimulation
+from cosim.master.reference import ContinuousReference, SampledReference
+from cosim.results.result import SimulationResult
+from cosim.experiments.scenarios import CONTROLLERS, PLANT, Run, Scenario, loop_connections, record_names
 
 #: Where the FMUs are built by default (relative to the working directory).
 FMU_DIR = Path("build") / "fmus"
@@ -116,7 +116,7 @@ def reference_for(run: Run, jit: bool = True, extra_parameters: Mapping[str, Map
 
 def continuous_reference_for(run: Run, extra_parameters: Mapping[str, Mapping[str, float]] | None = None
                              ) -> ContinuousReference:
-    """The continuous-time reference of ``run`` (set ``boundary_layer`` there, see :mod:`cosim.reference`)."""
+    """The continuous-time reference of ``run`` (set ``boundary_layer`` there, see :mod:`cosim.master.reference`)."""
     params = run.parameters()
     for inst, values in (extra_parameters or {}).items():
         params.setdefault(inst, {}).update(values)
@@ -132,7 +132,7 @@ class ScenarioRuns:
     scenarios
         The scenarios, in the order they were asked for.
     results
-        Run key -> :class:`~cosim.result.SimulationResult` (a run shared by two
+        Run key -> :class:`~cosim.results.result.SimulationResult` (a run shared by two
         scenarios is simulated once).
     interrupted
         Whether Ctrl-C stopped the campaign (the run in progress is kept).
@@ -156,8 +156,8 @@ class ScenarioRuns:
         return 130 if self.interrupted else (1 if self.diverged else 0)
 
     def metrics(self) -> dict[str, list]:
-        """Scenario name -> :class:`~cosim.metrics.JointMetrics` rows of its runs."""
-        from cosim.metrics import run_metrics
+        """Scenario name -> :class:`~cosim.experiments.metrics.JointMetrics` rows of its runs."""
+        from cosim.experiments.metrics import run_metrics
 
         out = {}
         for sc in self.scenarios:
@@ -171,7 +171,7 @@ class ScenarioRuns:
 
     def table(self) -> str:
         """The metric tables as text, one block per scenario."""
-        from cosim.metrics import format_table
+        from cosim.experiments.metrics import format_table
 
         by = {sc.name: sc for sc in self.scenarios}
         lines = []
@@ -212,7 +212,7 @@ def run_scenarios(
     Parameters
     ----------
     names
-        Scenario names (default: all of :data:`cosim.scenarios.SCENARIOS`).
+        Scenario names (default: all of :data:`cosim.experiments.scenarios.SCENARIOS`).
     out
         Results folder (``runs/``, ``metrics.txt``, ``metrics.json``, ``figures/``);
         ``None`` writes nothing.
@@ -221,7 +221,7 @@ def run_scenarios(
     h, t_stop
         Override the scenarios' communication step and stop time.
     scheme, loop
-        As for :meth:`cosim.master.CoSimulation.run` and :class:`~cosim.master.CoSimulation`.
+        As for :meth:`cosim.master.cosimulation.CoSimulation.run` and :class:`~cosim.master.cosimulation.CoSimulation`.
     figures
         Write the PNG figures (into ``out/figures``).
     progress
@@ -232,9 +232,9 @@ def run_scenarios(
     import json
     import time
 
-    from cosim.atomic import atomic_write_text
-    from cosim.metrics import metrics_json
-    from cosim.scenarios import SCENARIOS, get_scenario
+    from cosim.results.atomic import atomic_write_text
+    from cosim.experiments.metrics import metrics_json
+    from cosim.experiments.scenarios import SCENARIOS, get_scenario
 
     scenarios = [_fit_transient(get_scenario(n), t_stop, log) for n in (names or list(SCENARIOS))]
     campaign = ScenarioRuns(scenarios)
@@ -270,7 +270,7 @@ def run_scenarios(
         campaign.files["metrics.txt"] = atomic_write_text(out / "metrics.txt", campaign.table() + "\n")
         campaign.files["metrics.json"] = atomic_write_text(out / "metrics.json", json.dumps(table, indent=2) + "\n")
         if figures:
-            from cosim.plots import scenario_figures
+            from cosim.experiments.plots import scenario_figures
 
             written = []
             for sc in scenarios:

@@ -78,7 +78,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cosim.sweep_plan import SweepError
+from cosim.studies.plan import SweepError
 
 VERDICTS = ("stable", "bounded-oscillation", "diverged", "error")
 

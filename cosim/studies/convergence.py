@@ -3,7 +3,7 @@
 Deviation (:func:`deviation`)
 -----------------------------
 Two runs are compared at the instants both recorded (times equal to
-``1e-9 s``; with the halving grid of :mod:`cosim.sweep_plan` the coarser run's
+``1e-9 s``; with the halving grid of :mod:`cosim.studies.plan` the coarser run's
 recorded instants are all recorded by the finer one), per joint:
 
 .. math::

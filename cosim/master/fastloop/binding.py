@@ -1,6 +1,6 @@
 """The ctypes mirror of ``loop.c``'s structures, and :func:`advance_fast`.
 
-:func:`advance_fast` translates a :class:`cosim.master.LoopPlan` once into
+:func:`advance_fast` translates a :class:`cosim.master.cosimulation.LoopPlan` once into
 the C ``fl_plan`` (addresses of the plan's own value-reference arrays and
 buffers, and of the raw ``fmi2*`` functions, taken from the ctypes function
 objects with ``ctypes.cast(fn, c_void_p)``), caches it on the plan, and calls
@@ -17,12 +17,12 @@ from typing import Any
 
 import numpy as np
 
-from cosim.fastloop.build import library
-from cosim.fastloop.errors import FastLoopUnavailable, FastLoopUnsupported
+from cosim.master.fastloop.build import library
+from cosim.master.fastloop.errors import FastLoopUnavailable, FastLoopUnsupported
 
 _vp, _sz, _ll, _int, _dp = ctypes.c_void_p, ctypes.c_size_t, ctypes.c_longlong, ctypes.c_int, ctypes.c_void_p
 
-#: ``fl_stop.reason`` codes -> :attr:`cosim.master.Stop.reason`.
+#: ``fl_stop.reason`` codes -> :attr:`cosim.master.cosimulation.Stop.reason`.
 REASONS = ("fmi-status", "non-finite", "bound")
 #: ``fl_stop.call`` codes: 0 none, 1 fmi2GetReal, 2 fmi2SetReal, 3 fmi2DoStep.
 GET, SET = 1, 2
@@ -72,7 +72,7 @@ def check_layout(lib: ctypes.CDLL) -> None:
     bad = [i for i, f in enumerate(LAYOUT) if lib.fl_layout(i) != f()]
     if bad:
         raise FastLoopUnavailable(
-            f"the compiled loop's structure layout differs from cosim/fastloop/binding.py (fl_layout items {bad}); "
+            f"the compiled loop's structure layout differs from cosim/master/fastloop/binding.py (fl_layout items {bad}); "
             "loop.c and binding.py must declare the same fields"
         )
 
@@ -107,13 +107,13 @@ def _array(a: np.ndarray, what: str) -> int:
 
 
 class CPlan:
-    """A :class:`~cosim.master.LoopPlan` translated for ``fl_advance``; holds every ctypes object
+    """A :class:`~cosim.master.cosimulation.LoopPlan` translated for ``fl_advance``; holds every ctypes object
     the C structure points into, so none is freed while the plan lives.
 
     Raises
     ------
     FastLoopUnsupported
-        When some part of the plan is not C (see :class:`~cosim.fastloop.errors.FastLoopUnsupported`).
+        When some part of the plan is not C (see :class:`~cosim.master.fastloop.errors.FastLoopUnsupported`).
     """
 
     def __init__(self, plan: Any) -> None:
@@ -191,7 +191,7 @@ def rows_recorded(plan: Any, k_begin: int, k_end: int) -> int:
 
 
 def advance_fast(plan: Any, k_begin: int, k_end: int):
-    """:func:`cosim.master.advance` in C: the same calls, checks, recording and :class:`~cosim.master.Stop`.
+    """:func:`cosim.master.cosimulation.advance` in C: the same calls, checks, recording and :class:`~cosim.master.cosimulation.Stop`.
 
     Runs communication points ``k_begin <= k < k_end`` (``k_end <= n_steps + 1``)
     without returning to Python; the caller chunks the range for a progress
@@ -204,7 +204,7 @@ def advance_fast(plan: Any, k_begin: int, k_end: int):
     FastLoopUnsupported
         The plan cannot run in C.
     """
-    from cosim.master import Stop
+    from cosim.master.cosimulation import Stop
 
     if not 0 <= k_begin <= k_end <= plan.n_steps + 1:
         raise ValueError(f"need 0 <= k_begin <= k_end <= n_steps + 1 = {plan.n_steps + 1}, "

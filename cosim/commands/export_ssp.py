@@ -18,7 +18,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from cosim.scenarios import CONTROLLERS, PLANT
+from cosim.experiments.scenarios import CONTROLLERS, PLANT
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -70,9 +70,9 @@ def parse_assignments(items: Sequence[str]) -> dict[str, dict[str, float]]:
 def main(args: argparse.Namespace) -> int:
     """Write the SSP; print its path.  Exit status 2 with a message on a bad argument."""
     from cosim.errors import CosimError
-    from cosim.experiment import build_fmus
-    from cosim.scenarios import loop_connections
-    from cosim.ssp import write_ssp
+    from cosim.experiments.experiment import build_fmus
+    from cosim.experiments.scenarios import loop_connections
+    from cosim.master.ssp import write_ssp
     from fmu_src.errors import BuildError
 
     try:

@@ -10,7 +10,7 @@ What it writes into ``--out`` (default ``results/sweep/``)::
 Exit status 0 when the study completed (diverged runs are results, not
 failures), 1 when some runs failed with an error (they are rows of the
 table), 2 on a usage error, 130 on Ctrl-C.  The Python API is
-:func:`cosim.sweep.run_sweep`.
+:func:`cosim.studies.sweep.run_sweep`.
 """
 
 from __future__ import annotations
@@ -65,9 +65,9 @@ def main(args: argparse.Namespace) -> int:
     import time
 
     from cosim.errors import CosimError
-    from cosim.experiment import build_fmus
-    from cosim.sweep import DEFAULT_RTOL, DEFAULT_T_STOP, default_loops, default_steps, run_sweep
-    from cosim.sweep_plan import Recording, crossed_variations, halving_grid, log_grid
+    from cosim.experiments.experiment import build_fmus
+    from cosim.studies.sweep import DEFAULT_RTOL, DEFAULT_T_STOP, default_loops, default_steps, run_sweep
+    from cosim.studies.plan import Recording, crossed_variations, halving_grid, log_grid
 
     try:
         loops = default_loops()

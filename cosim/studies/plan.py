@@ -1,6 +1,6 @@
 """What a step-size study runs: closed loops, variations, step grids, and one run's inputs as data.
 
-Nothing here runs a simulation (that is :mod:`cosim.sweep_run`); this module
+Nothing here runs a simulation (that is :mod:`cosim.studies.runner`); this module
 only says *what* to run, so that a study can be planned, hashed, cached and
 sent to other processes as plain picklable data.
 
@@ -10,7 +10,7 @@ The pieces
     One closed loop: a plant FMU and a controller FMU (by model identifier,
     looked up in a ``{identifier: path}`` mapping), the number of joints
     ``n`` and parameter overrides.  :func:`loop_of_run` makes one from a
-    :class:`cosim.scenarios.Run`.
+    :class:`cosim.experiments.scenarios.Run`.
 :class:`Variation`
     A named set of extra parameter overrides crossed with every loop
     (payload on the last link, disturbance on or off, RBF width, gains).
@@ -146,7 +146,7 @@ class Recording:
         ARNN legitimately commands 5e4 N m in its first millisecond).
     e_tol
         Tracking-error tolerance (rad) of the verdict, see
-        :func:`cosim.stability.classify`.
+        :func:`cosim.studies.stability.classify`.
     """
 
     sample: float = 4e-3
@@ -253,7 +253,7 @@ def plan_grid(
 
     ``steps`` is one list for every loop or ``{loop key: list}``.
     """
-    from cosim.master import SCHEMES
+    from cosim.master.cosimulation import SCHEMES
 
     if not loops:
         raise SweepError("a study needs at least one loop (controller)")
@@ -281,7 +281,7 @@ def plan_grid(
 
 
 def loop_of_run(run, n_joints: int = 3) -> Loop:
-    """The :class:`Loop` of a :class:`cosim.scenarios.Run` (its disturbance setting included)."""
+    """The :class:`Loop` of a :class:`cosim.experiments.scenarios.Run` (its disturbance setting included)."""
     params = run.parameters()
     return Loop(key=run.key, label=run.label, controller=run.controller, n_joints=n_joints,
                 plant_parameters=params["plant"], controller_parameters=params["controller"])
@@ -301,7 +301,7 @@ def crossed_variations(
     """
     import itertools
 
-    from cosim.scenarios import disturbance_parameters
+    from cosim.experiments.scenarios import disturbance_parameters
 
     per_joint = {"L1", "L2", "k_M", "eta_M", "traj_amplitude", "traj_omega", "traj_offset", "traj_phase"}
     axes = [(name, list(vals)) for name, vals in sorted((controller_values or {}).items())]

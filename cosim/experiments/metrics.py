@@ -5,7 +5,7 @@ project's own comparison.  For joint ``i`` with tracking error
 ``e_i = q_d,i - q_i`` (= ``z1_i``, eq. (5)) and torque ``tau_i``, sampled at
 the recorded communication points ``t_0 < ... < t_K`` (uniform spacing), with
 ``T_tr`` the transient time (a scenario parameter, see
-:mod:`cosim.scenarios`):
+:mod:`cosim.experiments.scenarios`):
 
 ``rms_error``
     :math:`\\sqrt{\\frac{1}{K+1}\\sum_k e_i(t_k)^2}` over the whole run (rad).
@@ -38,7 +38,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from cosim.result import SimulationResult, qualified
+from cosim.results.result import SimulationResult, qualified
 
 #: metric name -> (column header, unit) in the printed table
 METRIC_COLUMNS: dict[str, tuple[str, str]] = {
