@@ -13,7 +13,7 @@ is one parameter set.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -212,6 +212,51 @@ class Manipulator:
         for symbol in ("g", "F_c", "F_v", "d_amp", "d_omega", "q0", "qd0"):
             object.__setattr__(self, symbol, checked[symbol])
         object.__setattr__(self, "name", str(name))
+
+    @classmethod
+    def from_parameters(cls, values: Mapping[str, float], name: str = "manipulator",
+                        strict: bool = True) -> Manipulator:
+        """The arm whose FMU parameter values are ``values`` (the inverse of :meth:`parameters`).
+
+        Parameters
+        ----------
+        values
+            ``{"m[1]": 4.5, ..., "g": 10.0, ...}``: every name of :func:`parameter_names` for
+            some ``n`` (read off the ``m[k]`` entries), as a plant FMU's parameters are.
+        name
+            Label of the arm.
+        strict
+            Refuse names that are not the arm's (default); ``False`` ignores them, for example the
+            FMU runtime's own ``max_internal_step`` among all the parameters an FMU reports.
+
+        Raises
+        ------
+        ConfigurationError
+            A name of :func:`parameter_names` is missing, or (``strict``) a name is not one of them.
+        ParameterError
+            A value is out of range (as for the constructor).
+        """
+        n = 0
+        while f"m[{n + 1}]" in values:
+            n += 1
+        if n == 0:
+            raise ConfigurationError("the parameter values have no link masses m[1], m[2], ...")
+        expected = parameter_names(n)
+        missing = [k for k in expected if k not in values]
+        extra = sorted(set(values) - set(expected)) if strict else []
+        if missing or extra:
+            raise ConfigurationError(
+                f"parameter values of a {n}-link arm: missing {missing}, unknown {extra}; "
+                "give exactly the names of plant.arm.parameter_names(n)"
+            )
+        def joint(symbol: str) -> list[float]:
+            return [values[f"{symbol}[{k}]"] for k in range(1, n + 1)]
+
+        links = [Link(m=m, l=l, r_c=r, I_c=i) for m, l, r, i in
+                 zip(joint("m"), joint("l"), joint("r_c"), joint("I_c"))]
+        kwargs = {symbol: (joint(symbol) if per_joint else values[symbol])
+                  for symbol, per_joint, *_ in PARAMETER_KINDS if symbol not in ("m", "l", "r_c", "I_c")}
+        return cls(links, name=name, **kwargs)
 
     @property
     def n(self) -> int:

@@ -18,7 +18,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from cosim.experiments.scenarios import CONTROLLERS, PLANT
+from cosim.registry import CONTROLLERS, PLANT
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -77,11 +77,11 @@ def main(args: argparse.Namespace) -> int:
 
     try:
         parameters = parse_assignments(args.param or [])
-        built = build_fmus([PLANT[0], args.controller], args.fmu_dir)
-        fmus = {"plant": built[PLANT[0]], "controller": built[args.controller]}
+        built = build_fmus([PLANT.identifier, args.controller], args.fmu_dir)
+        fmus = {"plant": built[PLANT.identifier], "controller": built[args.controller]}
         path = write_ssp(args.out, fmus, loop_connections(), h=args.h, t_stop=args.t_stop,
-                         parameters=parameters, name=f"{PLANT[0]}_{args.controller}",
-                         description=f"the paper's 3-link arm ({PLANT[0]}) under {args.controller}, "
+                         parameters=parameters, name=f"{PLANT.identifier}_{args.controller}",
+                         description=f"the paper's 3-link arm ({PLANT.identifier}) under {args.controller}, "
                                      "coupled q, qd -> controller, tau -> plant")
     except (CosimError, BuildError) as exc:
         print(f"arnn-cosim export-ssp: {exc}", file=sys.stderr)

@@ -18,8 +18,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-CONTROLLER_KEYS = {"arnn": "ARNNController", "rbfnn": "RBFNNController",
-                   "backstepping": "BacksteppingController", "pd": "PDController"}
+from cosim.registry import CONTROLLERS, PLANT
+
+CONTROLLER_KEYS = {m.cli_name: m.identifier for m in CONTROLLERS.values()}
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -99,7 +100,7 @@ def main(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     print(f"building the FMUs (cached by spec hash) into {args.fmu_dir}/ ...", flush=True)
-    fmus = build_fmus(["ManipulatorPlant", *[lp.controller for lp in loops]], args.fmu_dir)
+    fmus = build_fmus([PLANT.identifier, *[lp.controller for lp in loops]], args.fmu_dir)
     print(f"  ready in {time.perf_counter() - t0:.1f} s", flush=True)
     t_stop = args.t_stop or DEFAULT_T_STOP
     n_steps = sum(len(v) for v in steps.values()) if isinstance(steps, dict) else len(steps) * len(loops)

@@ -14,16 +14,15 @@ from __future__ import annotations
 import dataclasses
 
 import functools
-import importlib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from cosim.errors import ScenarioError
 from cosim.master.cosimulation import CoSimulation
 from cosim.master.reference import ContinuousReference, SampledReference
 from cosim.results.result import SimulationResult
-from cosim.experiments.scenarios import CONTROLLERS, PLANT, Run, Scenario, loop_connections, record_names
+from cosim import registry
+from cosim.experiments.scenarios import Run, Scenario, loop_connections, record_names
 
 #: Where the FMUs are built by default (relative to the working directory).
 FMU_DIR = Path("build") / "fmus"
@@ -31,19 +30,13 @@ FMU_DIR = Path("build") / "fmus"
 
 @functools.lru_cache(maxsize=None)
 def model_spec(identifier: str):
-    """The ModelSpec of ``identifier`` (``"ManipulatorPlant"`` or a controller of :data:`CONTROLLERS`)."""
-    if identifier == PLANT[0]:
-        module, fn = PLANT[1], PLANT[2]
-    elif identifier in CONTROLLERS:
-        module, fn = CONTROLLERS[identifier]
-    else:
-        raise ScenarioError(f"unknown model {identifier!r}; known: {[PLANT[0], *CONTROLLERS]}")
-    return getattr(importlib.import_module(module), fn)()
+    """The ModelSpec of the model ``identifier`` of :mod:`cosim.registry`, built once per process."""
+    return registry.model(identifier).spec()
 
 
 def specs_for(run: Run) -> dict[str, object]:
     """``{"plant": plant spec, "controller": controller spec}`` of ``run``."""
-    return {"plant": model_spec(PLANT[0]), "controller": model_spec(run.controller)}
+    return {"plant": model_spec(registry.PLANT.identifier), "controller": model_spec(run.controller)}
 
 
 def build_fmus(identifiers: Iterable[str], out_dir: str | Path = FMU_DIR) -> dict[str, Path]:
@@ -56,7 +49,7 @@ def build_fmus(identifiers: Iterable[str], out_dir: str | Path = FMU_DIR) -> dic
 
 def identifiers_of(scenarios: Iterable[Scenario]) -> list[str]:
     """The plant and every controller the scenarios use, each once."""
-    ids = [PLANT[0]]
+    ids = [registry.PLANT.identifier]
     for sc in scenarios:
         ids += [r.controller for r in sc.runs]
     return list(dict.fromkeys(ids))
@@ -66,7 +59,7 @@ def cosimulation_for(run: Run, fmus: Mapping[str, Path], debug_logging: bool = F
                      loop: str = "auto") -> CoSimulation:
     """The co-simulation of ``run``: instances ``plant`` and ``controller``, the loop connections, the run's parameters."""
     return CoSimulation(
-        {"plant": fmus[PLANT[0]], "controller": fmus[run.controller]},
+        {"plant": fmus[registry.PLANT.identifier], "controller": fmus[run.controller]},
         loop_connections(),
         run.parameters(),
         debug_logging=debug_logging,

@@ -71,6 +71,7 @@ from types import MappingProxyType
 
 from cosim.master.connections import Connection, connect_vectors
 from cosim.errors import ScenarioError
+from cosim.registry import ARNN, BACKSTEPPING, CONTROLLERS, PD, RBFNN
 
 #: Default communication step (s); measured, see the module docstring.
 DEFAULT_H = 1e-5
@@ -84,17 +85,6 @@ RECORD_EVERY = 100
 BOUND = 1e6
 #: Number of joints of the paper's arm.
 N_JOINTS = 3
-
-#: Controller FMU model identifier -> (module, function) building its ModelSpec.
-CONTROLLERS: Mapping[str, tuple[str, str]] = MappingProxyType({
-    "ARNNController": ("controller.fmu_spec", "arnn_spec"),
-    "RBFNNController": ("controller.fmu_spec", "rbfnn_spec"),
-    "BacksteppingController": ("controller.fmu_spec", "backstepping_spec"),
-    "PDController": ("controller.fmu_spec", "pd_spec"),
-})
-#: The plant FMU model identifier and its ModelSpec builder.
-PLANT: tuple[str, str, str] = ("ManipulatorPlant", "plant.fmu_spec", "manipulator_spec")
-
 
 def disturbance_parameters(on: bool, amplitude: float = 2.0, n: int = N_JOINTS) -> dict[str, float]:
     """Plant parameters switching ``tau_d = d_amp sin(d_omega t)`` on (paper: 2 N m) or off."""
@@ -112,7 +102,7 @@ class Run:
     label
         Legend text (``"ARNN"``).
     controller
-        Controller FMU model identifier (a key of :data:`CONTROLLERS`).
+        Controller FMU model identifier (a controller of :mod:`cosim.registry`).
     disturbance
         Whether the plant's ``tau_d`` is on.
     controller_parameters, plant_parameters
@@ -154,11 +144,11 @@ class Scenario:
     n_joints: int = N_JOINTS
 
 
-ARNN_DIST = Run("arnn_dist", "ARNN", "ARNNController", disturbance=True)
-ARNN_NODIST = Run("arnn_nodist", "ARNN without disturbance", "ARNNController", disturbance=False)
-RBFNN_DIST = Run("rbfnn_dist", "RBFNN [3]", "RBFNNController", disturbance=True)
-BACKSTEPPING_DIST = Run("backstepping_dist", "backstepping (exact model)", "BacksteppingController", disturbance=True)
-PD_DIST = Run("pd_dist", "PD", "PDController", disturbance=True)
+ARNN_DIST = Run("arnn_dist", ARNN.label, ARNN.identifier, disturbance=True)
+ARNN_NODIST = Run("arnn_nodist", f"{ARNN.label} without disturbance", ARNN.identifier, disturbance=False)
+RBFNN_DIST = Run("rbfnn_dist", RBFNN.label, RBFNN.identifier, disturbance=True)
+BACKSTEPPING_DIST = Run("backstepping_dist", BACKSTEPPING.label, BACKSTEPPING.identifier, disturbance=True)
+PD_DIST = Run("pd_dist", PD.label, PD.identifier, disturbance=True)
 
 SCENARIOS: Mapping[str, Scenario] = MappingProxyType({
     "fig4": Scenario(

@@ -78,6 +78,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cosim import registry
 from cosim.studies.plan import SweepError
 
 VERDICTS = ("stable", "bounded-oscillation", "diverged", "error")
@@ -166,9 +167,9 @@ def gains(controller: str, L1: np.ndarray, L2: np.ndarray, M: np.ndarray) -> tup
     """``(K_p, K_d)`` of the linearised law (see the module docstring); ``None`` for an adaptive controller."""
     L1, L2 = np.diag(np.asarray(L1, float)), np.diag(np.asarray(L2, float))
     Kp = L1 @ L2 + np.eye(len(L1))
-    if controller == "PDController":
+    if controller == registry.PD.identifier:
         return Kp, L2
-    if controller == "BacksteppingController":
+    if controller == registry.BACKSTEPPING.identifier:
         return Kp, L2 + M @ L1
     raise SweepError(f"no linearised prediction for {controller!r} (only PDController and BacksteppingController)")
 
@@ -279,16 +280,17 @@ def predicted_limit(controller: str, scheme: str, M_of_q, qs: np.ndarray,
     if scheme == "gauss-seidel" and np.all(L1a == L1a[0]) and np.all(L2a == L2a[0]):
         a = lam[k]
         kp = a * (L1a[0] * L2a[0] + 1.0)
-        kd = a * L2a[0] + (L1a[0] if controller == "BacksteppingController" else 0.0)
+        kd = a * L2a[0] + (L1a[0] if controller == registry.BACKSTEPPING.identifier else 0.0)
         closed = gauss_seidel_limit(kp, kd)
     return Prediction(h, lam[k], tuple(map(float, qs[k])), len(qs), closed)
 
 
-def mass_matrix_function(plant_values: Mapping[str, float], n: int):
-    """``q -> M(q)`` of the manipulator whose FMU parameters are ``plant_values`` (``m[i]``, ``l[i]``, ...)."""
+def mass_matrix_function(plant_values: Mapping[str, float]):
+    """``q -> M(q)`` of the manipulator whose plant FMU parameters are ``plant_values``.
+
+    Names that are not the arm's (the runtime's ``max_internal_step``) are ignored.
+    """
     import plant
 
-    links = [plant.Link(m=plant_values[f"m[{i}]"], l=plant_values[f"l[{i}]"], r_c=plant_values[f"r_c[{i}]"],
-                        I_c=plant_values[f"I_c[{i}]"]) for i in range(1, n + 1)]
-    model = plant.derive_model(plant.Manipulator(links, g=plant_values.get("g", 0.0)))
+    model = plant.derive_model(plant.Manipulator.from_parameters(plant_values, strict=False))
     return lambda q: np.asarray(model.M(q), float)

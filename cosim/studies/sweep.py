@@ -470,10 +470,10 @@ def _prediction(case0: Case, members: list[tuple[Case, Outcome]]) -> Prediction 
     try:
         L1 = [cv[f"L1[{i}]"] for i in range(1, n + 1)]
         L2 = [cv[f"L2[{i}]"] for i in range(1, n + 1)]
-        key = tuple(sorted((k, v) for k, v in pv.items() if k.split("[")[0] in ("m", "l", "r_c", "I_c")))
+        key = tuple(sorted(pv.items()))
         if key not in _M_CACHE:
-            _M_CACHE[key] = mass_matrix_function(pv, n)
-    except KeyError:
-        return None  # not a ManipulatorPlant-like FMU: no prediction
+            _M_CACHE[key] = mass_matrix_function(pv)
+    except (KeyError, ValueError):
+        return None  # not a ManipulatorPlant-like FMU (plant.ConfigurationError): no prediction
     idx = np.unique(np.linspace(0, len(o.time) - 1, min(40, len(o.time))).astype(int))
     return predicted_limit(c.loop.controller, c.scheme, _M_CACHE[key], o.q[idx], L1, L2)

@@ -7,7 +7,9 @@ import argparse
 import numpy as np
 import pytest
 
+from cosim import registry
 from cosim.commands import build as build_cli
+from cosim.registry import Model
 
 
 def parse(argv):
@@ -22,10 +24,10 @@ def test_defaults():
 
 
 def test_builds_available_and_reports_missing(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(build_cli, "TARGETS", (
-        ("toy", "runtime_toy", "toy_spec"),
-        ("ghost", "no_such_module_for_the_test", "ghost_spec"),
-    ))
+    monkeypatch.setattr(registry, "MODELS", {
+        "ToyDuffing": Model("ToyDuffing", "toy", "toy", "plant", "runtime_toy:toy_spec"),
+        "Ghost": Model("Ghost", "ghost", "ghost", "controller", "no_such_module_for_the_test:ghost_spec"),
+    })
     status = build_cli.main(parse(["--out", str(tmp_path)]))
     out = capsys.readouterr().out
     assert status == 1
@@ -34,14 +36,28 @@ def test_builds_available_and_reports_missing(tmp_path, monkeypatch, capsys):
 
 
 def test_all_available_exit_zero(tmp_path, monkeypatch):
-    monkeypatch.setattr(build_cli, "TARGETS", (("toy", "runtime_toy", "toy_spec"),))
+    monkeypatch.setattr(registry, "MODELS", {
+        "ToyDuffing": Model("ToyDuffing", "toy", "toy", "plant", "runtime_toy:toy_spec")})
     assert build_cli.main(parse(["--out", str(tmp_path), "--keep-sources", str(tmp_path / "src")])) == 0
     assert (tmp_path / "src" / "ToyDuffing" / "sources" / "ToyDuffing_model.c").exists()
 
 
-def test_project_targets_are_the_five_fmus():
-    assert [t[2] for t in build_cli.TARGETS] == [
+def test_project_models_are_the_five_fmus():
+    assert [m.builder.split(":")[1] for m in registry.MODELS.values()] == [
         "manipulator_spec", "arnn_spec", "rbfnn_spec", "backstepping_spec", "pd_spec"]
+    assert list(registry.CONTROLLERS) == [
+        "ARNNController", "RBFNNController", "BacksteppingController", "PDController"]
+
+
+def test_registry_lookup_by_cli_name_and_did_you_mean():
+    from cosim.errors import ScenarioError
+
+    assert registry.model("arnn") is registry.ARNN
+    assert registry.controller("PDController") is registry.PD
+    with pytest.raises(ScenarioError, match="did you mean 'arnn'"):
+        registry.model("arn")
+    with pytest.raises(ScenarioError, match="is the plant, not a controller"):
+        registry.controller("plant")
 
 
 @pytest.mark.slow
