@@ -1,15 +1,15 @@
-"""Errors of the controller package."""
+"""Errors of the controller package; all derive from :class:`fmu_src.errors.ArnnCosimError`.
+
+A value out of its range is the project's one :class:`ParameterError` (re-exported here).
+"""
+
+from fmu_src.errors import ArnnCosimError, ParameterError
+
+__all__ = ["ControllerError", "DimensionError", "ParameterError"]
 
 
-class ControllerError(ValueError):
-    """Base class of the controller package's errors."""
-
-
-class ParameterError(ControllerError):
-    """A controller parameter is unknown, has the wrong length, or is out of its range.
-
-    The message names the parameter, the value given and the accepted range.
-    """
+class ControllerError(ArnnCosimError, ValueError):
+    """Base class of the controller package's own errors."""
 
 
 class DimensionError(ControllerError):

@@ -18,13 +18,13 @@ value for joint ``((i - 1) mod 3) + 1``.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
 from controller.errors import DimensionError, ParameterError
+from fmu_src.ranges import Range
 
 #: Sizes a parameter can have: one value per joint, per RBF node, or one value.
 SIZES = ("joint", "node", "scalar")
@@ -71,17 +71,11 @@ class ParameterDef:
 
     def accepts(self, value: float) -> bool:
         """Whether ``value`` is finite and inside the range."""
-        if not math.isfinite(value):
-            return False
-        if self.lower is None:
-            return True
-        return value > self.lower if self.lower_strict else value >= self.lower
+        return Range(self.lower, None, self.lower_strict).accepts(value)
 
     def range_text(self) -> str:
         """The range in words, e.g. ``"> 0"``."""
-        if self.lower is None:
-            return "finite"
-        return f"{'>' if self.lower_strict else '>='} {self.lower:g}"
+        return Range(self.lower, None, self.lower_strict).text()
 
 
 def _pattern(*values: float) -> Callable[[int, int], tuple[float, ...]]:
@@ -332,11 +326,7 @@ class ParameterSet:
                     f"{d.length(self.n, self.m)} (one per {d.size if d.size != 'scalar' else 'value'})"
                 )
             for fmu_name, v in zip(d.fmu_names(self.n, self.m), vals):
-                if not d.accepts(v):
-                    raise ParameterError(
-                        f"{self.controller} parameter {fmu_name!r} = {v!r} is out of range: it "
-                        f"must be {d.range_text()} ({d.description.split(';')[0]})"
-                    )
+                Range(d.lower, None, d.lower_strict).check(fmu_name, v, owner=self.controller)
 
     @classmethod
     def default(cls, controller: str, n: int = 3, m: int = 5) -> "ParameterSet":

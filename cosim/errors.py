@@ -6,9 +6,15 @@ connection, file) and says what to do about it.
 
 from __future__ import annotations
 
+from fmu_src.errors import ArnnCosimError, ParameterError
 
-class CosimError(RuntimeError):
-    """Base class of every error raised by :mod:`cosim`."""
+__all__ = ["ArnnCosimError", "ConnectionConfigError", "CosimError", "FMUCallError", "FMULoadError",
+           "ParameterError", "ResultFileError", "ScenarioError"]
+
+
+class CosimError(ArnnCosimError, RuntimeError):
+    """Base class of the errors of :mod:`cosim` (a bad parameter value is the project's one
+    :class:`ParameterError`; catch :class:`ArnnCosimError` for every error of the project)."""
 
 
 class ConnectionConfigError(CosimError, ValueError):
@@ -26,10 +32,6 @@ class FMULoadError(CosimError):
 
 class FMUCallError(CosimError):
     """An FMI call returned ``fmi2Error``/``fmi2Fatal`` outside the stepping loop (set-up or initialisation)."""
-
-
-class ParameterError(CosimError, ValueError):
-    """A parameter value names an unknown variable, a non-parameter, or is not a finite number."""
 
 
 class ScenarioError(CosimError, ValueError):

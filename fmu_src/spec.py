@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import casadi
 
 from fmu_src.errors import SpecError
+from fmu_src.ranges import Range
 
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\[[0-9]+(,[0-9]+)*\])?$")
 _IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -77,25 +78,16 @@ class Variable:
 
     def accepts(self, value: float) -> bool:
         """Whether ``value`` is finite and inside ``[lower, upper]`` (``lower`` exclusive if strict)."""
-        if not math.isfinite(value):
-            return False
-        if self.lower is not None:
-            if value < self.lower or (self.lower_strict and value == self.lower):
-                return False
-        if self.upper is not None and value > self.upper:
-            return False
-        return True
+        return self.range.accepts(value)
 
     def range_text(self) -> str:
         """The accepted range in words, for error messages (e.g. ``"> 0"``, ``"in [0, 1]"``)."""
-        lo, hi = self.lower, self.upper
-        if lo is None and hi is None:
-            return "finite"
-        if hi is None:
-            return f"{'>' if self.lower_strict else '>='} {lo:g}"
-        if lo is None:
-            return f"<= {hi:g}"
-        return f"in {'(' if self.lower_strict else '['}{lo:g}, {hi:g}]"
+        return self.range.text()
+
+    @property
+    def range(self) -> Range:
+        """The accepted range (:class:`fmu_src.ranges.Range`)."""
+        return Range(self.lower, self.upper, self.lower_strict)
 
 
 @dataclass(frozen=True)

@@ -1,18 +1,18 @@
 """Errors of the plant package.
 
-Every error a user can cause by giving the plant bad data is one of these,
-raised before any CasADi call, with a message that names the parameter, the
-value given and the accepted range, so no traceback from inside CasADi ever
-reaches the user.
+Every error a user can cause by giving the plant bad data is one of these, or the project's one
+:class:`ParameterError` for a value out of its range, raised before any CasADi call, with a
+message that names the parameter, the value given and the accepted range, so no traceback from
+inside CasADi ever reaches the user.  All derive from :class:`fmu_src.errors.ArnnCosimError`.
 """
 
+from fmu_src.errors import ArnnCosimError, ParameterError
 
-class PlantError(ValueError):
-    """Base class of the plant package's errors."""
+__all__ = ["ConfigurationError", "ModelicaError", "ParameterError", "PlantError"]
 
 
-class ParameterError(PlantError):
-    """A parameter value is outside its accepted range (the message names both)."""
+class PlantError(ArnnCosimError, ValueError):
+    """Base class of the plant package's own errors."""
 
 
 class ConfigurationError(PlantError):

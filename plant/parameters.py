@@ -9,10 +9,9 @@ disagree.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-from plant.errors import ParameterError
+from fmu_src.ranges import Range
 
 
 @dataclass(frozen=True)
@@ -52,14 +51,8 @@ class Parameter:
 
 
 def range_text(lower: float | None, upper: float | None, lower_strict: bool = False) -> str:
-    """Describe the range ``[lower, upper]`` for an error message."""
-    if lower is None and upper is None:
-        return "a finite real number"
-    if upper is None:
-        return f"a finite real number {'>' if lower_strict else '>='} {lower:g}"
-    if lower is None:
-        return f"a finite real number <= {upper:g}"
-    return f"a real number in {'(' if lower_strict else '['}{lower:g}, {upper:g}]"
+    """Describe the range ``[lower, upper]`` for an error message (:meth:`fmu_src.ranges.Range.text`)."""
+    return Range(lower, upper, lower_strict).text()
 
 
 def check_value(
@@ -69,23 +62,11 @@ def check_value(
     upper: float | None = None,
     lower_strict: bool = False,
 ) -> float:
-    """Return ``value`` as a float, or raise :class:`ParameterError` naming ``name`` and its range."""
-    accepted = range_text(lower, upper, lower_strict)
-    if isinstance(value, bool):
-        raise ParameterError(f"parameter {name!r} = {value!r} is a bool; it must be {accepted}")
-    try:
-        x = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise ParameterError(
-            f"parameter {name!r} = {value!r} is not a number; it must be {accepted}"
-        ) from None
-    if not math.isfinite(x):
-        raise ParameterError(f"parameter {name!r} = {x!r} is not finite; it must be {accepted}")
-    if lower is not None and (x < lower or (lower_strict and x == lower)):
-        raise ParameterError(f"parameter {name!r} = {x:g} is out of range; it must be {accepted}")
-    if upper is not None and x > upper:
-        raise ParameterError(f"parameter {name!r} = {x:g} is out of range; it must be {accepted}")
-    return x
+    """Return ``value`` as a float, or raise :class:`ParameterError` naming ``name`` and its range.
+
+    The project's one range check, :meth:`fmu_src.ranges.Range.check`.
+    """
+    return Range(lower, upper, lower_strict).check(name, value)
 
 
 @dataclass(frozen=True)

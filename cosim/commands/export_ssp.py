@@ -69,11 +69,10 @@ def parse_assignments(items: Sequence[str]) -> dict[str, dict[str, float]]:
 
 def main(args: argparse.Namespace) -> int:
     """Write the SSP; print its path.  Exit status 2 with a message on a bad argument."""
-    from cosim.errors import CosimError
+    from cosim.errors import ArnnCosimError
     from cosim.experiments.experiment import build_fmus
     from cosim.experiments.scenarios import loop_connections
     from cosim.master.ssp import write_ssp
-    from fmu_src.errors import BuildError
 
     try:
         parameters = parse_assignments(args.param or [])
@@ -83,7 +82,7 @@ def main(args: argparse.Namespace) -> int:
                          parameters=parameters, name=f"{PLANT.identifier}_{args.controller}",
                          description=f"the paper's 3-link arm ({PLANT.identifier}) under {args.controller}, "
                                      "coupled q, qd -> controller, tau -> plant")
-    except (CosimError, BuildError) as exc:
+    except ArnnCosimError as exc:
         print(f"arnn-cosim export-ssp: {exc}", file=sys.stderr)
         return 2
     print(path)

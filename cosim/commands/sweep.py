@@ -65,7 +65,7 @@ def main(args: argparse.Namespace) -> int:
     """Run the study; see the module docstring for the exit status."""
     import time
 
-    from cosim.errors import CosimError
+    from cosim.errors import ArnnCosimError, CosimError
     from cosim.experiments.experiment import build_fmus
     from cosim.studies.sweep import DEFAULT_RTOL, DEFAULT_T_STOP, default_loops, default_steps, run_sweep
     from cosim.studies.plan import Recording, crossed_variations, halving_grid, log_grid
@@ -94,7 +94,7 @@ def main(args: argparse.Namespace) -> int:
         dist = [d == "on" for d in args.disturbance] if args.disturbance else [None]
         variations = crossed_variations(args.payload, dist, values)
         rec = Recording(e_tol=args.e_tol) if args.e_tol is not None else Recording()
-    except (CosimError, ValueError) as e:
+    except (ArnnCosimError, ValueError) as e:
         print(f"arnn-cosim sweep: {e}")
         return 2
 
@@ -117,7 +117,7 @@ def main(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         print("interrupted; completed runs are in the cache, run the same command again to continue")
         return 130
-    except CosimError as e:
+    except ArnnCosimError as e:
         print(f"arnn-cosim sweep: {e}")
         return 2
     written = study.save(args.out, figures=not args.no_figures)

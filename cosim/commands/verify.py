@@ -95,7 +95,7 @@ def _table(reports, expected) -> str:
 
 def main(args: argparse.Namespace) -> int:
     """Run the checks; print the table or JSON; 0 if every model is as expected."""
-    from plant.errors import PlantError
+    from fmu_src.errors import ArnnCosimError
     from plant.properties import verify_properties
 
     names = args.models or list(MODELS)
@@ -114,7 +114,7 @@ def main(args: argparse.Namespace) -> int:
                 good = r.property2.verdict == "FAILS"
             expected[name] = good
             reports.append((name, r))
-    except PlantError as exc:
+    except ArnnCosimError as exc:
         print(f"arnn-cosim verify: {exc}", file=sys.stderr)
         return 2
     if args.json:

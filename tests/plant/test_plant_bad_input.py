@@ -92,5 +92,9 @@ def test_singular_link_refused():
         plant.Manipulator(links)
 
 
-def test_errors_are_value_errors_of_the_package():
-    assert issubclass(ParameterError, PlantError) and issubclass(PlantError, ValueError)
+def test_errors_share_the_project_root():
+    from fmu_src.errors import ArnnCosimError, ParameterError as OneParameterError
+
+    assert ParameterError is OneParameterError
+    assert issubclass(PlantError, ArnnCosimError) and issubclass(PlantError, ValueError)
+    assert issubclass(ParameterError, ArnnCosimError) and issubclass(ParameterError, ValueError)

@@ -1,0 +1,107 @@
+"""The layout's rules, checked on the source: who may import whom, and one error root.
+
+Between the four packages: ``fmu_src`` (the generic runtime and packager) imports none of the
+others; ``plant`` imports neither ``controller`` nor ``cosim``; ``controller`` does not import
+``cosim``.  Inside ``cosim`` the subpackages form layers, each importing only those before it:
+``errors``, ``registry``, ``results``, ``master``, ``experiments``, ``studies``, ``commands``
+(and the ``examples`` on top).  Every import counts, also those inside functions.
+"""
+
+from __future__ import annotations
+
+import ast
+import importlib
+import inspect
+import pkgutil
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("fmu_src", "plant", "controller", "cosim")
+#: package -> the other packages it must never import
+FORBIDDEN = {
+    "fmu_src": {"plant", "controller", "cosim"},
+    "plant": {"controller", "cosim"},
+    "controller": {"cosim"},
+    "cosim": set(),
+}
+COSIM_LAYERS = ("errors", "registry", "results", "master", "experiments", "studies", "commands", "examples")
+
+
+def imported_modules(path: Path) -> list[tuple[int, str]]:
+    """``(line, dotted module)`` of every absolute import in the file, at any depth."""
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        if isinstance(node, ast.Import):
+            out += [(node.lineno, a.name) for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            out.append((node.lineno, node.module))
+            # "from cosim import registry" imports the submodule cosim.registry
+            out += [(node.lineno, f"{node.module}.{a.name}") for a in node.names]
+    return out
+
+
+def sources(package: str) -> list[Path]:
+    return sorted((ROOT / package).rglob("*.py"))
+
+
+@pytest.mark.parametrize("package", PACKAGES)
+def test_import_direction_between_packages(package):
+    bad = [f"{p.relative_to(ROOT)}:{line}: imports {mod}"
+           for p in sources(package) for line, mod in imported_modules(p)
+           if mod.split(".")[0] in FORBIDDEN[package]]
+    assert not bad, "\n".join(bad)
+
+
+def test_cosim_subpackages_are_layers():
+    rank = {name: i for i, name in enumerate(COSIM_LAYERS)}
+    bad = []
+    for p in sources("cosim"):
+        parts = p.relative_to(ROOT / "cosim").parts
+        if len(parts) == 1 and parts[0] == "__init__.py":
+            continue  # the package's lazy public API may name any layer
+        layer = parts[0].removesuffix(".py")
+        assert layer in rank, f"cosim/{parts[0]} is in no layer of {COSIM_LAYERS}: add it to the rule"
+        for line, mod in imported_modules(p):
+            bits = mod.split(".")
+            if bits[0] == "cosim" and len(bits) > 1 and bits[1] in rank and rank[bits[1]] > rank[layer]:
+                bad.append(f"{p.relative_to(ROOT)}:{line}: layer {layer!r} imports the later layer {mod}")
+    assert not bad, "\n".join(bad)
+
+
+def test_the_rule_would_catch_a_violation(tmp_path):
+    """The checker itself: an import inside a function body is seen."""
+    f = tmp_path / "m.py"
+    f.write_text("def f():\n    from cosim.registry import MODELS\n    import plant.arm\n")
+    assert [m for _, m in imported_modules(f)] == ["cosim.registry", "cosim.registry.MODELS", "plant.arm"]
+
+
+def _error_classes():
+    """Every exception class defined in any module of the four packages (warnings aside)."""
+    for package in PACKAGES:
+        for info in pkgutil.walk_packages([str(ROOT / package)], prefix=f"{package}."):
+            module = importlib.import_module(info.name)
+            for _, obj in inspect.getmembers(module, inspect.isclass):
+                if (issubclass(obj, BaseException) and not issubclass(obj, Warning)
+                        and obj.__module__ == module.__name__):
+                    yield obj
+
+
+def test_every_error_has_the_project_root():
+    from fmu_src.errors import ArnnCosimError
+
+    classes = list(_error_classes())
+    assert len(classes) >= 15
+    orphans = [c.__qualname__ for c in classes if not issubclass(c, ArnnCosimError)]
+    assert not orphans, f"errors outside the ArnnCosimError hierarchy: {orphans}"
+
+
+def test_one_parameter_error():
+    import controller.errors
+    import cosim.errors
+    import fmu_src.errors
+    import plant.errors
+
+    assert plant.errors.ParameterError is controller.errors.ParameterError is cosim.errors.ParameterError \
+        is fmu_src.errors.ParameterError
