@@ -75,12 +75,12 @@ def time_c_loop(fmu_path: Path, work: Path, h: float, steps: int, batches: int) 
 
     from fmpy import read_model_description
 
-    from fmu_src.package import C_DIR
+    from fmu_src.fmi_headers import headers_dir
 
     exe = work / "c_loop"
     if not exe.exists():
         (work / "c_loop.c").write_text(_C_LOOP)
-        subprocess.run(["gcc", "-O2", "-I", str(C_DIR / "fmi2"), str(work / "c_loop.c"), "-o",
+        subprocess.run(["gcc", "-O2", "-I", str(headers_dir()), str(work / "c_loop.c"), "-o",
                         str(exe), "-ldl"], check=True)
         with zipfile.ZipFile(fmu_path) as zf:
             zf.extractall(work / "unzipped")

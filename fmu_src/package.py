@@ -32,6 +32,7 @@ from pathlib import Path
 from fmu_src import codegen
 from fmu_src.compile import CFLAGS, WIN64_CC, WIN64_CFLAGS, compile_shared, compile_win64, win64_compiler
 from fmu_src.errors import BuildError, Win64Unavailable
+from fmu_src.fmi_headers import FMI2_HEADERS, headers_dir
 from fmu_src.model_c import model_c_source
 from fmu_src.model_description import model_description_xml
 from fmu_src.spec import ModelSpec
@@ -43,8 +44,6 @@ PACKAGER_VERSION = "2"
 C_DIR = Path(__file__).resolve().parent / "c"
 #: Shared runtime files, copied into every FMU's sources/.
 RUNTIME_FILES = ("fmu_runtime.h", "fmu_runtime.c", "fmi2_functions.c")
-#: The FMI 2.0 standard headers (Modelica Association, 2-clause BSD), in c/fmi2/.
-FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 
 
 def builds_win64() -> bool:
@@ -90,8 +89,8 @@ def spec_hash(spec: ModelSpec) -> str:
         put(fun.serialize())
     for name in RUNTIME_FILES:
         put((C_DIR / name).read_bytes())
-    for name in FMI_HEADERS:
-        put((C_DIR / "fmi2" / name).read_bytes())
+    for name in FMI2_HEADERS:
+        put((headers_dir() / name).read_bytes())
     return h.hexdigest()
 
 
@@ -120,8 +119,8 @@ def write_sources(spec: ModelSpec, work: Path, guid: str, digest: str) -> tuple[
     src.mkdir(parents=True, exist_ok=True)
     for name in RUNTIME_FILES:
         shutil.copyfile(C_DIR / name, src / name)
-    for name in FMI_HEADERS:
-        shutil.copyfile(C_DIR / "fmi2" / name, src / name)
+    for name in FMI2_HEADERS:
+        shutil.copyfile(headers_dir() / name, src / name)
     table = variable_table(spec)
     generated = codegen.generate(spec, src)
     (src / f"{mid}_model.c").write_text(model_c_source(spec, table, generated, guid))

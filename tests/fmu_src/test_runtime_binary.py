@@ -13,7 +13,8 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
 from fmu_src import build_fmu
-from fmu_src.package import C_DIR, fmu_guid
+from fmu_src.fmi_headers import headers_dir
+from fmu_src.package import fmu_guid
 from runtime_harness import unzip
 from runtime_toy import toy_spec
 
@@ -100,7 +101,7 @@ def lifecycle_driver(tmp_path_factory) -> Path:
     exe = tmp_path_factory.mktemp("driver") / "lifecycle_driver"
     src = Path(__file__).parent / "c" / "lifecycle_driver.c"
     subprocess.run(["gcc", "-std=c99", "-O1", "-g", "-Wall", "-Wextra", "-Werror",
-                    "-I", str(C_DIR / "fmi2"), str(src), "-o", str(exe), "-ldl", "-lm"],
+                    "-I", str(headers_dir()), str(src), "-o", str(exe), "-ldl", "-lm"],
                    check=True)
     return exe
 
@@ -138,3 +139,12 @@ def test_two_fmus_of_the_same_runtime_in_one_process(toy_fmu, other_toy_fmu):
     np.testing.assert_array_equal(a["pos"], b["pos"])
     with zipfile.ZipFile(other_toy_fmu) as zf:
         assert "binaries/linux64/ToyDuffingTwin.so" in zf.namelist()
+
+
+def test_fmi_headers_come_from_fmpy():
+    """The standard's headers are not kept in the repository: the installed fmpy ships them."""
+    import fmpy
+
+    folder = headers_dir()
+    assert folder == Path(fmpy.__file__).parent / "c-code"
+    assert not list((Path(__file__).resolve().parents[2] / "fmu_src").rglob("fmi2Functions.h"))
