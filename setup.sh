@@ -9,7 +9,10 @@ if [ ! -x .venv/bin/python ]; then
   "$PYTHON" -m venv .venv
 fi
 .venv/bin/python -m pip install --quiet --upgrade pip
-.venv/bin/python -m pip install --quiet -e ".[interop]"
+# setuptools tells every editable install, as a warning, that folders named like a package
+# shadow it; that note (and only it) is silenced here.
+PYTHONWARNINGS="ignore::UserWarning:setuptools.command.editable_wheel" \
+  .venv/bin/python -m pip install --quiet -e ".[interop]"
 if [ "${1:-}" = "--install-only" ]; then
   exit 0
 fi

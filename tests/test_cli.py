@@ -31,3 +31,33 @@ def test_unknown_subcommand_names_the_choices(capsys):
         cli.main(["frobnicate"])
     err = capsys.readouterr().err
     assert "frobnicate" in err and "verify" in err
+
+
+def test_version_is_the_one_in_pyproject(capsys):
+    import tomllib
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    declared = tomllib.loads((root / "pyproject.toml").read_text())["project"]["version"]
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out.strip() == f"arnn-cosim {declared}"
+
+
+def test_license_and_citation_files():
+    """An SPDX license string with its LICENSE file; CITATION.cff names the software and the paper,
+    and carries no second version number (the one version is pyproject's)."""
+    import tomllib
+    from pathlib import Path
+
+    import yaml
+
+    root = Path(__file__).resolve().parents[1]
+    project = tomllib.loads((root / "pyproject.toml").read_text())["project"]
+    assert project["license"] == "MIT" and project["license-files"] == ["LICENSE"]
+    assert (root / "LICENSE").read_text().startswith("MIT License")
+    cff = yaml.safe_load((root / "CITATION.cff").read_text())
+    assert cff["cff-version"] == "1.2.0" and cff["type"] == "software" and "version" not in cff
+    (paper,) = cff["references"]
+    assert paper["year"] == 2022 and paper["authors"][0]["family-names"] == "Yen"

@@ -24,11 +24,22 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
+def version() -> str:
+    """The installed package's version: the one number in ``pyproject.toml``, read from its metadata."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("arnn-cosim")
+    except metadata.PackageNotFoundError:
+        return "unknown (not installed: run 'bash setup.sh --install-only')"
+
+
 def _parser(chosen: str | None) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="arnn-cosim",
         description="ARNN robot controller and manipulator plant as FMI 2.0 co-simulation components.",
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name, (module_name, help_text) in SUBCOMMANDS.items():
         sp = sub.add_parser(name, help=help_text, description=help_text)
