@@ -5,6 +5,9 @@ flushed and ``fsync``-ed, then moved over the destination with
 :func:`os.replace` (atomic on POSIX and on Windows for a same-volume move).
 A crash or a Ctrl-C in the middle of writing leaves at most a stray
 ``.<name>.*.tmp`` file, never a half-written result.
+
+A file is created with the permissions any new file gets from the user's umask
+(``0o666 & ~umask``), not the ``0o600`` of a bare temporary file.
 """
 
 from __future__ import annotations
@@ -15,6 +18,20 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO
+
+
+def current_umask() -> int:
+    """The process's umask, read without changing it (``/proc/self/status`` on Linux)."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o022)  # elsewhere: set and restore at once
+    os.umask(mask)
+    return mask
 
 
 @contextlib.contextmanager
@@ -44,6 +61,8 @@ def atomic_open(path: str | os.PathLike, mode: str = "w", encoding: str | None =
         with os.fdopen(fd, mode, encoding=None if "b" in mode else encoding) as f:
             yield f
             f.flush()
+            if hasattr(os, "fchmod"):
+                os.fchmod(f.fileno(), 0o666 & ~current_umask())
             os.fsync(f.fileno())
         os.replace(tmp, path)
     except BaseException:

@@ -21,6 +21,10 @@ Saving (:meth:`SimulationResult.save`) writes, each file atomically:
     then one column per recorded variable headed by its FMU variable name,
     for example ``"q[1]"``; so a column can be compared directly with
     ``fmpy.simulate_fmu`` output of that FMU.
+``<stem>.manifest.json``
+    Written last (the old one removed first): every file's size, SHA-256 and row count
+    (:mod:`cosim.results.manifest`).  :meth:`SimulationResult.load` verifies it, so a set that
+    a save left half-written, that mixes two saves, or whose files were altered is refused.
 
 A result never holds a non-finite value: the master stops *before*
 recording a row that contains one (see :mod:`cosim.master.cosimulation`).
@@ -38,6 +42,7 @@ from typing import Any
 
 import numpy as np
 
+from cosim.results import manifest
 from cosim.results.atomic import atomic_open, atomic_write_bytes, atomic_write_text
 from cosim.errors import ResultFileError
 
@@ -269,32 +274,52 @@ class SimulationResult:
             names=np.array(names, dtype=str),
             units=np.array([self.units.get(k, "") for k in names], dtype=str),
         )
+        manifest_path = folder / f"{stem}.manifest.json"
+        manifest.begin(manifest_path)
         paths: dict[str, Path] = {}
         for instance in self.instances():
             path = folder / f"{stem}.{instance}.csv"
             _write_csv(path, self.to_structured(instance))
             paths[f"csv:{instance}"] = path
         paths["npz"] = atomic_write_bytes(folder / f"{stem}.npz", buf.getvalue())
-        # The metadata last: its presence says the other files are complete.
         paths["json"] = atomic_write_text(
-            folder / f"{stem}.json", json.dumps(self.metadata_json(), indent=2, default=_json_default) + "\n"
+            folder / f"{stem}.json",
+            json.dumps(self.metadata_json(), indent=2, default=_json_default, allow_nan=False) + "\n"
         )
+        rows = {k: len(self) for k in paths if k != "json"}
+        # The manifest last: its presence, verified, says the other files are complete and one set.
+        paths["manifest"] = manifest.commit(manifest_path, dict(paths), rows, {"stem": stem})
         return paths
 
     @classmethod
     def load(cls, folder: str | Path, stem: str) -> SimulationResult:
-        """Read back a result written by :meth:`save`."""
+        """Read back a result written by :meth:`save`, after verifying its manifest.
+
+        Raises
+        ------
+        ResultFileError
+            A file is missing, the set is incomplete, mixed or altered (manifest check), or the
+            data are inconsistent.
+        """
         folder = Path(folder)
         npz_path, json_path = folder / f"{stem}.npz", folder / f"{stem}.json"
         for p in (npz_path, json_path):
             if not p.is_file():
                 raise ResultFileError(f"result file {p} is missing; was the run saved with stem {stem!r}?")
+        doc = manifest.verify(folder / f"{stem}.manifest.json")
+        listed = {e["path"] for e in doc["files"].values()}
+        if not {npz_path.name, json_path.name} <= listed:
+            raise ResultFileError(f"{folder / (stem + '.manifest.json')} does not list {stem}.npz and "
+                                  f"{stem}.json: the result set is mixed; run it again")
         meta = json.loads(json_path.read_text(encoding="utf-8"))
         with np.load(npz_path) as z:
             time, data = z["time"], z["data"]
             names, units = [str(s) for s in z["names"]], [str(s) for s in z["units"]]
         if data.shape != (time.shape[0], len(names)):
             raise ResultFileError(f"{npz_path}: data shape {data.shape} does not match time and names")
+        if time.shape[0] != doc["files"]["npz"].get("rows", time.shape[0]):
+            raise ResultFileError(f"{npz_path}: {time.shape[0]} rows, the manifest says "
+                                  f"{doc['files']['npz']['rows']}; run it again")
         divergence = meta.get("divergence")
         interrupted = bool(meta.get("interrupted", False))
         for key in ("status", "diverged", "interrupted", "divergence", "n_rows", "t_first", "t_last", "signals"):

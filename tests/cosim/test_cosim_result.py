@@ -28,7 +28,7 @@ def make_result(rng, diverged: bool = False) -> SimulationResult:
 def test_save_writes_fmpy_readable_csv_per_instance_and_round_trips(tmp_path, rng):
     res = make_result(rng)
     paths = res.save(tmp_path, "run")
-    assert set(paths) == {"npz", "json", "csv:plant", "csv:controller"}
+    assert set(paths) == {"npz", "json", "csv:plant", "csv:controller", "manifest"}
     table = read_csv(paths["csv:plant"])
     assert table.dtype.names == ("time", "q[1]", "q[2]")
     header = paths["csv:plant"].read_text().splitlines()[0]
