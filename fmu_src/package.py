@@ -168,7 +168,9 @@ def build_fmu(spec: ModelSpec, out_dir: str | os.PathLike, *,
     target = out_dir / f"{mid}.fmu"
     digest = spec_hash(spec)
     guid = guid_of_hash(digest)
-    if not force and target.exists() and fmu_guid(target) == guid:
+    if not force and cached(target, guid):
+        if build_dir is not None:
+            _unpack(target, Path(build_dir))
         return target
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f"{mid}-build-") as tmp:
@@ -201,8 +203,47 @@ def build_fmu(spec: ModelSpec, out_dir: str | os.PathLike, *,
                     zf.write(b, b.relative_to(work).as_posix())
                 for f in sorted((work / "sources").iterdir()):
                     zf.write(f, f"sources/{f.name}")
+            checksum = _sha256(partial)
             os.replace(partial, target)
+            _checksum_path(target).write_text(f"{checksum} {guid}\n")
         except OSError as exc:
             partial.unlink(missing_ok=True)
             raise BuildError(f"writing {target} failed: {exc}") from exc
     return target
+
+
+def _checksum_path(fmu: Path) -> Path:
+    return fmu.with_name(f".{fmu.name}.sha256")
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def cached(fmu: Path, guid: str) -> bool:
+    """Whether ``fmu`` is this packager's build for ``guid``, unaltered since it was written.
+
+    The GUID names what the FMU was built from; the SHA-256 recorded beside it (``.<name>.sha256``)
+    says the file is still the one written.  A binary changed after the build, a truncated or
+    replaced file, or a missing record is not reused: the FMU is rebuilt.
+    """
+    record = _checksum_path(fmu)
+    if not (fmu.is_file() and record.is_file()) or fmu_guid(fmu) != guid:
+        return False
+    try:
+        checksum, recorded_guid = record.read_text().split()
+    except (OSError, ValueError):
+        return False
+    return recorded_guid == guid and _sha256(fmu) == checksum
+
+
+def _unpack(fmu: Path, folder: Path) -> None:
+    """The content of a cached FMU into ``folder`` (what ``build_dir`` keeps after a build)."""
+    if folder.exists():
+        shutil.rmtree(folder)
+    with zipfile.ZipFile(fmu) as zf:
+        zf.extractall(folder)

@@ -74,3 +74,49 @@ def test_project_build_validates_every_fmu(tmp_path):
         assert validate_fmu(str(fmu)) == [], fmu.name
         result = simulate_fmu(str(fmu), stop_time=0.05, output_interval=1e-3)
         assert all(np.all(np.isfinite(result[n])) for n in result.dtype.names), fmu.name
+
+
+def _toy_fmu(tmp_path):
+    import runtime_toy
+    from fmu_src import build_fmu
+
+    spec = runtime_toy.toy_spec()
+    return spec, build_fmu(spec, tmp_path)
+
+
+def test_cache_reuses_only_an_unaltered_fmu(tmp_path):
+    """The cache checks the file's SHA-256, not just its GUID: a binary changed after the build
+    (the zip still valid, the GUID the same) is rebuilt, never loaded."""
+    import zipfile
+
+    from fmu_src import build_fmu
+
+    spec, fmu = _toy_fmu(tmp_path)
+    original = fmu.read_bytes()
+    stamp = fmu.stat().st_mtime_ns
+    assert build_fmu(spec, tmp_path) == fmu and fmu.stat().st_mtime_ns == stamp  # reused
+    tampered = tmp_path / "tampered.fmu"
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tampered, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename.endswith(".so"):
+                data = data[:-64] + bytes(64)
+            dst.writestr(item, data)
+    tampered.replace(fmu)
+    assert build_fmu(spec, tmp_path) == fmu
+    assert fmu.read_bytes() != tampered.name and zipfile.ZipFile(fmu).testzip() is None
+    so = [n for n in zipfile.ZipFile(fmu).namelist() if n.endswith(".so")][0]
+    assert zipfile.ZipFile(fmu).read(so) == zipfile.ZipFile(__import__("io").BytesIO(original)).read(so)
+    fmu.write_bytes(original[: len(original) // 2])  # truncated
+    build_fmu(spec, tmp_path)
+    assert zipfile.ZipFile(fmu).testzip() is None
+
+
+def test_keep_sources_works_with_a_cached_fmu(tmp_path):
+    from fmu_src import build_fmu
+
+    spec, fmu = _toy_fmu(tmp_path)
+    keep = tmp_path / "keep"
+    assert build_fmu(spec, tmp_path, build_dir=keep) == fmu  # cached: unpacked, not rebuilt
+    assert (keep / "sources" / "ToyDuffing_model.c").is_file()
+    assert (keep / "modelDescription.xml").is_file()
