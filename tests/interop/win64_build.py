@@ -1,8 +1,8 @@
 """Inspect the ``binaries/win64/<id>.dll`` that the packager ships (``fmu_src.compile``, built with
 Debian's mingw-w64 ``x86_64-w64-mingw32-gcc`` from the FMU's own ``sources/``).
 
-The DLL is not run here (no Windows, no Wine): the tests read its export and import tables with
-``x86_64-w64-mingw32-objdump -p``.  Exports must be exactly the FMI 2.0 Co-Simulation functions
+Here the tests read its export and import tables with ``x86_64-w64-mingw32-objdump -p``; it is
+run under Wine by :mod:`wine_driver`.  Exports must be exactly the FMI 2.0 Co-Simulation functions
 (a DLL exports only what is ``__declspec(dllexport)``, which ``fmi2Functions.h`` sets for the
 ``fmi2*`` functions on ``_WIN32``); imports only ``KERNEL32.dll`` and ``msvcrt.dll``, both part of
 every Windows installation (``-static-libgcc`` keeps ``libgcc_s_seh-1.dll`` out, and
