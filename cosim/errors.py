@@ -9,7 +9,7 @@ from __future__ import annotations
 from fmu_src.errors import ArnnCosimError, ParameterError
 
 __all__ = ["ArnnCosimError", "ConnectionConfigError", "CosimError", "FMUCallError", "FMULoadError",
-           "ParameterError", "ResultFileError", "ScenarioError"]
+           "OutputError", "ParameterError", "ResultFileError", "ScenarioError"]
 
 
 class CosimError(ArnnCosimError, RuntimeError):
@@ -36,6 +36,13 @@ class FMUCallError(CosimError):
 
 class ScenarioError(CosimError, ValueError):
     """A scenario or run name is unknown, or a scenario's data is inconsistent."""
+
+
+class OutputError(CosimError):
+    """An output cannot be written: the folder is not writable, is a file, or another invocation
+    is writing into it.  Found before any work starts."""
+
+    exit_status = 3
 
 
 class ResultFileError(CosimError):

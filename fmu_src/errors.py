@@ -12,7 +12,13 @@ controller gain, a value set on an FMU), raised by the one range check of :mod:`
 
 
 class ArnnCosimError(Exception):
-    """Root of every error the project raises; the message says what was wrong and what to do."""
+    """Root of every error the project raises; the message says what was wrong and what to do.
+
+    ``exit_status`` is what the command line exits with when the error ends a command: 2 for a
+    usage, configuration or input error (the default), 3 for an output or environment error.
+    """
+
+    exit_status = 2
 
 
 class ParameterError(ArnnCosimError, ValueError):
@@ -28,6 +34,8 @@ class SpecError(ArnnCosimError, ValueError):
 
 class BuildError(ArnnCosimError, RuntimeError):
     """Generating, compiling or zipping an FMU failed; the message carries the compiler's output."""
+
+    exit_status = 3
 
 
 class Win64Unavailable(UserWarning):

@@ -40,10 +40,14 @@ def _parser(chosen: str | None) -> argparse.ArgumentParser:
         description="ARNN robot controller and manipulator plant as FMI 2.0 co-simulation components.",
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {version()}")
+    parser.add_argument("--debug", action="store_true",
+                        help="print the traceback of an error (errors are one line without it)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name, (module_name, help_text) in SUBCOMMANDS.items():
         sp = sub.add_parser(name, help=help_text, description=help_text)
         sp.set_defaults(_module=module_name)
+        sp.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                        help="print the traceback of an error")
         # Only the chosen subcommand's module is imported and asked for its
         # arguments: one subcommand's heavy or broken import never stops another.
         if name == chosen:
@@ -51,13 +55,57 @@ def _parser(chosen: str | None) -> argparse.ArgumentParser:
     return parser
 
 
+#: Exit statuses: a run diverged, a usage/configuration/input error, an output/environment error,
+#: an internal error (a bug), Ctrl-C.
+DIVERGED, USAGE, ENVIRONMENT, INTERNAL, INTERRUPTED = 1, 2, 3, 70, 130
+
+
+def exit_status(exc: BaseException) -> int:
+    """The exit status of an exception that ends a command (see :data:`USAGE` and the others)."""
+    from fmu_src.errors import ArnnCosimError
+
+    if isinstance(exc, KeyboardInterrupt):
+        return INTERRUPTED
+    if isinstance(exc, ArnnCosimError):
+        return exc.exit_status
+    if isinstance(exc, OSError):
+        return ENVIRONMENT
+    return INTERNAL
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Parse ``argv`` and run the chosen subcommand; return its exit status."""
+    """Parse ``argv`` and run the chosen subcommand; return its exit status.
+
+    Every error the project raises ends the command with one line on stderr, ``arnn-cosim
+    <command>: <what was wrong and what to do>``, and the status of :func:`exit_status`; an
+    unexpected exception is reported as a bug (status 70).  ``--debug`` adds the traceback.
+    Ctrl-C, wherever it lands, ends with status 130.
+    """
     argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv
     chosen = next((a for a in argv if not a.startswith("-")), None)
-    args = _parser(chosen).parse_args(argv)
-    module = importlib.import_module(args._module)
-    return int(module.main(args) or 0)
+    prog = f"arnn-cosim {chosen}" if chosen in SUBCOMMANDS else "arnn-cosim"
+    try:
+        args = _parser(chosen).parse_args(argv)
+        module = importlib.import_module(args._module)
+        return int(module.main(args) or 0)
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return INTERRUPTED
+    except Exception as exc:  # noqa: BLE001 - every exception becomes one line and a status
+        status = exit_status(exc)
+        if debug:
+            import traceback
+
+            traceback.print_exc()
+        text = str(exc).strip() or type(exc).__name__
+        if status == INTERNAL:
+            text = (f"internal error {type(exc).__name__}: {text} (this is a bug; rerun with --debug "
+                    "for the traceback and report it)")
+        elif isinstance(exc, OSError) and not hasattr(exc, "exit_status"):
+            text = f"{text} (check the path, its permissions and the free space)"
+        print(f"{prog}: {text}", file=sys.stderr)
+        return status
 
 
 if __name__ == "__main__":  # pragma: no cover

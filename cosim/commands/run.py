@@ -2,61 +2,98 @@
 
 What it writes into ``--out`` (default ``results/``)::
 
-    runs/<run>.npz, runs/<run>.json, runs/<run>.plant.csv, runs/<run>.controller.csv
+    runs/<run>.npz, .json, .plant.csv, .controller.csv, .manifest.json    each run's result set
     metrics.txt, metrics.json          the table printed at the end, per scenario, run and joint
     figures/<scenario>_{tracking,errors,torques,robust,yhat}.png
+    experiment.toml                    what ran: rerun it with --experiment
+    manifest.json                      every file above with its SHA-256, written last
 
-Each run is simulated once even when several scenarios show it (the ARNN
-with the disturbance is in Figures 4 and 5).  A run that diverges is saved
-as the partial result it is, flagged in the table, and makes the exit
-status 1; Ctrl-C saves the run in progress and stops (exit status 130).
+Parameters use the FMU variable names (:mod:`cosim.master.assignments`)::
+
+    arnn-cosim run --scenarios fig4 -p plant.m[3]=3.2 -p controller.L2=40 -p arnn.k_M=10
+
+An experiment file (:mod:`cosim.experiments.experiment_file`) holds the same settings; options
+given on the command line win over it.  Each run is simulated once even when several scenarios
+show it.  Exit status: 0 when every run completed, 1 when a run diverged (its partial result is
+saved and flagged in the table), 2 for a usage, configuration or input error and 3 for an output
+or environment error (one line on stderr, before any run), 130 on Ctrl-C.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
+import sys
 from pathlib import Path
+
+
+def positive_seconds(text: str) -> float:
+    """argparse type: a finite number of seconds > 0 (0, negative, NaN and inf are refused)."""
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not (math.isfinite(x) and x > 0):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number of seconds > 0")
+    return x
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the ``run`` arguments (no heavy imports here)."""
+    parser.add_argument("--experiment", type=Path, default=None, metavar="FILE",
+                        help="an experiment file (TOML: scenarios, h, t_stop, scheme, out, fmu_dir, "
+                             "[parameters]); options given here win over it")
     parser.add_argument("--scenarios", nargs="+", default=None, metavar="NAME",
                         help="scenarios to run (default: all: fig4 fig5 baselines)")
-    parser.add_argument("--out", type=Path, default=Path("results"), help="results folder (default: results/)")
-    parser.add_argument("--fmu-dir", type=Path, default=Path("build") / "fmus",
+    parser.add_argument("-p", "--param", action="append", default=None, metavar="INSTANCE.NAME=VALUE",
+                        help="a parameter value, e.g. plant.m[3]=3.2, controller.L2=40 (every joint), "
+                             "controller.L2=40,60,60 (each joint), arnn.k_M=10 (only the ARNN's runs); "
+                             "repeatable")
+    parser.add_argument("--out", type=Path, default=None, help="results folder (default: results/)")
+    parser.add_argument("--fmu-dir", type=Path, default=None,
                         help="where the FMUs are built and cached (default: build/fmus/)")
-    parser.add_argument("--h", type=float, default=None,
+    parser.add_argument("--h", type=positive_seconds, default=None,
                         help="communication step in s (default: the scenarios' measured default, 1e-5)")
-    parser.add_argument("--t-stop", type=float, default=None, help="stop time in s (default: the scenarios', 10)")
-    parser.add_argument("--scheme", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
+    parser.add_argument("--t-stop", type=positive_seconds, default=None,
+                        help="stop time in s, a whole number of steps (default: the scenarios', 10)")
+    parser.add_argument("--scheme", choices=("gauss-seidel", "jacobi"), default=None,
                         help="master ordering (default: gauss-seidel, sampled-data control with a zero-order hold)")
     parser.add_argument("--loop", choices=("auto", "python", "fast"), default="auto",
                         help="stepping loop: the compiled one (fast), the Python one, or auto (default: the "
                              "compiled loop when gcc can build it; both give bit-identical results)")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    bars = parser.add_mutually_exclusive_group()
+    bars.add_argument("--progress", action="store_true", default=None,
+                      help="progress bars even when stderr is not a terminal")
+    bars.add_argument("--no-progress", action="store_true", help="no progress bars")
 
 
 def main(args: argparse.Namespace) -> int:
     """Run the scenarios; return 0 when every run completed, 1 when one diverged, 130 on Ctrl-C."""
-    from cosim.errors import ScenarioError
-    from cosim.experiments.experiment import run_scenarios
+    from cosim.experiments.experiment import FMU_DIR, run_scenarios
+    from cosim.experiments.experiment_file import Experiment, load
 
-    try:
-        campaign = run_scenarios(
-            args.scenarios, out=args.out, fmu_dir=args.fmu_dir, h=args.h, t_stop=args.t_stop,
-            scheme=args.scheme, loop=args.loop, figures=not args.no_figures,
-            progress=False if args.no_progress else None,
-        )
-    except ScenarioError as e:
-        print(f"arnn-cosim run: {e}")
-        return 2
+    base = load(args.experiment) if args.experiment is not None else Experiment()
+    exp = base.overridden(
+        scenarios=tuple(args.scenarios) if args.scenarios else None, h=args.h, t_stop=args.t_stop,
+        scheme=args.scheme, out=None if args.out is None else str(args.out),
+        fmu_dir=None if args.fmu_dir is None else str(args.fmu_dir),
+        parameters=tuple(args.param) if args.param else None,
+    )
+    out = Path(exp.out or "results")
+    progress = False if args.no_progress else (True if args.progress else None)
+    campaign = run_scenarios(
+        exp.scenarios, out=out, fmu_dir=exp.fmu_dir or FMU_DIR, h=exp.h, t_stop=exp.t_stop,
+        scheme=exp.scheme or "gauss-seidel", loop=args.loop, figures=not args.no_figures,
+        progress=progress, parameters=exp.parameters, experiment=exp,
+    )
     print()
     print(campaign.table())
-    out = args.out
     if not args.no_figures:
         print(f"figures: {len(campaign.files.get('figures', []))} PNG files in {out / 'figures'}/")
-    print(f"results: {out}/runs/ (npz, json, csv per run), {out}/metrics.txt, {out}/metrics.json")
+    print(f"results: {out}/runs/ (npz, json, csv per run), {out}/metrics.txt, {out}/metrics.json, "
+          f"{out}/experiment.toml, {out}/manifest.json")
     if campaign.diverged:
-        print(f"diverged: {', '.join(campaign.diverged)} (see the table; partial results saved)")
+        print(f"diverged: {', '.join(campaign.diverged)} (see the table; partial results saved)",
+              file=sys.stderr)
     return campaign.status

@@ -11,10 +11,11 @@ as a :class:`~cosim.master.reference.SampledReference`; :func:`run_scenarios` is
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
-
 import functools
-from collections.abc import Iterable, Mapping
+import math
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -22,6 +23,9 @@ from cosim.master.cosimulation import CoSimulation
 from cosim.master.reference import ContinuousReference, SampledReference
 from cosim.results.result import SimulationResult
 from cosim import registry
+from cosim.errors import ScenarioError
+from cosim.experiments.experiment_file import Experiment
+from cosim.experiments.parameters import merged, resolve
 from cosim.experiments.scenarios import Run, Scenario, loop_connections, record_names
 
 #: Where the FMUs are built by default (relative to the working directory).
@@ -56,12 +60,14 @@ def identifiers_of(scenarios: Iterable[Scenario]) -> list[str]:
 
 
 def cosimulation_for(run: Run, fmus: Mapping[str, Path], debug_logging: bool = False,
-                     loop: str = "auto") -> CoSimulation:
-    """The co-simulation of ``run``: instances ``plant`` and ``controller``, the loop connections, the run's parameters."""
+                     loop: str = "auto",
+                     extra_parameters: Mapping[str, Mapping[str, float]] | None = None) -> CoSimulation:
+    """The co-simulation of ``run``: instances ``plant`` and ``controller``, the loop connections,
+    the run's parameters with ``extra_parameters`` (``{"plant": {...}, "controller": {...}}``) on top."""
     return CoSimulation(
         {"plant": fmus[registry.PLANT.identifier], "controller": fmus[run.controller]},
         loop_connections(),
-        run.parameters(),
+        merged(run.parameters(), extra_parameters or {}),
         debug_logging=debug_logging,
         loop=loop,
     )
@@ -86,11 +92,13 @@ def run_cosim(
     scheme: str = "gauss-seidel",
     progress: bool | None = None,
     loop: str = "auto",
+    extra_parameters: Mapping[str, Mapping[str, float]] | None = None,
 ) -> SimulationResult:
-    """Co-simulate ``run`` with the scenario's settings (``h``/``t_stop`` override them)."""
-    with cosimulation_for(run, fmus, loop=loop) as sim:
+    """Co-simulate ``run`` with the scenario's settings (``h``/``t_stop``, when given, override them)."""
+    with cosimulation_for(run, fmus, loop=loop, extra_parameters=extra_parameters) as sim:
         res = sim.run(
-            h=h or scenario.h, t_stop=t_stop or scenario.t_stop, scheme=scheme,
+            h=scenario.h if h is None else h, t_stop=scenario.t_stop if t_stop is None else t_stop,
+            scheme=scheme,
             record=record_for(sim, scenario.n_joints), record_every=scenario.record_every,
             bound=scenario.bound, progress=progress,
         )
@@ -101,18 +109,14 @@ def run_cosim(
 def reference_for(run: Run, jit: bool = True, extra_parameters: Mapping[str, Mapping[str, float]] | None = None,
                   chunk: int = 2000) -> SampledReference:
     """The monolithic sampled reference of ``run``."""
-    params = run.parameters()
-    for inst, values in (extra_parameters or {}).items():
-        params.setdefault(inst, {}).update(values)
+    params = merged(run.parameters(), extra_parameters or {})
     return SampledReference(specs_for(run), loop_connections(), params, jit=jit, chunk=chunk)
 
 
 def continuous_reference_for(run: Run, extra_parameters: Mapping[str, Mapping[str, float]] | None = None
                              ) -> ContinuousReference:
     """The continuous-time reference of ``run`` (set ``boundary_layer`` there, see :mod:`cosim.master.reference`)."""
-    params = run.parameters()
-    for inst, values in (extra_parameters or {}).items():
-        params.setdefault(inst, {}).update(values)
+    params = merged(run.parameters(), extra_parameters or {})
     return ContinuousReference(specs_for(run), loop_connections(), params)
 
 
@@ -199,18 +203,25 @@ def run_scenarios(
     figures: bool = True,
     progress: bool | None = None,
     log=print,
+    parameters: Sequence[str] = (),
+    experiment: Experiment | None = None,
 ) -> ScenarioRuns:
     """``arnn-cosim run`` as a function: build the FMUs, run the scenarios, write results, table, figures.
+
+    Everything is checked before anything runs: the scenario names, ``h`` and ``t_stop``
+    (finite, > 0, a whole number of steps), every parameter assignment (name, count, range), and
+    the output folder (writable, not in use by another invocation).
 
     Parameters
     ----------
     names
         Scenario names (default: all of :data:`cosim.experiments.scenarios.SCENARIOS`).
     out
-        Results folder (``runs/``, ``metrics.txt``, ``metrics.json``, ``figures/``);
-        ``None`` writes nothing.
+        Results folder (``runs/``, ``metrics.txt``, ``metrics.json``, ``figures/``,
+        ``experiment.toml``, ``manifest.json``); ``None`` writes nothing.
     fmu_dir
-        Where the FMUs are built and cached.
+        Where the FMUs are built and cached.  Parameters never change these FMUs: they are set
+        on each instance at instantiation.
     h, t_stop
         Override the scenarios' communication step and stop time.
     scheme, loop
@@ -218,58 +229,94 @@ def run_scenarios(
     figures
         Write the PNG figures (into ``out/figures``).
     progress
-        Progress bars (``None``: on runs longer than about two seconds).
+        Progress bars (``None``: on a terminal, on runs longer than about two seconds).
     log
         Where progress lines go (``print``; pass ``lambda *a, **k: None`` for silence).
+    parameters
+        Parameter assignments in the vocabulary of :mod:`cosim.master.assignments`
+        (``"plant.m[3]=3.2"``, ``"controller.L2=40"``), applied to every run that has them.
+    experiment
+        The experiment these settings came from, written to ``out/experiment.toml`` (default:
+        one made of the arguments), so the run can be reproduced with ``--experiment``.
     """
     import json
     import time
 
-    from cosim.results.atomic import atomic_write_text
     from cosim.experiments.metrics import metrics_json
     from cosim.experiments.scenarios import SCENARIOS, get_scenario
+    from cosim.master.assignments import Catalogue, parse_all
+    from cosim.master.cosimulation import RunOptions
+    from cosim.results.atomic import atomic_write_text
+    from cosim.results.output import OutputFolder
 
-    scenarios = [_fit_transient(get_scenario(n), t_stop, log) for n in (names or list(SCENARIOS))]
+    for what, value in (("h", h), ("t_stop", t_stop)):
+        if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise ScenarioError(f"{what} = {value!r} must be a finite number of seconds > 0")
+    chosen = list(names) if names else list(SCENARIOS)
+    scenarios = [_fit_transient(get_scenario(n), t_stop, log) for n in chosen]
+    for sc in scenarios:
+        RunOptions(h=sc.h if h is None else h, t_stop=sc.t_stop if t_stop is None else t_stop,
+                   scheme=scheme).check()
+    runs = list({r.key: r for sc in scenarios for r in sc.runs}.values())
+    assignments = parse_all(parameters)
+    overrides, notes = resolve(assignments, runs, lambda ident: Catalogue.of_spec(model_spec(ident)))
+    for note in notes:
+        log(note, flush=True)
+    if experiment is None:
+        experiment = Experiment(scenarios=tuple(chosen), h=h, t_stop=t_stop, scheme=scheme,
+                                out=None if out is None else str(out), fmu_dir=str(fmu_dir),
+                                parameters=tuple(a.text for a in assignments))
     campaign = ScenarioRuns(scenarios)
     out = None if out is None else Path(out)
-    t_build = time.perf_counter()
-    log(f"building the FMUs (cached by spec hash) into {fmu_dir}/ ...", flush=True)
-    fmus = build_fmus(identifiers_of(scenarios), fmu_dir)
-    log(f"  {', '.join(p.name for p in fmus.values())} ready in {time.perf_counter() - t_build:.1f} s", flush=True)
-    for sc in scenarios:
-        for run in sc.runs:
-            if run.key in campaign.results or campaign.interrupted:
-                continue
-            h_run, t_run = h or sc.h, t_stop or sc.t_stop
-            log(f"run {run.key}: {run.label} against the plant, h = {h_run:g} s, t_stop = {t_run:g} s, "
-                f"{scheme} ...", flush=True)
-            res = run_cosim(run, sc, fmus, h=h_run, t_stop=t_run, scheme=scheme, progress=progress, loop=loop)
-            if out is not None:
-                campaign.files[f"runs/{run.key}"] = res.save(out / "runs", run.key)
-            campaign.results[run.key] = res
-            wall = res.metadata["wall_time_s"]
-            if res.diverged:
-                log(f"  DIVERGED: {res.divergence.describe()}", flush=True)
-            elif res.interrupted:
-                log(f"  interrupted at t = {res.time[-1]:.6g} s; partial result saved", flush=True)
-                campaign.interrupted = True
-            else:
-                log(f"  done in {wall:.1f} s ({wall / res.metadata['n_steps'] * 1e6:.1f} us per step, "
-                    f"{res.metadata['loop']} loop)", flush=True)
-    if out is not None:
-        by_name = {sc.name: sc for sc in scenarios}
-        table = [{"scenario": name, "title": by_name[name].title, "transient": by_name[name].transient,
-                  "rows": metrics_json(rows)} for name, rows in campaign.metrics().items()]
-        campaign.files["metrics.txt"] = atomic_write_text(out / "metrics.txt", campaign.table() + "\n")
-        campaign.files["metrics.json"] = atomic_write_text(out / "metrics.json", json.dumps(table, indent=2) + "\n")
-        if figures:
-            from cosim.experiments.plots import scenario_figures
+    with (OutputFolder(out, "run", log) if out is not None else contextlib.nullcontext()) as folder:
+        written: dict[str, Path] = {}
+        t_build = time.perf_counter()
+        log(f"building the FMUs (cached by spec hash) into {fmu_dir}/ ...", flush=True)
+        fmus = build_fmus(identifiers_of(scenarios), fmu_dir)
+        log(f"  {', '.join(p.name for p in fmus.values())} ready in {time.perf_counter() - t_build:.1f} s",
+            flush=True)
+        for sc in scenarios:
+            for run in sc.runs:
+                if run.key in campaign.results or campaign.interrupted:
+                    continue
+                h_run = sc.h if h is None else h
+                t_run = sc.t_stop if t_stop is None else t_stop
+                log(f"run {run.key}: {run.label} against the plant, h = {h_run:g} s, t_stop = {t_run:g} s, "
+                    f"{scheme} ...", flush=True)
+                res = run_cosim(run, sc, fmus, h=h_run, t_stop=t_run, scheme=scheme, progress=progress,
+                                loop=loop, extra_parameters=overrides[run.key])
+                if out is not None:
+                    paths = res.save(out / "runs", run.key)
+                    campaign.files[f"runs/{run.key}"] = paths
+                    written.update({f"runs/{run.key}:{k}": v for k, v in paths.items()})
+                campaign.results[run.key] = res
+                wall = res.metadata["wall_time_s"]
+                if res.diverged:
+                    log(f"  DIVERGED: {res.divergence.describe()}", flush=True)
+                elif res.interrupted:
+                    log(f"  interrupted at t = {res.time[-1]:.6g} s; partial result saved", flush=True)
+                    campaign.interrupted = True
+                else:
+                    log(f"  done in {wall:.1f} s ({wall / res.metadata['n_steps'] * 1e6:.1f} us per step, "
+                        f"{res.metadata['loop']} loop)", flush=True)
+        if out is not None:
+            by_name = {sc.name: sc for sc in scenarios}
+            table = [{"scenario": name, "title": by_name[name].title, "transient": by_name[name].transient,
+                      "rows": metrics_json(rows)} for name, rows in campaign.metrics().items()]
+            for key, text in (("metrics.txt", campaign.table() + "\n"),
+                              ("metrics.json", json.dumps(table, indent=2, allow_nan=False) + "\n"),
+                              ("experiment.toml", experiment.to_toml())):
+                campaign.files[key] = written[key] = atomic_write_text(out / key, text)
+            if figures:
+                from cosim.experiments.plots import scenario_figures
 
-            written = []
-            for sc in scenarios:
-                rs = {run.label: campaign.results[run.key] for run in sc.runs if run.key in campaign.results}
-                if rs:
-                    written += scenario_figures(rs, sc.name, sc.title, sc.n_joints, out / "figures",
-                                                t_max=t_stop or sc.t_stop)
-            campaign.files["figures"] = written
+                figs = []
+                for sc in scenarios:
+                    rs = {run.label: campaign.results[run.key] for run in sc.runs if run.key in campaign.results}
+                    if rs:
+                        figs += scenario_figures(rs, sc.name, sc.title, sc.n_joints, out / "figures",
+                                                 t_max=sc.t_stop if t_stop is None else t_stop)
+                campaign.files["figures"] = figs
+                written.update({f"figures/{Path(f).name}": Path(f) for f in figs})
+            campaign.files["manifest.json"] = folder.commit(written, {"status": campaign.status})
     return campaign

@@ -59,6 +59,7 @@ build it, and this Python version otherwise.
 from __future__ import annotations
 
 import ctypes
+import functools
 import math
 import platform
 import sys
@@ -407,8 +408,8 @@ class CoSimulation:
         bound
             Divergence bound on the magnitude of connected and recorded values.
         progress
-            Show a tqdm bar; ``None``: only when the run is expected to take
-            more than about two seconds.
+            Show a tqdm bar on stderr; ``None``: only when stderr is a terminal and the run
+            is expected to take more than about two seconds.
         stream
             An ``.npy`` file to stream the recorded rows to (column 0 the time,
             then the signals in recording order; :mod:`cosim.master.fastloop.stream`):
@@ -603,9 +604,11 @@ class CoSimulation:
 
     def _loop(self, plan: LoopPlan, opts: RunOptions, n_steps: int) -> tuple[Stop | None, bool]:
         """Drive :func:`advance` in chunks, with a progress bar and Ctrl-C handling."""
-        total = n_steps + 1
+        total = n_steps + 1  # communication points 0..N; the bar counts the N steps
         chunk = max(1, min(total, CHUNK))
         show = opts.progress
+        if show is None and not _stderr_is_terminal():
+            show = False  # piped to a file: no carriage-return trail
         bar = None
         k = 0
         t_start = _time.perf_counter()
@@ -620,14 +623,14 @@ class CoSimulation:
                 if stop is not None:
                     return stop, False
                 if bar is not None:
-                    bar.update(k_end - k)
+                    bar.update(max(0, k_end - 1) - bar.n)
                 k = k_end
                 if bar is None and show is not False and k < total:
                     elapsed = _time.perf_counter() - t_start
                     if show or elapsed / k * (total - k) > 2.0:
                         from tqdm import tqdm
 
-                        bar = tqdm(total=total, initial=k, unit="step", desc="co-simulation",
+                        bar = tqdm(total=n_steps, initial=k - 1, unit="step", desc="co-simulation",
                                    leave=False, file=sys.stderr, mininterval=0.5)
             return None, False
         except KeyboardInterrupt:
@@ -744,8 +747,20 @@ def _unit_of(v) -> str:
     return getattr(dt, "unit", None) or ""
 
 
+def _stderr_is_terminal() -> bool:
+    try:
+        return sys.stderr.isatty()
+    except (AttributeError, ValueError):
+        return False
+
+
 def package_versions() -> dict[str, str]:
-    """Versions of Python, the platform and the packages a result depends on."""
+    """Versions of Python, the platform and the packages a result depends on (read once per process)."""
+    return dict(_package_versions())
+
+
+@functools.lru_cache(maxsize=1)
+def _package_versions() -> tuple[tuple[str, str], ...]:
     from importlib import metadata
 
     out = {"python": sys.version.split()[0], "platform": platform.platform()}
@@ -754,4 +769,4 @@ def package_versions() -> dict[str, str]:
             out[pkg] = metadata.version(pkg)
         except metadata.PackageNotFoundError:
             out[pkg] = "not installed"
-    return out
+    return tuple(out.items())

@@ -74,7 +74,7 @@ def test_run_command_writes_results_table_and_figures(paper_fmus, fmu_cache, tmp
     out = capsys.readouterr().out
     assert "== fig5:" in out and "ARNN without disturbance" in out and "RMS e [rad]" in out
     for key in ("arnn_dist", "arnn_nodist"):
-        for suffix in (".npz", ".json", ".plant.csv", ".controller.csv"):
+        for suffix in (".npz", ".json", ".plant.csv", ".controller.csv", ".manifest.json"):
             assert (tmp_path / "runs" / f"{key}{suffix}").is_file()
     table = json.loads((tmp_path / "metrics.json").read_text())
     assert table[0]["scenario"] == "fig5" and len(table[0]["rows"]) == 2 * SCENARIOS["fig5"].n_joints
@@ -82,13 +82,13 @@ def test_run_command_writes_results_table_and_figures(paper_fmus, fmu_cache, tmp
     assert figs == [f"fig5_{k}.png" for k in ("errors", "robust", "torques", "tracking", "yhat")]
 
 
-def test_unknown_scenario_is_refused(capsys):
-    from cosim.commands import run as run_cli
+def test_unknown_scenario_is_refused(capsys, tmp_path):
+    from cosim.commands import cli
 
-    parser = argparse.ArgumentParser()
-    run_cli.configure(parser)
-    assert run_cli.main(parser.parse_args(["--scenarios", "fig6"])) == 2
-    assert "unknown scenario 'fig6'; known: fig4, fig5, baselines" in capsys.readouterr().out
+    assert cli.main(["run", "--scenarios", "fig6", "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == "arnn-cosim run: unknown scenario 'fig6'; known: fig4, fig5, baselines"
+    assert not (tmp_path / "r").exists()  # refused before anything was created
 
 
 def test_specs_record_what_each_controller_has():

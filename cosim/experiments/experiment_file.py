@@ -1,0 +1,177 @@
+"""An experiment file: what ``arnn-cosim run`` runs, as TOML; the one used is saved with the results.
+
+Every key is optional; a key given on the command line wins over the file::
+
+    # experiment.toml
+    scenarios = ["fig4", "baselines"]    # names of cosim.experiments.scenarios.SCENARIOS
+    h = 1e-5                             # communication step (s), > 0
+    t_stop = 10.0                        # stop time (s), > 0, a whole number of steps
+    scheme = "gauss-seidel"              # or "jacobi"
+    out = "results"                      # results folder
+    fmu_dir = "build/fmus"               # where the FMUs are built and cached
+
+    [parameters]                         # the vocabulary of cosim.master.assignments
+    "plant.m[3]" = 3.2
+    "controller.L2" = 40                 # every joint
+    "arnn.eta_P" = [0.5, 0.07, 0.05]     # each joint, in order
+
+:func:`load` refuses an unknown key (with the closest known ones), a value of the wrong type, and
+a non-finite, zero or negative ``h`` or ``t_stop``, naming the file and the key.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+from cosim.errors import ScenarioError
+
+SCHEMES = ("gauss-seidel", "jacobi")
+
+
+class ExperimentFileError(ScenarioError):
+    """An experiment file cannot be read or holds a bad key or value (the message names both)."""
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """The settings of one ``arnn-cosim run`` (``None``: the scenarios' own default).
+
+    Parameters
+    ----------
+    scenarios
+        Scenario names, or ``None`` for all of them.
+    h, t_stop
+        Communication step and stop time (s).
+    scheme
+        ``"gauss-seidel"`` or ``"jacobi"``.
+    out, fmu_dir
+        Results folder and FMU folder.
+    parameters
+        Parameter assignments as text (``"plant.m[3]=3.2"``), in order.
+    """
+
+    scenarios: tuple[str, ...] | None = None
+    h: float | None = None
+    t_stop: float | None = None
+    scheme: str | None = None
+    out: str | None = None
+    fmu_dir: str | None = None
+    parameters: tuple[str, ...] = field(default_factory=tuple)
+
+    def overridden(self, **given) -> Experiment:
+        """A copy with every key of ``given`` that is not ``None`` (the command line's) in place."""
+        changes = {k: v for k, v in given.items() if v is not None}
+        if "parameters" in changes:
+            changes["parameters"] = (*self.parameters, *changes["parameters"])
+        return Experiment(**{**{f.name: getattr(self, f.name) for f in fields(self)}, **changes})
+
+    def to_toml(self) -> str:
+        """The experiment as a TOML file that :func:`load` reads back to the same :class:`Experiment`."""
+        lines = ["# arnn-cosim run experiment; rerun with: arnn-cosim run --experiment <this file>"]
+        for key in ("scenarios", "h", "t_stop", "scheme", "out", "fmu_dir"):
+            value = getattr(self, key)
+            if value is not None:
+                lines.append(f"{key} = {_toml_value(value)}")
+        if self.parameters:
+            lines += ["", "[parameters]"]
+            for text in self.parameters:
+                left, _, right = text.partition("=")
+                numbers = [float(v) for v in right.split(",")]
+                rhs = _toml_value(numbers[0]) if len(numbers) == 1 else _toml_value(numbers)
+                lines.append(f"{_toml_value(left.strip())} = {rhs}")
+        return "\n".join(lines) + "\n"
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, float):
+        return repr(v)  # shortest round-trip text; finite by construction
+    return str(v)
+
+
+def positive_seconds(value: object, what: str) -> float:
+    """``value`` as a finite float > 0, or an :class:`ExperimentFileError` naming ``what``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ExperimentFileError(f"{what} = {value!r} must be a number of seconds > 0")
+    x = float(value)
+    if not (math.isfinite(x) and x > 0):
+        raise ExperimentFileError(f"{what} = {value!r} must be a finite number of seconds > 0")
+    return x
+
+
+def _text(value: object, what: str) -> str:
+    if not isinstance(value, str) or not value:
+        raise ExperimentFileError(f"{what} = {value!r} must be a non-empty string")
+    return value
+
+
+def from_mapping(data: Mapping[str, object], where: str) -> Experiment:
+    """An :class:`Experiment` from parsed TOML ``data``; ``where`` names the file in messages."""
+    known = [f.name for f in fields(Experiment)]
+    for key in data:
+        if key not in known:
+            close = difflib.get_close_matches(key, known, n=2)
+            hint = f" (did you mean {' or '.join(repr(c) for c in close)}?)" if close else ""
+            raise ExperimentFileError(f"{where}: unknown key {key!r}{hint}; keys: {', '.join(known)}")
+    kw: dict[str, object] = {}
+    if "scenarios" in data:
+        sc = data["scenarios"]
+        if isinstance(sc, str):
+            sc = [sc]
+        if not isinstance(sc, list) or not sc:
+            raise ExperimentFileError(f"{where}: scenarios = {data['scenarios']!r} must be a list of names")
+        kw["scenarios"] = tuple(_text(s, f"{where}: scenarios entry") for s in sc)
+    for key in ("h", "t_stop"):
+        if key in data:
+            kw[key] = positive_seconds(data[key], f"{where}: {key}")
+    if "scheme" in data:
+        scheme = _text(data["scheme"], f"{where}: scheme")
+        if scheme not in SCHEMES:
+            raise ExperimentFileError(f"{where}: scheme = {scheme!r} must be one of {', '.join(SCHEMES)}")
+        kw["scheme"] = scheme
+    for key in ("out", "fmu_dir"):
+        if key in data:
+            kw[key] = _text(data[key], f"{where}: {key}")
+    if "parameters" in data:
+        table = data["parameters"]
+        if not isinstance(table, Mapping):
+            raise ExperimentFileError(f"{where}: [parameters] must be a table of \"instance.name\" = value")
+        texts = []
+        for name, value in table.items():
+            vals = value if isinstance(value, list) else [value]
+            if not vals or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in vals):
+                raise ExperimentFileError(f"{where}: parameters.{name} = {value!r} must be a number or a "
+                                          "list of numbers")
+            texts.append(f"{name}=" + ",".join(repr(float(v)) for v in vals))
+        kw["parameters"] = tuple(texts)
+    return Experiment(**kw)  # type: ignore[arg-type]
+
+
+def load(path: str | Path) -> Experiment:
+    """Read an experiment file.
+
+    Raises
+    ------
+    ExperimentFileError
+        The file is missing, unreadable, not TOML, or holds an unknown key or a bad value.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ExperimentFileError(f"experiment file {path} does not exist") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise ExperimentFileError(f"experiment file {path} cannot be read ({e})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ExperimentFileError(f"experiment file {path} is not valid TOML: {e}") from None
+    return from_mapping(data, str(path))
