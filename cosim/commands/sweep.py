@@ -7,20 +7,76 @@ What it writes into ``--out`` (default ``results/sweep/``)::
     figures/sweep_error_vs_h.png, figures/sweep_stability_map.png
     cache/<key>.json, .npz       completed runs; a restart with the same inputs skips them
 
-Exit status 0 when the study completed (diverged runs are results, not
-failures), 1 when some runs failed with an error (they are rows of the
-table), 2 on a usage error, 130 on Ctrl-C.  The Python API is
-:func:`cosim.studies.sweep.run_sweep`.
+Parameter variations use the vocabulary of :mod:`cosim.master.assignments`; each ``--vary`` is
+one axis, crossed with the others, with ``--payload`` and with ``--disturbance``::
+
+    arnn-cosim sweep --controllers pd --vary controller.L2 40 60 --vary plant.m[3] 1.6 3.2
+
+Every value is checked (name, count, range) before any run, as are the steps, the stop time, the
+tolerances and the output folder.  Exit status 0 when the study completed (diverged runs are
+results, not failures), 1 when some runs failed with an error (they are rows of the table), 2 for
+a usage or configuration error, 3 for an output or environment error (an unwritable folder, an
+unreachable scheduler), 130 on Ctrl-C.  The Python API is :func:`cosim.studies.sweep.run_sweep`.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
+from cosim.commands.run import positive_seconds
 from cosim.registry import CONTROLLERS, PLANT
 
 CONTROLLER_KEYS = {m.cli_name: m.identifier for m in CONTROLLERS.values()}
+
+
+def _number(text: str, what: str, lower: float, strict: bool, upper: float | None = None) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    ok = math.isfinite(x) and (x > lower if strict else x >= lower) and (upper is None or x < upper)
+    if not ok:
+        bound = f"{'>' if strict else '>='} {lower:g}" + (f" and < {upper:g}" if upper is not None else "")
+        raise argparse.ArgumentTypeError(f"{text!r}: {what} must be a finite number {bound}")
+    return x
+
+
+def _rtol(text: str) -> float:
+    return _number(text, "the relative bracket width", 0.0, True, 1.0)
+
+
+def _tolerance(text: str) -> float:
+    return _number(text, "the tracking-error tolerance (rad)", 0.0, True)
+
+
+def _mass(text: str) -> float:
+    return _number(text, "a payload mass (kg)", 0.0, False)
+
+
+def _count(text: str) -> int:
+    try:
+        k = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if k < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
+    return k
+
+
+class LogRange(argparse.Action):
+    """``--log-range H_MAX H_MIN COUNT``: two step sizes (s, > 0) and a whole number >= 2."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        try:
+            h_max, h_min = (positive_seconds(v) for v in values[:2])
+            count = _count(values[2])
+            if count < 2:
+                raise argparse.ArgumentTypeError(f"COUNT {values[2]!r} must be >= 2")
+        except argparse.ArgumentTypeError as e:
+            parser.error(f"argument {option_string}: {e}")
+        setattr(namespace, self.dest, (h_max, h_min, count))
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -28,29 +84,30 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--controllers", nargs="+", choices=sorted(CONTROLLER_KEYS), default=None,
                         help="controllers to study (default: all four, with the disturbance)")
     g = parser.add_argument_group("steps")
-    g.add_argument("--h", type=float, nargs="+", default=None, metavar="H",
+    g.add_argument("--h", type=positive_seconds, nargs="+", default=None, metavar="H",
                    help="explicit list of communication steps in s (default: 4 ms 2^-k down to 15.6 us, 3.9 us for the ARNN)")
-    g.add_argument("--h-range", type=float, nargs=2, default=None, metavar=("H_MAX", "H_MIN"),
+    g.add_argument("--h-range", type=positive_seconds, nargs=2, default=None, metavar=("H_MAX", "H_MIN"),
                    help="steps 4 ms 2^-k within [H_MIN, H_MAX] (successive halvings)")
-    g.add_argument("--log-range", type=float, nargs=3, default=None, metavar=("H_MAX", "H_MIN", "COUNT"),
+    g.add_argument("--log-range", nargs=3, action=LogRange, default=None, metavar=("H_MAX", "H_MIN", "COUNT"),
                    help="COUNT log-spaced steps from H_MAX to H_MIN (no halvings: no order estimate)")
-    parser.add_argument("--t-stop", type=float, default=None, help="stop time of each run in s (default: 2)")
+    parser.add_argument("--t-stop", type=positive_seconds, default=None, help="stop time of each run in s (default: 2)")
     parser.add_argument("--schemes", nargs="+", choices=("gauss-seidel", "jacobi"),
                         default=["gauss-seidel", "jacobi"], help="master orderings (default: both)")
-    parser.add_argument("--rtol", type=float, default=None,
-                        help="relative width of the bisected stability bracket (default: 0.02)")
+    parser.add_argument("--rtol", type=_rtol, default=None,
+                        help="relative width of the bisected stability bracket, in (0, 1) (default: 0.02)")
     parser.add_argument("--no-bisect", action="store_true", help="grid only, no boundary search")
     v = parser.add_argument_group("parameter variations (crossed with every controller)")
-    v.add_argument("--payload", type=float, nargs="+", default=[0.0], metavar="KG",
+    v.add_argument("--payload", type=_mass, nargs="+", default=[0.0], metavar="KG",
                    help="payload masses added to the last link (default: 0)")
     v.add_argument("--disturbance", nargs="+", choices=("on", "off"), default=None,
                    help="plant disturbance tau_d = 2 sin t on/off (default: on)")
-    v.add_argument("--rbf-width", type=float, nargs="+", default=None, help="RBF widths (ARNN, RBFNN)")
-    v.add_argument("--gain", action="append", default=[], metavar="NAME=V1,V2",
-                   help="controller parameter values, e.g. L2=40,60 (per-joint gains set on every joint)")
-    parser.add_argument("--e-tol", type=float, default=None,
-                        help="tracking-error tolerance of the 'stable' verdict in rad (default: 0.05)")
-    parser.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
+    v.add_argument("--vary", nargs="+", action="append", default=[], metavar=("INSTANCE.NAME", "VALUE"),
+                   help="one axis of values of a parameter, e.g. --vary controller.L2 40 60 (every joint), "
+                        "--vary controller.L2 40,60,60 80,60,60 (each joint), --vary arnn.rbf_width 0.8 1.2, "
+                        "--vary plant.m[3] 1.6 3.2; repeatable, the axes are crossed")
+    parser.add_argument("--e-tol", type=_tolerance, default=None,
+                        help="tracking-error tolerance of the 'stable' verdict in rad, > 0 (default: 0.05)")
+    parser.add_argument("--workers", type=_count, default=None, help="local worker processes (default: all cores)")
     parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                         help="run on this Dask distributed scheduler instead of local processes")
     parser.add_argument("--out", type=Path, default=Path("results") / "sweep", help="output folder (default: results/sweep/)")
@@ -58,71 +115,112 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="where the FMUs are built and cached (default: build/fmus/)")
     parser.add_argument("--no-cache", action="store_true", help="do not read or write the run cache")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    bars = parser.add_mutually_exclusive_group()
+    bars.add_argument("--progress", action="store_true", default=None,
+                      help="a progress bar even when stderr is not a terminal")
+    bars.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def variation_axes(vary: list[list[str]], loops) -> tuple[dict, list[str]]:
+    """The ``--vary`` axes resolved on the studied loops: ``{axis: [(label, values), ...]}`` and notes.
+
+    Raises
+    ------
+    ParameterError
+        A bad name, count or value (with the closest known names), or an axis without values.
+    """
+    from cosim.errors import ParameterError
+    from cosim.experiments.experiment import model_spec
+    from cosim.experiments.parameters import resolve
+    from cosim.master.assignments import Catalogue, parse
+
+    axes: dict[str, list] = {}
+    notes: list[str] = []
+    for item in vary:
+        target, values = item[0], item[1:]
+        if not values:
+            raise ParameterError(f"--vary {target}: give the values after the name, e.g. --vary controller.L2 40 60")
+        if "=" in target:
+            raise ParameterError(f"--vary {target!r}: write the name and its values apart, e.g. "
+                                 "--vary controller.L2 40 60")
+        if target in axes:
+            raise ParameterError(f"--vary {target} is given twice; give all its values in one --vary")
+        axis = []
+        for value in values:
+            resolved, axis_notes = resolve([parse(f"{target}={value}")], loops,
+                                           lambda ident: Catalogue.of_spec(model_spec(ident)))
+            merged_values: dict[str, dict[str, float]] = {"plant": {}, "controller": {}}
+            for per_loop in resolved.values():
+                for inst in merged_values:
+                    merged_values[inst].update(per_loop[inst])
+            axis.append((value, merged_values))
+            notes += [n for n in axis_notes if n not in notes]
+        axes[target] = axis
+    return axes, notes
 
 
 def main(args: argparse.Namespace) -> int:
     """Run the study; see the module docstring for the exit status."""
     import time
 
-    from cosim.errors import ArnnCosimError, CosimError
     from cosim.experiments.experiment import build_fmus
-    from cosim.studies.sweep import DEFAULT_RTOL, DEFAULT_T_STOP, default_loops, default_steps, run_sweep
+    from cosim.results.output import OutputFolder
     from cosim.studies.plan import Recording, crossed_variations, halving_grid, log_grid
+    from cosim.studies.sweep import DEFAULT_RTOL, DEFAULT_T_STOP, default_loops, default_steps, run_sweep
 
-    try:
-        loops = default_loops()
-        if args.controllers:
-            wanted = {CONTROLLER_KEYS[c] for c in args.controllers}
-            loops = [lp for lp in loops if lp.controller in wanted]
-        if args.h:
-            steps = list(args.h)
-        elif args.h_range:
-            steps = halving_grid(*args.h_range)
-        elif args.log_range:
-            steps = log_grid(args.log_range[0], args.log_range[1], int(args.log_range[2]))
-        else:
-            steps = default_steps(loops)
-        values = {}
-        if args.rbf_width:
-            values["rbf_width"] = args.rbf_width
-        for spec in args.gain:
-            name, sep, vals = spec.partition("=")
-            if not sep or not vals:
-                raise CosimError(f"--gain {spec!r}: write NAME=V1,V2 (for example L2=40,60)")
-            values[name.strip()] = [float(x) for x in vals.split(",")]
-        dist = [d == "on" for d in args.disturbance] if args.disturbance else [None]
-        variations = crossed_variations(args.payload, dist, values)
-        rec = Recording(e_tol=args.e_tol) if args.e_tol is not None else Recording()
-    except (ArnnCosimError, ValueError) as e:
-        print(f"arnn-cosim sweep: {e}")
-        return 2
+    loops = default_loops()
+    if args.controllers:
+        wanted = {CONTROLLER_KEYS[c] for c in args.controllers}
+        loops = [lp for lp in loops if lp.controller in wanted]
+    if args.h:
+        steps = list(args.h)
+    elif args.h_range:
+        steps = halving_grid(*args.h_range)
+    elif args.log_range:
+        steps = log_grid(*args.log_range)
+    else:
+        steps = default_steps(loops)
+    axes, notes = variation_axes(args.vary, loops)
+    for note in notes:
+        print(note, flush=True)
+    dist = [d == "on" for d in args.disturbance] if args.disturbance else [None]
+    variations = crossed_variations(args.payload, dist, axes)
+    rec = Recording(e_tol=args.e_tol) if args.e_tol is not None else Recording()
+    t_stop = DEFAULT_T_STOP if args.t_stop is None else args.t_stop
+    rtol = DEFAULT_RTOL if args.rtol is None else args.rtol
+    progress = False if args.no_progress else (True if args.progress else None)
 
-    t0 = time.perf_counter()
-    print(f"building the FMUs (cached by spec hash) into {args.fmu_dir}/ ...", flush=True)
-    fmus = build_fmus([PLANT.identifier, *[lp.controller for lp in loops]], args.fmu_dir)
-    print(f"  ready in {time.perf_counter() - t0:.1f} s", flush=True)
-    t_stop = args.t_stop or DEFAULT_T_STOP
-    n_steps = sum(len(v) for v in steps.values()) if isinstance(steps, dict) else len(steps) * len(loops)
-    n_grid = len(variations) * len(args.schemes) * n_steps
-    print(f"sweep: {len(loops)} controllers x {len(variations)} variations x {len(args.schemes)} schemes, "
-          f"{n_steps} (controller, h) pairs = {n_grid} grid runs, t_stop = {t_stop:g} s, then the bisection",
-          flush=True)
-    try:
-        study = run_sweep(loops, fmus, steps=steps, t_stop=t_stop, schemes=args.schemes, variations=variations,
-                          recording=rec, rtol=args.rtol or DEFAULT_RTOL, bisect=not args.no_bisect,
-                          workers=args.workers, scheduler=args.scheduler,
-                          cache_dir=None if args.no_cache else args.out / "cache",
-                          progress=not args.no_progress)
-    except KeyboardInterrupt:
-        print("interrupted; completed runs are in the cache, run the same command again to continue")
-        return 130
-    except ArnnCosimError as e:
-        print(f"arnn-cosim sweep: {e}")
-        return 2
-    written = study.save(args.out, figures=not args.no_figures)
+    with OutputFolder(args.out, "sweep") as folder:
+        t0 = time.perf_counter()
+        print(f"building the FMUs (cached by spec hash) into {args.fmu_dir}/ ...", flush=True)
+        fmus = build_fmus([PLANT.identifier, *[lp.controller for lp in loops]], args.fmu_dir)
+        print(f"  ready in {time.perf_counter() - t0:.1f} s", flush=True)
+        n_steps = sum(len(v) for v in steps.values()) if isinstance(steps, dict) else len(steps) * len(loops)
+        n_grid = len(variations) * len(args.schemes) * n_steps
+        print(f"sweep: {len(loops)} controllers x {len(variations)} variations x {len(args.schemes)} schemes, "
+              f"{n_steps} (controller, h) pairs = {n_grid} grid runs, t_stop = {t_stop:g} s, then the bisection",
+              flush=True)
+        try:
+            study = run_sweep(loops, fmus, steps=steps, t_stop=t_stop, schemes=args.schemes, variations=variations,
+                              recording=rec, rtol=rtol, bisect=not args.no_bisect,
+                              workers=args.workers, scheduler=args.scheduler,
+                              cache_dir=None if args.no_cache else args.out / "cache",
+                              progress=progress)
+        except KeyboardInterrupt:
+            print("interrupted; completed runs are in the cache, run the same command again to continue")
+            return 130
+        written = study.save(args.out, figures=not args.no_figures)
+        folder.commit({str(p.relative_to(args.out)): p for p in _flat(written)})
     print()
     print(study.summary())
     print()
-    print("written: " + ", ".join(str(p) for p in written.values()))
+    print("written: " + ", ".join(str(p) for p in _flat(written)))
     return 1 if any(r["status"] == "error" for r in study.rows) else 0
+
+
+def _flat(written) -> list[Path]:
+    out = []
+    for v in written.values():
+        out += [Path(x) for x in v] if isinstance(v, (list, tuple)) else [Path(v)]
+    return out
+

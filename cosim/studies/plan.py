@@ -47,11 +47,7 @@ ROW_SCHEMA = 1
 
 
 class SweepError(CosimError, ValueError):
-    """A step-size study is set up wrongly (empty grid, unknown controller, bad tolerance, ...).
-
-    (Defined here rather than in :mod:`cosim.errors`, which belongs to the
-    master's owner; it derives from :class:`cosim.errors.CosimError`.)
-    """
+    """A step-size study is set up wrongly (empty grid, unknown controller, bad tolerance, ...)."""
 
 
 def _frozen(d) -> tuple[tuple[str, float], ...]:
@@ -290,37 +286,43 @@ def loop_of_run(run, n_joints: int = 3) -> Loop:
 def crossed_variations(
     payloads: Iterable[float] = (0.0,),
     disturbances: Iterable[bool | None] = (None,),
-    controller_values: Mapping[str, Iterable[float]] | None = None,
+    axes: Mapping[str, Sequence[tuple[str, Mapping[str, Mapping[str, float]]]]] | None = None,
     n_joints: int = 3,
 ) -> list[Variation]:
-    """The cross product of payloads, disturbance on/off (``None``: the loop's own) and controller values.
+    """The cross product of payloads, disturbance on/off (``None``: the loop's own) and parameter axes.
 
-    ``controller_values`` maps a base parameter name to values; per-joint
-    parameters (``L1``, ``L2``) are set on every joint (``L2[1..n]``),
-    scalars (``rbf_width``, ``xi``) as they are.
+    Parameters
+    ----------
+    payloads
+        Masses (kg) added to the last link.
+    disturbances
+        ``True``/``False`` switch the plant's ``tau_d`` on/off; ``None`` keeps the loop's.
+    axes
+        Axis label (``"controller.L2"``) -> its values, each ``(value label, {"plant": {...},
+        "controller": {...}})`` with FMU parameter names, as
+        :func:`cosim.experiments.parameters.resolve` gives them: the command line's ``--vary``.
+    n_joints
+        Joints of the plant (for the disturbance parameters).
     """
     import itertools
 
     from cosim.experiments.scenarios import disturbance_parameters
 
-    per_joint = {"L1", "L2", "k_M", "eta_M", "traj_amplitude", "traj_omega", "traj_offset", "traj_phase"}
-    axes = [(name, list(vals)) for name, vals in sorted((controller_values or {}).items())]
+    items = sorted((axes or {}).items())
     out = []
     for payload in payloads:
         for dist in disturbances:
-            for combo in itertools.product(*[vals for _, vals in axes]):
+            for combo in itertools.product(*[values for _, values in items]):
                 parts, plant_p, ctrl_p = [], {}, {}
                 if payload:
                     parts.append(f"payload={payload:g}kg")
                 if dist is not None:
                     parts.append("dist" if dist else "nodist")
                     plant_p.update(disturbance_parameters(bool(dist), n=n_joints))
-                for (name, _), v in zip(axes, combo):
-                    parts.append(f"{name}={v:g}")
-                    if name in per_joint:
-                        ctrl_p.update({f"{name}[{i}]": float(v) for i in range(1, n_joints + 1)})
-                    else:
-                        ctrl_p[name] = float(v)
+                for (axis, _), (value_label, values) in zip(items, combo):
+                    parts.append(f"{axis}={value_label}")
+                    plant_p.update(values.get("plant", {}))
+                    ctrl_p.update(values.get("controller", {}))
                 out.append(Variation(",".join(parts) or "nominal", plant_p, ctrl_p, float(payload)))
     return out
 

@@ -31,18 +31,21 @@ cached; error rows are not, so a restart retries them.
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
 import os
 import tempfile
 import time as _time
 import traceback
+import zipfile
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from cosim.results import strict_json
 from cosim.studies.plan import Case, SweepError
 
 
@@ -232,6 +235,16 @@ def error_outcome(case: Case, sha: Mapping[str, str], error: BaseException) -> O
     return Outcome(row)
 
 
+#: How long to wait for a Dask scheduler to answer (s).
+SCHEDULER_TIMEOUT = 30.0
+
+
+class SchedulerUnreachable(SweepError):
+    """The Dask scheduler given does not answer (an environment error: exit status 3)."""
+
+    exit_status = 3
+
+
 class RunCache:
     """Completed runs by key: ``<folder>/<key>.json`` and ``<key>.npz`` (see the module docstring)."""
 
@@ -239,6 +252,12 @@ class RunCache:
         self.folder = Path(folder) if folder is not None else None
 
     def get(self, key: str) -> Outcome | None:
+        """The cached outcome of ``key``, or ``None`` when absent or not intact (then it is run again).
+
+        An entry is intact when its JSON parses, its own checksum matches its content and the
+        ``.npz`` has the SHA-256 the JSON records: a truncated, altered or mismatched entry is never
+        used.
+        """
         if self.folder is None:
             return None
         j, z = self.folder / f"{key}.json", self.folder / f"{key}.npz"
@@ -246,9 +265,16 @@ class RunCache:
             return None
         try:
             entry = json.loads(j.read_text())
-            with np.load(z) as data:
-                return Outcome(entry["row"], data["time"], data["q"], entry.get("extras", {}))
-        except (OSError, ValueError, KeyError):
+            body = {k: entry[k] for k in ("row", "extras", "npz_sha256", "nonfinite")}
+            if entry.get("sha256") != _digest(body) or entry["row"].get("key") != key:
+                return None
+            data_bytes = z.read_bytes()
+            if hashlib.sha256(data_bytes).hexdigest() != body["npz_sha256"]:
+                return None
+            row = {**body["row"], **{k: float(v) for k, v in body["nonfinite"].items()}}
+            with np.load(io.BytesIO(data_bytes)) as data:
+                return Outcome(row, data["time"], data["q"], body["extras"])
+        except (OSError, ValueError, KeyError, TypeError, AttributeError, zipfile.BadZipFile, EOFError):
             return None  # a damaged entry is simply run again
 
     def put(self, out: Outcome) -> None:
@@ -261,14 +287,17 @@ class RunCache:
         buf = io.BytesIO()
         np.savez(buf, time=out.time, q=out.q)
         atomic_write_bytes(self.folder / f"{key}.npz", buf.getvalue())
-        atomic_write_text(self.folder / f"{key}.json", json.dumps({"row": out.row, "extras": out.extras},
-                                                                   default=_json_default) + "\n")
+        # strict JSON has no NaN: a non-finite row value is stored as text beside the row
+        nonfinite = {k: repr(float(v)) for k, v in out.row.items()
+                     if isinstance(v, (float, np.floating)) and not np.isfinite(v)}
+        body = strict_json.clean({"row": out.row, "extras": out.extras, "nonfinite": nonfinite,
+                                  "npz_sha256": hashlib.sha256(buf.getvalue()).hexdigest()})
+        atomic_write_text(self.folder / f"{key}.json", strict_json.dumps({**body, "sha256": _digest(body)}, indent=None))
 
 
-def _json_default(x):
-    if isinstance(x, (np.floating, np.integer)):
-        return x.item()
-    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
+def _digest(body) -> str:
+    """SHA-256 of a cache entry's content, independent of key order and formatting."""
+    return hashlib.sha256(json.dumps(body, sort_keys=True, allow_nan=False).encode()).hexdigest()
 
 
 class Executor:
@@ -337,7 +366,13 @@ class Executor:
             except ImportError as e:  # pragma: no cover
                 raise SweepError(f"--scheduler needs the 'distributed' package ({e}); pip install 'dask[distributed]'") from None
             if isinstance(self.scheduler, str):
-                self._client = Client(self.scheduler, timeout=30)
+                try:
+                    self._client = Client(self.scheduler, timeout=SCHEDULER_TIMEOUT)
+                except (OSError, TimeoutError) as e:
+                    raise SchedulerUnreachable(
+                        f"cannot reach the Dask scheduler at {self.scheduler} within {SCHEDULER_TIMEOUT:g} s "
+                        f"({e}); start it ('dask scheduler', then 'dask worker <address>') or drop --scheduler"
+                    ) from None
                 self._own_client = True
             else:
                 self._client = self.scheduler

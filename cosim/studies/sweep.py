@@ -72,6 +72,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+from cosim.results import strict_json
 from cosim.studies.convergence import OrderRange, asymptotic_range, deviation, observed_orders
 from cosim.studies.stability import Bracket, Prediction, initial_bracket, mass_matrix_function, predicted_limit
 from cosim.studies.plan import (
@@ -188,7 +189,7 @@ class SweepResult:
         out = Path(out)
         written = {
             "csv": atomic_write_text(out / "table.csv", self.to_csv()),
-            "json": atomic_write_text(out / "table.json", json.dumps(self.to_json(), indent=1) + "\n"),
+            "json": atomic_write_text(out / "table.json", strict_json.dumps(self.to_json(), indent=1)),
             "summary": atomic_write_text(out / "summary.txt", self.summary() + "\n"),
         }
         if figures:
@@ -248,11 +249,7 @@ def _column_order(name: str):
 
 
 def _csv_value(v):
-    if v is None:
-        return ""
-    if isinstance(v, float):
-        return repr(v)
-    return v
+    return strict_json.csv_cell(v)
 
 
 def _json_value(v):
@@ -271,8 +268,13 @@ def _json_value(v):
 class _Progress:
     """A tqdm bar whose total grows as bisection rounds are planned (tqdm shows the time left)."""
 
-    def __init__(self, enabled: bool) -> None:
+    def __init__(self, enabled: bool | None) -> None:
         self.bar = None
+        if enabled is None:
+            try:
+                enabled = sys.stderr.isatty()  # piped to a file: no carriage-return trail
+            except (AttributeError, ValueError):
+                enabled = False
         if enabled:
             from tqdm import tqdm
 
@@ -306,7 +308,7 @@ def run_sweep(
     workers: int | None = None,
     scheduler=None,
     cache_dir: str | Path | None = None,
-    progress: bool = False,
+    progress: bool | None = False,
 ) -> SweepResult:
     """Run a step-size study (see the module docstring) and return its rows and derived results.
 
@@ -333,7 +335,7 @@ def run_sweep(
     cache_dir
         Run cache folder (``None``: no cache).
     progress
-        Show a progress bar with the estimated time left.
+        Show a progress bar with the estimated time left (``None``: when stderr is a terminal).
 
     Notes
     -----

@@ -138,7 +138,7 @@ def test_cli_writes_the_ssp(fmu_paths, tmp_path, capsys):
     assert 'name="d_amp[1]"' in text and 'baseStepSize="0.0001"' in text
     rc = main(["export-ssp", "--out", str(tmp_path / "bad.ssp"), "--fmu-dir", str(fmu_dir),
                "--param", "plant.no_such=1"])
-    assert rc == 2 and "not a parameter" in capsys.readouterr().err
+    assert rc == 2 and "ManipulatorPlant has no parameter 'no_such'" in capsys.readouterr().err
     assert not (tmp_path / "bad.ssp").exists()
 
 

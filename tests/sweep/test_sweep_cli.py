@@ -35,7 +35,9 @@ def test_cli_small_study_writes_table_summary_and_figures(paper_fmus, tmp_path, 
 
 
 def test_cli_usage_errors_say_what_to_write(tmp_path, capsys):
-    assert main(["sweep", "--gain", "L2", "--out", str(tmp_path)]) == 2
-    assert "NAME=V1,V2" in capsys.readouterr().out
+    assert main(["sweep", "--vary", "controller.L2", "--out", str(tmp_path)]) == 2
+    assert "give the values after the name" in capsys.readouterr().err
+    assert main(["sweep", "--vary", "controller.L2=40", "60", "--out", str(tmp_path)]) == 2
+    assert "write the name and its values apart" in capsys.readouterr().err
     assert main(["sweep", "--h-range", "1e-6", "1e-3", "--out", str(tmp_path)]) == 2
-    assert "h_min <= h_max" in capsys.readouterr().out
+    assert "h_min <= h_max" in capsys.readouterr().err
