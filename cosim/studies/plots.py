@@ -21,38 +21,58 @@ def _figure(*args, **kwargs):
 
 
 def error_figure(study, path: str | Path) -> Path:
-    """Max over joints of the successive difference ``e_h`` against ``h``, one line per group, with the fitted order.
+    """Max over joints of the successive difference ``e_h`` against ``h``, with the fitted order.
 
-    The dashed line through each group's asymptotic range is ``c h^p`` with
-    ``p`` the observed order of the summary.
+    One panel per loop (controller); in it one line per (variation, scheme), each labelled with
+    both, so a study with many variations stays readable (the legend beside each panel, in as many
+    columns as it needs).  The dashed line through a line's asymptotic range is ``c h^p`` with ``p``
+    the observed order of the summary.
     """
-    plt, (fig, ax) = _figure(figsize=(7.5, 5))
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    for k, g in enumerate(study.groups):
-        rows = [r for r in study.rows if (r["loop"], r["variation"], r["scheme"]) == (g.loop, g.variation, g.scheme)
-                and r.get("e_successive") is not None]
-        if not rows:
-            continue
-        h = np.array([r["h"] for r in rows])
-        e = np.array([r["e_successive"] for r in rows])
-        order = np.argsort(h)
-        col = colors[k % len(colors)]
-        ls = "-" if g.scheme == "gauss-seidel" else ":"
-        ax.loglog(h[order], e[order], ls, marker="o", color=col, label=f"{g.label}, {g.scheme}")
-        o = g.order
-        if math.isfinite(o.p):
-            sel = (h >= o.h_min * 2 - 1e-15) & (h <= o.h_max + 1e-15)
-            if sel.sum() >= 1:
-                c = float(np.exp(np.mean(np.log(e[sel]) - o.p * np.log(h[sel]))))
-                hh = np.array([o.h_min * 2, o.h_max])
-                ax.loglog(hh, c * hh**o.p, "--", color=col, lw=1, alpha=0.7)
-                ax.annotate(f"p={o.p:.2f}", (hh[-1], c * hh[-1] ** o.p), fontsize=7, color=col)
-    ax.set_xlabel("communication step h [s]")
-    ax.set_ylabel(r"$e_h = \max_{i,t} |q_i^{(h)} - q_i^{(h/2)}|$ [rad]")
-    ax.set_title("Step-size convergence (stable halvings; dashed: fitted order)")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
+    plt, fig = error_axes(study)
     return _save(plt, fig, path)
+
+
+def error_axes(study):
+    """``(pyplot, figure)`` of :func:`error_figure`, not yet saved."""
+    loops = list(dict.fromkeys(g.loop for g in study.groups))
+    per_loop = {lp: [g for g in study.groups if g.loop == lp] for lp in loops}
+    most = max((len(v) for v in per_loop.values()), default=1)
+    ncol = 1 + most // 12
+    plt, (fig, axes) = _figure(len(loops) or 1, 1, figsize=(8 + 2.5 * ncol, 4.2 * max(1, len(loops))),
+                               squeeze=False)
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for ax, lp in zip(axes[:, 0], loops):
+        variations = list(dict.fromkeys(g.variation for g in per_loop[lp]))
+        for g in per_loop[lp]:
+            rows = [r for r in study.rows if (r["loop"], r["variation"], r["scheme"]) == (g.loop, g.variation, g.scheme)
+                    and r.get("e_successive") is not None]
+            if not rows:
+                continue
+            h = np.array([r["h"] for r in rows])
+            e = np.array([r["e_successive"] for r in rows])
+            order = np.argsort(h)
+            k = variations.index(g.variation)
+            col = colors[k % len(colors)]
+            marker = "osD^v<>ph*"[(k // len(colors)) % 10]
+            ls = "-" if g.scheme == "gauss-seidel" else ":"
+            ax.loglog(h[order], e[order], ls, marker=marker, ms=4, color=col, label=f"{g.variation}, {g.scheme}")
+            o = g.order
+            if math.isfinite(o.p):
+                sel = (h >= o.h_min * 2 - 1e-15) & (h <= o.h_max + 1e-15)
+                if sel.sum() >= 1:
+                    c = float(np.exp(np.mean(np.log(e[sel]) - o.p * np.log(h[sel]))))
+                    hh = np.array([o.h_min * 2, o.h_max])
+                    ax.loglog(hh, c * hh**o.p, "--", color=col, lw=1, alpha=0.7)
+                    ax.annotate(f"p={o.p:.2f}", (hh[-1], c * hh[-1] ** o.p), fontsize=7, color=col)
+        ax.set_title(f"{per_loop[lp][0].label}: step-size convergence (dashed: fitted order)", fontsize=9)
+        ax.set_xlabel("communication step h [s]")
+        ax.set_ylabel(r"$e_h = \max_{i,t} |q_i^{(h)} - q_i^{(h/2)}|$ [rad]")
+        ax.grid(True, which="both", alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0), ncol=ncol,
+                      title="variation, scheme", title_fontsize=7)
+    fig.tight_layout()
+    return plt, fig
 
 
 def stability_figure(study, path: str | Path) -> Path:

@@ -173,3 +173,62 @@ def test_ctrl_c_exits_130_without_traceback(paper_fmus, fmu_cache, tmp_path):
     assert proc.returncode == 130, (out, err)
     assert "Traceback" not in err
     assert not (tmp_path / ".arnn-cosim.lock").exists()
+
+
+@pytest.mark.parametrize("where", ["building", "saving"])
+def test_ctrl_c_while_building_or_saving(where, paper_fmus, fmu_cache, monkeypatch, capsys, tmp_path):
+    """Wherever Ctrl-C lands: exit 130, one line, no traceback, the lock released, and no result
+    set that loads (the run being saved has no manifest)."""
+    from cosim.errors import ResultFileError
+    from cosim.experiments import experiment
+    from cosim.results.result import SimulationResult
+
+    def interrupt(*a, **k):
+        raise KeyboardInterrupt
+
+    if where == "building":
+        monkeypatch.setattr(experiment, "build_fmus", interrupt)
+    else:
+        real_csv = __import__("cosim.results.result", fromlist=["_write_csv"])._write_csv
+        calls = []
+
+        def csv_then_interrupt(path, table):
+            real_csv(path, table)
+            calls.append(path)
+            raise KeyboardInterrupt
+
+        monkeypatch.setattr("cosim.results.result._write_csv", csv_then_interrupt)
+    status, _, err = run([*SHORT, "--fmu-dir", str(fmu_cache), "--out", str(tmp_path)], capsys)
+    assert status == 130 and err.strip() == "arnn-cosim run: interrupted"
+    assert not (tmp_path / ".arnn-cosim.lock").exists() and not (tmp_path / "manifest.json").exists()
+    if where == "saving":
+        assert calls  # the interrupt came after a file of the set was written
+        with pytest.raises(ResultFileError, match="missing|incomplete"):
+            SimulationResult.load(tmp_path / "runs", "arnn_dist")
+
+
+def test_a_damaged_fmu_in_the_fmu_folder_is_rebuilt(paper_fmus, capsys, tmp_path):
+    """A CRC-damaged, a Model-Exchange-only or a library-less FMU in --fmu-dir is not loaded: the
+    cache's checksum sees it changed, and it is built again."""
+    import shutil
+    import zipfile
+
+    fmu_dir = tmp_path / "fmus"
+    fmu_dir.mkdir()
+    for ident, path in paper_fmus.items():
+        shutil.copy(path, fmu_dir / path.name)
+        shutil.copy(path.with_name(f".{path.name}.sha256"), fmu_dir / f".{path.name}.sha256")
+    arnn = fmu_dir / "ARNNController.fmu"
+    damaged = bytearray(arnn.read_bytes())
+    damaged[len(damaged) // 3] ^= 0xFF  # CRC damage
+    arnn.write_bytes(bytes(damaged))
+    plant = fmu_dir / "ManipulatorPlant.fmu"
+    with zipfile.ZipFile(paper_fmus["ManipulatorPlant"]) as src, zipfile.ZipFile(plant, "w") as dst:
+        for item in src.infolist():
+            if not item.filename.startswith("binaries/"):  # no library
+                dst.writestr(item, src.read(item))
+    status, out, err = run([*SHORT, "--fmu-dir", str(fmu_dir), "--out", str(tmp_path / "r")], capsys)
+    assert status == 0, err
+    for f in (arnn, plant):
+        with zipfile.ZipFile(f) as zf:
+            assert zf.testzip() is None and any(n.endswith(".so") for n in zf.namelist())

@@ -1,0 +1,37 @@
+"""The study's figures label every variation and stay readable when there are many."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+from cosim.studies.plots import error_axes, error_figure
+
+
+def fake_study(n_variations: int):
+    groups, rows = [], []
+    for v in range(n_variations):
+        for scheme in ("gauss-seidel", "jacobi"):
+            label = f"controller.L2={40 + v}"
+            groups.append(SimpleNamespace(loop="pd", label="PD", variation=label, scheme=scheme,
+                                          order=SimpleNamespace(p=math.nan, h_min=math.nan, h_max=math.nan)))
+            for h in (1e-3, 5e-4, 2.5e-4):
+                rows.append({"loop": "pd", "variation": label, "scheme": scheme, "h": h,
+                             "e_successive": h * (1 + v / 10)})
+    return SimpleNamespace(groups=groups, rows=rows)
+
+
+def test_every_line_is_labelled_with_its_variation_and_scheme():
+    study = fake_study(32)  # 64 lines, as the crossed example of the README gives
+    plt, fig = error_axes(study)
+    (ax,) = fig.axes
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    plt.close(fig)
+    assert len(labels) == 64 and len(set(labels)) == 64
+    assert "controller.L2=71, jacobi" in labels
+    assert ax.get_legend()._ncols >= 2  # many entries: the legend spreads over columns
+
+
+def test_figure_file_is_written(tmp_path):
+    path = error_figure(fake_study(3), tmp_path / "e.png")
+    assert path.read_bytes()[:4] == b"\x89PNG"
