@@ -139,6 +139,17 @@ class LoopPlan:
     times: np.ndarray
     rows: np.ndarray
     n_rows: int = 0
+    #: Window statistics of the connected values (every instance's inputs, in buffer order):
+    #: from communication point ``stats_from`` on, per value ``[total variation, sum of squares,
+    #: max |v|, last v, count]`` (:data:`STAT_COLUMNS`), one row per value, instances' inputs one after
+    #: another starting at ``stats_offset[i]``.  ``stats_from > n_steps``: none.
+    stats_from: int = 0
+    stats: np.ndarray = None  # type: ignore[assignment]
+    stats_offset: list[int] = None  # type: ignore[assignment]
+
+
+#: Columns of :attr:`LoopPlan.stats`.
+STAT_COLUMNS = ("total_variation", "sum_of_squares", "max_abs", "last", "count")
 
 
 @dataclass
@@ -176,6 +187,8 @@ def advance(plan: LoopPlan, k_begin: int, k_end: int) -> Stop | None:
     stepping = list(zip(do_step, comps, range(len(comps))))
     h_c, t_c, true_c = real(h), real(t0), ctypes.c_int(1)
     inputs = [(np.ctypeslib.as_array(buf)[:n], i) for i, (buf, n) in enumerate(zip(plan.in_buf, plan.in_n)) if n]
+    stats_from = plan.stats_from
+    windows = [(view, plan.stats[plan.stats_offset[i]:plan.stats_offset[i] + len(view)]) for view, i in inputs]
     rec = [(get_real[i], comps[i], plan.rec_vr[i], size(plan.rec_n[i]), plan.rec_buf[i], plan.rec_view[i], a, b, i)
            for i, (a, b) in enumerate(plan.rec_cols) if plan.rec_n[i]]
     times, rows = plan.times, plan.rows
@@ -185,6 +198,14 @@ def advance(plan: LoopPlan, k_begin: int, k_end: int) -> Stop | None:
             st = fn(c, vr, n, buf)
             if st > 1:
                 return Stop(k, "fmi-status", i, fn.__name__, st)
+        if k >= stats_from:  # the same operations, in the same order, as loop.c
+            for view, w in windows:
+                if k > stats_from:
+                    w[:, 0] += np.abs(view - w[:, 3])
+                w[:, 1] += view * view
+                np.maximum(w[:, 2], np.abs(view), out=w[:, 2])
+                w[:, 3] = view
+                w[:, 4] += 1.0
         if k == k_next or k == n_steps:
             k_next = k + every
             for view, i in inputs:
@@ -248,6 +269,7 @@ class RunOptions:
     bound: float = DEFAULT_BOUND
     record: Sequence[str] | None = None
     progress: bool | None = None
+    stats_from: float | None = None
 
     def check(self) -> int:
         """Validate and return the number of steps ``N``."""
@@ -268,6 +290,8 @@ class RunOptions:
             raise CosimError(f"record_every must be a positive integer, not {self.record_every!r}")
         if not self.bound > 0:
             raise CosimError(f"divergence bound must be > 0, not {self.bound!r}")
+        if self.stats_from is not None and not (math.isfinite(self.stats_from) and self.stats_from >= self.t0):
+            raise CosimError(f"stats_from must be a finite time >= t0, not {self.stats_from!r}")
         return n
 
 
@@ -389,6 +413,7 @@ class CoSimulation:
         bound: float = DEFAULT_BOUND,
         progress: bool | None = None,
         stream: str | Path | None = None,
+        stats_from: float | None = None,
     ) -> SimulationResult:
         """Run one co-simulation from ``t0`` to ``t_stop`` with step ``h``.
 
@@ -416,6 +441,10 @@ class CoSimulation:
             memory then holds one chunk of rows however long the run, and the
             result's arrays are read-only memory maps of that file.  ``None``
             (default): rows in memory.
+        stats_from
+            Start (s) of a window over which every connected value is summarised at *every*
+            communication point, recorded or not: total variation, RMS and peak
+            (``result.metadata["window"]``, :func:`window_stats`).  ``None``: no window.
 
         Returns
         -------
@@ -423,7 +452,7 @@ class CoSimulation:
             Complete, diverged (``result.divergence``) or interrupted.
         """
         opts = RunOptions(h=h, t_stop=t_stop, t0=t0, scheme=scheme, record_every=int(record_every),
-                          bound=bound, record=record, progress=progress)
+                          bound=bound, record=record, progress=progress, stats_from=stats_from)
         n_steps = opts.check()
         record = list(record) if record is not None else self.default_record()
         self._check_record(record)
@@ -472,6 +501,8 @@ class CoSimulation:
         data = streamed if stream is not None else None
         result = self._result(plan, record, divergence, interrupted, opts, n_steps, wall, applied, data)
         result.metadata["loop_time_s"] = loop_time
+        if stats_from is not None:
+            result.metadata["window"] = window_stats(plan, self._input_names)
         result.metadata["stream"] = None if stream is None else str(stream)
         return result
 
@@ -507,6 +538,8 @@ class CoSimulation:
         dest_inputs: list[list[Any]] = [[] for _ in range(m)]
         for rc in self.resolved:
             dest_inputs[index[rc.connection.dst]].append(rc)
+        self._input_names = [[qualified(rc.connection.dst, rc.connection.dst_var) for rc in rcs]
+                             for rcs in dest_inputs]
         in_vr, in_n, in_buf = [], [], []
         for i in range(m):
             rcs = dest_inputs[i]
@@ -583,6 +616,8 @@ class CoSimulation:
             rec_vr=rec_vr, rec_n=rec_n, rec_buf=rec_buf, rec_view=rec_view, rec_cols=rec_cols,
             t0=float(opts.t0), h=float(opts.h), n_steps=n_steps, record_every=opts.record_every,
             bound=float(opts.bound), times=np.empty(n_rows), rows=np.empty((n_rows, col)),
+            stats_from=_stats_from(opts, n_steps), stats=np.zeros((sum(in_n), len(STAT_COLUMNS))),
+            stats_offset=[int(x) for x in np.cumsum([0, *in_n[:-1]])],
         )
 
     def _propagate(self, plan: LoopPlan, instances: list[FMUInstance]) -> None:
@@ -738,6 +773,33 @@ class CoSimulation:
         }
         return SimulationResult(time=time_, signals=signals, units=units,
                                 divergence=divergence, interrupted=interrupted, metadata=meta)
+
+
+def _stats_from(opts: RunOptions, n_steps: int) -> int:
+    """The first communication point of the statistics window (``n_steps + 1``: no window)."""
+    if opts.stats_from is None:
+        return n_steps + 1
+    return min(n_steps + 1, max(0, math.ceil((opts.stats_from - opts.t0) / opts.h - 1e-9)))
+
+
+def window_stats(plan: LoopPlan, names: list[list[str]]) -> dict[str, object]:
+    """The statistics window of ``plan`` as result metadata.
+
+    ``names[i]`` are the qualified names of instance ``i``'s inputs in buffer order.  For each
+    connected value ``v`` at the communication points ``t_k >= t_from`` the loop ran: the total
+    variation :math:`\\sum_k |v_k - v_{k-1}|`, the RMS and the largest :math:`|v_k|`, every
+    sample counted (not only the recorded ones).
+    """
+    signals = {}
+    n = 0
+    for i, inst_names in enumerate(names):
+        for j, name in enumerate(inst_names):
+            tv, sq, mx, _, count = plan.stats[plan.stats_offset[i] + j]
+            n = int(count)
+            signals[name] = {"total_variation": float(tv), "rms": float(math.sqrt(sq / n)) if n else None,
+                             "max_abs": float(mx) if n else None}
+    t_from = plan.t0 + plan.stats_from * plan.h if plan.stats_from <= plan.n_steps else None
+    return {"t_from": t_from, "n_samples": n, "signals": signals}
 
 
 def _unit_of(v) -> str:

@@ -54,3 +54,4 @@ def assert_same_result(a, b) -> None:
         assert np.array_equal(a[name], b[name], equal_nan=True), name
     assert a.divergence == b.divergence
     assert a.interrupted == b.interrupted
+    assert a.metadata.get("window") == b.metadata.get("window")  # every-sample statistics, bit for bit

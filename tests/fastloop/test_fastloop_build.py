@@ -172,7 +172,7 @@ def test_a_layout_mismatch_is_refused(fast_library, monkeypatch):
     from cosim.master.fastloop import FastLoopUnavailable, binding
 
     monkeypatch.setattr(binding, "LAYOUT", (*binding.LAYOUT[:-1], lambda: 12345))
-    with pytest.raises(FastLoopUnavailable, match=r"layout differs .* items \[9\]"):
+    with pytest.raises(FastLoopUnavailable, match=rf"layout differs .* items \[{len(binding.LAYOUT) - 1}\]"):
         binding.check_layout(fast_library)
 
 

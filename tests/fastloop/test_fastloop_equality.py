@@ -30,7 +30,8 @@ def _toy_connections():
 @pytest.mark.parametrize("scheme", ["gauss-seidel", "jacobi"])
 @pytest.mark.parametrize("record_every", [1, 7])
 def test_toy_loop_equals_the_python_loop(toy_fmus, scheme, record_every):
-    kw = dict(h=2.5e-3, t_stop=3.3, t0=0.3, scheme=scheme, record=TOY_RECORD, record_every=record_every)
+    kw = dict(h=2.5e-3, t_stop=3.3, t0=0.3, scheme=scheme, record=TOY_RECORD, record_every=record_every,
+              stats_from=1.0)
     ref, ref_stops = run_with(python_loop(), toy_fmus, _toy_connections(), **kw)
     res, stops = run_with(_fast(), toy_fmus, _toy_connections(), **kw)
     assert ref.complete and len(ref) == 1200 // record_every + (1 if 1200 % record_every else 0) + 1
@@ -50,7 +51,7 @@ def test_uneven_chunks_resume_where_the_last_one_ended(toy_fmus, rng):
                 return stop
         return None
 
-    kw = dict(h=1e-3, t_stop=2.0, record=TOY_RECORD, record_every=13)
+    kw = dict(h=1e-3, t_stop=2.0, record=TOY_RECORD, record_every=13, stats_from=0.4567)
     ref, _ = run_with(python_loop(), toy_fmus, _toy_connections(), **kw)
     res, _ = run_with(chunked, toy_fmus, _toy_connections(), **kw)
     assert_same_result(ref, res)
@@ -112,7 +113,8 @@ def test_a_non_finite_recorded_value_is_classified_as_the_python_loop_does(toy_f
 def test_paper_loop_equals_the_python_loop(paper_fmus, scheme):
     from cosim.experiments.scenarios import ARNN_DIST, loop_connections, record_names
 
-    kw = dict(h=1e-5, t_stop=0.03, scheme=scheme, record=record_names(3), record_every=10, bound=1e6)
+    kw = dict(h=1e-5, t_stop=0.03, scheme=scheme, record=record_names(3), record_every=10, bound=1e6,
+              stats_from=0.01)
     ref, _ = run_with(python_loop(), paper_fmus, loop_connections(), ARNN_DIST.parameters(), **kw)
     res, _ = run_with(_fast(), paper_fmus, loop_connections(), ARNN_DIST.parameters(), **kw)
     assert ref.complete and len(ref) == 301
@@ -124,9 +126,30 @@ def test_paper_loop_diverging_at_a_large_step_stops_identically(paper_fmus):
     same step with the same Stop and the same partial rows."""
     from cosim.experiments.scenarios import ARNN_DIST, loop_connections, record_names
 
-    kw = dict(h=1e-3, t_stop=10.0, record=record_names(3), record_every=1, bound=1e6)
+    kw = dict(h=1e-3, t_stop=10.0, record=record_names(3), record_every=1, bound=1e6, stats_from=0.0)
     ref, ref_stops = run_with(python_loop(), paper_fmus, loop_connections(), ARNN_DIST.parameters(), **kw)
     res, stops = run_with(_fast(), paper_fmus, loop_connections(), ARNN_DIST.parameters(), **kw)
     assert ref.diverged and ref_stops[-1] is not None
     assert stops[-1] == ref_stops[-1]
     assert_same_result(ref, res)
+
+
+def test_window_statistics_are_those_of_every_sample(toy_fmus):
+    """Recorded at every step, the connected values give the window's total variation, RMS and
+    peak by hand; recorded every 10th step, the window still counts every step."""
+    from tests.cosim.toy_loop import CONNECTIONS
+
+    dst = [c.split("->")[1].strip() for c in CONNECTIONS]
+    kw = dict(h=1e-3, t_stop=1.0, record=dst, stats_from=0.25)
+    for loop in (python_loop(), _fast()):
+        dense, _ = run_with(loop, toy_fmus, _toy_connections(), **kw)
+        sparse, _ = run_with(loop, toy_fmus, _toy_connections(), **{**kw, "record_every": 10})
+        win = dense.metadata["window"]
+        assert win["t_from"] == 0.25 and win["n_samples"] == 751
+        assert sparse.metadata["window"] == win
+        for name in dst:
+            v = dense[name][dense.time >= 0.25 - 1e-12]
+            s = win["signals"][name]
+            assert s["total_variation"] == pytest.approx(np.sum(np.abs(np.diff(v))), rel=1e-12, abs=1e-15)
+            assert s["rms"] == pytest.approx(np.sqrt(np.mean(v**2)), rel=1e-12)
+            assert s["max_abs"] == np.max(np.abs(v))

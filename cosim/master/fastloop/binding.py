@@ -40,7 +40,7 @@ class _Rec(ctypes.Structure):
 
 
 class _Input(ctypes.Structure):
-    _fields_ = [("instance", _int), ("n", _sz), ("buf", _vp)]
+    _fields_ = [("instance", _int), ("n", _sz), ("buf", _vp), ("off", _ll)]
 
 
 class _Plan(ctypes.Structure):
@@ -50,7 +50,8 @@ class _Plan(ctypes.Structure):
                 ("n_rec", _int), ("rec", ctypes.POINTER(_Rec)),
                 ("t0", ctypes.c_double), ("h", ctypes.c_double), ("bound", ctypes.c_double),
                 ("n_steps", _ll), ("record_every", _ll),
-                ("times", _dp), ("rows", _dp), ("n_cols", _ll), ("n_rows", _ll)]
+                ("times", _dp), ("rows", _dp), ("n_cols", _ll), ("n_rows", _ll),
+                ("stats_from", _ll), ("stats", _dp)]
 
 
 class _Stop(ctypes.Structure):
@@ -62,6 +63,7 @@ LAYOUT = (
     lambda: ctypes.sizeof(_Op), lambda: _Op.buf.offset, lambda: ctypes.sizeof(_Rec), lambda: _Rec.col.offset,
     lambda: ctypes.sizeof(_Input), lambda: ctypes.sizeof(_Plan), lambda: _Plan.t0.offset,
     lambda: _Plan.n_rows.offset, lambda: ctypes.sizeof(_Stop), lambda: _Stop.op.offset,
+    lambda: _Plan.stats.offset, lambda: _Input.off.offset,
 )
 
 
@@ -134,7 +136,7 @@ class CPlan:
             else:
                 raise FastLoopUnsupported(f"exchange operation {kind!r} is not 'get' or 'set'")
             self.op_names.append(getattr(fn, "__name__", CALLS[ops[-1].kind]))
-        inputs = [_Input(i, n, _address(buf, "input buffer"))
+        inputs = [_Input(i, n, _address(buf, "input buffer"), plan.stats_offset[i])
                   for i, (buf, n) in enumerate(zip(plan.in_buf, plan.in_n)) if n]
         rec = [_Rec(i, _function_address(plan.get_real[i], f"fmi2GetReal of {plan.names[i]}"), comps[i],
                     _address(plan.rec_vr[i], "value references"), plan.rec_n[i],
@@ -153,8 +155,12 @@ class CPlan:
             n_ops=len(ops), ops=self._ops, n_fmus=m, do_step=self._do_step, components=self._components,
             n_inputs=len(inputs), inputs=self._inputs, n_rec=len(rec), rec=self._rec,
             t0=plan.t0, h=plan.h, bound=plan.bound, n_steps=plan.n_steps, record_every=plan.record_every,
-            n_cols=plan.rows.shape[1],
+            n_cols=plan.rows.shape[1], stats_from=plan.stats_from,
         )
+        if plan.stats.shape != (sum(plan.in_n), 5) or plan.stats.dtype != np.float64 or not plan.stats.flags.c_contiguous:
+            raise FastLoopUnsupported("plan.stats must be a C-contiguous float64 array of 5 columns per input")
+        self._stats = plan.stats
+        self.c.stats = _array(plan.stats, "plan.stats")
         self.stop = _Stop()
         lib = library()
         check_layout(lib)

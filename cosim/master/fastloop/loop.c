@@ -6,6 +6,8 @@
  * At each communication point k (t_k = t0 + k h from the integer k):
  *   1. the exchange: ops[0..n_ops), each an fmi2GetReal into a slice of an input buffer or an
  *      fmi2SetReal of an instance's whole input buffer; any status > fmi2Warning stops;
+ *      from k = stats_from on, every input value's window statistics are updated (total variation,
+ *      sum of squares, max |v|, last value, count: five doubles per value at stats + 5 off);
  *   2. at a recording point (k a multiple of record_every, or k = n_steps): every connected value
  *      must satisfy |v| < bound (instances in order), then per instance fmi2GetReal of the recorded
  *      variables, their status, |v| < bound, copy into rows[j, col:col+n]; then times[j] = t_k and
@@ -49,11 +51,13 @@ typedef struct {
     long long col;
 } fl_rec;
 
-/* the input buffer of one instance, checked at recording points */
+/* the input buffer of one instance, checked at recording points; its values' window statistics
+   start at row `off` of the plan's stats */
 typedef struct {
     int instance;
     size_t n;
     const double *buf;
+    long long off;
 } fl_input;
 
 typedef struct {
@@ -72,6 +76,8 @@ typedef struct {
     double *rows;
     long long n_cols;
     long long n_rows;
+    long long stats_from;
+    double *stats;
 } fl_plan;
 
 typedef struct {
@@ -129,6 +135,21 @@ int fl_advance(fl_plan *p, long long k_begin, long long k_end, fl_stop *stop)
             }
             if (st > 1) return fl_stopped(stop, k, FL_FMI_STATUS, op->instance, op->kind, st, i);
         }
+        if (k >= p->stats_from) {  /* the same operations, in the same order, as the Python loop */
+            for (i = 0; i < p->n_inputs; i++) {
+                const fl_input *in = &p->inputs[i];
+                size_t m;
+                for (m = 0; m < in->n; m++) {
+                    double *w = p->stats + 5 * (in->off + (long long)m);
+                    const double v = in->buf[m];
+                    if (k > p->stats_from) w[0] += fabs(v - w[3]);
+                    w[1] += v * v;
+                    if (fabs(v) > w[2]) w[2] = fabs(v);
+                    w[3] = v;
+                    w[4] += 1.0;
+                }
+            }
+        }
         if (phase == 0 || k == n_steps) {
             long long j = p->n_rows;
             double *row = p->rows + j * p->n_cols;
@@ -175,6 +196,8 @@ size_t fl_layout(int what)
     case 7: return offsetof(fl_plan, n_rows);
     case 8: return sizeof(fl_stop);
     case 9: return offsetof(fl_stop, op);
+    case 10: return offsetof(fl_plan, stats);
+    case 11: return offsetof(fl_input, off);
     default: return 0;
     }
 }
