@@ -100,7 +100,7 @@ def run_cosim(
             h=scenario.h if h is None else h, t_stop=scenario.t_stop if t_stop is None else t_stop,
             scheme=scheme,
             record=record_for(sim, scenario.n_joints), record_every=scenario.record_every,
-            bound=scenario.bound, progress=progress,
+            bound=scenario.bound, progress=progress, stats_from=scenario.transient,
         )
     res.metadata.update({"run": run.key, "label": run.label, "scenario": scenario.name})
     return res
@@ -161,7 +161,8 @@ class ScenarioRuns:
             rows = []
             for run in sc.runs:
                 if run.key in self.results:
-                    rows += run_metrics(self.results[run.key], run.label, sc.n_joints, sc.transient)
+                    rows += run_metrics(self.results[run.key], run.label, sc.n_joints, sc.transient,
+                                        e_band=sc.e_band)
             if rows:
                 out[sc.name] = rows
         return out

@@ -1,11 +1,13 @@
 """Tracking and effort metrics per controller run and joint.
 
-The paper gives no table of numbers, only figures, so these metrics are the
-project's own comparison.  For joint ``i`` with tracking error
-``e_i = q_d,i - q_i`` (= ``z1_i``, eq. (5)) and torque ``tau_i``, sampled at
-the recorded communication points ``t_0 < ... < t_K`` (uniform spacing), with
-``T_tr`` the transient time (a scenario parameter, see
-:mod:`cosim.experiments.scenarios`):
+The paper gives no table of numbers, only figures, so these metrics are the project's own
+comparison.  For joint ``i`` with tracking error ``e_i = q_d,i - q_i`` (= ``z1_i``, eq. (5)) and
+torque ``tau_i``, with ``T_tr`` the transient time and ``e_band`` the convergence band (scenario
+parameters, see :mod:`cosim.experiments.scenarios`).  The errors come from the recorded samples
+(1 ms apart in the scenarios, fine for a signal that changes on the time scale of the
+trajectory); the torques from *every* communication step, which the master summarises while it
+runs (:func:`cosim.master.cosimulation.window_stats`), so that sample-rate chattering and a
+start-up spike between two recorded samples are seen:
 
 ``rms_error``
     :math:`\\sqrt{\\frac{1}{K+1}\\sum_k e_i(t_k)^2}` over the whole run (rad).
@@ -13,26 +15,32 @@ the recorded communication points ``t_0 < ... < t_K`` (uniform spacing), with
     The same over :math:`t_k \\ge T_{tr}` (rad).
 ``max_error_after``
     :math:`\\max_{t_k \\ge T_{tr}} |e_i(t_k)|` (rad).
+``convergence_time``
+    The first recorded :math:`t_c` after which the error stays in the band:
+    :math:`|e_i(t_k)| \\le e_{band}` for every :math:`t_k \\ge t_c` (s); undefined (empty,
+    ``null``) when the last sample is outside the band (:func:`convergence_time`).
 ``peak_torque``
-    :math:`\\max_k |\\tau_i(t_k)|` (N m).
-``effort``
-    RMS torque :math:`\\sqrt{\\frac{1}{K+1}\\sum_k \\tau_i(t_k)^2}` (N m); the
-    square root of the mean of the integral of :math:`\\tau^2` per unit time.
-``chattering``
-    Total variation per second,
-    :math:`\\frac{1}{t_K - t_0}\\sum_k |\\tau_i(t_{k+1}) - \\tau_i(t_k)|` (N m/s).
-    It is computed on the recorded samples, so it is the torque's total
-    variation when every communication step is recorded (the torque is a
-    zero-order-hold staircase, constant between communication points) and a
-    lower bound otherwise; the recording stride is stored with the metrics.
+    :math:`\\max |\\tau_i|` over the whole run, every step: the start-up peak when it is the
+    largest (N m).
+``peak_torque_after``, ``rms_torque_after``
+    :math:`\\max |\\tau_i|` and the RMS of :math:`\\tau_i` over every step with
+    :math:`t \\ge T_{tr}` (N m).
+``chattering_after``
+    Total variation per second of the torque over every step after the transient,
+    :math:`\\frac{1}{t_K - T_{tr}}\\sum_{t_k > T_{tr}} |\\tau_i(t_k) - \\tau_i(t_{k-1})|`
+    (N m/s): the torque is a zero-order-hold staircase, so this is its exact total variation
+    (:func:`chattering`); a square wave of amplitude :math:`A` and frequency :math:`f` gives
+    :math:`4 A f`.
 
-A diverged run gets its metrics over the rows before divergence, with the
-``diverged`` flag set, so a table never silently compares a partial run
-with a complete one.
+``sampled`` says where the torque metrics come from: ``"every step"``, or ``"recorded"`` for a
+result without the master's window statistics (then they are lower bounds).  A diverged run
+gets its metrics over the rows before divergence, with the ``diverged`` flag set, so a table
+never silently compares a partial run with a complete one.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 
@@ -45,9 +53,11 @@ METRIC_COLUMNS: dict[str, tuple[str, str]] = {
     "rms_error": ("RMS e", "rad"),
     "rms_error_after": ("RMS e (t>=T_tr)", "rad"),
     "max_error_after": ("max|e| (t>=T_tr)", "rad"),
+    "convergence_time": ("t_conv", "s"),
     "peak_torque": ("peak|tau|", "N m"),
-    "effort": ("RMS tau", "N m"),
-    "chattering": ("TV(tau)/s", "N m/s"),
+    "peak_torque_after": ("peak|tau| (t>=T_tr)", "N m"),
+    "rms_torque_after": ("RMS tau (t>=T_tr)", "N m"),
+    "chattering_after": ("TV(tau)/s (t>=T_tr)", "N m/s"),
 }
 
 
@@ -60,13 +70,33 @@ class JointMetrics:
     rms_error: float
     rms_error_after: float
     max_error_after: float
+    convergence_time: float
     peak_torque: float
-    effort: float
-    chattering: float
+    peak_torque_after: float
+    rms_torque_after: float
+    chattering_after: float
     transient: float
+    e_band: float
+    sampled: str
     diverged: bool
     t_last: float
     diverged_at: float | None = None
+
+
+def chattering(tau: np.ndarray, duration: float) -> float:
+    """Total variation per second of the samples ``tau`` spanning ``duration`` seconds (N m/s)."""
+    if len(tau) < 2 or not duration > 0:
+        return float("nan")
+    return float(np.sum(np.abs(np.diff(tau))) / duration)
+
+
+def convergence_time(t: np.ndarray, e: np.ndarray, band: float) -> float:
+    """The first ``t[k]`` with ``|e[j]| <= band`` for every ``j >= k``; NaN if ``|e[-1]| > band``."""
+    outside = np.flatnonzero(np.abs(e) > band)
+    if outside.size == 0:
+        return float(t[0])
+    k = outside[-1] + 1
+    return float(t[k]) if k < len(t) else float("nan")
 
 
 def tracking_error(result: SimulationResult, joint: int, plant: str = "plant", controller: str = "controller") -> np.ndarray:
@@ -87,31 +117,55 @@ def joint_metrics(
     transient: float,
     plant: str = "plant",
     controller: str = "controller",
+    e_band: float = 0.02,
 ) -> JointMetrics:
     """The metrics of ``joint`` (1-based) in ``result``."""
     t = result.time
+    nan = float("nan")
     if len(t) < 2:
-        nan = float("nan")
-        return JointMetrics(run, joint, nan, nan, nan, nan, nan, nan, transient, result.diverged,
-                            float(t[-1]) if len(t) else nan, _diverged_at(result))
+        return JointMetrics(run, joint, nan, nan, nan, nan, nan, nan, nan, nan, transient, e_band, "recorded",
+                            result.diverged, float(t[-1]) if len(t) else nan, _diverged_at(result))
     e = tracking_error(result, joint, plant, controller)
-    tau = result[qualified(controller, f"tau[{joint}]")]
     after = t >= transient - 1e-12
     e_after = e[after]
+    window = result.metadata.get("window") or {}
+    w = (window.get("signals") or {}).get(qualified(plant, f"tau[{joint}]"))
+    if w is not None and window.get("n_samples", 0) > 1 and window.get("t_from") is not None \
+            and abs(window["t_from"] - transient) <= 1e-9 + result.metadata.get("h", 0.0):
+        sampled = "every step"
+        peak = w["max_abs_run"]
+        peak_after, rms_after = w["max_abs"], w["rms"]
+        chat = w["total_variation"] / (float(t[-1]) - window["t_from"]) if t[-1] > window["t_from"] else nan
+    else:
+        sampled = "recorded"
+        tau = result[qualified(controller, f"tau[{joint}]")]
+        tau_after = tau[after]
+        peak = float(np.max(np.abs(tau)))
+        peak_after = float(np.max(np.abs(tau_after))) if tau_after.size else nan
+        rms_after = float(np.sqrt(np.mean(tau_after**2))) if tau_after.size else nan
+        chat = chattering(tau_after, float(t[after][-1] - t[after][0])) if tau_after.size > 1 else nan
     return JointMetrics(
         run=run,
         joint=joint,
         rms_error=float(np.sqrt(np.mean(e**2))),
-        rms_error_after=float(np.sqrt(np.mean(e_after**2))) if e_after.size else float("nan"),
-        max_error_after=float(np.max(np.abs(e_after))) if e_after.size else float("nan"),
-        peak_torque=float(np.max(np.abs(tau))),
-        effort=float(np.sqrt(np.mean(tau**2))),
-        chattering=float(np.sum(np.abs(np.diff(tau))) / (t[-1] - t[0])),
+        rms_error_after=float(np.sqrt(np.mean(e_after**2))) if e_after.size else nan,
+        max_error_after=float(np.max(np.abs(e_after))) if e_after.size else nan,
+        convergence_time=convergence_time(t, e, e_band),
+        peak_torque=float(peak),
+        peak_torque_after=_num(peak_after),
+        rms_torque_after=_num(rms_after),
+        chattering_after=_num(chat),
         transient=transient,
+        e_band=e_band,
+        sampled=sampled,
         diverged=result.diverged,
         t_last=float(t[-1]),
         diverged_at=_diverged_at(result),
     )
+
+
+def _num(x) -> float:
+    return float("nan") if x is None else float(x)
 
 
 def _diverged_at(result: SimulationResult) -> float | None:
@@ -120,10 +174,10 @@ def _diverged_at(result: SimulationResult) -> float | None:
 
 def run_metrics(
     result: SimulationResult, run: str, n_joints: int, transient: float,
-    plant: str = "plant", controller: str = "controller",
+    plant: str = "plant", controller: str = "controller", e_band: float = 0.02,
 ) -> list[JointMetrics]:
     """The metrics of every joint of one run."""
-    return [joint_metrics(result, run, i, transient, plant, controller) for i in range(1, n_joints + 1)]
+    return [joint_metrics(result, run, i, transient, plant, controller, e_band) for i in range(1, n_joints + 1)]
 
 
 def format_table(rows: Sequence[JointMetrics]) -> str:
@@ -132,7 +186,7 @@ def format_table(rows: Sequence[JointMetrics]) -> str:
     body = []
     for r in rows:
         label = r.run + (f" (DIVERGED at t={r.diverged_at:.4g} s)" if r.diverged else "")
-        body.append([label, str(r.joint)] + [f"{getattr(r, k):.4g}" for k in METRIC_COLUMNS])
+        body.append([label, str(r.joint)] + [_cell(getattr(r, k)) for k in METRIC_COLUMNS])
     widths = [max(len(x) for x in col) for col in zip(head, *body)]
 
     def line(cells: list[str]) -> str:
@@ -141,6 +195,10 @@ def format_table(rows: Sequence[JointMetrics]) -> str:
     out = [line(head), line(["-" * w for w in widths])]
     out += [line(b) for b in body]
     return "\n".join(out)
+
+
+def _cell(x: float) -> str:
+    return f"{x:.4g}" if math.isfinite(x) else "-"
 
 
 def metrics_json(rows: Sequence[JointMetrics]) -> list[Mapping[str, object]]:

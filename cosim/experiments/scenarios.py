@@ -59,8 +59,14 @@ Numbers the paper leaves out, and the choices made here:
     error (disturbance, friction, unlearned dynamics).
 ``record_every = 100``
     Record every 100th communication point (1 ms at the default h): 10 001
-    rows per run, fine enough for the figures; the chattering index is then a
-    lower bound (see :mod:`cosim.experiments.metrics`).
+    rows per run, fine enough for the figures and the tracking errors.  The torque metrics
+    (peak, RMS and chattering after the transient) do not depend on it: the master summarises
+    the torque at every step (see :mod:`cosim.experiments.metrics`).
+``e_band = 0.02 rad`` (:data:`E_BAND`)
+    The band of the convergence time (the first time after which ``|e|`` stays inside it): twice
+    the largest error the ARNN keeps after the transient on the paper's trajectory (about
+    0.01 rad on joint 1), so a controller that tracks as well as the ARNN converges, and one whose
+    error stays larger than that does not.
 """
 
 from __future__ import annotations
@@ -83,6 +89,8 @@ TRANSIENT = 2.0
 RECORD_EVERY = 100
 #: Divergence bound on any connected or recorded value.
 BOUND = 1e6
+#: Convergence band of the tracking error (rad); see the module docstring.
+E_BAND = 0.02
 #: Number of joints of the paper's arm.
 N_JOINTS = 3
 
@@ -142,6 +150,7 @@ class Scenario:
     record_every: int = RECORD_EVERY
     bound: float = BOUND
     n_joints: int = N_JOINTS
+    e_band: float = E_BAND
 
 
 ARNN_DIST = Run("arnn_dist", ARNN.label, ARNN.identifier, disturbance=True)

@@ -141,15 +141,16 @@ class LoopPlan:
     n_rows: int = 0
     #: Window statistics of the connected values (every instance's inputs, in buffer order):
     #: from communication point ``stats_from`` on, per value ``[total variation, sum of squares,
-    #: max |v|, last v, count]`` (:data:`STAT_COLUMNS`), one row per value, instances' inputs one after
-    #: another starting at ``stats_offset[i]``.  ``stats_from > n_steps``: none.
+    #: max |v|, last v, count]``, and ``max |v|`` over the whole run (:data:`STAT_COLUMNS`), one row
+    #: per value, instances' inputs one after another starting at ``stats_offset[i]``.
+    #: ``stats_from > n_steps``: none.
     stats_from: int = 0
     stats: np.ndarray = None  # type: ignore[assignment]
     stats_offset: list[int] = None  # type: ignore[assignment]
 
 
 #: Columns of :attr:`LoopPlan.stats`.
-STAT_COLUMNS = ("total_variation", "sum_of_squares", "max_abs", "last", "count")
+STAT_COLUMNS = ("total_variation", "sum_of_squares", "max_abs", "last", "count", "max_abs_run")
 
 
 @dataclass
@@ -189,6 +190,7 @@ def advance(plan: LoopPlan, k_begin: int, k_end: int) -> Stop | None:
     inputs = [(np.ctypeslib.as_array(buf)[:n], i) for i, (buf, n) in enumerate(zip(plan.in_buf, plan.in_n)) if n]
     stats_from = plan.stats_from
     windows = [(view, plan.stats[plan.stats_offset[i]:plan.stats_offset[i] + len(view)]) for view, i in inputs]
+    stats_on = stats_from <= n_steps
     rec = [(get_real[i], comps[i], plan.rec_vr[i], size(plan.rec_n[i]), plan.rec_buf[i], plan.rec_view[i], a, b, i)
            for i, (a, b) in enumerate(plan.rec_cols) if plan.rec_n[i]]
     times, rows = plan.times, plan.rows
@@ -198,14 +200,16 @@ def advance(plan: LoopPlan, k_begin: int, k_end: int) -> Stop | None:
             st = fn(c, vr, n, buf)
             if st > 1:
                 return Stop(k, "fmi-status", i, fn.__name__, st)
-        if k >= stats_from:  # the same operations, in the same order, as loop.c
+        if stats_on:  # the same operations, in the same order, as loop.c
             for view, w in windows:
-                if k > stats_from:
-                    w[:, 0] += np.abs(view - w[:, 3])
-                w[:, 1] += view * view
-                np.maximum(w[:, 2], np.abs(view), out=w[:, 2])
-                w[:, 3] = view
-                w[:, 4] += 1.0
+                np.fmax(w[:, 5], np.abs(view), out=w[:, 5])  # a NaN is skipped, as by C's >
+                if k >= stats_from:
+                    if k > stats_from:
+                        w[:, 0] += np.abs(view - w[:, 3])
+                    w[:, 1] += view * view
+                    np.fmax(w[:, 2], np.abs(view), out=w[:, 2])
+                    w[:, 3] = view
+                    w[:, 4] += 1.0
         if k == k_next or k == n_steps:
             k_next = k + every
             for view, i in inputs:
@@ -788,16 +792,17 @@ def window_stats(plan: LoopPlan, names: list[list[str]]) -> dict[str, object]:
     ``names[i]`` are the qualified names of instance ``i``'s inputs in buffer order.  For each
     connected value ``v`` at the communication points ``t_k >= t_from`` the loop ran: the total
     variation :math:`\\sum_k |v_k - v_{k-1}|`, the RMS and the largest :math:`|v_k|`, every
-    sample counted (not only the recorded ones).
+    sample counted (not only the recorded ones); ``max_abs_run`` is the largest :math:`|v_k|` of
+    the whole run.
     """
     signals = {}
     n = 0
     for i, inst_names in enumerate(names):
         for j, name in enumerate(inst_names):
-            tv, sq, mx, _, count = plan.stats[plan.stats_offset[i] + j]
+            tv, sq, mx, _, count, mx_run = plan.stats[plan.stats_offset[i] + j]
             n = int(count)
             signals[name] = {"total_variation": float(tv), "rms": float(math.sqrt(sq / n)) if n else None,
-                             "max_abs": float(mx) if n else None}
+                             "max_abs": float(mx) if n else None, "max_abs_run": float(mx_run)}
     t_from = plan.t0 + plan.stats_from * plan.h if plan.stats_from <= plan.n_steps else None
     return {"t_from": t_from, "n_samples": n, "signals": signals}
 

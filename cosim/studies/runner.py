@@ -214,7 +214,7 @@ def execute(case: Case, fmus: Mapping[str, FMUSource]) -> Outcome:
             row[f"rms_error[{j}]"] = m.rms_error
             row[f"max_error_after[{j}]"] = m.max_error_after
             row[f"peak_torque[{j}]"] = m.peak_torque
-            row[f"effort[{j}]"] = m.effort
+            row[f"rms_torque_after[{j}]"] = m.rms_torque_after
         q = np.column_stack([res[f"plant.q[{i}]"] for i in range(1, n + 1)]) if len(res) else np.zeros((0, n))
         extras = {"parameters_in_effect": res.metadata.get("parameters_in_effect", {})}
         row["wall_s"] = _time.perf_counter() - wall0

@@ -35,7 +35,7 @@ What a study does, in order:
 Rows: one per run (grid and bisection), the columns listed in
 :data:`COLUMNS` plus per-joint metrics (``rms_error[i]``,
 ``max_error_after[i]`` with the transient ``t_stop/2``, ``peak_torque[i]``,
-``effort[i]``) and deviations (``dev_max[i]``, ``dev_rms[i]``).
+``rms_torque_after[i]``) and deviations (``dev_max[i]``, ``dev_rms[i]``).
 
 Defaults (:data:`DEFAULT_STEPS`, :data:`DEFAULT_T_STOP`, :data:`DEFAULT_RTOL`)
 -------------------------------------------------------------------------
@@ -244,7 +244,7 @@ class SweepResult:
 
 def _column_order(name: str):
     base, _, idx = name.partition("[")
-    order = ["dev_max", "dev_rms", "rms_error", "max_error_after", "peak_torque", "effort"]
+    order = ["dev_max", "dev_rms", "rms_error", "max_error_after", "peak_torque", "rms_torque_after"]
     return (order.index(base) if base in order else len(order), base, idx)
 
 

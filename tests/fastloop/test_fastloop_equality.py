@@ -153,3 +153,4 @@ def test_window_statistics_are_those_of_every_sample(toy_fmus):
             assert s["total_variation"] == pytest.approx(np.sum(np.abs(np.diff(v))), rel=1e-12, abs=1e-15)
             assert s["rms"] == pytest.approx(np.sqrt(np.mean(v**2)), rel=1e-12)
             assert s["max_abs"] == np.max(np.abs(v))
+            assert s["max_abs_run"] == np.max(np.abs(dense[name]))

@@ -157,8 +157,8 @@ class CPlan:
             t0=plan.t0, h=plan.h, bound=plan.bound, n_steps=plan.n_steps, record_every=plan.record_every,
             n_cols=plan.rows.shape[1], stats_from=plan.stats_from,
         )
-        if plan.stats.shape != (sum(plan.in_n), 5) or plan.stats.dtype != np.float64 or not plan.stats.flags.c_contiguous:
-            raise FastLoopUnsupported("plan.stats must be a C-contiguous float64 array of 5 columns per input")
+        if plan.stats.shape != (sum(plan.in_n), 6) or plan.stats.dtype != np.float64 or not plan.stats.flags.c_contiguous:
+            raise FastLoopUnsupported("plan.stats must be a C-contiguous float64 array of 6 columns per input")
         self._stats = plan.stats
         self.c.stats = _array(plan.stats, "plan.stats")
         self.stop = _Stop()

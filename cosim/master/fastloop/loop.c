@@ -7,7 +7,8 @@
  *   1. the exchange: ops[0..n_ops), each an fmi2GetReal into a slice of an input buffer or an
  *      fmi2SetReal of an instance's whole input buffer; any status > fmi2Warning stops;
  *      from k = stats_from on, every input value's window statistics are updated (total variation,
- *      sum of squares, max |v|, last value, count: five doubles per value at stats + 5 off);
+ *      sum of squares, max |v|, last value, count; and max |v| over the whole run: six doubles
+ *      per value at stats + 6 off) when a window is set (stats_from <= n_steps);
  *   2. at a recording point (k a multiple of record_every, or k = n_steps): every connected value
  *      must satisfy |v| < bound (instances in order), then per instance fmi2GetReal of the recorded
  *      variables, their status, |v| < bound, copy into rows[j, col:col+n]; then times[j] = t_k and
@@ -135,18 +136,21 @@ int fl_advance(fl_plan *p, long long k_begin, long long k_end, fl_stop *stop)
             }
             if (st > 1) return fl_stopped(stop, k, FL_FMI_STATUS, op->instance, op->kind, st, i);
         }
-        if (k >= p->stats_from) {  /* the same operations, in the same order, as the Python loop */
+        if (p->stats_from <= n_steps) {  /* the same operations, in the same order, as the Python loop */
             for (i = 0; i < p->n_inputs; i++) {
                 const fl_input *in = &p->inputs[i];
                 size_t m;
                 for (m = 0; m < in->n; m++) {
-                    double *w = p->stats + 5 * (in->off + (long long)m);
+                    double *w = p->stats + 6 * (in->off + (long long)m);
                     const double v = in->buf[m];
-                    if (k > p->stats_from) w[0] += fabs(v - w[3]);
-                    w[1] += v * v;
-                    if (fabs(v) > w[2]) w[2] = fabs(v);
-                    w[3] = v;
-                    w[4] += 1.0;
+                    if (fabs(v) > w[5]) w[5] = fabs(v);
+                    if (k >= p->stats_from) {
+                        if (k > p->stats_from) w[0] += fabs(v - w[3]);
+                        w[1] += v * v;
+                        if (fabs(v) > w[2]) w[2] = fabs(v);
+                        w[3] = v;
+                        w[4] += 1.0;
+                    }
                 }
             }
         }
