@@ -51,6 +51,14 @@ def _tolerance(text: str) -> float:
     return _number(text, "the tracking-error tolerance (rad)", 0.0, True)
 
 
+def _torque(text: str) -> float:
+    return _number(text, "the torque criterion (N m)", 0.0, True)
+
+
+def _settle(text: str) -> float:
+    return _number(text, "the settling time (s)", 0.0, False)
+
+
 def _mass(text: str) -> float:
     return _number(text, "a payload mass (kg)", 0.0, False)
 
@@ -90,11 +98,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
                    help="steps 4 ms 2^-k within [H_MIN, H_MAX] (successive halvings)")
     g.add_argument("--log-range", nargs=3, action=LogRange, default=None, metavar=("H_MAX", "H_MIN", "COUNT"),
                    help="COUNT log-spaced steps from H_MAX to H_MIN (no halvings: no order estimate)")
-    parser.add_argument("--t-stop", type=positive_seconds, default=None, help="stop time of each run in s (default: 2)")
+    parser.add_argument("--t-stop", type=positive_seconds, default=None,
+                        help="stop time of the grid runs in s (default: 2)")
+    parser.add_argument("--boundary-t-stop", type=positive_seconds, default=None,
+                        help="stop time of the boundary search's runs in s (default: 10)")
     parser.add_argument("--schemes", nargs="+", choices=("gauss-seidel", "jacobi"),
                         default=["gauss-seidel", "jacobi"], help="master orderings (default: both)")
     parser.add_argument("--rtol", type=_rtol, default=None,
-                        help="relative width of the bisected stability bracket, in (0, 1) (default: 0.02)")
+                        help="relative width of the bisected stability bracket, in (0, 1) (default: 0.01)")
     parser.add_argument("--no-bisect", action="store_true", help="grid only, no boundary search")
     v = parser.add_argument_group("parameter variations (crossed with every controller)")
     v.add_argument("--payload", type=_mass, nargs="+", default=[0.0], metavar="KG",
@@ -107,6 +118,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         "--vary plant.m[3] 1.6 3.2; repeatable, the axes are crossed")
     parser.add_argument("--e-tol", type=_tolerance, default=None,
                         help="tracking-error tolerance of the 'stable' verdict in rad, > 0 (default: 0.05)")
+    parser.add_argument("--tau-max", type=_torque, default=None,
+                        help="torque criterion of the 'stable' verdict: |tau| after --t-settle in N m, > 0 "
+                             "(default: 1000)")
+    parser.add_argument("--t-settle", type=_settle, default=None,
+                        help="start of the torque criterion and the growth check in s, >= 0 (default: 1)")
     parser.add_argument("--workers", type=_count, default=None, help="local worker processes (default: all cores)")
     parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                         help="run on this Dask distributed scheduler instead of local processes")
@@ -166,7 +182,9 @@ def main(args: argparse.Namespace) -> int:
     from cosim.experiments.experiment import build_fmus
     from cosim.results.output import OutputFolder
     from cosim.studies.plan import Recording, crossed_variations, halving_grid, log_grid
-    from cosim.studies.sweep import DEFAULT_RTOL, DEFAULT_T_STOP, default_loops, default_steps, run_sweep
+    from cosim.studies.sweep import (
+        DEFAULT_BOUNDARY_T_STOP, DEFAULT_RTOL, DEFAULT_T_STOP, default_loops, default_steps, run_sweep,
+    )
 
     loops = default_loops()
     if args.controllers:
@@ -185,7 +203,8 @@ def main(args: argparse.Namespace) -> int:
         print(note, flush=True)
     dist = [d == "on" for d in args.disturbance] if args.disturbance else [None]
     variations = crossed_variations(args.payload, dist, axes)
-    rec = Recording(e_tol=args.e_tol) if args.e_tol is not None else Recording()
+    rec = Recording(**{k: v for k, v in (("e_tol", args.e_tol), ("tau_max", args.tau_max),
+                                         ("t_settle", args.t_settle)) if v is not None})
     t_stop = DEFAULT_T_STOP if args.t_stop is None else args.t_stop
     rtol = DEFAULT_RTOL if args.rtol is None else args.rtol
     progress = False if args.no_progress else (True if args.progress else None)
@@ -203,6 +222,8 @@ def main(args: argparse.Namespace) -> int:
         try:
             study = run_sweep(loops, fmus, steps=steps, t_stop=t_stop, schemes=args.schemes, variations=variations,
                               recording=rec, rtol=rtol, bisect=not args.no_bisect,
+                              boundary_t_stop=DEFAULT_BOUNDARY_T_STOP if args.boundary_t_stop is None
+                              else args.boundary_t_stop,
                               workers=args.workers, scheduler=args.scheduler,
                               cache_dir=None if args.no_cache else args.out / "cache",
                               progress=progress)

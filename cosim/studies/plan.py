@@ -43,7 +43,7 @@ from dataclasses import dataclass, replace
 from cosim.errors import CosimError
 
 #: Bump when the meaning of a cached row changes, so old cache entries are not reused.
-ROW_SCHEMA = 1
+ROW_SCHEMA = 2
 
 
 class SweepError(CosimError, ValueError):
@@ -142,12 +142,36 @@ class Recording:
         ARNN legitimately commands 5e4 N m in its first millisecond).
     e_tol
         Tracking-error tolerance (rad) of the verdict, see
-        :func:`cosim.studies.stability.classify`.
+        :func:`cosim.studies.stability.classify`.  Default 0.05 rad, five times the largest
+        error the ARNN keeps after its transient.
+    tau_max
+        Torque criterion of the verdict (N m): after ``t_settle`` every joint torque, at every
+        step, stays below it.  Default 1e3 N m: above anything the paper's trajectory needs after
+        the start-up (tens of N m) and far below what a loop past its limit commands.
+    t_settle
+        Start (s) of the torque criterion and of the growth check: the start-up spike (5e4 N m
+        in the ARNN's first millisecond) is over.  Default 1 s.
+    growth
+        Growth factor of the growing-envelope check: the largest ``|e|`` of the last quarter of
+        the run after ``t_settle`` over that of the second quarter.  Default 2.
     """
 
     sample: float = 4e-3
     bound: float = 1e6
     e_tol: float = 0.05
+    tau_max: float = 1e3
+    t_settle: float = 1.0
+    growth: float = 2.0
+
+    def __post_init__(self) -> None:
+        for name, lower, strict in (("sample", 0.0, True), ("bound", 0.0, True), ("e_tol", 0.0, True),
+                                    ("tau_max", 0.0, True), ("t_settle", 0.0, False), ("growth", 1.0, True)):
+            v = getattr(self, name)
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and (
+                v > lower if strict else v >= lower)
+            if not ok:
+                raise SweepError(f"recording setting {name} = {v!r} must be a finite number "
+                                 f"{'>' if strict else '>='} {lower:g}")
 
     def record_every(self, h: float) -> int:
         """Recording stride of a run with step ``h``."""

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-_MARK = {"stable": ("o", "tab:green"), "bounded-oscillation": ("s", "tab:orange"),
+_MARK = {"stable": ("o", "tab:green"), "growing-oscillation": ("d", "tab:olive"),
+         "bounded-oscillation": ("s", "tab:orange"), "excessive-torque": ("P", "tab:brown"),
          "diverged": ("x", "tab:red"), "error": ("^", "black")}
 
 

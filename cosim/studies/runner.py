@@ -200,10 +200,10 @@ def execute(case: Case, fmus: Mapping[str, FMUSource]) -> Outcome:
                    if f"controller.{b}[{i}]" in have]
         res = sim.run(h=case.h, t_stop=case.t_stop, scheme=case.scheme, record=record,
                       record_every=case.recording.record_every(case.h), bound=case.recording.bound,
-                      progress=False)
+                      progress=False, stats_from=min(case.t_stop, case.recording.t_settle))
         if res.interrupted:  # Ctrl-C: the master returned a partial run; never record or cache it
             raise KeyboardInterrupt
-        verdict, t_div = classify(res, n, case.recording.e_tol)
+        verdict, t_div = classify(res, n, case.recording)
         row["verdict"] = verdict
         row["t_diverged"] = t_div
         if res.divergence is not None:

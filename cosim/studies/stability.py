@@ -1,21 +1,31 @@
 """Stability of the sampled loop: a run's verdict, the boundary search, and the linearised prediction.
 
-Verdict of one run (:func:`classify`)
--------------------------------------
+Verdict of one run (:func:`classify`), in this order
+----------------------------------------------------
 ``"diverged"``
     The master stopped the run: a value became non-finite or exceeded the
     divergence bound, or an FMU rejected a step (``t_diverged`` says when).
+``"excessive-torque"``
+    After ``t_settle`` (1 s) some joint torque exceeds ``tau_max`` (1e3 N m) at some step
+    (every step counts: the master's window statistics, not the recorded rows): the loop is
+    fighting itself, whatever the tracking error says.
 ``"bounded-oscillation"``
     The run reached ``t_stop`` but the tracking error ``|e_i| = |q_d,i - q_i|``
-    over the last quarter of the run exceeds ``e_tol`` (default 0.05 rad,
-    the threshold of ``benchmarks/cosim_stable_step.py``): it neither blew up
+    over the last quarter of the run exceeds ``e_tol`` (default 0.05 rad): it neither blew up
     nor settled, which is what a sampled loop does past its limit when a
-    torque limit or the adaptation keeps it bounded, or while it is still
-    growing slowly just past the limit.
+    torque limit or the adaptation keeps it bounded.
+``"growing-oscillation"``
+    The error is still inside ``e_tol`` but its envelope grows: the largest ``|e|`` over the
+    last quarter of the time after ``t_settle`` is more than ``growth`` (2) times that of the
+    second quarter, and above ``e_tol / 2`` (a steady tracking error that merely varies with
+    the trajectory and the disturbance stays below that).  This is the slow limit cycle just
+    above the true boundary, which a short run would call stable.
 ``"stable"``
     Otherwise.
 
-Only ``"stable"`` counts as stable in the boundary search.
+Only ``"stable"`` counts as stable in the boundary search, whose runs last 10 s by default
+(:data:`cosim.studies.sweep.DEFAULT_BOUNDARY_T_STOP`), so that a slow limit cycle has grown
+into one of the criteria above.
 
 Boundary search (:func:`initial_bracket`, :func:`bisect_step`)
 ---------------------------------------------------------------
@@ -81,26 +91,61 @@ import numpy as np
 from cosim import registry
 from cosim.studies.plan import SweepError
 
-VERDICTS = ("stable", "bounded-oscillation", "diverged", "error")
+VERDICTS = ("stable", "growing-oscillation", "bounded-oscillation", "excessive-torque", "diverged", "error")
 
 
-def classify(result, n_joints: int, e_tol: float) -> tuple[str, float | None]:
-    """``(verdict, t_diverged)`` of a run (see the module docstring)."""
+def classify(result, n_joints: int, recording) -> tuple[str, float | None]:
+    """``(verdict, t_diverged)`` of a run (see the module docstring).
+
+    ``recording`` is a :class:`cosim.studies.plan.Recording` (``e_tol``, ``tau_max``,
+    ``t_settle``, ``growth``); a plain number is taken as ``e_tol`` with the other defaults.
+    """
+    if isinstance(recording, (int, float)):
+        from cosim.studies.plan import Recording
+
+        recording = Recording(e_tol=float(recording))
     if result.diverged:
         return "diverged", float(result.divergence.time)
     t = result.time
     if len(t) < 2:
         return "diverged", float(t[-1]) if len(t) else 0.0
-    t_end = float(t[-1])
-    last = t >= t[0] + 0.75 * (t_end - t[0]) - 1e-12
-    e_max = 0.0
-    for i in range(1, n_joints + 1):
-        if f"controller.q_d[{i}]" in result:
-            e = result[f"controller.q_d[{i}]"] - result[f"plant.q[{i}]"]
-        else:
-            e = result[f"controller.z1[{i}]"]
-        e_max = max(e_max, float(np.max(np.abs(e[last]))))
-    return ("stable" if e_max <= e_tol else "bounded-oscillation"), None
+    if _peak_torque_after(result, n_joints, recording.t_settle) > recording.tau_max:
+        return "excessive-torque", None
+    e = np.max(np.abs(np.column_stack([_error(result, i) for i in range(1, n_joints + 1)])), axis=1)
+    t0, t_end = float(t[0]), float(t[-1])
+    last = t >= t0 + 0.75 * (t_end - t0) - 1e-12
+    if float(np.max(e[last])) > recording.e_tol:
+        return "bounded-oscillation", None
+    start = min(t_end, t0 + recording.t_settle)
+    span = t_end - start
+    q2 = (t >= start + 0.25 * span - 1e-12) & (t < start + 0.5 * span - 1e-12)
+    q4 = t >= start + 0.75 * span - 1e-12
+    if q2.any() and q4.any():
+        e2, e4 = float(np.max(e[q2])), float(np.max(e[q4]))
+        if e4 > recording.e_tol / 2 and e4 > recording.growth * e2:
+            return "growing-oscillation", None
+    return "stable", None
+
+
+def _error(result, i: int) -> np.ndarray:
+    if f"controller.q_d[{i}]" in result:
+        return result[f"controller.q_d[{i}]"] - result[f"plant.q[{i}]"]
+    return result[f"controller.z1[{i}]"]
+
+
+def _peak_torque_after(result, n_joints: int, t_settle: float) -> float:
+    """The largest ``|tau_i|`` after ``t_settle``: every step when the master summarised the
+    torques from there on, else the recorded rows."""
+    window = result.metadata.get("window") or {}
+    signals = window.get("signals") or {}
+    names = [f"plant.tau[{i}]" for i in range(1, n_joints + 1)]
+    t_from = window.get("t_from")
+    if t_from is not None and t_from <= result.time[0] + t_settle + 1e-9 and all(n in signals for n in names):
+        return max(signals[n]["max_abs"] or 0.0 for n in names)
+    after = result.time >= result.time[0] + t_settle - 1e-12
+    peaks = [float(np.max(np.abs(result[f"controller.tau[{i}]"][after])))
+             for i in range(1, n_joints + 1) if f"controller.tau[{i}]" in result and after.any()]
+    return max(peaks, default=0.0)
 
 
 # ---------------------------------------------------------------------------

@@ -37,14 +37,19 @@ Rows: one per run (grid and bisection), the columns listed in
 ``max_error_after[i]`` with the transient ``t_stop/2``, ``peak_torque[i]``,
 ``rms_torque_after[i]``) and deviations (``dev_max[i]``, ``dev_rms[i]``).
 
-Defaults (:data:`DEFAULT_STEPS`, :data:`DEFAULT_T_STOP`, :data:`DEFAULT_RTOL`)
--------------------------------------------------------------------------
-``t_stop = 2 s``
+Defaults (:data:`DEFAULT_STEPS`, :data:`DEFAULT_T_STOP`, :data:`DEFAULT_BOUNDARY_T_STOP`, :data:`DEFAULT_RTOL`)
+----------------------------------------------------------------------------------------------------------
+``t_stop = 2 s`` (grid runs)
     Long enough for every controller's start transient (errors decay with
-    ``exp(-L1 t)`` and the PD's slower mode in well under a second), and for
-    a loop past its limit to blow up (the sampled loops here diverge within
-    tens of steps of an unstable ``h``), short enough that the default
-    study takes about a minute on two cores.
+    ``exp(-L1 t)`` and the PD's slower mode in well under a second), so the
+    deviations between halvings measure the step's effect on the whole motion; short enough
+    that the grid takes well under a minute on two cores.
+``boundary_t_stop = 10 s`` (boundary search)
+    Just above the true limit the sampled loop grows slowly (a limit cycle whose amplitude
+    doubles in seconds): 2 s runs call such steps stable, and put the PD and backstepping limits
+    6-8 % too high.  The stable end of the grid's bracket is run again for 10 s, and so is every
+    bisection step; with the verdict's torque criterion and growth check
+    (:mod:`cosim.studies.stability`) the bisected limit is the 10 s limit.
 steps ``4 ms 2^-k`` (:func:`default_steps`)
     From 4 ms, past every limit (PD and backstepping about 1 ms, RBFNN
     0.9 ms, ARNN 36 us with Gauss-Seidel), down to 15.6 us (``k = 8``) for
@@ -52,8 +57,9 @@ steps ``4 ms 2^-k`` (:func:`default_steps`)
     whose stable region is two decades lower: every controller gets a
     bracket for the bisection and at least two stable halvings for the
     order (four or more for all but the ARNN).
-``rtol = 0.02``
-    The bracket's relative width: six rounds from a factor-2 grid bracket.
+``rtol = 0.01``
+    The bracket's relative width: seven rounds from a factor-2 grid bracket, so the reported
+    largest stable step is within 1 % of the limit.
 both schemes, the four controllers with the disturbance on.
 """
 
@@ -95,8 +101,10 @@ def default_steps(loops: Sequence[Loop]) -> dict[str, list[float]]:
     """``{loop key: grid}``: ``4 ms 2^-k`` down to the controller's :data:`DEFAULT_H_MIN` (module docstring)."""
     return {lp.key: halving_grid(DEFAULT_H_MAX, DEFAULT_H_MIN.get(lp.controller, DEFAULT_H_MIN_OTHERS))
             for lp in loops}
+#: Default stop time of the boundary search's runs (s); see the module docstring.
+DEFAULT_BOUNDARY_T_STOP = 10.0
 #: Default relative tolerance of the stability-boundary bisection.
-DEFAULT_RTOL = 0.02
+DEFAULT_RTOL = 0.01
 #: Controllers with a linearised prediction.
 PREDICTABLE = ("PDController", "BacksteppingController")
 
@@ -205,8 +213,9 @@ class SweepResult:
         """A short text summary: per group the order, the limit, the prediction; then failures."""
         s = self.settings
         lines = [f"step-size study: {len(self.rows)} runs ({self.n_run} run, {self.n_cached} from the cache) "
-                 f"in {self.wall_s:.1f} s on {s['backend']}; t_stop = {s['t_stop']:g} s, "
-                 f"bisection rtol = {s['rtol']:g}, verdict tolerance e_tol = {s['e_tol']:g} rad", ""]
+                 f"in {self.wall_s:.1f} s on {s['backend']}; grid runs t_stop = {s['t_stop']:g} s, boundary "
+                 f"search {s['boundary_t_stop']:g} s runs to rtol = {s['rtol']:g}; stable: e <= {s['e_tol']:g} rad "
+                 f"in the last quarter, |tau| <= {s['tau_max']:g} N m after {s['t_settle']:g} s, no growth", ""]
         head = ["loop", "variation", "scheme", "observed order (stable halvings)", "largest stable h [s]",
                 "predicted (linearised) [s]"]
         body = []
@@ -305,6 +314,7 @@ def run_sweep(
     rtol: float = DEFAULT_RTOL,
     bisect: bool = True,
     predict: bool = True,
+    boundary_t_stop: float = DEFAULT_BOUNDARY_T_STOP,
     workers: int | None = None,
     scheduler=None,
     cache_dir: str | Path | None = None,
@@ -321,7 +331,10 @@ def run_sweep(
     steps
         Grid steps (s), one list or ``{loop key: list}``; default :func:`default_steps`.
     t_stop
-        Stop time of the grid runs (s); bisection runs round it up to whole steps.
+        Stop time of the grid runs (s), which give the deviations and the observed order.
+    boundary_t_stop
+        Stop time of the boundary search's runs (s, rounded up to whole steps): the stable end of
+        the grid's bracket is confirmed with it, then bisected.
     schemes, variations
         Crossed with every loop.
     recording
@@ -364,7 +377,7 @@ def run_sweep(
                         for g, members in groups.items()}
             bis_out: list[tuple[Case, Outcome]] = []
             if bisect:
-                bis_out = _bisect(ex, groups, brackets, rtol, t_stop)
+                bis_out = _bisect(ex, groups, brackets, rtol, boundary_t_stop)
             backend = ex.backend
             n_cached, n_run = ex.n_cached, ex.n_run
     finally:
@@ -383,8 +396,10 @@ def run_sweep(
         results.append(gr)
     rows = [o.row for _, members in groups.items() for _, o in members]
     rows += [o.row for _, o in sorted(bis_out, key=lambda co: (list(groups).index(co[0].group), -co[0].h))]
-    settings = {"t_stop": t_stop, "schemes": list(schemes), "rtol": rtol, "steps": _json_steps(steps),
-                "sample": recording.sample, "bound": recording.bound, "e_tol": recording.e_tol,
+    settings = {"t_stop": t_stop, "boundary_t_stop": boundary_t_stop, "schemes": list(schemes), "rtol": rtol,
+                "steps": _json_steps(steps), "sample": recording.sample, "bound": recording.bound,
+                "e_tol": recording.e_tol, "tau_max": recording.tau_max, "t_settle": recording.t_settle,
+                "growth": recording.growth,
                 "variations": [v.label for v in variations], "loops": [lp.key for lp in loops],
                 "backend": backend, "fmus": {k: str(v) for k, v in fmus.items() if k in used}}
     outcomes = {o.row["key"]: o for _, members in groups.items() for _, o in members}
@@ -442,9 +457,34 @@ def _successive(members: list[tuple[Case, Outcome]]) -> tuple[list[float], list[
     return hs, es
 
 
+def _confirm(ex: Executor, groups, brackets: dict[tuple, Bracket], t_stop: float) -> list[tuple[Case, Outcome]]:
+    """Run each bracket's stable end again for the boundary search's ``t_stop``.
+
+    A step stable for the grid's short runs may not be for long ones (a slow limit cycle has not
+    grown yet): while the lower end is not stable at ``t_stop`` it becomes the upper end and the
+    next stable grid step below takes its place.
+    """
+    done: list[tuple[Case, Outcome]] = []
+    pending = {g: b for g, b in brackets.items() if b.h_lo is not None and b.h_hi is not None}
+    while pending:
+        cases = [with_step(groups[g][0][0], b.h_lo, t_stop, "confirm") for g, b in pending.items()]
+        outs = ex.run(cases)
+        again = {}
+        for (g, b), c, o in zip(pending.items(), cases, outs):
+            done.append((c, o))
+            if o.row["verdict"] != "stable":
+                b.h_hi = b.h_lo
+                lower = [cc.h for cc, oo in groups[g] if cc.h < b.h_lo and oo.row["verdict"] == "stable"]
+                b.h_lo = max(lower) if lower else None
+                if b.h_lo is not None:
+                    again[g] = b
+        pending = again
+    return done
+
+
 def _bisect(ex: Executor, groups, brackets: dict[tuple, Bracket], rtol: float, t_stop: float):
     """Bisection rounds, one run per unfinished group per round, all groups of a round together."""
-    done: list[tuple[Case, Outcome]] = []
+    done: list[tuple[Case, Outcome]] = _confirm(ex, groups, brackets, t_stop)
     for _ in range(60):
         todo = [(g, b) for g, b in brackets.items() if not b.done(rtol)]
         if not todo:

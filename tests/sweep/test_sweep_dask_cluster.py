@@ -30,7 +30,7 @@ def _loops():
 
 
 def _study(paper_fmus, **kw):
-    return run_sweep(_loops(), paper_fmus, steps=STEPS, t_stop=T_STOP, rtol=RTOL,
+    return run_sweep(_loops(), paper_fmus, steps=STEPS, t_stop=T_STOP, boundary_t_stop=T_STOP, rtol=RTOL,
                      recording=Recording(sample=2e-3, e_tol=0.05), **kw)
 
 

@@ -39,7 +39,7 @@ def _loop(amplitude: float = 0.0) -> Loop:
 
 
 def test_bisection_finds_the_closed_form_limit(one_link_fmus):
-    study = run_sweep([_loop()], one_link_fmus, steps=[0.32, 0.16, 0.08, 0.04], t_stop=100.0,
+    study = run_sweep([_loop()], one_link_fmus, steps=[0.32, 0.16, 0.08, 0.04], t_stop=100.0, boundary_t_stop=100.0,
                       recording=Recording(sample=0.04, bound=1e6, e_tol=0.05), rtol=RTOL, workers=1)
     # the plant really is linear: gravity, Coulomb friction and the disturbance are off in the FMU
     ref = study.outcomes[next(r["key"] for r in study.rows if r["h"] == 0.04 and r["scheme"] == "gauss-seidel")]
