@@ -5,7 +5,8 @@ each relative to the previous link.  Link ``k`` has mass ``m[k]``, length
 ``l[k]``, its centre of mass at distance ``r_c[k]`` from its joint along the
 link, and rotational inertia ``I_c[k]`` about its centre of mass.  The joints
 carry Coulomb friction ``F_c[k]`` and viscous friction ``F_v[k]``; a disturbance
-``tau_d[k] = d_amp[k] sin(d_omega t)`` acts on every joint.
+``tau_d[k] = d_amp[k] sin(d_omega t)`` acts on every joint.  A ``payload`` is a point mass at the
+tip of the last link (0 by default).
 
 Nothing here is specific to the paper's arm: :func:`plant.paper.paper_manipulator`
 is one parameter set.
@@ -35,7 +36,13 @@ PARAMETER_KINDS: tuple[tuple[str, bool, str, str, float | None, bool], ...] = (
     ("d_omega", False, "rad/s", "disturbance angular frequency", 0.0, False),
     ("q0", True, "rad", "initial angle of joint {k} (from the downward vertical, relative to link {km})", None, False),
     ("qd0", True, "rad/s", "initial angular velocity of joint {k}", None, False),
+    ("payload", False, "kg", "payload: a point mass at the tip of the last link (tunable: a master may change "
+     "it during a run)", 0.0, False),
 )
+
+#: Parameter kinds a master may change during a run (FMU variability ``tunable``): the payload and
+#: the disturbance.  Every other parameter is fixed once the FMU is initialised.
+TUNABLE: frozenset[str] = frozenset({"payload", "d_amp", "d_omega"})
 
 
 def parameter_names(n: int) -> tuple[str, ...]:
@@ -123,6 +130,8 @@ class Manipulator:
     d_amp, d_omega
         Disturbance ``tau_d = d_amp sin(d_omega t)`` per joint (N m; rad/s).
         ``d_amp = 0`` switches it off.
+    payload
+        A point mass at the tip of the last link (kg), >= 0.
     q0, qd0
         Initial state (rad, rad/s); one number applies to every joint.
     name
@@ -146,6 +155,7 @@ class Manipulator:
     d_omega: float
     q0: tuple[float, ...]
     qd0: tuple[float, ...]
+    payload: float
     name: str
 
     def __init__(
@@ -158,6 +168,7 @@ class Manipulator:
         d_omega: float = 1.0,
         q0: float | Sequence[float] = 0.0,
         qd0: float | Sequence[float] = 0.0,
+        payload: float = 0.0,
         name: str = "manipulator",
     ) -> None:
         try:
@@ -183,6 +194,7 @@ class Manipulator:
             "d_omega": d_omega,
             "q0": q0,
             "qd0": qd0,
+            "payload": payload,
         }
         for symbol, per_joint, _unit, _desc, lower, strict in PARAMETER_KINDS:
             if per_joint:
@@ -209,7 +221,7 @@ class Manipulator:
                 for m, l, r, i in zip(checked["m"], checked["l"], checked["r_c"], checked["I_c"])  # type: ignore[call-overload]
             ),
         )
-        for symbol in ("g", "F_c", "F_v", "d_amp", "d_omega", "q0", "qd0"):
+        for symbol in ("g", "F_c", "F_v", "d_amp", "d_omega", "q0", "qd0", "payload"):
             object.__setattr__(self, symbol, checked[symbol])
         object.__setattr__(self, "name", str(name))
 
@@ -287,7 +299,8 @@ class Manipulator:
                 text = desc.format(k=k, k1=k + 1, km=("the vertical" if k == 1 else f"link {k - 1}"))
                 if symbol == "l" and k == n:
                     text = f"length of link {k} (joint {k} to the tip)"
-                out.append(Parameter(name, float(next(values)), unit, text, lower, None, strict))
+                out.append(Parameter(name, float(next(values)), unit, text, lower, None, strict,
+                                     "tunable" if symbol in TUNABLE else "fixed"))
         return tuple(out)
 
     def signals(self) -> tuple[Signal, ...]:
@@ -308,7 +321,7 @@ class Manipulator:
         """A copy with some of the constructor's arguments changed (validated again)."""
         base = dict(
             links=self.links, g=self.g, F_c=self.F_c, F_v=self.F_v, d_amp=self.d_amp,
-            d_omega=self.d_omega, q0=self.q0, qd0=self.qd0, name=self.name,
+            d_omega=self.d_omega, q0=self.q0, qd0=self.qd0, payload=self.payload, name=self.name,
         )
         unknown = set(changes) - set(base)
         if unknown:

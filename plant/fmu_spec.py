@@ -87,7 +87,7 @@ def manipulator_spec(
     parameters = tuple(
         Variable(
             name=pd.name, start=pd.value, unit=pd.unit, description=pd.description,
-            lower=pd.lower, upper=pd.upper, lower_strict=pd.lower_strict, variability="fixed",
+            lower=pd.lower, upper=pd.upper, lower_strict=pd.lower_strict, variability=pd.variability,
         )
         for pd in decl
     )

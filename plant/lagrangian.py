@@ -18,10 +18,12 @@ Lagrangian ``L = T - V`` with
 .. math::
 
     T = \\sum_k \\tfrac12 m_k \\lVert \\dot c_k \\rVert^2 + \\tfrac12 I_{c,k} \\dot\\theta_k^2
+        + \\tfrac12 m_p \\lVert \\dot o_{n+1} \\rVert^2
       = \\tfrac12 \\dot q^T M(q) \\dot q, \\qquad
-    V = \\sum_k m_k\\, g\\, y(c_k),
+    V = \\sum_k m_k\\, g\\, y(c_k) + m_p\\, g\\, y(o_{n+1}),
 
-gives eq. (1) of the paper with
+(``m_p`` the payload, a point mass at the tip ``o_{n+1}`` of the last link), gives eq. (1) of
+the paper with
 
 .. math::
 
@@ -133,6 +135,10 @@ def lagrangian_expressions(n: int) -> LagrangianExpressions:
         kinetic += 0.5 * m[k] * casadi.dot(c_dot, c_dot) + 0.5 * I_c[k] * theta_dot**2
         potential += m[k] * g * c[1]
         o = o + l[k] * u
+    payload = p[sl["payload"]]
+    tip_dot = casadi.mtimes(casadi.jacobian(o, q), qd)
+    kinetic += 0.5 * payload * casadi.dot(tip_dot, tip_dot)
+    potential += payload * g * o[1]
 
     M = casadi.hessian(kinetic, qd)[0]
     if casadi.depends_on(M, qd):  # T is quadratic in qd, so this cannot happen

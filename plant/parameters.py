@@ -32,6 +32,9 @@ class Parameter:
     lower, upper
         Accepted range; ``None`` means unbounded.  ``lower_strict`` makes
         ``lower`` exclusive.
+    variability
+        ``"fixed"`` (set before the simulation starts) or ``"tunable"`` (a master may change it
+        during a run: the FMU variability, a Modelica parameter without ``fixed = true``).
     """
 
     name: str
@@ -41,6 +44,7 @@ class Parameter:
     lower: float | None = None
     upper: float | None = None
     lower_strict: bool = False
+    variability: str = "fixed"
 
     def __post_init__(self) -> None:
         check_value(self.name, self.value, self.lower, self.upper, self.lower_strict)

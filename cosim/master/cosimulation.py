@@ -153,6 +153,27 @@ class LoopPlan:
 STAT_COLUMNS = ("total_variation", "sum_of_squares", "max_abs", "last", "count", "max_abs_run")
 
 
+@dataclass(frozen=True)
+class ParameterEvent:
+    """A tunable parameter set by the master during a run (a payload step, a disturbance switched on).
+
+    Parameters
+    ----------
+    time
+        When (s): a communication point ``t0 + k h`` of the run, after ``t0``.  The value is set
+        at that point before its exchange, so the step from ``time`` on runs with it.
+    instance, name
+        The FMU instance and its parameter (FMU variable name, variability ``tunable``).
+    value
+        The new value (finite).
+    """
+
+    time: float
+    instance: str
+    name: str
+    value: float
+
+
 @dataclass
 class Stop:
     """Why :func:`advance` returned before its end step."""
@@ -418,6 +439,7 @@ class CoSimulation:
         progress: bool | None = None,
         stream: str | Path | None = None,
         stats_from: float | None = None,
+        events: Sequence[ParameterEvent] = (),
     ) -> SimulationResult:
         """Run one co-simulation from ``t0`` to ``t_stop`` with step ``h``.
 
@@ -449,6 +471,10 @@ class CoSimulation:
             Start (s) of a window over which every connected value is summarised at *every*
             communication point, recorded or not: total variation, RMS and peak
             (``result.metadata["window"]``, :func:`window_stats`).  ``None``: no window.
+        events
+            :class:`ParameterEvent` objects: tunable parameters the master sets at given
+            communication points during the run (checked before the run: the instance, a tunable
+            Real parameter, a finite value, a time on the run's grid).
 
         Returns
         -------
@@ -458,6 +484,7 @@ class CoSimulation:
         opts = RunOptions(h=h, t_stop=t_stop, t0=t0, scheme=scheme, record_every=int(record_every),
                           bound=bound, record=record, progress=progress, stats_from=stats_from)
         n_steps = opts.check()
+        timed = self._check_events(events, opts, n_steps)
         record = list(record) if record is not None else self.default_record()
         self._check_record(record)
         self._stream = None
@@ -488,7 +515,7 @@ class CoSimulation:
             self._propagate(plan, instances)
             applied = {inst.name: self._parameters_in_effect(inst) for inst in instances}
             loop0 = _time.perf_counter()
-            stop, interrupted = self._loop(plan, opts, n_steps)
+            stop, interrupted = self._loop(plan, opts, n_steps, self._compile_events(timed, instances))
             loop_time = _time.perf_counter() - loop0
             if stop is not None and stop.reason == "fmi-status":
                 errored.add(stop.instance)
@@ -507,6 +534,8 @@ class CoSimulation:
         result.metadata["loop_time_s"] = loop_time
         if stats_from is not None:
             result.metadata["window"] = window_stats(plan, self._input_names)
+        result.metadata["events"] = [{"time": opts.t0 + k * opts.h, "step": k, "instance": e.instance,
+                                      "name": e.name, "value": e.value} for k, e in timed]
         result.metadata["stream"] = None if stream is None else str(stream)
         return result
 
@@ -641,8 +670,47 @@ class CoSimulation:
                  if v.causality == "parameter" and v.type == "Real"]
         return dict(zip(names, inst.get_reals(names))) if names else {}
 
-    def _loop(self, plan: LoopPlan, opts: RunOptions, n_steps: int) -> tuple[Stop | None, bool]:
-        """Drive :func:`advance` in chunks, with a progress bar and Ctrl-C handling."""
+    def _check_events(self, events: Sequence[ParameterEvent], opts: RunOptions, n_steps: int
+                      ) -> list[tuple[int, ParameterEvent]]:
+        """``(step, event)`` pairs in time order; a :class:`ParameterError` for a bad event."""
+        timed = []
+        for e in events:
+            if not isinstance(e, ParameterEvent):
+                raise ParameterError(f"events must be cosim.master.cosimulation.ParameterEvent objects, not {e!r}")
+            where = f"event {e.instance}.{e.name} = {e.value!r} at t = {e.time!r}"
+            if e.instance not in self.descriptions:
+                raise ParameterError(f"{where}: no instance {e.instance!r}; instances: {', '.join(self.files)}")
+            v = {x.name: x for x in self.descriptions[e.instance].modelVariables}.get(e.name)
+            if v is None or v.causality != "parameter" or v.type != "Real":
+                raise ParameterError(f"{where}: {e.instance} has no Real parameter {e.name!r}")
+            if v.variability != "tunable":
+                raise ParameterError(f"{where}: {e.name} is a {v.variability} parameter; only tunable ones "
+                                     "can change during a run")
+            if not (isinstance(e.value, (int, float)) and math.isfinite(e.value)):
+                raise ParameterError(f"{where}: the value must be a finite number")
+            lo = None if v.min in (None, "") else float(v.min)
+            hi = None if v.max in (None, "") else float(v.max)
+            if (lo is not None and e.value < lo) or (hi is not None and e.value > hi):
+                raise ParameterError(f"{where}: {e.name} must be in [{lo}, {hi}]")
+            k = round((e.time - opts.t0) / opts.h) if math.isfinite(e.time) else -1
+            if not (0 < k <= n_steps) or abs(opts.t0 + k * opts.h - e.time) > 1e-9 * max(1.0, abs(e.time)):
+                raise ParameterError(f"{where}: the time must be a communication point t0 + k h after t0 "
+                                     f"and at most t_stop (h = {opts.h!r} s)")
+            timed.append((k, e))
+        return sorted(timed, key=lambda ke: ke[0])
+
+    def _compile_events(self, timed, instances: list[FMUInstance]) -> list[tuple[int, FMUInstance, dict]]:
+        by_name = {inst.name: inst for inst in instances}
+        return [(k, by_name[e.instance], {e.name: float(e.value)}) for k, e in timed]
+
+    def _loop(self, plan: LoopPlan, opts: RunOptions, n_steps: int,
+              events: Sequence[tuple[int, FMUInstance, dict]] = ()) -> tuple[Stop | None, bool]:
+        """Drive :func:`advance` in chunks, with a progress bar and Ctrl-C handling.
+
+        A chunk ends at every event's step; the event's values are set (``fmi2SetReal``, the FMU
+        checks that they are tunable and in range) before that step's exchange.
+        """
+        pending = list(events)
         total = n_steps + 1  # communication points 0..N; the bar counts the N steps
         chunk = max(1, min(total, CHUNK))
         show = opts.progress
@@ -653,7 +721,10 @@ class CoSimulation:
         t_start = _time.perf_counter()
         try:
             while k < total:
-                k_end = min(total, k + chunk)
+                while pending and pending[0][0] == k:
+                    _, inst, values = pending.pop(0)
+                    inst.set_parameters(values)
+                k_end = min(total, k + chunk, *(ev[0] for ev in pending[:1]))
                 stop = self._advance(plan, k, k_end)
                 if self._stream is not None:
                     from cosim.master.fastloop.stream import drain

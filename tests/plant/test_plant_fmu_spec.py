@@ -57,11 +57,13 @@ def test_variable_table():
     assert by["m[2]"].lower == 0 and by["m[2]"].lower_strict and by["m[2]"].unit == "kg"
     assert not by["m[2]"].accepts(0.0) and by["r_c[1]"].accepts(0.0) and not by["F_c[3]"].accepts(-1.0)
     assert by["I_c[1]"].unit == "kg.m2" and by["F_v[1]"].unit == "N.m.s/rad" and by["d_omega"].unit == "rad/s"
-    assert all(v.variability == "fixed" for v in spec.parameters)
+    tunable = {v.name for v in spec.parameters if v.variability == "tunable"}
+    assert tunable == {"payload", "d_omega", "d_amp[1]", "d_amp[2]", "d_amp[3]"}  # a master may change them
+    assert by["payload"].start == 0.0 and by["payload"].unit == "kg" and not by["payload"].accepts(-0.1)
     for f in (spec.ode, spec.output, spec.initial_state):
         assert re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", f.name())
     # direct feedthrough: qdd depends on tau, q and qd do not
-    x, u, p, t = (casadi.SX.sym(s, n) for s, n in (("x", 6), ("u", 3), ("p", 29), ("t", 1)))
+    x, u, p, t = (casadi.SX.sym(s, n) for s, n in (("x", 6), ("u", 3), ("p", 30), ("t", 1)))
     J = casadi.jacobian(spec.output(t, x, u, p), u)
     assert casadi.depends_on(spec.output(t, x, u, p)[6:9], u) and not casadi.depends_on(spec.output(t, x, u, p)[:6], u)
     assert J.shape == (10, 3)
@@ -71,7 +73,7 @@ def test_variable_table():
 def test_other_arms(n):
     arm = example_arm(n)
     spec = manipulator_spec(arm, f"Arm{n}")
-    assert spec.ode.size1_in(1) == 2 * n and spec.ode.size1_in(3) == 9 * n + 2
+    assert spec.ode.size1_in(1) == 2 * n and spec.ode.size1_in(3) == 9 * n + 3
     assert spec.ode.name() == f"Arm{n}_ode"
     assert parameter_values(arm)["m[1]"] == 4.5
 

@@ -77,8 +77,9 @@ def test_text_units_descriptions_and_equations():
     assert "M[3,1]*der(qd[1]) + M[3,2]*der(qd[2]) + M[3,3]*der(qd[3]) + Cqd[3] + G[3] + F[3] + tau_d[3] = tau[3];" in text
     assert "F[2] = F_c[2]*sign(qd[2]) + F_v[2]*qd[2];" in text
     assert "tau_d[1] = d_amp[1]*sin(d_omega*time);" in text
-    # G of the tip arm as printed in the paper (r_c = l is a parameter value, so r_c appears)
-    assert "G[3] = m[3]*r_c[3]*g*sin(q[1] + q[2] + q[3]);" in text
+    # G of the tip arm as printed in the paper (r_c = l is a parameter value, so r_c appears), plus the
+    # payload's term (a point mass at the tip, l[3] from joint 3; 0 by default)
+    assert "G[3] = m[3]*r_c[3]*g*sin(q[1] + q[2] + q[3]) + l[3]*g*payload*sin(q[1] + q[2] + q[3]);" in text
 
 
 def test_shipped_source_is_current():

@@ -31,12 +31,12 @@ def test_derived_tip_G_equals_printed_G_numerically(rng):
 
 
 def test_derived_tip_G_equals_printed_G_term_for_term():
-    """Exact: derived G (r_c = l, I_c = 0, masses and lengths symbolic) minus printed G is the zero polynomial."""
+    """Exact: derived G (r_c = l, I_c = 0, no payload, masses and lengths symbolic) minus printed G is the zero polynomial."""
     e = lagrangian_expressions(3)
     names = plant.parameter_names(3)
     p = {nm: e.p[i] for i, nm in enumerate(names)}
-    tip = casadi.vertcat(*[p[f"l[{k}]"] for k in (1, 2, 3)], 0, 0, 0)
-    r_and_I = casadi.vertcat(*[p[f"r_c[{k}]"] for k in (1, 2, 3)], *[p[f"I_c[{k}]"] for k in (1, 2, 3)])
+    tip = casadi.vertcat(*[p[f"l[{k}]"] for k in (1, 2, 3)], 0, 0, 0, 0)
+    r_and_I = casadi.vertcat(*[p[f"r_c[{k}]"] for k in (1, 2, 3)], *[p[f"I_c[{k}]"] for k in (1, 2, 3)], p["payload"])
     G_tip = casadi.substitute(e.G, r_and_I, tip)
     pm = printed_model()
     pmp = dict(zip(pm.p_names, casadi.vertsplit(pm.p)))
