@@ -4,6 +4,7 @@ What it writes into ``--out`` (default ``results/``)::
 
     runs/<run>.npz, .json, .plant.csv, .controller.csv, .manifest.json    each run's result set
     metrics.txt, metrics.json          the table printed at the end, per scenario, run and joint
+    claims.txt, claims.json            the paper's claims, the metric testing each, values, verdicts
     figures/<scenario>_{tracking,errors,torques,robust,yhat}.png
     experiment.toml                    what ran: rerun it with --experiment
     manifest.json                      every file above with its SHA-256, written last
@@ -44,7 +45,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="an experiment file (TOML: scenarios, h, t_stop, scheme, out, fmu_dir, "
                              "[parameters]); options given here win over it")
     parser.add_argument("--scenarios", nargs="+", default=None, metavar="NAME",
-                        help="scenarios to run (default: all: fig4 fig5 baselines)")
+                        help="scenarios to run (default: all: fig4 fig5 baselines payload mismatch)")
     parser.add_argument("-p", "--param", action="append", default=None, metavar="INSTANCE.NAME=VALUE",
                         help="a parameter value, e.g. plant.m[3]=3.2, controller.L2=40 (every joint), "
                              "controller.L2=40,60,60 (each joint), arnn.k_M=10 (only the ARNN's runs); "
@@ -87,8 +88,13 @@ def main(args: argparse.Namespace) -> int:
         scheme=exp.scheme or "gauss-seidel", loop=args.loop, figures=not args.no_figures,
         progress=progress, parameters=exp.parameters, experiment=exp,
     )
+    from cosim.experiments.claims import format_claims
+
     print()
     print(campaign.table())
+    print("== the paper's claims, tested (claims.txt, claims.json) ==")
+    print(format_claims(campaign.claims()))
+    print()
     if not args.no_figures:
         print(f"figures: {len(campaign.files.get('figures', []))} PNG files in {out / 'figures'}/")
     print(f"results: {out}/runs/ (npz, json, csv per run), {out}/metrics.txt, {out}/metrics.json, "

@@ -95,12 +95,15 @@ def run_cosim(
     extra_parameters: Mapping[str, Mapping[str, float]] | None = None,
 ) -> SimulationResult:
     """Co-simulate ``run`` with the scenario's settings (``h``/``t_stop``, when given, override them)."""
+    from cosim.master.cosimulation import ParameterEvent
+
+    t_run = scenario.t_stop if t_stop is None else t_stop
+    events = [ParameterEvent(*e) for e in run.events if e[0] <= t_run]  # a shortened run stops before some
     with cosimulation_for(run, fmus, loop=loop, extra_parameters=extra_parameters) as sim:
         res = sim.run(
-            h=scenario.h if h is None else h, t_stop=scenario.t_stop if t_stop is None else t_stop,
-            scheme=scheme,
+            h=scenario.h if h is None else h, t_stop=t_run, scheme=scheme,
             record=record_for(sim, scenario.n_joints), record_every=scenario.record_every,
-            bound=scenario.bound, progress=progress, stats_from=scenario.transient,
+            bound=scenario.bound, progress=progress, stats_from=scenario.transient, events=events,
         )
     res.metadata.update({"run": run.key, "label": run.label, "scenario": scenario.name})
     return res
@@ -166,6 +169,12 @@ class ScenarioRuns:
             if rows:
                 out[sc.name] = rows
         return out
+
+    def claims(self) -> list:
+        """The paper's claims tested on these runs (:func:`cosim.experiments.claims.evaluate`)."""
+        from cosim.experiments.claims import evaluate
+
+        return evaluate(self.results, {sc.name: sc for sc in self.scenarios})
 
     def table(self) -> str:
         """The metric tables as text, one block per scenario."""
@@ -304,8 +313,14 @@ def run_scenarios(
             by_name = {sc.name: sc for sc in scenarios}
             table = [{"scenario": name, "title": by_name[name].title, "transient": by_name[name].transient,
                       "rows": metrics_json(rows)} for name, rows in campaign.metrics().items()]
+            from cosim.experiments.claims import format_claims
+            from cosim.results import strict_json
+
+            claims = campaign.claims()
             for key, text in (("metrics.txt", campaign.table() + "\n"),
                               ("metrics.json", json.dumps(table, indent=2, allow_nan=False) + "\n"),
+                              ("claims.txt", format_claims(claims) + "\n"),
+                              ("claims.json", strict_json.dumps([c.to_json() for c in claims])),
                               ("experiment.toml", experiment.to_toml())):
                 campaign.files[key] = written[key] = atomic_write_text(out / key, text)
             if figures:

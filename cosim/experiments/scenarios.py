@@ -11,7 +11,23 @@ scenario        runs                                                          pa
 ``fig4``        ARNN and RBFNN [3], both with the disturbance                 Figure 4
 ``fig5``        ARNN with and without the disturbance                         Figure 5
 ``baselines``   exact-model backstepping (law (18)) and PD, with disturbance  (the project's baselines)
+``payload``     all four, with the disturbance; +1.6 kg at the tip at 5 s     "parameter variation"
+``mismatch``    all four, with the disturbance; masses, friction +30 %        "parameter variation"
 ==============  ===========================================================  ==========================
+
+The two parameter-variation scenarios change the *plant* while every controller keeps its
+nominal settings: the exact-model backstepping then uses the nominal model, so it shows what model
+error costs a law that relies on the model, and the learning controllers have to adapt.
+
+``payload``
+    A point mass of 1.6 kg (the last link's own mass: the payload doubles it) appears at the tip
+    of the last link at t = 5 s, set by the master on the plant's tunable ``payload`` parameter
+    between two steps (:class:`cosim.master.cosimulation.ParameterEvent`).  5 s is after every
+    controller's transient and leaves 5 s to recover.
+``mismatch``
+    Every link mass and the Coulomb friction amplitude are 30 % larger than the controllers
+    assume, from t = 0: the size of the uncertainty the paper's robustness argument has to cover
+    (a payload-and-wear figure, not a number of the paper's, which gives none).
 
 Every run uses the paper's section-4 values (plant: ``plant.fmu_spec``;
 controllers: ``controller.parameters``), the desired trajectory
@@ -115,6 +131,9 @@ class Run:
         Whether the plant's ``tau_d`` is on.
     controller_parameters, plant_parameters
         Overrides of FMU parameter values (FMU variable names).
+    events
+        ``(time, instance, parameter, value)`` of tunable parameters the master changes during the
+        run (a payload step).
     """
 
     key: str
@@ -123,6 +142,7 @@ class Run:
     disturbance: bool = True
     controller_parameters: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
     plant_parameters: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
+    events: tuple[tuple[float, str, str, float], ...] = ()
 
     def __post_init__(self) -> None:
         if self.controller not in CONTROLLERS:
@@ -159,6 +179,32 @@ RBFNN_DIST = Run("rbfnn_dist", RBFNN.label, RBFNN.identifier, disturbance=True)
 BACKSTEPPING_DIST = Run("backstepping_dist", BACKSTEPPING.label, BACKSTEPPING.identifier, disturbance=True)
 PD_DIST = Run("pd_dist", PD.label, PD.identifier, disturbance=True)
 
+#: The payload step of the ``payload`` scenario: time (s), mass (kg).
+PAYLOAD_STEP = (5.0, 1.6)
+#: The factor on every mass and on the friction in the ``mismatch`` scenario.
+MISMATCH = 1.3
+
+
+def mismatch_parameters(factor: float = MISMATCH) -> dict[str, float]:
+    """Plant parameters of the paper's arm with every link mass and the Coulomb friction times ``factor``."""
+    from plant.paper import paper_manipulator
+
+    arm = paper_manipulator("tip")
+    out = {f"m[{k}]": factor * link.m for k, link in enumerate(arm.links, start=1)}
+    out.update({f"F_c[{k}]": factor * f for k, f in enumerate(arm.F_c, start=1)})
+    return out
+
+
+def _variation_runs(suffix: str, label: str, **kw) -> tuple[Run, ...]:
+    return tuple(Run(f"{base.key.removesuffix('_dist')}_{suffix}", f"{base.label}, {label}", base.controller, **kw)
+                 for base in (ARNN_DIST, RBFNN_DIST, BACKSTEPPING_DIST, PD_DIST))
+
+
+PAYLOAD_RUNS = _variation_runs("payload", f"+{PAYLOAD_STEP[1]:g} kg at {PAYLOAD_STEP[0]:g} s",
+                               events=((PAYLOAD_STEP[0], "plant", "payload", PAYLOAD_STEP[1]),))
+MISMATCH_RUNS = _variation_runs("mismatch", f"masses, friction +{(MISMATCH - 1) * 100:.0f} %",
+                                plant_parameters=MappingProxyType(mismatch_parameters()))
+
 SCENARIOS: Mapping[str, Scenario] = MappingProxyType({
     "fig4": Scenario(
         "fig4", "Figure 4: ARNN vs RBFNN [3]",
@@ -175,6 +221,18 @@ SCENARIOS: Mapping[str, Scenario] = MappingProxyType({
         "Law (18) with the true M, C, G, F (an upper bound on what the networks can learn) and the "
         "PD part of law (33) alone, with the disturbance.",
         (BACKSTEPPING_DIST, PD_DIST),
+    ),
+    "payload": Scenario(
+        "payload", f"Parameter variation: +{PAYLOAD_STEP[1]:g} kg payload at t = {PAYLOAD_STEP[0]:g} s",
+        "All four controllers with their nominal settings; a payload appears at the tip of the last link "
+        "at 5 s (the plant's tunable parameter, set by the master), with the disturbance.",
+        PAYLOAD_RUNS,
+    ),
+    "mismatch": Scenario(
+        "mismatch", f"Parameter variation: masses and friction +{(MISMATCH - 1) * 100:.0f} %",
+        "All four controllers with their nominal settings against a plant whose link masses and Coulomb "
+        "friction are 30 % larger, from t = 0, with the disturbance.",
+        MISMATCH_RUNS,
     ),
 })
 

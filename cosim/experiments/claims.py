@@ -1,0 +1,198 @@
+"""The paper's claims, each tested by a stated metric on the scenario runs, with a verdict.
+
+Figure 4 of the paper compares the ARNN with "RBFNN [3]" and the text claims that the ARNN's
+errors converge, and faster than the RBFNN's, that its control force is smoother with smaller
+oscillation, and that it is robust "under parameter variation and when the external
+disturbance".  The paper gives no numbers, so each claim is turned into a comparison of this
+project's metrics (:mod:`cosim.experiments.metrics`), per joint:
+
+=================================  ========================================================  ==========
+claim                              metric and test                                           runs
+=================================  ========================================================  ==========
+tracking errors converge           convergence time into the band ``e_band`` is defined      fig4, fig5
+                                   (finite) on every joint of every ARNN run
+ARNN converges faster than RBFNN   ARNN's convergence time < RBFNN's, per joint               fig4
+ARNN's control force is smoother   chattering (TV(tau)/s, every step after the transient)   fig4
+with smaller oscillation           < RBFNN's and peak |tau| after the transient <= RBFNN's,
+                                   per joint
+robust under parameter variation   the ARNN's RMS error over the variation (t >= 5 s for    payload,
+                                   the payload step, after the transient for the +30 %      mismatch,
+                                   plant) is below the RBFNN's, per joint and variation;   fig4
+                                   the growth over the nominal run's same window is
+                                   reported beside it
+robust under the disturbance       the ARNN's RMS error after the transient with the        fig4, fig5
+                                   disturbance is below the RBFNN's with it, per joint;
+                                   the ratio to the ARNN without it is reported
+=================================  ========================================================  ==========
+
+Verdict: ``"reproduced"`` when the test holds on every joint (and variation), ``"partly"`` when it
+holds on some, ``"not reproduced"`` when on none, ``"not evaluated"`` when a run it needs was not
+part of the campaign (the message names the scenario to add).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cosim.experiments.metrics import JointMetrics, run_metrics, tracking_error
+
+VERDICTS = ("reproduced", "partly", "not reproduced", "not evaluated")
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One claim of the paper, the metric that tests it, the measured values and the verdict.
+
+    ``values`` maps a row label (a controller, or a controller and a variation) to one number per
+    joint; ``holds`` says per test (joint, or joint and variation) whether the claim held.
+    """
+
+    claim: str
+    metric: str
+    values: Mapping[str, Sequence[float]]
+    holds: Sequence[bool]
+    verdict: str
+    detail: str = ""
+    needs: Sequence[str] = field(default_factory=tuple)
+
+    def to_json(self) -> dict:
+        return {"claim": self.claim, "metric": self.metric, "verdict": self.verdict, "detail": self.detail,
+                "values": {k: [None if not math.isfinite(x) else x for x in v] for k, v in self.values.items()},
+                "holds": list(self.holds), "needs": list(self.needs)}
+
+
+def _verdict(holds: Sequence[bool]) -> str:
+    if not holds:
+        return "not evaluated"
+    if all(holds):
+        return "reproduced"
+    return "partly" if any(holds) else "not reproduced"
+
+
+def _missing(claim: str, metric: str, needs: Sequence[str]) -> Claim:
+    return Claim(claim, metric, {}, (), "not evaluated",
+                 f"needs the runs of scenario(s) {', '.join(needs)}: add them to --scenarios", tuple(needs))
+
+
+def window_rms_error(result, joint: int, t_from: float) -> float:
+    """RMS tracking error of ``joint`` over ``t >= t_from`` (rad)."""
+    e = tracking_error(result, joint)
+    sel = result.time >= t_from - 1e-12
+    return float(np.sqrt(np.mean(e[sel] ** 2))) if sel.any() and not result.diverged else math.nan
+
+
+def evaluate(results: Mapping[str, object], scenarios: Mapping[str, object]) -> list[Claim]:
+    """The claims on the runs of a campaign.
+
+    Parameters
+    ----------
+    results
+        Run key -> :class:`~cosim.results.result.SimulationResult`.
+    scenarios
+        Scenario name -> :class:`~cosim.experiments.scenarios.Scenario` of the campaign (their
+        transient, band and joints apply).
+    """
+    from cosim.experiments.scenarios import PAYLOAD_STEP, SCENARIOS
+
+    sc = SCENARIOS["fig4"]
+    n = sc.n_joints
+    joints = range(1, n + 1)
+
+    def metrics(key: str, scenario: str) -> list[JointMetrics]:
+        s = scenarios.get(scenario, SCENARIOS[scenario])
+        return run_metrics(results[key], key, s.n_joints, s.transient, e_band=s.e_band)
+
+    def have(*keys: str) -> bool:
+        return all(k in results for k in keys)
+
+    out: list[Claim] = []
+    # 1. errors converge
+    claim, metric = "tracking errors converge", f"convergence time into |e| <= {sc.e_band:g} rad (s)"
+    if have("arnn_dist", "arnn_nodist"):
+        values = {"ARNN": [m.convergence_time for m in metrics("arnn_dist", "fig4")],
+                  "ARNN without disturbance": [m.convergence_time for m in metrics("arnn_nodist", "fig5")]}
+        holds = [math.isfinite(x) for v in values.values() for x in v]
+        out.append(Claim(claim, metric, values, holds, _verdict(holds),
+                         "finite on every joint of both ARNN runs" if all(holds) else
+                         "some joint never stays inside the band"))
+    else:
+        out.append(_missing(claim, metric, ("fig4", "fig5")))
+    # 2. faster than the RBFNN
+    claim, metric = "the ARNN converges faster than the RBFNN", "convergence time (s), ARNN < RBFNN"
+    if have("arnn_dist", "rbfnn_dist"):
+        a = [m.convergence_time for m in metrics("arnn_dist", "fig4")]
+        r = [m.convergence_time for m in metrics("rbfnn_dist", "fig4")]
+        holds = [math.isfinite(x) and (not math.isfinite(y) or x < y) for x, y in zip(a, r)]
+        out.append(Claim(claim, metric, {"ARNN": a, "RBFNN [3]": r}, holds, _verdict(holds),
+                         _joints_text(holds)))
+    else:
+        out.append(_missing(claim, metric, ("fig4",)))
+    # 3. smoother, smaller oscillation
+    claim = "the ARNN's control force is smoother, with smaller oscillation"
+    metric = "TV(tau)/s and peak |tau| after the transient (every step), ARNN <= RBFNN"
+    if have("arnn_dist", "rbfnn_dist"):
+        am, rm = metrics("arnn_dist", "fig4"), metrics("rbfnn_dist", "fig4")
+        holds = [x.chattering_after < y.chattering_after and x.peak_torque_after <= y.peak_torque_after
+                 for x, y in zip(am, rm)]
+        values = {"ARNN TV/s": [m.chattering_after for m in am], "RBFNN [3] TV/s": [m.chattering_after for m in rm],
+                  "ARNN peak": [m.peak_torque_after for m in am], "RBFNN [3] peak": [m.peak_torque_after for m in rm]}
+        out.append(Claim(claim, metric, values, holds, _verdict(holds), _joints_text(holds)))
+    else:
+        out.append(_missing(claim, metric, ("fig4",)))
+    # 4. parameter variation
+    claim = "robust under parameter variation"
+    metric = "RMS e over the variation (rad), ARNN < RBFNN; growth over the nominal run's same window"
+    needed = ("arnn_dist", "rbfnn_dist", "arnn_payload", "rbfnn_payload", "arnn_mismatch", "rbfnn_mismatch")
+    if have(*needed):
+        values, holds, grew_less = {}, [], 0
+        for var, t_from in (("payload", PAYLOAD_STEP[0]), ("mismatch", sc.transient)):
+            err = {who: [window_rms_error(results[f"{who}_{var}"], j, t_from) for j in joints]
+                   for who in ("arnn", "rbfnn")}
+            growth = {who: [e / window_rms_error(results[f"{who}_dist"], j, t_from)
+                            for j, e in zip(joints, err[who])] for who in ("arnn", "rbfnn")}
+            values[f"ARNN, {var}"] = err["arnn"]
+            values[f"RBFNN [3], {var}"] = err["rbfnn"]
+            values[f"ARNN growth, {var}"] = growth["arnn"]
+            values[f"RBFNN [3] growth, {var}"] = growth["rbfnn"]
+            holds += [math.isfinite(a) and (not math.isfinite(b) or a < b) for a, b in zip(err["arnn"], err["rbfnn"])]
+            grew_less += sum(a <= b for a, b in zip(growth["arnn"], growth["rbfnn"]))
+        out.append(Claim(claim, metric, values, holds, _verdict(holds),
+                         f"the ARNN's error is the smaller in {sum(holds)} of {len(holds)} (joint, variation) pairs; "
+                         f"it grows the less in {grew_less} of {len(holds)}"))
+    else:
+        out.append(_missing(claim, metric, ("fig4", "payload", "mismatch")))
+    # 5. disturbance
+    claim = "robust under the external disturbance"
+    metric = "RMS e after the transient (rad), ARNN < RBFNN with the disturbance; ARNN with / without"
+    if have("arnn_dist", "rbfnn_dist", "arnn_nodist"):
+        a = [m.rms_error_after for m in metrics("arnn_dist", "fig4")]
+        r = [m.rms_error_after for m in metrics("rbfnn_dist", "fig4")]
+        a0 = [m.rms_error_after for m in metrics("arnn_nodist", "fig5")]
+        holds = [math.isfinite(x) and (not math.isfinite(y) or x < y) for x, y in zip(a, r)]
+        ratio = [x / y if y else math.nan for x, y in zip(a, a0)]
+        out.append(Claim(claim, metric, {"ARNN": a, "RBFNN [3]": r, "ARNN with / without": ratio}, holds,
+                         _verdict(holds), _joints_text(holds)))
+    else:
+        out.append(_missing(claim, metric, ("fig4", "fig5")))
+    return out
+
+
+def _joints_text(holds: Sequence[bool]) -> str:
+    return "holds on joints " + (", ".join(str(j) for j, h in enumerate(holds, 1) if h) or "none") + \
+        f" of {len(holds)}"
+
+
+def format_claims(claims: Sequence[Claim]) -> str:
+    """The claims table as text: per claim its verdict, metric and the values per joint."""
+    lines = []
+    for c in claims:
+        lines.append(f"* {c.claim}: {c.verdict.upper()} ({c.detail})")
+        lines.append(f"    metric: {c.metric}")
+        for label, vals in c.values.items():
+            cells = "  ".join(f"{x:10.4g}" if math.isfinite(x) else f"{'-':>10}" for x in vals)
+            lines.append(f"    {label:<28} {cells}")
+    return "\n".join(lines)
