@@ -33,6 +33,10 @@ from controller.errors import DimensionError, ParameterError
 from controller.parameters import ParameterSet, table
 from controller.symbolic import ControllerFunctions
 
+#: The DefaultExperiment of every controller FMU (s): the paper's scenarios' step and stop time, at
+#: which each default closed loop with the plant is stable (the ARNN's limit is about 36 us, the
+#: baselines' about 0.9 ms).
+DEFAULT_EXPERIMENT = (1e-5, 10.0)
 #: Default RK4 sub-step for the weights (s), and why.
 MAX_INTERNAL_STEP = 1e-3
 MAX_INTERNAL_STEP_REASON = (
@@ -100,6 +104,8 @@ def _spec(functions: ControllerFunctions, params: ParameterSet) -> ModelSpec:
         local_outputs=frozenset(v.name for v in outputs if not v.name.startswith("tau[")),
         default_max_internal_step=MAX_INTERNAL_STEP,
         max_internal_step_reason=MAX_INTERNAL_STEP_REASON,
+        default_step=DEFAULT_EXPERIMENT[0],
+        default_stop_time=DEFAULT_EXPERIMENT[1],
     )
 
 

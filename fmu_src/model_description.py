@@ -193,7 +193,8 @@ def model_description_xml(spec: ModelSpec, table: tuple[FmuVariable, ...], gener
     parts += [f"    <Category name={quoteattr(n)} description={quoteattr(d)}/>"
               for n, d in LOG_CATEGORIES]
     parts.append("  </LogCategories>")
-    parts.append('  <DefaultExperiment startTime="0.0" stopTime="1.0" stepSize="0.001"/>')
+    parts.append(f'  <DefaultExperiment startTime="0.0" stopTime="{spec.default_stop_time!r}" '
+                 f'stepSize="{spec.default_step!r}"/>')
     parts.append("  <ModelVariables>")
     parts += [_scalar_variable(row, index_of) for row in table]
     parts.append("  </ModelVariables>")

@@ -85,6 +85,7 @@ def spec_hash(spec: ModelSpec) -> str:
     put(repr(sorted(spec.local_outputs)))
     put(repr(spec.default_max_internal_step))
     put(spec.max_internal_step_reason)
+    put(repr((spec.default_step, spec.default_stop_time)))
     for fun in (spec.ode, spec.output, spec.initial_state):
         put(fun.serialize())
     for name in RUNTIME_FILES:

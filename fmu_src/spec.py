@@ -125,6 +125,9 @@ class ModelSpec:
         ``N = ceil(h / max_internal_step)`` equal internal steps of ``h / N``.
     max_internal_step_reason
         Why that default: it goes into the parameter's description.
+    default_step, default_stop_time
+        The ``DefaultExperiment`` (s): a communication step and stop time at which the model's
+        default closed loop runs as intended, for tools that honour it.
     """
 
     model_identifier: str
@@ -139,6 +142,8 @@ class ModelSpec:
     local_outputs: frozenset[str] = field(default_factory=frozenset)
     default_max_internal_step: float = 1e-4
     max_internal_step_reason: str = ""
+    default_step: float = 1e-3
+    default_stop_time: float = 1.0
 
     def __post_init__(self) -> None:
         if not _IDENTIFIER.match(self.model_identifier):
@@ -184,3 +189,7 @@ class ModelSpec:
             raise SpecError(f"{self.model_identifier}: local_outputs names unknown outputs {sorted(unknown)}")
         if not (self.default_max_internal_step > 0 and math.isfinite(self.default_max_internal_step)):
             raise SpecError(f"{self.model_identifier}: default_max_internal_step must be > 0")
+        if not (self.default_step > 0 and math.isfinite(self.default_step)
+                and math.isfinite(self.default_stop_time) and self.default_stop_time >= self.default_step):
+            raise SpecError(f"{self.model_identifier}: the default experiment needs 0 < default_step <= "
+                            f"default_stop_time, not {self.default_step!r}, {self.default_stop_time!r}")

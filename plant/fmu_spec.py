@@ -26,6 +26,10 @@ from plant.lagrangian import derive_model
 from plant.paper import paper_manipulator
 from plant.symbolic_model import SymbolicModel
 
+#: The FMU's DefaultExperiment (s): the paper's closed loop, which its scenarios run for 10 s at
+#: 1e-5 s (the ARNN's sampled loop is stable up to about 36 us; every other controller's up to
+#: about 0.9 ms).
+DEFAULT_EXPERIMENT = (1e-5, 10.0)
 #: RK4 internal step default (s) and why; see :func:`manipulator_spec`.
 DEFAULT_MAX_INTERNAL_STEP = 1e-4
 MAX_INTERNAL_STEP_REASON = (
@@ -140,4 +144,6 @@ def manipulator_spec(
         local_outputs=local,
         default_max_internal_step=DEFAULT_MAX_INTERNAL_STEP,
         max_internal_step_reason=MAX_INTERNAL_STEP_REASON,
+        default_step=DEFAULT_EXPERIMENT[0],
+        default_stop_time=DEFAULT_EXPERIMENT[1],
     )

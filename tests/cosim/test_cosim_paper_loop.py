@@ -114,3 +114,19 @@ def test_run_scenarios_is_the_command_as_a_function(paper_fmus, fmu_cache, tmp_p
     res = campaign.results["arnn_dist"]
     e = np.abs(res["controller.z1[1]"][res.time >= 0.01 - 1e-12])
     assert e.size > 1 and rows[0].max_error_after == pytest.approx(e.max(), rel=0, abs=0)
+
+
+def test_default_experiment_is_the_scenarios_stable_step(paper_fmus):
+    """Every FMU declares the step and stop time of the paper's scenarios, at which its default
+    closed loop is stable (a tool that honours the DefaultExperiment runs the paper's loop)."""
+    from fmpy import read_model_description
+
+    from cosim.experiments.scenarios import DEFAULT_H, T_STOP
+
+    for path in paper_fmus.values():
+        de = read_model_description(str(path)).defaultExperiment
+        assert (float(de.stepSize), float(de.stopTime)) == (DEFAULT_H, T_STOP), path.name
+    with cosimulation_for(ARNN_DIST, paper_fmus) as sim:
+        res = sim.run(h=DEFAULT_H, t_stop=0.3, record=record_for(sim), record_every=100, stats_from=0.1)
+    assert res.complete
+    assert max(res.metadata["window"]["signals"][f"plant.tau[{i}]"]["max_abs"] for i in (1, 2, 3)) < 500.0
