@@ -337,6 +337,12 @@ class CoSimulation:
         against the model description, then set before initialisation.
     debug_logging
         ``loggingOn`` for every FMU.
+    reuse_instances
+        Keep the FMU instances after a run, reset with ``fmi2Reset``, for the next run of this
+        object, instead of freeing them and instantiating new ones (which loads every FMI
+        function again: a few milliseconds per instance).  A run after a reset gives the results
+        of a run on fresh instances, bit for bit; an instance that reported an error is always
+        freed.  :meth:`close` frees the kept instances.
     loop
         Which stepping loop runs: ``"python"`` (:func:`advance`), ``"fast"``
         (:func:`cosim.master.fastloop.advance_fast`, the same loop compiled with
@@ -357,9 +363,12 @@ class CoSimulation:
         parameters: Mapping[str, Mapping[str, float]] | None = None,
         debug_logging: bool = False,
         loop: str = "auto",
+        reuse_instances: bool = False,
     ) -> None:
         if loop not in LOOPS:
             raise CosimError(f"loop must be one of {LOOPS}, not {loop!r}")
+        self.reuse_instances = bool(reuse_instances)
+        self._kept: list[FMUInstance] = []
         self.files: dict[str, FMUFile] = {}
         try:
             for name, f in fmus.items():
@@ -414,8 +423,15 @@ class CoSimulation:
         return [qualified(inst, v.name) for inst, md in self.descriptions.items() for v in md.modelVariables
                 if v.causality in ("output", "local") and v.type == "Real"]
 
+    def release(self) -> None:
+        """Free the instances kept for the next run (``reuse_instances``)."""
+        for inst in getattr(self, "_kept", []):
+            inst.free(terminate=False)
+        self._kept = []
+
     def close(self) -> None:
-        """Remove the extracted FMU folders."""
+        """Free the kept instances and remove the extracted FMU folders."""
+        self.release()
         for f in getattr(self, "files", {}).values():
             f.close()
 
@@ -497,8 +513,14 @@ class CoSimulation:
         loop_time = 0.0
         try:
             names = list(self.order)
-            for name in names:
-                instances.append(FMUInstance(self.files[name], name, debug_logging=self.debug_logging))
+            kept, self._kept = self._kept, []
+            if [inst.name for inst in kept] == names:
+                instances.extend(kept)
+            else:
+                for inst in kept:
+                    inst.free(terminate=False)
+                for name in names:
+                    instances.append(FMUInstance(self.files[name], name, debug_logging=self.debug_logging))
             plan = self._plan(instances, opts, n_steps, record, streaming=stream is not None)
             if stream is not None:
                 from cosim.master.fastloop.stream import RowStream
@@ -521,8 +543,12 @@ class CoSimulation:
                 errored.add(stop.instance)
         finally:
             wall = _time.perf_counter() - wall0
-            for i, inst in enumerate(instances):
-                inst.free(terminate=i not in errored)
+            keep = self.reuse_instances and not errored and not self.debug_logging and stop is None
+            if keep and len(instances) == len(self.order) and all(inst.reset() for inst in instances):
+                self._kept = instances
+            else:
+                for i, inst in enumerate(instances):
+                    inst.free(terminate=i not in errored)
             if self._stream is not None:
                 from cosim.master.fastloop.stream import drain
 

@@ -289,6 +289,18 @@ class FMUInstance:
         self.call("fmi2GetReal", vr, n, out)
         return list(out)
 
+    def reset(self) -> bool:
+        """``fmi2Terminate`` then ``fmi2Reset``: the instance as just instantiated, for another run.
+
+        Returns whether the FMU accepted both (an instance it refuses is to be freed instead).
+        """
+        if self.component is None:
+            return False
+        self.log.clear()
+        if self.functions["fmi2Terminate"](self.component) > 1:
+            return False
+        return self.functions["fmi2Reset"](self.component) <= 1
+
     def free(self, terminate: bool) -> None:
         """``fmi2Terminate`` (when the FMU is in a state that allows it) then ``fmi2FreeInstance``."""
         if self.component is None:

@@ -166,9 +166,29 @@ def _loaded(source: FMUSource):
 
 
 def _close_loaded() -> None:
+    for sim in _SIMS.values():
+        sim.release()
+    _SIMS.clear()
     for f in _LOADED.values():
         f.close()
     _LOADED.clear()
+
+
+#: This process's co-simulations by (plant, controller, n): their FMU instances are reset with
+#: fmi2Reset and reused by the next run of the same loop instead of being instantiated again.
+_SIMS: dict = {}
+
+
+def _cosimulation(plant: FMUSource, controller: FMUSource, n: int):
+    from cosim.experiments.scenarios import loop_connections
+    from cosim.master.cosimulation import CoSimulation
+
+    key = (plant.sha256, controller.sha256, n)
+    sim = _SIMS.get(key)
+    if sim is None:
+        files = {"plant": _loaded(plant), "controller": _loaded(controller)}
+        sim = _SIMS[key] = CoSimulation(files, loop_connections(n), reuse_instances=True)
+    return sim
 
 
 def execute(case: Case, fmus: Mapping[str, FMUSource]) -> Outcome:
@@ -183,14 +203,12 @@ def execute(case: Case, fmus: Mapping[str, FMUSource]) -> Outcome:
     row = _base_row(case, case.key(sha))
     wall0 = _time.perf_counter()
     try:
-        from cosim.master.cosimulation import CoSimulation
         from cosim.experiments.metrics import run_metrics
-        from cosim.experiments.scenarios import loop_connections
 
         lp, n = case.loop, case.loop.n_joints
-        files = {"plant": _loaded(fmus[lp.plant]), "controller": _loaded(fmus[lp.controller])}
-        sim = CoSimulation(files, loop_connections(n))  # not closed: the extracted FMUs are reused
+        sim = _cosimulation(fmus[lp.plant], fmus[lp.controller], n)
         params, ignored = _run_parameters(sim, case)
+        sim.parameters = {inst: {} for inst in sim.files}  # nothing of the previous case's
         sim.set_parameters(params)
         if ignored:
             row["ignored_parameters"] = " ".join(ignored)

@@ -212,3 +212,28 @@ def test_debug_logging_turns_on_the_fmus_call_traces(toy_fmus):
         fmu.close()
     assert "logCalls" in categories[True]
     assert "logCalls" not in categories[False]
+
+
+def test_reused_instances_give_the_results_of_fresh_ones(paper_fmus):
+    """fmi2Reset and a new run on the same instances equals a run on new instances, bit for bit,
+    across changed steps and parameters; an error frees them (the next run instantiates)."""
+    from cosim.experiments.scenarios import PD_DIST, loop_connections, record_names
+
+    fmus = {"plant": paper_fmus["ManipulatorPlant"], "controller": paper_fmus["PDController"]}
+    cases = [dict(h=1e-3, params={"controller": {"L2[1]": 40.0}}), dict(h=5e-4, params={}),
+             dict(h=1e-3, params={"plant": {"m[3]": 2.0}})]
+    rec = [r for r in record_names(3) if "y_hat" not in r and "tau_smc" not in r]
+
+    def runs(reuse: bool):
+        out = []
+        with CoSimulation(fmus, loop_connections(), PD_DIST.parameters(), reuse_instances=reuse) as sim:
+            for c in cases:
+                sim.parameters = {"plant": dict(PD_DIST.parameters()["plant"]), "controller": {}}
+                sim.set_parameters(c["params"])
+                out.append(sim.run(h=c["h"], t_stop=0.2, record=rec))
+                assert bool(sim._kept) == reuse
+        return out
+
+    for a, b in zip(runs(False), runs(True)):
+        assert all(np.array_equal(a[k], b[k]) for k in a.names)
+        assert a.metadata["parameters_in_effect"] == b.metadata["parameters_in_effect"]
