@@ -51,6 +51,8 @@ from cosim.master import DEFAULT_BOUND, SCHEMES, package_versions
 from cosim.result import Divergence, SimulationResult, qualified, split_qualified
 
 MAX_STEP_NAME = "max_internal_step"
+#: The FMUs' runtime parameter choosing the internal rule: 0 = RK4 (default), 1 = explicit Euler.
+INTEGRATOR_NAME = "integrator"
 _EPS = np.finfo(float).eps
 
 
@@ -65,6 +67,7 @@ class _Model:
     spec: object
     p: np.ndarray
     max_internal_step: float
+    integrator: int
     inputs: list[str]
     outputs: list[str]
     states: list[str]
@@ -79,6 +82,9 @@ def _models(specs: Mapping[str, object], parameters: Mapping[str, Mapping[str, f
     for name, spec in specs.items():
         values = dict(parameters.get(name, {}))
         mis = float(values.pop(MAX_STEP_NAME, spec.default_max_internal_step))
+        integrator = values.pop(INTEGRATOR_NAME, 0.0)
+        if integrator not in (0, 1):
+            raise ParameterError(f"{name}.{INTEGRATOR_NAME} = {integrator!r} is not 0 (RK4) or 1 (explicit Euler)")
         pnames = [v.name for v in spec.parameters]
         bad = set(values) - set(pnames)
         if bad:
@@ -87,7 +93,7 @@ def _models(specs: Mapping[str, object], parameters: Mapping[str, Mapping[str, f
         for v, x in zip(spec.parameters, p):
             if not v.accepts(x):
                 raise ParameterError(f"{name}.{v.name} = {x!r} is not {v.range_text()}")
-        out.append(_Model(name, spec, p, mis, [v.name for v in spec.inputs],
+        out.append(_Model(name, spec, p, mis, int(integrator), [v.name for v in spec.inputs],
                           [v.name for v in spec.outputs], [v.name for v in spec.states]))
     return out
 
@@ -227,8 +233,9 @@ class SampledReference:
         us = {m.name: casadi.MX.sym(f"u_{m.name}", len(m.inputs)) for m in self.models}
         un = self._exchange(t, xs, us, scheme)
         ys = {m.name: m.spec.output(t, xs[m.name], un[m.name], m.p) for m in self.models}
-        xn = {m.name: _rk4(m.spec.ode, t, xs[m.name], un[m.name], m.p, h,
-                           internal_steps(h, m.max_internal_step)) for m in self.models}
+        xn = {m.name: (_euler if m.integrator == 1 else _rk4)(
+                  m.spec.ode, t, xs[m.name], un[m.name], m.p, h, internal_steps(h, m.max_internal_step))
+              for m in self.models}
         rec = []
         by = {m.name: m for m in self.models}
         for name in record:
@@ -356,6 +363,16 @@ def _rk4(ode, t, x, u, p, h: float, n_internal: int):
         k3 = ode(tj + half, xc + half * k2, u, p)
         k4 = ode(tj + dt, xc + dt * k3, u, p)
         xc = xc + sixth * (((k1 + 2.0 * k2) + 2.0 * k3) + k4)
+    return xc
+
+
+def _euler(ode, t, x, u, p, h: float, n_internal: int):
+    """``n_internal`` explicit Euler steps ``x + dt f(t_j, x, u, p)`` of ``dt = h / n_internal``
+    (the runtime's ``integrator = 1``)."""
+    dt = h / float(n_internal)
+    xc = x
+    for j in range(n_internal):
+        xc = xc + dt * ode(t + float(j) * dt, xc, u, p)
     return xc
 
 

@@ -6,19 +6,57 @@ the CasADi helpers get the prefix ``<model_identifier>_`` (CodeGenerator option 
 two FMUs never share a C symbol name even when their code is compiled together; on top of that the
 glue includes the generated file inside ``#pragma GCC visibility push(hidden)``.
 
-Generated functions (all take ``(t, x, u, p)`` unless noted):
+Functions for the FMI queries (all take ``(t, x, u, p)`` unless noted):
 
-* ``<id>_ode``  → ``xdot = f(t, x, u, p)``
-* ``<id>_output`` → ``y = g(t, x, u, p)``
+* ``<id>_ode``  → ``xdot = f(t, x, u, p)`` and ``<id>_output`` → ``y = g(t, x, u, p)``, as the
+  spec gives them (the runtime uses the functions below; these serve C code that calls the model
+  directly, such as ``benchmarks/cosim_speed.py``)
 * ``<id>_x0(p)`` → ``x0(p)``
 * ``<id>_fwd(t, x, u, p, dx, du, dp)`` → ``(dxdot, dy)``, the forward directional derivatives
   ``J_f [dx; du; dp]`` and ``J_g [dx; du; dp]`` (``casadi.jtimes``, forward mode: a few times
   the cost of f and g, where dense Jacobians would grow with the number of knowns; for the 6-link
   arm they are 37 times larger than f)
+
+Functions of the communication step.  Inside a step ``u`` and ``p`` are held, so every
+subexpression of the model that depends on ``(u, p)`` alone (the RBF bases of held ``q, qd``,
+products of parameters) has one value for the whole step.  ``casadi.extract_parametric`` cuts
+these subexpressions out of all the functions below at once; they become the vector ``c``
+computed by
+
+* ``<id>_hold(u, p)`` → ``c``, evaluated once after the inputs or parameters change.
+
+The others take ``c`` as an extra input and are generated with common subexpression elimination
+(``Function(..., {"cse": True})``), so within one function what several RK4 stages or outputs
+share (the trigonometry of ``t + dt/2`` in stages 2 and 3, the errors ``z1, z2`` in ``tau`` and
+in ``k1``) is computed once:
+
+* ``<id>_out(t, x, u, p, c)`` → ``(y_out, k1)``: the outputs of causality ``output`` that are
+  not simply a state or an input (those the runtime copies) and, for a model with states, the
+  first RK4 stage ``k1 = f(t, x, u, p)``, which shares most of its work with ``y_out``; the
+  runtime keeps ``k1`` for the step that follows the read;
+* ``<id>_loc(t, x, u, p, c)`` → ``y_loc``: the local outputs (observables), only when read;
+* ``<id>_f(t, x, u, p, c)`` → ``xdot`` (the derivatives ``der(x)``, explicit Euler steps);
+* ``<id>_rk4(t, x, u, p, c, dt, half, sixth)`` → ``x_next``: one classical RK4 step of ``dt``
+  (``half = 0.5 dt``, ``sixth = dt / 6``, computed by the runtime) with the four stages in one
+  function, ``x + half k1``, ..., ``x + sixth (((k1 + 2 k2) + 2 k3) + k4)``: the operation
+  order of the runtime's former stage-by-stage loop and of ``cosim.reference``;
+* ``<id>_rk4k(t, x, u, p, c, k1, dt, half, sixth)`` → ``x_next``: the same with ``k1`` given.
+
+Why one function per RK4 step and not per communication step: the number of internal steps
+``N = ceil(h / max_internal_step)`` is a runtime value, so the runtime loops over ``N`` such
+steps, and what depends on the held inputs alone is still computed once per communication step
+(in ``hold``).  None of this changes a floating-point operation: CSE shares nodes that compute the
+same operation on the same operands, and ``extract_parametric`` moves whole subexpressions, so
+every value is bit for bit the one ``ode``/``output`` give.
+
+The generated C is post-processed in one respect: CasADi guards every access to an input or
+output array by a NULL test (``arg[0]? arg[0][3] : 0``, ``if (res[0]!=0) ...``), for callers that
+omit arguments.  The glue always passes every array, so the tests are removed (:func:`_unguard`).
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,7 +65,12 @@ import numpy as np
 
 from fmu_src.spec import ModelSpec
 
-ROLES = ("ode", "output", "x0", "fwd")
+#: Generated functions, in the order of the C file.
+ROLES = ("ode", "output", "x0", "fwd", "hold", "out", "loc", "f", "rk4", "rk4k")
+
+#: Where an output value comes from (``Generated.output_source``): a state, an input, an entry
+#: of ``y_out`` or an entry of ``y_loc``.
+SOURCES = ("state", "input", "out", "loc")
 
 
 @dataclass(frozen=True)
@@ -35,6 +78,8 @@ class Generated:
     """What generation produced.
 
     ``work`` holds the maximum ``(sz_arg, sz_res, sz_iw, sz_w)`` over the functions.
+    ``output_source[i] = (source, index)`` says where ``y[i]`` comes from (:data:`SOURCES`);
+    ``n_hold``, ``n_out``, ``n_loc`` are the lengths of ``c``, ``y_out`` and ``y_loc``.
     The sparsity matrices are boolean: ``dfdx[i, j]`` is True when ``xdot[i]`` depends on ``x[j]``;
     ``init_*`` are the dependencies at initialisation, where ``x = x0(p)``.
     """
@@ -42,6 +87,10 @@ class Generated:
     c_file: Path
     function_names: dict[str, str]
     work: tuple[int, int, int, int]
+    output_source: tuple[tuple[str, int], ...]
+    n_hold: int
+    n_out: int
+    n_loc: int
     dfdx: np.ndarray
     dfdu: np.ndarray
     dgdx: np.ndarray
@@ -61,10 +110,6 @@ def _expanded(fun: casadi.Function) -> casadi.Function:
         return fun
 
 
-def _symbols(fun: casadi.Function) -> list:
-    return fun.sx_in() if fun.is_a("SXFunction") else fun.mx_in()
-
-
 def _pattern(expr, wrt) -> np.ndarray:
     """Boolean structural sparsity of d expr / d wrt."""
     sp = casadi.jacobian_sparsity(expr, wrt) if hasattr(casadi, "jacobian_sparsity") else \
@@ -75,8 +120,25 @@ def _pattern(expr, wrt) -> np.ndarray:
     return dense
 
 
-def build_functions(spec: ModelSpec) -> tuple[dict[str, casadi.Function], dict[str, np.ndarray]]:
-    """The four prefixed functions to generate, and the sparsity patterns."""
+def _copied_from(entry, vectors) -> tuple[str, int] | None:
+    """``(name, j)`` if the SX scalar ``entry`` is the symbol ``vectors[name][j]`` itself."""
+    if not isinstance(entry, casadi.SX) or not entry.is_symbolic():
+        return None
+    for name, vec in vectors.items():
+        for j in range(vec.numel()):
+            if casadi.is_equal(entry, vec[j]):
+                return name, j
+    return None
+
+
+def _vertcat(kind, entries):
+    return casadi.vertcat(*entries) if entries else kind(0, 1)
+
+
+def build_functions(spec: ModelSpec) -> tuple[dict[str, casadi.Function], dict[str, np.ndarray],
+                                               tuple[tuple[str, int], ...]]:
+    """The prefixed functions to generate (:data:`ROLES`), the sparsity patterns and where each
+    output comes from (see the module docstring)."""
     mid = spec.model_identifier
     ode = _expanded(spec.ode)
     out = _expanded(spec.output)
@@ -97,6 +159,46 @@ def build_functions(spec: ModelSpec) -> tuple[dict[str, casadi.Function], dict[s
     z = casadi.vertcat(x, u, p)
     dz = casadi.vertcat(dx, du, dp)
     names = ["t", "x", "u", "p"]
+
+    # where each output comes from: a copy of a state or an input, or y_out / y_loc
+    sources: list[tuple[str, int]] = []
+    y_out, y_loc = [], []
+    for i, v in enumerate(spec.outputs):
+        copied = _copied_from(y[i], {"state": x, "input": u}) if sym_kind is casadi.SX else None
+        if copied is not None:
+            sources.append(copied)
+        elif v.name in spec.local_outputs:
+            sources.append(("loc", len(y_loc)))
+            y_loc.append(y[i])
+        else:
+            sources.append(("out", len(y_out)))
+            y_out.append(y[i])
+    y_out_e = _vertcat(sym_kind, y_out)
+    y_loc_e = _vertcat(sym_kind, y_loc)
+
+    # the step: RK4 in the runtime's operation order, with and without k1 given
+    dt, half, sixth = sym_kind.sym("dt"), sym_kind.sym("half"), sym_kind.sym("sixth")
+    k1_in = sym_kind.sym("k1", nx)
+
+    def rk4(k1):
+        k2 = ode(t + half, x + half * k1, u, p)
+        k3 = ode(t + half, x + half * k2, u, p)
+        k4 = ode(t + dt, x + dt * k3, u, p)
+        return x + sixth * (((k1 + 2.0 * k2) + 2.0 * k3) + k4)
+
+    k1_out = xdot if (nx > 0 and y_out) else sym_kind(0, 1)
+    pieces = [y_out_e, k1_out, y_loc_e, xdot, rk4(xdot), rk4(k1_in)]
+    held = casadi.vertcat(u, p)
+    pieces = casadi.cse(pieces)  # one node per distinct subexpression, so c has no duplicates
+    if held.numel() > 0:
+        pieces, c_syms, c_exprs = casadi.extract_parametric(pieces, held)
+    else:
+        c_syms, c_exprs = [], []
+    c = _vertcat(sym_kind, c_syms)
+    y_out_c, k1_c, y_loc_c, xdot_c, rk4_c, rk4k_c = pieces
+    cse = {"cse": True}
+    step_in = [dt, half, sixth]
+    step_names = ["dt", "half", "sixth"]
     funs = {
         "ode": casadi.Function(f"{mid}_ode", [t, x, u, p], [xdot], names, ["xdot"]),
         "output": casadi.Function(f"{mid}_output", [t, x, u, p], [y], names, ["y"]),
@@ -108,6 +210,17 @@ def build_functions(spec: ModelSpec) -> tuple[dict[str, casadi.Function], dict[s
             [*names, "dx", "du", "dp"],
             ["dxdot", "dy"],
         ),
+        "hold": casadi.Function(f"{mid}_hold", [u, p], [_vertcat(sym_kind, c_exprs)], ["u", "p"],
+                                ["c"], cse),
+        "out": casadi.Function(f"{mid}_out", [t, x, u, p, c], [y_out_c, k1_c], [*names, "c"],
+                               ["y_out", "k1"], cse),
+        "loc": casadi.Function(f"{mid}_loc", [t, x, u, p, c], [y_loc_c], [*names, "c"], ["y_loc"],
+                               cse),
+        "f": casadi.Function(f"{mid}_f", [t, x, u, p, c], [xdot_c], [*names, "c"], ["xdot"], cse),
+        "rk4": casadi.Function(f"{mid}_rk4", [t, x, u, p, c, *step_in], [rk4_c],
+                               [*names, "c", *step_names], ["x_next"], cse),
+        "rk4k": casadi.Function(f"{mid}_rk4k", [t, x, u, p, c, k1_in, *step_in], [rk4k_c],
+                                [*names, "c", "k1", *step_names], ["x_next"], cse),
     }
     up = casadi.vertcat(u, p)
     xdot0 = casadi.substitute(xdot, x, x0)
@@ -121,13 +234,23 @@ def build_functions(spec: ModelSpec) -> tuple[dict[str, casadi.Function], dict[s
         "init_f_up": _pattern(xdot0, up),
         "init_g_up": _pattern(y0, up),
     }
-    return funs, patterns
+    return funs, patterns, tuple(sources)
+
+
+_ARG_GUARD = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
+_RES_GUARD = re.compile(r"if \(res\[(\d+)\]!=0\) res\[\1\]")
+
+
+def _unguard(code: str) -> str:
+    """CasADi's generated C without the NULL tests on argument and result arrays (the glue in
+    ``model_c.py`` always passes every array)."""
+    return _RES_GUARD.sub(r"res[\1]", _ARG_GUARD.sub(r"arg[\1][\2]", code))
 
 
 def generate(spec: ModelSpec, out_dir: Path) -> Generated:
     """Write ``<out_dir>/<id>_casadi.c`` and return what the glue and the XML need."""
     mid = spec.model_identifier
-    funs, patterns = build_functions(spec)
+    funs, patterns, sources = build_functions(spec)
     file_name = f"{mid}_casadi.c"
     cg = casadi.CodeGenerator(
         file_name,
@@ -142,7 +265,7 @@ def generate(spec: ModelSpec, out_dir: Path) -> Generated:
     for role in ROLES:
         cg.add(funs[role])
     out_dir.mkdir(parents=True, exist_ok=True)
-    cg.generate(str(out_dir) + "/")
+    (out_dir / file_name).write_text(_unguard(cg.dump()))
     work = tuple(
         max(int(getattr(f, attr)()) for f in funs.values())
         for attr in ("sz_arg", "sz_res", "sz_iw", "sz_w")
@@ -151,5 +274,9 @@ def generate(spec: ModelSpec, out_dir: Path) -> Generated:
         c_file=out_dir / file_name,
         function_names={role: funs[role].name() for role in ROLES},
         work=work,  # type: ignore[arg-type]
+        output_source=sources,
+        n_hold=funs["hold"].size1_out(0),
+        n_out=funs["out"].size1_out(0),
+        n_loc=funs["loc"].size1_out(0),
         **patterns,
     )

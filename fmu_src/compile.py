@@ -17,7 +17,7 @@ from fmu_src.errors import BuildError
 #: (``FMU_GLIBC_COMPAT``, see ``c/fmu_runtime.h``) so the binary loads on any x86-64 glibc.
 CFLAGS = (
     "-std=c99",
-    "-O2",
+    "-O3",
     "-fPIC",
     "-shared",
     "-fvisibility=hidden",

@@ -31,13 +31,14 @@ def _row(row: FmuVariable) -> str:
     v = row.variable
     kind = {"parameter": "FMU_PARAMETER", "input": "FMU_INPUT", "output": "FMU_OUTPUT",
             "state": "FMU_STATE", "max_step": "FMU_MAX_STEP",
-            "derivative": "FMU_DERIVATIVE"}[row.kind]
+            "derivative": "FMU_DERIVATIVE", "integrator": "FMU_INTEGRATOR"}[row.kind]
     tunable = 1 if row.variability == "tunable" else 0
+    range_text = "0 (RK4) or 1 (explicit Euler)" if row.kind == "integrator" else v.range_text()
     return (
         f"    /* vr {row.vr} */ {{{_c_string(row.name)}, {kind}, {row.index}, {tunable}, "
         f"{int(v.lower is not None)}, {int(v.lower_strict)}, {int(v.upper is not None)}, "
         f"{_c_double(v.lower)}, {_c_double(v.upper)}, {_c_double(v.start)}, "
-        f"{_c_string(v.range_text())}}},"
+        f"{_c_string(range_text)}}},"
     )
 
 
@@ -88,26 +89,6 @@ static int call(casadi_fn fn, const double *const *in, size_t n_in, double *cons
     return fn(work->arg, work->res, work->iw, work->w, 0);
 }}
 
-static int model_ode(double t, const double *x, const double *u, const double *p, double *xdot,
-                     const fmu_work *work)
-{{
-    const double *in[4];
-    double *out[1];
-    in[0] = &t; in[1] = x; in[2] = u; in[3] = p;
-    out[0] = xdot;
-    return call({f_ode}, in, 4, out, 1, work);
-}}
-
-static int model_output(double t, const double *x, const double *u, const double *p, double *y,
-                        const fmu_work *work)
-{{
-    const double *in[4];
-    double *out[1];
-    in[0] = &t; in[1] = x; in[2] = u; in[3] = p;
-    out[0] = y;
-    return call({f_output}, in, 4, out, 1, work);
-}}
-
 static int model_initial_state(const double *p, double *x0, const fmu_work *work)
 {{
     const double *in[1];
@@ -128,18 +109,91 @@ static int model_directional(double t, const double *x, const double *u, const d
     return call({f_fwd}, in, 7, out, 2, work);
 }}
 
+static int model_hold(const double *u, const double *p, double *c, const fmu_work *work)
+{{
+    const double *in[2];
+    double *out[1];
+    in[0] = u; in[1] = p;
+    out[0] = c;
+    return call({f_hold}, in, 2, out, 1, work);
+}}
+
+static int model_out(double t, const double *x, const double *u, const double *p,
+                     const double *c, double *y_out, double *k1, const fmu_work *work)
+{{
+    const double *in[5];
+    double *out[2];
+    in[0] = &t; in[1] = x; in[2] = u; in[3] = p; in[4] = c;
+    out[0] = y_out; out[1] = k1;
+    return call({f_out}, in, 5, out, 2, work);
+}}
+
+static int model_loc(double t, const double *x, const double *u, const double *p,
+                     const double *c, double *y_loc, const fmu_work *work)
+{{
+    const double *in[5];
+    double *out[1];
+    in[0] = &t; in[1] = x; in[2] = u; in[3] = p; in[4] = c;
+    out[0] = y_loc;
+    return call({f_loc}, in, 5, out, 1, work);
+}}
+
+static int model_f(double t, const double *x, const double *u, const double *p,
+                   const double *c, double *xdot, const fmu_work *work)
+{{
+    const double *in[5];
+    double *out[1];
+    in[0] = &t; in[1] = x; in[2] = u; in[3] = p; in[4] = c;
+    out[0] = xdot;
+    return call({f_f}, in, 5, out, 1, work);
+}}
+
+static int model_rk4(double t, const double *x, const double *u, const double *p,
+                     const double *c, double dt, double half, double sixth, double *x_next,
+                     const fmu_work *work)
+{{
+    const double *in[8];
+    double *out[1];
+    in[0] = &t; in[1] = x; in[2] = u; in[3] = p; in[4] = c; in[5] = &dt; in[6] = &half;
+    in[7] = &sixth;
+    out[0] = x_next;
+    return call({f_rk4}, in, 8, out, 1, work);
+}}
+
+static int model_rk4k(double t, const double *x, const double *u, const double *p,
+                      const double *c, const double *k1, double dt, double half, double sixth,
+                      double *x_next, const fmu_work *work)
+{{
+    const double *in[9];
+    double *out[1];
+    in[0] = &t; in[1] = x; in[2] = u; in[3] = p; in[4] = c; in[5] = k1; in[6] = &dt;
+    in[7] = &half; in[8] = &sixth;
+    out[0] = x_next;
+    return call({f_rk4k}, in, 9, out, 1, work);
+}}
+
+static const fmu_output_source Y_SOURCE[{n_y_table}] = {{
+{sources}
+}};
+
 const fmu_model FMU_MODEL = {{
     {mid_str},
     {guid_str},
     {n_p}, {n_u}, {n_y}, {n_x},
+    {n_c}, {n_out}, {n_loc},
     {n_vars},
     VARIABLES,
+    Y_SOURCE,
     {max_step},
     {{{sz_arg}, {sz_res}, {sz_iw}, {sz_w}}},
-    model_ode,
-    model_output,
     model_initial_state,
-    model_directional
+    model_directional,
+    model_hold,
+    model_out,
+    model_loc,
+    model_f,
+    model_rk4,
+    model_rk4k
 }};
 """
 
@@ -149,22 +203,36 @@ def model_c_source(spec: ModelSpec, table: tuple[FmuVariable, ...], generated: G
     """The text of ``<id>_model.c``."""
     mid = spec.model_identifier
     sz_arg, sz_res, sz_iw, sz_w = generated.work
+    names = generated.function_names
+    from_kind = {"state": "FMU_FROM_STATE", "input": "FMU_FROM_INPUT", "out": "FMU_FROM_OUT",
+                 "loc": "FMU_FROM_LOC"}
+    sources = [f"    /* y[{i}] */ {{{from_kind[kind]}, {index}}},"
+               for i, (kind, index) in enumerate(generated.output_source)]
     return _TEMPLATE.format(
         mid=mid,
         mid_str=_c_string(mid),
         guid_str=_c_string(guid),
         n_vars=len(table),
         rows="\n".join(_row(r) for r in table),
-        f_ode=generated.function_names["ode"],
-        f_output=generated.function_names["output"],
-        f_x0=generated.function_names["x0"],
-        f_fwd=generated.function_names["fwd"],
+        f_x0=names["x0"],
+        f_fwd=names["fwd"],
+        f_hold=names["hold"],
+        f_out=names["out"],
+        f_loc=names["loc"],
+        f_f=names["f"],
+        f_rk4=names["rk4"],
+        f_rk4k=names["rk4k"],
+        n_y_table=max(len(sources), 1),
+        sources="\n".join(sources) if sources else "    {FMU_FROM_STATE, 0}, /* unused: no outputs */",
         n_p=len(spec.parameters),
         n_u=len(spec.inputs),
         n_y=len(spec.outputs),
         n_x=len(spec.states),
+        n_c=generated.n_hold,
+        n_out=generated.n_out,
+        n_loc=generated.n_loc,
         max_step=_c_double(spec.default_max_internal_step),
-        sz_arg=max(sz_arg, 7),
+        sz_arg=max(sz_arg, 9),
         sz_res=max(sz_res, 2),
         sz_iw=sz_iw,
         sz_w=sz_w,

@@ -106,7 +106,7 @@ def _scalar_variable(row: FmuVariable, index_of: dict[int, int]) -> str:
     real = []
     if v.unit:
         real.append(f"unit={quoteattr(v.unit)}")
-    if row.kind in ("parameter", "input", "max_step"):
+    if row.kind in ("parameter", "input", "max_step", "integrator"):
         if v.lower is not None:
             real.append(f'min="{_g(v.lower)}"')
         if v.upper is not None:

@@ -11,7 +11,7 @@ those binaries (the runtime, the generated C and the FMI headers; the compilatio
 ``<SourceFiles>``), so ``fmpy compile`` or any FMI importer can rebuild it.
 
 The GUID is derived from a SHA-256 of everything that determines the FMU (the spec's variable
-table and serialised CasADi functions, the runtime sources, the compiler flags, whether a win64
+table and serialised CasADi functions, the runtime sources, the generator modules, the compiler flags, whether a win64
 binary is built and with which flags, and this packager's version); an existing FMU with the same GUID is not rebuilt.
 """
 
@@ -38,11 +38,14 @@ from fmu_src.spec import ModelSpec
 from fmu_src.variables import variable_table
 
 #: Bump when the packager's output changes for the same spec.
-PACKAGER_VERSION = "2"
+PACKAGER_VERSION = "3"
 
 C_DIR = Path(__file__).resolve().parent / "c"
 #: Shared runtime files, copied into every FMU's sources/.
 RUNTIME_FILES = ("fmu_runtime.h", "fmu_runtime.c", "fmi2_functions.c")
+#: The packager's modules that write the generated C and the XML (hashed with the spec, so that a
+#: change of the generator rebuilds the FMUs).
+GENERATOR_FILES = ("codegen.py", "model_c.py", "variables.py", "model_description.py")
 #: The FMI 2.0 standard headers (Modelica Association, 2-clause BSD), in c/fmi2/.
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 
@@ -90,6 +93,8 @@ def spec_hash(spec: ModelSpec) -> str:
         put(fun.serialize())
     for name in RUNTIME_FILES:
         put((C_DIR / name).read_bytes())
+    for name in GENERATOR_FILES:
+        put((C_DIR.parent / name).read_bytes())
     for name in FMI_HEADERS:
         put((C_DIR / "fmi2" / name).read_bytes())
     return h.hexdigest()

@@ -15,6 +15,7 @@ group                       causality        variability / initial
 ``spec.states``             local            continuous / calculated (x0(p) at initialisation)
 ``max_internal_step``       parameter        tunable / exact (runtime parameter, s, > 0)
 ``der(<state>)``            local            continuous / calculated, ``derivative`` = state
+``integrator``              parameter        tunable / exact (runtime parameter: 0 RK4, 1 Euler)
 ==========================  ===============  ====================================================
 """
 
@@ -29,8 +30,12 @@ from fmu_src.spec import ModelSpec, Variable
 #: Name of the runtime parameter every FMU gets: the largest internal RK4 step (s).
 MAX_STEP_NAME = "max_internal_step"
 
+#: Name of the runtime parameter every FMU gets: the rule of the internal steps.
+INTEGRATOR_NAME = "integrator"
+
 #: C enum names of the kinds in fmu_runtime.h.
-KINDS = ("FMU_PARAMETER", "FMU_INPUT", "FMU_OUTPUT", "FMU_STATE", "FMU_MAX_STEP", "FMU_DERIVATIVE")
+KINDS = ("FMU_PARAMETER", "FMU_INPUT", "FMU_OUTPUT", "FMU_STATE", "FMU_MAX_STEP", "FMU_DERIVATIVE",
+         "FMU_INTEGRATOR")
 
 
 @dataclass(frozen=True)
@@ -74,6 +79,21 @@ def _max_step_variable(spec: ModelSpec) -> Variable:
     )
 
 
+def _integrator_variable() -> Variable:
+    return Variable(
+        name=INTEGRATOR_NAME,
+        start=0.0,
+        description=(
+            "Rule of the internal steps of a doStep: 0 = classical RK4 (default), 1 = explicit "
+            "Euler x + dt f(t, x, u, p), the sampled-data update most discrete implementations "
+            "of an adaptation law use. Only the values 0 and 1 are accepted"
+        ),
+        lower=0.0,
+        upper=1.0,
+        variability="tunable",
+    )
+
+
 def derivative_unit(unit: str) -> str:
     """Unit of the time derivative of a quantity in ``unit`` (Modelica unit syntax):
     ``"m"`` → ``"m/s"``, ``"m/s"`` → ``"m/s2"``, ``"kg/m3"`` → ``"kg/(m3.s)"``."""
@@ -105,11 +125,12 @@ def variable_table(spec: ModelSpec) -> tuple[FmuVariable, ...]:
     Raises
     ------
     SpecError
-        If a spec variable is called ``max_internal_step`` or ``der(...)`` (reserved names).
+        If a spec variable is called ``max_internal_step``, ``integrator`` or ``der(...)``
+        (reserved names).
     """
     rows: list[FmuVariable] = []
     for v in (*spec.parameters, *spec.inputs, *spec.outputs, *spec.states):
-        if v.name == MAX_STEP_NAME or v.name.startswith("der("):
+        if v.name in (MAX_STEP_NAME, INTEGRATOR_NAME) or v.name.startswith("der("):
             raise SpecError(
                 f"{spec.model_identifier}: variable name {v.name!r} is reserved by the packager; "
                 "rename it"
@@ -140,4 +161,5 @@ def variable_table(spec: ModelSpec) -> tuple[FmuVariable, ...]:
     for i, v in enumerate(spec.states):
         add("derivative", i, _derivative_variable(v), "local", "continuous", "calculated",
             derivative_of=state_vr[i])
+    add("integrator", 0, _integrator_variable(), "parameter", "tunable", "exact")
     return tuple(rows)

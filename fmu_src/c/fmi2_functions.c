@@ -105,6 +105,7 @@ static const char *kind_name(fmu_kind kind)
     case FMU_STATE: return "a state";
     case FMU_MAX_STEP: return "a parameter";
     case FMU_DERIVATIVE: return "a state derivative";
+    case FMU_INTEGRATOR: return "a parameter";
     default: return "a variable";
     }
 }
@@ -240,7 +241,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     }
     if (toleranceDefined) {
         fmu_log(inst, fmi2OK, LOG_CALLS, "fmi2SetupExperiment: tolerance %g ignored: fixed-step "
-                "RK4, accuracy set by max_internal_step", tolerance);
+                "integration, accuracy set by max_internal_step", tolerance);
     }
     inst->s.start_time = startTime;
     inst->s.t_base = startTime;
@@ -313,35 +314,25 @@ fmi2Status fmi2Reset(fmi2Component c)
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                        fmi2Real value[])
 {
-    const fmu_model *m = &FMU_MODEL;
+    const size_t n_vars = FMU_MODEL.n_vars;
     size_t i;
-    int with_derivatives = 0;
+    unsigned need = 0;
     BEGIN("fmi2GetReal", MASK_Get);
     if (nvr == 0) return fmi2OK;
     NOT_NULL("fmi2GetReal", "vr[]", vr);
     NOT_NULL("fmi2GetReal", "value[]", value);
     for (i = 0; i < nvr; i++) {
-        if (vr[i] >= m->n_vars) {
+        if (vr[i] >= n_vars) {
             return fail(inst, "fmi2GetReal: unknown value reference %u (this FMU has Real value "
-                        "references 0 to %zu)", (unsigned)vr[i], m->n_vars - 1);
+                        "references 0 to %zu)", (unsigned)vr[i], n_vars - 1);
         }
-        if (m->vars[vr[i]].kind == FMU_DERIVATIVE) with_derivatives = 1;
+        need |= inst->need_of[vr[i]];
     }
-    if (fmu_update(inst, with_derivatives) != 0) {
+    /* only what is read is evaluated (and, before initialisation, x = x0(p)) */
+    if (fmu_update(inst, need) != 0) {
         return fail(inst, "fmi2GetReal: evaluating the model outputs failed");
     }
-    for (i = 0; i < nvr; i++) {
-        const fmu_variable *v = &m->vars[vr[i]];
-        switch (v->kind) {
-        case FMU_PARAMETER: value[i] = inst->s.p[v->index]; break;
-        case FMU_INPUT: value[i] = inst->s.u[v->index]; break;
-        case FMU_OUTPUT: value[i] = inst->y[v->index]; break;
-        case FMU_STATE: value[i] = inst->s.x[v->index]; break;
-        case FMU_MAX_STEP: value[i] = inst->s.max_internal_step; break;
-        case FMU_DERIVATIVE: value[i] = inst->xdot[v->index]; break;
-        default: value[i] = 0.0; break;
-        }
-    }
+    for (i = 0; i < nvr; i++) value[i] = *inst->value_of[vr[i]];
     return fmi2OK;
 }
 
@@ -368,7 +359,8 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             return fail(inst, "fmi2SetReal: variable %s (vr %u) is %s computed by the FMU; it "
                         "cannot be set", v->name, (unsigned)vr[i], kind_name(v->kind));
         }
-        if ((v->kind == FMU_PARAMETER || v->kind == FMU_MAX_STEP) && !v->tunable && !before_init) {
+        if ((v->kind == FMU_PARAMETER || v->kind == FMU_MAX_STEP || v->kind == FMU_INTEGRATOR)
+            && !v->tunable && !before_init) {
             return fail(inst, "fmi2SetReal: variable %s (vr %u) is a fixed parameter; it can be "
                         "set only before fmi2ExitInitializationMode (use fmi2Reset to change it)",
                         v->name, (unsigned)vr[i]);
@@ -379,12 +371,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
                         value[i], v->range);
         }
     }
-    for (i = 0; i < nvr; i++) {
-        const fmu_variable *v = &m->vars[vr[i]];
-        if (v->kind == FMU_PARAMETER) inst->s.p[v->index] = value[i];
-        else if (v->kind == FMU_INPUT) inst->s.u[v->index] = value[i];
-        else if (v->kind == FMU_MAX_STEP) inst->s.max_internal_step = value[i];
-    }
+    for (i = 0; i < nvr; i++) *inst->value_of[vr[i]] = value[i];
     fmu_touch(inst);
     return fmi2OK;
 }

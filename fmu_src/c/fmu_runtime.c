@@ -1,6 +1,8 @@
 /*
- * fmu_runtime.c -- instance life cycle, logging, lazy evaluation, the RK4 communication step and
- * the FMU state snapshot with its serialised form.  Model-independent: the model is FMU_MODEL.
+ * fmu_runtime.c -- instance life cycle, logging, lazy evaluation, the communication step (RK4 or
+ * explicit Euler internal steps) and the FMU state snapshot with its serialised form.
+ * Model-independent: the model is FMU_MODEL.  Nothing here is specific to FMI 2.0 beyond the
+ * types of fmi2Functions.h; the entry points are in fmi2_functions.c.
  */
 #include <float.h>
 #include <math.h>
@@ -27,7 +29,8 @@ void fmu_escape_percent(const char *text, char *out, size_t size)
     out[i] = '\0';
 }
 
-void fmu_log(const fmu_instance *inst, fmi2Status status, fmu_log_category cat, const char *fmt, ...)
+void fmu_log_message(const fmu_instance *inst, fmi2Status status, fmu_log_category cat,
+                     const char *fmt, ...)
 {
     char message[1024], escaped[2048];
     va_list ap;
@@ -42,10 +45,6 @@ void fmu_log(const fmu_instance *inst, fmi2Status status, fmu_log_category cat, 
                     FMU_LOG_CATEGORY_NAMES[cat], escaped);
 }
 
-double fmu_time(const fmu_instance *inst)
-{
-    return inst->s.t_base + (double)inst->s.k * inst->s.h_current;
-}
 
 /* ------------------------------------------------------------------------------------------ */
 /* Instance                                                                                   */
@@ -57,9 +56,44 @@ static size_t n_doubles(void)
 {
     const fmu_model *m = &FMU_MODEL;
     return m->n_p + m->n_u + m->n_x      /* snapshot p, u, x */
-         + m->n_y + m->n_x               /* y, xdot */
-         + 6 * m->n_x                    /* RK4 scratch */
+         + m->n_c + m->n_out + m->n_loc  /* c, y_out, y_loc */
+         + 2 * m->n_x                    /* xdot, k1 */
+         + 3 * m->n_x                    /* internal step scratch */
          + 2 * m->n_x + m->n_u + m->n_p + m->n_y;  /* directional derivative seeds, results */
+}
+
+/* Where the value of each value reference lives (the snapshot's p, u, x stay at their addresses:
+   fmu_snapshot_copy copies values, not pointers) and what reading it needs evaluated. */
+static void fill_value_table(fmu_instance *inst)
+{
+    const fmu_model *m = &FMU_MODEL;
+    size_t i;
+    for (i = 0; i < m->n_vars; i++) {
+        const fmu_variable *v = &m->vars[i];
+        double *where = NULL;
+        unsigned need = 0;
+        switch (v->kind) {
+        case FMU_PARAMETER: where = inst->s.p + v->index; break;
+        case FMU_INPUT: where = inst->s.u + v->index; break;
+        case FMU_STATE: where = inst->s.x + v->index; break;
+        case FMU_MAX_STEP: where = &inst->s.max_internal_step; break;
+        case FMU_INTEGRATOR: where = &inst->s.integrator; break;
+        case FMU_DERIVATIVE: where = inst->xdot + v->index; need = FMU_VALID_XDOT; break;
+        case FMU_OUTPUT: {
+            const fmu_output_source *src = &m->y_source[v->index];
+            switch (src->from) {
+            case FMU_FROM_STATE: where = inst->s.x + src->index; break;
+            case FMU_FROM_INPUT: where = inst->s.u + src->index; break;
+            case FMU_FROM_OUT: where = inst->y_out + src->index; need = FMU_VALID_OUT; break;
+            default: where = inst->y_loc + src->index; need = FMU_VALID_LOC; break;
+            }
+            break;
+        }
+        default: break;
+        }
+        inst->value_of[i] = where;
+        inst->need_of[i] = need;
+    }
 }
 
 fmu_instance *fmu_instance_new(const char *name, const fmi2CallbackFunctions *cb)
@@ -80,8 +114,10 @@ fmu_instance *fmu_instance_new(const char *name, const fmi2CallbackFunctions *cb
     d = (double *)cb->allocateMemory(at_least_one(n_doubles()), sizeof(double));
     inst->work_block = cb->allocateMemory(1, at_least_one(ws->n_arg * sizeof(double *)
                                                           + ws->n_res * sizeof(double *)
+                                                          + m->n_vars * sizeof(double *)
                                                           + ws->n_iw * sizeof(fmu_int)
-                                                          + ws->n_w * sizeof(double)));
+                                                          + ws->n_w * sizeof(double)
+                                                          + m->n_vars * sizeof(unsigned)));
     if (inst->instance_name == NULL || d == NULL || inst->work_block == NULL) {
         if (inst->instance_name) cb->freeMemory(inst->instance_name);
         if (d) cb->freeMemory(d);
@@ -93,19 +129,27 @@ fmu_instance *fmu_instance_new(const char *name, const fmi2CallbackFunctions *cb
     inst->s.p = d;
     inst->s.u = inst->s.p + m->n_p;
     inst->s.x = inst->s.u + m->n_u;
-    inst->y = inst->s.x + m->n_x;
-    inst->xdot = inst->y + m->n_y;
-    inst->rk = inst->xdot + m->n_x;
-    inst->seed = inst->rk + 6 * m->n_x;
+    inst->c = inst->s.x + m->n_x;
+    inst->y_out = inst->c + m->n_c;
+    inst->y_loc = inst->y_out + m->n_out;
+    inst->xdot = inst->y_loc + m->n_loc;
+    inst->k1 = inst->xdot + m->n_x;
+    inst->rk = inst->k1 + m->n_x;
+    inst->seed = inst->rk + 3 * m->n_x;
     /* work arrays: pointers first (largest alignment), then integers, then doubles */
     wb = (unsigned char *)inst->work_block;
     inst->work.arg = (const double **)(void *)wb;
     wb += ws->n_arg * sizeof(double *);
     inst->work.res = (double **)(void *)wb;
     wb += ws->n_res * sizeof(double *);
+    inst->value_of = (double **)(void *)wb;
+    wb += m->n_vars * sizeof(double *);
     inst->work.iw = (fmu_int *)(void *)wb;
     wb += ws->n_iw * sizeof(fmu_int);
     inst->work.w = (double *)(void *)wb;
+    wb += ws->n_w * sizeof(double);
+    inst->need_of = (unsigned *)(void *)wb;
+    fill_value_table(inst);
     return inst;
 }
 
@@ -137,42 +181,54 @@ void fmu_instance_reset(fmu_instance *inst)
     inst->s.k = 0;
     inst->s.last_successful_time = 0.0;
     inst->s.max_internal_step = m->default_max_internal_step;
+    inst->s.integrator = FMU_INTEGRATOR_RK4;
+    inst->n_for_h = 0.0;
+    inst->n_for_max_step = 0.0;
+    inst->n_internal = 1;
     memset(inst->s.x, 0, m->n_x * sizeof(double));
     fmu_touch(inst);
 }
 
 void fmu_touch(fmu_instance *inst)
 {
-    inst->dirty = 1;
-    inst->dirty_xdot = 1;
+    inst->valid = 0;
+    inst->k1_valid = 0;
 }
 
-int fmu_update(fmu_instance *inst, int with_derivatives)
+int fmu_evaluate(fmu_instance *inst, unsigned need)
 {
     const fmu_model *m = &FMU_MODEL;
-    double t = fmu_time(inst);
-    if (inst->dirty) {
-        if (inst->s.machine_state & (ST_INSTANTIATED | ST_INITIALIZATION_MODE)) {
-            /* before initialisation the states follow the parameters: x = x0(p) */
-            if (m->initial_state(inst->s.p, inst->s.x, &inst->work)) return 1;
-            inst->dirty_xdot = 1;
-        }
-        if (m->output(t, inst->s.x, inst->s.u, inst->s.p, inst->y, &inst->work)) return 1;
-        inst->dirty = 0;
+    const double *x = inst->s.x, *u = inst->s.u, *p = inst->s.p;
+    unsigned missing;
+    double t;
+    if ((inst->s.machine_state & (ST_INSTANTIATED | ST_INITIALIZATION_MODE))
+        && !(inst->valid & FMU_VALID_X0)) {
+        /* before initialisation the states follow the parameters: x = x0(p) */
+        if (m->initial_state(inst->s.p, inst->s.x, &inst->work)) return 1;
+        inst->valid = (inst->valid & FMU_VALID_HOLD) | FMU_VALID_X0;
+        inst->k1_valid = 0;
     }
-    if (with_derivatives && inst->dirty_xdot) {
-        if (m->ode(t, inst->s.x, inst->s.u, inst->s.p, inst->xdot, &inst->work)) return 1;
-        inst->dirty_xdot = 0;
+    missing = need & ~inst->valid;
+    if (missing == 0) return 0;
+    if (!(inst->valid & FMU_VALID_HOLD)) {
+        if (m->hold(u, p, inst->c, &inst->work)) return 1;
+        inst->valid |= FMU_VALID_HOLD;
+    }
+    t = fmu_time(inst);
+    if (missing & FMU_VALID_OUT) {
+        if (m->out(t, x, u, p, inst->c, inst->y_out, inst->k1, &inst->work)) return 1;
+        inst->valid |= FMU_VALID_OUT;
+        inst->k1_valid = m->n_x > 0 && m->n_out > 0;
+    }
+    if (missing & FMU_VALID_LOC) {
+        if (m->loc(t, x, u, p, inst->c, inst->y_loc, &inst->work)) return 1;
+        inst->valid |= FMU_VALID_LOC;
+    }
+    if (missing & FMU_VALID_XDOT) {
+        if (m->f(t, x, u, p, inst->c, inst->xdot, &inst->work)) return 1;
+        inst->valid |= FMU_VALID_XDOT;
     }
     return 0;
-}
-
-int fmu_accepts(const fmu_variable *v, double value)
-{
-    if (!isfinite(value)) return 0;
-    if (v->has_lower && (value < v->lower || (v->lower_strict && value == v->lower))) return 0;
-    if (v->has_upper && value > v->upper) return 0;
-    return 1;
 }
 
 fmi2Status fmu_check_parameters(fmu_instance *inst, const char *function)
@@ -185,6 +241,7 @@ fmi2Status fmu_check_parameters(fmu_instance *inst, const char *function)
         if (v->kind == FMU_PARAMETER) value = inst->s.p[v->index];
         else if (v->kind == FMU_INPUT) value = inst->s.u[v->index];
         else if (v->kind == FMU_MAX_STEP) value = inst->s.max_internal_step;
+        else if (v->kind == FMU_INTEGRATOR) value = inst->s.integrator;
         else continue;
         if (!fmu_accepts(v, value)) {
             fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
@@ -200,76 +257,114 @@ fmi2Status fmu_check_parameters(fmu_instance *inst, const char *function)
 /* Communication step                                                                         */
 /* ------------------------------------------------------------------------------------------ */
 
+/* Whether every v[i] is finite.  A double is not finite exactly when its exponent bits are all
+   ones, and then (bits & EXP) + 2^52 has its top bit set; integer operations only, which the
+   compiler can vectorise (isfinite is a compare and a branch per value). */
 static int all_finite(const double *v, size_t n)
 {
+    unsigned long long acc = 0, bits;
     size_t i;
     for (i = 0; i < n; i++) {
-        if (!isfinite(v[i])) return 0;
+        memcpy(&bits, v + i, sizeof bits);
+        acc |= (bits & 0x7ff0000000000000ULL) + 0x0010000000000000ULL;
     }
-    return 1;
+    return (acc >> 63) == 0;
 }
 
 /* Largest number of internal steps one doStep may take (guards against a hang on a tiny
-   max_internal_step): 1e8 RK4 steps. */
+   max_internal_step): 1e8 steps. */
 #define FMU_MAX_INTERNAL_STEPS 100000000.0
 
 /*
  * Integrate x' = f(t, x, u, p) over [t0, t0 + h] with u held, by N = ceil(h / max_internal_step)
- * equal classical RK4 steps of dt = h / N (N is computed with a relative guard of a few ulps so
- * that h = 10 * max_internal_step gives N = 10, not 11).  Internal times are t0 + j * dt from the
- * integer count j.  The new state replaces x only if every stage succeeded and every value is
- * finite; otherwise the pre-step state is kept and fmi2Discard returned (the step "failed": the
- * master can read fmi2LastSuccessfulTime, restore an FMU state or terminate).
+ * equal internal steps of dt = h / N (N is computed with a relative guard of a few ulps so
+ * that h = 10 * max_internal_step gives N = 10, not 11; it is kept for the next step of the same
+ * h and max_internal_step).  Internal times are t0 + j * dt from the integer count j.  The rule is
+ * the runtime parameter integrator: classical RK4 (FMU_INTEGRATOR_RK4, one call of the model's
+ * rk4 per internal step, k1 taken from the output evaluation at t0 when the master read the
+ * outputs there) or explicit Euler (FMU_INTEGRATOR_EULER: x + dt * f(tj, x, u, p), in the same
+ * way with k1).  A model without states only advances its time.  The new state replaces x only if
+ * every internal step succeeded and every value is finite; otherwise the pre-step state is kept
+ * and fmi2Discard returned (the step "failed": the master can read fmi2LastSuccessfulTime,
+ * restore an FMU state or terminate).
  */
 fmi2Status fmu_do_step(fmu_instance *inst, double h)
 {
     const fmu_model *m = &FMU_MODEL;
     const size_t n = m->n_x;
-    double *k1 = inst->rk, *k2 = k1 + n, *k3 = k2 + n, *k4 = k3 + n, *xs = k4 + n, *xc = xs + n;
     const double *u = inst->s.u, *p = inst->s.p;
     const fmu_work *w = &inst->work;
     double t0 = fmu_time(inst);
-    double ratio = h / inst->s.max_internal_step;
     double dt;
     long long N, j;
-    size_t i;
 
-    if (!(ratio <= FMU_MAX_INTERNAL_STEPS)) {
-        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
-                "fmi2DoStep: communicationStepSize / max_internal_step = %g / %g needs more than "
-                "%.0f internal steps; increase max_internal_step",
-                h, inst->s.max_internal_step, FMU_MAX_INTERNAL_STEPS);
-        return fmi2Error;
-    }
-    N = (long long)ceil(ratio * (1.0 - 8.0 * DBL_EPSILON));
-    if (N < 1) N = 1;
-    dt = h / (double)N;
-    fmu_log(inst, fmi2OK, LOG_STEP, "fmi2DoStep: t = %.16g, h = %.16g: %lld RK4 steps of %.16g",
-            t0, h, N, dt);
-
-    memcpy(xc, inst->s.x, n * sizeof(double));
-    for (j = 0; j < N; j++) {
-        double tj = t0 + (double)j * dt;
-        int fail = 0;
-        fail |= m->ode(tj, xc, u, p, k1, w);
-        for (i = 0; i < n; i++) xs[i] = xc[i] + 0.5 * dt * k1[i];
-        fail |= m->ode(tj + 0.5 * dt, xs, u, p, k2, w);
-        for (i = 0; i < n; i++) xs[i] = xc[i] + 0.5 * dt * k2[i];
-        fail |= m->ode(tj + 0.5 * dt, xs, u, p, k3, w);
-        for (i = 0; i < n; i++) xs[i] = xc[i] + dt * k3[i];
-        fail |= m->ode(tj + dt, xs, u, p, k4, w);
-        for (i = 0; i < n; i++) xc[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        if (fail || !all_finite(xc, n)) {
-            fmu_log(inst, fmi2Discard, LOG_STATUS_ERROR,
-                    "fmi2DoStep: the state became non-finite (or the model evaluation failed) in "
-                    "internal step %lld of %lld at t = %.16g; the step from t = %.16g is rejected "
-                    "and the state before it kept (fmi2LastSuccessfulTime = %.16g). Check the "
-                    "inputs and parameters, or reduce the step",
-                    j + 1, N, tj, t0, t0);
-            return fmi2Discard;
+    if (h == inst->n_for_h && inst->s.max_internal_step == inst->n_for_max_step) {
+        N = inst->n_internal;
+    } else {
+        double ratio = h / inst->s.max_internal_step;
+        if (!(ratio <= FMU_MAX_INTERNAL_STEPS)) {
+            fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
+                    "fmi2DoStep: communicationStepSize / max_internal_step = %g / %g needs more "
+                    "than %.0f internal steps; increase max_internal_step",
+                    h, inst->s.max_internal_step, FMU_MAX_INTERNAL_STEPS);
+            return fmi2Error;
         }
+        N = (long long)ceil(ratio * (1.0 - 8.0 * DBL_EPSILON));
+        if (N < 1) N = 1;
+        inst->n_for_h = h;
+        inst->n_for_max_step = inst->s.max_internal_step;
+        inst->n_internal = N;
     }
-    memcpy(inst->s.x, xc, n * sizeof(double));
+    dt = h / (double)N;
+    fmu_log(inst, fmi2OK, LOG_STEP, "fmi2DoStep: t = %.16g, h = %.16g: %lld %s steps of %.16g",
+            t0, h, N, inst->s.integrator == FMU_INTEGRATOR_EULER ? "explicit Euler" : "RK4", dt);
+
+    if (n > 0) {
+        const int euler = inst->s.integrator == FMU_INTEGRATOR_EULER;
+        const double half = 0.5 * dt, sixth = dt / 6.0;
+        double *xa = inst->rk, *xb = xa + n, *ks = xb + n;
+        const double *xc = inst->s.x;
+        size_t i;
+        if (!(inst->valid & FMU_VALID_HOLD)) {
+            if (m->hold(u, p, inst->c, w)) {
+                fmu_log(inst, fmi2Discard, LOG_STATUS_ERROR,
+                        "fmi2DoStep: the model evaluation failed at t = %.16g; the step is "
+                        "rejected and the state before it kept (fmi2LastSuccessfulTime = %.16g)",
+                        t0, t0);
+                return fmi2Discard;
+            }
+            inst->valid |= FMU_VALID_HOLD;
+        }
+        for (j = 0; j < N; j++) {
+            double tj = t0 + (double)j * dt;
+            double *xn = (j & 1) ? xb : xa;
+            const int first = j == 0 && inst->k1_valid;
+            int fail;
+            if (!euler) {
+                fail = first ? m->rk4k(tj, xc, u, p, inst->c, inst->k1, dt, half, sixth, xn, w)
+                             : m->rk4(tj, xc, u, p, inst->c, dt, half, sixth, xn, w);
+            } else {
+                const double *k = inst->k1;
+                fail = 0;
+                if (!first) {
+                    fail = m->f(tj, xc, u, p, inst->c, ks, w);
+                    k = ks;
+                }
+                for (i = 0; i < n; i++) xn[i] = xc[i] + dt * k[i];
+            }
+            if (fail || !all_finite(xn, n)) {
+                fmu_log(inst, fmi2Discard, LOG_STATUS_ERROR,
+                        "fmi2DoStep: the state became non-finite (or the model evaluation failed) "
+                        "in internal step %lld of %lld at t = %.16g; the step from t = %.16g is "
+                        "rejected and the state before it kept (fmi2LastSuccessfulTime = %.16g). "
+                        "Check the inputs and parameters, or reduce the step",
+                        j + 1, N, tj, t0, t0);
+                return fmi2Discard;
+            }
+            xc = xn;
+        }
+        memcpy(inst->s.x, xc, n * sizeof(double));
+    }
     if (h != inst->s.h_current) {
         /* a new communication step size: restart the integer count from the current time */
         inst->s.t_base = t0;
@@ -278,7 +373,9 @@ fmi2Status fmu_do_step(fmu_instance *inst, double h)
     }
     inst->s.k += 1;
     inst->s.last_successful_time = fmu_time(inst);
-    fmu_touch(inst);
+    /* time and state changed; u and p did not, so c = hold(u, p) stays */
+    inst->valid &= FMU_VALID_HOLD;
+    inst->k1_valid = 0;
     return fmi2OK;
 }
 
@@ -320,25 +417,26 @@ void fmu_snapshot_copy(const fmu_instance *inst, fmu_snapshot *dst, const fmu_sn
 }
 
 /*
- * Serialised layout (native byte order), FMU_BLOB_VERSION 1:
+ * Serialised layout (native byte order), FMU_BLOB_VERSION 2:
  *   char[8]  tag "ARNNFMUS"
  *   uint32   format version
  *   uint32   total size in bytes
  *   char[48] GUID of the model (zero padded): a blob of another model is refused
  *   uint32   n_p, n_u, n_x
  *   int32    machine state, stop_time_defined
- *   double   start_time, stop_time, t_base, h_current, last_successful_time, max_internal_step
+ *   double   start_time, stop_time, t_base, h_current, last_successful_time, max_internal_step,
+ *            integrator
  *   int64    k
  *   double   p[n_p], u[n_u], x[n_x]
  *   uint64   FNV-1a checksum of all bytes before it
  */
 #define FMU_BLOB_TAG "ARNNFMUS"
-#define FMU_BLOB_VERSION 1u
+#define FMU_BLOB_VERSION 2u
 #define FMU_GUID_BYTES 48
 
 static size_t header_size(void)
 {
-    return 8 + 4 + 4 + FMU_GUID_BYTES + 3 * 4 + 2 * 4 + 6 * 8 + 8;
+    return 8 + 4 + 4 + FMU_GUID_BYTES + 3 * 4 + 2 * 4 + 7 * 8 + 8;
 }
 
 size_t fmu_serialized_size(void)
@@ -391,6 +489,7 @@ void fmu_serialize(const fmu_snapshot *snap, unsigned char *out)
     PUT(q, snap->h_current);
     PUT(q, snap->last_successful_time);
     PUT(q, snap->max_internal_step);
+    PUT(q, snap->integrator);
     PUT(q, k);
     memcpy(q, snap->p, m->n_p * sizeof(double));
     q += m->n_p * sizeof(double);
@@ -447,11 +546,13 @@ int fmu_deserialize(const unsigned char *blob, size_t size, fmu_snapshot *snap, 
     GET(q, tmp.h_current);
     GET(q, tmp.last_successful_time);
     GET(q, tmp.max_internal_step);
+    GET(q, tmp.integrator);
     GET(q, tmp.k);
     if (!valid_snapshot_state(tmp.machine_state)) { *why = "the blob records an invalid machine state"; return 1; }
     if (!(isfinite(tmp.start_time) && isfinite(tmp.stop_time) && isfinite(tmp.t_base)
           && isfinite(tmp.h_current) && tmp.h_current >= 0.0 && isfinite(tmp.last_successful_time)
-          && isfinite(tmp.max_internal_step) && tmp.max_internal_step > 0.0 && tmp.k >= 0)) {
+          && isfinite(tmp.max_internal_step) && tmp.max_internal_step > 0.0 && tmp.k >= 0
+          && (tmp.integrator == FMU_INTEGRATOR_RK4 || tmp.integrator == FMU_INTEGRATOR_EULER))) {
         *why = "the blob holds a non-finite or out-of-range time or step value";
         return 1;
     }
