@@ -326,13 +326,16 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             return fail(inst, "fmi2GetReal: unknown value reference %u (this FMU has Real value "
                         "references 0 to %zu)", (unsigned)vr[i], n_vars - 1);
         }
-        need |= inst->need_of[vr[i]];
+        need |= inst->access[vr[i]];
     }
     /* only what is read is evaluated (and, before initialisation, x = x0(p)) */
-    if (fmu_update(inst, need) != 0) {
+    if (fmu_update(inst, need & FMU_NEED_MASK) != 0) {
         return fail(inst, "fmi2GetReal: evaluating the model outputs failed");
     }
-    for (i = 0; i < nvr; i++) value[i] = *inst->value_of[vr[i]];
+    for (i = 0; i < nvr; i++) {
+        const double *where = inst->value_of[vr[i]];
+        value[i] = where != NULL ? *where : inst->s.x[inst->state_index[vr[i]]];
+    }
     return fmi2OK;
 }
 
@@ -353,6 +356,11 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         if (vr[i] >= m->n_vars) {
             return fail(inst, "fmi2SetReal: unknown value reference %u (this FMU has Real value "
                         "references 0 to %zu)", (unsigned)vr[i], m->n_vars - 1);
+        }
+        /* the common case: a tunable variable without a range, set to a finite value */
+        if ((inst->access[vr[i]] & (FMU_SET_OK | FMU_SET_FIXED | FMU_SET_CHECK)) == FMU_SET_OK
+            && isfinite(value[i])) {
+            continue;
         }
         v = &m->vars[vr[i]];
         if (v->kind == FMU_OUTPUT || v->kind == FMU_STATE || v->kind == FMU_DERIVATIVE) {

@@ -62,8 +62,9 @@ static size_t n_doubles(void)
          + 2 * m->n_x + m->n_u + m->n_p + m->n_y;  /* directional derivative seeds, results */
 }
 
-/* Where the value of each value reference lives (the snapshot's p, u, x stay at their addresses:
-   fmu_snapshot_copy copies values, not pointers) and what reading it needs evaluated. */
+/* Where the value of each value reference lives (p and u stay at their addresses: fmu_snapshot_copy
+   copies values, not pointers; x is read through s.x, which a step swaps), what reading it needs
+   evaluated and how it may be set. */
 static void fill_value_table(fmu_instance *inst)
 {
     const fmu_model *m = &FMU_MODEL;
@@ -71,28 +72,34 @@ static void fill_value_table(fmu_instance *inst)
     for (i = 0; i < m->n_vars; i++) {
         const fmu_variable *v = &m->vars[i];
         double *where = NULL;
-        unsigned need = 0;
+        int state = 0;
+        unsigned access = 0;
         switch (v->kind) {
-        case FMU_PARAMETER: where = inst->s.p + v->index; break;
-        case FMU_INPUT: where = inst->s.u + v->index; break;
-        case FMU_STATE: where = inst->s.x + v->index; break;
-        case FMU_MAX_STEP: where = &inst->s.max_internal_step; break;
-        case FMU_INTEGRATOR: where = &inst->s.integrator; break;
-        case FMU_DERIVATIVE: where = inst->xdot + v->index; need = FMU_VALID_XDOT; break;
+        case FMU_PARAMETER: where = inst->s.p + v->index; access = FMU_SET_OK; break;
+        case FMU_INPUT: where = inst->s.u + v->index; access = FMU_SET_OK; break;
+        case FMU_STATE: state = v->index; break;
+        case FMU_MAX_STEP: where = &inst->s.max_internal_step; access = FMU_SET_OK; break;
+        case FMU_INTEGRATOR: where = &inst->s.integrator; access = FMU_SET_OK; break;
+        case FMU_DERIVATIVE: where = inst->xdot + v->index; access = FMU_VALID_XDOT; break;
         case FMU_OUTPUT: {
             const fmu_output_source *src = &m->y_source[v->index];
             switch (src->from) {
-            case FMU_FROM_STATE: where = inst->s.x + src->index; break;
+            case FMU_FROM_STATE: state = src->index; break;
             case FMU_FROM_INPUT: where = inst->s.u + src->index; break;
-            case FMU_FROM_OUT: where = inst->y_out + src->index; need = FMU_VALID_OUT; break;
-            default: where = inst->y_loc + src->index; need = FMU_VALID_LOC; break;
+            case FMU_FROM_OUT: where = inst->y_out + src->index; access = FMU_VALID_OUT; break;
+            default: where = inst->y_loc + src->index; access = FMU_VALID_LOC; break;
             }
             break;
         }
         default: break;
         }
+        if ((access & FMU_SET_OK) && v->kind != FMU_INPUT && !v->tunable) access |= FMU_SET_FIXED;
+        if ((access & FMU_SET_OK) && (v->has_lower || v->has_upper || v->kind == FMU_INTEGRATOR)) {
+            access |= FMU_SET_CHECK;
+        }
         inst->value_of[i] = where;
-        inst->need_of[i] = need;
+        inst->state_index[i] = state;
+        inst->access[i] = access;
     }
 }
 
@@ -117,7 +124,8 @@ fmu_instance *fmu_instance_new(const char *name, const fmi2CallbackFunctions *cb
                                                           + m->n_vars * sizeof(double *)
                                                           + ws->n_iw * sizeof(fmu_int)
                                                           + ws->n_w * sizeof(double)
-                                                          + m->n_vars * sizeof(unsigned)));
+                                                          + m->n_vars * sizeof(unsigned)
+                                                          + m->n_vars * sizeof(int)));
     if (inst->instance_name == NULL || d == NULL || inst->work_block == NULL) {
         if (inst->instance_name) cb->freeMemory(inst->instance_name);
         if (d) cb->freeMemory(d);
@@ -134,8 +142,10 @@ fmu_instance *fmu_instance_new(const char *name, const fmi2CallbackFunctions *cb
     inst->y_loc = inst->y_out + m->n_out;
     inst->xdot = inst->y_loc + m->n_loc;
     inst->k1 = inst->xdot + m->n_x;
-    inst->rk = inst->k1 + m->n_x;
-    inst->seed = inst->rk + 3 * m->n_x;
+    inst->xa = inst->k1 + m->n_x;
+    inst->xb = inst->xa + m->n_x;
+    inst->ks = inst->xb + m->n_x;
+    inst->seed = inst->ks + m->n_x;
     /* work arrays: pointers first (largest alignment), then integers, then doubles */
     wb = (unsigned char *)inst->work_block;
     inst->work.arg = (const double **)(void *)wb;
@@ -148,7 +158,9 @@ fmu_instance *fmu_instance_new(const char *name, const fmi2CallbackFunctions *cb
     wb += ws->n_iw * sizeof(fmu_int);
     inst->work.w = (double *)(void *)wb;
     wb += ws->n_w * sizeof(double);
-    inst->need_of = (unsigned *)(void *)wb;
+    inst->access = (unsigned *)(void *)wb;
+    wb += m->n_vars * sizeof(unsigned);
+    inst->state_index = (int *)(void *)wb;
     fill_value_table(inst);
     return inst;
 }
@@ -264,6 +276,9 @@ static int all_finite(const double *v, size_t n)
 {
     unsigned long long acc = 0, bits;
     size_t i;
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC unroll 4
+#endif
     for (i = 0; i < n; i++) {
         memcpy(&bits, v + i, sizeof bits);
         acc |= (bits & 0x7ff0000000000000ULL) + 0x0010000000000000ULL;
@@ -322,8 +337,8 @@ fmi2Status fmu_do_step(fmu_instance *inst, double h)
     if (n > 0) {
         const int euler = inst->s.integrator == FMU_INTEGRATOR_EULER;
         const double half = 0.5 * dt, sixth = dt / 6.0;
-        double *xa = inst->rk, *xb = xa + n, *ks = xb + n;
-        const double *xc = inst->s.x;
+        double *xa = inst->xa, *xb = inst->xb, *ks = inst->ks;
+        double *xc = inst->s.x;
         size_t i;
         if (!(inst->valid & FMU_VALID_HOLD)) {
             if (m->hold(u, p, inst->c, w)) {
@@ -363,7 +378,10 @@ fmi2Status fmu_do_step(fmu_instance *inst, double h)
             }
             xc = xn;
         }
-        memcpy(inst->s.x, xc, n * sizeof(double));
+        /* the new state's buffer becomes the state, the old state's buffer scratch */
+        if (xc == xa) inst->xa = inst->s.x;
+        else inst->xb = inst->s.x;
+        inst->s.x = xc;
     }
     if (h != inst->s.h_current) {
         /* a new communication step size: restart the integer count from the current time */

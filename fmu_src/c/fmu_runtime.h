@@ -192,6 +192,13 @@ typedef struct {
 #define FMU_VALID_XDOT 8u      /* xdot                                         */
 #define FMU_VALID_X0 16u       /* x = x0(p), before the end of initialisation  */
 
+/* How a value reference may be set (bits of fmu_instance.access, above the FMU_VALID_* bits
+   reading it needs). */
+#define FMU_SET_OK 0x100u      /* a parameter, an input or a runtime parameter               */
+#define FMU_SET_FIXED 0x200u   /* a fixed parameter: only before the end of initialisation   */
+#define FMU_SET_CHECK 0x400u   /* a range (or, for integrator, the values 0 and 1) to check  */
+#define FMU_NEED_MASK 0xffu
+
 typedef struct {
     fmi2CallbackFunctions cb;
     char *instance_name;
@@ -205,14 +212,17 @@ typedef struct {
     double *k1;                /* n_x: f(t, x, u, p) at the communication point, from out */
     unsigned valid;            /* FMU_VALID_* bits */
     int k1_valid;              /* k1 holds f at the current (t, x, u, p) */
-    /* per value reference: where its value lives, and the FMU_VALID_* bits reading it needs */
+    /* per value reference: where its value lives (NULL for a state: x[state_index], since the
+       state buffer changes with every step) and its FMU_VALID_* and FMU_SET_* bits */
     double **value_of;         /* n_vars */
-    unsigned *need_of;         /* n_vars */
+    int *state_index;          /* n_vars */
+    unsigned *access;          /* n_vars */
     /* the internal step count of the last (h, max_internal_step) */
     double n_for_h, n_for_max_step;
     long long n_internal;
-    /* scratch */
-    double *rk;                /* 2 * n_x: the states of the internal steps */
+    /* scratch: the states of the internal steps (xa, xb) and f for Euler (ks); the buffer of
+       the new state becomes s.x and the old one takes its place, so a step copies no state */
+    double *xa, *xb, *ks;      /* n_x each */
     double *seed;              /* n_x + n_u + n_p: (dx, du, dp) then n_x + n_y: (dxdot, dy) */
     fmu_work work;
     void *work_block;
