@@ -28,7 +28,7 @@ LOG_CATEGORIES = (
                        "(logged unless switched off with fmi2SetDebugLogging)"),
     ("logStatusWarning", "Warnings, for example an unsupported status kind"),
     ("logCalls", "Every FMI function call"),
-    ("logStep", "Each doStep: time, step size, number and size of the internal RK4 steps"),
+    ("logStep", "Each doStep: time, step size, number, rule and size of the internal steps"),
 )
 
 _BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")

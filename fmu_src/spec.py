@@ -129,8 +129,11 @@ class ModelSpec:
         Names of entries of ``outputs`` exposed with causality ``local``
         instead of ``output``.
     default_max_internal_step
-        Default of the runtime parameter ``max_internal_step`` (s): RK4 takes
-        ``N = ceil(h / max_internal_step)`` equal internal steps of ``h / N``.
+        Default of the runtime parameter ``max_internal_step`` (s): a doStep of
+        size ``h`` takes ``N = ceil(h / max_internal_step)`` equal internal
+        steps of ``h / N``, classical RK4 by default or explicit Euler
+        ``x + dt f(t, x, u, p)`` when the runtime parameter ``integrator``
+        (which every FMU gets, see ``fmu_src.variables``) is set to 1.
     max_internal_step_reason
         Why that default: it goes into the parameter's description.
     """

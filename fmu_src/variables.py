@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from fmu_src.errors import SpecError
 from fmu_src.spec import ModelSpec, Variable
 
-#: Name of the runtime parameter every FMU gets: the largest internal RK4 step (s).
+#: Name of the runtime parameter every FMU gets: the largest internal step (s).
 MAX_STEP_NAME = "max_internal_step"
 
 #: Name of the runtime parameter every FMU gets: the rule of the internal steps.
@@ -70,8 +70,8 @@ def _max_step_variable(spec: ModelSpec) -> Variable:
         start=spec.default_max_internal_step,
         unit="s",
         description=(
-            "Largest internal RK4 step: each doStep of size h takes N = ceil(h / max_internal_step) "
-            f"equal steps of h / N. Default: {reason}"
+            "Largest internal step: each doStep of size h takes N = ceil(h / max_internal_step) "
+            f"equal steps of h / N (RK4, or explicit Euler if integrator = 1). Default: {reason}"
         ),
         lower=0.0,
         lower_strict=True,
