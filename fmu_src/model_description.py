@@ -28,7 +28,7 @@ LOG_CATEGORIES = (
                        "(logged unless switched off with fmi2SetDebugLogging)"),
     ("logStatusWarning", "Warnings, for example an unsupported status kind"),
     ("logCalls", "Every FMI function call"),
-    ("logStep", "Each doStep: time, step size, number and size of the internal RK4 steps"),
+    ("logStep", "Each doStep: time, step size, number, rule and size of the internal steps"),
 )
 
 _BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
@@ -106,7 +106,7 @@ def _scalar_variable(row: FmuVariable, index_of: dict[int, int]) -> str:
     real = []
     if v.unit:
         real.append(f"unit={quoteattr(v.unit)}")
-    if row.kind in ("parameter", "input", "max_step"):
+    if row.kind in ("parameter", "input", "max_step", "integrator"):
         if v.lower is not None:
             real.append(f'min="{_g(v.lower)}"')
         if v.upper is not None:
