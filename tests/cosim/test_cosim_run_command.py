@@ -172,6 +172,7 @@ def test_ctrl_c_exits_130_without_traceback(paper_fmus, fmu_cache, tmp_path):
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, (out, err)
     assert "Traceback" not in err
+    assert "\r" not in err and "\r" not in out  # piped: no progress bar, no carriage-return trail
     assert not (tmp_path / ".arnn-cosim.lock").exists()
 
 

@@ -2,7 +2,7 @@
 (natively) and on the win64 .dll (under Wine), and every output and local agrees.
 
 The script sets the interop tests' non-default parameters (:data:`interop_setup.PARAMETERS`), then
-takes :data:`N_STEPS` steps of the FMU's default step with inputs that change every step: the plant
+takes :data:`N_STEPS` steps of :data:`H` with inputs that change every step: the plant
 gets a torque of tens of N m on each joint (its disturbance tau_d is on by default); a controller
 gets q, qd a fraction of its reference trajectory away from it, so z1, z2 and the adaptive laws
 are far from zero.  Every variable read after each step must agree within :data:`RTOL` of its
@@ -30,6 +30,9 @@ from wine_driver import (LIBM_PROBE_C, WINE, WINE_INSTALL, DriverFailed, boot_wi
 
 #: Steps per run (of the FMU's default experiment step, 1e-3 s).
 N_STEPS = 400
+#: The communication step (s): 400 steps of 1 ms let every output move (the FMUs' default
+#: experiment, the paper's 1e-5 s, would cover 4 ms only).
+H = 1e-3
 #: Agreement of the two platforms, relative to each variable's largest magnitude over the run.
 RTOL = 1e-12
 #: Which FMUs compute every variable bit for bit on both platforms (measured).
@@ -69,7 +72,7 @@ class Extracted:
             zf.extractall(where)
         md = read_model_description(str(fmu))
         mid = md.coSimulation.modelIdentifier
-        self.ident, self.guid, self.h = mid, md.guid, float(md.defaultExperiment.stepSize)
+        self.ident, self.guid, self.h = mid, md.guid, H
         self.so = where / "binaries" / "linux64" / f"{mid}.so"
         self.dll = where / "binaries" / "win64" / f"{mid}.dll"
         self.resources = where / "resources"
