@@ -45,7 +45,7 @@ _DESCRIPTIONS = {
     "ARNNController": "ARNN: adaptive robust RBF neural-network backstepping controller "
                       "(Vu Thi Yen 2022, eqs. (33)-(38)), partitioned networks for M, C, G, F.",
     "RBFNNController": "RBFNN baseline (the paper's reference [3]) in the Lewis form: one RBF "
-                       "network, tau = W Xi(s) + K_v r + eta_P sgn(r).",
+                       "network over a lattice in the scaled positions, tau = W Xi(s) + K_v r + z1 + v.",
     "BacksteppingController": "Model-based backstepping, law (18), with the true plant model "
                               "M, C, G, F.",
     "PDController": "PD baseline tau = L2 z2 + z1 (law (33) without network and robust term).",
@@ -119,7 +119,7 @@ def arnn_spec(n: int = 3, m: int = 5, params: ParameterSet | None = None) -> Mod
 
 
 def rbfnn_spec(n: int = 3, m: int = 5, params: ParameterSet | None = None) -> ModelSpec:
-    """The RBFNN baseline FMU ``RBFNNController`` (``n m`` weights)."""
+    """The RBFNN baseline FMU ``RBFNNController`` (``m`` lattice levels, ``n m^n`` weights)."""
     params = params or ParameterSet.default("RBFNNController", n, m)
     return _spec(rbfnn.rbfnn_functions(n, m), params)
 

@@ -194,26 +194,57 @@ ARNN_PARAMETERS: tuple[ParameterDef, ...] = (
 RBFNN_PARAMETERS: tuple[ParameterDef, ...] = (
     replace(L1, description="Filtered-error gain Lambda of r = z1' + Lambda z1 (= z2), Lewis "
             "form of RBFNN [3]; default the ARNN's L1 = 80."),
-    replace(L2, description="Gain K_v on r in tau = W^T Xi(x) + K_v r + v, Lewis form of RBFNN "
-            "[3]; default the ARNN's L2 = 60."),
+    replace(L2, description="Gain K_v on r in tau = W Xi(s) + K_v r + z1 + v, Lewis form of RBFNN "
+            "[3]; default the ARNN's L2 = 60, so the part without the network is the PD "
+            "baseline's L2 z2 + z1."),
     ParameterDef(
-        "k_W", "scalar", _scalar(20.0), "",
-        "Adaptation rate F of W' = k_W Xi r^T - eta_W k_W ||r|| W (Lewis form of RBFNN [3]); "
-        "default 20, the ARNN's four rates (15, 25, 25, 20) averaged and rounded.",
+        "k_W", "scalar", _scalar(100.0), "N.m/rad",
+        "Adaptation rate F of W' = k_W Xi r^T - eta_W k_W ||r|| W (Lewis form of RBFNN [3]). "
+        "With r ~ (f - W Xi)/K_v the law is a gradient descent on the network error with rate "
+        "k_W ||Xi||^2 / K_v per second along Xi. Default 100, measured on the paper's run "
+        "(benchmarks/rbfnn_learning.py, h = 1e-5 s, disturbance on): the network then carries 93 % "
+        "of the joint-1 torque after 2 s and its error against M qdd_d + C qd + G + F falls 6.8x "
+        "from the first second to the last five; 50 learns too slowly (2.8x), 200 makes weights and "
+        "arm oscillate (torque RMS 95 N.m for a 31 N.m term).",
         lower=0.0,
     ),
     ParameterDef(
-        "eta_W", "scalar", _scalar(0.5), "s/rad",
-        "e-modification gain kappa of the RBFNN weight law; default the ARNN's eta = 0.5.",
+        "eta_W", "scalar", _scalar(1e-3), "1/(N.m)",
+        "e-modification gain kappa of the RBFNN weight law. At equilibrium Xi r^T = eta_W ||r|| W, "
+        "so the weights are held to ||W|| <~ ||Xi|| / eta_W: the ARNN's 0.5 would cap them near "
+        "2 N.m, far below the ~40 N.m of gravity on joint 1. Default 1e-3: the cap ||Xi||^2/eta_W "
+        "is then 2000-5600 N.m on the paper's orbit (||Xi||^2 = 2-5.6 there), 50-100 times the "
+        "term, the leakage slows the learning by only eta_W y_hat/||Xi||^2 (about 1 %), and it is "
+        "still > 0, so the weights stay bounded (Lewis's e-modification).",
         lower=0.0,
     ),
-    replace(ETA_P, description="Gain of the robust compensator v = eta_P sgn(r) of RBFNN [3]; "
-            "default the ARNN's eta_P = diag(0.5, 0.07, 0.05)."),
-    replace(RBF_WIDTH, default=_scalar(2.0), description="Width d of the RBFNN's Gaussian "
-            "basis over the 5n inputs (z1, z1', q_d, q_d', q_d''). Default 2: the ARNN's coverage "
-            "rule (best node >= ~0.1 along the paper's trajectory) in 15 dimensions; d = 1 "
-            "would give 4e-4."),
-    RBF_CENTRE, BOUNDARY_LAYER, TAU_LIMIT, *TRAJECTORY,
+    replace(ETA_P, description="Gain of the sign term eta_P sgn(r) of the robust term v, the "
+            "ARNN's (37) with z2 = r; default the ARNN's diag(0.5, 0.07, 0.05)."),
+    replace(XI, description="Gain of the unit-vector term xi r/||r|| of the robust term v, the "
+            "ARNN's (37) with z2 = r; default the ARNN's 0.5 N.m."),
+    ParameterDef(
+        "rbf_q_offset", "joint", _pattern(0.0), "rad",
+        "Centre o of the RBFNN's scaled input s = (q - o)/rho; default the paper's trajectory "
+        "offset 0, so the orbit is centred in the lattice. Change it with traj_offset.",
+    ),
+    ParameterDef(
+        "rbf_q_range", "joint", _pattern(1.0, 0.5, 1.0), "rad",
+        "Half-range rho of the RBFNN's scaled input s = (q - o)/rho; default the paper's "
+        "trajectory amplitudes (1, 0.5, 1) rad, so q_d maps onto [-1, 1], the span of the "
+        "default levels rbf_centre. Change it with traj_amplitude.",
+        lower=0.0, lower_strict=True,
+    ),
+    replace(RBF_WIDTH, default=_scalar(0.5), description="Width d of the RBFNN's Gaussian nodes "
+            "exp(-||s - c_l||^2/(2 d^2)) in the scaled input s. Default 0.5, the spacing of the "
+            "default levels: neighbouring nodes overlap at exp(-1/8) = 0.88 of their peak along "
+            "each axis, so the network interpolates smooth functions (sin q_1 to < 1 %) and no "
+            "point of [-1, 1]^n is far from a node; narrower widths leave holes, wider ones make "
+            "the nodes nearly collinear and slow the learning."),
+    replace(RBF_CENTRE, description="Level j of the RBFNN's lattice: node l has the centre "
+            "(c_j1, ..., c_jn), every combination of levels over the n scaled positions "
+            "(m^n nodes). Default m = 5 levels equally spaced on [-1, 1], the box the scaled "
+            "trajectory fills."),
+    BOUNDARY_LAYER, TAU_LIMIT, *TRAJECTORY,
 )
 
 BACKSTEPPING_PARAMETERS: tuple[ParameterDef, ...] = (

@@ -8,17 +8,58 @@ ARNN's names:
 .. math::
 
     r &= \\dot z_1 + \\Lambda z_1 \\;(= z_2), \\qquad
-    s = (z_1, \\dot z_1, q_d, \\dot q_d, \\ddot q_d) \\in \\mathbb{R}^{5n} \\\\
-    \\tau &= W \\Xi(s) + K_v r + v, \\qquad v = \\eta_P \\operatorname{sgn}(r) \\\\
+    s_i = \\frac{q_i - o_{s,i}}{\\rho_{s,i}}, \\; i = 1..n \\\\
+    \\tau &= W \\Xi(s) + K_v r + z_1 + v, \\qquad
+    v = \\xi \\frac{r}{\\|r\\|} + \\eta_P \\operatorname{sgn}(r) \\\\
     \\dot W &= k_W r \\Xi(s)^T - \\eta_W k_W \\|r\\| W
 
-with ``Lambda = L1``, ``K_v = L2``, ``W`` an ``n x m`` matrix (state
-``W[k,l]``, index ``(k-1) m + (l-1)``), weights starting at 0, ``Xi`` the
-same Gaussian basis as the ARNN's (eq. (22)) with its own width default.  The
-weight law is Lewis's ``W' = F Xi r^T - kappa F ||r|| W`` with ``F = k_W``,
-``kappa = eta_W``, the same e-modification as the ARNN's (38).  Unlike the
-ARNN's (33) there is no ``z1`` term: the Lewis form closes the loop on ``r``
-alone.
+with ``Lambda = L1``, ``K_v = L2``, ``o_s = rbf_q_offset``,
+``rho_s = rbf_q_range``, ``W`` an ``n x N`` matrix (state ``W[k,l]``, index
+``(k-1) N + (l-1)``), weights starting at 0, and ``Xi`` a Gaussian basis with
+one node at every point of the lattice ``{c_1..c_m}^n`` (``c = rbf_centre``,
+``N = m^n`` nodes, :func:`controller.rbf.lattice_gaussian_basis`).  The weight
+law is Lewis's ``W' = F Xi r^T - kappa F ||r|| W`` with ``F = k_W``,
+``kappa = eta_W``.
+
+What the network must learn.  With ``tau`` above, the plant
+``M qdd + C qd + G + F + tau_d = tau`` gives
+
+.. math::
+
+    M \\dot r = -(C + K_v) r - z_1 - v + (W \\Xi(s) - f), \\qquad
+    f = M (\\ddot q_d + \\Lambda \\dot z_1) + C (\\dot q_d + \\Lambda z_1) + G + F + \\tau_d
+
+so the network's target is ``f``, about ``M qdd_d + C qd + G + F`` once the
+errors are small: on the paper's arm and trajectory 30-45 N m on joint 1,
+almost all of it the gravity ``G_1(q)``.
+
+Choice of the input ``s``.  ``f`` depends on ``q``, ``qd`` and ``qdd_d``.  On a
+sinusoidal reference ``qdd_d = -omega^2 (q_d - o)``, and after the transient
+``q ~ q_d``, so ``M(q) qdd_d`` and ``G(q)`` (the dominant part) are functions of
+``q`` alone; the velocity terms ``C qd`` and ``F(qd) = F_c sgn(qd)`` (a few
+N m, and the Coulomb part is discontinuous, which no Gaussian network
+represents) are left, with ``tau_d``, to ``K_v r + v``.  A lattice over ``q``
+needs ``m^n`` nodes (125 for the paper's ``n = 3, m = 5``); one over
+``(q, qd)`` would need ``m^(2n)`` (15625), and the old input
+``(z1, z1', q_d, qd_d, qdd_d)`` with centres on the diagonal of a 15-D space
+could represent nothing (its output stayed near 1 % of the torque).  The
+lattice over positions is also what makes the learning *repeat*: the
+paper's ``q_d = (sin 1.5t, 0.5 sin 2t, sin 1.5t)`` passes every node's
+neighbourhood several times in 10 s (its full state ``(q, qd)`` only repeats
+after 4 pi s), so the regressor is persistently exciting on the nodes near
+the orbit.  Scaling each ``q_i`` by the reference's offset and amplitude puts
+the orbit in the box ``[-1, 1]^n`` that the default levels
+``(-1, -0.5, 0, 0.5, 1)`` cover.
+
+The terms shared with the ARNN.  ``r`` equals the ARNN's ``z2``, the gain on it
+is the ARNN's ``L2``, ``+ z1`` is the backstepping term of the ARNN's law (33)
+and ``v`` its robust term (37), with the same defaults: the non-network part
+of ``tau`` is exactly the PD baseline's ``L2 z2 + z1`` plus the ARNN's
+``tau_SMC``, so a comparison of the three isolates the networks.  The ``z1``
+term is not in Lewis's law; it costs nothing in his Lyapunov argument: with
+``V = z1^T z1 / 2 + r^T M r / 2 + tr(W~^T W~) / (2 k_W)`` the ``z1^T r`` from
+``z1' = r - Lambda z1`` cancels the ``-r^T z1`` of the closed loop, which is
+the ARNN's backstepping step.
 """
 
 from __future__ import annotations
@@ -26,30 +67,61 @@ from __future__ import annotations
 import casadi
 
 from controller import parameters
-from controller.rbf import gaussian_basis
-from controller.robust import limit_torque, sign_term
+from controller.errors import DimensionError
+from controller.rbf import lattice_gaussian_basis, lattice_size
+from controller.robust import limit_torque, robust_term
 from controller.symbolic import Q_D, TAU, Z1, ControllerFunctions, Signal, build_functions
 from controller.trajectory import desired_trajectory
 
 MODEL_IDENTIFIER = "RBFNNController"
 
+#: Largest number of weights ``n m^n`` accepted (the generated C grows with it).
+MAX_WEIGHTS = 20000
+
 SIGNALS: tuple[Signal, ...] = (
     TAU, Q_D, Z1,
     Signal("z2", "joint", "rad/s", "Filtered tracking error r = z1' + L1 z1 (equals the ARNN's z2)."),
     Signal("y_hat", "joint", "N.m", "Network output W Xi(s), the approximation of the nonlinear term."),
-    Signal("tau_smc", "joint", "N.m", "Robust compensator v = eta_P sgn(r)."),
+    Signal("tau_smc", "joint", "N.m", "Robust term v = xi r/||r|| + eta_P sgn(r) (the ARNN's (37))."),
     Signal("W_norm", "scalar", "", "Frobenius norm of the weights W."),
 )
 
 
+def node_count(n: int, m: int = 5) -> int:
+    """Nodes of the lattice over the ``n`` scaled positions, ``m`` levels each: ``m^n``."""
+    return lattice_size(n, m)
+
+
+def check_size(n: int, m: int) -> None:
+    """Refuse bad ``n, m`` and lattices of more than :data:`MAX_WEIGHTS` weights ``n m^n``."""
+    parameters.check_dimensions(n, m)
+    if n * node_count(n, m) > MAX_WEIGHTS:
+        raise DimensionError(
+            f"RBFNNController with n = {n} joints and m = {m} levels has n m^n = "
+            f"{n * node_count(n, m)} weights, more than {MAX_WEIGHTS}: use fewer levels m "
+            f"(m <= {max(1, int((MAX_WEIGHTS / n) ** (1.0 / n)))} for n = {n})"
+        )
+
+
 def state_names(n: int, m: int = 5) -> tuple[str, ...]:
-    """``W[k,l]``: weight of node ``l`` in the output of joint ``k``, ``l`` fastest."""
-    return tuple(f"W[{k},{l}]" for k in range(1, n + 1) for l in range(1, m + 1))
+    """``W[k,l]``: weight of node ``l`` (1..m^n) in the output of joint ``k``, ``l`` fastest."""
+    N = node_count(n, m)
+    return tuple(f"W[{k},{l}]" for k in range(1, n + 1) for l in range(1, N + 1))
+
+
+def network_input(q, offset, scale):
+    """The scaled positions ``s_i = (q_i - o_i) / rho_i`` the lattice is laid over."""
+    return (q - offset) / scale
 
 
 def law(t, x, u, p, n: int, m: int):
-    """The Lewis-form RBFNN law on SX symbols (see the module docstring)."""
+    """The Lewis-form RBFNN law on SX symbols (see the module docstring).
+
+    The torque limit (``tau_limit > 0``) clips ``tau``; ``y_hat`` and
+    ``tau_smc`` are reported unclipped, as for the ARNN.
+    """
     P = parameters.split(MODEL_IDENTIFIER, p, n, m)
+    N = node_count(n, m)
     q, qd = u[:n], u[n:]
     q_d, qd_d, qdd_d = desired_trajectory(
         t, P["traj_offset"], P["traj_amplitude"], P["traj_omega"], P["traj_phase"]
@@ -57,11 +129,12 @@ def law(t, x, u, p, n: int, m: int):
     z1 = q_d - q
     z1_dot = qd_d - qd
     r = z1_dot + P["L1"] * z1
-    Xi = gaussian_basis(casadi.vertcat(z1, z1_dot, q_d, qd_d, qdd_d), P["rbf_centre"], P["rbf_width"])
-    W = [x[k * m:(k + 1) * m] for k in range(n)]
+    s = network_input(q, P["rbf_q_offset"], P["rbf_q_range"])
+    Xi = lattice_gaussian_basis(s, P["rbf_centre"], P["rbf_width"])
+    W = [x[k * N:(k + 1) * N] for k in range(n)]
     f_hat = casadi.vertcat(*[casadi.dot(W[k], Xi) for k in range(n)])
-    v = P["eta_P"] * sign_term(r, P["boundary_layer"])
-    tau = limit_torque(f_hat + P["L2"] * r + v, P["tau_limit"])
+    v = robust_term(r, P["eta_P"], P["xi"], P["boundary_layer"])
+    tau = limit_torque(f_hat + P["L2"] * r + z1 + v, P["tau_limit"])
     r_norm = casadi.norm_2(r)
     xdot = casadi.vertcat(*[P["k_W"] * Xi * r[k] - P["eta_W"] * P["k_W"] * r_norm * W[k]
                             for k in range(n)])
@@ -71,7 +144,7 @@ def law(t, x, u, p, n: int, m: int):
 
 
 def rbfnn_functions(n: int = 3, m: int = 5) -> ControllerFunctions:
-    """The RBFNN baseline as CasADi functions for ``n`` joints and ``m`` nodes."""
-    parameters.check_dimensions(n, m)
+    """The RBFNN baseline as CasADi functions for ``n`` joints and ``m`` lattice levels (``m^n`` nodes)."""
+    check_size(n, m)
     return build_functions(MODEL_IDENTIFIER, law, SIGNALS, state_names(n, m),
                            parameters.size(MODEL_IDENTIFIER, n, m), n, m)

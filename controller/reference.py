@@ -107,21 +107,33 @@ def arnn_reference(t: float, x: np.ndarray, q: np.ndarray, qd: np.ndarray,
     return xdot, signals
 
 
+def lattice_basis(s: np.ndarray, levels: np.ndarray, width: float) -> np.ndarray:
+    """Gaussian nodes at every lattice point ``(levels[j_1], ..., levels[j_k])``, first coordinate slowest.
+
+    ``Xi_l = exp(-||s - c_l||^2 / (2 d^2))`` with the centre vectors listed
+    explicitly (``itertools.product``), not in the product form of the CasADi code.
+    """
+    import itertools
+
+    centres = np.array(list(itertools.product(levels, repeat=s.size)), dtype=float).reshape(-1, s.size)
+    diff = s[None, :] - centres
+    return np.exp(-np.sum(diff * diff, axis=1) / (2.0 * width * width))
+
+
 def rbfnn_reference(t: float, x: np.ndarray, q: np.ndarray, qd: np.ndarray,
                     P: Mapping[str, np.ndarray]) -> tuple[np.ndarray, dict]:
-    """Lewis-form RBFNN [3]: ``tau = W^T Xi(s) + K_v r + eta_P sgn(r)``, ``s = (z1, z1', q_d, q_d', q_d'')``."""
+    """Lewis-form RBFNN [3]: ``tau = W Xi(s) + K_v r + z1 + v``, ``s = (q - o)/rho`` on a lattice."""
     n = q.size
-    c = np.asarray(P["rbf_centre"], dtype=float)
-    m = c.size
-    W = x.reshape(n, m)
     q_d, qd_d, qdd_d = trajectory(t, P)
     z1 = q_d - q
     z1_dot = qd_d - qd
     r = z1_dot + P["L1"] * z1
-    Xi = basis(np.concatenate([z1, z1_dot, q_d, qd_d, qdd_d]), c, _scalar(P, "rbf_width"))
+    s = (q - P["rbf_q_offset"]) / P["rbf_q_range"]
+    Xi = lattice_basis(s, np.asarray(P["rbf_centre"], dtype=float), _scalar(P, "rbf_width"))
+    W = x.reshape(n, Xi.size)
     f_hat = W @ Xi
-    v = _robust(r, P["eta_P"], 0.0, _scalar(P, "boundary_layer"))
-    tau = _limit(f_hat + P["L2"] * r + v, _scalar(P, "tau_limit"))
+    v = _robust(r, P["eta_P"], _scalar(P, "xi"), _scalar(P, "boundary_layer"))
+    tau = _limit(f_hat + P["L2"] * r + z1 + v, _scalar(P, "tau_limit"))
     k_W, eta_W = _scalar(P, "k_W"), _scalar(P, "eta_W")
     xdot = (k_W * np.outer(r, Xi) - eta_W * k_W * np.linalg.norm(r) * W).ravel()
     signals = {"tau": tau, "q_d": q_d, "z1": z1, "z2": r, "y_hat": f_hat, "tau_smc": v,

@@ -27,14 +27,15 @@ def arm():
     return plant.paper_arm()
 
 
-@pytest.mark.parametrize("n", [1, 3, 6])
-@pytest.mark.parametrize("variant", [{}, {"boundary_layer": 0.3, "tau_limit": 40.0}])
-def test_rbfnn_equals_reference(rng, n, variant):
-    f = rbfnn_functions(n)
-    ps = ParameterSet.default("RBFNNController", n).replace(**variant)
+@pytest.mark.parametrize("n, m", [(1, 5), (3, 5), (6, 2)])
+@pytest.mark.parametrize("variant", [{}, {"boundary_layer": 0.3, "tau_limit": 40.0, "xi": 1.5,
+                                          "rbf_q_offset": 0.2, "rbf_q_range": 0.7}])
+def test_rbfnn_equals_reference(rng, n, m, variant):
+    f = rbfnn_functions(n, m)
+    ps = ParameterSet.default("RBFNNController", n, m).replace(**variant)
     for _ in range(10):
         t, q, qd = random_inputs(rng, n)
-        x = rng.normal(0, 3, 5 * n)
+        x = rng.normal(0, 3, n * m**n)
         xdot, sig = _evaluate(f, t, x, q, qd, ps)
         xdot_ref, sig_ref = rbfnn_reference(t, x, q, qd, as_dict(ps))
         assert_close(xdot, xdot_ref, what="RBFNN weight derivatives")
@@ -43,14 +44,18 @@ def test_rbfnn_equals_reference(rng, n, variant):
 
 
 def test_rbfnn_learning_term_is_the_lyapunov_cross_term(rng):
-    """eta_W = 0: <W, W'> / k_W = r^T W Xi (Lewis's tr(W~^T F^-1 W~') cancellation)."""
+    """eta_W = 0: <W, W'> / k_W = r^T W Xi (Lewis's tr(W~^T F^-1 W~') cancellation).
+
+    The torque is the PD baseline's L2 z2 + z1 plus the network and the ARNN's robust term.
+    """
     f = rbfnn_functions(3)
     ps = ParameterSet.default("RBFNNController").replace(eta_W=0.0)
     t, q, qd = random_inputs(rng, 3)
-    x = rng.normal(0, 1, 15)
+    x = rng.normal(0, 1, 375)
     xdot, sig = _evaluate(f, t, x, q, qd, ps)
-    assert_close(x @ xdot / 20.0, sig["z2"] @ sig["y_hat"], what="cross term")
-    assert_close(sig["tau"], sig["y_hat"] + 60.0 * sig["z2"] + sig["tau_smc"], what="Lewis tau")
+    assert_close(x @ xdot / ps["k_W"][0], sig["z2"] @ sig["y_hat"], what="cross term")
+    assert_close(sig["tau"], sig["y_hat"] + 60.0 * sig["z2"] + sig["z1"] + sig["tau_smc"],
+                 what="Lewis tau with the z1 term")
 
 
 @pytest.mark.parametrize("variant", [{}, {"xi": 1.5, "boundary_layer": 0.1}])

@@ -27,7 +27,7 @@ def test_all_controllers_share_inputs_and_outputs(specs):
 
 def test_state_counts(specs):
     assert len(specs["ARNNController"].states) == 120
-    assert len(specs["RBFNNController"].states) == 15
+    assert len(specs["RBFNNController"].states) == 3 * 5**3  # W[k,l]: n m^n, a lattice of 5 levels over 3 positions
     assert len(specs["BacksteppingController"].states) == 0
     assert len(specs["PDController"].states) == 0
 
