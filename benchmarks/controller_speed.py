@@ -27,7 +27,8 @@ import numpy as np
 def _specs(n: int):
     from controller import fmu_spec
 
-    specs = [fmu_spec.arnn_spec(n), fmu_spec.rbfnn_spec(n), fmu_spec.pd_spec(n)]
+    # the RBFNN lattice has n m^n weights: 5 levels for n = 3 (375), 3 for n = 6 (4374)
+    specs = [fmu_spec.arnn_spec(n), fmu_spec.rbfnn_spec(n, m=5 if n <= 3 else 3), fmu_spec.pd_spec(n)]
     if n == 3:
         specs.append(fmu_spec.backstepping_spec())
     return specs

@@ -99,6 +99,9 @@ def learning_report(res) -> dict:
         e = y_hat - true_term(t, q, qd, dist)
         out[key] = (rms(e, first), rms(e, last), rms(e, first) / rms(e, last))
     out["rms_f_after"] = rms(true_term(t, q, qd), after)
+    # the error of an untrained network (y_hat = 0) over the first second: the ratio without the
+    # start-up overshoot of the weights
+    out["rms_f_first"] = rms(true_term(t, q, qd), first)
     return out
 
 
@@ -132,6 +135,9 @@ def main(argv=None) -> int:
         print(f"{'RMS(y_hat - ' + key + '), t <= 1 s':38s}{fmt(a)}")
         print(f"{'RMS(y_hat - ' + key + '), t >= 5 s':38s}{fmt(b)}")
         print(f"{'  ratio first / last':38s}{fmt(ratio)}")
+        if key == "f":
+            print(f"{'RMS f, t <= 1 s (y_hat = 0 error)':38s}{fmt(rep['rms_f_first'])}")
+            print(f"{'  ratio RMS f(t <= 1 s) / last':38s}{fmt(rep['rms_f_first'] / b)}")
 
     runs = [("RBFNN", res)]
     if not args.no_compare:
@@ -151,8 +157,10 @@ def main(argv=None) -> int:
         for h in (1e-4, 2e-4, 5e-4, 1e-3, 2e-3):
             r, _ = simulate(RBFNN_DIST, h, args.t_stop, over)
             if r.divergence is None:
-                z1 = stack(r, "controller.z1")
-                print(f"  h = {h:g} s: bounded, RMS z1 (t >= 2 s) {fmt(rms(z1, r.time >= TRANSIENT))}")
+                e = rms(stack(r, "controller.z1"), r.time >= TRANSIENT)
+                # 10 mrad RMS: several times the h = 1e-5 error, the loop oscillates instead of tracking
+                verdict = "bounded, tracks" if np.all(e < 0.01) else "bounded, but tracking lost"
+                print(f"  h = {h:g} s: {verdict}, RMS z1 (t >= 2 s) {fmt(e)}")
             else:
                 print(f"  h = {h:g} s: diverged at t = {r.divergence.time:g} s")
     return 0
