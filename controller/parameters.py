@@ -236,10 +236,13 @@ RBFNN_PARAMETERS: tuple[ParameterDef, ...] = (
     ),
     replace(RBF_WIDTH, default=_scalar(0.5), description="Width d of the RBFNN's Gaussian nodes "
             "exp(-||s - c_l||^2/(2 d^2)) in the scaled input s. Default 0.5, the spacing of the "
-            "default levels: neighbouring nodes overlap at exp(-1/8) = 0.88 of their peak along "
-            "each axis, so the network interpolates smooth functions (sin q_1 to < 1 %) and no "
-            "point of [-1, 1]^n is far from a node; narrower widths leave holes, wider ones make "
-            "the nodes nearly collinear and slow the learning."),
+            "default levels: a node is exp(-1/2) = 0.61 of its peak at its neighbours' centres "
+            "along each axis, so no point of [-1, 1]^n is far from a node and least squares "
+            "fits M qdd_d + C qd_d + G along the paper's trajectory to 1.4, 1.5, 3.4 % RMS per "
+            "joint; narrower widths leave holes, wider ones make the nodes nearly collinear and "
+            "slow the learning of the weights (along a 1-D sweep the slowest direction of the "
+            "averaged regressor is already 25 times slower at 0.5 than at 0.25; the network's "
+            "output, the fast direction, still learns within a second)."),
     replace(RBF_CENTRE, description="Level j of the RBFNN's lattice: node l has the centre "
             "(c_j1, ..., c_jn), every combination of levels over the n scaled positions "
             "(m^n nodes). Default m = 5 levels equally spaced on [-1, 1], the box the scaled "

@@ -51,6 +51,16 @@ the orbit.  Scaling each ``q_i`` by the reference's offset and amplitude puts
 the orbit in the box ``[-1, 1]^n`` that the default levels
 ``(-1, -0.5, 0, 0.5, 1)`` cover.
 
+Learning rate and leakage.  With ``r ~ (f - W Xi)/K_v`` the weight law is a
+gradient descent on the network error, ``W~' ~ -(k_W/K_v) Xi Xi^T W~``: the
+output (the direction of ``Xi``) converges at ``k_W ||Xi||^2 / K_v`` (about
+9 /s on the paper's orbit with the defaults), the shape of the function more
+slowly, as the orbit revisits the nodes.  The e-modification holds the
+weights to ``||W|| <~ ||Xi|| / eta_W`` (at equilibrium ``Xi r^T = eta_W ||r|| W``),
+so ``eta_W`` must be small against ``||Xi|| / ||W*||``: the ARNN's 0.5 would
+cap the output at a few N m.  The defaults ``k_W = 100``, ``eta_W = 1e-3`` are
+justified in :data:`controller.parameters.RBFNN_PARAMETERS`.
+
 The terms shared with the ARNN.  ``r`` equals the ARNN's ``z2``, the gain on it
 is the ARNN's ``L2``, ``+ z1`` is the backstepping term of the ARNN's law (33)
 and ``v`` its robust term (37), with the same defaults: the non-network part
