@@ -53,8 +53,8 @@ the orbit in the box ``[-1, 1]^n`` that the default levels
 
 Learning rate and leakage.  With ``r ~ (f - W Xi)/K_v`` the weight law is a
 gradient descent on the network error, ``W~' ~ -(k_W/K_v) Xi Xi^T W~``: the
-output (the direction of ``Xi``) converges at ``k_W ||Xi||^2 / K_v`` (about
-9 /s on the paper's orbit with the defaults), the shape of the function more
+output (the direction of ``Xi``) converges at ``k_W ||Xi||^2 / K_v`` (3-9 /s
+on the paper's orbit with the defaults, ``||Xi||^2 = 2-5.6`` there), the shape of the function more
 slowly, as the orbit revisits the nodes.  The e-modification holds the
 weights to ``||W|| <~ ||Xi|| / eta_W`` (at equilibrium ``Xi r^T = eta_W ||r|| W``),
 so ``eta_W`` must be small against ``||Xi|| / ||W*||``: the ARNN's 0.5 would
