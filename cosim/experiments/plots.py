@@ -127,7 +127,8 @@ def scenario_figures(
     controller: str = "controller",
     t_max: float | None = None,
 ) -> list[Path]:
-    """Write the scenario's five figures into ``folder``; return the written paths."""
+    """Write the scenario's figures into ``folder`` (the five above, and ``<scenario>_learning.png``
+    when a run's controller has a network); return the written paths."""
     folder = Path(folder)
     specs = [
         ("tracking", lambda r, j: _maybe(r, qualified(plant, f"q[{j}]")), "q [rad], joint",
@@ -147,4 +148,40 @@ def scenario_figures(
         p = plot_joints(results, sig, n_joints, ylabel, ttl, folder / f"{scenario}_{kind}.png", ref, t_max, clip)
         if p is not None:
             written.append(p)
+    learned = learning_figure(results, scenario, title, n_joints, folder)
+    if learned is not None:
+        written.append(learned)
     return written
+
+
+def learning_figure(results: Mapping[str, SimulationResult], scenario: str, title: str, n_joints: int,
+                    folder: str | Path) -> Path | None:
+    """``<scenario>_learning.png``: each learning run's network share of the torque and its error
+    against the true term over time (:mod:`cosim.experiments.learning`); ``None`` if no run learns."""
+    from cosim.experiments.learning import learning
+
+    curves = {label: learning(r, n_joints) for label, r in results.items()}
+    curves = {k: v for k, v in curves.items() if v is not None and len(v.t)}
+    if not curves:
+        return None
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, n_joints, figsize=(4.2 * n_joints, 6.4), sharex=True, squeeze=False)
+    for label, lc in curves.items():
+        for j in range(n_joints):
+            axes[0, j].plot(lc.t, lc.share[:, j], label=label)
+            axes[1, j].semilogy(lc.t, np.maximum(lc.error[:, j], 1e-6), label=label)
+    for j in range(n_joints):
+        axes[0, j].set_title(f"joint {j + 1}", fontsize=9)
+        axes[0, j].set_ylabel("RMS(y_hat) / RMS(tau)" if j == 0 else "")
+        axes[1, j].set_ylabel("RMS(y_hat - f) [N m]" if j == 0 else "")
+        axes[1, j].set_xlabel("t [s]")
+        for row in range(2):
+            axes[row, j].grid(True, alpha=0.3)
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle(f"{title}: what the networks learn (0.25 s bins; f = M qdd_d + C qd + G + F)", fontsize=10)
+    fig.tight_layout()
+    path = Path(folder) / f"{scenario}_learning.png"
+    with atomic_open(path, "wb") as f:
+        fig.savefig(f, format="png", dpi=110)
+    plt.close(fig)
+    return path
