@@ -14,7 +14,8 @@ __all__ = ["ArnnCosimError", "ConnectionConfigError", "CosimError", "FMUCallErro
 
 class CosimError(ArnnCosimError, RuntimeError):
     """Base class of the errors of :mod:`cosim` (a bad parameter value is the project's one
-    :class:`ParameterError`; catch :class:`ArnnCosimError` for every error of the project)."""
+    :class:`~fmu_src.errors.ParameterError`; catch :class:`~fmu_src.errors.ArnnCosimError` for every
+    error of the project)."""
 
 
 class ConnectionConfigError(CosimError, ValueError):

@@ -1,14 +1,14 @@
 """The models of the project, in one place: every command, scenario and study reads this table.
 
-==========================  ==============  ==============================  ===========================
-model identifier (FMU)      CLI name        label                           spec builder
-==========================  ==============  ==============================  ===========================
-``ManipulatorPlant``        ``plant``       plant                           ``plant.fmu_spec.manipulator_spec``
-``ARNNController``          ``arnn``        ARNN                            ``controller.fmu_spec.arnn_spec``
-``RBFNNController``         ``rbfnn``       RBFNN [3]                       ``controller.fmu_spec.rbfnn_spec``
-``BacksteppingController``  ``backstepping``  backstepping (exact model)    ``controller.fmu_spec.backstepping_spec``
-``PDController``            ``pd``          PD                              ``controller.fmu_spec.pd_spec``
-==========================  ==============  ==============================  ===========================
+==========================  ================  ==========================  =========================================
+model identifier (FMU)      CLI name          label                       spec builder
+==========================  ================  ==========================  =========================================
+``ManipulatorPlant``        ``plant``         plant                       ``plant.fmu_spec.manipulator_spec``
+``ARNNController``          ``arnn``          ARNN                        ``controller.fmu_spec.arnn_spec``
+``RBFNNController``         ``rbfnn``         RBFNN [3]                   ``controller.fmu_spec.rbfnn_spec``
+``BacksteppingController``  ``backstepping``  backstepping (exact model)  ``controller.fmu_spec.backstepping_spec``
+``PDController``            ``pd``            PD                          ``controller.fmu_spec.pd_spec``
+==========================  ================  ==========================  =========================================
 
 The spec builders are imported only when a spec is asked for, so reading the table costs nothing
 (``arnn-cosim --help`` stays fast).  Each builder called with no argument gives the paper's
@@ -92,7 +92,7 @@ def model(name: str) -> Model:
 
 
 def controller(name: str) -> Model:
-    """The controller called ``name`` (identifier or CLI name); a :class:`ScenarioError` otherwise."""
+    """The controller called ``name`` (identifier or CLI name); a :class:`~cosim.errors.ScenarioError` otherwise."""
     m = model(name)
     if m.role != "controller":
         raise ScenarioError(f"{name!r} is the plant, not a controller; controllers: "

@@ -1,7 +1,7 @@
 """fmu_src: the generic FMI 2.0 Co-Simulation runtime (C, in ``c/``) and the packager.
 
 Public API: :class:`~fmu_src.spec.ModelSpec` and :class:`~fmu_src.spec.Variable` (the contract a
-model fills in) and :func:`build_fmu` (spec → ``.fmu``).  They are imported on first use, so that
+model fills in) and :func:`~fmu_src.package.build_fmu` (spec → ``.fmu``).  They are imported on first use, so that
 ``import cosim.commands.build`` (``arnn-cosim --help``) does not import CasADi.
 """
 

@@ -1,4 +1,4 @@
-"""CasADi functions of a :class:`ModelSpec` → one C file, plus the sparsity the XML needs.
+"""CasADi functions of a :class:`~fmu_src.spec.ModelSpec` → one C file, plus the sparsity the XML needs.
 
 Only generation lives here (symbolic → C); the glue that binds the generated functions to the
 runtime is ``model_c.py``.  Every generated function is renamed ``<model_identifier>_<role>`` and
@@ -51,7 +51,7 @@ every value is bit for bit the one ``ode``/``output`` give.
 
 The generated C is post-processed in one respect: CasADi guards every access to an input or
 output array by a NULL test (``arg[0]? arg[0][3] : 0``, ``if (res[0]!=0) ...``), for callers that
-omit arguments.  The glue always passes every array, so the tests are removed (:func:`_unguard`).
+omit arguments.  The glue always passes every array, so the tests are removed (``_unguard``).
 """
 
 from __future__ import annotations

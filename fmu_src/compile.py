@@ -75,7 +75,7 @@ def _run(cmd: list[str], output: Path) -> None:
 
 def compile_shared(sources: list[Path], include_dir: Path, output: Path,
                    extra_flags: tuple[str, ...] = ()) -> None:
-    """``cc CFLAGS -I include_dir sources -o output -lm``; :class:`BuildError` with the
+    """``cc CFLAGS -I include_dir sources -o output -lm``; :class:`~fmu_src.errors.BuildError` with the
     compiler's output on failure."""
     _run([compiler(), *CFLAGS, *extra_flags, "-I", str(include_dir),
           *[str(s) for s in sources], "-o", str(output), "-lm"], output)
@@ -83,7 +83,7 @@ def compile_shared(sources: list[Path], include_dir: Path, output: Path,
 
 def compile_win64(sources: list[Path], include_dir: Path, output: Path) -> None:
     """``x86_64-w64-mingw32-gcc WIN64_CFLAGS -I include_dir sources -o output.dll -lm``;
-    :class:`BuildError` if the cross compiler is missing or fails."""
+    :class:`~fmu_src.errors.BuildError` if the cross compiler is missing or fails."""
     cc = win64_compiler()
     if cc is None:
         raise BuildError(f"the win64 cross compiler {WIN64_CC} is not installed "

@@ -1,4 +1,4 @@
-"""The packager: :class:`ModelSpec` → ``<out_dir>/<model_identifier>.fmu``.
+"""The packager: :class:`~fmu_src.spec.ModelSpec` → ``<out_dir>/<model_identifier>.fmu``.
 
 Steps (each in its own module): variable table (``variables.py``) → CasADi C code
 (``codegen.py``) → per-FMU glue (``model_c.py``) → compile with the shared runtime in ``c/``

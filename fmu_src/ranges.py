@@ -49,7 +49,7 @@ class Range:
         return f"in {'(' if self.lower_strict else '['}{lo:g}, {hi:g}]"
 
     def check(self, name: str, value: object, owner: str = "") -> float:
-        """``value`` as a float, or a :class:`ParameterError` naming ``name``, the value and the range.
+        """``value`` as a float, or a :class:`~fmu_src.errors.ParameterError` naming ``name``, the value and the range.
 
         Parameters
         ----------

@@ -1,4 +1,4 @@
-"""The FMU variable table: one row per value reference, derived from a :class:`ModelSpec`.
+"""The FMU variable table: one row per value reference, derived from a :class:`~fmu_src.spec.ModelSpec`.
 
 This table is the single source of both the C value-reference table (``model_c.py``) and
 ``modelDescription.xml`` (``model_description.py``), so the two cannot disagree.

@@ -1,7 +1,7 @@
 """Errors of the plant package.
 
 Every error a user can cause by giving the plant bad data is one of these, or the project's one
-:class:`ParameterError` for a value out of its range, raised before any CasADi call, with a
+:class:`~fmu_src.errors.ParameterError` for a value out of its range, raised before any CasADi call, with a
 message that names the parameter, the value given and the accepted range, so no traceback from
 inside CasADi ever reaches the user.  All derive from :class:`fmu_src.errors.ArnnCosimError`.
 """

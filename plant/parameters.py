@@ -66,7 +66,7 @@ def check_value(
     upper: float | None = None,
     lower_strict: bool = False,
 ) -> float:
-    """Return ``value`` as a float, or raise :class:`ParameterError` naming ``name`` and its range.
+    """Return ``value`` as a float, or raise :class:`~fmu_src.errors.ParameterError` naming ``name`` and its range.
 
     The project's one range check, :meth:`fmu_src.ranges.Range.check`.
     """

@@ -7,25 +7,33 @@ it breaks Properties 1 and 2.  Symbols: the paper's ``p_k`` (masses) are
 
 Transcription decisions (each also marked where it is implemented):
 
-D1. ``M11`` is taken exactly as printed, including its last term
+D1.
+    ``M11`` is taken exactly as printed, including its last term
     ``1/2 l2 (l1 + l3 cos(q2+q3) + l2 cos(q2^2))``, which has no mass factor
     (so it is not even dimensionally an inertia).
-D2. ``cos(q2^2)`` is read as printed: the cosine of ``q2`` squared (it is
+D2.
+    ``cos(q2^2)`` is read as printed: the cosine of ``q2`` squared (it is
     probably a garbled ``cos^2(q2)`` or ``cos(q2)``, but no reading is
     better justified than another, so the literal one is kept).
-D3. ``cos(q2 + q3)^2`` is read as ``(cos(q2 + q3))^2``.
-D4. The paper prints a formula labelled ``M12`` and later declares
+D3.
+    ``cos(q2 + q3)^2`` is read as ``(cos(q2 + q3))^2``.
+D4.
+    The paper prints a formula labelled ``M12`` and later declares
     ``M12 = M13 = M21 = M31 = 0``; it never prints ``M22``.  The formula
     labelled ``M12`` is used as ``M22``: ``M22`` is otherwise missing (an
     ``M`` without it is singular), the later line fixes ``M12 = 0``, and the
     formula has the shape of a diagonal entry (constant ``l2^2`` terms plus
     ``cos`` terms).  ``M12 = M13 = M21 = M31 = 0`` as printed.
-D5. ``M23 = M32`` and ``M33`` as printed.
-D6. ``C`` entries exactly as printed, including ``C31``'s last term
+D5.
+    ``M23 = M32`` and ``M33`` as printed.
+D6.
+    ``C`` entries exactly as printed, including ``C31``'s last term
     ``p3 l2 l3 sin(q2 + q3) (2 qd2 + qd1 + qd3)`` (``sin(q2+q3)`` kept, not
     corrected to ``sin(q3)``), and ``C33 = 0``.
-D7. ``G`` as printed (it equals the derived G of the tip-mass arm).
-D8. ``F = F_c sign(qd)`` and ``tau_d = d_amp sin(d_omega t)`` as for the derived model,
+D7.
+    ``G`` as printed (it equals the derived G of the tip-mass arm).
+D8.
+    ``F = F_c sign(qd)`` and ``tau_d = d_amp sin(d_omega t)`` as for the derived model,
     with the paper's values ``F_c = 2``, ``d_amp = 2``, ``d_omega = 1``.
 """
 

@@ -6,24 +6,24 @@ oscillation, and that it is robust "under parameter variation and when the exter
 disturbance".  The paper gives no numbers, so each claim is turned into a comparison of this
 project's metrics (:mod:`cosim.experiments.metrics`), per joint:
 
-=================================  ========================================================  ==========
-claim                              metric and test                                           runs
-=================================  ========================================================  ==========
-tracking errors converge           convergence time into the band ``e_band`` is defined      fig4, fig5
-                                   (finite) on every joint of every ARNN run
-ARNN converges faster than RBFNN   ARNN's convergence time < RBFNN's, per joint               fig4
-ARNN's control force is smoother   chattering (TV(tau)/s, every step after the transient)   fig4
-with smaller oscillation           < RBFNN's and peak |tau| after the transient <= RBFNN's,
-                                   per joint
-robust under parameter variation   the ARNN's RMS error over the variation (t >= 5 s for    payload,
-                                   the payload step, after the transient for the +30 %      mismatch,
-                                   plant) is below the RBFNN's, per joint and variation;   fig4
-                                   the growth over the nominal run's same window is
-                                   reported beside it
-robust under the disturbance       the ARNN's RMS error after the transient with the        fig4, fig5
-                                   disturbance is below the RBFNN's with it, per joint;
-                                   the ratio to the ARNN without it is reported
-=================================  ========================================================  ==========
+================================  ============================================================  ==========
+claim                             metric and test                                               runs
+================================  ============================================================  ==========
+tracking errors converge          convergence time into the band ``e_band`` is defined          fig4, fig5
+                                  (finite) on every joint of every ARNN run
+ARNN converges faster than RBFNN  ARNN's convergence time < RBFNN's, per joint                  fig4
+ARNN's control force is smoother  chattering (TV(tau)/s, every step after the transient)        fig4
+with smaller oscillation          < RBFNN's and peak ``|tau|`` after the transient <= RBFNN's,
+                                  per joint
+robust under parameter variation  the ARNN's RMS error over the variation (t >= 5 s for         payload,
+                                  the payload step, after the transient for the +30 %           mismatch,
+                                  plant) is below the RBFNN's, per joint and variation;         fig4
+                                  the growth over the nominal run's same window is
+                                  reported beside it
+robust under the disturbance      the ARNN's RMS error after the transient with the             fig4, fig5
+                                  disturbance is below the RBFNN's with it, per joint;
+                                  the ratio to the ARNN without it is reported
+================================  ============================================================  ==========
 
 Verdict: ``"reproduced"`` when the test holds on every joint (and variation), ``"partly"`` when it
 holds on some, ``"not reproduced"`` when on none, ``"not evaluated"`` when a run it needs was not

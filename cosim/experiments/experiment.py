@@ -225,7 +225,7 @@ def run_scenarios(
     Parameters
     ----------
     names
-        Scenario names (default: all of :data:`cosim.experiments.scenarios.SCENARIOS`).
+        Scenario names (default: all of ``cosim.experiments.scenarios.SCENARIOS``).
     out
         Results folder (``runs/``, ``metrics.txt``, ``metrics.json``, ``figures/``,
         ``experiment.toml``, ``manifest.json``); ``None`` writes nothing.

@@ -3,17 +3,17 @@
 A :class:`Scenario` is a list of :class:`Run` (one controller FMU against the
 plant FMU, with or without the disturbance) plus the stepping and metric
 settings.  Nothing here runs anything; :mod:`cosim.commands.run` and
-:func:`cosim.experiments.experiment.run_scenario` do.
+:func:`cosim.experiments.experiment.run_scenarios` do.
 
-==============  ===========================================================  ==========================
-scenario        runs                                                          paper
-==============  ===========================================================  ==========================
-``fig4``        ARNN and RBFNN [3], both with the disturbance                 Figure 4
-``fig5``        ARNN with and without the disturbance                         Figure 5
-``baselines``   exact-model backstepping (law (18)) and PD, with disturbance  (the project's baselines)
-``payload``     all four, with the disturbance; +1.6 kg at the tip at 5 s     "parameter variation"
-``mismatch``    all four, with the disturbance; masses, friction +30 %        "parameter variation"
-==============  ===========================================================  ==========================
+=============  ============================================================  =========================
+scenario       runs                                                          paper
+=============  ============================================================  =========================
+``fig4``       ARNN and RBFNN [3], both with the disturbance                 Figure 4
+``fig5``       ARNN with and without the disturbance                         Figure 5
+``baselines``  exact-model backstepping (law (18)) and PD, with disturbance  (the project's baselines)
+``payload``    all four, with the disturbance; +1.6 kg at the tip at 5 s     "parameter variation"
+``mismatch``   all four, with the disturbance; masses, friction +30 %        "parameter variation"
+=============  ============================================================  =========================
 
 The two parameter-variation scenarios change the *plant* while every controller keeps its
 nominal settings: the exact-model backstepping then uses the nominal model, so it shows what model
@@ -47,15 +47,15 @@ Numbers the paper leaves out, and the choices made here:
     Found by measurement: ``benchmarks/cosim_stable_step.py`` runs every
     scenario run on the monolithic sampled reference for the full 10 s at
     h = 1e-3, 5e-4, 2e-4, 1e-4, 5e-5, 4e-5, 2.5e-5, 2e-5, 1e-5 (stable: no
-    value beyond 1e6 and max |e| after the transient below 0.05 rad):
+    value beyond 1e6 and max ``|e|`` after the transient below 0.05 rad):
 
-    ========================  ==========================  ======================
-    run                       largest stable h measured   first diverging h
-    ========================  ==========================  ======================
-    ARNN (with/without tau_d) 2.5e-5 s                    4e-5 s (at t = 0.6 ms)
-    RBFNN [3]                 5e-4 s                      1e-3 s (at t = 0.19 s)
-    backstepping, PD          5e-4 s                      1e-3 s (error > 0.3 rad)
-    ========================  ==========================  ======================
+    =========================  =========================  ========================
+    run                        largest stable h measured  first diverging h
+    =========================  =========================  ========================
+    ARNN (with/without tau_d)  2.5e-5 s                   4e-5 s (at t = 0.6 ms)
+    RBFNN [3]                  5e-4 s                     1e-3 s (at t = 0.19 s)
+    backstepping, PD           5e-4 s                     1e-3 s (error > 0.3 rad)
+    =========================  =========================  ========================
 
     The ARNN's limit is set by its start-up: the ``Mhat alpha1'`` term,
     ``alpha1' = q_d'' + L1 (q_d' - qd)``, is an extra, adaptive velocity
@@ -63,7 +63,7 @@ Numbers the paper leaves out, and the choices made here:
     ``alpha1'``; with L1 = 80 and L2 = 60 the sampled loop blows up within the
     first millisecond for h >= 4e-5 s.  The default 1e-5 s is a factor 2.5
     below the largest stable step and 4 below the first diverging one (a
-    margin for changed parameters), and converged: max |e| after the
+    margin for changed parameters), and converged: max ``|e|`` after the
     transient differs from the h = 2e-5 s value by 0.5 % (0.01014 vs 0.01019
     rad for joint 1 of the ARNN).
 ``transient = 2 s`` (:data:`TRANSIENT`)
@@ -238,7 +238,7 @@ SCENARIOS: Mapping[str, Scenario] = MappingProxyType({
 
 
 def get_scenario(name: str) -> Scenario:
-    """The scenario called ``name``; a :class:`ScenarioError` listing the known ones otherwise."""
+    """The scenario called ``name``; a :class:`~cosim.errors.ScenarioError` listing the known ones otherwise."""
     try:
         return SCENARIOS[name]
     except KeyError:

@@ -56,7 +56,7 @@ class Assignment:
 
 
 def parse_number(text: str, what: str) -> float:
-    """A finite float from ``text``, or a :class:`ParameterError` saying which value of ``what``."""
+    """A finite float from ``text``, or a :class:`~fmu_src.errors.ParameterError` saying which value of ``what``."""
     try:
         x = float(text)
     except ValueError:

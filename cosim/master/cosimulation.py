@@ -149,7 +149,7 @@ class LoopPlan:
     stats_offset: list[int] = None  # type: ignore[assignment]
 
 
-#: Columns of :attr:`LoopPlan.stats`.
+#: Columns of ``LoopPlan.stats``.
 STAT_COLUMNS = ("total_variation", "sum_of_squares", "max_abs", "last", "count", "max_abs_run")
 
 
@@ -698,7 +698,7 @@ class CoSimulation:
 
     def _check_events(self, events: Sequence[ParameterEvent], opts: RunOptions, n_steps: int
                       ) -> list[tuple[int, ParameterEvent]]:
-        """``(step, event)`` pairs in time order; a :class:`ParameterError` for a bad event."""
+        """``(step, event)`` pairs in time order; a :class:`~fmu_src.errors.ParameterError` for a bad event."""
         timed = []
         for e in events:
             if not isinstance(e, ParameterEvent):

@@ -8,7 +8,7 @@ what to do.
 
 :class:`FMUInstance` owns one ``fmpy.fmi2.FMU2Slave`` and the FMI callbacks.
 Log messages arrive through FMPy's logger proxy (which formats the
-printf-style message in C) into :attr:`FMUInstance.log`, so the master can
+printf-style message in C) into ``FMUInstance.log``, so the master can
 quote the FMU's own words when a call fails.
 """
 

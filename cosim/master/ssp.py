@@ -224,7 +224,7 @@ def schema_path() -> Path:
 
 
 def validate_ssd(text: str | bytes) -> None:
-    """Check an SSD against the SSP 1.0 schema; :class:`CosimError` listing every violation."""
+    """Check an SSD against the SSP 1.0 schema; :class:`~cosim.errors.CosimError` listing every violation."""
     from lxml import etree
 
     schema = etree.XMLSchema(etree.parse(str(schema_path())))

@@ -1,6 +1,6 @@
 """JSON that every parser reads: no NaN or Infinity (``null`` instead), numpy scalars as numbers.
 
-Python's :mod:`json` writes ``NaN`` and ``Infinity`` by default, which are not JSON; every JSON
+Python's ``json`` module writes ``NaN`` and ``Infinity`` by default, which are not JSON; every JSON
 file the project writes goes through :func:`dumps`, which turns a non-finite float into ``null``
 (an undefined metric, an unbounded bracket) and refuses anything else it cannot represent.
 """

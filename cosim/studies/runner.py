@@ -12,7 +12,7 @@ exception (a bad parameter, a crashed FMU call, ...) becomes a row with
 row (``verdict = "diverged"``, ``t_diverged``) that stopped at the step where
 it diverged, so unstable steps cost little.
 
-Executors (:func:`run_cases`): ``workers = 1`` runs in this process;
+Executors (:class:`Executor`): ``workers = 1`` runs in this process;
 ``workers > 1`` uses a :class:`concurrent.futures.ProcessPoolExecutor`
 (``spawn`` start method: no FMU library or CasADi state is inherited);
 ``scheduler="tcp://host:port"`` (or a :class:`distributed.Client`) sends the

@@ -27,8 +27,8 @@ Only ``"stable"`` counts as stable in the boundary search, whose runs last 10 s 
 (:data:`cosim.studies.sweep.DEFAULT_BOUNDARY_T_STOP`), so that a slow limit cycle has grown
 into one of the criteria above.
 
-Boundary search (:func:`initial_bracket`, :func:`bisect_step`)
----------------------------------------------------------------
+Boundary search (:func:`initial_bracket`, :meth:`Bracket.next_step`)
+--------------------------------------------------------------------
 On the grid (ascending ``h``), the *first* non-stable step is the upper end
 ``h_hi`` of the bracket and the largest stable step below it the lower end
 ``h_lo``; stable steps above ``h_hi`` are reported as a non-monotone region
@@ -45,9 +45,8 @@ write both laws as ``tau = -K_p q - K_d qd + (terms of t only)``:
 
 PD, ``tau = L2 z2 + z1`` with ``z2 = z1' + L1 z1``:
     ``K_p = L1 L2 + 1``, ``K_d = L2`` (diagonal).
-exact backstepping, law (18): ``tau = M alpha1' + ... + L2 z2 + z1`` with
-``alpha1' = q_d'' + L1 (q_d' - qd)``:
-    ``K_p = L1 L2 + 1``, ``K_d = L2 + M L1``.
+exact backstepping, law (18): ``tau = M alpha1' + ... + L2 z2 + z1``:
+    with ``alpha1' = q_d'' + L1 (q_d' - qd)``: ``K_p = L1 L2 + 1``, ``K_d = L2 + M L1``.
 
 The plant is a double integrator ``q'' = M^{-1} tau`` under a zero-order
 hold; its exact discretisation over one step ``h`` is

@@ -38,7 +38,7 @@ Rows: one per run (grid and bisection), the columns listed in
 ``rms_torque_after[i]``) and deviations (``dev_max[i]``, ``dev_rms[i]``).
 
 Defaults (:data:`DEFAULT_STEPS`, :data:`DEFAULT_T_STOP`, :data:`DEFAULT_BOUNDARY_T_STOP`, :data:`DEFAULT_RTOL`)
-----------------------------------------------------------------------------------------------------------
+---------------------------------------------------------------------------------------------------------------
 ``t_stop = 2 s`` (grid runs)
     Long enough for every controller's start transient (errors decay with
     ``exp(-L1 t)`` and the PD's slower mode in well under a second), so the
@@ -60,7 +60,8 @@ steps ``4 ms 2^-k`` (:func:`default_steps`)
 ``rtol = 0.01``
     The bracket's relative width: seven rounds from a factor-2 grid bracket, so the reported
     largest stable step is within 1 % of the limit.
-both schemes, the four controllers with the disturbance on.
+
+Both schemes, the four controllers with the disturbance on.
 """
 
 from __future__ import annotations
@@ -90,7 +91,7 @@ from cosim.studies.runner import Executor, Outcome, RunCache
 DEFAULT_T_STOP = 2.0
 #: Largest default grid step (s): past every controller's limit.
 DEFAULT_H_MAX = 4e-3
-#: Smallest default grid step per controller (s); others: :data:`DEFAULT_H_MIN_OTHERS`.
+#: Smallest default grid step per controller (s); others: ``DEFAULT_H_MIN_OTHERS``.
 DEFAULT_H_MIN: Mapping[str, float] = MappingProxyType({"ARNNController": 3.9e-6})
 DEFAULT_H_MIN_OTHERS = 1.5e-5
 #: The default grid of a controller without an entry in DEFAULT_H_MIN: 4 ms 2^-k, k = 0..8.

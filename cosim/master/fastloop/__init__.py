@@ -31,7 +31,7 @@ def available() -> bool:
 
 def unavailable_reason() -> str | None:
     """``None`` when the compiled loop builds and loads here, else why not (the
-    :class:`FastLoopUnavailable` message: no compiler, compile error, unwritable cache folder)."""
+    :class:`~cosim.master.fastloop.errors.FastLoopUnavailable` message: no compiler, compile error, unwritable cache folder)."""
     from cosim.master.fastloop.build import library
 
     try:

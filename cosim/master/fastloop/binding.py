@@ -22,7 +22,7 @@ from cosim.master.fastloop.errors import FastLoopUnavailable, FastLoopUnsupporte
 
 _vp, _sz, _ll, _int, _dp = ctypes.c_void_p, ctypes.c_size_t, ctypes.c_longlong, ctypes.c_int, ctypes.c_void_p
 
-#: ``fl_stop.reason`` codes -> :attr:`cosim.master.cosimulation.Stop.reason`.
+#: ``fl_stop.reason`` codes -> ``cosim.master.cosimulation.Stop.reason``.
 REASONS = ("fmi-status", "non-finite", "bound")
 #: ``fl_stop.call`` codes: 0 none, 1 fmi2GetReal, 2 fmi2SetReal, 3 fmi2DoStep.
 GET, SET = 1, 2
@@ -68,7 +68,7 @@ LAYOUT = (
 
 
 def check_layout(lib: ctypes.CDLL) -> None:
-    """:class:`FastLoopUnavailable` unless every structure has the C compiler's size and offsets."""
+    """:class:`~cosim.master.fastloop.errors.FastLoopUnavailable` unless every structure has the C compiler's size and offsets."""
     lib.fl_layout.restype = ctypes.c_size_t
     lib.fl_layout.argtypes = [ctypes.c_int]
     bad = [i for i, f in enumerate(LAYOUT) if lib.fl_layout(i) != f()]

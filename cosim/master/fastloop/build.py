@@ -49,7 +49,7 @@ def cache_dir() -> Path:
 
 
 def compiler() -> str:
-    """``$CC`` or ``gcc``, resolved on ``PATH``; :class:`FastLoopUnavailable` if absent."""
+    """``$CC`` or ``gcc``, resolved on ``PATH``; :class:`~cosim.master.fastloop.errors.FastLoopUnavailable` if absent."""
     cc = os.environ.get("CC", "gcc")
     path = shutil.which(cc)
     if path is None:
