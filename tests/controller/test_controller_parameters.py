@@ -71,16 +71,16 @@ def test_xi_from_weight_bounds_is_equation_37():
         xi_from_weight_bounds([0.5] * 3, [1.0] * 3)
 
 
-def test_every_parameter_is_documented_in_the_readme():
+def test_every_parameter_is_documented():
     from pathlib import Path
 
     import controller
 
-    readme = Path(controller.__file__).resolve().parents[1] / "README.md"
-    if not readme.exists():
-        pytest.skip(f"{readme} is not there (an installed copy of the package without its README)")
-    text = readme.read_text()
-    text = text[text.index("## The controllers"):]
+    page = Path(controller.__file__).resolve().parents[1] / "docs" / "paper.md"
+    if not page.exists():
+        pytest.skip(f"{page} is not there (an installed copy of the package without its docs)")
+    text = page.read_text()
+    text = text[text.index("## The ARNN law"):]
     for defs in TABLES.values():
         for d in defs:
-            assert f"`{d.name}" in text, f"{d.name} missing from the README's controller section"
+            assert f"`{d.name}" in text, f"{d.name} missing from the controller sections of docs/paper.md"
