@@ -56,6 +56,9 @@ sphinx_gallery_conf = {
     "gallery_dirs": "auto_examples",
     "filename_pattern": r"/plot_",
     "abort_on_example_error": True,
+    # Run every example at every build (they take seconds), so no page shows the output of an
+    # older version of the code.
+    "run_stale_examples": True,
     "download_all_examples": False,
     "remove_config_comments": True,
     "show_memory": False,

@@ -1,4 +1,4 @@
-"""The co-simulation master's stepping loop in compiled code (issue 8).
+"""The co-simulation master's stepping loop in compiled code.
 
 :func:`advance_fast` has the signature and the semantics of
 :func:`cosim.master.cosimulation.advance` (same FMI call sequence, same checks, same
