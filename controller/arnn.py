@@ -99,14 +99,14 @@ def law(t, x, u, p, n: int, m: int):
     ----------
     t, x, u, p
         Time, weights, ``u = (q, qd)``, parameters in the order of
-        :data:`controller.parameters.ARNN_PARAMETERS`.
+        ``controller.parameters.ARNN_PARAMETERS``.
     n, m
         Joints and RBF nodes.
 
     Returns
     -------
     xdot, signals
-        Weight derivatives and the dict of :data:`SIGNALS` expressions.
+        Weight derivatives and the dict of ``SIGNALS`` expressions.
     """
     P = parameters.split(MODEL_IDENTIFIER, p, n, m)
     q, qd = u[:n], u[n:]

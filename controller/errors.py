@@ -1,6 +1,6 @@
 """Errors of the controller package; all derive from :class:`fmu_src.errors.ArnnCosimError`.
 
-A value out of its range is the project's one :class:`ParameterError` (re-exported here).
+A value out of its range is the project's one :class:`fmu_src.errors.ParameterError` (re-exported here).
 """
 
 from fmu_src.errors import ArnnCosimError, ParameterError

@@ -59,7 +59,7 @@ slowly, as the orbit revisits the nodes.  The e-modification holds the
 weights to ``||W|| <~ ||Xi|| / eta_W`` (at equilibrium ``Xi r^T = eta_W ||r|| W``),
 so ``eta_W`` must be small against ``||Xi|| / ||W*||``: the ARNN's 0.5 would
 cap the output at a few N m.  The defaults ``k_W = 100``, ``eta_W = 1e-3`` are
-justified in :data:`controller.parameters.RBFNN_PARAMETERS`.
+justified in ``controller.parameters.RBFNN_PARAMETERS``.
 
 The terms shared with the ARNN.  ``r`` equals the ARNN's ``z2``, the gain on it
 is the ARNN's ``L2``, ``+ z1`` is the backstepping term of the ARNN's law (33)

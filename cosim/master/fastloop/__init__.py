@@ -1,4 +1,4 @@
-"""The co-simulation master's stepping loop in compiled code (issue 8).
+"""The co-simulation master's stepping loop in compiled code.
 
 :func:`advance_fast` has the signature and the semantics of
 :func:`cosim.master.cosimulation.advance` (same FMI call sequence, same checks, same
@@ -31,7 +31,7 @@ def available() -> bool:
 
 def unavailable_reason() -> str | None:
     """``None`` when the compiled loop builds and loads here, else why not (the
-    :class:`FastLoopUnavailable` message: no compiler, compile error, unwritable cache folder)."""
+    :class:`~cosim.master.fastloop.errors.FastLoopUnavailable` message: no compiler, compile error, unwritable cache folder)."""
     from cosim.master.fastloop.build import library
 
     try:
