@@ -29,7 +29,7 @@ import zipfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from fmu_src import codegen
+from fmu_src import codegen, fmi3
 from fmu_src.compile import CFLAGS, WIN64_CC, WIN64_CFLAGS, compile_shared, compile_win64, win64_compiler
 from fmu_src.errors import BuildError, Win64Unavailable
 from fmu_src.fmi_headers import FMI2_HEADERS, headers_dir
@@ -69,8 +69,9 @@ def platform() -> str:
     return fmpy.platform
 
 
-def spec_hash(spec: ModelSpec) -> str:
-    """SHA-256 (hex) of everything that determines the FMU built from ``spec``."""
+def spec_hash(spec: ModelSpec, fmi_version: int = 2) -> str:
+    """SHA-256 (hex) of everything that determines the FMU built from ``spec`` for FMI
+    ``fmi_version`` (the FMI 2.0 hash is that of the packager without an FMI 3.0 option)."""
     h = hashlib.sha256()
 
     def put(text: str | bytes) -> None:
@@ -97,6 +98,13 @@ def spec_hash(spec: ModelSpec) -> str:
         put((C_DIR.parent / name).read_bytes())
     for name in FMI2_HEADERS:
         put((headers_dir() / name).read_bytes())
+    if fmi_version == 3:
+        put("fmi 3.0")
+        for name in fmi3.FMI3_RUNTIME_FILES:
+            put((C_DIR / name).read_bytes())
+        put((C_DIR.parent / "fmi3.py").read_bytes())
+        for name in fmi3.FMI3_HEADERS:
+            put((headers_dir() / name).read_bytes())
     return h.hexdigest()
 
 
@@ -114,12 +122,15 @@ def fmu_guid(fmu: Path) -> str | None:
             root = ET.fromstring(zf.read("modelDescription.xml"))
     except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError):
         return None
-    return root.get("guid")
+    return root.get("guid") or root.get("instantiationToken")
 
 
-def write_sources(spec: ModelSpec, work: Path, guid: str, digest: str) -> tuple[list[str], str]:
+def write_sources(spec: ModelSpec, work: Path, guid: str, digest: str,
+                  fmi_version: int = 2) -> tuple[list[str], str]:
     """Fill ``work/sources`` (runtime, headers, generated C); return the compilation units and
     the modelDescription text."""
+    if fmi_version == 3:
+        return _write_sources_fmi3(spec, work, guid, digest)
     mid = spec.model_identifier
     src = work / "sources"
     src.mkdir(parents=True, exist_ok=True)
@@ -140,8 +151,34 @@ def write_sources(spec: ModelSpec, work: Path, guid: str, digest: str) -> tuple[
     return units, xml
 
 
+def _write_sources_fmi3(spec: ModelSpec, work: Path, token: str, digest: str) -> tuple[list[str], str]:
+    """:func:`write_sources` of an FMI 3.0 FMU (:mod:`fmu_src.fmi3`): the same runtime, CasADi
+    code and glue, the FMI 3.0 entry points and the adjoint function."""
+    mid = spec.model_identifier
+    src = work / "sources"
+    src.mkdir(parents=True, exist_ok=True)
+    for name in fmi3.FMI3_RUNTIME_FILES:
+        shutil.copyfile(C_DIR / name, src / name)
+    for name in (*FMI2_HEADERS, *fmi3.FMI3_HEADERS):
+        shutil.copyfile(headers_dir() / name, src / name)
+    table = variable_table(spec)
+    fmi3.fmi3_arrays(table)  # refuse a table that has no FMI 3.0 form before generating
+    generated = codegen.generate(spec, src)
+    (src / f"{mid}_model.c").write_text(model_c_source(spec, table, generated, token))
+    units = ["fmu_runtime.c", "fmi3_functions.c", f"{mid}_model.c",
+             *fmi3.write_fmi3_sources(spec, table, src)]
+    (src / "buildDescription.xml").write_text(fmi3.build_description_xml(spec, units))
+    xml = fmi3.model_description_xml(
+        spec, table, generated, token,
+        generation_tool=f"arnn-cosim fmu_src packager {PACKAGER_VERSION} (FMI 3.0, spec sha256 {digest})",
+        generation_date=datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+    )
+    return units, xml
+
+
 def build_fmu(spec: ModelSpec, out_dir: str | os.PathLike, *,
-              build_dir: str | os.PathLike | None = None, force: bool = False) -> Path:
+              build_dir: str | os.PathLike | None = None, force: bool = False,
+              fmi_version: int = 2) -> Path:
     """Build ``out_dir/<model_identifier>.fmu`` from ``spec`` and return its path.
 
     Parameters
@@ -155,6 +192,11 @@ def build_fmu(spec: ModelSpec, out_dir: str | os.PathLike, *,
         temporary folder that is removed afterwards.
     force
         Rebuild even if ``out_dir`` already holds an FMU with the same GUID (same spec hash).
+    fmi_version
+        2 (the default: FMI 2.0 Co-Simulation) or 3 (FMI 3.0 Co-Simulation with array variables,
+        :mod:`fmu_src.fmi3`).  Both come from the same runtime and compute the same values; an
+        FMI 3.0 FMU is written to ``out_dir/<model_identifier>.fmu`` too, so give the two
+        versions different folders.
 
     Warns
     -----
@@ -169,10 +211,12 @@ def build_fmu(spec: ModelSpec, out_dir: str | os.PathLike, *,
     SpecError
         The spec uses a name the packager reserves.
     """
+    if fmi_version not in (2, 3):
+        raise BuildError(f"fmi_version must be 2 or 3, not {fmi_version!r}")
     out_dir = Path(out_dir)
     mid = spec.model_identifier
     target = out_dir / f"{mid}.fmu"
-    digest = spec_hash(spec)
+    digest = spec_hash(spec, fmi_version)
     guid = guid_of_hash(digest)
     if not force and cached(target, guid):
         if build_dir is not None:
@@ -184,14 +228,16 @@ def build_fmu(spec: ModelSpec, out_dir: str | os.PathLike, *,
         if build_dir is not None and work.exists():
             shutil.rmtree(work)
         work.mkdir(parents=True, exist_ok=True)
-        units, xml = write_sources(spec, work, guid, digest)
+        units, xml = write_sources(spec, work, guid, digest, fmi_version)
         (work / "modelDescription.xml").write_text(xml)
-        binary = work / "binaries" / platform() / f"{mid}.so"
+        folders = ((platform(), "win64") if fmi_version == 2
+                   else (fmi3.platform_folder(), "x86_64-windows"))
+        binary = work / "binaries" / folders[0] / f"{mid}.so"
         sources = [work / "sources" / u for u in units]
         binaries = [binary]
         if builds_win64():
             # the two compilers run side by side (each is one process waiting in a thread)
-            dll = work / "binaries" / "win64" / f"{mid}.dll"
+            dll = work / "binaries" / folders[1] / f"{mid}.dll"
             with ThreadPoolExecutor(max_workers=2) as pool:
                 jobs = [pool.submit(compile_shared, sources, work / "sources", binary),
                         pool.submit(compile_win64, sources, work / "sources", dll)]

@@ -1,0 +1,405 @@
+"""FMI 3.0 Co-Simulation FMUs from the same :class:`~fmu_src.spec.ModelSpec` and runtime.
+
+What an FMI 3.0 FMU of this packager is (``build_fmu(spec, out_dir, fmi_version=3)``):
+
+* the same runtime (``c/fmu_runtime.[ch]``), the same CasADi functions and the same
+  ``<id>_model.c`` as the FMI 2.0 FMU; the FMI 3.0 entry points are ``c/fmi3_functions.c``
+  (instead of ``c/fmi2_functions.c``), so both FMUs compute the same values bit for bit;
+* **array variables**: the scalars of the runtime table that share a name (``q[1]``, ``q[2]``,
+  ``q[3]``; ``W_M[1,1,1]`` .. ``W_M[3,3,5]``) become one ``<Float64>`` array with ``<Dimension>``
+  elements, in row-major order (the order of the table).  An extent equal to the number of
+  joints refers to the structural parameter ``n`` (``<UInt64 name="n"
+  causality="structuralParameter" variability="fixed">``, value reference 0, fixed at build
+  time: the binary accepts only its built value); other extents are fixed (``start``).  Attributes
+  the elements share (unit, min, max) are stated on the array; when the elements differ in unit
+  or range (the plant's state ``x``: angles and rates), the array states none and its description
+  gives each element's unit and range;
+* capability flags: Co-Simulation only, no event mode, no early return, no intermediate update,
+  no clocks, fixed-step with variable communication step, FMU state get/set/serialize,
+  ``providesDirectionalDerivatives`` (CasADi forward mode, as FMI 2.0) and
+  ``providesAdjointDerivatives`` (CasADi reverse mode: ``J^T v`` of the outputs and the state
+  derivatives with respect to the states, inputs and parameters, generated into
+  ``<id>_adjoint_casadi.c``);
+* ``sources/buildDescription.xml`` lists the compilation units, so a tool can rebuild the binary.
+
+Value references: 0 is ``n``; the arrays get 1, 2, ... in the order of the runtime table
+(:func:`fmi3_arrays`), the independent variable ``time`` the next one (not readable with
+``fmi3GetFloat64``: the time is ``lastSuccessfulTime`` of ``fmi3DoStep``), and the C table ``FMU3_MODEL.arrays`` of ``<id>_fmi3.c`` maps each to its
+rows.
+"""
+
+from __future__ import annotations
+
+import itertools
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+import casadi
+import numpy as np
+
+from fmu_src import codegen
+from fmu_src.codegen import Generated
+from fmu_src.errors import SpecError
+from fmu_src.model_description import LOG_CATEGORIES, _unit_definitions
+from fmu_src.spec import ModelSpec
+from fmu_src.variables import FmuVariable
+
+#: The runtime files an FMI 3.0 FMU adds to or uses instead of the FMI 2.0 ones.
+FMI3_RUNTIME_FILES = ("fmu_runtime.h", "fmu_runtime.c", "fmu_fmi3.h", "fmi3_functions.c")
+#: The FMI 3.0 headers a build needs (from fmpy's ``c-code``).
+FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
+#: Name and value reference of the structural parameter.
+N_NAME, N_VR = "n", 0
+
+_SUBSCRIPT = re.compile(r"^(?P<base>[^\[]+)(\[(?P<idx>[0-9]+(,[0-9]+)*)\])?$")
+
+
+@dataclass(frozen=True)
+class Fmi3Array:
+    """One FMI 3.0 Float64 variable: rows ``first .. first + len(rows) - 1`` of the table."""
+
+    vr: int
+    name: str
+    rows: tuple[FmuVariable, ...]
+    dims: tuple[int, ...]   # () for a scalar
+
+    @property
+    def first(self) -> int:
+        return self.rows[0].vr
+
+    @property
+    def kind(self) -> str:
+        return self.rows[0].kind
+
+
+def _split(row: FmuVariable) -> tuple[str, tuple[int, ...]]:
+    m = _SUBSCRIPT.match(row.variable.name)
+    base = m.group("base") if m else row.variable.name
+    idx = tuple(int(i) for i in m.group("idx").split(",")) if m and m.group("idx") else ()
+    if row.derivative_of is not None:
+        base = f"der({base})"
+    return base, idx
+
+
+def n_joints(spec: ModelSpec) -> int:
+    """The number of joints: the length of the spec's ``q`` (an output of the plant, an input of
+    the controllers).
+
+    Raises
+    ------
+    SpecError
+        The spec has no variable ``q[1] .. q[n]`` (an FMI 3.0 FMU of this packager needs it for
+        the structural parameter ``n``).
+    """
+    names = [v.name for v in (*spec.inputs, *spec.outputs)]
+    n = sum(1 for name in names if re.fullmatch(r"q\[[0-9]+\]", name))
+    if n == 0:
+        raise SpecError(f"{spec.model_identifier}: an FMI 3.0 FMU needs the joint angles q[1] .. "
+                        "q[n] among the inputs or outputs (they give the structural parameter n)")
+    if any(v.name == N_NAME for v in (*spec.parameters, *spec.inputs, *spec.outputs, *spec.states)):
+        raise SpecError(f"{spec.model_identifier}: variable name 'n' is reserved for the FMI 3.0 "
+                        "structural parameter; rename it")
+    return n
+
+
+def fmi3_arrays(table: tuple[FmuVariable, ...]) -> tuple[Fmi3Array, ...]:
+    """Group the table's rows into FMI 3.0 variables (value references from 1, table order).
+
+    Rows of one name must be consecutive, of one kind, causality and variability, and their
+    subscripts the full row-major index set ``[1..d1] x [1..d2] ...``; otherwise
+    :class:`SpecError`.
+    """
+    groups: list[tuple[str, list[FmuVariable], list[tuple[int, ...]]]] = []
+    for row in table:
+        base, idx = _split(row)
+        if groups and groups[-1][0] == base and idx:
+            groups[-1][1].append(row)
+            groups[-1][2].append(idx)
+        else:
+            groups.append((base, [row], [idx]))
+    names = [g[0] for g in groups]
+    dupes = sorted({n for n in names if names.count(n) > 1})
+    if dupes:
+        raise SpecError(f"the elements of {dupes} are not consecutive in the variable table; an FMI "
+                        "3.0 array needs them together")
+    arrays = []
+    for k, (base, rows, idxs) in enumerate(groups):
+        if idxs[0] == ():
+            dims: tuple[int, ...] = ()
+            if len(rows) != 1:
+                raise SpecError(f"variable {base!r} appears more than once")
+        else:
+            dims = tuple(max(i[d] for i in idxs) for d in range(len(idxs[0])))
+            expected = list(itertools.product(*[range(1, d + 1) for d in dims]))
+            if idxs != expected:
+                raise SpecError(f"the elements of {base!r} are not the row-major index set of "
+                                f"dimensions {dims}; an FMI 3.0 array needs them in that order")
+        for attr in ("kind", "causality", "variability", "initial"):
+            if len({getattr(r, attr) for r in rows}) != 1:
+                raise SpecError(f"the elements of {base!r} differ in {attr}; an FMI 3.0 array "
+                                "needs one")
+        arrays.append(Fmi3Array(vr=k + 1, name=base, rows=tuple(rows), dims=dims))
+    return tuple(arrays)
+
+
+def _g(value: float) -> str:
+    return repr(float(value))
+
+
+def _common(rows, get):
+    values = {get(r) for r in rows}
+    return values.pop() if len(values) == 1 else None
+
+
+def _description(a: Fmi3Array, unit: str | None, ranged: bool) -> str:
+    descs = [r.variable.description for r in a.rows]
+    if len(a.rows) == 1 or (len(set(descs)) == 1 and unit is not None and ranged):
+        return descs[0]
+    parts = []
+    for r in a.rows:
+        _, idx = _split(r)
+        extra = []
+        if unit is None and r.variable.unit:
+            extra.append(r.variable.unit)
+        if not ranged and (r.variable.lower is not None or r.variable.upper is not None):
+            extra.append(r.variable.range_text())
+        tail = f" ({', '.join(extra)})" if extra else ""
+        parts.append(f"[{','.join(map(str, idx))}] {r.variable.description}{tail}")
+    if len(set(descs)) == 1 and not any("(" in p for p in parts):
+        return descs[0]
+    return "; ".join(parts)
+
+
+def _float64(a: Fmi3Array, arrays_by_first: dict[int, Fmi3Array], n: int) -> str:
+    rows = a.rows
+    r0 = rows[0]
+    unit = _common(rows, lambda r: r.variable.unit)
+    ranged = _common(rows, lambda r: (r.variable.lower, r.variable.upper, r.variable.lower_strict)) is not None
+    attrs = [f"name={quoteattr(a.name)}", f'valueReference="{a.vr}"']
+    desc = _description(a, unit, ranged)
+    if desc:
+        attrs.append(f"description={quoteattr(desc)}")
+    attrs += [f'causality="{r0.causality}"', f'variability="{r0.variability}"']
+    if r0.initial is not None:
+        attrs.append(f'initial="{r0.initial}"')
+    if unit:
+        attrs.append(f"unit={quoteattr(unit)}")
+    if r0.kind in ("parameter", "input", "max_step", "integrator"):
+        if ranged and r0.variable.lower is not None:
+            attrs.append(f'min="{_g(r0.variable.lower)}"')
+        if ranged and r0.variable.upper is not None:
+            attrs.append(f'max="{_g(r0.variable.upper)}"')
+        attrs.append(f'start="{" ".join(_g(r.variable.start) for r in rows)}"')
+    if r0.derivative_of is not None:
+        attrs.append(f'derivative="{arrays_by_first[r0.derivative_of].vr}"')
+    dims = [f'      <Dimension valueReference="{N_VR}"/>' if d == n else f'      <Dimension start="{d}"/>'
+            for d in a.dims]
+    if not dims:
+        return f"    <Float64 {' '.join(attrs)}/>"
+    return "\n".join([f"    <Float64 {' '.join(attrs)}>", *dims, "    </Float64>"])
+
+
+def model_description_xml(spec: ModelSpec, table: tuple[FmuVariable, ...], generated: Generated,
+                          token: str, generation_tool: str, generation_date: str) -> str:
+    """The text of an FMI 3.0 ``modelDescription.xml``."""
+    n = n_joints(spec)
+    arrays = fmi3_arrays(table)
+    of_row = {r.vr: a for a in arrays for r in a.rows}
+    by_first = {a.first: a for a in arrays}
+
+    def deps(pattern: np.ndarray, rows: list[int], cols: list[FmuVariable]) -> set[int]:
+        return {of_row[cols[j].vr].vr for i in rows for j in np.flatnonzero(pattern[i])}
+
+    kind_rows = {k: [r for r in table if r.kind == k] for k in ("state", "input", "parameter")}
+    up = kind_rows["input"] + kind_rows["parameter"]
+    structure = []
+    init = []
+    for a in arrays:
+        idx = [r.index for r in a.rows]
+        if a.kind == "output":
+            d = deps(generated.dgdx, idx, kind_rows["state"]) | deps(generated.dgdu, idx, kind_rows["input"])
+            if a.rows[0].causality == "output":
+                structure.append(("Output", a.vr, d))
+                init.append((a.vr, deps(generated.init_g_up, idx, up)))
+        elif a.kind == "derivative":
+            d = deps(generated.dfdx, idx, kind_rows["state"]) | deps(generated.dfdu, idx, kind_rows["input"])
+            structure.append(("ContinuousStateDerivative", a.vr, d))
+            init.append((a.vr, deps(generated.init_f_up, idx, up)))
+        elif a.kind == "state":
+            init.append((a.vr, deps(generated.init_x_up, idx, up)))
+
+    def unknown(tag: str, vr: int, d: set[int]) -> str:
+        return f'    <{tag} valueReference="{vr}" dependencies="{" ".join(map(str, sorted(d)))}"/>'
+
+    units = sorted({row.variable.unit for row in table if row.variable.unit})
+    mid = spec.model_identifier
+    parts = [
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        "<fmiModelDescription",
+        '  fmiVersion="3.0"',
+        f"  modelName={quoteattr(mid)}",
+        f"  instantiationToken={quoteattr(token)}",
+        f"  description={quoteattr(spec.description)}",
+        f"  generationTool={quoteattr(generation_tool)}",
+        f"  generationDateAndTime={quoteattr(generation_date)}",
+        '  variableNamingConvention="structured">',
+        "  <CoSimulation",
+        f"    modelIdentifier={quoteattr(mid)}",
+        '    needsExecutionTool="false"',
+        '    canBeInstantiatedOnlyOncePerProcess="false"',
+        '    canGetAndSetFMUState="true"',
+        '    canSerializeFMUState="true"',
+        '    providesDirectionalDerivatives="true"',
+        '    providesAdjointDerivatives="true"',
+        '    providesPerElementDependencies="false"',
+        '    canHandleVariableCommunicationStepSize="true"',
+        '    maxOutputDerivativeOrder="0"',
+        '    providesIntermediateUpdate="false"',
+        '    mightReturnEarlyFromDoStep="false"',
+        '    canReturnEarlyAfterIntermediateUpdate="false"',
+        '    hasEventMode="false"',
+        '    providesEvaluateDiscreteStates="false"/>',
+    ]
+    if units:
+        parts.append(_unit_definitions(units))
+    parts.append("  <LogCategories>")
+    parts += [f"    <Category name={quoteattr(c)} description={quoteattr(d.replace('fmi2', 'fmi3'))}/>"
+              for c, d in LOG_CATEGORIES]
+    parts.append("  </LogCategories>")
+    parts.append(f'  <DefaultExperiment startTime="0.0" stopTime="{spec.default_stop_time!r}" '
+                 f'stepSize="{spec.default_step!r}"/>')
+    parts.append("  <ModelVariables>")
+    parts.append(f'    <UInt64 name="{N_NAME}" valueReference="{N_VR}" description="number of joints '
+                 f'of the arm (the length of q, qd, tau); fixed at build time: the binary accepts '
+                 f'only {n}" causality="structuralParameter" variability="fixed" start="{n}"/>')
+    parts.append(f'    <Float64 name="time" valueReference="{len(arrays) + 1}" description="simulation '
+                 'time (read it as lastSuccessfulTime of fmi3DoStep; fmi3GetFloat64 refuses it)" '
+                 'causality="independent" variability="continuous" unit="s"/>')
+    parts += [_float64(a, by_first, n) for a in arrays]
+    parts.append("  </ModelVariables>")
+    parts.append("  <ModelStructure>")
+    parts += [unknown(tag, vr, d) for tag, vr, d in structure if tag == "Output"]
+    parts += [unknown(tag, vr, d) for tag, vr, d in structure if tag == "ContinuousStateDerivative"]
+    parts += [unknown("InitialUnknown", vr, d) for vr, d in sorted(init)]
+    parts.append("  </ModelStructure>")
+    parts.append("</fmiModelDescription>")
+    return "\n".join(parts) + "\n"
+
+
+def build_description_xml(spec: ModelSpec, units: list[str]) -> str:
+    """``sources/buildDescription.xml``: the compilation units of the binary (FMI 3.0, 2.4.9)."""
+    lines = [
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        '<fmiBuildDescription fmiVersion="3.0">',
+        f"  <BuildConfiguration modelIdentifier={quoteattr(spec.model_identifier)}>",
+        '    <SourceFileSet language="C99">',
+        *[f"      <SourceFile name={quoteattr(u)}/>" for u in units],
+        "    </SourceFileSet>",
+        "  </BuildConfiguration>",
+        "</fmiBuildDescription>",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def adjoint_function(spec: ModelSpec) -> casadi.Function:
+    """``<id>_adj(t, x, u, p, wxdot, wy) -> (ax, au, ap)``: the vector-Jacobian product
+    ``[ax; au; ap] = J_f^T wxdot + J_g^T wy`` of ``xdot = f(t, x, u, p)`` and ``y = g(t, x, u, p)``
+    with respect to ``z = [x; u; p]`` (``casadi.jtimes(..., True)``, reverse mode)."""
+    ode = codegen._expanded(spec.ode)
+    out = codegen._expanded(spec.output)
+    sym = casadi.SX if (ode.is_a("SXFunction") and out.is_a("SXFunction")) else casadi.MX
+    nx, nu, np_ = spec.ode.size1_in(1), spec.ode.size1_in(2), spec.ode.size1_in(3)
+    ny = spec.output.size1_out(0)
+    t, x, u, p = sym.sym("t"), sym.sym("x", nx), sym.sym("u", nu), sym.sym("p", np_)
+    wxdot, wy = sym.sym("wxdot", nx), sym.sym("wy", ny)
+    e = casadi.vertcat(ode(t, x, u, p), out(t, x, u, p))
+    z = casadi.vertcat(x, u, p)
+    a = casadi.densify(casadi.jtimes(e, z, casadi.vertcat(wxdot, wy), True))
+    return casadi.Function(f"{spec.model_identifier}_adj", [t, x, u, p, wxdot, wy],
+                           [a[:nx], a[nx:nx + nu], a[nx + nu:]],
+                           ["t", "x", "u", "p", "wxdot", "wy"], ["ax", "au", "ap"])
+
+
+_GLUE = """\
+/*
+ * {mid}_fmi3.c -- generated by fmu_src/fmi3.py; do not edit.
+ *
+ * The FMI 3.0 array table of {mid} (the same as modelDescription.xml) and the glue to the
+ * CasADi reverse-mode function in {mid}_adjoint_casadi.c.
+ */
+#include <math.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmu_fmi3.h"
+
+#if defined(__GNUC__)
+#pragma GCC visibility push(hidden)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wunused-parameter"
+#pragma GCC diagnostic ignored "-Wunused-function"
+#pragma GCC diagnostic ignored "-Wsign-compare"
+#endif
+#include "{mid}_adjoint_casadi.c"
+#if defined(__GNUC__)
+#pragma GCC diagnostic pop
+#pragma GCC visibility pop
+#endif
+
+static const fmu3_array ARRAYS[{n_arrays}] = {{
+{rows}
+}};
+
+static int model_adjoint(double t, const double *x, const double *u, const double *p,
+                         const double *wxdot, const double *wy, double *ax, double *au,
+                         double *ap, const fmu_work *work)
+{{
+    work->arg[0] = &t; work->arg[1] = x; work->arg[2] = u; work->arg[3] = p;
+    work->arg[4] = wxdot; work->arg[5] = wy;
+    work->res[0] = ax; work->res[1] = au; work->res[2] = ap;
+    return {f_adj}(work->arg, work->res, work->iw, work->w, 0);
+}}
+
+const fmu3_model FMU3_MODEL = {{
+    {n_arrays},
+    ARRAYS,
+    {n}ULL,
+    {{{sz_arg}, {sz_res}, {sz_iw}, {sz_w}}},
+    model_adjoint
+}};
+"""
+
+
+def write_fmi3_sources(spec: ModelSpec, table: tuple[FmuVariable, ...], src: Path) -> list[str]:
+    """Write ``<id>_adjoint_casadi.c`` and ``<id>_fmi3.c`` into ``src``; return the new
+    compilation unit(s)."""
+    mid = spec.model_identifier
+    arrays = fmi3_arrays(table)
+    adj = adjoint_function(spec)
+    cg = casadi.CodeGenerator(f"{mid}_adjoint_casadi.c", {
+        "prefix": f"{mid}_adj_", "with_header": False, "with_export": False,
+        "casadi_int": "long long int", "casadi_real": "double"})
+    cg.add(adj)
+    (src / f"{mid}_adjoint_casadi.c").write_text(codegen._unguard(cg.dump()))
+    rows = "\n".join(f"    /* vr {a.vr}: {a.name} */ {{{a.first}u, {len(a.rows)}u}},"
+                     for a in arrays)
+    glue = _GLUE.format(mid=mid, n_arrays=len(arrays), rows=rows, f_adj=adj.name(),
+                        n=n_joints(spec), sz_arg=max(adj.sz_arg(), 6), sz_res=max(adj.sz_res(), 3),
+                        sz_iw=adj.sz_iw(), sz_w=adj.sz_w())
+    (src / f"{mid}_fmi3.c").write_text(glue)
+    return [f"{mid}_fmi3.c"]
+
+
+def platform_folder() -> str:
+    """FMI 3.0 platform tuple of this machine (``x86_64-linux``)."""
+    import platform as _platform
+    import sys
+
+    machine = {"AMD64": "x86_64", "arm64": "aarch64"}.get(_platform.machine(), _platform.machine())
+    system = {"linux": "linux", "darwin": "darwin", "win32": "windows"}.get(sys.platform, sys.platform)
+    return f"{machine}-{system}"
+
