@@ -114,10 +114,12 @@ def load_fmu(path: str | Path) -> FMUFile:
         md = fmpy.read_model_description(str(path), validate=False)
     except Exception as e:  # fmpy raises plain Exceptions and lxml errors
         raise FMULoadError(f"{path}: modelDescription.xml cannot be read ({e}); rebuild the FMU") from e
-    if md.fmiVersion != "2.0":
-        raise FMULoadError(f"{path} is an FMI {md.fmiVersion} FMU; this master runs FMI 2.0 only")
+    if md.fmiVersion not in ("2.0", "3.0"):
+        raise FMULoadError(f"{path} is an FMI {md.fmiVersion} FMU; this master runs FMI 2.0 and 3.0 only")
     if md.coSimulation is None:
         raise FMULoadError(f"{path} does not support Co-Simulation (Model Exchange only); rebuild it as CS")
+    if md.fmiVersion == "3.0":
+        md = scalar_view(md)
     unzipdir = Path(tempfile.mkdtemp(prefix=f"cosim_{md.coSimulation.modelIdentifier}_"))
     try:
         fmpy.extract(str(path), unzipdir=str(unzipdir))
@@ -130,8 +132,208 @@ def load_fmu(path: str | Path) -> FMUFile:
     return fmu
 
 
+#: A scalar of an FMI 3.0 array in the scalar view: ``(array value reference << ELEMENT_BITS) | offset``.
+ELEMENT_BITS = 16
+
+
+def scalar_view(md):
+    """An FMI 3.0 model description as the master reads an FMI 2.0 one: one Real variable per
+    element of each Float64 array (``q`` of 3 elements gives ``q[1]``, ``q[2]``, ``q[3]``;
+    ``W_M`` of 3 x 3 x 5 gives ``W_M[1,1,1]`` .. ``W_M[3,3,5]`` in row-major order;
+    ``der(x)`` gives ``der(x[1])`` ..), the names this project's FMI 2.0 FMUs have, so that
+    connections, records and parameters are written the same way for both versions.
+
+    Each element's value reference is ``(array vr << ELEMENT_BITS) | offset`` (decoded by
+    :class:`FMUInstance`); ``md.fmi3`` keeps the original.  The independent variable ``time``
+    and the variables of other types (the structural parameter ``n``) are left out.
+
+    Raises
+    ------
+    FMULoadError
+        An array has more than ``2**ELEMENT_BITS`` elements or a dimension without a value.
+    """
+    import copy
+    import itertools
+
+    by_vr = {v.valueReference: v for v in md.modelVariables}
+    scalars, elements = [], {}
+    for v in md.modelVariables:
+        if v.type != "Float64" or v.causality == "independent":
+            continue
+        dims = []
+        for d in v.dimensions or []:
+            extent = d.start if d.start is not None else getattr(by_vr.get(d.valueReference), "start", None)
+            if extent is None:
+                raise FMULoadError(f"{md.coSimulation.modelIdentifier}: array {v.name} has a dimension "
+                                   "without a value; this master needs fixed array sizes")
+            dims.append(int(extent))
+        index = list(itertools.product(*[range(1, e + 1) for e in dims])) if dims else [()]
+        if len(index) >= 1 << ELEMENT_BITS:
+            raise FMULoadError(f"{md.coSimulation.modelIdentifier}: array {v.name} has {len(index)} "
+                               f"elements, more than this master's {1 << ELEMENT_BITS}")
+        starts = str(v.start).split() if v.start is not None else None
+        names = []
+        for j, idx in enumerate(index):
+            e = copy.copy(v)
+            sub = f"[{','.join(map(str, idx))}]" if idx else ""
+            if v.name.startswith("der(") and v.name.endswith(")"):
+                e.name = f"der({v.name[4:-1]}{sub})"
+            else:
+                e.name = f"{v.name}{sub}"
+            e.valueReference = (v.valueReference << ELEMENT_BITS) | j
+            e.type = "Real"
+            e.dimensions = []
+            e.start = None if starts is None else float(starts[j if len(starts) > 1 else 0])
+            scalars.append(e)
+            names.append(e)
+        elements[v.valueReference] = names
+    outputs = []
+    for u in md.outputs or []:
+        for e in elements.get(u.variable.valueReference, []):
+            w = copy.copy(u)
+            w.variable = e
+            w.dependencies = None if u.dependencies is None else [
+                x for d in u.dependencies for x in elements.get(d.valueReference, [])]
+            outputs.append(w)
+    return _ScalarView(md, scalars, outputs)
+
+
+class _ScalarView:
+    """:func:`scalar_view`'s result: the FMI 3.0 description with scalar variables and outputs."""
+
+    def __init__(self, md, variables, outputs) -> None:
+        self.fmi3 = md
+        self.modelVariables = variables
+        self.outputs = outputs
+
+    def __getattr__(self, name):
+        return getattr(self.fmi3, name)
+
+
+class _Fmi3Calls:
+    """The FMI 2.0 calls the master makes, on an FMI 3.0 instance (names and signatures of
+    ``fmi2*``, so :func:`cosim.master.cosimulation.advance` drives both versions alike).
+
+    ``fmi2SetupExperiment`` records its arguments for ``fmi3EnterInitializationMode``;
+    ``fmi2GetReal``/``fmi2SetReal`` take scalar-view value references (:func:`scalar_view`):
+    a get reads each array named once and picks the elements, a set writes whole arrays, the
+    elements not named keeping the values this object last set (the start values after
+    instantiation and reset).  ``fmi2DoStep`` calls ``fmi3DoStep`` and returns its status.
+    """
+
+    def __init__(self, dll, md) -> None:
+        c = ctypes
+        self.p = c.c_void_p
+        self._experiment = (0, 0.0, 0.0, 0, 0.0)
+        self._starts = {}
+        for v in md.modelVariables:
+            vr = v.valueReference >> ELEMENT_BITS
+            self._starts.setdefault(vr, []).append(v.start if v.start is not None else 0.0)
+        self.reset_shadow()
+        self._plans: dict[tuple[int, ...], tuple] = {}
+        f = {}
+        for name, args in (
+            ("fmi3EnterInitializationMode", [c.c_void_p, c.c_int, c.c_double, c.c_double, c.c_int, c.c_double]),
+            ("fmi3ExitInitializationMode", [c.c_void_p]),
+            ("fmi3Terminate", [c.c_void_p]),
+            ("fmi3Reset", [c.c_void_p]),
+            ("fmi3GetFloat64", [c.c_void_p, c.POINTER(c.c_uint32), c.c_size_t, c.POINTER(c.c_double), c.c_size_t]),
+            ("fmi3SetFloat64", [c.c_void_p, c.POINTER(c.c_uint32), c.c_size_t, c.POINTER(c.c_double), c.c_size_t]),
+            ("fmi3DoStep", [c.c_void_p, c.c_double, c.c_double, c.c_int, c.POINTER(c.c_int), c.POINTER(c.c_int),
+                            c.POINTER(c.c_int), c.POINTER(c.c_double)]),
+        ):
+            fn = dll[name]
+            fn.argtypes, fn.restype = args, c.c_int
+            f[name] = fn
+        free = dll["fmi3FreeInstance"]
+        free.argtypes, free.restype = [c.c_void_p], None
+        f["fmi3FreeInstance"] = free
+        self.f = f
+        self._flags = (c.c_int(), c.c_int(), c.c_int(), c.c_double())
+        self._flag_refs = tuple(c.byref(x) for x in self._flags)
+
+    def reset_shadow(self) -> None:
+        self._shadow = {vr: list(v) for vr, v in self._starts.items()}
+
+    def table(self) -> dict:
+        """The ``fmi2*`` callables, by name."""
+        def named(fn, name):
+            def call(*args):
+                return fn(*args)
+            call.__name__ = name
+            return call
+        return {
+            "fmi2SetupExperiment": named(self.setup_experiment, "fmi2SetupExperiment"),
+            "fmi2EnterInitializationMode": named(
+                lambda c: self.f["fmi3EnterInitializationMode"](c, *self._experiment), "fmi3EnterInitializationMode"),
+            "fmi2ExitInitializationMode": self.f["fmi3ExitInitializationMode"],
+            "fmi2Terminate": self.f["fmi3Terminate"],
+            "fmi2Reset": named(self.reset, "fmi3Reset"),
+            "fmi2FreeInstance": self.f["fmi3FreeInstance"],
+            "fmi2GetReal": named(self.get_real, "fmi3GetFloat64"),
+            "fmi2SetReal": named(self.set_real, "fmi3SetFloat64"),
+            "fmi2DoStep": named(self.do_step, "fmi3DoStep"),
+        }
+
+    def setup_experiment(self, c, tolerance_defined, tolerance, t0, stop_defined, t_stop) -> int:
+        self._experiment = (int(tolerance_defined), float(tolerance), float(t0), int(stop_defined), float(t_stop))
+        return 0
+
+    def reset(self, c) -> int:
+        status = self.f["fmi3Reset"](c)
+        if status <= 1:
+            self.reset_shadow()
+        return status
+
+    def _plan(self, vr, n):
+        key = tuple(vr[:int(getattr(n, "value", n))])
+        plan = self._plans.get(key)
+        if plan is None:
+            arrays = list(dict.fromkeys(r >> ELEMENT_BITS for r in key))
+            offset, at = {}, 0
+            for a in arrays:
+                offset[a] = at
+                at += len(self._starts[a]) if a in self._starts else 0
+            picks = [offset[r >> ELEMENT_BITS] + (r & ((1 << ELEMENT_BITS) - 1)) for r in key]
+            plan = (key, arrays, (ctypes.c_uint32 * max(len(arrays), 1))(*arrays), len(arrays),
+                    (ctypes.c_double * max(at, 1))(), at, picks)
+            self._plans[key] = plan
+        return plan
+
+    def get_real(self, c, vr, n, buf) -> int:
+        key, arrays, avr, na, tmp, total, picks = self._plan(vr, n)
+        status = self.f["fmi3GetFloat64"](c, avr, na, tmp, total)
+        if status <= 1:
+            for i, j in enumerate(picks):
+                buf[i] = tmp[j]
+        return status
+
+    def set_real(self, c, vr, n, buf) -> int:
+        key, arrays, avr, na, tmp, total, picks = self._plan(vr, n)
+        new = {a: list(self._shadow[a]) for a in arrays}
+        for i, r in enumerate(key):
+            new[r >> ELEMENT_BITS][r & ((1 << ELEMENT_BITS) - 1)] = buf[i]
+        at = 0
+        for a in arrays:
+            for x in new[a]:
+                tmp[at] = x
+                at += 1
+        status = self.f["fmi3SetFloat64"](c, avr, na, tmp, total)
+        if status <= 1:
+            self._shadow.update(new)
+        return status
+
+    def do_step(self, c, t, h, no_set_prior) -> int:
+        return self.f["fmi3DoStep"](c, t, h, no_set_prior, *self._flag_refs)
+
+
 class FMUInstance:
     """One instantiated co-simulation slave with captured logging.
+
+    An FMI 3.0 FMU runs through ``fmpy.fmi3.FMU3Slave``, its calls wrapped as the ``fmi2*``
+    calls of an FMI 2.0 one (:class:`_Fmi3Calls`, on the scalar view of :func:`scalar_view`).
+    Its :attr:`raw` functions are Python callables, which the compiled stepping loop refuses
+    (``FastLoopUnsupported``), so a run with an FMI 3.0 FMU takes the Python loop.
 
     Parameters
     ----------
@@ -153,6 +355,10 @@ class FMUInstance:
         self.name = name
         self.log: collections.deque[tuple[int, str, str]] = collections.deque(maxlen=log_size)
         self.variables = {v.name: v for v in fmu.description.modelVariables}
+        self.fmi_version = 3 if getattr(fmu.description, "fmi3", None) is not None else 2
+        if self.fmi_version == 3:
+            self._init_fmi3(debug_logging)
+            return
         try:
             self.slave = FMU2Slave(
                 guid=fmu.guid,
@@ -182,6 +388,36 @@ class FMUInstance:
             fn.restype = ctypes.c_int
             fn.argtypes = None
             self.raw[fname] = fn
+        self.raw_component = ctypes.c_void_p(self.component)
+
+    def _init_fmi3(self, debug_logging: bool) -> None:
+        from fmpy.fmi3 import FMU3Slave
+
+        fmu = self.fmu
+        try:
+            self.slave = FMU3Slave(guid=fmu.guid, unzipDirectory=str(fmu.unzipdir),
+                                   modelIdentifier=fmu.model_identifier, instanceName=self.name)
+        except Exception as e:
+            raise FMULoadError(
+                f"{fmu.path}: the shared library for this platform cannot be loaded ({e}); rebuild the FMU"
+            ) from e
+        log = self.log
+
+        def log_message(env, status, category, message):  # noqa: ARG001 (FMI signature)
+            log.append((int(status), (category or b"").decode("utf-8", "replace"),
+                        (message or b"").decode("utf-8", "replace")))
+
+        try:
+            self.slave.instantiate(loggingOn=debug_logging, logMessage=log_message)
+        except Exception as e:
+            raise FMUCallError(f"{self.name}: fmi3InstantiateCoSimulation failed ({e})"
+                               + (f"; FMU log: {self.recent_log()}" if self.log else "")) from e
+        if debug_logging:
+            self.slave.setDebugLogging(True, [])
+        self.component = self.slave.component
+        self._fmi3 = _Fmi3Calls(self.slave.dll, fmu.description)
+        self.functions = self._fmi3.table()
+        self.raw = {k: self.functions[k] for k in ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep")}
         self.raw_component = ctypes.c_void_p(self.component)
 
     def _make_callbacks(self):
