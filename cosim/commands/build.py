@@ -2,8 +2,10 @@
 
 The FMUs are the models of :mod:`cosim.registry` (the plant and the four controllers), each
 built from its spec builder with the paper's values.  An FMU whose spec hash matches the one
-already in the output folder is not rebuilt (``--force`` rebuilds).  Exit status 0 when every
-FMU was built, 1 otherwise.
+already in the output folder is not rebuilt (``--force`` rebuilds).  ``--fmi-version 3`` builds
+FMI 3.0 Co-Simulation FMUs (array variables, adjoint derivatives; :mod:`fmu_src.fmi3`) into
+``build/fmus3`` by default instead of the FMI 2.0 ones in ``build/fmus``.  Exit status 0 when
+every FMU was built, 1 otherwise.
 """
 
 from __future__ import annotations
@@ -12,11 +14,17 @@ import argparse
 import time
 from pathlib import Path
 
+#: The default output folder (of the FMI 2.0 FMUs; the FMI 3.0 ones go to build/fmus3).
+DEFAULT_OUT = Path("build") / "fmus"
+
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the ``build`` arguments (no heavy imports here)."""
-    parser.add_argument("--out", type=Path, default=Path("build") / "fmus",
-                        help="folder for the .fmu files (default: build/fmus)")
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT,
+                        help="folder for the .fmu files (default: build/fmus; with --fmi-version 3 "
+                             "the default is build/fmus3)")
+    parser.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
+                        help="FMI version of the FMUs: 2 (default) or 3 (FMI 3.0 Co-Simulation)")
     parser.add_argument("--force", action="store_true",
                         help="rebuild even when an FMU with the same spec hash is already there")
     parser.add_argument("--keep-sources", type=Path, default=None, metavar="DIR",
@@ -28,6 +36,8 @@ def main(args: argparse.Namespace) -> int:
     from cosim.registry import MODELS
     from fmu_src.package import build_fmu
 
+    version = getattr(args, "fmi_version", 2)
+    out = Path("build") / "fmus3" if version == 3 and args.out == DEFAULT_OUT else args.out
     missing: list[str] = []
     for entry in MODELS.values():
         t0 = time.perf_counter()
@@ -37,7 +47,7 @@ def main(args: argparse.Namespace) -> int:
             missing.append(f"{entry.label} ({entry.builder}: {exc})")
             continue
         keep = None if args.keep_sources is None else args.keep_sources / spec.model_identifier
-        path = build_fmu(spec, args.out, build_dir=keep, force=args.force)
+        path = build_fmu(spec, out, build_dir=keep, force=args.force, fmi_version=version)
         print(f"{spec.model_identifier:24s} {path}  ({time.perf_counter() - t0:.1f} s)")
     if missing:
         print("not built, their spec is not available:")

@@ -109,3 +109,24 @@ def test_fmi3_needs_q_and_a_known_version(tmp_path):
         build_fmu(toy_spec(), tmp_path, fmi_version=3)
     with pytest.raises(BuildError, match="fmi_version must be 2 or 3"):
         build_fmu(toy_spec(), tmp_path, fmi_version=4)
+
+
+def test_build_command_fmi_version_option(tmp_path, monkeypatch):
+    import argparse
+
+    from cosim import registry
+    from cosim.commands import build as build_cli
+    from cosim.registry import Model
+
+    parser = argparse.ArgumentParser()
+    build_cli.configure(parser)
+    assert parser.parse_args([]).fmi_version == 2
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--fmi-version", "1"])
+    monkeypatch.setattr(registry, "MODELS", {
+        "PDController": Model("PDController", "pd", "PD", "controller", "controller.fmu_spec:pd_spec")})
+    assert build_cli.main(parser.parse_args(["--out", str(tmp_path), "--fmi-version", "3"])) == 0
+    assert fmpy.read_model_description(str(tmp_path / "PDController.fmu")).fmiVersion == "3.0"
+    monkeypatch.chdir(tmp_path)
+    assert build_cli.main(parser.parse_args(["--fmi-version", "3"])) == 0
+    assert (tmp_path / "build" / "fmus3" / "PDController.fmu").is_file()
