@@ -1,5 +1,10 @@
 """fmu_src: the generic FMI 2.0 Co-Simulation runtime (C, in ``c/``) and the packager.
 
+The same runtime and spec also give FMI 3.0 Co-Simulation FMUs (``build_fmu(spec, out_dir,
+fmi_version=3)``: array variables, a structural parameter ``n``, directional and adjoint
+derivatives, no event mode, early return, intermediate update or clocks; see
+:mod:`fmu_src.fmi3`).  FMI 2.0 stays the default.
+
 Public API: :class:`~fmu_src.spec.ModelSpec` and :class:`~fmu_src.spec.Variable` (the contract a
 model fills in) and :func:`build_fmu` (spec → ``.fmu``).  They are imported on first use, so that
 ``import cosim.commands.build`` (``arnn-cosim --help``) does not import CasADi.
