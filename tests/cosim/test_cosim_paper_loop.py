@@ -79,7 +79,7 @@ def test_run_command_writes_results_table_and_figures(paper_fmus, fmu_cache, tmp
     table = json.loads((tmp_path / "metrics.json").read_text())
     assert table[0]["scenario"] == "fig5" and len(table[0]["rows"]) == 2 * SCENARIOS["fig5"].n_joints
     figs = sorted(p.name for p in (tmp_path / "figures").iterdir())
-    assert figs == [f"fig5_{k}.png" for k in ("errors", "robust", "torques", "tracking", "yhat")]
+    assert figs == [f"fig5_{k}.png" for k in ("errors", "learning", "robust", "torques", "tracking", "yhat")]
 
 
 def test_unknown_scenario_is_refused(capsys, tmp_path):
