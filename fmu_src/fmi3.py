@@ -8,8 +8,8 @@ What an FMI 3.0 FMU of this packager is (``build_fmu(spec, out_dir, fmi_version=
 * **array variables**: the scalars of the runtime table that share a name (``q[1]``, ``q[2]``,
   ``q[3]``; ``W_M[1,1,1]`` .. ``W_M[3,3,5]``) become one ``<Float64>`` array with ``<Dimension>``
   elements, in row-major order (the order of the table).  An extent equal to the number of
-  joints refers to the structural parameter ``n`` (``<UInt64 name="n"
-  causality="structuralParameter" variability="fixed">``, value reference 0, fixed at build
+  joints refers to the structural parameter ``n`` (an ``<UInt64>`` with ``name="n"``,
+  ``causality="structuralParameter"``, ``variability="fixed"``, value reference 0, fixed at build
   time: the binary accepts only its built value); other extents are fixed (``start``).  Attributes
   the elements share (unit, min, max) are stated on the array; when the elements differ in unit
   or range (the plant's state ``x``: angles and rates), the array states none and its description
@@ -58,7 +58,7 @@ _SUBSCRIPT = re.compile(r"^(?P<base>[^\[]+)(\[(?P<idx>[0-9]+(,[0-9]+)*)\])?$")
 
 @dataclass(frozen=True)
 class Fmi3Array:
-    """One FMI 3.0 Float64 variable: rows ``first .. first + len(rows) - 1`` of the table."""
+    """One FMI 3.0 Float64 variable: the rows ``first`` to ``first + len(rows) - 1`` of the table."""
 
     vr: int
     name: str
@@ -89,7 +89,7 @@ def n_joints(spec: ModelSpec) -> int:
 
     Raises
     ------
-    SpecError
+    fmu_src.errors.SpecError
         The spec has no variable ``q[1] .. q[n]`` (an FMI 3.0 FMU of this packager needs it for
         the structural parameter ``n``).
     """
@@ -109,7 +109,7 @@ def fmi3_arrays(table: tuple[FmuVariable, ...]) -> tuple[Fmi3Array, ...]:
 
     Rows of one name must be consecutive, of one kind, causality and variability, and their
     subscripts the full row-major index set ``[1..d1] x [1..d2] ...``; otherwise
-    :class:`SpecError`.
+    :class:`fmu_src.errors.SpecError`.
     """
     groups: list[tuple[str, list[FmuVariable], list[tuple[int, ...]]]] = []
     for row in table:

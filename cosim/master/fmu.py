@@ -331,7 +331,7 @@ class FMUInstance:
     """One instantiated co-simulation slave with captured logging.
 
     An FMI 3.0 FMU runs through ``fmpy.fmi3.FMU3Slave``, its calls wrapped as the ``fmi2*``
-    calls of an FMI 2.0 one (:class:`_Fmi3Calls`, on the scalar view of :func:`scalar_view`).
+    calls of an FMI 2.0 one (``_Fmi3Calls``, on the scalar view of :func:`scalar_view`).
     Its :attr:`raw` functions are Python callables, which the compiled stepping loop refuses
     (``FastLoopUnsupported``), so a run with an FMI 3.0 FMU takes the Python loop.
 

@@ -32,15 +32,20 @@ def _reference():
     return data, json.loads(str(data["settings"]))
 
 
+#: Runs whose controller's law was changed on purpose after the reference commit (the RBFNN
+#: baseline now learns: a lattice network over the scaled positions), so they are not compared.
+CHANGED_LAW = {"rbfnn_dist": "the RBFNN baseline's law changed (it learns now)"}
+
+
 def _runs():
     _, settings = _reference()
-    return sorted(settings)
+    return sorted(k for k in settings if k not in CHANGED_LAW)
 
 
 @pytest.fixture(scope="module")
 def scenario_fmus():
     scenarios = [SCENARIOS[name] for name in ("fig4", "fig5", "baselines")]
-    return build_fmus(identifiers_of(scenarios), CACHE)
+    return build_fmus([i for i in identifiers_of(scenarios) if i != "RBFNNController"], CACHE)
 
 
 @pytest.mark.parametrize("key", _runs())
