@@ -15,6 +15,16 @@ block         FMU names              index of entry (0-based, ``l`` fastest)
 ``Xi_M(q)``; likewise ``W_C`` over ``Xi_C(q, qd)``, ``W_G[k,:]`` over
 ``Xi_G(q)``, ``W_F[k,:]`` over ``Xi_F(qd)`` (the Ge-Lee partitioned form).
 That is ``2 m n (n + 1)`` weights: 120 for ``n = 3, m = 5``.
+
+After the weights come ``3 n`` states of the command filter
+(:func:`controller.techniques.command_filter_rhs`): ``alpha1_c[i]``,
+``alpha1_c_dot[i]``, ``chi1[i]`` (indices ``2 m n (n + 1) + (i - 1)``,
+``... + n + (i - 1)``, ``... + 2 n + (i - 1)``).  With ``command_filter = 0``
+(the paper's law) their derivatives are exactly 0, so they stay at their start
+values and nothing of them reaches ``tau`` or the weights: the first
+``2 m n (n + 1)`` states and every output are the paper's law's.  The filter
+starts at ``alpha1_c(0) = q_d'(0)``, ``alpha1_c'(0) = q_d''(0)`` (the virtual
+control of a zero tracking error, known from the parameters), ``chi1(0) = 0``.
 """
 
 from __future__ import annotations
@@ -24,6 +34,7 @@ import casadi
 from controller import parameters
 from controller.rbf import gaussian_basis
 from controller.robust import limit_torque, robust_term
+from controller.techniques import command_filter_rhs, saturate, smooth_projection, unsaturated
 from controller.symbolic import (
     Q_D, TAU, TAU_SMC, Z1, Z2, ControllerFunctions, Signal, build_functions,
 )
@@ -49,7 +60,11 @@ def weight_count(n: int, m: int = 5) -> int:
     return 2 * m * n * n + 2 * m * n
 
 
-def state_names(n: int, m: int = 5) -> tuple[str, ...]:
+#: Base names of the command filter's states, after the weights.
+FILTER_STATES = ("alpha1_c", "alpha1_c_dot", "chi1")
+
+
+def weight_names(n: int, m: int = 5) -> tuple[str, ...]:
     """FMU names of the weights in state order (see the module docstring)."""
     names = []
     for block in ("W_M", "W_C"):
@@ -58,6 +73,20 @@ def state_names(n: int, m: int = 5) -> tuple[str, ...]:
     for block in ("W_G", "W_F"):
         names += [f"{block}[{k},{l}]" for k in range(1, n + 1) for l in range(1, m + 1)]
     return tuple(names)
+
+
+def state_names(n: int, m: int = 5) -> tuple[str, ...]:
+    """FMU names of all states: the weights, then the command filter's (module docstring)."""
+    return weight_names(n, m) + tuple(f"{b}[{i}]" for b in FILTER_STATES for i in range(1, n + 1))
+
+
+def initial_state(p, n: int, m: int):
+    """Start values: weights 0, ``alpha1_c = q_d'(0)``, ``alpha1_c' = q_d''(0)``, ``chi1 = 0``."""
+    P = parameters.split(MODEL_IDENTIFIER, p, n, m)
+    _, qd_d, qdd_d = desired_trajectory(
+        0.0, P["traj_offset"], P["traj_amplitude"], P["traj_omega"], P["traj_phase"]
+    )
+    return casadi.vertcat(casadi.SX.zeros(weight_count(n, m), 1), qd_d, qdd_d, casadi.SX.zeros(n, 1))
 
 
 def split_weights(x, n: int, m: int) -> tuple:
@@ -115,6 +144,19 @@ def law(t, x, u, p, n: int, m: int):
     )
     z1, alpha1, z2, alpha1_dot = backstepping_errors(q, qd, q_d, qd_d, qdd_d, P["L1"])
 
+    # Command filter (off: the paper's alpha1, alpha1', z2 and z1 themselves).
+    nw = weight_count(n, m)
+    alpha1_c, alpha1_c_dot, chi1 = x[nw:nw + n], x[nw + n:nw + 2 * n], x[nw + 2 * n:nw + 3 * n]
+    filtered = P["command_filter"] > 0
+    d_alpha1_c, d_alpha1_c_dot, d_chi1 = command_filter_rhs(
+        alpha1_c, alpha1_c_dot, chi1, alpha1, P["L1"], P["filter_omega"], P["filter_zeta"])
+    zero = casadi.SX.zeros(n, 1)
+    alpha1 = casadi.if_else(filtered, alpha1_c, alpha1)
+    alpha1_dot = casadi.if_else(filtered, alpha1_c_dot, alpha1_dot)
+    z2_law = casadi.if_else(filtered, alpha1_c - qd, z2)
+    v1 = casadi.if_else(filtered, z1 - chi1, z1)
+    dx_filter = [casadi.if_else(filtered, d, zero) for d in (d_alpha1_c, d_alpha1_c_dot, d_chi1)]
+
     centres, width = P["rbf_centre"], P["rbf_width"]
     Xi_M = gaussian_basis(q, centres, width)
     Xi_C = gaussian_basis(casadi.vertcat(q, qd), centres, width)
@@ -130,18 +172,37 @@ def law(t, x, u, p, n: int, m: int):
     F_hat = casadi.vertcat(*[casadi.dot(W_F[k], Xi_F) for k in range(n)])
     y_hat = casadi.mtimes(M_hat, alpha1_dot) + casadi.mtimes(C_hat, alpha1) + G_hat + F_hat
 
-    tau_smc = robust_term(z2, P["eta_P"], P["xi"], P["boundary_layer"])
-    tau = limit_torque(y_hat + P["L2"] * z2 + z1 + tau_smc, P["tau_limit"])
+    tau_smc = robust_term(z2_law, P["eta_P"], P["xi"], P["boundary_layer"])
+    tau_law = y_hat + P["L2"] * z2_law + v1 + tau_smc
+    saturating = P["saturation"] > 0
+    tau = limit_torque(casadi.if_else(saturating, saturate(tau_law, P["tau_max"]), tau_law),
+                       P["tau_limit"])
 
+    # Adaptation (38); with the saturation on, no learning from saturated joints.
+    z2_learn = casadi.if_else(saturating, z2_law * unsaturated(tau_law, P["tau_max"]), z2_law)
+    z2 = z2_law
     z2_norm = casadi.norm_2(z2)
     k_M, k_C, k_G, k_F = P["k_M"], P["k_C"], P["k_G"], P["k_F"]
-    dW_M = [k_M * Xi_M * alpha1_dot[j] * z2[k] - P["eta_M"] * k_M * z2_norm * W_M[k * n + j]
+    dW_M = [k_M * Xi_M * alpha1_dot[j] * z2_learn[k] - P["eta_M"] * k_M * z2_norm * W_M[k * n + j]
             for k in range(n) for j in range(n)]
-    dW_C = [k_C * Xi_C * alpha1[j] * z2[k] - P["eta_C"] * k_C * z2_norm * W_C[k * n + j]
+    dW_C = [k_C * Xi_C * alpha1[j] * z2_learn[k] - P["eta_C"] * k_C * z2_norm * W_C[k * n + j]
             for k in range(n) for j in range(n)]
-    dW_G = [k_G * Xi_G * z2[k] - P["eta_G"] * k_G * z2_norm * W_G[k] for k in range(n)]
-    dW_F = [k_F * Xi_F * z2[k] - P["eta_F"] * k_F * z2_norm * W_F[k] for k in range(n)]
-    xdot = casadi.vertcat(*dW_M, *dW_C, *dW_G, *dW_F)
+    dW_G = [k_G * Xi_G * z2_learn[k] - P["eta_G"] * k_G * z2_norm * W_G[k] for k in range(n)]
+    dW_F = [k_F * Xi_F * z2_learn[k] - P["eta_F"] * k_F * z2_norm * W_F[k] for k in range(n)]
+
+    # Projection (off: the updates themselves).
+    projecting = P["projection"] > 0
+    eps = P["projection_tolerance"]
+
+    def project(Ws, dWs, W_max):
+        return [casadi.if_else(projecting, smooth_projection(W, dW, W_max, eps), dW)
+                for W, dW in zip(Ws, dWs)]
+
+    dW_M = project(W_M, dW_M, P["W_max_M"])
+    dW_C = project(W_C, dW_C, P["W_max_C"])
+    dW_G = project(W_G, dW_G, P["W_max_G"])
+    dW_F = project(W_F, dW_F, P["W_max_F"])
+    xdot = casadi.vertcat(*dW_M, *dW_C, *dW_G, *dW_F, *dx_filter)
 
     def frobenius(blocks):
         return casadi.sqrt(sum(casadi.sumsqr(b) for b in blocks))
@@ -160,4 +221,5 @@ def arnn_functions(n: int = 3, m: int = 5) -> ControllerFunctions:
     return build_functions(
         MODEL_IDENTIFIER, law, SIGNALS, state_names(n, m),
         parameters.size(MODEL_IDENTIFIER, n, m), n, m,
+        initial_state=lambda p: initial_state(p, n, m),
     )

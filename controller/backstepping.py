@@ -11,7 +11,9 @@ robust term (37) (defaults: the ARNN's ``eta_P``, ``xi = 0``; set
 model: the ``casadi.Function`` objects of a :class:`plant.SymbolicModel`
 (default :func:`plant.paper_arm`), called on SX symbols so the law and the
 plant share one derivation.  The disturbance ``tau_d`` is unknown to the
-controller.  It has no state.
+controller.  It has no state.  With ``saturation`` on, ``tau`` is clipped per joint
+to ``[-tau_max_i, tau_max_i]`` (:func:`controller.techniques.saturate`) before the
+optional ``tau_limit``.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import casadi
 
 from controller import parameters
 from controller.robust import limit_torque, robust_term
+from controller.techniques import saturate
 from controller.symbolic import (
     Q_D, TAU, TAU_SMC, Z1, Z2, ControllerFunctions, Signal, build_functions,
 )
@@ -62,7 +65,10 @@ def backstepping_functions(arm=None) -> ControllerFunctions:
         y = (casadi.mtimes(arm.M(q), alpha1_dot) + casadi.mtimes(arm.C(q, qd), alpha1)
              + arm.G(q) + arm.F(qd))
         tau_smc = robust_term(z2, P["eta_P"], P["xi"], P["boundary_layer"])
-        tau = limit_torque(y + P["L2"] * z2 + z1 + tau_smc, P["tau_limit"])
+        tau_law = y + P["L2"] * z2 + z1 + tau_smc
+        tau = limit_torque(
+            casadi.if_else(P["saturation"] > 0, saturate(tau_law, P["tau_max"]), tau_law),
+            P["tau_limit"])
         return casadi.SX(0, 1), {"tau": tau, "q_d": q_d, "z1": z1, "z2": z2, "y_hat": y,
                                  "tau_smc": tau_smc}
 

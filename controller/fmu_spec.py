@@ -58,7 +58,8 @@ def _parameter_variables(params: ParameterSet) -> tuple[Variable, ...]:
     for d in table(params.controller):
         for name in d.fmu_names(params.n, params.m):
             out.append(Variable(name, start=values[name], unit=d.unit, description=d.description,
-                                lower=d.lower, lower_strict=d.lower_strict, variability="fixed"))
+                                lower=d.lower, upper=d.upper, lower_strict=d.lower_strict,
+                                variability="fixed"))
     return tuple(out)
 
 

@@ -49,6 +49,8 @@ class ParameterDef:
     lower, lower_strict
         Accepted range ``value >= lower`` (``> lower`` when strict); ``None``
         means any finite value.
+    upper
+        Inclusive upper bound (``None``: none).
     """
 
     name: str
@@ -58,6 +60,7 @@ class ParameterDef:
     description: str
     lower: float | None = None
     lower_strict: bool = False
+    upper: float | None = None
 
     def length(self, n: int, m: int) -> int:
         """Number of scalar values for ``n`` joints and ``m`` RBF nodes."""
@@ -73,14 +76,18 @@ class ParameterDef:
         """Whether ``value`` is finite and inside the range."""
         if not math.isfinite(value):
             return False
+        if self.upper is not None and value > self.upper:
+            return False
         if self.lower is None:
             return True
         return value > self.lower if self.lower_strict else value >= self.lower
 
     def range_text(self) -> str:
-        """The range in words, e.g. ``"> 0"``."""
+        """The range in words, e.g. ``"> 0"`` or ``"in [0, 1]"``."""
         if self.lower is None:
-            return "finite"
+            return "finite" if self.upper is None else f"<= {self.upper:g}"
+        if self.upper is not None:
+            return f"in {'(' if self.lower_strict else '['}{self.lower:g}, {self.upper:g}]"
         return f"{'>' if self.lower_strict else '>='} {self.lower:g}"
 
 
@@ -172,6 +179,78 @@ TRAJ_PHASE = ParameterDef(
 TRAJECTORY = (TRAJ_OFFSET, TRAJ_AMPLITUDE, TRAJ_OMEGA, TRAJ_PHASE)
 
 
+# --- servo-rate techniques (all off by default: the paper's law) ----------------------------
+
+def _switch(name: str, what: str) -> ParameterDef:
+    return ParameterDef(
+        name, "scalar", _scalar(0.0), "",
+        f"Switch of {what}: 0 (default) is the paper's law, bit for bit; any value > 0 (use 1) "
+        "switches it on (see controller.servo for the design rule).",
+        lower=0.0, upper=1.0,
+    )
+
+
+COMMAND_FILTER = _switch(
+    "command_filter",
+    "command-filtered backstepping (Farrell, Polycarpou, Sharma, Dong 2009): alpha1 is passed "
+    "through a second-order filter whose states give alpha1_c and alpha1_c' in place of the "
+    "analytic alpha1' (which feeds qd through L1 Mhat), with the filter-error compensation chi1",
+)
+FILTER_OMEGA = ParameterDef(
+    "filter_omega", "scalar", _scalar(200.0), "rad/s",
+    "Natural frequency omega_f of the command filter alpha1_c'' = -2 zeta_f omega_f alpha1_c' "
+    "- omega_f^2 (alpha1_c - alpha1); used only with command_filter on. Default 200 rad/s: "
+    "2.5 L1, well above the reference (2 rad/s), and omega_f dt = 0.2 at the 1 ms RK4 sub-step.",
+    lower=0.0, lower_strict=True,
+)
+FILTER_ZETA = ParameterDef(
+    "filter_zeta", "scalar", _scalar(1.0), "",
+    "Damping zeta_f of the command filter; used only with command_filter on. Default 1 "
+    "(critically damped: no overshoot of alpha1_c).",
+    lower=0.0, lower_strict=True,
+)
+PROJECTION = _switch(
+    "projection",
+    "the smooth projection operator (Lavretsky & Wise 2013, section 11.4) on every weight "
+    "vector W_M[k,j,:], W_C[k,j,:], W_G[k,:], W_F[k,:], which keeps ||W|| <= W_max",
+)
+
+
+def _weight_bound(name: str, default: float, what: str) -> ParameterDef:
+    return ParameterDef(
+        name, "scalar", _scalar(default), "",
+        f"Bound W_max on the Euclidean norm of each weight vector of {what} under the projection "
+        "(used only with projection on); controller.servo.servo_parameters derives it from the "
+        f"arm's model. Default {default:g}.",
+        lower=0.0, lower_strict=True,
+    )
+
+
+PROJECTION_TOLERANCE = ParameterDef(
+    "projection_tolerance", "scalar", _scalar(0.1), "",
+    "Width epsilon of the smooth projection's transition band: the update is untouched for "
+    "||W|| <= W_max/sqrt(1 + epsilon) and its outward part removed at ||W|| = W_max; used only "
+    "with projection on. Default 0.1.",
+    lower=0.0, lower_strict=True, upper=1.0,
+)
+SATURATION = _switch(
+    "saturation",
+    "the per-joint torque saturation tau_i in [-tau_max[i], tau_max[i]] (with, in the ARNN, no "
+    "adaptation from the saturated joints' z2_i)",
+)
+TAU_MAX = ParameterDef(
+    "tau_max", "joint", _pattern(150.0, 60.0, 20.0), "N.m",
+    "Actuator torque limit of each joint, used only with saturation on. Default the paper "
+    "arm's limits plant.paper.PAPER_TORQUE_LIMITS = (150, 60, 20) N.m.",
+    lower=0.0, lower_strict=True,
+)
+SERVO_ARNN = (COMMAND_FILTER, FILTER_OMEGA, FILTER_ZETA, PROJECTION,
+              _weight_bound("W_max_M", 1.0, "W_M"), _weight_bound("W_max_C", 1.0, "W_C"),
+              _weight_bound("W_max_G", 50.0, "W_G"), _weight_bound("W_max_F", 10.0, "W_F"),
+              PROJECTION_TOLERANCE, SATURATION, TAU_MAX)
+SERVO_STATIC = (SATURATION, TAU_MAX)
+
+
 def _rate(name: str, value: float, what: str) -> ParameterDef:
     return ParameterDef(
         name, "scalar", _scalar(value), "",
@@ -194,7 +273,7 @@ ARNN_PARAMETERS: tuple[ParameterDef, ...] = (
     _rate("k_M", 15.0, "W_M"), _rate("k_C", 25.0, "W_C"),
     _rate("k_G", 25.0, "W_G"), _rate("k_F", 20.0, "W_F"),
     _emod("eta_M", "W_M"), _emod("eta_C", "W_C"), _emod("eta_G", "W_G"), _emod("eta_F", "W_F"),
-    ETA_P, XI, RBF_WIDTH, RBF_CENTRE, BOUNDARY_LAYER, TAU_LIMIT, *TRAJECTORY,
+    ETA_P, XI, RBF_WIDTH, RBF_CENTRE, BOUNDARY_LAYER, TAU_LIMIT, *TRAJECTORY, *SERVO_ARNN,
 )
 
 RBFNN_PARAMETERS: tuple[ParameterDef, ...] = (
@@ -229,14 +308,14 @@ BACKSTEPPING_PARAMETERS: tuple[ParameterDef, ...] = (
     replace(XI, default=_scalar(0.0), description="Gain of the unit-vector term xi z2/||z2|| of "
             "tau_SMC in law (18); default 0: with the true model there is no network error to "
             "cover."),
-    BOUNDARY_LAYER, TAU_LIMIT, *TRAJECTORY,
+    BOUNDARY_LAYER, TAU_LIMIT, *TRAJECTORY, *SERVO_STATIC,
 )
 
 PD_PARAMETERS: tuple[ParameterDef, ...] = (
     L1,
     replace(L2, description="Gain on z2 in tau = L2 z2 + z1 (the ARNN's law (33) without "
             "y_hat and tau_SMC); default the ARNN's 60."),
-    TAU_LIMIT, *TRAJECTORY,
+    TAU_LIMIT, *TRAJECTORY, *SERVO_STATIC,
 )
 
 #: Parameter table of each controller, by FMU model identifier.

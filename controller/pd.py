@@ -6,6 +6,8 @@
 
 i.e. a PD law on the tracking error with ``K_P = L2 L1 + 1`` and ``K_D = L2``
 (per joint), and no model, feedforward or adaptation.  It has no state.
+With ``saturation`` on, ``tau`` is clipped per joint to ``[-tau_max_i, tau_max_i]``
+(:func:`controller.techniques.saturate`) before the optional ``tau_limit``.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import casadi
 
 from controller import parameters
 from controller.robust import limit_torque
+from controller.techniques import saturate
 from controller.symbolic import Q_D, TAU, Z1, Z2, ControllerFunctions, Signal, build_functions
 from controller.tracking import backstepping_errors
 from controller.trajectory import desired_trajectory
@@ -31,7 +34,9 @@ def law(t, x, u, p, n: int, m: int):
         t, P["traj_offset"], P["traj_amplitude"], P["traj_omega"], P["traj_phase"]
     )
     z1, _, z2, _ = backstepping_errors(q, qd, q_d, qd_d, qdd_d, P["L1"])
-    tau = limit_torque(P["L2"] * z2 + z1, P["tau_limit"])
+    tau_law = P["L2"] * z2 + z1
+    tau = limit_torque(casadi.if_else(P["saturation"] > 0, saturate(tau_law, P["tau_max"]), tau_law),
+                       P["tau_limit"])
     return casadi.SX(0, 1), {"tau": tau, "q_d": q_d, "z1": z1, "z2": z2}
 
 

@@ -96,10 +96,12 @@ def build_functions(
     n_parameters: int,
     n: int,
     m: int,
+    initial_state: Callable | None = None,
 ) -> ControllerFunctions:
     """Evaluate ``law`` on SX symbols and wrap it as named CasADi functions.
 
-    The weights start at zero, so ``initial_state`` returns zeros whatever ``p`` is.
+    The states start at zero (the adaptive weights), unless ``initial_state``,
+    a function of the SX parameter vector ``p``, gives their start values.
     """
     t = casadi.SX.sym("t")
     x = casadi.SX.sym("x", len(states))
@@ -114,7 +116,7 @@ def build_functions(
     names_in = ["t", "x", "u", "p"]
     ode = casadi.Function(f"{model_identifier}_ode", [t, x, u, p], [xdot], names_in, ["xdot"])
     output = casadi.Function(f"{model_identifier}_output", [t, x, u, p], [y], names_in, ["y"])
-    x0 = casadi.SX.zeros(len(states), 1)
+    x0 = casadi.SX.zeros(len(states), 1) if initial_state is None else initial_state(p)
     initial_state = casadi.Function(
         f"{model_identifier}_initial_state", [p], [casadi.densify(x0)], ["p"], ["x0"]
     )

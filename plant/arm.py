@@ -125,6 +125,11 @@ class Manipulator:
         ``d_amp = 0`` switches it off.
     q0, qd0
         Initial state (rad, rad/s); one number applies to every joint.
+    tau_max
+        Actuator torque limit of each joint (N m), > 0, or ``None`` (default:
+        no limits declared).  Data for controller design
+        (:func:`controller.servo.servo_parameters`); the plant itself applies
+        the torque it is given, so it is not a parameter of the plant FMU.
     name
         A label for tables and file names.
 
@@ -147,6 +152,7 @@ class Manipulator:
     q0: tuple[float, ...]
     qd0: tuple[float, ...]
     name: str
+    tau_max: tuple[float, ...] | None
 
     def __init__(
         self,
@@ -159,6 +165,7 @@ class Manipulator:
         q0: float | Sequence[float] = 0.0,
         qd0: float | Sequence[float] = 0.0,
         name: str = "manipulator",
+        tau_max: float | Sequence[float] | None = None,
     ) -> None:
         try:
             links = tuple(links)
@@ -212,6 +219,10 @@ class Manipulator:
         for symbol in ("g", "F_c", "F_v", "d_amp", "d_omega", "q0", "qd0"):
             object.__setattr__(self, symbol, checked[symbol])
         object.__setattr__(self, "name", str(name))
+        if tau_max is not None:
+            tau_max = tuple(check_value(f"tau_max[{k}]", v, 0.0, None, True)
+                            for k, v in enumerate(_per_joint("tau_max", tau_max, n), start=1))
+        object.__setattr__(self, "tau_max", tau_max)
 
     @property
     def n(self) -> int:
@@ -263,7 +274,7 @@ class Manipulator:
         """A copy with some of the constructor's arguments changed (validated again)."""
         base = dict(
             links=self.links, g=self.g, F_c=self.F_c, F_v=self.F_v, d_amp=self.d_amp,
-            d_omega=self.d_omega, q0=self.q0, qd0=self.qd0, name=self.name,
+            d_omega=self.d_omega, q0=self.q0, qd0=self.qd0, name=self.name, tau_max=self.tau_max,
         )
         unknown = set(changes) - set(base)
         if unknown:

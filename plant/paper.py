@@ -14,7 +14,17 @@ d_amp      (2, 2, 2)                    N m       paper: tau_d = 2 sin(t)
 d_omega    1                            rad/s     paper: sin(t)
 q0         (0.1, 0, -0.1)               rad       paper
 qd0        (0, 0, 0)                    rad/s     paper
+tau_max    (150, 60, 20)                N m       not in the paper, see below
 =========  ===========================  ========  ===================================
+
+``tau_max`` (:data:`PAPER_TORQUE_LIMITS`) are actuator limits for the servo-rate
+design (:func:`controller.servo.servo_parameters`); the paper has none (its law
+asks for about 4.9e4 N m on joint 1 in the first milliseconds).  They are 2.4, 3.0
+and 5.7 times the largest static gravity torques of the tip arm (61.7, 19.8 and
+3.5 N m, every link horizontal), so each joint can hold any pose and still
+accelerate: the paper's trajectory needs at most about 45, 13 and 2 N m once the
+start-up is over.  They are plant data, not plant-FMU parameters (the plant
+applies whatever torque it receives).
 
 Link models (``link_model``):
 
@@ -37,6 +47,8 @@ from plant.symbolic_model import SymbolicModel
 #: Masses p1, p2, p3 (kg) and lengths l1, l2, l3 (m) of the paper's arm.
 PAPER_MASSES = (4.5, 3.2, 1.6)
 PAPER_LENGTHS = (0.45, 0.34, 0.22)
+#: Actuator torque limits of the paper's arm (N m), per joint; see the module table.
+PAPER_TORQUE_LIMITS = (150.0, 60.0, 20.0)
 
 LINK_MODELS = ("tip", "rod")
 
@@ -73,6 +85,7 @@ def paper_manipulator(link_model: str = "tip") -> Manipulator:
         q0=(0.1, 0.0, -0.1),
         qd0=0.0,
         name=f"paper arm ({link_model})",
+        tau_max=PAPER_TORQUE_LIMITS,
     )
 
 
