@@ -56,23 +56,66 @@ def _limit(tau, limit):
     return np.clip(tau, -limit, limit) if limit > 0 else tau
 
 
+def _saturate(tau, P):
+    """Per-joint clip to ``[-tau_max, tau_max]`` when ``saturation`` is on (absent: off)."""
+    if "saturation" in P and _scalar(P, "saturation") > 0:
+        return np.clip(tau, -np.asarray(P["tau_max"], float), np.asarray(P["tau_max"], float))
+    return tau
+
+
 def _scalar(P, name):
     return float(np.asarray(P[name]).reshape(-1)[0])
 
 
+def _project(W: np.ndarray, dW: np.ndarray, W_max: float, eps: float) -> np.ndarray:
+    """Smooth projection (Lavretsky & Wise 2013, section 11.4) of each row of ``W`` (last axis)."""
+    out = dW.copy()
+    flat_W, flat_dW, flat_out = W.reshape(-1, W.shape[-1]), dW.reshape(-1, W.shape[-1]), out.reshape(-1, W.shape[-1])
+    for w, d, o in zip(flat_W, flat_dW, flat_out):
+        n2 = float(w @ w)
+        f = ((1.0 + eps) * n2 - W_max * W_max) / (eps * W_max * W_max)
+        r = float(w @ d)
+        if f > 0 and r > 0:
+            o[:] = d - f * r / n2 * w
+    return out
+
+
 def arnn_reference(t: float, x: np.ndarray, q: np.ndarray, qd: np.ndarray,
                    P: Mapping[str, np.ndarray]) -> tuple[np.ndarray, dict]:
-    """ARNN law (33), (35)-(38) with weights ``x`` laid out as in :mod:`controller.arnn`."""
+    """ARNN law (33), (35)-(38) with the state ``x`` laid out as in :mod:`controller.arnn`.
+
+    ``x`` holds the ``2 m n (n + 1)`` weights, then the command filter's
+    ``alpha1_c, alpha1_c', chi1``; given the weights only, the filter states
+    are taken at their start values.  The servo-rate techniques
+    (``command_filter``, ``projection``, ``saturation``; their defaults 0 are
+    the paper's law) are written here from their equations
+    (:mod:`controller.techniques`), in plain numpy.
+    """
     n = q.size
     c = np.asarray(P["rbf_centre"], dtype=float)
     m = c.size
     d = _scalar(P, "rbf_width")
+    nw = 2 * n * n * m + 2 * n * m
+    q_d, z1, alpha1, z2, alpha1_dot = _errors(t, q, qd, P)
+    if x.size == nw:
+        _, qd_d0, qdd_d0 = trajectory(0.0, P)
+        x = np.concatenate([x, qd_d0, qdd_d0, np.zeros(n)])
     W_M = x[:n * n * m].reshape(n, n, m)
     W_C = x[n * n * m:2 * n * n * m].reshape(n, n, m)
     W_G = x[2 * n * n * m:2 * n * n * m + n * m].reshape(n, m)
-    W_F = x[2 * n * n * m + n * m:].reshape(n, m)
+    W_F = x[2 * n * n * m + n * m:nw].reshape(n, m)
+    a_c, a_c_dot, chi1 = x[nw:nw + n], x[nw + n:nw + 2 * n], x[nw + 2 * n:nw + 3 * n]
 
-    q_d, z1, alpha1, z2, alpha1_dot = _errors(t, q, qd, P)
+    filt = _scalar(P, "command_filter") > 0
+    if filt:
+        w, zeta = _scalar(P, "filter_omega"), _scalar(P, "filter_zeta")
+        dx_filter = np.concatenate([a_c_dot, -2 * zeta * w * a_c_dot - w * w * (a_c - alpha1),
+                                    -P["L1"] * chi1 - (a_c - alpha1)])
+        alpha1, alpha1_dot, z2, v1 = a_c, a_c_dot, a_c - qd, z1 - chi1
+    else:
+        dx_filter = np.zeros(3 * n)
+        v1 = z1
+
     Xi_M = basis(q, c, d)
     Xi_C = basis(np.concatenate([q, qd]), c, d)
     Xi_G = basis(q, c, d)
@@ -89,16 +132,28 @@ def arnn_reference(t: float, x: np.ndarray, q: np.ndarray, qd: np.ndarray,
     y_hat = M_hat @ alpha1_dot + C_hat @ alpha1 + G_hat + F_hat
 
     tau_smc = _robust(z2, P["eta_P"], _scalar(P, "xi"), _scalar(P, "boundary_layer"))
-    tau = _limit(y_hat + P["L2"] * z2 + z1 + tau_smc, _scalar(P, "tau_limit"))
+    tau_law = y_hat + P["L2"] * z2 + v1 + tau_smc
+    z2_learn = z2
+    if _scalar(P, "saturation") > 0:
+        tau_max = np.asarray(P["tau_max"], float)
+        z2_learn = np.where(np.abs(tau_law) <= tau_max, z2, 0.0)
+        tau_law = np.clip(tau_law, -tau_max, tau_max)
+    tau = _limit(tau_law, _scalar(P, "tau_limit"))
 
     nz = np.linalg.norm(z2)
     k_M, k_C, k_G, k_F = (_scalar(P, s) for s in ("k_M", "k_C", "k_G", "k_F"))
     e_M, e_C, e_G, e_F = (_scalar(P, s) for s in ("eta_M", "eta_C", "eta_G", "eta_F"))
-    dW_M = k_M * np.einsum("l,j,k->kjl", Xi_M, alpha1_dot, z2) - e_M * k_M * nz * W_M
-    dW_C = k_C * np.einsum("l,j,k->kjl", Xi_C, alpha1, z2) - e_C * k_C * nz * W_C
-    dW_G = k_G * np.outer(z2, Xi_G) - e_G * k_G * nz * W_G
-    dW_F = k_F * np.outer(z2, Xi_F) - e_F * k_F * nz * W_F
-    xdot = np.concatenate([dW_M.ravel(), dW_C.ravel(), dW_G.ravel(), dW_F.ravel()])
+    dW_M = k_M * np.einsum("l,j,k->kjl", Xi_M, alpha1_dot, z2_learn) - e_M * k_M * nz * W_M
+    dW_C = k_C * np.einsum("l,j,k->kjl", Xi_C, alpha1, z2_learn) - e_C * k_C * nz * W_C
+    dW_G = k_G * np.outer(z2_learn, Xi_G) - e_G * k_G * nz * W_G
+    dW_F = k_F * np.outer(z2_learn, Xi_F) - e_F * k_F * nz * W_F
+    if _scalar(P, "projection") > 0:
+        eps = _scalar(P, "projection_tolerance")
+        dW_M = _project(W_M, dW_M, _scalar(P, "W_max_M"), eps)
+        dW_C = _project(W_C, dW_C, _scalar(P, "W_max_C"), eps)
+        dW_G = _project(W_G, dW_G, _scalar(P, "W_max_G"), eps)
+        dW_F = _project(W_F, dW_F, _scalar(P, "W_max_F"), eps)
+    xdot = np.concatenate([dW_M.ravel(), dW_C.ravel(), dW_G.ravel(), dW_F.ravel(), dx_filter])
     signals = {
         "tau": tau, "q_d": q_d, "z1": z1, "z2": z2, "y_hat": y_hat, "tau_smc": tau_smc,
         "W_norm_M": np.linalg.norm(W_M), "W_norm_C": np.linalg.norm(W_C),
@@ -140,7 +195,7 @@ def backstepping_reference(t: float, x: np.ndarray, q: np.ndarray, qd: np.ndarra
     y = (np.asarray(model["M"](q)) @ alpha1_dot + np.asarray(model["C"](q, qd)) @ alpha1
          + np.asarray(model["G"](q)).ravel() + np.asarray(model["F"](qd)).ravel())
     tau_smc = _robust(z2, P["eta_P"], _scalar(P, "xi"), _scalar(P, "boundary_layer"))
-    tau = _limit(y + P["L2"] * z2 + z1 + tau_smc, _scalar(P, "tau_limit"))
+    tau = _limit(_saturate(y + P["L2"] * z2 + z1 + tau_smc, P), _scalar(P, "tau_limit"))
     return np.zeros(0), {"tau": tau, "q_d": q_d, "z1": z1, "z2": z2, "y_hat": y, "tau_smc": tau_smc}
 
 
@@ -148,7 +203,7 @@ def pd_reference(t: float, x: np.ndarray, q: np.ndarray, qd: np.ndarray,
                  P: Mapping[str, np.ndarray]) -> tuple[np.ndarray, dict]:
     """``tau = L2 z2 + z1`` (law (33) without ``y_hat`` and ``tau_SMC``)."""
     q_d, z1, alpha1, z2, alpha1_dot = _errors(t, q, qd, P)
-    tau = _limit(P["L2"] * z2 + z1, _scalar(P, "tau_limit"))
+    tau = _limit(_saturate(P["L2"] * z2 + z1, P), _scalar(P, "tau_limit"))
     return np.zeros(0), {"tau": tau, "q_d": q_d, "z1": z1, "z2": z2}
 
 

@@ -23,3 +23,14 @@ def assert_close(actual, expected, rtol=1e-12, what=""):
     scale = np.maximum(np.abs(expected), 1.0)
     err = np.max(np.abs(actual - expected) / scale) if actual.size else 0.0
     assert err <= rtol, f"{what}: max relative difference {err:.3g} > {rtol:g}"
+
+
+def arnn_state(weights, ps: ParameterSet) -> np.ndarray:
+    """The ARNN state from its weights: the command filter's states at their start values.
+
+    ``alpha1_c(0) = q_d'(0)``, ``alpha1_c'(0) = q_d''(0)``, ``chi1(0) = 0``, from the
+    reference's parameters (written here, not taken from the law).
+    """
+    a, w, phi = ps["traj_amplitude"], ps["traj_omega"], ps["traj_phase"]
+    return np.concatenate([np.asarray(weights, float), a * w * np.cos(phi), -a * w * w * np.sin(phi),
+                           np.zeros(ps.n)])

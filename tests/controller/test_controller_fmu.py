@@ -17,7 +17,7 @@ from controller.parameters import ParameterSet
 from controller.reference import (
     arnn_reference, backstepping_reference, pd_reference, rbfnn_reference, rk4_held,
 )
-from controller_test_helpers import as_dict
+from controller_test_helpers import arnn_state, as_dict
 
 fmpy = pytest.importorskip("fmpy")
 import fmpy.validation  # noqa: E402
@@ -132,8 +132,8 @@ def _compare_run(path, reference, states, signals, ps, rng, steps, h, max_step=N
     P = as_dict(ps)
     n_sub = _n_sub(h, max_step if max_step is not None else fmu_spec.MAX_INTERNAL_STEP)
     ref = (lambda t, x, q, qd, P_: reference(t, x, q, qd, P_, model)) if model else reference
-    x = np.zeros(len(states))
     n = ps.n
+    x = arnn_state(np.zeros(len(states) - 3 * n), ps) if reference is arnn_reference else np.zeros(len(states))
     amplitude, omega = P["traj_amplitude"], P["traj_omega"]
     out_names = [name for s in signals for name in (_names(s.name, n) if s.size == "joint" else [s.name])]
     worst = {"outputs": 0.0, "states": 0.0, "largest_state": 0.0}
