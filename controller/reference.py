@@ -76,7 +76,7 @@ def _project(W: np.ndarray, dW: np.ndarray, W_max: float, eps: float) -> np.ndar
         f = ((1.0 + eps) * n2 - W_max * W_max) / (eps * W_max * W_max)
         r = float(w @ d)
         if f > 0 and r > 0:
-            o[:] = d - f * r / n2 * w
+            o[:] = d - min(f, 1.0) * r / n2 * w
     return out
 
 

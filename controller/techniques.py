@@ -96,6 +96,15 @@ def smooth_projection(W: casadi.SX, update: casadi.SX, W_max: casadi.SX, epsilon
     ``||W|| = W_max``: the ball ``f <= 1`` is invariant and the map is Lipschitz in
     ``W`` (so RK4 integrates it without a switching surface).
 
+    Sampled use: ``f`` is taken as ``min(f, 1)``, which changes nothing in
+    continuous time (the trajectory never leaves ``f <= 1``) but keeps the
+    held-input RK4 stable when one step carries ``W`` past the boundary: beyond it
+    the outward part stays fully removed instead of being reversed with a gain
+    that grows like ``(f - 1) / (epsilon W_max)``, which made the projected ODE
+    stiff (RK4 diverged for updates of order ``epsilon W_max / dt``).  A step may
+    then end outside the ball by at most the tangential motion of that step (second
+    order in ``dt``), and the next steps do not push it further out.
+
     Stability argument.  ``W~^T (Proj(W, y) - y) <= 0`` whenever the ideal weights
     lie in the ball (Lavretsky & Wise, Lemma 11.4), so the projection only adds a
     non-positive term to the derivative of the paper's ``V`` (40): every bound of
@@ -117,7 +126,7 @@ def smooth_projection(W: casadi.SX, update: casadi.SX, W_max: casadi.SX, epsilon
     f = ((1.0 + epsilon) * norm2 - W_max * W_max) / (epsilon * W_max * W_max)
     radial = casadi.dot(W, update)
     safe = casadi.if_else(norm2 > 0, norm2, 1.0)
-    projected = update - f * radial / safe * W
+    projected = update - casadi.fmin(f, 1.0) * radial / safe * W
     return casadi.if_else(casadi.logic_and(f > 0, radial > 0), projected, update)
 
 

@@ -240,16 +240,20 @@ def test_non_finite_inputs_are_refused(fmus, identifier, bad):
         inst.close()
 
 
-@pytest.mark.parametrize("name, value", [("rbf_width", 0.0), ("k_M", -1.0), ("L1[2]", 0.0),
-                                         ("eta_P[3]", -0.1), ("tau_limit", -5.0)])
-def test_out_of_range_parameters_are_refused_with_a_message(fmus, name, value):
+@pytest.mark.parametrize("name, value, range_text", [
+    ("rbf_width", 0.0, "> 0"), ("k_M", -1.0, ">= 0"), ("L1[2]", 0.0, "> 0"), ("eta_P[3]", -0.1, ">= 0"),
+    ("tau_limit", -5.0, ">= 0"), ("filter_omega", 0.0, "> 0"), ("filter_omega", float("nan"), "> 0"),
+    ("filter_zeta", -1.0, "> 0"), ("tau_max[2]", 0.0, "> 0"), ("tau_max[3]", float("nan"), "> 0"),
+    ("W_max_M", 0.0, "> 0"), ("projection_tolerance", 1.5, "in (0, 1]"),
+    ("command_filter", 2.0, "in [0, 1]"), ("saturation", -1.0, "in [0, 1]")])
+def test_out_of_range_parameters_are_refused_with_a_message(fmus, name, value, range_text):
     inst = Instance(fmus["ARNNController"], init=False)
     try:
         with pytest.raises(Exception):
             inst.set({name: value})
             inst.fmu.enterInitializationMode()
             inst.fmu.exitInitializationMode()
-        assert any(name in m and "must be" in m for m in inst.messages), inst.messages
+        assert any(name in m and f"must be {range_text}" in m for m in inst.messages), inst.messages
     finally:
         inst.close()
 
