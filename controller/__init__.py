@@ -13,6 +13,10 @@ Public API
     ``ParameterSet``, the parameter tables, ``xi_from_weight_bounds``.
 ``controller.arnn``, ``controller.rbfnn``, ``controller.backstepping``, ``controller.pd``
     The laws on SX symbols and their ``*_functions`` builders.
+``controller.techniques``, ``controller.servo``
+    The servo-rate techniques of the ARNN law (command filter, smooth projection,
+    saturation with conditional adaptation; off by default) and
+    ``servo_parameters(h, tau_max, ...)``, their design for a sampling period.
 ``controller.reference``
     Plain numpy references of the four laws and the runtime's held-input RK4 step.
 

@@ -124,6 +124,32 @@ def law(t, x, u, p, n: int, m: int):
     The torque limit (``tau_limit > 0``) clips ``tau`` after (33); ``y_hat``
     and ``tau_smc`` are reported unclipped.
 
+    Servo-rate techniques (:mod:`controller.techniques`; each off by default,
+    and then the expressions above are used unchanged, bit for bit):
+
+    ``command_filter > 0``
+        ``alpha1, alpha1'`` are replaced by the filter states
+        ``alpha1_c, alpha1_c'``, ``z2`` by ``z2_c = alpha1_c - qd`` (reported as
+        ``z2``) and the coupling ``z1`` of (33) by ``v1 = z1 - chi1``:
+        ``tau = Mhat alpha1_c' + Chat alpha1_c + Ghat + Fhat + L2 z2_c + v1 + tau_SMC(z2_c)``,
+        and the adaptation (38) uses ``alpha1_c', alpha1_c, z2_c``
+        (Farrell et al. 2009, :func:`~controller.techniques.command_filter_rhs`).
+    ``projection > 0``
+        every weight update (38) passes through the smooth projection onto
+        ``||W|| <= W_max`` (:func:`~controller.techniques.smooth_projection`).
+    ``saturation > 0``
+        ``tau_i`` is clipped to ``[-tau_max_i, tau_max_i]``, and the gradient
+        terms of row ``k`` of (38) are dropped while joint ``k`` saturates
+        (:func:`~controller.techniques.unsaturated`).
+    ``boundary_layer > 0``
+        the robust term's boundary layer (:func:`controller.robust.robust_term`):
+        uniform ultimate boundedness of ``z2`` with a residual set of size of
+        order ``phi`` instead of the paper's asymptotic convergence (Slotine &
+        Li, *Applied Nonlinear Control*, 1991, section 7.3).
+
+    :func:`controller.servo.servo_parameters` sets them for a sampling period
+    and torque limits.
+
     Parameters
     ----------
     t, x, u, p

@@ -35,6 +35,18 @@ def robust_term(
     column).  With ``boundary_layer = phi > 0`` the discontinuities are
     replaced by ``z2 / max(||z2||, phi)`` and ``sat(z2 / phi)``, which equal
     the paper's terms outside the layer ``||z2|| >= phi`` (resp. ``|z2_i| >= phi``).
+
+    Stability argument with ``phi > 0``: outside the layer the robust term is the
+    paper's, so the derivative of the Lyapunov function (40) obeys the paper's bound
+    there; inside, the term is a finite gain ``(xi + eta_P) / phi`` on ``z2`` and
+    only the bound on the network error is lost.  The result is uniform ultimate
+    boundedness: ``z2`` enters and stays in a residual set of size of order
+    ``phi`` (J.-J. E. Slotine, W. Li, *Applied Nonlinear Control*, Prentice Hall
+    1991, section 7.3 "continuous approximations of switching control laws";
+    H. K. Khalil, *Nonlinear Systems*, 3rd ed., 2002, section 14.1), instead of
+    the paper's asymptotic convergence.  At a sampling period ``h`` the
+    discontinuous ``sgn(z2)`` chatters with an amplitude of order ``eta_P h / M``
+    in ``qd``; the layer removes that chattering when ``phi`` exceeds it.
     """
     return xi * unit_vector(z2, boundary_layer) + eta_P * sign_term(z2, boundary_layer)
 

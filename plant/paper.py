@@ -22,8 +22,9 @@ design (:func:`controller.servo.servo_parameters`); the paper has none (its law
 asks for about 4.9e4 N m on joint 1 in the first milliseconds).  They are 2.4, 3.0
 and 5.7 times the largest static gravity torques of the tip arm (61.7, 19.8 and
 3.5 N m, every link horizontal), so each joint can hold any pose and still
-accelerate: the paper's trajectory needs at most about 45, 13 and 2 N m once the
-start-up is over.  They are plant data, not plant-FMU parameters (the plant
+accelerate, and 1.7, 1.8 and 3.1 times the largest torques the paper's law uses
+after its start-up (87, 34 and 6.4 N m for t >= 1 s at h = 1e-5 s, with the
+disturbance; ``benchmarks/servo_study.py``).  They are plant data, not plant-FMU parameters (the plant
 applies whatever torque it receives).
 
 Link models (``link_model``):

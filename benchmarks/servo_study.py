@@ -1,0 +1,233 @@
+"""The ARNN at a servo rate: what limits the sampled loop, and the servo design that removes it.
+
+Every run is the monolithic sampled reference (cosim.reference.SampledReference:
+the FMUs' own CasADi functions, zero-order hold, Gauss-Seidel exchange, the
+runtime's RK4 stepping), 10 s, the paper's trajectory and initial state, the
+disturbance tau_d = 2 sin(t) on every joint.  Printed:
+
+1. the servo design (controller.servo.servo_parameters) at h = 1 ms;
+2. what limits the paper's law at h = 1 ms: the design with one technique (or
+   one design rule) taken back at a time;
+3. at h = 1 ms: the variant, the re-tuned PD and exact-model backstepping
+   (same h and limits), against the paper's law at h = 1e-5 s: RMS tracking
+   error over 5-10 s per joint, peak |tau_i| / tau_max_i over every sample;
+4. the largest stable communication step (bisection to 2 %) of the variant
+   (designed for 1 ms), the re-tuned baselines and the paper's law; stable =
+   no divergence, max |e_i| over t >= 5 s below 0.05 rad, and no sample at
+   (or, unsaturated, beyond) the torque limit after t = 1 s;
+5. the same (no target) for the rod arm, plant.paper_arm(link_model="rod").
+
+    .venv/bin/python benchmarks/servo_study.py [--arms tip rod] [--skip-paper-limit]
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import math
+import time
+
+import numpy as np
+
+import plant
+from controller.fmu_spec import arnn_spec, backstepping_spec, pd_spec
+from controller.parameters import ParameterSet
+from controller.servo import servo_parameters
+from cosim.reference import SampledReference
+from cosim.scenarios import loop_connections, record_names
+from plant.fmu_spec import manipulator_spec
+
+T_STOP = 10.0
+WINDOW = 5.0           # RMS over t >= 5 s
+STABLE_ERROR = 0.05    # rad, max |e| over t >= 5 s (the band of cosim_stable_step.py)
+TORQUE_AFTER = 1.0     # s: no sample at the limit after this
+H_DESIGN = 1e-3
+H_PAPER = 1e-5
+GRID = (5e-4, 1e-3, 2e-3)
+RTOL = 0.02
+NAMES = {"ARNNController": "ARNN servo", "PDController": "PD re-tuned",
+         "BacksteppingController": "backstepping re-tuned"}
+
+
+@functools.lru_cache(maxsize=None)
+def arm_model(link: str):
+    return plant.paper_arm(link_model=link)
+
+
+@functools.lru_cache(maxsize=None)
+def specs(controller: str, link: str):
+    arm = arm_model(link)
+    ctrl = {"ARNNController": arnn_spec, "PDController": pd_spec}.get(controller)
+    return {"plant": manipulator_spec(arm), "controller": ctrl() if ctrl else backstepping_spec(arm)}
+
+
+def run(controller: str, changes: dict, h: float, link: str = "tip"):
+    """One 10 s closed loop (t_stop rounded to a multiple of h); the result and its wall time."""
+    sp = specs(controller, link)
+    have = {f"{i}.{v.name}" for i, s in sp.items() for v in (*s.outputs, *s.states, *s.inputs)}
+    record = [r for r in record_names(3) if r in have]
+    m = 5 if controller == "ARNNController" else 1
+    values = ParameterSet.default(controller, 3, m).replace(**changes).flat()
+    n = round(T_STOP / h)
+    ref = SampledReference(sp, loop_connections(), {"controller": values}, jit=n > 50_000,
+                           chunk=min(2000, n))
+    t0 = time.perf_counter()
+    res = ref.run(h=h, t_stop=n * h, record=record, record_every=max(1, round(1e-3 / h)), bound=1e6)
+    return res, time.perf_counter() - t0
+
+
+def figures(res, limits) -> dict:
+    """RMS and max |e| over t >= 5 s, peak |tau| / limit, samples at the limit after 1 s."""
+    t = res.time
+    win, late = t >= WINDOW - 1e-12, t >= TORQUE_AFTER - 1e-12
+    out = {"diverged": res.diverged, "t_div": res.divergence.time if res.diverged else None,
+           "rms": [], "emax": [], "peak": [], "at_limit": []}
+    for i, lim in zip((1, 2, 3), limits):
+        if res.diverged or not win.any():
+            out["rms"].append(math.nan), out["emax"].append(math.nan)
+        else:
+            e = res[f"controller.q_d[{i}]"] - res[f"plant.q[{i}]"]
+            out["rms"].append(float(np.sqrt(np.mean(e[win] ** 2))))
+            out["emax"].append(float(np.max(np.abs(e[win]))))
+        tau = res[f"controller.tau[{i}]"]
+        out["peak"].append(float(np.max(np.abs(tau))) / lim if len(tau) else math.nan)
+        out["at_limit"].append(int(np.sum(np.abs(tau[late]) >= lim)) if len(tau) else 0)
+    out["stable"] = (not res.diverged and all(e < STABLE_ERROR for e in out["emax"])
+                     and sum(out["at_limit"]) == 0)
+    return out
+
+
+def fmt(v, spec=".3e"):
+    return "nan" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, spec)
+
+
+def line(label, f, wall=None):
+    status = "stable" if f["stable"] else (f"diverged t={f['t_div']:.3g}s" if f["diverged"] else "not stable")
+    rms = " ".join(fmt(x) for x in f["rms"])
+    peak = " ".join(fmt(x, ".2f") for x in f["peak"])
+    sat = " ".join(str(x) for x in f["at_limit"])
+    w = f" {wall:6.1f}" if wall is not None else ""
+    print(f"  {label:<44} {status:<19} rms {rms} | peak/limit {peak} | at limit t>=1s {sat}{w}", flush=True)
+
+
+def largest_stable(controller, changes, link, limits, grid=GRID, known=None):
+    """Grid verdicts, then geometric bisection between the last stable and first non-stable step."""
+    verdicts = dict(known or {})
+    for h in grid:
+        if h not in verdicts:
+            verdicts[h] = figures(run(controller, changes, h, link)[0], limits)["stable"]
+    hs = sorted(verdicts)
+    bad = [h for h in hs if not verdicts[h]]
+    if not bad:  # extend upwards until a step is not stable
+        h = hs[-1]
+        while verdicts[h] and h < 0.1:
+            h *= 2.0
+            verdicts[h] = figures(run(controller, changes, h, link)[0], limits)["stable"]
+        hs = sorted(verdicts)
+        bad = [h for h in hs if not verdicts[h]]
+        if not bad:
+            return verdicts, hs[-1], None
+    hi = bad[0]
+    below = [h for h in hs if h < hi and verdicts[h]]
+    if not below:
+        return verdicts, None, hi
+    lo = below[-1]
+    while hi / lo - 1 > RTOL:
+        mid = math.sqrt(lo * hi)
+        ok = figures(run(controller, changes, mid, link)[0], limits)["stable"]
+        verdicts[mid] = ok
+        lo, hi = (mid, hi) if ok else (lo, mid)
+    return verdicts, lo, hi
+
+
+def ablation(limits, link):
+    """The design with one piece taken back: which limit each technique removes (h = 1 ms)."""
+    d = servo_parameters(H_DESIGN, arm=arm_model(link))
+    paper = ParameterSet.default("ARNNController")
+    rates = {k: float(paper[k][0]) for k in ("k_M", "k_C", "k_G", "k_F", "eta_M", "eta_C", "eta_G", "eta_F")}
+    cases = [
+        ("paper's law", {}),
+        ("paper's law + saturation", {"saturation": 1.0}),
+        ("design", d),
+        ("design, no command filter", {**d, "command_filter": 0.0}),
+        ("design, paper's L2 = 60", {**d, "L2": 60.0}),
+        ("design, paper's k_M = 15", {**d, "k_M": 15.0}),
+        ("design, paper's rates and e-modification", {**d, **rates}),
+        ("design, e-modification eta = 0.5 kept", {**d, **{k: 0.5 for k in ("eta_M", "eta_C", "eta_G", "eta_F")}}),
+        ("design, no projection", {**d, "projection": 0.0}),
+        ("design, no boundary layer", {**d, "boundary_layer": 0.0}),
+        ("design, no saturation", {**d, "saturation": 0.0}),
+    ]
+    print(f"\n2. What limits the sampled loop at h = {H_DESIGN:g} s ({link} arm): the design with one piece "
+          "taken back")
+    for label, ch in cases:
+        res, wall = run("ARNNController", ch, H_DESIGN, link)
+        line(label, figures(res, limits), wall)
+
+
+def study(link: str, paper_limit: bool) -> None:
+    arm = arm_model(link)
+    limits = arm.manipulator.tau_max
+    print(f"\n=== {arm.manipulator.name}, torque limits {limits} N m ===")
+    designs = {c: servo_parameters(H_DESIGN, arm=arm, controller=c) for c in NAMES}
+    print(f"\n1. Servo design at h = {H_DESIGN:g} s (controller.servo.servo_parameters):")
+    for c, d in designs.items():
+        shown = {k: (round(v, 4) if isinstance(v, float) else v) for k, v in d.items()}
+        print(f"  {NAMES[c]}: {shown}")
+    ablation(limits, link)
+
+    print(f"\n3. At h = {H_DESIGN:g} s against the paper's law at h = {H_PAPER:g} s "
+          f"(RMS of e_i over t >= {WINDOW:g} s, rad; columns: joints 1 2 3)")
+    res, wall = run("ARNNController", {}, H_PAPER, link)
+    ref = figures(res, limits)
+    line(f"paper's law, h = {H_PAPER:g} s", ref, wall)
+    late = res.time >= TORQUE_AFTER
+    print("    paper's law peak |tau_i| after 1 s: "
+          + " ".join(f"{np.max(np.abs(res[f'controller.tau[{i}]'][late])):.1f}" for i in (1, 2, 3)) + " N m")
+    rows = {}
+    for c, d in designs.items():
+        res, wall = run(c, d, H_DESIGN, link)
+        rows[c] = figures(res, limits)
+        line(f"{NAMES[c]}, h = {H_DESIGN:g} s", rows[c], wall)
+    v, pd = rows["ARNNController"], rows["PDController"]
+    print("    ARNN servo / paper's law (target <= 2): "
+          + " ".join(fmt(a / b, ".2f") for a, b in zip(v["rms"], ref["rms"])))
+    print("    ARNN servo / PD re-tuned (target < 1):   "
+          + " ".join(fmt(a / b, ".2f") for a, b in zip(v["rms"], pd["rms"])))
+    print("    ARNN servo / backstepping re-tuned:       "
+          + " ".join(fmt(a / b, ".2f") for a, b in zip(v["rms"], rows["BacksteppingController"]["rms"])))
+
+    print(f"\n4. Largest stable communication step (Gauss-Seidel, 10 s, bisection to {RTOL:.0%}; "
+          f"designs for h = {H_DESIGN:g} s)")
+    variant_lo = None
+    for c, d in designs.items():
+        verdicts, lo, hi = largest_stable(c, d, link, limits)
+        if c == "ARNNController":
+            variant_lo = lo
+        grid = ", ".join(f"{h * 1e3:g} ms {'stable' if verdicts[h] else 'not'}" for h in GRID)
+        print(f"  {NAMES[c]:<24} {grid}; limit in [{fmt(lo, '.4g')}, {fmt(hi, '.4g')}] s", flush=True)
+    d = designs["ARNNController"]
+    for label, ch in (("ARNN servo, no cmd filter", {**d, "command_filter": 0.0}),
+                      ("ARNN servo, eta = 0.5", {**d, **{k: 0.5 for k in ("eta_M", "eta_C", "eta_G", "eta_F")}})):
+        verdicts, lo, hi = largest_stable("ARNNController", ch, link, limits)
+        grid = ", ".join(f"{h * 1e3:g} ms {'stable' if verdicts[h] else 'not'}" for h in GRID)
+        print(f"  {label:<24} {grid}; limit in [{fmt(lo, '.4g')}, {fmt(hi, '.4g')}] s", flush=True)
+    if paper_limit:
+        _, lo, hi = largest_stable("ARNNController", {}, link, limits, grid=(2.5e-5, 4e-5))
+        ratio = variant_lo / lo if variant_lo and lo else None
+        print(f"  {'paper law':<24} limit in [{fmt(lo, '.4g')}, {fmt(hi, '.4g')}] s "
+              f"(ARNN servo / paper law: {fmt(ratio, '.0f')}x)", flush=True)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--arms", nargs="*", default=["tip", "rod"], choices=["tip", "rod"])
+    ap.add_argument("--skip-paper-limit", action="store_true",
+                    help="do not bisect the paper law's limit (about 36 us; several minutes)")
+    args = ap.parse_args()
+    for link in args.arms:
+        study(link, paper_limit=not args.skip_paper_limit)
+
+
+if __name__ == "__main__":
+    main()
