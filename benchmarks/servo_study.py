@@ -152,6 +152,8 @@ def ablation(limits, link):
         ("design, no command filter", {**d, "command_filter": 0.0}),
         ("design, paper's L2 = 60", {**d, "L2": 60.0}),
         ("design, paper's k_M = 15", {**d, "k_M": 15.0}),
+        ("design, k_M x 10", {**d, "k_M": 10 * d["k_M"]}),
+        ("design, k_M x 10, no command filter", {**d, "k_M": 10 * d["k_M"], "command_filter": 0.0}),
         ("design, paper's rates and e-modification", {**d, **rates}),
         ("design, e-modification eta = 0.5 kept", {**d, **{k: 0.5 for k in ("eta_M", "eta_C", "eta_G", "eta_F")}}),
         ("design, no projection", {**d, "projection": 0.0}),

@@ -220,8 +220,9 @@ def _weight_bound(name: str, default: float, what: str) -> ParameterDef:
     return ParameterDef(
         name, "scalar", _scalar(default), "",
         f"Bound W_max on the Euclidean norm of each weight vector of {what} under the projection "
-        "(used only with projection on); controller.servo.servo_parameters derives it from the "
-        f"arm's model. Default {default:g}.",
+        "(used only with projection on). Default {default:g}: the value "
+        "controller.servo.servo_parameters derives for the paper's tip arm, 2 B / min ||Xi|| "
+        "(B the largest entry of the modelled term over the workspace box), rounded.".format(default=default),
         lower=0.0, lower_strict=True,
     )
 
@@ -230,7 +231,7 @@ PROJECTION_TOLERANCE = ParameterDef(
     "projection_tolerance", "scalar", _scalar(0.1), "",
     "Width epsilon of the smooth projection's transition band: the update is untouched for "
     "||W|| <= W_max/sqrt(1 + epsilon) and its outward part removed at ||W|| = W_max; used only "
-    "with projection on. Default 0.1.",
+    "with projection on. Default 0.1: the update is untouched up to 95 % of W_max.",
     lower=0.0, lower_strict=True, upper=1.0,
 )
 SATURATION = _switch(
@@ -245,8 +246,8 @@ TAU_MAX = ParameterDef(
     lower=0.0, lower_strict=True,
 )
 SERVO_ARNN = (COMMAND_FILTER, FILTER_OMEGA, FILTER_ZETA, PROJECTION,
-              _weight_bound("W_max_M", 1.0, "W_M"), _weight_bound("W_max_C", 1.0, "W_C"),
-              _weight_bound("W_max_G", 50.0, "W_G"), _weight_bound("W_max_F", 10.0, "W_F"),
+              _weight_bound("W_max_M", 30.0, "W_M"), _weight_bound("W_max_C", 2700.0, "W_C"),
+              _weight_bound("W_max_G", 400.0, "W_G"), _weight_bound("W_max_F", 330.0, "W_F"),
               PROJECTION_TOLERANCE, SATURATION, TAU_MAX)
 SERVO_STATIC = (SATURATION, TAU_MAX)
 

@@ -181,6 +181,21 @@ def test_arnn_fmu_substeps_equal_reference_rk4(fmus, rng):
     assert worst["outputs"] <= 1e-12 and worst["states"] <= 1e-12, worst
 
 
+@pytest.mark.parametrize("changes", [
+    dict(command_filter=1.0, saturation=1.0, tau_max=(40.0, 15.0, 5.0), boundary_layer=0.05),
+    dict(projection=1.0, W_max_M=0.2, W_max_C=0.3, W_max_G=1.0, W_max_F=0.5, eta_M=0.0, eta_G=0.0,
+         k_M=0.5)])
+def test_arnn_fmu_with_servo_techniques_equals_numpy_reference(fmus, rng, changes):
+    """The generated C of the command filter, saturation and projection against their numpy equations."""
+    from controller.arnn import SIGNALS, state_names
+
+    ps = ParameterSet.default("ARNNController").replace(**changes)
+    worst = _compare_run(fmus["ARNNController"], arnn_reference, state_names(3), SIGNALS, ps,
+                         rng, steps=1000, h=1e-3)
+    assert worst["outputs"] <= 1e-10 and worst["states"] <= 1e-10, worst
+    assert worst["largest_state"] > 0.1
+
+
 def test_rbfnn_fmu_equals_numpy_reference(fmus, rng):
     from controller.rbfnn import SIGNALS, state_names
 

@@ -144,23 +144,24 @@ def test_command_filter_tracks_a_smooth_signal_at_its_bandwidth():
     for w in (5.0, 50.0, 200.0, 600.0):
         def rhs(t, s):
             a1 = np.array([math.sin(w * t)])
-            d = command_filter_rhs(casadi_dm(s[0:1]), casadi_dm(s[1:2]), casadi_dm(s[2:3]),
-                                   casadi_dm(a1), casadi_dm(L1), omega, zeta)
+            d = command_filter_rhs(s[0:1], s[1:2], s[2:3], a1, L1, omega, zeta)  # plain arithmetic: numpy works
             return np.concatenate([np.asarray(v, float).ravel() for v in d])
         T = 30.0 / (zeta * omega) + 4 * 2 * math.pi / w
         sol = solve_ivp(rhs, (0, T), np.zeros(3), rtol=1e-10, atol=1e-12, dense_output=True,
                         max_step=0.05 / max(w, omega))
         tt = np.linspace(T - 2 * 2 * math.pi / w, T, 2001)
-        out = sol.sol(tt)[0]
+        out, out_dot = sol.sol(tt)[0], sol.sol(tt)[1]
         H = omega**2 / (omega**2 - w**2 + 2j * zeta * omega * w)
         expected = np.abs(H) * np.sin(w * tt + np.angle(H))
         assert np.max(np.abs(out - expected)) < 1e-6, f"w = {w}"
-        if w <= 5.0:  # well inside the bandwidth alpha1_c follows alpha1 to O((w / omega)^2)
-            assert np.max(np.abs(out - np.sin(w * tt))) < 2 * (w / omega) ** 2 + 2 * zeta * w / omega
+        # alpha1_c' is the filtered derivative: H(jw) applied to alpha1' = w cos(w t)
+        assert np.max(np.abs(out_dot - np.abs(H) * w * np.cos(w * tt + np.angle(H)))) < 1e-6 * max(w, 1.0)
+        if w <= 5.0:  # well inside the bandwidth: |alpha1_c' - alpha1'| <= |1 - H| |alpha1'|
+            assert np.max(np.abs(out_dot - w * np.cos(w * tt))) <= abs(1 - H) * w * (1 + 1e-6)
+            assert abs(1 - H) < 2 * zeta * w / omega + (w / omega) ** 2
     # step response of the error, zeta = 1: e(t) = -(1 + omega t) exp(-omega t)
     def rhs_step(t, s):
-        d = command_filter_rhs(casadi_dm(s[0:1]), casadi_dm(s[1:2]), casadi_dm(s[2:3]),
-                               casadi_dm([1.0]), casadi_dm(L1), omega, 1.0)
+        d = command_filter_rhs(s[0:1], s[1:2], s[2:3], np.ones(1), L1, omega, 1.0)
         return np.concatenate([np.asarray(v, float).ravel() for v in d])
     tt = np.linspace(0.0, 0.06, 61)
     sol = solve_ivp(rhs_step, (0, 0.06), np.zeros(3), t_eval=tt, rtol=1e-11, atol=1e-13)
@@ -168,12 +169,6 @@ def test_command_filter_tracks_a_smooth_signal_at_its_bandwidth():
     np.testing.assert_allclose(err, -(1 + omega * tt) * np.exp(-omega * tt), atol=1e-8)
     rate = -np.polyfit(tt[20:], np.log(np.abs(err[20:]) / (1 + omega * tt[20:])), 1)[0]
     assert rate == pytest.approx(omega, rel=1e-4)
-
-
-def casadi_dm(v):
-    import casadi
-
-    return casadi.DM(np.asarray(v, float).reshape(-1, 1))
 
 
 def test_compensated_error_obeys_the_filter_free_dynamics(functions):
