@@ -145,7 +145,7 @@ def law(t, x, u, p, n: int, m: int):
         the robust term's boundary layer (:func:`controller.robust.robust_term`):
         uniform ultimate boundedness of ``z2`` with a residual set of size of
         order ``phi`` instead of the paper's asymptotic convergence (Slotine &
-        Li, *Applied Nonlinear Control*, 1991, section 7.3).
+        Li, *Applied Nonlinear Control*, 1991, chapter 7).
 
     :func:`controller.servo.servo_parameters` sets them for a sampling period
     and torque limits.

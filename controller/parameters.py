@@ -211,7 +211,7 @@ FILTER_ZETA = ParameterDef(
 )
 PROJECTION = _switch(
     "projection",
-    "the smooth projection operator (Lavretsky & Wise 2013, section 11.4) on every weight "
+    "the smooth projection operator (Lavretsky & Wise 2013, chapter 11) on every weight "
     "vector W_M[k,j,:], W_C[k,j,:], W_G[k,:], W_F[k,:], which keeps ||W|| <= W_max",
 )
 

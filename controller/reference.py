@@ -68,7 +68,7 @@ def _scalar(P, name):
 
 
 def _project(W: np.ndarray, dW: np.ndarray, W_max: float, eps: float) -> np.ndarray:
-    """Smooth projection (Lavretsky & Wise 2013, section 11.4) of each row of ``W`` (last axis)."""
+    """Smooth projection (Lavretsky & Wise 2013, chapter 11; ``f`` capped at 1) of each row of ``W`` (last axis)."""
     out = dW.copy()
     flat_W, flat_dW, flat_out = W.reshape(-1, W.shape[-1]), dW.reshape(-1, W.shape[-1]), out.reshape(-1, W.shape[-1])
     for w, d, o in zip(flat_W, flat_dW, flat_out):

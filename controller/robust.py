@@ -42,7 +42,7 @@ def robust_term(
     only the bound on the network error is lost.  The result is uniform ultimate
     boundedness: ``z2`` enters and stays in a residual set of size of order
     ``phi`` (J.-J. E. Slotine, W. Li, *Applied Nonlinear Control*, Prentice Hall
-    1991, section 7.3 "continuous approximations of switching control laws";
+    1991, chapter 7, the continuous approximation of switching control laws;
     H. K. Khalil, *Nonlinear Systems*, 3rd ed., 2002, section 14.1), instead of
     the paper's asymptotic convergence.  At a sampling period ``h`` the
     discontinuous ``sgn(z2)`` chatters with an amplitude of order ``eta_P h / M``

@@ -20,7 +20,7 @@ def command_filter_rhs(alpha1_c: casadi.SX, alpha1_c_dot: casadi.SX, chi1: casad
     """Derivatives of the command filter's states and of the filter-error compensation.
 
     Command-filtered backstepping (J. A. Farrell, M. Polycarpou, M. Sharma, W. Dong,
-    "Command filtered backstepping", IEEE TAC 54(6):1391-1395, 2009, eqs. (5)-(9)):
+    "Command filtered backstepping", IEEE TAC 54(6):1391-1395, 2009):
     the virtual control ``alpha1`` (6) is passed through a second-order filter whose
     states are the filtered command ``alpha1_c`` and its derivative ``alpha1_c'``,
 
@@ -42,10 +42,10 @@ def command_filter_rhs(alpha1_c: casadi.SX, alpha1_c_dot: casadi.SX, chi1: casad
     function (39)-(40) written in ``(v1, z2_c)`` instead of ``(z1, z2)``,
     ``V = v1^T v1 / 2 + z2_c^T M z2_c / 2 + sum tr(W~^T W~) / (2 k)``, has the same
     derivative bound (41)-(46): the paper's result holds for ``(v1, z2_c)``
-    (Farrell et al., Theorem 1).  The tracking error is ``z1 = v1 + chi1``; ``chi1``
+    (Farrell et al., their stability theorem).  The tracking error is ``z1 = v1 + chi1``; ``chi1``
     is the filter error ``alpha1_c - alpha1`` through the stable first-order
     ``1/(s + L1)``, and the filter error is of order ``|alpha1''| / omega_f^2`` (it
-    vanishes as ``omega_f`` grows; Farrell et al., section III).  The analytic
+    vanishes as ``omega_f`` grows; Farrell et al.).  The analytic
     ``alpha1'`` is no longer needed, so ``qd`` no longer reaches ``tau`` through
     ``L1 Mhat``: it only enters through ``L2 z2_c`` and ``Chat``.
 
@@ -73,9 +73,9 @@ def smooth_projection(W: casadi.SX, update: casadi.SX, W_max: casadi.SX, epsilon
     """The smooth projection operator ``Proj(W, update)`` onto the ball ``||W|| <= W_max``.
 
     E. Lavretsky, K. A. Wise, *Robust and Adaptive Control*, Springer 2013,
-    section 11.4 (Definition 11.3, Lemma 11.4); the same operator as Pomet & Praly
-    (1992), and the smooth form of the projection of Ioannou & Sun, *Robust Adaptive
-    Control* (1996), section 4.11.3.  With the convex function
+    chapter 11 (the projection operator); the operator of Pomet & Praly (IEEE TAC
+    37(6), 1992), a smooth form of the parameter projection of Ioannou & Sun,
+    *Robust Adaptive Control* (Prentice Hall 1996).  With the convex function
 
     .. math::
 
@@ -106,7 +106,7 @@ def smooth_projection(W: casadi.SX, update: casadi.SX, W_max: casadi.SX, epsilon
     order in ``dt``), and the next steps do not push it further out.
 
     Stability argument.  ``W~^T (Proj(W, y) - y) <= 0`` whenever the ideal weights
-    lie in the ball (Lavretsky & Wise, Lemma 11.4), so the projection only adds a
+    lie in the ball (Lavretsky & Wise, chapter 11), so the projection only adds a
     non-positive term to the derivative of the paper's ``V`` (40): every bound of
     (41)-(46) still holds, and the weights are bounded, ``||W|| <= W_max``, for
     every ``z2``, without relying on the e-modification (which the paper needs to

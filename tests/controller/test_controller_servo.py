@@ -265,7 +265,7 @@ def test_saturation_clips_and_stops_learning_on_saturated_joints(functions, rng)
             hit += saturated
             rows = np.r_[np.arange(k * 15, k * 15 + 15), 45 + np.arange(k * 15, k * 15 + 15),
                          90 + np.arange(k * 5, k * 5 + 5), 105 + np.arange(k * 5, k * 5 + 5)]
-            k_rate = np.repeat([15.0, 25.0, 25.0, 20.0], 15 if False else [15, 15, 5, 5])
+            k_rate = np.repeat([15.0, 25.0, 25.0, 20.0], [15, 15, 5, 5])
             leak = -0.5 * k_rate * np.linalg.norm(sig["z2"]) * W[rows]
             if saturated:
                 assert_close(xdot[rows], leak, what=f"leakage only on saturated joint {k + 1}")
@@ -311,7 +311,22 @@ def test_baselines_saturate_like_their_references(rng):
         y = fun.output(t, np.zeros(0), np.r_[q, qd], ps.vector()).full().ravel()
         np.testing.assert_array_equal(y[:3], pd_reference(t, np.zeros(0), q, qd, as_dict(ps))[1]["tau"])
         assert np.all(np.abs(y[:3]) <= ps["tau_max"])
-    assert callable(backstepping_reference)
+    import plant
+    from controller.backstepping import backstepping_functions
+
+    arm = plant.paper_arm()
+    model = {k: (lambda *a, _f=getattr(arm, k): np.asarray(_f(*a)).reshape(_f.size_out(0))) for k in "MCGF"}
+    ps = ParameterSet.default("BacksteppingController", 3, 1).replace(saturation=1.0, tau_max=(4.0, 2.0, 1.0))
+    fun = backstepping_functions(arm)
+    clipped = 0
+    for _ in range(10):
+        t, q, qd = random_inputs(rng, 3)
+        y = fun.output(t, np.zeros(0), np.r_[q, qd], ps.vector()).full().ravel()
+        ref = backstepping_reference(t, np.zeros(0), q, qd, as_dict(ps), model)[1]
+        assert_close(y[:3], ref["tau"], what="backstepping tau")
+        assert np.all(np.abs(y[:3]) <= ps["tau_max"])
+        clipped += int(np.sum(np.abs(y[:3]) == ps["tau_max"]))
+    assert clipped > 0
 
 
 # --- bad values -------------------------------------------------------------------------------
