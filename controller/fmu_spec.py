@@ -10,7 +10,8 @@ Every controller FMU has the same interface:
 * parameters from :mod:`controller.parameters` (all ``fixed``: set them
   before initialisation), with lower bounds the runtime enforces;
 * states: the adaptive weights (ARNN: ``W_M[k,j,l]``, ``W_C[k,j,l]``,
-  ``W_G[k,l]``, ``W_F[k,l]``, order in :mod:`controller.arnn`; RBFNN:
+  ``W_G[k,l]``, ``W_F[k,l]``, then the command filter's ``alpha1_c[i]``,
+  ``alpha1_c_dot[i]``, ``chi1[i]``, order in :mod:`controller.arnn`; RBFNN:
   ``W[k,l]``), starting at 0.  Backstepping and PD have no state (a
   zero-length state vector).
 
@@ -52,6 +53,17 @@ _DESCRIPTIONS = {
 }
 
 
+#: Descriptions of the ARNN's command-filter states (controller.techniques.command_filter_rhs).
+_STATE_DESCRIPTIONS = {
+    "alpha1_c": "Command filter: filtered virtual control alpha1_c (starts at q_d'(0); inert with "
+                "command_filter = 0).",
+    "alpha1_c_dot": "Command filter: derivative alpha1_c' (starts at q_d''(0); inert with "
+                    "command_filter = 0).",
+    "chi1": "Command filter: compensation chi1 of the filter error (starts at 0; inert with "
+            "command_filter = 0).",
+}
+
+
 def _parameter_variables(params: ParameterSet) -> tuple[Variable, ...]:
     values = params.flat()
     out = []
@@ -86,7 +98,8 @@ def _spec(functions: ControllerFunctions, params: ParameterSet) -> ModelSpec:
             outputs.append(Variable(name, unit=s.unit, description=s.description,
                                     variability="continuous"))
     states = tuple(Variable(name, start=0.0, variability="continuous",
-                            description="Adaptive RBF weight (starts at 0).")
+                            description=_STATE_DESCRIPTIONS.get(name.split("[")[0],
+                                                                "Adaptive RBF weight (starts at 0)."))
                    for name in functions.states)
     return ModelSpec(
         model_identifier=functions.model_identifier,

@@ -52,6 +52,29 @@ box of :func:`workspace_bounds`):
     ``k_M = 2 L2 / (m_h h ||Xi||^2_max s_M^2)``.
 ``saturation``, ``tau_max``
     On, at the given limits or the arm's ``tau_max`` (plant data).
+
+What limits the sampled paper law, by measurement (``benchmarks/servo_study.py``:
+tip arm, disturbance on, 10 s at h = 1 ms, the design with one piece taken back):
+
+* the paper's law diverges within 2 ms; with the saturation alone it stays
+  bounded but rides the torque limits (errors of 0.1-0.3 rad);
+* ``L2 = 60`` exceeds the PD part's limit ``2 lambda_min(M) / L2 = 0.92 ms``:
+  the loop chatters at the limits of joints 1 and 3;
+* the ``M``-network's adaptation at start-up is the decisive limit: its loop
+  gain is ``k_M ||Xi||^2 |alpha1'|^2`` with ``alpha1' ~ L1 z2(0) ~ 760 rad/s^2``;
+  the paper's ``k_M = 15`` diverges (t = 0.85 s), ten times the rule's value
+  rides the limits, with or without the command filter;
+* the e-modification (``eta = 0.5``) keeps the design stable but caps the
+  weights near ``||Xi|| / eta``: 4.3 times the tracking error of joint 1;
+* the command filter, the projection and the boundary layer change little at
+  1 ms (without the filter the largest stable step is 2.25 ms instead of
+  2.30 ms; the projection's bound is not reached in this run, it is what
+  bounds the weights once the e-modification is off).
+
+Result of the design at 1 ms (same benchmark): RMS tracking error over 5-10 s
+of 3.2e-3, 1.3e-3, 6.0e-4 rad (0.78, 0.97, 1.50 times the paper's law at
+h = 1e-5 s; 0.19, 0.26, 0.36 times the re-tuned PD), every torque within the
+limits, and a largest stable step of 2.30 ms (64 times the paper law's 36 us).
 """
 
 from __future__ import annotations
