@@ -215,7 +215,8 @@ def study(link: str, paper_limit: bool) -> None:
         grid = ", ".join(f"{h * 1e3:g} ms {'stable' if verdicts[h] else 'not'}" for h in GRID)
         print(f"  {label:<24} {grid}; limit in [{fmt(lo, '.4g')}, {fmt(hi, '.4g')}] s", flush=True)
     if paper_limit:
-        _, lo, hi = largest_stable("ARNNController", {}, link, limits, grid=(2.5e-5, 4e-5))
+        _, lo, hi = largest_stable("ARNNController", {}, link, limits, grid=(2.5e-5, 4e-5),
+                                   known={H_PAPER: ref["stable"]})
         ratio = variant_lo / lo if variant_lo and lo else None
         print(f"  {'paper law':<24} limit in [{fmt(lo, '.4g')}, {fmt(hi, '.4g')}] s "
               f"(ARNN servo / paper law: {fmt(ratio, '.0f')}x)", flush=True)
