@@ -221,8 +221,7 @@ def law(t, x, u, p, n: int, m: int):
     eps = P["projection_tolerance"]
 
     def project(Ws, dWs, W_max):
-        return [casadi.if_else(projecting, smooth_projection(W, dW, W_max, eps), dW)
-                for W, dW in zip(Ws, dWs)]
+        return [smooth_projection(W, dW, W_max, eps, projecting) for W, dW in zip(Ws, dWs)]
 
     dW_M = project(W_M, dW_M, P["W_max_M"])
     dW_C = project(W_C, dW_C, P["W_max_C"])

@@ -68,8 +68,8 @@ def command_filter_rhs(alpha1_c: casadi.SX, alpha1_c_dot: casadi.SX, chi1: casad
             -L1 * chi1 - err)
 
 
-def smooth_projection(W: casadi.SX, update: casadi.SX, W_max: casadi.SX, epsilon: casadi.SX
-                      ) -> casadi.SX:
+def smooth_projection(W: casadi.SX, update: casadi.SX, W_max: casadi.SX, epsilon: casadi.SX,
+                      enabled: casadi.SX | bool = True) -> casadi.SX:
     """The smooth projection operator ``Proj(W, update)`` onto the ball ``||W|| <= W_max``.
 
     E. Lavretsky, K. A. Wise, *Robust and Adaptive Control*, Springer 2013,
@@ -121,13 +121,20 @@ def smooth_projection(W: casadi.SX, update: casadi.SX, W_max: casadi.SX, epsilon
         One weight vector (``m x 1``) and its unprojected derivative.
     W_max, epsilon
         Bound (> 0) and band width (in (0, 1]).
+    enabled
+        Condition under which the projection acts (the ``projection`` switch);
+        otherwise ``update`` itself is returned.  Folded into the one selection
+        so that the generated code selects once per weight vector.
     """
     norm2 = casadi.sumsqr(W)
     f = ((1.0 + epsilon) * norm2 - W_max * W_max) / (epsilon * W_max * W_max)
     radial = casadi.dot(W, update)
     safe = casadi.if_else(norm2 > 0, norm2, 1.0)
     projected = update - casadi.fmin(f, 1.0) * radial / safe * W
-    return casadi.if_else(casadi.logic_and(f > 0, radial > 0), projected, update)
+    acts = casadi.logic_and(f > 0, radial > 0)
+    if enabled is not True:
+        acts = casadi.logic_and(enabled, acts)
+    return casadi.if_else(acts, projected, update)
 
 
 def saturate(tau: casadi.SX, tau_max: casadi.SX) -> casadi.SX:
