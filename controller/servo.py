@@ -75,6 +75,9 @@ Result of the design at 1 ms (same benchmark): RMS tracking error over 5-10 s
 of 3.2e-3, 1.3e-3, 6.0e-4 rad (0.78, 0.97, 1.50 times the paper's law at
 h = 1e-5 s; 0.19, 0.26, 0.36 times the re-tuned PD), every torque within the
 limits, and a largest stable step of 2.30 ms (64 times the paper law's 36 us).
+On the rod arm (``lambda_min(M)`` 3.7 times smaller, so ``L2 = 6``) the design is
+stable up to 2.38 ms (the paper's law: 21 us), with 4-7 times the paper law's
+error; there the command filter matters: without it the limit drops to 1.80 ms.
 """
 
 from __future__ import annotations
