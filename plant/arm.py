@@ -134,6 +134,11 @@ class Manipulator:
         A point mass at the tip of the last link (kg), >= 0.
     q0, qd0
         Initial state (rad, rad/s); one number applies to every joint.
+    tau_max
+        Actuator torque limit of each joint (N m), > 0, or ``None`` (default:
+        no limits declared).  Data for controller design
+        (:func:`controller.servo.servo_parameters`); the plant itself applies
+        the torque it is given, so it is not a parameter of the plant FMU.
     name
         A label for tables and file names.
 
@@ -157,6 +162,7 @@ class Manipulator:
     qd0: tuple[float, ...]
     payload: float
     name: str
+    tau_max: tuple[float, ...] | None
 
     def __init__(
         self,
@@ -170,6 +176,7 @@ class Manipulator:
         qd0: float | Sequence[float] = 0.0,
         payload: float = 0.0,
         name: str = "manipulator",
+        tau_max: float | Sequence[float] | None = None,
     ) -> None:
         try:
             links = tuple(links)
@@ -224,6 +231,10 @@ class Manipulator:
         for symbol in ("g", "F_c", "F_v", "d_amp", "d_omega", "q0", "qd0", "payload"):
             object.__setattr__(self, symbol, checked[symbol])
         object.__setattr__(self, "name", str(name))
+        if tau_max is not None:
+            tau_max = tuple(check_value(f"tau_max[{k}]", v, 0.0, None, True)
+                            for k, v in enumerate(_per_joint("tau_max", tau_max, n), start=1))
+        object.__setattr__(self, "tau_max", tau_max)
 
     @classmethod
     def from_parameters(cls, values: Mapping[str, float], name: str = "manipulator",
@@ -322,6 +333,7 @@ class Manipulator:
         base = dict(
             links=self.links, g=self.g, F_c=self.F_c, F_v=self.F_v, d_amp=self.d_amp,
             d_omega=self.d_omega, q0=self.q0, qd0=self.qd0, payload=self.payload, name=self.name,
+            tau_max=self.tau_max,
         )
         unknown = set(changes) - set(base)
         if unknown:

@@ -17,7 +17,7 @@ from controller.parameters import ParameterSet
 from controller.reference import (
     arnn_reference, backstepping_reference, pd_reference, rbfnn_reference, rk4_held,
 )
-from controller_test_helpers import as_dict
+from controller_test_helpers import arnn_state, as_dict
 
 fmpy = pytest.importorskip("fmpy")
 import fmpy.validation  # noqa: E402
@@ -132,8 +132,8 @@ def _compare_run(path, reference, states, signals, ps, rng, steps, h, max_step=N
     P = as_dict(ps)
     n_sub = _n_sub(h, max_step if max_step is not None else fmu_spec.MAX_INTERNAL_STEP)
     ref = (lambda t, x, q, qd, P_: reference(t, x, q, qd, P_, model)) if model else reference
-    x = np.zeros(len(states))
     n = ps.n
+    x = arnn_state(np.zeros(len(states) - 3 * n), ps) if reference is arnn_reference else np.zeros(len(states))
     amplitude, omega = P["traj_amplitude"], P["traj_omega"]
     out_names = [name for s in signals for name in (_names(s.name, n) if s.size == "joint" else [s.name])]
     worst = {"outputs": 0.0, "states": 0.0, "largest_state": 0.0}
@@ -179,6 +179,21 @@ def test_arnn_fmu_substeps_equal_reference_rk4(fmus, rng):
     worst = _compare_run(fmus["ARNNController"], arnn_reference, state_names(3), SIGNALS, ps,
                          rng, steps=300, h=3e-3, max_step=1e-3)
     assert worst["outputs"] <= 1e-12 and worst["states"] <= 1e-12, worst
+
+
+@pytest.mark.parametrize("changes", [
+    dict(command_filter=1.0, saturation=1.0, tau_max=(40.0, 15.0, 5.0), boundary_layer=0.05),
+    dict(projection=1.0, W_max_M=0.2, W_max_C=0.3, W_max_G=1.0, W_max_F=0.5, eta_M=0.0, eta_G=0.0,
+         k_M=0.5)])
+def test_arnn_fmu_with_servo_techniques_equals_numpy_reference(fmus, rng, changes):
+    """The generated C of the command filter, saturation and projection against their numpy equations."""
+    from controller.arnn import SIGNALS, state_names
+
+    ps = ParameterSet.default("ARNNController").replace(**changes)
+    worst = _compare_run(fmus["ARNNController"], arnn_reference, state_names(3), SIGNALS, ps,
+                         rng, steps=1000, h=1e-3)
+    assert worst["outputs"] <= 1e-10 and worst["states"] <= 1e-10, worst
+    assert worst["largest_state"] > 0.1
 
 
 def test_rbfnn_fmu_equals_numpy_reference(fmus, rng):
@@ -240,16 +255,20 @@ def test_non_finite_inputs_are_refused(fmus, identifier, bad):
         inst.close()
 
 
-@pytest.mark.parametrize("name, value", [("rbf_width", 0.0), ("k_M", -1.0), ("L1[2]", 0.0),
-                                         ("eta_P[3]", -0.1), ("tau_limit", -5.0)])
-def test_out_of_range_parameters_are_refused_with_a_message(fmus, name, value):
+@pytest.mark.parametrize("name, value, range_text", [
+    ("rbf_width", 0.0, "> 0"), ("k_M", -1.0, ">= 0"), ("L1[2]", 0.0, "> 0"), ("eta_P[3]", -0.1, ">= 0"),
+    ("tau_limit", -5.0, ">= 0"), ("filter_omega", 0.0, "> 0"), ("filter_omega", float("nan"), "> 0"),
+    ("filter_zeta", -1.0, "> 0"), ("tau_max[2]", 0.0, "> 0"), ("tau_max[3]", float("nan"), "> 0"),
+    ("W_max_M", 0.0, "> 0"), ("projection_tolerance", 1.5, "in (0, 1]"),
+    ("command_filter", 2.0, "in [0, 1]"), ("saturation", -1.0, "in [0, 1]")])
+def test_out_of_range_parameters_are_refused_with_a_message(fmus, name, value, range_text):
     inst = Instance(fmus["ARNNController"], init=False)
     try:
         with pytest.raises(Exception):
             inst.set({name: value})
             inst.fmu.enterInitializationMode()
             inst.fmu.exitInitializationMode()
-        assert any(name in m and "must be" in m for m in inst.messages), inst.messages
+        assert any(name in m and f"must be {range_text}" in m for m in inst.messages), inst.messages
     finally:
         inst.close()
 
