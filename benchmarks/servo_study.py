@@ -1,6 +1,6 @@
 """The ARNN at a servo rate: what limits the sampled loop, and the servo design that removes it.
 
-Every run is the monolithic sampled reference (cosim.reference.SampledReference:
+Every run is the monolithic sampled reference (cosim.master.reference.SampledReference:
 the FMUs' own CasADi functions, zero-order hold, Gauss-Seidel exchange, the
 runtime's RK4 stepping), 10 s, the paper's trajectory and initial state, the
 disturbance tau_d = 2 sin(t) on every joint.  Printed:
@@ -33,8 +33,8 @@ import plant
 from controller.fmu_spec import arnn_spec, backstepping_spec, pd_spec
 from controller.parameters import ParameterSet
 from controller.servo import servo_parameters
-from cosim.reference import SampledReference
-from cosim.scenarios import loop_connections, record_names
+from cosim.master.reference import SampledReference
+from cosim.experiments.scenarios import loop_connections, record_names
 from plant.fmu_spec import manipulator_spec
 
 T_STOP = 10.0

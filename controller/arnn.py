@@ -16,15 +16,23 @@ block         FMU names              index of entry (0-based, ``l`` fastest)
 ``Xi_G(q)``, ``W_F[k,:]`` over ``Xi_F(qd)`` (the Ge-Lee partitioned form).
 That is ``2 m n (n + 1)`` weights: 120 for ``n = 3, m = 5``.
 
-After the weights come ``3 n`` states of the command filter
-(:func:`controller.techniques.command_filter_rhs`): ``alpha1_c[i]``,
-``alpha1_c_dot[i]``, ``chi1[i]`` (indices ``2 m n (n + 1) + (i - 1)``,
-``... + n + (i - 1)``, ``... + 2 n + (i - 1)``).  With ``command_filter = 0``
-(the paper's law) their derivatives are exactly 0, so they stay at their start
-values and nothing of them reaches ``tau`` or the weights: the first
-``2 m n (n + 1)`` states and every output are the paper's law's.  The filter
-starts at ``alpha1_c(0) = q_d'(0)``, ``alpha1_c'(0) = q_d''(0)`` (the virtual
-control of a zero tracking error, known from the parameters), ``chi1(0) = 0``.
+Two FMUs come from this one law (:func:`law`, ``servo``):
+
+``ARNNController``
+    The paper's law exactly: the weights are the whole state, no servo-rate technique is in the
+    generated code, so none costs an instruction.
+``ARNNServoController``
+    The same law with the servo-rate techniques of :mod:`controller.techniques` compiled in and
+    switched by parameters (command filter, smooth projection, saturation with conditional
+    adaptation; every switch 0 by default, and then its contribution is exactly 0).  After the
+    weights come ``3 n`` states of the command filter
+    (:func:`controller.techniques.command_filter_rhs`): ``alpha1_c[i]``, ``alpha1_c_dot[i]``,
+    ``chi1[i]``; with ``command_filter = 0`` their derivatives are exactly 0.  The filter starts
+    at ``alpha1_c(0) = q_d'(0)``, ``alpha1_c'(0) = q_d''(0)`` (the virtual control of a zero
+    tracking error, known from the parameters), ``chi1(0) = 0``.
+
+A switch read at run time makes CasADi generate both branches; compiling the techniques out of
+the paper's FMU keeps its step as cheap as the paper's law alone.
 """
 
 from __future__ import annotations
@@ -42,6 +50,8 @@ from controller.tracking import backstepping_errors
 from controller.trajectory import desired_trajectory
 
 MODEL_IDENTIFIER = "ARNNController"
+#: The same law with the servo-rate techniques compiled in (module docstring).
+SERVO_IDENTIFIER = "ARNNServoController"
 
 SIGNALS: tuple[Signal, ...] = (
     TAU, Q_D, Z1, Z2,
@@ -75,14 +85,17 @@ def weight_names(n: int, m: int = 5) -> tuple[str, ...]:
     return tuple(names)
 
 
-def state_names(n: int, m: int = 5) -> tuple[str, ...]:
-    """FMU names of all states: the weights, then the command filter's (module docstring)."""
+def state_names(n: int, m: int = 5, servo: bool = False) -> tuple[str, ...]:
+    """FMU names of all states: the weights, then (``servo``) the command filter's (module docstring)."""
+    if not servo:
+        return weight_names(n, m)
     return weight_names(n, m) + tuple(f"{b}[{i}]" for b in FILTER_STATES for i in range(1, n + 1))
 
 
 def initial_state(p, n: int, m: int):
-    """Start values: weights 0, ``alpha1_c = q_d'(0)``, ``alpha1_c' = q_d''(0)``, ``chi1 = 0``."""
-    P = parameters.split(MODEL_IDENTIFIER, p, n, m)
+    """Start values of the servo variant: weights 0, ``alpha1_c = q_d'(0)``, ``alpha1_c' = q_d''(0)``,
+    ``chi1 = 0``."""
+    P = parameters.split(SERVO_IDENTIFIER, p, n, m)
     _, qd_d, qdd_d = desired_trajectory(
         0.0, P["traj_offset"], P["traj_amplitude"], P["traj_omega"], P["traj_phase"]
     )
@@ -103,7 +116,7 @@ def split_weights(x, n: int, m: int) -> tuple:
     return W_M, W_C, W_G, W_F
 
 
-def law(t, x, u, p, n: int, m: int):
+def law(t, x, u, p, n: int, m: int, servo: bool = False):
     """The ARNN control law (33) and adaptation laws (38) on SX symbols.
 
     .. math::
@@ -163,25 +176,27 @@ def law(t, x, u, p, n: int, m: int):
     xdot, signals
         Weight derivatives and the dict of ``SIGNALS`` expressions.
     """
-    P = parameters.split(MODEL_IDENTIFIER, p, n, m)
+    P = parameters.split(SERVO_IDENTIFIER if servo else MODEL_IDENTIFIER, p, n, m)
     q, qd = u[:n], u[n:]
     q_d, qd_d, qdd_d = desired_trajectory(
         t, P["traj_offset"], P["traj_amplitude"], P["traj_omega"], P["traj_phase"]
     )
     z1, alpha1, z2, alpha1_dot = backstepping_errors(q, qd, q_d, qd_d, qdd_d, P["L1"])
 
-    # Command filter (off: the paper's alpha1, alpha1', z2 and z1 themselves).
-    nw = weight_count(n, m)
-    alpha1_c, alpha1_c_dot, chi1 = x[nw:nw + n], x[nw + n:nw + 2 * n], x[nw + 2 * n:nw + 3 * n]
-    filtered = P["command_filter"] > 0
-    d_alpha1_c, d_alpha1_c_dot, d_chi1 = command_filter_rhs(
-        alpha1_c, alpha1_c_dot, chi1, alpha1, P["L1"], P["filter_omega"], P["filter_zeta"])
-    zero = casadi.SX.zeros(n, 1)
-    alpha1 = casadi.if_else(filtered, alpha1_c, alpha1)
-    alpha1_dot = casadi.if_else(filtered, alpha1_c_dot, alpha1_dot)
-    z2_law = casadi.if_else(filtered, alpha1_c - qd, z2)
-    v1 = casadi.if_else(filtered, z1 - chi1, z1)
-    dx_filter = [casadi.if_else(filtered, d, zero) for d in (d_alpha1_c, d_alpha1_c_dot, d_chi1)]
+    # Command filter (off, or not compiled in: the paper's alpha1, alpha1', z2 and z1 themselves).
+    z2_law, v1, dx_filter = z2, z1, []
+    if servo:
+        nw = weight_count(n, m)
+        alpha1_c, alpha1_c_dot, chi1 = x[nw:nw + n], x[nw + n:nw + 2 * n], x[nw + 2 * n:nw + 3 * n]
+        filtered = P["command_filter"] > 0
+        d_alpha1_c, d_alpha1_c_dot, d_chi1 = command_filter_rhs(
+            alpha1_c, alpha1_c_dot, chi1, alpha1, P["L1"], P["filter_omega"], P["filter_zeta"])
+        zero = casadi.SX.zeros(n, 1)
+        alpha1 = casadi.if_else(filtered, alpha1_c, alpha1)
+        alpha1_dot = casadi.if_else(filtered, alpha1_c_dot, alpha1_dot)
+        z2_law = casadi.if_else(filtered, alpha1_c - qd, z2)
+        v1 = casadi.if_else(filtered, z1 - chi1, z1)
+        dx_filter = [casadi.if_else(filtered, d, zero) for d in (d_alpha1_c, d_alpha1_c_dot, d_chi1)]
 
     centres, width = P["rbf_centre"], P["rbf_width"]
     Xi_M = gaussian_basis(q, centres, width)
@@ -200,12 +215,15 @@ def law(t, x, u, p, n: int, m: int):
 
     tau_smc = robust_term(z2_law, P["eta_P"], P["xi"], P["boundary_layer"])
     tau_law = y_hat + P["L2"] * z2_law + v1 + tau_smc
-    saturating = P["saturation"] > 0
-    tau = limit_torque(casadi.if_else(saturating, saturate(tau_law, P["tau_max"]), tau_law),
-                       P["tau_limit"])
-
-    # Adaptation (38); with the saturation on, no learning from saturated joints.
-    z2_learn = casadi.if_else(saturating, z2_law * unsaturated(tau_law, P["tau_max"]), z2_law)
+    if servo:
+        saturating = P["saturation"] > 0
+        tau = limit_torque(casadi.if_else(saturating, saturate(tau_law, P["tau_max"]), tau_law),
+                           P["tau_limit"])
+        # Adaptation (38); with the saturation on, no learning from saturated joints.
+        z2_learn = casadi.if_else(saturating, z2_law * unsaturated(tau_law, P["tau_max"]), z2_law)
+    else:
+        tau = limit_torque(tau_law, P["tau_limit"])
+        z2_learn = z2_law
     z2 = z2_law
     z2_norm = casadi.norm_2(z2)
     k_M, k_C, k_G, k_F = P["k_M"], P["k_C"], P["k_G"], P["k_F"]
@@ -216,17 +234,18 @@ def law(t, x, u, p, n: int, m: int):
     dW_G = [k_G * Xi_G * z2_learn[k] - P["eta_G"] * k_G * z2_norm * W_G[k] for k in range(n)]
     dW_F = [k_F * Xi_F * z2_learn[k] - P["eta_F"] * k_F * z2_norm * W_F[k] for k in range(n)]
 
-    # Projection (off: the updates themselves).
-    projecting = P["projection"] > 0
-    eps = P["projection_tolerance"]
+    # Projection (off, or not compiled in: the updates themselves).
+    if servo:
+        projecting = P["projection"] > 0
+        eps = P["projection_tolerance"]
 
-    def project(Ws, dWs, W_max):
-        return [smooth_projection(W, dW, W_max, eps, projecting) for W, dW in zip(Ws, dWs)]
+        def project(Ws, dWs, W_max):
+            return [smooth_projection(W, dW, W_max, eps, projecting) for W, dW in zip(Ws, dWs)]
 
-    dW_M = project(W_M, dW_M, P["W_max_M"])
-    dW_C = project(W_C, dW_C, P["W_max_C"])
-    dW_G = project(W_G, dW_G, P["W_max_G"])
-    dW_F = project(W_F, dW_F, P["W_max_F"])
+        dW_M = project(W_M, dW_M, P["W_max_M"])
+        dW_C = project(W_C, dW_C, P["W_max_C"])
+        dW_G = project(W_G, dW_G, P["W_max_G"])
+        dW_F = project(W_F, dW_F, P["W_max_F"])
     xdot = casadi.vertcat(*dW_M, *dW_C, *dW_G, *dW_F, *dx_filter)
 
     def frobenius(blocks):
@@ -240,11 +259,17 @@ def law(t, x, u, p, n: int, m: int):
     return xdot, signals
 
 
-def arnn_functions(n: int = 3, m: int = 5) -> ControllerFunctions:
-    """The ARNN controller as CasADi functions ``ode``, ``output``, ``initial_state`` for ``n`` joints."""
+def arnn_functions(n: int = 3, m: int = 5, servo: bool = False) -> ControllerFunctions:
+    """The ARNN controller as CasADi functions ``ode``, ``output``, ``initial_state`` for ``n`` joints.
+
+    ``servo`` compiles the servo-rate techniques in (``ARNNServoController``, module docstring).
+    """
     parameters.check_dimensions(n, m)
+    if not servo:
+        return build_functions(MODEL_IDENTIFIER, law, SIGNALS, state_names(n, m),
+                               parameters.size(MODEL_IDENTIFIER, n, m), n, m)
     return build_functions(
-        MODEL_IDENTIFIER, law, SIGNALS, state_names(n, m),
-        parameters.size(MODEL_IDENTIFIER, n, m), n, m,
+        SERVO_IDENTIFIER, lambda t, x, u, p, n_, m_: law(t, x, u, p, n_, m_, servo=True), SIGNALS,
+        state_names(n, m, servo=True), parameters.size(SERVO_IDENTIFIER, n, m), n, m,
         initial_state=lambda p: initial_state(p, n, m),
     )

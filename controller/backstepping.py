@@ -11,7 +11,7 @@ robust term (37) (defaults: the ARNN's ``eta_P``, ``xi = 0``; set
 model: the ``casadi.Function`` objects of a :class:`plant.SymbolicModel`
 (default :func:`plant.paper_arm`), called on SX symbols so the law and the
 plant share one derivation.  The disturbance ``tau_d`` is unknown to the
-controller.  It has no state.  With ``saturation`` on, ``tau`` is clipped per joint
+controller.  It has no state.  In its servo variant (``BacksteppingServoController``), with ``saturation`` on, ``tau`` is clipped per joint
 to ``[-tau_max_i, tau_max_i]`` (:func:`controller.techniques.saturate`) before the
 optional ``tau_limit``.
 """
@@ -30,6 +30,8 @@ from controller.tracking import backstepping_errors
 from controller.trajectory import desired_trajectory
 
 MODEL_IDENTIFIER = "BacksteppingController"
+#: The same law with the saturation compiled in.
+SERVO_IDENTIFIER = "BacksteppingServoController"
 
 SIGNALS: tuple[Signal, ...] = (
     TAU, Q_D, Z1, Z2,
@@ -39,7 +41,7 @@ SIGNALS: tuple[Signal, ...] = (
 )
 
 
-def backstepping_functions(arm=None) -> ControllerFunctions:
+def backstepping_functions(arm=None, servo: bool = False) -> ControllerFunctions:
     """Law (18) as CasADi functions, for ``arm`` (default ``plant.paper_arm()``).
 
     Parameters
@@ -55,8 +57,10 @@ def backstepping_functions(arm=None) -> ControllerFunctions:
     n = arm.M.size1_in(0)
     parameters.check_dimensions(n, 1)
 
+    ident = SERVO_IDENTIFIER if servo else MODEL_IDENTIFIER
+
     def law(t, x, u, p, n_, m_):
-        P = parameters.split(MODEL_IDENTIFIER, p, n, 1)
+        P = parameters.split(ident, p, n, 1)
         q, qd = u[:n], u[n:]
         q_d, qd_d, qdd_d = desired_trajectory(
             t, P["traj_offset"], P["traj_amplitude"], P["traj_omega"], P["traj_phase"]
@@ -66,10 +70,10 @@ def backstepping_functions(arm=None) -> ControllerFunctions:
              + arm.G(q) + arm.F(qd))
         tau_smc = robust_term(z2, P["eta_P"], P["xi"], P["boundary_layer"])
         tau_law = y + P["L2"] * z2 + z1 + tau_smc
-        tau = limit_torque(
-            casadi.if_else(P["saturation"] > 0, saturate(tau_law, P["tau_max"]), tau_law),
-            P["tau_limit"])
+        if servo:
+            tau_law = casadi.if_else(P["saturation"] > 0, saturate(tau_law, P["tau_max"]), tau_law)
+        tau = limit_torque(tau_law, P["tau_limit"])
         return casadi.SX(0, 1), {"tau": tau, "q_d": q_d, "z1": z1, "z2": z2, "y_hat": y,
                                  "tau_smc": tau_smc}
 
-    return build_functions(MODEL_IDENTIFIER, law, SIGNALS, (), parameters.size(MODEL_IDENTIFIER, n, 1), n, 1)
+    return build_functions(ident, law, SIGNALS, (), parameters.size(ident, n, 1), n, 1)

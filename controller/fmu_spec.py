@@ -54,6 +54,13 @@ _DESCRIPTIONS = {
     "BacksteppingController": "Model-based backstepping, law (18), with the true plant model "
                               "M, C, G, F.",
     "PDController": "PD baseline tau = L2 z2 + z1 (law (33) without network and robust term).",
+    "ARNNServoController": "ARNN with the servo-rate techniques compiled in (command filter, smooth "
+                           "projection, saturation with conditional adaptation), each switched by a "
+                           "parameter; all off by default, giving the paper's law.",
+    "BacksteppingServoController": "Model-based backstepping, law (18), with per-joint torque saturation "
+                                   "compiled in (switched by a parameter).",
+    "PDServoController": "PD baseline tau = L2 z2 + z1 with per-joint torque saturation compiled in "
+                         "(switched by a parameter).",
 }
 
 
@@ -123,7 +130,7 @@ def _spec(functions: ControllerFunctions, params: ParameterSet) -> ModelSpec:
     )
 
 
-def arnn_spec(n: int = 3, m: int = 5, params: ParameterSet | None = None) -> ModelSpec:
+def arnn_spec(n: int = 3, m: int = 5, params: ParameterSet | None = None, servo: bool = False) -> ModelSpec:
     """The ARNN controller FMU ``ARNNController`` for ``n`` joints and ``m`` RBF nodes.
 
     Parameters
@@ -133,9 +140,28 @@ def arnn_spec(n: int = 3, m: int = 5, params: ParameterSet | None = None) -> Mod
     params
         Start values of the parameters (default: the paper's,
         ``ParameterSet.default("ARNNController", n, m)``).
+    servo
+        ``ARNNServoController`` instead: the servo-rate techniques compiled in
+        (:mod:`controller.arnn`).
     """
-    params = params or ParameterSet.default("ARNNController", n, m)
-    return _spec(arnn.arnn_functions(n, m), params)
+    ident = arnn.SERVO_IDENTIFIER if servo else arnn.MODEL_IDENTIFIER
+    params = params or ParameterSet.default(ident, n, m)
+    return _spec(arnn.arnn_functions(n, m, servo=servo), params)
+
+
+def arnn_servo_spec() -> ModelSpec:
+    """``ARNNServoController`` with the defaults (every technique off): :func:`arnn_spec` ``servo=True``."""
+    return arnn_spec(servo=True)
+
+
+def pd_servo_spec() -> ModelSpec:
+    """``PDServoController`` with the defaults (saturation off): :func:`pd_spec` ``servo=True``."""
+    return pd_spec(servo=True)
+
+
+def backstepping_servo_spec() -> ModelSpec:
+    """``BacksteppingServoController`` with the defaults: :func:`backstepping_spec` ``servo=True``."""
+    return backstepping_spec(servo=True)
 
 
 def rbfnn_spec(n: int = 3, m: int = 5, params: ParameterSet | None = None) -> ModelSpec:
@@ -144,21 +170,23 @@ def rbfnn_spec(n: int = 3, m: int = 5, params: ParameterSet | None = None) -> Mo
     return _spec(rbfnn.rbfnn_functions(n, m), params)
 
 
-def backstepping_spec(arm=None, params: ParameterSet | None = None) -> ModelSpec:
-    """The model-based backstepping FMU ``BacksteppingController`` for ``arm``.
+def backstepping_spec(arm=None, params: ParameterSet | None = None, servo: bool = False) -> ModelSpec:
+    """The model-based backstepping FMU ``BacksteppingController`` for ``arm``
+    (``servo``: ``BacksteppingServoController``, the saturation compiled in).
 
     ``arm`` defaults to ``plant.paper_arm()``; its ``M, C, G, F`` functions are
     generated into the FMU.
     """
-    functions = backstepping.backstepping_functions(arm)
-    params = params or ParameterSet.default("BacksteppingController", functions.n, 1)
+    functions = backstepping.backstepping_functions(arm, servo=servo)
+    params = params or ParameterSet.default(functions.model_identifier, functions.n, 1)
     return _spec(functions, params)
 
 
-def pd_spec(n: int = 3, params: ParameterSet | None = None) -> ModelSpec:
-    """The PD baseline FMU ``PDController``."""
-    params = params or ParameterSet.default("PDController", n, 1)
-    return _spec(pd.pd_functions(n), params)
+def pd_spec(n: int = 3, params: ParameterSet | None = None, servo: bool = False) -> ModelSpec:
+    """The PD baseline FMU ``PDController`` (``servo``: ``PDServoController``, the saturation compiled in)."""
+    ident = pd.SERVO_IDENTIFIER if servo else pd.MODEL_IDENTIFIER
+    params = params or ParameterSet.default(ident, n, 1)
+    return _spec(pd.pd_functions(n, servo=servo), params)
 
 
 def controller_spec(model_identifier: str, n: int = 3, params: ParameterSet | None = None) -> ModelSpec:
@@ -167,19 +195,20 @@ def controller_spec(model_identifier: str, n: int = 3, params: ParameterSet | No
     ``"BacksteppingController"`` uses the paper's arm, so it needs ``n = 3``;
     call :func:`backstepping_spec` with another ``arm`` for other arms.
     """
-    if model_identifier == "ARNNController":
-        return arnn_spec(n, params=params)
+    servo = model_identifier.endswith("ServoController")
+    if model_identifier in ("ARNNController", "ARNNServoController"):
+        return arnn_spec(n, params=params, servo=servo)
     if model_identifier == "RBFNNController":
         return rbfnn_spec(n, params=params)
-    if model_identifier == "PDController":
-        return pd_spec(n, params=params)
-    if model_identifier == "BacksteppingController":
+    if model_identifier in ("PDController", "PDServoController"):
+        return pd_spec(n, params=params, servo=servo)
+    if model_identifier in ("BacksteppingController", "BacksteppingServoController"):
         if n != 3:
             raise DimensionError(
-                f"BacksteppingController with the paper arm has n = 3 joints, not {n}; call "
+                f"{model_identifier} with the paper arm has n = 3 joints, not {n}; call "
                 "backstepping_spec(arm=...) with an arm of the size you need"
             )
-        return backstepping_spec(params=params)
+        return backstepping_spec(params=params, servo=servo)
     raise ParameterError(
         f"unknown controller {model_identifier!r}: use one of {sorted(_DESCRIPTIONS)}"
     )

@@ -264,8 +264,11 @@ ARNN_PARAMETERS: tuple[ParameterDef, ...] = (
     _rate("k_M", 15.0, "W_M"), _rate("k_C", 25.0, "W_C"),
     _rate("k_G", 25.0, "W_G"), _rate("k_F", 20.0, "W_F"),
     _emod("eta_M", "W_M"), _emod("eta_C", "W_C"), _emod("eta_G", "W_G"), _emod("eta_F", "W_F"),
-    ETA_P, XI, RBF_WIDTH, RBF_CENTRE, BOUNDARY_LAYER, TAU_LIMIT, *TRAJECTORY, *SERVO_ARNN,
+    ETA_P, XI, RBF_WIDTH, RBF_CENTRE, BOUNDARY_LAYER, TAU_LIMIT, *TRAJECTORY,
 )
+#: The ARNN with the servo-rate techniques compiled in (``ARNNServoController``): the paper's
+#: parameters, then the techniques' (every switch 0 by default).
+ARNN_SERVO_PARAMETERS: tuple[ParameterDef, ...] = (*ARNN_PARAMETERS, *SERVO_ARNN)
 
 RBFNN_PARAMETERS: tuple[ParameterDef, ...] = (
     replace(L1, description="Filtered-error gain Lambda of r = z1' + Lambda z1 (= z2), Lewis "
@@ -333,15 +336,17 @@ BACKSTEPPING_PARAMETERS: tuple[ParameterDef, ...] = (
     replace(XI, default=_scalar(0.0), description="Gain of the unit-vector term xi z2/||z2|| of "
             "tau_SMC in law (18); default 0: with the true model there is no network error to "
             "cover."),
-    BOUNDARY_LAYER, TAU_LIMIT, *TRAJECTORY, *SERVO_STATIC,
+    BOUNDARY_LAYER, TAU_LIMIT, *TRAJECTORY,
 )
+BACKSTEPPING_SERVO_PARAMETERS: tuple[ParameterDef, ...] = (*BACKSTEPPING_PARAMETERS, *SERVO_STATIC)
 
 PD_PARAMETERS: tuple[ParameterDef, ...] = (
     L1,
     replace(L2, description="Gain on z2 in tau = L2 z2 + z1 (the ARNN's law (33) without "
             "y_hat and tau_SMC); default the ARNN's 60."),
-    TAU_LIMIT, *TRAJECTORY, *SERVO_STATIC,
+    TAU_LIMIT, *TRAJECTORY,
 )
+PD_SERVO_PARAMETERS: tuple[ParameterDef, ...] = (*PD_PARAMETERS, *SERVO_STATIC)
 
 #: Parameter table of each controller, by FMU model identifier.
 TABLES: Mapping[str, tuple[ParameterDef, ...]] = {
@@ -349,7 +354,14 @@ TABLES: Mapping[str, tuple[ParameterDef, ...]] = {
     "RBFNNController": RBFNN_PARAMETERS,
     "BacksteppingController": BACKSTEPPING_PARAMETERS,
     "PDController": PD_PARAMETERS,
+    "ARNNServoController": ARNN_SERVO_PARAMETERS,
+    "BacksteppingServoController": BACKSTEPPING_SERVO_PARAMETERS,
+    "PDServoController": PD_SERVO_PARAMETERS,
 }
+#: The servo variant of each controller that has one (the techniques compiled in).
+SERVO_VARIANT: Mapping[str, str] = {"ARNNController": "ARNNServoController",
+                                    "BacksteppingController": "BacksteppingServoController",
+                                    "PDController": "PDServoController"}
 
 
 def table(controller: str) -> tuple[ParameterDef, ...]:

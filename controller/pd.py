@@ -6,7 +6,8 @@
 
 i.e. a PD law on the tracking error with ``K_P = L2 L1 + 1`` and ``K_D = L2``
 (per joint), and no model, feedforward or adaptation.  It has no state.
-With ``saturation`` on, ``tau`` is clipped per joint to ``[-tau_max_i, tau_max_i]``
+Its servo variant (``PDServoController``, ``servo=True``) has the saturation compiled in: with
+``saturation`` on, ``tau`` is clipped per joint to ``[-tau_max_i, tau_max_i]``
 (:func:`controller.techniques.saturate`) before the optional ``tau_limit``.
 """
 
@@ -22,25 +23,29 @@ from controller.tracking import backstepping_errors
 from controller.trajectory import desired_trajectory
 
 MODEL_IDENTIFIER = "PDController"
+SERVO_IDENTIFIER = "PDServoController"
 
 SIGNALS: tuple[Signal, ...] = (TAU, Q_D, Z1, Z2)
 
 
-def law(t, x, u, p, n: int, m: int):
-    """``tau = L2 z2 + z1`` on SX symbols."""
-    P = parameters.split(MODEL_IDENTIFIER, p, n, m)
+def law(t, x, u, p, n: int, m: int, servo: bool = False):
+    """``tau = L2 z2 + z1`` on SX symbols (``servo``: the saturation compiled in)."""
+    P = parameters.split(SERVO_IDENTIFIER if servo else MODEL_IDENTIFIER, p, n, m)
     q, qd = u[:n], u[n:]
     q_d, qd_d, qdd_d = desired_trajectory(
         t, P["traj_offset"], P["traj_amplitude"], P["traj_omega"], P["traj_phase"]
     )
     z1, _, z2, _ = backstepping_errors(q, qd, q_d, qd_d, qdd_d, P["L1"])
     tau_law = P["L2"] * z2 + z1
-    tau = limit_torque(casadi.if_else(P["saturation"] > 0, saturate(tau_law, P["tau_max"]), tau_law),
-                       P["tau_limit"])
+    if servo:
+        tau_law = casadi.if_else(P["saturation"] > 0, saturate(tau_law, P["tau_max"]), tau_law)
+    tau = limit_torque(tau_law, P["tau_limit"])
     return casadi.SX(0, 1), {"tau": tau, "q_d": q_d, "z1": z1, "z2": z2}
 
 
-def pd_functions(n: int = 3) -> ControllerFunctions:
-    """The PD baseline as CasADi functions for ``n`` joints (no states)."""
+def pd_functions(n: int = 3, servo: bool = False) -> ControllerFunctions:
+    """The PD baseline as CasADi functions for ``n`` joints (no states); ``servo``: ``PDServoController``."""
     parameters.check_dimensions(n, 1)
-    return build_functions(MODEL_IDENTIFIER, law, SIGNALS, (), parameters.size(MODEL_IDENTIFIER, n, 1), n, 1)
+    ident = SERVO_IDENTIFIER if servo else MODEL_IDENTIFIER
+    return build_functions(ident, lambda t, x, u, p, n_, m_: law(t, x, u, p, n_, m_, servo), SIGNALS, (),
+                           parameters.size(ident, n, 1), n, 1)

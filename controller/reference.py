@@ -97,7 +97,8 @@ def arnn_reference(t: float, x: np.ndarray, q: np.ndarray, qd: np.ndarray,
     d = _scalar(P, "rbf_width")
     nw = 2 * n * n * m + 2 * n * m
     q_d, z1, alpha1, z2, alpha1_dot = _errors(t, q, qd, P)
-    if x.size == nw:
+    servo = "command_filter" in P  # the servo variant's parameters (ARNNServoController)
+    if servo and x.size == nw:
         _, qd_d0, qdd_d0 = trajectory(0.0, P)
         x = np.concatenate([x, qd_d0, qdd_d0, np.zeros(n)])
     W_M = x[:n * n * m].reshape(n, n, m)
@@ -106,14 +107,14 @@ def arnn_reference(t: float, x: np.ndarray, q: np.ndarray, qd: np.ndarray,
     W_F = x[2 * n * n * m + n * m:nw].reshape(n, m)
     a_c, a_c_dot, chi1 = x[nw:nw + n], x[nw + n:nw + 2 * n], x[nw + 2 * n:nw + 3 * n]
 
-    filt = _scalar(P, "command_filter") > 0
+    filt = servo and _scalar(P, "command_filter") > 0
     if filt:
         w, zeta = _scalar(P, "filter_omega"), _scalar(P, "filter_zeta")
         dx_filter = np.concatenate([a_c_dot, -2 * zeta * w * a_c_dot - w * w * (a_c - alpha1),
                                     -P["L1"] * chi1 - (a_c - alpha1)])
         alpha1, alpha1_dot, z2, v1 = a_c, a_c_dot, a_c - qd, z1 - chi1
     else:
-        dx_filter = np.zeros(3 * n)
+        dx_filter = np.zeros(3 * n) if servo else np.zeros(0)
         v1 = z1
 
     Xi_M = basis(q, c, d)
@@ -134,7 +135,7 @@ def arnn_reference(t: float, x: np.ndarray, q: np.ndarray, qd: np.ndarray,
     tau_smc = _robust(z2, P["eta_P"], _scalar(P, "xi"), _scalar(P, "boundary_layer"))
     tau_law = y_hat + P["L2"] * z2 + v1 + tau_smc
     z2_learn = z2
-    if _scalar(P, "saturation") > 0:
+    if servo and _scalar(P, "saturation") > 0:
         tau_max = np.asarray(P["tau_max"], float)
         z2_learn = np.where(np.abs(tau_law) <= tau_max, z2, 0.0)
         tau_law = np.clip(tau_law, -tau_max, tau_max)
@@ -147,7 +148,7 @@ def arnn_reference(t: float, x: np.ndarray, q: np.ndarray, qd: np.ndarray,
     dW_C = k_C * np.einsum("l,j,k->kjl", Xi_C, alpha1, z2_learn) - e_C * k_C * nz * W_C
     dW_G = k_G * np.outer(z2_learn, Xi_G) - e_G * k_G * nz * W_G
     dW_F = k_F * np.outer(z2_learn, Xi_F) - e_F * k_F * nz * W_F
-    if _scalar(P, "projection") > 0:
+    if servo and _scalar(P, "projection") > 0:
         eps = _scalar(P, "projection_tolerance")
         dW_M = _project(W_M, dW_M, _scalar(P, "W_max_M"), eps)
         dW_C = _project(W_C, dW_C, _scalar(P, "W_max_C"), eps)

@@ -14,7 +14,7 @@ box of :func:`workspace_bounds`):
 ``L2`` (PD part)
     A zero-order-held double integrator ``M q'' = -K_d qd - K_p q`` is stable
     at ``h`` only if ``h < 2 / lambda_max(M^-1 K_d)`` (the Jury condition at
-    ``z = -1``, see :mod:`cosim.stability`).  For PD and for the ARNN (whose
+    ``z = -1``, see :mod:`cosim.studies.stability`).  For PD and for the ARNN (whose
     ``Mhat alpha1_c'`` term is low-passed by the command filter and adds no
     velocity gain above ``omega_f``) ``K_d = L2``:
     ``L2 = 2 lambda_min(M) / (m_h h)``, so the loop's own limit is ``m_h h``.
@@ -89,7 +89,7 @@ from typing import Sequence
 import numpy as np
 
 from controller.errors import ParameterError
-from controller.parameters import ParameterSet
+from controller.parameters import SERVO_VARIANT, ParameterSet
 
 #: The sampled-data margin: the designed loop's own limit is ``margin * h``.
 DEFAULT_MARGIN = 2.5
@@ -209,7 +209,8 @@ def servo_parameters(h: float, tau_max: float | Sequence[float] | None = None, a
         The :class:`plant.SymbolicModel` the bounds come from (default
         ``plant.paper_arm()``); only bounds of its ``M, C, G, F`` are used.
     controller
-        ``"ARNNController"``, ``"PDController"`` or ``"BacksteppingController"``.
+        ``"ARNNController"``, ``"PDController"`` or ``"BacksteppingController"`` (or their servo
+        variants, :data:`controller.parameters.SERVO_VARIANT`).
     margin
         ``m_h > 1``: the designed PD part's own sampled limit is ``m_h h``.
     n, m
@@ -218,14 +219,15 @@ def servo_parameters(h: float, tau_max: float | Sequence[float] | None = None, a
     Returns
     -------
     dict
-        ``name -> value`` for ``ParameterSet.replace`` (or
-        ``parameter_values(controller, **changes)``).
+        ``name -> value`` for ``ParameterSet.replace`` of the servo variant (or
+        ``parameter_values(SERVO_VARIANT[controller], **changes)``): the techniques are compiled in
+        only there.
 
     Examples
     --------
     >>> from controller.servo import servo_parameters
     >>> from controller.parameters import ParameterSet
-    >>> ps = ParameterSet.default("ARNNController").replace(**servo_parameters(1e-3))  # doctest: +SKIP
+    >>> ps = ParameterSet.default("ARNNServoController").replace(**servo_parameters(1e-3))  # doctest: +SKIP
     """
     return {k: (tuple(float(x) for x in v) if isinstance(v, tuple) else float(v))
             for k, v in _design(h, tau_max, arm, controller, margin, n, m).items()}
@@ -239,9 +241,10 @@ def _design(h, tau_max, arm, controller, margin, n, m) -> dict:
         arm = plant.paper_arm()
     if lim is None:
         lim = _arm_limits(arm)
-    if controller not in ("ARNNController", "PDController", "BacksteppingController"):
+    controller = {v: k for k, v in SERVO_VARIANT.items()}.get(controller, controller)
+    if controller not in SERVO_VARIANT:
         raise ParameterError(f"servo_parameters: no servo design for {controller!r}; use ARNNController, "
-                             "PDController or BacksteppingController")
+                             "PDController or BacksteppingController (or their servo variants)")
     base = ParameterSet.default("ARNNController", n, m)
     b = workspace_bounds(arm, base)
     L1 = min(float(np.max(base["L1"])), 2.0 / (margin * h))

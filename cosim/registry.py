@@ -63,10 +63,17 @@ RBFNN = Model("RBFNNController", "rbfnn", "RBFNN [3]", "controller", "controller
 BACKSTEPPING = Model("BacksteppingController", "backstepping", "backstepping (exact model)",
                      "controller", "controller.fmu_spec:backstepping_spec")
 PD = Model("PDController", "pd", "PD", "controller", "controller.fmu_spec:pd_spec")
+#: The servo-rate variants: the same laws with the techniques compiled in (controller.servo designs them).
+ARNN_SERVO = Model("ARNNServoController", "arnn-servo", "ARNN (servo variant)", "controller",
+                   "controller.fmu_spec:arnn_servo_spec")
+BACKSTEPPING_SERVO = Model("BacksteppingServoController", "backstepping-servo", "backstepping (servo variant)",
+                           "controller", "controller.fmu_spec:backstepping_servo_spec")
+PD_SERVO = Model("PDServoController", "pd-servo", "PD (servo variant)", "controller",
+                 "controller.fmu_spec:pd_servo_spec")
 
 #: Every model, plant first, by model identifier.
 MODELS: Mapping[str, Model] = MappingProxyType(
-    {m.identifier: m for m in (PLANT, ARNN, RBFNN, BACKSTEPPING, PD)})
+    {m.identifier: m for m in (PLANT, ARNN, RBFNN, BACKSTEPPING, PD, ARNN_SERVO, BACKSTEPPING_SERVO, PD_SERVO)})
 #: The controllers, by model identifier.
 CONTROLLERS: Mapping[str, Model] = MappingProxyType(
     {k: m for k, m in MODELS.items() if m.role == "controller"})

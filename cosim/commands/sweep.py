@@ -28,7 +28,9 @@ from pathlib import Path
 from cosim.commands.run import positive_seconds
 from cosim.registry import CONTROLLERS, PLANT
 
-CONTROLLER_KEYS = {m.cli_name: m.identifier for m in CONTROLLERS.values()}
+#: ``--controllers`` names -> the loop keys of :func:`cosim.studies.sweep.default_loops`.
+LOOP_KEYS = {**{m.cli_name: f"{m.cli_name}_dist" for m in CONTROLLERS.values()
+                if not m.identifier.endswith("ServoController")}, "arnn-servo": "arnn_servo"}
 
 
 def _number(text: str, what: str, lower: float, strict: bool, upper: float | None = None) -> float:
@@ -89,8 +91,9 @@ class LogRange(argparse.Action):
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the ``sweep`` arguments (no heavy imports here)."""
-    parser.add_argument("--controllers", nargs="+", choices=sorted(CONTROLLER_KEYS), default=None,
-                        help="controllers to study (default: all four, with the disturbance)")
+    parser.add_argument("--controllers", nargs="+", choices=sorted(LOOP_KEYS), default=None,
+                        help="controllers to study (default: all four with the disturbance, and arnn-servo, "
+                             "the ARNN's servo-rate design for 1 ms)")
     g = parser.add_argument_group("steps")
     g.add_argument("--h", type=positive_seconds, nargs="+", default=None, metavar="H",
                    help="explicit list of communication steps in s (default: 4 ms 2^-k down to 15.6 us, 3.9 us for the ARNN)")
@@ -188,8 +191,8 @@ def main(args: argparse.Namespace) -> int:
 
     loops = default_loops()
     if args.controllers:
-        wanted = {CONTROLLER_KEYS[c] for c in args.controllers}
-        loops = [lp for lp in loops if lp.controller in wanted]
+        wanted = {LOOP_KEYS[c] for c in args.controllers}
+        loops = [lp for lp in loops if lp.key in wanted]
     if args.h:
         steps = list(args.h)
     elif args.h_range:

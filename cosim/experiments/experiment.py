@@ -99,14 +99,23 @@ def run_cosim(
 
     t_run = scenario.t_stop if t_stop is None else t_stop
     events = [ParameterEvent(*e) for e in run.events if e[0] <= t_run]  # a shortened run stops before some
+    h_run = run_step(run, scenario, h)
+    every = max(1, round(scenario.record_every * scenario.h / h_run))  # the scenario's recording interval
     with cosimulation_for(run, fmus, loop=loop, extra_parameters=extra_parameters) as sim:
         res = sim.run(
-            h=scenario.h if h is None else h, t_stop=t_run, scheme=scheme,
-            record=record_for(sim, scenario.n_joints), record_every=scenario.record_every,
+            h=h_run, t_stop=t_run, scheme=scheme,
+            record=record_for(sim, scenario.n_joints), record_every=every,
             bound=scenario.bound, progress=progress, stats_from=scenario.transient, events=events,
         )
     res.metadata.update({"run": run.key, "label": run.label, "scenario": scenario.name})
     return res
+
+
+def run_step(run: Run, scenario: Scenario, h: float | None = None) -> float:
+    """The communication step of ``run``: its own, else ``h`` (the command line's), else the scenario's."""
+    if run.h is not None:
+        return run.h
+    return scenario.h if h is None else h
 
 
 def reference_for(run: Run, jit: bool = True, extra_parameters: Mapping[str, Mapping[str, float]] | None = None,
@@ -265,8 +274,8 @@ def run_scenarios(
     chosen = list(names) if names else list(SCENARIOS)
     scenarios = [_fit_transient(get_scenario(n), t_stop, log) for n in chosen]
     for sc in scenarios:
-        RunOptions(h=sc.h if h is None else h, t_stop=sc.t_stop if t_stop is None else t_stop,
-                   scheme=scheme).check()
+        for r in sc.runs:
+            RunOptions(h=run_step(r, sc, h), t_stop=sc.t_stop if t_stop is None else t_stop, scheme=scheme).check()
     runs = list({r.key: r for sc in scenarios for r in sc.runs}.values())
     assignments = parse_all(parameters)
     overrides, notes = resolve(assignments, runs, lambda ident: Catalogue.of_spec(model_spec(ident)))
@@ -289,7 +298,7 @@ def run_scenarios(
             for run in sc.runs:
                 if run.key in campaign.results or campaign.interrupted:
                     continue
-                h_run = sc.h if h is None else h
+                h_run = run_step(run, sc, h)
                 t_run = sc.t_stop if t_stop is None else t_stop
                 log(f"run {run.key}: {run.label} against the plant, h = {h_run:g} s, t_stop = {t_run:g} s, "
                     f"{scheme} ...", flush=True)

@@ -3,9 +3,6 @@
 A :class:`Scenario` is a list of :class:`Run` (one controller FMU against the
 plant FMU, with or without the disturbance) plus the stepping and metric
 settings.  Nothing here runs anything; :mod:`cosim.commands.run` and
-:func:`cosim.experiments.experiment.run_scenarios` do.
-
-=============  ============================================================  =========================
 scenario       runs                                                          paper
 =============  ============================================================  =========================
 ``fig4``       ARNN and RBFNN [3], both with the disturbance                 Figure 4
@@ -14,6 +11,28 @@ scenario       runs                                                          pap
 ``payload``    all four, with the disturbance; +1.6 kg at the tip at 5 s     "parameter variation"
 ``mismatch``   all four, with the disturbance; masses, friction +30 %        "parameter variation"
 =============  ============================================================  =========================
+=======
+:func:`cosim.experiments.experiment.run_scenarios` do.
+
+==============  ===========================================================  ==========================
+scenario        runs                                                          paper
+==============  ===========================================================  ==========================
+``fig4``        ARNN and RBFNN [3], both with the disturbance                 Figure 4
+``fig5``        ARNN with and without the disturbance                         Figure 5
+``baselines``   exact-model backstepping (law (18)) and PD, with disturbance  (the project's baselines)
+``payload``     all four, with the disturbance; +1.6 kg at the tip at 5 s     "parameter variation"
+``mismatch``    all four, with the disturbance; masses, friction +30 %        "parameter variation"
+``servo``       servo designs of ARNN, PD, backstepping at 1 ms; paper's law   (the project's variant)
+==============  ===========================================================  ==========================
+
+``servo``
+    A real joint controller samples at 1-8 kHz and its torque is bounded: the paper's law is
+    stable only below about 36 us and asks for 5e4 N m in its first millisecond.  The ARNN's
+    servo-rate techniques (command filter, smooth projection, saturation at the arm's limits
+    ``plant.paper.PAPER_TORQUE_LIMITS`` with conditional adaptation, boundary layer) and gains
+    designed for the sampling period come from :func:`controller.servo.servo_parameters` for
+    h = 1 ms; PD and exact-model backstepping get the same design rule for their gains and the
+    same limits.  The paper's law runs beside them at its own stable step (a run's ``h``).
 
 The two parameter-variation scenarios change the *plant* while every controller keeps its
 nominal settings: the exact-model backstepping then uses the nominal model, so it shows what model
@@ -87,12 +106,14 @@ Numbers the paper leaves out, and the choices made here:
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
 from cosim.master.connections import Connection, connect_vectors
 from cosim.errors import ScenarioError
+from cosim import registry
 from cosim.registry import ARNN, BACKSTEPPING, CONTROLLERS, PD, RBFNN
 
 #: Default communication step (s); measured, see the module docstring.
@@ -109,6 +130,16 @@ BOUND = 1e6
 E_BAND = 0.02
 #: Number of joints of the paper's arm.
 N_JOINTS = 3
+
+@functools.lru_cache(maxsize=None)
+def servo_design_parameters(controller: str, h: float) -> dict[str, float]:
+    """FMU parameter values of ``controller``'s servo-rate design for period ``h``
+    (:func:`controller.servo.servo_parameters` with the paper arm's torque limits), computed once."""
+    from controller.parameters import parameter_values
+    from controller.servo import servo_parameters
+
+    return parameter_values(controller, **servo_parameters(h, controller=controller))
+
 
 def disturbance_parameters(on: bool, amplitude: float = 2.0, n: int = N_JOINTS) -> dict[str, float]:
     """Plant parameters switching ``tau_d = d_amp sin(d_omega t)`` on (paper: 2 N m) or off."""
@@ -134,6 +165,13 @@ class Run:
     events
         ``(time, instance, parameter, value)`` of tunable parameters the master changes during the
         run (a payload step).
+    h
+        The run's own communication step, instead of the scenario's (and of the command line's
+        ``--h``): the paper's law beside the servo design needs its own.
+    servo_design
+        The controller's parameters come from :func:`controller.servo.servo_parameters` for the
+        sampling period ``servo_design`` (s) and the paper arm's torque limits
+        (``controller_parameters`` are applied on top).
     """
 
     key: str
@@ -143,6 +181,8 @@ class Run:
     controller_parameters: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
     plant_parameters: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
     events: tuple[tuple[float, str, str, float], ...] = ()
+    h: float | None = None
+    servo_design: float | None = None
 
     def __post_init__(self) -> None:
         if self.controller not in CONTROLLERS:
@@ -150,9 +190,10 @@ class Run:
 
     def parameters(self) -> dict[str, dict[str, float]]:
         """``{"plant": {...}, "controller": {...}}`` for :class:`cosim.master.cosimulation.CoSimulation`."""
+        designed = servo_design_parameters(self.controller, self.servo_design) if self.servo_design else {}
         return {
             "plant": {**disturbance_parameters(self.disturbance), **dict(self.plant_parameters)},
-            "controller": dict(self.controller_parameters),
+            "controller": {**designed, **dict(self.controller_parameters)},
         }
 
 
@@ -205,6 +246,17 @@ PAYLOAD_RUNS = _variation_runs("payload", f"+{PAYLOAD_STEP[1]:g} kg at {PAYLOAD_
 MISMATCH_RUNS = _variation_runs("mismatch", f"masses, friction +{(MISMATCH - 1) * 100:.0f} %",
                                 plant_parameters=MappingProxyType(mismatch_parameters()))
 
+#: The sampling period of the servo scenario (s): a 1 kHz joint controller.
+SERVO_H = 1e-3
+ARNN_SERVO = Run("arnn_servo", f"{ARNN.label}, servo design at {SERVO_H * 1e3:g} ms",
+                 registry.ARNN_SERVO.identifier, servo_design=SERVO_H)
+PD_SERVO = Run("pd_servo", f"{PD.label}, re-tuned for {SERVO_H * 1e3:g} ms", registry.PD_SERVO.identifier,
+               servo_design=SERVO_H)
+BACKSTEPPING_SERVO = Run("backstepping_servo", f"backstepping, re-tuned for {SERVO_H * 1e3:g} ms",
+                         registry.BACKSTEPPING_SERVO.identifier, servo_design=SERVO_H)
+ARNN_PAPER_REFERENCE = Run("arnn_paper_1e-5", f"{ARNN.label}, paper's law at h = {DEFAULT_H:g} s", ARNN.identifier,
+                           h=DEFAULT_H)
+
 SCENARIOS: Mapping[str, Scenario] = MappingProxyType({
     "fig4": Scenario(
         "fig4", "Figure 4: ARNN vs RBFNN [3]",
@@ -233,6 +285,14 @@ SCENARIOS: Mapping[str, Scenario] = MappingProxyType({
         "All four controllers with their nominal settings against a plant whose link masses and Coulomb "
         "friction are 30 % larger, from t = 0, with the disturbance.",
         MISMATCH_RUNS,
+    ),
+    "servo": Scenario(
+        "servo", f"Servo rate: h = {SERVO_H * 1e3:g} ms within the torque limits",
+        "The ARNN's servo-rate design, PD and exact-model backstepping re-tuned for 1 ms, all within the "
+        "paper arm's torque limits (150, 60, 20) N m, with the disturbance; the paper's law at its stable "
+        "1e-5 s beside them.",
+        (ARNN_SERVO, PD_SERVO, BACKSTEPPING_SERVO, ARNN_PAPER_REFERENCE),
+        h=SERVO_H, record_every=1,
     ),
 })
 

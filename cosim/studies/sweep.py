@@ -91,8 +91,8 @@ from cosim.studies.runner import Executor, Outcome, RunCache
 DEFAULT_T_STOP = 2.0
 #: Largest default grid step (s): past every controller's limit.
 DEFAULT_H_MAX = 4e-3
-#: Smallest default grid step per controller (s); others: ``DEFAULT_H_MIN_OTHERS``.
-DEFAULT_H_MIN: Mapping[str, float] = MappingProxyType({"ARNNController": 3.9e-6})
+#: Smallest default grid step per loop key (s); others: ``DEFAULT_H_MIN_OTHERS``.
+DEFAULT_H_MIN: Mapping[str, float] = MappingProxyType({"arnn_dist": 3.9e-6})
 DEFAULT_H_MIN_OTHERS = 1.5e-5
 #: The default grid of a controller without an entry in DEFAULT_H_MIN: 4 ms 2^-k, k = 0..8.
 DEFAULT_STEPS: tuple[float, ...] = tuple(halving_grid(DEFAULT_H_MAX, DEFAULT_H_MIN_OTHERS))
@@ -100,7 +100,7 @@ DEFAULT_STEPS: tuple[float, ...] = tuple(halving_grid(DEFAULT_H_MAX, DEFAULT_H_M
 
 def default_steps(loops: Sequence[Loop]) -> dict[str, list[float]]:
     """``{loop key: grid}``: ``4 ms 2^-k`` down to the controller's :data:`DEFAULT_H_MIN` (module docstring)."""
-    return {lp.key: halving_grid(DEFAULT_H_MAX, DEFAULT_H_MIN.get(lp.controller, DEFAULT_H_MIN_OTHERS))
+    return {lp.key: halving_grid(DEFAULT_H_MAX, DEFAULT_H_MIN.get(lp.key, DEFAULT_H_MIN_OTHERS))
             for lp in loops}
 #: Default stop time of the boundary search's runs (s); see the module docstring.
 DEFAULT_BOUNDARY_T_STOP = 10.0
@@ -115,10 +115,11 @@ COLUMNS = ("loop", "label", "controller", "variation", "scheme", "h", "t_stop", 
 
 
 def default_loops() -> list[Loop]:
-    """The four controllers of the scenarios against the paper arm, with the disturbance (``tau_d = 2 sin t``)."""
-    from cosim.experiments.scenarios import ARNN_DIST, BACKSTEPPING_DIST, PD_DIST, RBFNN_DIST
+    """The four controllers of the scenarios against the paper arm, with the disturbance (``tau_d = 2 sin t``),
+    and the ARNN's servo-rate design for 1 ms (its largest stable step beside the paper law's)."""
+    from cosim.experiments.scenarios import ARNN_DIST, ARNN_SERVO, BACKSTEPPING_DIST, PD_DIST, RBFNN_DIST
 
-    return [loop_of_run(r) for r in (ARNN_DIST, RBFNN_DIST, BACKSTEPPING_DIST, PD_DIST)]
+    return [loop_of_run(r) for r in (ARNN_DIST, RBFNN_DIST, BACKSTEPPING_DIST, PD_DIST, ARNN_SERVO)]
 
 
 @dataclass

@@ -7,10 +7,10 @@ import re
 import numpy as np
 import pytest
 
-from controller.arnn import SIGNALS, arnn_functions, state_names, weight_count, weight_names
+from controller.arnn import SIGNALS, arnn_functions, state_names, weight_count
 from controller.parameters import ParameterSet
 from controller.reference import arnn_reference, basis
-from controller_test_helpers import arnn_state, as_dict, assert_close, random_inputs
+from controller_test_helpers import as_dict, assert_close, random_inputs
 
 ID = "ARNNController"
 
@@ -21,33 +21,24 @@ def functions():
 
 
 def _evaluate(fun, t, x, q, qd, ps):
-    """Outputs and derivatives; given the weights only, the filter starts at its start values
-    and only the weights' derivatives are returned."""
-    nw = weight_count(ps.n, ps.m)
-    keep = x.size if x.size == nw else None
-    if keep is not None:
-        x = arnn_state(x, ps)
     u = np.concatenate([q, qd])
     y = fun.output(t, x, u, ps.vector()).full().ravel()
-    xdot = fun.ode(t, x, u, ps.vector()).full().ravel()[:keep]
+    xdot = fun.ode(t, x, u, ps.vector()).full().ravel()
     return xdot, {s: y[sl] for s, sl in fun.output_slices().items()}
 
 
 def test_weight_count_is_120_for_three_joints(functions):
     assert weight_count(3) == 120
-    assert functions[3].ode.size1_in(1) == 120 + 9  # the weights, then the command filter's 3 n states
-    assert len(state_names(3)) == 129 and state_names(3)[:120] == weight_names(3)
+    assert functions[3].ode.size1_in(1) == 120
+    assert len(state_names(3)) == 120
 
 
 @pytest.mark.parametrize("n", [1, 2, 3, 6])
 def test_state_names_are_unique_structured_names(functions, n):
     names = state_names(n)
-    assert len(set(names)) == len(names) == 2 * 5 * n * (n + 1) + 3 * n
-    weights = names[:2 * 5 * n * (n + 1)]
-    assert all(re.fullmatch(r"W_[MCGF]\[[0-9]+(,[0-9]+)+\]", s) for s in weights)
-    assert weights[0] == "W_M[1,1,1]" and weights[-1] == f"W_F[{n},5]"
-    assert names[len(weights):] == tuple(f"{b}[{i}]" for b in ("alpha1_c", "alpha1_c_dot", "chi1")
-                                         for i in range(1, n + 1))
+    assert len(set(names)) == len(names) == 2 * 5 * n * (n + 1)
+    assert all(re.fullmatch(r"W_[MCGF]\[[0-9]+(,[0-9]+)+\]", s) for s in names)
+    assert names[0] == "W_M[1,1,1]" and names[-1] == f"W_F[{n},5]"
     assert functions[n].output.size1_out(0) == 6 * n + 4  # tau q_d z1 z2 y_hat tau_smc, 4 norms
 
 
@@ -62,7 +53,7 @@ def test_symbolic_law_equals_numpy_reference(functions, rng, n, variant):
         x = rng.normal(0.0, 2.0, weight_count(n))
         xdot, sig = _evaluate(functions[n], t, x, q, qd, ps)
         xdot_ref, sig_ref = arnn_reference(t, x, q, qd, P)
-        assert_close(xdot, xdot_ref[:x.size], what="weight derivatives")
+        assert_close(xdot, xdot_ref, what="weight derivatives")
         for s in SIGNALS:
             assert_close(sig[s.name], sig_ref[s.name], what=s.name)
 
@@ -189,9 +180,7 @@ def test_basis_matches_equation_22():
 
 def test_initial_weights_are_zero_and_dense(functions):
     f = functions[3]
-    ps = ParameterSet.default(ID).replace(traj_phase=(0.3, -0.2, 1.0))
-    x0 = f.initial_state(ps.vector())
-    assert x0.shape == (129, 1) and f.initial_state.sparsity_out(0).is_dense()
-    assert np.all(x0.full()[:120] == 0.0)
-    np.testing.assert_array_equal(x0.full().ravel(), arnn_state(np.zeros(120), ps))
+    x0 = f.initial_state(ParameterSet.default(ID).vector())
+    assert x0.shape == (120, 1) and f.initial_state.sparsity_out(0).is_dense()
+    assert np.all(x0.full() == 0.0)
     assert f.ode.sparsity_out(0).is_dense() and f.output.sparsity_out(0).is_dense()

@@ -58,6 +58,7 @@ def fmus(tmp_path_factory, arm):
         "RBFNNController": fmu_spec.rbfnn_spec(),
         "BacksteppingController": fmu_spec.backstepping_spec(arm),
         "PDController": fmu_spec.pd_spec(),
+        "ARNNServoController": fmu_spec.arnn_spec(servo=True),
     }
     paths = {}
     for identifier, spec in specs.items():
@@ -133,7 +134,8 @@ def _compare_run(path, reference, states, signals, ps, rng, steps, h, max_step=N
     n_sub = _n_sub(h, max_step if max_step is not None else fmu_spec.MAX_INTERNAL_STEP)
     ref = (lambda t, x, q, qd, P_: reference(t, x, q, qd, P_, model)) if model else reference
     n = ps.n
-    x = arnn_state(np.zeros(len(states) - 3 * n), ps) if reference is arnn_reference else np.zeros(len(states))
+    servo = reference is arnn_reference and ps.controller == "ARNNServoController"
+    x = arnn_state(np.zeros(len(states) - 3 * n), ps) if servo else np.zeros(len(states))
     amplitude, omega = P["traj_amplitude"], P["traj_omega"]
     out_names = [name for s in signals for name in (_names(s.name, n) if s.size == "joint" else [s.name])]
     worst = {"outputs": 0.0, "states": 0.0, "largest_state": 0.0}
@@ -189,8 +191,8 @@ def test_arnn_fmu_with_servo_techniques_equals_numpy_reference(fmus, rng, change
     """The generated C of the command filter, saturation and projection against their numpy equations."""
     from controller.arnn import SIGNALS, state_names
 
-    ps = ParameterSet.default("ARNNController").replace(**changes)
-    worst = _compare_run(fmus["ARNNController"], arnn_reference, state_names(3), SIGNALS, ps,
+    ps = ParameterSet.default("ARNNServoController").replace(**changes)
+    worst = _compare_run(fmus["ARNNServoController"], arnn_reference, state_names(3, servo=True), SIGNALS, ps,
                          rng, steps=1000, h=1e-3)
     assert worst["outputs"] <= 1e-10 and worst["states"] <= 1e-10, worst
     assert worst["largest_state"] > 0.1
@@ -262,7 +264,7 @@ def test_non_finite_inputs_are_refused(fmus, identifier, bad):
     ("W_max_M", 0.0, "> 0"), ("projection_tolerance", 1.5, "in (0, 1]"),
     ("command_filter", 2.0, "in [0, 1]"), ("saturation", -1.0, "in [0, 1]")])
 def test_out_of_range_parameters_are_refused_with_a_message(fmus, name, value, range_text):
-    inst = Instance(fmus["ARNNController"], init=False)
+    inst = Instance(fmus["ARNNServoController"], init=False)
     try:
         with pytest.raises(Exception):
             inst.set({name: value})

@@ -26,7 +26,7 @@ def test_all_controllers_share_inputs_and_outputs(specs):
 
 
 def test_state_counts(specs):
-    assert len(specs["ARNNController"].states) == 120 + 9  # weights, then the command filter's
+    assert len(specs["ARNNController"].states) == 120
     assert len(specs["RBFNNController"].states) == 3 * 5**3  # W[k,l]: n m^n, a lattice of 5 levels over 3 positions
     assert len(specs["BacksteppingController"].states) == 0
     assert len(specs["PDController"].states) == 0
@@ -60,17 +60,15 @@ def test_start_values_follow_the_given_parameter_set():
 @pytest.mark.parametrize("n", [1, 2, 6])
 def test_any_number_of_joints_builds(n):
     spec = arnn_spec(n)
-    assert len(spec.states) == 10 * n * (n + 1) + 3 * n
+    assert len(spec.states) == 10 * n * (n + 1)
     assert len(spec.inputs) == 2 * n
     assert pd_spec(n).output.size1_out(0) == 4 * n
 
 
 def test_initial_state_is_zero(specs):
-    """Weights start at 0; the command filter at alpha1_c = q_d'(0) = (1.5, 1, 1.5), alpha1_c' = q_d''(0) = 0."""
     spec = specs["ARNNController"]
     p = np.array([v.start for v in spec.parameters])
-    expected = np.concatenate([np.zeros(120), [1.5, 1.0, 1.5], np.zeros(6)])
-    np.testing.assert_array_equal(spec.initial_state(p).full().ravel(), expected)
+    np.testing.assert_array_equal(spec.initial_state(p).full().ravel(), np.zeros(120))
 
 
 def test_controller_spec_dispatches_by_identifier():
@@ -78,7 +76,7 @@ def test_controller_spec_dispatches_by_identifier():
     from controller.fmu_spec import controller_spec
 
     assert controller_spec("PDController", 2).model_identifier == "PDController"
-    assert len(controller_spec("ARNNController", 2).states) == 60 + 6
+    assert len(controller_spec("ARNNController", 2).states) == 60
     with pytest.raises(DimensionError, match="backstepping_spec\\(arm=...\\)"):
         controller_spec("BacksteppingController", 6)
     with pytest.raises(ParameterError, match="unknown controller 'LQR'"):

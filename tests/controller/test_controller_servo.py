@@ -22,7 +22,7 @@ from controller.reference import arnn_reference, backstepping_reference, pd_refe
 from controller.techniques import command_filter_rhs
 from controller_test_helpers import arnn_state, as_dict, assert_close, random_inputs
 
-ID = "ARNNController"
+ID = "ARNNServoController"  # the servo-rate techniques are compiled in only here
 DATA = Path(__file__).resolve().parent / "data"
 
 #: Every servo parameter changed from its default, with the switches left off.
@@ -35,7 +35,7 @@ ON = dict(command_filter=1.0, filter_omega=150.0, filter_zeta=0.8, projection=1.
 
 @pytest.fixture(scope="module")
 def functions():
-    return arnn_functions(3)
+    return arnn_functions(3, servo=True)
 
 
 def _evaluate(fun, t, x, q, qd, ps):
@@ -68,6 +68,22 @@ def test_defaults_reproduce_commit_5d66484_bit_for_bit(paper_law, controller, wh
     assert now[key].shape == stored[key].shape
     assert np.array_equal(now[key], stored[key]), (
         f"{key}: max difference {np.max(np.abs(now[key] - stored[key])):.3g}")
+
+
+def test_the_servo_variant_switched_off_is_the_paper_fmu(functions, rng):
+    """ARNNServoController with every switch off gives ARNNController's outputs and weight
+    derivatives bit for bit: compiling the techniques out changes no value, only the cost."""
+    paper_fun = arnn_functions(3)
+    paper, servo = ParameterSet.default("ARNNController"), ParameterSet.default(ID).replace(**INERT)
+    assert len(paper_fun.states) == 120 and len(functions.states) == 129
+    for _ in range(20):
+        t, q, qd = random_inputs(rng, 3)
+        w = rng.normal(0.0, 2.0, 120)
+        xdot_p, sig_p = _evaluate(paper_fun, t, w, q, qd, paper)
+        xdot_s, sig_s = _evaluate(functions, t, arnn_state(w, ParameterSet.default(ID)), q, qd, servo)
+        assert np.array_equal(xdot_p, xdot_s[:120])
+        for sname in sig_p:
+            assert np.array_equal(sig_p[sname], sig_s[sname]), sname
 
 
 def test_switched_off_techniques_contribute_nothing(functions, rng):
@@ -274,19 +290,19 @@ def test_saturation_clips_and_stops_learning_on_saturated_joints(functions, rng)
     assert hit > 0
 
 
-@pytest.mark.parametrize("controller", ["ARNNController", "PDController", "BacksteppingController"])
+@pytest.mark.parametrize("controller", ["ARNNServoController", "PDServoController", "BacksteppingServoController"])
 def test_saturation_is_respected_at_every_sample_of_a_closed_loop(controller):
     """The servo design at h = 1 ms, 2 s against the plant: |tau_i| <= tau_max_i at every sample, and reached."""
     import plant
     from controller.fmu_spec import arnn_spec, backstepping_spec, pd_spec
     from controller.servo import servo_parameters
-    from cosim.reference import SampledReference
-    from cosim.scenarios import loop_connections
+    from cosim.master.reference import SampledReference
+    from cosim.experiments.scenarios import loop_connections
     from plant.fmu_spec import manipulator_spec
 
     arm = plant.paper_arm()
-    spec = {"ARNNController": arnn_spec, "PDController": pd_spec}.get(controller)
-    spec = spec() if spec else backstepping_spec(arm)
+    spec = {"ARNNServoController": arnn_spec, "PDServoController": pd_spec}.get(controller)
+    spec = spec(servo=True) if spec else backstepping_spec(arm, servo=True)
     values = parameter_values(controller, 3, 5 if controller == ID else 1,
                               **servo_parameters(1e-3, controller=controller))
     ref = SampledReference({"plant": manipulator_spec(arm), "controller": spec}, loop_connections(),
@@ -304,8 +320,8 @@ def test_saturation_is_respected_at_every_sample_of_a_closed_loop(controller):
 def test_baselines_saturate_like_their_references(rng):
     from controller.pd import pd_functions
 
-    ps = ParameterSet.default("PDController", 3, 1).replace(saturation=1.0, tau_max=(1.0, 2.0, 3.0))
-    fun = pd_functions(3)
+    ps = ParameterSet.default("PDServoController", 3, 1).replace(saturation=1.0, tau_max=(1.0, 2.0, 3.0))
+    fun = pd_functions(3, servo=True)
     for _ in range(10):
         t, q, qd = random_inputs(rng, 3)
         y = fun.output(t, np.zeros(0), np.r_[q, qd], ps.vector()).full().ravel()
@@ -316,8 +332,8 @@ def test_baselines_saturate_like_their_references(rng):
 
     arm = plant.paper_arm()
     model = {k: (lambda *a, _f=getattr(arm, k): np.asarray(_f(*a)).reshape(_f.size_out(0))) for k in "MCGF"}
-    ps = ParameterSet.default("BacksteppingController", 3, 1).replace(saturation=1.0, tau_max=(4.0, 2.0, 1.0))
-    fun = backstepping_functions(arm)
+    ps = ParameterSet.default("BacksteppingServoController", 3, 1).replace(saturation=1.0, tau_max=(4.0, 2.0, 1.0))
+    fun = backstepping_functions(arm, servo=True)
     clipped = 0
     for _ in range(10):
         t, q, qd = random_inputs(rng, 3)
@@ -358,10 +374,10 @@ def test_servo_parameters_refuse_bad_arguments():
 # --- the design rule --------------------------------------------------------------------------
 
 def test_servo_design_puts_the_pd_parts_sampled_limit_at_margin_times_h():
-    """L2 from lambda_min(M): the Jury limit of the PD part (cosim.stability) is margin * h."""
+    """L2 from lambda_min(M): the Jury limit of the PD part (cosim.studies.stability) is margin * h."""
     import plant
     from controller.servo import servo_parameters
-    from cosim.stability import gauss_seidel_limit
+    from cosim.studies.stability import gauss_seidel_limit
 
     arm = plant.paper_arm()
     rng = np.random.default_rng(0)

@@ -42,11 +42,13 @@ def test_all_available_exit_zero(tmp_path, monkeypatch):
     assert (tmp_path / "src" / "ToyDuffing" / "sources" / "ToyDuffing_model.c").exists()
 
 
-def test_project_models_are_the_five_fmus():
+def test_project_models_are_the_eight_fmus():
     assert [m.builder.split(":")[1] for m in registry.MODELS.values()] == [
-        "manipulator_spec", "arnn_spec", "rbfnn_spec", "backstepping_spec", "pd_spec"]
+        "manipulator_spec", "arnn_spec", "rbfnn_spec", "backstepping_spec", "pd_spec",
+        "arnn_servo_spec", "backstepping_servo_spec", "pd_servo_spec"]
     assert list(registry.CONTROLLERS) == [
-        "ARNNController", "RBFNNController", "BacksteppingController", "PDController"]
+        "ARNNController", "RBFNNController", "BacksteppingController", "PDController",
+        "ARNNServoController", "BacksteppingServoController", "PDServoController"]
 
 
 def test_registry_lookup_by_cli_name_and_did_you_mean():
@@ -62,14 +64,15 @@ def test_registry_lookup_by_cli_name_and_did_you_mean():
 
 @pytest.mark.slow
 def test_project_build_validates_every_fmu(tmp_path):
-    """The real ``arnn-cosim build``: all five FMUs build, and fmpy validate finds no problem."""
+    """The real ``arnn-cosim build``: all eight FMUs build, and fmpy validate finds no problem."""
     from fmpy import simulate_fmu
     from fmpy.validation import validate_fmu
 
     assert build_cli.main(parse(["--out", str(tmp_path)])) == 0
     fmus = sorted(tmp_path.glob("*.fmu"))
-    assert [f.stem for f in fmus] == ["ARNNController", "BacksteppingController",
-                                      "ManipulatorPlant", "PDController", "RBFNNController"]
+    assert [f.stem for f in fmus] == ["ARNNController", "ARNNServoController", "BacksteppingController",
+                                      "BacksteppingServoController", "ManipulatorPlant", "PDController",
+                                      "PDServoController", "RBFNNController"]
     for fmu in fmus:
         assert validate_fmu(str(fmu)) == [], fmu.name
         result = simulate_fmu(str(fmu), stop_time=0.05, output_interval=1e-3)

@@ -49,7 +49,10 @@ def compute(weights_of) -> dict[str, np.ndarray]:
     """The values the test compares: ``weights_of(n_states)`` says how many states are weights."""
     import controller
     from controller.fmu_spec import arnn_spec, backstepping_spec, pd_spec
-    from cosim.reference import SampledReference
+    try:
+        from cosim.master.reference import SampledReference
+    except ImportError:  # the tree of 5d66484, before cosim was grouped into subpackages
+        from cosim.reference import SampledReference
     from plant.fmu_spec import manipulator_spec
 
     specs = {"ARNNController": arnn_spec(), "PDController": pd_spec(),
