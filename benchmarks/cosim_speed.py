@@ -1,4 +1,4 @@
-"""Speed of the co-simulation master's loop (issue 8): Python loop, fast path, plain C loop.
+"""Speed of the co-simulation master's loop: Python loop, fast path, plain C loop.
 
 Usage::
 

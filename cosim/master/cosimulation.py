@@ -12,7 +12,7 @@ Usage (the whole Python API; :mod:`cosim.commands.run` is built on it)::
     result = sim.run(h=1e-5, t_stop=10.0, scheme="gauss-seidel", record_every=100)
     sim.close()
 
-What one run does, in FMI order (style point 8):
+What one run does, in FMI order:
 
 1. ``fmi2Instantiate`` each FMU (callbacks capture its log),
    ``fmi2SetupExperiment(startTime=t0, stopTime=t_stop)``, set the

@@ -1,4 +1,4 @@
-"""Every bad input of the issue's runtime list: refused with fmi2Error and a message naming it."""
+"""Every bad input the runtime refuses: fmi2Error and a message naming it."""
 
 from __future__ import annotations
 
