@@ -3,6 +3,9 @@
 A :class:`Scenario` is a list of :class:`Run` (one controller FMU against the
 plant FMU, with or without the disturbance) plus the stepping and metric
 settings.  Nothing here runs anything; :mod:`cosim.commands.run` and
+:func:`cosim.experiments.experiment.run_scenarios` do.
+
+=============  ============================================================  =========================
 scenario       runs                                                          paper
 =============  ============================================================  =========================
 ``fig4``       ARNN and RBFNN [3], both with the disturbance                 Figure 4
@@ -10,20 +13,8 @@ scenario       runs                                                          pap
 ``baselines``  exact-model backstepping (law (18)) and PD, with disturbance  (the project's baselines)
 ``payload``    all four, with the disturbance; +1.6 kg at the tip at 5 s     "parameter variation"
 ``mismatch``   all four, with the disturbance; masses, friction +30 %        "parameter variation"
+``servo``      ARNN, PD, backstepping designed for 1 ms; paper's law         (the project's variant)
 =============  ============================================================  =========================
-=======
-:func:`cosim.experiments.experiment.run_scenarios` do.
-
-==============  ===========================================================  ==========================
-scenario        runs                                                          paper
-==============  ===========================================================  ==========================
-``fig4``        ARNN and RBFNN [3], both with the disturbance                 Figure 4
-``fig5``        ARNN with and without the disturbance                         Figure 5
-``baselines``   exact-model backstepping (law (18)) and PD, with disturbance  (the project's baselines)
-``payload``     all four, with the disturbance; +1.6 kg at the tip at 5 s     "parameter variation"
-``mismatch``    all four, with the disturbance; masses, friction +30 %        "parameter variation"
-``servo``       servo designs of ARNN, PD, backstepping at 1 ms; paper's law   (the project's variant)
-==============  ===========================================================  ==========================
 
 ``servo``
     A real joint controller samples at 1-8 kHz and its torque is bounded: the paper's law is
