@@ -24,62 +24,8 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from controller.errors import DimensionError, ParameterError
+from fmu_src.parameters import SIZES, ParameterDef
 from fmu_src.ranges import Range
-
-#: Sizes a parameter can have: one value per joint, per RBF node, or one value.
-SIZES = ("joint", "node", "scalar")
-
-
-@dataclass(frozen=True)
-class ParameterDef:
-    """One controller parameter (a scalar, or a vector over joints or RBF nodes).
-
-    Parameters
-    ----------
-    name
-        Base name, for example ``"L1"``; FMU names are ``L1[1]..L1[n]``.
-    size
-        ``"joint"`` (``n`` values), ``"node"`` (``m`` values) or ``"scalar"``.
-    default
-        Callable ``(n, m) -> tuple`` giving the default values.
-    unit
-        SI unit of each value.
-    description
-        What the parameter does and where its default comes from.
-    lower, lower_strict
-        Accepted range ``value >= lower`` (``> lower`` when strict); ``None``
-        means any finite value.
-    upper
-        Inclusive upper bound (``None``: none).
-    """
-
-    name: str
-    size: str
-    default: Callable[[int, int], tuple[float, ...]]
-    unit: str
-    description: str
-    lower: float | None = None
-    lower_strict: bool = False
-    upper: float | None = None
-
-    def length(self, n: int, m: int) -> int:
-        """Number of scalar values for ``n`` joints and ``m`` RBF nodes."""
-        return {"joint": n, "node": m, "scalar": 1}[self.size]
-
-    def fmu_names(self, n: int, m: int) -> list[str]:
-        """Structured FMU names: ``[name]`` for a scalar, else ``name[1]..name[k]``."""
-        if self.size == "scalar":
-            return [self.name]
-        return [f"{self.name}[{i + 1}]" for i in range(self.length(n, m))]
-
-    def accepts(self, value: float) -> bool:
-        """Whether ``value`` is finite and inside the range."""
-        return Range(self.lower, self.upper, self.lower_strict).accepts(value)
-
-    def range_text(self) -> str:
-        """The range in words, e.g. ``"> 0"`` or ``"in [0, 1]"``."""
-        return Range(self.lower, self.upper, self.lower_strict).text()
-
 
 def _pattern(*values: float) -> Callable[[int, int], tuple[float, ...]]:
     """Default for a joint parameter: the paper's 3-joint values, repeated for ``n`` joints."""

@@ -20,36 +20,47 @@ from dataclasses import dataclass
 import numpy as np
 
 from plant.errors import ConfigurationError, ParameterError
-from plant.parameters import Parameter, Signal, check_value
+from fmu_src.parameters import ParameterDef
+from fmu_src.spec import Variable
+from plant.parameters import Signal, check_value
 
-#: The parameter vector ``p`` of the symbolic model and of the FMU, in order:
-#: (symbol, per joint?, unit, description, lower, lower_strict).
-PARAMETER_KINDS: tuple[tuple[str, bool, str, str, float | None, bool], ...] = (
-    ("m", True, "kg", "mass of link {k}", 0.0, True),
-    ("l", True, "m", "length of link {k} (joint {k} to joint {k1})", 0.0, True),
-    ("r_c", True, "m", "distance from joint {k} to the centre of mass of link {k}, along the link", 0.0, False),
-    ("I_c", True, "kg.m2", "rotational inertia of link {k} about its centre of mass (r_c = I_c = 0 makes M singular)", 0.0, False),
-    ("g", False, "m/s2", "gravitational acceleration (acts along the downward vertical, q = 0)", 0.0, False),
-    ("F_c", True, "N.m", "Coulomb friction amplitude of joint {k}: F = F_c sign(qd) + F_v qd", 0.0, False),
-    ("F_v", True, "N.m.s/rad", "viscous friction coefficient of joint {k}", 0.0, False),
-    ("d_amp", True, "N.m", "disturbance amplitude on joint {k}: tau_d = d_amp sin(d_omega t)", None, False),
-    ("d_omega", False, "rad/s", "disturbance angular frequency", 0.0, False),
-    ("q0", True, "rad", "initial angle of joint {k} (from the downward vertical, relative to link {km})", None, False),
-    ("qd0", True, "rad/s", "initial angular velocity of joint {k}", None, False),
-    ("payload", False, "kg", "payload: a point mass at the tip of the last link (tunable: a master may change "
-     "it during a run)", 0.0, False),
-)
-
-#: Parameter kinds a master may change during a run (FMU variability ``tunable``): the payload and
-#: the disturbance.  Every other parameter is fixed once the FMU is initialised.
+#: The parameter kinds a master may change during a run (FMU variability ``tunable``): the payload
+#: and the disturbance.  Every other parameter is fixed once the FMU is initialised.
 TUNABLE: frozenset[str] = frozenset({"payload", "d_amp", "d_omega"})
+
+
+def _kind(symbol: str, per_joint: bool, unit: str, description: str, lower: float | None,
+          strict: bool) -> ParameterDef:
+    return ParameterDef(symbol, "joint" if per_joint else "scalar", unit=unit, description=description,
+                        lower=lower, lower_strict=strict,
+                        variability="tunable" if symbol in TUNABLE else "fixed")
+
+
+#: The parameter vector ``p`` of the symbolic model and of the FMU, in order, as the project's one
+#: parameter-definition type (:class:`fmu_src.parameters.ParameterDef`; the values come from the
+#: arm's data, the description's ``{k}`` is the joint).
+PARAMETER_KINDS: tuple[ParameterDef, ...] = (
+    _kind("m", True, "kg", "mass of link {k}", 0.0, True),
+    _kind("l", True, "m", "length of link {k} (joint {k} to joint {k1})", 0.0, True),
+    _kind("r_c", True, "m", "distance from joint {k} to the centre of mass of link {k}, along the link", 0.0, False),
+    _kind("I_c", True, "kg.m2", "rotational inertia of link {k} about its centre of mass (r_c = I_c = 0 makes M singular)", 0.0, False),
+    _kind("g", False, "m/s2", "gravitational acceleration (acts along the downward vertical, q = 0)", 0.0, False),
+    _kind("F_c", True, "N.m", "Coulomb friction amplitude of joint {k}: F = F_c sign(qd) + F_v qd", 0.0, False),
+    _kind("F_v", True, "N.m.s/rad", "viscous friction coefficient of joint {k}", 0.0, False),
+    _kind("d_amp", True, "N.m", "disturbance amplitude on joint {k}: tau_d = d_amp sin(d_omega t)", None, False),
+    _kind("d_omega", False, "rad/s", "disturbance angular frequency", 0.0, False),
+    _kind("q0", True, "rad", "initial angle of joint {k} (from the downward vertical, relative to link {km})", None, False),
+    _kind("qd0", True, "rad/s", "initial angular velocity of joint {k}", None, False),
+    _kind("payload", False, "kg", "payload: a point mass at the tip of the last link (tunable: a master may change "
+          "it during a run)", 0.0, False),
+)
 
 
 def parameter_names(n: int) -> tuple[str, ...]:
     """The structured names of the parameter vector ``p`` for ``n`` links, in order."""
     names: list[str] = []
-    for symbol, per_joint, *_ in PARAMETER_KINDS:
-        names.extend([f"{symbol}[{k}]" for k in range(1, n + 1)] if per_joint else [symbol])
+    for kind in PARAMETER_KINDS:
+        names.extend(kind.fmu_names(n))
     return tuple(names)
 
 
@@ -57,9 +68,9 @@ def parameter_slices(n: int) -> dict[str, slice]:
     """Where each parameter kind sits in ``p``: ``{"m": slice(0, n), ..., "g": slice(4n, 4n+1), ...}``."""
     out: dict[str, slice] = {}
     i = 0
-    for symbol, per_joint, *_ in PARAMETER_KINDS:
-        size = n if per_joint else 1
-        out[symbol] = slice(i, i + size)
+    for kind in PARAMETER_KINDS:
+        size = kind.length(n, 1)
+        out[kind.name] = slice(i, i + size)
         i += size
     return out
 
@@ -203,17 +214,15 @@ class Manipulator:
             "qd0": qd0,
             "payload": payload,
         }
-        for symbol, per_joint, _unit, _desc, lower, strict in PARAMETER_KINDS:
-            if per_joint:
+        for kind in PARAMETER_KINDS:
+            symbol = kind.name
+            if kind.per_joint:
                 values = _per_joint(symbol, raw[symbol], n)
-                checked[symbol] = tuple(
-                    check_value(f"{symbol}[{k}]", v, lower, None, strict)
-                    for k, v in enumerate(values, start=1)
-                )
+                checked[symbol] = tuple(kind.range.check(f"{symbol}[{k}]", v) for k, v in enumerate(values, start=1))
             else:
                 if np.ndim(raw[symbol]) != 0:
                     raise ConfigurationError(f"parameter {symbol!r} must be one number, not {raw[symbol]!r}")
-                checked[symbol] = check_value(symbol, raw[symbol], lower, None, strict)
+                checked[symbol] = kind.range.check(symbol, raw[symbol])
         for k in range(n):
             if checked["r_c"][k] == 0.0 and checked["I_c"][k] == 0.0:  # type: ignore[index]
                 raise ParameterError(
@@ -277,8 +286,8 @@ class Manipulator:
 
         links = [Link(m=m, l=l, r_c=r, I_c=i) for m, l, r, i in
                  zip(joint("m"), joint("l"), joint("r_c"), joint("I_c"))]
-        kwargs = {symbol: (joint(symbol) if per_joint else values[symbol])
-                  for symbol, per_joint, *_ in PARAMETER_KINDS if symbol not in ("m", "l", "r_c", "I_c")}
+        kwargs = {k.name: (joint(k.name) if k.per_joint else values[k.name])
+                  for k in PARAMETER_KINDS if k.name not in ("m", "l", "r_c", "I_c")}
         return cls(links, name=name, **kwargs)
 
     @property
@@ -289,29 +298,30 @@ class Manipulator:
     def parameter_vector(self) -> np.ndarray:
         """The values of ``p`` in the order of :func:`parameter_names`."""
         values: list[float] = []
-        for symbol, per_joint, *_ in PARAMETER_KINDS:
-            if symbol in ("m", "l", "r_c", "I_c"):
-                values.extend(getattr(lk, symbol) for lk in self.links)
-            elif per_joint:
-                values.extend(getattr(self, symbol))
+        for kind in PARAMETER_KINDS:
+            if kind.name in ("m", "l", "r_c", "I_c"):
+                values.extend(getattr(lk, kind.name) for lk in self.links)
+            elif kind.per_joint:
+                values.extend(getattr(self, kind.name))
             else:
-                values.append(getattr(self, symbol))
+                values.append(getattr(self, kind.name))
         return np.array(values, dtype=float)
 
-    def parameters(self) -> tuple[Parameter, ...]:
-        """The Modelica-style declaration of every parameter (name, value, unit, description, range)."""
-        out: list[Parameter] = []
+    def parameters(self) -> tuple[Variable, ...]:
+        """Every parameter as the FMU variable it becomes (name, value as ``start``, unit,
+        description, range, variability), from :data:`PARAMETER_KINDS` and this arm's values."""
+        out: list[Variable] = []
         values = iter(self.parameter_vector())
         n = self.n
-        for symbol, per_joint, unit, desc, lower, strict in PARAMETER_KINDS:
-            joints = range(1, n + 1) if per_joint else [0]
-            for k in joints:
-                name = f"{symbol}[{k}]" if per_joint else symbol
-                text = desc.format(k=k, k1=k + 1, km=("the vertical" if k == 1 else f"link {k - 1}"))
-                if symbol == "l" and k == n:
+        for kind in PARAMETER_KINDS:
+            joints = range(1, n + 1) if kind.per_joint else [0]
+            for k, name in zip(joints, kind.fmu_names(n)):
+                text = kind.description.format(k=k, k1=k + 1, km=("the vertical" if k == 1 else f"link {k - 1}"))
+                if kind.name == "l" and k == n:
                     text = f"length of link {k} (joint {k} to the tip)"
-                out.append(Parameter(name, float(next(values)), unit, text, lower, None, strict,
-                                     "tunable" if symbol in TUNABLE else "fixed"))
+                out.append(Variable(name, start=float(next(values)), unit=kind.unit, description=text,
+                                    lower=kind.lower, upper=kind.upper, lower_strict=kind.lower_strict,
+                                    variability=kind.variability))
         return tuple(out)
 
     def signals(self) -> tuple[Signal, ...]:

@@ -87,14 +87,7 @@ def manipulator_spec(
     """
     model = _derived(arm)
     n = model.n
-    decl = model.manipulator.parameters()  # type: ignore[union-attr]
-    parameters = tuple(
-        Variable(
-            name=pd.name, start=pd.value, unit=pd.unit, description=pd.description,
-            lower=pd.lower, upper=pd.upper, lower_strict=pd.lower_strict, variability=pd.variability,
-        )
-        for pd in decl
-    )
+    parameters = model.manipulator.parameters()  # type: ignore[union-attr]
     signals = {sg.name: sg for sg in model.manipulator.signals()}  # type: ignore[union-attr]
     inputs = tuple(
         Variable(sg.name, start=sg.start, unit=sg.unit, description=sg.description, variability="continuous")

@@ -1,10 +1,11 @@
-"""Modelica-style parameter declarations: name, value, unit, description, accepted range.
+"""The plant's declarations beside its parameters: signals, and the range check for plant data.
 
-A :class:`Parameter` is the plant's equivalent of a Modelica declaration
-``parameter Real m(unit="kg", min=0) = 4.5 "mass of link 1"``.  The same
-table feeds the Modelica writer (:mod:`plant.modelica`) and the FMU variable
-table (:mod:`plant.fmu_spec`), so the three views of a parameter cannot
-disagree.
+A parameter of the plant is declared once as the project's one parameter-definition type,
+:class:`fmu_src.parameters.ParameterDef` (:data:`plant.arm.PARAMETER_KINDS`); an arm's values
+make :class:`fmu_src.spec.Variable` objects of them (:meth:`plant.arm.Manipulator.parameters`),
+which feed the Modelica writer (:mod:`plant.modelica`) and the FMU variable table
+(:mod:`plant.fmu_spec`), so the views of a parameter cannot disagree.  A :class:`Signal` declares
+a state, input or output the same way.
 """
 
 from __future__ import annotations
@@ -12,46 +13,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from fmu_src.ranges import Range
-
-
-@dataclass(frozen=True)
-class Parameter:
-    """One scalar parameter.
-
-    Parameters
-    ----------
-    name
-        Structured name, ``"m[1]"``, ``"g"``, as used in the FMU and in Modelica.
-    value
-        Value in SI units.
-    unit
-        SI unit in FMI/Modelica notation (``"kg"``, ``"N.m"``, ``"kg.m2"``), ``""``
-        when dimensionless.
-    description
-        One sentence saying what the parameter is.
-    lower, upper
-        Accepted range; ``None`` means unbounded.  ``lower_strict`` makes
-        ``lower`` exclusive.
-    variability
-        ``"fixed"`` (set before the simulation starts) or ``"tunable"`` (a master may change it
-        during a run: the FMU variability, a Modelica parameter without ``fixed = true``).
-    """
-
-    name: str
-    value: float
-    unit: str
-    description: str
-    lower: float | None = None
-    upper: float | None = None
-    lower_strict: bool = False
-    variability: str = "fixed"
-
-    def __post_init__(self) -> None:
-        check_value(self.name, self.value, self.lower, self.upper, self.lower_strict)
-
-    def range_text(self) -> str:
-        """The accepted range in words (``"> 0"``, ``">= 0"``, ``"finite"``)."""
-        return range_text(self.lower, self.upper, self.lower_strict)
 
 
 def range_text(lower: float | None, upper: float | None, lower_strict: bool = False) -> str:
@@ -84,7 +45,7 @@ class Signal:
     causality
         ``"input"`` or ``"output"``.
     unit, description
-        As for :class:`Parameter`.
+        As for a parameter (:class:`fmu_src.parameters.ParameterDef`).
     start
         Start value: the initial state for states (taken from the parameter
         named in ``start_parameter``), ``0`` for inputs.

@@ -105,3 +105,17 @@ def test_one_parameter_error():
 
     assert plant.errors.ParameterError is controller.errors.ParameterError is cosim.errors.ParameterError \
         is fmu_src.errors.ParameterError
+
+
+def test_one_parameter_definition_type_and_one_range_check():
+    """Plant data and controller gains are declared with the same type, checked by the same range."""
+    from controller.parameters import TABLES
+    from fmu_src.parameters import ParameterDef
+    from fmu_src.ranges import Range
+    from plant.arm import PARAMETER_KINDS
+
+    defs = [*PARAMETER_KINDS, *(d for table in TABLES.values() for d in table)]
+    assert all(type(d) is ParameterDef for d in defs)
+    assert all(isinstance(d.range, Range) for d in defs)
+    kinds = {d.name: d for d in PARAMETER_KINDS}
+    assert kinds["payload"].variability == "tunable" and kinds["m"].variability == "fixed"
