@@ -1,6 +1,7 @@
 """The controllers' parameter tables: one source of truth for names, defaults, units and ranges.
 
-Each controller has an ordered table of :class:`ParameterDef`.  The same table gives
+Each controller has an ordered table of :class:`fmu_src.parameters.ParameterDef` (the project's one
+parameter-definition type).  The same table gives
 
 * the order of the parameter vector ``p`` that the symbolic functions take
   (:func:`split`),

@@ -309,7 +309,7 @@ class Manipulator:
 
     def parameters(self) -> tuple[Variable, ...]:
         """Every parameter as the FMU variable it becomes (name, value as ``start``, unit,
-        description, range, variability), from :data:`PARAMETER_KINDS` and this arm's values."""
+        description, range, variability), from :data:`plant.arm.PARAMETER_KINDS` and this arm's values."""
         out: list[Variable] = []
         values = iter(self.parameter_vector())
         n = self.n
