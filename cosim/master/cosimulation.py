@@ -740,7 +740,7 @@ class CoSimulation:
         total = n_steps + 1  # communication points 0..N; the bar counts the N steps
         chunk = max(1, min(total, CHUNK))
         show = opts.progress
-        if show is None and not _stderr_is_terminal():
+        if show is None and not stderr_is_terminal():
             show = False  # piped to a file: no carriage-return trail
         bar = None
         k = 0
@@ -911,7 +911,8 @@ def _unit_of(v) -> str:
     return getattr(dt, "unit", None) or ""
 
 
-def _stderr_is_terminal() -> bool:
+def stderr_is_terminal() -> bool:
+    """Whether stderr is a terminal (progress bars are shown only there unless asked for)."""
     try:
         return sys.stderr.isatty()
     except (AttributeError, ValueError):

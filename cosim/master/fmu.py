@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import collections
 import ctypes
-import hashlib
 import shutil
 import tempfile
 import weakref
@@ -25,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from cosim.errors import FMUCallError, FMULoadError, ParameterError
+from cosim.results.manifest import sha256_of
 
 #: Instance name -> its log buffer; filled while instances exist (see FMUInstance._make_callbacks).
 _LOGS: dict[str, collections.deque] = {}
@@ -35,15 +35,6 @@ _STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 def status_name(status: int) -> str:
     """``fmi2Status`` as text (``3`` -> ``"Error"``)."""
     return _STATUS[status] if 0 <= status < len(_STATUS) else f"status {status}"
-
-
-def sha256_of(path: Path) -> str:
-    """Hex sha256 of a file."""
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 @dataclass

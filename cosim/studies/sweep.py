@@ -282,10 +282,9 @@ class _Progress:
     def __init__(self, enabled: bool | None) -> None:
         self.bar = None
         if enabled is None:
-            try:
-                enabled = sys.stderr.isatty()  # piped to a file: no carriage-return trail
-            except (AttributeError, ValueError):
-                enabled = False
+            from cosim.master.cosimulation import stderr_is_terminal
+
+            enabled = stderr_is_terminal()  # piped to a file: no carriage-return trail
         if enabled:
             from tqdm import tqdm
 

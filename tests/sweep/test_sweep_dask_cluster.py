@@ -19,25 +19,10 @@ from cosim.studies.sweep import run_sweep
 
 pytest.importorskip("distributed", reason="dask[distributed] is needed for the Dask back end")
 
-STEPS = [2e-3, 1e-3, 5e-4]
-T_STOP = 0.2
-RTOL = 0.15
+# the small study of the other back-end tests, run the same way here
+from tests.sweep.test_sweep_parallel import _comparable as _rows, _study  # noqa: E402
+
 DASK = Path(sys.executable).with_name("dask")
-
-
-def _loops():
-    return [lp for lp in sweep.default_loops() if lp.controller in ("PDController", "ARNNController")]
-
-
-def _study(paper_fmus, **kw):
-    return run_sweep(_loops(), paper_fmus, steps=STEPS, t_stop=T_STOP, boundary_t_stop=T_STOP, rtol=RTOL,
-                     recording=Recording(sample=2e-3, e_tol=0.05), **kw)
-
-
-def _rows(study):
-    table = study.to_json()
-    rows = [{k: v for k, v in r.items() if k not in ("wall_s", "cached", "traceback")} for r in table["rows"]]
-    return rows, table["groups"]
 
 
 def _free_port() -> int:
