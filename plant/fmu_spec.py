@@ -8,7 +8,9 @@ The FMU ``ManipulatorPlant`` hosts eq. (1) of the paper as
     \\dot x = f(t, x, u, p) = (\\dot q,\\; \\ddot q(t, q, \\dot q, \\tau, p)), \\quad
     y = (q, \\dot q, \\ddot q, E), \\quad x(0) = (q_0, \\dot q_0),
 
-with ``qdd`` from the linear solve of :attr:`plant.symbolic_model.SymbolicModel.qdd_expr`
+with ``qdd`` from the absolute-angle form of the same Lagrangian
+(:func:`plant.absolute_dynamics.forward_dynamics_expr`: about a quarter of the operations of the
+Christoffel form :attr:`plant.symbolic_model.SymbolicModel.qdd_expr`, equal to it to round-off)
 and ``E = T + V`` the mechanical energy.  ``p`` is the full parameter vector
 of :func:`plant.arm.parameter_names` (masses, lengths, centre-of-mass
 positions, inertias, g, friction, disturbance, initial state), so one FMU
@@ -20,6 +22,7 @@ from __future__ import annotations
 import casadi
 
 from fmu_src.spec import ModelSpec, Variable
+from plant.absolute_dynamics import forward_dynamics_expr
 from plant.arm import Manipulator
 from plant.errors import ConfigurationError
 from plant.lagrangian import derive_model
@@ -112,7 +115,7 @@ def manipulator_spec(
     t, p = model.t, model.p
     x = casadi.vertcat(model.q, model.qd)
     u = model.tau
-    qdd = model.qdd_expr
+    qdd = forward_dynamics_expr(model)
     xdot = casadi.vertcat(model.qd, qdd)
     y = casadi.vertcat(model.q, model.qd, qdd, model.energy_expr)
     names = list(model.p_names)
