@@ -18,12 +18,16 @@ Functions for the FMI queries (all take ``(t, x, u, p)`` unless noted):
   arm they are 37 times larger than f)
 
 Functions of the communication step.  Inside a step ``u`` and ``p`` are held, so every
-subexpression of the model that depends on ``(u, p)`` alone (the RBF bases of held ``q, qd``,
-products of parameters) has one value for the whole step.  ``casadi.extract_parametric`` cuts
-these subexpressions out of all the functions below at once; they become the vector ``c``
-computed by
+subexpression of the model that depends on ``(u, p)`` alone (the RBF bases of held ``q, qd``)
+has one value for the whole step, and every subexpression of ``p`` alone (products of
+parameters, such as the plant's inertia coefficients) one value until a parameter changes.
+``casadi.extract_parametric`` cuts these subexpressions out of all the functions below at once,
+the parameter-only ones first; they become the vector ``c = (c_p, c_u)`` computed by
 
-* ``<id>_hold(u, p)`` → ``c``, evaluated once after the inputs or parameters change.
+* ``<id>_param(p)`` → ``c_p``, evaluated once after a parameter changes (not after an input);
+* ``<id>_hold(u, p, c_p)`` → ``c_u``, evaluated once after the inputs or parameters change.
+  A model without states has no ``c_u``: its outputs are evaluated once per input anyway, and a
+  separate call would only add its cost.
 
 The others take ``c`` as an extra input and are generated with common subexpression elimination
 (``Function(..., {"cse": True})``), so within one function what several RK4 stages or outputs
@@ -66,7 +70,7 @@ import numpy as np
 from fmu_src.spec import ModelSpec
 
 #: Generated functions, in the order of the C file.
-ROLES = ("ode", "output", "x0", "fwd", "hold", "out", "loc", "f", "rk4", "rk4k")
+ROLES = ("ode", "output", "x0", "fwd", "param", "hold", "out", "loc", "f", "rk4", "rk4k")
 
 #: Where an output value comes from (``Generated.output_source``): a state, an input, an entry
 #: of ``y_out`` or an entry of ``y_loc``.
@@ -79,7 +83,8 @@ class Generated:
 
     ``work`` holds the maximum ``(sz_arg, sz_res, sz_iw, sz_w)`` over the functions.
     ``output_source[i] = (source, index)`` says where ``y[i]`` comes from (:data:`SOURCES`);
-    ``n_hold``, ``n_out``, ``n_loc`` are the lengths of ``c``, ``y_out`` and ``y_loc``.
+    ``n_hold``, ``n_out``, ``n_loc`` are the lengths of ``c``, ``y_out`` and ``y_loc``;
+    ``n_param`` that of ``c_p``, the first part of ``c``.
     The sparsity matrices are boolean: ``dfdx[i, j]`` is True when ``xdot[i]`` depends on ``x[j]``;
     ``init_*`` are the dependencies at initialisation, where ``x = x0(p)``.
     """
@@ -89,6 +94,7 @@ class Generated:
     work: tuple[int, int, int, int]
     output_source: tuple[tuple[str, int], ...]
     n_hold: int
+    n_param: int
     n_out: int
     n_loc: int
     dfdx: np.ndarray
@@ -188,13 +194,14 @@ def build_functions(spec: ModelSpec) -> tuple[dict[str, casadi.Function], dict[s
 
     k1_out = xdot if (nx > 0 and y_out) else sym_kind(0, 1)
     pieces = [y_out_e, k1_out, y_loc_e, xdot, rk4(xdot), rk4(k1_in)]
-    held = casadi.vertcat(u, p)
     pieces = casadi.cse(pieces)  # one node per distinct subexpression, so c has no duplicates
-    if held.numel() > 0:
-        pieces, c_syms, c_exprs = casadi.extract_parametric(pieces, held)
-    else:
-        c_syms, c_exprs = [], []
-    c = _vertcat(sym_kind, c_syms)
+    cp_syms, cp_exprs, cu_syms, cu_exprs = [], [], [], []
+    if np_ > 0:
+        pieces, cp_syms, cp_exprs = casadi.extract_parametric(pieces, p)
+    cp = _vertcat(sym_kind, cp_syms)
+    if nx > 0 and nu > 0:
+        pieces, cu_syms, cu_exprs = casadi.extract_parametric(pieces, casadi.vertcat(u, p, cp))
+    c = _vertcat(sym_kind, [*cp_syms, *cu_syms])
     y_out_c, k1_c, y_loc_c, xdot_c, rk4_c, rk4k_c = pieces
     cse = {"cse": True}
     step_in = [dt, half, sixth]
@@ -210,8 +217,10 @@ def build_functions(spec: ModelSpec) -> tuple[dict[str, casadi.Function], dict[s
             [*names, "dx", "du", "dp"],
             ["dxdot", "dy"],
         ),
-        "hold": casadi.Function(f"{mid}_hold", [u, p], [_vertcat(sym_kind, c_exprs)], ["u", "p"],
-                                ["c"], cse),
+        "param": casadi.Function(f"{mid}_param", [p], [_vertcat(sym_kind, cp_exprs)], ["p"],
+                                 ["c_p"], cse),
+        "hold": casadi.Function(f"{mid}_hold", [u, p, cp], [_vertcat(sym_kind, cu_exprs)],
+                                ["u", "p", "c_p"], ["c_u"], cse),
         "out": casadi.Function(f"{mid}_out", [t, x, u, p, c], [y_out_c, k1_c], [*names, "c"],
                                ["y_out", "k1"], cse),
         "loc": casadi.Function(f"{mid}_loc", [t, x, u, p, c], [y_loc_c], [*names, "c"], ["y_loc"],
@@ -275,7 +284,8 @@ def generate(spec: ModelSpec, out_dir: Path) -> Generated:
         function_names={role: funs[role].name() for role in ROLES},
         work=work,  # type: ignore[arg-type]
         output_source=sources,
-        n_hold=funs["hold"].size1_out(0),
+        n_hold=funs["param"].size1_out(0) + funs["hold"].size1_out(0),
+        n_param=funs["param"].size1_out(0),
         n_out=funs["out"].size1_out(0),
         n_loc=funs["loc"].size1_out(0),
         **patterns,

@@ -109,13 +109,23 @@ static int model_directional(double t, const double *x, const double *u, const d
     return call({f_fwd}, in, 7, out, 2, work);
 }}
 
-static int model_hold(const double *u, const double *p, double *c, const fmu_work *work)
+static int model_param(const double *p, double *c_p, const fmu_work *work)
 {{
-    const double *in[2];
+    const double *in[1];
     double *out[1];
-    in[0] = u; in[1] = p;
-    out[0] = c;
-    return call({f_hold}, in, 2, out, 1, work);
+    in[0] = p;
+    out[0] = c_p;
+    return call({f_param}, in, 1, out, 1, work);
+}}
+
+static int model_hold(const double *u, const double *p, const double *c_p, double *c_u,
+                      const fmu_work *work)
+{{
+    const double *in[3];
+    double *out[1];
+    in[0] = u; in[1] = p; in[2] = c_p;
+    out[0] = c_u;
+    return call({f_hold}, in, 3, out, 1, work);
 }}
 
 static int model_out(double t, const double *x, const double *u, const double *p,
@@ -180,7 +190,7 @@ const fmu_model FMU_MODEL = {{
     {mid_str},
     {guid_str},
     {n_p}, {n_u}, {n_y}, {n_x},
-    {n_c}, {n_out}, {n_loc},
+    {n_c}, {n_c_p}, {n_out}, {n_loc},
     {n_vars},
     VARIABLES,
     Y_SOURCE,
@@ -188,6 +198,7 @@ const fmu_model FMU_MODEL = {{
     {{{sz_arg}, {sz_res}, {sz_iw}, {sz_w}}},
     model_initial_state,
     model_directional,
+    model_param,
     model_hold,
     model_out,
     model_loc,
@@ -216,6 +227,7 @@ def model_c_source(spec: ModelSpec, table: tuple[FmuVariable, ...], generated: G
         rows="\n".join(_row(r) for r in table),
         f_x0=names["x0"],
         f_fwd=names["fwd"],
+        f_param=names["param"],
         f_hold=names["hold"],
         f_out=names["out"],
         f_loc=names["loc"],
@@ -229,6 +241,7 @@ def model_c_source(spec: ModelSpec, table: tuple[FmuVariable, ...], generated: G
         n_y=len(spec.outputs),
         n_x=len(spec.states),
         n_c=generated.n_hold,
+        n_c_p=generated.n_param,
         n_out=generated.n_out,
         n_loc=generated.n_loc,
         max_step=_c_double(spec.default_max_internal_step),

@@ -345,6 +345,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     const fmu_model *m = &FMU_MODEL;
     size_t i;
     int before_init;
+    unsigned inputs_only = FMU_SET_INPUT;
     BEGIN("fmi2SetReal", MASK_Set);
     if (nvr == 0) return fmi2OK;
     NOT_NULL("fmi2SetReal", "vr[]", vr);
@@ -357,6 +358,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             return fail(inst, "fmi2SetReal: unknown value reference %u (this FMU has Real value "
                         "references 0 to %zu)", (unsigned)vr[i], m->n_vars - 1);
         }
+        inputs_only &= inst->access[vr[i]];
         /* the common case: a tunable variable without a range, set to a finite value */
         if ((inst->access[vr[i]] & (FMU_SET_OK | FMU_SET_FIXED | FMU_SET_CHECK)) == FMU_SET_OK
             && isfinite(value[i])) {
@@ -380,7 +382,8 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         }
     }
     for (i = 0; i < nvr; i++) *inst->value_of[vr[i]] = value[i];
-    fmu_touch(inst);
+    if (inputs_only) fmu_touch_inputs(inst);
+    else fmu_touch(inst);
     return fmi2OK;
 }
 

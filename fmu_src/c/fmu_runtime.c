@@ -76,7 +76,7 @@ static void fill_value_table(fmu_instance *inst)
         unsigned access = 0;
         switch (v->kind) {
         case FMU_PARAMETER: where = inst->s.p + v->index; access = FMU_SET_OK; break;
-        case FMU_INPUT: where = inst->s.u + v->index; access = FMU_SET_OK; break;
+        case FMU_INPUT: where = inst->s.u + v->index; access = FMU_SET_OK | FMU_SET_INPUT; break;
         case FMU_STATE: state = v->index; break;
         case FMU_MAX_STEP: where = &inst->s.max_internal_step; access = FMU_SET_OK; break;
         case FMU_INTEGRATOR: where = &inst->s.integrator; access = FMU_SET_OK; break;
@@ -207,6 +207,28 @@ void fmu_touch(fmu_instance *inst)
     inst->k1_valid = 0;
 }
 
+void fmu_touch_inputs(fmu_instance *inst)
+{
+    inst->valid &= FMU_VALID_PARAM;
+    inst->k1_valid = 0;
+}
+
+/* c = (c_p, c_u) up to date: c_p = param(p) if a parameter changed, c_u = hold(u, p, c_p) if an
+   input or a parameter changed. */
+static int update_held(fmu_instance *inst)
+{
+    const fmu_model *m = &FMU_MODEL;
+    if (!(inst->valid & FMU_VALID_PARAM)) {
+        if (m->param(inst->s.p, inst->c, &inst->work)) return 1;
+        inst->valid |= FMU_VALID_PARAM;
+    }
+    if (!(inst->valid & FMU_VALID_HOLD)) {
+        if (m->hold(inst->s.u, inst->s.p, inst->c, inst->c + m->n_c_p, &inst->work)) return 1;
+        inst->valid |= FMU_VALID_HOLD;
+    }
+    return 0;
+}
+
 int fmu_evaluate(fmu_instance *inst, unsigned need)
 {
     const fmu_model *m = &FMU_MODEL;
@@ -217,15 +239,12 @@ int fmu_evaluate(fmu_instance *inst, unsigned need)
         && !(inst->valid & FMU_VALID_X0)) {
         /* before initialisation the states follow the parameters: x = x0(p) */
         if (m->initial_state(inst->s.p, inst->s.x, &inst->work)) return 1;
-        inst->valid = (inst->valid & FMU_VALID_HOLD) | FMU_VALID_X0;
+        inst->valid = (inst->valid & (FMU_VALID_HOLD | FMU_VALID_PARAM)) | FMU_VALID_X0;
         inst->k1_valid = 0;
     }
     missing = need & ~inst->valid;
     if (missing == 0) return 0;
-    if (!(inst->valid & FMU_VALID_HOLD)) {
-        if (m->hold(u, p, inst->c, &inst->work)) return 1;
-        inst->valid |= FMU_VALID_HOLD;
-    }
+    if (update_held(inst)) return 1;
     t = fmu_time(inst);
     if (missing & FMU_VALID_OUT) {
         if (m->out(t, x, u, p, inst->c, inst->y_out, inst->k1, &inst->work)) return 1;
@@ -340,15 +359,12 @@ fmi2Status fmu_do_step(fmu_instance *inst, double h)
         double *xa = inst->xa, *xb = inst->xb, *ks = inst->ks;
         double *xc = inst->s.x;
         size_t i;
-        if (!(inst->valid & FMU_VALID_HOLD)) {
-            if (m->hold(u, p, inst->c, w)) {
-                fmu_log(inst, fmi2Discard, LOG_STATUS_ERROR,
-                        "fmi2DoStep: the model evaluation failed at t = %.16g; the step is "
-                        "rejected and the state before it kept (fmi2LastSuccessfulTime = %.16g)",
-                        t0, t0);
-                return fmi2Discard;
-            }
-            inst->valid |= FMU_VALID_HOLD;
+        if ((~inst->valid & (FMU_VALID_HOLD | FMU_VALID_PARAM)) && update_held(inst)) {
+            fmu_log(inst, fmi2Discard, LOG_STATUS_ERROR,
+                    "fmi2DoStep: the model evaluation failed at t = %.16g; the step is "
+                    "rejected and the state before it kept (fmi2LastSuccessfulTime = %.16g)",
+                    t0, t0);
+            return fmi2Discard;
         }
         for (j = 0; j < N; j++) {
             double tj = t0 + (double)j * dt;
@@ -391,8 +407,8 @@ fmi2Status fmu_do_step(fmu_instance *inst, double h)
     }
     inst->s.k += 1;
     inst->s.last_successful_time = fmu_time(inst);
-    /* time and state changed; u and p did not, so c = hold(u, p) stays */
-    inst->valid &= FMU_VALID_HOLD;
+    /* time and state changed; u and p did not, so c = (c_p, c_u) stays */
+    inst->valid &= FMU_VALID_HOLD | FMU_VALID_PARAM;
     inst->k1_valid = 0;
     return fmi2OK;
 }

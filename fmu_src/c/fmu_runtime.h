@@ -104,12 +104,13 @@ typedef struct {
 
 /* The model: identity, table and the generated functions (fmu_src/codegen.py).  Each function
    returns 0 on success.  c (n_c values) holds what depends on the held inputs and the parameters
-   alone, computed by hold(u, p); the others read it. */
+   alone; the others read it.  Its first n_c_p values depend on the parameters alone, computed by
+   param(p) when a parameter changed; the rest by hold(u, p, c_p) when an input changed. */
 typedef struct {
     const char *model_identifier;
     const char *guid;
     size_t n_p, n_u, n_y, n_x;
-    size_t n_c, n_out, n_loc;            /* lengths of c, y_out, y_loc */
+    size_t n_c, n_c_p, n_out, n_loc;     /* lengths of c, its parameter part c_p, y_out, y_loc */
     size_t n_vars;                       /* number of value references */
     const fmu_variable *vars;
     const fmu_output_source *y_source;   /* n_y entries */
@@ -120,7 +121,9 @@ typedef struct {
     int (*directional)(double t, const double *x, const double *u, const double *p,
                        const double *dx, const double *du, const double *dp,
                        double *dxdot, double *dy, const fmu_work *work);
-    int (*hold)(const double *u, const double *p, double *c, const fmu_work *work);
+    int (*param)(const double *p, double *c_p, const fmu_work *work);
+    int (*hold)(const double *u, const double *p, const double *c_p, double *c_u,
+                const fmu_work *work);
     /* y_out and, when n_x > 0 and n_out > 0, k1 = f(t, x, u, p) */
     int (*out)(double t, const double *x, const double *u, const double *p, const double *c,
                double *y_out, double *k1, const fmu_work *work);
@@ -186,17 +189,19 @@ typedef struct {
 } fmu_snapshot;
 
 /* Which derived values are up to date (bits of fmu_instance.valid). */
-#define FMU_VALID_HOLD 1u      /* c = hold(u, p)                               */
+#define FMU_VALID_HOLD 1u      /* c_u = hold(u, p, c_p)                        */
 #define FMU_VALID_OUT 2u       /* y_out (and k1 if the model computes it)      */
 #define FMU_VALID_LOC 4u       /* y_loc                                        */
 #define FMU_VALID_XDOT 8u      /* xdot                                         */
 #define FMU_VALID_X0 16u       /* x = x0(p), before the end of initialisation  */
+#define FMU_VALID_PARAM 32u    /* c_p = param(p)                               */
 
 /* How a value reference may be set (bits of fmu_instance.access, above the FMU_VALID_* bits
    reading it needs). */
 #define FMU_SET_OK 0x100u      /* a parameter, an input or a runtime parameter               */
 #define FMU_SET_FIXED 0x200u   /* a fixed parameter: only before the end of initialisation   */
 #define FMU_SET_CHECK 0x400u   /* a range (or, for integrator, the values 0 and 1) to check  */
+#define FMU_SET_INPUT 0x800u   /* an input: setting it leaves c_p = param(p) valid          */
 #define FMU_NEED_MASK 0xffu
 
 typedef struct {
@@ -284,6 +289,8 @@ static inline int fmu_update(fmu_instance *inst, unsigned need)
 
 /* Mark every derived value stale (after a change of input, parameter or the whole state). */
 void fmu_touch(fmu_instance *inst);
+/* After inputs only were set: like fmu_touch, but c_p = param(p) stays valid. */
+void fmu_touch_inputs(fmu_instance *inst);
 
 
 /* Whether value is accepted by variable v (finite, in range and, for the integrator, 0 or 1). */

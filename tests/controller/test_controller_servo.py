@@ -61,11 +61,24 @@ def paper_law():
 
 @pytest.mark.parametrize("controller", ["ARNNController", "PDController", "BacksteppingController"])
 @pytest.mark.parametrize("what", ["y", "xdot", "loop"])
-def test_defaults_reproduce_commit_5d66484_bit_for_bit(paper_law, controller, what):
-    """Seeded random inputs (outputs, weight derivatives) and a 30 ms closed loop at h = 1e-5 s."""
+def test_defaults_reproduce_commit_5d66484(paper_law, controller, what):
+    """Seeded random inputs (outputs, weight derivatives) bit for bit, and a 30 ms closed loop at
+    h = 1e-5 s to round-off.
+
+    The loop runs against this tree's plant, whose forward dynamics are now evaluated in the
+    absolute-angle form (:mod:`plant.absolute_dynamics`), equal to the old Christoffel form to
+    round-off, not bit for bit; so the loop's rows must agree to 1e-9 of each signal's largest
+    magnitude (as ``tests/fmu_src/test_runtime_scenarios.py`` asks of the 10 s runs), while the
+    controller's own values, ``y`` and ``xdot``, must be identical.
+    """
     stored, now = paper_law
     key = f"{controller}/{what}"
     assert now[key].shape == stored[key].shape
+    if what == "loop":
+        scale = np.max(np.abs(stored[key]), axis=1, keepdims=True)
+        err = np.abs(now[key] - stored[key])
+        assert np.all(err <= 1e-9 * scale), f"{key}: max relative difference {np.max(err / scale):.3g}"
+        return
     assert np.array_equal(now[key], stored[key]), (
         f"{key}: max difference {np.max(np.abs(now[key] - stored[key])):.3g}")
 
