@@ -12,12 +12,13 @@ Co-Simulation loop, modelled on the Reference FMUs' ``fmusim``.  Install it with
 What fmi-sim 0.7.0 does in Co-Simulation (read from its ``src/sim/fmi3/{cs,io,schema}.rs``):
 
 * communication points ``t_k = t_start + k * output_interval`` (``--output-interval``; its
-  ``--step`` option is not used in Co-Simulation), no step past ``-f`` (the stop time, which it
-  also passes to ``fmi3EnterInitializationMode``);
+  ``--step`` option is not used in Co-Simulation) until ``t_k >= t_stop`` (``-f``, also passed
+  to ``fmi3EnterInitializationMode``; the last point is not clipped to it, so ``t_stop`` should
+  be a multiple of the interval);
 * before each ``fmi3DoStep(t_k, ...)`` it sets every continuous input to the input CSV's linear
   interpolation at ``t_k`` (at a sample time: that sample itself); it records every variable
   of causality ``output`` after ``fmi3ExitInitializationMode`` and after each step, before the
-  next inputs are set, and writes them as CSV with the header ``<outputs...>,time``;
+  next inputs are set, and writes them as CSV with the header ``time,<outputs...>``;
 * it reads and writes every variable as one scalar (``fmi3GetFloat64`` / ``fmi3SetFloat64``
   with ``nValues = 1``) and reads no ``<Dimension>``: an array variable must have exactly one
   element (the FMUs refuse any other ``nValues`` with ``fmi3Error`` and a message);
