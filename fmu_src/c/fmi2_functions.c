@@ -41,6 +41,9 @@
    repeated step (an error of at least h). */
 #define FMU_TIME_TOLERANCE 1e-3
 
+/* The names the runtime's messages give the entry points. */
+static const fmu_api_names FMI2_NAMES = {"fmi2DoStep", "fmi2LastSuccessfulTime"};
+
 static const char *state_name(int s)
 {
     switch (s) {
@@ -201,7 +204,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         log_without_instance(functions, instanceName, message);
         return NULL;
     }
-    inst = fmu_instance_new(instanceName, functions);
+    inst = fmu_instance_new(instanceName, functions, &FMI2_NAMES);
     if (inst == NULL) {
         log_without_instance(functions, instanceName, "fmi2Instantiate: out of memory");
         return NULL;

@@ -19,8 +19,8 @@
  * The runtime's machine states serve FMI 3.0: Instantiated, InitializationMode, StepComplete
  * (= Step Mode), StepFailed (= Step Mode after a discarded step), Terminated, Error; the
  * Configuration Mode is a flag of this file (the runtime never sees it: no FMU state may be taken
- * there).  The runtime's own messages name the FMI 2.0 functions they were written for
- * (fmi2DoStep for fmi3DoStep).
+ * there).  The runtime's own messages (those of fmu_do_step) name the FMI 3.0 functions: the
+ * instance carries FMI3_NAMES.
  */
 #include <math.h>
 #include <stdarg.h>
@@ -51,6 +51,10 @@
                        | ST_TERMINATED | ST_ERROR)
 #define MASK_Derivative MASK_Get
 #define MASK_DoStep ST_STEP_COMPLETE
+
+/* The names the runtime's messages give the entry points: fmi3DoStep returns the last successful
+   time in its argument lastSuccessfulTime. */
+static const fmu_api_names FMI3_NAMES = {"fmi3DoStep", "lastSuccessfulTime"};
 
 /* as in fmi2_functions.c: a communication point matches the FMU time within this fraction of h */
 #define FMU_TIME_TOLERANCE 1e-3
@@ -374,7 +378,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     cb.freeMemory = release;
     cb.stepFinished = NULL;
     cb.componentEnvironment = env;
-    inst = fmu_instance_new(instanceName, &cb);
+    inst = fmu_instance_new(instanceName, &cb, &FMI3_NAMES);
     if (inst == NULL) {
         env_free(env);
         log_without_instance(instanceEnvironment, logMessage,

@@ -103,7 +103,8 @@ static void fill_value_table(fmu_instance *inst)
     }
 }
 
-fmu_instance *fmu_instance_new(const char *name, const fmi2CallbackFunctions *cb)
+fmu_instance *fmu_instance_new(const char *name, const fmi2CallbackFunctions *cb,
+                               const fmu_api_names *api)
 {
     const fmu_model *m = &FMU_MODEL;
     const fmu_work_size *ws = &m->work_size;
@@ -117,6 +118,7 @@ fmu_instance *fmu_instance_new(const char *name, const fmi2CallbackFunctions *cb
         return NULL;
     }
     inst->cb = *cb;
+    inst->api = api;
     inst->instance_name = (char *)cb->allocateMemory(len + 1, 1);
     d = (double *)cb->allocateMemory(at_least_one(n_doubles()), sizeof(double));
     inst->work_block = cb->allocateMemory(1, at_least_one(ws->n_arg * sizeof(double *)
@@ -319,9 +321,9 @@ fmi2Status fmu_do_step(fmu_instance *inst, double h)
         double ratio = h / inst->s.max_internal_step;
         if (!(ratio <= FMU_MAX_INTERNAL_STEPS)) {
             fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
-                    "fmi2DoStep: communicationStepSize / max_internal_step = %g / %g needs more "
+                    "%s: communicationStepSize / max_internal_step = %g / %g needs more "
                     "than %.0f internal steps; increase max_internal_step",
-                    h, inst->s.max_internal_step, FMU_MAX_INTERNAL_STEPS);
+                    inst->api->do_step, h, inst->s.max_internal_step, FMU_MAX_INTERNAL_STEPS);
             return fmi2Error;
         }
         N = (long long)ceil(ratio * (1.0 - 8.0 * DBL_EPSILON));
@@ -331,8 +333,9 @@ fmi2Status fmu_do_step(fmu_instance *inst, double h)
         inst->n_internal = N;
     }
     dt = h / (double)N;
-    fmu_log(inst, fmi2OK, LOG_STEP, "fmi2DoStep: t = %.16g, h = %.16g: %lld %s steps of %.16g",
-            t0, h, N, inst->s.integrator == FMU_INTEGRATOR_EULER ? "explicit Euler" : "RK4", dt);
+    fmu_log(inst, fmi2OK, LOG_STEP, "%s: t = %.16g, h = %.16g: %lld %s steps of %.16g",
+            inst->api->do_step, t0, h, N,
+            inst->s.integrator == FMU_INTEGRATOR_EULER ? "explicit Euler" : "RK4", dt);
 
     if (n > 0) {
         const int euler = inst->s.integrator == FMU_INTEGRATOR_EULER;
@@ -343,9 +346,9 @@ fmi2Status fmu_do_step(fmu_instance *inst, double h)
         if (!(inst->valid & FMU_VALID_HOLD)) {
             if (m->hold(u, p, inst->c, w)) {
                 fmu_log(inst, fmi2Discard, LOG_STATUS_ERROR,
-                        "fmi2DoStep: the model evaluation failed at t = %.16g; the step is "
-                        "rejected and the state before it kept (fmi2LastSuccessfulTime = %.16g)",
-                        t0, t0);
+                        "%s: the model evaluation failed at t = %.16g; the step is "
+                        "rejected and the state before it kept (%s = %.16g)",
+                        inst->api->do_step, t0, inst->api->last_successful_time, t0);
                 return fmi2Discard;
             }
             inst->valid |= FMU_VALID_HOLD;
@@ -369,11 +372,11 @@ fmi2Status fmu_do_step(fmu_instance *inst, double h)
             }
             if (fail || !all_finite(xn, n)) {
                 fmu_log(inst, fmi2Discard, LOG_STATUS_ERROR,
-                        "fmi2DoStep: the state became non-finite (or the model evaluation failed) "
+                        "%s: the state became non-finite (or the model evaluation failed) "
                         "in internal step %lld of %lld at t = %.16g; the step from t = %.16g is "
-                        "rejected and the state before it kept (fmi2LastSuccessfulTime = %.16g). "
+                        "rejected and the state before it kept (%s = %.16g). "
                         "Check the inputs and parameters, or reduce the step",
-                        j + 1, N, tj, t0, t0);
+                        inst->api->do_step, j + 1, N, tj, t0, inst->api->last_successful_time, t0);
                 return fmi2Discard;
             }
             xc = xn;

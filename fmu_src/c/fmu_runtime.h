@@ -199,8 +199,17 @@ typedef struct {
 #define FMU_SET_CHECK 0x400u   /* a range (or, for integrator, the values 0 and 1) to check  */
 #define FMU_NEED_MASK 0xffu
 
+/* How the runtime's own messages name the entry points of the FMI API an instance was created
+   through: each API layer (fmi2_functions.c, fmi3_functions.c) passes its table to
+   fmu_instance_new. */
+typedef struct {
+    const char *do_step;               /* "fmi2DoStep", "fmi3DoStep"                  */
+    const char *last_successful_time;  /* "fmi2LastSuccessfulTime", "lastSuccessfulTime" */
+} fmu_api_names;
+
 typedef struct {
     fmi2CallbackFunctions cb;
+    const fmu_api_names *api;  /* the names for messages, never NULL */
     char *instance_name;
     int log_on[LOG_N_CATEGORIES];
     fmu_snapshot s;
@@ -262,8 +271,10 @@ static inline double fmu_time(const fmu_instance *inst)
     return inst->s.t_base + (double)inst->s.k * inst->s.h_current;
 }
 
-/* Allocation and release of an instance; NULL on failure (already logged). */
-fmu_instance *fmu_instance_new(const char *name, const fmi2CallbackFunctions *cb);
+/* Allocation and release of an instance; NULL on failure (already logged).  api: the names
+   of the calling API's entry points, for the runtime's messages (a static table). */
+fmu_instance *fmu_instance_new(const char *name, const fmi2CallbackFunctions *cb,
+                               const fmu_api_names *api);
 void fmu_instance_free(fmu_instance *inst);
 
 /* Start values for parameters, inputs, time, internal step; x = x0(p). */
