@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 import re
 import zipfile
-from ctypes import byref, c_bool, c_char_p, c_double, c_int, c_int32, c_size_t, c_uint64, c_void_p
+from ctypes import c_bool, c_char_p, c_double, c_int, c_int32, c_size_t, c_uint64, c_void_p
 
 import pytest
 

@@ -49,6 +49,23 @@ def master_jacobi_default(loop_fmus):
 
 
 @pytest.fixture(scope="session")
+def wine(tmp_path_factory):
+    """The environment of a Wine prefix of this session, booted once for every test that runs a
+    win64 binary and stopped at the end; skips when mingw-w64 (no win64 binaries) or Wine is
+    missing."""
+    from win64_build import MINGW_INSTALL, have_mingw
+    from wine_driver import WINE_INSTALL, boot_wine, have_wine, stop_wine
+
+    if not have_mingw():
+        pytest.skip(f"mingw-w64 is not installed, so the FMUs ship no win64 binary: {MINGW_INSTALL}")
+    if not have_wine():
+        pytest.skip(f"Wine is not installed, so the win64 DLLs cannot be executed: {WINE_INSTALL}")
+    env = boot_wine(tmp_path_factory.mktemp("wineprefix"))
+    yield env
+    stop_wine(env)
+
+
+@pytest.fixture(scope="session")
 def libcosim():
     try:
         return import_libcosim()

@@ -25,8 +25,8 @@ import pytest
 
 from interop_setup import PARAMETERS, SPECS
 from win64_build import MINGW_INSTALL, have_mingw
-from wine_driver import (LIBM_PROBE_C, WINE, WINE_INSTALL, DriverFailed, boot_wine, build_driver,
-                         build_twice, have_wine, run, run_driver, script, stop_wine, windows_path)
+from wine_driver import (LIBM_PROBE_C, WINE, WINE_INSTALL, DriverFailed, build_driver, build_twice,
+                         have_wine, run, run_driver, script, windows_path)
 
 #: Steps per run (of the FMU's default experiment step, 1e-3 s).
 N_STEPS = 400
@@ -52,14 +52,6 @@ def drivers(tmp_path_factory):
     if not have_wine():
         pytest.skip(f"Wine is not installed, so the win64 DLLs cannot be executed: {WINE_INSTALL}")
     return build_driver(tmp_path_factory.mktemp("driver"))
-
-
-@pytest.fixture(scope="session")
-def wine(tmp_path_factory, drivers):
-    """The environment of a Wine prefix of this session (booted once, stopped at the end)."""
-    env = boot_wine(tmp_path_factory.mktemp("wineprefix"))
-    yield env
-    stop_wine(env)
 
 
 class Extracted:
