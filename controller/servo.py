@@ -149,15 +149,22 @@ def workspace_bounds(arm, params: ParameterSet, samples: int = 3000, seed: int =
     qs = o + unit * q_half
     qds = rng.uniform(-1, 1, (len(qs), n)) * qd_half
     qds[-len(corners):] = corners * qd_half
-    lam_lo, lam_hi, M_max, C_max, G_max, F_max = math.inf, 0.0, 0.0, 0.0, 0.0, 0.0
-    for q, qd in zip(qs, qds):
-        M = np.asarray(arm.M(q), float)
-        ev = np.linalg.eigvalsh(0.5 * (M + M.T))
-        lam_lo, lam_hi = min(lam_lo, ev[0]), max(lam_hi, ev[-1])
-        M_max = max(M_max, float(np.max(np.abs(M))))
-        C_max = max(C_max, float(np.max(np.abs(np.asarray(arm.C(q, qd), float)))))
-        G_max = max(G_max, float(np.max(np.abs(np.asarray(arm.G(q), float)))))
-        F_max = max(F_max, float(np.max(np.abs(np.asarray(arm.F(qd), float)))))
+    N = len(qs)
+
+    def stacked(fun, *args) -> np.ndarray:
+        # one mapped evaluation over all samples (the same function per column, so the same
+        # values as N separate calls): N x rows x cols
+        out = np.asarray(fun.map(N)(*[a.T for a in args]), float)
+        cols = out.shape[1] // N
+        return out.reshape(out.shape[0], N, cols).transpose(1, 0, 2)
+
+    M = stacked(arm.M, qs)
+    ev = np.linalg.eigvalsh(0.5 * (M + M.transpose(0, 2, 1)))
+    lam_lo, lam_hi = float(ev[:, 0].min()), float(ev[:, -1].max())
+    M_max = float(np.max(np.abs(M)))
+    C_max = float(np.max(np.abs(stacked(arm.C, qs, qds))))
+    G_max = float(np.max(np.abs(stacked(arm.G, qs))))
+    F_max = float(np.max(np.abs(stacked(arm.F, qds))))
     c, d = params["rbf_centre"], float(params["rbf_width"][0])
     Xq = _basis(qs, c, d)
     XC = _basis(np.hstack([qs, qds]), c, d)
