@@ -15,7 +15,8 @@ Public API
 ``verify_properties(model)``
     Properties 1-3 (:mod:`plant.properties`).
 
-Importing the package imports CasADi but builds nothing.
+Importing the package imports CasADi but builds nothing; SymPy (the exact proofs) is imported
+when ``verify_properties`` is first used.
 """
 
 from plant.arm import Link, Manipulator, parameter_names
@@ -24,7 +25,6 @@ from plant.examples import example_arm
 from plant.lagrangian import derive_model
 from plant.paper import paper_arm, paper_manipulator
 from plant.printed import printed_model
-from plant.properties import verify_properties
 from plant.symbolic_model import SymbolicModel
 
 __all__ = [
@@ -43,3 +43,13 @@ __all__ = [
     "printed_model",
     "verify_properties",
 ]
+
+
+def __getattr__(name: str):
+    # verify_properties needs SymPy (the exact proofs of plant.properties), about 0.3 s to
+    # import; a co-simulation or a study worker imports plant without ever calling it
+    if name == "verify_properties":
+        from plant.properties import verify_properties
+
+        return verify_properties
+    raise AttributeError(f"module 'plant' has no attribute {name!r}")
