@@ -255,8 +255,11 @@ class SampledReference:
         step = casadi.Function("cosim_reference_step", [X, t], [Xn, R], ["X", "t"], ["X_next", "record"])
         opts = {}
         if self.jit:
-            opts = {"jit": True, "compiler": "shell", "jit_name": "cosim_reference", "jit_cleanup": True,
-                    "jit_options": {"flags": ["-O2"], "verbose": False, "directory": self._jit_dir()}}
+            # jit_cleanup off: the scratch folder goes as a whole with this object (_jit_dir), and
+            # CasADi's own cleanup, running when its functions die, found the files gone and warned
+            opts = {"jit": True, "compiler": "shell", "jit_name": "cosim_reference", "jit_cleanup": False,
+                    "jit_options": {"flags": ["-O2"], "verbose": False, "cleanup": False,
+                                    "directory": self._jit_dir()}}
         loop = step.mapaccum("cosim_reference_loop", self.chunk, [0], [0], opts)
         self._cache[key] = (step, loop)
         return self._cache[key]
