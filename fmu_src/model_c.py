@@ -77,109 +77,100 @@ static const fmu_variable VARIABLES[{n_vars}] = {{
 {rows}
 }};
 
-typedef int (*casadi_fn)(const casadi_real **arg, casadi_real **res, casadi_int *iw,
-                         casadi_real *w, int mem);
-
-static int call(casadi_fn fn, const double *const *in, size_t n_in, double *const *out,
-                size_t n_out, const fmu_work *work)
-{{
-    size_t i;
-    for (i = 0; i < n_in; i++) work->arg[i] = in[i];
-    for (i = 0; i < n_out; i++) work->res[i] = out[i];
-    return fn(work->arg, work->res, work->iw, work->w, 0);
-}}
+/* Each wrapper fills the instance's CasADi argument and result pointer arrays (sized for the
+   largest function, fmu_work_size) and calls the generated function. */
 
 static int model_initial_state(const double *p, double *x0, const fmu_work *work)
 {{
-    const double *in[1];
-    double *out[1];
+    const double **in = work->arg;
+    double **out = work->res;
     in[0] = p;
     out[0] = x0;
-    return call({f_x0}, in, 1, out, 1, work);
+    return {f_x0}(in, out, work->iw, work->w, 0);
 }}
 
 static int model_directional(double t, const double *x, const double *u, const double *p,
                              const double *dx, const double *du, const double *dp,
                              double *dxdot, double *dy, const fmu_work *work)
 {{
-    const double *in[7];
-    double *out[2];
+    const double **in = work->arg;
+    double **out = work->res;
     in[0] = &t; in[1] = x; in[2] = u; in[3] = p; in[4] = dx; in[5] = du; in[6] = dp;
     out[0] = dxdot; out[1] = dy;
-    return call({f_fwd}, in, 7, out, 2, work);
+    return {f_fwd}(in, out, work->iw, work->w, 0);
 }}
 
 static int model_param(const double *p, double *c_p, const fmu_work *work)
 {{
-    const double *in[1];
-    double *out[1];
+    const double **in = work->arg;
+    double **out = work->res;
     in[0] = p;
     out[0] = c_p;
-    return call({f_param}, in, 1, out, 1, work);
+    return {f_param}(in, out, work->iw, work->w, 0);
 }}
 
 static int model_hold(const double *u, const double *p, const double *c_p, double *c_u,
                       const fmu_work *work)
 {{
-    const double *in[3];
-    double *out[1];
+    const double **in = work->arg;
+    double **out = work->res;
     in[0] = u; in[1] = p; in[2] = c_p;
     out[0] = c_u;
-    return call({f_hold}, in, 3, out, 1, work);
+    return {f_hold}(in, out, work->iw, work->w, 0);
 }}
 
 static int model_out(double t, const double *x, const double *u, const double *p,
                      const double *c, double *y_out, double *k1, const fmu_work *work)
 {{
-    const double *in[5];
-    double *out[2];
+    const double **in = work->arg;
+    double **out = work->res;
     in[0] = &t; in[1] = x; in[2] = u; in[3] = p; in[4] = c;
     out[0] = y_out; out[1] = k1;
-    return call({f_out}, in, 5, out, 2, work);
+    return {f_out}(in, out, work->iw, work->w, 0);
 }}
 
 static int model_loc(double t, const double *x, const double *u, const double *p,
                      const double *c, double *y_loc, const fmu_work *work)
 {{
-    const double *in[5];
-    double *out[1];
+    const double **in = work->arg;
+    double **out = work->res;
     in[0] = &t; in[1] = x; in[2] = u; in[3] = p; in[4] = c;
     out[0] = y_loc;
-    return call({f_loc}, in, 5, out, 1, work);
+    return {f_loc}(in, out, work->iw, work->w, 0);
 }}
 
 static int model_f(double t, const double *x, const double *u, const double *p,
                    const double *c, double *xdot, const fmu_work *work)
 {{
-    const double *in[5];
-    double *out[1];
+    const double **in = work->arg;
+    double **out = work->res;
     in[0] = &t; in[1] = x; in[2] = u; in[3] = p; in[4] = c;
     out[0] = xdot;
-    return call({f_f}, in, 5, out, 1, work);
+    return {f_f}(in, out, work->iw, work->w, 0);
 }}
 
 static int model_rk4(double t, const double *x, const double *u, const double *p,
                      const double *c, double dt, double half, double sixth, double *x_next,
                      const fmu_work *work)
 {{
-    const double *in[8];
-    double *out[1];
+    const double **in = work->arg;
+    double **out = work->res;
     in[0] = &t; in[1] = x; in[2] = u; in[3] = p; in[4] = c; in[5] = &dt; in[6] = &half;
     in[7] = &sixth;
     out[0] = x_next;
-    return call({f_rk4}, in, 8, out, 1, work);
+    return {f_rk4}(in, out, work->iw, work->w, 0);
 }}
 
 static int model_rk4k(double t, const double *x, const double *u, const double *p,
                       const double *c, const double *k1, double dt, double half, double sixth,
                       double *x_next, const fmu_work *work)
 {{
-    const double *in[9];
-    double *out[1];
+    const double **in = work->arg;
+    double **out = work->res;
     in[0] = &t; in[1] = x; in[2] = u; in[3] = p; in[4] = c; in[5] = k1; in[6] = &dt;
     in[7] = &half; in[8] = &sixth;
     out[0] = x_next;
-    return call({f_rk4k}, in, 9, out, 1, work);
+    return {f_rk4k}(in, out, work->iw, work->w, 0);
 }}
 
 static const fmu_output_source Y_SOURCE[{n_y_table}] = {{

@@ -80,21 +80,20 @@ static fmi2Status fail(fmu_instance *inst, const char *fmt, ...)
     return fmi2Error;
 }
 
-static int allowed(fmu_instance *inst, const char *function, int mask)
+static fmi2Status refused(fmu_instance *inst, const char *function)
 {
-    if (inst->s.machine_state & mask) {
-        fmu_log(inst, fmi2OK, LOG_CALLS, "%s", function);
-        return 1;
-    }
-    fail(inst, "%s: illegal call sequence: the call is not allowed in state %s", function,
-         state_name(inst->s.machine_state));
-    return 0;
+    return fail(inst, "%s: illegal call sequence: the call is not allowed in state %s", function,
+                state_name(inst->s.machine_state));
 }
 
+/* Every entry point's start: the instance, the state against the function's mask of allowed
+   states (a refused call is logged and answers fmi2Error), the call logged when LOG_CALLS is on.
+   A macro, so the common case costs a test and no call. */
 #define BEGIN(function, mask) \
     fmu_instance *inst = (fmu_instance *)c; \
     if (inst == NULL) return fmi2Error; \
-    if (!allowed(inst, function, mask)) return fmi2Error
+    if (!(inst->s.machine_state & (mask))) return refused(inst, function); \
+    fmu_log(inst, fmi2OK, LOG_CALLS, "%s", function)
 
 #define NOT_NULL(function, what, ptr) \
     do { if ((ptr) == NULL) return fail(inst, "%s: argument %s is NULL", function, what); } while (0)

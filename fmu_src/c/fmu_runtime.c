@@ -225,7 +225,10 @@ static int update_held(fmu_instance *inst)
         inst->valid |= FMU_VALID_PARAM;
     }
     if (!(inst->valid & FMU_VALID_HOLD)) {
-        if (m->hold(inst->s.u, inst->s.p, inst->c, inst->c + m->n_c_p, &inst->work)) return 1;
+        if (m->n_c > m->n_c_p
+            && m->hold(inst->s.u, inst->s.p, inst->c, inst->c + m->n_c_p, &inst->work)) {
+            return 1;
+        }
         inst->valid |= FMU_VALID_HOLD;
     }
     return 0;
