@@ -34,3 +34,12 @@ def arnn_state(weights, ps: ParameterSet) -> np.ndarray:
     a, w, phi = ps["traj_amplitude"], ps["traj_omega"], ps["traj_phase"]
     return np.concatenate([np.asarray(weights, float), a * w * np.cos(phi), -a * w * w * np.sin(phi),
                            np.zeros(ps.n)])
+
+
+def evaluate(fun, t, x, q, qd, ps: ParameterSet) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """``(xdot, outputs by signal)`` of a law's CasADi functions (``fun.ode``, ``fun.output``) at
+    ``t, x`` with the inputs ``u = (q, qd)`` and the parameter set ``ps``."""
+    u = np.concatenate([q, qd])
+    y = fun.output(t, x, u, ps.vector()).full().ravel()
+    xdot = fun.ode(t, x, u, ps.vector()).full().ravel()
+    return xdot, {s: y[sl] for s, sl in fun.output_slices().items()}

@@ -10,7 +10,7 @@ import pytest
 from controller.arnn import SIGNALS, arnn_functions, state_names, weight_count
 from controller.parameters import ParameterSet
 from controller.reference import arnn_reference, basis
-from controller_test_helpers import as_dict, assert_close, random_inputs
+from controller_test_helpers import as_dict, assert_close, evaluate, random_inputs
 
 ID = "ARNNController"
 
@@ -18,13 +18,6 @@ ID = "ARNNController"
 @pytest.fixture(scope="module")
 def functions():
     return {n: arnn_functions(n) for n in (1, 2, 3, 6)}
-
-
-def _evaluate(fun, t, x, q, qd, ps):
-    u = np.concatenate([q, qd])
-    y = fun.output(t, x, u, ps.vector()).full().ravel()
-    xdot = fun.ode(t, x, u, ps.vector()).full().ravel()
-    return xdot, {s: y[sl] for s, sl in fun.output_slices().items()}
 
 
 def test_weight_count_is_120_for_three_joints(functions):
@@ -51,7 +44,7 @@ def test_symbolic_law_equals_numpy_reference(functions, rng, n, variant):
     for _ in range(10):
         t, q, qd = random_inputs(rng, n)
         x = rng.normal(0.0, 2.0, weight_count(n))
-        xdot, sig = _evaluate(functions[n], t, x, q, qd, ps)
+        xdot, sig = evaluate(functions[n], t, x, q, qd, ps)
         xdot_ref, sig_ref = arnn_reference(t, x, q, qd, P)
         assert_close(xdot, xdot_ref, what="weight derivatives")
         for s in SIGNALS:
@@ -65,7 +58,7 @@ def test_tau_is_law_33_of_the_observables(functions, rng):
     for _ in range(10):
         t, q, qd = random_inputs(rng, 3)
         x = rng.normal(0.0, 1.0, 120)
-        _, sig = _evaluate(functions[3], t, x, q, qd, ps)
+        _, sig = evaluate(functions[3], t, x, q, qd, ps)
         q_d = np.array([np.sin(1.5 * t), 0.5 * np.sin(2 * t), np.sin(1.5 * t)])
         qd_d = np.array([1.5 * np.cos(1.5 * t), np.cos(2 * t), 1.5 * np.cos(1.5 * t)])
         z1 = q_d - q
@@ -83,7 +76,7 @@ def test_y_hat_from_single_weights_is_the_basis_function(functions, rng):
     t, q, qd = random_inputs(rng, 3)
     names = state_names(3)
     centres, d = ps["rbf_centre"], ps["rbf_width"][0]
-    _, sig0 = _evaluate(functions[3], t, np.zeros(120), q, qd, ps)
+    _, sig0 = evaluate(functions[3], t, np.zeros(120), q, qd, ps)
     alpha1 = sig0["z2"] + qd
     qd_d = alpha1 - 80.0 * sig0["z1"]
     alpha1_dot = (-np.array([1.5**2 * np.sin(1.5 * t), 0.5 * 4 * np.sin(2 * t), 1.5**2 * np.sin(1.5 * t)])
@@ -101,7 +94,7 @@ def test_y_hat_from_single_weights_is_the_basis_function(functions, rng):
     for name, (row, value) in cases.items():
         x = np.zeros(120)
         x[names.index(name)] = 1.0
-        _, sig = _evaluate(functions[3], t, x, q, qd, ps)
+        _, sig = evaluate(functions[3], t, x, q, qd, ps)
         expected = np.zeros(3)
         expected[row] = value
         assert_close(sig["y_hat"], expected, what=name)
@@ -114,7 +107,7 @@ def test_learning_terms_are_the_lyapunov_cross_terms(functions, rng):
     for _ in range(5):
         t, q, qd = random_inputs(rng, 3)
         x = rng.normal(0.0, 1.0, 120)
-        xdot, sig = _evaluate(functions[3], t, x, q, qd, ps)
+        xdot, sig = evaluate(functions[3], t, x, q, qd, ps)
         assert_close(np.sum(x * xdot / k), sig["z2"] @ sig["y_hat"], what="cross terms")
 
 
@@ -124,8 +117,8 @@ def test_e_modification_is_the_leakage_with_norm_of_z2(functions, rng):
     eta_k = np.repeat([0.1 * 15, 0.2 * 25, 0.3 * 25, 0.4 * 20], [45, 45, 15, 15])
     t, q, qd = random_inputs(rng, 3)
     x = rng.normal(0.0, 1.0, 120)
-    xdot, sig = _evaluate(functions[3], t, x, q, qd, ps)
-    xdot0, _ = _evaluate(functions[3], t, np.zeros(120), q, qd, ps)
+    xdot, sig = evaluate(functions[3], t, x, q, qd, ps)
+    xdot0, _ = evaluate(functions[3], t, np.zeros(120), q, qd, ps)
     assert_close(xdot - xdot0, -eta_k * np.linalg.norm(sig["z2"]) * x, rtol=1e-11, what="leakage")
 
 
@@ -136,7 +129,7 @@ def test_robust_term_is_zero_where_z2_is_zero(functions):
     q = np.array([np.sin(1.5 * t), 0.5 * np.sin(2 * t), np.sin(1.5 * t)])
     qd = np.array([1.5 * np.cos(1.5 * t), np.cos(2 * t), 1.5 * np.cos(1.5 * t)])
     x = np.linspace(-1, 1, 120)
-    xdot, sig = _evaluate(functions[3], t, x, q, qd, ps)
+    xdot, sig = evaluate(functions[3], t, x, q, qd, ps)
     assert np.all(np.abs(sig["z2"]) < 1e-15)
     assert np.all(np.isfinite(xdot)) and np.all(np.isfinite(sig["tau"]))
     assert np.all(sig["tau_smc"] == 0.0)
@@ -151,7 +144,7 @@ def test_boundary_layer_is_continuous_and_exact_outside(functions):
     eta_P = ps["eta_P"]
     for scale, inside in ((1e-6, True), (10.0, False)):
         qd = np.array([1.5, 1.0, 1.5]) - scale * z2_dir       # q = q_d(0) = 0, so z2 = qd_d - qd
-        _, sig = _evaluate(functions[3], t, np.zeros(120), np.zeros(3), qd, ps)
+        _, sig = evaluate(functions[3], t, np.zeros(120), np.zeros(3), qd, ps)
         z2 = scale * z2_dir
         if inside:
             expected = z2 / 0.2 + eta_P * z2 / 0.2
@@ -163,9 +156,9 @@ def test_boundary_layer_is_continuous_and_exact_outside(functions):
 def test_torque_limit_clips_and_zero_means_none(functions, rng):
     t, q, qd = random_inputs(rng, 3)
     x = rng.normal(0, 5, 120)
-    _, free = _evaluate(functions[3], t, x, q, qd, ParameterSet.default(ID))
+    _, free = evaluate(functions[3], t, x, q, qd, ParameterSet.default(ID))
     limit = 0.5 * np.max(np.abs(free["tau"]))
-    _, clipped = _evaluate(functions[3], t, x, q, qd, ParameterSet.default(ID).replace(tau_limit=limit))
+    _, clipped = evaluate(functions[3], t, x, q, qd, ParameterSet.default(ID).replace(tau_limit=limit))
     assert_close(clipped["tau"], np.clip(free["tau"], -limit, limit), what="clipped tau")
     assert_close(clipped["y_hat"], free["y_hat"], what="y_hat is reported unclipped")
 

@@ -10,14 +10,7 @@ from controller.pd import pd_functions
 from controller.parameters import ParameterSet
 from controller.rbfnn import rbfnn_functions
 from controller.reference import backstepping_reference, pd_reference, rbfnn_reference
-from controller_test_helpers import as_dict, assert_close, random_inputs
-
-
-def _evaluate(fun, t, x, q, qd, ps):
-    u = np.concatenate([q, qd])
-    y = fun.output(t, x, u, ps.vector()).full().ravel()
-    xdot = fun.ode(t, x, u, ps.vector()).full().ravel()
-    return xdot, {s: y[sl] for s, sl in fun.output_slices().items()}
+from controller_test_helpers import as_dict, assert_close, evaluate, random_inputs
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +29,7 @@ def test_rbfnn_equals_reference(rng, n, m, variant):
     for _ in range(10):
         t, q, qd = random_inputs(rng, n)
         x = rng.normal(0, 3, n * m**n)
-        xdot, sig = _evaluate(f, t, x, q, qd, ps)
+        xdot, sig = evaluate(f, t, x, q, qd, ps)
         xdot_ref, sig_ref = rbfnn_reference(t, x, q, qd, as_dict(ps))
         assert_close(xdot, xdot_ref, what="RBFNN weight derivatives")
         for s in f.signals:
@@ -52,7 +45,7 @@ def test_rbfnn_learning_term_is_the_lyapunov_cross_term(rng):
     ps = ParameterSet.default("RBFNNController").replace(eta_W=0.0)
     t, q, qd = random_inputs(rng, 3)
     x = rng.normal(0, 1, 375)
-    xdot, sig = _evaluate(f, t, x, q, qd, ps)
+    xdot, sig = evaluate(f, t, x, q, qd, ps)
     assert_close(x @ xdot / ps["k_W"][0], sig["z2"] @ sig["y_hat"], what="cross term")
     assert_close(sig["tau"], sig["y_hat"] + 60.0 * sig["z2"] + sig["z1"] + sig["tau_smc"],
                  what="Lewis tau with the z1 term")
@@ -66,7 +59,7 @@ def test_backstepping_equals_reference_with_the_plant_model(rng, arm, variant):
              for k in "MCGF"}
     for _ in range(10):
         t, q, qd = random_inputs(rng, 3)
-        _, sig = _evaluate(f, t, np.zeros(0), q, qd, ps)
+        _, sig = evaluate(f, t, np.zeros(0), q, qd, ps)
         _, sig_ref = backstepping_reference(t, np.zeros(0), q, qd, as_dict(ps), model)
         for s in f.signals:
             assert_close(sig[s.name], sig_ref[s.name], what=s.name)
@@ -82,7 +75,7 @@ def test_backstepping_cancels_the_true_dynamics(arm, rng):
     ps = ParameterSet.default("BacksteppingController", 3, 1)
     for _ in range(5):
         t, q, qd = random_inputs(rng, 3)
-        _, sig = _evaluate(f, t, np.zeros(0), q, qd, ps)
+        _, sig = evaluate(f, t, np.zeros(0), q, qd, ps)
         M = np.asarray(arm.M(q))
         C = np.asarray(arm.C(q, qd))
         G = np.asarray(arm.G(q)).ravel()
@@ -104,7 +97,7 @@ def test_pd_equals_reference_and_formula(rng, n):
     ps = ParameterSet.default("PDController", n, 1).replace(L2=40.0)
     for _ in range(10):
         t, q, qd = random_inputs(rng, n)
-        _, sig = _evaluate(f, t, np.zeros(0), q, qd, ps)
+        _, sig = evaluate(f, t, np.zeros(0), q, qd, ps)
         _, sig_ref = pd_reference(t, np.zeros(0), q, qd, as_dict(ps))
         for s in f.signals:
             assert_close(sig[s.name], sig_ref[s.name], what=s.name)

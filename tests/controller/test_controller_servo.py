@@ -20,7 +20,7 @@ from controller.errors import ParameterError
 from controller.parameters import ParameterSet, parameter_values
 from controller.reference import arnn_reference, backstepping_reference, pd_reference
 from controller.techniques import command_filter_rhs
-from controller_test_helpers import arnn_state, as_dict, assert_close, random_inputs
+from controller_test_helpers import arnn_state, as_dict, assert_close, evaluate, random_inputs
 
 ID = "ARNNServoController"  # the servo-rate techniques are compiled in only here
 DATA = Path(__file__).resolve().parent / "data"
@@ -36,13 +36,6 @@ ON = dict(command_filter=1.0, filter_omega=150.0, filter_zeta=0.8, projection=1.
 @pytest.fixture(scope="module")
 def functions():
     return arnn_functions(3, servo=True)
-
-
-def _evaluate(fun, t, x, q, qd, ps):
-    u = np.concatenate([q, qd])
-    y = fun.output(t, x, u, ps.vector()).full().ravel()
-    xdot = fun.ode(t, x, u, ps.vector()).full().ravel()
-    return xdot, {s: y[sl] for s, sl in fun.output_slices().items()}
 
 
 # --- the paper's law, bit for bit ------------------------------------------------------------
@@ -92,8 +85,8 @@ def test_the_servo_variant_switched_off_is_the_paper_fmu(functions, rng):
     for _ in range(20):
         t, q, qd = random_inputs(rng, 3)
         w = rng.normal(0.0, 2.0, 120)
-        xdot_p, sig_p = _evaluate(paper_fun, t, w, q, qd, paper)
-        xdot_s, sig_s = _evaluate(functions, t, arnn_state(w, ParameterSet.default(ID)), q, qd, servo)
+        xdot_p, sig_p = evaluate(paper_fun, t, w, q, qd, paper)
+        xdot_s, sig_s = evaluate(functions, t, arnn_state(w, ParameterSet.default(ID)), q, qd, servo)
         assert np.array_equal(xdot_p, xdot_s[:120])
         for sname in sig_p:
             assert np.array_equal(sig_p[sname], sig_s[sname]), sname
@@ -106,14 +99,14 @@ def test_switched_off_techniques_contribute_nothing(functions, rng):
     for _ in range(20):
         t, q, qd = random_inputs(rng, 3)
         x = np.concatenate([rng.normal(0.0, 2.0, 120), rng.normal(0.0, 5.0, 9)])
-        xdot_p, sig_p = _evaluate(functions, t, x, q, qd, paper)
-        xdot_m, sig_m = _evaluate(functions, t, x, q, qd, moved)
+        xdot_p, sig_p = evaluate(functions, t, x, q, qd, paper)
+        xdot_m, sig_m = evaluate(functions, t, x, q, qd, moved)
         assert np.array_equal(xdot_p, xdot_m)
         for s in SIGNALS:
             assert np.array_equal(sig_p[s.name], sig_m[s.name]), s.name
         assert np.all(xdot_p[120:] == 0.0), "the filter states must be inert with command_filter = 0"
         x_start = arnn_state(x[:120], paper)
-        xdot_s, sig_s = _evaluate(functions, t, x_start, q, qd, paper)
+        xdot_s, sig_s = evaluate(functions, t, x_start, q, qd, paper)
         assert np.array_equal(xdot_s[:120], xdot_p[:120]) and np.array_equal(sig_s["tau"], sig_p["tau"])
 
 
@@ -126,8 +119,8 @@ def test_each_switch_alone_changes_the_law(functions, rng, switch):
     for _ in range(20):
         t, q, qd = random_inputs(rng, 3)
         x = np.concatenate([rng.normal(0.0, 2.0, 120), rng.normal(0.0, 5.0, 9)])
-        xdot_p, sig_p = _evaluate(functions, t, x, q, qd, paper)
-        xdot_o, sig_o = _evaluate(functions, t, x, q, qd, on)
+        xdot_p, sig_p = evaluate(functions, t, x, q, qd, paper)
+        xdot_o, sig_o = evaluate(functions, t, x, q, qd, on)
         changed |= not (np.array_equal(xdot_p, xdot_o) and np.array_equal(sig_p["tau"], sig_o["tau"]))
     assert changed
 
@@ -143,7 +136,7 @@ def test_techniques_equal_numpy_reference(functions, rng, variant):
     for _ in range(20):
         t, q, qd = random_inputs(rng, 3)
         x = np.concatenate([rng.normal(0.0, 1.0, 120), rng.normal(0.0, 3.0, 9)])
-        xdot, sig = _evaluate(functions, t, x, q, qd, ps)
+        xdot, sig = evaluate(functions, t, x, q, qd, ps)
         xdot_ref, sig_ref = arnn_reference(t, x, q, qd, P)
         assert_close(xdot, xdot_ref, what="state derivatives")
         for s in SIGNALS:
@@ -157,12 +150,12 @@ def test_command_filter_replaces_alpha1_by_its_states(functions, rng):
     x = np.zeros(129)
     x[120:] = rng.normal(0.0, 2.0, 9)
     a_c, a_c_dot, chi1 = x[120:123], x[123:126], x[126:129]
-    _, sig = _evaluate(functions, t, x, q, qd, ps)
+    _, sig = evaluate(functions, t, x, q, qd, ps)
     assert_close(sig["z2"], a_c - qd, what="z2_c")
     assert_close(sig["tau"], ps["L2"] * (a_c - qd) + sig["z1"] - chi1, what="tau with zero weights")
     W = np.zeros(120)
     W[0] = 1.0  # W_M[1,1,1]: Mhat_11 = Xi_M,1(q)
-    xdot, sig = _evaluate(functions, t, np.concatenate([W, x[120:]]), q, qd, ps)
+    xdot, sig = evaluate(functions, t, np.concatenate([W, x[120:]]), q, qd, ps)
     Xi1 = math.exp(-np.sum((q + 1.0) ** 2) / 2.0)
     assert_close(sig["y_hat"], [Xi1 * a_c_dot[0], 0.0, 0.0], what="y_hat = Mhat alpha1_c'")
 
@@ -207,7 +200,7 @@ def test_compensated_error_obeys_the_filter_free_dynamics(functions):
     for _ in range(10):
         t, q, qd = random_inputs(rng, 3)
         x = np.concatenate([np.zeros(120), rng.normal(0.0, 3.0, 9)])
-        xdot, sig = _evaluate(functions, t, x, q, qd, ps)
+        xdot, sig = evaluate(functions, t, x, q, qd, ps)
         chi1, d_chi1 = x[126:129], xdot[126:129]
         z1_dot = np.array([1.5 * math.cos(1.5 * t), math.cos(2 * t), 1.5 * math.cos(1.5 * t)]) - qd
         v1, v1_dot = sig["z1"] - chi1, z1_dot - d_chi1
@@ -284,8 +277,8 @@ def test_saturation_clips_and_stops_learning_on_saturated_joints(functions, rng)
     for _ in range(30):
         t, q, qd = random_inputs(rng, 3)
         x = arnn_state(rng.normal(0.0, 1.0, 120), ps)
-        xdot, sig = _evaluate(functions, t, x, q, qd, ps)
-        xdot_free, sig_free = _evaluate(functions, t, x, q, qd, free_ps)
+        xdot, sig = evaluate(functions, t, x, q, qd, ps)
+        xdot_free, sig_free = evaluate(functions, t, x, q, qd, free_ps)
         assert np.all(np.abs(sig["tau"]) <= ps["tau_max"])
         np.testing.assert_array_equal(sig["tau"], np.clip(sig_free["tau"], -ps["tau_max"], ps["tau_max"]))
         W = x[:120]
