@@ -48,6 +48,7 @@ to round-off, not bit for bit: the operations differ.
 from __future__ import annotations
 
 import casadi
+import numpy as np
 
 from plant.arm import parameter_slices
 from plant.errors import ConfigurationError
@@ -183,9 +184,6 @@ def joint_space_terms(model: SymbolicModel) -> tuple[casadi.SX, casadi.SX]:
     _check(model)
     n = model.n
     H, b = _absolute_terms(model)
-    L = casadi.SX(casadi.DM(casadi.tril(casadi.DM.ones(n, n))))
-    H_sx = casadi.SX.zeros(n, n)
-    for a in range(n):
-        for c in range(n):
-            H_sx[a, c] = H[a][c]
+    L = casadi.SX(np.tril(np.ones((n, n))))  # theta = L q
+    H_sx = casadi.blockcat(H)
     return casadi.mtimes([L.T, H_sx, L]), casadi.mtimes(L.T, casadi.vertcat(*b))
