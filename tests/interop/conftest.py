@@ -66,6 +66,15 @@ def wine(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
+def drivers(wine, tmp_path_factory):
+    """``c/fmu_driver.c`` (FMI 2.0) built natively and for win64: ``(fmu_driver, fmu_driver.exe)``;
+    skips with :func:`wine` when mingw-w64 or Wine is missing."""
+    from wine_driver import build_driver
+
+    return build_driver(tmp_path_factory.mktemp("driver"))
+
+
+@pytest.fixture(scope="session")
 def libcosim():
     try:
         return import_libcosim()

@@ -24,9 +24,7 @@ import numpy as np
 import pytest
 
 from interop_setup import PARAMETERS, SPECS
-from win64_build import MINGW_INSTALL, have_mingw
-from wine_driver import (LIBM_PROBE_C, WINE, WINE_INSTALL, DriverFailed, build_driver, build_twice,
-                         have_wine, run, run_driver, script, windows_path)
+from wine_driver import LIBM_PROBE_C, WINE, DriverFailed, build_twice, run, run_driver, script, windows_path
 
 #: Steps per run (of the FMU's default experiment step, 1e-3 s).
 N_STEPS = 400
@@ -43,15 +41,6 @@ BIT_FOR_BIT = {
     "BacksteppingController": False,
     "PDController": False,
 }
-
-
-@pytest.fixture(scope="session")
-def drivers(tmp_path_factory):
-    if not have_mingw():
-        pytest.skip(f"mingw-w64 is not installed, so the FMUs ship no win64 binary: {MINGW_INSTALL}")
-    if not have_wine():
-        pytest.skip(f"Wine is not installed, so the win64 DLLs cannot be executed: {WINE_INSTALL}")
-    return build_driver(tmp_path_factory.mktemp("driver"))
 
 
 class Extracted:

@@ -14,9 +14,10 @@ element 2 of ``der(x)``).
 Bit for bit: as for FMI 2.0, the win64 DLL takes sin, cos and exp from mingw-w64's libmingwex,
 which rounds some arguments otherwise than glibc
 (``test_interop_wine.test_mingw_sin_cos_exp_round_some_arguments_otherwise_than_glibc``), so
-the two platforms agree to about 1e-15 of each variable's scale; :data:`BIT_FOR_BIT` is what was
-measured.  On one platform the two FMI versions run the same runtime, model code and compiler
-flags: equal bits, for Linux and, under Wine, for Windows.
+the two platforms agree to about 1e-15 of each variable's scale.  On one platform the two FMI
+versions run the same runtime, model code and compiler flags: equal bits, for Linux and, under
+Wine, for Windows (tested), so which FMUs are bit for bit across the platforms is the FMI 2.0
+module's measured ``BIT_FOR_BIT``, asserted here again.
 """
 
 from __future__ import annotations
@@ -29,29 +30,17 @@ import numpy as np
 import pytest
 
 from interop_setup import PARAMETERS, SPECS, model_spec
-from test_interop_wine import H, N_STEPS, RTOL, Extracted, input_sequence
+from test_interop_wine import BIT_FOR_BIT, H, N_STEPS, RTOL, Extracted, input_sequence
 from win64_build import MINGW_INSTALL, dll_exports, dll_imports, have_mingw, pe_machine
-from wine_driver import (WINE, WINE_INSTALL, DriverFailed, bits, build_driver, build_twice, have_wine,
-                         run_driver, script, windows_path)
+from wine_driver import WINE, DriverFailed, bits, build_twice, run_driver, script, windows_path
 
 DRIVER3_C = Path(__file__).parent / "c" / "fmu_driver3.c"
-#: Which FMI 3.0 FMUs compute every variable bit for bit on both platforms (measured).
-BIT_FOR_BIT = {
-    "ManipulatorPlant": False,
-    "ARNNController": False,
-    "RBFNNController": False,
-    "BacksteppingController": False,
-    "PDController": False,
-}
 
 
 @pytest.fixture(scope="session")
-def drivers3(tmp_path_factory):
-    """:data:`DRIVER3_C` built natively (``fmu_driver3``) and for win64 (``fmu_driver3.exe``)."""
-    if not have_mingw():
-        pytest.skip(f"mingw-w64 is not installed, so the FMUs ship no win64 binary: {MINGW_INSTALL}")
-    if not have_wine():
-        pytest.skip(f"Wine is not installed, so the win64 DLLs cannot be executed: {WINE_INSTALL}")
+def drivers3(wine, tmp_path_factory):
+    """:data:`DRIVER3_C` built natively (``fmu_driver3``) and for win64 (``fmu_driver3.exe``);
+    skips with the ``wine`` fixture when mingw-w64 or Wine is missing."""
     return build_twice(DRIVER3_C, tmp_path_factory.mktemp("driver3"), ("-ldl",))
 
 
@@ -170,10 +159,10 @@ def runs3(drivers3, wine, extracted3) -> dict[str, tuple[np.ndarray, np.ndarray]
 
 
 @pytest.fixture(scope="session")
-def runs2(tmp_path_factory, wine, extracted2, extracted3) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+def runs2(drivers, wine, extracted2, extracted3) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """FMU -> (linux64 .so rows, win64 .dll rows) of the FMI 2.0 FMU (``c/fmu_driver.c``), reading
     the FMI 2.0 scalars of the FMI 3.0 read arrays, in their order."""
-    native, exe = build_driver(tmp_path_factory.mktemp("driver2"))
+    native, exe = drivers
     out = {}
     for ident, fmu2 in extracted2.items():
         fmu3 = extracted3[ident]

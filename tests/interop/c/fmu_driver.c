@@ -32,19 +32,7 @@
 #include <string.h>
 
 #include "fmi2FunctionTypes.h"
-
-#ifdef _WIN32
-#include <windows.h>
-static void *open_library(const char *path) { return (void *)LoadLibraryA(path); }
-static void *find_symbol(void *lib, const char *name)
-{
-    return (void *)GetProcAddress((HMODULE)lib, name);
-}
-#else
-#include <dlfcn.h>
-static void *open_library(const char *path) { return dlopen(path, RTLD_NOW | RTLD_LOCAL); }
-static void *find_symbol(void *lib, const char *name) { return dlsym(lib, name); }
-#endif
+#include "driver_platform.h"
 
 #define MAX_GET 1024
 
@@ -67,14 +55,6 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
     fputc('\n', stderr);
 }
 
-static double from_bits(const char *hex)
-{
-    unsigned long long bits = strtoull(hex, NULL, 16);
-    double x;
-    memcpy(&x, &bits, sizeof x);
-    return x;
-}
-
 /* The FMI functions the driver calls, looked up by name. */
 static fmi2InstantiateTYPE *instantiate;
 static fmi2FreeInstanceTYPE *free_instance;
@@ -88,7 +68,7 @@ static fmi2TerminateTYPE *terminate;
 
 static int load(void *lib)
 {
-    struct { void **fn; const char *name; } table[] = {
+    const driver_symbol table[] = {
         {(void **)&instantiate, "fmi2Instantiate"},
         {(void **)&free_instance, "fmi2FreeInstance"},
         {(void **)&setup_experiment, "fmi2SetupExperiment"},
@@ -99,15 +79,7 @@ static int load(void *lib)
         {(void **)&do_step, "fmi2DoStep"},
         {(void **)&terminate, "fmi2Terminate"},
     };
-    size_t i;
-    for (i = 0; i < sizeof table / sizeof table[0]; i++) {
-        *table[i].fn = find_symbol(lib, table[i].name);
-        if (*table[i].fn == NULL) {
-            fprintf(stderr, "fmu_driver: the binary has no function %s\n", table[i].name);
-            return 0;
-        }
-    }
-    return 1;
+    return load_symbols(lib, table, sizeof table / sizeof table[0], "fmu_driver");
 }
 
 static fmi2Component inst;

@@ -35,19 +35,7 @@
 #include <string.h>
 
 #include "fmi3FunctionTypes.h"
-
-#ifdef _WIN32
-#include <windows.h>
-static void *open_library(const char *path) { return (void *)LoadLibraryA(path); }
-static void *find_symbol(void *lib, const char *name)
-{
-    return (void *)GetProcAddress((HMODULE)lib, name);
-}
-#else
-#include <dlfcn.h>
-static void *open_library(const char *path) { return dlopen(path, RTLD_NOW | RTLD_LOCAL); }
-static void *find_symbol(void *lib, const char *name) { return dlsym(lib, name); }
-#endif
+#include "driver_platform.h"
 
 #define MAX_GET 1024
 #define MAX_VALUES 4096
@@ -66,14 +54,6 @@ static void logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String ca
     fprintf(stderr, "[%s] %s: %s\n", status_name(status), category, message);
 }
 
-static double from_bits(const char *hex)
-{
-    unsigned long long bits = strtoull(hex, NULL, 16);
-    double x;
-    memcpy(&x, &bits, sizeof x);
-    return x;
-}
-
 /* The FMI functions the driver calls, looked up by name. */
 static fmi3InstantiateCoSimulationTYPE *instantiate;
 static fmi3FreeInstanceTYPE *free_instance;
@@ -86,7 +66,7 @@ static fmi3TerminateTYPE *terminate;
 
 static int load(void *lib)
 {
-    struct { void **fn; const char *name; } table[] = {
+    const driver_symbol table[] = {
         {(void **)&instantiate, "fmi3InstantiateCoSimulation"},
         {(void **)&free_instance, "fmi3FreeInstance"},
         {(void **)&enter_initialization_mode, "fmi3EnterInitializationMode"},
@@ -96,15 +76,7 @@ static int load(void *lib)
         {(void **)&do_step, "fmi3DoStep"},
         {(void **)&terminate, "fmi3Terminate"},
     };
-    size_t i;
-    for (i = 0; i < sizeof table / sizeof table[0]; i++) {
-        *table[i].fn = find_symbol(lib, table[i].name);
-        if (*table[i].fn == NULL) {
-            fprintf(stderr, "fmu_driver3: the binary has no function %s\n", table[i].name);
-            return 0;
-        }
-    }
-    return 1;
+    return load_symbols(lib, table, sizeof table / sizeof table[0], "fmu_driver3");
 }
 
 static fmi3Instance inst;
