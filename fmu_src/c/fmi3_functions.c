@@ -538,6 +538,7 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
     const fmu_model *m = &FMU_MODEL;
     size_t i, j, n = 0, at = 0;
     int before_init;
+    unsigned inputs_only = FMU_SET_INPUT;
     char name[128];
     BEGIN("fmi3SetFloat64", MASK_Set);
     if (nValueReferences == 0) {
@@ -561,6 +562,7 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
         }
         for (j = 0; j < a->count; j++, at++) {
             const fmu_variable *v = &m->vars[a->first + j];
+            inputs_only &= inst->access[a->first + j];
             if (v->kind != FMU_INPUT && !v->tunable && !before_init) {
                 return fail(inst, "fmi3SetFloat64: variable %s (vr %u) is a fixed parameter; it "
                             "can be set only before fmi3ExitInitializationMode (use fmi3Reset to "
@@ -578,7 +580,8 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
         const fmu3_array *a = array_of(valueReferences[i]);
         for (j = 0; j < a->count; j++) *inst->value_of[a->first + j] = values[at++];
     }
-    fmu_touch(inst);
+    if (inputs_only) fmu_touch_inputs(inst);  /* the parameter-only held values stay valid */
+    else fmu_touch(inst);
     return fmi3OK;
 }
 
