@@ -35,23 +35,28 @@ share (the trigonometry of ``t + dt/2`` in stages 2 and 3, the errors ``z1, z2``
 in ``k1``) is computed once:
 
 * ``<id>_out(t, x, u, p, c)`` → ``(y_out, k1)``: the outputs of causality ``output`` that are
-  not simply a state or an input (those the runtime copies) and, for a model with states, the
-  first RK4 stage ``k1 = f(t, x, u, p)``, which shares most of its work with ``y_out``; the
-  runtime keeps ``k1`` for the step that follows the read;
+  not simply a state or an input (those the runtime copies) and, for a model with states whose
+  step uses it, the first RK4 stage ``k1 = f(t, x, u, p)``, which shares most of its work with
+  ``y_out``; the runtime keeps ``k1`` for the step that follows the read;
 * ``<id>_loc(t, x, u, p, c)`` → ``y_loc``: the local outputs (observables), only when read;
 * ``<id>_f(t, x, u, p, c)`` → ``xdot`` (the derivatives ``der(x)``, explicit Euler steps);
 * ``<id>_rk4(t, x, u, p, c, dt, half, sixth)`` → ``x_next``: one classical RK4 step of ``dt``
-  (``half = 0.5 dt``, ``sixth = dt / 6``, computed by the runtime) with the four stages in one
+  (``half = 0.5 dt``, ``sixth = dt / 6``, computed by the runtime), built by
+  :func:`fmu_src.rk4.step_function`: for a model whose derivatives are affine in the states with a
+  diagonal Jacobian (the adaptation laws of the ARNN and the RBFNN baseline) the step's closed
+  form, which needs no ``k1`` (then ``out`` gives none); otherwise the four stages in one
   function, ``x + half k1``, ..., ``x + sixth (((k1 + 2 k2) + 2 k3) + k4)``: the operation
   order of the runtime's former stage-by-stage loop and of ``cosim.reference``;
-* ``<id>_rk4k(t, x, u, p, c, k1, dt, half, sixth)`` → ``x_next``: the same with ``k1`` given.
+* ``<id>_rk4k(t, x, u, p, c, k1, dt, half, sixth)`` → ``x_next``: the same with ``k1`` given
+  (for the closed form, the same function of the other arguments).
 
 Why one function per RK4 step and not per communication step: the number of internal steps
 ``N = ceil(h / max_internal_step)`` is a runtime value, so the runtime loops over ``N`` such
 steps, and what depends on the held inputs alone is still computed once per communication step
 (in ``hold``).  None of this changes a floating-point operation: CSE shares nodes that compute the
 same operation on the same operands, and ``extract_parametric`` moves whole subexpressions, so
-every value is bit for bit the one ``ode``/``output`` give.
+every value is bit for bit the one ``ode``/``output`` (and, for the step,
+:func:`fmu_src.rk4.step_function`, which the monolithic reference evaluates too) give.
 
 The generated C is post-processed in one respect: CasADi guards every access to an input or
 output array by a NULL test (``arg[0]? arg[0][3] : 0``, ``if (res[0]!=0) ...``), for callers that
@@ -67,6 +72,7 @@ from pathlib import Path
 import casadi
 import numpy as np
 
+from fmu_src import rk4
 from fmu_src.spec import ModelSpec
 
 #: Generated functions, in the order of the C file.
@@ -83,7 +89,8 @@ class Generated:
 
     ``work`` holds the maximum ``(sz_arg, sz_res, sz_iw, sz_w)`` over the functions.
     ``output_source[i] = (source, index)`` says where ``y[i]`` comes from (:data:`SOURCES`);
-    ``n_hold``, ``n_out``, ``n_loc`` are the lengths of ``c``, ``y_out`` and ``y_loc``;
+    ``n_hold``, ``n_out``, ``n_loc`` are the lengths of ``c``, ``y_out`` and ``y_loc``, ``n_k1`` that
+    of the first RK4 stage ``out`` gives with ``y_out`` (``n_x`` or 0);
     ``n_param`` that of ``c_p``, the first part of ``c``.
     The sparsity matrices are boolean: ``dfdx[i, j]`` is True when ``xdot[i]`` depends on ``x[j]``;
     ``init_*`` are the dependencies at initialisation, where ``x = x0(p)``.
@@ -96,6 +103,7 @@ class Generated:
     n_hold: int
     n_param: int
     n_out: int
+    n_k1: int
     n_loc: int
     dfdx: np.ndarray
     dfdu: np.ndarray
@@ -182,18 +190,18 @@ def build_functions(spec: ModelSpec) -> tuple[dict[str, casadi.Function], dict[s
     y_out_e = _vertcat(sym_kind, y_out)
     y_loc_e = _vertcat(sym_kind, y_loc)
 
-    # the step: RK4 in the runtime's operation order, with and without k1 given
+    # the step (fmu_src.rk4): the closed form of an affine-diagonal law, which needs no k1, or the
+    # four stages in the runtime's operation order, with and without k1 given
     dt, half, sixth = sym_kind.sym("dt"), sym_kind.sym("half"), sym_kind.sym("sixth")
     k1_in = sym_kind.sym("k1", nx)
-
-    def rk4(k1):
-        k2 = ode(t + half, x + half * k1, u, p)
-        k3 = ode(t + half, x + half * k2, u, p)
-        k4 = ode(t + dt, x + dt * k3, u, p)
-        return x + sixth * (((k1 + 2.0 * k2) + 2.0 * k3) + k4)
-
-    k1_out = xdot if (nx > 0 and y_out) else sym_kind(0, 1)
-    pieces = [y_out_e, k1_out, y_loc_e, xdot, rk4(xdot), rk4(k1_in)]
+    step, closed = rk4.step_function(ode, f"{mid}_step")
+    if closed:
+        x_next = x_next_k = step(t, x, u, p, dt, half, sixth)
+    else:
+        x_next = rk4.staged(ode, t, x, xdot, u, p, dt, half, sixth)
+        x_next_k = rk4.staged(ode, t, x, k1_in, u, p, dt, half, sixth)
+    k1_out = xdot if (nx > 0 and y_out and not closed) else sym_kind(0, 1)
+    pieces = [y_out_e, k1_out, y_loc_e, xdot, x_next, x_next_k]
     pieces = casadi.cse(pieces)  # one node per distinct subexpression, so c has no duplicates
     cp_syms, cp_exprs, cu_syms, cu_exprs = [], [], [], []
     if np_ > 0:
@@ -287,6 +295,7 @@ def generate(spec: ModelSpec, out_dir: Path) -> Generated:
         n_hold=funs["param"].size1_out(0) + funs["hold"].size1_out(0),
         n_param=funs["param"].size1_out(0),
         n_out=funs["out"].size1_out(0),
+        n_k1=funs["out"].size1_out(1),
         n_loc=funs["loc"].size1_out(0),
         **patterns,
     )

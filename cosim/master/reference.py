@@ -45,6 +45,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fmu_src import rk4
+
 from cosim.master.connections import Connection, as_connections
 from cosim.errors import ConnectionConfigError, CosimError, ParameterError
 from cosim.master.cosimulation import DEFAULT_BOUND, SCHEMES, package_versions
@@ -233,9 +235,14 @@ class SampledReference:
         us = {m.name: casadi.MX.sym(f"u_{m.name}", len(m.inputs)) for m in self.models}
         un = self._exchange(t, xs, us, scheme)
         ys = {m.name: m.spec.output(t, xs[m.name], un[m.name], m.p) for m in self.models}
-        xn = {m.name: (_euler if m.integrator == 1 else _rk4)(
-                  m.spec.ode, t, xs[m.name], un[m.name], m.p, h, internal_steps(h, m.max_internal_step))
-              for m in self.models}
+        xn = {}
+        for m in self.models:
+            n_internal = internal_steps(h, m.max_internal_step)
+            if m.integrator == 1:
+                xn[m.name] = _euler(m.spec.ode, t, xs[m.name], un[m.name], m.p, h, n_internal)
+            else:
+                xn[m.name] = _rk4(m.spec.ode, t, xs[m.name], un[m.name], m.p, h, n_internal,
+                                  self._rk4_step(m))
         rec = []
         by = {m.name: m for m in self.models}
         for name in record:
@@ -263,6 +270,13 @@ class SampledReference:
         loop = step.mapaccum("cosim_reference_loop", self.chunk, [0], [0], opts)
         self._cache[key] = (step, loop)
         return self._cache[key]
+
+    def _rk4_step(self, m: _Model):
+        """The RK4 step function of ``m`` (:func:`fmu_src.rk4.step_function`), built once."""
+        steps = self.__dict__.setdefault("_rk4_steps", {})
+        if m.name not in steps:
+            steps[m.name] = rk4.step_function(m.spec.ode)
+        return steps[m.name]
 
     def _jit_dir(self) -> str:
         """A private scratch folder for CasADi's JIT files (never the working directory), removed with the object."""
@@ -354,18 +368,20 @@ class SampledReference:
                                 units=units, divergence=divergence, metadata=meta)
 
 
-def _rk4(ode, t, x, u, p, h: float, n_internal: int):
-    """``n_internal`` classical RK4 steps of ``h / n_internal`` in fmu_runtime.c's operation order."""
+def _rk4(ode, t, x, u, p, h: float, n_internal: int, step):
+    """``n_internal`` classical RK4 steps of ``h / n_internal``, each the FMU's: ``step = (function,
+    closed)`` of :func:`fmu_src.rk4.step_function` (the closed form of an affine-diagonal law, else
+    the four stages in fmu_runtime.c's operation order)."""
     dt = h / float(n_internal)
     half, sixth = 0.5 * dt, dt / 6.0
+    step, closed = step
     xc = x
     for j in range(n_internal):
         tj = t + float(j) * dt
-        k1 = ode(tj, xc, u, p)
-        k2 = ode(tj + half, xc + half * k1, u, p)
-        k3 = ode(tj + half, xc + half * k2, u, p)
-        k4 = ode(tj + dt, xc + dt * k3, u, p)
-        xc = xc + sixth * (((k1 + 2.0 * k2) + 2.0 * k3) + k4)
+        if closed:
+            xc = step(tj, xc, u, p, dt, half, sixth)
+        else:
+            xc = rk4.staged(ode, tj, xc, ode(tj, xc, u, p), u, p, dt, half, sixth)
     return xc
 
 

@@ -254,7 +254,7 @@ int fmu_evaluate(fmu_instance *inst, unsigned need)
     if (missing & FMU_VALID_OUT) {
         if (m->out(t, x, u, p, inst->c, inst->y_out, inst->k1, &inst->work)) return 1;
         inst->valid |= FMU_VALID_OUT;
-        inst->k1_valid = m->n_x > 0 && m->n_out > 0;
+        inst->k1_valid = m->n_k1 > 0;
     }
     if (missing & FMU_VALID_LOC) {
         if (m->loc(t, x, u, p, inst->c, inst->y_loc, &inst->work)) return 1;

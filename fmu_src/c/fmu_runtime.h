@@ -110,7 +110,8 @@ typedef struct {
     const char *model_identifier;
     const char *guid;
     size_t n_p, n_u, n_y, n_x;
-    size_t n_c, n_c_p, n_out, n_loc;     /* lengths of c, its parameter part c_p, y_out, y_loc */
+    size_t n_c, n_c_p, n_out, n_k1, n_loc; /* lengths of c, its part c_p, y_out, k1 (n_x or 0:
+                                            whether out gives the first RK4 stage), y_loc */
     size_t n_vars;                       /* number of value references */
     const fmu_variable *vars;
     const fmu_output_source *y_source;   /* n_y entries */
@@ -124,7 +125,7 @@ typedef struct {
     int (*param)(const double *p, double *c_p, const fmu_work *work);
     int (*hold)(const double *u, const double *p, const double *c_p, double *c_u,
                 const fmu_work *work);
-    /* y_out and, when n_x > 0 and n_out > 0, k1 = f(t, x, u, p) */
+    /* y_out and, when n_k1 > 0, k1 = f(t, x, u, p) */
     int (*out)(double t, const double *x, const double *u, const double *p, const double *c,
                double *y_out, double *k1, const fmu_work *work);
     int (*loc)(double t, const double *x, const double *u, const double *p, const double *c,

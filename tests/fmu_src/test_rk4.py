@@ -1,0 +1,138 @@
+"""``fmu_src.rk4``: the closed-form RK4 step of affine-diagonal laws against the staged rule,
+its coefficients against the RK4 stability polynomial, and which models get it."""
+
+from __future__ import annotations
+
+import math
+
+import casadi
+import numpy as np
+import pytest
+
+from fmu_src import rk4
+from fmu_src.codegen import build_functions
+
+
+def _staged_scalar(a, b, x, t, dt):
+    """Classical RK4 on x' = a(t) x + b(t) in plain floats (independent of CasADi)."""
+    f = lambda s, y: a(s) * y + b(s)  # noqa: E731
+    k1 = f(t, x)
+    k2 = f(t + dt / 2, x + dt / 2 * k1)
+    k3 = f(t + dt / 2, x + dt / 2 * k2)
+    k4 = f(t + dt, x + dt * k3)
+    return x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def _coefficients(a1, a2, a3, dt):
+    syms = [casadi.SX.sym(s) for s in ("a1", "a2", "a3", "dt")]
+    a1s, a2s, a3s, dts = syms
+    out = rk4.affine_coefficients(a1s, a2s, a3s, dts, 0.5 * dts, dts / 6.0)
+    return [float(v) for v in casadi.Function("c", syms, list(out))(a1, a2, a3, dt)]
+
+
+@pytest.mark.parametrize("z", [-2.5, -1.0, -0.1, 0.0, 0.3])
+def test_constant_rate_gives_the_rk4_stability_polynomial(z):
+    """For a constant a, 1 + D = R(a dt) = 1 + z + z^2/2 + z^3/6 + z^4/24 and the response to a
+    constant b is b dt (1 + z/2 + z^2/6 + z^3/24)."""
+    dt = 0.01
+    a = z / dt
+    D, w1, w2, w3 = _coefficients(a, a, a, dt)
+    assert 1.0 + D == pytest.approx(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24, rel=1e-14, abs=1e-15)
+    assert w1 + w2 + w3 == pytest.approx(dt * (1 + z / 2 + z**2 / 6 + z**3 / 24), rel=1e-14)
+    assert w3 == pytest.approx(dt / 6, rel=1e-15)
+
+
+def test_coefficients_reproduce_staged_rk4_of_a_time_varying_scalar_equation():
+    a = lambda s: -3.0 - 2.0 * math.sin(5.0 * s)  # noqa: E731
+    b = lambda s: math.cos(7.0 * s) + 0.5  # noqa: E731
+    for t, x, dt in [(0.0, 1.0, 0.1), (0.37, -2.0, 0.05), (2.0, 0.3, 1e-4)]:
+        D, w1, w2, w3 = _coefficients(a(t), a(t + dt / 2), a(t + dt), dt)
+        closed = x + (D * x + w1 * b(t) + w2 * b(t + dt / 2) + w3 * b(t + dt))
+        assert closed == pytest.approx(_staged_scalar(a, b, x, t, dt), rel=1e-14)
+
+
+def _toy(kind: str) -> casadi.Function:
+    t, x, u, p = casadi.SX.sym("t"), casadi.SX.sym("x", 3), casadi.SX.sym("u", 2), casadi.SX.sym("p", 2)
+    if kind == "diagonal":  # a weight law: gain * basis(u) * error(t, u) - leakage(t, u) * x
+        e = casadi.sin(3 * t) - u[0]
+        xdot = (p[0] * casadi.exp(-u[1] ** 2) * casadi.vertcat(1.0, 2.0, u[0])) * e \
+            - p[1] * casadi.fabs(e) * x
+    elif kind == "coupled":  # linear, but x[1] drives x[0]
+        xdot = casadi.vertcat(-x[0] + x[1], -x[1], -x[2] + t)
+    else:  # nonlinear in x
+        xdot = casadi.vertcat(-x[0] ** 3, -x[1], -x[2])
+    return casadi.Function("toy", [t, x, u, p], [xdot])
+
+
+@pytest.mark.parametrize("kind, closed", [("diagonal", True), ("coupled", False), ("cubic", False)])
+def test_closed_form_only_for_affine_diagonal_laws(kind, closed):
+    assert rk4.is_affine_diagonal(_toy(kind)) is closed
+    assert rk4.step_function(_toy(kind))[1] is closed
+
+
+def _staged_function(ode: casadi.Function) -> casadi.Function:
+    syms = [casadi.SX.sym("t"), casadi.SX.sym("x", ode.size1_in(1)), casadi.SX.sym("u", ode.size1_in(2)),
+            casadi.SX.sym("p", ode.size1_in(3)), casadi.SX.sym("dt"), casadi.SX.sym("half"),
+            casadi.SX.sym("sixth")]
+    t, x, u, p, dt, half, sixth = syms
+    return casadi.Function("staged", syms, [rk4.staged(ode, t, x, ode(t, x, u, p), u, p, dt, half, sixth)])
+
+
+def _worst_increment_error(ode, p, rng, samples=20):
+    """Largest |closed - staged| relative to the largest increment |x_next - x|."""
+    step, closed = rk4.step_function(ode)
+    assert closed
+    staged = _staged_function(ode)
+    worst = 0.0
+    for _ in range(samples):
+        x = rng.normal(size=ode.size1_in(1)) * rng.uniform(0.0, 5.0)
+        u = rng.normal(size=ode.size1_in(2))
+        t, dt = rng.uniform(0.0, 10.0), 10.0 ** rng.uniform(-6, -2)
+        args = (t, x, u, p, dt, 0.5 * dt, dt / 6.0)
+        a = np.asarray(step(*args)).ravel()
+        b = np.asarray(staged(*args)).ravel()
+        worst = max(worst, np.max(np.abs(a - b)) / np.max(np.abs(b - x)))
+    return worst
+
+
+def test_toy_closed_form_equals_staged_rk4(rng):
+    assert _worst_increment_error(_toy("diagonal"), np.array([2.0, 0.7]), rng) < 1e-13
+
+
+@pytest.mark.parametrize("identifier", ["ARNNController", "RBFNNController"])
+def test_weight_laws_step_in_closed_form_equal_to_staged_rk4(identifier, rng):
+    from controller.fmu_spec import controller_spec
+    from controller.parameters import ParameterSet
+
+    ode = controller_spec(identifier).ode
+    p = ParameterSet.default(identifier).vector()
+    assert _worst_increment_error(ode, p, rng) < 1e-12
+    # the point of it: fewer operations than the four stages (after common subexpressions)
+    step = rk4.step_function(ode)[0]
+    staged = _staged_function(ode)
+    cost = [casadi.Function("f", f.sx_in(), [casadi.cse(f(*f.sx_in()))]).n_instructions()
+            for f in (step, staged)]
+    assert cost[0] < 0.5 * cost[1], cost
+
+
+def test_staged_rule_for_the_plant_and_the_servo_variant():
+    from controller.fmu_spec import arnn_servo_spec
+    from plant.fmu_spec import manipulator_spec
+
+    for spec in (manipulator_spec(), arnn_servo_spec()):
+        assert not rk4.is_affine_diagonal(spec.ode), spec.model_identifier
+
+
+def test_out_gives_k1_only_to_the_staged_rule():
+    """The closed form needs no first stage, so the output evaluation does not compute one."""
+    from controller.fmu_spec import arnn_spec
+    from plant.fmu_spec import manipulator_spec
+
+    funs, _, _ = build_functions(arnn_spec())
+    assert funs["out"].size1_out(1) == 0
+    funs, _, _ = build_functions(manipulator_spec())
+    assert funs["out"].size1_out(1) == 0  # the plant's outputs are its states: no y_out, no k1
+    from controller.fmu_spec import arnn_servo_spec
+
+    funs, _, _ = build_functions(arnn_servo_spec())
+    assert funs["out"].size1_out(1) == funs["f"].size1_out(0) > 0
