@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from pathlib import Path
 
 from cosim.commands.run import positive_seconds
@@ -185,10 +186,13 @@ def main(args: argparse.Namespace) -> int:
     from cosim.experiments.experiment import build_fmus
     from cosim.results.output import OutputFolder
     from cosim.studies.plan import Recording, crossed_variations, halving_grid, log_grid
+    from cosim.studies.runner import start_workers
     from cosim.studies.sweep import (
         DEFAULT_BOUNDARY_T_STOP, DEFAULT_RTOL, DEFAULT_T_STOP, default_loops, default_steps, run_sweep,
     )
 
+    if args.scheduler is None and (args.workers or os.cpu_count() or 1) > 1:
+        start_workers()  # the workers' imports overlap the set-up below
     loops = default_loops()
     if args.controllers:
         wanted = {LOOP_KEYS[c] for c in args.controllers}

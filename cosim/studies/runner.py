@@ -13,8 +13,12 @@ row (``verdict = "diverged"``, ``t_diverged``) that stopped at the step where
 it diverged, so unstable steps cost little.
 
 Executors (:class:`Executor`): ``workers = 1`` runs in this process;
-``workers > 1`` uses a :class:`concurrent.futures.ProcessPoolExecutor`
-(``spawn`` start method: no FMU library or CasADi state is inherited);
+``workers > 1`` uses a :class:`concurrent.futures.ProcessPoolExecutor` whose
+workers are forked from a fork server that has imported :data:`WORKER_MODULES`
+and nothing else (``forkserver`` start method; ``spawn`` where there is none,
+on Windows): no FMU library or CasADi state of the caller is inherited, and the
+imports are paid once, not once per worker (:func:`start_workers` starts the
+server early, so that they overlap the caller's own set-up);
 ``scheduler="tcp://host:port"`` (or a :class:`distributed.Client`) sends the
 runs to a Dask distributed cluster, with the FMU bytes scattered to every
 worker once.  A worker that dies turns the runs it held into error rows.
@@ -144,6 +148,43 @@ def _run_parameters(sim, case: Case) -> tuple[dict[str, dict[str, float]], list[
             base = float(v.start)
         params["plant"][name] = float(base) + case.variation.payload
     return params, ignored
+
+
+
+#: What a local worker imports to run a case, once, in the fork server (module docstring).
+WORKER_MODULES = ("cosim.studies.runner", "cosim.studies.stability", "cosim.master.cosimulation",
+                  "cosim.experiments.scenarios")
+
+
+def worker_context():
+    """The multiprocessing context of local workers: ``forkserver`` preloading
+    :data:`WORKER_MODULES` where the platform has it, else ``spawn``."""
+    import multiprocessing
+
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(list(WORKER_MODULES))
+    return ctx
+
+
+def start_workers() -> None:
+    """Start the fork server of the local workers now (no-op with ``spawn``): its imports then
+    run while the caller builds FMUs and plans, instead of after."""
+    if worker_context().get_start_method() == "forkserver":
+        from multiprocessing import forkserver
+
+        forkserver.ensure_running()
+
+
+def _longest_first(cases: Sequence[Case], index: Sequence[int]) -> list[tuple[int, Case]]:
+    """``(index, case)`` pairs, the runs of most communication steps first (stable otherwise).
+
+    Workers take the runs in submission order; with the longest first (the finest steps), the
+    last runs to start are short, so no worker is left with a long run while the others idle
+    (longest-processing-time-first scheduling).  The outcomes are put back in plan order.
+    """
+    return sorted(zip(index, cases), key=lambda ic: -ic[1].t_stop / ic[1].h)
 
 
 #: This process's extracted FMUs by sha256 (filled on first use, removed at exit), so
@@ -399,10 +440,9 @@ class Executor:
 
     def _local_pool(self):
         if self._pool is None:
-            import multiprocessing
             from concurrent.futures import ProcessPoolExecutor
 
-            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"))
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=worker_context())
         return self._pool
 
     # -- running -----------------------------------------------------------
@@ -440,7 +480,8 @@ class Executor:
             from distributed import as_completed
 
             client = self._dask()
-            futures = {client.submit(execute, c, self._scattered, pure=False): (i, c) for i, c in zip(index, cases)}
+            futures = {client.submit(execute, c, self._scattered, pure=False): (i, c)
+                       for i, c in _longest_first(cases, index)}
             for fut in as_completed(list(futures)):
                 i, c = futures[fut]
                 try:
@@ -452,7 +493,7 @@ class Executor:
         from concurrent.futures.process import BrokenProcessPool
 
         pool = self._local_pool()
-        futures = {pool.submit(execute, c, self.sources): (i, c) for i, c in zip(index, cases)}
+        futures = {pool.submit(execute, c, self.sources): (i, c) for i, c in _longest_first(cases, index)}
         broken = False
         for fut in done(futures):
             i, c = futures[fut]

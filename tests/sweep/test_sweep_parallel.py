@@ -65,3 +65,30 @@ def test_dask_local_cluster_gives_identical_results(serial, paper_fmus):
     assert loaded_paths and all(paths for paths in loaded_paths.values())
     for paths in loaded_paths.values():
         assert all("arnn_cosim_fmus" in p and "test-fmus" not in p for p in paths), paths
+
+
+def test_runs_are_submitted_longest_first_and_ties_keep_plan_order():
+    """Longest-processing-time-first: the most communication steps first, so no worker is left
+    with a long run at the end; the outcomes go back to plan order (tests above)."""
+    from cosim.studies.plan import Case, Variation
+    from cosim.studies.runner import _longest_first
+
+    loop = _loops()[0]
+    steps = [(1e-3, 2.0), (1e-4, 2.0), (1e-3, 2.0), (2.5e-4, 10.0), (4e-3, 2.0)]
+    cases = [Case(loop, Variation(), "jacobi", h, t_stop) for h, t_stop in steps]
+    order = [i for i, _ in _longest_first(cases, [10, 11, 12, 13, 14])]
+    assert order == [13, 11, 10, 12, 14]  # 40000, 20000, 2000, 2000 (plan order), 500 steps
+
+
+def test_local_workers_fork_from_a_server_that_preloads_importable_modules():
+    """The fork server ignores a preload module that fails to import (the workers would then pay
+    the import again, silently): every name must import."""
+    import importlib
+    import multiprocessing
+
+    from cosim.studies.runner import WORKER_MODULES, worker_context
+
+    for name in WORKER_MODULES:
+        importlib.import_module(name)
+    expected = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+    assert worker_context().get_start_method() == expected
