@@ -543,7 +543,11 @@ class CoSimulation:
                 errored.add(stop.instance)
         finally:
             wall = _time.perf_counter() - wall0
-            keep = self.reuse_instances and not errored and not self.debug_logging and stop is None
+            # the divergence report reads the instances' logs, which a reset clears: first
+            divergence = None if stop is None else self._divergence(stop, plan, instances, record)
+            # an instance that returned Discard/Error is freed; after a divergence the master
+            # found in the values (non-finite, beyond the bound) the FMUs are fine to reset
+            keep = self.reuse_instances and not errored and not self.debug_logging and not interrupted
             if keep and len(instances) == len(self.order) and all(inst.reset() for inst in instances):
                 self._kept = instances
             else:
@@ -554,7 +558,6 @@ class CoSimulation:
 
                 drain(plan, self._stream)  # the rows of the last (possibly interrupted) chunk
                 streamed = self._stream.close()
-        divergence = None if stop is None else self._divergence(stop, plan, instances, record)
         data = streamed if stream is not None else None
         result = self._result(plan, record, divergence, interrupted, opts, n_steps, wall, applied, data)
         result.metadata["loop_time_s"] = loop_time

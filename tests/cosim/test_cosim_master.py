@@ -237,3 +237,29 @@ def test_reused_instances_give_the_results_of_fresh_ones(paper_fmus):
     for a, b in zip(runs(False), runs(True)):
         assert all(np.array_equal(a[k], b[k]) for k in a.names)
         assert a.metadata["parameters_in_effect"] == b.metadata["parameters_in_effect"]
+
+
+def test_instances_are_reused_after_a_divergence_the_master_found_not_after_a_discard(paper_fmus):
+    """A run stopped by the master's bound leaves the FMUs fine: they are reset and reused, the
+    divergence report is the one of fresh instances, and the next run equals a fresh one bit for
+    bit.  A run stopped by an FMU's Discard frees them."""
+    from cosim.experiments.scenarios import ARNN_DIST, loop_connections
+
+    fmus = {"plant": paper_fmus["ManipulatorPlant"], "controller": paper_fmus["ARNNController"]}
+    rec = ["plant.q[1]", "plant.q[3]", "controller.tau[1]"]
+
+    def runs(reuse: bool):
+        out, kept = [], []
+        with CoSimulation(fmus, loop_connections(), ARNN_DIST.parameters(), reuse_instances=reuse) as sim:
+            for h in (2e-3, 1e-3, 5e-4, 1e-5):
+                out.append(sim.run(h=h, t_stop=0.2, record=rec))
+                kept.append(bool(sim._kept))
+        return out, kept
+
+    fresh, _ = runs(False)
+    reused, kept = runs(True)
+    assert [r.divergence.reason if r.divergence else None for r in fresh] == ["bound", "fmi-status", "bound", None]
+    assert kept == [True, False, True, True]
+    for a, b in zip(fresh, reused):
+        assert str(a.divergence) == str(b.divergence)
+        assert all(np.array_equal(a[k], b[k]) for k in a.names)
