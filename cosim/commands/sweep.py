@@ -193,10 +193,7 @@ def main(args: argparse.Namespace) -> int:
 
     if args.scheduler is None and (args.workers or os.cpu_count() or 1) > 1:
         start_workers()  # the workers' imports overlap the set-up below
-    loops = default_loops()
-    if args.controllers:
-        wanted = {LOOP_KEYS[c] for c in args.controllers}
-        loops = [lp for lp in loops if lp.key in wanted]
+    loops = default_loops({LOOP_KEYS[c] for c in args.controllers} if args.controllers else None)
     if args.h:
         steps = list(args.h)
     elif args.h_range:

@@ -72,7 +72,7 @@ import json
 import math
 import sys
 import time as _time
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -114,12 +114,17 @@ COLUMNS = ("loop", "label", "controller", "variation", "scheme", "h", "t_stop", 
            "t_diverged", "divergence", "error", "n_steps", "steps_done", "e_successive", "wall_s", "cached", "key")
 
 
-def default_loops() -> list[Loop]:
+def default_loops(keys: Collection[str] | None = None) -> list[Loop]:
     """The four controllers of the scenarios against the paper arm, with the disturbance (``tau_d = 2 sin t``),
-    and the ARNN's servo-rate design for 1 ms (its largest stable step beside the paper law's)."""
+    and the ARNN's servo-rate design for 1 ms (its largest stable step beside the paper law's).
+
+    ``keys`` (loop keys such as ``"pd_dist"``) keeps only those loops, in this order, without
+    building the others (the servo design computes its gains).
+    """
     from cosim.experiments.scenarios import ARNN_DIST, ARNN_SERVO, BACKSTEPPING_DIST, PD_DIST, RBFNN_DIST
 
-    return [loop_of_run(r) for r in (ARNN_DIST, RBFNN_DIST, BACKSTEPPING_DIST, PD_DIST, ARNN_SERVO)]
+    runs = (ARNN_DIST, RBFNN_DIST, BACKSTEPPING_DIST, PD_DIST, ARNN_SERVO)
+    return [loop_of_run(r) for r in runs if keys is None or r.key in keys]
 
 
 @dataclass

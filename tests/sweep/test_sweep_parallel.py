@@ -92,3 +92,12 @@ def test_local_workers_fork_from_a_server_that_preloads_importable_modules():
         importlib.import_module(name)
     expected = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
     assert worker_context().get_start_method() == expected
+
+
+def test_default_loops_by_key_equal_the_filtered_defaults():
+    from cosim.studies.sweep import default_loops
+
+    every = default_loops()
+    assert [lp.key for lp in every] == ["arnn_dist", "rbfnn_dist", "backstepping_dist", "pd_dist", "arnn_servo"]
+    some = default_loops({"pd_dist", "arnn_dist"})
+    assert some == [lp for lp in every if lp.key in ("arnn_dist", "pd_dist")]
