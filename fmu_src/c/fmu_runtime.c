@@ -314,6 +314,125 @@ static int all_finite(const double *v, size_t n)
    max_internal_step): 1e8 steps. */
 #define FMU_MAX_INTERNAL_STEPS 100000000.0
 
+#if defined(__GNUC__)
+#define FMU_NOINLINE __attribute__((noinline))
+#else
+#define FMU_NOINLINE
+#endif
+
+/* The internal step count N = ceil(h / max_internal_step) of a new (h, max_internal_step), kept
+   for the next step; 0 (logged as an error) if it would exceed FMU_MAX_INTERNAL_STEPS.  Apart
+   from fmu_do_step, so the step of an unchanged h costs no set-up for it. */
+static FMU_NOINLINE long long internal_step_count(fmu_instance *inst, double h)
+{
+    double ratio = h / inst->s.max_internal_step;
+    long long N;
+    if (!(ratio <= FMU_MAX_INTERNAL_STEPS)) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
+                "%s: communicationStepSize / max_internal_step = %g / %g needs more "
+                "than %.0f internal steps; increase max_internal_step",
+                inst->api->do_step, h, inst->s.max_internal_step, FMU_MAX_INTERNAL_STEPS);
+        return 0;
+    }
+    N = (long long)ceil(ratio * (1.0 - 8.0 * DBL_EPSILON));
+    if (N < 1) N = 1;
+    inst->n_for_h = h;
+    inst->n_for_max_step = inst->s.max_internal_step;
+    inst->n_internal = N;
+    return N;
+}
+
+static void log_step_rejected(const fmu_instance *inst, long long j, long long N, double tj,
+                              double t0)
+{
+    fmu_log(inst, fmi2Discard, LOG_STATUS_ERROR,
+            "%s: the state became non-finite (or the model evaluation failed) "
+            "in internal step %lld of %lld at t = %.16g; the step from t = %.16g is "
+            "rejected and the state before it kept (%s = %.16g). "
+            "Check the inputs and parameters, or reduce the step",
+            inst->api->do_step, j + 1, N, tj, t0, inst->api->last_successful_time, t0);
+}
+
+/* The N internal steps of dt = h / N from the state at t0 of a model with states, c = (c_p, c_u)
+   up to date: fmi2OK with the new state in s.x, or fmi2Discard (logged) with s.x untouched. */
+static FMU_NOINLINE fmi2Status internal_steps(fmu_instance *inst, double t0, double h, long long N)
+{
+    const fmu_model *m = &FMU_MODEL;
+    const size_t n = m->n_x;
+    const double *u = inst->s.u, *p = inst->s.p;
+    const fmu_work *w = &inst->work;
+    const int euler = inst->s.integrator == FMU_INTEGRATOR_EULER;
+    const double dt = h / (double)N;
+    const double half = 0.5 * dt, sixth = dt / 6.0;
+    double *xa = inst->xa, *xb = inst->xb, *ks = inst->ks;
+    double *xc = inst->s.x;
+    long long j;
+    size_t i;
+    for (j = 0; j < N; j++) {
+        double tj = t0 + (double)j * dt;
+        double *xn = (j & 1) ? xb : xa;
+        const int first = j == 0 && inst->k1_valid;
+        int fail;
+        if (!euler) {
+            fail = first ? m->rk4k(tj, xc, u, p, inst->c, inst->k1, dt, half, sixth, xn, w)
+                         : m->rk4(tj, xc, u, p, inst->c, dt, half, sixth, xn, w);
+        } else {
+            const double *k = inst->k1;
+            fail = 0;
+            if (!first) {
+                fail = m->f(tj, xc, u, p, inst->c, ks, w);
+                k = ks;
+            }
+            for (i = 0; i < n; i++) xn[i] = xc[i] + dt * k[i];
+        }
+        if (fail || !all_finite(xn, n)) {
+            log_step_rejected(inst, j, N, tj, t0);
+            return fmi2Discard;
+        }
+        xc = xn;
+    }
+    /* the new state's buffer becomes the state, the old state's buffer scratch */
+    if (xc == xa) inst->xa = inst->s.x;
+    else inst->xb = inst->s.x;
+    inst->s.x = xc;
+    return fmi2OK;
+}
+
+/* The internal steps of a model with states (internal_steps), c = (c_p, c_u) brought up to date
+   first; one RK4 step (N = 1, the usual co-simulation step) is taken here with less set-up, the
+   same step internal_steps takes for j = 0.  Apart from fmu_do_step, so a model without states
+   does not pay for its set-up. */
+static FMU_NOINLINE fmi2Status integrate(fmu_instance *inst, double t0, double h, long long N)
+{
+    const fmu_model *m = &FMU_MODEL;
+    if ((~inst->valid & (FMU_VALID_HOLD | FMU_VALID_PARAM)) && update_held(inst)) {
+        fmu_log(inst, fmi2Discard, LOG_STATUS_ERROR,
+                "%s: the model evaluation failed at t = %.16g; the step is "
+                "rejected and the state before it kept (%s = %.16g)",
+                inst->api->do_step, t0, inst->api->last_successful_time, t0);
+        return fmi2Discard;
+    }
+    if (N != 1 || inst->s.integrator == FMU_INTEGRATOR_EULER) {
+        return internal_steps(inst, t0, h, N);
+    } else {
+        const double dt = h / (double)N;
+        const double half = 0.5 * dt, sixth = dt / 6.0;
+        const double tj = t0 + 0.0 * dt;
+        double *xc = inst->s.x, *xn = inst->xa;
+        const int fail = inst->k1_valid
+            ? m->rk4k(tj, xc, inst->s.u, inst->s.p, inst->c, inst->k1, dt, half, sixth, xn,
+                      &inst->work)
+            : m->rk4(tj, xc, inst->s.u, inst->s.p, inst->c, dt, half, sixth, xn, &inst->work);
+        if (fail || !all_finite(xn, m->n_x)) {
+            log_step_rejected(inst, 0, N, tj, t0);
+            return fmi2Discard;
+        }
+        inst->xa = xc;
+        inst->s.x = xn;
+        return fmi2OK;
+    }
+}
+
 /*
  * Integrate x' = f(t, x, u, p) over [t0, t0 + h] with u held, by N = ceil(h / max_internal_step)
  * equal internal steps of dt = h / N (N is computed with a relative guard of a few ulps so
@@ -329,82 +448,19 @@ static int all_finite(const double *v, size_t n)
  */
 fmi2Status fmu_do_step(fmu_instance *inst, double h)
 {
-    const fmu_model *m = &FMU_MODEL;
-    const size_t n = m->n_x;
-    const double *u = inst->s.u, *p = inst->s.p;
-    const fmu_work *w = &inst->work;
-    double t0 = fmu_time(inst);
-    double dt;
-    long long N, j;
+    const double t0 = fmu_time(inst);
+    long long N;
 
     if (h == inst->n_for_h && inst->s.max_internal_step == inst->n_for_max_step) {
         N = inst->n_internal;
     } else {
-        double ratio = h / inst->s.max_internal_step;
-        if (!(ratio <= FMU_MAX_INTERNAL_STEPS)) {
-            fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
-                    "%s: communicationStepSize / max_internal_step = %g / %g needs more "
-                    "than %.0f internal steps; increase max_internal_step",
-                    inst->api->do_step, h, inst->s.max_internal_step, FMU_MAX_INTERNAL_STEPS);
-            return fmi2Error;
-        }
-        N = (long long)ceil(ratio * (1.0 - 8.0 * DBL_EPSILON));
-        if (N < 1) N = 1;
-        inst->n_for_h = h;
-        inst->n_for_max_step = inst->s.max_internal_step;
-        inst->n_internal = N;
+        N = internal_step_count(inst, h);
+        if (N == 0) return fmi2Error;
     }
-    dt = h / (double)N;
     fmu_log(inst, fmi2OK, LOG_STEP, "%s: t = %.16g, h = %.16g: %lld %s steps of %.16g",
             inst->api->do_step, t0, h, N,
-            inst->s.integrator == FMU_INTEGRATOR_EULER ? "explicit Euler" : "RK4", dt);
-
-    if (n > 0) {
-        const int euler = inst->s.integrator == FMU_INTEGRATOR_EULER;
-        const double half = 0.5 * dt, sixth = dt / 6.0;
-        double *xa = inst->xa, *xb = inst->xb, *ks = inst->ks;
-        double *xc = inst->s.x;
-        size_t i;
-        if ((~inst->valid & (FMU_VALID_HOLD | FMU_VALID_PARAM)) && update_held(inst)) {
-            fmu_log(inst, fmi2Discard, LOG_STATUS_ERROR,
-                    "%s: the model evaluation failed at t = %.16g; the step is "
-                    "rejected and the state before it kept (%s = %.16g)",
-                    inst->api->do_step, t0, inst->api->last_successful_time, t0);
-            return fmi2Discard;
-        }
-        for (j = 0; j < N; j++) {
-            double tj = t0 + (double)j * dt;
-            double *xn = (j & 1) ? xb : xa;
-            const int first = j == 0 && inst->k1_valid;
-            int fail;
-            if (!euler) {
-                fail = first ? m->rk4k(tj, xc, u, p, inst->c, inst->k1, dt, half, sixth, xn, w)
-                             : m->rk4(tj, xc, u, p, inst->c, dt, half, sixth, xn, w);
-            } else {
-                const double *k = inst->k1;
-                fail = 0;
-                if (!first) {
-                    fail = m->f(tj, xc, u, p, inst->c, ks, w);
-                    k = ks;
-                }
-                for (i = 0; i < n; i++) xn[i] = xc[i] + dt * k[i];
-            }
-            if (fail || !all_finite(xn, n)) {
-                fmu_log(inst, fmi2Discard, LOG_STATUS_ERROR,
-                        "%s: the state became non-finite (or the model evaluation failed) "
-                        "in internal step %lld of %lld at t = %.16g; the step from t = %.16g is "
-                        "rejected and the state before it kept (%s = %.16g). "
-                        "Check the inputs and parameters, or reduce the step",
-                        inst->api->do_step, j + 1, N, tj, t0, inst->api->last_successful_time, t0);
-                return fmi2Discard;
-            }
-            xc = xn;
-        }
-        /* the new state's buffer becomes the state, the old state's buffer scratch */
-        if (xc == xa) inst->xa = inst->s.x;
-        else inst->xb = inst->s.x;
-        inst->s.x = xc;
-    }
+            inst->s.integrator == FMU_INTEGRATOR_EULER ? "explicit Euler" : "RK4", h / (double)N);
+    if (FMU_MODEL.n_x > 0 && integrate(inst, t0, h, N) != fmi2OK) return fmi2Discard;
     if (h != inst->s.h_current) {
         /* a new communication step size: restart the integer count from the current time */
         inst->s.t_base = t0;
