@@ -341,8 +341,9 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     return fmi2OK;
 }
 
-fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                       const fmi2Real value[])
+/* fmi2SetReal with every check and message (the fast path below falls back to it). */
+static fmi2Status set_real_checked(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                   const fmi2Real value[])
 {
     const fmu_model *m = &FMU_MODEL;
     size_t i;
@@ -385,6 +386,47 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     }
     for (i = 0; i < nvr; i++) *inst->value_of[vr[i]] = value[i];
     if (inputs_only) fmu_touch_inputs(inst);
+    else fmu_touch(inst);
+    return fmi2OK;
+}
+
+/* The exchange of a co-simulation step: every reference known and settable without a check
+   (an input or a tunable parameter without a range), every value finite, logCalls off.  Then
+   set_real_checked would accept every value and set them in order; this path does the same
+   with one pass of tests whose outcome it combines, and leaves anything else (which it has not
+   changed) to set_real_checked, so every status and message is that of the checked path. */
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                       const fmi2Real value[])
+{
+    fmu_instance *inst = (fmu_instance *)c;
+    const size_t n_vars = FMU_MODEL.n_vars;
+    const unsigned *access;
+    double *const *value_of;
+    unsigned all = FMU_SET_OK | FMU_SET_INPUT, any = 0;
+    unsigned long long exponents = 0;
+    size_t i;
+    if (inst == NULL || !(inst->s.machine_state & MASK_Set) || inst->log_on[LOG_CALLS]
+        || nvr == 0 || vr == NULL || value == NULL) {
+        return set_real_checked(c, vr, nvr, value);
+    }
+    access = inst->access;
+    for (i = 0; i < nvr; i++) {
+        unsigned long long bits;
+        unsigned a;
+        if (vr[i] >= n_vars) return set_real_checked(c, vr, nvr, value);
+        a = access[vr[i]];
+        all &= a;
+        any |= a;
+        /* not finite exactly when the exponent bits are all ones: then the sum's top bit is set */
+        memcpy(&bits, value + i, sizeof bits);
+        exponents |= (bits & 0x7ff0000000000000ULL) + 0x0010000000000000ULL;
+    }
+    if (!(all & FMU_SET_OK) || (any & (FMU_SET_FIXED | FMU_SET_CHECK)) || (exponents >> 63)) {
+        return set_real_checked(c, vr, nvr, value);
+    }
+    value_of = inst->value_of;
+    for (i = 0; i < nvr; i++) *value_of[vr[i]] = value[i];
+    if (all & FMU_SET_INPUT) fmu_touch_inputs(inst);
     else fmu_touch(inst);
     return fmi2OK;
 }
