@@ -313,8 +313,9 @@ fmi2Status fmi2Reset(fmi2Component c)
 /* Getting and setting variable values                                                         */
 /* ------------------------------------------------------------------------------------------ */
 
-fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                       fmi2Real value[])
+/* fmi2GetReal with every check and message (the fast path below falls back to it). */
+static fmi2Status get_real_checked(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                   fmi2Real value[])
 {
     const size_t n_vars = FMU_MODEL.n_vars;
     size_t i;
@@ -337,6 +338,42 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     for (i = 0; i < nvr; i++) {
         const double *where = inst->value_of[vr[i]];
         value[i] = where != NULL ? *where : inst->s.x[inst->state_index[vr[i]]];
+    }
+    return fmi2OK;
+}
+
+/* The exchange of a co-simulation step: every reference known, logCalls off.  The same
+   evaluation and the same reads as get_real_checked, with fewer tests; anything else (before
+   anything is evaluated or written) is left to get_real_checked. */
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                       fmi2Real value[])
+{
+    fmu_instance *inst = (fmu_instance *)c;
+    const size_t n_vars = FMU_MODEL.n_vars;
+    const unsigned *access;
+    double *const *value_of;
+    const int *state_index;
+    const double *x;
+    unsigned need = 0;
+    size_t i;
+    if (inst == NULL || !(inst->s.machine_state & MASK_Get) || inst->log_on[LOG_CALLS]
+        || nvr == 0 || vr == NULL || value == NULL) {
+        return get_real_checked(c, vr, nvr, value);
+    }
+    access = inst->access;
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] >= n_vars) return get_real_checked(c, vr, nvr, value);
+        need |= access[vr[i]];
+    }
+    if (fmu_update(inst, need & FMU_NEED_MASK) != 0) {
+        return fail(inst, "fmi2GetReal: evaluating the model outputs failed");
+    }
+    value_of = inst->value_of;
+    state_index = inst->state_index;
+    x = inst->s.x;
+    for (i = 0; i < nvr; i++) {
+        const double *where = value_of[vr[i]];
+        value[i] = where != NULL ? *where : x[state_index[vr[i]]];
     }
     return fmi2OK;
 }
