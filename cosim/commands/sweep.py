@@ -183,16 +183,17 @@ def main(args: argparse.Namespace) -> int:
     """Run the study; see the module docstring for the exit status."""
     import time
 
+    from cosim.studies.runner import start_workers
+
+    if args.scheduler is None and (args.workers or os.cpu_count() or 1) > 1:
+        start_workers()  # the workers' imports run beside this process's imports and set-up below
     from cosim.experiments.experiment import build_fmus
     from cosim.results.output import OutputFolder
     from cosim.studies.plan import Recording, crossed_variations, halving_grid, log_grid
-    from cosim.studies.runner import start_workers
     from cosim.studies.sweep import (
         DEFAULT_BOUNDARY_T_STOP, DEFAULT_RTOL, DEFAULT_T_STOP, default_loops, default_steps, run_sweep,
     )
 
-    if args.scheduler is None and (args.workers or os.cpu_count() or 1) > 1:
-        start_workers()  # the workers' imports overlap the set-up below
     loops = default_loops({LOOP_KEYS[c] for c in args.controllers} if args.controllers else None)
     if args.h:
         steps = list(args.h)

@@ -73,8 +73,23 @@ class FMUFile:
             shutil.rmtree(self.unzipdir, ignore_errors=True)
 
 
+def _run_member(name: str) -> bool:
+    """Whether the master extracts archive member ``name``: all but the sources and other
+    platforms' binaries (an FMU carries both; a study's workers each extract every FMU)."""
+    import fmpy
+
+    if name.startswith("sources/"):
+        return False
+    return not name.startswith("binaries/") or name.startswith(
+        (f"binaries/{fmpy.platform}/", f"binaries/{fmpy.platform_tuple}/"))
+
+
 def load_fmu(path: str | Path) -> FMUFile:
-    """Check and extract an FMI 2.0 Co-Simulation FMU.
+    """Check and extract an FMI 2.0 or 3.0 Co-Simulation FMU.
+
+    Extracted are the model description, this platform's binary and any other file the FMU
+    carries outside ``sources/`` and the other platforms' ``binaries/``; their CRCs are checked
+    as they are extracted.
 
     Raises
     ------
@@ -93,12 +108,9 @@ def load_fmu(path: str | Path) -> FMUFile:
         raise FMULoadError(f"{path} is not an FMU: it is not a zip archive (corrupted or truncated?); rebuild it")
     try:
         with zipfile.ZipFile(path) as z:
-            bad = z.testzip()
             names = set(z.namelist())
     except (zipfile.BadZipFile, OSError, EOFError) as e:
         raise FMULoadError(f"{path} is a corrupted zip archive ({e}); rebuild it") from e
-    if bad is not None:
-        raise FMULoadError(f"{path} is corrupted: member {bad!r} fails its CRC check; rebuild it")
     if "modelDescription.xml" not in names:
         raise FMULoadError(f"{path} has no modelDescription.xml at its root, so it is not an FMU; rebuild it")
     try:
@@ -113,7 +125,12 @@ def load_fmu(path: str | Path) -> FMUFile:
         md = scalar_view(md)
     unzipdir = Path(tempfile.mkdtemp(prefix=f"cosim_{md.coSimulation.modelIdentifier}_"))
     try:
-        fmpy.extract(str(path), unzipdir=str(unzipdir))
+        fmpy.extract(str(path), unzipdir=str(unzipdir), include=_run_member)
+    except zipfile.BadZipFile as e:  # a member's CRC
+        shutil.rmtree(unzipdir, ignore_errors=True)
+        with zipfile.ZipFile(path) as z:
+            bad = z.testzip()
+        raise FMULoadError(f"{path} is corrupted: member {bad!r} fails its CRC check; rebuild it") from e
     except Exception as e:
         shutil.rmtree(unzipdir, ignore_errors=True)
         raise FMULoadError(f"{path} cannot be extracted ({e}); rebuild it") from e

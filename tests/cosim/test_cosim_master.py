@@ -135,6 +135,48 @@ def test_missing_fmu_file_is_a_clear_error(toy_fmus, tmp_path):
         CoSimulation({"plant": tmp_path / "nothere.fmu", "controller": toy_fmus["controller"]}, CONNECTIONS)
 
 
+def _with_damaged_member(src: Path, dst: Path, damaged: str) -> None:
+    """A stored (uncompressed) copy of ``src`` with one byte of member ``damaged`` flipped and its
+    recorded CRC left as it was."""
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_STORED) as zout:
+        for item in zin.infolist():
+            zout.writestr(item.filename, zin.read(item), zipfile.ZIP_STORED)
+    data = bytearray(dst.read_bytes())
+    with zipfile.ZipFile(dst) as z:
+        info = z.getinfo(damaged)
+    name_len, extra_len = int.from_bytes(data[info.header_offset + 26:info.header_offset + 28], "little"), \
+        int.from_bytes(data[info.header_offset + 28:info.header_offset + 30], "little")
+    data[info.header_offset + 30 + name_len + extra_len + info.file_size // 2] ^= 0xFF
+    dst.write_bytes(bytes(data))
+
+
+def test_a_damaged_member_the_master_uses_is_named_one_it_does_not_use_is_not_extracted(toy_fmus, tmp_path):
+    """The binary's CRC is checked as it is extracted (the error names it); the sources and the
+    other platforms' binaries are not extracted, so damage there does not stop a run."""
+    from cosim.master.fmu import load_fmu
+
+    with zipfile.ZipFile(toy_fmus["plant"]) as z:
+        names = z.namelist()
+    (so,) = [n for n in names if n.startswith("binaries/linux64/")]
+    (source,) = [n for n in names if n.startswith("sources/") and n.endswith("_casadi.c")]
+    assert any(n.startswith("binaries/win64/") for n in names)
+    bad_binary = tmp_path / "badso.fmu"
+    _with_damaged_member(toy_fmus["plant"], bad_binary, so)
+    with pytest.raises(FMULoadError, match=f"badso.fmu is corrupted: member '{so}' fails its CRC check; rebuild it"):
+        load_fmu(bad_binary)
+    bad_source = tmp_path / "badsource.fmu"
+    _with_damaged_member(toy_fmus["plant"], bad_source, source)
+    f = load_fmu(bad_source)
+    try:
+        extracted = {p.relative_to(f.unzipdir).as_posix() for p in f.unzipdir.rglob("*") if p.is_file()}
+        assert "modelDescription.xml" in extracted and so in extracted
+        assert not any(n.startswith(("sources/", "binaries/win64/")) for n in extracted)
+        with CoSimulation({"plant": bad_source, "controller": toy_fmus["controller"]}, CONNECTIONS) as sim:
+            assert sim.run(h=1e-3, t_stop=0.01).complete
+    finally:
+        f.close()
+
+
 def test_corrupted_fmu_files_are_clear_errors(toy_fmus, tmp_path):
     data = toy_fmus["plant"].read_bytes()
     truncated = tmp_path / "truncated.fmu"
