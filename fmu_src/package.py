@@ -46,7 +46,7 @@ C_DIR = Path(__file__).resolve().parent / "c"
 RUNTIME_FILES = ("fmu_runtime.h", "fmu_runtime.c", "fmi2_functions.c")
 #: The packager's modules that write the generated C and the XML (hashed with the spec, so that a
 #: change of the generator rebuilds the FMUs).
-GENERATOR_FILES = ("codegen.py", "model_c.py", "variables.py", "model_description.py")
+GENERATOR_FILES = ("codegen.py", "rk4.py", "model_c.py", "variables.py", "model_description.py")
 
 
 def builds_win64() -> bool:

@@ -136,3 +136,24 @@ def test_out_gives_k1_only_to_the_staged_rule():
 
     funs, _, _ = build_functions(arnn_servo_spec())
     assert funs["out"].size1_out(1) == funs["f"].size1_out(0) > 0
+
+
+def test_the_build_cache_hash_covers_every_generator_module():
+    """A change of a module that shapes the generated code (as fmu_src.rk4 does) must rebuild the
+    cached FMUs: every fmu_src module a generator module imports is hashed, except the data
+    definitions a spec is made of (their content is hashed through the spec)."""
+    import ast
+    from pathlib import Path
+
+    from fmu_src.package import GENERATOR_FILES
+
+    root = Path(__file__).resolve().parents[2] / "fmu_src"
+    data_only = {"spec.py", "errors.py"}
+    for name in GENERATOR_FILES:
+        tree = ast.parse((root / name).read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("fmu_src"):
+                modules = ([f"{a.name}.py" for a in node.names] if node.module == "fmu_src"
+                           else [node.module.split(".", 1)[1] + ".py"])
+                for module in modules:
+                    assert module in GENERATOR_FILES or module in data_only, (name, module)
