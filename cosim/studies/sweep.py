@@ -360,11 +360,11 @@ def run_sweep(
     -----
     Local workers are forked from a fork server that has imported the
     study's modules and nothing else (no inherited FMU library or CasADi
-    state; :mod:`cosim.studies.runner`).  Where there is no fork server
-    (Windows) they are started with ``spawn``, which re-imports the calling
-    script: there call ``run_sweep`` from under ``if __name__ == "__main__":``
-    in a script, or every run becomes an error row ("worker failure:
-    BrokenProcessPool").
+    state; :mod:`cosim.studies.runner`), or started with ``spawn`` where there
+    is no fork server (Windows).  Either way each worker imports the calling
+    script (as ``__mp_main__``): call ``run_sweep`` from under
+    ``if __name__ == "__main__":`` in a script, or every run becomes an error
+    row ("worker failure: BrokenProcessPool").
     """
     if not (0 < rtol < 1):
         raise SweepError(f"rtol must be in (0, 1), not {rtol!r}")
