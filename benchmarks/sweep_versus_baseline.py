@@ -21,7 +21,13 @@ changed in between (it learns now: 375 weights), so this tree does more work in 
 ``--controllers arnn backstepping pd`` compares the laws that did not change.  With
 ``--full`` the two default studies (with their bisections) are timed too; they differ in what
 they do (this tree's boundary search runs 10 s, to a tighter bracket, and its verdict checks the
-torque), so that ratio is printed for information only.
+torque), so that ratio is printed for information only; so is a third, with this tree's boundary
+search set to 5d66484's (``--boundary-t-stop 2 --rtol 0.02``), where what still differs is the
+verdict (the torque and growth criteria) and with it a few bisection runs.
+
+Python compiles every module again in every process when ``PYTHONDONTWRITEBYTECODE`` is set
+(as on the machine these figures come from); ``--bytecode`` unsets it for both trees, so that
+the warm-up run writes the caches the timed runs then read, as an ordinary installation does.
 
 The last line is::
 
@@ -43,6 +49,11 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 CONTROLLERS = ("arnn", "backstepping", "pd", "rbfnn")
+#: Whether the timed processes may write byte-code caches (``--bytecode``).
+BYTECODE = False
+#: 5d66484's boundary search (2 s runs, a 2 % bracket), given to this tree for the like-for-like
+#: full study; its verdict still checks the torque and the growth, so the run counts differ a little.
+BASELINE_BOUNDARY = ("--boundary-t-stop", "2", "--rtol", "0.02")
 #: The CLI entry point of a tree: ``cosim.commands.cli`` since the layout change, ``cosim.cli``
 #: before it (chosen by the files, not by trying imports: an import missing from the old tree
 #: would be found in this tree's editable install).
@@ -58,6 +69,8 @@ def _cli_module(tree: Path) -> str:
 def _run(tree: Path, args: list[str], out: Path) -> tuple[float, int]:
     """``arnn-cosim sweep args`` in ``tree``; (wall seconds, rows of table.csv)."""
     env = dict(os.environ, PYTHONPATH=str(tree), MPLBACKEND="Agg")
+    if BYTECODE:
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
     cmd = [sys.executable, "-c", _MAIN, _cli_module(tree), "sweep", *args, "--out", str(out),
            "--fmu-dir", str(tree / "build" / "fmus")]
     t0 = time.perf_counter()
@@ -79,15 +92,17 @@ def _check_imports(tree: Path) -> None:
         raise SystemExit(f"{tree}: cosim was imported from {where}, not from the tree")
 
 
-def _measure(trees: dict[str, Path], args: list[str], repeat: int, tmp: Path, label: str
-             ) -> dict[str, float]:
+def _measure(trees: dict[str, Path], args: list[str], repeat: int, tmp: Path, label: str,
+             tree_only: tuple[str, ...] = ()) -> dict[str, float]:
+    """Median wall times of ``args`` on both trees, alternately; ``tree_only`` is added for this
+    tree alone."""
     walls: dict[str, list[float]] = {name: [] for name in trees}
     rows: dict[str, int] = {}
     for r in range(repeat):
         order = list(trees) if r % 2 == 0 else list(reversed(trees))
         for name in order:
             out = tmp / f"{label}-{name}-{r}"
-            wall, n = _run(trees[name], args, out)
+            wall, n = _run(trees[name], [*args, *(tree_only if name == "this tree" else ())], out)
             shutil.rmtree(out, ignore_errors=True)
             walls[name].append(wall)
             rows[name] = n
@@ -103,9 +118,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--full", action="store_true", help="also time both default studies")
+    ap.add_argument("--bytecode", action="store_true",
+                    help="let both trees cache their byte code (Python's default; this unsets "
+                         "PYTHONDONTWRITEBYTECODE, which some machines set, for the timed runs)")
     ap.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), choices=CONTROLLERS,
                     help="the study's controllers (default: the four paper controllers)")
     args = ap.parse_args(argv)
+    global BYTECODE
+    BYTECODE = args.bytecode
     if args.repeat < 1 or args.workers < 1:
         ap.error("--repeat and --workers must be >= 1")
     print("load average:", " ".join(f"{x:.2f}" for x in os.getloadavg()), f"({os.cpu_count()} cores)")
@@ -129,6 +149,8 @@ def main(argv: list[str] | None = None) -> int:
                 full = ["--controllers", *args.controllers, *common]
                 results["full default studies (different work)"] = _measure(
                     trees, full, args.repeat, tmp, "full")
+                results["full studies, this tree at the baseline's boundary search"] = _measure(
+                    trees, full, args.repeat, tmp, "full-same", BASELINE_BOUNDARY)
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(base)], cwd=ROOT,
                            check=False)
