@@ -35,20 +35,23 @@ share (the trigonometry of ``t + dt/2`` in stages 2 and 3, the errors ``z1, z2``
 in ``k1``) is computed once:
 
 * ``<id>_out(t, x, u, p, c)`` → ``(y_out, k1)``: the outputs of causality ``output`` that are
-  not simply a state or an input (those the runtime copies) and, for a model with states whose
-  step uses it, the first RK4 stage ``k1 = f(t, x, u, p)``, which shares most of its work with
-  ``y_out``; the runtime keeps ``k1`` for the step that follows the read;
+  not simply a state or an input (those the runtime copies) and, for a model with states, what
+  the step takes from time ``t`` and shares with ``y_out``: the first RK4 stage
+  ``k1 = f(t, x, u, p)`` of the staged rule, or for the closed form its distinct time-``t``
+  values (``stage1``: a rate per block of weights, an error product per row, computed from the
+  reference trajectory and errors at ``t`` that ``y_out`` needs anyway); the runtime keeps it
+  for the step that follows the read;
 * ``<id>_loc(t, x, u, p, c)`` → ``y_loc``: the local outputs (observables), only when read;
 * ``<id>_f(t, x, u, p, c)`` → ``xdot`` (the derivatives ``der(x)``, explicit Euler steps);
 * ``<id>_rk4(t, x, u, p, c, dt, half, sixth)`` → ``x_next``: one classical RK4 step of ``dt``
   (``half = 0.5 dt``, ``sixth = dt / 6``, computed by the runtime), built by
   :func:`fmu_src.rk4.step_function`: for a model whose derivatives are affine in the states with a
   diagonal Jacobian (the adaptation laws of the ARNN and the RBFNN baseline) the step's closed
-  form, which needs no ``k1`` (then ``out`` gives none); otherwise the four stages in one
+  form; otherwise the four stages in one
   function, ``x + half k1``, ..., ``x + sixth (((k1 + 2 k2) + 2 k3) + k4)``: the operation
   order of the runtime's former stage-by-stage loop and of ``cosim.reference``;
-* ``<id>_rk4k(t, x, u, p, c, k1, dt, half, sixth)`` → ``x_next``: the same with ``k1`` given
-  (for the closed form, the same function of the other arguments).
+* ``<id>_rk4k(t, x, u, p, c, k1, dt, half, sixth)`` → ``x_next``: the same with ``k1`` (or
+  ``stage1``) given, bit for bit the same step when it is the one ``out`` computed.
 
 Why one function per RK4 step and not per communication step: the number of internal steps
 ``N = ceil(h / max_internal_step)`` is a runtime value, so the runtime loops over ``N`` such
@@ -90,7 +93,8 @@ class Generated:
     ``work`` holds the maximum ``(sz_arg, sz_res, sz_iw, sz_w)`` over the functions.
     ``output_source[i] = (source, index)`` says where ``y[i]`` comes from (:data:`SOURCES`);
     ``n_hold``, ``n_out``, ``n_loc`` are the lengths of ``c``, ``y_out`` and ``y_loc``, ``n_k1`` that
-    of the first RK4 stage ``out`` gives with ``y_out`` (``n_x`` or 0);
+    of what ``out`` gives the step with ``y_out`` (0: nothing), ``k1_is_xdot`` whether that is the
+    derivative ``f`` (the staged rule) rather than a closed-form step's ``stage1``;
     ``n_param`` that of ``c_p``, the first part of ``c``.
     The sparsity matrices are boolean: ``dfdx[i, j]`` is True when ``xdot[i]`` depends on ``x[j]``;
     ``init_*`` are the dependencies at initialisation, where ``x = x0(p)``.
@@ -104,6 +108,7 @@ class Generated:
     n_param: int
     n_out: int
     n_k1: int
+    k1_is_xdot: bool
     n_loc: int
     dfdx: np.ndarray
     dfdu: np.ndarray
@@ -143,6 +148,24 @@ def _copied_from(entry, vectors) -> tuple[str, int] | None:
             if casadi.is_equal(entry, vec[j]):
                 return name, j
     return None
+
+
+def _first_stage(stage1, given):
+    """``(k1, k1_in, x_next_k)`` of the closed form: the distinct values of ``stage1`` (the rate
+    of a block and the error product of a row are shared by many weights), a symbol for them, and
+    the step that takes them from that symbol."""
+    stage1 = casadi.cse(stage1)
+    first: dict[int, int] = {}
+    unique, index = [], []
+    for i in range(stage1.numel()):
+        e = stage1[i]
+        key = e.element_hash()
+        if key not in first:
+            first[key] = len(unique)
+            unique.append(e)
+        index.append(first[key])
+    k1_in = casadi.SX.sym("k1", len(unique))
+    return _vertcat(casadi.SX, unique), k1_in, given(casadi.vertcat(*[k1_in[j] for j in index]))
 
 
 def _vertcat(kind, entries):
@@ -190,17 +213,22 @@ def build_functions(spec: ModelSpec) -> tuple[dict[str, casadi.Function], dict[s
     y_out_e = _vertcat(sym_kind, y_out)
     y_loc_e = _vertcat(sym_kind, y_loc)
 
-    # the step (fmu_src.rk4): the closed form of an affine-diagonal law, which needs no k1, or the
-    # four stages in the runtime's operation order, with and without k1 given
+    # the step (fmu_src.rk4): the closed form of an affine-diagonal law, from scratch and from its
+    # time-t values, or the four stages in the runtime's operation order, with and without k1
     dt, half, sixth = sym_kind.sym("dt"), sym_kind.sym("half"), sym_kind.sym("sixth")
-    k1_in = sym_kind.sym("k1", nx)
-    step, closed = rk4.step_function(ode, f"{mid}_step")
+    closed = sym_kind is casadi.SX and rk4.is_affine_diagonal(ode)
     if closed:
-        x_next = x_next_k = step(t, x, u, p, dt, half, sixth)
+        # the closed form's first-stage values, each distinct one once, are what out hands on
+        x_next, stage1, given = rk4.affine_first_stage(ode, t, x, u, p, dt, half, sixth)
+        k1_out, k1_in, x_next_k = _first_stage(stage1, given)
     else:
+        k1_in = sym_kind.sym("k1", nx)
+        k1_out = xdot
         x_next = rk4.staged(ode, t, x, xdot, u, p, dt, half, sixth)
         x_next_k = rk4.staged(ode, t, x, k1_in, u, p, dt, half, sixth)
-    k1_out = xdot if (nx > 0 and y_out and not closed) else sym_kind(0, 1)
+    if not (nx > 0 and y_out):  # out is evaluated only for outputs: no first stage to hand on
+        k1_out, k1_in, x_next_k = sym_kind(0, 1), sym_kind.sym("k1", 0), x_next
+    k1_name = "stage1" if closed else "k1"  # what out hands to rk4k (k1: the derivative f)
     pieces = [y_out_e, k1_out, y_loc_e, xdot, x_next, x_next_k]
     pieces = casadi.cse(pieces)  # one node per distinct subexpression, so c has no duplicates
     cp_syms, cp_exprs, cu_syms, cu_exprs = [], [], [], []
@@ -230,14 +258,14 @@ def build_functions(spec: ModelSpec) -> tuple[dict[str, casadi.Function], dict[s
         "hold": casadi.Function(f"{mid}_hold", [u, p, cp], [_vertcat(sym_kind, cu_exprs)],
                                 ["u", "p", "c_p"], ["c_u"], cse),
         "out": casadi.Function(f"{mid}_out", [t, x, u, p, c], [y_out_c, k1_c], [*names, "c"],
-                               ["y_out", "k1"], cse),
+                               ["y_out", k1_name], cse),
         "loc": casadi.Function(f"{mid}_loc", [t, x, u, p, c], [y_loc_c], [*names, "c"], ["y_loc"],
                                cse),
         "f": casadi.Function(f"{mid}_f", [t, x, u, p, c], [xdot_c], [*names, "c"], ["xdot"], cse),
         "rk4": casadi.Function(f"{mid}_rk4", [t, x, u, p, c, *step_in], [rk4_c],
                                [*names, "c", *step_names], ["x_next"], cse),
         "rk4k": casadi.Function(f"{mid}_rk4k", [t, x, u, p, c, k1_in, *step_in], [rk4k_c],
-                                [*names, "c", "k1", *step_names], ["x_next"], cse),
+                                [*names, "c", k1_name, *step_names], ["x_next"], cse),
     }
     up = casadi.vertcat(u, p)
     xdot0 = casadi.substitute(xdot, x, x0)
@@ -296,6 +324,7 @@ def generate(spec: ModelSpec, out_dir: Path) -> Generated:
         n_param=funs["param"].size1_out(0),
         n_out=funs["out"].size1_out(0),
         n_k1=funs["out"].size1_out(1),
+        k1_is_xdot=funs["out"].name_out(1) == "k1" and funs["out"].size1_out(1) > 0,
         n_loc=funs["loc"].size1_out(0),
         **patterns,
     )

@@ -115,6 +115,20 @@ def is_affine_diagonal(ode: casadi.Function) -> bool:
 
 def affine(ode: casadi.Function, t, x, u, p, dt, half, sixth):
     """The closed-form RK4 step of an affine-diagonal ``ode`` on SX symbols (module docstring)."""
+    x_next, stage1, _ = affine_first_stage(ode, t, x, u, p, dt, half, sixth)
+    return x_next
+
+
+def affine_first_stage(ode: casadi.Function, t, x, u, p, dt, half, sixth):
+    """The closed-form step, what it takes from the first stage, and the step with that given.
+
+    Returns ``(x_next, stage1, given)``: :func:`affine`'s ``x_next``; ``stage1``, the ``2 n_x``
+    values of time ``t`` it uses, ``a_i(t)`` then ``T_i(t)`` (they do not depend on ``x``); and
+    ``given(values)``, the same ``x_next`` with ``values`` in place of ``stage1``.  An output
+    evaluation at the communication point computes most of ``stage1`` anyway (the reference
+    trajectory and the errors at ``t``), so it can hand them to the step, as ``k1`` is handed
+    to the staged rule; with the values it computed, ``given`` is ``x_next`` bit for bit.
+    """
     nx = ode.size1_in(1)
     xs = casadi.SX.sym("xs", nx)
     rate = casadi.Function("rate", [t, xs, u, p], [casadi.diag(casadi.jacobian(ode(t, xs, u, p), xs))])
@@ -122,14 +136,23 @@ def affine(ode: casadi.Function, t, x, u, p, dt, half, sixth):
     times = (t, t + half, t + dt)
     a = [rate(tau, zero, u, p) for tau in times]
     b = [ode(tau, zero, u, p) for tau in times]
-    x_next = []
+    a1, T1 = casadi.SX.sym("a1", nx), casadi.SX.sym("T1", nx)  # placeholders of stage1
+    x_next, T1_values = [], []
     for i in range(nx):
-        D, w1, w2, w3 = affine_coefficients(a[0][i], a[1][i], a[2][i], dt, half, sixth)
-        H, T1 = _split(b[0][i], t)
+        D, w1, w2, w3 = affine_coefficients(a1[i], a[1][i], a[2][i], dt, half, sixth)
+        H, T1_i = _split(b[0][i], t)
         T2 = _split(b[1][i], t)[1]
         T3 = _split(b[2][i], t)[1]
-        x_next.append(x[i] + (D * x[i] + H * ((w1 * T1 + w2 * T2) + w3 * T3)))
-    return casadi.vertcat(*x_next)
+        T1_values.append(T1_i)
+        x_next.append(x[i] + (D * x[i] + H * ((w1 * T1[i] + w2 * T2) + w3 * T3)))
+    placeholders = casadi.vertcat(a1, T1)
+    with_placeholders = casadi.vertcat(*x_next)
+
+    def given(values):
+        return casadi.substitute(with_placeholders, placeholders, casadi.densify(values))
+
+    stage1 = casadi.densify(casadi.vertcat(a[0], *T1_values))  # a rate may be a structural 0
+    return given(stage1), stage1, given
 
 
 def step_function(ode: casadi.Function, name: str = "rk4_step") -> tuple[casadi.Function, bool]:

@@ -57,7 +57,7 @@ static size_t n_doubles(void)
     const fmu_model *m = &FMU_MODEL;
     return m->n_p + m->n_u + m->n_x      /* snapshot p, u, x */
          + m->n_c + m->n_out + m->n_loc  /* c, y_out, y_loc */
-         + 2 * m->n_x                    /* xdot, k1 */
+         + m->n_x + m->n_k1              /* xdot, k1 */
          + 3 * m->n_x                    /* internal step scratch */
          + 2 * m->n_x + m->n_u + m->n_p + m->n_y;  /* directional derivative seeds, results */
 }
@@ -144,7 +144,7 @@ fmu_instance *fmu_instance_new(const char *name, const fmi2CallbackFunctions *cb
     inst->y_loc = inst->y_out + m->n_out;
     inst->xdot = inst->y_loc + m->n_loc;
     inst->k1 = inst->xdot + m->n_x;
-    inst->xa = inst->k1 + m->n_x;
+    inst->xa = inst->k1 + m->n_k1;
     inst->xb = inst->xa + m->n_x;
     inst->ks = inst->xb + m->n_x;
     inst->seed = inst->ks + m->n_x;
@@ -379,7 +379,7 @@ static FMU_NOINLINE fmi2Status internal_steps(fmu_instance *inst, double t0, dou
         } else {
             const double *k = inst->k1;
             fail = 0;
-            if (!first) {
+            if (!first || !m->k1_is_xdot) {
                 fail = m->f(tj, xc, u, p, inst->c, ks, w);
                 k = ks;
             }
@@ -439,9 +439,10 @@ static FMU_NOINLINE fmi2Status integrate(fmu_instance *inst, double t0, double h
  * that h = 10 * max_internal_step gives N = 10, not 11; it is kept for the next step of the same
  * h and max_internal_step).  Internal times are t0 + j * dt from the integer count j.  The rule is
  * the runtime parameter integrator: classical RK4 (FMU_INTEGRATOR_RK4, one call of the model's
- * rk4 per internal step, k1 taken from the output evaluation at t0 when the master read the
- * outputs there) or explicit Euler (FMU_INTEGRATOR_EULER: x + dt * f(tj, x, u, p), in the same
- * way with k1).  A model without states only advances its time.  The new state replaces x only if
+ * rk4 per internal step; the first one's rk4k takes k1 from the output evaluation at t0 when the
+ * master read the outputs there: the first stage f of the staged rule, or the time-t values of
+ * a closed-form step) or explicit Euler (FMU_INTEGRATOR_EULER: x + dt * f(tj, x, u, p), in the
+ * same way with k1 when it is f, k1_is_xdot).  A model without states only advances its time.  The new state replaces x only if
  * every internal step succeeded and every value is finite; otherwise the pre-step state is kept
  * and fmi2Discard returned (the step "failed": the master can read fmi2LastSuccessfulTime,
  * restore an FMU state or terminate).

@@ -110,8 +110,10 @@ typedef struct {
     const char *model_identifier;
     const char *guid;
     size_t n_p, n_u, n_y, n_x;
-    size_t n_c, n_c_p, n_out, n_k1, n_loc; /* lengths of c, its part c_p, y_out, k1 (n_x or 0:
-                                            whether out gives the first RK4 stage), y_loc */
+    size_t n_c, n_c_p, n_out, n_k1, n_loc; /* lengths of c, its part c_p, y_out, k1 (what out
+                                            hands on to rk4k; 0: nothing), y_loc */
+    int k1_is_xdot;                      /* k1 is f(t, x, u, p) (staged RK4; explicit Euler can
+                                            use it too), not a closed-form step's first stage */
     size_t n_vars;                       /* number of value references */
     const fmu_variable *vars;
     const fmu_output_source *y_source;   /* n_y entries */
@@ -125,7 +127,8 @@ typedef struct {
     int (*param)(const double *p, double *c_p, const fmu_work *work);
     int (*hold)(const double *u, const double *p, const double *c_p, double *c_u,
                 const fmu_work *work);
-    /* y_out and, when n_k1 > 0, k1 = f(t, x, u, p) */
+    /* y_out and, when n_k1 > 0, k1: f(t, x, u, p) (k1_is_xdot), or what the closed-form
+       RK4 step takes from time t (codegen.py) */
     int (*out)(double t, const double *x, const double *u, const double *p, const double *c,
                double *y_out, double *k1, const fmu_work *work);
     int (*loc)(double t, const double *x, const double *u, const double *p, const double *c,
@@ -224,7 +227,7 @@ typedef struct {
     double *y_out;             /* n_out */
     double *y_loc;             /* n_loc */
     double *xdot;              /* n_x */
-    double *k1;                /* n_x: f(t, x, u, p) at the communication point, from out */
+    double *k1;                /* n_k1: from out at the communication point, for rk4k */
     unsigned valid;            /* FMU_VALID_* bits */
     int k1_valid;              /* k1 holds f at the current (t, x, u, p) */
     /* per value reference: where its value lives (NULL for a state: x[state_index], since the

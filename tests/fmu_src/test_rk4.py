@@ -123,19 +123,45 @@ def test_staged_rule_for_the_plant_and_the_servo_variant():
         assert not rk4.is_affine_diagonal(spec.ode), spec.model_identifier
 
 
-def test_out_gives_k1_only_to_the_staged_rule():
-    """The closed form needs no first stage, so the output evaluation does not compute one."""
-    from controller.fmu_spec import arnn_spec
+def _generated_step(spec, rng):
+    """out, rk4 and rk4k of the generated functions at a random point (with c from param, hold)."""
+    funs, _, _ = build_functions(spec)
+    nx, nu, np_ = (spec.ode.size1_in(i) for i in (1, 2, 3))
+    from controller.parameters import ParameterSet
+
+    p = ParameterSet.default(spec.model_identifier).vector()
+    x, u, t, dt = rng.normal(size=nx), rng.normal(size=nu), 0.7, 1e-3
+    c_p = funs["param"](p)
+    c = casadi.vertcat(c_p, funs["hold"](u, p, c_p)) if funs["hold"].size1_out(0) else c_p
+    y_out, first = funs["out"](t, x, u, p, c)
+    step = (dt, 0.5 * dt, dt / 6.0)
+    return funs, np.asarray(funs["rk4"](t, x, u, p, c, *step)), \
+        np.asarray(funs["rk4k"](t, x, u, p, c, first, *step)), first
+
+
+# distinct first-stage values: a rate per block (4; 1), an error product per row (ARNN: 9 rows of
+# W_M, 9 of W_C, and z2_k for W_G and W_F alike; RBFNN: r_k)
+@pytest.mark.parametrize("identifier, distinct", [("ARNNController", 4 + 9 + 9 + 3), ("RBFNNController", 1 + 3)])
+def test_out_hands_the_closed_form_its_first_stage_values_bit_for_bit(identifier, distinct, rng):
+    """For a closed-form law, out gives the distinct time-t values of the step (a rate per block,
+    an error product per row) instead of k1, and the step from them is the step from scratch, bit
+    for bit (as k1 is for the staged rule); explicit Euler may not take them for a derivative."""
+    from controller.fmu_spec import controller_spec
+
+    funs, full, given, first = _generated_step(controller_spec(identifier), rng)
+    assert funs["out"].name_out(1) == "stage1" and first.numel() == distinct
+    assert np.array_equal(full, given)
+
+
+def test_out_gives_k1_to_the_staged_rule_and_nothing_without_outputs(rng):
+    from controller.fmu_spec import arnn_servo_spec
     from plant.fmu_spec import manipulator_spec
 
-    funs, _, _ = build_functions(arnn_spec())
-    assert funs["out"].size1_out(1) == 0
     funs, _, _ = build_functions(manipulator_spec())
     assert funs["out"].size1_out(1) == 0  # the plant's outputs are its states: no y_out, no k1
-    from controller.fmu_spec import arnn_servo_spec
-
-    funs, _, _ = build_functions(arnn_servo_spec())
-    assert funs["out"].size1_out(1) == funs["f"].size1_out(0) > 0
+    funs, full, given, first = _generated_step(arnn_servo_spec(), rng)
+    assert funs["out"].name_out(1) == "k1" and first.numel() == funs["f"].size1_out(0)
+    assert np.array_equal(full, given)
 
 
 def test_the_build_cache_hash_covers_every_generator_module():
