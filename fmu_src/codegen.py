@@ -44,7 +44,7 @@ in ``k1``) is computed once:
 * ``<id>_loc(t, x, u, p, c)`` → ``y_loc``: the local outputs (observables), only when read;
 * ``<id>_f(t, x, u, p, c)`` → ``xdot`` (the derivatives ``der(x)``, explicit Euler steps);
 * ``<id>_rk4(t, x, u, p, c, dt, half, sixth)`` → ``x_next``: one classical RK4 step of ``dt``
-  (``half = 0.5 dt``, ``sixth = dt / 6``, computed by the runtime), built by
+  (``half = 0.5 dt``, ``sixth = dt / 6``, computed by the runtime), the step of
   :func:`fmu_src.rk4.step_function`: for a model whose derivatives are affine in the states with a
   diagonal Jacobian (the adaptation laws of the ARNN and the RBFNN baseline) the step's closed
   form; otherwise the four stages in one
@@ -216,11 +216,14 @@ def build_functions(spec: ModelSpec) -> tuple[dict[str, casadi.Function], dict[s
     # the step (fmu_src.rk4): the closed form of an affine-diagonal law, from scratch and from its
     # time-t values, or the four stages in the runtime's operation order, with and without k1
     dt, half, sixth = sym_kind.sym("dt"), sym_kind.sym("half"), sym_kind.sym("sixth")
-    closed = sym_kind is casadi.SX and rk4.is_affine_diagonal(ode)
-    if closed:
+    closed = rk4.is_affine_diagonal(ode)  # as rk4.step_function decides, for the reference
+    if closed and sym_kind is casadi.SX:
         # the closed form's first-stage values, each distinct one once, are what out hands on
         x_next, stage1, given = rk4.affine_first_stage(ode, t, x, u, p, dt, half, sixth)
         k1_out, k1_in, x_next_k = _first_stage(stage1, given)
+    elif closed:  # an SX law beside MX outputs: the same step, called, with nothing handed on
+        x_next = rk4.step_function(ode, f"{mid}_step")[0](t, x, u, p, dt, half, sixth)
+        k1_out, k1_in, x_next_k = sym_kind(0, 1), sym_kind.sym("k1", 0), x_next
     else:
         k1_in = sym_kind.sym("k1", nx)
         k1_out = xdot
