@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from interop_setup import PARAMETERS, SPECS, master_jacobi_run, model_spec
+from fmi_sim_tool import fmi_sim_executable
 from interop_tools import ToolUnavailable, import_ecospy, import_libcosim
 
 
@@ -74,17 +75,25 @@ def drivers(wine, tmp_path_factory):
     return build_driver(tmp_path_factory.mktemp("driver"))
 
 
+def _tool(load, name: str):
+    """``load()``, or a skip that names the tool and says why it is missing."""
+    try:
+        return load()
+    except ToolUnavailable as exc:
+        pytest.skip(f"{name} is not available here: {exc}")
+
+
 @pytest.fixture(scope="session")
 def libcosim():
-    try:
-        return import_libcosim()
-    except ToolUnavailable as exc:
-        pytest.skip(f"libcosim is not available here: {exc}")
+    return _tool(import_libcosim, "libcosim")
 
 
 @pytest.fixture(scope="session")
 def ecospy():
-    try:
-        return import_ecospy()
-    except ToolUnavailable as exc:
-        pytest.skip(f"Ecos is not available here: {exc}")
+    return _tool(import_ecospy, "Ecos")
+
+
+@pytest.fixture(scope="session")
+def fmi_sim():
+    """The fmi-sim executable (:mod:`fmi_sim_tool`)."""
+    return _tool(fmi_sim_executable, "fmi-sim")

@@ -24,8 +24,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fmi_sim_tool import (ToolUnavailable, fmi_sim_executable, read_output_csv, run_fmi_sim, version,
-                          without_float64_units, write_input_csv)
+from fmi_sim_tool import read_output_csv, run_fmi_sim, version, without_float64_units, write_input_csv
 
 pytestmark = pytest.mark.slow
 
@@ -66,14 +65,6 @@ def inputs(identifier: str) -> dict[str, np.ndarray]:
     if identifier == "ManipulatorPlant":
         return {"tau": 1.5 + 3.0 * np.sin(2 * np.pi * 0.7 * T)}
     return {"q": 0.1 + 0.4 * np.sin(1.3 * T), "qd": 0.4 * 1.3 * np.cos(1.3 * T)}
-
-
-@pytest.fixture(scope="module")
-def fmi_sim():
-    try:
-        return fmi_sim_executable()
-    except ToolUnavailable as exc:
-        pytest.skip(f"fmi-sim is not available here: {exc}")
 
 
 @pytest.fixture(scope="module")

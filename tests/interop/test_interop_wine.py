@@ -43,20 +43,25 @@ BIT_FOR_BIT = {
 }
 
 
+def unzipped(fmu, where, linux: str, windows: str):
+    """``(model description, identifier, .so, .dll, resources)`` of ``fmu`` extracted into
+    ``where``, with the platform folders ``binaries/<linux>``, ``binaries/<windows>``."""
+    from fmpy import read_model_description
+
+    with zipfile.ZipFile(fmu) as zf:
+        zf.extractall(where)
+    md = read_model_description(str(fmu))
+    mid = md.coSimulation.modelIdentifier
+    return (md, mid, where / "binaries" / linux / f"{mid}.so", where / "binaries" / windows / f"{mid}.dll",
+            where / "resources")
+
+
 class Extracted:
     """One FMU unzipped: its GUID, binaries, resource location and variables."""
 
     def __init__(self, fmu, where):
-        from fmpy import read_model_description
-
-        with zipfile.ZipFile(fmu) as zf:
-            zf.extractall(where)
-        md = read_model_description(str(fmu))
-        mid = md.coSimulation.modelIdentifier
+        md, mid, self.so, self.dll, self.resources = unzipped(fmu, where, "linux64", "win64")
         self.ident, self.guid, self.h = mid, md.guid, H
-        self.so = where / "binaries" / "linux64" / f"{mid}.so"
-        self.dll = where / "binaries" / "win64" / f"{mid}.dll"
-        self.resources = where / "resources"
         self.vr = {v.name: v.valueReference for v in md.modelVariables if v.type == "Real"}
         self.inputs = [v.name for v in md.modelVariables if v.causality == "input"]
         self.read = [v.name for v in md.modelVariables if v.causality in ("output", "local")]

@@ -30,7 +30,7 @@ import numpy as np
 import pytest
 
 from interop_setup import PARAMETERS, SPECS, model_spec
-from test_interop_wine import BIT_FOR_BIT, H, N_STEPS, RTOL, Extracted, input_sequence
+from test_interop_wine import BIT_FOR_BIT, H, N_STEPS, RTOL, Extracted, input_sequence, unzipped
 from win64_build import MINGW_INSTALL, dll_exports, dll_imports, have_mingw, pe_machine
 from wine_driver import WINE, DriverFailed, bits, build_twice, run_driver, script, windows_path
 
@@ -70,16 +70,8 @@ class Extracted3:
     """One FMI 3.0 FMU unzipped: its token, binaries, resource folder and Float64 variables."""
 
     def __init__(self, fmu: Path, where: Path):
-        from fmpy import read_model_description
-
-        with zipfile.ZipFile(fmu) as zf:
-            zf.extractall(where)
-        md = read_model_description(str(fmu))
-        mid = md.coSimulation.modelIdentifier
+        md, mid, self.so, self.dll, self.resources = unzipped(fmu, where, "x86_64-linux", "x86_64-windows")
         self.ident, self.token, self.h = mid, md.guid, H
-        self.so = where / "binaries" / "x86_64-linux" / f"{mid}.so"
-        self.dll = where / "binaries" / "x86_64-windows" / f"{mid}.dll"
-        self.resources = where / "resources"
         by_vr = {v.valueReference: v for v in md.modelVariables}
         self.vr, self.shape, self.start, self.elements = {}, {}, {}, {}
         floats = [v for v in md.modelVariables if v.type == "Float64" and v.causality != "independent"]
