@@ -183,6 +183,7 @@ class SampledReference:
         self.jit = jit
         self.chunk = int(chunk)
         self._cache: dict = {}
+        self._rk4_steps: dict = {}
 
     # -- symbolic construction ---------------------------------------------
 
@@ -273,10 +274,9 @@ class SampledReference:
 
     def _rk4_step(self, m: _Model):
         """The RK4 step function of ``m`` (:func:`fmu_src.rk4.step_function`), built once."""
-        steps = self.__dict__.setdefault("_rk4_steps", {})
-        if m.name not in steps:
-            steps[m.name] = rk4.step_function(m.spec.ode)
-        return steps[m.name]
+        if m.name not in self._rk4_steps:
+            self._rk4_steps[m.name] = rk4.step_function(m.spec.ode)
+        return self._rk4_steps[m.name]
 
     def _jit_dir(self) -> str:
         """A private scratch folder for CasADi's JIT files (never the working directory), removed with the object."""
