@@ -242,8 +242,7 @@ class SampledReference:
             if m.integrator == 1:
                 xn[m.name] = _euler(m.spec.ode, t, xs[m.name], un[m.name], m.p, h, n_internal)
             else:
-                xn[m.name] = _rk4(m.spec.ode, t, xs[m.name], un[m.name], m.p, h, n_internal,
-                                  self._rk4_step(m))
+                xn[m.name] = _rk4(t, xs[m.name], un[m.name], m.p, h, n_internal, self._rk4_step(m))
         rec = []
         by = {m.name: m for m in self.models}
         for name in record:
@@ -275,7 +274,7 @@ class SampledReference:
     def _rk4_step(self, m: _Model):
         """The RK4 step function of ``m`` (:func:`fmu_src.rk4.step_function`), built once."""
         if m.name not in self._rk4_steps:
-            self._rk4_steps[m.name] = rk4.step_function(m.spec.ode)
+            self._rk4_steps[m.name] = rk4.step_function(m.spec.ode)[0]
         return self._rk4_steps[m.name]
 
     def _jit_dir(self) -> str:
@@ -368,20 +367,15 @@ class SampledReference:
                                 units=units, divergence=divergence, metadata=meta)
 
 
-def _rk4(ode, t, x, u, p, h: float, n_internal: int, step):
-    """``n_internal`` classical RK4 steps of ``h / n_internal``, each the FMU's: ``step = (function,
-    closed)`` of :func:`fmu_src.rk4.step_function` (the closed form of an affine-diagonal law, else
-    the four stages in fmu_runtime.c's operation order)."""
+def _rk4(t, x, u, p, h: float, n_internal: int, step):
+    """``n_internal`` classical RK4 steps of ``h / n_internal``, each the FMU's: ``step`` is
+    :func:`fmu_src.rk4.step_function`'s (the closed form of an affine-diagonal law, else the four
+    stages in fmu_runtime.c's operation order)."""
     dt = h / float(n_internal)
     half, sixth = 0.5 * dt, dt / 6.0
-    step, closed = step
     xc = x
     for j in range(n_internal):
-        tj = t + float(j) * dt
-        if closed:
-            xc = step(tj, xc, u, p, dt, half, sixth)
-        else:
-            xc = rk4.staged(ode, tj, xc, ode(tj, xc, u, p), u, p, dt, half, sixth)
+        xc = step(t + float(j) * dt, xc, u, p, dt, half, sixth)
     return xc
 
 
