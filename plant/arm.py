@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from plant.chain import Body, Frame, Joint, SerialChain
 from plant.errors import ConfigurationError, ParameterError
 from fmu_src.parameters import ParameterDef
 from fmu_src.spec import Variable
@@ -337,6 +338,35 @@ class Manipulator:
                        f"qd0[{k}]") for k in range(1, n + 1)]
         out += [Signal(f"tau[{k}]", "input", "N.m", f"torque applied at joint {k}", 0.0) for k in range(1, n + 1)]
         return tuple(out)
+
+    def chain(self) -> SerialChain:
+        """This planar arm as a spatial :class:`plant.chain.SerialChain`: the same arm, one case of
+        the general description.
+
+        The plane is ``x`` (horizontal) and ``y`` (up); every joint turns about ``z``; at ``q = 0``
+        link ``k`` points down (``-y``), so joint ``k + 1`` sits at ``(0, -l_k, 0)`` in frame ``k``,
+        the centre of mass at ``(0, -r_c, 0)``, the payload's tool frame at ``(0, -l_n, 0)`` in frame
+        ``n``, and gravity acts along ``-y``.  A planar link has only its in-plane inertia ``I_c``;
+        the chain's bodies get the inertia of a thin body along the link, ``I_xx = I_zz = I_c``,
+        ``I_yy = 0``, which satisfies the triangle inequalities and leaves the planar dynamics
+        unchanged (only ``I_zz`` enters it).  The torque limits become the joints' effort limits;
+        the joints have no position or velocity limits.
+
+        :func:`plant.spatial.derive_spatial` of the chain gives the ``M``, ``C``, ``G`` of
+        :func:`plant.derive_model` of this arm to round-off (the tests check 1e-12).
+        """
+        effort = self.tau_max if self.tau_max is not None else (float("inf"),) * self.n
+        joints = []
+        for k in range(self.n):
+            previous = self.links[k - 1].l if k > 0 else 0.0
+            joints.append(Joint(f"joint_{k + 1}", "revolute", translation=(0.0, -previous, 0.0), axis=(0.0, 0.0, 1.0),
+                                effort=effort[k]))
+        bodies = [Body(f"link_{k + 1}", lk.m, (0.0, -lk.r_c, 0.0), (lk.I_c, 0.0, 0.0, 0.0, 0.0, lk.I_c))
+                  for k, lk in enumerate(self.links)]
+        return SerialChain(joints, bodies, tool=Frame("tip", translation=(0.0, -self.links[-1].l, 0.0)),
+                           gravity_direction=(0.0, -1.0, 0.0), g=self.g, F_c=self.F_c, F_v=self.F_v,
+                           d_amp=self.d_amp, d_omega=self.d_omega, q0=self.q0, qd0=self.qd0,
+                           payload=self.payload, name=self.name, source="planar")
 
     def with_values(self, **changes: object) -> Manipulator:
         """A copy with some of the constructor's arguments changed (validated again)."""

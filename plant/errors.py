@@ -8,7 +8,7 @@ inside CasADi ever reaches the user.  All derive from :class:`fmu_src.errors.Arn
 
 from fmu_src.errors import ArnnCosimError, ParameterError
 
-__all__ = ["ConfigurationError", "ModelicaError", "ParameterError", "PlantError"]
+__all__ = ["ConfigurationError", "ModelicaError", "ParameterError", "PlantError", "UrdfError"]
 
 
 class PlantError(ArnnCosimError, ValueError):
@@ -21,3 +21,7 @@ class ConfigurationError(PlantError):
 
 class ModelicaError(PlantError):
     """The Modelica source could not be written or read back with pymoca."""
+
+
+class UrdfError(ConfigurationError):
+    """A URDF file the plant cannot take as it is: the message names the joint or link and what to do."""

@@ -48,6 +48,7 @@ from functools import lru_cache
 import casadi
 
 from plant.arm import Manipulator, parameter_names, parameter_slices
+from plant.chain import SerialChain
 from plant.errors import ConfigurationError
 from plant.symbolic_model import SymbolicModel
 
@@ -150,18 +151,24 @@ def lagrangian_expressions(n: int) -> LagrangianExpressions:
     return LagrangianExpressions(n, q, qd, t, tau, p, M, C, G, F, tau_d, kinetic, potential)
 
 
-def derive_model(arm: Manipulator, name: str | None = None) -> SymbolicModel:
-    """The derived model of ``arm``: eq. (1) with M, C, G from the Lagrangian.
+def derive_model(arm: Manipulator | SerialChain, name: str | None = None) -> SymbolicModel:
+    """The derived model of ``arm``: eq. (1) with M, C, G from the Lagrangian (planar arm) or from
+    the rigid-body algorithms (spatial chain, :func:`plant.spatial.derive_spatial`).
 
     Parameters
     ----------
     arm
-        The manipulator data; its parameter values fill ``p``.
+        The manipulator data: a planar :class:`plant.Manipulator` or a :class:`plant.SerialChain`
+        (:func:`plant.robot`, :func:`plant.from_urdf`); its parameter values fill ``p``.
     name
         Label for tables; defaults to ``arm.name``.
     """
+    if isinstance(arm, SerialChain):
+        from plant.spatial import derive_spatial
+
+        return derive_spatial(arm, name)
     if not isinstance(arm, Manipulator):
-        raise ConfigurationError(f"derive_model needs a plant.Manipulator, not {arm!r}")
+        raise ConfigurationError(f"derive_model needs a plant.Manipulator or a plant.SerialChain, not {arm!r}")
     e = lagrangian_expressions(arm.n)
     return SymbolicModel(
         name=name or arm.name,
