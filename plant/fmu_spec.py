@@ -15,6 +15,11 @@ and ``E = T + V`` the mechanical energy.  ``p`` is the full parameter vector
 of :func:`plant.arm.parameter_names` (masses, lengths, centre-of-mass
 positions, inertias, g, friction, disturbance, initial state), so one FMU
 binary serves every parameter set of the same ``n``.
+
+A spatial chain (:class:`plant.chain.SerialChain`: a URDF arm, :func:`plant.robot`) gives the same
+FMU interface with its own parameters (per body mass, centre of mass and inertia; per joint
+friction; :data:`plant.chain.PARAMETER_KINDS`) and ``qdd`` by CRBA + RNEA + ``L D L^T``
+(:func:`plant.spatial.forward_dynamics_expr`), the kinematics of the URDF folded in as constants.
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ import casadi
 from fmu_src.spec import ModelSpec, Variable
 from plant.absolute_dynamics import forward_dynamics_expr
 from plant.arm import Manipulator
+from plant.chain import SerialChain
 from plant.errors import ConfigurationError
 from plant.lagrangian import derive_model
 from plant.paper import paper_manipulator
@@ -43,10 +49,21 @@ MAX_INTERNAL_STEP_REASON = (
 )
 
 
-def _derived(arm: Manipulator | SymbolicModel | None) -> SymbolicModel:
+#: The DefaultExperiment of a spatial arm's plant (s): the 1 ms communication step of a servo
+#: loop, 10 s.
+SPATIAL_DEFAULT_EXPERIMENT = (1e-3, 10.0)
+SPATIAL_MAX_INTERNAL_STEP_REASON = (
+    "1e-4 s: the shipped arms' fastest rate of the free arm under gravity, sqrt(max |eig(M^-1 dG/dq)|) "
+    "over their joint ranges, is below 36 rad/s (the Kinova Jaco 2; the UR5 9.5, the Panda 20), so "
+    "h*omega <= 3.6e-3, far inside RK4's stability limit 2.8; a stiff friction F_v / M_jj or a fast "
+    "controller may need less"
+)
+
+
+def _derived(arm: Manipulator | SerialChain | SymbolicModel | None) -> SymbolicModel:
     if arm is None:
         return derive_model(paper_manipulator("tip"))
-    if isinstance(arm, Manipulator):
+    if isinstance(arm, (Manipulator, SerialChain)):
         return derive_model(arm)
     if isinstance(arm, SymbolicModel):
         if arm.manipulator is None or arm.energy_expr is None:
@@ -55,17 +72,18 @@ def _derived(arm: Manipulator | SymbolicModel | None) -> SymbolicModel:
                 "parameter declarations or energy); pass a Manipulator or a derived model"
             )
         return arm
-    raise ConfigurationError(f"manipulator_spec needs a plant.Manipulator or a derived model, not {arm!r}")
+    raise ConfigurationError(
+        f"manipulator_spec needs a plant.Manipulator, a plant.SerialChain or a derived model, not {arm!r}")
 
 
-def parameter_values(arm: Manipulator | SymbolicModel | None = None) -> dict[str, float]:
+def parameter_values(arm: Manipulator | SerialChain | SymbolicModel | None = None) -> dict[str, float]:
     """``{FMU parameter name: value}`` for ``arm`` (default: the paper arm, tip links)."""
     model = _derived(arm)
     return {name: float(v) for name, v in zip(model.p_names, model.p_values)}
 
 
 def manipulator_spec(
-    arm: Manipulator | SymbolicModel | None = None,
+    arm: Manipulator | SerialChain | SymbolicModel | None = None,
     model_identifier: str = "ManipulatorPlant",
 ) -> ModelSpec:
     """The :class:`fmu_src.spec.ModelSpec` of the plant FMU.
@@ -73,9 +91,9 @@ def manipulator_spec(
     Parameters
     ----------
     arm
-        A :class:`plant.Manipulator` or a derived model (``plant.paper_arm()``);
-        its values become the parameter defaults.  Default: the paper arm with
-        tip masses.
+        A :class:`plant.Manipulator`, a :class:`plant.SerialChain` (``plant.robot("ur5")``)
+        or a derived model (``plant.paper_arm()``); its values become the parameter
+        defaults.  Default: the paper arm with tip masses.
     model_identifier
         The FMU's model identifier; it also prefixes the CasADi function names
         (``<id>_ode``, ``<id>_output``, ``<id>_initial_state``), which are C identifiers.
@@ -90,6 +108,7 @@ def manipulator_spec(
     """
     model = _derived(arm)
     n = model.n
+    spatial = isinstance(model.manipulator, SerialChain)
     parameters = model.manipulator.parameters()  # type: ignore[union-attr]
     signals = {sg.name: sg for sg in model.manipulator.signals()}  # type: ignore[union-attr]
     inputs = tuple(
@@ -99,14 +118,14 @@ def manipulator_spec(
     outputs = (
         *(Variable(sg.name, unit=sg.unit, description=sg.description, variability="continuous")
           for sg in signals.values() if sg.causality == "output"),
-        *(Variable(f"qdd[{k}]", unit="rad/s2", description=f"angular acceleration of joint {k} "
-                   "(depends on tau: direct feedthrough)", variability="continuous")
+        *(Variable(f"qdd[{k}]", unit=_qdd_unit(model, k), description=f"{'' if spatial else 'angular '}"
+                   f"acceleration of joint {k} (depends on tau: direct feedthrough)", variability="continuous")
           for k in range(1, n + 1)),
         Variable("energy", unit="J", description="mechanical energy T + V (V = 0 at the base height)",
                  variability="continuous"),
     )
     states = tuple(
-        Variable(f"x[{i + 1}]", unit=("rad" if i < n else "rad/s"),
+        Variable(f"x[{i + 1}]", unit=signals[f"{'q' if i < n else 'qd'}[{i % n + 1}]"].unit,
                  description=f"state {'q' if i < n else 'qd'}[{i % n + 1}]", variability="continuous")
         for i in range(2 * n)
     )
@@ -115,7 +134,7 @@ def manipulator_spec(
     t, p = model.t, model.p
     x = casadi.vertcat(model.q, model.qd)
     u = model.tau
-    qdd = forward_dynamics_expr(model)
+    qdd = model.qdd_expr if spatial else forward_dynamics_expr(model)
     xdot = casadi.vertcat(model.qd, qdd)
     y = casadi.vertcat(model.q, model.qd, qdd, model.energy_expr)
     names = list(model.p_names)
@@ -124,12 +143,21 @@ def manipulator_spec(
     ode = casadi.Function(f"{model_identifier}_ode", [t, x, u, p], [xdot], ["t", "x", "u", "p"], ["xdot"])
     output = casadi.Function(f"{model_identifier}_output", [t, x, u, p], [y], ["t", "x", "u", "p"], ["y"])
     initial_state = casadi.Function(f"{model_identifier}_initial_state", [p], [x0], ["p"], ["x0"])
+    if spatial:
+        description = (
+            f"{n}-joint spatial manipulator {model.name}"
+            f"{' (' + model.manipulator.source.split('/')[-1] + ')' if model.manipulator.source else ''}, "
+            "eq. (1) of Vu Thi Yen (2022): M(q) qdd + C(q, qd) qd + G(q) + F(qd) + tau_d(t) = tau, M by composite "
+            "rigid bodies, C qd + G by recursive Newton-Euler, qdd by L D L^T")
+        experiment, reason = SPATIAL_DEFAULT_EXPERIMENT, SPATIAL_MAX_INTERNAL_STEP_REASON
+    else:
+        description = (
+            f"{n}-link planar manipulator in a vertical plane ({model.name}), eq. (1) of Vu Thi Yen "
+            "(2022): M(q) qdd + C(q, qd) qd + G(q) + F(qd) + tau_d(t) = tau, derived from its Lagrangian")
+        experiment, reason = DEFAULT_EXPERIMENT, MAX_INTERNAL_STEP_REASON
     return ModelSpec(
         model_identifier=model_identifier,
-        description=(
-            f"{n}-link planar manipulator in a vertical plane ({model.name}), eq. (1) of Vu Thi Yen "
-            "(2022): M(q) qdd + C(q, qd) qd + G(q) + F(qd) + tau_d(t) = tau, derived from its Lagrangian"
-        ),
+        description=description,
         parameters=parameters,
         inputs=inputs,
         outputs=outputs,
@@ -139,7 +167,12 @@ def manipulator_spec(
         initial_state=initial_state,
         local_outputs=local,
         default_max_internal_step=DEFAULT_MAX_INTERNAL_STEP,
-        max_internal_step_reason=MAX_INTERNAL_STEP_REASON,
-        default_step=DEFAULT_EXPERIMENT[0],
-        default_stop_time=DEFAULT_EXPERIMENT[1],
+        max_internal_step_reason=reason,
+        default_step=experiment[0],
+        default_stop_time=experiment[1],
     )
+
+
+def _qdd_unit(model: SymbolicModel, k: int) -> str:
+    chain = model.manipulator
+    return chain.joints[k - 1].units["qdd"] if isinstance(chain, SerialChain) else "rad/s2"

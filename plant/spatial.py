@@ -70,10 +70,9 @@ This is what the plant FMU evaluates: it costs fewer instructions than the artic
 algorithm here (``benchmarks/spatial_dynamics.py`` measures both on the UR5 and the Panda; the
 articulated-body form is :func:`aba_expr`, kept for that comparison and as a cross-check).
 
-Energy: ``T = sum_k 1/2 (m_k |v_k|^2 + 2 v_k . (omega_k x h_k) + omega_k^T J_k omega_k)`` with
-``v_k`` the velocity of the origin of frame ``k``, and ``V = -g u_g . sum_k (m_k o_k + W_k h_k)``
-with ``o_k, W_k`` the position and orientation of frame ``k`` in the base (``V = 0`` for all mass
-at the base origin).
+Energy: ``T = qd^T M qd / 2`` and ``V = -g u_g . sum_k (m_k o_k + W_k h_k)`` with ``o_k, W_k``
+the position and orientation of frame ``k`` in the base (``V = 0`` for all mass at the base
+origin).
 """
 
 from __future__ import annotations
@@ -135,6 +134,28 @@ def axis_rotation(axis: tuple[float, float, float], angle: casadi.SX) -> casadi.
             + v * casadi.SX(np.outer(u, u)))
 
 
+#: Rotation entries within this distance of 0 or +-1 are folded in as exactly 0 or +-1 (see
+#: :func:`_rotation_constant`).
+ROTATION_SNAP = 1e-15
+
+
+def _rotation_constant(rotation) -> casadi.SX:
+    """A joint's fixed rotation as SX, with entries within :data:`ROTATION_SNAP` of 0 or +-1 set
+    to exactly that.
+
+    The double nearest to pi/2, which a URDF's ``rpy="1.5707963267948966 0 0"`` gives, has
+    ``cos = 6.1e-17``, not 0; taken literally it makes every rotation by a right angle dense, about
+    twice the operations of the exact signed permutation it stands for.  Setting such entries to 0
+    (and 0.99999999999999989 to 1) changes the model by less than 1e-15 relative, below the rounding
+    of its own arithmetic.  A URDF angle written to fewer digits (``1.57079632679``: cos = 4.9e-12;
+    ``1.5708``: cos = -3.7e-6) is a different rotation and is kept as written.
+    """
+    R = np.array(rotation, dtype=float)
+    R = np.where(np.abs(R) <= ROTATION_SNAP, 0.0, R)
+    R = np.where(np.abs(np.abs(R) - 1.0) <= ROTATION_SNAP, np.sign(R), R)
+    return _constant(R)
+
+
 def _constant(matrix) -> casadi.SX:
     """A numeric matrix as SX whose exact zeros are structural (so products skip them)."""
     a = np.asarray(matrix, dtype=float)
@@ -191,7 +212,7 @@ def placements(chain: SerialChain, q: casadi.SX) -> Placements:
     """The joint placements ``E_k(q_k), r_k(q_k)``."""
     Es, rs = [], []
     for k, joint in enumerate(chain.joints):
-        R = _constant(joint.rotation)
+        R = _rotation_constant(joint.rotation)
         if joint.kind == "revolute":
             Es.append(casadi.mtimes(R, axis_rotation(joint.axis, q[k])))
             rs.append(_constant(joint.translation))
@@ -205,12 +226,14 @@ def _gravity_acceleration(chain: SerialChain, g: casadi.SX) -> casadi.SX:
     return -g * _constant(chain.gravity_direction)
 
 
-def rnea(chain: SerialChain, q, qd, qdd, p, gravity: bool = True) -> casadi.SX:
+def rnea(chain: SerialChain, q, qd, qdd, p, gravity: bool = True, X: Placements | None = None,
+         B: Inertials | None = None) -> casadi.SX:
     """Inverse dynamics ``tau = M qdd + C qd + G`` by RNEA (module docstring); ``qd`` or ``qdd``
-    may be ``None`` (zero), ``gravity=False`` drops ``G``."""
+    may be ``None`` (zero), ``gravity=False`` drops ``G``; ``X, B`` the placements and inertials
+    when they are already built (so that expressions share them)."""
     n = chain.n
-    X = placements(chain, q)
-    B = inertials(chain, p)
+    X = X or placements(chain, q)
+    B = B or inertials(chain, p)
     g = p[parameter_slices(n)["g"]]
     w = casadi.SX.zeros(3)
     al = casadi.SX.zeros(3)
@@ -251,20 +274,42 @@ def rnea(chain: SerialChain, q, qd, qdd, p, gravity: bool = True) -> casadi.SX:
     return _vec(tau)
 
 
-def crba(chain: SerialChain, q, p) -> casadi.SX:
-    """The inertia matrix ``M(q)`` by composite rigid bodies, symmetric by construction (module docstring)."""
+def _moved_inertia(E, J, r, Eh, m) -> casadi.SX:
+    """``E J E^T - m [r]x^2 - [r]x [Eh]x - [Eh]x [r]x`` (module docstring), one expression node per
+    entry of the upper triangle, mirrored: with ``[a]x [b]x = b a^T - (a.b) 1``,
+
+    .. math::
+
+        -m [r]_\times^2 - [r]_\times [u]_\times - [u]_\times [r]_\times
+        = m (r.r\, 1 - r r^T) + 2 (r.u)\, 1 - r u^T - u r^T, \qquad u = E h .
+    """
+    A = casadi.mtimes(E, J)
+    rr, ru = _dot(r, r), _dot(r, Eh)
+    out = casadi.SX(3, 3)
+    for i in range(3):
+        for j in range(i, 3):
+            entry = A[i, 0] * E[j, 0] + A[i, 1] * E[j, 1] + A[i, 2] * E[j, 2]
+            entry = entry - m * r[i] * r[j] - r[i] * Eh[j] - Eh[i] * r[j]
+            if i == j:
+                entry = entry + m * rr + 2 * ru
+            out[i, j] = entry
+            out[j, i] = entry
+    return out
+
+
+def crba(chain: SerialChain, q, p, X: Placements | None = None, B: Inertials | None = None) -> casadi.SX:
+    """The inertia matrix ``M(q)`` by composite rigid bodies, symmetric by construction (module
+    docstring); ``X, B`` as for :func:`rnea`."""
     n = chain.n
-    X = placements(chain, q)
-    B = inertials(chain, p)
+    X = X or placements(chain, q)
+    B = B or inertials(chain, p)
     mc, hc, Jc = list(B.m), list(B.h), list(B.J)
     for k in reversed(range(1, n)):  # composite of k..n, moved into frame k - 1 and added to body k - 1
         E, r = X.E[k], X.r[k]
         Eh = casadi.mtimes(E, hc[k])
-        rx, Ehx = _skew(r), _skew(Eh)
         mc[k - 1] = mc[k - 1] + mc[k]
         hc[k - 1] = hc[k - 1] + Eh + mc[k] * r
-        Jc[k - 1] = (Jc[k - 1] + casadi.mtimes([E, Jc[k], E.T]) - mc[k] * casadi.mtimes(rx, rx)
-                     - casadi.mtimes(rx, Ehx) - casadi.mtimes(Ehx, rx))
+        Jc[k - 1] = Jc[k - 1] + _moved_inertia(E, Jc[k], r, Eh, mc[k])
     M = [[None] * n for _ in range(n)]
     for k in range(n):
         s = _constant(chain.joints[k].axis)
@@ -354,12 +399,14 @@ class SpatialModel(SymbolicModel):
     ``manipulator`` is the chain.
     """
 
-    chain: SerialChain
+    #: the placements and inertials every expression of the model is built from
+    shared: tuple[Placements, Inertials]
 
     @cached_property
     def bias_expr(self) -> casadi.SX:
         """``b = C(q, qd) qd + G(q)`` by RNEA with ``qdd = 0``."""
-        return rnea(self.manipulator, self.q, self.qd, None, self.p)
+        X, B = self.shared
+        return rnea(self.manipulator, self.q, self.qd, None, self.p, X=X, B=B)
 
     @cached_property
     def qdd_expr(self) -> casadi.SX:
@@ -384,34 +431,25 @@ def forward_dynamics_expr(model: SpatialModel) -> casadi.SX:
     return _vec(ldl_solve(A, [rhs[i] for i in range(n)]))
 
 
-def energy_expr(chain: SerialChain, q, qd, p) -> casadi.SX:
-    """Mechanical energy ``T + V`` (module docstring)."""
+def energy_expr(chain: SerialChain, q, qd, p, M: casadi.SX, X: Placements | None = None,
+                B: Inertials | None = None) -> casadi.SX:
+    """Mechanical energy ``T + V`` (module docstring) with ``T = qd^T M qd / 2`` from the model's
+    own ``M``, and ``V`` from the heights ``z_k = u_g . o_k`` and rows ``rho_k = W_k^T u_g`` carried
+    out from the base (``z_k = z_{k-1} + rho_{k-1} . r_k``, ``rho_k = E_k^T rho_{k-1}``):
+    ``V = -g sum_k (m_k z_k + rho_k . h_k)``; ``X, B`` as for :func:`rnea`."""
     n = chain.n
-    X = placements(chain, q)
-    B = inertials(chain, p)
+    X = X or placements(chain, q)
+    B = B or inertials(chain, p)
     g = p[parameter_slices(n)["g"]]
-    w = casadi.SX.zeros(3)
-    v = casadi.SX.zeros(3)
-    W = casadi.SX.eye(3)
-    o = casadi.SX.zeros(3)
-    T = casadi.SX(0)
-    weight = casadi.SX.zeros(3)  # sum of m o + W h, in the base frame
-    for k, joint in enumerate(chain.joints):
-        E, r = X.E[k], X.r[k]
-        s = _constant(joint.axis)
-        v = casadi.mtimes(E.T, v + _cross(w, r))
-        w = casadi.mtimes(E.T, w)
-        if joint.kind == "revolute":
-            w = w + s * qd[k]
-        else:
-            v = v + s * qd[k]
-        o = o + casadi.mtimes(W, r)
-        W = casadi.mtimes(W, E)
-        m, h, J = B.m[k], B.h[k], B.J[k]
-        T = T + 0.5 * (m * _dot(v, v) + 2 * _dot(v, _cross(w, h)) + _dot(w, casadi.mtimes(J, w)))
-        weight = weight + m * o + casadi.mtimes(W, h)
-    V = -g * _dot(_constant(chain.gravity_direction), weight)
-    return T + V
+    rho = _constant(chain.gravity_direction)
+    z = casadi.SX(0)
+    V = casadi.SX(0)
+    for k in range(n):
+        z = z + _dot(rho, X.r[k])
+        rho = casadi.mtimes(X.E[k].T, rho)
+        V = V + B.m[k] * z + _dot(rho, B.h[k])
+    T = 0.5 * casadi.bilin(M, qd, qd)
+    return T - g * V
 
 
 def derive_spatial(chain: SerialChain, name: str | None = None) -> SpatialModel:
@@ -437,14 +475,17 @@ def derive_spatial(chain: SerialChain, name: str | None = None) -> SpatialModel:
     for i, nm in enumerate(names):
         p[i] = casadi.SX.sym(nm)
     sl = parameter_slices(n)
-    M = crba(chain, q, p)
-    G = rnea(chain, q, None, None, p)
+    X = placements(chain, q)
+    B = inertials(chain, p)
+    M = crba(chain, q, p, X, B)
+    G = rnea(chain, q, None, None, p, X=X, B=B)
     C = christoffel_C(M, q, qd)
     F = p[sl["F_c"]] * casadi.sign(qd) + p[sl["F_v"]] * qd
     tau_d = p[sl["d_amp"]] * casadi.sin(p[sl["d_omega"]] * t)
     model = SpatialModel(
         name=name or chain.name, q=q, qd=qd, t=t, tau=tau, p=p, p_names=names,
         p_values=chain.parameter_vector(), M_expr=M, C_expr=C, G_expr=G, F_expr=F, tau_d_expr=tau_d,
-        energy_expr=energy_expr(chain, q, qd, p), manipulator=chain,
+        energy_expr=energy_expr(chain, q, qd, p, M, X, B), manipulator=chain,
     )
+    model.shared = (X, B)
     return model
