@@ -37,6 +37,7 @@ from dataclasses import asdict, dataclass, field
 import casadi
 import numpy as np
 
+from plant.chain import SerialChain
 from plant.errors import ConfigurationError
 from plant.exact_algebra import NotPolynomialError, vanishes_identically
 from plant.parameters import check_value
@@ -161,6 +162,23 @@ def _batch(f: casadi.Function, *args: np.ndarray) -> np.ndarray:
     return out.reshape(r, K, c).transpose(1, 0, 2)
 
 
+def workspace_text(model: SymbolicModel) -> str:
+    """Where the samples of ``q`` come from, in words (:func:`_positions`)."""
+    if isinstance(getattr(model, "manipulator", None), SerialChain):
+        return "q uniform within the joint limits ([-pi, pi] for a joint without)"
+    return "q uniform in [-pi, pi]^n"
+
+
+def _positions(model: SymbolicModel, rng: np.random.Generator, count: int) -> np.ndarray:
+    """``n x count`` samples of ``q``: uniform in ``[-pi, pi]^n``, or within the joint limits of a
+    spatial chain (:meth:`plant.chain.SerialChain.sample_positions`), whose prismatic joints and
+    limited ranges ``[-pi, pi]`` would not describe."""
+    chain = getattr(model, "manipulator", None)
+    if isinstance(chain, SerialChain):
+        return chain.sample_positions(rng, count).T
+    return rng.uniform(-np.pi, np.pi, (model.n, count))
+
+
 def _fixed(model: SymbolicModel, expr: casadi.SX, inputs: list[casadi.SX], name: str) -> casadi.Function:
     sub = casadi.substitute(expr, model.p, casadi.DM(model.p_values))
     return casadi.Function(name, inputs, [sub])
@@ -177,7 +195,7 @@ def property1(model: SymbolicModel, samples: int = DEFAULT_SAMPLES, seed: int = 
         proven, _ = vanishes_identically(asym)
     except NotPolynomialError:
         proven = False
-    Q = rng.uniform(-np.pi, np.pi, (n, samples))
+    Q = _positions(model, rng, samples)
     Ms = _batch(model.M, Q)
     max_asym = float(np.max(np.abs(Ms - Ms.transpose(0, 2, 1))))
     eig = np.linalg.eigvalsh(0.5 * (Ms + Ms.transpose(0, 2, 1)))
@@ -230,7 +248,7 @@ def property2(
         proof_seconds = time.perf_counter() - t0
 
     rng = np.random.default_rng(seed)
-    Q = rng.uniform(-np.pi, np.pi, (n, K))
+    Q = _positions(model, rng, K)
     QD = rng.uniform(-qd_max, qd_max, (n, K))
     X = rng.standard_normal((n, K))
     Nf = _fixed(model, N, [model.q, model.qd], "N")
@@ -278,7 +296,7 @@ def property3(
     qd_max = check_value("qd_max", qd_max, 0.0, None, True)
     rng = np.random.default_rng(seed)
     n = model.n
-    Q = rng.uniform(-np.pi, np.pi, (n, samples))
+    Q = _positions(model, rng, samples)
     D = rng.standard_normal((n, samples))
     D /= np.linalg.norm(D, axis=0)
     QD = rng.uniform(-qd_max, qd_max, (n, samples))

@@ -3,7 +3,11 @@
 Prints a table for people (default) or JSON for programs (``--json``).  The
 exit status is 0 when every model comes out as expected (the derived models:
 M symmetric positive definite and Property 2 PROVEN; the printed model:
-Property 2 FAILS), 1 otherwise.
+Property 2 FAILS), 1 otherwise, 2 for bad input (an unknown robot, a URDF the plant refuses).
+
+``--robot NAME`` (a robot of :func:`plant.robot_names`) and ``--urdf FILE`` (any URDF file, read by
+:func:`plant.from_urdf`) check spatial arms, derived by the rigid-body algorithms
+(:mod:`plant.spatial`); given alone they replace the default list of models.
 """
 
 from __future__ import annotations
@@ -26,6 +30,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
     """Add the ``verify`` options (no heavy imports here)."""
     parser.add_argument("--model", action="append", choices=sorted(MODELS), dest="models",
                         help="model to check (repeatable; default: all of " + ", ".join(MODELS) + ")")
+    parser.add_argument("--robot", action="append", dest="robots", metavar="NAME",
+                        help="a named robot arm to check (repeatable): one of ur5, ur10, panda, xarm7, kinova")
+    parser.add_argument("--urdf", action="append", dest="urdfs", metavar="FILE",
+                        help="a URDF file to check (repeatable); its tool link is the child of the last joint")
     parser.add_argument("--samples", type=int, default=2000,
                         help="workspace samples for Properties 1 and 3 (default 2000)")
     parser.add_argument("-K", type=int, default=1000, dest="K",
@@ -39,6 +47,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def _build(name: str):
     import plant
+
+    if name.startswith("robot:"):
+        return plant.derive_model(plant.robot(name[len("robot:"):]))
+    if name.startswith("urdf:"):
+        return plant.derive_model(plant.from_urdf(name[len("urdf:"):]))
     from plant.examples import example_arm
     from plant.printed import printed_model
 
@@ -54,7 +67,8 @@ def _table(reports, expected) -> str:
 
     r0 = reports[0][1]
     lines = [
-        "Properties 1-3 (eqs. (2)-(4)); workspace q uniform in [-pi, pi]^n, |qd_i| <= "
+        "Properties 1-3 (eqs. (2)-(4)); workspace q uniform in [-pi, pi]^n (spatial arms: within their joint "
+        "limits), |qd_i| <= "
         f"{r0.property3.qd_max:g} rad/s, seed {r0.property1.seed}, {r0.property1.samples} samples "
         f"(Properties 1, 3), K = {r0.property2.K} (Property 2)",
         "g1, g2: extreme eigenvalues of M over the sample; C_k = max ||C qd|| / ||qd||^2, "
@@ -98,7 +112,8 @@ def main(args: argparse.Namespace) -> int:
     from fmu_src.errors import ArnnCosimError
     from plant.properties import verify_properties
 
-    names = args.models or list(MODELS)
+    arms = [f"robot:{r}" for r in (args.robots or [])] + [f"urdf:{u}" for u in (args.urdfs or [])]
+    names = (args.models or []) + arms if (args.models or arms) else list(MODELS)
     reports = []
     expected: dict[str, bool] = {}
     try:
@@ -106,7 +121,7 @@ def main(args: argparse.Namespace) -> int:
             model = _build(name)
             r = verify_properties(model, samples=args.samples, K=args.K, seed=args.seed, qd_max=args.qd_max,
                                   prove=not args.no_proof)
-            want = MODELS[name][1]
+            want = MODELS[name][1] if name in MODELS else "PROVEN"
             if want == "PROVEN":
                 good = r.property2.verdict in (("PROVEN",) if not args.no_proof else ("HOLDS NUMERICALLY",))
                 good = good and r.property1.positive_definite
@@ -118,7 +133,8 @@ def main(args: argparse.Namespace) -> int:
         print(f"arnn-cosim verify: {exc}", file=sys.stderr)
         return 2
     if args.json:
-        out = [{"key": k, "expected_property2": MODELS[k][1], "as_expected": expected[k], **r.to_dict()}
+        out = [{"key": k, "expected_property2": MODELS[k][1] if k in MODELS else "PROVEN", "as_expected": expected[k],
+                **r.to_dict()}
                for k, r in reports]
         print(json.dumps(out, indent=2))
     else:
