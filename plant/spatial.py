@@ -275,7 +275,7 @@ def rnea(chain: SerialChain, q, qd, qdd, p, gravity: bool = True, X: Placements 
 
 
 def _moved_inertia(E, J, r, Eh, m) -> casadi.SX:
-    """``E J E^T - m [r]x^2 - [r]x [Eh]x - [Eh]x [r]x`` (module docstring), one expression node per
+    r"""``E J E^T - m [r]x^2 - [r]x [Eh]x - [Eh]x [r]x`` (module docstring), one expression node per
     entry of the upper triangle, mirrored: with ``[a]x [b]x = b a^T - (a.b) 1``,
 
     .. math::
