@@ -30,12 +30,14 @@ development machine, so the tests round-trip n = 2 and 3 only.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from fractions import Fraction
 from pathlib import Path
 
 import casadi
 
 from plant.arm import PARAMETER_KINDS, parameter_names
+from plant.chain import SerialChain
 from plant.errors import ConfigurationError, ModelicaError
 from plant.exact_algebra import polynomial_outputs, reduce_pythagorean
 from plant.symbolic_model import SymbolicModel
@@ -101,6 +103,10 @@ def modelica_source(model: SymbolicModel, model_name: str = "ManipulatorPlant") 
     """
     if not isinstance(model, SymbolicModel) or model.manipulator is None:
         raise ConfigurationError("modelica_source needs a derived model (plant.paper_arm(), plant.derive_model(...))")
+    if isinstance(model.manipulator, SerialChain):
+        from plant.modelica_spatial import spatial_modelica_source
+
+        return spatial_modelica_source(model, model_name)
     if not model_name.isidentifier():
         raise ConfigurationError(f"model_name {model_name!r} is not a Modelica identifier")
     n = model.n
@@ -191,10 +197,12 @@ def write_modelica(model: SymbolicModel, folder: str | Path, model_name: str = "
     return path
 
 
-def load_modelica_dynamics(folder: str | Path, model_name: str, n: int) -> casadi.Function:
+def load_modelica_dynamics(folder: str | Path, model_name: str, n: int,
+                           names: Sequence[str] | None = None) -> casadi.Function:
     """Read ``<folder>/<model_name>.mo`` with pymoca and return ``qdd(t, q, qd, tau, p)``.
 
-    ``p`` is ordered as :func:`plant.arm.parameter_names` (matched by name).
+    ``p`` is ordered as ``names`` (matched by name): default :func:`plant.arm.parameter_names`, a
+    spatial model's ``p_names`` for its source (:mod:`plant.modelica_spatial`).
 
     Raises
     ------
@@ -209,7 +217,7 @@ def load_modelica_dynamics(folder: str | Path, model_name: str, n: int) -> casad
         dae = transfer_model(
             str(folder), model_name,
             {"replace_constant_values": True, "expand_mx": True, "expand_vectors": True,
-             "eliminable_variable_expression": r"(M|Cqd|G|F|tau_d)\[.*"},
+             "eliminable_variable_expression": r"(M|Cqd|G|F|tau_d|b|w)\[.*"},
         )
     except Exception as exc:  # pymoca raises many kinds; report them as one
         raise ModelicaError(f"pymoca could not read {model_name} in {folder}: {exc}") from exc
@@ -221,7 +229,7 @@ def load_modelica_dynamics(folder: str | Path, model_name: str, n: int) -> casad
     input_names = [v.symbol.name() for v in dae.inputs]
     q_names = [f"q[{k}]" for k in range(1, n + 1)]
     qd_names = [f"qd[{k}]" for k in range(1, n + 1)]
-    ours = list(parameter_names(n))
+    ours = list(parameter_names(n) if names is None else names)
     if sorted(state_names) != sorted(q_names + qd_names) or sorted(param_names) != sorted(ours) \
             or sorted(input_names) != sorted(f"tau[{k}]" for k in range(1, n + 1)):
         raise ModelicaError(f"{model_name}: unexpected variables: states {state_names}, inputs {input_names}, "
