@@ -3,8 +3,11 @@
 For n = 2..7 (the paper's links repeated, uniform rods) this prints the median
 wall time of the symbolic derivation (M, C, G with symbolic parameters, and
 the forward dynamics by a linear solve), the ``n_nodes`` of the SX functions
-``M``, ``C``, ``G`` and ``qdd``, and the time of the exact Property 2 proof.
-Run: ``.venv/bin/python benchmarks/plant_derivation.py [--repeats 5]``.
+``M``, ``C``, ``G`` and ``qdd``, and the time of the exact Property 2 proof; then the same for the
+named spatial arms (``--robots``, default UR5 and Panda: M by CRBA, C by Christoffel symbols,
+``qdd`` by CRBA + RNEA + ``L D L^T``, :mod:`plant.spatial`).  ``--smoke`` (for CI): n <= 3, one
+repeat, the UR5 without its proof.
+Run: ``.venv/bin/python benchmarks/plant_derivation.py [--repeats 5] [--robots ur5,panda] [--smoke]``.
 """
 
 from __future__ import annotations
@@ -31,7 +34,12 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--n-max", type=int, default=7)
+    ap.add_argument("--robots", default="ur5,panda", help="named spatial arms, comma-separated ('' for none)")
+    ap.add_argument("--smoke", action="store_true", help="n <= 3, one repeat, the UR5 without its proof (for CI)")
     args = ap.parse_args()
+    if args.smoke:
+        args.repeats, args.n_max, args.robots = 1, 3, "ur5"
+    print("(planar arms by n, then the named spatial arms)")
     print(f"{'n':>2} {'params':>6} {'derive [ms]':>12} {'n_nodes M':>10} {'C':>8} {'G':>6} {'qdd':>8} "
           f"{'proof P2 [s]':>13}")
     for n in range(2, args.n_max + 1):
@@ -51,6 +59,30 @@ def main() -> None:
         t_proof = time.perf_counter() - t0
         print(f"{n:>2} {len(parameter_names(n)):>6} {1e3 * statistics.median(times):>12.1f} {fM.n_nodes():>10} "
               f"{fC.n_nodes():>8} {fG.n_nodes():>6} {fq.n_nodes():>8} {t_proof:>10.2f}{'' if proven else ' (not proven!)'}")
+    for name in filter(None, args.robots.split(",")):
+        _robot_row(name, args.repeats, prove=not args.smoke)
+
+
+def _robot_row(name: str, repeats: int, prove: bool) -> None:
+    import plant
+    from plant.properties import property2
+
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        model = plant.derive_model(plant.robot(name))
+        _ = model.C_expr, model.qdd_expr
+        times.append(time.perf_counter() - t0)
+    fM = casadi.Function("M", [model.q, model.p], [model.M_expr])
+    fC = casadi.Function("C", [model.q, model.qd, model.p], [model.C_expr])
+    fG = casadi.Function("G", [model.q, model.p], [model.G_expr])
+    fq = casadi.Function("qdd", [model.t, model.q, model.qd, model.tau, model.p], [model.qdd_expr])
+    proof = "skipped"
+    if prove:
+        r = property2(model, K=50)
+        proof = f"{r.proof_seconds:.2f}" + ("" if r.verdict == "PROVEN" else f" ({r.verdict})")
+    print(f"{name:<6}{len(model.p_names):>3} {1e3 * statistics.median(times):>12.1f} {fM.n_nodes():>10} "
+          f"{fC.n_nodes():>8} {fG.n_nodes():>6} {fq.n_nodes():>8} {proof:>10}")
 
 
 if __name__ == "__main__":

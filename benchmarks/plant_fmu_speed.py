@@ -1,6 +1,6 @@
 """Plant FMU speed: cost of one communication step and the time to build the FMU.
 
-Prints, for the paper arm's ``ManipulatorPlant`` FMU at its default ``max_internal_step``
+Prints, for the paper arm's ``ManipulatorPlant`` FMU (or a named robot's) at its default ``max_internal_step``
 (1e-4 s), the median over batches of the wall time per communication step, in microseconds, for
 
 * ``doStep``: the FMU's ``fmi2DoStep`` alone, called through FMPy's ctypes binding;
@@ -11,7 +11,10 @@ Prints, for the paper arm's ``ManipulatorPlant`` FMU at its default ``max_intern
 at h = 1e-5, 1e-4, 1e-3 s (so 1, 1 and 10 internal RK4 steps), and the time to derive the spec
 and to build (generate + compile + zip) the FMU.
 
-Run: ``.venv/bin/python benchmarks/plant_fmu_speed.py [--batches 7] [--steps 2000]``
+``--robot NAME`` measures a named spatial arm's plant FMU instead (:func:`plant.robot`); ``--smoke``
+(for CI) makes 2 batches of 200 steps.
+
+Run: ``.venv/bin/python benchmarks/plant_fmu_speed.py [--batches 7] [--steps 2000] [--robot ur5] [--smoke]``
 """
 
 from __future__ import annotations
@@ -35,10 +38,10 @@ int main(int argc, char **argv) {
     void *lib = dlopen(argv[1], RTLD_NOW);
     double h = atof(argv[3]);
     long steps = atol(argv[4]), batches = atol(argv[5]), b, k, kk = 0;
+    int n = atoi(argv[6]), i;
     fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
-    fmi2ValueReference tau[3], out[6];
-    fmi2Real tv[3] = {1.0, 0.5, 0.1}, ov[6];
-    int i;
+    fmi2ValueReference tau[32], out[64];
+    fmi2Real tv[32], ov[64];
     fmi2InstantiateTYPE *inst_f = (fmi2InstantiateTYPE *)dlsym(lib, "fmi2Instantiate");
     fmi2SetupExperimentTYPE *setup = (fmi2SetupExperimentTYPE *)dlsym(lib, "fmi2SetupExperiment");
     fmi2EnterInitializationModeTYPE *enter = (fmi2EnterInitializationModeTYPE *)dlsym(lib, "fmi2EnterInitializationMode");
@@ -47,8 +50,8 @@ int main(int argc, char **argv) {
     fmi2SetRealTYPE *set = (fmi2SetRealTYPE *)dlsym(lib, "fmi2SetReal");
     fmi2GetRealTYPE *get = (fmi2GetRealTYPE *)dlsym(lib, "fmi2GetReal");
     fmi2Component c;
-    for (i = 0; i < 3; i++) tau[i] = (fmi2ValueReference)atoi(argv[6 + i]);
-    for (i = 0; i < 6; i++) out[i] = (fmi2ValueReference)atoi(argv[9 + i]);
+    for (i = 0; i < n; i++) { tau[i] = (fmi2ValueReference)atoi(argv[7 + i]); tv[i] = 1.0 / (i + 1); }
+    for (i = 0; i < 2 * n; i++) out[i] = (fmi2ValueReference)atoi(argv[7 + n + i]);
     c = inst_f("bench", fmi2CoSimulation, argv[2], "", &cb, fmi2False, fmi2False);
     setup(c, fmi2False, 0.0, 0.0, fmi2False, 0.0);
     enter(c);
@@ -57,9 +60,9 @@ int main(int argc, char **argv) {
         struct timespec t0, t1;
         clock_gettime(CLOCK_MONOTONIC, &t0);
         for (k = 0; k < steps; k++, kk++) {
-            set(c, tau, 3, tv);
+            set(c, tau, n, tv);
             if (step(c, kk * h, h, fmi2True) != fmi2OK) return 1;
-            get(c, out, 6, ov);
+            get(c, out, 2 * n, ov);
         }
         clock_gettime(CLOCK_MONOTONIC, &t1);
         printf("%.6f\n", ((t1.tv_sec - t0.tv_sec) * 1e9 + (t1.tv_nsec - t0.tv_nsec)) / 1e3 / steps);
@@ -69,7 +72,7 @@ int main(int argc, char **argv) {
 """
 
 
-def time_c_loop(fmu_path: Path, work: Path, h: float, steps: int, batches: int) -> float:
+def time_c_loop(fmu_path: Path, work: Path, h: float, steps: int, batches: int, n: int = 3) -> float:
     """Median microseconds per set + doStep + get from a C loop over the same binary."""
     import zipfile
 
@@ -86,23 +89,24 @@ def time_c_loop(fmu_path: Path, work: Path, h: float, steps: int, batches: int) 
             zf.extractall(work / "unzipped")
     md = read_model_description(str(fmu_path))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    refs = [vr[f"tau[{i}]"] for i in (1, 2, 3)] + [vr[f"q[{i}]"] for i in (1, 2, 3)] + \
-        [vr[f"qd[{i}]"] for i in (1, 2, 3)]
+    joints = range(1, n + 1)
+    refs = [vr[f"tau[{i}]"] for i in joints] + [vr[f"q[{i}]"] for i in joints] + [vr[f"qd[{i}]"] for i in joints]
     so = next((work / "unzipped" / "binaries").glob("*/*.so"))
-    out = subprocess.run([str(exe), str(so), md.guid, repr(h), str(steps), str(batches),
+    out = subprocess.run([str(exe), str(so), md.guid, repr(h), str(steps), str(batches), str(n),
                           *map(str, refs)], capture_output=True, text=True, check=True).stdout
     return statistics.median(float(v) for v in out.split())
 
 
-def time_steps(fmu_path: Path, h: float, steps: int, batches: int) -> tuple[float, float]:
+def time_steps(fmu_path: Path, h: float, steps: int, batches: int, n: int = 3) -> tuple[float, float]:
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
     md = read_model_description(str(fmu_path))
     unzipdir = extract(str(fmu_path))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    tau = [vr[f"tau[{i}]"] for i in (1, 2, 3)]
-    out = [vr[f"q[{i}]"] for i in (1, 2, 3)] + [vr[f"qd[{i}]"] for i in (1, 2, 3)]
+    tau = [vr[f"tau[{i}]"] for i in range(1, n + 1)]
+    out = [vr[f"q[{i}]"] for i in range(1, n + 1)] + [vr[f"qd[{i}]"] for i in range(1, n + 1)]
+    tau_values = [1.0 / i for i in range(1, n + 1)]
     fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
                     modelIdentifier=md.coSimulation.modelIdentifier, instanceName="bench")
     fmu.instantiate()
@@ -119,7 +123,7 @@ def time_steps(fmu_path: Path, h: float, steps: int, batches: int) -> tuple[floa
         bare.append((time.perf_counter() - t0) / steps)
         t0 = time.perf_counter()
         for _ in range(steps):
-            fmu.setReal(tau, [1.0, 0.5, 0.1])
+            fmu.setReal(tau, tau_values)
             fmu.doStep(k * h, h)
             fmu.getReal(out)
             k += 1
@@ -133,14 +137,22 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batches", type=int, default=7)
     parser.add_argument("--steps", type=int, default=2000)
+    parser.add_argument("--robot", help="a named spatial arm (plant.robot_names()) instead of the paper arm")
+    parser.add_argument("--smoke", action="store_true", help="2 batches of 200 steps (for CI)")
     args = parser.parse_args()
+    if args.smoke:
+        args.batches, args.steps = 2, 200
 
     import plant
     from fmu_src import build_fmu
     from plant.fmu_spec import manipulator_spec
 
     t0 = time.perf_counter()
-    spec = manipulator_spec(plant.paper_arm())
+    if args.robot:
+        spec = manipulator_spec(plant.robot(args.robot), model_identifier=f"{args.robot.capitalize()}Plant")
+    else:
+        spec = manipulator_spec(plant.paper_arm())
+    n = len(spec.inputs)
     t_spec = time.perf_counter() - t0
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
@@ -151,8 +163,8 @@ def main() -> None:
               f"{'set+doStep+get (us)':>20}  {'C loop (us)':>12}")
         for h in (1e-5, 1e-4, 1e-3):
             n_internal = max(1, round(h / spec.default_max_internal_step))
-            bare, full = time_steps(fmu, h, args.steps, args.batches)
-            c_loop = time_c_loop(fmu, Path(tmp), h, 10 * args.steps, args.batches)
+            bare, full = time_steps(fmu, h, args.steps, args.batches, n)
+            c_loop = time_c_loop(fmu, Path(tmp), h, 10 * args.steps, args.batches, n)
             print(f"{h:8.0e}  {n_internal:14d}  {bare:12.2f}  {full:20.2f}  {c_loop:12.2f}")
 
 
