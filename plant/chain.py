@@ -70,7 +70,7 @@ JOINT_KINDS = ("revolute", "prismatic")
 #: The parameter kinds a master may change during a run (as for the planar arm).
 TUNABLE: frozenset[str] = frozenset({"payload", "d_amp", "d_omega"})
 
-#: Inertia tensor entries, in the order of :attr:`Body.inertia`.
+#: Inertia tensor entries, in the order of a body's ``inertia`` tuple.
 INERTIA_ENTRIES = ("I_xx", "I_xy", "I_xz", "I_yy", "I_yz", "I_zz")
 COM_ENTRIES = ("c_x", "c_y", "c_z")
 

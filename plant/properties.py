@@ -163,7 +163,8 @@ def _batch(f: casadi.Function, *args: np.ndarray) -> np.ndarray:
 
 
 def workspace_text(model: SymbolicModel) -> str:
-    """Where the samples of ``q`` come from, in words (:func:`_positions`)."""
+    """Where the samples of ``q`` come from, in words: uniform in ``[-pi, pi]^n``, or within the
+    joint limits of a spatial chain."""
     if isinstance(getattr(model, "manipulator", None), SerialChain):
         return "q uniform within the joint limits ([-pi, pi] for a joint without)"
     return "q uniform in [-pi, pi]^n"

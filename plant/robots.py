@@ -1,27 +1,26 @@
 """Robots by name: the arms of the ``example-robot-data`` package, read from where it is installed.
 
-``example-robot-data`` (a dependency, installed from the package index) ships the URDF files of
-many robots; their files are data read in place, not copied into this project.
+``example-robot-data`` (the ``robots`` extra of this project, installed from the package index by
+``setup.sh``) ships the URDF files of many robots; their files are data read in place, not copied
+into this project.
 :func:`robot` reads one with :func:`plant.urdf.from_urdf` and the choices of this table:
 
-==========  ============================================  ==================  =======================
-name        URDF (in the package's ``robots/`` folder)     tool frame          joints
-==========  ============================================  ==================  =======================
-``ur5``     ``ur_description/urdf/ur5_robot.urdf``          ``tool0`` (flange)  6 revolute
-``ur10``    ``ur_description/urdf/ur10_robot.urdf``         ``tool0`` (flange)  6 revolute
-``panda``   ``panda_description/urdf/panda.urdf``           ``panda_hand_tcp``  7 revolute (fingers
-                                                                                locked)
-``xarm7``   ``xarm_description/urdf/xarm7.urdf``            ``link_eef``        7 revolute
-``kinova``  ``kinova_description/robots/kinova.urdf``       ``j2s6s200_end_``   6 (3 of them
-            (Kinova Jaco 2, j2s6s200)                       ``effector``        continuous)
-==========  ============================================  ==================  =======================
+* ``ur5``: ``ur_description/urdf/ur5_robot.urdf`` (in the package's ``robots/`` folder), tool frame
+  ``tool0`` (the flange); 6 revolute joints.
+* ``ur10``: ``ur_description/urdf/ur10_robot.urdf``, tool frame ``tool0``; 6 revolute joints.
+* ``panda``: ``panda_description/urdf/panda.urdf``, tool frame ``panda_hand_tcp``; 7 revolute
+  joints (the fingers locked).
+* ``xarm7``: ``xarm_description/urdf/xarm7.urdf``, tool frame ``link_eef``; 7 revolute joints.
+* ``kinova`` (Kinova Jaco 2, j2s6s200): ``kinova_description/robots/kinova.urdf``, tool frame
+  ``j2s6s200_end_effector``; 6 joints, 1, 4 and 6 continuous.
 
 Choices:
 
 * The Panda: its two finger joints (prismatic, the second a mimic of the first) are locked at
-  0.0 m, the gripper closed, and merged into the hand (body 7).  Their 2 x 15 g move at most 4 cm,
-  so the choice moves the centre of mass of body 7 by less than 0.5 mm; the arm has 7 actuated
-  joints, as the manufacturer's arm does.  Its tool frame is the hand's centre point between the
+  0.0 m, the gripper closed, and merged into the hand (body 7); the arm has 7 actuated joints, as
+  the manufacturer's arm does.  The fingers (2 x 15 g) open symmetrically, by at most 4 cm each,
+  so the choice leaves the centre of mass of body 7 where it is and changes its inertia by at
+  most 4.8e-5 kg m^2 (0.7 % of its smallest principal moment, 6.5e-3 kg m^2).  Its tool frame is the hand's centre point between the
   fingertips (``panda_hand_tcp``, 0.1034 m beyond the hand), where a grasped payload sits.
 * The URs' tool frame is ``tool0``, the flange (ROS-Industrial's tool frame): the UR has no
   gripper in these files.

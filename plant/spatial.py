@@ -134,8 +134,9 @@ def axis_rotation(axis: tuple[float, float, float], angle: casadi.SX) -> casadi.
             + v * casadi.SX(np.outer(u, u)))
 
 
-#: Rotation entries within this distance of 0 or +-1 are folded in as exactly 0 or +-1 (see
-#: :func:`_rotation_constant`).
+#: Rotation entries within this distance of 0 or +-1 are folded in as exactly 0 or +-1: the double
+#: nearest to pi/2 has cos = 6.1e-17, not 0, and folded literally it makes every right-angle
+#: rotation dense; the change is below the rounding of the model's own arithmetic.
 ROTATION_SNAP = 1e-15
 
 
@@ -415,7 +416,7 @@ class SpatialModel(SymbolicModel):
 
     @cached_property
     def aba_qdd_expr(self) -> casadi.SX:
-        """``qdd`` by the articulated-body algorithm (:func:`aba_expr`), for comparison."""
+        """``qdd`` by the articulated-body algorithm (:func:`plant.spatial.aba_expr`), for comparison."""
         net = self.tau - self.F_expr - self.tau_d_expr
         return aba_expr(self.manipulator, self.q, self.qd, net, self.p)
 
@@ -433,10 +434,13 @@ def forward_dynamics_expr(model: SpatialModel) -> casadi.SX:
 
 def energy_expr(chain: SerialChain, q, qd, p, M: casadi.SX, X: Placements | None = None,
                 B: Inertials | None = None) -> casadi.SX:
-    """Mechanical energy ``T + V`` (module docstring) with ``T = qd^T M qd / 2`` from the model's
-    own ``M``, and ``V`` from the heights ``z_k = u_g . o_k`` and rows ``rho_k = W_k^T u_g`` carried
-    out from the base (``z_k = z_{k-1} + rho_{k-1} . r_k``, ``rho_k = E_k^T rho_{k-1}``):
-    ``V = -g sum_k (m_k z_k + rho_k . h_k)``; ``X, B`` as for :func:`rnea`."""
+    """Mechanical energy ``T + V`` (module docstring).
+
+    ``T = qd^T M qd / 2`` from the model's own ``M``; ``V`` from the heights ``z_k`` of the frame
+    origins along ``u_g`` and the rows ``rho_k = W_k^T u_g``, carried out from the base
+    (``z_k = z_{k-1} + rho_{k-1}^T r_k``, ``rho_k = E_k^T rho_{k-1}``), as
+    ``V = -g sum_k (m_k z_k + rho_k^T h_k)``; ``X, B`` as for :func:`rnea`.
+    """
     n = chain.n
     X = X or placements(chain, q)
     B = B or inertials(chain, p)
