@@ -53,10 +53,10 @@ MAX_INTERNAL_STEP_REASON = (
 #: loop, 10 s.
 SPATIAL_DEFAULT_EXPERIMENT = (1e-3, 10.0)
 SPATIAL_MAX_INTERNAL_STEP_REASON = (
-    "1e-4 s: the shipped arms' fastest rate of the free arm under gravity, sqrt(max |eig(M^-1 dG/dq)|) "
-    "over their joint ranges, is below 36 rad/s (the Kinova Jaco 2; the UR5 9.5, the Panda 20), so "
-    "h*omega <= 3.6e-3, far inside RK4's stability limit 2.8; a stiff friction F_v / M_jj or a fast "
-    "controller may need less"
+    "1e-4 s: the named arms' fastest rate of the free arm under gravity, sqrt(max |eig(M^-1 dG/dq)|) "
+    "over their joint ranges, is below 50 rad/s (the Kinova Jaco 2: 43 over 20,000 samples; the Panda "
+    "22, the UR5 9.5), so h*omega <= 5e-3, far inside RK4's stability limit 2.8; a stiff friction "
+    "F_v / M_jj or a fast controller may need less"
 )
 
 

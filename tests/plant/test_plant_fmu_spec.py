@@ -109,3 +109,56 @@ def test_signal_declarations():
     assert sig["tau[2]"].causality == "input" and sig["tau[2]"].start == 0.0 and not sig["tau[2]"].is_state
     spec_desc = {v.name: v.description for v in manipulator_spec().outputs}
     assert spec_desc["q[2]"] == sig["q[2]"].description
+
+
+def test_spatial_spec_matches_the_chain_model(rng):
+    chain = plant.robot("panda", payload=0.4, F_c=0.3)
+    model = plant.derive_model(chain)
+    spec = manipulator_spec(chain, "PandaPlant")
+    n = chain.n
+    p = np.array([v.start for v in spec.parameters])
+    np.testing.assert_array_equal(p, model.p_values)
+    assert [v.name for v in spec.parameters] == list(model.p_names)
+    for q in chain.sample_positions(rng, 5):
+        t, qd, tau = rng.uniform(0, 5), rng.uniform(-2, 2, n), rng.uniform(-10, 10, n)
+        x = np.concatenate([q, qd])
+        xdot = np.array(spec.ode(t, x, tau, p)).ravel()
+        qdd = np.array(model.forward_dynamics(t, q, qd, tau)).ravel()
+        np.testing.assert_array_equal(xdot, np.concatenate([qd, qdd]))  # the same expression
+        y = np.array(spec.output(t, x, tau, p)).ravel()
+        assert y[-1] == pytest.approx(float(model.energy(q, qd)), rel=1e-14)
+    assert spec.default_step == 1e-3 and "composite rigid bodies" in spec.description
+    assert "panda.urdf" in spec.description
+
+
+def test_spatial_spec_units_of_a_prismatic_joint():
+    from plant.chain import Body, Joint, SerialChain
+
+    chain = SerialChain([Joint("turn"), Joint("slide", "prismatic", translation=(0.3, 0, 0), axis=(1, 0, 0))],
+                        [Body("arm", 2.0, (0.15, 0, 0), (0.001, 0, 0, 0.01, 0, 0.01)),
+                         Body("carriage", 1.0, (0.05, 0, 0), (0.001, 0, 0, 0.001, 0, 0.001))])
+    spec = manipulator_spec(chain, "TurnSlide")
+    units = {v.name: v.unit for v in (*spec.inputs, *spec.outputs, *spec.states, *spec.parameters)}
+    assert (units["tau[1]"], units["tau[2]"]) == ("N.m", "N")
+    assert (units["q[2]"], units["qd[2]"], units["qdd[2]"], units["x[2]"], units["x[4]"]) == ("m", "m/s", "m/s2", "m", "m/s")
+    assert units["F_v[2]"] == "N.s/m" and units["q0[2]"] == "m"
+
+
+def test_spatial_max_internal_step_justification():
+    """The rates quoted in the spatial reason, recomputed: sqrt(max |eig(M^-1 dG/dq)|) over each
+    arm's joint ranges (500 seeded samples here; the quoted bounds hold over 20,000)."""
+    from plant.fmu_spec import SPATIAL_MAX_INTERNAL_STEP_REASON
+
+    quoted = {"ur5": 9.6, "panda": 22, "kinova": 50}
+    for name, rate in quoted.items():
+        chain = plant.robot(name)
+        model = plant.derive_model(chain)
+        q = casadi.SX.sym("q", chain.n)
+        dG = casadi.Function("dG", [q], [casadi.jacobian(model.G(q), q)])
+        worst = 0.0
+        for qq in chain.sample_positions(np.random.default_rng(0), 500):
+            ev = np.linalg.eigvals(np.linalg.solve(np.array(model.M(qq)), np.array(dG(qq))))
+            worst = max(worst, float(np.sqrt(np.max(np.abs(ev)))))
+        assert worst <= rate, (name, worst)
+        assert DEFAULT_MAX_INTERNAL_STEP * worst < 2.8 / 100
+    assert "below 50 rad/s" in SPATIAL_MAX_INTERNAL_STEP_REASON and "UR5 9.5" in SPATIAL_MAX_INTERNAL_STEP_REASON
