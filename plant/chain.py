@@ -263,7 +263,10 @@ class Body:
     inertia: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
-        m = float(self.mass) if isinstance(self.mass, (int, float)) and not isinstance(self.mass, bool) else math.nan
+        try:
+            m = math.nan if isinstance(self.mass, bool) else float(self.mass)
+        except (TypeError, ValueError):
+            m = math.nan
         if not math.isfinite(m) or m < 0:
             raise ParameterError(
                 f"body {self.name!r} has mass {self.mass!r}: a mass must be a finite number >= 0 kg; "

@@ -34,6 +34,7 @@ Choices:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 
 from plant.chain import SerialChain
@@ -73,6 +74,7 @@ def robot_names() -> tuple[str, ...]:
     return tuple(ROBOTS)
 
 
+@lru_cache(maxsize=1)
 def data_folder() -> Path:
     """The ``robots/`` folder of the installed ``example-robot-data`` package.
 

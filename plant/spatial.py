@@ -406,7 +406,7 @@ class SpatialModel(SymbolicModel):
     @cached_property
     def bias_expr(self) -> casadi.SX:
         """``b = C(q, qd) qd + G(q)`` by RNEA with ``qdd = 0``."""
-        X, B = self.shared
+        X, B = getattr(self, "shared", (None, None))
         return rnea(self.manipulator, self.q, self.qd, None, self.p, X=X, B=B)
 
     @cached_property

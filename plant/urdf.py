@@ -17,8 +17,10 @@ to a fixed-base serial chain of its actuated joints:
 * **Continuous** joints are revolute joints without position limits (their ``<limit>`` element,
   if any, gives velocity and effort only, as the URDF specification says).
 * **Limits** (position, velocity, effort) become plant data on :class:`plant.chain.Joint`; the
-  effort limits are the actuator limits ``tau_max``.  An absent ``<limit>`` or a zero velocity or
-  effort (written by some exporters for "unknown") reads as "no limit" (``inf``), with a note.
+  effort limits are the actuator limits ``tau_max``.  An absent ``<limit>`` (or one without
+  ``lower`` and ``upper``), or a zero velocity or effort (written by some exporters for
+  "unknown"), reads as "no limit" (``inf``), with a note; ``lower >= upper`` is refused (the joint
+  cannot move: lock it).
 * **Friction**: ``<dynamics friction= damping=>`` become the defaults of ``F_c`` and ``F_v``.
 * **Missing inertials**: a link without ``<inertial>`` is massless (the URDF specification's
   reading, and Pinocchio's), with a note; a joint that then moves no mass at all makes ``M``
@@ -116,17 +118,21 @@ def _link_body(link, path: Path) -> tuple[Body, bool]:
 
 
 def _limits(joint, notes: list[str]) -> dict[str, float]:
+    """Position, velocity and effort limits of an actuated joint (module docstring)."""
     lim = joint.limit
     out = {"lower": -math.inf, "upper": math.inf, "velocity": math.inf, "effort": math.inf}
     if lim is None:
         notes.append(f"joint {joint.name!r} has no <limit>: no position, velocity or effort limits")
         return out
     if joint.type != "continuous":
-        if lim.lower is not None and lim.upper is not None and lim.lower < lim.upper:
+        if lim.lower is None or lim.upper is None:
+            notes.append(f"joint {joint.name!r}: <limit> without lower and upper: no position limits")
+        elif lim.lower < lim.upper:
             out["lower"], out["upper"] = float(lim.lower), float(lim.upper)
         else:
-            notes.append(f"joint {joint.name!r}: position limits lower = {lim.lower}, upper = {lim.upper} "
-                         "do not bound an interval; read as no position limits")
+            raise UrdfError(
+                f"joint {joint.name!r} has position limits lower = {lim.lower}, upper = {lim.upper}: it cannot "
+                f"move; lock it (lock={{{joint.name!r}: {lim.lower}}}) or give lower < upper")
     for attr in ("velocity", "effort"):
         value = getattr(lim, attr)
         if value is None or not value > 0:

@@ -159,6 +159,14 @@ def test_incomplete_inertials_are_refused(tmp_path, lower, message):
         plant.from_urdf(write(tmp_path, two_link(link2=lower)))
 
 
+def test_a_joint_whose_limits_leave_no_range_is_refused(tmp_path):
+    text = two_link(joint2=joint("elbow", "upper", "lower", xyz="0 0 -0.4",
+                                 limit='<limit lower="0.5" upper="0.5" velocity="2" effort="50"/>'))
+    with pytest.raises(UrdfError) as err:
+        plant.from_urdf(write(tmp_path, text))
+    assert "'elbow'" in str(err.value) and "lock={'elbow': 0.5}" in str(err.value)
+
+
 def test_a_joint_that_moves_no_mass_is_refused(tmp_path):
     with pytest.raises(UrdfError) as err:
         plant.from_urdf(write(tmp_path, two_link(link2=link("lower"))), tool="tip")
