@@ -23,7 +23,7 @@ from plant.chain import Body, Frame, Joint, SerialChain
 from plant.errors import ConfigurationError, ParameterError
 from fmu_src.parameters import ParameterDef
 from fmu_src.spec import Variable
-from plant.parameters import Signal, check_value
+from plant.parameters import Signal, check_value, per_joint
 
 #: The parameter kinds a master may change during a run (FMU variability ``tunable``): the payload
 #: and the disturbance.  Every other parameter is fixed once the FMU is initialised.
@@ -109,21 +109,6 @@ class Link:
     def uniform_rod(cls, m: float, l: float) -> Link:
         """Uniform slender rod: ``r_c = l / 2``, ``I_c = m l^2 / 12``."""
         return cls(m=m, l=l, r_c=l / 2.0, I_c=m * l * l / 12.0)
-
-
-def _per_joint(name: str, value: float | Sequence[float], n: int) -> tuple[object, ...]:
-    """A per-joint value: a scalar applies to every joint, a sequence must have length ``n``."""
-    if isinstance(value, (str, bytes)):
-        raise ParameterError(f"parameter {name!r} = {value!r} must be a number or {n} numbers")
-    if np.ndim(value) == 0:
-        return (value,) * n
-    seq = tuple(np.asarray(value, dtype=object).ravel())
-    if len(seq) != n:
-        raise ConfigurationError(
-            f"parameter {name!r} has {len(seq)} entries but the arm has n = {n} joints; "
-            f"give one number (used for every joint) or {n} numbers"
-        )
-    return seq
 
 
 @dataclass(frozen=True, init=False)
@@ -218,7 +203,7 @@ class Manipulator:
         for kind in PARAMETER_KINDS:
             symbol = kind.name
             if kind.per_joint:
-                values = _per_joint(symbol, raw[symbol], n)
+                values = per_joint(symbol, raw[symbol], n)
                 checked[symbol] = tuple(kind.range.check(f"{symbol}[{k}]", v) for k, v in enumerate(values, start=1))
             else:
                 if np.ndim(raw[symbol]) != 0:
@@ -243,7 +228,7 @@ class Manipulator:
         object.__setattr__(self, "name", str(name))
         if tau_max is not None:
             tau_max = tuple(check_value(f"tau_max[{k}]", v, 0.0, None, True)
-                            for k, v in enumerate(_per_joint("tau_max", tau_max, n), start=1))
+                            for k, v in enumerate(per_joint("tau_max", tau_max, n), start=1))
         object.__setattr__(self, "tau_max", tau_max)
 
     @classmethod

@@ -60,7 +60,7 @@ import numpy as np
 from fmu_src.parameters import ParameterDef
 from fmu_src.spec import Variable
 from plant.errors import ConfigurationError, ParameterError
-from plant.parameters import Signal, check_value
+from plant.parameters import Signal, check_value, per_joint
 
 #: Relative tolerance of the physical-inertia check (module docstring).
 INERTIA_TOLERANCE = 1e-9
@@ -339,19 +339,6 @@ def merge_bodies(name: str, bodies: Sequence[Body]) -> Body:
     return Body.from_matrix(name, m, c, I)
 
 
-def _per_joint(name: str, value: object, n: int) -> tuple[float, ...]:
-    if isinstance(value, (str, bytes)):
-        raise ParameterError(f"parameter {name!r} = {value!r} must be a number or {n} numbers")
-    if np.ndim(value) == 0:
-        return (value,) * n  # type: ignore[return-value]
-    seq = tuple(np.asarray(value, dtype=object).ravel())
-    if len(seq) != n:
-        raise ConfigurationError(
-            f"parameter {name!r} has {len(seq)} entries but the chain has n = {n} joints; "
-            f"give one number (used for every joint) or {n} numbers")
-    return seq
-
-
 @dataclass(frozen=True, init=False)
 class SerialChain:
     """A serial manipulator with ``n`` revolute or prismatic joints, as data (module docstring).
@@ -456,7 +443,7 @@ class SerialChain:
             kind = kinds[symbol]
             if kind.per_joint:
                 object.__setattr__(self, symbol, tuple(
-                    kind.range.check(f"{symbol}[{k}]", v) for k, v in enumerate(_per_joint(symbol, raw, n), start=1)))
+                    kind.range.check(f"{symbol}[{k}]", v) for k, v in enumerate(per_joint(symbol, raw, n, "chain"), start=1)))
             else:
                 if np.ndim(raw) != 0:
                     raise ConfigurationError(f"parameter {symbol!r} must be one number, not {raw!r}")

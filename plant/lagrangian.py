@@ -50,7 +50,7 @@ import casadi
 from plant.arm import Manipulator, parameter_names, parameter_slices
 from plant.chain import SerialChain
 from plant.errors import ConfigurationError
-from plant.symbolic_model import SymbolicModel
+from plant.symbolic_model import SymbolicModel, model_symbols
 
 
 @dataclass(frozen=True)
@@ -109,14 +109,7 @@ def lagrangian_expressions(n: int) -> LagrangianExpressions:
     per ``n`` (the expressions are immutable).
     """
     n = _check_n(n)
-    q = casadi.SX.sym("q", n)
-    qd = casadi.SX.sym("qd", n)
-    t = casadi.SX.sym("t")
-    tau = casadi.SX.sym("tau", n)
-    names = parameter_names(n)
-    p = casadi.SX.sym("p", len(names))
-    for i, nm in enumerate(names):  # readable symbol names: m[1], l[2], g ...
-        p[i] = casadi.SX.sym(nm)
+    q, qd, t, tau, p = model_symbols(n, parameter_names(n))
     sl = parameter_slices(n)
     m, l, r_c, I_c = p[sl["m"]], p[sl["l"]], p[sl["r_c"]], p[sl["I_c"]]
     g = p[sl["g"]]

@@ -177,15 +177,21 @@ def modelica_source(model: SymbolicModel, model_name: str = "ManipulatorPlant") 
         lines.append(f"  Cqd[{i + 1}] = {Cqd_text[i]};")
     for i in range(n):
         lines.append(f"  G[{i + 1}] = {G_text[i]};")
-    for k in range(1, n + 1):
-        lines.append(f"  F[{k}] = F_c[{k}]*sign(qd[{k}]) + F_v[{k}]*qd[{k}];")
-    for k in range(1, n + 1):
-        lines.append(f"  tau_d[{k}] = d_amp[{k}]*sin(d_omega*time);")
-    for i in range(1, n + 1):
-        acc = " + ".join(f"M[{i},{j}]*der(qd[{j}])" for j in range(1, n + 1))
-        lines.append(f"  {acc} + Cqd[{i}] + G[{i}] + F[{i}] + tau_d[{i}] = tau[{i}];")
+    lines += motion_equations(n, ("Cqd", "G"))
     lines.append(f"end {model_name};")
     return "\n".join(lines) + "\n"
+
+
+def motion_equations(n: int, terms: tuple[str, ...]) -> list[str]:
+    """The friction, disturbance and eq. (1) lines of a plant's source,
+    ``sum_j M[i,j]*der(qd[j]) + <terms>[i] + F[i] + tau_d[i] = tau[i]``."""
+    lines = [f"  F[{k}] = F_c[{k}]*sign(qd[{k}]) + F_v[{k}]*qd[{k}];" for k in range(1, n + 1)]
+    lines += [f"  tau_d[{k}] = d_amp[{k}]*sin(d_omega*time);" for k in range(1, n + 1)]
+    for i in range(1, n + 1):
+        acc = " + ".join(f"M[{i},{j}]*der(qd[{j}])" for j in range(1, n + 1))
+        extra = "".join(f" + {term}[{i}]" for term in terms)
+        lines.append(f"  {acc}{extra} + F[{i}] + tau_d[{i}] = tau[{i}];")
+    return lines
 
 
 def write_modelica(model: SymbolicModel, folder: str | Path, model_name: str = "ManipulatorPlant") -> Path:

@@ -80,6 +80,7 @@ def _equations(f: casadi.Function, input_names: list[list[str]], output_names: l
 
 def spatial_modelica_source(model, model_name: str = "ManipulatorPlant") -> str:
     """The Modelica text of a derived spatial model (:class:`plant.spatial.SpatialModel`)."""
+    from plant.modelica import motion_equations
     from plant.spatial import SpatialModel
 
     if not isinstance(model, SpatialModel):
@@ -146,12 +147,6 @@ def spatial_modelica_source(model, model_name: str = "ManipulatorPlant") -> str:
                 lines.append(f"  M[{i + 1},{j + 1}] = 0;")
     b_rows = set(model.bias_expr.sparsity().row())
     lines += [f"  b[{i + 1}] = 0;" for i in range(n) if i not in b_rows]
-    for k in range(1, n + 1):
-        lines.append(f"  F[{k}] = F_c[{k}]*sign(qd[{k}]) + F_v[{k}]*qd[{k}];")
-    for k in range(1, n + 1):
-        lines.append(f"  tau_d[{k}] = d_amp[{k}]*sin(d_omega*time);")
-    for i in range(1, n + 1):
-        acc = " + ".join(f"M[{i},{j}]*der(qd[{j}])" for j in range(1, n + 1))
-        lines.append(f"  {acc} + b[{i}] + F[{i}] + tau_d[{i}] = tau[{i}];")
+    lines += motion_equations(n, ("b",))
     lines.append(f"end {model_name};")
     return "\n".join(lines) + "\n"

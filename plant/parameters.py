@@ -10,9 +10,13 @@ a state, input or output the same way.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
 from fmu_src.ranges import Range
+from plant.errors import ConfigurationError, ParameterError
 
 
 def range_text(lower: float | None, upper: float | None, lower_strict: bool = False) -> str:
@@ -32,6 +36,22 @@ def check_value(
     The project's one range check, :meth:`fmu_src.ranges.Range.check`.
     """
     return Range(lower, upper, lower_strict).check(name, value)
+
+
+def per_joint(name: str, value: float | Sequence[float], n: int, owner: str = "arm") -> tuple[object, ...]:
+    """A per-joint value as ``n`` entries: one number applies to every joint, a sequence must have
+    length ``n`` (else :class:`~plant.errors.ConfigurationError` naming ``name`` and the ``owner``'s n)."""
+    if isinstance(value, (str, bytes)):
+        raise ParameterError(f"parameter {name!r} = {value!r} must be a number or {n} numbers")
+    if np.ndim(value) == 0:
+        return (value,) * n
+    seq = tuple(np.asarray(value, dtype=object).ravel())
+    if len(seq) != n:
+        raise ConfigurationError(
+            f"parameter {name!r} has {len(seq)} entries but the {owner} has n = {n} joints; "
+            f"give one number (used for every joint) or {n} numbers"
+        )
+    return seq
 
 
 @dataclass(frozen=True)

@@ -86,9 +86,7 @@ import numpy as np
 from plant.chain import SerialChain, parameter_names, parameter_slices
 from plant.errors import ConfigurationError
 from plant.lagrangian import christoffel_C
-from plant.symbolic_model import SymbolicModel
-
-_ZERO3 = (0.0, 0.0, 0.0)
+from plant.symbolic_model import SymbolicModel, model_symbols
 
 
 # ---------------------------------------------------------------------- small 3-vector algebra on SX
@@ -470,14 +468,8 @@ def derive_spatial(chain: SerialChain, name: str | None = None) -> SpatialModel:
     if not isinstance(chain, SerialChain):
         raise ConfigurationError(f"derive_spatial needs a plant.SerialChain, not {chain!r}")
     n = chain.n
-    q = casadi.SX.sym("q", n)
-    qd = casadi.SX.sym("qd", n)
-    t = casadi.SX.sym("t")
-    tau = casadi.SX.sym("tau", n)
     names = parameter_names(n)
-    p = casadi.SX.sym("p", len(names))
-    for i, nm in enumerate(names):
-        p[i] = casadi.SX.sym(nm)
+    q, qd, t, tau, p = model_symbols(n, names)
     sl = parameter_slices(n)
     X = placements(chain, q)
     B = inertials(chain, p)

@@ -21,6 +21,19 @@ import numpy as np
 from plant.errors import ConfigurationError, ParameterError
 
 
+def model_symbols(n: int, names) -> tuple[casadi.SX, casadi.SX, casadi.SX, casadi.SX, casadi.SX]:
+    """``q, qd, t, tau, p`` for ``n`` joints, the entries of ``p`` named as ``names`` (``m[1]``, ``g``, ...)
+    so that printed expressions read as the parameters they are."""
+    q = casadi.SX.sym("q", n)
+    qd = casadi.SX.sym("qd", n)
+    t = casadi.SX.sym("t")
+    tau = casadi.SX.sym("tau", n)
+    p = casadi.SX.sym("p", len(names))
+    for i, nm in enumerate(names):
+        p[i] = casadi.SX.sym(nm)
+    return q, qd, t, tau, p
+
+
 class SymbolicModel:
     """Eq. (1) as SX expressions in ``q, qd, t, tau`` and the parameter vector ``p``.
 
