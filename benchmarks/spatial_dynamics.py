@@ -24,7 +24,8 @@ call, divided by the number of calls:
   the driver prints the sum of the results, which this script checks against Pinocchio's Python
   ``aba`` on the same inputs, so both run the same model;
 * ``FMU step``: one ``fmi2DoStep`` of the plant FMU at ``h = 1 ms`` (10 RK4 steps of 1e-4 s, the
-  default), from a C driver that loads the FMU's shared library, over ``--steps`` steps.
+  default), from the C loop of ``benchmarks/plant_fmu_speed.py`` that loads the FMU's shared
+  library, over ``--steps`` steps.
 
 The FMU build (spec, C generation, gcc and, when installed, mingw-w64 side by side, zip) is
 timed with ``build_fmu(force=True)``, wall time beside the CPU time of this process and of the
@@ -78,46 +79,6 @@ int main(int argc, char** argv) {
   }
   printf("%.17g\n", acc);
   return 0;
-}
-"""
-
-_STEP_DRIVER = r"""
-#include <dlfcn.h>
-#include <math.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include "fmi2Functions.h"
-static void logger(fmi2ComponentEnvironment e, fmi2String n, fmi2Status s, fmi2String c,
-                   fmi2String m, ...) { (void)e; (void)n; (void)s; (void)c; fprintf(stderr, "%s\n", m); }
-int main(int argc, char **argv) {
-    void *lib = dlopen(argv[1], RTLD_NOW);
-    long steps = atol(argv[3]), k;
-    int n = atoi(argv[4]), i;
-    double h = 1e-3, tv[32], ov[64];
-    fmi2ValueReference tau[32], out[64];
-    fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
-    fmi2InstantiateTYPE *inst = (fmi2InstantiateTYPE *)dlsym(lib, "fmi2Instantiate");
-    fmi2SetupExperimentTYPE *setup = (fmi2SetupExperimentTYPE *)dlsym(lib, "fmi2SetupExperiment");
-    fmi2EnterInitializationModeTYPE *enter = (fmi2EnterInitializationModeTYPE *)dlsym(lib, "fmi2EnterInitializationMode");
-    fmi2ExitInitializationModeTYPE *leave = (fmi2ExitInitializationModeTYPE *)dlsym(lib, "fmi2ExitInitializationMode");
-    fmi2DoStepTYPE *step = (fmi2DoStepTYPE *)dlsym(lib, "fmi2DoStep");
-    fmi2SetRealTYPE *set = (fmi2SetRealTYPE *)dlsym(lib, "fmi2SetReal");
-    fmi2GetRealTYPE *get = (fmi2GetRealTYPE *)dlsym(lib, "fmi2GetReal");
-    fmi2Component c;
-    for (i = 0; i < n; i++) tau[i] = (fmi2ValueReference)atoi(argv[5 + i]);
-    for (i = 0; i < 2 * n; i++) out[i] = (fmi2ValueReference)atoi(argv[5 + n + i]);
-    c = inst("bench", fmi2CoSimulation, argv[2], "", &cb, fmi2False, fmi2False);
-    setup(c, fmi2False, 0.0, 0.0, fmi2False, 0.0);
-    enter(c);
-    leave(c);
-    for (k = 0; k < steps; k++) {
-        for (i = 0; i < n; i++) tv[i] = sin(0.01 * k + i);
-        set(c, tau, n, tv);
-        if (step(c, k * h, h, fmi2True) != fmi2OK) return 1;
-        get(c, out, 2 * n, ov);
-    }
-    printf("%.17g\n", ov[0]);
-    return 0;
 }
 """
 
@@ -302,25 +263,29 @@ def _pin_python_sum(pin, model, calls: int) -> float:
 
 
 def _step_driver(fmu: Path, work: Path, n: int, steps: int) -> int:
+    """Instructions of ``steps`` calls of ``fmi2DoStep`` at ``h = 1 ms`` from the C loop of
+    ``benchmarks/plant_fmu_speed.py`` (set tau, doStep, get q and qd), counted inside doStep."""
     import zipfile
 
     from fmpy import read_model_description
+    from plant_fmu_speed import _C_LOOP
 
     from fmu_src.fmi_headers import headers_dir
 
-    exe = work / "step_driver"
+    exe = work / "c_loop"
     if not exe.exists():
-        (work / "step_driver.c").write_text(_STEP_DRIVER)
-        subprocess.run(["gcc", "-O2", "-I", str(headers_dir()), str(work / "step_driver.c"), "-o", str(exe), "-ldl",
-                        "-lm"], check=True)
+        (work / "c_loop.c").write_text(_C_LOOP)
+        subprocess.run(["gcc", "-O2", "-I", str(headers_dir()), str(work / "c_loop.c"), "-o", str(exe), "-ldl"],
+                       check=True)
     unzipped = work / fmu.stem
     with zipfile.ZipFile(fmu) as zf:
         zf.extractall(unzipped)
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    refs = [vr[f"tau[{i}]"] for i in range(1, n + 1)] + [vr[f"{s}[{i}]"] for s in ("q", "qd") for i in range(1, n + 1)]
+    refs = [vr[f"{s}[{i}]"] for s in ("tau", "q", "qd") for i in range(1, n + 1)]
     so = next((unzipped / "binaries").glob("*/*.so"))
-    count, _ = _callgrind([str(exe), str(so), md.guid, str(steps), str(n), *map(str, refs)], "fmi2DoStep", work)
+    count, _ = _callgrind([str(exe), str(so), md.guid, "1e-3", str(steps), "1", str(n), *map(str, refs)],
+                          "fmi2DoStep", work)
     return count
 
 
