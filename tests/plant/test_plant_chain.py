@@ -212,3 +212,29 @@ def test_limits_and_default_initial_position():
     assert chain.tau_max is None  # b has no effort limit
     q = chain.sample_positions(np.random.default_rng(1), 500)
     assert np.all((q[:, 0] >= 0.5) & (q[:, 0] <= 1.5)) and np.all(np.abs(q[:, 1]) <= np.pi)
+
+
+def test_turn_and_slide_arm_matches_its_closed_form(rng):
+    """A revolute joint about z carrying a slider along x with a point mass m at the slider:
+    with rho = 0.3 + q2, T = (I1 qd1^2 + m (rho_dot^2 + rho^2 qd1^2)) / 2, so
+    M = diag(I1 + m rho^2, m), C qd = (2 m rho qd1 qd2, -m rho qd1^2), and G = 0 (the motion is
+    horizontal).  The prismatic joint's Coriolis term 2 omega x s qd is what this checks."""
+    I1, m = 0.2, 1.5
+    chain = SerialChain([Joint("turn"), Joint("slide", "prismatic", translation=(0.3, 0, 0), axis=(1, 0, 0))],
+                        [Body("arm", 1.0, (0.0, 0, 0), (0.1, 0, 0, 0.1, 0, I1)), Body("slider", m)])
+    model = derive_spatial(chain)
+    aba = casadi.Function("aba", [model.q, model.qd, model.tau],
+                          [casadi.substitute(model.aba_qdd_expr, model.p, casadi.DM(model.p_values))])
+    bias = casadi.Function("bias", [model.q, model.qd, model.p], [model.bias_expr])  # RNEA with qdd = 0
+    for _ in range(5):
+        q, qd, tau = rng.uniform(-1, 1, 2), rng.uniform(-2, 2, 2), rng.uniform(-3, 3, 2)
+        rho = 0.3 + q[1]
+        M = np.diag([I1 + m * rho**2, m])
+        Cqd = np.array([2 * m * rho * qd[0] * qd[1], -m * rho * qd[0] ** 2])
+        np.testing.assert_allclose(model.M(q), M, rtol=1e-14)
+        np.testing.assert_allclose(np.array(model.C(q, qd)) @ qd, Cqd, rtol=1e-13, atol=1e-15)
+        np.testing.assert_allclose(np.array(model.G(q)).ravel(), 0.0, atol=1e-15)
+        np.testing.assert_allclose(np.array(bias(q, qd, model.p_values)).ravel(), Cqd, rtol=1e-13, atol=1e-15)
+        qdd = np.linalg.solve(M, tau - Cqd)
+        np.testing.assert_allclose(np.array(model.forward_dynamics(0.0, q, qd, tau)).ravel(), qdd, rtol=1e-12)
+        np.testing.assert_allclose(np.array(aba(q, qd, tau)).ravel(), qdd, rtol=1e-12)
