@@ -94,11 +94,11 @@ def call_costs(fmus) -> None:
     inst.free(terminate=True)
 
 
-def master_step_time(run, fmus, h: float, window: float, repeats: int, loop: str = "python"
+def master_step_time(run, fmus, h: float, window: float, repeats: int, stepper: str = "python"
                      ) -> tuple[float, np.ndarray]:
     """Median seconds per step of the master's loop (no recording), and the final plant state of one window."""
     times, final = [], None
-    with cosimulation_for(run, fmus, loop=loop) as sim:
+    with cosimulation_for(run, fmus, stepper=stepper) as sim:
         for _ in range(repeats):
             res = sim.run(h=h, t_stop=window, record=["plant.q[1]", "plant.q[2]", "plant.q[3]",
                                                       "plant.qd[1]", "plant.qd[2]", "plant.qd[3]"],

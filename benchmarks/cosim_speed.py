@@ -339,32 +339,18 @@ def _timed(fn, acc: list[float], plans: list | None = None):
 
 
 def run_master(loop_fn, run, scenario, fmus, t_stop: float, plans: list | None = None):
-    """One master run with ``loop_fn`` as the stepping loop: (result, loop seconds, run() seconds).
+    """One master run with ``loop_fn`` as the stepper: (result, loop seconds, run() seconds).
 
-    The master's stepping loop (its ``advance`` attribute, or the module-level
-    ``cosim.master.cosimulation.advance``) is replaced by a timing wrapper around ``loop_fn`` for this run
-    (and the master is asked for its Python loop, if it has the option, so that it calls
-    exactly that function).
+    The master steps through a timing wrapper around ``loop_fn`` (``CoSimulation(stepper=...)``).
     """
-    import inspect
-
-    import cosim.master.cosimulation as master
     from cosim.experiments.experiment import cosimulation_for, record_for
 
-    original = master.advance
     acc = [0.0]
-    master.advance = _timed(loop_fn, acc, plans)
-    try:
-        with cosimulation_for(run, fmus) as sim:
-            if hasattr(sim, "advance"):
-                sim.advance = master.advance
-            kw = {"loop": "python"} if "loop" in inspect.signature(sim.run).parameters else {}
-            t = time.perf_counter()
-            res = sim.run(h=scenario.h, t_stop=t_stop, record=record_for(sim, scenario.n_joints),
-                          record_every=scenario.record_every, bound=scenario.bound, progress=False, **kw)
-            wall = time.perf_counter() - t
-    finally:
-        master.advance = original
+    with cosimulation_for(run, fmus, stepper=_timed(loop_fn, acc, plans)) as sim:
+        t = time.perf_counter()
+        res = sim.run(h=scenario.h, t_stop=t_stop, record=record_for(sim, scenario.n_joints),
+                      record_every=scenario.record_every, bound=scenario.bound, progress=False)
+        wall = time.perf_counter() - t
     if not res.complete:
         raise RuntimeError(f"the benchmark run did not complete: {res.divergence}")
     return res, acc[0], wall
@@ -425,24 +411,12 @@ def toy_overhead(steps: int, repeat: int) -> float:
 
     out = Path("build") / "test-fmus"
     fmus = {"plant": build_fmu(toy_plant(), out), "controller": build_fmu(toy_controller(), out)}
-    import cosim.master.cosimulation as master
-
     h = 1e-3
     times = []
     for _ in range(repeat):
         acc = [0.0]
-        original = master.advance
-        master.advance = _timed(advance_fast, acc)
-        try:
-            with CoSimulation(fmus, CONNECTIONS) as sim:
-                import inspect
-
-                if hasattr(sim, "advance"):
-                    sim.advance = master.advance
-                kw = {"loop": "python"} if "loop" in inspect.signature(sim.run).parameters else {}
-                sim.run(h=h, t_stop=steps * h, record=["plant.q[1]"], record_every=100, progress=False, **kw)
-        finally:
-            master.advance = original
+        with CoSimulation(fmus, CONNECTIONS, stepper=_timed(advance_fast, acc)) as sim:
+            sim.run(h=h, t_stop=steps * h, record=["plant.q[1]"], record_every=100, progress=False)
         times.append(acc[0])
     return statistics.median(times) / (steps * 2) * 1e6
 

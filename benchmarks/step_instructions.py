@@ -8,7 +8,7 @@ Usage::
 
 Instruction counts.  The closed loops of the scenarios (plant FMU ``ManipulatorPlant`` against
 a controller FMU, disturbance on, Gauss-Seidel, ``h = 1e-5 s``, the scenario record list and
-``record_every = 100``) run on the master's compiled stepping loop (``loop="fast"``) in one
+``record_every = 100``) run on the master's compiled stepping loop (``stepper="fast"``) in one
 Python process under ``valgrind --tool=callgrind``, with collection switched on only inside
 ``ffi_call`` (every call from Python into C: the loop ``fl_advance`` with its exchange, its
 ``fmi2GetReal``/``fmi2SetReal``/``fmi2DoStep`` calls and everything the FMUs do in them, and the
@@ -25,7 +25,7 @@ without the fixed cost of a run.  Loops:
 * ``arnn6`` (unless ``--no-n6``): the ARNN loop for ``n = 6`` (``plant.examples.example_arm(6)``,
   ``controller.fmu_spec.arnn_spec(6)``, 420 weights), reported beside ``arnn`` as a ratio.
 
-Wall time.  In this process (no valgrind), the default ARNN loop (``loop="fast"``) and the
+Wall time.  In this process (no valgrind), the default ARNN loop (``stepper="fast"``) and the
 project's monolithic sampled reference (:class:`cosim.master.reference.SampledReference`, CasADi JIT)
 of the same run, each timed over ``--wall-steps`` and ``2 * --wall-steps`` steps after a warm-up
 run (so the reference's JIT compilation is not counted), alternately ``--repeat`` times; the
@@ -103,7 +103,7 @@ def _simulation(cfg: dict, fmus: dict[str, str]):
         params["plant"]["integrator"] = float(cfg["integrator"])
         params["controller"]["integrator"] = float(cfg["integrator"])
     return CoSimulation({"plant": fmus["plant"], "controller": fmus["controller"]},
-                        loop_connections(n), params, loop="fast"), n
+                        loop_connections(n), params, stepper="fast"), n
 
 
 def _record(sim, n: int) -> list[str]:
@@ -135,7 +135,7 @@ def child(plan: dict) -> None:
                 res = sim.run(h=H, t_stop=length * H, record=record, record_every=RECORD_EVERY,
                               progress=False)
                 marker()
-                if not res.complete or sim.loop_name != "fast":
+                if not res.complete or res.metadata["stepper"] != "fast":
                     raise SystemExit(f"{key}: the run did not complete on the compiled loop")
 
 

@@ -59,9 +59,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="stop time in s, a whole number of steps (default: the scenarios', 10)")
     parser.add_argument("--scheme", choices=("gauss-seidel", "jacobi"), default=None,
                         help="master ordering (default: gauss-seidel, sampled-data control with a zero-order hold)")
-    parser.add_argument("--loop", choices=("auto", "python", "fast"), default="auto",
-                        help="stepping loop: the compiled one (fast), the Python one, or auto (default: the "
-                             "compiled loop when gcc can build it; both give bit-identical results)")
+    parser.add_argument("--stepper", choices=("auto", "python", "fast"), default="auto",
+                        help="stepping implementation: the compiled one (fast), the Python one, or auto "
+                             "(default: the compiled one when gcc can build it; both give bit-identical results)")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     bars = parser.add_mutually_exclusive_group()
     bars.add_argument("--progress", action="store_true", default=None,
@@ -85,7 +85,7 @@ def main(args: argparse.Namespace) -> int:
     progress = False if args.no_progress else (True if args.progress else None)
     campaign = run_scenarios(
         exp.scenarios, out=out, fmu_dir=exp.fmu_dir or FMU_DIR, h=exp.h, t_stop=exp.t_stop,
-        scheme=exp.scheme or "gauss-seidel", loop=args.loop, figures=not args.no_figures,
+        scheme=exp.scheme or "gauss-seidel", stepper=args.stepper, figures=not args.no_figures,
         progress=progress, parameters=exp.parameters, experiment=exp,
     )
     from cosim.experiments.claims import format_claims

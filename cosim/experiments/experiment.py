@@ -60,7 +60,7 @@ def identifiers_of(scenarios: Iterable[Scenario]) -> list[str]:
 
 
 def cosimulation_for(run: Run, fmus: Mapping[str, Path], debug_logging: bool = False,
-                     loop: str = "auto",
+                     stepper: str = "auto",
                      extra_parameters: Mapping[str, Mapping[str, float]] | None = None) -> CoSimulation:
     """The co-simulation of ``run``: instances ``plant`` and ``controller``, the loop connections,
     the run's parameters with ``extra_parameters`` (``{"plant": {...}, "controller": {...}}``) on top."""
@@ -69,7 +69,7 @@ def cosimulation_for(run: Run, fmus: Mapping[str, Path], debug_logging: bool = F
         loop_connections(),
         merged(run.parameters(), extra_parameters or {}),
         debug_logging=debug_logging,
-        loop=loop,
+        stepper=stepper,
     )
 
 
@@ -91,7 +91,7 @@ def run_cosim(
     t_stop: float | None = None,
     scheme: str = "gauss-seidel",
     progress: bool | None = None,
-    loop: str = "auto",
+    stepper: str = "auto",
     extra_parameters: Mapping[str, Mapping[str, float]] | None = None,
 ) -> SimulationResult:
     """Co-simulate ``run`` with the scenario's settings (``h``/``t_stop``, when given, override them)."""
@@ -101,7 +101,7 @@ def run_cosim(
     events = [ParameterEvent(*e) for e in run.events if e[0] <= t_run]  # a shortened run stops before some
     h_run = run_step(run, scenario, h)
     every = max(1, round(scenario.record_every * scenario.h / h_run))  # the scenario's recording interval
-    with cosimulation_for(run, fmus, loop=loop, extra_parameters=extra_parameters) as sim:
+    with cosimulation_for(run, fmus, stepper=stepper, extra_parameters=extra_parameters) as sim:
         res = sim.run(
             h=h_run, t_stop=t_run, scheme=scheme,
             record=record_for(sim, scenario.n_joints), record_every=every,
@@ -218,7 +218,7 @@ def run_scenarios(
     h: float | None = None,
     t_stop: float | None = None,
     scheme: str = "gauss-seidel",
-    loop: str = "auto",
+    stepper: str = "auto",
     figures: bool = True,
     progress: bool | None = None,
     log=print,
@@ -243,7 +243,7 @@ def run_scenarios(
         on each instance at instantiation.
     h, t_stop
         Override the scenarios' communication step and stop time.
-    scheme, loop
+    scheme, stepper
         As for :meth:`cosim.master.cosimulation.CoSimulation.run` and :class:`~cosim.master.cosimulation.CoSimulation`.
     figures
         Write the PNG figures (into ``out/figures``).
@@ -264,7 +264,7 @@ def run_scenarios(
     from cosim.experiments.metrics import metrics_json
     from cosim.experiments.scenarios import SCENARIOS, get_scenario
     from cosim.master.assignments import Catalogue, parse_all
-    from cosim.master.cosimulation import RunOptions
+    from cosim.master.options import RunOptions
     from cosim.results.atomic import atomic_write_text
     from cosim.results.output import OutputFolder
 
@@ -303,7 +303,7 @@ def run_scenarios(
                 log(f"run {run.key}: {run.label} against the plant, h = {h_run:g} s, t_stop = {t_run:g} s, "
                     f"{scheme} ...", flush=True)
                 res = run_cosim(run, sc, fmus, h=h_run, t_stop=t_run, scheme=scheme, progress=progress,
-                                loop=loop, extra_parameters=overrides[run.key])
+                                stepper=stepper, extra_parameters=overrides[run.key])
                 if out is not None:
                     paths = res.save(out / "runs", run.key)
                     campaign.files[f"runs/{run.key}"] = paths
@@ -317,7 +317,7 @@ def run_scenarios(
                     campaign.interrupted = True
                 else:
                     log(f"  done in {wall:.1f} s ({wall / res.metadata['n_steps'] * 1e6:.1f} us per step, "
-                        f"{res.metadata['loop']} loop)", flush=True)
+                        f"{res.metadata['stepper']} stepper)", flush=True)
         if out is not None:
             by_name = {sc.name: sc for sc in scenarios}
             table = [{"scenario": name, "title": by_name[name].title, "transient": by_name[name].transient,

@@ -49,7 +49,8 @@ from fmu_src import rk4
 
 from cosim.master.connections import Connection, as_connections
 from cosim.errors import ConnectionConfigError, CosimError, ParameterError
-from cosim.master.cosimulation import DEFAULT_BOUND, SCHEMES, package_versions
+from cosim.master.options import DEFAULT_BOUND, SCHEMES
+from cosim.master.run_result import package_versions
 from cosim.results.result import Divergence, SimulationResult, qualified, split_qualified
 
 MAX_STEP_NAME = "max_internal_step"

@@ -287,7 +287,7 @@ class _Progress:
     def __init__(self, enabled: bool | None) -> None:
         self.bar = None
         if enabled is None:
-            from cosim.master.cosimulation import stderr_is_terminal
+            from cosim.master.drive import stderr_is_terminal
 
             enabled = stderr_is_terminal()  # piped to a file: no carriage-return trail
         if enabled:

@@ -19,8 +19,8 @@ RECORD = ["plant.q[1]", "plant.qd[1]", "plant.qdd[1]", "controller.tau[1]", "con
 
 
 @pytest.fixture(params=["python", "fast"])
-def loop(request):
-    """Both stepping loops: the Python one and the compiled one (cosim.master.fastloop) must behave the same."""
+def stepper(request):
+    """Both steppers: the Python one and the compiled one (cosim.master.fastloop) must behave the same."""
     if request.param == "fast":
         from cosim.master.fastloop import available
 
@@ -30,8 +30,8 @@ def loop(request):
 
 
 @pytest.fixture
-def sim(toy_fmus, loop):
-    with CoSimulation(toy_fmus, CONNECTIONS, loop=loop) as s:
+def sim(toy_fmus, stepper):
+    with CoSimulation(toy_fmus, CONNECTIONS, stepper=stepper) as s:
         yield s
 
 
@@ -81,16 +81,16 @@ def test_metadata_names_fmus_parameters_and_settings(sim, toy_fmus):
     assert meta["parameters_in_effect"]["plant"]["m"] == 2.0
     assert (meta["h"], meta["scheme"], meta["order"]) == (1e-3, "gauss-seidel", ["plant", "controller"])
     assert meta["versions"]["fmpy"] and meta["wall_time_s"] > 0
-    assert meta["loop"] == sim.loop_name
+    assert meta["stepper"] == sim.stepper.name
 
 
-def test_unknown_loop_is_refused(toy_fmus):
-    with pytest.raises(CosimError, match=r"loop must be one of \('auto', 'python', 'fast'\), not 'c'"):
-        CoSimulation(toy_fmus, CONNECTIONS, loop="c")
+def test_unknown_stepper_is_refused(toy_fmus):
+    with pytest.raises(CosimError, match=r"stepper must be one of \('auto', 'python', 'fast'\) or a stepping function, not 'c'"):
+        CoSimulation(toy_fmus, CONNECTIONS, stepper="c")
 
 
-def test_divergence_beyond_the_bound_is_reported_and_the_partial_result_is_valid(toy_fmus, tmp_path, loop):
-    with CoSimulation(toy_fmus, CONNECTIONS, {"controller": {"kp": 4000.0}}, loop=loop) as s:
+def test_divergence_beyond_the_bound_is_reported_and_the_partial_result_is_valid(toy_fmus, tmp_path, stepper):
+    with CoSimulation(toy_fmus, CONNECTIONS, {"controller": {"kp": 4000.0}}, stepper=stepper) as s:
         res = s.run(h=0.05, t_stop=100.0, bound=1e6, record=RECORD)
     d = res.divergence
     assert res.diverged and d.reason == "bound" and d.instance in ("plant", "controller")
@@ -103,8 +103,8 @@ def test_divergence_beyond_the_bound_is_reported_and_the_partial_result_is_valid
     assert back.diverged and back.divergence.describe() == d.describe()
 
 
-def test_non_finite_state_reported_with_the_fmu_log_message(toy_fmus, loop):
-    with CoSimulation(toy_fmus, CONNECTIONS, {"controller": {"kp": 4000.0}}, loop=loop) as s:
+def test_non_finite_state_reported_with_the_fmu_log_message(toy_fmus, stepper):
+    with CoSimulation(toy_fmus, CONNECTIONS, {"controller": {"kp": 4000.0}}, stepper=stepper) as s:
         res = s.run(h=0.05, t_stop=100.0, bound=float("inf"), record=RECORD)
     d = res.divergence
     assert d.reason == "fmi-status" and d.call == "fmi2DoStep returned Discard"

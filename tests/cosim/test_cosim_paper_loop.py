@@ -14,10 +14,10 @@ from cosim.experiments.scenarios import ARNN_DIST, PD_DIST, SCENARIOS
 pytestmark = pytest.mark.slow
 
 
-@pytest.mark.parametrize("loop", ["python", "auto"])
+@pytest.mark.parametrize("stepper", ["python", "auto"])
 @pytest.mark.parametrize("run, h, t_stop", [(ARNN_DIST, 1e-5, 0.01), (PD_DIST, 1e-4, 0.1)], ids=["arnn", "pd"])
-def test_gauss_seidel_cosimulation_equals_the_monolithic_reference(paper_fmus, run, h, t_stop, loop):
-    with cosimulation_for(run, paper_fmus, loop=loop) as sim:
+def test_gauss_seidel_cosimulation_equals_the_monolithic_reference(paper_fmus, run, h, t_stop, stepper):
+    with cosimulation_for(run, paper_fmus, stepper=stepper) as sim:
         record = record_for(sim)
         res = sim.run(h=h, t_stop=t_stop, record=record)
     ref = reference_for(run, jit=False).run(h=h, t_stop=t_stop, record=record)

@@ -1,23 +1,18 @@
-"""Run the master with a chosen stepping loop and keep every Stop the loop returned."""
+"""Run the master with a chosen stepper and keep every Stop it returned."""
 
 from __future__ import annotations
 
-import inspect
-
 import numpy as np
 
-from cosim.master.cosimulation import advance as _PYTHON_ADVANCE
+from cosim.master.stepper import advance as _PYTHON_ADVANCE
 
 
 def run_with(loop_fn, fmus, connections, parameters=None, **run_kw):
-    """``CoSimulation(...).run(**run_kw)`` with ``loop_fn`` as the stepping loop.
+    """``CoSimulation(..., stepper=<recording loop_fn>).run(**run_kw)``.
 
     Returns ``(result, stops)``: ``stops`` lists what each call of ``loop_fn`` returned.
-    The loop is plugged in as the master's ``advance`` attribute when it has one, else as
-    the module-level ``cosim.master.cosimulation.advance``; the master is asked for its Python loop when
-    it has that option, so that it calls exactly ``loop_fn``.
     """
-    import cosim.master.cosimulation as master
+    from cosim.master.cosimulation import CoSimulation
 
     stops = []
 
@@ -26,22 +21,13 @@ def run_with(loop_fn, fmus, connections, parameters=None, **run_kw):
         stops.append(stop)
         return stop
 
-    original = master.advance
-    master.advance = recording
-    try:
-        with master.CoSimulation(fmus, connections, parameters) as sim:
-            if hasattr(sim, "advance"):
-                sim.advance = recording
-            if "loop" in inspect.signature(sim.run).parameters:
-                run_kw.setdefault("loop", "python")
-            res = sim.run(progress=False, **run_kw)
-    finally:
-        master.advance = original
+    with CoSimulation(fmus, connections, parameters, stepper=recording) as sim:
+        res = sim.run(progress=False, **run_kw)
     return res, stops
 
 
 def python_loop():
-    """The reference loop, :func:`cosim.master.cosimulation.advance` as imported (never a replacement)."""
+    """The reference stepper, :func:`cosim.master.stepper.advance`."""
     return _PYTHON_ADVANCE
 
 

@@ -182,8 +182,8 @@ def test_the_master_falls_back_with_a_warning_that_names_the_cause(fresh_build, 
     from tests.cosim.toy_loop import CONNECTIONS
 
     monkeypatch.setenv("CC", "no-such-compiler-cosim")
-    with pytest.warns(RuntimeWarning, match="not available here .*no-such-compiler-cosim.*Python loop"):
+    with pytest.warns(RuntimeWarning, match="not available here .*no-such-compiler-cosim.*Python stepper"):
         with CoSimulation(toy_fmus, CONNECTIONS) as sim:
-            assert sim.loop_name == "python"
-    with pytest.raises(FastLoopUnavailable, match="no-such-compiler-cosim.*use loop='python'"):
-        CoSimulation(toy_fmus, CONNECTIONS, loop="fast")
+            assert sim.stepper.name == "python"
+    with pytest.raises(FastLoopUnavailable, match="no-such-compiler-cosim.*use stepper='python'"):
+        CoSimulation(toy_fmus, CONNECTIONS, stepper="fast")

@@ -98,15 +98,15 @@ def _streaming_master():
         pytest.skip("this cosim.master.cosimulation has no run(stream=...) option yet (the hook that calls cosim.master.fastloop.stream)")
 
 
-@pytest.mark.parametrize("loop", ["python", "fast"])
-def test_a_streamed_master_run_equals_the_in_memory_run(toy_fmus, tmp_path, loop):
+@pytest.mark.parametrize("stepper", ["python", "fast"])
+def test_a_streamed_master_run_equals_the_in_memory_run(toy_fmus, tmp_path, stepper):
     _streaming_master()
     from cosim.master.cosimulation import CoSimulation
     from tests.cosim.toy_loop import CONNECTIONS
 
     record = ["plant.q[1]", "plant.qdd[1]", "controller.tau[1]"]
     kw = dict(h=1e-4, t_stop=5.0, record=record, record_every=3, progress=False)  # 50 000 steps: 3 chunks
-    with CoSimulation(toy_fmus, CONNECTIONS, loop=loop) as sim:
+    with CoSimulation(toy_fmus, CONNECTIONS, stepper=stepper) as sim:
         ref = sim.run(**kw)
         res = sim.run(stream=tmp_path / "rows.npy", **kw)
     assert res.metadata["stream"] == str(tmp_path / "rows.npy") and ref.metadata["stream"] is None

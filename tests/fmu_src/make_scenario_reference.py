@@ -45,7 +45,7 @@ for sc in scenarios:
         if run.key in done:
             continue
         done.add(run.key)
-        res = run_cosim(run, sc, fmus, loop="fast", progress=False)
+        res = run_cosim(run, sc, fmus, stepper="fast", progress=False)
         assert res.complete, (run.key, res.divergence)
         rows = sorted(set(range(0, len(res), keep)) | {len(res) - 1})
         data[f"{run.key}.time"] = res.time[rows]

@@ -24,13 +24,13 @@ def fmus(tmp_path_factory):
             for mid in ("ManipulatorPlant", "ARNNController")}
 
 
-def _run(fmus, plant_version, controller_version, loop="python", **kwargs):
+def _run(fmus, plant_version, controller_version, stepper="python", **kwargs):
     sim = CoSimulation(fmus={"plant": fmus[(plant_version, "ManipulatorPlant")],
                              "controller": fmus[(controller_version, "ARNNController")]},
-                       connections=CONNECTIONS, loop=loop, parameters={"plant": {"payload": 0.4}}, **kwargs)
+                       connections=CONNECTIONS, stepper=stepper, parameters={"plant": {"payload": 0.4}}, **kwargs)
     try:
         result = sim.run(h=1e-5, t_stop=0.05, events=[ParameterEvent(0.03, "plant", "payload", 1.6)])
-        return result, sim.loop_name
+        return result, result.metadata["stepper"]
     finally:
         sim.close()
 
@@ -49,8 +49,8 @@ def fmi2_run(fmus):
 
 @pytest.mark.parametrize("versions", [(3, 3), (3, 2), (2, 3)])
 def test_loop_equals_fmi2_bit_for_bit(fmus, fmi2_run, versions):
-    result, loop = _run(fmus, *versions)
-    assert loop == "python" and result.divergence is None and len(result.time) == 5001
+    result, stepper = _run(fmus, *versions)
+    assert stepper == "python" and result.divergence is None and len(result.time) == 5001
     _equal(fmi2_run, result)
     assert len(result.signals) > 200  # every output and local variable, element by element
     assert result.signals["plant.q[1]"][-1] != result.signals["plant.q[1]"][0]
@@ -61,23 +61,23 @@ def test_compiled_loop_refuses_fmi3_plans(fmus, fmi2_run):
 
     if not available():
         pytest.skip("the compiled loop does not build here")
-    fast2, loop = _run(fmus, 2, 2, loop="fast")
-    assert loop == "fast"
+    fast2, stepper = _run(fmus, 2, 2, stepper="fast")
+    assert stepper == "fast"
     _equal(fmi2_run, fast2)
     with pytest.raises(FastLoopUnsupported, match="not a C function pointer"):
-        _run(fmus, 3, 3, loop="fast")
+        _run(fmus, 3, 3, stepper="fast")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        auto, loop = _run(fmus, 3, 2, loop="auto")
-    assert loop == "python" and any("running the Python loop" in str(w.message) for w in caught)
+        auto, stepper = _run(fmus, 3, 2, stepper="auto")
+    assert stepper == "python" and any("running the Python stepper" in str(w.message) for w in caught)
     _equal(fmi2_run, auto)
 
 
 def test_reused_instances_and_names(fmus):
     sim = CoSimulation(fmus={"plant": fmus[(3, "ManipulatorPlant")], "controller": fmus[(3, "ARNNController")]},
-                       connections=CONNECTIONS, loop="python", reuse_instances=True)
+                       connections=CONNECTIONS, stepper="python", reuse_instances=True)
     ref = CoSimulation(fmus={"plant": fmus[(2, "ManipulatorPlant")], "controller": fmus[(2, "ARNNController")]},
-                       connections=CONNECTIONS, loop="python")
+                       connections=CONNECTIONS, stepper="python")
     try:
         assert sim.variables("plant") == ref.variables("plant")
         assert sim.variables("controller", "parameter") == ref.variables("controller", "parameter")

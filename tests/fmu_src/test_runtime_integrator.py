@@ -137,11 +137,11 @@ def test_euler_cosimulation_equals_the_monolithic_reference_with_euler():
         params[inst].update(values)
     h, t_stop = 1e-5, 0.005
     with CoSimulation({"plant": fmus["ManipulatorPlant"], "controller": fmus["ARNNController"]},
-                      loop_connections(), params, loop="fast") as sim:
+                      loop_connections(), params, stepper="fast") as sim:
         record = record_for(sim)
         res = sim.run(h=h, t_stop=t_stop, record=record)
     ref = reference_for(ARNN_DIST, jit=False, extra_parameters=euler).run(h=h, t_stop=t_stop, record=record)
-    with cosimulation_for(ARNN_DIST, fmus, loop="fast") as sim:
+    with cosimulation_for(ARNN_DIST, fmus, stepper="fast") as sim:
         rk4 = sim.run(h=h, t_stop=t_stop, record=record)
     assert res.complete and len(res) == len(ref) == round(t_stop / h) + 1
     differs = False

@@ -56,7 +56,7 @@ def test_scenario_run_reproduces_the_reference_commit(scenario_fmus, key):
     run = next(r for r in scenario.runs if r.key == key)
     assert (scenario.h, scenario.t_stop, scenario.record_every) == (info["h"], info["t_stop"],
                                                                      info["record_every"])
-    res = run_cosim(run, scenario, scenario_fmus, loop="fast", progress=False)
+    res = run_cosim(run, scenario, scenario_fmus, stepper="fast", progress=False)
     assert res.complete
     rows = sorted(set(range(0, len(res), info["keep"])) | {len(res) - 1})
     np.testing.assert_array_equal(res.time[rows], data[f"{key}.time"])
