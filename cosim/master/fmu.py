@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import collections
 import ctypes
+import itertools
 import shutil
 import tempfile
 import weakref
@@ -26,8 +27,11 @@ from pathlib import Path
 from cosim.errors import FMUCallError, FMULoadError, ParameterError
 from cosim.results.manifest import sha256_of
 
-#: Instance name -> its log buffer; filled while instances exist (see FMUInstance._make_callbacks).
-_LOGS: dict[str, collections.deque] = {}
+#: Log buffers of the live FMI 2.0 instances, by the ``componentEnvironment`` token each passes to
+#: its logger (see FMUInstance._make_callbacks); and by instance name, for a message without one.
+_LOGS: dict[int, collections.deque] = {}
+_LOGS_BY_NAME: dict[str, collections.deque] = {}
+_TOKENS = itertools.count(1)
 
 _STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 
@@ -437,14 +441,16 @@ class FMUInstance:
             fmi2CallbackLoggerTYPE,
         )
 
-        _LOGS[self.name] = self.log
+        self._log_token = next(_TOKENS)
+        _LOGS[self._log_token] = _LOGS_BY_NAME[self.name] = self.log
 
-        def logger(env, instance_name, status, category, message):  # noqa: ARG001 (FMI signature)
-            # FMPy's C logger proxy keeps one Python callback for the whole process
-            # (the last one registered), so route each message by the instance name
-            # the FMU passes, not by which closure happens to be called.
+        def logger(env, instance_name, status, category, message):
+            # FMPy's C logger proxy keeps one Python callback for the whole process (the last
+            # one registered), so route each message by the componentEnvironment token the FMU
+            # passes back: two live instances of the same name (two co-simulations of one study
+            # worker) each keep their own messages.
             name = (instance_name or b"").decode("utf-8", "replace")
-            target = _LOGS.get(name)
+            target = _LOGS.get(env) if env else _LOGS_BY_NAME.get(name)
             if target is not None:
                 target.append((int(status), (category or b"").decode("utf-8", "replace"),
                                (message or b"").decode("utf-8", "replace")))
@@ -453,6 +459,7 @@ class FMUInstance:
         cb.logger = fmi2CallbackLoggerTYPE(logger)
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        cb.componentEnvironment = self._log_token
         self._logger_ref = cb.logger  # keep the ctypes thunk alive
         try:
             from fmpy.logging import addLoggerProxy
@@ -552,6 +559,7 @@ class FMUInstance:
         if terminate:
             self.functions["fmi2Terminate"](self.component)
         self.functions["fmi2FreeInstance"](self.component)
+        _LOGS.pop(getattr(self, "_log_token", None), None)
         self.component = None
         self.slave.component = None
         try:

@@ -159,7 +159,6 @@ def test_a_damaged_member_the_master_uses_is_named_one_it_does_not_use_is_not_ex
         names = z.namelist()
     (so,) = [n for n in names if n.startswith("binaries/linux64/")]
     (source,) = [n for n in names if n.startswith("sources/") and n.endswith("_casadi.c")]
-    assert any(n.startswith("binaries/win64/") for n in names)
     bad_binary = tmp_path / "badso.fmu"
     _with_damaged_member(toy_fmus["plant"], bad_binary, so)
     with pytest.raises(FMULoadError, match=f"badso.fmu is corrupted: member '{so}' fails its CRC check; rebuild it"):
@@ -170,9 +169,24 @@ def test_a_damaged_member_the_master_uses_is_named_one_it_does_not_use_is_not_ex
     try:
         extracted = {p.relative_to(f.unzipdir).as_posix() for p in f.unzipdir.rglob("*") if p.is_file()}
         assert "modelDescription.xml" in extracted and so in extracted
-        assert not any(n.startswith(("sources/", "binaries/win64/")) for n in extracted)
+        assert not any(n.startswith("sources/") for n in extracted)
         with CoSimulation({"plant": bad_source, "controller": toy_fmus["controller"]}, CONNECTIONS) as sim:
             assert sim.run(h=1e-3, t_stop=0.01).complete
+    finally:
+        f.close()
+
+
+def test_the_other_platforms_binaries_are_not_extracted(toy_fmus):
+    from cosim.master.fmu import load_fmu
+
+    with zipfile.ZipFile(toy_fmus["plant"]) as z:
+        win64 = [n for n in z.namelist() if n.startswith("binaries/win64/")]
+    if not win64:
+        pytest.skip("the test FMUs have no binaries/win64 (x86_64-w64-mingw32-gcc is not installed: "
+                    "apt-get install gcc-mingw-w64-x86-64)")
+    f = load_fmu(toy_fmus["plant"])
+    try:
+        assert not any((f.unzipdir / n).exists() for n in win64)
     finally:
         f.close()
 
@@ -305,3 +319,17 @@ def test_instances_are_reused_after_a_divergence_the_master_found_not_after_a_di
     for a, b in zip(fresh, reused):
         assert str(a.divergence) == str(b.divergence)
         assert all(np.array_equal(a[k], b[k]) for k in a.names)
+
+
+def test_two_cosimulations_with_the_same_instance_names_each_keep_their_fmus_log(toy_fmus):
+    """A study worker keeps one co-simulation per loop, all with instances "plant" and
+    "controller": a divergence of one names its own FMU's message, whichever was instantiated last."""
+    diverging = {"controller": {"kp": 4000.0}}
+    kw = dict(h=0.05, t_stop=100.0, bound=float("inf"), record=RECORD)
+    with CoSimulation(toy_fmus, CONNECTIONS, reuse_instances=True) as first, \
+            CoSimulation(toy_fmus, CONNECTIONS, reuse_instances=True) as second:
+        assert first.run(h=1e-3, t_stop=0.01).complete  # its instances are kept, reset
+        assert second.run(h=1e-3, t_stop=0.01).complete  # new instances of the same names
+        first.set_parameters(diverging)
+        d = first.run(**kw).divergence
+    assert d.call == "fmi2DoStep returned Discard" and "non-finite" in d.message
