@@ -18,6 +18,7 @@ model: the 3-link arm with tip masses, or the controller with the paper's parame
 from __future__ import annotations
 
 import difflib
+import functools
 import importlib
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -96,6 +97,13 @@ def model(name: str) -> Model:
     close = difflib.get_close_matches(name, known, n=3)
     hint = f" (did you mean {' or '.join(repr(c) for c in close)}?)" if close else ""
     raise ScenarioError(f"unknown model {name!r}{hint}; known: {', '.join(MODELS)}")
+
+
+@functools.lru_cache(maxsize=None)
+def spec(name: str):
+    """The :class:`fmu_src.spec.ModelSpec` of the model ``name`` (identifier or CLI name), built once
+    per process (a plant spec derives the dynamics symbolically: about a second)."""
+    return model(name).spec()
 
 
 def controller(name: str) -> Model:

@@ -43,16 +43,14 @@ def main(args: argparse.Namespace) -> int:
     """Write the SSP; print its path.  A bad argument is an error before anything is built."""
     from types import SimpleNamespace
 
-    from cosim.experiments.experiment import build_fmus, model_spec
-    from cosim.experiments.parameters import resolve
+    from cosim.experiments.experiment import build_fmus
+    from cosim.experiments.parameters import parse_all, resolve
     from cosim.experiments.scenarios import loop_connections
-    from cosim.master.assignments import Catalogue, parse_all
     from cosim.master.ssp import write_ssp
     from cosim.results.output import check_writable
 
     coupled = SimpleNamespace(key="ssp", label=args.controller, controller=args.controller)
-    values, notes = resolve(parse_all(args.param or []), [coupled],
-                            lambda ident: Catalogue.of_spec(model_spec(ident)))
+    values, notes = resolve(parse_all(args.param or []), [coupled])
     for note in notes:
         print(note, file=sys.stderr)
     parameters = {inst: v for inst, v in values["ssp"].items() if v}

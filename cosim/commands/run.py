@@ -9,7 +9,7 @@ What it writes into ``--out`` (default ``results/``)::
     experiment.toml                    what ran: rerun it with --experiment
     manifest.json                      every file above with its SHA-256, written last
 
-Parameters use the FMU variable names (:mod:`cosim.master.assignments`)::
+Parameters use the FMU variable names (:mod:`cosim.experiments.parameters`)::
 
     arnn-cosim run --scenarios fig4 -p plant.m[3]=3.2 -p controller.L2=40 -p arnn.k_M=10
 

@@ -7,7 +7,7 @@ What it writes into ``--out`` (default ``results/sweep/``)::
     figures/sweep_error_vs_h.png, figures/sweep_stability_map.png
     cache/<key>.json, .npz       completed runs; a restart with the same inputs skips them
 
-Parameter variations use the vocabulary of :mod:`cosim.master.assignments`; each ``--vary`` is
+Parameter variations use the vocabulary of :mod:`cosim.experiments.parameters`; each ``--vary`` is
 one axis, crossed with the others, with ``--payload`` and with ``--disturbance``::
 
     arnn-cosim sweep --controllers pd --vary controller.L2 40 60 --vary plant.m[3] 1.6 3.2
@@ -150,9 +150,7 @@ def variation_axes(vary: list[list[str]], loops) -> tuple[dict, list[str]]:
         A bad name, count or value (with the closest known names), or an axis without values.
     """
     from cosim.errors import ParameterError
-    from cosim.experiments.experiment import model_spec
-    from cosim.experiments.parameters import resolve
-    from cosim.master.assignments import Catalogue, parse
+    from cosim.experiments.parameters import parse, resolve
 
     axes: dict[str, list] = {}
     notes: list[str] = []
@@ -167,8 +165,7 @@ def variation_axes(vary: list[list[str]], loops) -> tuple[dict, list[str]]:
             raise ParameterError(f"--vary {target} is given twice; give all its values in one --vary")
         axis = []
         for value in values:
-            resolved, axis_notes = resolve([parse(f"{target}={value}")], loops,
-                                           lambda ident: Catalogue.of_spec(model_spec(ident)))
+            resolved, axis_notes = resolve([parse(f"{target}={value}")], loops)
             merged_values: dict[str, dict[str, float]] = {"plant": {}, "controller": {}}
             for per_loop in resolved.values():
                 for inst in merged_values:

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import functools
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -32,10 +31,9 @@ from cosim.experiments.scenarios import Run, Scenario, loop_connections, record_
 FMU_DIR = Path("build") / "fmus"
 
 
-@functools.lru_cache(maxsize=None)
 def model_spec(identifier: str):
     """The ModelSpec of the model ``identifier`` of :mod:`cosim.registry`, built once per process."""
-    return registry.model(identifier).spec()
+    return registry.spec(identifier)
 
 
 def specs_for(run: Run) -> dict[str, object]:
@@ -252,7 +250,7 @@ def run_scenarios(
     log
         Where progress lines go (``print``; pass ``lambda *a, **k: None`` for silence).
     parameters
-        Parameter assignments in the vocabulary of :mod:`cosim.master.assignments`
+        Parameter assignments in the vocabulary of :mod:`cosim.experiments.parameters`
         (``"plant.m[3]=3.2"``, ``"controller.L2=40"``), applied to every run that has them.
     experiment
         The experiment these settings came from, written to ``out/experiment.toml`` (default:
@@ -263,7 +261,7 @@ def run_scenarios(
 
     from cosim.experiments.metrics import metrics_json
     from cosim.experiments.scenarios import SCENARIOS, get_scenario
-    from cosim.master.assignments import Catalogue, parse_all
+    from cosim.experiments.parameters import parse_all
     from cosim.master.options import RunOptions
     from cosim.results.atomic import atomic_write_text
     from cosim.results.output import OutputFolder
@@ -278,7 +276,7 @@ def run_scenarios(
             RunOptions(h=run_step(r, sc, h), t_stop=sc.t_stop if t_stop is None else t_stop, scheme=scheme).check()
     runs = list({r.key: r for sc in scenarios for r in sc.runs}.values())
     assignments = parse_all(parameters)
-    overrides, notes = resolve(assignments, runs, lambda ident: Catalogue.of_spec(model_spec(ident)))
+    overrides, notes = resolve(assignments, runs)
     for note in notes:
         log(note, flush=True)
     if experiment is None:

@@ -10,7 +10,7 @@ Every key is optional; a key given on the command line wins over the file::
     out = "results"                      # results folder
     fmu_dir = "build/fmus"               # where the FMUs are built and cached
 
-    [parameters]                         # the vocabulary of cosim.master.assignments
+    [parameters]                         # the vocabulary of cosim.experiments.parameters
     "plant.m[3]" = 3.2
     "controller.L2" = 40                 # every joint
     "arnn.eta_P" = [0.5, 0.07, 0.05]     # each joint, in order
