@@ -1,34 +1,46 @@
-"""Glue between the scenarios (data) and the machinery: specs, FMUs, co-simulations, references.
+"""Glue between the closed loops and scenarios (data) and the machinery: specs, FMUs, co-simulations, references.
 
 :func:`model_spec` builds (once per process) the :class:`fmu_src.spec.ModelSpec`
 of the plant or a controller; :func:`build_fmus` turns specs into FMU files
 with ``fmu_src.build_fmu`` (cached by spec hash, so a second call is cheap);
-:func:`cosimulation_for` wires a :class:`~cosim.experiments.scenarios.Run` into a
+:func:`cosimulation_for` wires a :class:`~cosim.experiments.closed_loop.ClosedLoop` into a
 :class:`~cosim.master.cosimulation.CoSimulation`; :func:`reference_for` gives the same loop
 as a :class:`~cosim.master.reference.SampledReference`; :func:`run_scenarios` is
-``arnn-cosim run`` as a function (results, metric table, figures).
+``arnn-cosim run`` as a function (results, metric table, claims, figures).
 """
 
 from __future__ import annotations
 
 import contextlib
-import dataclasses
+import json
 import math
-from collections.abc import Iterable, Mapping, Sequence
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from cosim.master.cosimulation import CoSimulation
-from cosim.master.reference import ContinuousReference, SampledReference
-from cosim.results.result import SimulationResult
 from cosim import registry
 from cosim.errors import ScenarioError
+from cosim.experiments.claims import evaluate, format_claims
+from cosim.experiments.closed_loop import ClosedLoop
 from cosim.experiments.experiment_file import Experiment
-from cosim.experiments.parameters import merged, resolve
-from cosim.experiments.scenarios import Run, Scenario, loop_connections, record_names
+from cosim.experiments.metrics import format_table, metrics_json, run_metrics
+from cosim.experiments.parameters import merged, parse_all, resolve
+from cosim.experiments.plots import scenario_figures
+from cosim.experiments.scenarios import SCENARIOS, Scenario, get_scenario, record_names
+from cosim.master.cosimulation import CoSimulation
+from cosim.master.options import RunOptions
+from cosim.master.reference import ContinuousReference, SampledReference
+from cosim.results import strict_json
+from cosim.results.atomic import atomic_write_text
+from cosim.results.output import OutputFolder
+from cosim.results.result import SimulationResult
 
 #: Where the FMUs are built by default (relative to the working directory).
 FMU_DIR = Path("build") / "fmus"
+
+#: Parameter values per instance, ``{"plant": {...}, "controller": {...}}`` (FMU variable names).
+Overrides = Mapping[str, Mapping[str, float]]
 
 
 def model_spec(identifier: str):
@@ -36,36 +48,33 @@ def model_spec(identifier: str):
     return registry.spec(identifier)
 
 
-def specs_for(run: Run) -> dict[str, object]:
-    """``{"plant": plant spec, "controller": controller spec}`` of ``run``."""
-    return {"plant": model_spec(registry.PLANT.identifier), "controller": model_spec(run.controller)}
+def specs_for(loop: ClosedLoop) -> dict[str, object]:
+    """Instance name -> the spec of its model: ``{"plant": ..., "controller": ...}`` of ``loop``."""
+    return {inst: model_spec(ident) for inst, ident in loop.members().items()}
 
 
 def build_fmus(identifiers: Iterable[str], out_dir: str | Path = FMU_DIR) -> dict[str, Path]:
     """Build (or reuse, by spec hash) the FMUs of ``identifiers`` into ``out_dir``."""
-    from fmu_src import build_fmu
+    from fmu_src import build_fmu  # the packager (a compiler run), only when FMUs are built
 
     out_dir = Path(out_dir)
     return {ident: Path(build_fmu(model_spec(ident), out_dir)) for ident in dict.fromkeys(identifiers)}
 
 
 def identifiers_of(scenarios: Iterable[Scenario]) -> list[str]:
-    """The plant and every controller the scenarios use, each once."""
-    ids = [registry.PLANT.identifier]
-    for sc in scenarios:
-        ids += [r.controller for r in sc.runs]
-    return list(dict.fromkeys(ids))
+    """Every model the scenarios' loops use, each once, plants first."""
+    loops = [r for sc in scenarios for r in sc.runs]
+    return list(dict.fromkeys([*(r.plant for r in loops), *(r.controller for r in loops)]))
 
 
-def cosimulation_for(run: Run, fmus: Mapping[str, Path], debug_logging: bool = False,
-                     stepper: str = "auto",
-                     extra_parameters: Mapping[str, Mapping[str, float]] | None = None) -> CoSimulation:
-    """The co-simulation of ``run``: instances ``plant`` and ``controller``, the loop connections,
-    the run's parameters with ``extra_parameters`` (``{"plant": {...}, "controller": {...}}``) on top."""
+def cosimulation_for(loop: ClosedLoop, fmus: Mapping[str, Path], debug_logging: bool = False,
+                     stepper: str = "auto", extra_parameters: Overrides | None = None) -> CoSimulation:
+    """The co-simulation of ``loop`` (``fmus``: model identifier -> file): its members as instances,
+    its connections, its parameters with ``extra_parameters`` on top."""
     return CoSimulation(
-        {"plant": fmus[registry.PLANT.identifier], "controller": fmus[run.controller]},
-        loop_connections(),
-        merged(run.parameters(), extra_parameters or {}),
+        {inst: fmus[ident] for inst, ident in loop.members().items()},
+        loop.connections(),
+        merged(loop.parameters(), extra_parameters or {}),
         debug_logging=debug_logging,
         stepper=stepper,
     )
@@ -82,7 +91,7 @@ def record_for(sim_or_specs, n: int = 3) -> list[str]:
 
 
 def run_cosim(
-    run: Run,
+    run: ClosedLoop,
     scenario: Scenario,
     fmus: Mapping[str, Path],
     h: float | None = None,
@@ -90,44 +99,41 @@ def run_cosim(
     scheme: str = "gauss-seidel",
     progress: bool | None = None,
     stepper: str = "auto",
-    extra_parameters: Mapping[str, Mapping[str, float]] | None = None,
+    extra_parameters: Overrides | None = None,
 ) -> SimulationResult:
     """Co-simulate ``run`` with the scenario's settings (``h``/``t_stop``, when given, override them)."""
-    from cosim.master.cosimulation import ParameterEvent
-
     t_run = scenario.t_stop if t_stop is None else t_stop
-    events = [ParameterEvent(*e) for e in run.events if e[0] <= t_run]  # a shortened run stops before some
     h_run = run_step(run, scenario, h)
     every = max(1, round(scenario.record_every * scenario.h / h_run))  # the scenario's recording interval
     with cosimulation_for(run, fmus, stepper=stepper, extra_parameters=extra_parameters) as sim:
         res = sim.run(
             h=h_run, t_stop=t_run, scheme=scheme,
             record=record_for(sim, scenario.n_joints), record_every=every,
-            bound=scenario.bound, progress=progress, stats_from=scenario.transient, events=events,
+            bound=scenario.bound, progress=progress, stats_from=scenario.transient,
+            events=run.events_until(t_run),
         )
     res.metadata.update({"run": run.key, "label": run.label, "scenario": scenario.name})
     return res
 
 
-def run_step(run: Run, scenario: Scenario, h: float | None = None) -> float:
+def run_step(run: ClosedLoop, scenario: Scenario, h: float | None = None) -> float:
     """The communication step of ``run``: its own, else ``h`` (the command line's), else the scenario's."""
     if run.h is not None:
         return run.h
     return scenario.h if h is None else h
 
 
-def reference_for(run: Run, jit: bool = True, extra_parameters: Mapping[str, Mapping[str, float]] | None = None,
+def reference_for(run: ClosedLoop, jit: bool = True, extra_parameters: Overrides | None = None,
                   chunk: int = 2000) -> SampledReference:
     """The monolithic sampled reference of ``run``."""
     params = merged(run.parameters(), extra_parameters or {})
-    return SampledReference(specs_for(run), loop_connections(), params, jit=jit, chunk=chunk)
+    return SampledReference(specs_for(run), run.connections(), params, jit=jit, chunk=chunk)
 
 
-def continuous_reference_for(run: Run, extra_parameters: Mapping[str, Mapping[str, float]] | None = None
-                             ) -> ContinuousReference:
+def continuous_reference_for(run: ClosedLoop, extra_parameters: Overrides | None = None) -> ContinuousReference:
     """The continuous-time reference of ``run`` (set ``boundary_layer`` there, see :mod:`cosim.master.reference`)."""
     params = merged(run.parameters(), extra_parameters or {})
-    return ContinuousReference(specs_for(run), loop_connections(), params)
+    return ContinuousReference(specs_for(run), run.connections(), params)
 
 
 @dataclass
@@ -164,8 +170,6 @@ class ScenarioRuns:
 
     def metrics(self) -> dict[str, list]:
         """Scenario name -> :class:`~cosim.experiments.metrics.JointMetrics` rows of its runs."""
-        from cosim.experiments.metrics import run_metrics
-
         out = {}
         for sc in self.scenarios:
             rows = []
@@ -179,14 +183,10 @@ class ScenarioRuns:
 
     def claims(self) -> list:
         """The paper's claims tested on these runs (:func:`cosim.experiments.claims.evaluate`)."""
-        from cosim.experiments.claims import evaluate
-
         return evaluate(self.results, {sc.name: sc for sc in self.scenarios})
 
     def table(self) -> str:
         """The metric tables as text, one block per scenario."""
-        from cosim.experiments.metrics import format_table
-
         by = {sc.name: sc for sc in self.scenarios}
         lines = []
         for name, rows in self.metrics().items():
@@ -207,6 +207,20 @@ def _fit_transient(sc: Scenario, t_stop: float | None, log) -> Scenario:
     log(f"note: t_stop = {t_stop:g} s is short for {sc.name}'s transient of {sc.transient:g} s; "
         f"metrics after the transient use t >= {t_stop / 2:g} s", flush=True)
     return replace(sc, transient=t_stop / 2)
+
+
+
+def _check_step_settings(h: float | None, t_stop: float | None, scheme: str, names: Iterable[str] | None,
+                         log) -> list[Scenario]:
+    """The scenarios asked for (default all), each run's ``h`` and ``t_stop`` checked."""
+    for what, value in (("h", h), ("t_stop", t_stop)):
+        if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise ScenarioError(f"{what} = {value!r} must be a finite number of seconds > 0")
+    scenarios = [_fit_transient(get_scenario(n), t_stop, log) for n in (list(names) if names else list(SCENARIOS))]
+    for sc in scenarios:
+        for r in sc.runs:
+            RunOptions(h=run_step(r, sc, h), t_stop=sc.t_stop if t_stop is None else t_stop, scheme=scheme).check()
+    return scenarios
 
 
 def run_scenarios(
@@ -234,8 +248,9 @@ def run_scenarios(
     names
         Scenario names (default: all of ``cosim.experiments.scenarios.SCENARIOS``).
     out
-        Results folder (``runs/``, ``metrics.txt``, ``metrics.json``, ``figures/``,
-        ``experiment.toml``, ``manifest.json``); ``None`` writes nothing.
+        Results folder (``runs/``, ``metrics.txt``, ``metrics.json``, ``claims.txt``,
+        ``claims.json``, ``figures/``, ``experiment.toml``, ``manifest.json``); ``None`` writes
+        nothing.
     fmu_dir
         Where the FMUs are built and cached.  Parameters never change these FMUs: they are set
         on each instance at instantiation.
@@ -256,90 +271,92 @@ def run_scenarios(
         The experiment these settings came from, written to ``out/experiment.toml`` (default:
         one made of the arguments), so the run can be reproduced with ``--experiment``.
     """
-    import json
-    import time
-
-    from cosim.experiments.metrics import metrics_json
-    from cosim.experiments.scenarios import SCENARIOS, get_scenario
-    from cosim.experiments.parameters import parse_all
-    from cosim.master.options import RunOptions
-    from cosim.results.atomic import atomic_write_text
-    from cosim.results.output import OutputFolder
-
-    for what, value in (("h", h), ("t_stop", t_stop)):
-        if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            raise ScenarioError(f"{what} = {value!r} must be a finite number of seconds > 0")
-    chosen = list(names) if names else list(SCENARIOS)
-    scenarios = [_fit_transient(get_scenario(n), t_stop, log) for n in chosen]
-    for sc in scenarios:
-        for r in sc.runs:
-            RunOptions(h=run_step(r, sc, h), t_stop=sc.t_stop if t_stop is None else t_stop, scheme=scheme).check()
+    scenarios = _check_step_settings(h, t_stop, scheme, names, log)
     runs = list({r.key: r for sc in scenarios for r in sc.runs}.values())
     assignments = parse_all(parameters)
     overrides, notes = resolve(assignments, runs)
     for note in notes:
         log(note, flush=True)
     if experiment is None:
-        experiment = Experiment(scenarios=tuple(chosen), h=h, t_stop=t_stop, scheme=scheme,
-                                out=None if out is None else str(out), fmu_dir=str(fmu_dir),
+        experiment = Experiment(scenarios=tuple(names) if names else tuple(SCENARIOS), h=h, t_stop=t_stop,
+                                scheme=scheme, out=None if out is None else str(out), fmu_dir=str(fmu_dir),
                                 parameters=tuple(a.text for a in assignments))
     campaign = ScenarioRuns(scenarios)
     out = None if out is None else Path(out)
     with (OutputFolder(out, "run", log) if out is not None else contextlib.nullcontext()) as folder:
-        written: dict[str, Path] = {}
         t_build = time.perf_counter()
         log(f"building the FMUs (cached by spec hash) into {fmu_dir}/ ...", flush=True)
         fmus = build_fmus(identifiers_of(scenarios), fmu_dir)
         log(f"  {', '.join(p.name for p in fmus.values())} ready in {time.perf_counter() - t_build:.1f} s",
             flush=True)
-        for sc in scenarios:
-            for run in sc.runs:
-                if run.key in campaign.results or campaign.interrupted:
-                    continue
-                h_run = run_step(run, sc, h)
-                t_run = sc.t_stop if t_stop is None else t_stop
-                log(f"run {run.key}: {run.label} against the plant, h = {h_run:g} s, t_stop = {t_run:g} s, "
-                    f"{scheme} ...", flush=True)
-                res = run_cosim(run, sc, fmus, h=h_run, t_stop=t_run, scheme=scheme, progress=progress,
-                                stepper=stepper, extra_parameters=overrides[run.key])
-                if out is not None:
-                    paths = res.save(out / "runs", run.key)
-                    campaign.files[f"runs/{run.key}"] = paths
-                    written.update({f"runs/{run.key}:{k}": v for k, v in paths.items()})
-                campaign.results[run.key] = res
-                wall = res.metadata["wall_time_s"]
-                if res.diverged:
-                    log(f"  DIVERGED: {res.divergence.describe()}", flush=True)
-                elif res.interrupted:
-                    log(f"  interrupted at t = {res.time[-1]:.6g} s; partial result saved", flush=True)
-                    campaign.interrupted = True
-                else:
-                    log(f"  done in {wall:.1f} s ({wall / res.metadata['n_steps'] * 1e6:.1f} us per step, "
-                        f"{res.metadata['stepper']} stepper)", flush=True)
+        written = _simulate(campaign, fmus, out, h, t_stop, scheme, stepper, progress, overrides, log)
         if out is not None:
-            by_name = {sc.name: sc for sc in scenarios}
-            table = [{"scenario": name, "title": by_name[name].title, "transient": by_name[name].transient,
-                      "rows": metrics_json(rows)} for name, rows in campaign.metrics().items()]
-            from cosim.experiments.claims import format_claims
-            from cosim.results import strict_json
-
-            claims = campaign.claims()
-            for key, text in (("metrics.txt", campaign.table() + "\n"),
-                              ("metrics.json", json.dumps(table, indent=2, allow_nan=False) + "\n"),
-                              ("claims.txt", format_claims(claims) + "\n"),
-                              ("claims.json", strict_json.dumps([c.to_json() for c in claims])),
-                              ("experiment.toml", experiment.to_toml())):
-                campaign.files[key] = written[key] = atomic_write_text(out / key, text)
+            written.update(_write_tables(campaign, out, experiment))
             if figures:
-                from cosim.experiments.plots import scenario_figures
-
-                figs = []
-                for sc in scenarios:
-                    rs = {run.label: campaign.results[run.key] for run in sc.runs if run.key in campaign.results}
-                    if rs:
-                        figs += scenario_figures(rs, sc.name, sc.title, sc.n_joints, out / "figures",
-                                                 t_max=sc.t_stop if t_stop is None else t_stop)
-                campaign.files["figures"] = figs
-                written.update({f"figures/{Path(f).name}": Path(f) for f in figs})
+                written.update(_write_figures(campaign, out, t_stop))
             campaign.files["manifest.json"] = folder.commit(written, {"status": campaign.status})
     return campaign
+
+
+def _simulate(campaign: ScenarioRuns, fmus: Mapping[str, Path], out: Path | None, h: float | None,
+              t_stop: float | None, scheme: str, stepper: str, progress: bool | None,
+              overrides: Mapping[str, Overrides], log: Callable) -> dict[str, Path]:
+    """Each run of the campaign once, in scenario order, saved into ``out/runs``; the files written."""
+    written: dict[str, Path] = {}
+    for sc in campaign.scenarios:
+        for run in sc.runs:
+            if run.key in campaign.results or campaign.interrupted:
+                continue
+            h_run = run_step(run, sc, h)
+            t_run = sc.t_stop if t_stop is None else t_stop
+            log(f"run {run.key}: {run.label} against the plant, h = {h_run:g} s, t_stop = {t_run:g} s, "
+                f"{scheme} ...", flush=True)
+            res = run_cosim(run, sc, fmus, h=h_run, t_stop=t_run, scheme=scheme, progress=progress,
+                            stepper=stepper, extra_parameters=overrides[run.key])
+            if out is not None:
+                paths = res.save(out / "runs", run.key)
+                campaign.files[f"runs/{run.key}"] = paths
+                written.update({f"runs/{run.key}:{k}": v for k, v in paths.items()})
+            campaign.results[run.key] = res
+            _log_outcome(res, campaign, log)
+    return written
+
+
+def _log_outcome(res: SimulationResult, campaign: ScenarioRuns, log: Callable) -> None:
+    wall = res.metadata["wall_time_s"]
+    if res.diverged:
+        log(f"  DIVERGED: {res.divergence.describe()}", flush=True)
+    elif res.interrupted:
+        log(f"  interrupted at t = {res.time[-1]:.6g} s; partial result saved", flush=True)
+        campaign.interrupted = True
+    else:
+        log(f"  done in {wall:.1f} s ({wall / res.metadata['n_steps'] * 1e6:.1f} us per step, "
+            f"{res.metadata['stepper']} stepper)", flush=True)
+
+
+def _write_tables(campaign: ScenarioRuns, out: Path, experiment: Experiment) -> dict[str, Path]:
+    """``metrics.txt``/``.json``, ``claims.txt``/``.json`` and ``experiment.toml`` into ``out``."""
+    by_name = {sc.name: sc for sc in campaign.scenarios}
+    table = [{"scenario": name, "title": by_name[name].title, "transient": by_name[name].transient,
+              "rows": metrics_json(rows)} for name, rows in campaign.metrics().items()]
+    claims = campaign.claims()
+    written = {}
+    for key, text in (("metrics.txt", campaign.table() + "\n"),
+                      ("metrics.json", json.dumps(table, indent=2, allow_nan=False) + "\n"),
+                      ("claims.txt", format_claims(claims) + "\n"),
+                      ("claims.json", strict_json.dumps([c.to_json() for c in claims])),
+                      ("experiment.toml", experiment.to_toml())):
+        campaign.files[key] = written[key] = atomic_write_text(out / key, text)
+    return written
+
+
+def _write_figures(campaign: ScenarioRuns, out: Path, t_stop: float | None) -> dict[str, Path]:
+    """Each scenario's figures into ``out/figures``."""
+    figs = []
+    for sc in campaign.scenarios:
+        rs = {run.label: campaign.results[run.key] for run in sc.runs if run.key in campaign.results}
+        if rs:
+            figs += scenario_figures(rs, sc.name, sc.title, sc.n_joints, out / "figures",
+                                     t_max=sc.t_stop if t_stop is None else t_stop)
+    campaign.files["figures"] = figs
+    return {f"figures/{Path(f).name}": Path(f) for f in figs}

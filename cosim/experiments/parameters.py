@@ -83,7 +83,8 @@ def parse_number(text: str, what: str) -> float:
     t = text.strip()
     m = _NUMBER.match(t)
     if m is None:
-        raise ParameterError(f"{what}: {t!r} is not a number; write {NUMBERS}")
+        finite = "finite " if t.lower().lstrip("+-") in ("inf", "infinity", "nan") else ""
+        raise ParameterError(f"{what}: {t!r} is not a {finite}number; write {NUMBERS}")
     digits = m.group("mantissa").replace(".", "").lstrip("0")
     if len(digits) > MAX_DIGITS:
         raise ParameterError(f"{what}: {t[:20]}... has {len(digits)} significant digits; a value has at most "

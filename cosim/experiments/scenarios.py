@@ -1,8 +1,8 @@
 """The paper's simulation cases as data.
 
-A :class:`Scenario` is a list of :class:`Run` (one controller FMU against the
-plant FMU, with or without the disturbance) plus the stepping and metric
-settings.  Nothing here runs anything; :mod:`cosim.commands.run` and
+A :class:`Scenario` is a list of closed loops (:class:`~cosim.experiments.closed_loop.ClosedLoop`:
+one controller FMU against the plant FMU, with or without the disturbance) plus the stepping and
+metric settings.  Nothing here runs anything; :mod:`cosim.commands.run` and
 :func:`cosim.experiments.experiment.run_scenarios` do.
 
 =============  ============================================================  =========================
@@ -32,7 +32,7 @@ error costs a law that relies on the model, and the learning controllers have to
 ``payload``
     A point mass of 1.6 kg (the last link's own mass: the payload doubles it) appears at the tip
     of the last link at t = 5 s, set by the master on the plant's tunable ``payload`` parameter
-    between two steps (:class:`cosim.master.cosimulation.ParameterEvent`).  5 s is after every
+    between two steps (:class:`cosim.master.events.ParameterEvent`).  5 s is after every
     controller's transient and leaves 5 s to recover.
 ``mismatch``
     Every link mass and the Coulomb friction amplitude are 30 % larger than the controllers
@@ -97,15 +97,25 @@ Numbers the paper leaves out, and the choices made here:
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from types import MappingProxyType
 
-from cosim.master.connections import Connection, connect_vectors
-from cosim.errors import ScenarioError
 from cosim import registry
-from cosim.registry import ARNN, BACKSTEPPING, CONTROLLERS, PD, RBFNN
+from cosim.errors import ScenarioError
+from cosim.experiments.closed_loop import (
+    N_JOINTS, ClosedLoop, disturbance_parameters, loop_connections, servo_design_parameters,
+)
+from cosim.master.events import ParameterEvent
+from cosim.registry import ARNN, BACKSTEPPING, PD, RBFNN
+
+__all__ = [
+    "ARNN_DIST", "ARNN_NODIST", "ARNN_PAPER_REFERENCE", "ARNN_SERVO", "BACKSTEPPING_DIST", "BACKSTEPPING_SERVO",
+    "BOUND", "DEFAULT_H", "E_BAND", "MISMATCH", "MISMATCH_RUNS", "N_JOINTS", "PAYLOAD_RUNS", "PAYLOAD_STEP",
+    "PD_DIST", "PD_SERVO", "RBFNN_DIST", "RECORD_EVERY", "SCENARIOS", "SERVO_H", "Scenario", "TRANSIENT",
+    "T_STOP", "disturbance_parameters", "get_scenario", "loop_connections", "mismatch_parameters",
+    "record_names", "servo_design_parameters",
+]
 
 #: Default communication step (s); measured, see the module docstring.
 DEFAULT_H = 1e-5
@@ -119,83 +129,16 @@ RECORD_EVERY = 100
 BOUND = 1e6
 #: Convergence band of the tracking error (rad); see the module docstring.
 E_BAND = 0.02
-#: Number of joints of the paper's arm.
-N_JOINTS = 3
-
-@functools.lru_cache(maxsize=None)
-def servo_design_parameters(controller: str, h: float) -> dict[str, float]:
-    """FMU parameter values of ``controller``'s servo-rate design for period ``h``
-    (:func:`controller.servo.servo_parameters` with the paper arm's torque limits), computed once."""
-    from controller.parameters import parameter_values
-    from controller.servo import servo_parameters
-
-    return parameter_values(controller, **servo_parameters(h, controller=controller))
-
-
-def disturbance_parameters(on: bool, amplitude: float = 2.0, n: int = N_JOINTS) -> dict[str, float]:
-    """Plant parameters switching ``tau_d = d_amp sin(d_omega t)`` on (paper: 2 N m) or off."""
-    return {f"d_amp[{i}]": (amplitude if on else 0.0) for i in range(1, n + 1)}
-
-
-@dataclass(frozen=True)
-class Run:
-    """One closed loop: a controller FMU against the plant FMU.
-
-    Parameters
-    ----------
-    key
-        Short identifier, used in file names (``"arnn_dist"``).
-    label
-        Legend text (``"ARNN"``).
-    controller
-        Controller FMU model identifier (a controller of :mod:`cosim.registry`).
-    disturbance
-        Whether the plant's ``tau_d`` is on.
-    controller_parameters, plant_parameters
-        Overrides of FMU parameter values (FMU variable names).
-    events
-        ``(time, instance, parameter, value)`` of tunable parameters the master changes during the
-        run (a payload step).
-    h
-        The run's own communication step, instead of the scenario's (and of the command line's
-        ``--h``): the paper's law beside the servo design needs its own.
-    servo_design
-        The controller's parameters come from :func:`controller.servo.servo_parameters` for the
-        sampling period ``servo_design`` (s) and the paper arm's torque limits
-        (``controller_parameters`` are applied on top).
-    """
-
-    key: str
-    label: str
-    controller: str
-    disturbance: bool = True
-    controller_parameters: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
-    plant_parameters: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
-    events: tuple[tuple[float, str, str, float], ...] = ()
-    h: float | None = None
-    servo_design: float | None = None
-
-    def __post_init__(self) -> None:
-        if self.controller not in CONTROLLERS:
-            raise ScenarioError(f"run {self.key!r}: unknown controller {self.controller!r}; use one of {list(CONTROLLERS)}")
-
-    def parameters(self) -> dict[str, dict[str, float]]:
-        """``{"plant": {...}, "controller": {...}}`` for :class:`cosim.master.cosimulation.CoSimulation`."""
-        designed = servo_design_parameters(self.controller, self.servo_design) if self.servo_design else {}
-        return {
-            "plant": {**disturbance_parameters(self.disturbance), **dict(self.plant_parameters)},
-            "controller": {**designed, **dict(self.controller_parameters)},
-        }
 
 
 @dataclass(frozen=True)
 class Scenario:
-    """A set of runs compared in one figure set and one metric table."""
+    """A set of closed loops (its *runs*) compared in one figure set and one metric table."""
 
     name: str
     title: str
     description: str
-    runs: tuple[Run, ...]
+    runs: tuple[ClosedLoop, ...]
     t_stop: float = T_STOP
     h: float = DEFAULT_H
     transient: float = TRANSIENT
@@ -205,11 +148,11 @@ class Scenario:
     e_band: float = E_BAND
 
 
-ARNN_DIST = Run("arnn_dist", ARNN.label, ARNN.identifier, disturbance=True)
-ARNN_NODIST = Run("arnn_nodist", f"{ARNN.label} without disturbance", ARNN.identifier, disturbance=False)
-RBFNN_DIST = Run("rbfnn_dist", RBFNN.label, RBFNN.identifier, disturbance=True)
-BACKSTEPPING_DIST = Run("backstepping_dist", BACKSTEPPING.label, BACKSTEPPING.identifier, disturbance=True)
-PD_DIST = Run("pd_dist", PD.label, PD.identifier, disturbance=True)
+ARNN_DIST = ClosedLoop("arnn_dist", ARNN.label, ARNN.identifier, disturbance=True)
+ARNN_NODIST = ClosedLoop("arnn_nodist", f"{ARNN.label} without disturbance", ARNN.identifier, disturbance=False)
+RBFNN_DIST = ClosedLoop("rbfnn_dist", RBFNN.label, RBFNN.identifier, disturbance=True)
+BACKSTEPPING_DIST = ClosedLoop("backstepping_dist", BACKSTEPPING.label, BACKSTEPPING.identifier, disturbance=True)
+PD_DIST = ClosedLoop("pd_dist", PD.label, PD.identifier, disturbance=True)
 
 #: The payload step of the ``payload`` scenario: time (s), mass (kg).
 PAYLOAD_STEP = (5.0, 1.6)
@@ -219,7 +162,7 @@ MISMATCH = 1.3
 
 def mismatch_parameters(factor: float = MISMATCH) -> dict[str, float]:
     """Plant parameters of the paper's arm with every link mass and the Coulomb friction times ``factor``."""
-    from plant.paper import paper_manipulator
+    from plant.paper import paper_manipulator  # the arm's data, only for this scenario
 
     arm = paper_manipulator("tip")
     out = {f"m[{k}]": factor * link.m for k, link in enumerate(arm.links, start=1)}
@@ -227,26 +170,27 @@ def mismatch_parameters(factor: float = MISMATCH) -> dict[str, float]:
     return out
 
 
-def _variation_runs(suffix: str, label: str, **kw) -> tuple[Run, ...]:
-    return tuple(Run(f"{base.key.removesuffix('_dist')}_{suffix}", f"{base.label}, {label}", base.controller, **kw)
+def _variation_runs(suffix: str, label: str, **kw) -> tuple[ClosedLoop, ...]:
+    return tuple(ClosedLoop(f"{base.key.removesuffix('_dist')}_{suffix}", f"{base.label}, {label}", base.controller,
+                            disturbance=True, **kw)
                  for base in (ARNN_DIST, RBFNN_DIST, BACKSTEPPING_DIST, PD_DIST))
 
 
 PAYLOAD_RUNS = _variation_runs("payload", f"+{PAYLOAD_STEP[1]:g} kg at {PAYLOAD_STEP[0]:g} s",
-                               events=((PAYLOAD_STEP[0], "plant", "payload", PAYLOAD_STEP[1]),))
+                               events=(ParameterEvent(PAYLOAD_STEP[0], "plant", "payload", PAYLOAD_STEP[1]),))
 MISMATCH_RUNS = _variation_runs("mismatch", f"masses, friction +{(MISMATCH - 1) * 100:.0f} %",
-                                plant_parameters=MappingProxyType(mismatch_parameters()))
+                                plant_parameters=mismatch_parameters())
 
 #: The sampling period of the servo scenario (s): a 1 kHz joint controller.
 SERVO_H = 1e-3
-ARNN_SERVO = Run("arnn_servo", f"{ARNN.label}, servo design at {SERVO_H * 1e3:g} ms",
-                 registry.ARNN_SERVO.identifier, servo_design=SERVO_H)
-PD_SERVO = Run("pd_servo", f"{PD.label}, re-tuned for {SERVO_H * 1e3:g} ms", registry.PD_SERVO.identifier,
-               servo_design=SERVO_H)
-BACKSTEPPING_SERVO = Run("backstepping_servo", f"backstepping, re-tuned for {SERVO_H * 1e3:g} ms",
-                         registry.BACKSTEPPING_SERVO.identifier, servo_design=SERVO_H)
-ARNN_PAPER_REFERENCE = Run("arnn_paper_1e-5", f"{ARNN.label}, paper's law at h = {DEFAULT_H:g} s", ARNN.identifier,
-                           h=DEFAULT_H)
+ARNN_SERVO = ClosedLoop("arnn_servo", f"{ARNN.label}, servo design at {SERVO_H * 1e3:g} ms",
+                        registry.ARNN_SERVO.identifier, disturbance=True, servo_design=SERVO_H)
+PD_SERVO = ClosedLoop("pd_servo", f"{PD.label}, re-tuned for {SERVO_H * 1e3:g} ms", registry.PD_SERVO.identifier,
+                      disturbance=True, servo_design=SERVO_H)
+BACKSTEPPING_SERVO = ClosedLoop("backstepping_servo", f"backstepping, re-tuned for {SERVO_H * 1e3:g} ms",
+                                registry.BACKSTEPPING_SERVO.identifier, disturbance=True, servo_design=SERVO_H)
+ARNN_PAPER_REFERENCE = ClosedLoop("arnn_paper_1e-5", f"{ARNN.label}, paper's law at h = {DEFAULT_H:g} s",
+                                  ARNN.identifier, disturbance=True, h=DEFAULT_H)
 
 SCENARIOS: Mapping[str, Scenario] = MappingProxyType({
     "fig4": Scenario(
@@ -294,11 +238,6 @@ def get_scenario(name: str) -> Scenario:
         return SCENARIOS[name]
     except KeyError:
         raise ScenarioError(f"unknown scenario {name!r}; known: {', '.join(SCENARIOS)}") from None
-
-
-def loop_connections(n: int = N_JOINTS) -> list[Connection]:
-    """The closed loop: plant ``q, qd`` -> controller ``q, qd``; controller ``tau`` -> plant ``tau``."""
-    return connect_vectors("plant", "controller", ("q", "qd"), n) + connect_vectors("controller", "plant", ("tau",), n)
 
 
 def record_names(n: int = N_JOINTS) -> list[str]:

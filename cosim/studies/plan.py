@@ -6,11 +6,10 @@ sent to other processes as plain picklable data.
 
 The pieces
 ----------
-:class:`Loop`
-    One closed loop: a plant FMU and a controller FMU (by model identifier,
-    looked up in a ``{identifier: path}`` mapping), the number of joints
-    ``n`` and parameter overrides.  :func:`loop_of_run` makes one from a
-    :class:`cosim.experiments.scenarios.Run`.
+:class:`~cosim.experiments.closed_loop.ClosedLoop`
+    One closed loop, the same object a scenario runs: a plant FMU and a controller FMU (by
+    model identifier, looked up in a ``{identifier: path}`` mapping), the number of joints
+    ``n``, its parameter values and events.
 :class:`Variation`
     A named set of extra parameter overrides crossed with every loop
     (payload on the last link, disturbance on or off, RBF width, gains).
@@ -35,12 +34,15 @@ arbitrary; their ``t_stop`` is rounded up to a whole number of steps
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 
 from cosim.errors import CosimError
+from cosim.experiments.closed_loop import ClosedLoop, disturbance_parameters
+from cosim.master.options import SCHEMES
 
 #: Bump when the meaning of a cached row changes, so old cache entries are not reused.
 ROW_SCHEMA = 2
@@ -54,44 +56,6 @@ def _frozen(d) -> tuple[tuple[str, float], ...]:
     """Parameter overrides as sorted ``(name, value)`` pairs: hashable and picklable (a dict is accepted)."""
     items = d.items() if isinstance(d, Mapping) else (d or ())
     return tuple(sorted((str(k), float(v)) for k, v in items))
-
-
-@dataclass(frozen=True)
-class Loop:
-    """One closed loop to study: plant FMU against controller FMU.
-
-    Parameters
-    ----------
-    key
-        Short identifier used in tables and file names (``"pd"``).
-    label
-        Text for plots and the summary (``"PD"``).
-    controller
-        Model identifier of the controller FMU (a key of the FMU mapping).
-    plant
-        Model identifier of the plant FMU (default ``"ManipulatorPlant"``).
-    n_joints
-        Number of joints ``n`` (connections ``q[1..n]``, ``qd[1..n]``, ``tau[1..n]``).
-    plant_parameters, controller_parameters
-        FMU parameter overrides (FMU variable names, ``"d_amp[1]"``), as a
-        dict or ``(name, value)`` pairs; stored as sorted pairs.
-    """
-
-    key: str
-    label: str
-    controller: str
-    plant: str = "ManipulatorPlant"
-    n_joints: int = 3
-    plant_parameters: tuple[tuple[str, float], ...] = ()
-    controller_parameters: tuple[tuple[str, float], ...] = ()
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "plant_parameters", _frozen(self.plant_parameters))
-        object.__setattr__(self, "controller_parameters", _frozen(self.controller_parameters))
-        if not self.key or "/" in self.key:
-            raise SweepError(f"loop key {self.key!r} must be a non-empty name without '/'")
-        if int(self.n_joints) != self.n_joints or self.n_joints < 1:
-            raise SweepError(f"loop {self.key!r}: n_joints must be a positive integer, not {self.n_joints!r}")
 
 
 @dataclass(frozen=True)
@@ -187,7 +151,7 @@ class Case:
     the key, so the same ``h`` is never run twice.
     """
 
-    loop: Loop
+    loop: ClosedLoop
     variation: Variation
     scheme: str
     h: float
@@ -202,14 +166,18 @@ class Case:
 
     def parameters(self) -> dict[str, dict[str, float]]:
         """``{"plant": ..., "controller": ...}`` overrides (payload applied later, by the worker)."""
+        own = self.loop.parameters()
         return {
-            "plant": {**dict(self.loop.plant_parameters), **dict(self.variation.plant_parameters)},
-            "controller": {**dict(self.loop.controller_parameters), **dict(self.variation.controller_parameters)},
+            "plant": {**own["plant"], **dict(self.variation.plant_parameters)},
+            "controller": {**own["controller"], **dict(self.variation.controller_parameters)},
         }
 
     def inputs(self, fmu_sha256: Mapping[str, str]) -> dict:
-        """Everything that determines this run's result, as JSON-ready data."""
-        return {
+        """Everything that determines this run's result, as JSON-ready data (a loop's events only
+        when it has some, so the keys of loops without events stay what they were)."""
+        events = [[repr(float(e.time)), e.instance, e.name, repr(float(e.value))]
+                  for e in self.loop.events_until(self.t_stop)]
+        return {**({"events": events} if events else {}),
             "schema": ROW_SCHEMA,
             "plant": [self.loop.plant, fmu_sha256[self.loop.plant]],
             "controller": [self.loop.controller, fmu_sha256[self.loop.controller]],
@@ -262,7 +230,7 @@ def steps_for(h: float, t_stop: float) -> float:
 
 
 def plan_grid(
-    loops: Sequence[Loop],
+    loops: Sequence[ClosedLoop],
     steps: Mapping[str, Sequence[float]] | Sequence[float],
     t_stop: float,
     schemes: Sequence[str] = ("gauss-seidel", "jacobi"),
@@ -273,8 +241,6 @@ def plan_grid(
 
     ``steps`` is one list for every loop or ``{loop key: list}``.
     """
-    from cosim.master.cosimulation import SCHEMES
-
     if not loops:
         raise SweepError("a study needs at least one loop (controller)")
     for s in schemes:
@@ -300,13 +266,6 @@ def plan_grid(
     return cases
 
 
-def loop_of_run(run, n_joints: int = 3) -> Loop:
-    """The :class:`Loop` of a :class:`cosim.experiments.scenarios.Run` (its disturbance setting included)."""
-    params = run.parameters()
-    return Loop(key=run.key, label=run.label, controller=run.controller, n_joints=n_joints,
-                plant_parameters=params["plant"], controller_parameters=params["controller"])
-
-
 def crossed_variations(
     payloads: Iterable[float] = (0.0,),
     disturbances: Iterable[bool | None] = (None,),
@@ -328,10 +287,6 @@ def crossed_variations(
     n_joints
         Joints of the plant (for the disturbance parameters).
     """
-    import itertools
-
-    from cosim.experiments.scenarios import disturbance_parameters
-
     items = sorted((axes or {}).items())
     out = []
     for payload in payloads:

@@ -49,6 +49,8 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.experiments.closed_loop import ClosedLoop
+from cosim.master.cosimulation import CoSimulation
 from cosim.results import strict_json
 from cosim.studies.plan import Case, SweepError
 
@@ -130,10 +132,11 @@ def _run_parameters(sim, case: Case) -> tuple[dict[str, dict[str, float]], list[
     overrides are not filtered: a wrong name there is an error.
     """
     params = case.parameters()
+    loop_own = case.loop.parameters()
     ignored = []
     for inst, extra in (("plant", case.variation.plant_parameters), ("controller", case.variation.controller_parameters)):
         have = {v.name for v in sim.descriptions[inst].modelVariables if v.causality == "parameter"}
-        own = dict(case.loop.plant_parameters if inst == "plant" else case.loop.controller_parameters)
+        own = loop_own[inst]
         for name, _ in extra:
             if name not in have and name not in own:
                 params[inst].pop(name, None)
@@ -220,15 +223,14 @@ def _close_loaded() -> None:
 _SIMS: dict = {}
 
 
-def _cosimulation(plant: FMUSource, controller: FMUSource, n: int):
-    from cosim.experiments.scenarios import loop_connections
-    from cosim.master.cosimulation import CoSimulation
-
-    key = (plant.sha256, controller.sha256, n)
+def _cosimulation(loop: ClosedLoop, fmus: Mapping[str, FMUSource]) -> CoSimulation:
+    """This process's co-simulation of ``loop``'s FMUs and connections (made on first use)."""
+    members = {inst: fmus[ident] for inst, ident in loop.members().items()}
+    key = (*(s.sha256 for s in members.values()), loop.n_joints)
     sim = _SIMS.get(key)
     if sim is None:
-        files = {"plant": _loaded(plant), "controller": _loaded(controller)}
-        sim = _SIMS[key] = CoSimulation(files, loop_connections(n), reuse_instances=True)
+        files = {inst: _loaded(source) for inst, source in members.items()}
+        sim = _SIMS[key] = CoSimulation(files, loop.connections(), reuse_instances=True)
     return sim
 
 
@@ -247,7 +249,7 @@ def execute(case: Case, fmus: Mapping[str, FMUSource]) -> Outcome:
         from cosim.experiments.metrics import run_metrics
 
         lp, n = case.loop, case.loop.n_joints
-        sim = _cosimulation(fmus[lp.plant], fmus[lp.controller], n)
+        sim = _cosimulation(lp, fmus)
         params, ignored = _run_parameters(sim, case)
         sim.parameters = {inst: {} for inst in sim.files}  # nothing of the previous case's
         sim.set_parameters(params)
@@ -259,7 +261,8 @@ def execute(case: Case, fmus: Mapping[str, FMUSource]) -> Outcome:
                    if f"controller.{b}[{i}]" in have]
         res = sim.run(h=case.h, t_stop=case.t_stop, scheme=case.scheme, record=record,
                       record_every=case.recording.record_every(case.h), bound=case.recording.bound,
-                      progress=False, stats_from=min(case.t_stop, case.recording.t_settle))
+                      progress=False, stats_from=min(case.t_stop, case.recording.t_settle),
+                      events=lp.events_until(case.t_stop))
         if res.interrupted:  # Ctrl-C: the master returned a partial run; never record or cache it
             raise KeyboardInterrupt
         verdict, t_div = classify(res, n, case.recording)

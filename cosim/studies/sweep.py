@@ -82,9 +82,9 @@ import numpy as np
 from cosim.results import strict_json
 from cosim.studies.convergence import OrderRange, asymptotic_range, deviation, observed_orders
 from cosim.studies.stability import Bracket, Prediction, initial_bracket, mass_matrix_function, predicted_limit
-from cosim.studies.plan import (
-    NOMINAL, Case, Loop, Recording, SweepError, Variation, halving_grid, loop_of_run, plan_grid, with_step,
-)
+from cosim.experiments.closed_loop import ClosedLoop
+from cosim.experiments.scenarios import ARNN_DIST, ARNN_SERVO, BACKSTEPPING_DIST, PD_DIST, RBFNN_DIST
+from cosim.studies.plan import NOMINAL, Case, Recording, SweepError, Variation, halving_grid, plan_grid, with_step
 from cosim.studies.runner import Executor, Outcome, RunCache
 
 #: Default stop time of every run (s); see the module docstring.
@@ -98,7 +98,7 @@ DEFAULT_H_MIN_OTHERS = 1.5e-5
 DEFAULT_STEPS: tuple[float, ...] = tuple(halving_grid(DEFAULT_H_MAX, DEFAULT_H_MIN_OTHERS))
 
 
-def default_steps(loops: Sequence[Loop]) -> dict[str, list[float]]:
+def default_steps(loops: Sequence[ClosedLoop]) -> dict[str, list[float]]:
     """``{loop key: grid}``: ``4 ms 2^-k`` down to the controller's :data:`DEFAULT_H_MIN` (module docstring)."""
     return {lp.key: halving_grid(DEFAULT_H_MAX, DEFAULT_H_MIN.get(lp.key, DEFAULT_H_MIN_OTHERS))
             for lp in loops}
@@ -114,17 +114,14 @@ COLUMNS = ("loop", "label", "controller", "variation", "scheme", "h", "t_stop", 
            "t_diverged", "divergence", "error", "n_steps", "steps_done", "e_successive", "wall_s", "cached", "key")
 
 
-def default_loops(keys: Collection[str] | None = None) -> list[Loop]:
+def default_loops(keys: Collection[str] | None = None) -> list[ClosedLoop]:
     """The four controllers of the scenarios against the paper arm, with the disturbance (``tau_d = 2 sin t``),
     and the ARNN's servo-rate design for 1 ms (its largest stable step beside the paper law's).
 
-    ``keys`` (loop keys such as ``"pd_dist"``) keeps only those loops, in this order, without
-    building the others (the servo design computes its gains).
+    ``keys`` (loop keys such as ``"pd_dist"``) keeps only those loops, in this order.
     """
-    from cosim.experiments.scenarios import ARNN_DIST, ARNN_SERVO, BACKSTEPPING_DIST, PD_DIST, RBFNN_DIST
-
     runs = (ARNN_DIST, RBFNN_DIST, BACKSTEPPING_DIST, PD_DIST, ARNN_SERVO)
-    return [loop_of_run(r) for r in runs if keys is None or r.key in keys]
+    return [r for r in runs if keys is None or r.key in keys]
 
 
 @dataclass
@@ -310,7 +307,7 @@ class _Progress:
 
 
 def run_sweep(
-    loops: Sequence[Loop],
+    loops: Sequence[ClosedLoop],
     fmus: Mapping[str, str | Path],
     steps: Sequence[float] | Mapping[str, Sequence[float]] | None = None,
     t_stop: float = DEFAULT_T_STOP,
@@ -331,7 +328,7 @@ def run_sweep(
     Parameters
     ----------
     loops
-        The closed loops (:func:`default_loops`, or :class:`~cosim.studies.plan.Loop` objects).
+        The closed loops (:func:`default_loops`, or :class:`~cosim.experiments.closed_loop.ClosedLoop` objects).
     fmus
         Model identifier -> FMU path, for every plant and controller the loops name.
     steps

@@ -22,7 +22,7 @@ def test_decimal_numbers_are_read_as_python_reads_them(text, value):
 @pytest.mark.parametrize("text, why", [
     ("1_5", "is not a number; write decimal numbers"),  # float() reads 15
     ("0x10", "is not a number"),
-    ("inf", "is not a number"), ("-Infinity", "is not a number"), ("nan", "is not a number"),
+    ("inf", "is not a finite number"), ("-Infinity", "is not a finite number"), ("nan", "is not a finite number"),
     ("1.5.2", "is not a number"), ("", "is not a number"), ("3,2", "is not a number"), ("½", "is not a number"),
     ("1e400", "beyond the range of a double"),
     ("1" * 401, "has 401 significant digits; a value has at most 25"),

@@ -24,7 +24,8 @@ import math
 import pytest
 
 from cosim.studies.sweep import run_sweep
-from cosim.studies.plan import Loop, Recording
+from cosim.experiments.closed_loop import ClosedLoop
+from cosim.studies.plan import Recording
 
 from tests.sweep.conftest import ONE_LINK_LENGTH, ONE_LINK_MASS
 
@@ -33,8 +34,8 @@ H_STAR = 2.0 * ONE_LINK_MASS * ONE_LINK_LENGTH**2 / L2  # 0.2 s
 RTOL = 0.02
 
 
-def _loop(amplitude: float = 0.0) -> Loop:
-    return Loop("pd1", "PD, one link", "PDController", plant="OneLinkPlant", n_joints=1,
+def _loop(amplitude: float = 0.0) -> ClosedLoop:
+    return ClosedLoop("pd1", "PD, one link", "PDController", plant="OneLinkPlant", n_joints=1,
                 controller_parameters={"L1[1]": L1, "L2[1]": L2, "traj_amplitude[1]": amplitude})
 
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 
 from cosim.studies.sweep import run_sweep
-from cosim.studies.plan import Loop, Recording
+from cosim.experiments.closed_loop import ClosedLoop
+from cosim.studies.plan import Recording
 
 #: Small but not trivial: the PD is stable at 0.5 ms and not at 2 ms (bisected), the ARNN diverges at all three.
 STEPS = [2e-3, 1e-3, 5e-4]
@@ -13,7 +14,7 @@ T_STOP = 0.2
 RTOL = 0.15
 
 
-def _loops() -> list[Loop]:
+def _loops() -> list[ClosedLoop]:
     from cosim.studies.sweep import default_loops
 
     return [lp for lp in default_loops() if lp.controller in ("PDController", "ARNNController")]
