@@ -50,7 +50,7 @@ def main() -> None:
             t0 = time.perf_counter()
             study = run_sweep(loops, fmus, t_stop=args.t_stop, workers=w, cache_dir=None)
             walls.append(time.perf_counter() - t0)
-            busy.append(sum(r["wall_s"] for r in study.rows))
+            busy.append(sum(r.wall_s for r in study.rows))
             n = len(study.rows)
         wall = statistics.median(walls)
         if w == 1:

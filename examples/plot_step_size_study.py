@@ -32,4 +32,4 @@ print(study.summary())
 # %%
 # One row per run.
 for row in study.rows:
-    print(f"{row['phase']:9s} h = {row['h']:.4g} s  {row['verdict']}")
+    print(f"{row.phase:9s} h = {row.h:.4g} s  {row.verdict}")

@@ -238,7 +238,7 @@ def main(args: argparse.Namespace) -> int:
     print(study.summary())
     print()
     print("written: " + ", ".join(str(p) for p in _flat(written)))
-    return 1 if any(r["status"] == "error" for r in study.rows) else 0
+    return 1 if any(not r.ok for r in study.rows) else 0
 
 
 def _flat(written) -> list[Path]:

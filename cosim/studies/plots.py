@@ -45,12 +45,12 @@ def error_axes(study):
     for ax, lp in zip(axes[:, 0], loops):
         variations = list(dict.fromkeys(g.variation for g in per_loop[lp]))
         for g in per_loop[lp]:
-            rows = [r for r in study.rows if (r["loop"], r["variation"], r["scheme"]) == (g.loop, g.variation, g.scheme)
-                    and r.get("e_successive") is not None]
+            rows = [r for r in study.rows if (r.loop, r.variation, r.scheme) == (g.loop, g.variation, g.scheme)
+                    and r.e_successive is not None]
             if not rows:
                 continue
-            h = np.array([r["h"] for r in rows])
-            e = np.array([r["e_successive"] for r in rows])
+            h = np.array([r.h for r in rows])
+            e = np.array([r.e_successive for r in rows])
             order = np.argsort(h)
             k = variations.index(g.variation)
             col = colors[k % len(colors)]
@@ -81,12 +81,12 @@ def stability_figure(study, path: str | Path) -> Path:
     plt, (fig, ax) = _figure(figsize=(10, 0.5 * max(3, len(study.groups)) + 1.5))
     seen = set()
     for y, g in enumerate(study.groups):
-        rows = [r for r in study.rows if (r["loop"], r["variation"], r["scheme"]) == (g.loop, g.variation, g.scheme)]
+        rows = [r for r in study.rows if (r.loop, r.variation, r.scheme) == (g.loop, g.variation, g.scheme)]
         for r in rows:
-            m, c = _MARK.get(r["verdict"], ("?", "grey"))
-            lab = r["verdict"] if r["verdict"] not in seen else None
-            seen.add(r["verdict"])
-            ax.semilogx([r["h"]], [y], m, color=c, ms=6 if r["phase"] == "grid" else 3.5, label=lab, ls="none")
+            m, c = _MARK.get(r.verdict, ("?", "grey"))
+            lab = r.verdict if r.verdict not in seen else None
+            seen.add(r.verdict)
+            ax.semilogx([r.h], [y], m, color=c, ms=6 if r.phase == "grid" else 3.5, label=lab, ls="none")
         b = g.bracket
         if b.h_lo is not None and b.h_hi is not None:
             ax.plot([b.h_lo, b.h_hi], [y + 0.25, y + 0.25], "-", color="tab:blue", lw=3,

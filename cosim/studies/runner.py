@@ -35,24 +35,34 @@ cached; error rows are not, so a restart retries them.
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import io
 import json
+import multiprocessing
 import os
 import tempfile
 import time as _time
 import traceback
 import zipfile
 from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import as_completed as done
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from cosim.experiments.closed_loop import ClosedLoop
+from cosim.experiments.metrics import run_metrics
 from cosim.master.cosimulation import CoSimulation
+from cosim.master.fmu import load_fmu, sha256_of
 from cosim.results import strict_json
+from cosim.results.atomic import atomic_write_bytes, atomic_write_text
 from cosim.studies.plan import Case, SweepError
+from cosim.studies.row import JointNumbers, StudyRow
+from cosim.studies.stability import classify
 
 
 @dataclass(frozen=True)
@@ -67,8 +77,6 @@ class FMUSource:
     @classmethod
     def from_path(cls, identifier: str, path: str | os.PathLike, embed: bool = False) -> FMUSource:
         """Describe ``path``; with ``embed=True`` carry its bytes (for workers on other machines)."""
-        from cosim.master.fmu import sha256_of
-
         p = Path(path).resolve()
         if not p.is_file():
             raise SweepError(f"FMU file {p} of {identifier!r} does not exist; build it with 'arnn-cosim build'")
@@ -76,8 +84,6 @@ class FMUSource:
 
     def materialise(self) -> Path:
         """A local path holding this FMU: ``path`` if it exists with the right hash, else the bytes written out."""
-        from cosim.master.fmu import sha256_of
-
         if self.path and Path(self.path).is_file() and not self.data:
             return Path(self.path)
         if not self.data:
@@ -86,8 +92,6 @@ class FMUSource:
         folder.mkdir(parents=True, exist_ok=True)
         target = folder / f"{self.identifier}-{self.sha256[:16]}.fmu"
         if not (target.is_file() and sha256_of(target) == self.sha256):
-            from cosim.results.atomic import atomic_write_bytes
-
             atomic_write_bytes(target, self.data)
         return target
 
@@ -96,31 +100,16 @@ class FMUSource:
 class Outcome:
     """What one run returns: its row, and ``q`` (rows x n) at the recorded times."""
 
-    row: dict
+    row: StudyRow
     time: np.ndarray = field(default_factory=lambda: np.zeros(0))
     q: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     extras: dict = field(default_factory=dict)
 
 
-def _base_row(case: Case, key: str) -> dict:
-    return {
-        "key": key,
-        "loop": case.loop.key,
-        "label": case.loop.label,
-        "controller": case.loop.controller,
-        "variation": case.variation.label,
-        "scheme": case.scheme,
-        "h": float(case.h),
-        "t_stop": float(case.t_stop),
-        "phase": case.phase,
-        "status": "ok",
-        "verdict": "",
-        "t_diverged": None,
-        "divergence": "",
-        "error": "",
-        "n_steps": int(round(case.t_stop / case.h)),
-        "wall_s": float("nan"),
-    }
+def _base_row(case: Case, key: str) -> StudyRow:
+    return StudyRow(key=key, loop=case.loop.key, label=case.loop.label, controller=case.loop.controller,
+                    variation=case.variation.label, scheme=case.scheme, h=float(case.h), t_stop=float(case.t_stop),
+                    phase=case.phase, n_steps=int(round(case.t_stop / case.h)))
 
 
 def _run_parameters(sim, case: Case) -> tuple[dict[str, dict[str, float]], list[str]]:
@@ -162,8 +151,6 @@ WORKER_MODULES = ("cosim.studies.runner", "cosim.studies.stability", "cosim.mast
 def worker_context():
     """The multiprocessing context of local workers: ``forkserver`` preloading
     :data:`WORKER_MODULES` where the platform has it, else ``spawn``."""
-    import multiprocessing
-
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return multiprocessing.get_context("spawn")
     ctx = multiprocessing.get_context("forkserver")
@@ -175,7 +162,7 @@ def start_workers() -> None:
     """Start the fork server of the local workers now (no-op with ``spawn``): its imports then
     run while the caller builds FMUs and plans, instead of after."""
     if worker_context().get_start_method() == "forkserver":
-        from multiprocessing import forkserver
+        from multiprocessing import forkserver  # POSIX only
 
         forkserver.ensure_running()
 
@@ -199,10 +186,6 @@ def _loaded(source: FMUSource):
     """The extracted :class:`cosim.master.fmu.FMUFile` of ``source`` in this process."""
     f = _LOADED.get(source.sha256)
     if f is None:
-        import atexit
-
-        from cosim.master.fmu import load_fmu
-
         if not _LOADED:
             atexit.register(_close_loaded)
         f = _LOADED[source.sha256] = load_fmu(source.materialise())
@@ -240,60 +223,54 @@ def execute(case: Case, fmus: Mapping[str, FMUSource]) -> Outcome:
     A run interrupted by Ctrl-C raises :class:`KeyboardInterrupt` instead of
     returning its partial result, so it is neither a row nor cached.
     """
-    from cosim.studies.stability import classify
-
     sha = {k: s.sha256 for k, s in fmus.items()}
     row = _base_row(case, case.key(sha))
     wall0 = _time.perf_counter()
     try:
-        from cosim.experiments.metrics import run_metrics
-
-        lp, n = case.loop, case.loop.n_joints
-        sim = _cosimulation(lp, fmus)
-        params, ignored = _run_parameters(sim, case)
-        sim.parameters = {inst: {} for inst in sim.files}  # nothing of the previous case's
-        sim.set_parameters(params)
-        if ignored:
-            row["ignored_parameters"] = " ".join(ignored)
-        have = {f"{i}.{v}" for i in sim.files for v in sim.variables(i)}
-        record = [f"plant.{b}[{i}]" for b in ("q", "qd") for i in range(1, n + 1)]
-        record += [f"controller.{b}[{i}]" for b in ("tau", "q_d", "z1", "z2") for i in range(1, n + 1)
-                   if f"controller.{b}[{i}]" in have]
-        res = sim.run(h=case.h, t_stop=case.t_stop, scheme=case.scheme, record=record,
-                      record_every=case.recording.record_every(case.h), bound=case.recording.bound,
-                      progress=False, stats_from=min(case.t_stop, case.recording.t_settle),
-                      events=lp.events_until(case.t_stop))
-        if res.interrupted:  # Ctrl-C: the master returned a partial run; never record or cache it
-            raise KeyboardInterrupt
-        verdict, t_div = classify(res, n, case.recording)
-        row["verdict"] = verdict
-        row["t_diverged"] = t_div
+        res = _simulate(case, fmus, row)
+        n = case.loop.n_joints
+        row.verdict, row.t_diverged = classify(res, n, case.recording)
         if res.divergence is not None:
-            row["divergence"] = res.divergence.describe()
-        row["steps_done"] = int(res.divergence.step) if res.divergence is not None else row["n_steps"]
-        for m in run_metrics(res, lp.key, n, case.t_stop / 2):
-            j = m.joint
-            row[f"rms_error[{j}]"] = m.rms_error
-            row[f"max_error_after[{j}]"] = m.max_error_after
-            row[f"peak_torque[{j}]"] = m.peak_torque
-            row[f"rms_torque_after[{j}]"] = m.rms_torque_after
+            row.divergence = res.divergence.describe()
+        row.steps_done = int(res.divergence.step) if res.divergence is not None else row.n_steps
+        row.joints = tuple(JointNumbers(m.rms_error, m.max_error_after, m.peak_torque, m.rms_torque_after)
+                           for m in run_metrics(res, case.loop.key, n, case.t_stop / 2))
         q = np.column_stack([res[f"plant.q[{i}]"] for i in range(1, n + 1)]) if len(res) else np.zeros((0, n))
         extras = {"parameters_in_effect": res.metadata.get("parameters_in_effect", {})}
-        row["wall_s"] = _time.perf_counter() - wall0
+        row.wall_s = _time.perf_counter() - wall0
         return Outcome(row, res.time.copy(), q, extras)
     except Exception as e:  # a failing run is a row, never a crashed study
-        row["status"] = "error"
-        row["verdict"] = "error"
-        row["error"] = f"{type(e).__name__}: {e}"
-        row["traceback"] = traceback.format_exc(limit=6)
-        row["wall_s"] = _time.perf_counter() - wall0
+        row.failed(f"{type(e).__name__}: {e}", traceback.format_exc(limit=6))
+        row.wall_s = _time.perf_counter() - wall0
         return Outcome(row)
+
+
+def _simulate(case: Case, fmus: Mapping[str, FMUSource], row: StudyRow):
+    """The co-simulation of ``case`` (the variation's names its FMUs lack noted in ``row``)."""
+    lp, n = case.loop, case.loop.n_joints
+    sim = _cosimulation(lp, fmus)
+    params, ignored = _run_parameters(sim, case)
+    sim.parameters = {inst: {} for inst in sim.files}  # nothing of the previous case's
+    sim.set_parameters(params)
+    if ignored:
+        row.ignored_parameters = " ".join(ignored)
+    have = {f"{i}.{v}" for i in sim.files for v in sim.variables(i)}
+    record = [f"plant.{b}[{i}]" for b in ("q", "qd") for i in range(1, n + 1)]
+    record += [f"controller.{b}[{i}]" for b in ("tau", "q_d", "z1", "z2") for i in range(1, n + 1)
+               if f"controller.{b}[{i}]" in have]
+    res = sim.run(h=case.h, t_stop=case.t_stop, scheme=case.scheme, record=record,
+                  record_every=case.recording.record_every(case.h), bound=case.recording.bound,
+                  progress=False, stats_from=min(case.t_stop, case.recording.t_settle),
+                  events=lp.events_until(case.t_stop))
+    if res.interrupted:  # Ctrl-C: the master returned a partial run; never record or cache it
+        raise KeyboardInterrupt
+    return res
 
 
 def error_outcome(case: Case, sha: Mapping[str, str], error: BaseException) -> Outcome:
     """The row of a run whose worker failed (died, lost, or could not unpickle the task)."""
     row = _base_row(case, case.key(sha))
-    row.update(status="error", verdict="error", error=f"worker failure: {type(error).__name__}: {error}")
+    row.failed(f"worker failure: {type(error).__name__}: {error}")
     return Outcome(row)
 
 
@@ -333,26 +310,26 @@ class RunCache:
             data_bytes = z.read_bytes()
             if hashlib.sha256(data_bytes).hexdigest() != body["npz_sha256"]:
                 return None
-            row = {**body["row"], **{k: float(v) for k, v in body["nonfinite"].items()}}
+            row = StudyRow.from_dict({**body["row"], **{k: float(v) for k, v in body["nonfinite"].items()}})
             with np.load(io.BytesIO(data_bytes)) as data:
                 return Outcome(row, data["time"], data["q"], body["extras"])
         except (OSError, ValueError, KeyError, TypeError, AttributeError, zipfile.BadZipFile, EOFError):
             return None  # a damaged entry is simply run again
 
     def put(self, out: Outcome) -> None:
-        if self.folder is None or out.row.get("status") != "ok":
+        """Store a completed run (an error row is not stored: a restart retries it)."""
+        if self.folder is None or not out.row.ok:
             return
-        from cosim.results.atomic import atomic_write_bytes, atomic_write_text
-
         self.folder.mkdir(parents=True, exist_ok=True)
-        key = out.row["key"]
+        key = out.row.key
         buf = io.BytesIO()
         np.savez(buf, time=out.time, q=out.q)
         atomic_write_bytes(self.folder / f"{key}.npz", buf.getvalue())
+        row = out.row.to_dict()
         # strict JSON has no NaN: a non-finite row value is stored as text beside the row
-        nonfinite = {k: repr(float(v)) for k, v in out.row.items()
+        nonfinite = {k: repr(float(v)) for k, v in row.items()
                      if isinstance(v, (float, np.floating)) and not np.isfinite(v)}
-        body = strict_json.clean({"row": out.row, "extras": out.extras, "nonfinite": nonfinite,
+        body = strict_json.clean({"row": row, "extras": out.extras, "nonfinite": nonfinite,
                                   "npz_sha256": hashlib.sha256(buf.getvalue()).hexdigest()})
         atomic_write_text(self.folder / f"{key}.json", strict_json.dumps({**body, "sha256": _digest(body)}, indent=None))
 
@@ -443,8 +420,6 @@ class Executor:
 
     def _local_pool(self):
         if self._pool is None:
-            from concurrent.futures import ProcessPoolExecutor
-
             self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=worker_context())
         return self._pool
 
@@ -457,7 +432,7 @@ class Executor:
         for i, c in enumerate(cases):
             hit = self.cache.get(c.key(self.sha))
             if hit is not None:
-                hit.row["cached"] = True
+                hit.row.cached = True
                 out[i] = hit
                 self.n_cached += 1
             else:
@@ -466,7 +441,7 @@ class Executor:
             self.progress(len(cases) - len(todo), len(cases))
         if todo:
             for i, o in self._run_fresh([cases[i] for i in todo], todo):
-                o.row["cached"] = False
+                o.row.cached = False
                 self.cache.put(o)
                 out[i] = o
                 self.n_run += 1
@@ -492,9 +467,6 @@ class Executor:
                 except Exception as e:  # the worker died or the task could not run
                     yield i, error_outcome(c, self.sha, e)
             return
-        from concurrent.futures import as_completed as done
-        from concurrent.futures.process import BrokenProcessPool
-
         pool = self._local_pool()
         futures = {pool.submit(execute, c, self.sources): (i, c) for i, c in _longest_first(cases, index)}
         broken = False

@@ -68,7 +68,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 import sys
 import time as _time
@@ -79,13 +78,17 @@ from types import MappingProxyType
 
 import numpy as np
 
-from cosim.results import strict_json
-from cosim.studies.convergence import OrderRange, asymptotic_range, deviation, observed_orders
-from cosim.studies.stability import Bracket, Prediction, initial_bracket, mass_matrix_function, predicted_limit
 from cosim.experiments.closed_loop import ClosedLoop
 from cosim.experiments.scenarios import ARNN_DIST, ARNN_SERVO, BACKSTEPPING_DIST, PD_DIST, RBFNN_DIST
+from cosim.master.drive import stderr_is_terminal
+from cosim.results import strict_json
+from cosim.results.atomic import atomic_write_text
+from cosim.studies.convergence import OrderRange, asymptotic_range, deviation, observed_orders
 from cosim.studies.plan import NOMINAL, Case, Recording, SweepError, Variation, halving_grid, plan_grid, with_step
+from cosim.studies.plots import error_figure, stability_figure
+from cosim.studies.row import COLUMNS, Deviation, StudyRow
 from cosim.studies.runner import Executor, Outcome, RunCache
+from cosim.studies.stability import Bracket, Prediction, initial_bracket, mass_matrix_function, predicted_limit
 
 #: Default stop time of every run (s); see the module docstring.
 DEFAULT_T_STOP = 2.0
@@ -108,11 +111,6 @@ DEFAULT_BOUNDARY_T_STOP = 10.0
 DEFAULT_RTOL = 0.01
 #: Controllers with a linearised prediction.
 PREDICTABLE = ("PDController", "BacksteppingController")
-
-#: The fixed columns of the table, in order.
-COLUMNS = ("loop", "label", "controller", "variation", "scheme", "h", "t_stop", "phase", "status", "verdict",
-           "t_diverged", "divergence", "error", "n_steps", "steps_done", "e_successive", "wall_s", "cached", "key")
-
 
 def default_loops(keys: Collection[str] | None = None) -> list[ClosedLoop]:
     """The four controllers of the scenarios against the paper arm, with the disturbance (``tau_d = 2 sin t``),
@@ -167,7 +165,7 @@ def _finite(x):
 class SweepResult:
     """Rows (one per run) and the derived results per group."""
 
-    rows: list[dict]
+    rows: list[StudyRow]
     groups: list[GroupResult]
     settings: dict
     wall_s: float = 0.0
@@ -178,26 +176,26 @@ class SweepResult:
     # -- table -------------------------------------------------------------
 
     def columns(self) -> list[str]:
-        extra = sorted({k for r in self.rows for k in r} - set(COLUMNS) - {"traceback"}, key=_column_order)
+        extra = sorted({k for r in self.rows for k in r.to_dict()} - set(COLUMNS) - {"traceback"}, key=_column_order)
         return [*COLUMNS, *extra]
 
     def to_csv(self) -> str:
         buf = io.StringIO()
-        w = csv.DictWriter(buf, fieldnames=self.columns(), extrasaction="ignore", lineterminator="\n")
+        columns = self.columns()
+        w = csv.DictWriter(buf, fieldnames=columns, extrasaction="ignore", lineterminator="\n")
         w.writeheader()
         for r in self.rows:
-            w.writerow({k: _csv_value(r.get(k)) for k in self.columns()})
+            d = r.to_dict()
+            w.writerow({k: strict_json.csv_cell(d.get(k)) for k in columns})
         return buf.getvalue()
 
     def to_json(self) -> dict:
         return {"settings": self.settings, "wall_s": self.wall_s, "n_cached": self.n_cached, "n_run": self.n_run,
                 "groups": [g.to_json() for g in self.groups],
-                "rows": [{k: _json_value(v) for k, v in r.items()} for r in self.rows]}
+                "rows": [{k: _json_value(v) for k, v in r.to_dict().items()} for r in self.rows]}
 
     def save(self, out: str | Path, figures: bool = True) -> dict[str, Path]:
         """Write ``table.csv``, ``table.json``, ``summary.txt`` and (optionally) ``figures/*.png`` into ``out``."""
-        from cosim.results.atomic import atomic_write_text
-
         out = Path(out)
         written = {
             "csv": atomic_write_text(out / "table.csv", self.to_csv()),
@@ -205,8 +203,6 @@ class SweepResult:
             "summary": atomic_write_text(out / "summary.txt", self.summary() + "\n"),
         }
         if figures:
-            from cosim.studies.plots import error_figure, stability_figure
-
             written["errors"] = error_figure(self, out / "figures" / "sweep_error_vs_h.png")
             written["stability"] = stability_figure(self, out / "figures" / "sweep_stability_map.png")
         return written
@@ -222,47 +218,54 @@ class SweepResult:
                  f"in the last quarter, |tau| <= {s['tau_max']:g} N m after {s['t_settle']:g} s, no growth", ""]
         head = ["loop", "variation", "scheme", "observed order (stable halvings)", "largest stable h [s]",
                 "predicted (linearised) [s]"]
-        body = []
-        for g in self.groups:
-            b = g.bracket
-            if b.h_hi is None:
-                lim = f">= {b.h_lo:.4g} (all grid steps stable)"
-            elif b.h_lo is None:
-                lim = f"< {b.h_hi:.4g} (no grid step stable)"
-            else:
-                lim = f"{b.h_lo:.4g} .. {b.h_hi:.4g}"
-            if b.nonmonotone:
-                lim += f"; NON-MONOTONE: stable again at {', '.join(f'{h:.3g}' for h in b.nonmonotone)}"
-            pred = "-"
-            if g.prediction is not None:
-                pred = f"{g.prediction.h_limit:.4g}"
-                if b.h_lo is not None and b.h_hi is not None and math.isfinite(g.prediction.h_limit):
-                    pred += f" (measured/predicted {math.sqrt(b.h_lo * b.h_hi) / g.prediction.h_limit:.2f})"
-            order = g.order.describe() if math.isfinite(g.order.p) else "-"
-            body.append([g.label, g.variation, g.scheme, order, lim, pred])
+        body = [[g.label, g.variation, g.scheme, _order_text(g), _limit_text(g), _prediction_text(g)]
+                for g in self.groups]
         widths = [max(len(x) for x in col) for col in zip(head, *body)]
         fmt = lambda cells: "  ".join(c.ljust(w) for c, w in zip(cells, widths)).rstrip()
         lines += [fmt(head), fmt(["-" * w for w in widths]), *[fmt(b) for b in body]]
-        counts = {}
+        counts: dict[str, int] = {}
         for r in self.rows:
-            counts[r["verdict"]] = counts.get(r["verdict"], 0) + 1
+            counts[r.verdict] = counts.get(r.verdict, 0) + 1
         lines += ["", "verdicts: " + ", ".join(f"{v} {n}" for v, n in sorted(counts.items()))]
-        errors = [r for r in self.rows if r["status"] == "error"]
+        errors = [r for r in self.rows if not r.ok]
         for r in errors[:5]:
-            lines.append(f"  ERROR {r['loop']} {r['scheme']} h={r['h']:.4g}: {r['error']}")
+            lines.append(f"  ERROR {r.loop} {r.scheme} h={r.h:.4g}: {r.error}")
         if len(errors) > 5:
             lines.append(f"  ... and {len(errors) - 5} more error rows (see the table)")
         return "\n".join(lines)
+
+
+def _order_text(g: GroupResult) -> str:
+    return g.order.describe() if math.isfinite(g.order.p) else "-"
+
+
+def _limit_text(g: GroupResult) -> str:
+    b = g.bracket
+    if b.h_hi is None:
+        lim = f">= {b.h_lo:.4g} (all grid steps stable)"
+    elif b.h_lo is None:
+        lim = f"< {b.h_hi:.4g} (no grid step stable)"
+    else:
+        lim = f"{b.h_lo:.4g} .. {b.h_hi:.4g}"
+    if b.nonmonotone:
+        lim += f"; NON-MONOTONE: stable again at {', '.join(f'{h:.3g}' for h in b.nonmonotone)}"
+    return lim
+
+
+def _prediction_text(g: GroupResult) -> str:
+    if g.prediction is None:
+        return "-"
+    b = g.bracket
+    pred = f"{g.prediction.h_limit:.4g}"
+    if b.h_lo is not None and b.h_hi is not None and math.isfinite(g.prediction.h_limit):
+        pred += f" (measured/predicted {math.sqrt(b.h_lo * b.h_hi) / g.prediction.h_limit:.2f})"
+    return pred
 
 
 def _column_order(name: str):
     base, _, idx = name.partition("[")
     order = ["dev_max", "dev_rms", "rms_error", "max_error_after", "peak_torque", "rms_torque_after"]
     return (order.index(base) if base in order else len(order), base, idx)
-
-
-def _csv_value(v):
-    return strict_json.csv_cell(v)
 
 
 def _json_value(v):
@@ -284,11 +287,9 @@ class _Progress:
     def __init__(self, enabled: bool | None) -> None:
         self.bar = None
         if enabled is None:
-            from cosim.master.drive import stderr_is_terminal
-
             enabled = stderr_is_terminal()  # piped to a file: no carriage-return trail
         if enabled:
-            from tqdm import tqdm
+            from tqdm import tqdm  # only when a bar is shown: tqdm costs about 30 ms to import
 
             self.bar = tqdm(total=0, unit="run", desc="sweep", file=sys.stderr, dynamic_ncols=True, smoothing=0.1)
 
@@ -304,6 +305,10 @@ class _Progress:
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
+
+
+#: A group of a study, ``(loop key, variation label, scheme)``, and its (case, outcome) pairs, largest h first.
+Groups = dict[tuple[str, str, str], list[tuple[Case, Outcome]]]
 
 
 def run_sweep(
@@ -365,7 +370,8 @@ def run_sweep(
     """
     if not (0 < rtol < 1):
         raise SweepError(f"rtol must be in (0, 1), not {rtol!r}")
-    missing = {x for lp in loops for x in (lp.plant, lp.controller)} - set(fmus)
+    used = {ident for lp in loops for ident in lp.members().values()}
+    missing = used - set(fmus)
     if missing:
         raise SweepError(f"no FMU given for {sorted(missing)}; pass fmus={{identifier: path}} (arnn-cosim build)")
     if steps is None:
@@ -373,33 +379,18 @@ def run_sweep(
     grid = plan_grid(loops, steps, t_stop, schemes, variations, recording)
     wall0 = _time.perf_counter()
     bar = _Progress(progress)
-    used = {x for lp in loops for x in (lp.plant, lp.controller)}
     try:
         with Executor({k: fmus[k] for k in used}, workers=workers, scheduler=scheduler,
                       cache=RunCache(cache_dir), progress=bar) as ex:
-            grid_out = ex.run(grid)
-            groups = _groups(grid, grid_out)
-            brackets = {g: initial_bracket([c.h for c, o in members], [o.row["verdict"] == "stable" for c, o in members])
+            groups = _groups(grid, ex.run(grid))
+            brackets = {g: initial_bracket([c.h for c, o in members], [o.row.stable for c, o in members])
                         for g, members in groups.items()}
-            bis_out: list[tuple[Case, Outcome]] = []
-            if bisect:
-                bis_out = _bisect(ex, groups, brackets, rtol, boundary_t_stop)
-            backend = ex.backend
-            n_cached, n_run = ex.n_cached, ex.n_run
+            bis_out = _bisect(ex, groups, brackets, rtol, boundary_t_stop) if bisect else []
+            backend, n_cached, n_run = ex.backend, ex.n_cached, ex.n_run
     finally:
         bar.close()
-    results = []
-    for g, members in groups.items():
-        case0 = members[0][0]
-        ref = _deviations(members)
-        order = asymptotic_range(observed_orders(*_successive(members)))
-        n_err = sum(o.row["status"] == "error" for _, o in members) + sum(
-            o.row["status"] == "error" for c, o in bis_out if c.group == g)
-        gr = GroupResult(case0.loop.key, case0.loop.label, case0.loop.controller, case0.variation.label,
-                         case0.scheme, order, brackets[g], reference_h=ref, n_errors=n_err)
-        if predict and case0.loop.controller in PREDICTABLE:
-            gr.prediction = _prediction(case0, members)
-        results.append(gr)
+    results = [_group_result(members, brackets[g], [o for c, o in bis_out if c.group == g], predict)
+               for g, members in groups.items()]
     rows = [o.row for _, members in groups.items() for _, o in members]
     rows += [o.row for _, o in sorted(bis_out, key=lambda co: (list(groups).index(co[0].group), -co[0].h))]
     settings = {"t_stop": t_stop, "boundary_t_stop": boundary_t_stop, "schemes": list(schemes), "rtol": rtol,
@@ -408,8 +399,22 @@ def run_sweep(
                 "growth": recording.growth,
                 "variations": [v.label for v in variations], "loops": [lp.key for lp in loops],
                 "backend": backend, "fmus": {k: str(v) for k, v in fmus.items() if k in used}}
-    outcomes = {o.row["key"]: o for _, members in groups.items() for _, o in members}
+    outcomes = {o.row.key: o for _, members in groups.items() for _, o in members}
     return SweepResult(rows, results, settings, _time.perf_counter() - wall0, n_cached, n_run, outcomes)
+
+
+def _group_result(members: list[tuple[Case, Outcome]], bracket: Bracket, bisection: Sequence[Outcome],
+                  predict: bool) -> GroupResult:
+    """One group's deviations (written into its rows), order, limit and prediction."""
+    case0 = members[0][0]
+    ref = _deviations(members)
+    order = asymptotic_range(observed_orders(*_successive(members)))
+    n_err = sum(not o.row.ok for _, o in members) + sum(not o.row.ok for o in bisection)
+    gr = GroupResult(case0.loop.key, case0.loop.label, case0.loop.controller, case0.variation.label,
+                     case0.scheme, order, bracket, reference_h=ref, n_errors=n_err)
+    if predict and case0.loop.controller in PREDICTABLE:
+        gr.prediction = _prediction(members)
+    return gr
 
 
 def _json_steps(steps):
@@ -418,8 +423,8 @@ def _json_steps(steps):
     return [float(h) for h in steps]
 
 
-def _groups(cases: Sequence[Case], outs: Sequence[Outcome]) -> dict[tuple, list[tuple[Case, Outcome]]]:
-    groups: dict[tuple, list[tuple[Case, Outcome]]] = {}
+def _groups(cases: Sequence[Case], outs: Sequence[Outcome]) -> Groups:
+    groups: Groups = {}
     for c, o in zip(cases, outs):
         groups.setdefault(c.group, []).append((c, o))
     for g in groups:
@@ -428,26 +433,24 @@ def _groups(cases: Sequence[Case], outs: Sequence[Outcome]) -> dict[tuple, list[
 
 
 def _deviations(members: list[tuple[Case, Outcome]]) -> float | None:
-    """Fill ``dev_max[i]``, ``dev_rms[i]`` of every row against the finest completed grid run; return its h."""
-    usable = [(c, o) for c, o in members if o.row["status"] == "ok" and len(o.time)]
+    """Fill the rows' deviations against the finest completed grid run; return its h."""
+    usable = [(c, o) for c, o in members if o.row.ok and len(o.time)]
     if not usable:
         return None
     c_ref, o_ref = min(usable, key=lambda co: co[0].h)
     n = c_ref.loop.n_joints
     for c, o in members:
-        if o.row["status"] != "ok" or not len(o.time):
+        if not o.row.ok or not len(o.time):
             continue
         dmax, drms, _ = deviation(o.time, o.q, o_ref.time, o_ref.q)
-        for i in range(n):
-            o.row[f"dev_max[{i + 1}]"] = float(dmax[i])
-            o.row[f"dev_rms[{i + 1}]"] = float(drms[i])
-        o.row["reference_h"] = c_ref.h
+        o.row.deviations = tuple(Deviation(float(dmax[i]), float(drms[i])) for i in range(n))
+        o.row.reference_h = c_ref.h
     return c_ref.h
 
 
 def _successive(members: list[tuple[Case, Outcome]]) -> tuple[list[float], list[float]]:
     """``e_h = max |q_h - q_{h/2}|`` for stable grid runs whose half step is stable too (also put in the rows)."""
-    stable = {round(math.log2(c.h), 9): (c, o) for c, o in members if o.row["verdict"] == "stable"}
+    stable = {round(math.log2(c.h), 9): (c, o) for c, o in members if o.row.stable}
     hs, es = [], []
     for k, (c, o) in stable.items():
         half = stable.get(round(k - 1, 9))
@@ -457,13 +460,14 @@ def _successive(members: list[tuple[Case, Outcome]]) -> tuple[list[float], list[
         if n == 0:
             continue
         e = float(np.max(dmax))
-        o.row["e_successive"] = e
+        o.row.e_successive = e
         hs.append(c.h)
         es.append(e)
     return hs, es
 
 
-def _confirm(ex: Executor, groups, brackets: dict[tuple, Bracket], t_stop: float) -> list[tuple[Case, Outcome]]:
+def _confirm(ex: Executor, groups: Groups, brackets: dict[tuple, Bracket], t_stop: float
+             ) -> list[tuple[Case, Outcome]]:
     """Run each bracket's stable end again for the boundary search's ``t_stop``.
 
     A step stable for the grid's short runs may not be for long ones (a slow limit cycle has not
@@ -478,9 +482,9 @@ def _confirm(ex: Executor, groups, brackets: dict[tuple, Bracket], t_stop: float
         again = {}
         for (g, b), c, o in zip(pending.items(), cases, outs):
             done.append((c, o))
-            if o.row["verdict"] != "stable":
+            if not o.row.stable:
                 b.h_hi = b.h_lo
-                lower = [cc.h for cc, oo in groups[g] if cc.h < b.h_lo and oo.row["verdict"] == "stable"]
+                lower = [cc.h for cc, oo in groups[g] if cc.h < b.h_lo and oo.row.stable]
                 b.h_lo = max(lower) if lower else None
                 if b.h_lo is not None:
                     again[g] = b
@@ -488,7 +492,7 @@ def _confirm(ex: Executor, groups, brackets: dict[tuple, Bracket], t_stop: float
     return done
 
 
-def _bisect(ex: Executor, groups, brackets: dict[tuple, Bracket], rtol: float, t_stop: float):
+def _bisect(ex: Executor, groups: Groups, brackets: dict[tuple, Bracket], rtol: float, t_stop: float):
     """Bisection rounds, one run per unfinished group per round, all groups of a round together."""
     done: list[tuple[Case, Outcome]] = _confirm(ex, groups, brackets, t_stop)
     for _ in range(60):
@@ -498,7 +502,7 @@ def _bisect(ex: Executor, groups, brackets: dict[tuple, Bracket], rtol: float, t
         cases = [with_step(groups[g][0][0], b.next_step(), t_stop, "bisection") for g, b in todo]
         outs = ex.run(cases)
         for (g, b), c, o in zip(todo, cases, outs):
-            b.update(c.h, o.row["verdict"] == "stable")
+            b.update(c.h, o.row.stable)
             done.append((c, o))
     return done
 
@@ -506,9 +510,9 @@ def _bisect(ex: Executor, groups, brackets: dict[tuple, Bracket], rtol: float, t
 _M_CACHE: dict = {}
 
 
-def _prediction(case0: Case, members: list[tuple[Case, Outcome]]) -> Prediction | None:
+def _prediction(members: list[tuple[Case, Outcome]]) -> Prediction | None:
     """The linearised limit along the finest completed run's recorded ``q`` (at most 40 poses)."""
-    usable = [(c, o) for c, o in members if o.row["status"] == "ok" and len(o.time) > 1 and o.extras]
+    usable = [(c, o) for c, o in members if o.row.ok and len(o.time) > 1 and o.extras]
     if not usable:
         return None
     c, o = min(usable, key=lambda co: co[0].h)

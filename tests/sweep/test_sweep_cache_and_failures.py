@@ -11,7 +11,7 @@ STEPS = [1e-3, 5e-4]
 T_STOP = 0.1
 
 
-def _pd() -> Loop:
+def _pd():
     from cosim.studies.sweep import default_loops
 
     return next(lp for lp in default_loops() if lp.controller == "PDController")
@@ -32,12 +32,12 @@ def test_restart_skips_completed_runs(paper_fmus, tmp_path):
     again = run_sweep([_pd()], paper_fmus, steps=STEPS, **kw)
     assert (again.n_run, again.n_cached) == (0, 4)
     assert _strip(again) == _strip(full)
-    assert all(r["cached"] for r in again.rows)
+    assert all(r.cached for r in again.rows)
     # any change of input is a different key: a new run
     other = run_sweep([_pd()], paper_fmus, steps=STEPS[:1], **{**kw, "t_stop": 2 * T_STOP})
     assert other.n_run == 2
     # a damaged entry is run again, not trusted
-    victim = cache / f"{full.rows[0]['key']}.json"
+    victim = cache / f"{full.rows[0].key}.json"
     victim.write_text("{not json")
     repaired = run_sweep([_pd()], paper_fmus, steps=STEPS, **kw)
     assert (repaired.n_run, repaired.n_cached) == (1, 3)
@@ -55,20 +55,20 @@ def test_failing_and_diverged_runs_are_rows(paper_fmus, tmp_path):
     study = run_sweep([_pd(), broken, arnn], paper_fmus, steps=STEPS, t_stop=T_STOP, variations=[width],
                       schemes=("gauss-seidel",), workers=2, cache_dir=tmp_path / "cache", predict=False,
                       recording=Recording(sample=1e-3))
-    errors = [r for r in study.rows if r["status"] == "error"]
-    assert len(errors) == 2 and all(r["loop"] == "pd_broken" for r in errors)
-    assert all("no_such_gain" in r["error"] and r["verdict"] == "error" for r in errors)
-    pd_rows = [r for r in study.rows if r["loop"] == _pd().key]
-    assert pd_rows and all(r["status"] == "ok" and r["ignored_parameters"] == "controller.rbf_width" for r in pd_rows)
-    assert all("ignored_parameters" not in r for r in study.rows if r["loop"] == arnn.key)
-    diverged = [r for r in study.rows if r["verdict"] == "diverged"]
-    assert {r["loop"] for r in diverged} == {arnn.key}
-    assert all(0 < r["t_diverged"] < T_STOP and r["steps_done"] < r["n_steps"] for r in diverged)
-    assert all(r["status"] == "ok" for r in diverged)
+    errors = [r for r in study.rows if not r.ok]
+    assert len(errors) == 2 and all(r.loop == "pd_broken" for r in errors)
+    assert all("no_such_gain" in r.error and r.verdict == "error" for r in errors)
+    pd_rows = [r for r in study.rows if r.loop == _pd().key]
+    assert pd_rows and all(r.ok and r.ignored_parameters == "controller.rbf_width" for r in pd_rows)
+    assert all(r.ignored_parameters is None for r in study.rows if r.loop == arnn.key)
+    diverged = [r for r in study.rows if r.verdict == "diverged"]
+    assert {r.loop for r in diverged} == {arnn.key}
+    assert all(0 < r.t_diverged < T_STOP and r.steps_done < r.n_steps for r in diverged)
+    assert all(r.ok for r in diverged)
     # error rows are not cached (a restart retries them); diverged ones are results and are
     keys = {p.stem for p in (tmp_path / "cache").glob("*.json")}
-    assert not keys & {r["key"] for r in errors}
-    assert {r["key"] for r in diverged} <= keys
+    assert not keys & {r.key for r in errors}
+    assert {r.key for r in diverged} <= keys
     # the table and the summary carry them
     paths = study.save(tmp_path / "out", figures=False)
     table = json.loads(paths["json"].read_text())
@@ -91,8 +91,8 @@ def test_a_dead_worker_is_an_error_row_and_the_study_goes_on(paper_fmus, tmp_pat
               cache_dir=tmp_path / "cache", recording=Recording(sample=1e-3))
     study = run_sweep([_pd()], paper_fmus, variations=[_KillsTheWorker("killer")], **kw)
     assert len(study.rows) == 2
-    assert all(r["status"] == "error" and r["error"].startswith("worker failure") for r in study.rows)
-    assert "BrokenProcessPool" in study.rows[0]["error"]
+    assert all(not r.ok and r.error.startswith("worker failure") for r in study.rows)
+    assert "BrokenProcessPool" in study.rows[0].error
     # the executor recovers: after a dead worker, its next round runs on a fresh pool
     from cosim.studies.plan import plan_grid
     from cosim.studies.runner import Executor
@@ -101,5 +101,5 @@ def test_a_dead_worker_is_an_error_row_and_the_study_goes_on(paper_fmus, tmp_pat
     with Executor(fmus, workers=2) as ex:
         lost = ex.run(plan_grid([_pd()], STEPS, T_STOP, ("gauss-seidel",), [_KillsTheWorker("killer")]))
         fine = ex.run(plan_grid([_pd()], STEPS, T_STOP, ("gauss-seidel",)))
-    assert all(o.row["status"] == "error" for o in lost)
-    assert all(o.row["status"] == "ok" and o.row["verdict"] != "error" for o in fine)
+    assert all(not o.row.ok for o in lost)
+    assert all(o.row.ok and o.row.verdict != "error" for o in fine)

@@ -109,7 +109,7 @@ def test_damaged_cache_entries_are_run_again(paper_fmus, tmp_path, damage):
     kw = dict(steps=[1e-3, 5e-4], t_stop=0.1, bisect=False, predict=False, workers=1, cache_dir=cache,
               recording=Recording(sample=1e-3), schemes=("gauss-seidel",))
     first = run_sweep([_pd_loop()], paper_fmus, **kw)
-    k0, k1 = (r["key"] for r in first.rows)
+    k0, k1 = (r.key for r in first.rows)
     if damage == "truncate-npz":
         z = cache / f"{k0}.npz"
         z.write_bytes(z.read_bytes()[:40])

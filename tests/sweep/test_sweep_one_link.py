@@ -43,7 +43,7 @@ def test_bisection_finds_the_closed_form_limit(one_link_fmus):
     study = run_sweep([_loop()], one_link_fmus, steps=[0.32, 0.16, 0.08, 0.04], t_stop=100.0, boundary_t_stop=100.0,
                       recording=Recording(sample=0.04, bound=1e6, e_tol=0.05), rtol=RTOL, workers=1)
     # the plant really is linear: gravity, Coulomb friction and the disturbance are off in the FMU
-    ref = study.outcomes[next(r["key"] for r in study.rows if r["h"] == 0.04 and r["scheme"] == "gauss-seidel")]
+    ref = study.outcomes[next(r.key for r in study.rows if r.h == 0.04 and r.scheme == "gauss-seidel")]
     plant_p = ref.extras["parameters_in_effect"]["plant"]
     assert (plant_p["g"], plant_p["F_c[1]"], plant_p["F_v[1]"], plant_p["d_amp[1]"]) == (0.0, 0.0, 0.0, 0.0)
     gs = next(g for g in study.groups if g.scheme == "gauss-seidel")
@@ -61,8 +61,8 @@ def test_bisection_finds_the_closed_form_limit(one_link_fmus):
     assert h_j < H_STAR / 2
     # the grid verdicts: stable below the limit, not stable above
     for r in study.rows:
-        if r["phase"] == "grid" and r["scheme"] == "gauss-seidel":
-            assert (r["verdict"] == "stable") == (r["h"] < H_STAR), r
+        if r.phase == "grid" and r.scheme == "gauss-seidel":
+            assert r.stable == (r.h < H_STAR), r
 
 
 def test_zero_order_hold_gives_order_one_on_a_real_loop(one_link_fmus):
@@ -71,10 +71,10 @@ def test_zero_order_hold_gives_order_one_on_a_real_loop(one_link_fmus):
                       t_stop=4.0, schemes=("gauss-seidel",), recording=Recording(sample=0.02),
                       bisect=False, predict=False, workers=1)
     (g,) = study.groups
-    assert all(r["verdict"] == "stable" for r in study.rows)
+    assert all(r.stable for r in study.rows)
     assert g.order.n_halvings >= 2
     assert g.order.p == pytest.approx(1.0, abs=0.15)
     assert all(math.isfinite(o.p) and abs(o.p - 1.0) < 0.2 for o in g.order.orders)
     # deviations from the finest run shrink with h
-    dev = sorted((r["h"], r["dev_max[1]"]) for r in study.rows)
+    dev = sorted((r.h, r.deviations[0].dev_max) for r in study.rows)
     assert dev[0][1] == 0.0 and all(a[1] < b[1] for a, b in zip(dev, dev[1:]))

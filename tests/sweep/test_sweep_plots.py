@@ -6,6 +6,7 @@ import math
 from types import SimpleNamespace
 
 from cosim.studies.plots import error_axes, error_figure
+from cosim.studies.row import StudyRow
 
 
 def fake_study(n_variations: int):
@@ -16,8 +17,9 @@ def fake_study(n_variations: int):
             groups.append(SimpleNamespace(loop="pd", label="PD", variation=label, scheme=scheme,
                                           order=SimpleNamespace(p=math.nan, h_min=math.nan, h_max=math.nan)))
             for h in (1e-3, 5e-4, 2.5e-4):
-                rows.append({"loop": "pd", "variation": label, "scheme": scheme, "h": h,
-                             "e_successive": h * (1 + v / 10)})
+                rows.append(StudyRow(key="k", loop="pd", label="PD", controller="PDController", variation=label,
+                                     scheme=scheme, h=h, t_stop=1.0, phase="grid", n_steps=round(1.0 / h),
+                                     e_successive=h * (1 + v / 10)))
     return SimpleNamespace(groups=groups, rows=rows)
 
 
