@@ -4,6 +4,7 @@ What it writes into ``--out`` (default ``results/sweep/``)::
 
     table.csv, table.json        one row per run (grid and bisection), derived results per group in the JSON
     summary.txt                  the text summary printed at the end
+    timing.json                  how it ran: back end, wall times, runs made and read from the cache
     figures/sweep_error_vs_h.png, figures/sweep_stability_map.png
     cache/<key>.json, .npz       completed runs; a restart with the same inputs skips them
 
@@ -236,6 +237,7 @@ def main(args: argparse.Namespace) -> int:
         folder.commit({str(p.relative_to(args.out)): p for p in _flat(written)})
     print()
     print(study.summary())
+    print(study.timing())
     print()
     print("written: " + ", ".join(str(p) for p in _flat(written)))
     return 1 if any(not r.ok for r in study.rows) else 0

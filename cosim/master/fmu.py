@@ -36,6 +36,34 @@ _TOKENS = itertools.count(1)
 _STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 
 
+def _route_log(env, instance_name, status, category, message) -> None:
+    """The FMI 2.0 logger of every instance: the message into the log of the instance whose
+    ``componentEnvironment`` token ``env`` is (by name for a message without one), so that two
+    live instances of one name (two co-simulations of one study worker) each keep their own."""
+    name = (instance_name or b"").decode("utf-8", "replace")
+    target = _LOGS.get(env) if env else _LOGS_BY_NAME.get(name)
+    if target is not None:
+        target.append((int(status), (category or b"").decode("utf-8", "replace"),
+                       (message or b"").decode("utf-8", "replace")))
+
+
+_LOGGER = []
+
+
+def _logger_thunk():
+    """The one ctypes thunk of :func:`_route_log`, alive as long as the process.
+
+    FMPy's C logger proxy keeps one Python callback for the whole process, the last one
+    registered: a thunk owned by an instance would be freed with it while the proxy still calls
+    it for the others (a crash when a kept instance logs after a newer one was freed).
+    """
+    if not _LOGGER:
+        from fmpy.fmi2 import fmi2CallbackLoggerTYPE
+
+        _LOGGER.append(fmi2CallbackLoggerTYPE(_route_log))
+    return _LOGGER[0]
+
+
 def status_name(status: int) -> str:
     """``fmi2Status`` as text (``3`` -> ``"Error"``)."""
     return _STATUS[status] if 0 <= status < len(_STATUS) else f"status {status}"
@@ -434,33 +462,15 @@ class FMUInstance:
 
     def _make_callbacks(self):
         from fmpy import calloc, free
-        from fmpy.fmi2 import (
-            fmi2CallbackAllocateMemoryTYPE,
-            fmi2CallbackFreeMemoryTYPE,
-            fmi2CallbackFunctions,
-            fmi2CallbackLoggerTYPE,
-        )
+        from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions
 
         self._log_token = next(_TOKENS)
         _LOGS[self._log_token] = _LOGS_BY_NAME[self.name] = self.log
-
-        def logger(env, instance_name, status, category, message):
-            # FMPy's C logger proxy keeps one Python callback for the whole process (the last
-            # one registered), so route each message by the componentEnvironment token the FMU
-            # passes back: two live instances of the same name (two co-simulations of one study
-            # worker) each keep their own messages.
-            name = (instance_name or b"").decode("utf-8", "replace")
-            target = _LOGS.get(env) if env else _LOGS_BY_NAME.get(name)
-            if target is not None:
-                target.append((int(status), (category or b"").decode("utf-8", "replace"),
-                               (message or b"").decode("utf-8", "replace")))
-
         cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        cb.logger = _logger_thunk()
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         cb.componentEnvironment = self._log_token
-        self._logger_ref = cb.logger  # keep the ctypes thunk alive
         try:
             from fmpy.logging import addLoggerProxy
 

@@ -1,11 +1,13 @@
 """One row of a step-size study's table: :class:`StudyRow`, what one run was, how it went, what it measured.
 
 A row is filled in stages: the worker writes the run's outcome (status, verdict, divergence,
-metrics per joint), the executor whether it came from the cache, the study the deviation from
-the group's finest run and the successive difference ``e_h``.  :meth:`StudyRow.to_dict` is the
-row as the table files hold it: the fixed columns of :data:`COLUMNS` and one column per joint and
-metric (``rms_error[1]``, ``dev_max[2]``, ...), a field that was never set left out;
-:meth:`StudyRow.from_dict` reads it back (the run cache stores rows so).
+metrics per joint) and its wall time, the executor whether it came from the cache, the study the
+deviation from the group's finest run and the successive difference ``e_h``.
+:meth:`StudyRow.to_dict` is the row as the table files hold it: the fixed columns of
+:data:`COLUMNS` and one column per joint and metric (``rms_error[1]``, ``dev_max[2]``, ...), a
+field that was never set left out; :meth:`StudyRow.from_dict` reads it back (the run cache stores
+rows so, with the timing of :data:`TIMING`).  The table leaves the timing out: it depends on the
+machine, the number of workers and the cache, and the table must not.
 """
 
 from __future__ import annotations
@@ -16,7 +18,9 @@ from dataclasses import dataclass, fields, replace
 
 #: The fixed columns of the table, in order.
 COLUMNS = ("loop", "label", "controller", "variation", "scheme", "h", "t_stop", "phase", "status", "verdict",
-           "t_diverged", "divergence", "error", "n_steps", "steps_done", "e_successive", "wall_s", "cached", "key")
+           "t_diverged", "divergence", "error", "n_steps", "steps_done", "e_successive", "key")
+#: How a row was obtained, not what it says: its wall time (s) and whether it came from the cache.
+TIMING = ("wall_s", "cached")
 
 #: The per-joint metrics of a run, in their column order (:mod:`cosim.experiments.metrics`).
 JOINT_METRICS = ("rms_error", "max_error_after", "peak_torque", "rms_torque_after")
@@ -86,8 +90,9 @@ class StudyRow:
         if traceback is not None:
             self.traceback = traceback
 
-    def to_dict(self) -> dict[str, object]:
-        """The row as the table holds it, in its column order; unset optional fields left out."""
+    def to_dict(self, timing: bool = True) -> dict[str, object]:
+        """The row in its column order, unset optional fields left out; ``timing=False``: without
+        :data:`TIMING` (the table's form)."""
         d: dict[str, object] = {"key": self.key}
         for name in ("loop", "label", "controller", "variation", "scheme", "h", "t_stop", "phase", "status",
                      "verdict", "t_diverged", "divergence", "error", "n_steps", "wall_s"):
@@ -105,6 +110,9 @@ class StudyRow:
         for name in ("reference_h", "e_successive"):
             if getattr(self, name) is not None:
                 d[name] = getattr(self, name)
+        if not timing:
+            for name in TIMING:
+                d.pop(name, None)
         return d
 
     @classmethod

@@ -163,7 +163,14 @@ def _finite(x):
 
 @dataclass
 class SweepResult:
-    """Rows (one per run) and the derived results per group."""
+    """Rows (one per run) and the derived results per group.
+
+    The table (:meth:`to_csv`, :meth:`to_json`) and the :meth:`summary` depend on the study's
+    inputs only, never on the machine, the number of workers, the order in which runs completed
+    or the cache; how the study was run (:attr:`wall_s`, :attr:`backend`, :attr:`n_run`,
+    :attr:`n_cached`, each row's wall time and cache hit) is in :meth:`timing_json` and
+    :meth:`timing`.
+    """
 
     rows: list[StudyRow]
     groups: list[GroupResult]
@@ -172,12 +179,13 @@ class SweepResult:
     n_cached: int = 0
     n_run: int = 0
     outcomes: dict = field(default_factory=dict, repr=False)
+    backend: str = ""
 
     # -- table -------------------------------------------------------------
 
     def columns(self) -> list[str]:
-        extra = sorted({k for r in self.rows for k in r.to_dict()} - set(COLUMNS) - {"traceback"}, key=_column_order)
-        return [*COLUMNS, *extra]
+        names = {k for r in self.rows for k in r.to_dict(timing=False)}
+        return [*COLUMNS, *sorted(names - set(COLUMNS) - {"traceback"}, key=_column_order)]
 
     def to_csv(self) -> str:
         buf = io.StringIO()
@@ -185,22 +193,34 @@ class SweepResult:
         w = csv.DictWriter(buf, fieldnames=columns, extrasaction="ignore", lineterminator="\n")
         w.writeheader()
         for r in self.rows:
-            d = r.to_dict()
+            d = r.to_dict(timing=False)
             w.writerow({k: strict_json.csv_cell(d.get(k)) for k in columns})
         return buf.getvalue()
 
     def to_json(self) -> dict:
-        return {"settings": self.settings, "wall_s": self.wall_s, "n_cached": self.n_cached, "n_run": self.n_run,
-                "groups": [g.to_json() for g in self.groups],
-                "rows": [{k: _json_value(v) for k, v in r.to_dict().items()} for r in self.rows]}
+        return {"settings": self.settings, "groups": [g.to_json() for g in self.groups],
+                "rows": [{k: _json_value(v) for k, v in r.to_dict(timing=False).items()} for r in self.rows]}
+
+    def timing_json(self) -> dict:
+        """How the study was run: back end, wall time, runs made and read from the cache, and per row."""
+        return {"backend": self.backend, "wall_s": self.wall_s, "n_run": self.n_run, "n_cached": self.n_cached,
+                "rows": [{"key": r.key, "phase": r.phase, "wall_s": _json_value(r.wall_s), "cached": r.cached}
+                         for r in self.rows]}
+
+    def timing(self) -> str:
+        """One line: the runs made and read from the cache, the wall time and the back end."""
+        return (f"{len(self.rows)} runs ({self.n_run} run, {self.n_cached} from the cache) in {self.wall_s:.1f} s "
+                f"on {self.backend}")
 
     def save(self, out: str | Path, figures: bool = True) -> dict[str, Path]:
-        """Write ``table.csv``, ``table.json``, ``summary.txt`` and (optionally) ``figures/*.png`` into ``out``."""
+        """Write ``table.csv``, ``table.json``, ``summary.txt``, ``timing.json`` and (optionally)
+        ``figures/*.png`` into ``out``."""
         out = Path(out)
         written = {
             "csv": atomic_write_text(out / "table.csv", self.to_csv()),
             "json": atomic_write_text(out / "table.json", strict_json.dumps(self.to_json(), indent=1)),
             "summary": atomic_write_text(out / "summary.txt", self.summary() + "\n"),
+            "timing": atomic_write_text(out / "timing.json", strict_json.dumps(self.timing_json(), indent=1)),
         }
         if figures:
             written["errors"] = error_figure(self, out / "figures" / "sweep_error_vs_h.png")
@@ -212,8 +232,7 @@ class SweepResult:
     def summary(self) -> str:
         """A short text summary: per group the order, the limit, the prediction; then failures."""
         s = self.settings
-        lines = [f"step-size study: {len(self.rows)} runs ({self.n_run} run, {self.n_cached} from the cache) "
-                 f"in {self.wall_s:.1f} s on {s['backend']}; grid runs t_stop = {s['t_stop']:g} s, boundary "
+        lines = [f"step-size study: {len(self.rows)} runs; grid runs t_stop = {s['t_stop']:g} s, boundary "
                  f"search {s['boundary_t_stop']:g} s runs to rtol = {s['rtol']:g}; stable: e <= {s['e_tol']:g} rad "
                  f"in the last quarter, |tau| <= {s['tau_max']:g} N m after {s['t_settle']:g} s, no growth", ""]
         head = ["loop", "variation", "scheme", "observed order (stable halvings)", "largest stable h [s]",
@@ -398,9 +417,9 @@ def run_sweep(
                 "e_tol": recording.e_tol, "tau_max": recording.tau_max, "t_settle": recording.t_settle,
                 "growth": recording.growth,
                 "variations": [v.label for v in variations], "loops": [lp.key for lp in loops],
-                "backend": backend, "fmus": {k: str(v) for k, v in fmus.items() if k in used}}
+                "fmus": {k: str(v) for k, v in fmus.items() if k in used}}
     outcomes = {o.row.key: o for _, members in groups.items() for _, o in members}
-    return SweepResult(rows, results, settings, _time.perf_counter() - wall0, n_cached, n_run, outcomes)
+    return SweepResult(rows, results, settings, _time.perf_counter() - wall0, n_cached, n_run, outcomes, backend)
 
 
 def _group_result(members: list[tuple[Case, Outcome]], bracket: Bracket, bisection: Sequence[Outcome],

@@ -333,3 +333,30 @@ def test_two_cosimulations_with_the_same_instance_names_each_keep_their_fmus_log
         first.set_parameters(diverging)
         d = first.run(**kw).divergence
     assert d.call == "fmi2DoStep returned Discard" and "non-finite" in d.message
+
+
+def test_a_kept_instance_logs_after_a_newer_one_was_freed(toy_fmus):
+    """FMPy's logger proxy calls the last logger registered: the master's one logger lives as long
+    as the process, so an instance that logs after a newer one was freed does not call freed
+    memory (this crashed the interpreter; run in a child process so a regression is a failure)."""
+    import subprocess
+    import sys
+
+    script = f"""
+import gc
+from cosim.master.cosimulation import CoSimulation
+fmus = {{"plant": {str(toy_fmus["plant"])!r}, "controller": {str(toy_fmus["controller"])!r}}}
+conns = {CONNECTIONS!r}
+kw = dict(h=0.05, t_stop=100.0, bound=float("inf"), record=["plant.q[1]"])
+kept = CoSimulation(fmus, conns, reuse_instances=True)
+assert kept.run(h=1e-3, t_stop=0.01).complete
+with CoSimulation(fmus, conns, {{"controller": {{"kp": 4000.0}}}}) as newer:
+    assert newer.run(**kw).divergence.reason == "fmi-status"  # its instances are freed
+gc.collect()
+kept.set_parameters({{"controller": {{"kp": 4000.0}}}})
+print(kept.run(**kw).divergence.message)
+kept.close()
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "non-finite" in done.stdout

@@ -18,7 +18,7 @@ def _pd():
 
 
 def _strip(study):
-    return [{k: v for k, v in r.items() if k not in ("wall_s", "cached")} for r in study.to_json()["rows"]]
+    return study.to_json()["rows"]  # the table's rows: no timing, no cache flag
 
 
 def test_restart_skips_completed_runs(paper_fmus, tmp_path):

@@ -72,7 +72,7 @@ def test_separate_process_cluster_gives_the_local_rows(cluster, paper_fmus):
     address, _ = cluster
     local = _study(paper_fmus, workers=1)
     remote = _study(paper_fmus, scheduler=address)
-    assert remote.settings["backend"] == f"dask {address}"
+    assert remote.backend == f"dask {address}"
     assert _rows(remote) == _rows(local)
 
 

@@ -20,16 +20,15 @@ def _loops() -> list[ClosedLoop]:
     return [lp for lp in default_loops() if lp.controller in ("PDController", "ARNNController")]
 
 
-def _study(paper_fmus, **kwargs):
+def _study(paper_fmus, recording=Recording(sample=2e-3, e_tol=0.05), **kwargs):
     return run_sweep(_loops(), paper_fmus, steps=STEPS, t_stop=T_STOP, boundary_t_stop=T_STOP, rtol=RTOL,
-                     recording=Recording(sample=2e-3, e_tol=0.05), **kwargs)
+                     recording=recording, **kwargs)
 
 
 def _comparable(study):
-    """Rows (as in the JSON table: NaN as None) without the timing columns, and the derived results."""
+    """Rows (as in the JSON table: NaN as None) and the derived results."""
     table = study.to_json()
-    rows = [{k: v for k, v in r.items() if k not in ("wall_s", "cached", "traceback")} for r in table["rows"]]
-    return rows, table["groups"]
+    return table["rows"], table["groups"]
 
 
 @pytest.fixture(scope="module")
@@ -52,6 +51,23 @@ def test_two_local_processes_give_identical_results(serial, paper_fmus):
     assert _comparable(_study(paper_fmus, workers=2)) == _comparable(serial)
 
 
+def test_the_written_files_are_the_same_byte_for_byte_for_one_and_two_workers(paper_fmus, tmp_path):
+    """Runs that diverge with the FMU's own message (a bound far above anything finite: the plant
+    rejects the step), bisection and reused instances, in whatever order two workers finish them."""
+    rec = Recording(sample=2e-3, e_tol=0.05, bound=1e300)
+    folders = []
+    for workers in (1, 2):
+        study = _study(paper_fmus, workers=workers, recording=rec)
+        folders.append(tmp_path / f"w{workers}")
+        study.save(folders[-1], figures=True)
+    names = sorted(p.relative_to(folders[0]).as_posix() for p in folders[0].rglob("*") if p.is_file())
+    assert names == ["figures/sweep_error_vs_h.png", "figures/sweep_stability_map.png", "summary.txt",
+                     "table.csv", "table.json", "timing.json"]
+    for name in names[:-1]:  # timing.json says how it ran: 1 or 2 processes
+        assert (folders[0] / name).read_bytes() == (folders[1] / name).read_bytes(), name
+    assert "FMU log: [Discard]" in (folders[0] / "table.csv").read_text()
+
+
 def test_dask_local_cluster_gives_identical_results(serial, paper_fmus):
     distributed = pytest.importorskip("distributed", reason="dask[distributed] is needed for the Dask back end")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
@@ -61,7 +77,7 @@ def test_dask_local_cluster_gives_identical_results(serial, paper_fmus):
         loaded_paths = client.run(lambda: [str(f.path) for f in __import__("cosim.studies.runner", fromlist=["_LOADED"])._LOADED.values()])
     assert _comparable(via_address) == _comparable(serial)
     assert _comparable(via_client) == _comparable(serial)
-    assert via_address.settings["backend"].startswith("dask")
+    assert via_address.backend.startswith("dask")
     # the FMUs travelled as bytes and were written as files on the workers' side, not read from build/
     assert loaded_paths and all(paths for paths in loaded_paths.values())
     for paths in loaded_paths.values():
