@@ -2,25 +2,79 @@
 
 Public API
 ----------
-``controller.fmu_spec``
-    ``arnn_spec(n, m, params)``, ``rbfnn_spec(n, m, params)``,
-    ``backstepping_spec(arm, params)``, ``pd_spec(n, params)``,
-    ``controller_spec(model_identifier, n, params)``: :class:`fmu_src.spec.ModelSpec`
-    objects for the packager (model identifiers ``ARNNController``,
-    ``RBFNNController``, ``BacksteppingController``, ``PDController``).
-``controller.parameters``
-    ``parameter_values(controller, n, m, **changes)`` (FMU name -> value),
-    ``ParameterSet``, the parameter tables, ``xi_from_weight_bounds``.
-``controller.arnn``, ``controller.rbfnn``, ``controller.backstepping``, ``controller.pd``
-    The laws on SX symbols and their ``*_functions`` builders.
-``controller.techniques``, ``controller.servo``
-    The servo-rate techniques of the ARNN law (command filter, smooth projection,
-    saturation with conditional adaptation; off by default) and
-    ``servo_parameters(h, tau_max, ...)``, their design for a sampling period.
-``controller.reference``
-    Plain numpy references of the four laws and the runtime's held-input RK4 step.
+Every name below is importable from here (``from controller import arnn_spec``).
 
-Importing the package imports nothing else (no CasADi, no model built).
-See the README, section "The controllers", for the equations, the readings of the
-printed text and the parameter table.
+``arnn_spec(n, m, params)``, ``rbfnn_spec(n, m, params)``, ``backstepping_spec(arm, params)``, ``pd_spec(n, params)``, ``controller_spec(model_identifier, n, params)``
+    :class:`fmu_src.spec.ModelSpec` objects for the packager (model identifiers
+    ``ARNNController``, ``RBFNNController``, ``BacksteppingController``, ``PDController``;
+    :mod:`controller.fmu_spec`); ``arnn_servo_spec()``, ``backstepping_servo_spec()``,
+    ``pd_servo_spec()``: the servo-rate variants.
+``arnn_functions``, ``rbfnn_functions``, ``backstepping_functions``, ``pd_functions``
+    The laws (eqs. (5)-(38) for the ARNN) as CasADi functions of a held-input ODE,
+    :class:`~controller.symbolic.ControllerFunctions` (:mod:`controller.arnn` and the others).
+``parameter_values(controller, n, m, **changes)``, ``ParameterSet``, ``xi_from_weight_bounds``
+    FMU parameter values by name, the parameter tables (:mod:`controller.parameters`).
+``servo_parameters(h, tau_max, ...)``
+    The servo-rate techniques' design for a sampling period (:mod:`controller.servo`).
+``arnn_reference``, ``rbfnn_reference``, ``backstepping_reference``, ``pd_reference``, ``rk4_held``
+    Plain numpy references of the four laws and the runtime's held-input RK4 step
+    (:mod:`controller.reference`).
+``ControllerError``, ``DimensionError``, ``ParameterError``
+    The package's errors (:mod:`controller.errors`).
+
+Importing the package imports nothing else (no CasADi, no model built): each name is imported
+from its module on first use; ``dir(controller)`` and editors (through the ``TYPE_CHECKING``
+imports below) see them all.  See the README, section "The controllers", for the equations,
+the readings of the printed text and the parameter table.
 """
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING
+
+#: Public name -> the module that defines it (imported on first use: CasADi costs 0.2 s).
+_WHERE = {
+    **dict.fromkeys(("arnn_spec", "rbfnn_spec", "backstepping_spec", "pd_spec", "controller_spec",
+                     "arnn_servo_spec", "backstepping_servo_spec", "pd_servo_spec"), "controller.fmu_spec"),
+    "arnn_functions": "controller.arnn",
+    "rbfnn_functions": "controller.rbfnn",
+    "backstepping_functions": "controller.backstepping",
+    "pd_functions": "controller.pd",
+    "ControllerFunctions": "controller.symbolic",
+    **dict.fromkeys(("parameter_values", "ParameterSet", "xi_from_weight_bounds"), "controller.parameters"),
+    "servo_parameters": "controller.servo",
+    **dict.fromkeys(("arnn_reference", "rbfnn_reference", "backstepping_reference", "pd_reference", "rk4_held"),
+                    "controller.reference"),
+    **dict.fromkeys(("ControllerError", "DimensionError", "ParameterError"), "controller.errors"),
+}
+
+__all__ = sorted(_WHERE)
+
+if TYPE_CHECKING:  # what editors and type checkers see; at run time the names come from __getattr__
+    from controller.arnn import arnn_functions
+    from controller.backstepping import backstepping_functions
+    from controller.errors import ControllerError, DimensionError, ParameterError
+    from controller.fmu_spec import (
+        arnn_servo_spec, arnn_spec, backstepping_servo_spec, backstepping_spec, controller_spec, pd_servo_spec,
+        pd_spec, rbfnn_spec,
+    )
+    from controller.parameters import ParameterSet, parameter_values, xi_from_weight_bounds
+    from controller.pd import pd_functions
+    from controller.rbfnn import rbfnn_functions
+    from controller.reference import arnn_reference, backstepping_reference, pd_reference, rbfnn_reference, rk4_held
+    from controller.servo import servo_parameters
+    from controller.symbolic import ControllerFunctions
+
+
+def __getattr__(name: str):
+    """A public name, imported from its module on first use (and kept here after)."""
+    if name not in _WHERE:
+        raise AttributeError(f"module 'controller' has no attribute {name!r}")
+    value = getattr(importlib.import_module(_WHERE[name]), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

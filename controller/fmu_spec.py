@@ -150,17 +150,17 @@ def arnn_spec(n: int = 3, m: int = 5, params: ParameterSet | None = None, servo:
 
 
 def arnn_servo_spec() -> ModelSpec:
-    """``ARNNServoController`` with the defaults (every technique off): :func:`arnn_spec` ``servo=True``."""
+    """``ARNNServoController`` with the defaults (every technique off): :func:`~controller.fmu_spec.arnn_spec` ``servo=True``."""
     return arnn_spec(servo=True)
 
 
 def pd_servo_spec() -> ModelSpec:
-    """``PDServoController`` with the defaults (saturation off): :func:`pd_spec` ``servo=True``."""
+    """``PDServoController`` with the defaults (saturation off): :func:`~controller.fmu_spec.pd_spec` ``servo=True``."""
     return pd_spec(servo=True)
 
 
 def backstepping_servo_spec() -> ModelSpec:
-    """``BacksteppingServoController`` with the defaults: :func:`backstepping_spec` ``servo=True``."""
+    """``BacksteppingServoController`` with the defaults: :func:`~controller.fmu_spec.backstepping_spec` ``servo=True``."""
     return backstepping_spec(servo=True)
 
 

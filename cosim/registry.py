@@ -58,6 +58,7 @@ class Model:
         return getattr(importlib.import_module(module), function)()
 
 
+#: The plant: the paper's 3-link arm.
 PLANT = Model("ManipulatorPlant", "plant", "plant", "plant", "plant.fmu_spec:manipulator_spec")
 ARNN = Model("ARNNController", "arnn", "ARNN", "controller", "controller.fmu_spec:arnn_spec")
 RBFNN = Model("RBFNNController", "rbfnn", "RBFNN [3]", "controller", "controller.fmu_spec:rbfnn_spec")

@@ -14,14 +14,20 @@ Public API
     The paper's printed M, C, G transcribed literally (for comparison only).
 ``verify_properties(model)``
     Properties 1-3 (:mod:`plant.properties`).
+``manipulator_spec(arm)``
+    The arm as the FMU packager's :class:`fmu_src.spec.ModelSpec` (:mod:`plant.fmu_spec`).
 
 Importing the package imports CasADi but builds nothing; SymPy (the exact proofs) is imported
 when ``verify_properties`` is first used.
 """
 
+import importlib
+from typing import TYPE_CHECKING
+
 from plant.arm import Link, Manipulator, parameter_names
 from plant.errors import ConfigurationError, ModelicaError, ParameterError, PlantError
 from plant.examples import example_arm
+from plant.fmu_spec import manipulator_spec
 from plant.lagrangian import derive_model
 from plant.paper import paper_arm, paper_manipulator
 from plant.printed import printed_model
@@ -37,6 +43,7 @@ __all__ = [
     "SymbolicModel",
     "derive_model",
     "example_arm",
+    "manipulator_spec",
     "paper_arm",
     "paper_manipulator",
     "parameter_names",
@@ -45,11 +52,23 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):
-    # verify_properties needs SymPy (the exact proofs of plant.properties), about 0.3 s to
-    # import; a co-simulation or a study worker imports plant without ever calling it
-    if name == "verify_properties":
-        from plant.properties import verify_properties
+#: Names imported on first use: verify_properties needs SymPy (the exact proofs of
+#: plant.properties, about 0.3 s to import); a co-simulation or a study worker imports plant
+#: without ever calling it.
+_LAZY = {"verify_properties": "plant.properties"}
 
-        return verify_properties
+if TYPE_CHECKING:  # what editors and type checkers see; at run time these come from __getattr__
+    from plant.properties import verify_properties
+
+
+def __getattr__(name: str):
+    """A lazily imported public name (:data:`_LAZY`), imported on first use and kept here after."""
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
     raise AttributeError(f"module 'plant' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

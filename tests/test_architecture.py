@@ -119,3 +119,78 @@ def test_one_parameter_definition_type_and_one_range_check():
     assert all(isinstance(d.range, Range) for d in defs)
     kinds = {d.name: d for d in PARAMETER_KINDS}
     assert kinds["payload"].variability == "tunable" and kinds["m"].variability == "fixed"
+
+
+# -- the public API: one level per package, visible to dir() and to editors, all documented --
+
+API_PACKAGES = ("cosim", "plant", "controller", "fmu_src")
+#: Packages whose names come lazily: editors see them through an ``if TYPE_CHECKING:`` block.
+LAZY_PACKAGES = ("cosim", "plant", "controller")
+
+
+@pytest.mark.parametrize("package", API_PACKAGES)
+def test_every_public_name_imports_and_dir_lists_it(package):
+    module = importlib.import_module(package)
+    assert module.__all__ and len(set(module.__all__)) == len(module.__all__)
+    if package in LAZY_PACKAGES:
+        missing = [n for n in module.__all__ if n not in dir(module)]
+        assert not missing, f"dir({package}) lacks {missing}"
+    for name in module.__all__:
+        assert getattr(module, name) is not None, name
+        namespace: dict = {}
+        exec(f"from {package} import {name}", namespace)  # noqa: S102 - the import statement itself
+        assert namespace[name] is getattr(module, name)
+
+
+def _names_editors_see(path: Path) -> set[str]:
+    """Names an ``__init__.py`` binds at import time or imports under ``if TYPE_CHECKING:``."""
+    tree = ast.parse(path.read_text())
+    names: set[str] = set()
+    for node in tree.body:
+        body = node.body if isinstance(node, ast.If) and ast.unparse(node.test) == "TYPE_CHECKING" else [node]
+        for stmt in body:
+            if isinstance(stmt, (ast.Import, ast.ImportFrom)):
+                names |= {(a.asname or a.name).split(".")[0] for a in stmt.names}
+            elif isinstance(stmt, (ast.FunctionDef, ast.ClassDef)):
+                names.add(stmt.name)
+            elif isinstance(stmt, ast.Assign):
+                names |= {t.id for t in stmt.targets if isinstance(t, ast.Name)}
+    return names
+
+
+@pytest.mark.parametrize("package", LAZY_PACKAGES)
+def test_editors_see_every_public_name(package):
+    module = importlib.import_module(package)
+    unseen = set(module.__all__) - _names_editors_see(ROOT / package / "__init__.py")
+    assert not unseen, f"{package}/__init__.py: add {sorted(unseen)} to its 'if TYPE_CHECKING:' imports"
+
+
+@pytest.mark.parametrize("package", API_PACKAGES)
+def test_the_api_reference_has_one_page_per_package_with_every_public_name(package):
+    """docs/api/<package>.rst lists exactly the package's public names, each by the path of the
+    module that defines it, which holds the very object the package gives."""
+    page = ROOT / "docs" / "api" / f"{package}.rst"
+    text = page.read_text()
+    entries = [line.strip().lstrip("~") for line in text.split(".. autosummary::", 1)[1].splitlines()
+               if line.strip() and not line.strip().startswith(":")]
+    module = importlib.import_module(package)
+    assert sorted(e.rsplit(".", 1)[-1] for e in entries) == sorted(module.__all__), page
+    for entry in entries:
+        path, name = entry.rsplit(".", 1)
+        try:
+            obj = getattr(importlib.import_module(path), name)
+        except ModuleNotFoundError:
+            obj = importlib.import_module(entry)
+        assert obj is getattr(module, name), f"{page}: {entry} is not {package}.{name}"
+
+
+def test_importing_the_packages_imports_nothing_heavy():
+    """``import cosim`` (every ``arnn-cosim`` command) and ``import controller`` load no numerical
+    library: their names are imported on first use."""
+    import subprocess
+    import sys
+
+    code = ("import sys, cosim, controller; heavy = ('numpy', 'fmpy', 'casadi', 'matplotlib', 'scipy', 'sympy'); "
+            "print(sorted({m.split('.')[0] for m in sys.modules} & set(heavy)))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

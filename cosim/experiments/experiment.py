@@ -138,7 +138,7 @@ def continuous_reference_for(run: ClosedLoop, extra_parameters: Overrides | None
 
 @dataclass
 class ScenarioRuns:
-    """What :func:`run_scenarios` produced: each run's result, once, and the per-scenario metrics.
+    """What :func:`~cosim.experiments.experiment.run_scenarios` produced: each run's result, once, and the per-scenario metrics.
 
     Attributes
     ----------

@@ -6,7 +6,7 @@ torque ``tau_i``, with ``T_tr`` the transient time and ``e_band`` the convergenc
 parameters, see :mod:`cosim.experiments.scenarios`).  The errors come from the recorded samples
 (1 ms apart in the scenarios, fine for a signal that changes on the time scale of the
 trajectory); the torques from *every* communication step, which the master summarises while it
-runs (:func:`cosim.master.cosimulation.window_stats`), so that sample-rate chattering and a
+runs (:func:`cosim.master.stepper.window_stats`), so that sample-rate chattering and a
 start-up spike between two recorded samples are seen:
 
 ``rms_error``

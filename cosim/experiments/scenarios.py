@@ -192,6 +192,7 @@ BACKSTEPPING_SERVO = ClosedLoop("backstepping_servo", f"backstepping, re-tuned f
 ARNN_PAPER_REFERENCE = ClosedLoop("arnn_paper_1e-5", f"{ARNN.label}, paper's law at h = {DEFAULT_H:g} s",
                                   ARNN.identifier, disturbance=True, h=DEFAULT_H)
 
+#: The paper's scenarios by name (the table of the module docstring).
 SCENARIOS: Mapping[str, Scenario] = MappingProxyType({
     "fig4": Scenario(
         "fig4", "Figure 4: ARNN vs RBFNN [3]",

@@ -1,4 +1,4 @@
-"""The fixed-step co-simulation master on FMPy: :class:`CoSimulation`.
+"""The fixed-step co-simulation master on FMPy: :class:`~cosim.master.cosimulation.CoSimulation`.
 
 Usage (the whole Python API; :mod:`cosim.commands.run` is built on it)::
 
@@ -76,7 +76,9 @@ from cosim.master.run_result import RunRecord, run_result
 from cosim.master.stepper import StepState, Stop, advance, allocate, exchange_once, window_stats
 from cosim.results.result import SimulationResult, qualified
 
-__all__ = ["CoSimulation", "DEFAULT_BOUND", "ParameterEvent", "SCHEMES", "STEPPERS", "Stop", "advance"]
+#: Documented here: CoSimulation. Also importable from here, for the compiled stepper and older
+#: callers: ParameterEvent, Stop, advance, SCHEMES, DEFAULT_BOUND, STEPPERS.
+__all__ = ["CoSimulation"]
 
 
 class CoSimulation:
@@ -257,7 +259,7 @@ class CoSimulation:
             (``result.metadata["window"]``, :func:`cosim.master.stepper.window_stats`).
             ``None``: no window.
         events
-            :class:`ParameterEvent` objects: tunable parameters the master sets at given
+            :class:`~cosim.master.events.ParameterEvent` objects: tunable parameters the master sets at given
             communication points during the run (checked before the run: the instance, a tunable
             Real parameter, a finite value, a time on the run's grid).
 

@@ -1,4 +1,4 @@
-"""What a stepper's :class:`~cosim.master.stepper.Stop` means for a user: a :class:`Divergence`.
+"""What a stepper's :class:`~cosim.master.stepper.Stop` means for a user: a :class:`~cosim.results.result.Divergence`.
 
 :func:`diagnose` turns the stop (step, reason, instance index, FMI call and status) into the
 time, the FMU and the variable responsible, the offending value and the FMU's own log:

@@ -2,7 +2,7 @@
 
 :class:`Stepper` is the implementation a :class:`~cosim.master.cosimulation.CoSimulation`
 chose (``stepper="auto"``, ``"python"``, ``"fast"`` or a stepping function of its own);
-:func:`drive` runs every communication point of one run through it, :data:`CHUNK` points per
+:func:`drive` runs every communication point of one run through it, :data:`~cosim.master.options.CHUNK` points per
 call, and between calls sets the scheduled parameter values, moves streamed rows to disk,
 updates the progress bar and lets Ctrl-C end the run with the rows recorded so far.
 """
@@ -25,7 +25,7 @@ from cosim.master.stepper import StepState, Stop, advance
 #: Choices of the ``stepper`` argument of :class:`~cosim.master.cosimulation.CoSimulation`.
 STEPPERS = ("auto", "python", "fast")
 
-#: A stepping function: ``advance(state, k_begin, k_end) -> Stop | None``.
+# A stepping function: advance(state, k_begin, k_end) -> Stop | None.
 StepFunction = Callable[[StepState, int, int], "Stop | None"]
 
 
@@ -84,13 +84,13 @@ class Stepper:
             return python.advance(state, k_begin, k_end), python
 
 
-#: A scheduled parameter change as :func:`drive` applies it: ``(step, instance, {name: value})``.
-Change = tuple[int, FMUInstance, dict]
+# A scheduled parameter change as drive() applies it: (step, instance, {name: value}).
+_Change = tuple[int, FMUInstance, dict]
 
 
-def drive(stepper: Stepper, state: StepState, opts: RunOptions, changes: Sequence[Change] = (),
+def drive(stepper: Stepper, state: StepState, opts: RunOptions, changes: Sequence[_Change] = (),
           stream: RowStream | None = None) -> tuple[Stop | None, bool, str]:
-    """Run communication points ``0 .. n_steps`` of ``state``: ``(stop, interrupted, stepper name)``.
+    """Run every communication point of ``state``: ``(stop, interrupted, stepper name)``.
 
     A chunk ends at every change's step; its values are set (``fmi2SetReal``, the FMU checks
     that they are tunable and in range) before that step's exchange.  With ``stream``, the rows

@@ -1,4 +1,4 @@
-"""Tunable parameters the master sets during a run: :class:`ParameterEvent` and their schedule.
+"""Tunable parameters the master sets during a run: :class:`~cosim.master.events.ParameterEvent` and their schedule.
 
 An event sets a tunable Real parameter of one instance at a communication point ``t0 + k h``,
 before that point's exchange, so the step from ``t_k`` on runs with the new value (a payload

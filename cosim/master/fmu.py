@@ -252,7 +252,7 @@ class _ScalarView:
 
 class _Fmi3Calls:
     """The FMI 2.0 calls the master makes, on an FMI 3.0 instance (names and signatures of
-    ``fmi2*``, so :func:`cosim.master.cosimulation.advance` drives both versions alike).
+    ``fmi2*``, so :func:`cosim.master.stepper.advance` drives both versions alike).
 
     ``fmi2SetupExperiment`` records its arguments for ``fmi3EnterInitializationMode``;
     ``fmi2GetReal``/``fmi2SetReal`` take scalar-view value references (:func:`scalar_view`):

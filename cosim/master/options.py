@@ -1,4 +1,4 @@
-"""How one co-simulation run is stepped and recorded: the settings of :meth:`CoSimulation.run`, checked.
+"""How one co-simulation run is stepped and recorded: the settings of :meth:`~cosim.master.cosimulation.CoSimulation.run`, checked.
 
 :class:`RunOptions` holds what a run's caller chooses (step, stop time, scheme, recording,
 bound, statistics window) and :meth:`RunOptions.check` refuses a bad value with a
@@ -29,7 +29,7 @@ DEFAULT_BOUND = 1e8
 
 @dataclass(frozen=True)
 class RunOptions:
-    """How one run is stepped and recorded (the parameters of :meth:`CoSimulation.run`)."""
+    """How one run is stepped and recorded (the parameters of :meth:`~cosim.master.cosimulation.CoSimulation.run`)."""
 
     h: float
     t_stop: float

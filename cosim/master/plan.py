@@ -3,7 +3,7 @@
 An :class:`ExchangePlan` is made from the model descriptions and the checked connections
 alone (no FMU is instantiated for it) and never changes: the instances in stepping order, the
 connections that drive each instance's inputs (the *input names*), the transfers that carry
-them, the per-step exchange for the scheme (:attr:`ExchangePlan.ops`), and the *record layout*,
+them, the per-step exchange for the scheme (``ExchangePlan.ops``), and the *record layout*,
 the qualified names of the recorded columns.  A stepper (:mod:`cosim.master.stepper`) allocates
 its buffers from it; the divergence diagnosis (:mod:`cosim.master.divergence`) reads it to name
 the variable and the FMU that produced it.
@@ -31,7 +31,7 @@ from cosim.results.result import qualified, split_qualified
 
 @dataclass(frozen=True)
 class Transfer:
-    """Outputs ``src_vrs`` of instance ``src`` into inputs ``offset .. offset + n`` of instance ``dst``."""
+    """Outputs ``src_vrs`` of instance ``src`` into ``n`` inputs of instance ``dst``, from input ``offset`` on."""
 
     src: int
     dst: int
@@ -108,7 +108,7 @@ class ExchangePlan:
 
         ``descriptions`` are the model descriptions by instance name, ``resolved`` the checked
         connections (:func:`cosim.master.connections.check_connections`), ``record`` qualified
-        names checked by :func:`check_record`.
+        names checked by :func:`~cosim.master.plan.check_record`.
         """
         index = {name: i for i, name in enumerate(order)}
         inputs: list[list[ResolvedConnection]] = [[] for _ in order]

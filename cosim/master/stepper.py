@@ -1,4 +1,4 @@
-"""The stepping loop over an exchange plan: its buffers (:class:`StepState`) and the Python stepper.
+"""The stepping loop over an exchange plan: its buffers (:class:`~cosim.master.stepper.StepState`) and the Python stepper.
 
 A *stepper* is a function ``advance(state, k_begin, k_end) -> Stop | None`` that runs the
 communication points ``k_begin <= k < k_end`` of one run.  Two implementations exist and give
@@ -26,7 +26,7 @@ from cosim.master.plan import ExchangePlan
 #: The FMI 2.0 C types of a value and a value reference (``fmi2Real``, ``fmi2ValueReference``).
 fmi2Real, fmi2ValueReference = ctypes.c_double, ctypes.c_uint
 
-#: Columns of :attr:`StepState.stats`.
+#: Columns of ``StepState.stats``.
 STAT_COLUMNS = ("total_variation", "sum_of_squares", "max_abs", "last", "count", "max_abs_run")
 
 
@@ -48,7 +48,7 @@ class StepState:
 
     The functions are the raw ``fmi2*`` entry points without ``argtypes``
     (:attr:`cosim.master.fmu.FMUInstance.raw`): every argument is a ctypes object.  ``ops`` is
-    the plan's exchange (:attr:`cosim.master.plan.ExchangePlan.ops`).  ``times``, ``rows`` and
+    the plan's exchange (``ExchangePlan.ops``, :class:`~cosim.master.plan.ExchangePlan`).  ``times``, ``rows`` and
     ``n_rows`` are the recorded rows so far; ``stats`` the window statistics of the connected
     values (every instance's inputs, in buffer order): from communication point ``stats_from``
     on, per value ``[total variation, sum of squares, max |v|, last v, count]``, and ``max |v|``

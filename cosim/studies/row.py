@@ -1,4 +1,4 @@
-"""One row of a step-size study's table: :class:`StudyRow`, what one run was, how it went, what it measured.
+"""One row of a step-size study's table: :class:`~cosim.studies.row.StudyRow`, what one run was, how it went, what it measured.
 
 A row is filled in stages: the worker writes the run's outcome (status, verdict, divergence,
 metrics per joint) and its wall time, the executor whether it came from the cache, the study the
@@ -92,7 +92,7 @@ class StudyRow:
 
     def to_dict(self, timing: bool = True) -> dict[str, object]:
         """The row in its column order, unset optional fields left out; ``timing=False``: without
-        :data:`TIMING` (the table's form)."""
+        :data:`~cosim.studies.row.TIMING` (the table's form)."""
         d: dict[str, object] = {"key": self.key}
         for name in ("loop", "label", "controller", "variation", "scheme", "h", "t_stop", "phase", "status",
                      "verdict", "t_diverged", "divergence", "error", "n_steps", "wall_s"):

@@ -33,7 +33,7 @@ What a study does, in order:
    (:func:`cosim.studies.stability.predicted_limit`), beside the measured one.
 
 Rows: one per run (grid and bisection), the columns listed in
-:data:`COLUMNS` plus per-joint metrics (``rms_error[i]``,
+:data:`~cosim.studies.row.COLUMNS` plus per-joint metrics (``rms_error[i]``,
 ``max_error_after[i]`` with the transient ``t_stop/2``, ``peak_torque[i]``,
 ``rms_torque_after[i]``) and deviations (``dev_max[i]``, ``dev_rms[i]``).
 
@@ -165,11 +165,10 @@ def _finite(x):
 class SweepResult:
     """Rows (one per run) and the derived results per group.
 
-    The table (:meth:`to_csv`, :meth:`to_json`) and the :meth:`summary` depend on the study's
-    inputs only, never on the machine, the number of workers, the order in which runs completed
-    or the cache; how the study was run (:attr:`wall_s`, :attr:`backend`, :attr:`n_run`,
-    :attr:`n_cached`, each row's wall time and cache hit) is in :meth:`timing_json` and
-    :meth:`timing`.
+    The table (``to_csv``, ``to_json``) and the ``summary`` depend on the study's inputs only,
+    never on the machine, the number of workers, the order in which runs completed or the cache;
+    how the study was run (``wall_s``, ``backend``, ``n_run``, ``n_cached``, each row's wall time
+    and cache hit) is in ``timing_json`` and ``timing``.
     """
 
     rows: list[StudyRow]
@@ -326,8 +325,8 @@ class _Progress:
             self.bar.close()
 
 
-#: A group of a study, ``(loop key, variation label, scheme)``, and its (case, outcome) pairs, largest h first.
-Groups = dict[tuple[str, str, str], list[tuple[Case, Outcome]]]
+# A group of a study, (loop key, variation label, scheme), and its (case, outcome) pairs, largest h first.
+_Groups = dict[tuple[str, str, str], list[tuple[Case, Outcome]]]
 
 
 def run_sweep(
@@ -442,8 +441,8 @@ def _json_steps(steps):
     return [float(h) for h in steps]
 
 
-def _groups(cases: Sequence[Case], outs: Sequence[Outcome]) -> Groups:
-    groups: Groups = {}
+def _groups(cases: Sequence[Case], outs: Sequence[Outcome]) -> _Groups:
+    groups: _Groups = {}
     for c, o in zip(cases, outs):
         groups.setdefault(c.group, []).append((c, o))
     for g in groups:
@@ -485,7 +484,7 @@ def _successive(members: list[tuple[Case, Outcome]]) -> tuple[list[float], list[
     return hs, es
 
 
-def _confirm(ex: Executor, groups: Groups, brackets: dict[tuple, Bracket], t_stop: float
+def _confirm(ex: Executor, groups: _Groups, brackets: dict[tuple, Bracket], t_stop: float
              ) -> list[tuple[Case, Outcome]]:
     """Run each bracket's stable end again for the boundary search's ``t_stop``.
 
@@ -511,7 +510,7 @@ def _confirm(ex: Executor, groups: Groups, brackets: dict[tuple, Bracket], t_sto
     return done
 
 
-def _bisect(ex: Executor, groups: Groups, brackets: dict[tuple, Bracket], rtol: float, t_stop: float):
+def _bisect(ex: Executor, groups: _Groups, brackets: dict[tuple, Bracket], rtol: float, t_stop: float):
     """Bisection rounds, one run per unfinished group per round, all groups of a round together."""
     done: list[tuple[Case, Outcome]] = _confirm(ex, groups, brackets, t_stop)
     for _ in range(60):

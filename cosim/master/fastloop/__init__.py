@@ -1,8 +1,8 @@
 """The co-simulation master's stepping loop in compiled code.
 
 :func:`advance_fast` has the signature and the semantics of
-:func:`cosim.master.cosimulation.advance` (same FMI call sequence, same checks, same
-recording, same :class:`~cosim.master.cosimulation.Stop`), so its results equal the Python
+:func:`cosim.master.stepper.advance` (same FMI call sequence, same checks, same
+recording, same :class:`~cosim.master.stepper.Stop`), so its results equal the Python
 loop's bit for bit; it runs ``loop.c``, compiled at first use into
 :func:`~cosim.master.fastloop.build.cache_dir` with gcc and loaded with ctypes.
 
@@ -10,7 +10,7 @@ Public API::
 
     from cosim.master.fastloop import advance_fast, available, FastLoopUnavailable, FastLoopUnsupported
 
-    stop = advance_fast(plan, k_begin, k_end)   # plan: cosim.master.cosimulation.LoopPlan
+    stop = advance_fast(plan, k_begin, k_end)   # plan: cosim.master.stepper.StepState
 
 ``available()`` says whether the library builds and loads here (no compiler:
 ``False``; the master then runs its Python loop and warns), ``unavailable_reason()``

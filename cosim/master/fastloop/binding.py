@@ -1,6 +1,6 @@
 """The ctypes mirror of ``loop.c``'s structures, and :func:`advance_fast`.
 
-:func:`advance_fast` translates a :class:`cosim.master.cosimulation.LoopPlan` once into
+:func:`advance_fast` translates a :class:`cosim.master.stepper.StepState` once into
 the C ``fl_plan`` (addresses of the plan's own value-reference arrays and
 buffers, and of the raw ``fmi2*`` functions, taken from the ctypes function
 objects with ``ctypes.cast(fn, c_void_p)``), caches it on the plan, and calls
@@ -22,7 +22,7 @@ from cosim.master.fastloop.errors import FastLoopUnavailable, FastLoopUnsupporte
 
 _vp, _sz, _ll, _int, _dp = ctypes.c_void_p, ctypes.c_size_t, ctypes.c_longlong, ctypes.c_int, ctypes.c_void_p
 
-#: ``fl_stop.reason`` codes -> ``cosim.master.cosimulation.Stop.reason``.
+#: ``fl_stop.reason`` codes -> ``cosim.master.stepper.Stop.reason``.
 REASONS = ("fmi-status", "non-finite", "bound")
 #: ``fl_stop.call`` codes: 0 none, 1 fmi2GetReal, 2 fmi2SetReal, 3 fmi2DoStep.
 GET, SET = 1, 2
@@ -109,7 +109,7 @@ def _array(a: np.ndarray, what: str) -> int:
 
 
 class CPlan:
-    """A :class:`~cosim.master.cosimulation.LoopPlan` translated for ``fl_advance``; holds every ctypes object
+    """A :class:`~cosim.master.stepper.StepState` translated for ``fl_advance``; holds every ctypes object
     the C structure points into, so none is freed while the plan lives.
 
     Raises
@@ -197,7 +197,7 @@ def rows_recorded(plan: Any, k_begin: int, k_end: int) -> int:
 
 
 def advance_fast(plan: Any, k_begin: int, k_end: int):
-    """:func:`cosim.master.cosimulation.advance` in C: the same calls, checks, recording and :class:`~cosim.master.cosimulation.Stop`.
+    """:func:`cosim.master.stepper.advance` in C: the same calls, checks, recording and :class:`~cosim.master.stepper.Stop`.
 
     Runs communication points ``k_begin <= k < k_end`` (``k_end <= n_steps + 1``)
     without returning to Python; the caller chunks the range for a progress

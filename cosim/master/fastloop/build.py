@@ -7,7 +7,7 @@ is written into the source tree.
 
 Flags: ``-O2 -fPIC -shared -std=c99 -ffp-contract=off``.  ``-ffp-contract=off``
 forbids fused multiply-adds, so ``t0 + k h`` rounds as in Python on every
-target (bit-for-bit equality with :func:`cosim.master.cosimulation.advance`).
+target (bit-for-bit equality with :func:`cosim.master.stepper.advance`).
 """
 
 from __future__ import annotations

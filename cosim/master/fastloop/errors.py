@@ -8,7 +8,7 @@ from cosim.errors import CosimError
 class FastLoopUnavailable(CosimError):
     """The helper library cannot be built or loaded (no C compiler, or compiling failed).
 
-    The master then runs its Python loop (:func:`cosim.master.cosimulation.advance`),
+    The master then runs its Python loop (:func:`cosim.master.stepper.advance`),
     which gives the same results, only slower.
     """
 

@@ -3,7 +3,7 @@
 Recording 40 signals at every step of a 10^6-step run is 320 MB of float64 in
 memory.  Decimation (``record_every``) divides that; streaming removes it: the
 master hands over the rows recorded in each chunk (:func:`drain`, called
-between chunks of :func:`cosim.master.cosimulation.advance` or
+between chunks of :func:`cosim.master.stepper.advance` or
 :func:`cosim.master.fastloop.advance_fast`), which are appended to one file, and the
 row buffer is reused from row 0.  Resident memory then holds one chunk's rows
 however long the run; the result's arrays are read-only memory maps of the
@@ -98,7 +98,7 @@ class RowStream:
 
 
 def drain(plan: Any, stream: RowStream) -> None:
-    """Move the rows recorded so far out of ``plan`` (a :class:`cosim.master.cosimulation.LoopPlan`) into
+    """Move the rows recorded so far out of ``plan`` (a :class:`cosim.master.stepper.StepState`) into
     ``stream`` and restart its row buffer at row 0 (call it between chunks of the loop)."""
     n = plan.n_rows
     stream.append(plan.times[:n], plan.rows[:n])
