@@ -63,6 +63,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="stepping implementation: the compiled one (fast), the Python one, or auto "
                              "(default: the compiled one when gcc can build it; both give bit-identical results)")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    parser.add_argument("--wide", action="store_true",
+                        help="print the tables one line per run and joint, however wide (the layout of "
+                             "metrics.txt), instead of fitting them to the terminal")
     bars = parser.add_mutually_exclusive_group()
     bars.add_argument("--progress", action="store_true", default=None,
                       help="progress bars even when stderr is not a terminal")
@@ -88,18 +91,11 @@ def main(args: argparse.Namespace) -> int:
         scheme=exp.scheme or "gauss-seidel", stepper=args.stepper, figures=not args.no_figures,
         progress=progress, parameters=exp.parameters, experiment=exp,
     )
-    from cosim.experiments.claims import format_claims
+    from cosim.experiments.text import terminal_width, wrap
 
-    print()
-    print(campaign.table())
-    print("== the paper's claims, tested (claims.txt, claims.json) ==")
-    print(format_claims(campaign.claims()))
-    print()
-    if not args.no_figures:
-        print(f"figures: {len(campaign.files.get('figures', []))} PNG files in {out / 'figures'}/")
-    print(f"results: {out}/runs/ (npz, json, csv per run), {out}/metrics.txt, {out}/metrics.json, "
-          f"{out}/experiment.toml, {out}/manifest.json")
+    width = None if args.wide else terminal_width()
+    print(campaign.report(out, figures=not args.no_figures, width=width))
     if campaign.diverged:
-        print(f"diverged: {', '.join(campaign.diverged)} (see the table; partial results saved)",
+        print(wrap(f"diverged: {', '.join(campaign.diverged)} (see the table; partial results saved)", width),
               file=sys.stderr)
     return campaign.status

@@ -136,6 +136,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="where the FMUs are built and cached (default: build/fmus/)")
     parser.add_argument("--no-cache", action="store_true", help="do not read or write the run cache")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    parser.add_argument("--wide", action="store_true",
+                        help="print the summary one line per group, however wide (the layout of summary.txt), "
+                             "instead of fitting it to the terminal")
     bars = parser.add_mutually_exclusive_group()
     bars.add_argument("--progress", action="store_true", default=None,
                       help="a progress bar even when stderr is not a terminal")
@@ -201,9 +204,13 @@ def main(args: argparse.Namespace) -> int:
         steps = log_grid(*args.log_range)
     else:
         steps = default_steps(loops)
+    from cosim.experiments.text import terminal_width, wrap
+
+    width = None if args.wide else terminal_width()
+    say = lambda text: print(wrap(text, width), flush=True)  # noqa: E731 - every line fits the terminal
     axes, notes = variation_axes(args.vary, loops)
     for note in notes:
-        print(note, flush=True)
+        say(note)
     dist = [d == "on" for d in args.disturbance] if args.disturbance else [None]
     variations = crossed_variations(args.payload, dist, axes)
     rec = Recording(**{k: v for k, v in (("e_tol", args.e_tol), ("tau_max", args.tau_max),
@@ -214,14 +221,13 @@ def main(args: argparse.Namespace) -> int:
 
     with OutputFolder(args.out, "sweep") as folder:
         t0 = time.perf_counter()
-        print(f"building the FMUs (cached by spec hash) into {args.fmu_dir}/ ...", flush=True)
+        say(f"building the FMUs (cached by spec hash) into {args.fmu_dir}/ ...")
         fmus = build_fmus([PLANT.identifier, *[lp.controller for lp in loops]], args.fmu_dir)
-        print(f"  ready in {time.perf_counter() - t0:.1f} s", flush=True)
+        say(f"  ready in {time.perf_counter() - t0:.1f} s")
         n_steps = sum(len(v) for v in steps.values()) if isinstance(steps, dict) else len(steps) * len(loops)
         n_grid = len(variations) * len(args.schemes) * n_steps
-        print(f"sweep: {len(loops)} controllers x {len(variations)} variations x {len(args.schemes)} schemes, "
-              f"{n_steps} (controller, h) pairs = {n_grid} grid runs, t_stop = {t_stop:g} s, then the bisection",
-              flush=True)
+        say(f"sweep: {len(loops)} controllers x {len(variations)} variations x {len(args.schemes)} schemes, "
+            f"{n_steps} (controller, h) pairs = {n_grid} grid runs, t_stop = {t_stop:g} s, then the bisection")
         try:
             study = run_sweep(loops, fmus, steps=steps, t_stop=t_stop, schemes=args.schemes, variations=variations,
                               recording=rec, rtol=rtol, bisect=not args.no_bisect,
@@ -231,15 +237,13 @@ def main(args: argparse.Namespace) -> int:
                               cache_dir=None if args.no_cache else args.out / "cache",
                               progress=progress)
         except KeyboardInterrupt:
-            print("interrupted; completed runs are in the cache, run the same command again to continue")
+            say("interrupted; completed runs are in the cache, run the same command again to continue")
             return 130
         written = study.save(args.out, figures=not args.no_figures)
         folder.commit({str(p.relative_to(args.out)): p for p in _flat(written)})
-    print()
-    print(study.summary())
-    print(study.timing())
-    print()
-    print("written: " + ", ".join(str(p) for p in _flat(written)))
+    say("\n" + study.summary(width))
+    say(study.timing() + "\n")
+    say("written: " + ", ".join(str(p) for p in _flat(written)))
     return 1 if any(not r.ok for r in study.rows) else 0
 
 

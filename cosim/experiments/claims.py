@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cosim.experiments.metrics import JointMetrics, run_metrics, tracking_error
+from cosim.experiments.text import wrap
 
 VERDICTS = ("reproduced", "partly", "not reproduced", "not evaluated")
 
@@ -186,13 +187,20 @@ def _joints_text(holds: Sequence[bool]) -> str:
         f" of {len(holds)}"
 
 
-def format_claims(claims: Sequence[Claim]) -> str:
-    """The claims table as text: per claim its verdict, metric and the values per joint."""
+def format_claims(claims: Sequence[Claim], width: int | None = None) -> str:
+    """The claims table as text: per claim its verdict, metric and the values per joint.
+
+    ``width``: the prose is wrapped to it, and a value line too long for it puts its label on a
+    line of its own (``None``: every claim's lines whole, the layout of ``claims.txt``).
+    """
     lines = []
     for c in claims:
-        lines.append(f"* {c.claim}: {c.verdict.upper()} ({c.detail})")
-        lines.append(f"    metric: {c.metric}")
+        lines.append(wrap(f"* {c.claim}: {c.verdict.upper()} ({c.detail})", width))
+        lines.append(wrap(f"    metric: {c.metric}", width, indent="        "))
         for label, vals in c.values.items():
             cells = "  ".join(f"{x:10.4g}" if math.isfinite(x) else f"{'-':>10}" for x in vals)
-            lines.append(f"    {label:<28} {cells}")
+            line = f"    {label:<28} {cells}"
+            if width is not None and len(line) > width:
+                line = f"    {label}\n{wrap('      ' + cells.strip(), width, indent='')}"
+            lines.append(line)
     return "\n".join(lines)

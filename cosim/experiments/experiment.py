@@ -28,6 +28,7 @@ from cosim.experiments.metrics import format_table, metrics_json, run_metrics
 from cosim.experiments.parameters import merged, parse_all, resolve
 from cosim.experiments.plots import scenario_figures
 from cosim.experiments.scenarios import SCENARIOS, Scenario, get_scenario, record_names
+from cosim.experiments.text import terminal_width, wrap
 from cosim.master.cosimulation import CoSimulation
 from cosim.master.options import RunOptions
 from cosim.master.reference import ContinuousReference, SampledReference
@@ -185,14 +186,26 @@ class ScenarioRuns:
         """The paper's claims tested on these runs (:func:`cosim.experiments.claims.evaluate`)."""
         return evaluate(self.results, {sc.name: sc for sc in self.scenarios})
 
-    def table(self) -> str:
-        """The metric tables as text, one block per scenario."""
+    def table(self, width: int | None = None) -> str:
+        """The metric tables as text, one block per scenario, laid out for ``width`` characters
+        (:func:`~cosim.experiments.metrics.format_table`; ``None``: the layout of ``metrics.txt``)."""
         by = {sc.name: sc for sc in self.scenarios}
         lines = []
         for name, rows in self.metrics().items():
             sc = by[name]
-            lines += [f"== {sc.name}: {sc.title} (transient T_tr = {sc.transient:g} s) ==", format_table(rows), ""]
+            lines += [wrap(f"== {sc.name}: {sc.title} (transient T_tr = {sc.transient:g} s) ==", width),
+                      format_table(rows, width), ""]
         return "\n".join(lines)
+
+    def report(self, out: Path, figures: bool, width: int | None = None) -> str:
+        """What ``arnn-cosim run`` prints at the end: the metric tables, the claims, the files."""
+        lines = ["", self.table(width), "== the paper's claims, tested (claims.txt, claims.json) ==",
+                 format_claims(self.claims(), width), ""]
+        if figures:
+            lines.append(f"figures: {len(self.files.get('figures', []))} PNG files in {out / 'figures'}/")
+        lines.append(f"results: {out}/runs/ (npz, json, csv per run), {out}/metrics.txt, {out}/metrics.json, "
+                     f"{out}/experiment.toml, {out}/manifest.json")
+        return wrap("\n".join(lines), width)
 
 
 def _fit_transient(sc: Scenario, t_stop: float | None, log) -> Scenario:
@@ -263,7 +276,8 @@ def run_scenarios(
     progress
         Progress bars (``None``: on a terminal, on runs longer than about two seconds).
     log
-        Where progress lines go (``print``; pass ``lambda *a, **k: None`` for silence).
+        Where progress lines go (``print``; pass ``lambda *a, **k: None`` for silence), each
+        wrapped to the terminal's width (:func:`cosim.experiments.text.terminal_width`).
     parameters
         Parameter assignments in the vocabulary of :mod:`cosim.experiments.parameters`
         (``"plant.m[3]=3.2"``, ``"controller.L2=40"``), applied to every run that has them.
@@ -271,6 +285,7 @@ def run_scenarios(
         The experiment these settings came from, written to ``out/experiment.toml`` (default:
         one made of the arguments), so the run can be reproduced with ``--experiment``.
     """
+    log = _wrapped(log, terminal_width())
     scenarios = _check_step_settings(h, t_stop, scheme, names, log)
     runs = list({r.key: r for sc in scenarios for r in sc.runs}.values())
     assignments = parse_all(parameters)
@@ -296,6 +311,14 @@ def run_scenarios(
                 written.update(_write_figures(campaign, out, t_stop))
             campaign.files["manifest.json"] = folder.commit(written, {"status": campaign.status})
     return campaign
+
+
+def _wrapped(log: Callable, width: int | None) -> Callable:
+    """``log`` with every line it is given wrapped to ``width``."""
+    def say(*args, **kwargs):
+        log(*(wrap(str(a), width) for a in args), **kwargs)
+
+    return say
 
 
 def _simulate(campaign: ScenarioRuns, fmus: Mapping[str, Path], out: Path | None, h: float | None,

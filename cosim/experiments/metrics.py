@@ -46,6 +46,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from cosim.experiments.text import widest, wrap
 from cosim.results.result import SimulationResult, qualified
 
 #: metric name -> (column header, unit) in the printed table
@@ -180,13 +181,26 @@ def run_metrics(
     return [joint_metrics(result, run, i, transient, plant, controller, e_band) for i in range(1, n_joints + 1)]
 
 
-def format_table(rows: Sequence[JointMetrics]) -> str:
-    """A fixed-width text table, one line per run and joint."""
+def format_table(rows: Sequence[JointMetrics], width: int | None = None) -> str:
+    """The metrics as a fixed-width text table.
+
+    One line per run and joint, one column per metric (the layout of ``metrics.txt``), when
+    ``width`` is ``None`` or that table fits in it; else one block per run, one line per metric
+    and one column per joint (the joints in groups that fit), about 60 characters for 3 joints.
+    """
+    wide = _wide_table(rows)
+    if width is None or widest(wide) <= width:
+        return wide
+    return "\n\n".join(_run_block(label, ms, width) for label, ms in _by_run(rows).items())
+
+
+def _run_label(r: JointMetrics) -> str:
+    return r.run + (f" (DIVERGED at t={r.diverged_at:.4g} s)" if r.diverged else "")
+
+
+def _wide_table(rows: Sequence[JointMetrics]) -> str:
     head = ["run", "joint"] + [f"{h} [{u}]" for h, u in METRIC_COLUMNS.values()]
-    body = []
-    for r in rows:
-        label = r.run + (f" (DIVERGED at t={r.diverged_at:.4g} s)" if r.diverged else "")
-        body.append([label, str(r.joint)] + [_cell(getattr(r, k)) for k in METRIC_COLUMNS])
+    body = [[_run_label(r), str(r.joint)] + [_cell(getattr(r, k)) for k in METRIC_COLUMNS] for r in rows]
     widths = [max(len(x) for x in col) for col in zip(head, *body)]
 
     def line(cells: list[str]) -> str:
@@ -195,6 +209,29 @@ def format_table(rows: Sequence[JointMetrics]) -> str:
     out = [line(head), line(["-" * w for w in widths])]
     out += [line(b) for b in body]
     return "\n".join(out)
+
+
+def _by_run(rows: Sequence[JointMetrics]) -> dict[str, list[JointMetrics]]:
+    out: dict[str, list[JointMetrics]] = {}
+    for r in rows:
+        out.setdefault(_run_label(r), []).append(r)
+    return out
+
+
+def _run_block(label: str, ms: Sequence[JointMetrics], width: int) -> str:
+    """One run: a line per metric, a column per joint, the joints in groups of at most ``width``."""
+    names = [f"{h} [{u}]" for h, u in METRIC_COLUMNS.values()]
+    key = max(len(n) for n in names) + 2
+    cells = [[_cell(getattr(m, k)) for k in METRIC_COLUMNS] for m in ms]
+    col = max([len(f"joint {m.joint}") for m in ms] + [len(c) for cs in cells for c in cs]) + 2
+    per = max(1, (width - key) // col)
+    lines = [wrap(label, width)]
+    for first in range(0, len(ms), per):
+        group = range(first, min(len(ms), first + per))
+        lines.append(" " * key + "".join(f"joint {ms[j].joint}".rjust(col) for j in group))
+        lines += [f"  {name}".ljust(key) + "".join(cells[j][i].rjust(col) for j in group)
+                  for i, name in enumerate(names)]
+    return "\n".join(lines)
 
 
 def _cell(x: float) -> str:

@@ -80,6 +80,7 @@ import numpy as np
 
 from cosim.experiments.closed_loop import ClosedLoop
 from cosim.experiments.scenarios import ARNN_DIST, ARNN_SERVO, BACKSTEPPING_DIST, PD_DIST, RBFNN_DIST
+from cosim.experiments.text import wrap
 from cosim.master.drive import stderr_is_terminal
 from cosim.results import strict_json
 from cosim.results.atomic import atomic_write_text
@@ -228,26 +229,38 @@ class SweepResult:
 
     # -- summary -------------------------------------------------------------
 
-    def summary(self) -> str:
-        """A short text summary: per group the order, the limit, the prediction; then failures."""
+    def summary(self, width: int | None = None) -> str:
+        """A short text summary: per group the order, the limit, the prediction; then failures.
+
+        One line per group when ``width`` is ``None`` (the layout of ``summary.txt``) or that
+        table fits in it; else one block per group, one line per result.
+        """
         s = self.settings
-        lines = [f"step-size study: {len(self.rows)} runs; grid runs t_stop = {s['t_stop']:g} s, boundary "
-                 f"search {s['boundary_t_stop']:g} s runs to rtol = {s['rtol']:g}; stable: e <= {s['e_tol']:g} rad "
-                 f"in the last quarter, |tau| <= {s['tau_max']:g} N m after {s['t_settle']:g} s, no growth", ""]
+        lines = [wrap(f"step-size study: {len(self.rows)} runs; grid runs t_stop = {s['t_stop']:g} s, boundary "
+                      f"search {s['boundary_t_stop']:g} s runs to rtol = {s['rtol']:g}; stable: e <= "
+                      f"{s['e_tol']:g} rad in the last quarter, |tau| <= {s['tau_max']:g} N m after "
+                      f"{s['t_settle']:g} s, no growth", width), ""]
         head = ["loop", "variation", "scheme", "observed order (stable halvings)", "largest stable h [s]",
                 "predicted (linearised) [s]"]
         body = [[g.label, g.variation, g.scheme, _order_text(g), _limit_text(g), _prediction_text(g)]
                 for g in self.groups]
         widths = [max(len(x) for x in col) for col in zip(head, *body)]
-        fmt = lambda cells: "  ".join(c.ljust(w) for c, w in zip(cells, widths)).rstrip()
-        lines += [fmt(head), fmt(["-" * w for w in widths]), *[fmt(b) for b in body]]
+        fmt = lambda cells: "  ".join(c.ljust(w) for c, w in zip(cells, widths)).rstrip()  # noqa: E731
+        table = [fmt(head), fmt(["-" * w for w in widths]), *[fmt(b) for b in body]]
+        if width is None or max(len(t) for t in table) <= width:
+            lines += table
+        else:
+            for b in body:
+                lines += [wrap(" / ".join(b[:3]), width),
+                          *(wrap(f"    {name}: {value}", width, indent="        ")
+                            for name, value in zip(head[3:], b[3:]))]
         counts: dict[str, int] = {}
         for r in self.rows:
             counts[r.verdict] = counts.get(r.verdict, 0) + 1
-        lines += ["", "verdicts: " + ", ".join(f"{v} {n}" for v, n in sorted(counts.items()))]
+        lines += ["", wrap("verdicts: " + ", ".join(f"{v} {n}" for v, n in sorted(counts.items())), width)]
         errors = [r for r in self.rows if not r.ok]
         for r in errors[:5]:
-            lines.append(f"  ERROR {r.loop} {r.scheme} h={r.h:.4g}: {r.error}")
+            lines.append(wrap(f"  ERROR {r.loop} {r.scheme} h={r.h:.4g}: {r.error}", width))
         if len(errors) > 5:
             lines.append(f"  ... and {len(errors) - 5} more error rows (see the table)")
         return "\n".join(lines)

@@ -115,7 +115,7 @@ def test_a_worker_killed_mid_study_is_survived(cluster, paper_fmus):
     assert killed, "the watcher never saw a busy worker; nothing was killed"
     pid, lost = killed[0]
     assert lost >= 1 and by_pid[pid].wait(timeout=30) == -signal.SIGKILL
-    assert all(r.ok for r in remote.rows)
+    assert all(r.ok for r in remote.rows), [(r.key, r.error) for r in remote.rows if not r.ok]
     (rows_r, groups_r), (rows_l, groups_l) = _rows(remote), _rows(local)
     diffs = [(a["key"], k, a.get(k), b.get(k)) for a, b in zip(rows_r, rows_l) for k in {**a, **b}
              if a.get(k) != b.get(k)]
