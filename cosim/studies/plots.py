@@ -1,11 +1,18 @@
-"""Figures of a step-size study: deviation against h (log-log, fitted order) and the stability map."""
+"""Figures of a step-size study: deviation against h (log-log, fitted order) and the stability map.
+
+Both keep their legends, order labels and tick labels inside the canvas (matplotlib's constrained
+layout, the legends beside the panels).
+"""
 
 from __future__ import annotations
 
+import io
 import math
 from pathlib import Path
 
 import numpy as np
+
+from cosim.results.atomic import atomic_write_bytes
 
 _MARK = {"stable": ("o", "tab:green"), "growing-oscillation": ("d", "tab:olive"),
          "bounded-oscillation": ("s", "tab:orange"), "excessive-torque": ("P", "tab:brown"),
@@ -13,12 +20,12 @@ _MARK = {"stable": ("o", "tab:green"), "growing-oscillation": ("d", "tab:olive")
 
 
 def _figure(*args, **kwargs):
-    import matplotlib
+    import matplotlib  # only when a figure is drawn: pyplot costs about a second to import
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    return plt, plt.subplots(*args, **kwargs)
+    return plt, plt.subplots(*args, layout="constrained", **kwargs)
 
 
 def error_figure(study, path: str | Path) -> Path:
@@ -64,7 +71,9 @@ def error_axes(study):
                     c = float(np.exp(np.mean(np.log(e[sel]) - o.p * np.log(h[sel]))))
                     hh = np.array([o.h_min * 2, o.h_max])
                     ax.loglog(hh, c * hh**o.p, "--", color=col, lw=1, alpha=0.7)
-                    ax.annotate(f"p={o.p:.2f}", (hh[-1], c * hh[-1] ** o.p), fontsize=7, color=col)
+                    mid = float(np.sqrt(hh[0] * hh[-1]))  # the middle of the fitted range, on a log axis
+                    ax.annotate(f"p={o.p:.2f}", (mid, c * mid**o.p), xytext=(0, 3), textcoords="offset points",
+                                ha="center", va="bottom", fontsize=7, color=col)
         ax.set_title(f"{per_loop[lp][0].label}: step-size convergence (dashed: fitted order)", fontsize=9)
         ax.set_xlabel("communication step h [s]")
         ax.set_ylabel(r"$e_h = \max_{i,t} |q_i^{(h)} - q_i^{(h/2)}|$ [rad]")
@@ -72,12 +81,17 @@ def error_axes(study):
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0), ncol=ncol,
                       title="variation, scheme", title_fontsize=7)
-    fig.tight_layout()
     return plt, fig
 
 
 def stability_figure(study, path: str | Path) -> Path:
     """Verdict of every run by group and ``h`` (log axis), the bisected bracket and the predicted limit."""
+    plt, fig = stability_axes(study)
+    return _save(plt, fig, path)
+
+
+def stability_axes(study):
+    """``(pyplot, figure)`` of :func:`stability_figure`, not yet saved."""
     plt, (fig, ax) = _figure(figsize=(10, 0.5 * max(3, len(study.groups)) + 1.5))
     seen = set()
     for y, g in enumerate(study.groups):
@@ -103,16 +117,12 @@ def stability_figure(study, path: str | Path) -> Path:
     ax.set_title("Stability map (small markers: bisection runs)")
     ax.grid(True, axis="x", which="both", alpha=0.3)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    fig.tight_layout()
-    return _save(plt, fig, path)
+    return plt, fig
 
 
 def _save(plt, fig, path) -> Path:
-    from cosim.results.atomic import atomic_write_bytes
-    import io
-
     path = Path(path)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    fig.savefig(buf, format="png", dpi=110)
     plt.close(fig)
     return atomic_write_bytes(path, buf.getvalue())

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+
+import pytest
 from types import SimpleNamespace
 
 from cosim.studies.plots import error_axes, error_figure
@@ -37,3 +39,33 @@ def test_every_line_is_labelled_with_its_variation_and_scheme():
 def test_figure_file_is_written(tmp_path):
     path = error_figure(fake_study(3), tmp_path / "e.png")
     assert path.read_bytes()[:4] == b"\x89PNG"
+
+
+def _ordered_study(n_variations: int):
+    """Groups with a fitted order (its label 'p=...' at the fitted line), a bracket and a prediction."""
+    study = fake_study(n_variations)
+    for g in study.groups:
+        g.order = SimpleNamespace(p=1.0, h_min=2.5e-4, h_max=1e-3)
+        g.bracket = SimpleNamespace(h_lo=1.0e-3, h_hi=1.1e-3)
+        g.prediction = SimpleNamespace(h_limit=0.9e-3)
+    verdicts = ["stable", "diverged", "bounded-oscillation", "excessive-torque", "growing-oscillation", "error"]
+    for i, r in enumerate(study.rows):
+        r.verdict = verdicts[i % len(verdicts)]
+    return study
+
+
+@pytest.mark.parametrize("n_variations", [1, 32])
+def test_the_study_figures_keep_legends_and_order_labels_inside_the_canvas(outside_canvas, n_variations):
+    from cosim.studies.plots import stability_axes
+
+    study = _ordered_study(n_variations)
+    for build in (error_axes, stability_axes):
+        plt, fig = build(study)
+        try:
+            problems = outside_canvas(fig)
+            orders = [t.get_text() for ax in fig.axes for t in ax.texts if t.get_text().startswith("p=")]
+        finally:
+            plt.close(fig)
+        assert not problems, (build.__name__, problems)
+        if build is error_axes:
+            assert len(orders) == 2 * n_variations  # one order label per line
