@@ -1,9 +1,20 @@
-"""Shared pytest fixtures: seeded randomness and a per-session build folder."""
+"""Shared pytest fixtures: seeded randomness, the FMUs the tests build, a figure checker.
+
+The FMUs of tests/cosim, tests/sweep and tests/fastloop are built once per session by one
+helper, ``tests.shared_fmus.build_test_fmu``, into ``build/test-fmus/`` (git-ignored), cached by
+spec hash by ``fmu_src.build_fmu``, so a second session reuses them and any spec change
+rebuilds.  A project module that does not import is an error of the suite, never a skip; only a
+missing optional tool skips (with the command that installs it).
+"""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
+
+from tests.shared_fmus import FMU_CACHE, PAPER_MODELS, build_test_fmu
 
 #: The one seed every randomised test derives from; change it to re-run the
 #: suite on other samples.
@@ -14,6 +25,28 @@ SEED = 20221128
 def rng() -> np.random.Generator:
     """A freshly seeded generator, so each test sees the same samples."""
     return np.random.default_rng(SEED)
+
+
+@pytest.fixture(scope="session")
+def fmu_cache() -> Path:
+    """The folder the test FMUs are built into (cached by spec hash)."""
+    return FMU_CACHE
+
+
+@pytest.fixture(scope="session")
+def toy_fmus() -> dict[str, Path]:
+    """The toy mass plant and toy PID controller FMUs (tests/cosim/toy_loop.py), by instance name."""
+    from tests.cosim.toy_loop import toy_controller, toy_plant
+
+    return {"plant": build_test_fmu(toy_plant()), "controller": build_test_fmu(toy_controller())}
+
+
+@pytest.fixture(scope="session")
+def paper_fmus() -> dict[str, Path]:
+    """The paper's plant and the ARNN and PD controller FMUs, by model identifier."""
+    from cosim.experiments.experiment import model_spec
+
+    return {ident: build_test_fmu(model_spec(ident)) for ident in PAPER_MODELS}
 
 
 def _outside_canvas(fig) -> list[str]:

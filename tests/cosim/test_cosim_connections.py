@@ -6,7 +6,7 @@ import pytest
 
 from cosim.master.connections import Connection, check_connections, connect_vectors, step_order
 from cosim.errors import ConnectionConfigError
-from cosim_fakes import description, plant_and_controller
+from tests.cosim.cosim_fakes import description, plant_and_controller
 
 N = 2
 

@@ -13,7 +13,7 @@ from cosim.errors import ConnectionConfigError, CosimError, FMULoadError, Parame
 from cosim.master.cosimulation import CoSimulation
 from cosim.master.reference import SampledReference
 from cosim.results.result import SimulationResult
-from toy_loop import CONNECTIONS, toy_controller, toy_plant
+from tests.cosim.toy_loop import CONNECTIONS, toy_controller, toy_plant
 
 RECORD = ["plant.q[1]", "plant.qd[1]", "plant.qdd[1]", "controller.tau[1]", "controller.z1[1]", "controller.x[1]"]
 

@@ -6,8 +6,7 @@ Controller ``ToyPD``: no state... except an integrator state ``s' = q_ref - q``
 so that both FMUs have a state to integrate; ``tau = kp (q_ref - q) - kd qd + ki s``
 (direct feedthrough).  Used to test the master independently of the paper's models.
 
-Imported as ``toy_loop`` by tests/cosim and as ``tests.cosim.toy_loop`` by tests/fastloop
-(keep the name).
+Imported as ``tests.cosim.toy_loop`` everywhere (one module, one name).
 """
 
 from __future__ import annotations

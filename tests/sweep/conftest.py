@@ -1,4 +1,4 @@
-"""Session fixtures of the step-size study tests: FMUs built once (cached by spec hash under build/)."""
+"""Session fixtures of the step-size study tests: the one-link FMUs (the paper's come from tests/conftest.py)."""
 
 from __future__ import annotations
 
@@ -6,22 +6,17 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
-#: The paper FMUs: the same folder as tests/cosim uses (same specs, so the same files).
-PAPER_CACHE = ROOT / "build" / "test-fmus"
+from tests.shared_fmus import FMU_CACHE, build_test_fmu
+
+#: The paper FMUs' folder (tests/conftest.py builds them there), for the command-line tests' --fmu-dir.
+PAPER_CACHE = FMU_CACHE
 #: The one-link FMUs: their own folder (their model identifier PDController clashes with the 3-joint PD).
-ONE_LINK_CACHE = ROOT / "build" / "test-fmus" / "sweep-one-link"
+ONE_LINK_CACHE = FMU_CACHE / "sweep-one-link"
 
 #: The one-link arm of the closed-form tests: a point mass m = 1 kg at l = 1 m, so M = m l^2 = 1 kg m^2,
 #: no gravity, no friction, no disturbance (a double integrator), starting 0.1 rad off the reference.
 ONE_LINK_MASS = 1.0
 ONE_LINK_LENGTH = 1.0
-
-
-def _build(spec, folder: Path) -> Path:
-    from fmu_src import build_fmu
-
-    return Path(build_fmu(spec, folder))
 
 
 def one_link_manipulator():
@@ -37,14 +32,5 @@ def one_link_fmus() -> dict[str, Path]:
     from controller.fmu_spec import pd_spec
     from plant.fmu_spec import manipulator_spec
 
-    return {"OneLinkPlant": _build(manipulator_spec(one_link_manipulator(), "OneLinkPlant"), ONE_LINK_CACHE),
-            "PDController": _build(pd_spec(n=1), ONE_LINK_CACHE)}
-
-
-@pytest.fixture(scope="session")
-def paper_fmus() -> dict[str, Path]:
-    """The paper's plant and the ARNN and PD controller FMUs, by model identifier."""
-    from cosim.experiments.experiment import model_spec
-
-    return {ident: _build(model_spec(ident), PAPER_CACHE)
-            for ident in ("ManipulatorPlant", "ARNNController", "PDController")}
+    return {"OneLinkPlant": build_test_fmu(manipulator_spec(one_link_manipulator(), "OneLinkPlant"), ONE_LINK_CACHE),
+            "PDController": build_test_fmu(pd_spec(n=1), ONE_LINK_CACHE)}
