@@ -274,6 +274,9 @@ def error_outcome(case: Case, sha: Mapping[str, str], error: BaseException) -> O
     return Outcome(row)
 
 
+#: How often a case whose Dask future the cluster lost is submitted again.
+DASK_RETRIES = 1
+
 #: How long to wait for a Dask scheduler to answer (s).
 SCHEDULER_TIMEOUT = 30.0
 
@@ -449,23 +452,40 @@ class Executor:
                     self.progress(1, 0)
         return out  # type: ignore[return-value]
 
+    def _run_on_dask(self, cases: Sequence[Case], index: Sequence[int]):
+        """``(index, outcome)`` as the Dask cluster completes them.
+
+        ``execute`` never raises, so a failed future is the cluster's: a worker killed with the
+        task or with the only copy of the FMU bytes it needs (the scheduler then cancels the
+        task).  Such a case is submitted again, once, with the FMU bytes scattered anew; a second
+        failure is an error row.
+        """
+        from distributed import as_completed  # the optional Dask back end
+
+        client = self._dask()
+        futures = {client.submit(execute, c, self._scattered, pure=False): (i, c, 0)
+                   for i, c in _longest_first(cases, index)}
+        pending = as_completed(list(futures))
+        for fut in pending:
+            i, c, tries = futures.pop(fut)
+            try:
+                yield i, fut.result()
+            except Exception as e:  # the worker died or the task could not run
+                if tries >= DASK_RETRIES:
+                    yield i, error_outcome(c, self.sha, e)
+                    continue
+                self._scattered = client.scatter(dict(self.sources), broadcast=True)
+                again = client.submit(execute, c, self._scattered, pure=False)
+                futures[again] = (i, c, tries + 1)
+                pending.add(again)
+
     def _run_fresh(self, cases: Sequence[Case], index: Sequence[int]):
         if self.scheduler is None and self.workers == 1:
             for i, c in zip(index, cases):
                 yield i, execute(c, self.sources)
             return
         if self.scheduler is not None:
-            from distributed import as_completed
-
-            client = self._dask()
-            futures = {client.submit(execute, c, self._scattered, pure=False): (i, c)
-                       for i, c in _longest_first(cases, index)}
-            for fut in as_completed(list(futures)):
-                i, c = futures[fut]
-                try:
-                    yield i, fut.result()
-                except Exception as e:  # the worker died or the task could not run
-                    yield i, error_outcome(c, self.sha, e)
+            yield from self._run_on_dask(cases, index)
             return
         pool = self._local_pool()
         futures = {pool.submit(execute, c, self.sources): (i, c) for i, c in _longest_first(cases, index)}
