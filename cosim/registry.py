@@ -1,14 +1,21 @@
 """The models of the project, in one place: every command, scenario and study reads this table.
 
-==========================  ================  ==========================  =========================================
-model identifier (FMU)      CLI name          label                       spec builder
-==========================  ================  ==========================  =========================================
-``ManipulatorPlant``        ``plant``         plant                       ``plant.fmu_spec.manipulator_spec``
-``ARNNController``          ``arnn``          ARNN                        ``controller.fmu_spec.arnn_spec``
-``RBFNNController``         ``rbfnn``         RBFNN [3]                   ``controller.fmu_spec.rbfnn_spec``
-``BacksteppingController``  ``backstepping``  backstepping (exact model)  ``controller.fmu_spec.backstepping_spec``
-``PDController``            ``pd``            PD                          ``controller.fmu_spec.pd_spec``
-==========================  ================  ==========================  =========================================
+===============================  ======================  ============================  ================================================
+model identifier (FMU)           CLI name                label                         spec builder
+===============================  ======================  ============================  ================================================
+``ManipulatorPlant``             ``plant``               plant                         ``plant.fmu_spec.manipulator_spec``
+``ARNNController``               ``arnn``                ARNN                          ``controller.fmu_spec.arnn_spec``
+``RBFNNController``              ``rbfnn``               RBFNN [3]                     ``controller.fmu_spec.rbfnn_spec``
+``BacksteppingController``       ``backstepping``        backstepping (exact model)    ``controller.fmu_spec.backstepping_spec``
+``PDController``                 ``pd``                  PD                            ``controller.fmu_spec.pd_spec``
+``ARNNServoController``          ``arnn-servo``          ARNN (servo variant)          ``controller.fmu_spec.arnn_servo_spec``
+``BacksteppingServoController``  ``backstepping-servo``  backstepping (servo variant)  ``controller.fmu_spec.backstepping_servo_spec``
+``PDServoController``            ``pd-servo``            PD (servo variant)            ``controller.fmu_spec.pd_servo_spec``
+===============================  ======================  ============================  ================================================
+
+The three servo variants are the laws with the servo-rate techniques compiled in (command
+filter, weight projection, torque saturation; :mod:`controller.servo` designs their gains for a
+sampling period).
 
 The spec builders are imported only when a spec is asked for, so reading the table costs nothing
 (``arnn-cosim --help`` stays fast).  Each builder called with no argument gives the paper's
