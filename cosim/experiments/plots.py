@@ -76,7 +76,16 @@ def joints_figure(
     clip: bool = False,
     peak: Peak | None = None,
 ):
-    """One panel per joint: ``signal(result, joint)`` of every run against time (see :func:`plot_joints`)."""
+    """One panel per joint: ``signal(result, joint)`` of every run against time, not yet saved.
+
+    Runs for which ``signal`` returns ``None`` are left out; if no run has the signal, ``None`` is
+    returned.  ``reference`` (for example ``q_d``) is drawn once, dashed, from the first run.
+    ``clip``: with the paper's gains the torques have a start-up peak up to a hundred times their
+    later size (alpha1' is large while the weights are still zero); clip the axis to the 0.5-99.5
+    percentile band of the curves (plus margin) and write the peak into the panel instead:
+    ``peak(result, joint)`` when given (the every-step statistic of the tables), else the largest
+    recorded sample.
+    """
     curves = {label: [signal(r, j) for j in range(1, n_joints + 1)]
               for label, r in results.items() if len(r) and signal(r, 1) is not None}
     if not curves:
@@ -104,32 +113,6 @@ def joints_figure(
     fitted_legend(fig, *axes[0, 0].get_legend_handles_labels())
     axes[-1, 0].set_xlabel("time t [s]")
     return fig
-
-
-def plot_joints(
-    results: Mapping[str, SimulationResult],
-    signal: Signal,
-    n_joints: int,
-    ylabel: str,
-    title: str,
-    path: str | Path,
-    reference: Signal | None = None,
-    t_max: float | None = None,
-    clip: bool = False,
-    peak: Peak | None = None,
-) -> Path | None:
-    """One panel per joint: ``signal(result, joint)`` of every run against time, written to ``path``.
-
-    Runs for which ``signal`` returns ``None`` are left out; if no run has the signal, no file is
-    written and ``None`` is returned.  ``reference`` (for example ``q_d``) is drawn once, dashed,
-    from the first run.  ``clip``: with the paper's gains the torques have a start-up peak up to a
-    hundred times their later size (alpha1' is large while the weights are still zero); clip the
-    axis to the 0.5-99.5 percentile band of the curves (plus margin) and write the peak into the
-    panel instead: ``peak(result, joint)`` when given (the every-step statistic of the tables),
-    else the largest recorded sample.
-    """
-    fig = joints_figure(results, signal, n_joints, ylabel, title, reference, t_max, clip, peak)
-    return None if fig is None else save_figure(fig, path)
 
 
 def save_figure(fig, path: str | Path) -> Path:
