@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cosim.experiments.metrics import JointMetrics, run_metrics, tracking_error
+from cosim.experiments.scenarios import PAYLOAD_STEP, SCENARIOS
 from cosim.experiments.text import wrap
 
 VERDICTS = ("reproduced", "partly", "not reproduced", "not evaluated")
@@ -86,8 +87,24 @@ def window_rms_error(result, joint: int, t_from: float) -> float:
     return float(np.sqrt(np.mean(e[sel] ** 2))) if sel.any() and not result.diverged else math.nan
 
 
+@dataclass(frozen=True)
+class _Runs:
+    """The runs of a campaign as the claim tests read them."""
+
+    results: Mapping[str, object]
+    scenarios: Mapping[str, object]
+
+    def have(self, *keys: str) -> bool:
+        return all(k in self.results for k in keys)
+
+    def metrics(self, key: str, scenario: str) -> list[JointMetrics]:
+        """``key``'s metrics with the campaign's settings of ``scenario`` (the defaults if it has none)."""
+        s = self.scenarios.get(scenario, SCENARIOS[scenario])
+        return run_metrics(self.results[key], key, s.n_joints, s.transient, e_band=s.e_band)
+
+
 def evaluate(results: Mapping[str, object], scenarios: Mapping[str, object]) -> list[Claim]:
-    """The claims on the runs of a campaign.
+    """The claims on the runs of a campaign, in the order of the module docstring's table.
 
     Parameters
     ----------
@@ -97,89 +114,84 @@ def evaluate(results: Mapping[str, object], scenarios: Mapping[str, object]) -> 
         Scenario name -> :class:`~cosim.experiments.scenarios.Scenario` of the campaign (their
         transient, band and joints apply).
     """
-    from cosim.experiments.scenarios import PAYLOAD_STEP, SCENARIOS
+    runs = _Runs(results, scenarios)
+    return [test(runs) for test in CLAIM_TESTS]
 
-    sc = SCENARIOS["fig4"]
-    n = sc.n_joints
-    joints = range(1, n + 1)
 
-    def metrics(key: str, scenario: str) -> list[JointMetrics]:
-        s = scenarios.get(scenario, SCENARIOS[scenario])
-        return run_metrics(results[key], key, s.n_joints, s.transient, e_band=s.e_band)
+def _converge(runs: _Runs) -> Claim:
+    claim, metric = "tracking errors converge", f"convergence time into |e| <= {SCENARIOS['fig4'].e_band:g} rad (s)"
+    if not runs.have("arnn_dist", "arnn_nodist"):
+        return _missing(claim, metric, ("fig4", "fig5"))
+    values = {"ARNN": [m.convergence_time for m in runs.metrics("arnn_dist", "fig4")],
+              "ARNN without disturbance": [m.convergence_time for m in runs.metrics("arnn_nodist", "fig5")]}
+    holds = [math.isfinite(x) for v in values.values() for x in v]
+    return Claim(claim, metric, values, holds, _verdict(holds),
+                 "finite on every joint of both ARNN runs" if all(holds) else "some joint never stays inside the band")
 
-    def have(*keys: str) -> bool:
-        return all(k in results for k in keys)
 
-    out: list[Claim] = []
-    # 1. errors converge
-    claim, metric = "tracking errors converge", f"convergence time into |e| <= {sc.e_band:g} rad (s)"
-    if have("arnn_dist", "arnn_nodist"):
-        values = {"ARNN": [m.convergence_time for m in metrics("arnn_dist", "fig4")],
-                  "ARNN without disturbance": [m.convergence_time for m in metrics("arnn_nodist", "fig5")]}
-        holds = [math.isfinite(x) for v in values.values() for x in v]
-        out.append(Claim(claim, metric, values, holds, _verdict(holds),
-                         "finite on every joint of both ARNN runs" if all(holds) else
-                         "some joint never stays inside the band"))
-    else:
-        out.append(_missing(claim, metric, ("fig4", "fig5")))
-    # 2. faster than the RBFNN
+def _faster(runs: _Runs) -> Claim:
     claim, metric = "the ARNN converges faster than the RBFNN", "convergence time (s), ARNN < RBFNN"
-    if have("arnn_dist", "rbfnn_dist"):
-        a = [m.convergence_time for m in metrics("arnn_dist", "fig4")]
-        r = [m.convergence_time for m in metrics("rbfnn_dist", "fig4")]
-        holds = [math.isfinite(x) and (not math.isfinite(y) or x < y) for x, y in zip(a, r)]
-        out.append(Claim(claim, metric, {"ARNN": a, "RBFNN [3]": r}, holds, _verdict(holds),
-                         _joints_text(holds)))
-    else:
-        out.append(_missing(claim, metric, ("fig4",)))
-    # 3. smoother, smaller oscillation
+    if not runs.have("arnn_dist", "rbfnn_dist"):
+        return _missing(claim, metric, ("fig4",))
+    a = [m.convergence_time for m in runs.metrics("arnn_dist", "fig4")]
+    r = [m.convergence_time for m in runs.metrics("rbfnn_dist", "fig4")]
+    holds = [math.isfinite(x) and (not math.isfinite(y) or x < y) for x, y in zip(a, r)]
+    return Claim(claim, metric, {"ARNN": a, "RBFNN [3]": r}, holds, _verdict(holds), _joints_text(holds))
+
+
+def _smoother(runs: _Runs) -> Claim:
     claim = "the ARNN's control force is smoother, with smaller oscillation"
     metric = "TV(tau)/s and peak |tau| after the transient (every step), ARNN <= RBFNN"
-    if have("arnn_dist", "rbfnn_dist"):
-        am, rm = metrics("arnn_dist", "fig4"), metrics("rbfnn_dist", "fig4")
-        holds = [x.chattering_after < y.chattering_after and x.peak_torque_after <= y.peak_torque_after
-                 for x, y in zip(am, rm)]
-        values = {"ARNN TV/s": [m.chattering_after for m in am], "RBFNN [3] TV/s": [m.chattering_after for m in rm],
-                  "ARNN peak": [m.peak_torque_after for m in am], "RBFNN [3] peak": [m.peak_torque_after for m in rm]}
-        out.append(Claim(claim, metric, values, holds, _verdict(holds), _joints_text(holds)))
-    else:
-        out.append(_missing(claim, metric, ("fig4",)))
-    # 4. parameter variation
+    if not runs.have("arnn_dist", "rbfnn_dist"):
+        return _missing(claim, metric, ("fig4",))
+    am, rm = runs.metrics("arnn_dist", "fig4"), runs.metrics("rbfnn_dist", "fig4")
+    holds = [x.chattering_after < y.chattering_after and x.peak_torque_after <= y.peak_torque_after
+             for x, y in zip(am, rm)]
+    values = {"ARNN TV/s": [m.chattering_after for m in am], "RBFNN [3] TV/s": [m.chattering_after for m in rm],
+              "ARNN peak": [m.peak_torque_after for m in am], "RBFNN [3] peak": [m.peak_torque_after for m in rm]}
+    return Claim(claim, metric, values, holds, _verdict(holds), _joints_text(holds))
+
+
+def _variation(runs: _Runs) -> Claim:
     claim = "robust under parameter variation"
     metric = "RMS e over the variation (rad), ARNN < RBFNN; growth over the nominal run's same window"
     needed = ("arnn_dist", "rbfnn_dist", "arnn_payload", "rbfnn_payload", "arnn_mismatch", "rbfnn_mismatch")
-    if have(*needed):
-        values, holds, grew_less = {}, [], 0
-        for var, t_from in (("payload", PAYLOAD_STEP[0]), ("mismatch", sc.transient)):
-            err = {who: [window_rms_error(results[f"{who}_{var}"], j, t_from) for j in joints]
-                   for who in ("arnn", "rbfnn")}
-            growth = {who: [e / window_rms_error(results[f"{who}_dist"], j, t_from)
-                            for j, e in zip(joints, err[who])] for who in ("arnn", "rbfnn")}
-            values[f"ARNN, {var}"] = err["arnn"]
-            values[f"RBFNN [3], {var}"] = err["rbfnn"]
-            values[f"ARNN growth, {var}"] = growth["arnn"]
-            values[f"RBFNN [3] growth, {var}"] = growth["rbfnn"]
-            holds += [math.isfinite(a) and (not math.isfinite(b) or a < b) for a, b in zip(err["arnn"], err["rbfnn"])]
-            grew_less += sum(a <= b for a, b in zip(growth["arnn"], growth["rbfnn"]))
-        out.append(Claim(claim, metric, values, holds, _verdict(holds),
-                         f"the ARNN's error is the smaller in {sum(holds)} of {len(holds)} (joint, variation) pairs; "
-                         f"it grows the less in {grew_less} of {len(holds)}"))
-    else:
-        out.append(_missing(claim, metric, ("fig4", "payload", "mismatch")))
-    # 5. disturbance
+    if not runs.have(*needed):
+        return _missing(claim, metric, ("fig4", "payload", "mismatch"))
+    joints = range(1, SCENARIOS["fig4"].n_joints + 1)
+    values, holds, grew_less = {}, [], 0
+    for var, t_from in (("payload", PAYLOAD_STEP[0]), ("mismatch", SCENARIOS["fig4"].transient)):
+        err = {who: [window_rms_error(runs.results[f"{who}_{var}"], j, t_from) for j in joints]
+               for who in ("arnn", "rbfnn")}
+        growth = {who: [e / window_rms_error(runs.results[f"{who}_dist"], j, t_from)
+                        for j, e in zip(joints, err[who])] for who in ("arnn", "rbfnn")}
+        values[f"ARNN, {var}"] = err["arnn"]
+        values[f"RBFNN [3], {var}"] = err["rbfnn"]
+        values[f"ARNN growth, {var}"] = growth["arnn"]
+        values[f"RBFNN [3] growth, {var}"] = growth["rbfnn"]
+        holds += [math.isfinite(a) and (not math.isfinite(b) or a < b) for a, b in zip(err["arnn"], err["rbfnn"])]
+        grew_less += sum(a <= b for a, b in zip(growth["arnn"], growth["rbfnn"]))
+    return Claim(claim, metric, values, holds, _verdict(holds),
+                 f"the ARNN's error is the smaller in {sum(holds)} of {len(holds)} (joint, variation) pairs; "
+                 f"it grows the less in {grew_less} of {len(holds)}")
+
+
+def _disturbance(runs: _Runs) -> Claim:
     claim = "robust under the external disturbance"
     metric = "RMS e after the transient (rad), ARNN < RBFNN with the disturbance; ARNN with / without"
-    if have("arnn_dist", "rbfnn_dist", "arnn_nodist"):
-        a = [m.rms_error_after for m in metrics("arnn_dist", "fig4")]
-        r = [m.rms_error_after for m in metrics("rbfnn_dist", "fig4")]
-        a0 = [m.rms_error_after for m in metrics("arnn_nodist", "fig5")]
-        holds = [math.isfinite(x) and (not math.isfinite(y) or x < y) for x, y in zip(a, r)]
-        ratio = [x / y if y else math.nan for x, y in zip(a, a0)]
-        out.append(Claim(claim, metric, {"ARNN": a, "RBFNN [3]": r, "ARNN with / without": ratio}, holds,
-                         _verdict(holds), _joints_text(holds)))
-    else:
-        out.append(_missing(claim, metric, ("fig4", "fig5")))
-    return out
+    if not runs.have("arnn_dist", "rbfnn_dist", "arnn_nodist"):
+        return _missing(claim, metric, ("fig4", "fig5"))
+    a = [m.rms_error_after for m in runs.metrics("arnn_dist", "fig4")]
+    r = [m.rms_error_after for m in runs.metrics("rbfnn_dist", "fig4")]
+    a0 = [m.rms_error_after for m in runs.metrics("arnn_nodist", "fig5")]
+    holds = [math.isfinite(x) and (not math.isfinite(y) or x < y) for x, y in zip(a, r)]
+    ratio = [x / y if y else math.nan for x, y in zip(a, a0)]
+    return Claim(claim, metric, {"ARNN": a, "RBFNN [3]": r, "ARNN with / without": ratio}, holds,
+                 _verdict(holds), _joints_text(holds))
+
+
+#: The claims' tests, one function of the campaign's runs each, in the table's order.
+CLAIM_TESTS = (_converge, _faster, _smoother, _variation, _disturbance)
 
 
 def _joints_text(holds: Sequence[bool]) -> str:
