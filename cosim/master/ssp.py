@@ -81,6 +81,69 @@ def _unit_of(v) -> str:
     return getattr(dt, "unit", None) or ""
 
 
+def _check_times(h: float, t0: float, t_stop: float) -> None:
+    if not (h > 0 and math.isfinite(h)):
+        raise CosimError(f"communication step h must be a positive finite number, not {h!r}")
+    if not (math.isfinite(t0) and math.isfinite(t_stop) and t_stop > t0):
+        raise CosimError(f"t_stop ({t_stop!r}) must be a finite time after t0 ({t0!r})")
+
+
+def _check_system(descriptions: Mapping[str, object], paths: Mapping[str, Path], conns: list[Connection],
+                  parameters: Mapping[str, Mapping[str, float]]) -> None:
+    """The connections and the parameter values of :func:`system_structure_xml` (see its Raises)."""
+    check_connections(descriptions, conns)
+    for inst, values in parameters.items():
+        if inst not in descriptions:
+            raise ParameterError(f"parameters given for unknown FMU instance {inst!r}; instances: {list(descriptions)}")
+        table = {v.name: v for v in descriptions[inst].modelVariables}
+        for pname, value in values.items():
+            v = table.get(pname)
+            if v is None or v.causality != "parameter":
+                raise ParameterError(f"{inst}: {pname!r} is not a parameter of {paths[inst].name}")
+            if not math.isfinite(float(value)):
+                raise ParameterError(f"{inst}.{pname}: value {value!r} is not a finite number")
+
+
+def _component(elements, inst: str, md, path: Path, values: Mapping[str, float], units_used: dict) -> None:
+    """One FMU instance as an ``ssd:Component``: its Real connectors and its parameter bindings
+    (the units it uses added to ``units_used``)."""
+    comp = ET.SubElement(elements, _q("ssd", "Component"), {
+        "name": inst,
+        "type": "application/x-fmu-sharedlibrary",
+        "source": f"{RESOURCES}/{path.name}",
+    })
+    connectors = ET.SubElement(comp, _q("ssd", "Connectors"))
+    for v in md.modelVariables:
+        if v.causality not in ("input", "output"):
+            continue
+        if v.type != "Real":
+            raise CosimError(f"{inst}.{v.name} is {v.type}; this exporter writes Real connectors only")
+        c = ET.SubElement(connectors, _q("ssd", "Connector"), {"name": v.name, "kind": v.causality})
+        unit = _unit_of(v)
+        ET.SubElement(c, _q("ssc", "Real"), {"unit": unit} if unit else {})
+        if unit:
+            units_used[unit] = next((u for u in md.unitDefinitions if u.name == unit), None)
+    if values:
+        bindings = ET.SubElement(comp, _q("ssd", "ParameterBindings"))
+        binding = ET.SubElement(bindings, _q("ssd", "ParameterBinding"))
+        pv = ET.SubElement(binding, _q("ssd", "ParameterValues"))
+        pset = ET.SubElement(pv, _q("ssv", "ParameterSet"), {"version": "1.0", "name": f"{inst}_parameters"})
+        plist = ET.SubElement(pset, _q("ssv", "Parameters"))
+        for pname, value in values.items():
+            p = ET.SubElement(plist, _q("ssv", "Parameter"), {"name": pname})
+            ET.SubElement(p, _q("ssv", "Real"), {"value": _number(value)})
+
+
+def _default_experiment(root, t0: float, t_stop: float, h: float) -> None:
+    """The ``ssd:DefaultExperiment``, with the step as the OSP ``FixedStepAlgorithm`` annotation."""
+    experiment = ET.SubElement(root, _q("ssd", "DefaultExperiment"),
+                               {"startTime": _number(t0), "stopTime": _number(t_stop)})
+    annotations = ET.SubElement(experiment, _q("ssd", "Annotations"))
+    annotation = ET.SubElement(annotations, _q("ssc", "Annotation"), {"type": "com.opensimulationplatform"})
+    algorithm = ET.SubElement(annotation, _q("osp", "Algorithm"))
+    ET.SubElement(algorithm, _q("osp", "FixedStepAlgorithm"), {"baseStepSize": _number(h)})
+
+
 def system_structure_xml(
     fmus: Mapping[str, str | Path],
     connections: Iterable[Connection | str],
@@ -118,26 +181,12 @@ def system_structure_xml(
     CosimError
         ``h``, ``t0`` or ``t_stop`` are not usable, or the result fails the SSP 1.0 schema.
     """
-    if not (h > 0 and math.isfinite(h)):
-        raise CosimError(f"communication step h must be a positive finite number, not {h!r}")
-    if not (math.isfinite(t0) and math.isfinite(t_stop) and t_stop > t0):
-        raise CosimError(f"t_stop ({t_stop!r}) must be a finite time after t0 ({t0!r})")
+    _check_times(h, t0, t_stop)
     paths = {inst: Path(p) for inst, p in fmus.items()}
     descriptions = {inst: _read_description(p) for inst, p in paths.items()}
     conns = as_connections(connections)
-    check_connections(descriptions, conns)
     parameters = parameters or {}
-    for inst, values in parameters.items():
-        if inst not in descriptions:
-            raise ParameterError(f"parameters given for unknown FMU instance {inst!r}; instances: {list(descriptions)}")
-        table = {v.name: v for v in descriptions[inst].modelVariables}
-        for pname, value in values.items():
-            v = table.get(pname)
-            if v is None or v.causality != "parameter":
-                raise ParameterError(f"{inst}: {pname!r} is not a parameter of {paths[inst].name}")
-            if not math.isfinite(float(value)):
-                raise ParameterError(f"{inst}.{pname}: value {value!r} is not a finite number")
-
+    _check_system(descriptions, paths, conns, parameters)
     for prefix, uri in NS.items():
         ET.register_namespace(prefix, uri)
     root = ET.Element(_q("ssd", "SystemStructureDescription"), {"version": "1.0", "name": name})
@@ -145,32 +194,7 @@ def system_structure_xml(
     elements = ET.SubElement(system, _q("ssd", "Elements"))
     units_used: dict[str, object] = {}
     for inst, md in descriptions.items():
-        comp = ET.SubElement(elements, _q("ssd", "Component"), {
-            "name": inst,
-            "type": "application/x-fmu-sharedlibrary",
-            "source": f"{RESOURCES}/{paths[inst].name}",
-        })
-        connectors = ET.SubElement(comp, _q("ssd", "Connectors"))
-        for v in md.modelVariables:
-            if v.causality not in ("input", "output"):
-                continue
-            if v.type != "Real":
-                raise CosimError(f"{inst}.{v.name} is {v.type}; this exporter writes Real connectors only")
-            c = ET.SubElement(connectors, _q("ssd", "Connector"), {"name": v.name, "kind": v.causality})
-            unit = _unit_of(v)
-            ET.SubElement(c, _q("ssc", "Real"), {"unit": unit} if unit else {})
-            if unit:
-                units_used[unit] = next((u for u in md.unitDefinitions if u.name == unit), None)
-        values = parameters.get(inst, {})
-        if values:
-            bindings = ET.SubElement(comp, _q("ssd", "ParameterBindings"))
-            binding = ET.SubElement(bindings, _q("ssd", "ParameterBinding"))
-            pv = ET.SubElement(binding, _q("ssd", "ParameterValues"))
-            pset = ET.SubElement(pv, _q("ssv", "ParameterSet"), {"version": "1.0", "name": f"{inst}_parameters"})
-            plist = ET.SubElement(pset, _q("ssv", "Parameters"))
-            for pname, value in values.items():
-                p = ET.SubElement(plist, _q("ssv", "Parameter"), {"name": pname})
-                ET.SubElement(p, _q("ssv", "Real"), {"value": _number(value)})
+        _component(elements, inst, md, paths[inst], parameters.get(inst, {}), units_used)
     connections_el = ET.SubElement(system, _q("ssd", "Connections"))
     for c in conns:
         ET.SubElement(connections_el, _q("ssd", "Connection"), {
@@ -182,12 +206,7 @@ def system_structure_xml(
         for unit, definition in sorted(units_used.items()):
             u = ET.SubElement(units, _q("ssc", "Unit"), {"name": unit})
             ET.SubElement(u, _q("ssc", "BaseUnit"), _base_unit_attributes(definition))
-    experiment = ET.SubElement(root, _q("ssd", "DefaultExperiment"),
-                               {"startTime": _number(t0), "stopTime": _number(t_stop)})
-    annotations = ET.SubElement(experiment, _q("ssd", "Annotations"))
-    annotation = ET.SubElement(annotations, _q("ssc", "Annotation"), {"type": "com.opensimulationplatform"})
-    algorithm = ET.SubElement(annotation, _q("osp", "Algorithm"))
-    ET.SubElement(algorithm, _q("osp", "FixedStepAlgorithm"), {"baseStepSize": _number(h)})
+    _default_experiment(root, t0, t_stop, h)
     ET.indent(root, space="  ")
     text = '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
     validate_ssd(text)
