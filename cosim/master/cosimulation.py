@@ -66,14 +66,14 @@ from pathlib import Path
 from cosim.errors import CosimError, ParameterError
 from cosim.master.connections import Connection, as_connections, check_connections, step_order
 from cosim.master.divergence import diagnose
-from cosim.master.drive import STEPPERS, StepFunction, Stepper, drive
+from cosim.master.drive import STEPPERS, StepFunction, Stepper, drive  # noqa: F401 - STEPPERS re-exported
 from cosim.master.events import ParameterEvent, ScheduledEvent, schedule
 from cosim.master.fastloop.stream import RowStream, chunk_rows, drain
 from cosim.master.fmu import FMUFile, FMUInstance, load_fmu
-from cosim.master.options import CHUNK, DEFAULT_BOUND, SCHEMES, RunOptions
+from cosim.master.options import CHUNK, DEFAULT_BOUND, SCHEMES, RunOptions  # noqa: F401 - SCHEMES re-exported
 from cosim.master.plan import ExchangePlan, check_record
 from cosim.master.run_result import RunRecord, run_result
-from cosim.master.stepper import StepState, Stop, advance, allocate, exchange_once, window_stats
+from cosim.master.stepper import StepState, Stop, advance, allocate, exchange_once  # noqa: F401 - advance re-exported
 from cosim.results.result import SimulationResult, qualified
 
 #: Documented here: CoSimulation. Also importable from here, for the compiled stepper and older
@@ -289,13 +289,9 @@ class CoSimulation:
             divergence = None if stop is None else diagnose(stop, plan, state, instances)  # before a reset clears the logs
             self._keep_or_free(instances, stop, interrupted)
             streamed = _finish(state, rows)
-        how = RunRecord(divergence, interrupted, stepper, applied, _time.perf_counter() - wall0, loop_s)
-        result = run_result(self, plan, state, opts, n_steps, how, streamed)
-        if stats_from is not None:
-            result.metadata["window"] = window_stats(state, plan.input_names)
-        result.metadata["events"] = [s.to_json(opts) for s in timed]
-        result.metadata["stream"] = None if stream is None else str(stream)
-        return result
+        how = RunRecord(divergence, interrupted, stepper, applied, _time.perf_counter() - wall0, loop_s, timed,
+                        None if stream is None else str(stream))
+        return run_result(self, plan, state, opts, n_steps, how, streamed)
 
     def _instances(self) -> list[FMUInstance]:
         """The instances of a run, in stepping order: the kept ones when they match, else new ones."""

@@ -12,21 +12,23 @@ from __future__ import annotations
 import functools
 import platform
 import sys
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from cosim.master.options import RunOptions
 from cosim.master.plan import ExchangePlan
-from cosim.master.stepper import StepState
+from cosim.master.events import ScheduledEvent
+from cosim.master.stepper import StepState, window_stats
 from cosim.results.result import Divergence, SimulationResult, split_qualified
 
 
 @dataclass(frozen=True)
 class RunRecord:
     """How one run went: its stop (``divergence``, ``interrupted``), the stepper that ran it,
-    the parameters in effect after initialisation, and its wall and stepping times (s)."""
+    the parameters in effect after initialisation, its wall and stepping times (s), the events
+    it applied and the file its rows were streamed to (``None``: in memory)."""
 
     divergence: Divergence | None
     interrupted: bool
@@ -34,6 +36,8 @@ class RunRecord:
     applied: Mapping[str, Mapping[str, float]]
     wall_s: float
     loop_s: float
+    events: Sequence[ScheduledEvent] = ()
+    stream: str | None = None
 
 
 def run_result(sim, plan: ExchangePlan, state: StepState, opts: RunOptions, n_steps: int, record: RunRecord,
@@ -82,6 +86,10 @@ def run_result(sim, plan: ExchangePlan, state: StepState, opts: RunOptions, n_st
         "versions": package_versions(),
         "loop_time_s": record.loop_s,
     }
+    if opts.stats_from is not None:
+        meta["window"] = window_stats(state, plan.input_names)
+    meta["events"] = [s.to_json(opts) for s in record.events]
+    meta["stream"] = record.stream
     return SimulationResult(time=time_, signals=signals, units=units, divergence=record.divergence,
                             interrupted=record.interrupted, metadata=meta)
 
