@@ -401,10 +401,7 @@ def run_sweep(
     """
     if not (0 < rtol < 1):
         raise SweepError(f"rtol must be in (0, 1), not {rtol!r}")
-    used = {ident for lp in loops for ident in lp.members().values()}
-    missing = used - set(fmus)
-    if missing:
-        raise SweepError(f"no FMU given for {sorted(missing)}; pass fmus={{identifier: path}} (arnn-cosim build)")
+    used = _models_of(loops, fmus)
     if steps is None:
         steps = default_steps(loops)
     grid = plan_grid(loops, steps, t_stop, schemes, variations, recording)
@@ -425,13 +422,24 @@ def run_sweep(
     rows = [o.row for _, members in groups.items() for _, o in members]
     rows += [o.row for _, o in sorted(bis_out, key=lambda co: (list(groups).index(co[0].group), -co[0].h))]
     settings = {"t_stop": t_stop, "boundary_t_stop": boundary_t_stop, "schemes": list(schemes), "rtol": rtol,
-                "steps": _json_steps(steps), "sample": recording.sample, "bound": recording.bound,
-                "e_tol": recording.e_tol, "tau_max": recording.tau_max, "t_settle": recording.t_settle,
-                "growth": recording.growth,
+                "steps": _json_steps(steps), **_recording_json(recording),
                 "variations": [v.label for v in variations], "loops": [lp.key for lp in loops],
                 "fmus": {k: str(v) for k, v in fmus.items() if k in used}}
     outcomes = {o.row.key: o for _, members in groups.items() for _, o in members}
     return SweepResult(rows, results, settings, _time.perf_counter() - wall0, n_cached, n_run, outcomes, backend)
+
+
+def _recording_json(recording: Recording) -> dict[str, float]:
+    return {name: getattr(recording, name) for name in ("sample", "bound", "e_tol", "tau_max", "t_settle", "growth")}
+
+
+def _models_of(loops: Sequence[ClosedLoop], fmus: Mapping[str, object]) -> set[str]:
+    """The model identifiers the loops use, each with a file in ``fmus`` (a :class:`SweepError` otherwise)."""
+    used = {ident for lp in loops for ident in lp.members().values()}
+    missing = used - set(fmus)
+    if missing:
+        raise SweepError(f"no FMU given for {sorted(missing)}; pass fmus={{identifier: path}} (arnn-cosim build)")
+    return used
 
 
 def _group_result(members: list[tuple[Case, Outcome]], bracket: Bracket, bisection: Sequence[Outcome],
