@@ -406,17 +406,9 @@ def run_sweep(
         steps = default_steps(loops)
     grid = plan_grid(loops, steps, t_stop, schemes, variations, recording)
     wall0 = _time.perf_counter()
-    bar = _Progress(progress)
-    try:
-        with Executor({k: fmus[k] for k in used}, workers=workers, scheduler=scheduler,
-                      cache=RunCache(cache_dir), progress=bar) as ex:
-            groups = _groups(grid, ex.run(grid))
-            brackets = {g: initial_bracket([c.h for c, o in members], [o.row.stable for c, o in members])
-                        for g, members in groups.items()}
-            bis_out = _bisect(ex, groups, brackets, rtol, boundary_t_stop) if bisect else []
-            backend, n_cached, n_run = ex.backend, ex.n_cached, ex.n_run
-    finally:
-        bar.close()
+    executor = Executor({k: fmus[k] for k in used}, workers=workers, scheduler=scheduler, cache=RunCache(cache_dir))
+    groups, brackets, bis_out = _run_study(executor, grid, rtol, boundary_t_stop if bisect else None, progress)
+    backend, n_cached, n_run = executor.backend, executor.n_cached, executor.n_run
     results = [_group_result(members, brackets[g], [o for c, o in bis_out if c.group == g], predict)
                for g, members in groups.items()]
     rows = [o.row for _, members in groups.items() for _, o in members]
@@ -431,6 +423,22 @@ def run_sweep(
 
 def _recording_json(recording: Recording) -> dict[str, float]:
     return {name: getattr(recording, name) for name in ("sample", "bound", "e_tol", "tau_max", "t_settle", "growth")}
+
+
+def _run_study(ex: Executor, grid: Sequence[Case], rtol: float, boundary_t_stop: float | None,
+               progress: bool | None):
+    """The grid's groups, their brackets and the boundary search's runs (none for
+    ``boundary_t_stop=None``), run on ``ex`` (closed after) with a progress bar (:class:`_Progress`)."""
+    ex.progress = _Progress(progress)
+    try:
+        with ex:
+            groups = _groups(grid, ex.run(grid))
+            brackets = {g: initial_bracket([c.h for c, o in members], [o.row.stable for c, o in members])
+                        for g, members in groups.items()}
+            bis_out = _bisect(ex, groups, brackets, rtol, boundary_t_stop) if boundary_t_stop is not None else []
+    finally:
+        ex.progress.close()
+    return groups, brackets, bis_out
 
 
 def _models_of(loops: Sequence[ClosedLoop], fmus: Mapping[str, object]) -> set[str]:
