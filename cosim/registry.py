@@ -1,14 +1,21 @@
 """The models of the project, in one place: every command, scenario and study reads this table.
 
-==========================  ================  ==========================  =========================================
-model identifier (FMU)      CLI name          label                       spec builder
-==========================  ================  ==========================  =========================================
-``ManipulatorPlant``        ``plant``         plant                       ``plant.fmu_spec.manipulator_spec``
-``ARNNController``          ``arnn``          ARNN                        ``controller.fmu_spec.arnn_spec``
-``RBFNNController``         ``rbfnn``         RBFNN [3]                   ``controller.fmu_spec.rbfnn_spec``
-``BacksteppingController``  ``backstepping``  backstepping (exact model)  ``controller.fmu_spec.backstepping_spec``
-``PDController``            ``pd``            PD                          ``controller.fmu_spec.pd_spec``
-==========================  ================  ==========================  =========================================
+===============================  ======================  ============================  ================================================
+model identifier (FMU)           CLI name                label                         spec builder
+===============================  ======================  ============================  ================================================
+``ManipulatorPlant``             ``plant``               plant                         ``plant.fmu_spec.manipulator_spec``
+``ARNNController``               ``arnn``                ARNN                          ``controller.fmu_spec.arnn_spec``
+``RBFNNController``              ``rbfnn``               RBFNN [3]                     ``controller.fmu_spec.rbfnn_spec``
+``BacksteppingController``       ``backstepping``        backstepping (exact model)    ``controller.fmu_spec.backstepping_spec``
+``PDController``                 ``pd``                  PD                            ``controller.fmu_spec.pd_spec``
+``ARNNServoController``          ``arnn-servo``          ARNN (servo variant)          ``controller.fmu_spec.arnn_servo_spec``
+``BacksteppingServoController``  ``backstepping-servo``  backstepping (servo variant)  ``controller.fmu_spec.backstepping_servo_spec``
+``PDServoController``            ``pd-servo``            PD (servo variant)            ``controller.fmu_spec.pd_servo_spec``
+===============================  ======================  ============================  ================================================
+
+The three servo variants are the laws with the servo-rate techniques compiled in (command
+filter, weight projection, torque saturation; :mod:`controller.servo` designs their gains for a
+sampling period).
 
 The spec builders are imported only when a spec is asked for, so reading the table costs nothing
 (``arnn-cosim --help`` stays fast).  Each builder called with no argument gives the paper's
@@ -18,6 +25,7 @@ model: the 3-link arm with tip masses, or the controller with the paper's parame
 from __future__ import annotations
 
 import difflib
+import functools
 import importlib
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -57,6 +65,7 @@ class Model:
         return getattr(importlib.import_module(module), function)()
 
 
+#: The plant: the paper's 3-link arm.
 PLANT = Model("ManipulatorPlant", "plant", "plant", "plant", "plant.fmu_spec:manipulator_spec")
 ARNN = Model("ARNNController", "arnn", "ARNN", "controller", "controller.fmu_spec:arnn_spec")
 RBFNN = Model("RBFNNController", "rbfnn", "RBFNN [3]", "controller", "controller.fmu_spec:rbfnn_spec")
@@ -96,6 +105,13 @@ def model(name: str) -> Model:
     close = difflib.get_close_matches(name, known, n=3)
     hint = f" (did you mean {' or '.join(repr(c) for c in close)}?)" if close else ""
     raise ScenarioError(f"unknown model {name!r}{hint}; known: {', '.join(MODELS)}")
+
+
+@functools.lru_cache(maxsize=None)
+def spec(name: str):
+    """The :class:`fmu_src.spec.ModelSpec` of the model ``name`` (identifier or CLI name), built once
+    per process (a plant spec derives the dynamics symbolically: about a second)."""
+    return model(name).spec()
 
 
 def controller(name: str) -> Model:

@@ -9,7 +9,7 @@ What it writes into ``--out`` (default ``results/``)::
     experiment.toml                    what ran: rerun it with --experiment
     manifest.json                      every file above with its SHA-256, written last
 
-Parameters use the FMU variable names (:mod:`cosim.master.assignments`)::
+Parameters use the FMU variable names (:mod:`cosim.experiments.parameters`)::
 
     arnn-cosim run --scenarios fig4 -p plant.m[3]=3.2 -p controller.L2=40 -p arnn.k_M=10
 
@@ -59,10 +59,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="stop time in s, a whole number of steps (default: the scenarios', 10)")
     parser.add_argument("--scheme", choices=("gauss-seidel", "jacobi"), default=None,
                         help="master ordering (default: gauss-seidel, sampled-data control with a zero-order hold)")
-    parser.add_argument("--loop", choices=("auto", "python", "fast"), default="auto",
-                        help="stepping loop: the compiled one (fast), the Python one, or auto (default: the "
-                             "compiled loop when gcc can build it; both give bit-identical results)")
+    parser.add_argument("--stepper", choices=("auto", "python", "fast"), default="auto",
+                        help="stepping implementation: the compiled one (fast), the Python one, or auto "
+                             "(default: the compiled one when gcc can build it; both give bit-identical results)")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    parser.add_argument("--wide", action="store_true",
+                        help="print the tables one line per run and joint, however wide (the layout of "
+                             "metrics.txt), instead of fitting them to the terminal")
     bars = parser.add_mutually_exclusive_group()
     bars.add_argument("--progress", action="store_true", default=None,
                       help="progress bars even when stderr is not a terminal")
@@ -85,21 +88,14 @@ def main(args: argparse.Namespace) -> int:
     progress = False if args.no_progress else (True if args.progress else None)
     campaign = run_scenarios(
         exp.scenarios, out=out, fmu_dir=exp.fmu_dir or FMU_DIR, h=exp.h, t_stop=exp.t_stop,
-        scheme=exp.scheme or "gauss-seidel", loop=args.loop, figures=not args.no_figures,
+        scheme=exp.scheme or "gauss-seidel", stepper=args.stepper, figures=not args.no_figures,
         progress=progress, parameters=exp.parameters, experiment=exp,
     )
-    from cosim.experiments.claims import format_claims
+    from cosim.experiments.text import terminal_width, wrap
 
-    print()
-    print(campaign.table())
-    print("== the paper's claims, tested (claims.txt, claims.json) ==")
-    print(format_claims(campaign.claims()))
-    print()
-    if not args.no_figures:
-        print(f"figures: {len(campaign.files.get('figures', []))} PNG files in {out / 'figures'}/")
-    print(f"results: {out}/runs/ (npz, json, csv per run), {out}/metrics.txt, {out}/metrics.json, "
-          f"{out}/experiment.toml, {out}/manifest.json")
+    width = None if args.wide else terminal_width()
+    print(campaign.report(out, figures=not args.no_figures, width=width))
     if campaign.diverged:
-        print(f"diverged: {', '.join(campaign.diverged)} (see the table; partial results saved)",
+        print(wrap(f"diverged: {', '.join(campaign.diverged)} (see the table; partial results saved)", width),
               file=sys.stderr)
     return campaign.status

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import collections
 import ctypes
+import itertools
 import shutil
 import tempfile
 import weakref
@@ -26,10 +27,41 @@ from pathlib import Path
 from cosim.errors import FMUCallError, FMULoadError, ParameterError
 from cosim.results.manifest import sha256_of
 
-#: Instance name -> its log buffer; filled while instances exist (see FMUInstance._make_callbacks).
-_LOGS: dict[str, collections.deque] = {}
+#: Log buffers of the live FMI 2.0 instances, by the ``componentEnvironment`` token each passes to
+#: its logger (see FMUInstance._make_callbacks); and by instance name, for a message without one.
+_LOGS: dict[int, collections.deque] = {}
+_LOGS_BY_NAME: dict[str, collections.deque] = {}
+_TOKENS = itertools.count(1)
 
 _STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
+
+
+def _route_log(env, instance_name, status, category, message) -> None:
+    """The FMI 2.0 logger of every instance: the message into the log of the instance whose
+    ``componentEnvironment`` token ``env`` is (by name for a message without one), so that two
+    live instances of one name (two co-simulations of one study worker) each keep their own."""
+    name = (instance_name or b"").decode("utf-8", "replace")
+    target = _LOGS.get(env) if env else _LOGS_BY_NAME.get(name)
+    if target is not None:
+        target.append((int(status), (category or b"").decode("utf-8", "replace"),
+                       (message or b"").decode("utf-8", "replace")))
+
+
+_LOGGER = []
+
+
+def _logger_thunk():
+    """The one ctypes thunk of :func:`_route_log`, alive as long as the process.
+
+    FMPy's C logger proxy keeps one Python callback for the whole process, the last one
+    registered: a thunk owned by an instance would be freed with it while the proxy still calls
+    it for the others (a crash when a kept instance logs after a newer one was freed).
+    """
+    if not _LOGGER:
+        from fmpy.fmi2 import fmi2CallbackLoggerTYPE
+
+        _LOGGER.append(fmi2CallbackLoggerTYPE(_route_log))
+    return _LOGGER[0]
 
 
 def status_name(status: int) -> str:
@@ -220,7 +252,7 @@ class _ScalarView:
 
 class _Fmi3Calls:
     """The FMI 2.0 calls the master makes, on an FMI 3.0 instance (names and signatures of
-    ``fmi2*``, so :func:`cosim.master.cosimulation.advance` drives both versions alike).
+    ``fmi2*``, so :func:`cosim.master.stepper.advance` drives both versions alike).
 
     ``fmi2SetupExperiment`` records its arguments for ``fmi3EnterInitializationMode``;
     ``fmi2GetReal``/``fmi2SetReal`` take scalar-view value references (:func:`scalar_view`):
@@ -430,30 +462,15 @@ class FMUInstance:
 
     def _make_callbacks(self):
         from fmpy import calloc, free
-        from fmpy.fmi2 import (
-            fmi2CallbackAllocateMemoryTYPE,
-            fmi2CallbackFreeMemoryTYPE,
-            fmi2CallbackFunctions,
-            fmi2CallbackLoggerTYPE,
-        )
+        from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions
 
-        _LOGS[self.name] = self.log
-
-        def logger(env, instance_name, status, category, message):  # noqa: ARG001 (FMI signature)
-            # FMPy's C logger proxy keeps one Python callback for the whole process
-            # (the last one registered), so route each message by the instance name
-            # the FMU passes, not by which closure happens to be called.
-            name = (instance_name or b"").decode("utf-8", "replace")
-            target = _LOGS.get(name)
-            if target is not None:
-                target.append((int(status), (category or b"").decode("utf-8", "replace"),
-                               (message or b"").decode("utf-8", "replace")))
-
+        self._log_token = next(_TOKENS)
+        _LOGS[self._log_token] = _LOGS_BY_NAME[self.name] = self.log
         cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        cb.logger = _logger_thunk()
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        self._logger_ref = cb.logger  # keep the ctypes thunk alive
+        cb.componentEnvironment = self._log_token
         try:
             from fmpy.logging import addLoggerProxy
 
@@ -552,6 +569,7 @@ class FMUInstance:
         if terminate:
             self.functions["fmi2Terminate"](self.component)
         self.functions["fmi2FreeInstance"](self.component)
+        _LOGS.pop(getattr(self, "_log_token", None), None)
         self.component = None
         self.slave.component = None
         try:

@@ -33,7 +33,7 @@ What a study does, in order:
    (:func:`cosim.studies.stability.predicted_limit`), beside the measured one.
 
 Rows: one per run (grid and bisection), the columns listed in
-:data:`COLUMNS` plus per-joint metrics (``rms_error[i]``,
+:data:`~cosim.studies.row.COLUMNS` plus per-joint metrics (``rms_error[i]``,
 ``max_error_after[i]`` with the transient ``t_stop/2``, ``peak_torque[i]``,
 ``rms_torque_after[i]``) and deviations (``dev_max[i]``, ``dev_rms[i]``).
 
@@ -68,7 +68,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 import sys
 import time as _time
@@ -79,13 +78,18 @@ from types import MappingProxyType
 
 import numpy as np
 
+from cosim.experiments.closed_loop import ClosedLoop
+from cosim.experiments.scenarios import ARNN_DIST, ARNN_SERVO, BACKSTEPPING_DIST, PD_DIST, RBFNN_DIST
+from cosim.experiments.text import wrap
+from cosim.master.drive import stderr_is_terminal
 from cosim.results import strict_json
+from cosim.results.atomic import atomic_write_text
 from cosim.studies.convergence import OrderRange, asymptotic_range, deviation, observed_orders
-from cosim.studies.stability import Bracket, Prediction, initial_bracket, mass_matrix_function, predicted_limit
-from cosim.studies.plan import (
-    NOMINAL, Case, Loop, Recording, SweepError, Variation, halving_grid, loop_of_run, plan_grid, with_step,
-)
+from cosim.studies.plan import NOMINAL, Case, Recording, SweepError, Variation, halving_grid, plan_grid, with_step
+from cosim.studies.plots import error_figure, stability_figure
+from cosim.studies.row import COLUMNS, Deviation, StudyRow
 from cosim.studies.runner import Executor, Outcome, RunCache
+from cosim.studies.stability import Bracket, Prediction, initial_bracket, mass_matrix_function, predicted_limit
 
 #: Default stop time of every run (s); see the module docstring.
 DEFAULT_T_STOP = 2.0
@@ -98,7 +102,7 @@ DEFAULT_H_MIN_OTHERS = 1.5e-5
 DEFAULT_STEPS: tuple[float, ...] = tuple(halving_grid(DEFAULT_H_MAX, DEFAULT_H_MIN_OTHERS))
 
 
-def default_steps(loops: Sequence[Loop]) -> dict[str, list[float]]:
+def default_steps(loops: Sequence[ClosedLoop]) -> dict[str, list[float]]:
     """``{loop key: grid}``: ``4 ms 2^-k`` down to the controller's :data:`DEFAULT_H_MIN` (module docstring)."""
     return {lp.key: halving_grid(DEFAULT_H_MAX, DEFAULT_H_MIN.get(lp.key, DEFAULT_H_MIN_OTHERS))
             for lp in loops}
@@ -109,22 +113,14 @@ DEFAULT_RTOL = 0.01
 #: Controllers with a linearised prediction.
 PREDICTABLE = ("PDController", "BacksteppingController")
 
-#: The fixed columns of the table, in order.
-COLUMNS = ("loop", "label", "controller", "variation", "scheme", "h", "t_stop", "phase", "status", "verdict",
-           "t_diverged", "divergence", "error", "n_steps", "steps_done", "e_successive", "wall_s", "cached", "key")
-
-
-def default_loops(keys: Collection[str] | None = None) -> list[Loop]:
+def default_loops(keys: Collection[str] | None = None) -> list[ClosedLoop]:
     """The four controllers of the scenarios against the paper arm, with the disturbance (``tau_d = 2 sin t``),
     and the ARNN's servo-rate design for 1 ms (its largest stable step beside the paper law's).
 
-    ``keys`` (loop keys such as ``"pd_dist"``) keeps only those loops, in this order, without
-    building the others (the servo design computes its gains).
+    ``keys`` (loop keys such as ``"pd_dist"``) keeps only those loops, in this order.
     """
-    from cosim.experiments.scenarios import ARNN_DIST, ARNN_SERVO, BACKSTEPPING_DIST, PD_DIST, RBFNN_DIST
-
     runs = (ARNN_DIST, RBFNN_DIST, BACKSTEPPING_DIST, PD_DIST, ARNN_SERVO)
-    return [loop_of_run(r) for r in runs if keys is None or r.key in keys]
+    return [r for r in runs if keys is None or r.key in keys]
 
 
 @dataclass
@@ -168,104 +164,139 @@ def _finite(x):
 
 @dataclass
 class SweepResult:
-    """Rows (one per run) and the derived results per group."""
+    """Rows (one per run) and the derived results per group.
 
-    rows: list[dict]
+    The table (``to_csv``, ``to_json``) and the ``summary`` depend on the study's inputs only,
+    never on the machine, the number of workers, the order in which runs completed or the cache;
+    how the study was run (``wall_s``, ``backend``, ``n_run``, ``n_cached``, each row's wall time
+    and cache hit) is in ``timing_json`` and ``timing``.
+    """
+
+    rows: list[StudyRow]
     groups: list[GroupResult]
     settings: dict
     wall_s: float = 0.0
     n_cached: int = 0
     n_run: int = 0
     outcomes: dict = field(default_factory=dict, repr=False)
+    backend: str = ""
 
     # -- table -------------------------------------------------------------
 
     def columns(self) -> list[str]:
-        extra = sorted({k for r in self.rows for k in r} - set(COLUMNS) - {"traceback"}, key=_column_order)
-        return [*COLUMNS, *extra]
+        names = {k for r in self.rows for k in r.to_dict(timing=False)}
+        return [*COLUMNS, *sorted(names - set(COLUMNS) - {"traceback"}, key=_column_order)]
 
     def to_csv(self) -> str:
         buf = io.StringIO()
-        w = csv.DictWriter(buf, fieldnames=self.columns(), extrasaction="ignore", lineterminator="\n")
+        columns = self.columns()
+        w = csv.DictWriter(buf, fieldnames=columns, extrasaction="ignore", lineterminator="\n")
         w.writeheader()
         for r in self.rows:
-            w.writerow({k: _csv_value(r.get(k)) for k in self.columns()})
+            d = r.to_dict(timing=False)
+            w.writerow({k: strict_json.csv_cell(d.get(k)) for k in columns})
         return buf.getvalue()
 
     def to_json(self) -> dict:
-        return {"settings": self.settings, "wall_s": self.wall_s, "n_cached": self.n_cached, "n_run": self.n_run,
-                "groups": [g.to_json() for g in self.groups],
-                "rows": [{k: _json_value(v) for k, v in r.items()} for r in self.rows]}
+        return {"settings": self.settings, "groups": [g.to_json() for g in self.groups],
+                "rows": [{k: _json_value(v) for k, v in r.to_dict(timing=False).items()} for r in self.rows]}
+
+    def timing_json(self) -> dict:
+        """How the study was run: back end, wall time, runs made and read from the cache, and per row."""
+        return {"backend": self.backend, "wall_s": self.wall_s, "n_run": self.n_run, "n_cached": self.n_cached,
+                "rows": [{"key": r.key, "phase": r.phase, "wall_s": _json_value(r.wall_s), "cached": r.cached}
+                         for r in self.rows]}
+
+    def timing(self) -> str:
+        """One line: the runs made and read from the cache, the wall time and the back end."""
+        return (f"{len(self.rows)} runs ({self.n_run} run, {self.n_cached} from the cache) in {self.wall_s:.1f} s "
+                f"on {self.backend}")
 
     def save(self, out: str | Path, figures: bool = True) -> dict[str, Path]:
-        """Write ``table.csv``, ``table.json``, ``summary.txt`` and (optionally) ``figures/*.png`` into ``out``."""
-        from cosim.results.atomic import atomic_write_text
-
+        """Write ``table.csv``, ``table.json``, ``summary.txt``, ``timing.json`` and (optionally)
+        ``figures/*.png`` into ``out``."""
         out = Path(out)
         written = {
             "csv": atomic_write_text(out / "table.csv", self.to_csv()),
             "json": atomic_write_text(out / "table.json", strict_json.dumps(self.to_json(), indent=1)),
             "summary": atomic_write_text(out / "summary.txt", self.summary() + "\n"),
+            "timing": atomic_write_text(out / "timing.json", strict_json.dumps(self.timing_json(), indent=1)),
         }
         if figures:
-            from cosim.studies.plots import error_figure, stability_figure
-
             written["errors"] = error_figure(self, out / "figures" / "sweep_error_vs_h.png")
             written["stability"] = stability_figure(self, out / "figures" / "sweep_stability_map.png")
         return written
 
     # -- summary -------------------------------------------------------------
 
-    def summary(self) -> str:
-        """A short text summary: per group the order, the limit, the prediction; then failures."""
+    def summary(self, width: int | None = None) -> str:
+        """A short text summary: per group the order, the limit, the prediction; then failures.
+
+        One line per group when ``width`` is ``None`` (the layout of ``summary.txt``) or that
+        table fits in it; else one block per group, one line per result.
+        """
         s = self.settings
-        lines = [f"step-size study: {len(self.rows)} runs ({self.n_run} run, {self.n_cached} from the cache) "
-                 f"in {self.wall_s:.1f} s on {s['backend']}; grid runs t_stop = {s['t_stop']:g} s, boundary "
-                 f"search {s['boundary_t_stop']:g} s runs to rtol = {s['rtol']:g}; stable: e <= {s['e_tol']:g} rad "
-                 f"in the last quarter, |tau| <= {s['tau_max']:g} N m after {s['t_settle']:g} s, no growth", ""]
+        lines = [wrap(f"step-size study: {len(self.rows)} runs; grid runs t_stop = {s['t_stop']:g} s, boundary "
+                      f"search {s['boundary_t_stop']:g} s runs to rtol = {s['rtol']:g}; stable: e <= "
+                      f"{s['e_tol']:g} rad in the last quarter, |tau| <= {s['tau_max']:g} N m after "
+                      f"{s['t_settle']:g} s, no growth", width), ""]
         head = ["loop", "variation", "scheme", "observed order (stable halvings)", "largest stable h [s]",
                 "predicted (linearised) [s]"]
-        body = []
-        for g in self.groups:
-            b = g.bracket
-            if b.h_hi is None:
-                lim = f">= {b.h_lo:.4g} (all grid steps stable)"
-            elif b.h_lo is None:
-                lim = f"< {b.h_hi:.4g} (no grid step stable)"
-            else:
-                lim = f"{b.h_lo:.4g} .. {b.h_hi:.4g}"
-            if b.nonmonotone:
-                lim += f"; NON-MONOTONE: stable again at {', '.join(f'{h:.3g}' for h in b.nonmonotone)}"
-            pred = "-"
-            if g.prediction is not None:
-                pred = f"{g.prediction.h_limit:.4g}"
-                if b.h_lo is not None and b.h_hi is not None and math.isfinite(g.prediction.h_limit):
-                    pred += f" (measured/predicted {math.sqrt(b.h_lo * b.h_hi) / g.prediction.h_limit:.2f})"
-            order = g.order.describe() if math.isfinite(g.order.p) else "-"
-            body.append([g.label, g.variation, g.scheme, order, lim, pred])
+        body = [[g.label, g.variation, g.scheme, _order_text(g), _limit_text(g), _prediction_text(g)]
+                for g in self.groups]
         widths = [max(len(x) for x in col) for col in zip(head, *body)]
-        fmt = lambda cells: "  ".join(c.ljust(w) for c, w in zip(cells, widths)).rstrip()
-        lines += [fmt(head), fmt(["-" * w for w in widths]), *[fmt(b) for b in body]]
-        counts = {}
+        fmt = lambda cells: "  ".join(c.ljust(w) for c, w in zip(cells, widths)).rstrip()  # noqa: E731
+        table = [fmt(head), fmt(["-" * w for w in widths]), *[fmt(b) for b in body]]
+        if width is None or max(len(t) for t in table) <= width:
+            lines += table
+        else:
+            for b in body:
+                lines += [wrap(" / ".join(b[:3]), width),
+                          *(wrap(f"    {name}: {value}", width, indent="        ")
+                            for name, value in zip(head[3:], b[3:]))]
+        counts: dict[str, int] = {}
         for r in self.rows:
-            counts[r["verdict"]] = counts.get(r["verdict"], 0) + 1
-        lines += ["", "verdicts: " + ", ".join(f"{v} {n}" for v, n in sorted(counts.items()))]
-        errors = [r for r in self.rows if r["status"] == "error"]
+            counts[r.verdict] = counts.get(r.verdict, 0) + 1
+        lines += ["", wrap("verdicts: " + ", ".join(f"{v} {n}" for v, n in sorted(counts.items())), width)]
+        errors = [r for r in self.rows if not r.ok]
         for r in errors[:5]:
-            lines.append(f"  ERROR {r['loop']} {r['scheme']} h={r['h']:.4g}: {r['error']}")
+            lines.append(wrap(f"  ERROR {r.loop} {r.scheme} h={r.h:.4g}: {r.error}", width))
         if len(errors) > 5:
             lines.append(f"  ... and {len(errors) - 5} more error rows (see the table)")
         return "\n".join(lines)
+
+
+def _order_text(g: GroupResult) -> str:
+    return g.order.describe() if math.isfinite(g.order.p) else "-"
+
+
+def _limit_text(g: GroupResult) -> str:
+    b = g.bracket
+    if b.h_hi is None:
+        lim = f">= {b.h_lo:.4g} (all grid steps stable)"
+    elif b.h_lo is None:
+        lim = f"< {b.h_hi:.4g} (no grid step stable)"
+    else:
+        lim = f"{b.h_lo:.4g} .. {b.h_hi:.4g}"
+    if b.nonmonotone:
+        lim += f"; NON-MONOTONE: stable again at {', '.join(f'{h:.3g}' for h in b.nonmonotone)}"
+    return lim
+
+
+def _prediction_text(g: GroupResult) -> str:
+    if g.prediction is None:
+        return "-"
+    b = g.bracket
+    pred = f"{g.prediction.h_limit:.4g}"
+    if b.h_lo is not None and b.h_hi is not None and math.isfinite(g.prediction.h_limit):
+        pred += f" (measured/predicted {math.sqrt(b.h_lo * b.h_hi) / g.prediction.h_limit:.2f})"
+    return pred
 
 
 def _column_order(name: str):
     base, _, idx = name.partition("[")
     order = ["dev_max", "dev_rms", "rms_error", "max_error_after", "peak_torque", "rms_torque_after"]
     return (order.index(base) if base in order else len(order), base, idx)
-
-
-def _csv_value(v):
-    return strict_json.csv_cell(v)
 
 
 def _json_value(v):
@@ -287,11 +318,9 @@ class _Progress:
     def __init__(self, enabled: bool | None) -> None:
         self.bar = None
         if enabled is None:
-            from cosim.master.cosimulation import stderr_is_terminal
-
             enabled = stderr_is_terminal()  # piped to a file: no carriage-return trail
         if enabled:
-            from tqdm import tqdm
+            from tqdm import tqdm  # only when a bar is shown: tqdm costs about 30 ms to import
 
             self.bar = tqdm(total=0, unit="run", desc="sweep", file=sys.stderr, dynamic_ncols=True, smoothing=0.1)
 
@@ -309,8 +338,12 @@ class _Progress:
             self.bar.close()
 
 
+# A group of a study, (loop key, variation label, scheme), and its (case, outcome) pairs, largest h first.
+_Groups = dict[tuple[str, str, str], list[tuple[Case, Outcome]]]
+
+
 def run_sweep(
-    loops: Sequence[Loop],
+    loops: Sequence[ClosedLoop],
     fmus: Mapping[str, str | Path],
     steps: Sequence[float] | Mapping[str, Sequence[float]] | None = None,
     t_stop: float = DEFAULT_T_STOP,
@@ -331,7 +364,7 @@ def run_sweep(
     Parameters
     ----------
     loops
-        The closed loops (:func:`default_loops`, or :class:`~cosim.studies.plan.Loop` objects).
+        The closed loops (:func:`default_loops`, or :class:`~cosim.experiments.closed_loop.ClosedLoop` objects).
     fmus
         Model identifier -> FMU path, for every plant and controller the loops name.
     steps
@@ -368,51 +401,67 @@ def run_sweep(
     """
     if not (0 < rtol < 1):
         raise SweepError(f"rtol must be in (0, 1), not {rtol!r}")
-    missing = {x for lp in loops for x in (lp.plant, lp.controller)} - set(fmus)
-    if missing:
-        raise SweepError(f"no FMU given for {sorted(missing)}; pass fmus={{identifier: path}} (arnn-cosim build)")
+    used = _models_of(loops, fmus)
     if steps is None:
         steps = default_steps(loops)
     grid = plan_grid(loops, steps, t_stop, schemes, variations, recording)
     wall0 = _time.perf_counter()
-    bar = _Progress(progress)
-    used = {x for lp in loops for x in (lp.plant, lp.controller)}
-    try:
-        with Executor({k: fmus[k] for k in used}, workers=workers, scheduler=scheduler,
-                      cache=RunCache(cache_dir), progress=bar) as ex:
-            grid_out = ex.run(grid)
-            groups = _groups(grid, grid_out)
-            brackets = {g: initial_bracket([c.h for c, o in members], [o.row["verdict"] == "stable" for c, o in members])
-                        for g, members in groups.items()}
-            bis_out: list[tuple[Case, Outcome]] = []
-            if bisect:
-                bis_out = _bisect(ex, groups, brackets, rtol, boundary_t_stop)
-            backend = ex.backend
-            n_cached, n_run = ex.n_cached, ex.n_run
-    finally:
-        bar.close()
-    results = []
-    for g, members in groups.items():
-        case0 = members[0][0]
-        ref = _deviations(members)
-        order = asymptotic_range(observed_orders(*_successive(members)))
-        n_err = sum(o.row["status"] == "error" for _, o in members) + sum(
-            o.row["status"] == "error" for c, o in bis_out if c.group == g)
-        gr = GroupResult(case0.loop.key, case0.loop.label, case0.loop.controller, case0.variation.label,
-                         case0.scheme, order, brackets[g], reference_h=ref, n_errors=n_err)
-        if predict and case0.loop.controller in PREDICTABLE:
-            gr.prediction = _prediction(case0, members)
-        results.append(gr)
+    executor = Executor({k: fmus[k] for k in used}, workers=workers, scheduler=scheduler, cache=RunCache(cache_dir))
+    groups, brackets, bis_out = _run_study(executor, grid, rtol, boundary_t_stop if bisect else None, progress)
+    backend, n_cached, n_run = executor.backend, executor.n_cached, executor.n_run
+    results = [_group_result(members, brackets[g], [o for c, o in bis_out if c.group == g], predict)
+               for g, members in groups.items()]
     rows = [o.row for _, members in groups.items() for _, o in members]
     rows += [o.row for _, o in sorted(bis_out, key=lambda co: (list(groups).index(co[0].group), -co[0].h))]
     settings = {"t_stop": t_stop, "boundary_t_stop": boundary_t_stop, "schemes": list(schemes), "rtol": rtol,
-                "steps": _json_steps(steps), "sample": recording.sample, "bound": recording.bound,
-                "e_tol": recording.e_tol, "tau_max": recording.tau_max, "t_settle": recording.t_settle,
-                "growth": recording.growth,
+                "steps": _json_steps(steps), **_recording_json(recording),
                 "variations": [v.label for v in variations], "loops": [lp.key for lp in loops],
-                "backend": backend, "fmus": {k: str(v) for k, v in fmus.items() if k in used}}
-    outcomes = {o.row["key"]: o for _, members in groups.items() for _, o in members}
-    return SweepResult(rows, results, settings, _time.perf_counter() - wall0, n_cached, n_run, outcomes)
+                "fmus": {k: str(v) for k, v in fmus.items() if k in used}}
+    outcomes = {o.row.key: o for _, members in groups.items() for _, o in members}
+    return SweepResult(rows, results, settings, _time.perf_counter() - wall0, n_cached, n_run, outcomes, backend)
+
+
+def _recording_json(recording: Recording) -> dict[str, float]:
+    return {name: getattr(recording, name) for name in ("sample", "bound", "e_tol", "tau_max", "t_settle", "growth")}
+
+
+def _run_study(ex: Executor, grid: Sequence[Case], rtol: float, boundary_t_stop: float | None,
+               progress: bool | None):
+    """The grid's groups, their brackets and the boundary search's runs (none for
+    ``boundary_t_stop=None``), run on ``ex`` (closed after) with a progress bar (:class:`_Progress`)."""
+    ex.progress = _Progress(progress)
+    try:
+        with ex:
+            groups = _groups(grid, ex.run(grid))
+            brackets = {g: initial_bracket([c.h for c, o in members], [o.row.stable for c, o in members])
+                        for g, members in groups.items()}
+            bis_out = _bisect(ex, groups, brackets, rtol, boundary_t_stop) if boundary_t_stop is not None else []
+    finally:
+        ex.progress.close()
+    return groups, brackets, bis_out
+
+
+def _models_of(loops: Sequence[ClosedLoop], fmus: Mapping[str, object]) -> set[str]:
+    """The model identifiers the loops use, each with a file in ``fmus`` (a :class:`SweepError` otherwise)."""
+    used = {ident for lp in loops for ident in lp.members().values()}
+    missing = used - set(fmus)
+    if missing:
+        raise SweepError(f"no FMU given for {sorted(missing)}; pass fmus={{identifier: path}} (arnn-cosim build)")
+    return used
+
+
+def _group_result(members: list[tuple[Case, Outcome]], bracket: Bracket, bisection: Sequence[Outcome],
+                  predict: bool) -> GroupResult:
+    """One group's deviations (written into its rows), order, limit and prediction."""
+    case0 = members[0][0]
+    ref = _deviations(members)
+    order = asymptotic_range(observed_orders(*_successive(members)))
+    n_err = sum(not o.row.ok for _, o in members) + sum(not o.row.ok for o in bisection)
+    gr = GroupResult(case0.loop.key, case0.loop.label, case0.loop.controller, case0.variation.label,
+                     case0.scheme, order, bracket, reference_h=ref, n_errors=n_err)
+    if predict and case0.loop.controller in PREDICTABLE:
+        gr.prediction = _prediction(members)
+    return gr
 
 
 def _json_steps(steps):
@@ -421,8 +470,8 @@ def _json_steps(steps):
     return [float(h) for h in steps]
 
 
-def _groups(cases: Sequence[Case], outs: Sequence[Outcome]) -> dict[tuple, list[tuple[Case, Outcome]]]:
-    groups: dict[tuple, list[tuple[Case, Outcome]]] = {}
+def _groups(cases: Sequence[Case], outs: Sequence[Outcome]) -> _Groups:
+    groups: _Groups = {}
     for c, o in zip(cases, outs):
         groups.setdefault(c.group, []).append((c, o))
     for g in groups:
@@ -431,26 +480,24 @@ def _groups(cases: Sequence[Case], outs: Sequence[Outcome]) -> dict[tuple, list[
 
 
 def _deviations(members: list[tuple[Case, Outcome]]) -> float | None:
-    """Fill ``dev_max[i]``, ``dev_rms[i]`` of every row against the finest completed grid run; return its h."""
-    usable = [(c, o) for c, o in members if o.row["status"] == "ok" and len(o.time)]
+    """Fill the rows' deviations against the finest completed grid run; return its h."""
+    usable = [(c, o) for c, o in members if o.row.ok and len(o.time)]
     if not usable:
         return None
     c_ref, o_ref = min(usable, key=lambda co: co[0].h)
     n = c_ref.loop.n_joints
     for c, o in members:
-        if o.row["status"] != "ok" or not len(o.time):
+        if not o.row.ok or not len(o.time):
             continue
         dmax, drms, _ = deviation(o.time, o.q, o_ref.time, o_ref.q)
-        for i in range(n):
-            o.row[f"dev_max[{i + 1}]"] = float(dmax[i])
-            o.row[f"dev_rms[{i + 1}]"] = float(drms[i])
-        o.row["reference_h"] = c_ref.h
+        o.row.deviations = tuple(Deviation(float(dmax[i]), float(drms[i])) for i in range(n))
+        o.row.reference_h = c_ref.h
     return c_ref.h
 
 
 def _successive(members: list[tuple[Case, Outcome]]) -> tuple[list[float], list[float]]:
     """``e_h = max |q_h - q_{h/2}|`` for stable grid runs whose half step is stable too (also put in the rows)."""
-    stable = {round(math.log2(c.h), 9): (c, o) for c, o in members if o.row["verdict"] == "stable"}
+    stable = {round(math.log2(c.h), 9): (c, o) for c, o in members if o.row.stable}
     hs, es = [], []
     for k, (c, o) in stable.items():
         half = stable.get(round(k - 1, 9))
@@ -460,13 +507,14 @@ def _successive(members: list[tuple[Case, Outcome]]) -> tuple[list[float], list[
         if n == 0:
             continue
         e = float(np.max(dmax))
-        o.row["e_successive"] = e
+        o.row.e_successive = e
         hs.append(c.h)
         es.append(e)
     return hs, es
 
 
-def _confirm(ex: Executor, groups, brackets: dict[tuple, Bracket], t_stop: float) -> list[tuple[Case, Outcome]]:
+def _confirm(ex: Executor, groups: _Groups, brackets: dict[tuple, Bracket], t_stop: float
+             ) -> list[tuple[Case, Outcome]]:
     """Run each bracket's stable end again for the boundary search's ``t_stop``.
 
     A step stable for the grid's short runs may not be for long ones (a slow limit cycle has not
@@ -481,9 +529,9 @@ def _confirm(ex: Executor, groups, brackets: dict[tuple, Bracket], t_stop: float
         again = {}
         for (g, b), c, o in zip(pending.items(), cases, outs):
             done.append((c, o))
-            if o.row["verdict"] != "stable":
+            if not o.row.stable:
                 b.h_hi = b.h_lo
-                lower = [cc.h for cc, oo in groups[g] if cc.h < b.h_lo and oo.row["verdict"] == "stable"]
+                lower = [cc.h for cc, oo in groups[g] if cc.h < b.h_lo and oo.row.stable]
                 b.h_lo = max(lower) if lower else None
                 if b.h_lo is not None:
                     again[g] = b
@@ -491,7 +539,7 @@ def _confirm(ex: Executor, groups, brackets: dict[tuple, Bracket], t_stop: float
     return done
 
 
-def _bisect(ex: Executor, groups, brackets: dict[tuple, Bracket], rtol: float, t_stop: float):
+def _bisect(ex: Executor, groups: _Groups, brackets: dict[tuple, Bracket], rtol: float, t_stop: float):
     """Bisection rounds, one run per unfinished group per round, all groups of a round together."""
     done: list[tuple[Case, Outcome]] = _confirm(ex, groups, brackets, t_stop)
     for _ in range(60):
@@ -501,7 +549,7 @@ def _bisect(ex: Executor, groups, brackets: dict[tuple, Bracket], rtol: float, t
         cases = [with_step(groups[g][0][0], b.next_step(), t_stop, "bisection") for g, b in todo]
         outs = ex.run(cases)
         for (g, b), c, o in zip(todo, cases, outs):
-            b.update(c.h, o.row["verdict"] == "stable")
+            b.update(c.h, o.row.stable)
             done.append((c, o))
     return done
 
@@ -509,9 +557,9 @@ def _bisect(ex: Executor, groups, brackets: dict[tuple, Bracket], rtol: float, t
 _M_CACHE: dict = {}
 
 
-def _prediction(case0: Case, members: list[tuple[Case, Outcome]]) -> Prediction | None:
+def _prediction(members: list[tuple[Case, Outcome]]) -> Prediction | None:
     """The linearised limit along the finest completed run's recorded ``q`` (at most 40 poses)."""
-    usable = [(c, o) for c, o in members if o.row["status"] == "ok" and len(o.time) > 1 and o.extras]
+    usable = [(c, o) for c, o in members if o.row.ok and len(o.time) > 1 and o.extras]
     if not usable:
         return None
     c, o = min(usable, key=lambda co: co[0].h)

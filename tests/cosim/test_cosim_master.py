@@ -13,14 +13,14 @@ from cosim.errors import ConnectionConfigError, CosimError, FMULoadError, Parame
 from cosim.master.cosimulation import CoSimulation
 from cosim.master.reference import SampledReference
 from cosim.results.result import SimulationResult
-from toy_loop import CONNECTIONS, toy_controller, toy_plant
+from tests.cosim.toy_loop import CONNECTIONS, toy_controller, toy_plant
 
 RECORD = ["plant.q[1]", "plant.qd[1]", "plant.qdd[1]", "controller.tau[1]", "controller.z1[1]", "controller.x[1]"]
 
 
 @pytest.fixture(params=["python", "fast"])
-def loop(request):
-    """Both stepping loops: the Python one and the compiled one (cosim.master.fastloop) must behave the same."""
+def stepper(request):
+    """Both steppers: the Python one and the compiled one (cosim.master.fastloop) must behave the same."""
     if request.param == "fast":
         from cosim.master.fastloop import available
 
@@ -30,8 +30,8 @@ def loop(request):
 
 
 @pytest.fixture
-def sim(toy_fmus, loop):
-    with CoSimulation(toy_fmus, CONNECTIONS, loop=loop) as s:
+def sim(toy_fmus, stepper):
+    with CoSimulation(toy_fmus, CONNECTIONS, stepper=stepper) as s:
         yield s
 
 
@@ -81,16 +81,16 @@ def test_metadata_names_fmus_parameters_and_settings(sim, toy_fmus):
     assert meta["parameters_in_effect"]["plant"]["m"] == 2.0
     assert (meta["h"], meta["scheme"], meta["order"]) == (1e-3, "gauss-seidel", ["plant", "controller"])
     assert meta["versions"]["fmpy"] and meta["wall_time_s"] > 0
-    assert meta["loop"] == sim.loop_name
+    assert meta["stepper"] == sim.stepper.name
 
 
-def test_unknown_loop_is_refused(toy_fmus):
-    with pytest.raises(CosimError, match=r"loop must be one of \('auto', 'python', 'fast'\), not 'c'"):
-        CoSimulation(toy_fmus, CONNECTIONS, loop="c")
+def test_unknown_stepper_is_refused(toy_fmus):
+    with pytest.raises(CosimError, match=r"stepper must be one of \('auto', 'python', 'fast'\) or a stepping function, not 'c'"):
+        CoSimulation(toy_fmus, CONNECTIONS, stepper="c")
 
 
-def test_divergence_beyond_the_bound_is_reported_and_the_partial_result_is_valid(toy_fmus, tmp_path, loop):
-    with CoSimulation(toy_fmus, CONNECTIONS, {"controller": {"kp": 4000.0}}, loop=loop) as s:
+def test_divergence_beyond_the_bound_is_reported_and_the_partial_result_is_valid(toy_fmus, tmp_path, stepper):
+    with CoSimulation(toy_fmus, CONNECTIONS, {"controller": {"kp": 4000.0}}, stepper=stepper) as s:
         res = s.run(h=0.05, t_stop=100.0, bound=1e6, record=RECORD)
     d = res.divergence
     assert res.diverged and d.reason == "bound" and d.instance in ("plant", "controller")
@@ -103,8 +103,8 @@ def test_divergence_beyond_the_bound_is_reported_and_the_partial_result_is_valid
     assert back.diverged and back.divergence.describe() == d.describe()
 
 
-def test_non_finite_state_reported_with_the_fmu_log_message(toy_fmus, loop):
-    with CoSimulation(toy_fmus, CONNECTIONS, {"controller": {"kp": 4000.0}}, loop=loop) as s:
+def test_non_finite_state_reported_with_the_fmu_log_message(toy_fmus, stepper):
+    with CoSimulation(toy_fmus, CONNECTIONS, {"controller": {"kp": 4000.0}}, stepper=stepper) as s:
         res = s.run(h=0.05, t_stop=100.0, bound=float("inf"), record=RECORD)
     d = res.divergence
     assert d.reason == "fmi-status" and d.call == "fmi2DoStep returned Discard"
@@ -159,7 +159,6 @@ def test_a_damaged_member_the_master_uses_is_named_one_it_does_not_use_is_not_ex
         names = z.namelist()
     (so,) = [n for n in names if n.startswith("binaries/linux64/")]
     (source,) = [n for n in names if n.startswith("sources/") and n.endswith("_casadi.c")]
-    assert any(n.startswith("binaries/win64/") for n in names)
     bad_binary = tmp_path / "badso.fmu"
     _with_damaged_member(toy_fmus["plant"], bad_binary, so)
     with pytest.raises(FMULoadError, match=f"badso.fmu is corrupted: member '{so}' fails its CRC check; rebuild it"):
@@ -170,9 +169,24 @@ def test_a_damaged_member_the_master_uses_is_named_one_it_does_not_use_is_not_ex
     try:
         extracted = {p.relative_to(f.unzipdir).as_posix() for p in f.unzipdir.rglob("*") if p.is_file()}
         assert "modelDescription.xml" in extracted and so in extracted
-        assert not any(n.startswith(("sources/", "binaries/win64/")) for n in extracted)
+        assert not any(n.startswith("sources/") for n in extracted)
         with CoSimulation({"plant": bad_source, "controller": toy_fmus["controller"]}, CONNECTIONS) as sim:
             assert sim.run(h=1e-3, t_stop=0.01).complete
+    finally:
+        f.close()
+
+
+def test_the_other_platforms_binaries_are_not_extracted(toy_fmus):
+    from cosim.master.fmu import load_fmu
+
+    with zipfile.ZipFile(toy_fmus["plant"]) as z:
+        win64 = [n for n in z.namelist() if n.startswith("binaries/win64/")]
+    if not win64:
+        pytest.skip("the test FMUs have no binaries/win64 (x86_64-w64-mingw32-gcc is not installed: "
+                    "apt-get install gcc-mingw-w64-x86-64)")
+    f = load_fmu(toy_fmus["plant"])
+    try:
+        assert not any((f.unzipdir / n).exists() for n in win64)
     finally:
         f.close()
 
@@ -305,3 +319,44 @@ def test_instances_are_reused_after_a_divergence_the_master_found_not_after_a_di
     for a, b in zip(fresh, reused):
         assert str(a.divergence) == str(b.divergence)
         assert all(np.array_equal(a[k], b[k]) for k in a.names)
+
+
+def test_two_cosimulations_with_the_same_instance_names_each_keep_their_fmus_log(toy_fmus):
+    """A study worker keeps one co-simulation per loop, all with instances "plant" and
+    "controller": a divergence of one names its own FMU's message, whichever was instantiated last."""
+    diverging = {"controller": {"kp": 4000.0}}
+    kw = dict(h=0.05, t_stop=100.0, bound=float("inf"), record=RECORD)
+    with CoSimulation(toy_fmus, CONNECTIONS, reuse_instances=True) as first, \
+            CoSimulation(toy_fmus, CONNECTIONS, reuse_instances=True) as second:
+        assert first.run(h=1e-3, t_stop=0.01).complete  # its instances are kept, reset
+        assert second.run(h=1e-3, t_stop=0.01).complete  # new instances of the same names
+        first.set_parameters(diverging)
+        d = first.run(**kw).divergence
+    assert d.call == "fmi2DoStep returned Discard" and "non-finite" in d.message
+
+
+def test_a_kept_instance_logs_after_a_newer_one_was_freed(toy_fmus):
+    """FMPy's logger proxy calls the last logger registered: the master's one logger lives as long
+    as the process, so an instance that logs after a newer one was freed does not call freed
+    memory (this crashed the interpreter; run in a child process so a regression is a failure)."""
+    import subprocess
+    import sys
+
+    script = f"""
+import gc
+from cosim.master.cosimulation import CoSimulation
+fmus = {{"plant": {str(toy_fmus["plant"])!r}, "controller": {str(toy_fmus["controller"])!r}}}
+conns = {CONNECTIONS!r}
+kw = dict(h=0.05, t_stop=100.0, bound=float("inf"), record=["plant.q[1]"])
+kept = CoSimulation(fmus, conns, reuse_instances=True)
+assert kept.run(h=1e-3, t_stop=0.01).complete
+with CoSimulation(fmus, conns, {{"controller": {{"kp": 4000.0}}}}) as newer:
+    assert newer.run(**kw).divergence.reason == "fmi-status"  # its instances are freed
+gc.collect()
+kept.set_parameters({{"controller": {{"kp": 4000.0}}}})
+print(kept.run(**kw).divergence.message)
+kept.close()
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "non-finite" in done.stdout
