@@ -3,6 +3,7 @@
 Usage::
 
     python benchmarks/controller_speed.py [--steps 2000] [--repeats 7] [--h 1e-4] [--out DIR]
+    python benchmarks/controller_speed.py --smoke    # n = 3 only, 200 steps, one block (CI)
 
 For each FMU it times blocks of ``--steps`` communication steps, each step being
 what a master does: ``fmi2SetReal(q, qd)``, ``fmi2GetReal(tau)``, ``fmi2DoStep(h)``
@@ -163,13 +164,18 @@ def _c_loop(path: Path, n: int, steps: int, repeats: int, h: float, work: Path) 
     return float(out.stdout.strip())
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--h", type=float, default=1e-4)
     parser.add_argument("--out", type=Path, default=None, help="build folder (default: a temp dir)")
-    args = parser.parse_args()
+    parser.add_argument("--smoke", action="store_true",
+                        help="n = 3 only, 200 steps, one block: every part in seconds (figures not meaningful)")
+    args = parser.parse_args(argv)
+    if args.smoke:
+        args.steps, args.repeats = 200, 1
+    sizes = (3,) if args.smoke else (3, 6)
 
     from fmu_src import build_fmu
 
@@ -178,7 +184,7 @@ def main() -> int:
         print(f"h = {args.h:g} s, {args.repeats} blocks of {args.steps} steps; median per step")
         print(f"{'FMU':<24}{'n':>3}{'states':>8}{'FMPy set+get+doStep':>21}{'FMPy doStep':>13}"
               f"{'C loop set+get+doStep':>23}   (us per step)")
-        for n in (3, 6):
+        for n in sizes:
             for spec in _specs(n):
                 result = build_fmu(spec, out / f"n{n}")
                 path = Path(result) if result else out / f"n{n}" / f"{spec.model_identifier}.fmu"

@@ -1,6 +1,7 @@
 """Co-simulation cost, side by side in one run: scenario wall times, master overhead, C lower bound.
 
     .venv/bin/python benchmarks/cosim_overhead.py [--t-stop 10] [--window 0.2] [--repeats 5] [--skip-scenarios]
+    .venv/bin/python benchmarks/cosim_overhead.py --smoke   # 0.02 s runs, 0.01 s windows, once (CI)
 
 Prints, all measured in this process on this machine:
 
@@ -16,9 +17,9 @@ Prints, all measured in this process on this machine:
    * the master's compiled loop (:func:`cosim.master.fastloop.advance_fast`, the default),
    * a naive master written with FMPy's ``FMU2Slave`` methods (for scale),
    * the same closed loop as a plain compiled C loop over the same
-     CasADi-generated functions (``casadi.CodeGenerator``, gcc -O2): the
-     Gauss-Seidel exchange, zero-order hold and the runtime's RK4, no FMI
-     and no Python -- the lower bound;
+     generated functions the FMUs contain, called as the FMU runtime calls them
+     (``cosim_speed.Baseline``): the Gauss-Seidel exchange, zero-order hold and the
+     runtime's RK4 steps, no FMI, no master and no Python -- the lower bound;
    and from them the master's overhead per FMU per communication step,
    ``(t_master - t_C) / n_FMUs`` (microseconds), and the ratio
    ``t_master / t_C``.  The C loop's final state is checked against the
@@ -38,9 +39,8 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.experiments.experiment import build_fmus, cosimulation_for, identifiers_of, reference_for, run_cosim
+from cosim.experiments.experiment import build_fmus, cosimulation_for, identifiers_of, run_cosim
 from cosim.master.fmu import FMUInstance
-from cosim.master.reference import internal_steps
 from cosim.experiments.scenarios import ARNN_DIST, PD_DIST, SCENARIOS
 
 
@@ -57,7 +57,7 @@ def scenario_wall_times(fmus, t_stop: float | None) -> None:
             res = run_cosim(run, sc, fmus, t_stop=t_stop, progress=False)
             w, n = res.metadata["wall_time_s"], res.metadata["n_steps"]
             total += w
-            print(f"   {run.key:<20} {sc.h:>7.2g} {res.metadata['t_stop']:>10g} {n:>9d} {w:>9.2f} {w / n * 1e6:>8.2f}"
+            print(f"   {run.key:<20} {res.metadata['h']:>7.2g} {res.metadata['t_stop']:>10g} {n:>9d} {w:>9.2f} {w / n * 1e6:>8.2f}"
                   + ("  DIVERGED" if res.diverged else ""))
     print(f"   total {total:.1f} s")
 
@@ -133,148 +133,28 @@ def fmpy_methods_step_time(run, fmus, h: float, window: float) -> float:
     return dt
 
 
-_C_MAIN = r"""
-#define _POSIX_C_SOURCE 199309L
-#include <stdio.h>
-#include <string.h>
-#include <time.h>
-#include "loop.h"
+def c_loop_step_time(run, fmus, h: float, window: float, repeats: int) -> tuple[float, np.ndarray]:
+    """The plain C closed loop over the FMUs' generated functions (``cosim_speed.Baseline``: the
+    runtime's calls without FMI and without a master); median seconds per step and the final q, qd."""
+    from cosim_speed import Baseline
 
-#define NXP %(nxp)d
-#define NXC %(nxc)d
-#define NUP %(nup)d
-#define NUC %(nuc)d
-#define NYP %(nyp)d
-#define NYC %(nyc)d
-static const double PP[] = {%(pp)s};
-static const double PC[] = {%(pc)s};
-static const int UP_SRC[] = {%(up_src)s};  /* plant input k <- controller y[UP_SRC[k]] */
-static const int UC_SRC[] = {%(uc_src)s};  /* controller input k <- plant y[UC_SRC[k]] */
+    from cosim.experiments.experiment import model_spec
+    from cosim.experiments.scenarios import loop_connections
+    from cosim.registry import PLANT
 
-static const casadi_real *arg[%(narg)d];
-static casadi_real *res[%(nres)d];
-static casadi_int iw[%(niw)d];
-static casadi_real w[%(nw)d];
-
-#define CALL(f, t, x, u, p, out) do { double tt = (t); arg[0] = &tt; arg[1] = (x); arg[2] = (u); \
-    arg[3] = (p); res[0] = (out); f(arg, res, iw, w, 0); } while (0)
-
-static void rk4_p(double t0, double h, int N, double *x, const double *u) {
-    double k1[NXP], k2[NXP], k3[NXP], k4[NXP], xs[NXP], xc[NXP];
-    double dt = h / (double)N; int i, j;
-    memcpy(xc, x, sizeof xc);
-    for (j = 0; j < N; j++) {
-        double tj = t0 + (double)j * dt;
-        CALL(p_ode, tj, xc, u, PP, k1);
-        for (i = 0; i < NXP; i++) xs[i] = xc[i] + 0.5 * dt * k1[i];
-        CALL(p_ode, tj + 0.5 * dt, xs, u, PP, k2);
-        for (i = 0; i < NXP; i++) xs[i] = xc[i] + 0.5 * dt * k2[i];
-        CALL(p_ode, tj + 0.5 * dt, xs, u, PP, k3);
-        for (i = 0; i < NXP; i++) xs[i] = xc[i] + dt * k3[i];
-        CALL(p_ode, tj + dt, xs, u, PP, k4);
-        for (i = 0; i < NXP; i++) xc[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
-    memcpy(x, xc, sizeof xc);
-}
-
-static void rk4_c(double t0, double h, int N, double *x, const double *u) {
-#if NXC > 0
-    double k1[NXC], k2[NXC], k3[NXC], k4[NXC], xs[NXC], xc[NXC];
-    double dt = h / (double)N; int i, j;
-    memcpy(xc, x, sizeof xc);
-    for (j = 0; j < N; j++) {
-        double tj = t0 + (double)j * dt;
-        CALL(c_ode, tj, xc, u, PC, k1);
-        for (i = 0; i < NXC; i++) xs[i] = xc[i] + 0.5 * dt * k1[i];
-        CALL(c_ode, tj + 0.5 * dt, xs, u, PC, k2);
-        for (i = 0; i < NXC; i++) xs[i] = xc[i] + 0.5 * dt * k2[i];
-        CALL(c_ode, tj + 0.5 * dt, xs, u, PC, k3);
-        for (i = 0; i < NXC; i++) xs[i] = xc[i] + dt * k3[i];
-        CALL(c_ode, tj + dt, xs, u, PC, k4);
-        for (i = 0; i < NXC; i++) xc[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
-    memcpy(x, xc, sizeof xc);
-#else
-    (void)t0; (void)h; (void)N; (void)x; (void)u;
-#endif
-}
-
-int main(int argc, char **argv) {
-    double h = %(h).17g;
-    long n = %(n)ld, k;
-    int Np = %(Np)d, Nc = %(Nc)d, i, rep;
-    double xp[NXP], xc[NXC > 0 ? NXC : 1], up[NUP], uc[NUC], yp[NYP], yc[NYC];
-    double best = 1e300;
-    (void)argc; (void)argv;
-    for (rep = 0; rep < %(repeats)d; rep++) {
-        struct timespec a, b;
-        arg[0] = PP; res[0] = xp; p_x0(arg, res, iw, w, 0);
-        memset(xc, 0, sizeof xc);
-        for (i = 0; i < NUP; i++) up[i] = 0.0;
-        for (i = 0; i < NUC; i++) uc[i] = 0.0;
-        clock_gettime(CLOCK_MONOTONIC, &a);
-        for (k = 0; k < n; k++) {
-            double t = 0.0 + (double)k * h;
-            CALL(p_out, t, xp, up, PP, yp);
-            for (i = 0; i < NUC; i++) uc[i] = yp[UC_SRC[i]];
-            CALL(c_out, t, xc, uc, PC, yc);
-            for (i = 0; i < NUP; i++) up[i] = yc[UP_SRC[i]];
-            rk4_p(t, h, Np, xp, up);
-            rk4_c(t, h, Nc, xc, uc);
-        }
-        clock_gettime(CLOCK_MONOTONIC, &b);
-        {
-            double s = (double)(b.tv_sec - a.tv_sec) + 1e-9 * (double)(b.tv_nsec - a.tv_nsec);
-            printf("%%.17g\n", s / (double)n);
-        }
-    }
-    CALL(p_out, (double)n * h, xp, up, PP, yp);
-    for (i = 0; i < 2 * %(nj)d; i++) printf("%%.17g\n", yp[i]);
-    (void)best;
-    return 0;
-}
-"""
-
-
-def c_loop_step_time(run, h: float, window: float, repeats: int) -> tuple[float, np.ndarray]:
-    """Generate, compile and run the plain C closed loop; median seconds per step and the final q, qd."""
-    import casadi
-
-    ref = reference_for(run, jit=False)
-    by = {m.name: m for m in ref.models}
-    p, c = by["plant"], by["controller"]
+    record = [f"plant.{b}[{i}]" for b in ("q", "qd") for i in (1, 2, 3)]
+    with cosimulation_for(run, fmus) as sim:  # the parameters as the FMUs have them
+        pie = sim.run(h=h, t_stop=h, record=record, progress=False).metadata["parameters_in_effect"]
+    n = round(window / h)
     with tempfile.TemporaryDirectory(prefix="cosim_cloop_") as d:
-        gen = casadi.CodeGenerator("loop.c", {"with_header": True, "casadi_int": "long long int"})
-        niw = nw = narg = nres = 0
-        for fn, name in ((p.spec.ode, "p_ode"), (p.spec.output, "p_out"), (p.spec.initial_state, "p_x0"),
-                         (c.spec.ode, "c_ode"), (c.spec.output, "c_out")):
-            f2 = _renamed(fn, name)
-            gen.add(f2)
-            niw, nw = max(niw, f2.sz_iw()), max(nw, f2.sz_w())
-            narg, nres = max(narg, f2.sz_arg()), max(nres, f2.sz_res())
-        gen.generate(d + "/")
-        wires = ref.wires
-        up_src = [wires[("plant", u)][1] for u in p.inputs]
-        uc_src = [wires[("controller", u)][1] for u in c.inputs]
-        n = round(window / h)
-        src = _C_MAIN % dict(
-            nxp=len(p.states), nxc=len(c.states), nup=len(p.inputs), nuc=len(c.inputs),
-            nyp=len(p.outputs), nyc=len(c.outputs), pp=", ".join(f"{v:.17g}" for v in p.p) or "0",
-            pc=", ".join(f"{v:.17g}" for v in c.p) or "0", up_src=", ".join(map(str, up_src)),
-            uc_src=", ".join(map(str, uc_src)), niw=max(niw, 1), nw=max(nw, 1), narg=max(narg, 4),
-            nres=max(nres, 1), h=h, n=n,
-            Np=internal_steps(h, p.max_internal_step), Nc=internal_steps(h, c.max_internal_step),
-            repeats=repeats, nj=3,
-        )
-        Path(d, "main.c").write_text(src)
-        exe = Path(d, "loop")
-        cc = subprocess.run(["gcc", "-std=c99", "-O2", "-o", str(exe), str(Path(d, "main.c")), str(Path(d, "loop.c")),
-                             "-lm"], capture_output=True, text=True)
-        if cc.returncode:
-            raise RuntimeError(f"compiling the C loop failed:\n{cc.stderr[-3000:]}")
-        out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.split()
-    vals = np.array([float(x) for x in out])
-    return float(np.median(vals[:repeats])), vals[repeats:]
+        loop = Baseline(model_spec(PLANT.identifier), model_spec(run.controller), Path(d))
+        loop.init(pie, loop_connections(), record, h)
+        per_step = []
+        for _ in range(repeats):
+            _, rows, seconds = loop.run(0.0, h, n, 10 ** 9)
+            per_step.append(seconds / n)
+        loop.close()
+    return float(np.median(per_step)), rows[-1]
 
 
 _C_MASTER = r"""
@@ -390,14 +270,6 @@ def c_master_step_time(run, fmus, h: float, window: float, repeats: int) -> tupl
     return float(np.median(vals[:repeats])), vals[repeats:]
 
 
-def _renamed(fn, name: str):
-    """``fn`` under another name (CasADi Functions are immutable): wrap the SX algorithm."""
-    import casadi
-
-    sx_in = [casadi.SX.sym(n, fn.sparsity_in(i)) for i, n in enumerate(fn.name_in())]
-    return casadi.Function(name, sx_in, fn.call(sx_in), fn.name_in(), fn.name_out())
-
-
 def raw_call_cost(fmus) -> float:
     """Median seconds of one raw fmi2GetReal of one value (the master's call floor)."""
     from fmpy.fmi2 import fmi2Real, fmi2ValueReference
@@ -429,25 +301,29 @@ def loops(fmus, window: float, repeats: int) -> None:
         t_fast, x_fast = master_step_time(run, fmus, h, window, repeats, "fast") if fast else (float("nan"), x_master)
         t_methods = fmpy_methods_step_time(run, fmus, h, window)
         t_cm, x_cm = c_master_step_time(run, fmus, h, window, repeats)
-        t_c, x_c = c_loop_step_time(run, h, window, repeats)
+        t_c, x_c = c_loop_step_time(run, fmus, h, window, repeats)
         dx = max(np.max(np.abs(x - x_c)) for x in (x_master, x_fast, x_cm))
         print(f"   {run.controller[:6]:<6} {t_master * 1e6:>14.2f} {t_fast * 1e6:>16.2f} {t_methods * 1e6:>18.2f} "
               f"{t_cm * 1e6:>14.2f} {t_c * 1e6:>8.2f} {(t_master - t_cm) / 2 * 1e6:>16.2f} "
               f"{(t_fast - t_cm) / 2 * 1e6:>18.2f} {t_master / t_c:>14.1f} {t_fast / t_c:>16.1f} {dx:>11.3g}")
     print(f"   h = {h:g} s.  overhead = (master - the same master in C over the same FMU binaries) / 2 FMUs: what")
-    print("   the master's loop adds per FMU and step; (C master - C loop) is the FMU runtime's own cost (argument")
-    print(f"   checks, lazy output evaluation).  One raw ctypes FMI call costs {call * 1e6:.2f} us here and the Python")
+    print("   the master's loop adds per FMU and step; (C master - C loop) is the FMU runtime's FMI layer (value")
+    print(f"   references, state and argument checks).  One raw ctypes FMI call costs {call * 1e6:.2f} us here and the Python")
     print(f"   loop makes 3 per FMU and step (get outputs, set inputs, doStep): {3 * call * 1e6:.2f} us of its overhead.")
     print("   The compiled master is cosim.master.fastloop (the master's default when gcc is available).")
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--t-stop", type=float, default=None, help="scenario runs' t_stop (default: the scenarios', 10 s)")
     ap.add_argument("--window", type=float, default=0.2, help="simulated seconds per timing window")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--skip-scenarios", action="store_true")
-    args = ap.parse_args()
+    ap.add_argument("--smoke", action="store_true",
+                    help="scenario runs of 0.02 s, windows of 0.01 s, one repeat: every part in seconds")
+    args = ap.parse_args(argv)
+    if args.smoke:
+        args.t_stop, args.window, args.repeats = 0.02, 0.01, 1
     import os
     import platform
 
@@ -458,7 +334,8 @@ def main() -> None:
         scenario_wall_times(fmus, args.t_stop)
     call_costs(fmus)
     loops(fmus, args.window, args.repeats)
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

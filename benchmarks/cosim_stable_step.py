@@ -9,6 +9,7 @@ stable at h when it does not diverge (bound 1e6 on every recorded value) and
 its max |e| after the transient is below 0.05 rad.
 
     .venv/bin/python benchmarks/cosim_stable_step.py [--t-stop 10] [--h 1e-3 5e-4 ...]
+    .venv/bin/python benchmarks/cosim_stable_step.py --smoke   # 0.1 s runs at 1 ms and 0.1 ms (CI)
 """
 
 from __future__ import annotations
@@ -24,12 +25,16 @@ GRID = (1e-3, 5e-4, 2e-4, 1e-4, 5e-5, 4e-5, 2.5e-5, 2e-5, 1e-5)  # each divides 
 STABLE_ERROR = 0.05  # rad
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--t-stop", type=float, default=10.0)
     ap.add_argument("--h", type=float, nargs="*", default=list(GRID))
     ap.add_argument("--runs", nargs="*", default=None, help="run keys (default: all)")
-    args = ap.parse_args()
+    ap.add_argument("--smoke", action="store_true",
+                    help="every run for 0.1 s at h = 1 ms and 0.1 ms: every part in seconds")
+    args = ap.parse_args(argv)
+    if args.smoke:
+        args.t_stop, args.h = 0.1, [1e-3, 1e-4]
     runs = {}
     for sc in SCENARIOS.values():
         for r in sc.runs:
@@ -63,6 +68,8 @@ def main() -> None:
         print(f"largest stable h of {key}: {largest.get(key, 'none in the grid')}")
     if measured and all(k in largest for k in measured):
         print(f"largest h stable for every run: {min(largest[k] for k in measured):g} s")
+    return 0
+
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

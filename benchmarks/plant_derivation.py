@@ -31,7 +31,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--n-max", type=int, default=7)
+    ap.add_argument("--smoke", action="store_true", help="n = 2, 3 and one repeat: every part in seconds (CI)")
     args = ap.parse_args()
+    if args.smoke:
+        args.repeats, args.n_max = 1, 3
     print(f"{'n':>2} {'params':>6} {'derive [ms]':>12} {'n_nodes M':>10} {'C':>8} {'G':>6} {'qdd':>8} "
           f"{'proof P2 [s]':>13}")
     for n in range(2, args.n_max + 1):

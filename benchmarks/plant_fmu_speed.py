@@ -133,7 +133,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batches", type=int, default=7)
     parser.add_argument("--steps", type=int, default=2000)
+    parser.add_argument("--smoke", action="store_true", help="one batch of 100 steps: every part in seconds (CI)")
     args = parser.parse_args()
+    if args.smoke:
+        args.batches, args.steps = 1, 100
 
     import plant
     from fmu_src import build_fmu

@@ -22,6 +22,11 @@ and RK4 schedule) and prints, per joint:
 Usage::
 
     .venv/bin/python benchmarks/rbfnn_learning.py [--h 1e-5] [--stable-h] [--set k_W=2000 ...]
+    .venv/bin/python benchmarks/rbfnn_learning.py --smoke   # 0.2 s runs, --stable-h at two steps (CI)
+
+The windows are those of a 10 s run (after the transient: t >= 2 s; first: t <= 1 s; last:
+the last 5 s); a shorter ``--t-stop`` scales them (t >= t_stop / 5, t <= t_stop / 10, the
+second half).
 """
 
 from __future__ import annotations
@@ -87,12 +92,19 @@ def fmt(v) -> str:
     return "  ".join(f"{x:9.4g}" for x in np.atleast_1d(v))
 
 
-def learning_report(res) -> dict:
+def windows(t_stop: float) -> tuple[float, float, float]:
+    """``(transient, first, last)``: metrics after ``transient``, the first ``first`` and the last
+    ``last`` seconds: 2, 1 and 5 s of a 10 s run, scaled down for a shorter one."""
+    return min(TRANSIENT, t_stop / 5), min(1.0, t_stop / 10), min(5.0, t_stop / 2)
+
+
+def learning_report(res, t_stop: float = T_STOP) -> dict:
     t = res.time
     q, qd, tau, y_hat = stack(res, "plant.q"), stack(res, "plant.qd"), stack(res, "controller.tau"), \
         stack(res, "controller.y_hat")
-    after = t >= TRANSIENT
-    first, last = t <= 1.0, t >= T_STOP - 5.0
+    transient, first_s, last_s = windows(t_stop)
+    after = t >= transient
+    first, last = t <= first_s, t >= t_stop - last_s
     share = rms(y_hat, after) / rms(tau, after)
     out = {"rms_y_hat": rms(y_hat, after), "rms_tau": rms(tau, after), "share": share}
     for key, dist in (("f", False), ("f+tau_d", True)):
@@ -113,7 +125,12 @@ def main(argv=None) -> int:
                     help="RBFNN controller parameter override (FMU name), repeatable")
     ap.add_argument("--stable-h", action="store_true", help="also try larger h for a rough stability limit")
     ap.add_argument("--no-compare", action="store_true", help="skip the ARNN and PD runs")
+    ap.add_argument("--smoke", action="store_true",
+                    help="0.2 s runs, --stable-h at two steps: every part in seconds (figures not meaningful)")
     args = ap.parse_args(argv)
+    stable_steps = (1e-4, 2e-4, 5e-4, 1e-3, 2e-3)
+    if args.smoke:
+        args.t_stop, args.stable_h, stable_steps = 0.2, True, (1e-4, 1e-3)
     over = {}
     for item in args.set:
         name, _, value = item.partition("=")
@@ -123,44 +140,45 @@ def main(argv=None) -> int:
     if res.divergence is not None:
         print(f"RBFNN diverged: {res.divergence}")
         return 1
-    rep = learning_report(res)
+    rep = learning_report(res, args.t_stop)
+    transient, first_s, last_s = windows(args.t_stop)
     print(f"RBFNN learning, h = {args.h:g} s, {args.t_stop:g} s, disturbance on, overrides {over or 'none'}")
     print(f"{'joint':38s}{fmt(np.arange(1, N + 1))}")
-    print(f"{'RMS tau, t >= 2 s (N.m)':38s}{fmt(rep['rms_tau'])}")
-    print(f"{'RMS y_hat, t >= 2 s (N.m)':38s}{fmt(rep['rms_y_hat'])}")
-    print(f"{'RMS f, t >= 2 s (N.m)':38s}{fmt(rep['rms_f_after'])}")
+    print(f"{f'RMS tau, t >= {transient:g} s (N.m)':38s}{fmt(rep['rms_tau'])}")
+    print(f"{f'RMS y_hat, t >= {transient:g} s (N.m)':38s}{fmt(rep['rms_y_hat'])}")
+    print(f"{f'RMS f, t >= {transient:g} s (N.m)':38s}{fmt(rep['rms_f_after'])}")
     print(f"{'share RMS y_hat / RMS tau':38s}{fmt(rep['share'])}")
     for key in ("f", "f+tau_d"):
         a, b, ratio = rep[key]
-        print(f"{'RMS(y_hat - ' + key + '), t <= 1 s':38s}{fmt(a)}")
-        print(f"{'RMS(y_hat - ' + key + '), t >= 5 s':38s}{fmt(b)}")
+        print(f"{f'RMS(y_hat - {key}), t <= {first_s:g} s':38s}{fmt(a)}")
+        print(f"{f'RMS(y_hat - {key}), t >= {args.t_stop - last_s:g} s':38s}{fmt(b)}")
         print(f"{'  ratio first / last':38s}{fmt(ratio)}")
         if key == "f":
-            print(f"{'RMS f, t <= 1 s (y_hat = 0 error)':38s}{fmt(rep['rms_f_first'])}")
-            print(f"{'  ratio RMS f(t <= 1 s) / last':38s}{fmt(rep['rms_f_first'] / b)}")
+            print(f"{f'RMS f, t <= {first_s:g} s (y_hat = 0 error)':38s}{fmt(rep['rms_f_first'])}")
+            print(f"{f'  ratio RMS f(t <= {first_s:g} s) / last':38s}{fmt(rep['rms_f_first'] / b)}")
 
     runs = [("RBFNN", res)]
     if not args.no_compare:
         for label, run in (("ARNN", ARNN_DIST), ("PD", PD_DIST)):
             r, _ = simulate(run, args.h, args.t_stop)
             runs.append((label, r))
-    print(f"\nTracking error RMS(z1), t >= {TRANSIENT:g} s (rad), h = {args.h:g} s")
+    print(f"\nTracking error RMS(z1), t >= {transient:g} s (rad), h = {args.h:g} s")
     for label, r in runs:
         if r.divergence is not None:
             print(f"{label:38s}diverged at t = {r.divergence.time:g} s")
             continue
         z1 = stack(r, "controller.z1")
-        print(f"{label:38s}{fmt(rms(z1, r.time >= TRANSIENT))}")
+        print(f"{label:38s}{fmt(rms(z1, r.time >= transient))}")
 
     if args.stable_h:
-        print("\nRBFNN, 10 s runs at larger h (bounded = no divergence, |values| < 1e6):")
-        for h in (1e-4, 2e-4, 5e-4, 1e-3, 2e-3):
+        print(f"\nRBFNN, {args.t_stop:g} s runs at larger h (bounded = no divergence, |values| < 1e6):")
+        for h in stable_steps:
             r, _ = simulate(RBFNN_DIST, h, args.t_stop, over)
             if r.divergence is None:
-                e = rms(stack(r, "controller.z1"), r.time >= TRANSIENT)
+                e = rms(stack(r, "controller.z1"), r.time >= transient)
                 # 10 mrad RMS: several times the h = 1e-5 error, the loop oscillates instead of tracking
                 verdict = "bounded, tracks" if np.all(e < 0.01) else "bounded, but tracking lost"
-                print(f"  h = {h:g} s: {verdict}, RMS z1 (t >= 2 s) {fmt(e)}")
+                print(f"  h = {h:g} s: {verdict}, RMS z1 (t >= {transient:g} s) {fmt(e)}")
             else:
                 print(f"  h = {h:g} s: diverged at t = {r.divergence.time:g} s")
     return 0

@@ -17,7 +17,16 @@ disturbance tau_d = 2 sin(t) on every joint.  Printed:
    (or, unsaturated, beyond) the torque limit after t = 1 s;
 5. the same (no target) for the rod arm, plant.paper_arm(link_model="rod").
 
+The servo designs run in the servo variants (``ARNNServoController``, ``PDServoController``,
+``BacksteppingServoController`` of :mod:`cosim.registry`: the same laws with the techniques compiled
+in); the paper's law runs in ``ARNNController``.
+
     .venv/bin/python benchmarks/servo_study.py [--arms tip rod] [--skip-paper-limit]
+    .venv/bin/python benchmarks/servo_study.py --smoke    # every part, 0.2 s runs, tip arm (CI)
+
+``--smoke`` shortens every run to 0.6 s (the windows scale with it: RMS and torque limit over
+the second half) and bisects to 50 %: it checks that every part runs, its figures
+mean nothing about the 10 s study.
 """
 
 from __future__ import annotations
@@ -26,11 +35,12 @@ import argparse
 import functools
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
 import plant
-from controller.fmu_spec import arnn_spec, backstepping_spec, pd_spec
+from controller.fmu_spec import backstepping_spec, controller_spec
 from controller.parameters import ParameterSet
 from controller.servo import servo_parameters
 from cosim.master.reference import SampledReference
@@ -45,8 +55,24 @@ H_DESIGN = 1e-3
 H_PAPER = 1e-5
 GRID = (5e-4, 1e-3, 2e-3)
 RTOL = 0.02
+#: The servo variant of each design, and how the tables name it.
+SERVO = {"ARNNController": "ARNNServoController", "PDController": "PDServoController",
+         "BacksteppingController": "BacksteppingServoController"}
 NAMES = {"ARNNController": "ARNN servo", "PDController": "PD re-tuned",
          "BacksteppingController": "backstepping re-tuned"}
+
+
+@dataclass(frozen=True)
+class Settings:
+    """How long each run is, where its windows start and how fine the bisection is."""
+
+    t_stop: float = T_STOP
+    window: float = WINDOW
+    torque_after: float = TORQUE_AFTER
+    rtol: float = RTOL
+
+
+SMOKE = Settings(t_stop=0.6, window=0.3, torque_after=0.3, rtol=0.5)
 
 
 @functools.lru_cache(maxsize=None)
@@ -56,19 +82,23 @@ def arm_model(link: str):
 
 @functools.lru_cache(maxsize=None)
 def specs(controller: str, link: str):
+    """The plant of the ``link`` arm and the controller FMU ``controller`` (a model identifier)."""
     arm = arm_model(link)
-    ctrl = {"ARNNController": arnn_spec, "PDController": pd_spec}.get(controller)
-    return {"plant": manipulator_spec(arm), "controller": ctrl() if ctrl else backstepping_spec(arm)}
+    if controller.startswith("Backstepping"):  # its exact model is the arm's
+        ctrl = backstepping_spec(arm, servo=controller.endswith("ServoController"))
+    else:
+        ctrl = controller_spec(controller)
+    return {"plant": manipulator_spec(arm), "controller": ctrl}
 
 
-def run(controller: str, changes: dict, h: float, link: str = "tip"):
-    """One 10 s closed loop (t_stop rounded to a multiple of h); the result and its wall time."""
+def run(controller: str, changes: dict, h: float, link: str = "tip", cfg: Settings = Settings()):
+    """One closed loop of ``cfg.t_stop`` (rounded to a multiple of h); the result and its wall time."""
     sp = specs(controller, link)
     have = {f"{i}.{v.name}" for i, s in sp.items() for v in (*s.outputs, *s.states, *s.inputs)}
     record = [r for r in record_names(3) if r in have]
-    m = 5 if controller == "ARNNController" else 1
+    m = 5 if controller.startswith("ARNN") else 1
     values = ParameterSet.default(controller, 3, m).replace(**changes).flat()
-    n = round(T_STOP / h)
+    n = max(1, round(cfg.t_stop / h))
     ref = SampledReference(sp, loop_connections(), {"controller": values}, jit=n > 50_000,
                            chunk=min(2000, n))
     t0 = time.perf_counter()
@@ -76,10 +106,10 @@ def run(controller: str, changes: dict, h: float, link: str = "tip"):
     return res, time.perf_counter() - t0
 
 
-def figures(res, limits) -> dict:
-    """RMS and max |e| over t >= 5 s, peak |tau| / limit, samples at the limit after 1 s."""
+def figures(res, limits, cfg: Settings = Settings()) -> dict:
+    """RMS and max |e| over t >= window (5 s), peak |tau| / limit, samples at the limit after 1 s."""
     t = res.time
-    win, late = t >= WINDOW - 1e-12, t >= TORQUE_AFTER - 1e-12
+    win, late = t >= cfg.window - 1e-12, t >= cfg.torque_after - 1e-12
     out = {"diverged": res.diverged, "t_div": res.divergence.time if res.diverged else None,
            "rms": [], "emax": [], "peak": [], "at_limit": []}
     for i, lim in zip((1, 2, 3), limits):
@@ -101,28 +131,31 @@ def fmt(v, spec=".3e"):
     return "nan" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, spec)
 
 
-def line(label, f, wall=None):
+def line(label, f, wall=None, cfg: Settings = Settings()):
     status = "stable" if f["stable"] else (f"diverged t={f['t_div']:.3g}s" if f["diverged"] else "not stable")
     rms = " ".join(fmt(x) for x in f["rms"])
     peak = " ".join(fmt(x, ".2f") for x in f["peak"])
     sat = " ".join(str(x) for x in f["at_limit"])
     w = f" {wall:6.1f}" if wall is not None else ""
-    print(f"  {label:<44} {status:<19} rms {rms} | peak/limit {peak} | at limit t>=1s {sat}{w}", flush=True)
+    print(f"  {label:<44} {status:<19} rms {rms} | peak/limit {peak} | at limit t>={cfg.torque_after:g}s {sat}{w}", flush=True)
 
 
-def largest_stable(controller, changes, link, limits, grid=GRID, known=None):
+def largest_stable(controller, changes, link, limits, cfg: Settings, grid=GRID, known=None):
     """Grid verdicts, then geometric bisection between the last stable and first non-stable step."""
+    def stable(h):
+        return figures(run(controller, changes, h, link, cfg)[0], limits, cfg)["stable"]
+
     verdicts = dict(known or {})
     for h in grid:
         if h not in verdicts:
-            verdicts[h] = figures(run(controller, changes, h, link)[0], limits)["stable"]
+            verdicts[h] = stable(h)
     hs = sorted(verdicts)
     bad = [h for h in hs if not verdicts[h]]
-    if not bad:  # extend upwards until a step is not stable
+    if not bad:  # extend upwards until a step is not stable (at most a tenth of the run)
         h = hs[-1]
-        while verdicts[h] and h < 0.1:
+        while verdicts[h] and 2.0 * h <= min(0.1, cfg.t_stop / 10):
             h *= 2.0
-            verdicts[h] = figures(run(controller, changes, h, link)[0], limits)["stable"]
+            verdicts[h] = stable(h)
         hs = sorted(verdicts)
         bad = [h for h in hs if not verdicts[h]]
         if not bad:
@@ -132,65 +165,71 @@ def largest_stable(controller, changes, link, limits, grid=GRID, known=None):
     if not below:
         return verdicts, None, hi
     lo = below[-1]
-    while hi / lo - 1 > RTOL:
+    while hi / lo - 1 > cfg.rtol:
         mid = math.sqrt(lo * hi)
-        ok = figures(run(controller, changes, mid, link)[0], limits)["stable"]
+        ok = stable(mid)
         verdicts[mid] = ok
         lo, hi = (mid, hi) if ok else (lo, mid)
     return verdicts, lo, hi
 
 
-def ablation(limits, link):
-    """The design with one piece taken back: which limit each technique removes (h = 1 ms)."""
+def ablation(limits, link, cfg: Settings):
+    """The design with one piece taken back: which limit each technique removes (h = 1 ms).
+
+    The paper's law runs in ``ARNNController``; everything with a technique on runs in
+    ``ARNNServoController`` (whose defaults, every technique off, are the paper's law).
+    """
     d = servo_parameters(H_DESIGN, arm=arm_model(link))
     paper = ParameterSet.default("ARNNController")
     rates = {k: float(paper[k][0]) for k in ("k_M", "k_C", "k_G", "k_F", "eta_M", "eta_C", "eta_G", "eta_F")}
+    servo = SERVO["ARNNController"]
     cases = [
-        ("paper's law", {}),
-        ("paper's law + saturation", {"saturation": 1.0}),
-        ("design", d),
-        ("design, no command filter", {**d, "command_filter": 0.0}),
-        ("design, paper's L2 = 60", {**d, "L2": 60.0}),
-        ("design, paper's k_M = 15", {**d, "k_M": 15.0}),
-        ("design, k_M x 10", {**d, "k_M": 10 * d["k_M"]}),
-        ("design, k_M x 10, no command filter", {**d, "k_M": 10 * d["k_M"], "command_filter": 0.0}),
-        ("design, paper's rates and e-modification", {**d, **rates}),
-        ("design, e-modification eta = 0.5 kept", {**d, **{k: 0.5 for k in ("eta_M", "eta_C", "eta_G", "eta_F")}}),
-        ("design, no projection", {**d, "projection": 0.0}),
-        ("design, no boundary layer", {**d, "boundary_layer": 0.0}),
-        ("design, no saturation", {**d, "saturation": 0.0}),
+        ("paper's law", "ARNNController", {}),
+        ("paper's law + saturation", servo, {"saturation": 1.0}),
+        ("design", servo, d),
+        ("design, no command filter", servo, {**d, "command_filter": 0.0}),
+        ("design, paper's L2 = 60", servo, {**d, "L2": 60.0}),
+        ("design, paper's k_M = 15", servo, {**d, "k_M": 15.0}),
+        ("design, k_M x 10", servo, {**d, "k_M": 10 * d["k_M"]}),
+        ("design, k_M x 10, no command filter", servo, {**d, "k_M": 10 * d["k_M"], "command_filter": 0.0}),
+        ("design, paper's rates and e-modification", servo, {**d, **rates}),
+        ("design, e-modification eta = 0.5 kept", servo,
+         {**d, **{k: 0.5 for k in ("eta_M", "eta_C", "eta_G", "eta_F")}}),
+        ("design, no projection", servo, {**d, "projection": 0.0}),
+        ("design, no boundary layer", servo, {**d, "boundary_layer": 0.0}),
+        ("design, no saturation", servo, {**d, "saturation": 0.0}),
     ]
     print(f"\n2. What limits the sampled loop at h = {H_DESIGN:g} s ({link} arm): the design with one piece "
           "taken back")
-    for label, ch in cases:
-        res, wall = run("ARNNController", ch, H_DESIGN, link)
-        line(label, figures(res, limits), wall)
+    for label, controller, ch in cases:
+        res, wall = run(controller, ch, H_DESIGN, link, cfg)
+        line(label, figures(res, limits, cfg), wall, cfg)
 
 
-def study(link: str, paper_limit: bool) -> None:
+def study(link: str, paper_limit: bool, cfg: Settings = Settings()) -> None:
     arm = arm_model(link)
     limits = arm.manipulator.tau_max
-    print(f"\n=== {arm.manipulator.name}, torque limits {limits} N m ===")
+    print(f"\n=== {arm.manipulator.name}, torque limits {limits} N m, {cfg.t_stop:g} s runs ===")
     designs = {c: servo_parameters(H_DESIGN, arm=arm, controller=c) for c in NAMES}
     print(f"\n1. Servo design at h = {H_DESIGN:g} s (controller.servo.servo_parameters):")
     for c, d in designs.items():
         shown = {k: (round(v, 4) if isinstance(v, float) else v) for k, v in d.items()}
-        print(f"  {NAMES[c]}: {shown}")
-    ablation(limits, link)
+        print(f"  {NAMES[c]} ({SERVO[c]}): {shown}")
+    ablation(limits, link, cfg)
 
     print(f"\n3. At h = {H_DESIGN:g} s against the paper's law at h = {H_PAPER:g} s "
-          f"(RMS of e_i over t >= {WINDOW:g} s, rad; columns: joints 1 2 3)")
-    res, wall = run("ARNNController", {}, H_PAPER, link)
-    ref = figures(res, limits)
-    line(f"paper's law, h = {H_PAPER:g} s", ref, wall)
-    late = res.time >= TORQUE_AFTER
-    print("    paper's law peak |tau_i| after 1 s: "
+          f"(RMS of e_i over t >= {cfg.window:g} s, rad; columns: joints 1 2 3)")
+    res, wall = run("ARNNController", {}, H_PAPER, link, cfg)
+    ref = figures(res, limits, cfg)
+    line(f"paper's law, h = {H_PAPER:g} s", ref, wall, cfg)
+    late = res.time >= cfg.torque_after
+    print(f"    paper's law peak |tau_i| after {cfg.torque_after:g} s: "
           + " ".join(f"{np.max(np.abs(res[f'controller.tau[{i}]'][late])):.1f}" for i in (1, 2, 3)) + " N m")
     rows = {}
     for c, d in designs.items():
-        res, wall = run(c, d, H_DESIGN, link)
-        rows[c] = figures(res, limits)
-        line(f"{NAMES[c]}, h = {H_DESIGN:g} s", rows[c], wall)
+        res, wall = run(SERVO[c], d, H_DESIGN, link, cfg)
+        rows[c] = figures(res, limits, cfg)
+        line(f"{NAMES[c]}, h = {H_DESIGN:g} s", rows[c], wall, cfg)
     v, pd = rows["ARNNController"], rows["PDController"]
     print("    ARNN servo / paper's law (target <= 2): "
           + " ".join(fmt(a / b, ".2f") for a, b in zip(v["rms"], ref["rms"])))
@@ -199,11 +238,11 @@ def study(link: str, paper_limit: bool) -> None:
     print("    ARNN servo / backstepping re-tuned:       "
           + " ".join(fmt(a / b, ".2f") for a, b in zip(v["rms"], rows["BacksteppingController"]["rms"])))
 
-    print(f"\n4. Largest stable communication step (Gauss-Seidel, 10 s, bisection to {RTOL:.0%}; "
-          f"designs for h = {H_DESIGN:g} s)")
+    print(f"\n4. Largest stable communication step (Gauss-Seidel, {cfg.t_stop:g} s, bisection to "
+          f"{cfg.rtol:.0%}; designs for h = {H_DESIGN:g} s)")
     variant_lo = None
     for c, d in designs.items():
-        verdicts, lo, hi = largest_stable(c, d, link, limits)
+        verdicts, lo, hi = largest_stable(SERVO[c], d, link, limits, cfg)
         if c == "ARNNController":
             variant_lo = lo
         grid = ", ".join(f"{h * 1e3:g} ms {'stable' if verdicts[h] else 'not'}" for h in GRID)
@@ -211,26 +250,33 @@ def study(link: str, paper_limit: bool) -> None:
     d = designs["ARNNController"]
     for label, ch in (("ARNN servo, no cmd filter", {**d, "command_filter": 0.0}),
                       ("ARNN servo, eta = 0.5", {**d, **{k: 0.5 for k in ("eta_M", "eta_C", "eta_G", "eta_F")}})):
-        verdicts, lo, hi = largest_stable("ARNNController", ch, link, limits)
+        verdicts, lo, hi = largest_stable(SERVO["ARNNController"], ch, link, limits, cfg)
         grid = ", ".join(f"{h * 1e3:g} ms {'stable' if verdicts[h] else 'not'}" for h in GRID)
         print(f"  {label:<24} {grid}; limit in [{fmt(lo, '.4g')}, {fmt(hi, '.4g')}] s", flush=True)
     if paper_limit:
-        _, lo, hi = largest_stable("ARNNController", {}, link, limits, grid=(2.5e-5, 4e-5),
+        _, lo, hi = largest_stable("ARNNController", {}, link, limits, cfg, grid=(2.5e-5, 4e-5),
                                    known={H_PAPER: ref["stable"]})
         ratio = variant_lo / lo if variant_lo and lo else None
         print(f"  {'paper law':<24} limit in [{fmt(lo, '.4g')}, {fmt(hi, '.4g')}] s "
               f"(ARNN servo / paper law: {fmt(ratio, '.0f')}x)", flush=True)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--arms", nargs="*", default=["tip", "rod"], choices=["tip", "rod"])
     ap.add_argument("--skip-paper-limit", action="store_true",
                     help="do not bisect the paper law's limit (about 36 us; several minutes)")
-    args = ap.parse_args()
+    ap.add_argument("--smoke", action="store_true",
+                    help="0.6 s runs, tip arm, bisection to 50 %%, no paper-law limit: every part in "
+                         "seconds (the figures mean nothing about the 10 s study)")
+    args = ap.parse_args(argv)
+    if args.smoke:
+        study("tip", paper_limit=False, cfg=SMOKE)
+        return 0
     for link in args.arms:
         study(link, paper_limit=not args.skip_paper_limit)
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -4,6 +4,11 @@ Usage::
 
     python benchmarks/sweep_versus_baseline.py [--baseline 5d66484] [--repeat 3] [--workers 2]
                                                [--full]
+    python benchmarks/sweep_versus_baseline.py --smoke   # PD only, two steps of 0.02 s, once (CI)
+
+``--smoke`` runs every part once on a study of two 0.02 s PD runs per scheme with one worker
+(the baseline's FMUs are built in its worktree first, about half a minute); when the baseline
+revision is not in the repository (a shallow clone) it compares ``HEAD`` with itself and says so.
 
 The earlier commit is checked out into a temporary git worktree (detached) and run from there
 with this environment's Python (``PYTHONPATH`` puts its packages first; the script checks that
@@ -123,11 +128,24 @@ def main(argv: list[str] | None = None) -> int:
                          "PYTHONDONTWRITEBYTECODE, which some machines set, for the timed runs)")
     ap.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), choices=CONTROLLERS,
                     help="the study's controllers (default: the four paper controllers)")
+    ap.add_argument("--smoke", action="store_true",
+                    help="PD only, two 0.02 s steps per scheme, one worker, once: every part in seconds "
+                         "(figures not meaningful)")
     args = ap.parse_args(argv)
     global BYTECODE
     BYTECODE = args.bytecode
     if args.repeat < 1 or args.workers < 1:
         ap.error("--repeat and --workers must be >= 1")
+    grid_steps = ["--no-bisect"]
+    if args.smoke:
+        args.controllers, args.repeat, args.workers, args.full = ["pd"], 1, 1, False
+        grid_steps = ["--no-bisect", "--h", "4e-3", "2e-3", "--t-stop", "0.02"]
+        known = subprocess.run(["git", "cat-file", "-e", f"{args.baseline}^{{commit}}"], cwd=ROOT,
+                               capture_output=True).returncode == 0
+        if not known:
+            print(f"smoke: revision {args.baseline} is not in this repository (a shallow clone?); "
+                  "comparing HEAD with itself")
+            args.baseline = "HEAD"
     print("load average:", " ".join(f"{x:.2f}" for x in os.getloadavg()), f"({os.cpu_count()} cores)")
     with tempfile.TemporaryDirectory(prefix="sweep-baseline-") as tmp_name:
         tmp = Path(tmp_name)
@@ -139,7 +157,7 @@ def main(argv: list[str] | None = None) -> int:
             for tree in trees.values():
                 _check_imports(tree)
             common = ["--no-cache", "--no-figures", "--no-progress", "--workers", str(args.workers)]
-            grid = ["--controllers", *args.controllers, "--no-bisect", *common]
+            grid = ["--controllers", *args.controllers, *grid_steps, *common]
             warm = ["--controllers", *args.controllers, "--no-bisect", "--h", "4e-3", "--t-stop",
                     "0.01", *common]
             for name, tree in trees.items():  # builds the FMUs (not timed)
