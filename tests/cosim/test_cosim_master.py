@@ -152,25 +152,30 @@ def _with_damaged_member(src: Path, dst: Path, damaged: str) -> None:
 
 def test_a_damaged_member_the_master_uses_is_named_one_it_does_not_use_is_not_extracted(toy_fmus, tmp_path):
     """The binary's CRC is checked as it is extracted (the error names it); the sources and the
-    other platforms' binaries are not extracted, so damage there does not stop a run."""
+    other platforms' binaries are not extracted, so damage there does not stop a run.
+
+    The other platform's binary is a member added here (``binaries/darwin64``), so the test does
+    not depend on the win64 cross compiler that puts ``binaries/win64`` into the FMUs."""
     from cosim.master.fmu import load_fmu
 
     with zipfile.ZipFile(toy_fmus["plant"]) as z:
         names = z.namelist()
     (so,) = [n for n in names if n.startswith("binaries/linux64/")]
     (source,) = [n for n in names if n.startswith("sources/") and n.endswith("_casadi.c")]
-    assert any(n.startswith("binaries/win64/") for n in names)
     bad_binary = tmp_path / "badso.fmu"
     _with_damaged_member(toy_fmus["plant"], bad_binary, so)
     with pytest.raises(FMULoadError, match=f"badso.fmu is corrupted: member '{so}' fails its CRC check; rebuild it"):
         load_fmu(bad_binary)
     bad_source = tmp_path / "badsource.fmu"
     _with_damaged_member(toy_fmus["plant"], bad_source, source)
+    other = "binaries/darwin64/" + so.rsplit("/", 1)[1].rsplit(".", 1)[0] + ".dylib"
+    with zipfile.ZipFile(bad_source, "a") as z:  # appended: the damaged member's offset is kept
+        z.writestr(other, b"not a binary for this platform")
     f = load_fmu(bad_source)
     try:
         extracted = {p.relative_to(f.unzipdir).as_posix() for p in f.unzipdir.rglob("*") if p.is_file()}
         assert "modelDescription.xml" in extracted and so in extracted
-        assert not any(n.startswith(("sources/", "binaries/win64/")) for n in extracted)
+        assert not any(n.startswith(("sources/", "binaries/win64/", "binaries/darwin64/")) for n in extracted)
         with CoSimulation({"plant": bad_source, "controller": toy_fmus["controller"]}, CONNECTIONS) as sim:
             assert sim.run(h=1e-3, t_stop=0.01).complete
     finally:

@@ -62,7 +62,7 @@ def test_a_discard_stops_after_recording_its_point_and_reports_the_call(harness)
     assert lines[-1] == "stop 9 0 1 3 2 -1"
 
 
-@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind not installed")
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind not installed (apt-get install valgrind)")
 def test_memcheck_finds_no_error_or_leak(harness):
     assert _run(harness, valgrind=True)[-1] == "done"
     assert _run(harness, "9", valgrind=True)[-1].startswith("stop 9")

@@ -4,6 +4,7 @@ binary rebuilt from sources/ by the compilation units of buildDescription.xml.""
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import xml.etree.ElementTree as ET
 import zipfile
@@ -90,7 +91,8 @@ def test_only_fmi3_symbols_exported_and_rebuild_from_sources(tmp_path_factory, t
     names = exported(so)
     assert names and all(n.startswith("fmi3") for n in names), sorted(n for n in names if not n.startswith("fmi3"))
     assert len(names) == 75  # every function of fmi3Functions.h, none missing
-    assert dll.is_file()
+    # the win64 DLL is built exactly when the cross compiler is installed (fmu_src.compile)
+    assert dll.is_file() == (shutil.which("x86_64-w64-mingw32-gcc") is not None)
     bd = ET.parse(where / "sources" / "buildDescription.xml").getroot()
     units = [f.get("name") for f in bd.iter("SourceFile")]
     assert units[:2] == ["fmu_runtime.c", "fmi3_functions.c"]

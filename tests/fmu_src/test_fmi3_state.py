@@ -108,7 +108,7 @@ def _driver_args(where, cycles):
 @pytest.mark.parametrize("mid,cycles", [("PDController", 2000), ("ARNNController", 200), ("ManipulatorPlant", 200)])
 def test_life_cycles_leak_nothing_under_valgrind(tmp_path_factory, driver3, mid, cycles):
     if shutil.which("valgrind") is None:
-        pytest.skip("valgrind not installed: the leak test needs memcheck")
+        pytest.skip("valgrind not installed: the leak test needs memcheck (apt-get install valgrind)")
     where = unzipped(tmp_path_factory, built(tmp_path_factory, mid))
     proc = subprocess.run(["valgrind", "--tool=memcheck", "--leak-check=full", "--show-leak-kinds=all",
                            "--errors-for-leak-kinds=all", "--error-exitcode=99", str(driver3),

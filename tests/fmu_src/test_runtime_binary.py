@@ -76,7 +76,7 @@ def test_fmpy_compile_from_sources_gives_a_working_fmu(toy_fmu, tmp_path):
     """Rebuild the binary with FMPy's CMake route from sources/ alone (the runtime folder is
     not reachable), and compare the simulation with the packaged binary."""
     if shutil.which("cmake") is None:
-        pytest.skip("cmake not installed: fmpy compile needs it")
+        pytest.skip("cmake not installed: fmpy compile needs it (apt-get install cmake)")
     from fmpy.build import build_platform_binary
     from fmpy.util import create_zip_archive
 
@@ -109,7 +109,7 @@ def lifecycle_driver(tmp_path_factory) -> Path:
 @pytest.mark.slow
 def test_ten_thousand_lifecycles_leak_nothing(toy_dir, lifecycle_driver):
     if shutil.which("valgrind") is None:
-        pytest.skip("valgrind not installed: the leak test needs memcheck")
+        pytest.skip("valgrind not installed: the leak test needs memcheck (apt-get install valgrind)")
     md = read_model_description(str(toy_dir))
     proc = subprocess.run(
         ["valgrind", "--tool=memcheck", "--leak-check=full", "--show-leak-kinds=all",
