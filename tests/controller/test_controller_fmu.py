@@ -124,8 +124,23 @@ def _n_sub(h: float, max_step: float) -> int:
     return max(1, math.ceil(h / max_step * (1.0 - 8.0 * np.finfo(float).eps)))
 
 
-def _compare_run(path, reference, states, signals, ps, rng, steps, h, max_step=None, model=None):
-    """Drive the FMU and the reference with the same random held inputs; return max relative errors."""
+def _compare_run(path, reference, states, signals, ps, rng, steps, h, max_step=None, model=None,
+                 restart=False):
+    """Drive the FMU and the reference with the same random held inputs; return max relative errors.
+
+    The two compute the same expressions in another operation order (CasADi's common
+    subexpressions against numpy's) and with other elementary functions: the FMU calls glibc's
+    ``exp``, numpy its own SIMD ``exp`` on CPUs with AVX512F, which differs from glibc's by one ulp
+    on about 5 % of the arguments (measured over [-50, 0]); on other CPUs it agrees with glibc
+    more often.  So the two sides differ by rounding, a few ulp per evaluation, and what the
+    comparison can guarantee is that rounding times how much the law amplifies it over the run.
+
+    ``restart``: every step starts the reference from the FMU's own state (read through
+    ``fmi2GetReal``, exactly), so a law that amplifies rounding over a run (a stiff one, see
+    :func:`test_arnn_fmu_with_servo_techniques_equals_numpy_reference`) is compared one step at a
+    time: the difference is then the rounding of one evaluation and one RK4 step, not its growth.
+    The returned ``final_state`` is the reference's last state.
+    """
     params = ps.flat()
     if max_step is not None:
         params["max_internal_step"] = max_step
@@ -146,6 +161,8 @@ def _compare_run(path, reference, states, signals, ps, rng, steps, h, max_step=N
             q = q_d + rng.normal(0.0, 0.1, n)
             qd = rng.normal(0.0, 1.0, n)
             inst.set(dict(zip(_names("q", n) + _names("qd", n), np.r_[q, qd])))
+            if restart and states:
+                x = inst.get(states)
             y = inst.get(out_names)
             _, sig = ref(t, x, q, qd, P)
             y_ref = np.concatenate([np.atleast_1d(sig[s.name]) for s in signals])
@@ -158,9 +175,20 @@ def _compare_run(path, reference, states, signals, ps, rng, steps, h, max_step=N
                 worst["states"] = max(worst["states"],
                                       np.max(np.abs(x_fmu - x)) / max(np.max(np.abs(x)), 1e-300))
                 worst["largest_state"] = max(worst["largest_state"], np.max(np.abs(x)))
+        worst["final_state"] = x
     finally:
         inst.close()
     return worst
+
+
+#: Tolerance of the uninterrupted comparisons below (relative to the largest value): the laws
+#: without the projection do not amplify rounding over a run (a perturbation of the weights
+#: decays or stays), so the two sides stay within the rounding of the last few evaluations,
+#: about 10 ulp.  Measured: at most 2.3e-15 over every comparison here, with numpy's exp and with
+#: glibc's exp in the reference alike (so the CPU's exp does not matter); 1e-12 leaves a margin
+#: of 400, and a change of the equations shows far above it (a gain changed by 1e-6 moves even a
+#: single step by 1e-10 or more, see the servo test below).
+RUN_RTOL = 1e-12
 
 
 def test_arnn_fmu_equals_numpy_reference_over_thousands_of_steps(fmus, rng):
@@ -168,8 +196,8 @@ def test_arnn_fmu_equals_numpy_reference_over_thousands_of_steps(fmus, rng):
 
     worst = _compare_run(fmus["ARNNController"], arnn_reference, state_names(3), SIGNALS,
                          ParameterSet.default("ARNNController"), rng, steps=2000, h=1e-3)
-    assert worst["outputs"] <= 1e-12, worst
-    assert worst["states"] <= 1e-12, worst
+    assert worst["outputs"] <= RUN_RTOL, worst
+    assert worst["states"] <= RUN_RTOL, worst
     assert worst["largest_state"] > 0.1, "the weights hardly moved: the comparison would be weak"
 
 
@@ -180,22 +208,60 @@ def test_arnn_fmu_substeps_equal_reference_rk4(fmus, rng):
     ps = ParameterSet.default("ARNNController").replace(boundary_layer=0.05, tau_limit=200.0)
     worst = _compare_run(fmus["ARNNController"], arnn_reference, state_names(3), SIGNALS, ps,
                          rng, steps=300, h=3e-3, max_step=1e-3)
-    assert worst["outputs"] <= 1e-12 and worst["states"] <= 1e-12, worst
+    assert worst["outputs"] <= RUN_RTOL and worst["states"] <= RUN_RTOL, worst
 
 
-@pytest.mark.parametrize("changes", [
-    dict(command_filter=1.0, saturation=1.0, tau_max=(40.0, 15.0, 5.0), boundary_layer=0.05),
-    dict(projection=1.0, W_max_M=0.2, W_max_C=0.3, W_max_G=1.0, W_max_F=0.5, eta_M=0.0, eta_G=0.0,
-         k_M=0.5)])
-def test_arnn_fmu_with_servo_techniques_equals_numpy_reference(fmus, rng, changes):
-    """The generated C of the command filter, saturation and projection against their numpy equations."""
+#: The servo techniques of the test below: the command filter with saturation and the boundary
+#: layer; the smooth projection with small bounds and a fast M-law, so the weights press on the
+#: projection's band within the run.
+SERVO_CASES = {
+    "filter": dict(command_filter=1.0, saturation=1.0, tau_max=(40.0, 15.0, 5.0), boundary_layer=0.05),
+    "projection": dict(projection=1.0, W_max_M=0.2, W_max_C=0.3, W_max_G=1.0, W_max_F=0.5, eta_M=0.0,
+                       eta_G=0.0, k_M=0.5),
+}
+
+
+@pytest.mark.parametrize("case", list(SERVO_CASES))
+def test_arnn_fmu_with_servo_techniques_equals_numpy_reference(fmus, rng, case):
+    """The generated C of the command filter, saturation and projection against their numpy equations.
+
+    Compared one step at a time (``_compare_run(restart=True)``).  Why: with the projection
+    case's fast M-law (k_M = 0.5, 33 times the servo design's) the projected weight dynamics is
+    stiff inside the projection band, where ``f(W)`` grows from 0 to 1 over a band of relative width
+    ``epsilon / 2``: at h = 1 ms one RK4 step amplifies a perturbation of its starting state up
+    to about 100 times (measured over this run: 97), the cap ``min(f, 1)`` keeps it bounded, and
+    over 1000 steps a one-ulp difference grows to 3e-6.  Run uninterrupted, the FMU and numpy
+    then differ by 3.4e-6 on an AVX512F CPU, whose numpy ``exp`` differs from glibc's in the last
+    bit, and by 1e-14 when the reference takes glibc's ``exp`` instead: that is the amplified
+    rounding, not a difference of the equations, and it depends on the CPU.
+
+    What one step can guarantee: both sides evaluate the law and its RK4 step from the same
+    state; each result is within ``n eps kappa`` of the exact step, with ``n`` about 100
+    roundings on the longest chain (the basis ``exp``, the products with ``alpha1'`` and ``z2``,
+    the projection, four stages), ``eps = 2^-53`` and ``kappa`` at most about 100, the step's own
+    amplification above: 100 * 1.1e-16 * 100 = 1.1e-12 for each side, so 1e-11 for their
+    difference bounds it with a margin of about 4, on any x86-64 CPU (measured here: 1.9e-15).
+    An error in the equations changes a step by far more: one gain (k_M, k_G or L2) changed by a
+    factor 1 + 1e-6 in the reference alone moves the compared outputs or states by 1e-10 to 7e-6
+    in these two cases.
+    """
     from controller.arnn import SIGNALS, state_names
 
-    ps = ParameterSet.default("ARNNServoController").replace(**changes)
-    worst = _compare_run(fmus["ARNNServoController"], arnn_reference, state_names(3, servo=True), SIGNALS, ps,
-                         rng, steps=1000, h=1e-3)
-    assert worst["outputs"] <= 1e-10 and worst["states"] <= 1e-10, worst
+    ps = ParameterSet.default("ARNNServoController").replace(**SERVO_CASES[case])
+    names = state_names(3, servo=True)
+    worst = _compare_run(fmus["ARNNServoController"], arnn_reference, names, SIGNALS, ps,
+                         rng, steps=1000, h=1e-3, restart=True)
+    assert worst["outputs"] <= 1e-11 and worst["states"] <= 1e-11, worst
     assert worst["largest_state"] > 0.1
+    if case == "projection":  # the weights did reach the band the test is about
+        x = worst["final_state"]
+        rows: dict[str, float] = {}
+        for name, value in zip(names, x):
+            if name.startswith("W_M["):
+                row = name[:name.rindex(",")]
+                rows[row] = rows.get(row, 0.0) + value * value
+        eps = float(ps["projection_tolerance"][0])
+        assert max(rows.values()) ** 0.5 >= 0.2 / math.sqrt(1.0 + eps), rows
 
 
 def test_rbfnn_fmu_equals_numpy_reference(fmus, rng):
@@ -203,7 +269,7 @@ def test_rbfnn_fmu_equals_numpy_reference(fmus, rng):
 
     worst = _compare_run(fmus["RBFNNController"], rbfnn_reference, state_names(3), SIGNALS,
                          ParameterSet.default("RBFNNController"), rng, steps=1000, h=1e-3)
-    assert worst["outputs"] <= 1e-12 and worst["states"] <= 1e-12, worst
+    assert worst["outputs"] <= RUN_RTOL and worst["states"] <= RUN_RTOL, worst
 
 
 def test_backstepping_fmu_equals_reference(fmus, rng, arm):
@@ -214,7 +280,7 @@ def test_backstepping_fmu_equals_reference(fmus, rng, arm):
     worst = _compare_run(fmus["BacksteppingController"], backstepping_reference, (), SIGNALS,
                          ParameterSet.default("BacksteppingController", 3, 1), rng, steps=200,
                          h=1e-3, model=model)
-    assert worst["outputs"] <= 1e-12, worst
+    assert worst["outputs"] <= RUN_RTOL, worst
 
 
 def test_pd_fmu_equals_reference(fmus, rng):
@@ -223,7 +289,7 @@ def test_pd_fmu_equals_reference(fmus, rng):
     worst = _compare_run(fmus["PDController"], pd_reference, (), SIGNALS,
                          ParameterSet.default("PDController", 3, 1).replace(L2=40.0), rng,
                          steps=200, h=1e-3)
-    assert worst["outputs"] <= 1e-12, worst
+    assert worst["outputs"] <= RUN_RTOL, worst
 
 
 @pytest.mark.parametrize("n", [1, 2])
@@ -237,7 +303,7 @@ def test_arnn_fmu_of_other_sizes_equals_reference(tmp_path_factory, rng, n):
     path = build(fmu_spec.arnn_spec(n), tmp_path_factory.mktemp(f"arnn_n{n}"))
     worst = _compare_run(path, arnn_reference, state_names(n), SIGNALS,
                          ParameterSet.default("ARNNController", n), rng, steps=300, h=1e-3)
-    assert worst["outputs"] <= 1e-12 and worst["states"] <= 1e-12, worst
+    assert worst["outputs"] <= RUN_RTOL and worst["states"] <= RUN_RTOL, worst
 
 
 @pytest.mark.parametrize("identifier", IDS)
