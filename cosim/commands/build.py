@@ -1,8 +1,9 @@
 """``arnn-cosim build``: generate, compile and package every FMU of the project.
 
-The FMUs are the models of :mod:`cosim.registry` (the plant and the four controllers), each
-built from its spec builder with the paper's values.  An FMU whose spec hash matches the one
-already in the output folder is not rebuilt (``--force`` rebuilds).  ``--fmi-version 3`` builds
+The FMUs are the models of :mod:`cosim.registry` (the plant, the controllers and their servo
+variants), each built from its spec builder with the paper's values.  An FMU whose spec hash
+matches the one already in the output folder is not rebuilt (``--force`` rebuilds); an FMU there
+that arnn-cosim did not build is never overwritten (:mod:`cosim.commands.fmu_folder`).  ``--fmi-version 3`` builds
 FMI 3.0 Co-Simulation FMUs (array variables, adjoint derivatives; :mod:`fmu_src.fmi3`) into
 ``build/fmus3`` by default instead of the FMI 2.0 ones in ``build/fmus``.  Exit status 0 when
 every FMU was built, 1 otherwise.
@@ -36,8 +37,11 @@ def main(args: argparse.Namespace) -> int:
     from cosim.registry import MODELS
     from fmu_src.package import build_fmu
 
+    from cosim.commands.fmu_folder import check_fmu_folder
+
     version = getattr(args, "fmi_version", 2)
     out = Path("build") / "fmus3" if version == 3 and args.out == DEFAULT_OUT else args.out
+    check_fmu_folder(out, [entry.identifier for entry in MODELS.values()], what="--out")
     missing: list[str] = []
     for entry in MODELS.values():
         t0 = time.perf_counter()

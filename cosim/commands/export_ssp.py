@@ -7,7 +7,10 @@ Example::
 
 The FMUs are taken from ``--fmu-dir`` (default ``build/fmus``, where ``arnn-cosim build`` puts
 them) and built there first if missing or out of date (``fmu_src.build_fmu`` reuses an FMU whose
-GUID, a hash of everything that determines it, is current).
+GUID, a hash of everything that determines it, is current); an FMU there that arnn-cosim did not
+build is never overwritten (:mod:`cosim.commands.fmu_folder`).  ``--out`` must be an ``.ssp`` file
+outside the FMU folder; an existing file is replaced only if arnn-cosim wrote it (recorded beside
+it, :func:`cosim.results.ownership.claim_file`) or with ``--force``.
 """
 
 from __future__ import annotations
@@ -37,6 +40,30 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-p", "--param", action="append", default=None, metavar="INSTANCE.NAME=VALUE",
                         help="a parameter value bound in the SSD, e.g. plant.d_amp[1]=0, plant.d_amp=0 "
                              "(every joint), controller.L2=40 (repeatable; instances: plant, controller)")
+    parser.add_argument("--force", action="store_true",
+                        help="replace --out although arnn-cosim did not write it")
+
+
+def check_out(out: Path, fmu_dir: Path, force: bool) -> None:
+    """Refuse an ``--out`` that is not an ``.ssp`` file name, is in the FMU folder, or is a file
+    arnn-cosim did not write (without ``--force``); before anything is built."""
+    import os
+
+    from cosim.errors import OutputError
+    from cosim.results import ownership
+    from cosim.results.placement import check_placement
+
+    if out.suffix.lower() != ".ssp":
+        raise OutputError(f"--out {out}: an SSP file's name ends in .ssp; give one such as build/ARNNManipulator.ssp")
+    check_placement(out.parent, None, "--out's folder")
+    if Path(os.path.abspath(out)).is_relative_to(Path(os.path.abspath(fmu_dir))):
+        raise OutputError(f"--out {out} is in the FMU folder {fmu_dir}; write the SSP file beside it, such as "
+                          "build/ARNNManipulator.ssp")
+    if out.is_dir():
+        raise OutputError(f"--out {out} is a folder; give the .ssp file to write, such as {out / 'ARNNManipulator.ssp'}")
+    if not force and not ownership.may_replace(out):
+        raise OutputError(f"--out {out} exists and arnn-cosim did not write it (or it changed since); it is kept: "
+                          "choose another --out, or pass --force to replace it")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -48,6 +75,8 @@ def main(args: argparse.Namespace) -> int:
     from cosim.experiments.scenarios import loop_connections
     from cosim.master.assignments import Catalogue, parse_all
     from cosim.master.ssp import write_ssp
+    from cosim.commands.fmu_folder import check_fmu_folder
+    from cosim.results import ownership
     from cosim.results.output import check_writable
 
     coupled = SimpleNamespace(key="ssp", label=args.controller, controller=args.controller)
@@ -56,6 +85,8 @@ def main(args: argparse.Namespace) -> int:
     for note in notes:
         print(note, file=sys.stderr)
     parameters = {inst: v for inst, v in values["ssp"].items() if v}
+    check_out(args.out, args.fmu_dir, args.force)
+    check_fmu_folder(args.fmu_dir, [PLANT.identifier, args.controller])
     check_writable(args.out.parent)
     built = build_fmus([PLANT.identifier, args.controller], args.fmu_dir)
     fmus = {"plant": built[PLANT.identifier], "controller": built[args.controller]}
@@ -63,5 +94,6 @@ def main(args: argparse.Namespace) -> int:
                      parameters=parameters, name=f"{PLANT.identifier}_{args.controller}",
                      description=f"the paper's 3-link arm ({PLANT.identifier}) under {args.controller}, "
                                  "coupled q, qd -> controller, tau -> plant")
+    ownership.claim_file(path, "export-ssp")
     print(path)
     return 0

@@ -8,6 +8,13 @@ What it writes into ``--out`` (default ``results/``)::
     figures/<scenario>_{tracking,errors,torques,robust,yhat}.png
     experiment.toml                    what ran: rerun it with --experiment
     manifest.json                      every file above with its SHA-256, written last
+    .arnn-cosim.journal                which files arnn-cosim wrote here (signed; cosim.results.ownership)
+
+The folder is the command's own: it is refused if it lies among the project's sources, in a
+package, in the FMU folder or in another command's results, and when it holds files arnn-cosim
+did not write (unless ``--force``, which keeps them); a rerun removes only the files the previous
+run provably wrote.  An FMU in ``--fmu-dir`` that arnn-cosim did not build there is never
+overwritten.
 
 Parameters use the FMU variable names (:mod:`cosim.master.assignments`)::
 
@@ -51,6 +58,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              "controller.L2=40,60,60 (each joint), arnn.k_M=10 (only the ARNN's runs); "
                              "repeatable")
     parser.add_argument("--out", type=Path, default=None, help="results folder (default: results/)")
+    parser.add_argument("--force", action="store_true",
+                        help="write into --out although it holds files arnn-cosim did not write (they are "
+                             "kept; only a file at a path this command writes is replaced)")
     parser.add_argument("--fmu-dir", type=Path, default=None,
                         help="where the FMUs are built and cached (default: build/fmus/)")
     parser.add_argument("--h", type=positive_seconds, default=None,
@@ -69,6 +79,19 @@ def configure(parser: argparse.ArgumentParser) -> None:
     bars.add_argument("--no-progress", action="store_true", help="no progress bars")
 
 
+def prepare(exp, out: Path, fmu_dir: Path, force: bool) -> None:
+    """What is checked before anything is built or run: the output folder (where it is, what it
+    holds) and the FMU folder (no FMU there that arnn-cosim did not build)."""
+    from cosim.commands.fmu_folder import check_fmu_folder
+    from cosim.experiments.experiment import identifiers_of
+    from cosim.experiments.scenarios import SCENARIOS, get_scenario
+    from cosim.results.output import OutputFolder
+
+    OutputFolder(out, "run", force=force, fmu_dir=fmu_dir).check()
+    scenarios = [get_scenario(n) for n in (exp.scenarios or SCENARIOS)]
+    check_fmu_folder(fmu_dir, identifiers_of(scenarios))
+
+
 def main(args: argparse.Namespace) -> int:
     """Run the scenarios; return 0 when every run completed, 1 when one diverged, 130 on Ctrl-C."""
     from cosim.experiments.experiment import FMU_DIR, run_scenarios
@@ -82,11 +105,13 @@ def main(args: argparse.Namespace) -> int:
         parameters=tuple(args.param) if args.param else None,
     )
     out = Path(exp.out or "results")
+    fmu_dir = Path(exp.fmu_dir or FMU_DIR)
     progress = False if args.no_progress else (True if args.progress else None)
+    prepare(exp, out, fmu_dir, args.force)
     campaign = run_scenarios(
-        exp.scenarios, out=out, fmu_dir=exp.fmu_dir or FMU_DIR, h=exp.h, t_stop=exp.t_stop,
+        exp.scenarios, out=out, fmu_dir=fmu_dir, h=exp.h, t_stop=exp.t_stop,
         scheme=exp.scheme or "gauss-seidel", loop=args.loop, figures=not args.no_figures,
-        progress=progress, parameters=exp.parameters, experiment=exp,
+        progress=progress, parameters=exp.parameters, experiment=exp, force=args.force,
     )
     from cosim.experiments.claims import format_claims
 

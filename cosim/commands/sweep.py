@@ -6,6 +6,12 @@ What it writes into ``--out`` (default ``results/sweep/``)::
     summary.txt                  the text summary printed at the end
     figures/sweep_error_vs_h.png, figures/sweep_stability_map.png
     cache/<key>.json, .npz       completed runs; a restart with the same inputs skips them
+    .arnn-cosim.journal          which files arnn-cosim wrote here (signed; cosim.results.ownership)
+
+The folder is the command's own, as for ``arnn-cosim run``: refused among sources, in a package,
+in the FMU folder, when it is another command's results, and when it holds files arnn-cosim did
+not write (unless ``--force``, which keeps them); a rerun removes only the previous study's own
+files, and keeps its cache.
 
 Parameter variations use the vocabulary of :mod:`cosim.master.assignments`; each ``--vary`` is
 one axis, crossed with the others, with ``--payload`` and with ``--disturbance``::
@@ -133,12 +139,22 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=Path("results") / "sweep", help="output folder (default: results/sweep/)")
     parser.add_argument("--fmu-dir", type=Path, default=Path("build") / "fmus",
                         help="where the FMUs are built and cached (default: build/fmus/)")
+    parser.add_argument("--force", action="store_true",
+                        help="write into --out although it holds files arnn-cosim did not write (they are "
+                             "kept; only a file at a path this command writes is replaced)")
     parser.add_argument("--no-cache", action="store_true", help="do not read or write the run cache")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     bars = parser.add_mutually_exclusive_group()
     bars.add_argument("--progress", action="store_true", default=None,
                       help="a progress bar even when stderr is not a terminal")
     bars.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def studied_controllers(names: list[str] | None) -> list[str]:
+    """The controller FMUs (model identifiers) of the ``--controllers`` names (default: every loop)."""
+    from cosim import registry
+
+    return [registry.controller(n).identifier for n in (names or LOOP_KEYS)]
 
 
 def variation_axes(vary: list[list[str]], loops) -> tuple[dict, list[str]]:
@@ -183,12 +199,16 @@ def main(args: argparse.Namespace) -> int:
     """Run the study; see the module docstring for the exit status."""
     import time
 
+    from cosim.commands.fmu_folder import check_fmu_folder
+    from cosim.results.output import OutputFolder
     from cosim.studies.runner import start_workers
 
+    folder = OutputFolder(args.out, "sweep", force=args.force, fmu_dir=args.fmu_dir, keep=("cache/",))
+    folder.check()  # before anything starts: a folder the study cannot use is refused now
+    check_fmu_folder(args.fmu_dir, [PLANT.identifier, *studied_controllers(args.controllers)])
     if args.scheduler is None and (args.workers or os.cpu_count() or 1) > 1:
         start_workers()  # the workers' imports run beside this process's imports and set-up below
     from cosim.experiments.experiment import build_fmus
-    from cosim.results.output import OutputFolder
     from cosim.studies.plan import Recording, crossed_variations, halving_grid, log_grid
     from cosim.studies.sweep import (
         DEFAULT_BOUNDARY_T_STOP, DEFAULT_RTOL, DEFAULT_T_STOP, default_loops, default_steps, run_sweep,
@@ -214,7 +234,7 @@ def main(args: argparse.Namespace) -> int:
     rtol = DEFAULT_RTOL if args.rtol is None else args.rtol
     progress = False if args.no_progress else (True if args.progress else None)
 
-    with OutputFolder(args.out, "sweep") as folder:
+    with folder:
         t0 = time.perf_counter()
         print(f"building the FMUs (cached by spec hash) into {args.fmu_dir}/ ...", flush=True)
         fmus = build_fmus([PLANT.identifier, *[lp.controller for lp in loops]], args.fmu_dir)

@@ -224,6 +224,7 @@ def run_scenarios(
     log=print,
     parameters: Sequence[str] = (),
     experiment: Experiment | None = None,
+    force: bool = False,
 ) -> ScenarioRuns:
     """``arnn-cosim run`` as a function: build the FMUs, run the scenarios, write results, table, figures.
 
@@ -257,6 +258,9 @@ def run_scenarios(
     experiment
         The experiment these settings came from, written to ``out/experiment.toml`` (default:
         one made of the arguments), so the run can be reproduced with ``--experiment``.
+    force
+        Write into ``out`` although it holds files arnn-cosim did not write (they are kept;
+        :class:`cosim.results.output.OutputFolder`).
     """
     import json
     import time
@@ -287,7 +291,8 @@ def run_scenarios(
                                 parameters=tuple(a.text for a in assignments))
     campaign = ScenarioRuns(scenarios)
     out = None if out is None else Path(out)
-    with (OutputFolder(out, "run", log) if out is not None else contextlib.nullcontext()) as folder:
+    with (OutputFolder(out, "run", log, force=force, fmu_dir=fmu_dir) if out is not None
+          else contextlib.nullcontext()) as folder:
         written: dict[str, Path] = {}
         t_build = time.perf_counter()
         log(f"building the FMUs (cached by spec hash) into {fmu_dir}/ ...", flush=True)

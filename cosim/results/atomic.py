@@ -8,6 +8,10 @@ A crash or a Ctrl-C in the middle of writing leaves at most a stray
 
 A file is created with the permissions any new file gets from the user's umask
 (``0o666 & ~umask``), not the ``0o600`` of a bare temporary file.
+
+Whoever must know which files were written (:class:`cosim.results.output.OutputFolder`, which
+records each one in its folder's ownership journal) registers a callback with :func:`watching`;
+it is called with the path of every file completed here, in the thread that wrote it.
 """
 
 from __future__ import annotations
@@ -15,9 +19,25 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
-from collections.abc import Iterator
+import threading
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import IO
+
+_watchers: list[Callable[[Path], None]] = []
+_watchers_lock = threading.Lock()
+
+
+@contextlib.contextmanager
+def watching(callback: Callable[[Path], None]) -> Iterator[None]:
+    """Call ``callback(path)`` after every file this module completes, while the block runs."""
+    with _watchers_lock:
+        _watchers.append(callback)
+    try:
+        yield
+    finally:
+        with _watchers_lock:
+            _watchers.remove(callback)
 
 
 def current_umask() -> int:
@@ -35,7 +55,8 @@ def current_umask() -> int:
 
 
 @contextlib.contextmanager
-def atomic_open(path: str | os.PathLike, mode: str = "w", encoding: str | None = "utf-8") -> Iterator[IO]:
+def atomic_open(path: str | os.PathLike, mode: str = "w", encoding: str | None = "utf-8",
+                record: bool = True) -> Iterator[IO]:
     """Open a temporary file that replaces ``path`` only when the block ends without error.
 
     Parameters
@@ -46,6 +67,8 @@ def atomic_open(path: str | os.PathLike, mode: str = "w", encoding: str | None =
         ``"w"`` (text) or ``"wb"`` (binary).
     encoding
         Text encoding (ignored in binary mode).
+    record
+        Tell the :func:`watching` callbacks (False for a file that records the others).
 
     Yields
     ------
@@ -69,11 +92,16 @@ def atomic_open(path: str | os.PathLike, mode: str = "w", encoding: str | None =
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+    if record:
+        with _watchers_lock:
+            watchers = list(_watchers)
+        for callback in watchers:
+            callback(path)
 
 
-def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
+def atomic_write_text(path: str | os.PathLike, text: str, record: bool = True) -> Path:
     """Write ``text`` to ``path`` atomically; return the path."""
-    with atomic_open(path, "w") as f:
+    with atomic_open(path, "w", record=record) as f:
         f.write(text)
     return Path(path)
 

@@ -119,25 +119,29 @@ def test_experiment_file_errors(capsys, tmp_path):
 
 
 def test_a_folder_in_use_is_refused(capsys, tmp_path):
-    other = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    """A running arnn-cosim holds the folder; the message names its command and process."""
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import time\nfrom cosim.results.output import OutputFolder\n"
+         f"with OutputFolder({str(tmp_path)!r}, 'run', log=lambda *a, **k: None):\n"
+         "    print('ready', flush=True)\n    time.sleep(60)\n"],
+        stdout=subprocess.PIPE, text=True)
     try:
-        (tmp_path / ".arnn-cosim.lock").write_text(f"{other.pid} run\n")
+        assert holder.stdout.readline().strip() == "ready"
         status, _, err = run([*SHORT, "--out", str(tmp_path)], capsys)
     finally:
-        other.kill()
-        other.wait()
-    assert status == 3 and f"in use by another arnn-cosim (process {other.pid})" in err
+        holder.kill()
+        holder.wait()
+    assert status == 3 and f"in use by arnn-cosim run (process {holder.pid})" in err
 
 
 def test_a_second_invocation_replaces_the_first_ones_files(paper_fmus, fmu_cache, capsys, tmp_path):
     status, _, _ = run([*SHORT, "--fmu-dir", str(fmu_cache), "--out", str(tmp_path)], capsys)
     assert status == 0 and (tmp_path / "runs" / "arnn_nodist.npz").is_file()
-    (tmp_path / "mine.txt").write_text("not a result")
     status, out, _ = run(["--scenarios", "baselines", "--t-stop", "0.002", "--no-figures", "--no-progress",
                           "--fmu-dir", str(fmu_cache), "--out", str(tmp_path)], capsys)
     assert status == 0 and "were removed so the two never mix" in out
     assert not (tmp_path / "runs" / "arnn_nodist.npz").exists()
-    assert (tmp_path / "runs" / "pd_dist.npz").is_file() and (tmp_path / "mine.txt").is_file()
+    assert (tmp_path / "runs" / "pd_dist.npz").is_file()
     assert not (tmp_path / ".arnn-cosim.lock").exists()
 
 
