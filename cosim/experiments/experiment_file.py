@@ -15,14 +15,17 @@ Every key is optional; a key given on the command line wins over the file::
     "controller.L2" = 40                 # every joint
     "arnn.eta_P" = [0.5, 0.07, 0.05]     # each joint, in order
 
-:func:`load` refuses an unknown key (with the closest known ones), a value of the wrong type, and
-a non-finite, zero or negative ``h`` or ``t_stop``, naming the file and the key.
+:func:`load` refuses an unknown key (with the closest known ones), a value of the wrong type, a
+non-finite, zero or negative ``h`` or ``t_stop``, a number too large for a double, and a number
+written in a form the command line does not take (``1_5``, ``0x1f``, ``inf``: TOML reads them,
+``-p`` does not), naming the file, the key or the line.
 """
 
 from __future__ import annotations
 
 import difflib
 import math
+import re
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
@@ -64,10 +67,17 @@ class Experiment:
     parameters: tuple[str, ...] = field(default_factory=tuple)
 
     def overridden(self, **given) -> Experiment:
-        """A copy with every key of ``given`` that is not ``None`` (the command line's) in place."""
+        """A copy with every key of ``given`` that is not ``None`` (the command line's) in place.
+
+        Parameter assignments are merged: the file's first, then the command line's, which win
+        where both set a value (an assignment of the same ``instance.name`` in the file is dropped;
+        ``controller.L2[1]=50`` after the file's ``controller.L2 = 40`` changes joint 1 only).
+        """
         changes = {k: v for k, v in given.items() if v is not None}
         if "parameters" in changes:
-            changes["parameters"] = (*self.parameters, *changes["parameters"])
+            mine = {_target(t) for t in changes["parameters"]}
+            changes["parameters"] = (*(t for t in self.parameters if _target(t) not in mine),
+                                     *changes["parameters"])
         return Experiment(**{**{f.name: getattr(self, f.name) for f in fields(self)}, **changes})
 
     def to_toml(self) -> str:
@@ -87,6 +97,11 @@ class Experiment:
         return "\n".join(lines) + "\n"
 
 
+def _target(text: str) -> str:
+    """``"instance.name"`` of an assignment's text (``"controller.L2=40"`` -> ``"controller.L2"``)."""
+    return text.partition("=")[0].strip()
+
+
 def _toml_value(v) -> str:
     if isinstance(v, str):
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
@@ -97,14 +112,81 @@ def _toml_value(v) -> str:
     return str(v)
 
 
+#: A number as arnn-cosim reads it: decimal digits, an optional fraction and exponent.
+_DECIMAL = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+#: Where a TOML number starts: after ``=``, ``[``, ``,`` or ``{`` and optional blanks or line breaks.
+_NUMBER_TOKEN = re.compile(r"(?<=[=\[,{])\s*([+-]?(?:[0-9]|inf|nan)[0-9A-Za-z_.:+-]*)")
+
+
+def _shown(value: object) -> str:
+    """``repr(value)``, shortened for a number of hundreds of digits."""
+    text = repr(value)
+    return text if len(text) <= 40 else f"{text[:20]}...({len(text)} characters)"
+
+
+def _as_float(value: object, what: str) -> float:
+    """A TOML number as a finite float, or an :class:`ExperimentFileError` naming ``what``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ExperimentFileError(f"{what} = {_shown(value)} must be a number")
+    try:
+        x = float(value)
+    except OverflowError:
+        raise ExperimentFileError(f"{what} = {_shown(value)} is too large for a double (at most about "
+                                  "1.8e308); write the value you mean") from None
+    if not math.isfinite(x):
+        raise ExperimentFileError(f"{what} = {_shown(value)} must be a finite number")
+    return x
+
+
 def positive_seconds(value: object, what: str) -> float:
     """``value`` as a finite float > 0, or an :class:`ExperimentFileError` naming ``what``."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ExperimentFileError(f"{what} = {value!r} must be a number of seconds > 0")
-    x = float(value)
-    if not (math.isfinite(x) and x > 0):
-        raise ExperimentFileError(f"{what} = {value!r} must be a finite number of seconds > 0")
+        raise ExperimentFileError(f"{what} = {_shown(value)} must be a number of seconds > 0")
+    x = _as_float(value, what)
+    if not x > 0:
+        raise ExperimentFileError(f"{what} = {_shown(value)} must be a finite number of seconds > 0")
     return x
+
+
+def _strip_strings_and_comments(text: str) -> str:
+    """``text`` with every TOML string's content and every comment blanked (same length), so the
+    numbers can be found by position."""
+    out, i, n = list(text), 0, len(text)
+    while i < n:
+        c = text[i]
+        if c == "#":
+            j = text.find("\n", i)
+            j = n if j < 0 else j
+            out[i:j] = " " * (j - i)
+            i = j
+        elif c in "\"'":
+            delim = c * 3 if text.startswith(c * 3, i) else c
+            j = i + len(delim)
+            while j < n and not text.startswith(delim, j):
+                j += 2 if (c == '"' and text[j] == "\\") else 1
+            j = min(n, j + len(delim))
+            out[i:j] = "s" * (j - i)  # a string stays a token, so nothing after it looks like a value start
+            i = j
+        else:
+            i += 1
+    return "".join(out)
+
+
+def _check_number_syntax(text: str, where: str) -> None:
+    """Refuse a number written otherwise than as the command line reads numbers.
+
+    TOML also reads ``1_5`` (15), ``0x1f``, ``0o17``, ``0b101``, ``inf`` and ``nan``; an
+    experiment file takes the numbers ``-p`` takes, decimal digits with an optional fraction and
+    exponent, so that a typo such as ``1_5`` for ``1.5`` is an error and not 15.
+    """
+    bare = _strip_strings_and_comments(text)
+    for m in _NUMBER_TOKEN.finditer(bare):
+        token = m.group(1).rstrip(",]} \t")
+        if token and not _DECIMAL.fullmatch(token):
+            line = text.count("\n", 0, m.start(1)) + 1
+            raise ExperimentFileError(f"{where}, line {line}: {token!r} is not a number as arnn-cosim reads "
+                                      "them: write decimal digits with an optional fraction and exponent, such as "
+                                      "15, 1.5 or 2e-3 (no '_', 0x, 0o, 0b, inf or nan)")
 
 
 def _text(value: object, what: str) -> str:
@@ -148,9 +230,9 @@ def from_mapping(data: Mapping[str, object], where: str) -> Experiment:
         for name, value in table.items():
             vals = value if isinstance(value, list) else [value]
             if not vals or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in vals):
-                raise ExperimentFileError(f"{where}: parameters.{name} = {value!r} must be a number or a "
+                raise ExperimentFileError(f"{where}: parameters.{name} = {_shown(value)} must be a number or a "
                                           "list of numbers")
-            texts.append(f"{name}=" + ",".join(repr(float(v)) for v in vals))
+            texts.append(f"{name}=" + ",".join(repr(_as_float(v, f"{where}: parameters.{name}")) for v in vals))
         kw["parameters"] = tuple(texts)
     return Experiment(**kw)  # type: ignore[arg-type]
 
@@ -174,4 +256,5 @@ def load(path: str | Path) -> Experiment:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ExperimentFileError(f"experiment file {path} is not valid TOML: {e}") from None
+    _check_number_syntax(text, str(path))
     return from_mapping(data, str(path))
