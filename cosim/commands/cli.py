@@ -56,8 +56,38 @@ def _parser(chosen: str | None) -> argparse.ArgumentParser:
 
 
 #: Exit statuses: a run diverged, a usage/configuration/input error, an output/environment error,
-#: an internal error (a bug), Ctrl-C.
-DIVERGED, USAGE, ENVIRONMENT, INTERNAL, INTERRUPTED = 1, 2, 3, 70, 130
+#: an internal error (a bug), Ctrl-C, the reader of the output went away (``| head``: 128 + SIGPIPE,
+#: as a program that SIGPIPE ends).
+DIVERGED, USAGE, ENVIRONMENT, INTERNAL, INTERRUPTED, BROKEN_PIPE = 1, 2, 3, 70, 130, 141
+
+
+def stdout_closed() -> bool:
+    """Whether the reader of standard output has gone away (``arnn-cosim run | head -1``)."""
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):
+        return False
+    try:
+        import select
+
+        poller = select.poll()
+        poller.register(fd, select.POLLOUT)
+        return any(ev & select.POLLERR for _, ev in poller.poll(0))
+    except (AttributeError, OSError, ValueError):  # no poll here: assume it was standard output
+        return True
+
+
+def _quiet_stdout() -> None:
+    """Point standard output at the null device, so that the interpreter's last flush of what
+    could not be written does not print a second broken-pipe message."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (AttributeError, OSError, ValueError):
+        pass
 
 
 def exit_status(exc: BaseException) -> int:
@@ -79,7 +109,8 @@ def main(argv: list[str] | None = None) -> int:
     Every error the project raises ends the command with one line on stderr, ``arnn-cosim
     <command>: <what was wrong and what to do>``, and the status of :func:`exit_status`; an
     unexpected exception is reported as a bug (status 70).  ``--debug`` adds the traceback.
-    Ctrl-C, wherever it lands, ends with status 130.
+    Ctrl-C, wherever it lands, ends with status 130; a reader of the output that goes away
+    (``| head -1``) ends the command quietly with status 141.
     """
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv
@@ -92,6 +123,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return INTERRUPTED
+    except BrokenPipeError:
+        if not stdout_closed():
+            raise
+        _quiet_stdout()  # the reader wanted no more (| head): end quietly, as a SIGPIPE would
+        return BROKEN_PIPE
     except Exception as exc:  # noqa: BLE001 - every exception becomes one line and a status
         status = exit_status(exc)
         if debug:

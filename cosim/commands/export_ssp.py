@@ -44,6 +44,22 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="replace --out although arnn-cosim did not write it")
 
 
+def check_times(h: float, t_stop: float) -> None:
+    """Refuse a step that is not a whole number of nanoseconds (libcosim counts time in integer
+    nanoseconds and would step another size) and a stop time that is not a whole number (>= 1) of steps."""
+    from cosim.errors import ScenarioError
+
+    ns = h * 1e9
+    if round(ns) < 1 or abs(ns - round(ns)) > 1e-6 * ns:
+        raise ScenarioError(f"--h {h!r} s is not a whole number of nanoseconds: importers such as libcosim count "
+                            f"time in integer nanoseconds and would step {max(round(ns), 0)} ns instead; give a "
+                            "step such as 1e-5 or 2.5e-6")
+    n = t_stop / h
+    if round(n) < 1 or abs(n - round(n)) > 1e-9 * max(1.0, n):
+        raise ScenarioError(f"--t-stop {t_stop!r} s is not a whole number of steps of --h {h!r} s (at least one): "
+                            f"give --t-stop = N x {h!r}, such as {max(1, round(n)) * h!r}")
+
+
 def check_out(out: Path, fmu_dir: Path, force: bool) -> None:
     """Refuse an ``--out`` that is not an ``.ssp`` file name, is in the FMU folder, or is a file
     arnn-cosim did not write (without ``--force``); before anything is built."""
@@ -79,6 +95,7 @@ def main(args: argparse.Namespace) -> int:
     from cosim.results import ownership
     from cosim.results.output import check_writable
 
+    check_times(args.h, args.t_stop)
     coupled = SimpleNamespace(key="ssp", label=args.controller, controller=args.controller)
     values, notes = resolve(parse_all(args.param or []), [coupled],
                             lambda ident: Catalogue.of_spec(model_spec(ident)))

@@ -34,6 +34,8 @@ import math
 import sys
 from pathlib import Path
 
+from cosim.commands.budget import MAX_INTERNAL_STEPS, count
+
 
 def positive_seconds(text: str) -> float:
     """argparse type: a finite number of seconds > 0 (0, negative, NaN and inf are refused)."""
@@ -67,6 +69,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="communication step in s (default: the scenarios' measured default, 1e-5)")
     parser.add_argument("--t-stop", type=positive_seconds, default=None,
                         help="stop time in s, a whole number of steps (default: the scenarios', 10)")
+    parser.add_argument("--max-internal-steps", type=count, default=MAX_INTERNAL_STEPS, metavar="N",
+                        help="refuse a command that needs more internal RK4 steps than this, all runs and FMUs "
+                             "together (default: %(default)g, about ten minutes; checked before anything runs)")
     parser.add_argument("--scheme", choices=("gauss-seidel", "jacobi"), default=None,
                         help="master ordering (default: gauss-seidel, sampled-data control with a zero-order hold)")
     parser.add_argument("--loop", choices=("auto", "python", "fast"), default="auto",
@@ -79,16 +84,44 @@ def configure(parser: argparse.ArgumentParser) -> None:
     bars.add_argument("--no-progress", action="store_true", help="no progress bars")
 
 
-def prepare(exp, out: Path, fmu_dir: Path, force: bool) -> None:
+def prepare(exp, out: Path, fmu_dir: Path, force: bool, max_internal: float) -> None:
     """What is checked before anything is built or run: the output folder (where it is, what it
-    holds) and the FMU folder (no FMU there that arnn-cosim did not build)."""
+    holds), every run's cost (:mod:`cosim.commands.budget`) and the FMU folder (no FMU there
+    that arnn-cosim did not build)."""
+    from cosim.commands.budget import RunCost, check
     from cosim.commands.fmu_folder import check_fmu_folder
-    from cosim.experiments.experiment import identifiers_of
+    from cosim.experiments.experiment import identifiers_of, model_spec, record_for, run_step, specs_for
+    from cosim.experiments.parameters import merged, resolve
     from cosim.experiments.scenarios import SCENARIOS, get_scenario
+    from cosim.master.assignments import Catalogue, parse_all
     from cosim.results.output import OutputFolder
 
+    from cosim.errors import ScenarioError
+
+    names = list(exp.scenarios or SCENARIOS)
+    for i, name in enumerate(names):
+        if name in names[:i]:
+            raise ScenarioError(f"scenario {name!r} is given twice; give each once (its runs would be run and "
+                                "tabled twice)")
     OutputFolder(out, "run", force=force, fmu_dir=fmu_dir).check()
-    scenarios = [get_scenario(n) for n in (exp.scenarios or SCENARIOS)]
+    scenarios = [get_scenario(n) for n in names]
+    runs = {r.key: (r, sc) for sc in scenarios for r in sc.runs}
+    overrides, _ = resolve(parse_all(exp.parameters), [r for r, _ in runs.values()],
+                           lambda ident: Catalogue.of_spec(model_spec(ident)))
+    costs = []
+    for key, (r, sc) in runs.items():
+        h = run_step(r, sc, exp.h)
+        t_stop = sc.t_stop if exp.t_stop is None else exp.t_stop
+        n = max(0, round(t_stop / h))
+        every = max(1, round(sc.record_every * sc.h / h))
+        params = merged(r.parameters(), overrides[key])
+        idents = {"plant": identifiers_of([])[0], "controller": r.controller}
+        mis = {inst: float(params.get(inst, {}).get("max_internal_step",
+                                                      model_spec(ident).default_max_internal_step))
+               for inst, ident in idents.items()}
+        costs.append(RunCost(f"run {key}", h, n, mis, n // every + 2,
+                             len(record_for(specs_for(r), sc.n_joints)) + 1))
+    check(costs, max_internal)
     check_fmu_folder(fmu_dir, identifiers_of(scenarios))
 
 
@@ -107,7 +140,7 @@ def main(args: argparse.Namespace) -> int:
     out = Path(exp.out or "results")
     fmu_dir = Path(exp.fmu_dir or FMU_DIR)
     progress = False if args.no_progress else (True if args.progress else None)
-    prepare(exp, out, fmu_dir, args.force)
+    prepare(exp, out, fmu_dir, args.force, args.max_internal_steps)
     campaign = run_scenarios(
         exp.scenarios, out=out, fmu_dir=fmu_dir, h=exp.h, t_stop=exp.t_stop,
         scheme=exp.scheme or "gauss-seidel", loop=args.loop, figures=not args.no_figures,

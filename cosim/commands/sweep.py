@@ -30,7 +30,10 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 from pathlib import Path
+
+from cosim.commands.budget import MAX_INTERNAL_STEPS, count
 
 from cosim.commands.run import positive_seconds
 from cosim.registry import CONTROLLERS, PLANT
@@ -82,6 +85,18 @@ def _count(text: str) -> int:
     return k
 
 
+#: A Dask scheduler address: ``[tcp|tls|ws|wss|ucx]://HOST:PORT`` or ``HOST:PORT``.
+_SCHEDULER = re.compile(r"^(?:(?:tcp|tls|ws|wss|ucx)://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):([0-9]{1,5})$")
+
+
+def _scheduler(text: str) -> str:
+    m = _SCHEDULER.match(text)
+    if not m or not 1 <= int(m.group(2)) <= 65535:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a Dask scheduler address: give tcp://HOST:PORT, such as "
+                                         "tcp://127.0.0.1:8786 (the address dask-scheduler prints)")
+    return text
+
+
 class LogRange(argparse.Action):
     """``--log-range H_MAX H_MIN COUNT``: two step sizes (s, > 0) and a whole number >= 2."""
 
@@ -101,7 +116,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--controllers", nargs="+", choices=sorted(LOOP_KEYS), default=None,
                         help="controllers to study (default: all four with the disturbance, and arnn-servo, "
                              "the ARNN's servo-rate design for 1 ms)")
-    g = parser.add_argument_group("steps")
+    g = parser.add_argument_group("steps (one of these)").add_mutually_exclusive_group()
     g.add_argument("--h", type=positive_seconds, nargs="+", default=None, metavar="H",
                    help="explicit list of communication steps in s (default: 4 ms 2^-k down to 15.6 us, 3.9 us for the ARNN)")
     g.add_argument("--h-range", type=positive_seconds, nargs=2, default=None, metavar=("H_MAX", "H_MIN"),
@@ -134,7 +149,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--t-settle", type=_settle, default=None,
                         help="start of the torque criterion and the growth check in s, >= 0 (default: 1)")
     parser.add_argument("--workers", type=_count, default=None, help="local worker processes (default: all cores)")
-    parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+    parser.add_argument("--scheduler", type=_scheduler, default=None, metavar="tcp://HOST:PORT",
                         help="run on this Dask distributed scheduler instead of local processes")
     parser.add_argument("--out", type=Path, default=Path("results") / "sweep", help="output folder (default: results/sweep/)")
     parser.add_argument("--fmu-dir", type=Path, default=Path("build") / "fmus",
@@ -143,11 +158,106 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="write into --out although it holds files arnn-cosim did not write (they are "
                              "kept; only a file at a path this command writes is replaced)")
     parser.add_argument("--no-cache", action="store_true", help="do not read or write the run cache")
+    parser.add_argument("--max-internal-steps", type=count, default=MAX_INTERNAL_STEPS, metavar="N",
+                        help="refuse a study whose grid needs more internal RK4 steps than this, all runs and "
+                             "FMUs together (default: %(default)g; the boundary search comes on top)")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     bars = parser.add_mutually_exclusive_group()
     bars.add_argument("--progress", action="store_true", default=None,
                       help="a progress bar even when stderr is not a terminal")
     bars.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _no_repeats(what: str, values) -> None:
+    from cosim.studies.plan import SweepError
+
+    seen = set()
+    for v in values or ():
+        if v in seen:
+            raise SweepError(f"{what} gives {v!r} twice; give each once (a repeated value would run the same "
+                             "runs again)")
+        seen.add(v)
+
+
+def check_options(args, t_stop: float, boundary_t_stop: float, t_settle: float) -> None:
+    """The options against each other, before anything runs: no value given twice, and the
+    verdict's criteria inside the runs (``--t-settle`` before ``--t-stop`` and, with the boundary
+    search, before ``--boundary-t-stop``).
+
+    Raises
+    ------
+    SweepError
+        A usage error (exit status 2) that says which options clash and what to give.
+    """
+    from cosim.studies.plan import SweepError
+
+    if args.workers is not None and args.workers > 4 * (os.cpu_count() or 1):
+        raise SweepError(f"--workers {args.workers} is more than 4 per core ({os.cpu_count()} cores here): the runs "
+                         "would only compete for the cores, and each worker holds its own interpreter and FMUs in "
+                         "memory; give at most " + str(4 * (os.cpu_count() or 1)))
+    _no_repeats("--controllers", args.controllers)
+    _no_repeats("--schemes", args.schemes)
+    _no_repeats("--payload", args.payload)
+    _no_repeats("--disturbance", args.disturbance)
+    _no_repeats("--h", args.h)
+    for item in args.vary:
+        _no_repeats(f"--vary {item[0]}", item[1:])
+    stops = [("--t-stop", t_stop)] + ([] if args.no_bisect else [("--boundary-t-stop", boundary_t_stop)])
+    for option, value in stops:
+        if t_settle >= value:
+            raise SweepError(f"--t-settle {t_settle:g} s (the start of the torque criterion and the growth check) "
+                             f"is not before {option} {value:g} s: the runs would end before the criterion starts "
+                             f"and a run with any torque would count as stable; give a --t-settle below {value:g} s "
+                             f"or a longer {option}")
+
+
+def settle_default(default: float, t_stop: float, boundary_t_stop: float | None) -> float:
+    """The default ``--t-settle`` kept inside shortened runs: half the shortest run when that is
+    before the default (1 s), with a note; the criterion then still applies (an explicit
+    ``--t-settle`` at or after a run's end is refused by :func:`check_options`)."""
+    shortest = min(t for t in (t_stop, boundary_t_stop) if t is not None)
+    if default < shortest:
+        return default
+    print(f"note: runs of {shortest:g} s end before the default --t-settle of {default:g} s; the torque "
+          f"criterion and the growth check start at {shortest / 2:g} s", flush=True)
+    return shortest / 2
+
+
+def check_steps(steps, t_stop: float, boundary_t_stop: float, t_settle: float, bisect: bool) -> None:
+    """Each grid step leaves at least 4 steps after ``t_settle`` in the runs (the growth check
+    compares the second quarter of that window with the last)."""
+    from cosim.studies.plan import SweepError
+
+    all_steps = [h for hs in steps.values() for h in hs] if isinstance(steps, dict) else list(steps)
+    h_max = max(all_steps)
+    for option, value in [("--t-stop", t_stop)] + ([("--boundary-t-stop", boundary_t_stop)] if bisect else []):
+        if value - t_settle < 4 * h_max:
+            raise SweepError(f"{option} {value:g} s leaves {value - t_settle:g} s after --t-settle {t_settle:g} s, less "
+                             f"than 4 steps of the largest h = {h_max:g} s: the verdict would rest on one or two "
+                             f"samples; give a {option} of at least {t_settle + 4 * h_max:g} s or smaller steps")
+
+
+def check_budget(loops, steps, variations, schemes, t_stop: float, recording, max_internal: float) -> None:
+    """The grid's memory and internal steps (:mod:`cosim.commands.budget`), before anything runs."""
+    from cosim.commands.budget import RunCost, check
+    from cosim.experiments.experiment import model_spec
+    from cosim.studies.plan import steps_for
+
+    costs = []
+    for lp in loops:
+        hs = steps[lp.key] if isinstance(steps, dict) else steps
+        for var in variations:
+            params = {"plant": {**dict(lp.plant_parameters), **dict(var.plant_parameters)},
+                      "controller": {**dict(lp.controller_parameters), **dict(var.controller_parameters)}}
+            mis = {inst: float(params[inst].get("max_internal_step", model_spec(ident).default_max_internal_step))
+                   for inst, ident in (("plant", lp.plant), ("controller", lp.controller))}
+            for h in hs:
+                n = round(steps_for(h, t_stop) / h)
+                every = max(1, round(recording.sample / h))
+                for scheme in schemes:
+                    costs.append(RunCost(f"the {lp.key} run at h = {h:g} s ({var.label}, {scheme})", h, n, mis,
+                                         n // every + 2, lp.n_joints + 1))
+    check(costs, max_internal)
 
 
 def studied_controllers(names: list[str] | None) -> list[str]:
@@ -203,16 +313,25 @@ def main(args: argparse.Namespace) -> int:
     from cosim.results.output import OutputFolder
     from cosim.studies.runner import start_workers
 
+    from cosim.studies.plan import Recording
+    from cosim.studies.sweep import DEFAULT_BOUNDARY_T_STOP, DEFAULT_RTOL, DEFAULT_T_STOP
+
+    t_stop = DEFAULT_T_STOP if args.t_stop is None else args.t_stop
+    boundary_t_stop = DEFAULT_BOUNDARY_T_STOP if args.boundary_t_stop is None else args.boundary_t_stop
+    t_settle = args.t_settle
+    if t_settle is None:
+        t_settle = settle_default(Recording().t_settle, t_stop, None if args.no_bisect else boundary_t_stop)
+    rec = Recording(**{k: v for k, v in (("e_tol", args.e_tol), ("tau_max", args.tau_max),
+                                         ("t_settle", t_settle)) if v is not None})
+    check_options(args, t_stop, boundary_t_stop, rec.t_settle)
     folder = OutputFolder(args.out, "sweep", force=args.force, fmu_dir=args.fmu_dir, keep=("cache/",))
     folder.check()  # before anything starts: a folder the study cannot use is refused now
     check_fmu_folder(args.fmu_dir, [PLANT.identifier, *studied_controllers(args.controllers)])
     if args.scheduler is None and (args.workers or os.cpu_count() or 1) > 1:
         start_workers()  # the workers' imports run beside this process's imports and set-up below
     from cosim.experiments.experiment import build_fmus
-    from cosim.studies.plan import Recording, crossed_variations, halving_grid, log_grid
-    from cosim.studies.sweep import (
-        DEFAULT_BOUNDARY_T_STOP, DEFAULT_RTOL, DEFAULT_T_STOP, default_loops, default_steps, run_sweep,
-    )
+    from cosim.studies.plan import crossed_variations, halving_grid, log_grid
+    from cosim.studies.sweep import default_loops, default_steps, run_sweep
 
     loops = default_loops({LOOP_KEYS[c] for c in args.controllers} if args.controllers else None)
     if args.h:
@@ -228,9 +347,8 @@ def main(args: argparse.Namespace) -> int:
         print(note, flush=True)
     dist = [d == "on" for d in args.disturbance] if args.disturbance else [None]
     variations = crossed_variations(args.payload, dist, axes)
-    rec = Recording(**{k: v for k, v in (("e_tol", args.e_tol), ("tau_max", args.tau_max),
-                                         ("t_settle", args.t_settle)) if v is not None})
-    t_stop = DEFAULT_T_STOP if args.t_stop is None else args.t_stop
+    check_steps(steps, t_stop, boundary_t_stop, rec.t_settle, not args.no_bisect)
+    check_budget(loops, steps, variations, args.schemes, t_stop, rec, args.max_internal_steps)
     rtol = DEFAULT_RTOL if args.rtol is None else args.rtol
     progress = False if args.no_progress else (True if args.progress else None)
 
@@ -247,8 +365,7 @@ def main(args: argparse.Namespace) -> int:
         try:
             study = run_sweep(loops, fmus, steps=steps, t_stop=t_stop, schemes=args.schemes, variations=variations,
                               recording=rec, rtol=rtol, bisect=not args.no_bisect,
-                              boundary_t_stop=DEFAULT_BOUNDARY_T_STOP if args.boundary_t_stop is None
-                              else args.boundary_t_stop,
+                              boundary_t_stop=boundary_t_stop,
                               workers=args.workers, scheduler=args.scheduler,
                               cache_dir=None if args.no_cache else args.out / "cache",
                               progress=progress)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 
 #: name on the command line -> (what it is, expected Property 2 verdict)
@@ -22,17 +23,55 @@ MODELS: dict[str, tuple[str, str]] = {
 }
 
 
+#: The most samples (and K) a check takes: a million samples of a 3-link model take about 40 s
+#: and 0.8 GB, of the 6-link one 80 s and 2.7 GB (measured with --no-proof).
+MAX_SAMPLES = 1_000_000
+
+
+def _whole(text: str, what: str, lower: int, upper: int | None = None) -> int:
+    try:
+        k = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if k < lower or (upper is not None and k > upper):
+        hint = f" and at most {upper}" if upper is not None else ""
+        why = (f"; a million samples already take about 40 s and 0.8 GB per 3-link model (2.7 GB for n6)"
+               if upper == MAX_SAMPLES else "")
+        raise argparse.ArgumentTypeError(f"{text}: {what} must be at least {lower}{hint}{why}")
+    return k
+
+
+def _samples(text: str) -> int:
+    return _whole(text, "the number of samples", 1, MAX_SAMPLES)
+
+
+def _seed(text: str) -> int:
+    return _whole(text, "the seed of numpy.random.default_rng", 0)
+
+
+def _speed(text: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(x) and x > 0):
+        raise argparse.ArgumentTypeError(f"{text!r}: the velocity range must be a finite number > 0 rad/s")
+    return x
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the ``verify`` options (no heavy imports here)."""
     parser.add_argument("--model", action="append", choices=sorted(MODELS), dest="models",
                         help="model to check (repeatable; default: all of " + ", ".join(MODELS) + ")")
-    parser.add_argument("--samples", type=int, default=2000,
-                        help="workspace samples for Properties 1 and 3 (default 2000)")
-    parser.add_argument("-K", type=int, default=1000, dest="K",
-                        help="random (q, qd, x) for the numerical part of Property 2 (default 1000)")
-    parser.add_argument("--seed", type=int, default=2022, help="seed of numpy.random.default_rng (default 2022)")
-    parser.add_argument("--qd-max", type=float, default=5.0,
-                        help="velocity range |qd_i| <= qd_max for Properties 2 and 3 (rad/s, default 5)")
+    parser.add_argument("--samples", type=_samples, default=2000,
+                        help=f"workspace samples for Properties 1 and 3, 1 to {MAX_SAMPLES} (default 2000)")
+    parser.add_argument("-K", type=_samples, default=1000, dest="K",
+                        help=f"random (q, qd, x) for the numerical part of Property 2, 1 to {MAX_SAMPLES} "
+                             "(default 1000)")
+    parser.add_argument("--seed", type=_seed, default=2022,
+                        help="seed of numpy.random.default_rng, a whole number >= 0 (default 2022)")
+    parser.add_argument("--qd-max", type=_speed, default=5.0,
+                        help="velocity range |qd_i| <= qd_max for Properties 2 and 3 (rad/s, > 0, default 5)")
     parser.add_argument("--no-proof", action="store_true", help="skip the exact (sympy) proof of Property 2")
     parser.add_argument("--json", action="store_true", help="print JSON instead of the table")
 
@@ -98,7 +137,7 @@ def main(args: argparse.Namespace) -> int:
     from fmu_src.errors import ArnnCosimError
     from plant.properties import verify_properties
 
-    names = args.models or list(MODELS)
+    names = list(dict.fromkeys(args.models or MODELS))  # a model given twice is checked once
     reports = []
     expected: dict[str, bool] = {}
     try:

@@ -78,9 +78,13 @@ from cosim.results.result import Divergence, SimulationResult, qualified, split_
 
 SCHEMES = ("gauss-seidel", "jacobi")
 
-#: Communication points per call of the stepping loop: between calls the
+#: Communication points per call of the stepping loop, at most: between calls the
 #: master updates the progress bar, drains streamed rows and handles Ctrl-C.
 CHUNK = 20000
+#: Wall time a call of the stepping loop aims at (s): the first call takes one step, each next
+#: one as many as took about this long, so Ctrl-C (handled between calls) is answered within
+#: about this plus one doStep, however long the steps are.
+CHUNK_SECONDS = 0.1
 
 #: Default divergence bound: any connected or recorded value with a larger
 #: magnitude stops the run.  Far above anything physical here (angles of a
@@ -741,7 +745,7 @@ class CoSimulation:
         """
         pending = list(events)
         total = n_steps + 1  # communication points 0..N; the bar counts the N steps
-        chunk = max(1, min(total, CHUNK))
+        chunk = 1  # then sized by the time the steps take (CHUNK_SECONDS)
         show = opts.progress
         if show is None and not stderr_is_terminal():
             show = False  # piped to a file: no carriage-return trail
@@ -754,7 +758,10 @@ class CoSimulation:
                     _, inst, values = pending.pop(0)
                     inst.set_parameters(values)
                 k_end = min(total, k + chunk, *(ev[0] for ev in pending[:1]))
+                t_call = _time.perf_counter()
                 stop = self._advance(plan, k, k_end)
+                per_step = (_time.perf_counter() - t_call) / max(1, k_end - k)
+                chunk = max(1, min(CHUNK, 2 * chunk, int(CHUNK_SECONDS / max(per_step, 1e-9))))
                 if self._stream is not None:
                     from cosim.master.fastloop.stream import drain
 

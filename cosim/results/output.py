@@ -171,6 +171,7 @@ class OutputFolder:
         for parent in (self.folder, *self.folder.parents):
             if parent.exists() and not parent.is_dir():
                 raise OutputError(f"output {self.folder} cannot be a folder: {parent} is a file; choose another --out")
+        ownership.key()  # the journal will need it: an unusable key is refused now
         if self.folder.is_dir():
             self._inspect()
 

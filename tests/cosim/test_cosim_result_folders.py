@@ -20,7 +20,7 @@ from cosim.commands import cli
 from cosim.results import ownership
 
 SHORT = ["--scenarios", "fig5", "--t-stop", "0.002", "--no-figures", "--no-progress"]
-SHORT_SWEEP = ["--controllers", "pd", "--h", "4e-3", "--t-stop", "0.008", "--no-bisect", "--workers", "1",
+SHORT_SWEEP = ["--controllers", "pd", "--h", "4e-3", "--t-stop", "0.04", "--no-bisect", "--workers", "1",
                "--no-figures", "--no-progress"]
 
 

@@ -180,6 +180,31 @@ def test_ctrl_c_exits_130_without_traceback(paper_fmus, fmu_cache, tmp_path):
     assert not (tmp_path / ".arnn-cosim.lock").exists()
 
 
+@pytest.mark.slow
+def test_ctrl_c_is_answered_within_a_second_even_when_each_step_is_long(paper_fmus, fmu_cache, tmp_path):
+    """With max_internal_step = 1e-10 s the plant takes 1e5 internal steps per communication step
+    (the most the budget allows), 40 ms each: the master returns to Python after every chunk
+    sized to take about 0.1 s, so Ctrl-C ends the run at once instead of after the whole chunk
+    of steps (35 s here when the chunk was 20000 steps)."""
+    exe = Path(sys.executable).with_name("arnn-cosim")
+    proc = subprocess.Popen([str(exe), "run", "--scenarios", "fig5", "--t-stop", "0.01", "-p",
+                             "plant.max_internal_step=1e-10", "--no-figures", "--no-progress",
+                             "--fmu-dir", str(fmu_cache), "--out", str(tmp_path)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = ""
+    deadline = time.monotonic() + 120
+    while "run arnn_dist" not in line and time.monotonic() < deadline:
+        line = proc.stdout.readline()
+    time.sleep(1.5)
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    took = time.monotonic() - sent
+    assert proc.returncode == 130, (out, err)
+    assert "interrupted at t =" in out
+    assert took < 3.0, f"{took:.1f} s from Ctrl-C to the end (saving the partial result included)"
+
+
 @pytest.mark.parametrize("where", ["building", "saving"])
 def test_ctrl_c_while_building_or_saving(where, paper_fmus, fmu_cache, monkeypatch, capsys, tmp_path):
     """Wherever Ctrl-C lands: exit 130, one line, no traceback, the lock released, and no result
