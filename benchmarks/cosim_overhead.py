@@ -45,6 +45,7 @@ from cosim.experiments.scenarios import ARNN_DIST, PD_DIST, SCENARIOS
 
 
 def scenario_wall_times(fmus, t_stop: float | None) -> None:
+    figures: dict[str, str] = {}
     print("1. scenario runs (Gauss-Seidel, record every 100th point)")
     print(f"   {'run':<20} {'h [s]':>7} {'t_stop [s]':>10} {'steps':>9} {'wall [s]':>9} {'us/step':>8}")
     seen = set()
@@ -59,7 +60,11 @@ def scenario_wall_times(fmus, t_stop: float | None) -> None:
             total += w
             print(f"   {run.key:<20} {res.metadata['h']:>7.2g} {res.metadata['t_stop']:>10g} {n:>9d} {w:>9.2f} {w / n * 1e6:>8.2f}"
                   + ("  DIVERGED" if res.diverged else ""))
+            figures[f"wall_{run.key.replace('-', '_')}_s"] = f"{w:.1f}"
     print(f"   total {total:.1f} s")
+    figures["runs"] = str(len(seen))
+    figures["wall_total_s"] = f"{total:.0f}"
+    print("figures: " + ", ".join(f"{k} = {v}" for k, v in figures.items()))
 
 
 def _instance(fmus, ident: str, name: str) -> FMUInstance:
@@ -88,9 +93,12 @@ def call_costs(fmus) -> None:
         ("raw fmi2GetReal (master's loop)", lambda: raw(rc, vr, one, buf)),
     ]
     print("2. one fmi2GetReal of one value (median of 5 x 20000 calls)")
-    for label, fn in rows:
+    figures = {}
+    for (label, fn), key in zip(rows, ("getreal_method_us", "getreal_ctypes_us", "getreal_raw_us")):
         us = statistics.median(timeit.repeat(fn, number=n, repeat=5)) / n * 1e6
         print(f"   {label:<36} {us:6.2f} us")
+        figures[key] = f"{us:.2f}"
+    print("figures: " + ", ".join(f"{k} = {v}" for k, v in figures.items()))
     inst.free(terminate=True)
 
 
@@ -306,6 +314,11 @@ def loops(fmus, window: float, repeats: int) -> None:
         print(f"   {run.controller[:6]:<6} {t_master * 1e6:>14.2f} {t_fast * 1e6:>16.2f} {t_methods * 1e6:>18.2f} "
               f"{t_cm * 1e6:>14.2f} {t_c * 1e6:>8.2f} {(t_master - t_cm) / 2 * 1e6:>16.2f} "
               f"{(t_fast - t_cm) / 2 * 1e6:>18.2f} {t_master / t_c:>14.1f} {t_fast / t_c:>16.1f} {dx:>11.3g}")
+        key = run.key.split("_")[0]
+        print(f"figures: {key}_python_us = {t_master * 1e6:.2f}, {key}_fast_us = {t_fast * 1e6:.2f}, "
+              f"{key}_c_master_us = {t_cm * 1e6:.2f}, {key}_c_loop_us = {t_c * 1e6:.2f}, "
+              f"{key}_overhead_fast_us = {(t_fast - t_cm) / 2 * 1e6:.2f}, "
+              f"{key}_overhead_python_us = {(t_master - t_cm) / 2 * 1e6:.2f}")
     print(f"   h = {h:g} s.  overhead = (master - the same master in C over the same FMU binaries) / 2 FMUs: what")
     print("   the master's loop adds per FMU and step; (C master - C loop) is the FMU runtime's FMI layer (value")
     print(f"   references, state and argument checks).  One raw ctypes FMI call costs {call * 1e6:.2f} us here and the Python")

@@ -572,8 +572,9 @@ def memory_child(mode: str, t_stop: float) -> int:
     return 0
 
 
-def memory_table(t_stop: float) -> list[str]:
-    """Peak RSS of a run recording every step, in memory and streamed (each in its own process)."""
+def memory_table(t_stop: float, figures: dict | None = None) -> list[str]:
+    """Peak RSS of a run recording every step, in memory and streamed (each in its own process);
+    ``figures`` receives the peak RSS of each and the size of the rows."""
     lines = []
     for mode in ("memory", "stream"):
         out = subprocess.run([sys.executable, __file__, "--memory-child", mode, "--t-stop", str(t_stop)],
@@ -582,6 +583,11 @@ def memory_table(t_stop: float) -> list[str]:
             lines.append("  streamed: the master has no run(stream=...) option here")
             continue
         rss, anon, file, rows, sigs = float(out[-6]), float(out[-5]), float(out[-4]), int(out[-3]), int(out[-2])
+        if figures is not None:
+            figures[f"rss_{mode}_MB"] = f"{rss:.0f}"
+            figures["rows_MB"] = f"{rows * sigs * 8 / 2**20:.0f}"
+            figures["rows"] = str(rows)
+            figures["signals"] = str(sigs)
         lines.append(f"  {mode:8s}: {rows} rows x {sigs} signals ({rows * sigs * 8 / 2**20:.0f} MB of float64), "
                      f"peak RSS of the run {rss:.0f} MB; after reading every 1000th row back: "
                      f"{anon:.0f} MB anonymous + {file:.0f} MB file pages")
@@ -681,10 +687,16 @@ def main(argv: list[str] | None = None) -> int:
     print(f"master alone (no-op fmi2 functions, same plan): fast path {stub_fast:.3f} us per FMU-step, "
           f"Python loop {stub_py:.3f} us per FMU-step")
     print(f"the gap per FMU-step: master {stub_fast:.3f} us + FMU runtime (FMI layer) {overhead - stub_fast:.3f} us")
+    figures = {"python_us": f"{us(statistics.median(py), steps_py):.2f}", "fast_us": f"{us(b):.2f}",
+               "c_us": f"{us(c):.2f}", "fast_c": f"{b / c:.2f}", "python_c": f"{a / c:.2f}",
+               "overhead_us": f"{overhead:.2f}", "master_us": f"{stub_fast:.3f}",
+               "fmi_layer_us": f"{overhead - stub_fast:.3f}", "toy_us": f"{toy:.3f}", "steps": str(steps),
+               "peak_rss_MB": f"{rss:.0f}"}
     if args.memory:
         print(f"recording every step of the {t_stop:g} s run (record_every = 1), each in a fresh process:")
-        for line in memory_table(t_stop):
+        for line in memory_table(t_stop, figures):
             print(line)
+    print("figures: " + ", ".join(f"{k} = {v}" for k, v in figures.items()))
     print(f"fast/c = {b / c:.2f}, python/c = {a / c:.2f}, overhead = {overhead:.2f} us/FMU-step, "
           f"peak RSS = {rss:.0f} MB")
     return 0

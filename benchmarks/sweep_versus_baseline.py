@@ -4,9 +4,9 @@ Usage::
 
     python benchmarks/sweep_versus_baseline.py [--baseline 5d66484] [--repeat 3] [--workers 2]
                                                [--full]
-    python benchmarks/sweep_versus_baseline.py --smoke   # PD only, two steps of 0.02 s, once (CI)
+    python benchmarks/sweep_versus_baseline.py --smoke   # PD only, two steps of 0.04 s runs, once (CI)
 
-``--smoke`` runs every part once on a study of two 0.02 s PD runs per scheme with one worker
+``--smoke`` runs every part once on a study of two 0.04 s PD runs per scheme with one worker
 (the baseline's FMUs are built in its worktree first, about half a minute); when the baseline
 revision is not in the repository (a shallow clone) it compares ``HEAD`` with itself and says so.
 
@@ -129,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), choices=CONTROLLERS,
                     help="the study's controllers (default: the four paper controllers)")
     ap.add_argument("--smoke", action="store_true",
-                    help="PD only, two 0.02 s steps per scheme, one worker, once: every part in seconds "
+                    help="PD only, two steps of 0.04 s runs per scheme, one worker, once: every part in seconds "
                          "(figures not meaningful)")
     args = ap.parse_args(argv)
     global BYTECODE
@@ -139,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
     grid_steps = ["--no-bisect"]
     if args.smoke:
         args.controllers, args.repeat, args.workers, args.full = ["pd"], 1, 1, False
-        grid_steps = ["--no-bisect", "--h", "4e-3", "2e-3", "--t-stop", "0.02"]
+        grid_steps = ["--no-bisect", "--h", "4e-3", "2e-3", "--t-stop", "0.04"]
         known = subprocess.run(["git", "cat-file", "-e", f"{args.baseline}^{{commit}}"], cwd=ROOT,
                                capture_output=True).returncode == 0
         if not known:
@@ -159,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
             common = ["--no-cache", "--no-figures", "--no-progress", "--workers", str(args.workers)]
             grid = ["--controllers", *args.controllers, *grid_steps, *common]
             warm = ["--controllers", *args.controllers, "--no-bisect", "--h", "4e-3", "--t-stop",
-                    "0.01", *common]
+                    "0.04", *common]
             for name, tree in trees.items():  # builds the FMUs (not timed)
                 _run(tree, warm, tmp / f"warm-{name}")
             results = {"grid study": _measure(trees, grid, args.repeat, tmp, "grid")}
@@ -172,10 +172,16 @@ def main(argv: list[str] | None = None) -> int:
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(base)], cwd=ROOT,
                            check=False)
+    keys = {"grid study": "grid", "full default studies (different work)": "full",
+            "full studies, this tree at the baseline's boundary search": "full_same"}
     for label in reversed(list(results)):
         m = results[label]
         if label == "grid study" and m["rows_baseline"] != m["rows_tree"]:
             raise SystemExit(f"the grid studies ran {m['rows_baseline']} and {m['rows_tree']} runs")
+        k = keys[label]
+        print(f"figures: {k}_baseline_s = {m['baseline']:.2f}, {k}_tree_s = {m['this tree']:.2f}, "
+              f"{k}_ratio = {m['this tree'] / m['baseline']:.2f}, {k}_runs_baseline = {m['rows_baseline']}, "
+              f"{k}_runs_tree = {m['rows_tree']}, repeat = {args.repeat}, workers = {args.workers}")
         print(f"{label}: baseline {m['baseline']:.2f} s, this tree {m['this tree']:.2f} s "
               f"(medians of {args.repeat}; {m['rows_baseline']} / {m['rows_tree']} runs), "
               f"ratio {m['this tree'] / m['baseline']:.2f}")

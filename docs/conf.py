@@ -14,6 +14,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "docs" / "_ext"))
 os.environ.setdefault("ARNN_COSIM_FMU_DIR", str(ROOT / "build" / "fmus"))
 os.environ.setdefault("MPLBACKEND", "Agg")
 
@@ -34,11 +35,13 @@ extensions = [
     "sphinx.ext.viewcode",
     "numpydoc",
     "sphinx_gallery.gen_gallery",
+    # docs/_ext/figures.py: every quoted figure from a record of docs/_data/ ({{ record.figure }})
+    "figures",
 ]
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
-exclude_patterns = ["_build"]
-myst_enable_extensions = ["dollarmath", "colon_fence", "deflist"]
+exclude_patterns = ["_build", "_data", "_ext"]
+myst_enable_extensions = ["dollarmath", "colon_fence", "deflist", "substitution"]
 myst_heading_anchors = 3
 
 autosummary_generate = True

@@ -118,3 +118,99 @@ def test_the_link_check_finds_a_broken_link_and_anchor(tmp_path):
     bad = broken_links(tmp_path)
     assert len(bad) == 2
     assert any("#nowhere" in b for b in bad) and any("missing.png" in b for b in bad)
+
+
+# --- every command and code block of the documentation runs ----------------------------------------
+
+from test_readme import Block, blocks  # noqa: E402  (the README's block extraction, one parser for both)
+
+DOCS = ROOT / "docs"
+#: Documentation sources whose blocks are checked: every Markdown page of the project's own
+#: (not the gallery Sphinx generates, not the data and the extension).
+PAGES = sorted(p for p in DOCS.rglob("*.md") if not p.relative_to(DOCS).parts[0].startswith(("_", "auto_")))
+#: Languages that are code; ``text`` blocks are output or layouts, ``{directive}`` blocks MyST's.
+CODE = ("console", "python", "toml")
+
+
+def _page_blocks(page: Path) -> list[Block]:
+    return [b for b in blocks(page.read_text(encoding="utf-8")) if b.language in CODE]
+
+
+def _cases():
+    out = []
+    for page in PAGES:
+        for b in _page_blocks(page):
+            out.append(pytest.param(page, b, id=f"{page.relative_to(DOCS)}:{b.line}"))
+    return out
+
+
+CASES = _cases()
+
+
+@pytest.fixture(scope="module")
+def docs_workdir(tmp_path_factory) -> Path:
+    """A working folder as a user's checkout: the environment, the FMU cache as build/fmus, and
+    the tests and pyproject.toml (a block runs part of the suite)."""
+    work = tmp_path_factory.mktemp("docs-blocks")
+    (work / ".venv").symlink_to(Path(sys.prefix))
+    (work / "build").mkdir()
+    FMU_CACHE.mkdir(parents=True, exist_ok=True)
+    (work / "build" / "fmus").symlink_to(FMU_CACHE)
+    for name in ("tests", "pyproject.toml"):
+        (work / name).symlink_to(ROOT / name)
+    return work
+
+
+def _parse_only(command: str) -> None:
+    """A command that is not run still has to parse: ``arnn-cosim`` options as its parser reads them."""
+    import shlex
+
+    from cosim.commands import cli
+
+    words = shlex.split(command, comments=True)
+    if words and words[0].endswith("arnn-cosim"):
+        cli._parser(words[1] if len(words) > 1 else None).parse_args(words[1:])
+
+
+@pytest.mark.parametrize("page, block", CASES)
+def test_every_docs_block_runs(page, block, docs_workdir):
+    where = f"{page.relative_to(ROOT)} line {block.line}"
+    if block.not_run:
+        for command in block.commands():
+            _parse_only(command)
+        pytest.skip(f"{where}: not run: {block.not_run}")
+    env = dict(os.environ, MPLBACKEND="Agg")
+    if block.language == "console":
+        assert block.commands(), f"{where}: a console block without '$ ' lines"
+        for command in block.commands():
+            if command == DOCS_COMMAND:
+                continue  # built by the html fixture above
+            proc = subprocess.run(["bash", "-c", command], cwd=docs_workdir, env=env, capture_output=True,
+                                  text=True, timeout=BUILD_TIMEOUT)
+            assert proc.returncode == 0, (f"{where}: {command} failed ({proc.returncode}):\n"
+                                          f"{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
+    elif block.language == "python":
+        # the page's python blocks run in one interpreter, in order, up to this one (a block uses
+        # what the ones before it defined)
+        earlier = [b for b in _page_blocks(page) if b.language == "python" and b.line <= block.line]
+        script = "ns = {}\n" + "".join(
+            f"exec(compile({b.text!r}, {f'{page.name}:{b.line}'!r}, 'exec'), ns)\n" for b in earlier)
+        proc = subprocess.run([sys.executable, "-c", script], cwd=docs_workdir, env=env, capture_output=True,
+                              text=True, timeout=BUILD_TIMEOUT)
+        assert proc.returncode == 0, f"{where} (python) failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
+    else:  # toml: the experiment file a page shows is one arnn-cosim reads, under the name its
+        # first line gives ("# experiment.toml"), for the commands after it
+        from cosim.experiments.experiment_file import load
+
+        first = block.text.splitlines()[0] if block.text else ""
+        name = first[1:].strip() if first.startswith("#") and first.strip().endswith(".toml") else \
+            f"block-{block.line}.toml"
+        path = docs_workdir / name
+        path.write_text(block.text)
+        load(path)
+
+
+def test_the_blocks_are_found_and_the_not_run_ones_say_why():
+    assert len(CASES) > 20
+    reasons = [b.not_run for page in PAGES for b in _page_blocks(page) if b.not_run]
+    assert all(len(r) > 20 for r in reasons), reasons

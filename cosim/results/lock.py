@@ -106,7 +106,7 @@ def parse(text: str) -> Holder | None:
 
 
 class FolderLock:
-    """The lock of ``folder`` for ``command``; :meth:`acquire` and :meth:`release`."""
+    """The lock of ``folder`` for ``command``: ``acquire()`` takes it, ``release()`` gives it back."""
 
     def __init__(self, folder: Path, command: str, log: Callable[..., None] = print) -> None:
         self.path = Path(folder) / LOCK_NAME

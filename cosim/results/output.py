@@ -38,7 +38,7 @@ MANIFEST_NAME = "manifest.json"
 #: How many of the files arnn-cosim did not write a refusal names.
 SHOWN = 5
 
-__all__ = ["LOCK_NAME", "MANIFEST_NAME", "OutputFolder", "check_writable", "survey"]
+__all__ = ["LOCK_NAME", "MANIFEST_NAME", "SHOWN", "OutputFolder", "check_writable", "survey"]
 
 
 def check_writable(folder: str | Path) -> Path:
@@ -163,7 +163,7 @@ class OutputFolder:
         self._lock.release()
 
     def check(self) -> None:
-        """Every refusal of :meth:`__enter__`, without changing anything (no lock, nothing removed).
+        """Every refusal of ``__enter__``, without changing anything (no lock, nothing removed).
 
         A command calls it first, so that a folder it cannot use is refused before it builds FMUs.
         """
