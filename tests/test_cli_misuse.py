@@ -150,17 +150,26 @@ def _exe() -> str:
 
 
 def test_output_piped_into_head_ends_quietly(paper_fmus_for_cli, tmp_path):
-    """``arnn-cosim ... | head -1``: the first line, then a quiet end (status 141, as a SIGPIPE would),
-    not a message blaming the path and the free space."""
+    """``arnn-cosim ... | head -1``: when the reader goes away, the command ends quietly (status
+    141, as a SIGPIPE would), not with a message blaming the path and the free space.  The reader
+    here closes its end at once, so the first line the command writes meets the closed pipe
+    (with ``head`` the output may fit the pipe's buffer before it exits, and then nothing breaks)."""
     for argv in (["verify", "--model", "tip", "--no-proof"],
-                 ["run", "--scenarios", "fig5", "--t-stop", "0.002", "--no-figures", "--fmu-dir",
-                  str(paper_fmus_for_cli), "--out", str(tmp_path / "r")]):
-        proc = subprocess.run(f"{_exe()} {' '.join(argv)} | head -1; echo \"status ${{PIPESTATUS[0]}}\"",
-                              shell=True, executable="/bin/bash", capture_output=True, text=True, timeout=300,
-                              env={**os.environ, "PYTHONUNBUFFERED": "1"})
-        lines = proc.stdout.strip().splitlines()
-        assert len(lines) == 2 and lines[1] == "status 141", (proc.stdout, proc.stderr)
-        assert proc.stderr == "", proc.stderr
+                 ["run", "--scenarios", "fig5", "--t-stop", "0.002", "--no-figures", "--no-progress",
+                  "--fmu-dir", str(paper_fmus_for_cli), "--out", str(tmp_path / "r")]):
+        proc = subprocess.Popen([_exe(), *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        proc.stdout.close()
+        err = proc.stderr.read()
+        assert proc.wait(timeout=300) == 141, err
+        assert err == "", err
+
+
+def test_a_pipe_into_head_shows_the_first_line_and_no_error(paper_fmus_for_cli, tmp_path):
+    proc = subprocess.run(f"{_exe()} verify --model tip --no-proof | head -1", shell=True, executable="/bin/bash",
+                          capture_output=True, text=True, timeout=300)
+    assert proc.stdout.startswith("Properties 1-3") and len(proc.stdout.splitlines()) == 1
+    assert proc.stderr == ""
 
 
 def test_a_short_study_keeps_its_torque_criterion(paper_fmus_for_cli, capsys, tmp_path):

@@ -36,7 +36,9 @@ def test_toy_loop_equals_the_python_loop(toy_fmus, scheme, record_every):
     res, stops = run_with(_fast(), toy_fmus, _toy_connections(), **kw)
     assert ref.complete and len(ref) == 1200 // record_every + (1 if 1200 % record_every else 0) + 1
     assert_same_result(ref, res)
-    assert stops == ref_stops == [None]
+    # every call ran its chunk to the end (how many calls depends on the time they take: the
+    # master sizes its chunks so that Ctrl-C is answered soon, cosim.master.cosimulation.CHUNK_SECONDS)
+    assert stops and ref_stops and set(stops) == set(ref_stops) == {None}
 
 
 def test_uneven_chunks_resume_where_the_last_one_ended(toy_fmus, rng):

@@ -128,10 +128,12 @@ def test_verify_cli_table(capsys):
 
 
 def test_verify_cli_bad_arguments(capsys):
-    rc, out = _run_cli(["--model", "tip", "--samples", "0"], capsys)
-    assert rc == 2 and "samples must be an integer >= 1" in out.err
-    rc, out = _run_cli(["--model", "tip", "--qd-max", "nan"], capsys)
-    assert rc == 2 and "qd_max" in out.err
+    # refused where the command line is parsed (status 2, argparse's one line)
+    for argv, message in ((["--samples", "0"], "the number of samples must be at least 1"),
+                          (["--qd-max", "nan"], "the velocity range must be a finite number > 0")):
+        with pytest.raises(SystemExit) as exc:
+            _run_cli(["--model", "tip", *argv], capsys)
+        assert exc.value.code == 2 and message in capsys.readouterr().err
 
 
 def test_any_object_with_M_C_G_functions():
