@@ -22,7 +22,7 @@ from pathlib import Path
 
 from cosim.errors import OutputError
 from cosim.results.manifest import sha256_of
-from cosim.results.placement import check_placement
+from cosim.results.placement import check_placement, results_in
 
 
 def build_record(fmu: Path) -> Path:
@@ -53,6 +53,10 @@ def check_fmu_folder(fmu_dir: str | Path, identifiers: Iterable[str], log: Calla
     check_placement(folder, None, what)
     if folder.exists() and not folder.is_dir():
         raise OutputError(f"{what} {folder} is a file, not a folder; choose another {what}")
+    owner, _ = results_in(folder)
+    if owner is not None:
+        raise OutputError(f"{what} {folder} holds the results of 'arnn-cosim {owner}': the FMUs would mix with "
+                          f"them; choose another {what}")
     for ident in dict.fromkeys(identifiers):
         fmu = folder / f"{ident}.fmu"
         if not (fmu.exists() or fmu.is_symlink()):

@@ -77,7 +77,7 @@ def check_placement(folder: str | Path, fmu_dir: str | Path | None = None, what:
             raise OutputError(f"{what} {given} holds the FMU folder {fmu_dir}: the results would mix with the "
                               "FMUs; choose another folder, or another --fmu-dir")
     for a in out.parents:
-        owner, files = _results_in(a)
+        owner, files = results_in(a)
         inside = sorted(f for f in files if (a / f).is_relative_to(out))
         if owner is not None and inside:
             raise OutputError(f"{what} {given} is inside the results of 'arnn-cosim {owner}' in {a}, where "
@@ -86,7 +86,7 @@ def check_placement(folder: str | Path, fmu_dir: str | Path | None = None, what:
     return out
 
 
-def _results_in(folder: Path) -> tuple[str | None, list[str]]:
+def results_in(folder: Path) -> tuple[str | None, list[str]]:
     """The command whose results ``folder`` holds and their paths, from its journal or an older
     arnn-cosim's ``manifest.json``; ``(None, [])`` for any other folder."""
     if not folder.is_dir():

@@ -247,3 +247,13 @@ def test_export_ssp_never_overwrites_the_fmu_it_packages_nor_a_foreign_file(pape
         assert status == 0, err
     status, _, err = command(["export-ssp", "--fmu-dir", str(fmu_cache), "--out", str(foreign), "--force"], capsys)
     assert status == 0 and foreign.read_bytes() != b"someone else's SSP"
+
+
+def test_the_fmu_folder_cannot_be_a_results_folder(paper_fmus, fmu_cache, capsys, tmp_path):
+    status, _, _ = command(["run", *SHORT, "--fmu-dir", str(fmu_cache), "--out", str(tmp_path / "r")], capsys)
+    assert status == 0
+    before = snapshot(tmp_path / "r")
+    status, _, err = command(["export-ssp", "--fmu-dir", str(tmp_path / "r"), "--out", str(tmp_path / "a.ssp")],
+                             capsys)
+    assert status == 3 and "holds the results of 'arnn-cosim run'" in err
+    assert snapshot(tmp_path / "r") == before
