@@ -14,7 +14,7 @@ A co-simulation run of ``N = t_stop / h`` communication steps costs
   Python, where Ctrl-C is handled, after every chunk of steps, a chunk sized to last about 0.1 s
   (``cosim.master.cosimulation.CHUNK_SECONDS``).  A command takes at
   most ``--max-internal-steps`` internal steps in all (default :data:`MAX_INTERNAL_STEPS`, about
-  ten minutes at :data:`SECONDS_PER_INTERNAL_STEP`).
+  eight minutes at :data:`SECONDS_PER_INTERNAL_STEP`).
 
 Each refusal says the size, the limit and what to change.
 """

@@ -71,7 +71,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="stop time in s, a whole number of steps (default: the scenarios', 10)")
     parser.add_argument("--max-internal-steps", type=count, default=MAX_INTERNAL_STEPS, metavar="N",
                         help="refuse a command that needs more internal RK4 steps than this, all runs and FMUs "
-                             "together (default: %(default)g, about ten minutes; checked before anything runs)")
+                             "together (default: %(default)g, about eight minutes; checked before anything runs)")
     parser.add_argument("--scheme", choices=("gauss-seidel", "jacobi"), default=None,
                         help="master ordering (default: gauss-seidel, sampled-data control with a zero-order hold)")
     parser.add_argument("--loop", choices=("auto", "python", "fast"), default="auto",
