@@ -157,6 +157,15 @@ def main(argv=None) -> int:
             print(f"{f'RMS f, t <= {first_s:g} s (y_hat = 0 error)':38s}{fmt(rep['rms_f_first'])}")
             print(f"{f'  ratio RMS f(t <= {first_s:g} s) / last':38s}{fmt(rep['rms_f_first'] / b)}")
 
+    figs = {}
+    for j in range(N):
+        figs[f"share_{j + 1}"] = f"{100 * rep['share'][j]:.0f}"
+        figs[f"rms_f_after_{j + 1}"] = f"{rep['rms_f_after'][j]:.1f}"
+        a, b, ratio = (x[j] for x in rep["f"])
+        figs[f"err_first_{j + 1}"], figs[f"err_last_{j + 1}"] = f"{a:.1f}", f"{b:.1f}"
+        figs[f"err_ratio_{j + 1}"] = f"{ratio:.1f}"
+    print("figures: " + ", ".join(f"{k} = {v}" for k, v in figs.items()))
+
     runs = [("RBFNN", res)]
     if not args.no_compare:
         for label, run in (("ARNN", ARNN_DIST), ("PD", PD_DIST)):

@@ -231,6 +231,9 @@ def study(link: str, paper_limit: bool, cfg: Settings = Settings()) -> None:
         rows[c] = figures(res, limits, cfg)
         line(f"{NAMES[c]}, h = {H_DESIGN:g} s", rows[c], wall, cfg)
     v, pd = rows["ARNNController"], rows["PDController"]
+    figs = {"servo_stable": "1" if v["stable"] else "0",
+            **{f"servo_over_paper_{j + 1}": fmt(a / b, ".2f") for j, (a, b) in enumerate(zip(v["rms"], ref["rms"]))},
+            **{f"servo_over_pd_{j + 1}": fmt(a / b, ".2f") for j, (a, b) in enumerate(zip(v["rms"], pd["rms"]))}}
     print("    ARNN servo / paper's law (target <= 2): "
           + " ".join(fmt(a / b, ".2f") for a, b in zip(v["rms"], ref["rms"])))
     print("    ARNN servo / PD re-tuned (target < 1):   "
@@ -247,6 +250,9 @@ def study(link: str, paper_limit: bool, cfg: Settings = Settings()) -> None:
             variant_lo = lo
         grid = ", ".join(f"{h * 1e3:g} ms {'stable' if verdicts[h] else 'not'}" for h in GRID)
         print(f"  {NAMES[c]:<24} {grid}; limit in [{fmt(lo, '.4g')}, {fmt(hi, '.4g')}] s", flush=True)
+        key = c.replace("Controller", "").lower()
+        figs[f"{key}_limit_lo_ms"] = fmt(lo * 1e3 if lo else None, ".3g")
+        figs[f"{key}_limit_hi_ms"] = fmt(hi * 1e3 if hi else None, ".3g")
     d = designs["ARNNController"]
     for label, ch in (("ARNN servo, no cmd filter", {**d, "command_filter": 0.0}),
                       ("ARNN servo, eta = 0.5", {**d, **{k: 0.5 for k in ("eta_M", "eta_C", "eta_G", "eta_F")}})):
@@ -259,6 +265,10 @@ def study(link: str, paper_limit: bool, cfg: Settings = Settings()) -> None:
         ratio = variant_lo / lo if variant_lo and lo else None
         print(f"  {'paper law':<24} limit in [{fmt(lo, '.4g')}, {fmt(hi, '.4g')}] s "
               f"(ARNN servo / paper law: {fmt(ratio, '.0f')}x)", flush=True)
+        figs["paper_limit_lo_us"] = fmt(lo * 1e6 if lo else None, ".3g")
+        figs["paper_limit_hi_us"] = fmt(hi * 1e6 if hi else None, ".3g")
+        figs["servo_over_paper_limit"] = fmt(ratio, ".0f")
+    print(f"figures: " + ", ".join(f"{link}_{k} = {val}" for k, val in figs.items() if val != "nan"), flush=True)
 
 
 def main(argv: list[str] | None = None) -> int:
