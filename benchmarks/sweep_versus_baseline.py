@@ -4,6 +4,11 @@ Usage::
 
     python benchmarks/sweep_versus_baseline.py [--baseline 5d66484] [--repeat 3] [--workers 2]
                                                [--full]
+    python benchmarks/sweep_versus_baseline.py --smoke   # PD only, two steps of 0.04 s runs, once (CI)
+
+``--smoke`` runs every part once on a study of two 0.04 s PD runs per scheme with one worker
+(the baseline's FMUs are built in its worktree first, about half a minute); when the baseline
+revision is not in the repository (a shallow clone) it compares ``HEAD`` with itself and says so.
 
 The earlier commit is checked out into a temporary git worktree (detached) and run from there
 with this environment's Python (``PYTHONPATH`` puts its packages first; the script checks that
@@ -123,11 +128,24 @@ def main(argv: list[str] | None = None) -> int:
                          "PYTHONDONTWRITEBYTECODE, which some machines set, for the timed runs)")
     ap.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), choices=CONTROLLERS,
                     help="the study's controllers (default: the four paper controllers)")
+    ap.add_argument("--smoke", action="store_true",
+                    help="PD only, two steps of 0.04 s runs per scheme, one worker, once: every part in seconds "
+                         "(figures not meaningful)")
     args = ap.parse_args(argv)
     global BYTECODE
     BYTECODE = args.bytecode
     if args.repeat < 1 or args.workers < 1:
         ap.error("--repeat and --workers must be >= 1")
+    grid_steps = ["--no-bisect"]
+    if args.smoke:
+        args.controllers, args.repeat, args.workers, args.full = ["pd"], 1, 1, False
+        grid_steps = ["--no-bisect", "--h", "4e-3", "2e-3", "--t-stop", "0.04"]
+        known = subprocess.run(["git", "cat-file", "-e", f"{args.baseline}^{{commit}}"], cwd=ROOT,
+                               capture_output=True).returncode == 0
+        if not known:
+            print(f"smoke: revision {args.baseline} is not in this repository (a shallow clone?); "
+                  "comparing HEAD with itself")
+            args.baseline = "HEAD"
     print("load average:", " ".join(f"{x:.2f}" for x in os.getloadavg()), f"({os.cpu_count()} cores)")
     with tempfile.TemporaryDirectory(prefix="sweep-baseline-") as tmp_name:
         tmp = Path(tmp_name)
@@ -139,9 +157,9 @@ def main(argv: list[str] | None = None) -> int:
             for tree in trees.values():
                 _check_imports(tree)
             common = ["--no-cache", "--no-figures", "--no-progress", "--workers", str(args.workers)]
-            grid = ["--controllers", *args.controllers, "--no-bisect", *common]
+            grid = ["--controllers", *args.controllers, *grid_steps, *common]
             warm = ["--controllers", *args.controllers, "--no-bisect", "--h", "4e-3", "--t-stop",
-                    "0.01", *common]
+                    "0.04", *common]
             for name, tree in trees.items():  # builds the FMUs (not timed)
                 _run(tree, warm, tmp / f"warm-{name}")
             results = {"grid study": _measure(trees, grid, args.repeat, tmp, "grid")}
@@ -154,10 +172,16 @@ def main(argv: list[str] | None = None) -> int:
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(base)], cwd=ROOT,
                            check=False)
+    keys = {"grid study": "grid", "full default studies (different work)": "full",
+            "full studies, this tree at the baseline's boundary search": "full_same"}
     for label in reversed(list(results)):
         m = results[label]
         if label == "grid study" and m["rows_baseline"] != m["rows_tree"]:
             raise SystemExit(f"the grid studies ran {m['rows_baseline']} and {m['rows_tree']} runs")
+        k = keys[label]
+        print(f"figures: {k}_baseline_s = {m['baseline']:.2f}, {k}_tree_s = {m['this tree']:.2f}, "
+              f"{k}_ratio = {m['this tree'] / m['baseline']:.2f}, {k}_runs_baseline = {m['rows_baseline']}, "
+              f"{k}_runs_tree = {m['rows_tree']}, repeat = {args.repeat}, workers = {args.workers}")
         print(f"{label}: baseline {m['baseline']:.2f} s, this tree {m['this tree']:.2f} s "
               f"(medians of {args.repeat}; {m['rows_baseline']} / {m['rows_tree']} runs), "
               f"ratio {m['this tree'] / m['baseline']:.2f}")

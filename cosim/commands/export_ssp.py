@@ -7,7 +7,10 @@ Example::
 
 The FMUs are taken from ``--fmu-dir`` (default ``build/fmus``, where ``arnn-cosim build`` puts
 them) and built there first if missing or out of date (``fmu_src.build_fmu`` reuses an FMU whose
-GUID, a hash of everything that determines it, is current).
+GUID, a hash of everything that determines it, is current); an FMU there that arnn-cosim did not
+build is never overwritten (:mod:`cosim.commands.fmu_folder`).  ``--out`` must be an ``.ssp`` file
+outside the FMU folder; an existing file is replaced only if arnn-cosim wrote it (recorded beside
+it, :func:`cosim.results.ownership.claim_file`) or with ``--force``.
 """
 
 from __future__ import annotations
@@ -37,6 +40,46 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-p", "--param", action="append", default=None, metavar="INSTANCE.NAME=VALUE",
                         help="a parameter value bound in the SSD, e.g. plant.d_amp[1]=0, plant.d_amp=0 "
                              "(every joint), controller.L2=40 (repeatable; instances: plant, controller)")
+    parser.add_argument("--force", action="store_true",
+                        help="replace --out although arnn-cosim did not write it")
+
+
+def check_times(h: float, t_stop: float) -> None:
+    """Refuse a step that is not a whole number of nanoseconds (libcosim counts time in integer
+    nanoseconds and would step another size) and a stop time that is not a whole number (>= 1) of steps."""
+    from cosim.errors import ScenarioError
+
+    ns = h * 1e9
+    if round(ns) < 1 or abs(ns - round(ns)) > 1e-6 * ns:
+        raise ScenarioError(f"--h {h!r} s is not a whole number of nanoseconds: importers such as libcosim count "
+                            f"time in integer nanoseconds and would step {max(round(ns), 0)} ns instead; give a "
+                            "step such as 1e-5 or 2.5e-6")
+    n = t_stop / h
+    if round(n) < 1 or abs(n - round(n)) > 1e-9 * max(1.0, n):
+        raise ScenarioError(f"--t-stop {t_stop!r} s is not a whole number of steps of --h {h!r} s (at least one): "
+                            f"give --t-stop = N x {h!r}, such as {max(1, round(n)) * h!r}")
+
+
+def check_out(out: Path, fmu_dir: Path, force: bool) -> None:
+    """Refuse an ``--out`` that is not an ``.ssp`` file name, is in the FMU folder, or is a file
+    arnn-cosim did not write (without ``--force``); before anything is built."""
+    import os
+
+    from cosim.errors import OutputError
+    from cosim.results import ownership
+    from cosim.results.placement import check_placement
+
+    if out.suffix.lower() != ".ssp":
+        raise OutputError(f"--out {out}: an SSP file's name ends in .ssp; give one such as build/ARNNManipulator.ssp")
+    check_placement(out.parent, None, "--out's folder")
+    if Path(os.path.abspath(out)).is_relative_to(Path(os.path.abspath(fmu_dir))):
+        raise OutputError(f"--out {out} is in the FMU folder {fmu_dir}; write the SSP file beside it, such as "
+                          "build/ARNNManipulator.ssp")
+    if out.is_dir():
+        raise OutputError(f"--out {out} is a folder; give the .ssp file to write, such as {out / 'ARNNManipulator.ssp'}")
+    if not force and not ownership.may_replace(out):
+        raise OutputError(f"--out {out} exists and arnn-cosim did not write it (or it changed since); it is kept: "
+                          "choose another --out, or pass --force to replace it")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -47,13 +90,18 @@ def main(args: argparse.Namespace) -> int:
     from cosim.experiments.parameters import parse_all, resolve
     from cosim.experiments.scenarios import loop_connections
     from cosim.master.ssp import write_ssp
+    from cosim.commands.fmu_folder import check_fmu_folder
+    from cosim.results import ownership
     from cosim.results.output import check_writable
 
+    check_times(args.h, args.t_stop)
     coupled = SimpleNamespace(key="ssp", label=args.controller, controller=args.controller)
     values, notes = resolve(parse_all(args.param or []), [coupled])
     for note in notes:
         print(note, file=sys.stderr)
     parameters = {inst: v for inst, v in values["ssp"].items() if v}
+    check_out(args.out, args.fmu_dir, args.force)
+    check_fmu_folder(args.fmu_dir, [PLANT.identifier, args.controller])
     check_writable(args.out.parent)
     built = build_fmus([PLANT.identifier, args.controller], args.fmu_dir)
     fmus = {"plant": built[PLANT.identifier], "controller": built[args.controller]}
@@ -61,5 +109,6 @@ def main(args: argparse.Namespace) -> int:
                      parameters=parameters, name=f"{PLANT.identifier}_{args.controller}",
                      description=f"the paper's 3-link arm ({PLANT.identifier}) under {args.controller}, "
                                  "coupled q, qd -> controller, tau -> plant")
+    ownership.claim_file(path, "export-ssp")
     print(path)
     return 0

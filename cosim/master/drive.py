@@ -19,7 +19,7 @@ from cosim.errors import CosimError
 from cosim.master import fastloop
 from cosim.master.fastloop.stream import RowStream, drain
 from cosim.master.fmu import FMUInstance
-from cosim.master.options import CHUNK, RunOptions
+from cosim.master.options import CHUNK, CHUNK_SECONDS, RunOptions
 from cosim.master.stepper import StepState, Stop, advance
 
 #: Choices of the ``stepper`` argument of :class:`~cosim.master.cosimulation.CoSimulation`.
@@ -98,7 +98,7 @@ def drive(stepper: Stepper, state: StepState, opts: RunOptions, changes: Sequenc
     """
     pending = list(changes)
     total = state.n_steps + 1  # communication points 0..N; the bar counts the N steps
-    chunk = max(1, min(total, CHUNK))
+    chunk = 1  # then sized by the time the steps take (CHUNK_SECONDS)
     bar = _ProgressBar(opts.progress, state.n_steps)
     k = 0
     try:
@@ -107,7 +107,10 @@ def drive(stepper: Stepper, state: StepState, opts: RunOptions, changes: Sequenc
                 _, inst, values = pending.pop(0)
                 inst.set_parameters(values)
             k_end = min(total, k + chunk, *(ev[0] for ev in pending[:1]))
+            t_call = _time.perf_counter()
             stop, stepper = stepper.step(state, k, k_end)
+            per_step = (_time.perf_counter() - t_call) / max(1, k_end - k)
+            chunk = max(1, min(CHUNK, 2 * chunk, int(CHUNK_SECONDS / max(per_step, 1e-9))))
             if stream is not None:
                 drain(state, stream)
             if stop is not None:
