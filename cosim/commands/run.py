@@ -116,7 +116,7 @@ def prepare(exp, out: Path, fmu_dir: Path, force: bool, max_internal: float) -> 
         n = max(0, round(t_stop / h))
         every = max(1, round(sc.record_every * sc.h / h))
         params = merged(r.parameters(), overrides[key])
-        idents = {"plant": identifiers_of([])[0], "controller": r.controller}
+        idents = r.members()
         mis = {inst: float(params.get(inst, {}).get("max_internal_step",
                                                       model_spec(ident).default_max_internal_step))
                for inst, ident in idents.items()}

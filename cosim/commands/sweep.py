@@ -222,8 +222,10 @@ def settle_default(default: float, t_stop: float, boundary_t_stop: float | None)
     shortest = min(t for t in (t_stop, boundary_t_stop) if t is not None)
     if default < shortest:
         return default
-    print(f"note: runs of {shortest:g} s end before the default --t-settle of {default:g} s; the torque "
-          f"criterion and the growth check start at {shortest / 2:g} s", flush=True)
+    from cosim.experiments.text import terminal_width, wrap
+
+    print(wrap(f"note: runs of {shortest:g} s end before the default --t-settle of {default:g} s; the torque "
+               f"criterion and the growth check start at {shortest / 2:g} s", terminal_width()), flush=True)
     return shortest / 2
 
 
