@@ -149,14 +149,15 @@ CASES = _cases()
 
 @pytest.fixture(scope="module")
 def docs_workdir(tmp_path_factory) -> Path:
-    """A working folder as a user's checkout: the environment, the FMU cache as build/fmus, and
-    the tests and pyproject.toml (a block runs part of the suite)."""
+    """A working folder as a user's checkout: the environment, the FMU cache as build/fmus, the
+    packages, the docs (a block reads the guide's example URDF file), and the tests and
+    pyproject.toml (a block runs part of the suite)."""
     work = tmp_path_factory.mktemp("docs-blocks")
     (work / ".venv").symlink_to(Path(sys.prefix))
     (work / "build").mkdir()
     FMU_CACHE.mkdir(parents=True, exist_ok=True)
     (work / "build" / "fmus").symlink_to(FMU_CACHE)
-    for name in ("tests", "pyproject.toml"):
+    for name in ("tests", "pyproject.toml", "plant", "controller", "cosim", "fmu_src", "docs"):
         (work / name).symlink_to(ROOT / name)
     return work
 
