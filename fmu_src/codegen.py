@@ -77,9 +77,12 @@ import numpy as np
 
 from fmu_src import rk4
 from fmu_src.spec import ModelSpec
+from fmu_src.switching import switching
 
 #: Generated functions, in the order of the C file.
 ROLES = ("ode", "output", "x0", "fwd", "param", "hold", "out", "loc", "f", "rk4", "rk4k")
+#: The Model Exchange functions (:mod:`fmu_src.switching`), generated for a model with states.
+ME_ROLES = ("me_f", "me_y", "me_z", "me_zdot")
 
 #: Where an output value comes from (``Generated.output_source``): a state, an input, an entry
 #: of ``y_out`` or an entry of ``y_loc``.
@@ -96,6 +99,8 @@ class Generated:
     of what ``out`` gives the step with ``y_out`` (0: nothing), ``k1_is_xdot`` whether that is the
     derivative ``f`` (the staged rule) rather than a closed-form step's ``stage1``;
     ``n_param`` that of ``c_p``, the first part of ``c``.
+    ``model_exchange``: the Model Exchange functions were generated (a model with states);
+    ``n_z`` its switching points, ``z_state`` the state each one is (``-1``: an expression).
     The sparsity matrices are boolean: ``dfdx[i, j]`` is True when ``xdot[i]`` depends on ``x[j]``;
     ``init_*`` are the dependencies at initialisation, where ``x = x0(p)``.
     """
@@ -110,6 +115,9 @@ class Generated:
     n_k1: int
     k1_is_xdot: bool
     n_loc: int
+    model_exchange: bool
+    n_z: int
+    z_state: tuple[int, ...]
     dfdx: np.ndarray
     dfdu: np.ndarray
     dgdx: np.ndarray
@@ -270,6 +278,8 @@ def build_functions(spec: ModelSpec) -> tuple[dict[str, casadi.Function], dict[s
         "rk4k": casadi.Function(f"{mid}_rk4k", [t, x, u, p, c, k1_in, *step_in], [rk4k_c],
                                 [*names, "c", k1_name, *step_names], ["x_next"], cse),
     }
+    if nx > 0:
+        funs.update(model_exchange_functions(spec, ode, out))
     up = casadi.vertcat(u, p)
     xdot0 = casadi.substitute(xdot, x, x0)
     y0 = casadi.substitute(y, x, x0)
@@ -283,6 +293,46 @@ def build_functions(spec: ModelSpec) -> tuple[dict[str, casadi.Function], dict[s
         "init_g_up": _pattern(y0, up),
     }
     return funs, patterns, tuple(sources)
+
+
+def model_exchange_functions(spec: ModelSpec, ode: casadi.Function,
+                             out: casadi.Function) -> dict[str, casadi.Function]:
+    """``<id>_me_f(t, x, u, p, s) -> xdot``, ``<id>_me_y(t, x, u, p, s) -> y``,
+    ``<id>_me_z(t, x, u, p) -> z`` and ``<id>_me_zdot(t, x, u, p, s) -> zdot``: the model with its
+    switching points held (:mod:`fmu_src.switching`).  An MX model (not expandable) gets no
+    switching points: its Model Exchange functions are ``f`` and ``g`` themselves."""
+    mid = spec.model_identifier
+    names = ["t", "x", "u", "p", "s"]
+    if ode.is_a("SXFunction") and out.is_a("SXFunction"):
+        sw = switching(ode, out)
+        t, x, u, p, s = sw.t, sw.x, sw.u, sw.p, sw.s
+        f, y, z, zdot = sw.f, sw.y, sw.z, sw.zdot()
+    else:
+        nx, nu, np_ = ode.size1_in(1), ode.size1_in(2), ode.size1_in(3)
+        t, x, u, p = (casadi.MX.sym("t"), casadi.MX.sym("x", nx), casadi.MX.sym("u", nu),
+                      casadi.MX.sym("p", np_))
+        s = casadi.MX.sym("s", 0)
+        f, y = ode(t, x, u, p), out(t, x, u, p)
+        z = zdot = casadi.MX(0, 1)
+    cse = {"cse": True}
+    return {
+        "me_f": casadi.Function(f"{mid}_me_f", [t, x, u, p, s], [f], names, ["xdot"], cse),
+        "me_y": casadi.Function(f"{mid}_me_y", [t, x, u, p, s], [y], names, ["y"], cse),
+        "me_z": casadi.Function(f"{mid}_me_z", [t, x, u, p], [z], names[:4], ["z"], cse),
+        "me_zdot": casadi.Function(f"{mid}_me_zdot", [t, x, u, p, s], [zdot], names, ["zdot"], cse),
+    }
+
+
+def _z_state(funs: dict[str, casadi.Function]) -> tuple[int, ...]:
+    """For each switching point, the index of the state its argument ``z_j`` is (``-1``: an
+    expression), read from ``me_z`` evaluated on symbols."""
+    fz = funs.get("me_z")
+    if fz is None or fz.size1_out(0) == 0 or not fz.is_a("SXFunction"):
+        return ()
+    args = [casadi.SX.sym(f"a{i}", fz.size1_in(i)) for i in range(4)]
+    z, x = fz(*args), args[1]
+    return tuple(next((i for i in range(x.numel()) if z[j].is_symbolic() and casadi.is_equal(z[j], x[i])), -1)
+                 for j in range(z.numel()))
 
 
 _ARG_GUARD = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
@@ -310,7 +360,8 @@ def generate(spec: ModelSpec, out_dir: Path) -> Generated:
             "casadi_real": "double",
         },
     )
-    for role in ROLES:
+    roles = [*ROLES, *(r for r in ME_ROLES if r in funs)]
+    for role in roles:
         cg.add(funs[role])
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / file_name).write_text(_unguard(cg.dump()))
@@ -320,7 +371,7 @@ def generate(spec: ModelSpec, out_dir: Path) -> Generated:
     )
     return Generated(
         c_file=out_dir / file_name,
-        function_names={role: funs[role].name() for role in ROLES},
+        function_names={role: funs[role].name() for role in roles},
         work=work,  # type: ignore[arg-type]
         output_source=sources,
         n_hold=funs["param"].size1_out(0) + funs["hold"].size1_out(0),
@@ -329,5 +380,8 @@ def generate(spec: ModelSpec, out_dir: Path) -> Generated:
         n_k1=funs["out"].size1_out(1),
         k1_is_xdot=funs["out"].name_out(1) == "k1" and funs["out"].size1_out(1) > 0,
         n_loc=funs["loc"].size1_out(0),
+        model_exchange="me_f" in funs,
+        n_z=funs["me_z"].size1_out(0) if "me_z" in funs else 0,
+        z_state=_z_state(funs),
         **patterns,
     )

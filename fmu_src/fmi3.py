@@ -1,4 +1,5 @@
-"""FMI 3.0 Co-Simulation FMUs from the same :class:`~fmu_src.spec.ModelSpec` and runtime.
+"""FMI 3.0 FMUs (Co-Simulation and, for a model with states, Model Exchange) from the same
+:class:`~fmu_src.spec.ModelSpec` and runtime.
 
 What an FMI 3.0 FMU of this packager is (``build_fmu(spec, out_dir, fmi_version=3)``):
 
@@ -14,8 +15,13 @@ What an FMI 3.0 FMU of this packager is (``build_fmu(spec, out_dir, fmi_version=
   the elements share (unit, min, max) are stated on the array; when the elements differ in unit
   or range (the plant's state ``x``: angles and rates), the array states none and its description
   gives each element's unit and range;
-* capability flags: Co-Simulation only, no event mode, no early return, no intermediate update,
-  no clocks, fixed-step with variable communication step, FMU state get/set/serialize,
+* **discrete types**: a Boolean parameter is a ``<Boolean>``, the runtime parameter
+  ``integrator`` an ``<Enumeration>`` of the ``<EnumerationType>`` ``Integrator`` (read and
+  written with ``fmi3GetInt64`` / ``fmi3SetInt64``);
+* capability flags: Co-Simulation without event mode, early return, intermediate update or
+  clocks, fixed-step with variable communication step; Model Exchange for a model with states
+  (its switching points' event indicators the array variable ``event_indicator``, declared in
+  ``<EventIndicator>``); FMU state get/set/serialize,
   ``providesDirectionalDerivatives`` (CasADi forward mode, as FMI 2.0) and
   ``providesAdjointDerivatives`` (CasADi reverse mode: ``J^T v`` of the outputs and the state
   derivatives with respect to the states, inputs and parameters, generated into
@@ -23,14 +29,15 @@ What an FMI 3.0 FMU of this packager is (``build_fmu(spec, out_dir, fmi_version=
 * ``sources/buildDescription.xml`` lists the compilation units, so a tool can rebuild the binary.
 
 Value references: 0 is ``n``; the arrays get 1, 2, ... in the order of the runtime table
-(:func:`fmi3_arrays`), the independent variable ``time`` the next one (not readable with
-``fmi3GetFloat64``: the time is ``lastSuccessfulTime`` of ``fmi3DoStep``), and the C table ``FMU3_MODEL.arrays`` of ``<id>_fmi3.c`` maps each to its
-rows.
+(:func:`fmi3_arrays`), the independent variable ``time`` the next one (readable with
+``fmi3GetFloat64``, FMI 3.0 section 2.4.7.4), then ``event_indicator`` (a model with switching
+points); the C table ``FMU3_MODEL.spans`` of ``<id>_fmi3.c`` maps each to its rows.
 """
 
 from __future__ import annotations
 
 import itertools
+import json
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -47,11 +54,24 @@ from fmu_src.spec import ModelSpec
 from fmu_src.variables import FmuVariable
 
 #: The runtime files an FMI 3.0 FMU adds to or uses instead of the FMI 2.0 ones.
-FMI3_RUNTIME_FILES = ("fmu_runtime.h", "fmu_runtime.c", "fmu_fmi3.h", "fmi3_functions.c")
+FMI3_RUNTIME_FILES = ("fmu_runtime.h", "fmu_runtime.c", "fmu_state.c", "fmu_operations.c",
+                      "fmu_fmi3.h", "fmi3_functions.c")
 #: The FMI 3.0 headers a build needs (from fmpy's ``c-code``).
 FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
 #: Name and value reference of the structural parameter.
 N_NAME, N_VR = "n", 0
+
+#: The FMI 3.0 variable of the event indicators (the runtime's rows after the time row).
+INDICATOR_NAME = "event_indicator"
+INDICATOR_DESCRIPTION = ("Event indicators of the switching points (Model Exchange): the argument "
+                         "z of each sign(z) of the model (the plant: each joint velocity qd of the "
+                         "Coulomb friction), or 1 - |s| while that point sticks")
+
+
+def time_vr(arrays: tuple) -> int:
+    """The value reference of ``time``: after the arrays."""
+    return len(arrays) + 1
+
 
 _SUBSCRIPT = re.compile(r"^(?P<base>[^\[]+)(\[(?P<idx>[0-9]+(,[0-9]+)*)\])?$")
 
@@ -137,7 +157,7 @@ def fmi3_arrays(table: tuple[FmuVariable, ...]) -> tuple[Fmi3Array, ...]:
                 raise SpecError(f"the elements of {base!r} are not the row-major index set of "
                                 f"dimensions {dims}; an FMI 3.0 array needs them in that order")
         for attr in ("kind", "causality", "variability", "initial"):
-            if len({getattr(r, attr) for r in rows}) != 1:
+            if len({getattr(r, attr) for r in rows}) != 1 or len({r.variable.type for r in rows}) != 1:
                 raise SpecError(f"the elements of {base!r} differ in {attr}; an FMI 3.0 array "
                                 "needs one")
         arrays.append(Fmi3Array(vr=k + 1, name=base, rows=tuple(rows), dims=dims))
@@ -172,9 +192,12 @@ def _description(a: Fmi3Array, unit: str | None, ranged: bool) -> str:
     return "; ".join(parts)
 
 
-def _float64(a: Fmi3Array, arrays_by_first: dict[int, Fmi3Array], n: int) -> str:
+def _variable(a: Fmi3Array, arrays_by_first: dict[int, Fmi3Array], n: int) -> str:
+    """The ``<Float64>``, ``<Boolean>`` or ``<Enumeration>`` element of one array variable."""
     rows = a.rows
     r0 = rows[0]
+    v0 = r0.variable
+    tag = {"Real": "Float64", "Integer": "Int64"}.get(v0.type, v0.type)
     unit = _common(rows, lambda r: r.variable.unit)
     ranged = _common(rows, lambda r: (r.variable.lower, r.variable.upper, r.variable.lower_strict)) is not None
     attrs = [f"name={quoteattr(a.name)}", f'valueReference="{a.vr}"']
@@ -184,21 +207,50 @@ def _float64(a: Fmi3Array, arrays_by_first: dict[int, Fmi3Array], n: int) -> str
     attrs += [f'causality="{r0.causality}"', f'variability="{r0.variability}"']
     if r0.initial is not None:
         attrs.append(f'initial="{r0.initial}"')
-    if unit:
+    if v0.type == "Enumeration":
+        attrs.append(f"declaredType={quoteattr(v0.type_name)}")
+    if unit and tag == "Float64":
         attrs.append(f"unit={quoteattr(unit)}")
     if r0.kind in ("parameter", "input", "max_step", "integrator"):
-        if ranged and r0.variable.lower is not None:
-            attrs.append(f'min="{_g(r0.variable.lower)}"')
-        if ranged and r0.variable.upper is not None:
-            attrs.append(f'max="{_g(r0.variable.upper)}"')
-        attrs.append(f'start="{" ".join(_g(r.variable.start) for r in rows)}"')
+        if tag == "Float64" and ranged and v0.lower is not None:
+            attrs.append(f'min="{_g(v0.lower)}"')
+        if tag == "Float64" and ranged and v0.upper is not None:
+            attrs.append(f'max="{_g(v0.upper)}"')
+        if tag == "Boolean":
+            start = " ".join("true" if r.variable.start else "false" for r in rows)
+        elif tag in ("Enumeration", "Int64"):
+            start = " ".join(str(int(r.variable.start)) for r in rows)
+        else:
+            start = " ".join(_g(r.variable.start) for r in rows)
+        attrs.append(f'start="{start}"')
+    if r0.kind == "state":
+        nominals = {r.variable.nominal for r in rows}
+        if nominals != {None}:
+            attrs.append(f'nominal="{" ".join(_g(r.variable.nominal or 1.0) for r in rows)}"')
     if r0.derivative_of is not None:
         attrs.append(f'derivative="{arrays_by_first[r0.derivative_of].vr}"')
     dims = [f'      <Dimension valueReference="{N_VR}"/>' if d == n else f'      <Dimension start="{d}"/>'
             for d in a.dims]
     if not dims:
-        return f"    <Float64 {' '.join(attrs)}/>"
-    return "\n".join([f"    <Float64 {' '.join(attrs)}>", *dims, "    </Float64>"])
+        return f"    <{tag} {' '.join(attrs)}/>"
+    return "\n".join([f"    <{tag} {' '.join(attrs)}>", *dims, f"    </{tag}>"])
+
+
+def _type_definitions(table: tuple[FmuVariable, ...]) -> list[str]:
+    """``<TypeDefinitions>`` with an ``<EnumerationType>`` per Enumeration type of the table."""
+    from fmu_src.model_description import enumeration_types
+
+    types = enumeration_types(table)
+    if not types:
+        return []
+    lines = ["  <TypeDefinitions>"]
+    for name, items in types.items():
+        lines.append(f"    <EnumerationType name={quoteattr(name)}>")
+        lines += [f"      <Item name={quoteattr(i)} value=\"{v}\" description={quoteattr(d)}/>"
+                  for i, v, d in items]
+        lines.append("    </EnumerationType>")
+    lines.append("  </TypeDefinitions>")
+    return lines
 
 
 def model_description_xml(spec: ModelSpec, table: tuple[FmuVariable, ...], generated: Generated,
@@ -235,6 +287,13 @@ def model_description_xml(spec: ModelSpec, table: tuple[FmuVariable, ...], gener
 
     units = sorted({row.variable.unit for row in table if row.variable.unit})
     mid = spec.model_identifier
+    common = ['    needsExecutionTool="false"',
+              '    canBeInstantiatedOnlyOncePerProcess="false"',
+              '    canGetAndSetFMUState="true"',
+              '    canSerializeFMUState="true"',
+              '    providesDirectionalDerivatives="true"',
+              '    providesAdjointDerivatives="true"',
+              '    providesPerElementDependencies="false"']
     parts = [
         '<?xml version="1.0" encoding="UTF-8"?>',
         "<fmiModelDescription",
@@ -245,15 +304,15 @@ def model_description_xml(spec: ModelSpec, table: tuple[FmuVariable, ...], gener
         f"  generationTool={quoteattr(generation_tool)}",
         f"  generationDateAndTime={quoteattr(generation_date)}",
         '  variableNamingConvention="structured">',
+    ]
+    if generated.model_exchange:
+        parts += ["  <ModelExchange", f"    modelIdentifier={quoteattr(mid)}", *common,
+                  '    needsCompletedIntegratorStep="false"',
+                  '    providesEvaluateDiscreteStates="false"/>']
+    parts += [
         "  <CoSimulation",
         f"    modelIdentifier={quoteattr(mid)}",
-        '    needsExecutionTool="false"',
-        '    canBeInstantiatedOnlyOncePerProcess="false"',
-        '    canGetAndSetFMUState="true"',
-        '    canSerializeFMUState="true"',
-        '    providesDirectionalDerivatives="true"',
-        '    providesAdjointDerivatives="true"',
-        '    providesPerElementDependencies="false"',
+        *common,
         '    canHandleVariableCommunicationStepSize="true"',
         '    maxOutputDerivativeOrder="0"',
         '    providesIntermediateUpdate="false"',
@@ -264,6 +323,7 @@ def model_description_xml(spec: ModelSpec, table: tuple[FmuVariable, ...], gener
     ]
     if units:
         parts.append(_unit_definitions(units))
+    parts += _type_definitions(table)
     parts.append("  <LogCategories>")
     parts += [f"    <Category name={quoteattr(c)} description={quoteattr(d.replace('fmi2', 'fmi3'))}/>"
               for c, d in LOG_CATEGORIES]
@@ -274,15 +334,20 @@ def model_description_xml(spec: ModelSpec, table: tuple[FmuVariable, ...], gener
     parts.append(f'    <UInt64 name="{N_NAME}" valueReference="{N_VR}" description="number of joints '
                  f'of the arm (the length of q, qd, tau); fixed at build time: the binary accepts '
                  f'only {n}" causality="structuralParameter" variability="fixed" start="{n}"/>')
-    parts.append(f'    <Float64 name="time" valueReference="{len(arrays) + 1}" description="simulation '
-                 'time (read it as lastSuccessfulTime of fmi3DoStep; fmi3GetFloat64 refuses it)" '
-                 'causality="independent" variability="continuous" unit="s"/>')
-    parts += [_float64(a, by_first, n) for a in arrays]
+    parts.append(f'    <Float64 name="time" valueReference="{time_vr(arrays)}" description="simulation '
+                 'time" causality="independent" variability="continuous" unit="s"/>')
+    parts += [_variable(a, by_first, n) for a in arrays]
+    if generated.n_z > 0:
+        parts += [f'    <Float64 name="{INDICATOR_NAME}" valueReference="{time_vr(arrays) + 1}" description='
+                  f'"{INDICATOR_DESCRIPTION}" causality="local" variability="continuous">',
+                  f'      <Dimension start="{generated.n_z}"/>', "    </Float64>"]
     parts.append("  </ModelVariables>")
     parts.append("  <ModelStructure>")
     parts += [unknown(tag, vr, d) for tag, vr, d in structure if tag == "Output"]
     parts += [unknown(tag, vr, d) for tag, vr, d in structure if tag == "ContinuousStateDerivative"]
     parts += [unknown("InitialUnknown", vr, d) for vr, d in sorted(init)]
+    if generated.n_z > 0:
+        parts.append(f'    <EventIndicator valueReference="{time_vr(arrays) + 1}"/>')
     parts.append("  </ModelStructure>")
     parts.append("</fmiModelDescription>")
     return "\n".join(parts) + "\n"
@@ -350,7 +415,9 @@ _GLUE = """\
 #pragma GCC visibility pop
 #endif
 
-static const fmu3_array ARRAYS[{n_arrays}] = {{
+/* FMI 3.0 value reference -> rows of the runtime table: n (no rows), the arrays, time, the
+   event indicators */
+static const fmu_span SPANS[{n_spans}] = {{
 {rows}
 }};
 
@@ -365,8 +432,8 @@ static int model_adjoint(double t, const double *x, const double *u, const doubl
 }}
 
 const fmu3_model FMU3_MODEL = {{
-    {n_arrays},
-    ARRAYS,
+    {n_spans},
+    SPANS,
     {n}ULL,
     {{{sz_arg}, {sz_res}, {sz_iw}, {sz_w}}},
     model_adjoint
@@ -374,20 +441,36 @@ const fmu3_model FMU3_MODEL = {{
 """
 
 
-def write_fmi3_sources(spec: ModelSpec, table: tuple[FmuVariable, ...], src: Path) -> list[str]:
+def spans_table(table: tuple[FmuVariable, ...], n_z: int) -> list[tuple[int, int, str | None, str]]:
+    """``(first row, count, name, comment)`` per FMI 3.0 value reference: ``n`` (no rows), the
+    arrays (the name of an array, ``None`` for a scalar, whose row has the name), ``time`` (the
+    row after the table) and, with switching points, ``event_indicator``."""
+    arrays = fmi3_arrays(table)
+    out = [(0, 0, "UInt64 structural parameter n", "n")]
+    out += [(a.first, len(a.rows), a.name if a.dims else None, a.name) for a in arrays]
+    out.append((len(table), 1, None, "time"))
+    if n_z > 0:
+        out.append((len(table) + 1, n_z, INDICATOR_NAME, INDICATOR_NAME))
+    return out
+
+
+def write_fmi3_sources(spec: ModelSpec, table: tuple[FmuVariable, ...], generated: Generated,
+                       src: Path) -> list[str]:
     """Write ``<id>_adjoint_casadi.c`` and ``<id>_fmi3.c`` into ``src``; return the new
     compilation unit(s)."""
     mid = spec.model_identifier
-    arrays = fmi3_arrays(table)
     adj = adjoint_function(spec)
     cg = casadi.CodeGenerator(f"{mid}_adjoint_casadi.c", {
         "prefix": f"{mid}_adj_", "with_header": False, "with_export": False,
         "casadi_int": "long long int", "casadi_real": "double"})
     cg.add(adj)
     (src / f"{mid}_adjoint_casadi.c").write_text(codegen._unguard(cg.dump()))
-    rows = "\n".join(f"    /* vr {a.vr}: {a.name} */ {{{a.first}u, {len(a.rows)}u}},"
-                     for a in arrays)
-    glue = _GLUE.format(mid=mid, n_arrays=len(arrays), rows=rows, f_adj=adj.name(),
+    spans = spans_table(table, generated.n_z)
+    rows = "\n".join(
+        f"    /* vr {vr}: {comment} */ {{{first}u, {count}u, "
+        f"{'NULL' if name is None else json.dumps(name)}}},"
+        for vr, (first, count, name, comment) in enumerate(spans))
+    glue = _GLUE.format(mid=mid, n_spans=len(spans), rows=rows, f_adj=adj.name(),
                         n=n_joints(spec), sz_arg=max(adj.sz_arg(), 6), sz_res=max(adj.sz_res(), 3),
                         sz_iw=adj.sz_iw(), sz_w=adj.sz_w())
     (src / f"{mid}_fmi3.c").write_text(glue)

@@ -27,19 +27,45 @@ def _c_double(value: float | None) -> str:
     return repr(float(value))
 
 
+_KIND = {"parameter": "FMU_PARAMETER", "input": "FMU_INPUT", "output": "FMU_OUTPUT",
+         "state": "FMU_STATE", "max_step": "FMU_MAX_STEP", "derivative": "FMU_DERIVATIVE",
+         "integrator": "FMU_INTEGRATOR"}
+_TYPE = {"Real": "FMU_REAL", "Integer": "FMU_INTEGER", "Boolean": "FMU_BOOLEAN",
+         "Enumeration": "FMU_ENUMERATION"}
+
+
 def _row(row: FmuVariable) -> str:
     v = row.variable
-    kind = {"parameter": "FMU_PARAMETER", "input": "FMU_INPUT", "output": "FMU_OUTPUT",
-            "state": "FMU_STATE", "max_step": "FMU_MAX_STEP",
-            "derivative": "FMU_DERIVATIVE", "integrator": "FMU_INTEGRATOR"}[row.kind]
     tunable = 1 if row.variability == "tunable" else 0
-    range_text = "0 (RK4) or 1 (explicit Euler)" if row.kind == "integrator" else v.range_text()
+    lower, upper = v.lower, v.upper
+    if v.discrete:  # the runtime checks an integral value in [lowest, highest]
+        lower, upper = float(v.range.lower), float(v.range.upper)
     return (
-        f"    /* vr {row.vr} */ {{{_c_string(row.name)}, {kind}, {row.index}, {tunable}, "
-        f"{int(v.lower is not None)}, {int(v.lower_strict)}, {int(v.upper is not None)}, "
-        f"{_c_double(v.lower)}, {_c_double(v.upper)}, {_c_double(v.start)}, "
-        f"{_c_string(range_text)}}},"
+        f"    /* vr {row.vr} */ {{{_c_string(row.name)}, {_KIND[row.kind]}, {_TYPE[v.type]}, "
+        f"{row.index}, {tunable}, {int(lower is not None)}, {int(v.lower_strict)}, "
+        f"{int(upper is not None)}, {_c_double(lower)}, {_c_double(upper)}, "
+        f"{_c_double(v.start)}, {_c_double(v.nominal if v.nominal is not None else 1.0)}, "
+        f"{_c_string(v.range_text())}}},"
     )
+
+
+#: The last row of the C table: the independent variable (FMI 3.0 reads it with fmi3GetFloat64).
+_TIME_ROW = '    /* time */ {"time", FMU_TIME, FMU_REAL, 0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 1.0, "finite"},'
+
+
+def _indicator_rows(n_z: int) -> list[str]:
+    """The event indicators as rows after the time row (FMI 3.0 declares them as a variable)."""
+    return [f'    /* event indicator {j} */ {{"event_indicator[{j + 1}]", FMU_INDICATOR, FMU_REAL, {j}, '
+            '0, 0, 0, 0, 0.0, 0.0, 0.0, 1.0, "finite"},' for j in range(n_z)]
+
+
+def z_nominals(spec: ModelSpec, generated: Generated) -> list[float]:
+    """The scale of each switching point's argument: its state's nominal value, else 1."""
+    out = []
+    for i in generated.z_state:
+        nominal = spec.states[i].nominal if i >= 0 else None
+        out.append(float(nominal) if nominal is not None else 1.0)
+    return out
 
 
 _TEMPLATE = """\
@@ -176,7 +202,7 @@ static int model_rk4k(double t, const double *x, const double *u, const double *
 static const fmu_output_source Y_SOURCE[{n_y_table}] = {{
 {sources}
 }};
-
+{me_glue}
 const fmu_model FMU_MODEL = {{
     {mid_str},
     {guid_str},
@@ -196,8 +222,58 @@ const fmu_model FMU_MODEL = {{
     model_loc,
     model_f,
     model_rk4,
-    model_rk4k
+    model_rk4k,
+    {n_z},
+    {z_nominal},
+    {z_state},
+    {me_pointers}
 }};
+"""
+
+#: The Model Exchange glue of a model with states: the switching points' tables and wrappers.
+_ME_TEMPLATE = """
+static const double Z_NOMINAL[{n_z_table}] = {{{z_nominal}}};
+static const int Z_STATE[{n_z_table}] = {{{z_state}}};
+
+static int model_me_f(double t, const double *x, const double *u, const double *p,
+                      const double *s, double *xdot, const fmu_work *work)
+{{
+    const double **in = work->arg;
+    double **out = work->res;
+    in[0] = &t; in[1] = x; in[2] = u; in[3] = p; in[4] = s;
+    out[0] = xdot;
+    return {f_me_f}(in, out, work->iw, work->w, 0);
+}}
+
+static int model_me_y(double t, const double *x, const double *u, const double *p,
+                      const double *s, double *y, const fmu_work *work)
+{{
+    const double **in = work->arg;
+    double **out = work->res;
+    in[0] = &t; in[1] = x; in[2] = u; in[3] = p; in[4] = s;
+    out[0] = y;
+    return {f_me_y}(in, out, work->iw, work->w, 0);
+}}
+
+static int model_me_z(double t, const double *x, const double *u, const double *p, double *z,
+                      const fmu_work *work)
+{{
+    const double **in = work->arg;
+    double **out = work->res;
+    in[0] = &t; in[1] = x; in[2] = u; in[3] = p;
+    out[0] = z;
+    return {f_me_z}(in, out, work->iw, work->w, 0);
+}}
+
+static int model_me_zdot(double t, const double *x, const double *u, const double *p,
+                         const double *s, double *zdot, const fmu_work *work)
+{{
+    const double **in = work->arg;
+    double **out = work->res;
+    in[0] = &t; in[1] = x; in[2] = u; in[3] = p; in[4] = s;
+    out[0] = zdot;
+    return {f_me_zdot}(in, out, work->iw, work->w, 0);
+}}
 """
 
 
@@ -211,12 +287,24 @@ def model_c_source(spec: ModelSpec, table: tuple[FmuVariable, ...], generated: G
                  "loc": "FMU_FROM_LOC"}
     sources = [f"    /* y[{i}] */ {{{from_kind[kind]}, {index}}},"
                for i, (kind, index) in enumerate(generated.output_source)]
+    n_z = generated.n_z
+    if generated.model_exchange:
+        me_glue = _ME_TEMPLATE.format(
+            n_z_table=max(n_z, 1),
+            z_nominal=", ".join(_c_double(v) for v in z_nominals(spec, generated)) or "1.0",
+            z_state=", ".join(str(i) for i in generated.z_state) or "-1",
+            f_me_f=names["me_f"], f_me_y=names["me_y"], f_me_z=names["me_z"],
+            f_me_zdot=names["me_zdot"])
+        me_pointers = "model_me_f, model_me_y, model_me_z, model_me_zdot"
+        z_tables = ("Z_NOMINAL", "Z_STATE")
+    else:  # no states: a Co-Simulation FMU only
+        me_glue, me_pointers, z_tables = "", "NULL, NULL, NULL, NULL", ("NULL", "NULL")
     return _TEMPLATE.format(
         mid=mid,
         mid_str=_c_string(mid),
         guid_str=_c_string(guid),
-        n_vars=len(table),
-        rows="\n".join(_row(r) for r in table),
+        n_vars=len(table) + 1 + n_z,
+        rows="\n".join([*(_row(r) for r in table), _TIME_ROW, *_indicator_rows(n_z)]),
         f_x0=names["x0"],
         f_fwd=names["fwd"],
         f_param=names["param"],
@@ -243,4 +331,9 @@ def model_c_source(spec: ModelSpec, table: tuple[FmuVariable, ...], generated: G
         sz_res=max(sz_res, 2),
         sz_iw=sz_iw,
         sz_w=sz_w,
+        me_glue=me_glue,
+        n_z=n_z,
+        z_nominal=z_tables[0],
+        z_state=z_tables[1],
+        me_pointers=me_pointers,
     )

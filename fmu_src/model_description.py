@@ -1,4 +1,5 @@
-"""``modelDescription.xml`` (FMI 2.0 Co-Simulation) from the variable table.
+"""``modelDescription.xml`` (FMI 2.0 Co-Simulation and, for a model with states, Model Exchange)
+from the variable table.
 
 The same :func:`fmu_src.variables.variable_table` rows that give the C value references give the
 ``ModelVariables`` here (ScalarVariable index = value reference + 1), so the two cannot disagree.
@@ -9,6 +10,11 @@ The same :func:`fmu_src.variables.variable_table` rows that give the C value ref
 * ``Derivatives``: ``der(x_i)`` with dependencies from the sparsity of ``f`` in ``x`` and ``u``.
 * ``InitialUnknowns``: outputs, states and derivatives (all ``initial="calculated"``), with
   dependencies on the inputs and parameters through ``x = x0(p)``, sorted by index.
+
+Variables of a discrete type are ``<Boolean>`` and ``<Enumeration>`` (with its ``SimpleType`` in
+``<TypeDefinitions>``), read and written with ``fmi2GetBoolean`` / ``fmi2GetInteger``.  A model
+with states is also a Model Exchange FMU (the same binary; ``numberOfEventIndicators`` its
+switching points, :mod:`fmu_src.switching`), its states carry their ``nominal``.
 """
 
 from __future__ import annotations
@@ -29,6 +35,17 @@ LOG_CATEGORIES = (
     ("logStatusWarning", "Warnings, for example an unsupported status kind"),
     ("logCalls", "Every FMI function call"),
     ("logStep", "Each doStep: time, step size, number, rule and size of the internal steps"),
+    ("logEvents", "Model Exchange: each switching point whose mode an event changes"),
+)
+
+#: The capability flags both interfaces share (FMI 2.0 names).
+_COMMON_FLAGS = (
+    'needsExecutionTool="false"',
+    'canBeInstantiatedOnlyOncePerProcess="false"',
+    'canNotUseMemoryManagementFunctions="false"',
+    'canGetAndSetFMUstate="true"',
+    'canSerializeFMUstate="true"',
+    'providesDirectionalDerivative="true"',
 )
 
 _BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
@@ -94,6 +111,31 @@ def _g(value: float) -> str:
     return repr(float(value))
 
 
+def _type_element(row: FmuVariable, index_of: dict[int, int]) -> str:
+    """The type element of a ScalarVariable: ``<Real ...>``, ``<Boolean ...>``, ``<Enumeration ...>``."""
+    v = row.variable
+    settable = row.kind in ("parameter", "input", "max_step", "integrator")
+    if v.type == "Boolean":
+        return f'<Boolean start="{"true" if v.start else "false"}"/>'
+    if v.type in ("Enumeration", "Integer"):
+        declared = f' declaredType={quoteattr(v.type_name)}' if v.type == "Enumeration" else ""
+        return f'<{v.type}{declared} start="{int(v.start)}"/>'
+    real = []
+    if v.unit:
+        real.append(f"unit={quoteattr(v.unit)}")
+    if settable:
+        if v.lower is not None:
+            real.append(f'min="{_g(v.lower)}"')
+        if v.upper is not None:
+            real.append(f'max="{_g(v.upper)}"')
+        real.append(f'start="{_g(v.start)}"')
+    if row.kind == "state" and v.nominal is not None:
+        real.append(f'nominal="{_g(v.nominal)}"')
+    if row.derivative_of is not None:
+        real.append(f'derivative="{index_of[row.derivative_of]}"')
+    return f"<Real{''.join(' ' + a for a in real)}/>"
+
+
 def _scalar_variable(row: FmuVariable, index_of: dict[int, int]) -> str:
     v = row.variable
     attrs = [f"name={quoteattr(row.name)}", f'valueReference="{row.vr}"']
@@ -103,20 +145,33 @@ def _scalar_variable(row: FmuVariable, index_of: dict[int, int]) -> str:
     attrs.append(f'variability="{row.variability}"')
     if row.initial is not None:
         attrs.append(f'initial="{row.initial}"')
-    real = []
-    if v.unit:
-        real.append(f"unit={quoteattr(v.unit)}")
-    if row.kind in ("parameter", "input", "max_step", "integrator"):
-        if v.lower is not None:
-            real.append(f'min="{_g(v.lower)}"')
-        if v.upper is not None:
-            real.append(f'max="{_g(v.upper)}"')
-        real.append(f'start="{_g(v.start)}"')
-    if row.derivative_of is not None:
-        real.append(f'derivative="{index_of[row.derivative_of]}"')
     return (f"    <ScalarVariable {' '.join(attrs)}>\n"
-            f"      <Real{''.join(' ' + a for a in real)}/>\n"
+            f"      {_type_element(row, index_of)}\n"
             f"    </ScalarVariable>")
+
+
+def enumeration_types(table: tuple[FmuVariable, ...]) -> dict[str, tuple[tuple[str, int, str], ...]]:
+    """The Enumeration types of the table: type name -> items (each declared once)."""
+    out: dict[str, tuple[tuple[str, int, str], ...]] = {}
+    for row in table:
+        if row.variable.type == "Enumeration":
+            out.setdefault(row.variable.type_name, row.variable.items)
+    return out
+
+
+def _type_definitions(table: tuple[FmuVariable, ...]) -> list[str]:
+    types = enumeration_types(table)
+    if not types:
+        return []
+    lines = ["  <TypeDefinitions>"]
+    for name, items in types.items():
+        lines.append(f"    <SimpleType name={quoteattr(name)}>")
+        lines.append("      <Enumeration>")
+        lines += [f"        <Item name={quoteattr(n)} value=\"{v}\" description={quoteattr(d)}/>"
+                  for n, v, d in items]
+        lines += ["      </Enumeration>", "    </SimpleType>"]
+    lines.append("  </TypeDefinitions>")
+    return lines
 
 
 def _unknown(index: int, deps: list[int]) -> str:
@@ -169,26 +224,30 @@ def model_description_xml(spec: ModelSpec, table: tuple[FmuVariable, ...], gener
         f"  generationTool={quoteattr(generation_tool)}",
         f"  generationDateAndTime={quoteattr(generation_date)}",
         '  variableNamingConvention="structured"',
-        f'  numberOfEventIndicators="0">',
+        f'  numberOfEventIndicators="{generated.n_z}">',
+    ]
+    files = ["    <SourceFiles>", *[f"      <File name={quoteattr(f)}/>" for f in source_files],
+             "    </SourceFiles>"]
+    if generated.model_exchange:
+        parts += ["  <ModelExchange", f"    modelIdentifier={quoteattr(mid)}",
+                  '    completedIntegratorStepNotNeeded="true"',
+                  *[f"    {flag}" for flag in _COMMON_FLAGS[:-1]], f"    {_COMMON_FLAGS[-1]}>",
+                  *files, "  </ModelExchange>"]
+    parts += [
         "  <CoSimulation",
         f"    modelIdentifier={quoteattr(mid)}",
-        '    needsExecutionTool="false"',
         '    canHandleVariableCommunicationStepSize="true"',
         '    canInterpolateInputs="false"',
         '    maxOutputDerivativeOrder="0"',
         '    canRunAsynchronuously="false"',
-        '    canBeInstantiatedOnlyOncePerProcess="false"',
-        '    canNotUseMemoryManagementFunctions="false"',
-        '    canGetAndSetFMUstate="true"',
-        '    canSerializeFMUstate="true"',
-        '    providesDirectionalDerivative="true">',
-        "    <SourceFiles>",
-        *[f"      <File name={quoteattr(f)}/>" for f in source_files],
-        "    </SourceFiles>",
+        *[f"    {flag}" for flag in _COMMON_FLAGS[:-1]],
+        f"    {_COMMON_FLAGS[-1]}>",
+        *files,
         "  </CoSimulation>",
     ]
     if units:
         parts.append(_unit_definitions(units))
+    parts += _type_definitions(table)
     parts.append("  <LogCategories>")
     parts += [f"    <Category name={quoteattr(n)} description={quoteattr(d)}/>"
               for n, d in LOG_CATEGORIES]

@@ -39,14 +39,18 @@ from fmu_src.spec import ModelSpec
 from fmu_src.variables import variable_table
 
 #: Bump when the packager's output changes for the same spec.
-PACKAGER_VERSION = "3"
+PACKAGER_VERSION = "4"
 
 C_DIR = Path(__file__).resolve().parent / "c"
 #: Shared runtime files, copied into every FMU's sources/.
-RUNTIME_FILES = ("fmu_runtime.h", "fmu_runtime.c", "fmi2_functions.c")
+RUNTIME_FILES = ("fmu_runtime.h", "fmu_runtime.c", "fmu_state.c", "fmu_operations.c",
+                 "fmi2_functions.c")
+#: The compilation units of the runtime an FMI 2.0 binary is built from (FMI 3.0: fmi3.py).
+RUNTIME_UNITS = ("fmu_runtime.c", "fmu_state.c", "fmu_operations.c")
 #: The packager's modules that write the generated C and the XML (hashed with the spec, so that a
 #: change of the generator rebuilds the FMUs).
-GENERATOR_FILES = ("codegen.py", "rk4.py", "model_c.py", "variables.py", "model_description.py")
+GENERATOR_FILES = ("codegen.py", "rk4.py", "switching.py", "model_c.py", "variables.py",
+                   "model_description.py", "spec.py", "ranges.py")
 
 
 def builds_win64() -> bool:
@@ -141,7 +145,7 @@ def write_sources(spec: ModelSpec, work: Path, guid: str, digest: str,
     table = variable_table(spec)
     generated = codegen.generate(spec, src)
     (src / f"{mid}_model.c").write_text(model_c_source(spec, table, generated, guid))
-    units = ["fmu_runtime.c", "fmi2_functions.c", f"{mid}_model.c"]
+    units = [*RUNTIME_UNITS, "fmi2_functions.c", f"{mid}_model.c"]
     xml = model_description_xml(
         spec, table, generated, guid,
         generation_tool=f"arnn-cosim fmu_src packager {PACKAGER_VERSION} (spec sha256 {digest})",
@@ -165,8 +169,8 @@ def _write_sources_fmi3(spec: ModelSpec, work: Path, token: str, digest: str) ->
     fmi3.fmi3_arrays(table)  # refuse a table that has no FMI 3.0 form before generating
     generated = codegen.generate(spec, src)
     (src / f"{mid}_model.c").write_text(model_c_source(spec, table, generated, token))
-    units = ["fmu_runtime.c", "fmi3_functions.c", f"{mid}_model.c",
-             *fmi3.write_fmi3_sources(spec, table, src)]
+    units = [*RUNTIME_UNITS, "fmi3_functions.c", f"{mid}_model.c",
+             *fmi3.write_fmi3_sources(spec, table, generated, src)]
     (src / "buildDescription.xml").write_text(fmi3.build_description_xml(spec, units))
     xml = fmi3.model_description_xml(
         spec, table, generated, token,

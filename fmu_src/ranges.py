@@ -70,3 +70,60 @@ class Range:
         if not self.accepts(x):
             raise ParameterError(f"{what} = {x!r} is out of range: it must be {self.text()}")
         return x
+
+
+@dataclass(frozen=True)
+class Choice:
+    """The accepted values of a discrete parameter: a Boolean (``false``, ``true``) or an
+    Enumeration (its items ``(name, value)``, values consecutive integers).
+
+    Parameters
+    ----------
+    items
+        ``(name, value)`` pairs, for example ``(("rk4", 0), ("euler", 1))``; a Boolean has
+        ``(("false", 0), ("true", 1))``.
+    boolean
+        Whether it is a Boolean (then Python ``True``/``False`` are its values too).
+    """
+
+    items: tuple[tuple[str, int], ...]
+    boolean: bool = False
+
+    @classmethod
+    def of_boolean(cls) -> Choice:
+        return cls((("false", 0), ("true", 1)), boolean=True)
+
+    @property
+    def lower(self) -> int:
+        return min(v for _, v in self.items)
+
+    @property
+    def upper(self) -> int:
+        return max(v for _, v in self.items)
+
+    def accepts(self, value: float) -> bool:
+        """Whether ``value`` is one of the item values."""
+        return isinstance(value, (int, float)) and math.isfinite(value) and any(value == v for _, v in self.items)
+
+    def text(self) -> str:
+        """The accepted values in words: ``"false or true"``, ``"rk4 (0) or euler (1)"``."""
+        if self.boolean:
+            return "false or true"
+        return " or ".join(f"{name} ({value})" for name, value in self.items)
+
+    def check(self, name: str, value: object, owner: str = "") -> bool | int:
+        """The value of ``value`` (an item name, its integer value, or for a Boolean a bool or
+        0/1), or a :class:`~fmu_src.errors.ParameterError` naming ``name``, the value and the
+        accepted values.  A Boolean gives a bool, an Enumeration its item's integer value."""
+        what = f"{owner + ' ' if owner else ''}parameter {name!r}"
+        by_name = {n.lower(): v for n, v in self.items}
+        found = None
+        if isinstance(value, str):
+            found = by_name.get(value.strip().lower())
+        elif isinstance(value, bool):
+            found = int(value) if self.boolean else None
+        elif isinstance(value, (int, float)) and self.accepts(value):
+            found = int(value)
+        if found is None:
+            raise ParameterError(f"{what} = {value!r} is refused: it must be {self.text()}")
+        return bool(found) if self.boolean else found

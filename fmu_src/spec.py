@@ -24,7 +24,11 @@ from dataclasses import dataclass, field
 import casadi
 
 from fmu_src.errors import SpecError
-from fmu_src.ranges import Range
+from fmu_src.ranges import Choice, Range
+
+#: The FMI types of a variable; every value is held as a double by the runtime (a Boolean as 0
+#: or 1, an Integer or Enumeration as an integral value).
+TYPES = ("Real", "Integer", "Boolean", "Enumeration")
 
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\[[0-9]+(,[0-9]+)*\])?$")
 _IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -52,6 +56,17 @@ class Variable:
     variability
         For parameters: ``"fixed"`` (settable only before initialisation) or
         ``"tunable"``.  Inputs, outputs and states are ``"continuous"``.
+    type
+        ``"Real"`` (default), ``"Integer"``, ``"Boolean"`` (start 0 or 1) or ``"Enumeration"``
+        (start an item value).  A discrete choice is never a Real: a tool then offers its
+        values, not a slider.
+    items
+        An Enumeration's items ``(name, value, description)``, values consecutive integers.
+    type_name
+        An Enumeration's type name in ``<TypeDefinitions>`` (for example ``"Integrator"``).
+    nominal
+        A state's nominal value (its typical magnitude, Model Exchange solvers scale their
+        tolerances by it); ``None``: 1.
     """
 
     name: str
@@ -62,6 +77,10 @@ class Variable:
     upper: float | None = None
     lower_strict: bool = False
     variability: str = "fixed"
+    type: str = "Real"
+    items: tuple[tuple[str, int, str], ...] = ()
+    type_name: str = ""
+    nominal: float | None = None
 
     def __post_init__(self) -> None:
         if not _NAME.match(self.name):
@@ -75,18 +94,40 @@ class Variable:
                 f"variable {self.name!r}: variability must be 'fixed', 'tunable' or "
                 f"'continuous', not {self.variability!r}"
             )
+        if self.type not in TYPES:
+            raise SpecError(f"variable {self.name!r}: type must be one of {TYPES}, not {self.type!r}")
+        if self.type == "Enumeration":
+            values = sorted(v for _, v, _ in self.items)
+            if not values or values != list(range(values[0], values[0] + len(values))) or not self.type_name:
+                raise SpecError(f"variable {self.name!r}: an Enumeration needs a type_name and items "
+                                "(name, value, description) with consecutive integer values")
+        elif self.items:
+            raise SpecError(f"variable {self.name!r}: only an Enumeration has items")
+        if self.nominal is not None and not (math.isfinite(self.nominal) and self.nominal > 0):
+            raise SpecError(f"variable {self.name!r}: the nominal value must be finite and > 0")
+
+    @property
+    def discrete(self) -> bool:
+        """Whether the type is Boolean or Enumeration (the values are a choice)."""
+        return self.type in ("Boolean", "Enumeration")
 
     def accepts(self, value: float) -> bool:
-        """Whether ``value`` is finite and inside ``[lower, upper]`` (``lower`` exclusive if strict)."""
-        return self.range.accepts(value)
+        """Whether ``value`` is finite and inside ``[lower, upper]`` (``lower`` exclusive if strict);
+        of a discrete type, one of its values."""
+        return self.range.accepts(value) and (self.type != "Integer" or float(value).is_integer())
 
     def range_text(self) -> str:
         """The accepted range in words, for error messages (e.g. ``"> 0"``, ``"in [0, 1]"``)."""
         return self.range.text()
 
     @property
-    def range(self) -> Range:
-        """The accepted range (:class:`fmu_src.ranges.Range`)."""
+    def range(self) -> Range | Choice:
+        """The accepted values: a :class:`fmu_src.ranges.Range` of a Real or Integer, the
+        :class:`fmu_src.ranges.Choice` of a Boolean or Enumeration."""
+        if self.type == "Boolean":
+            return Choice.of_boolean()
+        if self.type == "Enumeration":
+            return Choice(tuple((name, value) for name, value, _ in self.items))
         return Range(self.lower, self.upper, self.lower_strict)
 
 

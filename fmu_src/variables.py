@@ -15,8 +15,12 @@ group                       causality        variability / initial
 ``spec.states``             local            continuous / calculated (x0(p) at initialisation)
 ``max_internal_step``       parameter        tunable / exact (runtime parameter, s, > 0)
 ``der(<state>)``            local            continuous / calculated, ``derivative`` = state
-``integrator``              parameter        tunable / exact (runtime parameter: 0 RK4, 1 Euler)
+``integrator``              parameter        tunable / exact (runtime parameter, an Enumeration:
+                                             ``rk4`` = 0, ``euler`` = 1)
 ==========================  ===============  ====================================================
+
+The C table (``model_c.py``) adds one more row after these, the independent variable ``time``
+(FMI 3.0 value reference of its own; FMI 2.0 has none).
 """
 
 from __future__ import annotations
@@ -35,7 +39,16 @@ INTEGRATOR_NAME = "integrator"
 
 #: C enum names of the kinds in fmu_runtime.h.
 KINDS = ("FMU_PARAMETER", "FMU_INPUT", "FMU_OUTPUT", "FMU_STATE", "FMU_MAX_STEP", "FMU_DERIVATIVE",
-         "FMU_INTEGRATOR")
+         "FMU_INTEGRATOR", "FMU_TIME")
+
+#: The items of the integrator Enumeration: (name, value, description); the values are those
+#: of FMU_INTEGRATOR_RK4 and FMU_INTEGRATOR_EULER in fmu_runtime.h.
+INTEGRATOR_ITEMS = (
+    ("rk4", 0, "classical RK4 (the default)"),
+    ("euler", 1, "explicit Euler x + dt f(t, x, u, p)"),
+)
+#: Its type name in <TypeDefinitions>.
+INTEGRATOR_TYPE = "Integrator"
 
 
 @dataclass(frozen=True)
@@ -71,7 +84,7 @@ def _max_step_variable(spec: ModelSpec) -> Variable:
         unit="s",
         description=(
             "Largest internal step: each doStep of size h takes N = ceil(h / max_internal_step) "
-            f"equal steps of h / N (RK4, or explicit Euler if integrator = 1). Default: {reason}"
+            f"equal steps of h / N (RK4, or explicit Euler if integrator = euler). Default: {reason}"
         ),
         lower=0.0,
         lower_strict=True,
@@ -84,13 +97,16 @@ def _integrator_variable() -> Variable:
         name=INTEGRATOR_NAME,
         start=0.0,
         description=(
-            "Rule of the internal steps of a doStep: 0 = classical RK4 (default), 1 = explicit "
-            "Euler x + dt f(t, x, u, p), the sampled-data update most discrete implementations "
-            "of an adaptation law use. Only the values 0 and 1 are accepted"
+            "Rule of the internal steps of a doStep: rk4 = classical RK4 (default), euler = "
+            "explicit Euler x + dt f(t, x, u, p), the sampled-data update most discrete "
+            "implementations of an adaptation law use"
         ),
         lower=0.0,
         upper=1.0,
         variability="tunable",
+        type="Enumeration",
+        items=INTEGRATOR_ITEMS,
+        type_name=INTEGRATOR_TYPE,
     )
 
 

@@ -14,3 +14,14 @@ FMI2_CS_FUNCTIONS = frozenset({
     "fmi2GetRealStatus", "fmi2GetIntegerStatus", "fmi2GetBooleanStatus", "fmi2GetStringStatus",
 })
 assert len(FMI2_CS_FUNCTIONS) == 34
+
+#: FMI 2.0.x Model Exchange functions (section 3.2).
+FMI2_ME_FUNCTIONS = frozenset({
+    "fmi2EnterEventMode", "fmi2NewDiscreteStates", "fmi2EnterContinuousTimeMode",
+    "fmi2CompletedIntegratorStep", "fmi2SetTime", "fmi2SetContinuousStates", "fmi2GetDerivatives",
+    "fmi2GetEventIndicators", "fmi2GetContinuousStates", "fmi2GetNominalsOfContinuousStates",
+})
+assert len(FMI2_ME_FUNCTIONS) == 10
+
+#: Every function of an FMU that offers both interfaces (the common ones once): 44.
+FMI2_FUNCTIONS = FMI2_CS_FUNCTIONS | FMI2_ME_FUNCTIONS

@@ -1,32 +1,40 @@
 /*
- * fmi2_functions.c -- every FMI 2.0 common and Co-Simulation entry point.
+ * fmi2_functions.c -- the FMI 2.0 entry points, Co-Simulation and Model Exchange.
  *
- * Each function has the same shape: check the instance, check the machine state against the mask
- * of states in which the standard allows the call (else "illegal call sequence"), check the
- * arguments, do the work through fmu_runtime.c, log.  Any fmi2Error moves the instance to the
- * Error state (FMI 2.0, section 2.1.3: afterwards only getters, fmi2SetFMUstate, fmi2Reset and
- * fmi2FreeInstance are allowed); a rejected doStep returns fmi2Discard and moves to StepFailed.
+ * Each function has the same shape: check the instance, check the machine state against the
+ * mask of states in which FMI 2.0 allows the call (else "illegal call sequence"), translate the
+ * arguments for one operation of the runtime (fmu_runtime.h), return its status.  Any fmi2Error
+ * moves the instance to the Error state (FMI 2.0, section 2.1.3: afterwards only getters,
+ * fmi2SetFMUstate, fmi2Reset and fmi2FreeInstance are allowed); a rejected doStep returns
+ * fmi2Discard and moves to StepFailed.
+ *
+ * The messages of the runtime name FMI 2.0 functions and types: the instance carries FMI2_API.
+ * The environment's logger takes a printf format, so the runtime's plain text reaches it with
+ * every '%' doubled (logger_adapter).  FMI 2.0 value references are the rows of the runtime's
+ * table (one per scalar, unique across types; the time row is not one).
  */
-#include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
 
+#include "fmi2Functions.h"
 #include "fmu_runtime.h"
 
-/* States in which each function may be called (FMI 2.0.x, section 4.2.4 state machine). */
+/* States in which each function may be called (FMI 2.0.x, sections 3.2.3 and 4.2.4: the Model
+   Exchange and Co-Simulation state machines; an instance is in the states of its interface
+   only, so one mask serves both where a function is common). */
 #define MASK_ANY_INSTANCE (ST_INSTANTIATED | ST_INITIALIZATION_MODE | ST_STEP_COMPLETE \
-                           | ST_STEP_FAILED | ST_STEP_CANCELED | ST_TERMINATED | ST_ERROR)
+                           | ST_STEP_FAILED | ST_STEP_CANCELED | ST_EVENT_MODE \
+                           | ST_CONTINUOUS_TIME_MODE | ST_TERMINATED | ST_ERROR)
 #define MASK_SetDebugLogging (MASK_ANY_INSTANCE | ST_STEP_IN_PROGRESS)
-#define MASK_FreeInstance MASK_ANY_INSTANCE
 #define MASK_SetupExperiment ST_INSTANTIATED
 #define MASK_EnterInitializationMode ST_INSTANTIATED
 #define MASK_ExitInitializationMode ST_INITIALIZATION_MODE
-#define MASK_Terminate (ST_STEP_COMPLETE | ST_STEP_FAILED)
+#define MASK_Terminate (ST_STEP_COMPLETE | ST_STEP_FAILED | ST_EVENT_MODE | ST_CONTINUOUS_TIME_MODE)
 #define MASK_Reset MASK_ANY_INSTANCE
 #define MASK_Get (ST_INITIALIZATION_MODE | ST_STEP_COMPLETE | ST_STEP_FAILED | ST_STEP_CANCELED \
-                  | ST_TERMINATED | ST_ERROR)
-#define MASK_Set (ST_INSTANTIATED | ST_INITIALIZATION_MODE | ST_STEP_COMPLETE)
+                  | ST_EVENT_MODE | ST_CONTINUOUS_TIME_MODE | ST_TERMINATED | ST_ERROR)
+#define MASK_Set (ST_INSTANTIATED | ST_INITIALIZATION_MODE | ST_STEP_COMPLETE | ST_EVENT_MODE \
+                  | ST_CONTINUOUS_TIME_MODE)
 #define MASK_FMUstate MASK_ANY_INSTANCE
 #define MASK_GetDirectionalDerivative MASK_Get
 #define MASK_SetRealInputDerivatives (ST_INSTANTIATED | ST_INITIALIZATION_MODE | ST_STEP_COMPLETE)
@@ -35,55 +43,37 @@
 #define MASK_DoStep ST_STEP_COMPLETE
 #define MASK_CancelStep ST_STEP_IN_PROGRESS
 #define MASK_Status (ST_STEP_COMPLETE | ST_STEP_IN_PROGRESS | ST_STEP_FAILED | ST_TERMINATED)
+#define MASK_EnterEventMode (ST_EVENT_MODE | ST_CONTINUOUS_TIME_MODE)
+#define MASK_NewDiscreteStates ST_EVENT_MODE
+#define MASK_EnterContinuousTimeMode ST_EVENT_MODE
+#define MASK_CompletedIntegratorStep ST_CONTINUOUS_TIME_MODE
+#define MASK_SetTime (ST_EVENT_MODE | ST_CONTINUOUS_TIME_MODE)
+#define MASK_SetContinuousStates ST_CONTINUOUS_TIME_MODE
+#define MASK_GetModelValues (ST_INITIALIZATION_MODE | ST_EVENT_MODE | ST_CONTINUOUS_TIME_MODE \
+                             | ST_TERMINATED | ST_ERROR)
 
-/* A communication point matches the FMU time when they differ by at most this fraction of h:
-   generous to a master that accumulates t += h (rounding drift), still catching any skipped or
-   repeated step (an error of at least h). */
-#define FMU_TIME_TOLERANCE 1e-3
+static const fmu_api FMI2_API = {
+    "fmi2DoStep", "fmi2LastSuccessfulTime", "fmi2SetupExperiment", "fmi2ExitInitializationMode",
+    "fmi2Reset", "fmi2SerializedFMUstateSize", "fmi2GetFMUstate", "FMUstate", "GUID",
+    {"Real", "Integer", "Boolean", "Enumeration"},
+    {"fmi2GetReal/fmi2SetReal", "fmi2GetInteger/fmi2SetInteger", "fmi2GetBoolean/fmi2SetBoolean",
+     "fmi2GetInteger/fmi2SetInteger"},
+    {"StartAndEnd", "Instantiated", "InitializationMode", "StepComplete", "StepInProgress",
+     "StepFailed", "StepCanceled", "Terminated", "Error", "Fatal", "ConfigurationMode", "EventMode",
+     "ContinuousTimeMode"}
+};
 
-/* The names the runtime's messages give the entry points. */
-static const fmu_api_names FMI2_NAMES = {"fmi2DoStep", "fmi2LastSuccessfulTime"};
+#define DERIVATIVE_NAMES {"vUnknown_ref[]", "vKnown_ref[]", "dvKnown[]", "dvUnknown[]"}
 
-static const char *state_name(int s)
+/* The runtime's message, '%' doubled, to the environment's fmi2CallbackLogger. */
+static void logger_adapter(void *env, const char *name, fmu_status status, const char *category,
+                           const char *message)
 {
-    switch (s) {
-    case ST_START_AND_END: return "StartAndEnd";
-    case ST_INSTANTIATED: return "Instantiated";
-    case ST_INITIALIZATION_MODE: return "InitializationMode";
-    case ST_STEP_COMPLETE: return "StepComplete";
-    case ST_STEP_IN_PROGRESS: return "StepInProgress";
-    case ST_STEP_FAILED: return "StepFailed";
-    case ST_STEP_CANCELED: return "StepCanceled";
-    case ST_TERMINATED: return "Terminated";
-    case ST_ERROR: return "Error";
-    case ST_FATAL: return "Fatal";
-    default: return "unknown";
-    }
-}
-
-/* Log an error and move to the Error state. */
-static fmi2Status fail(fmu_instance *inst, const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(FMU_PRINTF_FORMAT, 2, 3)))
-#endif
-    ;
-
-static fmi2Status fail(fmu_instance *inst, const char *fmt, ...)
-{
-    char message[1024];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(message, sizeof message, fmt, ap);
-    va_end(ap);
-    fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "%s", message);
-    inst->s.machine_state = ST_ERROR;
-    return fmi2Error;
-}
-
-static fmi2Status refused(fmu_instance *inst, const char *function)
-{
-    return fail(inst, "%s: illegal call sequence: the call is not allowed in state %s", function,
-                state_name(inst->s.machine_state));
+    const fmi2CallbackFunctions *cb = (const fmi2CallbackFunctions *)env;
+    char escaped[2048];
+    if (cb == NULL || cb->logger == NULL) return;
+    fmu_escape_percent(message, escaped, sizeof escaped);
+    cb->logger(cb->componentEnvironment, name, (fmi2Status)status, category, escaped);
 }
 
 /* Every entry point's start: the instance, the state against the function's mask of allowed
@@ -92,25 +82,8 @@ static fmi2Status refused(fmu_instance *inst, const char *function)
 #define BEGIN(function, mask) \
     fmu_instance *inst = (fmu_instance *)c; \
     if (inst == NULL) return fmi2Error; \
-    if (!(inst->s.machine_state & (mask))) return refused(inst, function); \
-    fmu_log(inst, fmi2OK, LOG_CALLS, "%s", function)
-
-#define NOT_NULL(function, what, ptr) \
-    do { if ((ptr) == NULL) return fail(inst, "%s: argument %s is NULL", function, what); } while (0)
-
-static const char *kind_name(fmu_kind kind)
-{
-    switch (kind) {
-    case FMU_PARAMETER: return "a parameter";
-    case FMU_INPUT: return "an input";
-    case FMU_OUTPUT: return "an output";
-    case FMU_STATE: return "a state";
-    case FMU_MAX_STEP: return "a parameter";
-    case FMU_DERIVATIVE: return "a state derivative";
-    case FMU_INTEGRATOR: return "a parameter";
-    default: return "a variable";
-    }
-}
+    if (!(inst->s.machine_state & (mask))) return (fmi2Status)fmu_refuse(inst, function); \
+    fmu_log(inst, FMU_OK, LOG_CALLS, "%s", function)
 
 /* ------------------------------------------------------------------------------------------ */
 /* Common functions                                                                           */
@@ -123,46 +96,9 @@ const char *fmi2GetVersion(void) { return fmi2Version; }
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
                                const fmi2String categories[])
 {
-    size_t i;
-    int j, which[LOG_N_CATEGORIES];
     BEGIN("fmi2SetDebugLogging", MASK_SetDebugLogging);
-    if (nCategories == 0) {
-        for (j = 0; j < LOG_N_CATEGORIES; j++) inst->log_on[j] = loggingOn ? 1 : 0;
-        return fmi2OK;
-    }
-    NOT_NULL("fmi2SetDebugLogging", "categories[]", categories);
-    for (j = 0; j < LOG_N_CATEGORIES; j++) which[j] = 0;
-    for (i = 0; i < nCategories; i++) {
-        int found = 0;
-        if (categories[i] != NULL) {
-            for (j = 0; j < LOG_N_CATEGORIES; j++) {
-                if (strcmp(categories[i], FMU_LOG_CATEGORY_NAMES[j]) == 0) {
-                    which[j] = 1;
-                    found = 1;
-                }
-            }
-        }
-        if (!found) {
-            return fail(inst, "fmi2SetDebugLogging: unknown log category \"%s\"; the categories "
-                        "are logStatusError, logStatusWarning, logCalls, logStep",
-                        categories[i] ? categories[i] : "(NULL)");
-        }
-    }
-    for (j = 0; j < LOG_N_CATEGORIES; j++) {
-        if (which[j]) inst->log_on[j] = loggingOn ? 1 : 0;
-    }
-    return fmi2OK;
-}
-
-static void log_without_instance(const fmi2CallbackFunctions *f, fmi2String name,
-                                 const char *message)
-{
-    char escaped[2048];
-    if (f != NULL && f->logger != NULL) {
-        fmu_escape_percent(message, escaped, sizeof escaped);
-        f->logger(f->componentEnvironment, name ? name : "(NULL)", fmi2Error, "logStatusError",
-                  escaped);
-    }
+    return (fmi2Status)fmu_set_debug_logging(inst, "fmi2SetDebugLogging", loggingOn, nCategories,
+                                             categories);
 }
 
 fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
@@ -170,535 +106,275 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               const fmi2CallbackFunctions *functions, fmi2Boolean visible,
                               fmi2Boolean loggingOn)
 {
-    const fmu_model *m = &FMU_MODEL;
-    fmu_instance *inst;
-    char message[512];
-    int j;
+    fmu_environment env;
     (void)fmuResourceLocation;
     (void)visible;
     if (functions == NULL) return NULL;
+    memset(&env, 0, sizeof env);
+    env.api = &FMI2_API;
+    env.interface = fmuType == fmi2ModelExchange ? FMU_MODEL_EXCHANGE : FMU_CO_SIMULATION;
+    env.logger = logger_adapter;
+    env.log_env = (void *)functions;
+    env.allocate = functions->allocateMemory;
+    env.release = functions->freeMemory;
+    env.layer = functions;
+    env.layer_size = sizeof(fmi2CallbackFunctions);
+    env.layer_log_env = 1;
     if (functions->allocateMemory == NULL || functions->freeMemory == NULL) {
-        log_without_instance(functions, instanceName,
-                             "fmi2Instantiate: the callback functions allocateMemory and "
-                             "freeMemory must not be NULL");
+        fmu_log_without_instance(&env, instanceName, "fmi2Instantiate: the callback functions "
+                                 "allocateMemory and freeMemory must not be NULL");
         return NULL;
     }
-    if (instanceName == NULL || instanceName[0] == '\0') {
-        log_without_instance(functions, instanceName,
-                             "fmi2Instantiate: instanceName must be a non-empty string");
+    if (fmuType != fmi2ModelExchange && fmuType != fmi2CoSimulation) {
+        fmu_log_without_instance(&env, instanceName, "fmi2Instantiate: fmuType = %d is neither "
+                                 "fmi2ModelExchange nor fmi2CoSimulation", (int)fmuType);
         return NULL;
     }
-    if (fmuType != fmi2CoSimulation) {
-        snprintf(message, sizeof message,
-                 "fmi2Instantiate: %s supports fmi2CoSimulation only, not Model Exchange",
-                 m->model_identifier);
-        log_without_instance(functions, instanceName, message);
-        return NULL;
-    }
-    if (fmuGUID == NULL || strcmp(fmuGUID, m->guid) != 0) {
-        snprintf(message, sizeof message,
-                 "fmi2Instantiate: GUID mismatch: got \"%.100s\", this binary of %s has \"%s\"; "
-                 "the modelDescription.xml and the binary come from different builds",
-                 fmuGUID ? fmuGUID : "(NULL)", m->model_identifier, m->guid);
-        log_without_instance(functions, instanceName, message);
-        return NULL;
-    }
-    inst = fmu_instance_new(instanceName, functions, &FMI2_NAMES);
-    if (inst == NULL) {
-        log_without_instance(functions, instanceName, "fmi2Instantiate: out of memory");
-        return NULL;
-    }
-    /* Errors always; loggingOn adds warnings only.  FMI 2.0.x, section 2.1.5: "The FMU
-       enable/disables LogCategories which are useful for debugging according to this argument.
-       Which LogCategories the FMU sets is unspecified."  logCalls and logStep (a message per call)
-       need fmi2SetDebugLogging: masters that instantiate with loggingOn = true and never call it
-       (libcosim) would otherwise have the FMU format 8 messages per step for nothing. */
-    for (j = 0; j < LOG_N_CATEGORIES; j++) inst->log_on[j] = 0;
-    inst->log_on[LOG_STATUS_ERROR] = 1;
-    inst->log_on[LOG_STATUS_WARNING] = loggingOn ? 1 : 0;
-    fmu_instance_reset(inst);
-    fmu_log(inst, fmi2OK, LOG_CALLS, "fmi2Instantiate: %s instance \"%s\"", m->model_identifier,
-            instanceName);
-    return (fmi2Component)inst;
+    return (fmi2Component)fmu_instantiate("fmi2Instantiate", &env, instanceName, fmuGUID, loggingOn);
 }
 
 void fmi2FreeInstance(fmi2Component c)
 {
     fmu_instance *inst = (fmu_instance *)c;
     if (inst == NULL) return;
-    fmu_log(inst, fmi2OK, LOG_CALLS, "fmi2FreeInstance");
-    fmu_instance_free(inst);
+    fmu_log(inst, FMU_OK, LOG_CALLS, "fmi2FreeInstance");
+    fmu_free_instance(inst);
 }
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
                                fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
     BEGIN("fmi2SetupExperiment", MASK_SetupExperiment);
-    if (!isfinite(startTime)) {
-        return fail(inst, "fmi2SetupExperiment: startTime = %g is not finite", startTime);
-    }
-    if (stopTimeDefined && !(isfinite(stopTime) && stopTime >= startTime)) {
-        return fail(inst, "fmi2SetupExperiment: stopTime = %g must be finite and >= startTime = %g",
-                    stopTime, startTime);
-    }
-    if (toleranceDefined) {
-        fmu_log(inst, fmi2OK, LOG_CALLS, "fmi2SetupExperiment: tolerance %g ignored: fixed-step "
-                "integration, accuracy set by max_internal_step", tolerance);
-    }
-    inst->s.start_time = startTime;
-    inst->s.t_base = startTime;
-    inst->s.k = 0;
-    inst->s.h_current = 0.0;
-    inst->s.last_successful_time = startTime;
-    inst->s.stop_time_defined = stopTimeDefined ? 1 : 0;
-    inst->s.stop_time = stopTimeDefined ? stopTime : 0.0;
-    fmu_touch(inst);
-    return fmi2OK;
+    return (fmi2Status)fmu_setup_experiment(inst, "fmi2SetupExperiment", toleranceDefined,
+                                            tolerance, startTime, stopTimeDefined, stopTime);
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 {
     BEGIN("fmi2EnterInitializationMode", MASK_EnterInitializationMode);
-    if (fmu_check_parameters(inst, "fmi2EnterInitializationMode") != fmi2OK) {
-        inst->s.machine_state = ST_ERROR;
-        return fmi2Error;
-    }
-    inst->s.machine_state = ST_INITIALIZATION_MODE;
-    fmu_touch(inst);
-    return fmi2OK;
+    return (fmi2Status)fmu_enter_initialization(inst, "fmi2EnterInitializationMode");
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
-    size_t i;
     BEGIN("fmi2ExitInitializationMode", MASK_ExitInitializationMode);
-    if (fmu_check_parameters(inst, "fmi2ExitInitializationMode") != fmi2OK) {
-        inst->s.machine_state = ST_ERROR;
-        return fmi2Error;
-    }
-    fmu_touch(inst);
-    if (fmu_update(inst, 0) != 0) {
-        return fail(inst, "fmi2ExitInitializationMode: evaluating the initial state x0(p) failed");
-    }
-    for (i = 0; i < FMU_MODEL.n_x; i++) {
-        if (!isfinite(inst->s.x[i])) {
-            return fail(inst, "fmi2ExitInitializationMode: initial state %zu is not finite (%g); "
-                        "check the parameters", i, inst->s.x[i]);
-        }
-    }
-    inst->s.t_base = inst->s.start_time;
-    inst->s.k = 0;
-    inst->s.h_current = 0.0;
-    inst->s.last_successful_time = inst->s.start_time;
-    inst->s.machine_state = ST_STEP_COMPLETE;
-    fmu_touch(inst);
-    return fmi2OK;
+    return (fmi2Status)fmu_exit_initialization(inst, "fmi2ExitInitializationMode");
 }
 
 fmi2Status fmi2Terminate(fmi2Component c)
 {
     BEGIN("fmi2Terminate", MASK_Terminate);
-    inst->s.machine_state = ST_TERMINATED;
-    return fmi2OK;
+    return (fmi2Status)fmu_terminate(inst);
 }
 
 fmi2Status fmi2Reset(fmi2Component c)
 {
     BEGIN("fmi2Reset", MASK_Reset);
-    fmu_instance_reset(inst);
-    return fmi2OK;
+    return (fmi2Status)fmu_reset(inst);
 }
 
 /* ------------------------------------------------------------------------------------------ */
 /* Getting and setting variable values                                                         */
 /* ------------------------------------------------------------------------------------------ */
 
-/* fmi2GetReal with every check and message (the fast path below falls back to it). */
-static fmi2Status get_real_checked(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                   fmi2Real value[])
-{
-    const size_t n_vars = FMU_MODEL.n_vars;
-    size_t i;
-    unsigned need = 0;
-    BEGIN("fmi2GetReal", MASK_Get);
-    if (nvr == 0) return fmi2OK;
-    NOT_NULL("fmi2GetReal", "vr[]", vr);
-    NOT_NULL("fmi2GetReal", "value[]", value);
-    for (i = 0; i < nvr; i++) {
-        if (vr[i] >= n_vars) {
-            return fail(inst, "fmi2GetReal: unknown value reference %u (this FMU has Real value "
-                        "references 0 to %zu)", (unsigned)vr[i], n_vars - 1);
-        }
-        need |= inst->access[vr[i]];
-    }
-    /* only what is read is evaluated (and, before initialisation, x = x0(p)) */
-    if (fmu_update(inst, need & FMU_NEED_MASK) != 0) {
-        return fail(inst, "fmi2GetReal: evaluating the model outputs failed");
-    }
-    for (i = 0; i < nvr; i++) {
-        const double *where = inst->value_of[vr[i]];
-        value[i] = where != NULL ? *where : inst->s.x[inst->state_index[vr[i]]];
-    }
-    return fmi2OK;
-}
+#define INTEGERS (FMU_TYPE_BIT(FMU_INTEGER) | FMU_TYPE_BIT(FMU_ENUMERATION))
 
-/* The exchange of a co-simulation step: every reference known, logCalls off.  The same
-   evaluation and the same reads as get_real_checked, with fewer tests; anything else (before
-   anything is evaluated or written) is left to get_real_checked. */
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                        fmi2Real value[])
 {
-    fmu_instance *inst = (fmu_instance *)c;
-    const size_t n_vars = FMU_MODEL.n_vars;
-    const unsigned *access;
-    double *const *value_of;
-    const int *state_index;
-    const double *x;
-    unsigned need = 0;
-    size_t i;
-    if (inst == NULL || !(inst->s.machine_state & MASK_Get) || inst->log_on[LOG_CALLS]
-        || nvr == 0 || vr == NULL || value == NULL) {
-        return get_real_checked(c, vr, nvr, value);
-    }
-    access = inst->access;
-    for (i = 0; i < nvr; i++) {
-        if (vr[i] >= n_vars) return get_real_checked(c, vr, nvr, value);
-        need |= access[vr[i]];
-    }
-    if (fmu_update(inst, need & FMU_NEED_MASK) != 0) {
-        return fail(inst, "fmi2GetReal: evaluating the model outputs failed");
-    }
-    value_of = inst->value_of;
-    state_index = inst->state_index;
-    x = inst->s.x;
-    for (i = 0; i < nvr; i++) {
-        const double *where = value_of[vr[i]];
-        value[i] = where != NULL ? *where : x[state_index[vr[i]]];
-    }
-    return fmi2OK;
+    BEGIN("fmi2GetReal", MASK_Get);
+    return (fmi2Status)fmu_get_reals(inst, "fmi2GetReal", vr, nvr, value, nvr);
 }
-
-/* fmi2SetReal with every check and message (the fast path below falls back to it). */
-static fmi2Status set_real_checked(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                   const fmi2Real value[])
-{
-    const fmu_model *m = &FMU_MODEL;
-    size_t i;
-    int before_init;
-    unsigned inputs_only = FMU_SET_INPUT;
-    BEGIN("fmi2SetReal", MASK_Set);
-    if (nvr == 0) return fmi2OK;
-    NOT_NULL("fmi2SetReal", "vr[]", vr);
-    NOT_NULL("fmi2SetReal", "value[]", value);
-    before_init = inst->s.machine_state & (ST_INSTANTIATED | ST_INITIALIZATION_MODE);
-    /* check everything first, so that a refused call changes nothing */
-    for (i = 0; i < nvr; i++) {
-        const fmu_variable *v;
-        if (vr[i] >= m->n_vars) {
-            return fail(inst, "fmi2SetReal: unknown value reference %u (this FMU has Real value "
-                        "references 0 to %zu)", (unsigned)vr[i], m->n_vars - 1);
-        }
-        inputs_only &= inst->access[vr[i]];
-        /* the common case: a tunable variable without a range, set to a finite value */
-        if ((inst->access[vr[i]] & (FMU_SET_OK | FMU_SET_FIXED | FMU_SET_CHECK)) == FMU_SET_OK
-            && isfinite(value[i])) {
-            continue;
-        }
-        v = &m->vars[vr[i]];
-        if (v->kind == FMU_OUTPUT || v->kind == FMU_STATE || v->kind == FMU_DERIVATIVE) {
-            return fail(inst, "fmi2SetReal: variable %s (vr %u) is %s computed by the FMU; it "
-                        "cannot be set", v->name, (unsigned)vr[i], kind_name(v->kind));
-        }
-        if ((v->kind == FMU_PARAMETER || v->kind == FMU_MAX_STEP || v->kind == FMU_INTEGRATOR)
-            && !v->tunable && !before_init) {
-            return fail(inst, "fmi2SetReal: variable %s (vr %u) is a fixed parameter; it can be "
-                        "set only before fmi2ExitInitializationMode (use fmi2Reset to change it)",
-                        v->name, (unsigned)vr[i]);
-        }
-        if (!fmu_accepts(v, value[i])) {
-            return fail(inst, "fmi2SetReal: variable %s (vr %u) = %.16g refused: the value must "
-                        "be %s; the variable keeps its value", v->name, (unsigned)vr[i],
-                        value[i], v->range);
-        }
-    }
-    for (i = 0; i < nvr; i++) *inst->value_of[vr[i]] = value[i];
-    if (inputs_only) fmu_touch_inputs(inst);
-    else fmu_touch(inst);
-    return fmi2OK;
-}
-
-/* The exchange of a co-simulation step: every reference known and settable without a check
-   (an input or a tunable parameter without a range), every value finite, logCalls off.  Then
-   set_real_checked would accept every value and set them in order; this path does the same
-   with one pass of tests whose outcome it combines, and leaves anything else (which it has not
-   changed) to set_real_checked, so every status and message is that of the checked path. */
-fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                       const fmi2Real value[])
-{
-    fmu_instance *inst = (fmu_instance *)c;
-    const size_t n_vars = FMU_MODEL.n_vars;
-    const unsigned *access;
-    double *const *value_of;
-    unsigned all = FMU_SET_OK | FMU_SET_INPUT, any = 0;
-    unsigned long long exponents = 0;
-    size_t i;
-    if (inst == NULL || !(inst->s.machine_state & MASK_Set) || inst->log_on[LOG_CALLS]
-        || nvr == 0 || vr == NULL || value == NULL) {
-        return set_real_checked(c, vr, nvr, value);
-    }
-    access = inst->access;
-    for (i = 0; i < nvr; i++) {
-        unsigned long long bits;
-        unsigned a;
-        if (vr[i] >= n_vars) return set_real_checked(c, vr, nvr, value);
-        a = access[vr[i]];
-        all &= a;
-        any |= a;
-        /* not finite exactly when the exponent bits are all ones: then the sum's top bit is set */
-        memcpy(&bits, value + i, sizeof bits);
-        exponents |= (bits & 0x7ff0000000000000ULL) + 0x0010000000000000ULL;
-    }
-    if (!(all & FMU_SET_OK) || (any & (FMU_SET_FIXED | FMU_SET_CHECK)) || (exponents >> 63)) {
-        return set_real_checked(c, vr, nvr, value);
-    }
-    value_of = inst->value_of;
-    for (i = 0; i < nvr; i++) *value_of[vr[i]] = value[i];
-    if (all & FMU_SET_INPUT) fmu_touch_inputs(inst);
-    else fmu_touch(inst);
-    return fmi2OK;
-}
-
-/* This FMU has Real variables only: any Integer, Boolean or String reference is unknown. */
-#define NO_VARIABLES(function, mask) \
-    BEGIN(function, mask); \
-    (void)value; \
-    if (nvr == 0) return fmi2OK; \
-    NOT_NULL(function, "vr[]", vr); \
-    return fail(inst, "%s: unknown value reference %u: this FMU has Real variables only", \
-                function, (unsigned)vr[0])
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           fmi2Integer value[])
 {
-    NO_VARIABLES("fmi2GetInteger", MASK_Get);
+    BEGIN("fmi2GetInteger", MASK_Get);
+    return (fmi2Status)fmu_get_values(inst, "fmi2GetInteger", INTEGERS, FMU_C_INT, vr, nvr, value, nvr);
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           fmi2Boolean value[])
 {
-    NO_VARIABLES("fmi2GetBoolean", MASK_Get);
+    BEGIN("fmi2GetBoolean", MASK_Get);
+    return (fmi2Status)fmu_get_values(inst, "fmi2GetBoolean", FMU_TYPE_BIT(FMU_BOOLEAN), FMU_C_INT,
+                                      vr, nvr, value, nvr);
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                          fmi2String value[])
 {
-    NO_VARIABLES("fmi2GetString", MASK_Get);
+    BEGIN("fmi2GetString", MASK_Get);
+    (void)value;
+    return (fmi2Status)fmu_no_variables(inst, "fmi2GetString", "String", vr, nvr);
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                       const fmi2Real value[])
+{
+    BEGIN("fmi2SetReal", MASK_Set);
+    return (fmi2Status)fmu_set_reals(inst, "fmi2SetReal", vr, nvr, value, nvr);
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           const fmi2Integer value[])
 {
-    NO_VARIABLES("fmi2SetInteger", MASK_Set);
+    BEGIN("fmi2SetInteger", MASK_Set);
+    return (fmi2Status)fmu_set_values(inst, "fmi2SetInteger", INTEGERS, FMU_C_INT, vr, nvr, value, nvr);
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           const fmi2Boolean value[])
 {
-    NO_VARIABLES("fmi2SetBoolean", MASK_Set);
+    BEGIN("fmi2SetBoolean", MASK_Set);
+    return (fmi2Status)fmu_set_values(inst, "fmi2SetBoolean", FMU_TYPE_BIT(FMU_BOOLEAN), FMU_C_INT,
+                                      vr, nvr, value, nvr);
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                          const fmi2String value[])
 {
-    NO_VARIABLES("fmi2SetString", MASK_Set);
+    BEGIN("fmi2SetString", MASK_Set);
+    (void)value;
+    return (fmi2Status)fmu_no_variables(inst, "fmi2SetString", "String", vr, nvr);
 }
 
 /* ------------------------------------------------------------------------------------------ */
 /* FMU state                                                                                  */
 /* ------------------------------------------------------------------------------------------ */
 
-static int foreign(const fmu_snapshot *snap) { return snap->owner != &FMU_MODEL; }
-
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
-    fmu_snapshot *snap;
     BEGIN("fmi2GetFMUstate", MASK_FMUstate);
-    NOT_NULL("fmi2GetFMUstate", "FMUstate", FMUstate);
-    snap = (fmu_snapshot *)*FMUstate;
-    if (snap == NULL) {
-        snap = fmu_snapshot_new(inst);
-        if (snap == NULL) return fail(inst, "fmi2GetFMUstate: out of memory");
-    } else if (foreign(snap)) {
-        return fail(inst, "fmi2GetFMUstate: *FMUstate is not an FMU state of %s",
-                    FMU_MODEL.model_identifier);
-    }
-    fmu_snapshot_copy(inst, snap, &inst->s);
-    *FMUstate = (fmi2FMUstate)snap;
-    return fmi2OK;
+    return (fmi2Status)fmu_get_state(inst, "fmi2GetFMUstate", FMUstate);
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
 {
-    const fmu_snapshot *snap = (const fmu_snapshot *)FMUstate;
     BEGIN("fmi2SetFMUstate", MASK_FMUstate);
-    NOT_NULL("fmi2SetFMUstate", "FMUstate", FMUstate);
-    if (foreign(snap)) {
-        return fail(inst, "fmi2SetFMUstate: FMUstate is not an FMU state of %s",
-                    FMU_MODEL.model_identifier);
-    }
-    fmu_snapshot_copy(inst, &inst->s, snap);
-    fmu_touch(inst);
-    return fmi2OK;
+    return (fmi2Status)fmu_set_state(inst, "fmi2SetFMUstate", FMUstate);
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
     BEGIN("fmi2FreeFMUstate", MASK_FMUstate);
-    NOT_NULL("fmi2FreeFMUstate", "FMUstate", FMUstate);
-    if (*FMUstate == NULL) return fmi2OK;
-    if (foreign((const fmu_snapshot *)*FMUstate)) {
-        return fail(inst, "fmi2FreeFMUstate: *FMUstate is not an FMU state of %s",
-                    FMU_MODEL.model_identifier);
-    }
-    fmu_snapshot_free(inst, (fmu_snapshot *)*FMUstate);
-    *FMUstate = NULL;
-    return fmi2OK;
+    return (fmi2Status)fmu_free_state(inst, "fmi2FreeFMUstate", FMUstate);
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
 {
     BEGIN("fmi2SerializedFMUstateSize", MASK_FMUstate);
-    NOT_NULL("fmi2SerializedFMUstateSize", "FMUstate", FMUstate);
-    NOT_NULL("fmi2SerializedFMUstateSize", "size", size);
-    if (foreign((const fmu_snapshot *)FMUstate)) {
-        return fail(inst, "fmi2SerializedFMUstateSize: FMUstate is not an FMU state of %s",
-                    FMU_MODEL.model_identifier);
-    }
-    *size = fmu_serialized_size();
-    return fmi2OK;
+    return (fmi2Status)fmu_serialized_size(inst, "fmi2SerializedFMUstateSize", FMUstate, size);
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate,
                                  fmi2Byte serializedState[], size_t size)
 {
     BEGIN("fmi2SerializeFMUstate", MASK_FMUstate);
-    NOT_NULL("fmi2SerializeFMUstate", "FMUstate", FMUstate);
-    NOT_NULL("fmi2SerializeFMUstate", "serializedState[]", serializedState);
-    if (foreign((const fmu_snapshot *)FMUstate)) {
-        return fail(inst, "fmi2SerializeFMUstate: FMUstate is not an FMU state of %s",
-                    FMU_MODEL.model_identifier);
-    }
-    if (size < fmu_serialized_size()) {
-        return fail(inst, "fmi2SerializeFMUstate: buffer of %zu bytes is too small, %zu needed "
-                    "(ask fmi2SerializedFMUstateSize)", size, fmu_serialized_size());
-    }
-    fmu_serialize((const fmu_snapshot *)FMUstate, (unsigned char *)serializedState);
-    return fmi2OK;
+    return (fmi2Status)fmu_serialize_state(inst, "fmi2SerializeFMUstate", FMUstate,
+                                           (unsigned char *)serializedState, size);
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate *FMUstate)
 {
-    fmu_snapshot *snap;
-    const char *why = "";
-    int fresh = 0;
     BEGIN("fmi2DeSerializeFMUstate", MASK_FMUstate);
-    NOT_NULL("fmi2DeSerializeFMUstate", "serializedState[]", serializedState);
-    NOT_NULL("fmi2DeSerializeFMUstate", "FMUstate", FMUstate);
-    snap = (fmu_snapshot *)*FMUstate;
-    if (snap == NULL) {
-        snap = fmu_snapshot_new(inst);
-        if (snap == NULL) return fail(inst, "fmi2DeSerializeFMUstate: out of memory");
-        fresh = 1;
-    } else if (foreign(snap)) {
-        return fail(inst, "fmi2DeSerializeFMUstate: *FMUstate is not an FMU state of %s",
-                    FMU_MODEL.model_identifier);
-    }
-    if (fmu_deserialize((const unsigned char *)serializedState, size, snap, &why) != 0) {
-        if (fresh) fmu_snapshot_free(inst, snap);
-        return fail(inst, "fmi2DeSerializeFMUstate: refused: %s", why);
-    }
-    *FMUstate = (fmi2FMUstate)snap;
-    return fmi2OK;
+    return (fmi2Status)fmu_deserialize_state(inst, "fmi2DeSerializeFMUstate",
+                                             (const unsigned char *)serializedState, size, FMUstate);
 }
 
-/* ------------------------------------------------------------------------------------------ */
-/* Directional derivatives                                                                     */
-/* ------------------------------------------------------------------------------------------ */
-
-/*
- * dvUnknown = J * dvKnown with J the partial derivatives of the unknowns (outputs y or state
- * derivatives der(x)) with respect to the knowns (inputs u, states x, parameters p), the other
- * knowns held fixed, at the current (t, x, u, p): one evaluation of the CasADi forward-mode
- * function with the seed (dx, du, dp) assembled from dvKnown.
- */
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[],
                                         size_t nUnknown, const fmi2ValueReference vKnown_ref[],
                                         size_t nKnown, const fmi2Real dvKnown[],
                                         fmi2Real dvUnknown[])
 {
-    const fmu_model *m = &FMU_MODEL;
-    const size_t nx = m->n_x, nu = m->n_u, np = m->n_p;
-    double *dx, *du, *dp, *dxdot, *dy;
-    size_t i, j;
+    static const fmu_derivative_names names = DERIVATIVE_NAMES;
     BEGIN("fmi2GetDirectionalDerivative", MASK_GetDirectionalDerivative);
-    if (nUnknown == 0) return fmi2OK;
-    NOT_NULL("fmi2GetDirectionalDerivative", "vUnknown_ref[]", vUnknown_ref);
-    NOT_NULL("fmi2GetDirectionalDerivative", "dvUnknown[]", dvUnknown);
-    if (nKnown > 0) {
-        NOT_NULL("fmi2GetDirectionalDerivative", "vKnown_ref[]", vKnown_ref);
-        NOT_NULL("fmi2GetDirectionalDerivative", "dvKnown[]", dvKnown);
+    return (fmi2Status)fmu_directional_derivative(inst, "fmi2GetDirectionalDerivative", &names,
+                                                  vUnknown_ref, nUnknown, vKnown_ref, nKnown,
+                                                  dvKnown, nKnown, dvUnknown, nUnknown);
+}
+
+/* ------------------------------------------------------------------------------------------ */
+/* Model Exchange                                                                              */
+/* ------------------------------------------------------------------------------------------ */
+
+fmi2Status fmi2EnterEventMode(fmi2Component c)
+{
+    BEGIN("fmi2EnterEventMode", MASK_EnterEventMode);
+    return (fmi2Status)fmu_me_enter_event_mode(inst);
+}
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *fmi2eventInfo)
+{
+    fmu_status status;
+    int changed = 0;
+    BEGIN("fmi2NewDiscreteStates", MASK_NewDiscreteStates);
+    if (fmi2eventInfo == NULL) return (fmi2Status)fmu_fail(inst, "fmi2NewDiscreteStates: argument fmi2eventInfo is NULL");
+    status = fmu_me_update_discrete_states(inst, "fmi2NewDiscreteStates", &changed);
+    fmi2eventInfo->newDiscreteStatesNeeded = fmi2False;
+    fmi2eventInfo->terminateSimulation = fmi2False;
+    fmi2eventInfo->nominalsOfContinuousStatesChanged = fmi2False;
+    fmi2eventInfo->valuesOfContinuousStatesChanged = changed ? fmi2True : fmi2False;
+    fmi2eventInfo->nextEventTimeDefined = fmi2False;
+    fmi2eventInfo->nextEventTime = 0.0;
+    return (fmi2Status)status;
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c)
+{
+    BEGIN("fmi2EnterContinuousTimeMode", MASK_EnterContinuousTimeMode);
+    return (fmi2Status)fmu_me_enter_continuous_time_mode(inst);
+}
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation)
+{
+    BEGIN("fmi2CompletedIntegratorStep", MASK_CompletedIntegratorStep);
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (enterEventMode == NULL || terminateSimulation == NULL) {
+        return (fmi2Status)fmu_fail(inst, "fmi2CompletedIntegratorStep: argument %s is NULL",
+                                    enterEventMode == NULL ? "enterEventMode" : "terminateSimulation");
     }
-    for (i = 0; i < nUnknown; i++) {
-        fmi2ValueReference r = vUnknown_ref[i];
-        if (r >= m->n_vars) {
-            return fail(inst, "fmi2GetDirectionalDerivative: unknown value reference %u", (unsigned)r);
-        }
-        if (m->vars[r].kind != FMU_OUTPUT && m->vars[r].kind != FMU_DERIVATIVE) {
-            return fail(inst, "fmi2GetDirectionalDerivative: unknown %s (vr %u) is %s; unknowns "
-                        "must be outputs, local outputs or state derivatives", m->vars[r].name,
-                        (unsigned)r, kind_name(m->vars[r].kind));
-        }
-    }
-    for (j = 0; j < nKnown; j++) {
-        fmi2ValueReference r = vKnown_ref[j];
-        if (r >= m->n_vars) {
-            return fail(inst, "fmi2GetDirectionalDerivative: unknown value reference %u", (unsigned)r);
-        }
-        if (m->vars[r].kind != FMU_INPUT && m->vars[r].kind != FMU_STATE
-            && m->vars[r].kind != FMU_PARAMETER) {
-            return fail(inst, "fmi2GetDirectionalDerivative: known %s (vr %u) is %s; knowns must "
-                        "be inputs, states or model parameters", m->vars[r].name, (unsigned)r,
-                        kind_name(m->vars[r].kind));
-        }
-        if (!isfinite(dvKnown[j])) {
-            return fail(inst, "fmi2GetDirectionalDerivative: dvKnown[%zu] = %g is not finite", j,
-                        dvKnown[j]);
-        }
-    }
-    if (fmu_update(inst, 0) != 0) {
-        return fail(inst, "fmi2GetDirectionalDerivative: evaluating the model failed");
-    }
-    dx = inst->seed;
-    du = dx + nx;
-    dp = du + nu;
-    dxdot = dp + np;
-    dy = dxdot + nx;
-    memset(inst->seed, 0, (nx + nu + np) * sizeof(double));
-    for (j = 0; j < nKnown; j++) {
-        const fmu_variable *b = &m->vars[vKnown_ref[j]];
-        double *seed = b->kind == FMU_STATE ? dx : (b->kind == FMU_INPUT ? du : dp);
-        seed[b->index] += dvKnown[j];
-    }
-    if (m->directional(fmu_time(inst), inst->s.x, inst->s.u, inst->s.p, dx, du, dp, dxdot, dy,
-                       &inst->work) != 0) {
-        return fail(inst, "fmi2GetDirectionalDerivative: evaluating the derivative failed");
-    }
-    for (i = 0; i < nUnknown; i++) {
-        const fmu_variable *a = &m->vars[vUnknown_ref[i]];
-        dvUnknown[i] = a->kind == FMU_DERIVATIVE ? dxdot[a->index] : dy[a->index];
-    }
-    return fmi2OK;
+    *enterEventMode = fmi2False;
+    *terminateSimulation = fmi2False;
+    return (fmi2Status)fmu_me_completed_integrator_step(inst, "fmi2CompletedIntegratorStep");
+}
+
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
+{
+    BEGIN("fmi2SetTime", MASK_SetTime);
+    return (fmi2Status)fmu_me_set_time(inst, "fmi2SetTime", time);
+}
+
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx)
+{
+    BEGIN("fmi2SetContinuousStates", MASK_SetContinuousStates);
+    return (fmi2Status)fmu_me_set_states(inst, "fmi2SetContinuousStates", x, nx);
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx)
+{
+    BEGIN("fmi2GetDerivatives", MASK_GetModelValues);
+    return (fmi2Status)fmu_me_get_derivatives(inst, "fmi2GetDerivatives", derivatives, nx);
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni)
+{
+    BEGIN("fmi2GetEventIndicators", MASK_GetModelValues);
+    return (fmi2Status)fmu_me_get_event_indicators(inst, "fmi2GetEventIndicators", eventIndicators, ni);
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
+{
+    BEGIN("fmi2GetContinuousStates", MASK_GetModelValues);
+    return (fmi2Status)fmu_me_get_states(inst, "fmi2GetContinuousStates", x, nx);
+}
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx)
+{
+    BEGIN("fmi2GetNominalsOfContinuousStates", MASK_GetModelValues | ST_INSTANTIATED);
+    return (fmi2Status)fmu_me_get_nominals(inst, "fmi2GetNominalsOfContinuousStates", x_nominal, nx);
 }
 
 /* ------------------------------------------------------------------------------------------ */
@@ -713,8 +389,8 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
     (void)order;
     (void)value;
     if (nvr == 0) return fmi2OK;
-    return fail(inst, "fmi2SetRealInputDerivatives: not supported: inputs are held constant over "
-                "a communication step (canInterpolateInputs=\"false\")");
+    return (fmi2Status)fmu_unsupported(inst, "fmi2SetRealInputDerivatives", "inputs are held "
+                                       "constant over a communication step (canInterpolateInputs=\"false\")");
 }
 
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
@@ -725,36 +401,17 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     (void)order;
     (void)value;
     if (nvr == 0) return fmi2OK;
-    return fail(inst, "fmi2GetRealOutputDerivatives: not supported (maxOutputDerivativeOrder=\"0\")");
+    return (fmi2Status)fmu_unsupported(inst, "fmi2GetRealOutputDerivatives",
+                                       "maxOutputDerivativeOrder=\"0\"");
 }
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
                       fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
-    double t, h = communicationStepSize;
-    fmi2Status status;
     BEGIN("fmi2DoStep", MASK_DoStep);
     (void)noSetFMUStatePriorToCurrentPoint;
-    if (!(isfinite(h) && h > 0.0)) {
-        return fail(inst, "fmi2DoStep: communicationStepSize = %g must be finite and > 0", h);
-    }
-    t = fmu_time(inst);
-    if (!(fabs(currentCommunicationPoint - t) <= FMU_TIME_TOLERANCE * h)) {
-        return fail(inst, "fmi2DoStep: currentCommunicationPoint = %.16g does not match the FMU "
-                    "time %.16g (tolerance %g * communicationStepSize); steps must follow each "
-                    "other without gaps", currentCommunicationPoint, t, FMU_TIME_TOLERANCE);
-    }
-    if (inst->s.stop_time_defined && t + h > inst->s.stop_time + FMU_TIME_TOLERANCE * h) {
-        return fail(inst, "fmi2DoStep: the step to t = %.16g goes past stopTime = %.16g set in "
-                    "fmi2SetupExperiment", t + h, inst->s.stop_time);
-    }
-    status = fmu_do_step(inst, h);
-    if (status == fmi2Discard) {
-        inst->s.machine_state = ST_STEP_FAILED;
-    } else if (status != fmi2OK) {
-        inst->s.machine_state = ST_ERROR;
-    }
-    return status;
+    return (fmi2Status)fmu_do_step(inst, "fmi2DoStep", currentCommunicationPoint,
+                                   communicationStepSize);
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c)
@@ -766,9 +423,8 @@ fmi2Status fmi2CancelStep(fmi2Component c)
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
 {
     BEGIN("fmi2GetStatus", MASK_Status);
-    NOT_NULL("fmi2GetStatus", "value", value);
-    (void)s;
-    fmu_log(inst, fmi2Discard, LOG_STATUS_WARNING, "fmi2GetStatus: no status of kind %d: doStep "
+    if (value == NULL) return (fmi2Status)fmu_fail(inst, "fmi2GetStatus: argument value is NULL");
+    fmu_log(inst, FMU_DISCARD, LOG_STATUS_WARNING, "fmi2GetStatus: no status of kind %d: doStep "
             "is synchronous (fmi2Pending never happens)", (int)s);
     return fmi2Discard;
 }
@@ -776,12 +432,12 @@ fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *va
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
 {
     BEGIN("fmi2GetRealStatus", MASK_Status);
-    NOT_NULL("fmi2GetRealStatus", "value", value);
+    if (value == NULL) return (fmi2Status)fmu_fail(inst, "fmi2GetRealStatus: argument value is NULL");
     if (s == fmi2LastSuccessfulTime) {
         *value = inst->s.last_successful_time;
         return fmi2OK;
     }
-    fmu_log(inst, fmi2Discard, LOG_STATUS_WARNING, "fmi2GetRealStatus: only "
+    fmu_log(inst, FMU_DISCARD, LOG_STATUS_WARNING, "fmi2GetRealStatus: only "
             "fmi2LastSuccessfulTime is a Real status, not kind %d", (int)s);
     return fmi2Discard;
 }
@@ -789,8 +445,8 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
 {
     BEGIN("fmi2GetIntegerStatus", MASK_Status);
-    NOT_NULL("fmi2GetIntegerStatus", "value", value);
-    fmu_log(inst, fmi2Discard, LOG_STATUS_WARNING, "fmi2GetIntegerStatus: no Integer status "
+    if (value == NULL) return (fmi2Status)fmu_fail(inst, "fmi2GetIntegerStatus: argument value is NULL");
+    fmu_log(inst, FMU_DISCARD, LOG_STATUS_WARNING, "fmi2GetIntegerStatus: no Integer status "
             "(kind %d)", (int)s);
     return fmi2Discard;
 }
@@ -798,12 +454,12 @@ fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Int
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
 {
     BEGIN("fmi2GetBooleanStatus", MASK_Status);
-    NOT_NULL("fmi2GetBooleanStatus", "value", value);
+    if (value == NULL) return (fmi2Status)fmu_fail(inst, "fmi2GetBooleanStatus: argument value is NULL");
     if (s == fmi2Terminated) {
         *value = fmi2False;  /* the FMU never asks the master to stop */
         return fmi2OK;
     }
-    fmu_log(inst, fmi2Discard, LOG_STATUS_WARNING, "fmi2GetBooleanStatus: only fmi2Terminated "
+    fmu_log(inst, FMU_DISCARD, LOG_STATUS_WARNING, "fmi2GetBooleanStatus: only fmi2Terminated "
             "is a Boolean status, not kind %d", (int)s);
     return fmi2Discard;
 }
@@ -811,8 +467,8 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boo
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
 {
     BEGIN("fmi2GetStringStatus", MASK_Status);
-    NOT_NULL("fmi2GetStringStatus", "value", value);
-    fmu_log(inst, fmi2Discard, LOG_STATUS_WARNING, "fmi2GetStringStatus: no String status "
+    if (value == NULL) return (fmi2Status)fmu_fail(inst, "fmi2GetStringStatus: argument value is NULL");
+    fmu_log(inst, FMU_DISCARD, LOG_STATUS_WARNING, "fmi2GetStringStatus: no String status "
             "(kind %d): doStep is synchronous", (int)s);
     return fmi2Discard;
 }

@@ -74,14 +74,31 @@ class Slave:
     def refs(self, names) -> list[int]:
         return [self.vr[n] for n in names]
 
+    def _type(self, name: str) -> str:
+        return next(v.type for v in self.md.modelVariables if v.name == name)
+
     def get(self, *names: str) -> np.ndarray:
-        return np.array(self.fmu.getReal(self.refs(names)))
+        out = []
+        for n in names:
+            t = self._type(n)
+            getter = {"Boolean": self.fmu.getBoolean, "Enumeration": self.fmu.getInteger,
+                      "Integer": self.fmu.getInteger}.get(t, self.fmu.getReal)
+            out.append(float(getter([self.vr[n]])[0]))
+        return np.array(out)
 
     def set(self, **values: float) -> None:
-        self.fmu.setReal(self.refs(values), list(values.values()))
+        self.set_names(list(values), list(values.values()))
 
     def set_names(self, names, values) -> None:
-        self.fmu.setReal(self.refs(names), list(values))
+        reals = [(n, v) for n, v in zip(names, values) if self._type(n) == "Real"]
+        if reals:
+            self.fmu.setReal(self.refs([n for n, _ in reals]), [v for _, v in reals])
+        for n, v in zip(names, values):
+            t = self._type(n)
+            if t == "Boolean":
+                self.fmu.setBoolean([self.vr[n]], [bool(v)])
+            elif t in ("Enumeration", "Integer"):
+                self.fmu.setInteger([self.vr[n]], [int(v)])
 
     def initialize(self, start_time: float = 0.0, stop_time: float | None = None, **params) -> None:
         self.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)

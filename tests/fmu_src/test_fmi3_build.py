@@ -22,7 +22,9 @@ def test_fmpy_validate_passes(tmp_path_factory, identifier):
     fmu = built(tmp_path_factory, identifier)
     assert validate_fmu(str(fmu)) == []
     md = fmpy.read_model_description(str(fmu))
-    assert md.fmiVersion == "3.0" and md.coSimulation is not None and md.modelExchange is None
+    assert md.fmiVersion == "3.0" and md.coSimulation is not None
+    has_states = identifier in ("ManipulatorPlant", "ARNNController", "RBFNNController")
+    assert (md.modelExchange is not None) == has_states  # Model Exchange: a model with states
 
 
 @pytest.mark.parametrize("identifier", IDENTIFIERS)

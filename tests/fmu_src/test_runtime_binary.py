@@ -18,7 +18,7 @@ from fmu_src.package import fmu_guid
 from runtime_harness import unzip
 from runtime_toy import toy_spec
 
-from tests.fmi2_standard import FMI2_CS_FUNCTIONS
+from tests.fmi2_standard import FMI2_FUNCTIONS
 
 
 def binary(unzipdir: Path) -> Path:
@@ -33,7 +33,7 @@ def dynamic_symbols(so: Path) -> set[str]:
 
 
 def test_only_fmi2_functions_exported(toy_dir):
-    assert dynamic_symbols(binary(toy_dir)) == FMI2_CS_FUNCTIONS
+    assert dynamic_symbols(binary(toy_dir)) == FMI2_FUNCTIONS
 
 
 def test_links_only_libc_and_libm(toy_dir):
@@ -87,7 +87,7 @@ def test_fmpy_compile_from_sources_gives_a_working_fmu(toy_fmu, tmp_path):
     build_platform_binary(unzipdir, build_dir=tmp_path / "cmake-build")
     rebuilt = tmp_path / "Rebuilt.fmu"
     create_zip_archive(str(rebuilt), str(unzipdir))
-    assert dynamic_symbols(binary(unzipdir)) == FMI2_CS_FUNCTIONS  # hidden even without -fvisibility
+    assert dynamic_symbols(binary(unzipdir)) == FMI2_FUNCTIONS  # hidden even without -fvisibility
     kwargs = dict(stop_time=2.0, output_interval=1e-2, output=["pos", "force", "energy"],
                   start_values={"c": 0.7})
     a = simulate_fmu(str(toy_fmu), **kwargs)

@@ -39,7 +39,7 @@ from interop_setup import H_ALONE, N_ALONE, SPECS
 from jacobi_reference import run_jacobi
 from win64_build import MINGW_INSTALL, dll_exports, dll_imports, have_mingw, pe_machine, shipped_dll
 
-from tests.fmi2_standard import FMI2_CS_FUNCTIONS
+from tests.fmi2_standard import FMI2_FUNCTIONS
 #: The newest glibc symbol version a shipped binary may need (fmu_runtime.h binds the
 #: re-versioned functions to x86-64 glibc's first version).
 GLIBC_CEILING = (2, 2, 5)
@@ -103,7 +103,7 @@ def unpacked(fmu_paths, tmp_path_factory) -> dict[str, Path]:
 
 @pytest.mark.parametrize("ident", SPECS)
 def test_exports_only_fmi2_functions(unpacked, ident):
-    assert exported(binary_of(unpacked[ident])) == FMI2_CS_FUNCTIONS
+    assert exported(binary_of(unpacked[ident])) == FMI2_FUNCTIONS
 
 
 @pytest.mark.parametrize("ident", SPECS)
@@ -160,7 +160,7 @@ def test_newest_symbol_versions_give_the_same_bits(fmu_paths, ident, tmp_path):
     subprocess.run([compiler(), *flags, "-I", str(src),
                     *[str(src / u) for u in units], "-o", str(so), "-lm"], check=True)
     assert max(glibc_symbols(so).values()) == GLIBC_NEWEST_WITHOUT_COMPAT[ident]
-    assert exported(so) == FMI2_CS_FUNCTIONS
+    assert exported(so) == FMI2_FUNCTIONS
     rebuilt = tmp_path / f"{ident}.fmu"
     shutil.make_archive(str(rebuilt.with_suffix("")), "zip", work)
     rebuilt.with_suffix(".zip").rename(rebuilt)
@@ -182,7 +182,7 @@ def test_fmpy_compile_rebuilds_from_sources(fmu_paths, ident, tmp_path):
     proc = subprocess.run([sys.executable, "-m", "fmpy", "compile", str(fmu)], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     so = binary_of(unzip(fmu, tmp_path / "rebuilt"))
-    assert exported(so) == FMI2_CS_FUNCTIONS
+    assert exported(so) == FMI2_FUNCTIONS
     assert needed(so) <= {"libc.so.6", "libm.so.6"}
     assert_bitwise_equal(alone_run(fmu), alone_run(fmu_paths[ident]), f"{ident} rebuilt by fmpy compile")
 
@@ -202,7 +202,7 @@ def test_win64_dll_shipped_exports_only_fmi2_functions(win64_dlls, ident):
     dll = win64_dlls[ident]
     assert dll.name == f"{ident}.dll"
     assert pe_machine(dll) == "pei-x86-64"
-    assert dll_exports(dll) == FMI2_CS_FUNCTIONS
+    assert dll_exports(dll) == FMI2_FUNCTIONS
 
 
 @pytest.mark.parametrize("ident", SPECS)
