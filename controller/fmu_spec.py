@@ -82,7 +82,7 @@ def _parameter_variables(params: ParameterSet) -> tuple[Variable, ...]:
         for name in d.fmu_names(params.n, params.m):
             out.append(Variable(name, start=values[name], unit=d.unit, description=d.description,
                                 lower=d.lower, upper=d.upper, lower_strict=d.lower_strict,
-                                variability="fixed"))
+                                variability="fixed", type=d.type))
     return tuple(out)
 
 

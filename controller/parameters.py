@@ -121,9 +121,9 @@ TRAJECTORY = (TRAJ_OFFSET, TRAJ_AMPLITUDE, TRAJ_OMEGA, TRAJ_PHASE)
 def _switch(name: str, what: str) -> ParameterDef:
     return ParameterDef(
         name, "scalar", _scalar(0.0), "",
-        f"Switch of {what}: 0 (default) is the paper's law, bit for bit; any value > 0 (use 1) "
-        "switches it on (see controller.servo for the design rule).",
-        lower=0.0, upper=1.0,
+        f"Switch of {what}: false (default) is the paper's law, bit for bit; true switches it on "
+        "(see controller.servo for the design rule).",
+        lower=0.0, upper=1.0, type="Boolean",
     )
 
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from fmu_src.ranges import Range
+from fmu_src.ranges import Choice, Range
 
 #: Sizes a parameter can have: one value per joint, per RBF node, or one value.
 SIZES = ("joint", "node", "scalar")
@@ -48,6 +48,9 @@ class ParameterDef:
     variability
         ``"fixed"`` (set before the simulation starts) or ``"tunable"`` (a master may change it
         during a run).
+    type
+        ``"Real"`` (default) or ``"Boolean"`` (an on/off switch: the values 0 and 1 here, an FMI
+        Boolean in the FMUs, ``false``/``true`` in the parameter vocabulary).
     """
 
     name: str
@@ -59,12 +62,15 @@ class ParameterDef:
     lower_strict: bool = False
     upper: float | None = None
     variability: str = "fixed"
+    type: str = "Real"
 
     def __post_init__(self) -> None:
         if self.size not in SIZES:
             raise ValueError(f"parameter {self.name!r}: size must be one of {SIZES}, not {self.size!r}")
         if self.variability not in ("fixed", "tunable"):
             raise ValueError(f"parameter {self.name!r}: variability must be 'fixed' or 'tunable'")
+        if self.type not in ("Real", "Boolean"):
+            raise ValueError(f"parameter {self.name!r}: type must be 'Real' or 'Boolean', not {self.type!r}")
 
     @property
     def per_joint(self) -> bool:
@@ -72,8 +78,10 @@ class ParameterDef:
         return self.size == "joint"
 
     @property
-    def range(self) -> Range:
-        """The accepted range."""
+    def range(self) -> Range | Choice:
+        """The accepted values: a range, or for a Boolean the choice false / true."""
+        if self.type == "Boolean":
+            return Choice.of_boolean()
         return Range(self.lower, self.upper, self.lower_strict)
 
     def length(self, n: int, m: int) -> int:

@@ -73,7 +73,7 @@ import numpy as np
 
 from cosim.master.connections import Connection, as_connections, check_connections, step_order
 from cosim.errors import CosimError, ParameterError
-from cosim.master.fmu import FMUFile, FMUInstance, load_fmu, status_name
+from cosim.master.fmu import FMUFile, FMUInstance, load_fmu, member, status_name
 from cosim.results.result import Divergence, SimulationResult, qualified, split_qualified
 
 SCHEMES = ("gauss-seidel", "jacobi")
@@ -108,8 +108,9 @@ class _Transfer:
 class LoopPlan:
     """Everything :func:`advance` needs, resolved once before the loop.
 
-    The functions are the raw ``fmi2*`` entry points without ``argtypes``
-    (:attr:`cosim.master.fmu.FMUInstance.raw`): every argument is a ctypes object.
+    The functions are each member's exchange (:attr:`cosim.master.fmu.FMUInstance.exchange`:
+    an FMI 2.0 FMU's raw ``fmi2*`` entry points without ``argtypes``, an FMI 3.0 FMU's callables
+    of ``fmi3*``): every argument is a ctypes object.
     ``ops`` is the per-step exchange as a list of ``(kind, index)``:
     ``("get", i)`` runs transfer ``i``, ``("set", j)`` sets all inputs of
     instance ``j`` from its buffer.  Gauss-Seidel and Jacobi differ only in
@@ -240,7 +241,7 @@ def advance(plan: LoopPlan, k_begin: int, k_end: int) -> Stop | None:
             for fn, c, vr, n, buf, view, a, b, i in rec:
                 st = fn(c, vr, n, buf)
                 if st > 1:
-                    return Stop(k, "fmi-status", i, "fmi2GetReal", st)
+                    return Stop(k, "fmi-status", i, getattr(fn, "__name__", "get"), st)
                 if not np.all(np.abs(view) < bound):
                     return Stop(k, "non-finite" if not np.all(np.isfinite(view)) else "bound", i)
                 rows[j, a:b] = view
@@ -251,7 +252,7 @@ def advance(plan: LoopPlan, k_begin: int, k_end: int) -> Stop | None:
             for fn, c, i in stepping:
                 st = fn(c, t_c, h_c, true_c)
                 if st > 1:
-                    return Stop(k, "fmi-status", i, "fmi2DoStep", st)
+                    return Stop(k, "fmi-status", i, getattr(fn, "__name__", "doStep"), st)
     return None
 
 
@@ -349,6 +350,12 @@ class CoSimulation:
         gcc at first use; bit-for-bit the same results), or ``"auto"``
         (default): the compiled loop when it builds here, else the Python
         loop with a warning.  The metadata records which one ran.
+    model_exchange
+        Instance name -> Model Exchange options (:class:`cosim.master.model_exchange.ModelExchangeOptions`
+        or a mapping of its fields, e.g. ``{"plant": {"solver": "cvode", "rtol": 1e-8}}``): the
+        master integrates that FMU's Model Exchange interface itself between communication
+        points, with its inputs held, instead of calling its doStep.  A run with such a member
+        takes the Python loop.
 
     Raises
     ------
@@ -364,6 +371,7 @@ class CoSimulation:
         debug_logging: bool = False,
         loop: str = "auto",
         reuse_instances: bool = False,
+        model_exchange: Mapping[str, Any] | None = None,
     ) -> None:
         if loop not in LOOPS:
             raise CosimError(f"loop must be one of {LOOPS}, not {loop!r}")
@@ -383,6 +391,13 @@ class CoSimulation:
             self.close()
             raise
         self.parameters: dict[str, dict[str, float]] = {n: {} for n in self.files}
+        #: Instance -> Model Exchange options: those members are integrated by the master
+        #: (cosim.master.model_exchange), the others step by their own fmi2DoStep / fmi3DoStep.
+        self.model_exchange = dict(model_exchange or {})
+        unknown = sorted(set(self.model_exchange) - set(self.files))
+        if unknown:
+            self.close()
+            raise CosimError(f"model_exchange names unknown instances {unknown}; instances: {list(self.files)}")
         self.debug_logging = debug_logging
         #: The stepping loop, ``advance(plan, k_begin, k_end) -> Stop | None``
         #: (see :func:`advance` and :class:`LoopPlan`); ``loop_name`` says which.
@@ -520,20 +535,21 @@ class CoSimulation:
                 for inst in kept:
                     inst.free(terminate=False)
                 for name in names:
-                    instances.append(FMUInstance(self.files[name], name, debug_logging=self.debug_logging))
+                    instances.append(member(self.files[name], name, self.debug_logging,
+                                            self.model_exchange.get(name)))
             plan = self._plan(instances, opts, n_steps, record, streaming=stream is not None)
             if stream is not None:
                 from cosim.master.fastloop.stream import RowStream
 
                 self._stream = RowStream(stream, len(self._record_layout))
             for inst in instances:
-                inst.call("fmi2SetupExperiment", 0, 0.0, float(t0), 1, float(t_stop))
+                inst.setup_experiment(float(t0), float(t_stop))
                 inst.set_parameters(self.parameters.get(inst.name, {}))
             for inst in instances:
-                inst.call("fmi2EnterInitializationMode")
+                inst.enter_initialization_mode()
             self._propagate(plan, instances)
             for inst in instances:
-                inst.call("fmi2ExitInitializationMode")
+                inst.exit_initialization_mode()
             self._propagate(plan, instances)
             applied = {inst.name: self._parameters_in_effect(inst) for inst in instances}
             loop0 = _time.perf_counter()
@@ -670,10 +686,10 @@ class CoSimulation:
             n_rows = n_steps // opts.record_every + 2
         return LoopPlan(
             names=[inst.name for inst in instances],
-            components=[inst.raw_component for inst in instances],
-            get_real=[inst.raw["fmi2GetReal"] for inst in instances],
-            set_real=[inst.raw["fmi2SetReal"] for inst in instances],
-            do_step=[inst.raw["fmi2DoStep"] for inst in instances],
+            components=[inst.exchange.component for inst in instances],
+            get_real=[inst.exchange.get_real for inst in instances],
+            set_real=[inst.exchange.set_real for inst in instances],
+            do_step=[inst.exchange.do_step for inst in instances],
             in_vr=in_vr, in_n=in_n, in_buf=in_buf, transfers=transfers, ops=ops,
             rec_vr=rec_vr, rec_n=rec_n, rec_buf=rec_buf, rec_view=rec_view, rec_cols=rec_cols,
             t0=float(opts.t0), h=float(opts.h), n_steps=n_steps, record_every=opts.record_every,
@@ -686,13 +702,13 @@ class CoSimulation:
         """One Gauss-Seidel exchange in dependency order (used around initialisation)."""
         for i, inst in enumerate(instances):
             if plan.in_n[i]:
-                inst.call("fmi2SetReal", plan.in_vr[i], plan.in_n[i], plan.in_buf[i])
+                inst.write_reals(plan.in_vr[i], plan.in_n[i], plan.in_buf[i])
             for t in plan.transfers:
                 if t.src == i:
-                    inst.call("fmi2GetReal", t.vr, t.n, t.target)
+                    inst.read_reals(t.vr, t.n, t.target)
         for i, inst in enumerate(instances):
             if plan.in_n[i]:
-                inst.call("fmi2SetReal", plan.in_vr[i], plan.in_n[i], plan.in_buf[i])
+                inst.write_reals(plan.in_vr[i], plan.in_n[i], plan.in_buf[i])
 
     def _parameters_in_effect(self, inst: FMUInstance) -> dict[str, float]:
         names = [v.name for v in inst.fmu.description.modelVariables

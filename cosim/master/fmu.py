@@ -1,20 +1,22 @@
-"""One FMU file, loaded: checked, extracted, its model description read, its log captured.
+"""One FMU file, loaded: checked, extracted, its model description read; and one instance of it.
 
 :func:`load_fmu` turns every way an FMU file can be unusable (missing, not a
 zip archive, truncated, no or unreadable ``modelDescription.xml``, not FMI
-2.0 Co-Simulation, no binary for this platform) into one
+2.0 or 3.0, no binary for this platform) into one
 :class:`~cosim.errors.FMULoadError` whose message names the file and says
 what to do.
 
-:class:`FMUInstance` owns one ``fmpy.fmi2.FMU2Slave`` and the FMI callbacks.
-Log messages arrive through FMPy's logger proxy (which formats the
-printf-style message in C) into ``FMUInstance.log``, so the master can
-quote the FMU's own words when a call fails.
+:class:`FMUInstance` is one Co-Simulation member of a run: the binding of its FMI version
+(:mod:`cosim.master.fmi2`, :mod:`cosim.master.fmi3`, one protocol,
+:class:`cosim.master.fmi_api.Binding`) with the master's operations on top (initialisation with
+errors turned into :class:`~cosim.errors.FMUCallError`, parameters set by name with their FMI
+type, reset, free).  :func:`member` makes the member of an instance: this one, or with Model
+Exchange options :class:`cosim.master.model_exchange.ModelExchangeMember`.  Each instance keeps
+its own log (``FMUInstance.log``), so the master can quote the FMU's own words when a call fails.
 """
 
 from __future__ import annotations
 
-import collections
 import ctypes
 import shutil
 import tempfile
@@ -24,17 +26,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from cosim.errors import FMUCallError, FMULoadError, ParameterError
+from cosim.master.fmi_api import CO_SIMULATION, ELEMENT_BITS, status_name
 from cosim.results.manifest import sha256_of
 
-#: Instance name -> its log buffer; filled while instances exist (see FMUInstance._make_callbacks).
-_LOGS: dict[str, collections.deque] = {}
-
-_STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
-
-
-def status_name(status: int) -> str:
-    """``fmi2Status`` as text (``3`` -> ``"Error"``)."""
-    return _STATUS[status] if 0 <= status < len(_STATUS) else f"status {status}"
+__all__ = ["FMUFile", "FMUInstance", "load_fmu", "member", "scalar_view", "status_name", "sha256_of",
+           "ELEMENT_BITS"]
 
 
 @dataclass
@@ -64,8 +60,19 @@ class FMUFile:
         return self.description.guid
 
     @property
+    def version(self) -> int:
+        """The FMI version: 2 or 3."""
+        return 3 if getattr(self.description, "fmi3", None) is not None else 2
+
+    @property
     def model_identifier(self) -> str:
-        return self.description.coSimulation.modelIdentifier
+        md = self.description
+        return (md.coSimulation or md.modelExchange).modelIdentifier
+
+    @property
+    def has_model_exchange(self) -> bool:
+        """Whether the FMU offers Model Exchange."""
+        return self.description.modelExchange is not None
 
     def close(self) -> None:
         """Remove the extraction folder."""
@@ -119,11 +126,11 @@ def load_fmu(path: str | Path) -> FMUFile:
         raise FMULoadError(f"{path}: modelDescription.xml cannot be read ({e}); rebuild the FMU") from e
     if md.fmiVersion not in ("2.0", "3.0"):
         raise FMULoadError(f"{path} is an FMI {md.fmiVersion} FMU; this master runs FMI 2.0 and 3.0 only")
-    if md.coSimulation is None:
-        raise FMULoadError(f"{path} does not support Co-Simulation (Model Exchange only); rebuild it as CS")
+    if md.coSimulation is None and md.modelExchange is None:
+        raise FMULoadError(f"{path} offers neither Co-Simulation nor Model Exchange; rebuild it")
     if md.fmiVersion == "3.0":
         md = scalar_view(md)
-    unzipdir = Path(tempfile.mkdtemp(prefix=f"cosim_{md.coSimulation.modelIdentifier}_"))
+    unzipdir = Path(tempfile.mkdtemp(prefix=f"cosim_{(md.coSimulation or md.modelExchange).modelIdentifier}_"))
     try:
         fmpy.extract(str(path), unzipdir=str(unzipdir), include=_run_member)
     except zipfile.BadZipFile as e:  # a member's CRC
@@ -140,20 +147,29 @@ def load_fmu(path: str | Path) -> FMUFile:
     return fmu
 
 
-#: A scalar of an FMI 3.0 array in the scalar view: ``(array value reference << ELEMENT_BITS) | offset``.
-ELEMENT_BITS = 16
+def _start(v, text: str):
+    """One element's start value from its text: a float, an int or a bool by the type."""
+    if v.type == "Boolean":
+        return text.strip().lower() in ("true", "1")
+    if v.type in ("Enumeration", "Int64", "Int32", "UInt64", "UInt32"):
+        return int(text)
+    return float(text)
 
 
 def scalar_view(md):
-    """An FMI 3.0 model description as the master reads an FMI 2.0 one: one Real variable per
-    element of each Float64 array (``q`` of 3 elements gives ``q[1]``, ``q[2]``, ``q[3]``;
+    """An FMI 3.0 model description as the master reads an FMI 2.0 one: one variable per
+    element of each array (``q`` of 3 elements gives ``q[1]``, ``q[2]``, ``q[3]``;
     ``W_M`` of 3 x 3 x 5 gives ``W_M[1,1,1]`` .. ``W_M[3,3,5]`` in row-major order;
     ``der(x)`` gives ``der(x[1])`` ..), the names this project's FMI 2.0 FMUs have, so that
-    connections, records and parameters are written the same way for both versions.
+    connections, records and parameters are written the same way for both versions.  A
+    ``Float64`` element has the type ``"Real"`` of FMI 2.0; ``Boolean`` and ``Enumeration``
+    keep theirs.
 
     Each element's value reference is ``(array vr << ELEMENT_BITS) | offset`` (decoded by
-    :class:`FMUInstance`); ``md.fmi3`` keeps the original.  The independent variable ``time``
-    and the variables of other types (the structural parameter ``n``) are left out.
+    :class:`cosim.master.fmi3.Fmi3Binding`); ``md.fmi3`` keeps the original.  Left out: the
+    independent variable ``time``, the event indicators (the Model Exchange member reads them
+    with ``fmi3GetEventIndicators``), and the variables of other types (the structural
+    parameter ``n``).
 
     Raises
     ------
@@ -164,21 +180,24 @@ def scalar_view(md):
     import itertools
 
     by_vr = {v.valueReference: v for v in md.modelVariables}
+    indicators = {u.variable.valueReference for u in getattr(md, "eventIndicators", None) or []}
+    mid = (md.coSimulation or md.modelExchange).modelIdentifier
     scalars, elements = [], {}
     for v in md.modelVariables:
-        if v.type != "Float64" or v.causality == "independent":
+        if v.type not in ("Float64", "Boolean", "Enumeration") or v.causality == "independent" \
+                or v.valueReference in indicators:
             continue
         dims = []
         for d in v.dimensions or []:
             extent = d.start if d.start is not None else getattr(by_vr.get(d.valueReference), "start", None)
             if extent is None:
-                raise FMULoadError(f"{md.coSimulation.modelIdentifier}: array {v.name} has a dimension "
-                                   "without a value; this master needs fixed array sizes")
+                raise FMULoadError(f"{mid}: array {v.name} has a dimension without a value; this master "
+                                   "needs fixed array sizes")
             dims.append(int(extent))
         index = list(itertools.product(*[range(1, e + 1) for e in dims])) if dims else [()]
         if len(index) >= 1 << ELEMENT_BITS:
-            raise FMULoadError(f"{md.coSimulation.modelIdentifier}: array {v.name} has {len(index)} "
-                               f"elements, more than this master's {1 << ELEMENT_BITS}")
+            raise FMULoadError(f"{mid}: array {v.name} has {len(index)} elements, more than this master's "
+                               f"{1 << ELEMENT_BITS}")
         starts = str(v.start).split() if v.start is not None else None
         names = []
         for j, idx in enumerate(index):
@@ -189,9 +208,9 @@ def scalar_view(md):
             else:
                 e.name = f"{v.name}{sub}"
             e.valueReference = (v.valueReference << ELEMENT_BITS) | j
-            e.type = "Real"
+            e.type = "Real" if v.type == "Float64" else v.type
             e.dimensions = []
-            e.start = None if starts is None else float(starts[j if len(starts) > 1 else 0])
+            e.start = None if starts is None else _start(v, starts[j if len(starts) > 1 else 0])
             scalars.append(e)
             names.append(e)
         elements[v.valueReference] = names
@@ -218,130 +237,8 @@ class _ScalarView:
         return getattr(self.fmi3, name)
 
 
-class _Fmi3Calls:
-    """The FMI 2.0 calls the master makes, on an FMI 3.0 instance (names and signatures of
-    ``fmi2*``, so :func:`cosim.master.cosimulation.advance` drives both versions alike).
-
-    ``fmi2SetupExperiment`` records its arguments for ``fmi3EnterInitializationMode``;
-    ``fmi2GetReal``/``fmi2SetReal`` take scalar-view value references (:func:`scalar_view`):
-    a get reads each array named once and picks the elements, a set writes whole arrays, the
-    elements not named keeping the values this object last set (the start values after
-    instantiation and reset).  ``fmi2DoStep`` calls ``fmi3DoStep`` and returns its status.
-    """
-
-    def __init__(self, dll, md) -> None:
-        c = ctypes
-        self.p = c.c_void_p
-        self._experiment = (0, 0.0, 0.0, 0, 0.0)
-        self._starts = {}
-        for v in md.modelVariables:
-            vr = v.valueReference >> ELEMENT_BITS
-            self._starts.setdefault(vr, []).append(v.start if v.start is not None else 0.0)
-        self.reset_shadow()
-        self._plans: dict[tuple[int, ...], tuple] = {}
-        f = {}
-        for name, args in (
-            ("fmi3EnterInitializationMode", [c.c_void_p, c.c_int, c.c_double, c.c_double, c.c_int, c.c_double]),
-            ("fmi3ExitInitializationMode", [c.c_void_p]),
-            ("fmi3Terminate", [c.c_void_p]),
-            ("fmi3Reset", [c.c_void_p]),
-            ("fmi3GetFloat64", [c.c_void_p, c.POINTER(c.c_uint32), c.c_size_t, c.POINTER(c.c_double), c.c_size_t]),
-            ("fmi3SetFloat64", [c.c_void_p, c.POINTER(c.c_uint32), c.c_size_t, c.POINTER(c.c_double), c.c_size_t]),
-            ("fmi3DoStep", [c.c_void_p, c.c_double, c.c_double, c.c_int, c.POINTER(c.c_int), c.POINTER(c.c_int),
-                            c.POINTER(c.c_int), c.POINTER(c.c_double)]),
-        ):
-            fn = dll[name]
-            fn.argtypes, fn.restype = args, c.c_int
-            f[name] = fn
-        free = dll["fmi3FreeInstance"]
-        free.argtypes, free.restype = [c.c_void_p], None
-        f["fmi3FreeInstance"] = free
-        self.f = f
-        self._flags = (c.c_int(), c.c_int(), c.c_int(), c.c_double())
-        self._flag_refs = tuple(c.byref(x) for x in self._flags)
-
-    def reset_shadow(self) -> None:
-        self._shadow = {vr: list(v) for vr, v in self._starts.items()}
-
-    def table(self) -> dict:
-        """The ``fmi2*`` callables, by name."""
-        def named(fn, name):
-            def call(*args):
-                return fn(*args)
-            call.__name__ = name
-            return call
-        return {
-            "fmi2SetupExperiment": named(self.setup_experiment, "fmi2SetupExperiment"),
-            "fmi2EnterInitializationMode": named(
-                lambda c: self.f["fmi3EnterInitializationMode"](c, *self._experiment), "fmi3EnterInitializationMode"),
-            "fmi2ExitInitializationMode": self.f["fmi3ExitInitializationMode"],
-            "fmi2Terminate": self.f["fmi3Terminate"],
-            "fmi2Reset": named(self.reset, "fmi3Reset"),
-            "fmi2FreeInstance": self.f["fmi3FreeInstance"],
-            "fmi2GetReal": named(self.get_real, "fmi3GetFloat64"),
-            "fmi2SetReal": named(self.set_real, "fmi3SetFloat64"),
-            "fmi2DoStep": named(self.do_step, "fmi3DoStep"),
-        }
-
-    def setup_experiment(self, c, tolerance_defined, tolerance, t0, stop_defined, t_stop) -> int:
-        self._experiment = (int(tolerance_defined), float(tolerance), float(t0), int(stop_defined), float(t_stop))
-        return 0
-
-    def reset(self, c) -> int:
-        status = self.f["fmi3Reset"](c)
-        if status <= 1:
-            self.reset_shadow()
-        return status
-
-    def _plan(self, vr, n):
-        key = tuple(vr[:int(getattr(n, "value", n))])
-        plan = self._plans.get(key)
-        if plan is None:
-            arrays = list(dict.fromkeys(r >> ELEMENT_BITS for r in key))
-            offset, at = {}, 0
-            for a in arrays:
-                offset[a] = at
-                at += len(self._starts[a]) if a in self._starts else 0
-            picks = [offset[r >> ELEMENT_BITS] + (r & ((1 << ELEMENT_BITS) - 1)) for r in key]
-            plan = (key, arrays, (ctypes.c_uint32 * max(len(arrays), 1))(*arrays), len(arrays),
-                    (ctypes.c_double * max(at, 1))(), at, picks)
-            self._plans[key] = plan
-        return plan
-
-    def get_real(self, c, vr, n, buf) -> int:
-        key, arrays, avr, na, tmp, total, picks = self._plan(vr, n)
-        status = self.f["fmi3GetFloat64"](c, avr, na, tmp, total)
-        if status <= 1:
-            for i, j in enumerate(picks):
-                buf[i] = tmp[j]
-        return status
-
-    def set_real(self, c, vr, n, buf) -> int:
-        key, arrays, avr, na, tmp, total, picks = self._plan(vr, n)
-        new = {a: list(self._shadow[a]) for a in arrays}
-        for i, r in enumerate(key):
-            new[r >> ELEMENT_BITS][r & ((1 << ELEMENT_BITS) - 1)] = buf[i]
-        at = 0
-        for a in arrays:
-            for x in new[a]:
-                tmp[at] = x
-                at += 1
-        status = self.f["fmi3SetFloat64"](c, avr, na, tmp, total)
-        if status <= 1:
-            self._shadow.update(new)
-        return status
-
-    def do_step(self, c, t, h, no_set_prior) -> int:
-        return self.f["fmi3DoStep"](c, t, h, no_set_prior, *self._flag_refs)
-
-
 class FMUInstance:
-    """One instantiated co-simulation slave with captured logging.
-
-    An FMI 3.0 FMU runs through ``fmpy.fmi3.FMU3Slave``, its calls wrapped as the ``fmi2*``
-    calls of an FMI 2.0 one (``_Fmi3Calls``, on the scalar view of :func:`scalar_view`).
-    Its :attr:`raw` functions are Python callables, which the compiled stepping loop refuses
-    (``FastLoopUnsupported``), so a run with an FMI 3.0 FMU takes the Python loop.
+    """One instantiated Co-Simulation member with its own log (module docstring).
 
     Parameters
     ----------
@@ -350,143 +247,85 @@ class FMUInstance:
     name
         Instance name (``"plant"``, ``"controller"``); used in every message.
     debug_logging
-        Passed as ``loggingOn`` to ``fmi2Instantiate``.  Error messages are
+        ``loggingOn`` at instantiation, and every log category switched on.  Error messages are
         captured either way (the runtime logs errors regardless).
     log_size
         How many recent log messages to keep.
+    interface
+        ``"co-simulation"`` (this class) or ``"model-exchange"`` (the binding a
+        :class:`cosim.master.model_exchange.ModelExchangeMember` builds on).
     """
 
-    def __init__(self, fmu: FMUFile, name: str, debug_logging: bool = False, log_size: int = 50) -> None:
-        from fmpy.fmi2 import FMU2Slave
+    def __init__(self, fmu: FMUFile, name: str, debug_logging: bool = False, log_size: int = 50,
+                 interface: str = CO_SIMULATION) -> None:
+        from cosim.master.fmi2 import Fmi2Binding
+        from cosim.master.fmi3 import Fmi3Binding
 
         self.fmu = fmu
         self.name = name
-        self.log: collections.deque[tuple[int, str, str]] = collections.deque(maxlen=log_size)
         self.variables = {v.name: v for v in fmu.description.modelVariables}
-        self.fmi_version = 3 if getattr(fmu.description, "fmi3", None) is not None else 2
-        if self.fmi_version == 3:
-            self._init_fmi3(debug_logging)
-            return
+        self.fmi_version = fmu.version
+        if interface == CO_SIMULATION and fmu.description.coSimulation is None:
+            raise FMULoadError(f"{fmu.path} has no Co-Simulation interface (Model Exchange only); "
+                               "give the instance Model Exchange options to integrate it")
+        kind = Fmi3Binding if fmu.version == 3 else Fmi2Binding
         try:
-            self.slave = FMU2Slave(
-                guid=fmu.guid,
-                unzipDirectory=str(fmu.unzipdir),
-                modelIdentifier=fmu.model_identifier,
-                instanceName=name,
-            )
-        except Exception as e:
+            self.binding = kind(fmu, name, interface, debug_logging, log_size)
+        except OSError as e:
             raise FMULoadError(
                 f"{fmu.path}: the shared library for this platform cannot be loaded ({e}); rebuild the FMU"
             ) from e
-        self._callbacks = self._make_callbacks()
-        self.slave.instantiate(callbacks=self._callbacks, loggingOn=debug_logging)
-        if debug_logging:
-            # loggingOn alone leaves the categories to the FMU (this project's
-            # runtime then logs warnings and errors only); an empty category
-            # list asks for all of them, call and step traces included.
-            self.slave.setDebugLogging(True, [])
-        self.functions = self.slave._functions
-        self.component = self.slave.component
-        #: Raw entry points without ``argtypes`` for the stepping loop: ctypes then
-        #: skips per-argument conversion (about half the cost of a call), so every
-        #: argument must be passed as a ctypes object of the exact C type.
-        self.raw = {}
-        for fname in ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep"):
-            fn = self.slave.dll[fname]  # a fresh function object, not FMPy's
-            fn.restype = ctypes.c_int
-            fn.argtypes = None
-            self.raw[fname] = fn
-        self.raw_component = ctypes.c_void_p(self.component)
+        except RuntimeError as e:
+            raise FMUCallError(f"{name}: {e}") from e
+        self.log = self.binding.log
+        #: The stepping loop's exchange (:class:`cosim.master.fmi_api.Exchange`).
+        self.exchange = self.binding.exchange
 
-    def _init_fmi3(self, debug_logging: bool) -> None:
-        from fmpy.fmi3 import FMU3Slave
-
-        fmu = self.fmu
-        try:
-            self.slave = FMU3Slave(guid=fmu.guid, unzipDirectory=str(fmu.unzipdir),
-                                   modelIdentifier=fmu.model_identifier, instanceName=self.name)
-        except Exception as e:
-            raise FMULoadError(
-                f"{fmu.path}: the shared library for this platform cannot be loaded ({e}); rebuild the FMU"
-            ) from e
-        log = self.log
-
-        def log_message(env, status, category, message):  # noqa: ARG001 (FMI signature)
-            log.append((int(status), (category or b"").decode("utf-8", "replace"),
-                        (message or b"").decode("utf-8", "replace")))
-
-        try:
-            self.slave.instantiate(loggingOn=debug_logging, logMessage=log_message)
-        except Exception as e:
-            raise FMUCallError(f"{self.name}: fmi3InstantiateCoSimulation failed ({e})"
-                               + (f"; FMU log: {self.recent_log()}" if self.log else "")) from e
-        if debug_logging:
-            self.slave.setDebugLogging(True, [])
-        self.component = self.slave.component
-        self._fmi3 = _Fmi3Calls(self.slave.dll, fmu.description)
-        self.functions = self._fmi3.table()
-        self.raw = {k: self.functions[k] for k in ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep")}
-        self.raw_component = ctypes.c_void_p(self.component)
-
-    def _make_callbacks(self):
-        from fmpy import calloc, free
-        from fmpy.fmi2 import (
-            fmi2CallbackAllocateMemoryTYPE,
-            fmi2CallbackFreeMemoryTYPE,
-            fmi2CallbackFunctions,
-            fmi2CallbackLoggerTYPE,
-        )
-
-        _LOGS[self.name] = self.log
-
-        def logger(env, instance_name, status, category, message):  # noqa: ARG001 (FMI signature)
-            # FMPy's C logger proxy keeps one Python callback for the whole process
-            # (the last one registered), so route each message by the instance name
-            # the FMU passes, not by which closure happens to be called.
-            name = (instance_name or b"").decode("utf-8", "replace")
-            target = _LOGS.get(name)
-            if target is not None:
-                target.append((int(status), (category or b"").decode("utf-8", "replace"),
-                               (message or b"").decode("utf-8", "replace")))
-
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        self._logger_ref = cb.logger  # keep the ctypes thunk alive
-        try:
-            from fmpy.logging import addLoggerProxy
-
-            addLoggerProxy(ctypes.byref(cb))
-        except Exception:  # pragma: no cover - proxy is part of every fmpy wheel
-            pass
-        return cb
+    @property
+    def component(self):
+        return self.binding.component
 
     def recent_log(self, min_status: int = 0, n: int = 5) -> str:
         """The last ``n`` log messages with status >= ``min_status``, joined."""
-        msgs = [f"[{status_name(s)}] {m}" for s, _, m in self.log if s >= min_status]
-        return " | ".join(msgs[-n:])
+        return self.log.recent(min_status, n)
 
     # -- FMI calls with errors turned into FMUCallError (set-up, not the loop) --
 
-    def call(self, fname: str, *args) -> int:
-        """Call the raw ``fmi2*`` function ``fname`` and raise on Error/Fatal."""
-        status = self.functions[fname](self.component, *args)
+    def _check(self, operation: str, status: int) -> int:
         if status > 1:
             raise FMUCallError(
-                f"{self.name}: {fname} returned {status_name(status)}"
+                f"{self.name}: {self.binding.CALLS.get(operation, operation)} returned {status_name(status)}"
                 + (f"; FMU log: {self.recent_log()}" if self.log else "")
             )
         return status
 
-    def set_parameters(self, values: dict[str, float]) -> None:
-        """Set parameters by name, checking names, causality, type and finiteness first."""
-        import math
-        import numbers
+    def setup_experiment(self, t0: float, t_stop: float | None) -> None:
+        """The experiment's start and stop time (FMI 2.0 ``fmi2SetupExperiment``; FMI 3.0 passes
+        them to ``fmi3EnterInitializationMode``)."""
+        self._check("setup_experiment", self.binding.setup_experiment(t0, t_stop))
 
-        from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real, fmi2ValueReference
+    def enter_initialization_mode(self) -> None:
+        self._check("enter_initialization_mode", self.binding.enter_initialization_mode())
 
-        groups: dict[str, list[tuple[int, float]]] = {"Real": [], "Integer": [], "Boolean": []}
+    def exit_initialization_mode(self) -> None:
+        self._check("exit_initialization_mode", self.binding.exit_initialization_mode())
+
+    def write_reals(self, vr, n, buf) -> None:
+        """Set Real values (ctypes arrays of the master's value references and values)."""
+        self._check("set_reals", self.binding.set_reals(vr, n, buf))
+
+    def read_reals(self, vr, n, buf) -> None:
+        """Read Real values into a ctypes buffer."""
+        self._check("get_reals", self.binding.get_reals(vr, n, buf))
+
+    def set_parameters(self, values: dict[str, object]) -> None:
+        """Set parameters by name, checking names, causality, type and value first.
+
+        A Real takes a finite number; a Boolean ``True``/``False`` (or 0/1, or ``"true"``/
+        ``"false"``); an Enumeration its item's value or name (``integrator=1`` or
+        ``integrator="euler"``).  A refused value is named in the :class:`ParameterError`.
+        """
+        groups: dict[str, list[tuple[int, object]]] = {}
         for name, value in values.items():
             v = self.variables.get(name)
             if v is None:
@@ -502,59 +341,91 @@ class FMUInstance:
                     f"{self.name}.{name} has causality {v.causality!r}; only parameters can be set "
                     "before a run (inputs are driven by connections)"
                 )
-            if v.type not in groups:
-                raise ParameterError(f"{self.name}.{name} is of type {v.type}, which this master cannot set")
-            is_number = isinstance(value, numbers.Real) and not isinstance(value, bool)
-            if not (is_number and math.isfinite(float(value))) and not (v.type == "Boolean" and isinstance(value, bool)):
-                raise ParameterError(f"{self.name}.{name} = {value!r}: a parameter value must be a finite number")
-            groups[v.type].append((int(v.valueReference), value))
+            groups.setdefault(v.type, []).append((int(v.valueReference), _value_for(self.name, v, value)))
         for typ, items in groups.items():
-            if not items:
-                continue
-            n = len(items)
-            vr = (fmi2ValueReference * n)(*[i[0] for i in items])
-            ctype = {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean}[typ]
-            val = (ctype * n)(*[(float(i[1]) if typ == "Real" else int(i[1])) for i in items])
-            try:
-                self.call(f"fmi2Set{typ}", vr, n, val)
-            except FMUCallError as e:
+            status = self.binding.set_typed(typ, [i[0] for i in items], [i[1] for i in items])
+            if status > 1:
                 raise ParameterError(
                     f"{self.name}: the FMU refused the parameter values "
-                    f"{', '.join(f'{k}={v!r}' for k, v in values.items())}: {e}"
-                ) from e
+                    f"{', '.join(f'{k}={v!r}' for k, v in values.items())}: "
+                    f"{self.binding.CALLS.get(typ, typ)} returned {status_name(status)}"
+                    + (f"; FMU log: {self.recent_log()}" if self.log else "")
+                )
 
     def get_reals(self, names: list[str]) -> list[float]:
         """Read Real variables by name (set-up and metadata, not the loop)."""
-        from fmpy.fmi2 import fmi2Real, fmi2ValueReference
-
         n = len(names)
-        vr = (fmi2ValueReference * n)(*[int(self.variables[k].valueReference) for k in names])
-        out = (fmi2Real * n)()
-        self.call("fmi2GetReal", vr, n, out)
-        return list(out)
+        vr = (ctypes.c_uint * max(n, 1))(*[int(self.variables[k].valueReference) for k in names])
+        out = (ctypes.c_double * max(n, 1))()
+        self.read_reals(vr, n, out)
+        return list(out[:n])
+
+    def get_values(self, names: list[str]) -> dict[str, object]:
+        """Read parameters or variables of any of the master's types by name."""
+        out: dict[str, object] = {}
+        by_type: dict[str, list[str]] = {}
+        for k in names:
+            by_type.setdefault(self.variables[k].type, []).append(k)
+        for typ, ks in by_type.items():
+            status, vals = self.binding.get_typed(typ, [int(self.variables[k].valueReference) for k in ks])
+            self._check("get_reals", status)
+            out.update(zip(ks, vals))
+        return {k: out[k] for k in names}
 
     def reset(self) -> bool:
-        """``fmi2Terminate`` then ``fmi2Reset``: the instance as just instantiated, for another run.
+        """Terminate then reset: the instance as just instantiated, for another run.
 
         Returns whether the FMU accepted both (an instance it refuses is to be freed instead).
         """
         if self.component is None:
             return False
         self.log.clear()
-        if self.functions["fmi2Terminate"](self.component) > 1:
+        if self.binding.terminate() > 1:
             return False
-        return self.functions["fmi2Reset"](self.component) <= 1
+        return self.binding.reset() <= 1
 
     def free(self, terminate: bool) -> None:
-        """``fmi2Terminate`` (when the FMU is in a state that allows it) then ``fmi2FreeInstance``."""
+        """Terminate (when the FMU is in a state that allows it) then free the instance."""
         if self.component is None:
             return
         if terminate:
-            self.functions["fmi2Terminate"](self.component)
-        self.functions["fmi2FreeInstance"](self.component)
-        self.component = None
-        self.slave.component = None
-        try:
-            self.slave.freeLibrary()
-        except Exception:  # pragma: no cover
-            pass
+            self.binding.terminate()
+        self.binding.free()
+
+
+def _value_for(instance: str, v, value):
+    """The value to hand the binding for variable ``v`` (its FMI type), or a ParameterError."""
+    import math
+    import numbers
+
+    from fmu_src.ranges import Choice
+
+    where = f"{instance}.{v.name}"
+    if v.type == "Real":
+        if isinstance(value, bool) or not (isinstance(value, numbers.Real) and math.isfinite(float(value))):
+            raise ParameterError(f"{where} = {value!r}: a parameter value must be a finite number")
+        return float(value)
+    if v.type == "Boolean":
+        return Choice.of_boolean().check(where, value)
+    if v.type == "Enumeration":
+        items = tuple((item.name, int(item.value)) for item in v.declaredType.items)
+        return Choice(items).check(where, value)
+    if v.type == "Integer":
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+            raise ParameterError(f"{where} = {value!r}: an Integer parameter takes an integer")
+        return int(value)
+    raise ParameterError(f"{where} is of type {v.type}, which this master cannot set")
+
+
+def member(fmu: FMUFile, name: str, debug_logging: bool = False, model_exchange=None):
+    """The member of a run for instance ``name``: an :class:`FMUInstance` (Co-Simulation), or with
+    ``model_exchange`` options (:class:`cosim.master.model_exchange.ModelExchangeOptions`, or a
+    mapping of its fields) a :class:`cosim.master.model_exchange.ModelExchangeMember` that
+    integrates the FMU's Model Exchange interface itself."""
+    if model_exchange is None:
+        return FMUInstance(fmu, name, debug_logging=debug_logging)
+    from cosim.master.model_exchange import ModelExchangeMember, ModelExchangeOptions
+
+    options = model_exchange if isinstance(model_exchange, ModelExchangeOptions) else \
+        ModelExchangeOptions(**dict(model_exchange))
+    return ModelExchangeMember(fmu, name, options, debug_logging=debug_logging)

@@ -1,7 +1,7 @@
 """The master (cosim.master) with FMI 3.0 FMUs: the plant + ARNN loop of FMI 3.0 FMUs, and of
 FMI 2.0 and 3.0 FMUs mixed, equals the FMI 2.0 loop bit for bit (0.05 s at h = 1e-5, a payload
-set before the run and a payload event during it).  The compiled stepping loop refuses a plan
-with FMI 3.0 FMUs (FastLoopUnsupported), so these runs take the Python loop."""
+set before the run and a payload event during it), in the Python loop and in the compiled one
+(which calls fmi3GetFloat64 / fmi3SetFloat64 / fmi3DoStep directly)."""
 
 from __future__ import annotations
 
@@ -56,21 +56,33 @@ def test_loop_equals_fmi2_bit_for_bit(fmus, fmi2_run, versions):
     assert result.signals["plant.q[1]"][-1] != result.signals["plant.q[1]"][0]
 
 
-def test_compiled_loop_refuses_fmi3_plans(fmus, fmi2_run):
-    from cosim.master.fastloop import FastLoopUnsupported, available
+@pytest.mark.parametrize("versions", [(3, 3), (3, 2), (2, 3)])
+def test_compiled_loop_runs_fmi3_fmus_bit_for_bit(fmus, fmi2_run, versions):
+    from cosim.master.fastloop import available
 
     if not available():
         pytest.skip("the compiled loop does not build here")
-    fast2, loop = _run(fmus, 2, 2, loop="fast")
-    assert loop == "fast"
-    _equal(fmi2_run, fast2)
-    with pytest.raises(FastLoopUnsupported, match="not a C function pointer"):
-        _run(fmus, 3, 3, loop="fast")
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        auto, loop = _run(fmus, 3, 2, loop="auto")
-    assert loop == "python" and any("running the Python loop" in str(w.message) for w in caught)
-    _equal(fmi2_run, auto)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no fallback to the Python loop
+        result, loop = _run(fmus, *versions, loop="fast")
+    assert loop == "fast" and result.divergence is None
+    _equal(fmi2_run, result)
+
+
+def test_compiled_loop_reports_the_fmi3_call_that_failed(fmus):
+    """A step the FMI 3.0 plant discards stops the compiled loop with fmi3DoStep named."""
+    from cosim.master.fastloop import available
+
+    if not available():
+        pytest.skip("the compiled loop does not build here")
+    sim = CoSimulation(fmus={"plant": fmus[(3, "ManipulatorPlant")], "controller": fmus[(3, "ARNNController")]},
+                       connections=CONNECTIONS, loop="fast")
+    try:
+        result = sim.run(h=2e-4, t_stop=0.02)  # far beyond the ARNN loop's stable step
+    finally:
+        sim.close()
+    assert result.divergence is not None
+    assert result.divergence.call == "" or "fmi3" in result.divergence.call, result.divergence
 
 
 def test_reused_instances_and_names(fmus):

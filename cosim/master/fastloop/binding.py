@@ -2,9 +2,10 @@
 
 :func:`advance_fast` translates a :class:`cosim.master.cosimulation.LoopPlan` once into
 the C ``fl_plan`` (addresses of the plan's own value-reference arrays and
-buffers, and of the raw ``fmi2*`` functions, taken from the ctypes function
-objects with ``ctypes.cast(fn, c_void_p)``), caches it on the plan, and calls
-``fl_advance``.  C reads and writes the very buffers the Python loop uses
+buffers, and of the FMUs' functions: an FMI 2.0 FMU's raw ``fmi2*`` functions, taken from the
+ctypes function objects with ``ctypes.cast(fn, c_void_p)``; an FMI 3.0 FMU's exchange callables
+(:mod:`cosim.master.fmi3`) describe the ``fmi3*`` calls that stand for them, ``fastloop()``),
+caches it on the plan, and calls ``fl_advance``.  C reads and writes the very buffers the Python loop uses
 (input buffers, recording buffers, ``plan.times``, ``plan.rows``), so
 everything the master does around the loop (divergence report, result) works
 unchanged.
@@ -24,19 +25,23 @@ _vp, _sz, _ll, _int, _dp = ctypes.c_void_p, ctypes.c_size_t, ctypes.c_longlong, 
 
 #: ``fl_stop.reason`` codes -> ``cosim.master.cosimulation.Stop.reason``.
 REASONS = ("fmi-status", "non-finite", "bound")
-#: ``fl_stop.call`` codes: 0 none, 1 fmi2GetReal, 2 fmi2SetReal, 3 fmi2DoStep.
+#: ``fl_stop.call`` codes: 0 none, 1 get, 2 set, 3 do step (named by the FMU's version).
 GET, SET = 1, 2
 CALLS = ("", "fmi2GetReal", "fmi2SetReal", "fmi2DoStep")
+CALLS3 = ("", "fmi3GetFloat64", "fmi3SetFloat64", "fmi3DoStep")
+
+
+class _Xfer(ctypes.Structure):
+    _fields_ = [("version", _int), ("fn", _vp), ("component", _vp), ("vr", _vp), ("n_vr", _sz),
+                ("buf", _vp), ("n", _sz), ("n_values", _sz), ("tmp", _vp), ("picks", _vp)]
 
 
 class _Op(ctypes.Structure):
-    _fields_ = [("kind", _int), ("instance", _int), ("fn", _vp), ("component", _vp),
-                ("vr", _vp), ("n", _sz), ("buf", _vp)]
+    _fields_ = [("kind", _int), ("instance", _int), ("x", _Xfer)]
 
 
 class _Rec(ctypes.Structure):
-    _fields_ = [("instance", _int), ("fn", _vp), ("component", _vp), ("vr", _vp), ("n", _sz),
-                ("buf", _vp), ("col", _ll)]
+    _fields_ = [("instance", _int), ("x", _Xfer), ("col", _ll)]
 
 
 class _Input(ctypes.Structure):
@@ -45,7 +50,8 @@ class _Input(ctypes.Structure):
 
 class _Plan(ctypes.Structure):
     _fields_ = [("n_ops", _int), ("ops", ctypes.POINTER(_Op)),
-                ("n_fmus", _int), ("do_step", ctypes.POINTER(_vp)), ("components", ctypes.POINTER(_vp)),
+                ("n_fmus", _int), ("do_step", ctypes.POINTER(_vp)), ("versions", ctypes.POINTER(_int)),
+                ("components", ctypes.POINTER(_vp)),
                 ("n_inputs", _int), ("inputs", ctypes.POINTER(_Input)),
                 ("n_rec", _int), ("rec", ctypes.POINTER(_Rec)),
                 ("t0", ctypes.c_double), ("h", ctypes.c_double), ("bound", ctypes.c_double),
@@ -60,10 +66,11 @@ class _Stop(ctypes.Structure):
 
 #: What ``fl_layout(i)`` returns for i = 0, 1, ...: the ctypes mirror's sizes and offsets.
 LAYOUT = (
-    lambda: ctypes.sizeof(_Op), lambda: _Op.buf.offset, lambda: ctypes.sizeof(_Rec), lambda: _Rec.col.offset,
+    lambda: ctypes.sizeof(_Op), lambda: _Op.x.offset + _Xfer.picks.offset, lambda: ctypes.sizeof(_Rec),
+    lambda: _Rec.col.offset,
     lambda: ctypes.sizeof(_Input), lambda: ctypes.sizeof(_Plan), lambda: _Plan.t0.offset,
     lambda: _Plan.n_rows.offset, lambda: ctypes.sizeof(_Stop), lambda: _Stop.op.offset,
-    lambda: _Plan.stats.offset, lambda: _Input.off.offset,
+    lambda: _Plan.stats.offset, lambda: _Input.off.offset, lambda: _Plan.components.offset,
 )
 
 
@@ -77,6 +84,28 @@ def check_layout(lib: ctypes.CDLL) -> None:
             f"the compiled loop's structure layout differs from cosim/master/fastloop/binding.py (fl_layout items {bad}); "
             "loop.c and binding.py must declare the same fields"
         )
+
+
+def _xfer(fn: Any, component: int, vr: Any, n: int, buf: Any, what: str) -> tuple[_Xfer, Any]:
+    """The C transfer of ``fn(component, vr, n, buf)``, and the objects it points into."""
+    describe = getattr(fn, "fastloop", None)
+    if describe is None:
+        return _Xfer(2, _function_address(fn, what), component, _address(vr, "value references"), n,
+                     _address(buf, "buffer"), n, n, None, None), None
+    d = describe(vr, n)
+    tmp = d["tmp"]
+    return _Xfer(d["version"], d["fn"], component, ctypes.addressof(d["vr"]), d["n_arrays"],
+                 _address(buf, "buffer"), d["n_picks"], d["n_values"],
+                 None if tmp is None else ctypes.addressof(tmp), ctypes.addressof(d["picks"])), d
+
+
+def _step_function(fn: Any, what: str) -> tuple[int, int]:
+    """(address, FMI version) of a do-step function."""
+    describe = getattr(fn, "fastloop", None)
+    if describe is None:
+        return _function_address(fn, what), 2
+    d = describe()
+    return d["fn"], d["version"]
 
 
 def _function_address(fn: Any, what: str) -> int:
@@ -121,38 +150,45 @@ class CPlan:
     def __init__(self, plan: Any) -> None:
         comps = [_address(c, f"component of {name}") for c, name in zip(plan.components, plan.names)]
         ops = []
+        self._keep: list[Any] = []  # the FMI 3.0 plans the C structures point into
         self.op_names: list[str] = []
         for kind, i in plan.ops:
             if kind == "get":
                 tr = plan.transfers[i]
                 fn = plan.get_real[tr.src]
-                ops.append(_Op(GET, tr.src, _function_address(fn, f"fmi2GetReal of {plan.names[tr.src]}"),
-                               comps[tr.src], _address(tr.vr, "value references"), tr.n, _address(tr.target, "input buffer")))
+                x, keep = _xfer(fn, comps[tr.src], tr.vr, tr.n, tr.target, f"the reading function of {plan.names[tr.src]}")
+                ops.append(_Op(GET, tr.src, x))
             elif kind == "set":
                 fn = plan.set_real[i]
-                ops.append(_Op(SET, i, _function_address(fn, f"fmi2SetReal of {plan.names[i]}"),
-                               comps[i], _address(plan.in_vr[i], "value references"), plan.in_n[i],
-                               _address(plan.in_buf[i], "input buffer")))
+                x, keep = _xfer(fn, comps[i], plan.in_vr[i], plan.in_n[i], plan.in_buf[i],
+                                f"the writing function of {plan.names[i]}")
+                ops.append(_Op(SET, i, x))
             else:
                 raise FastLoopUnsupported(f"exchange operation {kind!r} is not 'get' or 'set'")
+            self._keep.append(keep)
             self.op_names.append(getattr(fn, "__name__", CALLS[ops[-1].kind]))
         inputs = [_Input(i, n, _address(buf, "input buffer"), plan.stats_offset[i])
                   for i, (buf, n) in enumerate(zip(plan.in_buf, plan.in_n)) if n]
-        rec = [_Rec(i, _function_address(plan.get_real[i], f"fmi2GetReal of {plan.names[i]}"), comps[i],
-                    _address(plan.rec_vr[i], "value references"), plan.rec_n[i],
-                    _address(plan.rec_buf[i], "recording buffer"), a)
-               for i, (a, _b) in enumerate(plan.rec_cols) if plan.rec_n[i]]
+        rec = []
+        for i, (a, _b) in enumerate(plan.rec_cols):
+            if plan.rec_n[i]:
+                x, keep = _xfer(plan.get_real[i], comps[i], plan.rec_vr[i], plan.rec_n[i], plan.rec_buf[i],
+                                f"the reading function of {plan.names[i]}")
+                rec.append(_Rec(i, x, a))
+                self._keep.append(keep)
         m = len(comps)
         self._ops = (_Op * max(1, len(ops)))(*ops)
         self._inputs = (_Input * max(1, len(inputs)))(*inputs)
         self._rec = (_Rec * max(1, len(rec)))(*rec)
-        self._do_step = (_vp * max(1, m))(*[_function_address(f, f"fmi2DoStep of {n}")
-                                            for f, n in zip(plan.do_step, plan.names)])
+        steps = [_step_function(f, f"the step function of {n}") for f, n in zip(plan.do_step, plan.names)]
+        self._versions = (_int * max(1, m))(*[v for _, v in steps])
+        self._do_step = (_vp * max(1, m))(*[a for a, _ in steps])
         self._components = (_vp * max(1, m))(*comps)
         if plan.rows.ndim != 2 or plan.times.ndim != 1:
             raise FastLoopUnsupported("plan.rows must be 2-D and plan.times 1-D")
         self.c = _Plan(
-            n_ops=len(ops), ops=self._ops, n_fmus=m, do_step=self._do_step, components=self._components,
+            n_ops=len(ops), ops=self._ops, n_fmus=m, do_step=self._do_step, versions=self._versions,
+            components=self._components,
             n_inputs=len(inputs), inputs=self._inputs, n_rec=len(rec), rec=self._rec,
             t0=plan.t0, h=plan.h, bound=plan.bound, n_steps=plan.n_steps, record_every=plan.record_every,
             n_cols=plan.rows.shape[1], stats_from=plan.stats_from,
@@ -230,5 +266,6 @@ def advance_fast(plan: Any, k_begin: int, k_end: int):
     if s.reason != 0:
         return Stop(int(s.k), REASONS[s.reason], int(s.instance))
     # an exchange call reports the ctypes function's own name, as the Python loop does
-    call = cplan.op_names[s.op] if s.op >= 0 else CALLS[s.call]
+    calls = CALLS3 if cplan._versions[int(s.instance)] == 3 else CALLS
+    call = cplan.op_names[s.op] if s.op >= 0 else calls[s.call]
     return Stop(int(s.k), "fmi-status", int(s.instance), call, int(s.status))

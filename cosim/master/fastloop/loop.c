@@ -1,7 +1,10 @@
 /*
  * loop.c -- the co-simulation master's stepping loop in C: cosim.master.cosimulation.advance, statement for
- * statement, over the same pre-resolved value references and buffers, calling the FMUs' fmi2*
- * functions through their function pointers.
+ * statement, over the same pre-resolved value references and buffers, calling the FMUs' FMI
+ * functions through their function pointers: fmi2GetReal/fmi2SetReal/fmi2DoStep of an FMI 2.0
+ * FMU, fmi3GetFloat64/fmi3SetFloat64/fmi3DoStep of an FMI 3.0 one (whose value references name
+ * arrays: a transfer reads or writes the arrays it names, straight into the master's buffer when
+ * they are its values in order, else through the arrays' buffer tmp and the picks).
  *
  * At each communication point k (t_k = t0 + k h from the integer k):
  *   1. the exchange: ops[0..n_ops), each an fmi2GetReal into a slice of an input buffer or an
@@ -25,30 +28,42 @@
 typedef int (*fl_get_real)(void *c, const unsigned int *vr, size_t nvr, double *value);
 typedef int (*fl_set_real)(void *c, const unsigned int *vr, size_t nvr, const double *value);
 typedef int (*fl_do_step)(void *c, double t, double h, int no_set_prior);
+typedef int (*fl3_get)(void *c, const unsigned int *vr, size_t nvr, double *value, size_t n_values);
+typedef int (*fl3_set)(void *c, const unsigned int *vr, size_t nvr, const double *value, size_t n_values);
+typedef int (*fl3_do_step)(void *c, double t, double h, _Bool no_set_prior, _Bool *event,
+                           _Bool *terminate, _Bool *early, double *last);
 
 /* what Stop.reason / Stop.call mean; the Python side holds the matching name tables */
 enum { FL_FMI_STATUS = 0, FL_NON_FINITE = 1, FL_BOUND = 2 };
 enum { FL_CALL_NONE = 0, FL_CALL_GET = 1, FL_CALL_SET = 2, FL_CALL_DO_STEP = 3 };
 
+/* one read or write of an instance's values: n values of buf.  FMI 2.0: vr[0..n) are theirs.
+   FMI 3.0: vr[0..n_vr) name arrays of n_values elements, which are buf itself (tmp NULL) or
+   tmp, in which buf's value i is element picks[i] */
+typedef struct {
+    int version;
+    void *fn;
+    void *component;
+    const unsigned int *vr;
+    size_t n_vr;
+    double *buf;
+    size_t n;
+    size_t n_values;
+    double *tmp;
+    const long long *picks;
+} fl_xfer;
+
 /* one exchange operation: kind FL_CALL_GET (transfer into buf) or FL_CALL_SET (set buf) */
 typedef struct {
     int kind;
     int instance;
-    void *fn;
-    void *component;
-    const unsigned int *vr;
-    size_t n;
-    double *buf;
+    fl_xfer x;
 } fl_op;
 
 /* the recorded variables of one instance, and the first column they fill */
 typedef struct {
     int instance;
-    void *fn;
-    void *component;
-    const unsigned int *vr;
-    size_t n;
-    double *buf;
+    fl_xfer x;
     long long col;
 } fl_rec;
 
@@ -66,6 +81,7 @@ typedef struct {
     const fl_op *ops;
     int n_fmus;
     void *const *do_step;
+    const int *versions;   /* of each FMU: 2 or 3 */
     void *const *components;
     int n_inputs;
     const fl_input *inputs;
@@ -118,6 +134,28 @@ static int fl_check(const double *v, size_t n, double bound)
     return FL_BOUND;
 }
 
+static int fl_read(const fl_xfer *x)
+{
+    size_t m;
+    int st;
+    if (x->version == 2) return ((fl_get_real)x->fn)(x->component, x->vr, x->n, x->buf);
+    if (x->tmp == NULL) return ((fl3_get)x->fn)(x->component, x->vr, x->n_vr, x->buf, x->n_values);
+    st = ((fl3_get)x->fn)(x->component, x->vr, x->n_vr, x->tmp, x->n_values);
+    if (st <= 1) {
+        for (m = 0; m < x->n; m++) x->buf[m] = x->tmp[x->picks[m]];
+    }
+    return st;
+}
+
+static int fl_write(const fl_xfer *x)
+{
+    size_t m;
+    if (x->version == 2) return ((fl_set_real)x->fn)(x->component, x->vr, x->n, x->buf);
+    if (x->tmp == NULL) return ((fl3_set)x->fn)(x->component, x->vr, x->n_vr, x->buf, x->n_values);
+    for (m = 0; m < x->n; m++) x->tmp[x->picks[m]] = x->buf[m];
+    return ((fl3_set)x->fn)(x->component, x->vr, x->n_vr, x->tmp, x->n_values);
+}
+
 int fl_advance(fl_plan *p, long long k_begin, long long k_end, fl_stop *stop)
 {
     const double t0 = p->t0, h = p->h, bound = p->bound;
@@ -129,11 +167,7 @@ int fl_advance(fl_plan *p, long long k_begin, long long k_end, fl_stop *stop)
     for (k = k_begin; k < k_end; k++, phase = (phase + 1 == every) ? 0 : phase + 1) {
         for (i = 0; i < p->n_ops; i++) {
             const fl_op *op = &p->ops[i];
-            if (op->kind == FL_CALL_GET) {
-                st = ((fl_get_real)op->fn)(op->component, op->vr, op->n, op->buf);
-            } else {
-                st = ((fl_set_real)op->fn)(op->component, op->vr, op->n, op->buf);
-            }
+            st = op->kind == FL_CALL_GET ? fl_read(&op->x) : fl_write(&op->x);
             if (st > 1) return fl_stopped(stop, k, FL_FMI_STATUS, op->instance, op->kind, st, i);
         }
         if (p->stats_from <= n_steps) {  /* the same operations, in the same order, as the Python loop */
@@ -165,11 +199,11 @@ int fl_advance(fl_plan *p, long long k_begin, long long k_end, fl_stop *stop)
             for (i = 0; i < p->n_rec; i++) {
                 const fl_rec *r = &p->rec[i];
                 size_t m;
-                st = ((fl_get_real)r->fn)(r->component, r->vr, r->n, r->buf);
+                st = fl_read(&r->x);
                 if (st > 1) return fl_stopped(stop, k, FL_FMI_STATUS, r->instance, FL_CALL_GET, st, -1);
-                why = fl_check(r->buf, r->n, bound);
+                why = fl_check(r->x.buf, r->x.n, bound);
                 if (why) return fl_stopped(stop, k, why, r->instance, FL_CALL_NONE, 0, -1);
-                for (m = 0; m < r->n; m++) row[r->col + (long long)m] = r->buf[m];
+                for (m = 0; m < r->x.n; m++) row[r->col + (long long)m] = r->x.buf[m];
             }
             p->times[j] = t0 + (double)k * h;
             p->n_rows = j + 1;
@@ -177,7 +211,14 @@ int fl_advance(fl_plan *p, long long k_begin, long long k_end, fl_stop *stop)
         if (k < n_steps) {
             const double t = t0 + (double)k * h;
             for (i = 0; i < p->n_fmus; i++) {
-                st = ((fl_do_step)p->do_step[i])(p->components[i], t, h, 1);
+                if (p->versions[i] == 2) {
+                    st = ((fl_do_step)p->do_step[i])(p->components[i], t, h, 1);
+                } else {
+                    _Bool event, terminate, early;
+                    double last;
+                    st = ((fl3_do_step)p->do_step[i])(p->components[i], t, h, 1, &event, &terminate,
+                                                      &early, &last);
+                }
                 if (st > 1) return fl_stopped(stop, k, FL_FMI_STATUS, i, FL_CALL_DO_STEP, st, -1);
             }
         }
@@ -191,7 +232,7 @@ size_t fl_layout(int what)
 {
     switch (what) {
     case 0: return sizeof(fl_op);
-    case 1: return offsetof(fl_op, buf);
+    case 1: return offsetof(fl_op, x) + offsetof(fl_xfer, picks);
     case 2: return sizeof(fl_rec);
     case 3: return offsetof(fl_rec, col);
     case 4: return sizeof(fl_input);
@@ -202,6 +243,7 @@ size_t fl_layout(int what)
     case 9: return offsetof(fl_stop, op);
     case 10: return offsetof(fl_plan, stats);
     case 11: return offsetof(fl_input, off);
+    case 12: return offsetof(fl_plan, components);
     default: return 0;
     }
 }
