@@ -103,25 +103,22 @@ def _split(row: FmuVariable) -> tuple[str, tuple[int, ...]]:
     return base, idx
 
 
-def n_joints(spec: ModelSpec) -> int:
+def n_joints(spec: ModelSpec) -> int | None:
     """The number of joints: the length of the spec's ``q`` (an output of the plant, an input of
-    the controllers).
+    the controllers); ``None`` for a model without joint angles, whose FMI 3.0 FMU then has no
+    structural parameter (its arrays have fixed sizes).
 
     Raises
     ------
     fmu_src.errors.SpecError
-        The spec has no variable ``q[1] .. q[n]`` (an FMI 3.0 FMU of this packager needs it for
-        the structural parameter ``n``).
+        The spec has a variable named ``n`` (the structural parameter's name).
     """
     names = [v.name for v in (*spec.inputs, *spec.outputs)]
     n = sum(1 for name in names if re.fullmatch(r"q\[[0-9]+\]", name))
-    if n == 0:
-        raise SpecError(f"{spec.model_identifier}: an FMI 3.0 FMU needs the joint angles q[1] .. "
-                        "q[n] among the inputs or outputs (they give the structural parameter n)")
     if any(v.name == N_NAME for v in (*spec.parameters, *spec.inputs, *spec.outputs, *spec.states)):
         raise SpecError(f"{spec.model_identifier}: variable name 'n' is reserved for the FMI 3.0 "
                         "structural parameter; rename it")
-    return n
+    return n or None
 
 
 def fmi3_arrays(table: tuple[FmuVariable, ...]) -> tuple[Fmi3Array, ...]:
@@ -331,9 +328,10 @@ def model_description_xml(spec: ModelSpec, table: tuple[FmuVariable, ...], gener
     parts.append(f'  <DefaultExperiment startTime="0.0" stopTime="{spec.default_stop_time!r}" '
                  f'stepSize="{spec.default_step!r}"/>')
     parts.append("  <ModelVariables>")
-    parts.append(f'    <UInt64 name="{N_NAME}" valueReference="{N_VR}" description="number of joints '
-                 f'of the arm (the length of q, qd, tau); fixed at build time: the binary accepts '
-                 f'only {n}" causality="structuralParameter" variability="fixed" start="{n}"/>')
+    if n is not None:
+        parts.append(f'    <UInt64 name="{N_NAME}" valueReference="{N_VR}" description="number of joints '
+                     f'of the arm (the length of q, qd, tau); fixed at build time: the binary accepts '
+                     f'only {n}" causality="structuralParameter" variability="fixed" start="{n}"/>')
     parts.append(f'    <Float64 name="time" valueReference="{time_vr(arrays)}" description="simulation '
                  'time" causality="independent" variability="continuous" unit="s"/>')
     parts += [_variable(a, by_first, n) for a in arrays]
@@ -441,12 +439,13 @@ const fmu3_model FMU3_MODEL = {{
 """
 
 
-def spans_table(table: tuple[FmuVariable, ...], n_z: int) -> list[tuple[int, int, str | None, str]]:
+def spans_table(table: tuple[FmuVariable, ...], n_z: int, has_n: bool = True
+                ) -> list[tuple[int, int, str | None, str]]:
     """``(first row, count, name, comment)`` per FMI 3.0 value reference: ``n`` (no rows), the
     arrays (the name of an array, ``None`` for a scalar, whose row has the name), ``time`` (the
     row after the table) and, with switching points, ``event_indicator``."""
     arrays = fmi3_arrays(table)
-    out = [(0, 0, "UInt64 structural parameter n", "n")]
+    out = [(0, 0, "UInt64 structural parameter n", "n") if has_n else (0, 0, None, "no variable")]
     out += [(a.first, len(a.rows), a.name if a.dims else None, a.name) for a in arrays]
     out.append((len(table), 1, None, "time"))
     if n_z > 0:
@@ -465,13 +464,13 @@ def write_fmi3_sources(spec: ModelSpec, table: tuple[FmuVariable, ...], generate
         "casadi_int": "long long int", "casadi_real": "double"})
     cg.add(adj)
     (src / f"{mid}_adjoint_casadi.c").write_text(codegen._unguard(cg.dump()))
-    spans = spans_table(table, generated.n_z)
+    spans = spans_table(table, generated.n_z, n_joints(spec) is not None)
     rows = "\n".join(
         f"    /* vr {vr}: {comment} */ {{{first}u, {count}u, "
         f"{'NULL' if name is None else json.dumps(name)}}},"
         for vr, (first, count, name, comment) in enumerate(spans))
     glue = _GLUE.format(mid=mid, n_spans=len(spans), rows=rows, f_adj=adj.name(),
-                        n=n_joints(spec), sz_arg=max(adj.sz_arg(), 6), sz_res=max(adj.sz_res(), 3),
+                        n=n_joints(spec) or 0, sz_arg=max(adj.sz_arg(), 6), sz_res=max(adj.sz_res(), 3),
                         sz_iw=adj.sz_iw(), sz_w=adj.sz_w())
     (src / f"{mid}_fmi3.c").write_text(glue)
     return [f"{mid}_fmi3.c"]

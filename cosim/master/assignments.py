@@ -10,8 +10,11 @@ One vocabulary for every command and the Python API: the FMU variable names.
 ``arnn.k_M=10``
     A controller by its CLI name (:mod:`cosim.registry`): only the runs with that controller.
     ``controller.`` means the controller of every run that has the parameter.
+``controller.integrator=euler``, ``arnn-servo.projection=false``
+    A discrete parameter by the name of its value: an Enumeration's item (``rk4``, ``euler``; its
+    integer value works too), a Boolean's ``true`` or ``false`` (or 1, 0).
 
-:func:`parse` checks the syntax (a finite number for every value); :meth:`Catalogue.expand`
+:func:`parse` checks the syntax (a finite number or a word for every value); :meth:`Catalogue.expand`
 checks the name (an unknown or misspelt one gets the closest known names), the count, and the
 range of every value with the project's one range check (:class:`fmu_src.ranges.Range`).
 """
@@ -27,9 +30,10 @@ from dataclasses import dataclass
 from cosim.errors import ParameterError
 from fmu_src.ranges import Range
 
-_ASSIGNMENT = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\.([A-Za-z_][A-Za-z0-9_]*(?:\[[0-9]+(?:,[0-9]+)*\])?)"
+_ASSIGNMENT = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_-]*)\.([A-Za-z_][A-Za-z0-9_]*(?:\[[0-9]+(?:,[0-9]+)*\])?)"
                          r"\s*=\s*(.+?)\s*$")
 _INDEXED = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\[([0-9]+)\]$")
+_WORD = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 EXAMPLE = "plant.m[3]=2.0, controller.L2=40 (every joint) or controller.L2=40,60,60"
 
 
@@ -44,14 +48,15 @@ class Assignment:
     name
         An FMU parameter name (``"m[3]"``) or the base name of a vector parameter (``"L2"``).
     values
-        The finite values given, in order.
+        The values given, in order: finite numbers, or words (the value names of a discrete
+        parameter).
     text
         The assignment as written, for messages.
     """
 
     target: str
     name: str
-    values: tuple[float, ...]
+    values: tuple[float | str, ...]
     text: str
 
 
@@ -66,6 +71,15 @@ def parse_number(text: str, what: str) -> float:
     return x
 
 
+def _is_word(text: str) -> bool:
+    """A value name (``euler``, ``false``), not a number (``nan`` and ``inf`` are numbers)."""
+    try:
+        float(text)
+    except ValueError:
+        return bool(_WORD.match(text.strip()))
+    return False
+
+
 def parse(text: str) -> Assignment:
     """Parse ``"target.name=value[,value...]"``.
 
@@ -78,7 +92,8 @@ def parse(text: str) -> Assignment:
     if not m:
         raise ParameterError(f"parameter assignment {text!r} must read instance.name=value, for example {EXAMPLE}")
     target, name, rhs = m.groups()
-    values = tuple(parse_number(v, f"parameter assignment {text!r}") for v in rhs.split(","))
+    values = tuple(v.strip() if _is_word(v) else parse_number(v, f"parameter assignment {text!r}")
+                   for v in rhs.split(","))
     return Assignment(target, name, values, text.strip())
 
 
@@ -104,7 +119,8 @@ class Catalogue:
     owner
         The FMU's model identifier, for messages.
     parameters
-        FMU parameter name -> accepted range, in declaration order.
+        FMU parameter name -> accepted values (a :class:`fmu_src.ranges.Range`, or the
+        :class:`fmu_src.ranges.Choice` of a Boolean or Enumeration), in declaration order.
     others
         Names of the FMU's other variables -> their causality (``"output"``, ``"input"``, ...),
         so that a misdirected name gets a precise message.
@@ -131,13 +147,19 @@ class Catalogue:
     @classmethod
     def of_description(cls, md) -> Catalogue:
         """From an FMU's model description (``fmpy.read_model_description``): ``min``/``max``
-        as inclusive bounds, Real parameters only."""
+        as inclusive bounds of a Real, the values of a Boolean or Enumeration."""
+        from fmu_src.ranges import Choice
+
         params, others = {}, {}
         for v in md.modelVariables:
             if v.causality == "parameter" and v.type == "Real":
                 lo = None if v.min in (None, "") else float(v.min)
                 hi = None if v.max in (None, "") else float(v.max)
                 params[v.name] = Range(lo, hi)
+            elif v.causality == "parameter" and v.type == "Boolean":
+                params[v.name] = Choice.of_boolean()
+            elif v.causality == "parameter" and v.type == "Enumeration" and v.declaredType is not None:
+                params[v.name] = Choice(tuple((i.name, int(i.value)) for i in v.declaredType.items))
             else:
                 others[v.name] = v.causality
         return cls(md.modelName if not getattr(md, "coSimulation", None)

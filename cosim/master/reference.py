@@ -55,12 +55,13 @@ from cosim.results.result import Divergence, SimulationResult, qualified, split_
 MAX_STEP_NAME = "max_internal_step"
 #: The FMUs' runtime parameter choosing the internal rule: 0 = RK4 (default), 1 = explicit Euler.
 INTEGRATOR_NAME = "integrator"
-_EPS = np.finfo(float).eps
 
 
 def internal_steps(h: float, max_internal_step: float) -> int:
-    """``N = ceil(h / max_internal_step)`` with the runtime's guard of 8 ulps (fmu_runtime.c)."""
-    return max(1, int(math.ceil((h / max_internal_step) * (1.0 - 8.0 * _EPS))))
+    """``N = ceil(h / max_internal_step (1 - 1e-9))``: the runtime's relative guard
+    (``FMU_STEP_GUARD`` in fmu_runtime.c), so an h a few ulp above a multiple of the internal step
+    takes that multiple."""
+    return max(1, int(math.ceil((h / max_internal_step) * (1.0 - 1e-9))))
 
 
 @dataclass
@@ -85,8 +86,9 @@ def _models(specs: Mapping[str, object], parameters: Mapping[str, Mapping[str, f
         values = dict(parameters.get(name, {}))
         mis = float(values.pop(MAX_STEP_NAME, spec.default_max_internal_step))
         integrator = values.pop(INTEGRATOR_NAME, 0.0)
+        integrator = {"rk4": 0, "euler": 1}.get(str(integrator).lower(), integrator)
         if integrator not in (0, 1):
-            raise ParameterError(f"{name}.{INTEGRATOR_NAME} = {integrator!r} is not 0 (RK4) or 1 (explicit Euler)")
+            raise ParameterError(f"{name}.{INTEGRATOR_NAME} = {integrator!r} is not rk4 (0) or euler (1)")
         pnames = [v.name for v in spec.parameters]
         bad = set(values) - set(pnames)
         if bad:

@@ -322,6 +322,10 @@ static fmi3Status structural(fmu_instance *inst, const char *function,
     if (vr == NULL) return (fmi3Status)fmu_fail(inst, "%s: argument valueReferences[] is NULL", function);
     if (values == NULL) return (fmi3Status)fmu_fail(inst, "%s: argument values[] is NULL", function);
     for (i = 0; i < nvr; i++) {
+        if (FMU3_MODEL.n_joints == 0) {
+            return (fmi3Status)fmu_fail(inst, "%s: unknown value reference %u: this FMU has no UInt64 "
+                                        "variables", function, (unsigned)vr[i]);
+        }
         if (vr[i] != 0) {
             return (fmi3Status)fmu_fail(inst, "%s: unknown value reference %u: the only UInt64 "
                                         "variable is the structural parameter n (vr 0)", function,

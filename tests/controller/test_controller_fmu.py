@@ -103,7 +103,13 @@ class Instance:
             self.fmu.exitInitializationMode()
 
     def set(self, values: dict[str, float]) -> None:
-        self.fmu.setReal([self.vr[k] for k in values], list(values.values()))
+        types = {v.name: v.type for v in self.md.modelVariables}
+        reals = {k: v for k, v in values.items() if types[k] == "Real"}
+        switches = {k: v for k, v in values.items() if types[k] == "Boolean"}  # the on/off switches
+        if reals:
+            self.fmu.setReal([self.vr[k] for k in reals], list(reals.values()))
+        if switches:
+            self.fmu.setBoolean([self.vr[k] for k in switches], [bool(v) for v in switches.values()])
 
     def get(self, names) -> np.ndarray:
         return np.array(self.fmu.getReal([self.vr[k] for k in names]))
@@ -261,8 +267,7 @@ def test_non_finite_inputs_are_refused(fmus, identifier, bad):
     ("rbf_width", 0.0, "> 0"), ("k_M", -1.0, ">= 0"), ("L1[2]", 0.0, "> 0"), ("eta_P[3]", -0.1, ">= 0"),
     ("tau_limit", -5.0, ">= 0"), ("filter_omega", 0.0, "> 0"), ("filter_omega", float("nan"), "> 0"),
     ("filter_zeta", -1.0, "> 0"), ("tau_max[2]", 0.0, "> 0"), ("tau_max[3]", float("nan"), "> 0"),
-    ("W_max_M", 0.0, "> 0"), ("projection_tolerance", 1.5, "in (0, 1]"),
-    ("command_filter", 2.0, "in [0, 1]"), ("saturation", -1.0, "in [0, 1]")])
+    ("W_max_M", 0.0, "> 0"), ("projection_tolerance", 1.5, "in (0, 1]")])
 def test_out_of_range_parameters_are_refused_with_a_message(fmus, name, value, range_text):
     inst = Instance(fmus["ARNNServoController"], init=False)
     try:
@@ -271,6 +276,19 @@ def test_out_of_range_parameters_are_refused_with_a_message(fmus, name, value, r
             inst.fmu.enterInitializationMode()
             inst.fmu.exitInitializationMode()
         assert any(name in m and f"must be {range_text}" in m for m in inst.messages), inst.messages
+    finally:
+        inst.close()
+
+
+@pytest.mark.parametrize("name", ["command_filter", "projection", "saturation"])
+def test_the_switches_are_booleans(fmus, name):
+    """An on/off switch is an FMI Boolean: fmi2SetReal refuses it and names the Boolean setter."""
+    inst = Instance(fmus["ARNNServoController"], init=False)
+    try:
+        assert next(v.type for v in inst.md.modelVariables if v.name == name) == "Boolean"
+        with pytest.raises(Exception):
+            inst.fmu.setReal([inst.vr[name]], [1.0])
+        assert any(f"Boolean variable {name}" in m and "fmi2SetBoolean" in m for m in inst.messages), inst.messages
     finally:
         inst.close()
 

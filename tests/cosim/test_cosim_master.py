@@ -246,9 +246,9 @@ def test_debug_logging_turns_on_the_fmus_call_traces(toy_fmus):
     for debug in (False, True):
         fmu = load_fmu(toy_fmus["plant"])
         inst = FMUInstance(fmu, "plant", debug_logging=debug)
-        inst.slave.setupExperiment(startTime=0.0)
-        inst.slave.enterInitializationMode()
-        inst.slave.exitInitializationMode()
+        inst.setup_experiment(0.0, None)
+        inst.enter_initialization_mode()
+        inst.exit_initialization_mode()
         categories[debug] = {cat for _, cat, _ in inst.log}
         inst.free(terminate=True)
         fmu.close()

@@ -104,7 +104,7 @@ def test_python_stand_ins_for_fmi_functions_are_unsupported(toy_fmus, fast_libra
     plan = _toy_plan(toy_fmus)
     plan.do_step = [lambda *a: 0 for _ in plan.do_step]
     plan._fastloop = None
-    with pytest.raises(FastLoopUnsupported, match="fmi2DoStep of plant is function, not a C function pointer"):
+    with pytest.raises(FastLoopUnsupported, match="the step function of plant is function, not a C function pointer"):
         advance_fast(plan, 0, 1)
 
 

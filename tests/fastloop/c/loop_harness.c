@@ -47,18 +47,21 @@ int main(int argc, char **argv)
     double *rows = (double *)malloc((size_t)rows_cap * 4 * sizeof(double));
     unsigned int rec_vr[2] = {0, 1};
     /* Gauss-Seidel: get y of FMU 0 into FMU 1's input, set FMU 1, get y of FMU 1 into FMU 0's, set FMU 0 */
+    /* FMI 2.0 transfers: version, function, component, vr, n_vr, buf, n, n_values, no tmp, no picks */
     fl_op ops[4] = {
-        {FL_CALL_GET, 0, (void *)get_real, &f[0], &vr_y, 1, in1},
-        {FL_CALL_SET, 1, (void *)set_real, &f[1], &vr_u, 1, in1},
-        {FL_CALL_GET, 1, (void *)get_real, &f[1], &vr_y, 1, in0},
-        {FL_CALL_SET, 0, (void *)set_real, &f[0], &vr_u, 1, in0},
+        {FL_CALL_GET, 0, {2, (void *)get_real, &f[0], &vr_y, 1, in1, 1, 1, NULL, NULL}},
+        {FL_CALL_SET, 1, {2, (void *)set_real, &f[1], &vr_u, 1, in1, 1, 1, NULL, NULL}},
+        {FL_CALL_GET, 1, {2, (void *)get_real, &f[1], &vr_y, 1, in0, 1, 1, NULL, NULL}},
+        {FL_CALL_SET, 0, {2, (void *)set_real, &f[0], &vr_u, 1, in0, 1, 1, NULL, NULL}},
     };
     void *steps[2] = {(void *)do_step, (void *)do_step};
+    int versions[2] = {2, 2};
     void *comps[2] = {&f[0], &f[1]};
     fl_input inputs[2] = {{0, 1, in0, 0}, {1, 1, in1, 1}};
     double stats[12] = {0};
-    fl_rec rec[2] = {{0, (void *)get_real, &f[0], rec_vr, 2, rec0, 0}, {1, (void *)get_real, &f[1], rec_vr, 2, rec1, 2}};
-    fl_plan p = {4, ops, 2, steps, comps, 2, inputs, 2, rec, 0.5, 0.25, 1e6, n_steps, every,
+    fl_rec rec[2] = {{0, {2, (void *)get_real, &f[0], rec_vr, 2, rec0, 2, 2, NULL, NULL}, 0},
+                     {1, {2, (void *)get_real, &f[1], rec_vr, 2, rec1, 2, 2, NULL, NULL}, 2}};
+    fl_plan p = {4, ops, 2, steps, versions, comps, 2, inputs, 2, rec, 0.5, 0.25, 1e6, n_steps, every,
                  times, rows, 4, 0, n_steps + 1, stats};  /* no statistics window */
     fl_stop stop;
     long long j, k;
