@@ -85,6 +85,13 @@ static void logger_adapter(void *env, const char *name, fmu_status status, const
     if (!(inst->s.machine_state & (mask))) return (fmi2Status)fmu_refuse(inst, function); \
     fmu_log(inst, FMU_OK, LOG_CALLS, "%s", function)
 
+/* The start of the exchange's entry points (get, set and step of Real values): the same checks,
+   the call's trace left to the runtime, which logs it apart from its fast path. */
+#define BEGIN_EXCHANGE(function, mask) \
+    fmu_instance *inst = (fmu_instance *)c; \
+    if (inst == NULL) return fmi2Error; \
+    if (!(inst->s.machine_state & (mask))) return (fmi2Status)fmu_refuse(inst, function)
+
 /* ------------------------------------------------------------------------------------------ */
 /* Common functions                                                                           */
 /* ------------------------------------------------------------------------------------------ */
@@ -182,7 +189,7 @@ fmi2Status fmi2Reset(fmi2Component c)
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                        fmi2Real value[])
 {
-    BEGIN("fmi2GetReal", MASK_Get);
+    BEGIN_EXCHANGE("fmi2GetReal", MASK_Get);
     return (fmi2Status)fmu_get_reals(inst, "fmi2GetReal", vr, nvr, value, nvr);
 }
 
@@ -212,7 +219,7 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                        const fmi2Real value[])
 {
-    BEGIN("fmi2SetReal", MASK_Set);
+    BEGIN_EXCHANGE("fmi2SetReal", MASK_Set);
     return (fmi2Status)fmu_set_reals(inst, "fmi2SetReal", vr, nvr, value, nvr);
 }
 
@@ -408,7 +415,7 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
                       fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
-    BEGIN("fmi2DoStep", MASK_DoStep);
+    BEGIN_EXCHANGE("fmi2DoStep", MASK_DoStep);
     (void)noSetFMUStatePriorToCurrentPoint;
     return (fmi2Status)fmu_do_step(inst, "fmi2DoStep", currentCommunicationPoint,
                                    communicationStepSize);

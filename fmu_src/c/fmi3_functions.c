@@ -88,6 +88,13 @@ static void logger_adapter(void *env, const char *name, fmu_status status, const
     if (!(inst->s.machine_state & (mask))) return (fmi3Status)fmu_refuse(inst, function); \
     fmu_log(inst, FMU_OK, LOG_CALLS, "%s", function)
 
+/* The start of the exchange's entry points (get, set and step of Real values): the same checks,
+   the call's trace left to the runtime, which logs it apart from its fast path. */
+#define BEGIN_EXCHANGE(function, mask) \
+    fmu_instance *inst = (fmu_instance *)instance; \
+    if (inst == NULL) return fmi3Error; \
+    if (!(inst->s.machine_state & (mask))) return (fmi3Status)fmu_refuse(inst, function)
+
 /* A call the capability flags rule out, for any instance. */
 #define UNSUPPORTED(function, reason) \
     fmu_instance *inst = (fmu_instance *)instance; \
@@ -262,7 +269,7 @@ fmi3Status fmi3Reset(fmi3Instance instance)
 fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, fmi3Float64 values[], size_t nValues)
 {
-    BEGIN("fmi3GetFloat64", MASK_Get);
+    BEGIN_EXCHANGE("fmi3GetFloat64", MASK_Get);
     return (fmi3Status)fmu_get_reals(inst, "fmi3GetFloat64", valueReferences, nValueReferences,
                                      values, nValues);
 }
@@ -270,7 +277,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
 fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, const fmi3Float64 values[], size_t nValues)
 {
-    BEGIN("fmi3SetFloat64", MASK_Set);
+    BEGIN_EXCHANGE("fmi3SetFloat64", MASK_Set);
     return (fmi3Status)fmu_set_reals(inst, "fmi3SetFloat64", valueReferences, nValueReferences,
                                      values, nValues);
 }
@@ -537,7 +544,7 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
                       fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime)
 {
     fmu_status status;
-    BEGIN("fmi3DoStep", MASK_DoStep);
+    BEGIN_EXCHANGE("fmi3DoStep", MASK_DoStep);
     (void)noSetFMUStatePriorToCurrentPoint;
     if (eventHandlingNeeded == NULL || terminateSimulation == NULL || earlyReturn == NULL
         || lastSuccessfulTime == NULL) {

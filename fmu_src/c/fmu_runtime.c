@@ -111,11 +111,10 @@ static size_t n_doubles(void)
          + m->n_z * (m->n_z + 4);                       /* the sticking solve */
 }
 
-/* Where the value of each row lives (*row_base[row])[row_index[row]]: p, u, x and r through the
-   snapshot's pointers (fmu_snapshot_copy copies values, not pointers; x is swapped by a step),
-   the derived values through the instance's buffers; what reading it needs evaluated and how it
-   may be set.  Outputs: in Co-Simulation from y_out / y_loc (or copies of a state or an input),
-   in Model Exchange from y_me (evaluated with the held modes). */
+/* Where the value of each row lives (p and u stay at their addresses: snapshots copy values, not
+   pointers; x is read through s.x, which a step swaps), what reading it needs evaluated and how
+   it may be set.  Outputs: in Co-Simulation from y_out / y_loc (or copies of a state or an
+   input), in Model Exchange from y_me (evaluated with the held modes). */
 static void fill_value_table(fmu_instance *inst)
 {
     const fmu_model *m = &FMU_MODEL;
@@ -123,25 +122,25 @@ static void fill_value_table(fmu_instance *inst)
     size_t i;
     for (i = 0; i < m->n_vars; i++) {
         const fmu_variable *v = &m->vars[i];
-        double *const *base = &inst->s.p;
-        int index = v->index;
+        double *where = NULL;
+        int state = 0;
         unsigned access = 0;
         switch (v->kind) {
-        case FMU_PARAMETER: base = &inst->s.p; access = FMU_SET_OK; break;
-        case FMU_INPUT: base = &inst->s.u; access = FMU_SET_OK | FMU_SET_INPUT; break;
-        case FMU_STATE: base = &inst->s.x; break;
-        case FMU_MAX_STEP: base = &inst->s.r; index = FMU_R_MAX_STEP; access = FMU_SET_OK; break;
-        case FMU_INTEGRATOR: base = &inst->s.r; index = FMU_R_INTEGRATOR; access = FMU_SET_OK; break;
-        case FMU_DERIVATIVE: base = &inst->xdot; access = FMU_VALID_XDOT; break;
-        case FMU_TIME: base = &inst->now_ptr; index = 0; break;
-        case FMU_INDICATOR: base = &inst->e; access = FMU_VALID_E; break;
+        case FMU_PARAMETER: where = inst->s.p + v->index; access = FMU_SET_OK; break;
+        case FMU_INPUT: where = inst->s.u + v->index; access = FMU_SET_OK | FMU_SET_INPUT; break;
+        case FMU_STATE: state = v->index; break;
+        case FMU_MAX_STEP: where = inst->s.r + FMU_R_MAX_STEP; access = FMU_SET_OK; break;
+        case FMU_INTEGRATOR: where = inst->s.r + FMU_R_INTEGRATOR; access = FMU_SET_OK; break;
+        case FMU_DERIVATIVE: where = inst->xdot + v->index; access = FMU_VALID_XDOT; break;
+        case FMU_TIME: where = &inst->now; break;
+        case FMU_INDICATOR: where = inst->e + v->index; access = FMU_VALID_E; break;
         case FMU_OUTPUT: {
             const fmu_output_source *src = &m->y_source[v->index];
-            if (src->from == FMU_FROM_STATE) { base = &inst->s.x; index = src->index; }
-            else if (src->from == FMU_FROM_INPUT) { base = &inst->s.u; index = src->index; }
-            else if (me) { base = &inst->y_me; access = FMU_VALID_Y; }
-            else if (src->from == FMU_FROM_OUT) { base = &inst->y_out; index = src->index; access = FMU_VALID_OUT; }
-            else { base = &inst->y_loc; index = src->index; access = FMU_VALID_LOC; }
+            if (src->from == FMU_FROM_STATE) state = src->index;
+            else if (src->from == FMU_FROM_INPUT) where = inst->s.u + src->index;
+            else if (me) { where = inst->y_me + v->index; access = FMU_VALID_Y; }
+            else if (src->from == FMU_FROM_OUT) { where = inst->y_out + src->index; access = FMU_VALID_OUT; }
+            else { where = inst->y_loc + src->index; access = FMU_VALID_LOC; }
             break;
         }
         default: break;
@@ -151,9 +150,24 @@ static void fill_value_table(fmu_instance *inst)
             access |= FMU_SET_CHECK;
         }
         if (v->type != FMU_REAL) access |= FMU_NOT_REAL;
-        inst->row_base[i] = base;
-        inst->row_index[i] = index;
+        if ((access & (FMU_SET_OK | FMU_SET_FIXED | FMU_SET_CHECK | FMU_NOT_REAL)) == FMU_SET_OK) {
+            access |= FMU_SET_FAST;
+        }
+        inst->value_of[i] = where;
+        inst->state_index[i] = state;
         inst->access[i] = access;
+    }
+    if (inst->spans != NULL) {
+        for (i = 0; i < inst->n_refs; i++) {
+            const fmu_span *sp = &inst->spans[i];
+            unsigned any = 0, all = ~0u, j;
+            for (j = 0; j < sp->count; j++) {
+                any |= inst->access[sp->first + j];
+                all &= inst->access[sp->first + j];
+            }
+            inst->span_any[i] = any;
+            inst->span_all[i] = sp->count > 0 ? all : 0u;
+        }
     }
 }
 
@@ -183,10 +197,11 @@ fmu_instance *fmu_instance_new(const char *name, const fmu_environment *env)
     d = (double *)env->allocate(at_least_one(n_doubles()), sizeof(double));
     inst->work_block = env->allocate(1, at_least_one(ws->n_arg * sizeof(double *)
                                                      + ws->n_res * sizeof(double *)
-                                                     + m->n_vars * sizeof(double **)
+                                                     + m->n_vars * sizeof(double *)
                                                      + ws->n_iw * sizeof(fmu_int)
                                                      + ws->n_w * sizeof(double)
                                                      + m->n_vars * sizeof(unsigned)
+                                                     + 2 * inst->n_refs * sizeof(unsigned)
                                                      + m->n_vars * sizeof(int)));
     inst->buf2 = NULL;
     inst->work2.arg = NULL;
@@ -212,7 +227,6 @@ fmu_instance *fmu_instance_new(const char *name, const fmu_environment *env)
     if (env->layer_size > 0 && env->layer != NULL) memcpy(inst->layer, env->layer, env->layer_size);
     inst->log_env = env->layer_log_env ? inst->layer : env->log_env;
     inst->states = NULL;
-    inst->now_ptr = &inst->now;
     inst->s.next = NULL;
     inst->s.p = d;
     inst->s.u = inst->s.p + m->n_p;
@@ -238,15 +252,19 @@ fmu_instance *fmu_instance_new(const char *name, const fmu_environment *env)
     wb += ws->n_arg * sizeof(double *);
     inst->work.res = (double **)(void *)wb;
     wb += ws->n_res * sizeof(double *);
-    inst->row_base = (double *const **)(void *)wb;
-    wb += m->n_vars * sizeof(double **);
+    inst->value_of = (double **)(void *)wb;
+    wb += m->n_vars * sizeof(double *);
     inst->work.iw = (fmu_int *)(void *)wb;
     wb += ws->n_iw * sizeof(fmu_int);
     inst->work.w = (double *)(void *)wb;
     wb += ws->n_w * sizeof(double);
     inst->access = (unsigned *)(void *)wb;
     wb += m->n_vars * sizeof(unsigned);
-    inst->row_index = (int *)(void *)wb;
+    inst->span_any = (unsigned *)(void *)wb;
+    wb += inst->n_refs * sizeof(unsigned);
+    inst->span_all = (unsigned *)(void *)wb;
+    wb += inst->n_refs * sizeof(unsigned);
+    inst->state_index = (int *)(void *)wb;
     if (has_work2) {
         wb = (unsigned char *)(void *)inst->work2.arg;
         wb += w2->n_arg * sizeof(double *);
@@ -324,7 +342,7 @@ void fmu_set_time(fmu_instance *inst, double t)
 
 /* c = (c_p, c_u) up to date: c_p = param(p) if a parameter changed, c_u = hold(u, p, c_p) if an
    input or a parameter changed. */
-static int update_held(fmu_instance *inst)
+static inline int update_held(fmu_instance *inst)
 {
     const fmu_model *m = &FMU_MODEL;
     if (!(inst->valid & FMU_VALID_PARAM)) {
@@ -361,12 +379,29 @@ static int evaluate_me(fmu_instance *inst, unsigned missing)
     return 0;
 }
 
+/* The Co-Simulation outputs y_out (the exchange's common evaluation), c up to date first. */
+static int evaluate_out(fmu_instance *inst)
+{
+    const fmu_model *m = &FMU_MODEL;
+    if ((~inst->valid & (FMU_VALID_HOLD | FMU_VALID_PARAM)) && update_held(inst)) return 1;
+    if (m->out(inst->now, inst->s.x, inst->s.u, inst->s.p, inst->c, inst->y_out, inst->k1, &inst->work)) {
+        return 1;
+    }
+    inst->valid |= FMU_VALID_OUT;
+    inst->k1_valid = m->n_k1 > 0;
+    return 0;
+}
+
 int fmu_evaluate(fmu_instance *inst, unsigned need)
 {
     const fmu_model *m = &FMU_MODEL;
     const double *x = inst->s.x, *u = inst->s.u, *p = inst->s.p;
     unsigned missing;
     double t;
+    if ((need & ~inst->valid) == FMU_VALID_OUT && inst->interface == FMU_CO_SIMULATION
+        && !(inst->s.machine_state & (ST_INSTANTIATED | ST_INITIALIZATION_MODE))) {
+        return evaluate_out(inst);
+    }
     if ((inst->s.machine_state & (ST_INSTANTIATED | ST_INITIALIZATION_MODE))
         && !(inst->valid & FMU_VALID_X0)) {
         /* before initialisation the states follow the parameters: x = x0(p) */
@@ -388,8 +423,8 @@ int fmu_evaluate(fmu_instance *inst, unsigned need)
         if (missing == 0) return 0;
     }
     if (inst->interface == FMU_MODEL_EXCHANGE) return evaluate_me(inst, missing);
-    if (update_held(inst)) return 1;
-    t = fmu_time(inst);
+    if ((~inst->valid & (FMU_VALID_HOLD | FMU_VALID_PARAM)) && update_held(inst)) return 1;
+    t = inst->now;
     if (missing & FMU_VALID_OUT) {
         if (m->out(t, x, u, p, inst->c, inst->y_out, inst->k1, &inst->work)) return 1;
         inst->valid |= FMU_VALID_OUT;
@@ -426,7 +461,7 @@ fmu_status fmu_check_parameters(fmu_instance *inst, const char *function)
         const fmu_variable *v = &m->vars[i];
         double value;
         if (!(inst->access[i] & FMU_SET_OK)) continue;
-        value = (*inst->row_base[i])[inst->row_index[i]];
+        value = *inst->value_of[i];
         if (!fmu_accepts(v, value)) {
             return fmu_fail(inst, "%s: variable %s (vr %u) = %.16g is not accepted: the value must be %s",
                             function, v->name, fmu_vr_of_row(inst, (unsigned)i), value, v->range);
@@ -441,7 +476,8 @@ fmu_status fmu_check_parameters(fmu_instance *inst, const char *function)
 
 static double read_row(const fmu_instance *inst, unsigned row)
 {
-    return (*inst->row_base[row])[inst->row_index[row]];
+    const double *where = inst->value_of[row];
+    return where != NULL ? *where : inst->s.x[inst->state_index[row]];
 }
 
 static const char *kind_name(fmu_kind kind)
@@ -645,7 +681,7 @@ fmu_status fmu_set_values(fmu_instance *inst, const char *function, unsigned typ
     for (i = 0, at = 0; i < nvr; i++) {
         resolve(inst, vr[i], &first, &count);
         for (j = 0; j < count; j++) {
-            (*inst->row_base[first + j])[inst->row_index[first + j]] = value_in(ctype, values, at++);
+            *inst->value_of[first + j] = value_in(ctype, values, at++);
         }
     }
     if (inputs_only) fmu_touch_inputs(inst);  /* the parameter-only held values stay valid */
@@ -653,138 +689,282 @@ fmu_status fmu_set_values(fmu_instance *inst, const char *function, unsigned typ
     return FMU_OK;
 }
 
-/* Whether every value is finite: a double is not finite exactly when its exponent bits are all
-   ones, and then (bits & EXP) + 2^52 has its top bit set; integer operations only, which the
-   compiler can vectorise (isfinite is a compare and a branch per value). */
+/* Whether every value is finite.  A few values (a plant's state): v - v is 0 exactly for a
+   finite v and NaN otherwise, so one subtraction and one addition each.  Many (the weights):
+   a double is not finite exactly when its exponent bits are all ones, and then
+   (bits & EXP) + 2^52 has its top bit set; integer operations, which the compiler vectorises. */
 static int all_finite(const double *v, size_t n)
 {
-    unsigned long long acc = 0, bits;
     size_t i;
+    if (n < 16) {
+        double acc = 0.0;
+        for (i = 0; i < n; i++) acc += v[i] - v[i];
+        return acc == 0.0;
+    } else {
+        unsigned long long acc = 0, bits;
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC unroll 4
 #endif
-    for (i = 0; i < n; i++) {
-        memcpy(&bits, v + i, sizeof bits);
-        acc |= (bits & 0x7ff0000000000000ULL) + 0x0010000000000000ULL;
+        for (i = 0; i < n; i++) {
+            memcpy(&bits, v + i, sizeof bits);
+            acc |= (bits & 0x7ff0000000000000ULL) + 0x0010000000000000ULL;
+        }
+        return (acc >> 63) == 0;
     }
-    return (acc >> 63) == 0;
 }
 
-/* The exchange of a co-simulation step: every reference a known Real (FMI 3.0: Float64 array
-   whose element count adds up).  The same evaluation and the same reads as fmu_get_values, with
-   fewer tests; anything else (before anything is evaluated or written) is left to it. */
-fmu_status fmu_get_reals(fmu_instance *inst, const char *function, const unsigned vr[],
-                         size_t nvr, double values[], size_t n_values)
+#if defined(__GNUC__) && !defined(__clang__)
+/* The exchange moves a few values per call: vectorised loops would spend more on their set-up
+   than they save. */
+#define FMU_SCALAR_LOOPS __attribute__((optimize("no-tree-vectorize")))
+#else
+#define FMU_SCALAR_LOOPS
+#endif
+
+/* The call's trace when logCalls is on. */
+static FMU_NOINLINE void log_call(const fmu_instance *inst, const char *function)
 {
-    const size_t n_refs = inst->n_refs;
-    const unsigned *access = inst->access;
-    double *const **base = inst->row_base;
-    const int *index = inst->row_index;
-    unsigned need = 0;
-    size_t i;
-    if (nvr == 0 || vr == NULL || values == NULL) goto checked;
-    if (inst->spans == NULL) {
-        for (i = 0; i < nvr; i++) {
-            if (vr[i] >= n_refs) goto checked;
-            need |= access[vr[i]];
-        }
-        if ((need & FMU_NOT_REAL) || n_values != nvr) goto checked;
-        if (fmu_update(inst, need & FMU_NEED_MASK) != 0) {
-            return fmu_fail(inst, "%s: evaluating the model outputs failed", function);
-        }
-        for (i = 0; i < nvr; i++) values[i] = (*base[vr[i]])[index[vr[i]]];
-    } else {
-        const fmu_span *spans = inst->spans;
-        size_t n = 0, at = 0;
-        unsigned j;
-        for (i = 0; i < nvr; i++) {
-            const fmu_span *sp;
-            if (vr[i] >= n_refs) goto checked;
-            sp = &spans[vr[i]];
-            for (j = 0; j < sp->count; j++) need |= access[sp->first + j];
-            n += sp->count;
-        }
-        if ((need & FMU_NOT_REAL) || n != n_values) goto checked;
-        if (fmu_update(inst, need & FMU_NEED_MASK) != 0) {
-            return fmu_fail(inst, "%s: evaluating the model outputs failed", function);
-        }
-        for (i = 0; i < nvr; i++) {
-            const fmu_span *sp = &spans[vr[i]];
-            for (j = 0; j < sp->count; j++) {
-                const unsigned r = sp->first + j;
-                values[at++] = (*base[r])[index[r]];
-            }
-        }
-    }
-    return FMU_OK;
-checked:
+    fmu_log(inst, FMU_OK, LOG_CALLS, "%s", function);
+}
+
+/*
+ * The exchange of a co-simulation step: fmu_get_reals and fmu_set_reals take the common case
+ * (every reference a known Real, FMI 3.0 arrays whose element count adds up; a set: every row a
+ * Real input or tunable parameter without a range, every value finite) with few tests, and leave
+ * everything else, before anything is evaluated or written, to fmu_get_values / fmu_set_values,
+ * so every status and message is that of the checked path.  Their only calls are tail calls to
+ * the helpers below, so the common case saves no registers.
+ */
+
+static FMU_NOINLINE fmu_status get_reals_checked(fmu_instance *inst, const char *function,
+                                                 const unsigned vr[], size_t nvr, double values[],
+                                                 size_t n_values)
+{
     return fmu_get_values(inst, function, FMU_TYPE_BIT(FMU_REAL), FMU_C_DOUBLE, vr, nvr, values,
                           n_values);
 }
 
-/* The exchange of a co-simulation step: every reference known and settable without a check (an
-   input or a tunable parameter without a range), every value finite.  Then fmu_set_values would
-   accept every value and set them in order; this path does the same with one pass of tests
-   whose outcome it combines, and leaves anything else (which it has not changed) to it, so
-   every status and message is that of the checked path. */
+static FMU_NOINLINE fmu_status set_reals_checked(fmu_instance *inst, const char *function,
+                                                 const unsigned vr[], size_t nvr,
+                                                 const double values[], size_t n_values)
+{
+    return fmu_set_values(inst, function, FMU_TYPE_BIT(FMU_REAL), FMU_C_DOUBLE, vr, nvr, values,
+                          n_values);
+}
+
+/* Read the elements the value references name (their rows known, the values up to date). */
+static void read_refs(const fmu_instance *inst, const unsigned vr[], size_t nvr, double values[])
+{
+    double *const *value_of = inst->value_of;
+    const int *state_index = inst->state_index;
+    const double *x = inst->s.x;
+    size_t i, at = 0;
+    if (inst->spans == NULL) {
+        for (i = 0; i < nvr; i++) {
+            const double *where = value_of[vr[i]];
+            values[i] = where != NULL ? *where : x[state_index[vr[i]]];
+        }
+        return;
+    }
+    for (i = 0; i < nvr; i++) {
+        const fmu_span *sp = &inst->spans[vr[i]];
+        unsigned r;
+        for (r = sp->first; r < sp->first + sp->count; r++) {
+            const double *where = value_of[r];
+            values[at++] = where != NULL ? *where : x[state_index[r]];
+        }
+    }
+}
+
+/* A read that needs evaluating first. */
+static FMU_NOINLINE fmu_status get_reals_evaluated(fmu_instance *inst, const char *function,
+                                                   const unsigned vr[], size_t nvr, double values[],
+                                                   unsigned need)
+{
+    const int common = (need & ~inst->valid) == FMU_VALID_OUT && inst->interface == FMU_CO_SIMULATION
+                       && !(inst->s.machine_state & (ST_INSTANTIATED | ST_INITIALIZATION_MODE));
+    if ((common ? evaluate_out(inst) : fmu_evaluate(inst, need)) != 0) {
+        return fmu_fail(inst, "%s: evaluating the model outputs failed", function);
+    }
+    if (inst->spans == NULL) {
+        double *const *value_of = inst->value_of;
+        size_t i;
+        for (i = 0; i < nvr; i++) {
+            const double *where = value_of[vr[i]];
+            values[i] = where != NULL ? *where : inst->s.x[inst->state_index[vr[i]]];
+        }
+        return FMU_OK;
+    }
+    read_refs(inst, vr, nvr, values);
+    return FMU_OK;
+}
+
+static FMU_NOINLINE fmu_status get_reals_logged(fmu_instance *inst, const char *function,
+                                                const unsigned vr[], size_t nvr, double values[],
+                                                size_t n_values);
+static FMU_NOINLINE fmu_status set_reals_logged(fmu_instance *inst, const char *function,
+                                                const unsigned vr[], size_t nvr,
+                                                const double values[], size_t n_values);
+
+/* FMI 2.0: value reference = row. */
+static fmu_status get_rows(fmu_instance *inst, const char *function,
+                                            const unsigned vr[], size_t nvr, double values[])
+{
+    const unsigned *access = inst->access;
+    const size_t n_refs = inst->n_refs;
+    unsigned need = 0;
+    size_t i;
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] >= n_refs) return get_reals_checked(inst, function, vr, nvr, values, nvr);
+        need |= access[vr[i]];
+    }
+    if (need & FMU_NOT_REAL) return get_reals_checked(inst, function, vr, nvr, values, nvr);
+    need &= FMU_NEED_MASK;
+    if ((need & ~inst->valid) || (inst->s.machine_state & (ST_INSTANTIATED | ST_INITIALIZATION_MODE))) {
+        return get_reals_evaluated(inst, function, vr, nvr, values, need);
+    }
+    {
+        double *const *value_of = inst->value_of;
+        const double *x = inst->s.x;
+        for (i = 0; i < nvr; i++) {
+            const double *where = value_of[vr[i]];
+            values[i] = where != NULL ? *where : x[inst->state_index[vr[i]]];
+        }
+    }
+    return FMU_OK;
+}
+
+/* FMI 3.0: value reference -> its span of rows. */
+static FMU_SCALAR_LOOPS fmu_status get_spans(fmu_instance *inst, const char *function,
+                                             const unsigned vr[], size_t nvr, double values[],
+                                             size_t n_values)
+{
+    const fmu_span *spans = inst->spans;
+    const unsigned *span_any = inst->span_any;
+    const size_t n_refs = inst->n_refs;
+    unsigned need = 0;
+    size_t i, n = 0;
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] >= n_refs || spans[vr[i]].count == 0) {
+            return get_reals_checked(inst, function, vr, nvr, values, n_values);
+        }
+        need |= span_any[vr[i]];
+        n += spans[vr[i]].count;
+    }
+    if ((need & FMU_NOT_REAL) || n != n_values) return get_reals_checked(inst, function, vr, nvr, values, n_values);
+    need &= FMU_NEED_MASK;
+    if ((need & ~inst->valid) || (inst->s.machine_state & (ST_INSTANTIATED | ST_INITIALIZATION_MODE))) {
+        return get_reals_evaluated(inst, function, vr, nvr, values, need);
+    }
+    read_refs(inst, vr, nvr, values);
+    return FMU_OK;
+}
+
+fmu_status fmu_get_reals(fmu_instance *inst, const char *function, const unsigned vr[],
+                         size_t nvr, double values[], size_t n_values)
+{
+    if (inst->log_on[LOG_CALLS]) return get_reals_logged(inst, function, vr, nvr, values, n_values);
+    if (nvr == 0 || vr == NULL || values == NULL) return get_reals_checked(inst, function, vr, nvr, values, n_values);
+    if (inst->spans != NULL) return get_spans(inst, function, vr, nvr, values, n_values);
+    if (n_values != nvr) return get_reals_checked(inst, function, vr, nvr, values, n_values);
+    return get_rows(inst, function, vr, nvr, values);
+}
+
+/* FMI 2.0: value reference = row.  A value is finite exactly when v - v is 0 (inf - inf and
+   NaN - NaN are NaN): one subtraction and one addition per value, no compare and branch. */
+static fmu_status set_rows(fmu_instance *inst, const char *function,
+                                            const unsigned vr[], size_t nvr, const double values[])
+{
+    const unsigned *access = inst->access;
+    const size_t n_refs = inst->n_refs;
+    unsigned all = FMU_SET_FAST | FMU_SET_INPUT;
+    double finite = 0.0;
+    size_t i;
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] >= n_refs) return set_reals_checked(inst, function, vr, nvr, values, nvr);
+        all &= access[vr[i]];
+        finite += values[i] - values[i];
+    }
+    if (!(all & FMU_SET_FAST) || finite != 0.0
+        || ((inst->s.machine_state & ST_CONTINUOUS_TIME_MODE) && !(all & FMU_SET_INPUT))) {
+        return set_reals_checked(inst, function, vr, nvr, values, nvr);
+    }
+    {
+        double *const *value_of = inst->value_of;
+        for (i = 0; i < nvr; i++) *value_of[vr[i]] = values[i];
+    }
+    /* fmu_touch_inputs or fmu_touch: inputs only leave c_p = param(p) valid */
+    inst->valid &= (all & FMU_SET_INPUT) ? FMU_VALID_PARAM : 0u;
+    inst->k1_valid = 0;
+    return FMU_OK;
+}
+
+/* FMI 3.0: value reference -> its span of rows. */
+static FMU_SCALAR_LOOPS fmu_status set_spans(fmu_instance *inst, const char *function,
+                                             const unsigned vr[], size_t nvr, const double values[],
+                                             size_t n_values)
+{
+    const fmu_span *spans = inst->spans;
+    const unsigned *span_all = inst->span_all;
+    const size_t n_refs = inst->n_refs;
+    unsigned all = FMU_SET_FAST | FMU_SET_INPUT;
+    double finite = 0.0;
+    size_t i, n = 0, at = 0;
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] >= n_refs) return set_reals_checked(inst, function, vr, nvr, values, n_values);
+        all &= span_all[vr[i]];
+        n += spans[vr[i]].count;
+    }
+    if (!(all & FMU_SET_FAST) || n != n_values) return set_reals_checked(inst, function, vr, nvr, values, n_values);
+    for (i = 0; i < n; i++) finite += values[i] - values[i];
+    if (finite != 0.0 || ((inst->s.machine_state & ST_CONTINUOUS_TIME_MODE) && !(all & FMU_SET_INPUT))) {
+        return set_reals_checked(inst, function, vr, nvr, values, n_values);
+    }
+    {
+        double *const *value_of = inst->value_of;
+        for (i = 0; i < nvr; i++) {
+            const fmu_span *sp = &spans[vr[i]];
+            unsigned r;
+            for (r = sp->first; r < sp->first + sp->count; r++) *value_of[r] = values[at++];
+        }
+    }
+    inst->valid &= (all & FMU_SET_INPUT) ? FMU_VALID_PARAM : 0u;
+    inst->k1_valid = 0;
+    return FMU_OK;
+}
+
 fmu_status fmu_set_reals(fmu_instance *inst, const char *function, const unsigned vr[],
                          size_t nvr, const double values[], size_t n_values)
 {
-    const fmu_span *spans = inst->spans;
-    const size_t n_refs = inst->n_refs;
-    const unsigned *access = inst->access;
-    double *const **base = inst->row_base;
-    const int *index = inst->row_index;
-    unsigned all = FMU_SET_OK | FMU_SET_INPUT, any = 0;
-    size_t i, n = 0;
-    if (nvr == 0 || vr == NULL || values == NULL) goto checked;
-    if (spans == NULL) {
-        for (i = 0; i < nvr; i++) {
-            unsigned a;
-            if (vr[i] >= n_refs) goto checked;
-            a = access[vr[i]];
-            all &= a;
-            any |= a;
-        }
-        n = nvr;
-    } else {
-        unsigned j;
-        for (i = 0; i < nvr; i++) {
-            const fmu_span *sp;
-            if (vr[i] >= n_refs) goto checked;
-            sp = &spans[vr[i]];
-            for (j = 0; j < sp->count; j++) {
-                const unsigned a = access[sp->first + j];
-                all &= a;
-                any |= a;
-            }
-            n += sp->count;
-        }
-    }
-    if (!(all & FMU_SET_OK) || (any & (FMU_SET_FIXED | FMU_SET_CHECK | FMU_NOT_REAL)) || n != n_values
-        || !all_finite(values, n)
-        || ((inst->s.machine_state & ST_CONTINUOUS_TIME_MODE) && !(all & FMU_SET_INPUT))) {
-        goto checked;
-    }
-    if (spans == NULL) {
-        for (i = 0; i < nvr; i++) (*base[vr[i]])[index[vr[i]]] = values[i];
-    } else {
-        size_t at = 0;
-        unsigned j;
-        for (i = 0; i < nvr; i++) {
-            const fmu_span *sp = &spans[vr[i]];
-            for (j = 0; j < sp->count; j++) {
-                const unsigned r = sp->first + j;
-                (*base[r])[index[r]] = values[at++];
-            }
-        }
-    }
-    if (all & FMU_SET_INPUT) fmu_touch_inputs(inst);
-    else fmu_touch(inst);
-    return FMU_OK;
-checked:
-    return fmu_set_values(inst, function, FMU_TYPE_BIT(FMU_REAL), FMU_C_DOUBLE, vr, nvr, values,
-                          n_values);
+    if (inst->log_on[LOG_CALLS]) return set_reals_logged(inst, function, vr, nvr, values, n_values);
+    if (nvr == 0 || vr == NULL || values == NULL) return set_reals_checked(inst, function, vr, nvr, values, n_values);
+    if (inst->spans != NULL) return set_spans(inst, function, vr, nvr, values, n_values);
+    if (n_values != nvr) return set_reals_checked(inst, function, vr, nvr, values, n_values);
+    return set_rows(inst, function, vr, nvr, values);
+}
+
+static FMU_NOINLINE fmu_status get_reals_logged(fmu_instance *inst, const char *function,
+                                                const unsigned vr[], size_t nvr, double values[],
+                                                size_t n_values)
+{
+    fmu_status status;
+    log_call(inst, function);
+    inst->log_on[LOG_CALLS] = 0;  /* the call once; restored below */
+    status = fmu_get_reals(inst, function, vr, nvr, values, n_values);
+    inst->log_on[LOG_CALLS] = 1;
+    return status;
+}
+
+static FMU_NOINLINE fmu_status set_reals_logged(fmu_instance *inst, const char *function,
+                                                const unsigned vr[], size_t nvr,
+                                                const double values[], size_t n_values)
+{
+    fmu_status status;
+    log_call(inst, function);
+    inst->log_on[LOG_CALLS] = 0;
+    status = fmu_set_reals(inst, function, vr, nvr, values, n_values);
+    inst->log_on[LOG_CALLS] = 1;
+    return status;
 }
 
 /* ------------------------------------------------------------------------------------------ */
@@ -832,6 +1012,9 @@ static FMU_NOINLINE long long internal_step_count(fmu_instance *inst, double h)
     inst->n_for_h = h;
     inst->n_for_max_step = max_step;
     inst->n_internal = N;
+    inst->dt = h / (double)N;
+    inst->half = 0.5 * inst->dt;
+    inst->sixth = inst->dt / 6.0;
     return N;
 }
 
@@ -848,15 +1031,14 @@ static void log_step_rejected(const fmu_instance *inst, long long j, long long N
 
 /* The N internal steps of dt = h / N from the state at t0 of a model with states, c = (c_p, c_u)
    up to date: FMU_OK with the new state in s.x, or FMU_DISCARD (logged) with s.x untouched. */
-static FMU_NOINLINE fmu_status internal_steps(fmu_instance *inst, double t0, double h, long long N)
+static FMU_NOINLINE fmu_status internal_steps(fmu_instance *inst, double t0, long long N)
 {
     const fmu_model *m = &FMU_MODEL;
     const size_t n = m->n_x;
     const double *u = inst->s.u, *p = inst->s.p;
     const fmu_work *w = &inst->work;
     const int euler = inst->s.r[FMU_R_INTEGRATOR] == FMU_INTEGRATOR_EULER;
-    const double dt = h / (double)N;
-    const double half = 0.5 * dt, sixth = dt / 6.0;
+    const double dt = inst->dt, half = inst->half, sixth = inst->sixth;
     double *xa = inst->xa, *xb = inst->xb, *ks = inst->ks;
     double *xc = inst->s.x;
     long long j;
@@ -895,7 +1077,7 @@ static FMU_NOINLINE fmu_status internal_steps(fmu_instance *inst, double t0, dou
    first; one RK4 step (N = 1, the usual co-simulation step) is taken here with less set-up, the
    same step internal_steps takes for j = 0.  Apart from fmu_do_step, so a model without states
    does not pay for its set-up. */
-static FMU_NOINLINE fmu_status integrate(fmu_instance *inst, double t0, double h, long long N)
+static FMU_NOINLINE fmu_status integrate(fmu_instance *inst, double t0, long long N)
 {
     const fmu_model *m = &FMU_MODEL;
     if ((~inst->valid & (FMU_VALID_HOLD | FMU_VALID_PARAM)) && update_held(inst)) {
@@ -906,10 +1088,9 @@ static FMU_NOINLINE fmu_status integrate(fmu_instance *inst, double t0, double h
         return FMU_DISCARD;
     }
     if (N != 1 || inst->s.r[FMU_R_INTEGRATOR] == FMU_INTEGRATOR_EULER) {
-        return internal_steps(inst, t0, h, N);
+        return internal_steps(inst, t0, N);
     } else {
-        const double dt = h / (double)N;
-        const double half = 0.5 * dt, sixth = dt / 6.0;
+        const double dt = inst->dt, half = inst->half, sixth = inst->sixth;
         const double tj = t0 + 0.0 * dt;
         double *xc = inst->s.x, *xn = inst->xa;
         const int fail = inst->k1_valid
@@ -963,7 +1144,7 @@ static fmu_status step(fmu_instance *inst, double t_c, double h)
             inst->api->do_step, t0, h, N,
             inst->s.r[FMU_R_INTEGRATOR] == FMU_INTEGRATOR_EULER ? "explicit Euler" : "RK4",
             h / (double)N);
-    if (FMU_MODEL.n_x > 0 && integrate(inst, t0, h, N) != FMU_OK) return FMU_DISCARD;
+    if (FMU_MODEL.n_x > 0 && integrate(inst, t0, N) != FMU_OK) return FMU_DISCARD;
     if (h != inst->s.h_current) {
         /* a new communication step size: restart the integer count from the current time */
         inst->s.t_base = t0;
@@ -979,10 +1160,13 @@ static fmu_status step(fmu_instance *inst, double t_c, double h)
     return FMU_OK;
 }
 
-fmu_status fmu_do_step(fmu_instance *inst, const char *function, double current_point, double h)
+/* fmu_do_step with every check, message and trace. */
+static FMU_NOINLINE fmu_status do_step_checked(fmu_instance *inst, const char *function,
+                                               double current_point, double h)
 {
     const double t = inst->now;
     fmu_status status;
+    if (inst->log_on[LOG_CALLS]) log_call(inst, function);
     if (!(isfinite(h) && h > 0.0)) {
         return fmu_fail(inst, "%s: communicationStepSize = %g must be finite and > 0", function, h);
     }
@@ -1002,6 +1186,30 @@ fmu_status fmu_do_step(fmu_instance *inst, const char *function, double current_
         inst->s.machine_state = ST_ERROR;
     }
     return status;
+}
+
+/* The communication step.  The common case (the h of the last step, its sub-step schedule
+   cached, no trace) is taken here with its checks; every other one by do_step_checked, the same
+   operations in full. */
+fmu_status fmu_do_step(fmu_instance *inst, const char *function, double current_point, double h)
+{
+    const double t = inst->now;
+    if (inst->log_on[LOG_CALLS] | inst->log_on[LOG_STEP]
+        || !(h == inst->s.h_current && h == inst->n_for_h && inst->s.r[FMU_R_MAX_STEP] == inst->n_for_max_step)
+        || !(fabs(current_point - t) <= FMU_TIME_TOLERANCE * h)
+        || (inst->s.stop_time_defined && t + h > inst->s.stop_time + FMU_TIME_TOLERANCE * h)) {
+        return do_step_checked(inst, function, current_point, h);
+    }
+    if (FMU_MODEL.n_x > 0 && integrate(inst, t, inst->n_internal) != FMU_OK) {
+        inst->s.machine_state = ST_STEP_FAILED;
+        return FMU_DISCARD;
+    }
+    inst->s.k += 1;
+    inst->now = inst->s.t_base + (double)inst->s.k * inst->s.h_current;
+    inst->s.last_successful_time = inst->now;
+    inst->valid &= FMU_VALID_HOLD | FMU_VALID_PARAM;
+    inst->k1_valid = 0;
+    return FMU_OK;
 }
 
 /* ------------------------------------------------------------------------------------------ */

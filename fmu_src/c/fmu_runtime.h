@@ -324,6 +324,8 @@ typedef struct fmu_snapshot {
 #define FMU_SET_CHECK 0x4000u  /* a range (or, for a discrete type, the accepted values)     */
 #define FMU_SET_INPUT 0x8000u  /* an input: setting it leaves c_p = param(p) valid           */
 #define FMU_NOT_REAL 0x10000u  /* a row of another type than Real                            */
+#define FMU_SET_FAST 0x20000u  /* settable by the exchange's fast path: a Real input or tunable
+                                  parameter without a range                                   */
 #define FMU_NEED_MASK 0xfffu
 
 typedef struct {
@@ -354,15 +356,19 @@ typedef struct {
     double *e;                 /* n_z: the event indicators (the FMI 3.0 rows read them) */
     unsigned valid;            /* FMU_VALID_* bits */
     int k1_valid;              /* k1 holds f at the current (t, x, u, p) */
-    /* per row: where its value lives, *base[row] + index[row] (the state buffer changes with
-       every step, so rows point at the pointer), and its FMU_VALID_* and FMU_SET_* bits */
-    double *const **row_base;  /* n_vars */
-    int *row_index;            /* n_vars */
+    /* per row: where its value lives (NULL for a state: x[state_index], since the state buffer
+       changes with every step) and its FMU_VALID_* and FMU_SET_* bits */
+    double **value_of;         /* n_vars */
+    int *state_index;          /* n_vars */
     unsigned *access;          /* n_vars */
-    double *now_ptr;           /* &now, the base of the time row */
-    /* the internal step count of the last (h, max_internal_step) */
+    /* per value reference of a spans API (FMI 3.0): the OR of its rows' access bits, and their
+       AND (the fast paths decide per array, not per element) */
+    unsigned *span_any, *span_all;
+    /* the internal step count of the last (h, max_internal_step) and its step dt = h / N, with
+       half = 0.5 dt and sixth = dt / 6 */
     double n_for_h, n_for_max_step;
     long long n_internal;
+    double dt, half, sixth;
     /* scratch: the states of the internal steps (xa, xb) and f for Euler (ks); the buffer of
        the new state becomes s.x and the old one takes its place, so a step copies no state */
     double *xa, *xb, *ks;      /* n_x each */

@@ -134,12 +134,16 @@ static int fl_check(const double *v, size_t n, double bound)
     return FL_BOUND;
 }
 
-static int fl_read(const fl_xfer *x)
+/* A transfer through the arrays' buffer (FMI 3.0, references that are not whole arrays in
+   order): read, then pick; or place, then write. */
+static int fl_gathered(const fl_xfer *x, int kind)
 {
     size_t m;
     int st;
-    if (x->version == 2) return ((fl_get_real)x->fn)(x->component, x->vr, x->n, x->buf);
-    if (x->tmp == NULL) return ((fl3_get)x->fn)(x->component, x->vr, x->n_vr, x->buf, x->n_values);
+    if (kind != FL_CALL_GET) {
+        for (m = 0; m < x->n; m++) x->tmp[x->picks[m]] = x->buf[m];
+        return ((fl3_set)x->fn)(x->component, x->vr, x->n_vr, x->tmp, x->n_values);
+    }
     st = ((fl3_get)x->fn)(x->component, x->vr, x->n_vr, x->tmp, x->n_values);
     if (st <= 1) {
         for (m = 0; m < x->n; m++) x->buf[m] = x->tmp[x->picks[m]];
@@ -147,30 +151,31 @@ static int fl_read(const fl_xfer *x)
     return st;
 }
 
-static int fl_write(const fl_xfer *x)
+/* One transfer.  fmi2GetReal and fmi2SetReal take the same arguments, and so do fmi3GetFloat64
+   and fmi3SetFloat64: a direct transfer is one call whatever its kind. */
+static inline int fl_transfer(const fl_xfer *x, int kind)
 {
-    size_t m;
-    if (x->version == 2) return ((fl_set_real)x->fn)(x->component, x->vr, x->n, x->buf);
-    if (x->tmp == NULL) return ((fl3_set)x->fn)(x->component, x->vr, x->n_vr, x->buf, x->n_values);
-    for (m = 0; m < x->n; m++) x->tmp[x->picks[m]] = x->buf[m];
-    return ((fl3_set)x->fn)(x->component, x->vr, x->n_vr, x->tmp, x->n_values);
+    if (x->version == 2) return ((fl_get_real)x->fn)(x->component, x->vr, x->n, x->buf);
+    if (x->tmp == NULL) return ((fl3_get)x->fn)(x->component, x->vr, x->n_vr, x->buf, x->n_values);
+    return fl_gathered(x, kind);
 }
 
 int fl_advance(fl_plan *p, long long k_begin, long long k_end, fl_stop *stop)
 {
     const double t0 = p->t0, h = p->h, bound = p->bound;
     const long long n_steps = p->n_steps, every = p->record_every;
+    const int stats_on = p->stats_from <= n_steps, n_ops = p->n_ops, n_fmus = p->n_fmus;
+    const fl_op *const ops = p->ops;
     long long k, phase = k_begin % every;  /* k mod every, kept by a counter */
     int i, why;
     int st;
 
     for (k = k_begin; k < k_end; k++, phase = (phase + 1 == every) ? 0 : phase + 1) {
-        for (i = 0; i < p->n_ops; i++) {
-            const fl_op *op = &p->ops[i];
-            st = op->kind == FL_CALL_GET ? fl_read(&op->x) : fl_write(&op->x);
-            if (st > 1) return fl_stopped(stop, k, FL_FMI_STATUS, op->instance, op->kind, st, i);
+        for (i = 0; i < n_ops; i++) {
+            st = fl_transfer(&ops[i].x, ops[i].kind);
+            if (st > 1) return fl_stopped(stop, k, FL_FMI_STATUS, ops[i].instance, ops[i].kind, st, i);
         }
-        if (p->stats_from <= n_steps) {  /* the same operations, in the same order, as the Python loop */
+        if (stats_on) {  /* the same operations, in the same order, as the Python loop */
             for (i = 0; i < p->n_inputs; i++) {
                 const fl_input *in = &p->inputs[i];
                 size_t m;
@@ -199,7 +204,7 @@ int fl_advance(fl_plan *p, long long k_begin, long long k_end, fl_stop *stop)
             for (i = 0; i < p->n_rec; i++) {
                 const fl_rec *r = &p->rec[i];
                 size_t m;
-                st = fl_read(&r->x);
+                st = fl_transfer(&r->x, FL_CALL_GET);
                 if (st > 1) return fl_stopped(stop, k, FL_FMI_STATUS, r->instance, FL_CALL_GET, st, -1);
                 why = fl_check(r->x.buf, r->x.n, bound);
                 if (why) return fl_stopped(stop, k, why, r->instance, FL_CALL_NONE, 0, -1);
@@ -210,7 +215,7 @@ int fl_advance(fl_plan *p, long long k_begin, long long k_end, fl_stop *stop)
         }
         if (k < n_steps) {
             const double t = t0 + (double)k * h;
-            for (i = 0; i < p->n_fmus; i++) {
+            for (i = 0; i < n_fmus; i++) {
                 if (p->versions[i] == 2) {
                     st = ((fl_do_step)p->do_step[i])(p->components[i], t, h, 1);
                 } else {
