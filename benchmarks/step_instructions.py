@@ -4,7 +4,10 @@ per step of the co-simulation beside the monolithic reference.
 Usage::
 
     python benchmarks/step_instructions.py [--steps 2000] [--wall-steps 20000] [--repeat 3]
-                                           [--no-n6] [--fmu-dir DIR]
+                                           [--no-n6] [--fmu-dir DIR] [--smoke]
+
+``--smoke``: the same measurements, short (200 steps under callgrind, 2000 for the wall time,
+one repeat, no n = 6 loop): every code path runs and the figures print, for CI.
 
 Instruction counts.  The closed loops of the scenarios (plant FMU ``ManipulatorPlant`` against
 a controller FMU, disturbance on, Gauss-Seidel, ``h = 1e-5 s``, the scenario record list and
@@ -23,7 +26,10 @@ without the fixed cost of a run.  Loops:
 * ``pd``: the PD controller (stateless);
 * ``arnn_euler``: the ARNN loop with ``integrator = 1`` (explicit Euler) in both FMUs;
 * ``arnn6`` (unless ``--no-n6``): the ARNN loop for ``n = 6`` (``plant.examples.example_arm(6)``,
-  ``controller.fmu_spec.arnn_spec(6)``, 420 weights), reported beside ``arnn`` as a ratio.
+  ``controller.fmu_spec.arnn_spec(6)``, 420 weights), reported beside ``arnn`` as a ratio;
+* ``arnn_fmi3``, ``pd_fmi3``: the ``arnn`` and ``pd`` loops with the FMI 3.0 FMUs of the same
+  models (the compiled loop then calls ``fmi3GetFloat64``, ``fmi3SetFloat64``, ``fmi3DoStep``),
+  reported as a ratio to the FMI 2.0 loop.
 
 Wall time.  In this process (no valgrind), the default ARNN loop (``loop="fast"``) and the
 project's monolithic sampled reference (:class:`cosim.master.reference.SampledReference`, CasADi JIT)
@@ -57,12 +63,14 @@ RECORD_EVERY = 100
 
 def _loops(n6: bool) -> dict[str, dict]:
     loops = {
-        "arnn": {"controller": "ARNNController", "n": 3, "integrator": None},
-        "pd": {"controller": "PDController", "n": 3, "integrator": None},
-        "arnn_euler": {"controller": "ARNNController", "n": 3, "integrator": 1},
+        "arnn": {"controller": "ARNNController", "n": 3, "integrator": None, "fmi": 2},
+        "pd": {"controller": "PDController", "n": 3, "integrator": None, "fmi": 2},
+        "arnn_euler": {"controller": "ARNNController", "n": 3, "integrator": 1, "fmi": 2},
+        "arnn_fmi3": {"controller": "ARNNController", "n": 3, "integrator": None, "fmi": 3},
+        "pd_fmi3": {"controller": "PDController", "n": 3, "integrator": None, "fmi": 3},
     }
     if n6:
-        loops["arnn6"] = {"controller": "ARNNController", "n": 6, "integrator": None}
+        loops["arnn6"] = {"controller": "ARNNController", "n": 6, "integrator": None, "fmi": 2}
     return loops
 
 
@@ -88,8 +96,10 @@ def build(loops: dict[str, dict], fmu_dir: Path) -> dict[str, dict[str, str]]:
     out = {}
     for key, cfg in loops.items():
         plant, ctrl = _specs(cfg["controller"], cfg["n"])
-        sub = fmu_dir / f"n{cfg['n']}"
-        out[key] = {"plant": str(build_fmu(plant, sub)), "controller": str(build_fmu(ctrl, sub))}
+        version = cfg.get("fmi", 2)
+        sub = fmu_dir / f"n{cfg['n']}" / f"fmi{version}"
+        out[key] = {"plant": str(build_fmu(plant, sub, fmi_version=version)),
+                    "controller": str(build_fmu(ctrl, sub, fmi_version=version))}
     return out
 
 
@@ -100,8 +110,8 @@ def _simulation(cfg: dict, fmus: dict[str, str]):
     n = cfg["n"]
     params = {"plant": disturbance_parameters(True, n=n), "controller": {}}
     if cfg["integrator"] is not None:
-        params["plant"]["integrator"] = float(cfg["integrator"])
-        params["controller"]["integrator"] = float(cfg["integrator"])
+        params["plant"]["integrator"] = int(cfg["integrator"])
+        params["controller"]["integrator"] = int(cfg["integrator"])
     return CoSimulation({"plant": fmus["plant"], "controller": fmus["controller"]},
                         loop_connections(n), params, loop="fast"), n
 
@@ -207,8 +217,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--no-n6", action="store_true", help="skip the n = 6 ARNN loop")
     parser.add_argument("--fmu-dir", type=Path, default=ROOT / "build" / "bench-fmus")
+    parser.add_argument("--smoke", action="store_true",
+                        help="short: 200 steps, 2000 wall-time steps, one repeat, no n = 6")
     parser.add_argument("--child", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.smoke:
+        args.steps, args.wall_steps, args.repeat, args.no_n6 = 200, 2000, 1, True
     sys.path.insert(0, str(ROOT))
     if args.child is not None:
         child(json.loads(args.child.read_text()))
@@ -225,6 +239,8 @@ def main(argv: list[str] | None = None) -> int:
     per = instructions(loops, fmus, args.steps)
     if "arnn6" in per:
         print(f"n = 6: arnn6 = {per['arnn6']:.0f} instr/step, {per['arnn6'] / per['arnn']:.2f} x n = 3")
+    print(f"FMI 3.0: arnn_fmi3 = {per['arnn_fmi3']:.0f} instr/step ({per['arnn_fmi3'] / per['arnn']:.3f} x FMI 2.0), "
+          f"pd_fmi3 = {per['pd_fmi3']:.0f} instr/step ({per['pd_fmi3'] / per['pd']:.3f} x FMI 2.0)")
     print(f"arnn = {per['arnn']:.0f} instr/step, pd = {per['pd']:.0f} instr/step, "
           f"arnn_euler = {per['arnn_euler']:.0f} instr/step")
     return 0

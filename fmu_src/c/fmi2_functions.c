@@ -190,7 +190,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
                        fmi2Real value[])
 {
     BEGIN_EXCHANGE("fmi2GetReal", MASK_Get);
-    return (fmi2Status)fmu_get_reals(inst, "fmi2GetReal", vr, nvr, value, nvr);
+    return (fmi2Status)fmu_get_rows(inst, "fmi2GetReal", vr, nvr, value);
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -220,7 +220,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
                        const fmi2Real value[])
 {
     BEGIN_EXCHANGE("fmi2SetReal", MASK_Set);
-    return (fmi2Status)fmu_set_reals(inst, "fmi2SetReal", vr, nvr, value, nvr);
+    return (fmi2Status)fmu_set_rows(inst, "fmi2SetReal", vr, nvr, value);
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -417,8 +417,8 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
 {
     BEGIN_EXCHANGE("fmi2DoStep", MASK_DoStep);
     (void)noSetFMUStatePriorToCurrentPoint;
-    return (fmi2Status)fmu_do_step(inst, "fmi2DoStep", currentCommunicationPoint,
-                                   communicationStepSize);
+    return (fmi2Status)fmu_do_step_to(inst, "fmi2DoStep", currentCommunicationPoint,
+                                      communicationStepSize, NULL);
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c)

@@ -270,7 +270,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
                           size_t nValueReferences, fmi3Float64 values[], size_t nValues)
 {
     BEGIN_EXCHANGE("fmi3GetFloat64", MASK_Get);
-    return (fmi3Status)fmu_get_reals(inst, "fmi3GetFloat64", valueReferences, nValueReferences,
+    return (fmi3Status)fmu_get_spans(inst, "fmi3GetFloat64", valueReferences, nValueReferences,
                                      values, nValues);
 }
 
@@ -278,7 +278,7 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
                           size_t nValueReferences, const fmi3Float64 values[], size_t nValues)
 {
     BEGIN_EXCHANGE("fmi3SetFloat64", MASK_Set);
-    return (fmi3Status)fmu_set_reals(inst, "fmi3SetFloat64", valueReferences, nValueReferences,
+    return (fmi3Status)fmu_set_spans(inst, "fmi3SetFloat64", valueReferences, nValueReferences,
                                      values, nValues);
 }
 
@@ -543,7 +543,6 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
                       fmi3Boolean *eventHandlingNeeded, fmi3Boolean *terminateSimulation,
                       fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime)
 {
-    fmu_status status;
     BEGIN_EXCHANGE("fmi3DoStep", MASK_DoStep);
     (void)noSetFMUStatePriorToCurrentPoint;
     if (eventHandlingNeeded == NULL || terminateSimulation == NULL || earlyReturn == NULL
@@ -553,12 +552,11 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
                                     : terminateSimulation == NULL ? "terminateSimulation"
                                     : earlyReturn == NULL ? "earlyReturn" : "lastSuccessfulTime");
     }
-    status = fmu_do_step(inst, "fmi3DoStep", currentCommunicationPoint, communicationStepSize);
     *eventHandlingNeeded = fmi3False;
     *terminateSimulation = fmi3False;
     *earlyReturn = fmi3False;
-    *lastSuccessfulTime = inst->s.last_successful_time;
-    return (fmi3Status)status;
+    return (fmi3Status)fmu_do_step_to(inst, "fmi3DoStep", currentCommunicationPoint,
+                                      communicationStepSize, lastSuccessfulTime);
 }
 
 /* ------------------------------------------------------------------------------------------ */

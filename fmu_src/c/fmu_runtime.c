@@ -167,6 +167,20 @@ static void fill_value_table(fmu_instance *inst)
             }
             inst->span_any[i] = any;
             inst->span_all[i] = sp->count > 0 ? all : 0u;
+            inst->span_ptr[i] = NULL;
+            inst->span_state[i] = -1;
+            if (sp->count == 0) continue;
+            {
+                double *p0 = inst->value_of[sp->first];
+                int s0 = inst->state_index[sp->first], stable = p0 != NULL, state = p0 == NULL;
+                for (j = 1; j < sp->count; j++) {
+                    const unsigned r = sp->first + j;
+                    stable &= inst->value_of[r] == p0 + j;
+                    state &= inst->value_of[r] == NULL && inst->state_index[r] == s0 + (int)j;
+                }
+                if (stable) inst->span_ptr[i] = p0;
+                else if (state) inst->span_state[i] = s0;
+            }
         }
     }
 }
@@ -202,6 +216,7 @@ fmu_instance *fmu_instance_new(const char *name, const fmu_environment *env)
                                                      + ws->n_w * sizeof(double)
                                                      + m->n_vars * sizeof(unsigned)
                                                      + 2 * inst->n_refs * sizeof(unsigned)
+                                                     + inst->n_refs * (sizeof(double *) + sizeof(int))
                                                      + m->n_vars * sizeof(int)));
     inst->buf2 = NULL;
     inst->work2.arg = NULL;
@@ -254,6 +269,8 @@ fmu_instance *fmu_instance_new(const char *name, const fmu_environment *env)
     wb += ws->n_res * sizeof(double *);
     inst->value_of = (double **)(void *)wb;
     wb += m->n_vars * sizeof(double *);
+    inst->span_ptr = (double **)(void *)wb;
+    wb += inst->n_refs * sizeof(double *);
     inst->work.iw = (fmu_int *)(void *)wb;
     wb += ws->n_iw * sizeof(fmu_int);
     inst->work.w = (double *)(void *)wb;
@@ -264,6 +281,8 @@ fmu_instance *fmu_instance_new(const char *name, const fmu_environment *env)
     wb += inst->n_refs * sizeof(unsigned);
     inst->span_all = (unsigned *)(void *)wb;
     wb += inst->n_refs * sizeof(unsigned);
+    inst->span_state = (int *)(void *)wb;
+    wb += inst->n_refs * sizeof(int);
     inst->state_index = (int *)(void *)wb;
     if (has_work2) {
         wb = (unsigned char *)(void *)inst->work2.arg;
@@ -768,10 +787,17 @@ static void read_refs(const fmu_instance *inst, const unsigned vr[], size_t nvr,
     }
     for (i = 0; i < nvr; i++) {
         const fmu_span *sp = &inst->spans[vr[i]];
-        unsigned r;
-        for (r = sp->first; r < sp->first + sp->count; r++) {
-            const double *where = value_of[r];
-            values[at++] = where != NULL ? *where : x[state_index[r]];
+        const double *from = inst->span_ptr[vr[i]];
+        unsigned j;
+        if (from == NULL && inst->span_state[vr[i]] >= 0) from = x + inst->span_state[vr[i]];
+        if (from != NULL) {
+            memcpy(values + at, from, sp->count * sizeof(double));
+            at += sp->count;
+            continue;
+        }
+        for (j = sp->first; j < sp->first + sp->count; j++) {
+            const double *where = value_of[j];
+            values[at++] = where != NULL ? *where : x[state_index[j]];
         }
     }
 }
@@ -807,13 +833,17 @@ static FMU_NOINLINE fmu_status set_reals_logged(fmu_instance *inst, const char *
                                                 const double values[], size_t n_values);
 
 /* FMI 2.0: value reference = row. */
-static fmu_status get_rows(fmu_instance *inst, const char *function,
-                                            const unsigned vr[], size_t nvr, double values[])
+fmu_status fmu_get_rows(fmu_instance *inst, const char *function, const unsigned vr[], size_t nvr,
+                        double values[])
 {
     const unsigned *access = inst->access;
     const size_t n_refs = inst->n_refs;
     unsigned need = 0;
     size_t i;
+    if (inst->log_on[LOG_CALLS]) return get_reals_logged(inst, function, vr, nvr, values, nvr);
+    if (nvr == 0 || vr == NULL || values == NULL || inst->spans != NULL) {
+        return get_reals_checked(inst, function, vr, nvr, values, nvr);
+    }
     for (i = 0; i < nvr; i++) {
         if (vr[i] >= n_refs) return get_reals_checked(inst, function, vr, nvr, values, nvr);
         need |= access[vr[i]];
@@ -835,15 +865,18 @@ static fmu_status get_rows(fmu_instance *inst, const char *function,
 }
 
 /* FMI 3.0: value reference -> its span of rows. */
-static FMU_SCALAR_LOOPS fmu_status get_spans(fmu_instance *inst, const char *function,
-                                             const unsigned vr[], size_t nvr, double values[],
-                                             size_t n_values)
+fmu_status fmu_get_spans(fmu_instance *inst, const char *function, const unsigned vr[], size_t nvr,
+                         double values[], size_t n_values)
 {
     const fmu_span *spans = inst->spans;
     const unsigned *span_any = inst->span_any;
     const size_t n_refs = inst->n_refs;
     unsigned need = 0;
     size_t i, n = 0;
+    if (inst->log_on[LOG_CALLS]) return get_reals_logged(inst, function, vr, nvr, values, n_values);
+    if (nvr == 0 || vr == NULL || values == NULL || spans == NULL) {
+        return get_reals_checked(inst, function, vr, nvr, values, n_values);
+    }
     for (i = 0; i < nvr; i++) {
         if (vr[i] >= n_refs || spans[vr[i]].count == 0) {
             return get_reals_checked(inst, function, vr, nvr, values, n_values);
@@ -863,23 +896,25 @@ static FMU_SCALAR_LOOPS fmu_status get_spans(fmu_instance *inst, const char *fun
 fmu_status fmu_get_reals(fmu_instance *inst, const char *function, const unsigned vr[],
                          size_t nvr, double values[], size_t n_values)
 {
-    if (inst->log_on[LOG_CALLS]) return get_reals_logged(inst, function, vr, nvr, values, n_values);
-    if (nvr == 0 || vr == NULL || values == NULL) return get_reals_checked(inst, function, vr, nvr, values, n_values);
-    if (inst->spans != NULL) return get_spans(inst, function, vr, nvr, values, n_values);
+    if (inst->spans != NULL) return fmu_get_spans(inst, function, vr, nvr, values, n_values);
     if (n_values != nvr) return get_reals_checked(inst, function, vr, nvr, values, n_values);
-    return get_rows(inst, function, vr, nvr, values);
+    return fmu_get_rows(inst, function, vr, nvr, values);
 }
 
 /* FMI 2.0: value reference = row.  A value is finite exactly when v - v is 0 (inf - inf and
    NaN - NaN are NaN): one subtraction and one addition per value, no compare and branch. */
-static fmu_status set_rows(fmu_instance *inst, const char *function,
-                                            const unsigned vr[], size_t nvr, const double values[])
+fmu_status fmu_set_rows(fmu_instance *inst, const char *function, const unsigned vr[], size_t nvr,
+                        const double values[])
 {
     const unsigned *access = inst->access;
     const size_t n_refs = inst->n_refs;
     unsigned all = FMU_SET_FAST | FMU_SET_INPUT;
     double finite = 0.0;
     size_t i;
+    if (inst->log_on[LOG_CALLS]) return set_reals_logged(inst, function, vr, nvr, values, nvr);
+    if (nvr == 0 || vr == NULL || values == NULL || inst->spans != NULL) {
+        return set_reals_checked(inst, function, vr, nvr, values, nvr);
+    }
     for (i = 0; i < nvr; i++) {
         if (vr[i] >= n_refs) return set_reals_checked(inst, function, vr, nvr, values, nvr);
         all &= access[vr[i]];
@@ -900,32 +935,44 @@ static fmu_status set_rows(fmu_instance *inst, const char *function,
 }
 
 /* FMI 3.0: value reference -> its span of rows. */
-static FMU_SCALAR_LOOPS fmu_status set_spans(fmu_instance *inst, const char *function,
-                                             const unsigned vr[], size_t nvr, const double values[],
-                                             size_t n_values)
+fmu_status fmu_set_spans(fmu_instance *inst, const char *function, const unsigned vr[], size_t nvr,
+                         const double values[], size_t n_values)
 {
     const fmu_span *spans = inst->spans;
     const unsigned *span_all = inst->span_all;
     const size_t n_refs = inst->n_refs;
     unsigned all = FMU_SET_FAST | FMU_SET_INPUT;
     double finite = 0.0;
-    size_t i, n = 0, at = 0;
+    size_t i, n = 0;
+    if (inst->log_on[LOG_CALLS]) return set_reals_logged(inst, function, vr, nvr, values, n_values);
+    if (nvr == 0 || vr == NULL || values == NULL || spans == NULL) {
+        return set_reals_checked(inst, function, vr, nvr, values, n_values);
+    }
     for (i = 0; i < nvr; i++) {
         if (vr[i] >= n_refs) return set_reals_checked(inst, function, vr, nvr, values, n_values);
         all &= span_all[vr[i]];
         n += spans[vr[i]].count;
     }
     if (!(all & FMU_SET_FAST) || n != n_values) return set_reals_checked(inst, function, vr, nvr, values, n_values);
-    for (i = 0; i < n; i++) finite += values[i] - values[i];
+    for (i = 0; i + 1 < n; i += 2) finite += (values[i] - values[i]) + (values[i + 1] - values[i + 1]);
+    if (i < n) finite += values[i] - values[i];
     if (finite != 0.0 || ((inst->s.machine_state & ST_CONTINUOUS_TIME_MODE) && !(all & FMU_SET_INPUT))) {
         return set_reals_checked(inst, function, vr, nvr, values, n_values);
     }
     {
         double *const *value_of = inst->value_of;
+        const double *from = values;
         for (i = 0; i < nvr; i++) {
-            const fmu_span *sp = &spans[vr[i]];
+            const unsigned count = spans[vr[i]].count;
+            double *to = inst->span_ptr[vr[i]];
             unsigned r;
-            for (r = sp->first; r < sp->first + sp->count; r++) *value_of[r] = values[at++];
+            if (to != NULL) {
+                memcpy(to, from, count * sizeof(double));
+            } else {
+                double *const *where = value_of + spans[vr[i]].first;
+                for (r = 0; r < count; r++) *where[r] = from[r];
+            }
+            from += count;
         }
     }
     inst->valid &= (all & FMU_SET_INPUT) ? FMU_VALID_PARAM : 0u;
@@ -936,11 +983,9 @@ static FMU_SCALAR_LOOPS fmu_status set_spans(fmu_instance *inst, const char *fun
 fmu_status fmu_set_reals(fmu_instance *inst, const char *function, const unsigned vr[],
                          size_t nvr, const double values[], size_t n_values)
 {
-    if (inst->log_on[LOG_CALLS]) return set_reals_logged(inst, function, vr, nvr, values, n_values);
-    if (nvr == 0 || vr == NULL || values == NULL) return set_reals_checked(inst, function, vr, nvr, values, n_values);
-    if (inst->spans != NULL) return set_spans(inst, function, vr, nvr, values, n_values);
+    if (inst->spans != NULL) return fmu_set_spans(inst, function, vr, nvr, values, n_values);
     if (n_values != nvr) return set_reals_checked(inst, function, vr, nvr, values, n_values);
-    return set_rows(inst, function, vr, nvr, values);
+    return fmu_set_rows(inst, function, vr, nvr, values);
 }
 
 static FMU_NOINLINE fmu_status get_reals_logged(fmu_instance *inst, const char *function,
@@ -1190,26 +1235,36 @@ static FMU_NOINLINE fmu_status do_step_checked(fmu_instance *inst, const char *f
 
 /* The communication step.  The common case (the h of the last step, its sub-step schedule
    cached, no trace) is taken here with its checks; every other one by do_step_checked, the same
-   operations in full. */
-fmu_status fmu_do_step(fmu_instance *inst, const char *function, double current_point, double h)
+   operations in full.  last_successful_time (may be NULL) gets the last successful time. */
+fmu_status fmu_do_step_to(fmu_instance *inst, const char *function, double current_point, double h,
+                          double *last_successful_time)
 {
     const double t = inst->now;
     if (inst->log_on[LOG_CALLS] | inst->log_on[LOG_STEP]
         || !(h == inst->s.h_current && h == inst->n_for_h && inst->s.r[FMU_R_MAX_STEP] == inst->n_for_max_step)
         || !(fabs(current_point - t) <= FMU_TIME_TOLERANCE * h)
         || (inst->s.stop_time_defined && t + h > inst->s.stop_time + FMU_TIME_TOLERANCE * h)) {
-        return do_step_checked(inst, function, current_point, h);
+        const fmu_status status = do_step_checked(inst, function, current_point, h);
+        if (last_successful_time != NULL) *last_successful_time = inst->s.last_successful_time;
+        return status;
     }
     if (FMU_MODEL.n_x > 0 && integrate(inst, t, inst->n_internal) != FMU_OK) {
         inst->s.machine_state = ST_STEP_FAILED;
+        if (last_successful_time != NULL) *last_successful_time = inst->s.last_successful_time;
         return FMU_DISCARD;
     }
     inst->s.k += 1;
     inst->now = inst->s.t_base + (double)inst->s.k * inst->s.h_current;
     inst->s.last_successful_time = inst->now;
+    if (last_successful_time != NULL) *last_successful_time = inst->now;
     inst->valid &= FMU_VALID_HOLD | FMU_VALID_PARAM;
     inst->k1_valid = 0;
     return FMU_OK;
+}
+
+fmu_status fmu_do_step(fmu_instance *inst, const char *function, double current_point, double h)
+{
+    return fmu_do_step_to(inst, function, current_point, h, NULL);
 }
 
 /* ------------------------------------------------------------------------------------------ */

@@ -364,6 +364,10 @@ typedef struct {
     /* per value reference of a spans API (FMI 3.0): the OR of its rows' access bits, and their
        AND (the fast paths decide per array, not per element) */
     unsigned *span_any, *span_all;
+    /* and where its elements lie when they are consecutive doubles: span_ptr (a stable buffer:
+       p, u, y_out, ...), else span_state (an offset into s.x, which a step swaps; -1: neither) */
+    double **span_ptr;
+    int *span_state;
     /* the internal step count of the last (h, max_internal_step) and its step dt = h / N, with
        half = 0.5 dt and sixth = dt / 6 */
     double n_for_h, n_for_max_step;
@@ -514,11 +518,23 @@ fmu_status fmu_get_reals(fmu_instance *inst, const char *function, const unsigne
                          size_t nvr, double values[], size_t n_values);
 fmu_status fmu_set_reals(fmu_instance *inst, const char *function, const unsigned vr[],
                          size_t nvr, const double values[], size_t n_values);
+/* The same for one kind of API: value references that are rows (FMI 2.0) or name spans (FMI 3.0). */
+fmu_status fmu_get_rows(fmu_instance *inst, const char *function, const unsigned vr[], size_t nvr,
+                        double values[]);
+fmu_status fmu_set_rows(fmu_instance *inst, const char *function, const unsigned vr[], size_t nvr,
+                        const double values[]);
+fmu_status fmu_get_spans(fmu_instance *inst, const char *function, const unsigned vr[], size_t nvr,
+                         double values[], size_t n_values);
+fmu_status fmu_set_spans(fmu_instance *inst, const char *function, const unsigned vr[], size_t nvr,
+                         const double values[], size_t n_values);
 
 /* The communication step (fmu_runtime.c): the argument checks, then N internal steps.
    *last_time: the last successful time afterwards.  Discard moves to StepFailed, Error to
    Error. */
 fmu_status fmu_do_step(fmu_instance *inst, const char *function, double current_point, double h);
+/* The same, writing the last successful time afterwards (FMI 3.0 fmi3DoStep's argument). */
+fmu_status fmu_do_step_to(fmu_instance *inst, const char *function, double current_point, double h,
+                          double *last_successful_time);
 
 /* Model Exchange (fmu_runtime.c): s up to date (the sticking values of the modes m = 0), and
    the modes chosen at an event (FMU_OK) or when the evaluation failed. */
