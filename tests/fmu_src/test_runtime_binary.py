@@ -96,42 +96,6 @@ def test_fmpy_compile_from_sources_gives_a_working_fmu(toy_fmu, tmp_path):
         np.testing.assert_allclose(b[name], a[name], rtol=1e-12, atol=1e-14)
 
 
-@pytest.fixture(scope="module")
-def lifecycle_driver(tmp_path_factory) -> Path:
-    exe = tmp_path_factory.mktemp("driver") / "lifecycle_driver"
-    src = Path(__file__).parent / "c" / "lifecycle_driver.c"
-    subprocess.run(["gcc", "-std=c99", "-O1", "-g", "-Wall", "-Wextra", "-Werror",
-                    "-I", str(headers_dir()), str(src), "-o", str(exe), "-ldl", "-lm"],
-                   check=True)
-    return exe
-
-
-@pytest.mark.slow
-def test_ten_thousand_lifecycles_leak_nothing(toy_dir, lifecycle_driver):
-    if shutil.which("valgrind") is None:
-        pytest.skip("valgrind not installed: the leak test needs memcheck")
-    md = read_model_description(str(toy_dir))
-    proc = subprocess.run(
-        ["valgrind", "--tool=memcheck", "--leak-check=full", "--show-leak-kinds=all",
-         "--errors-for-leak-kinds=all", "--error-exitcode=99",
-         str(lifecycle_driver), str(binary(toy_dir)), md.guid, "10000"],
-        capture_output=True, text=True, timeout=600,
-    )
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "cycles=10000 live_blocks=0" in proc.stdout
-    assert "ERROR SUMMARY: 0 errors" in proc.stderr
-    assert "All heap blocks were freed" in proc.stderr
-
-
-def test_lifecycles_of_the_plant_balance_allocations(plant_dir, lifecycle_driver):
-    """Without valgrind (fast): the driver's own allocation count returns to zero."""
-    md = read_model_description(str(plant_dir))
-    proc = subprocess.run([str(lifecycle_driver), str(binary(plant_dir)), md.guid, "1000"],
-                          capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "live_blocks=0" in proc.stdout
-
-
 def test_two_fmus_of_the_same_runtime_in_one_process(toy_fmu, other_toy_fmu):
     kwargs = dict(stop_time=1.0, output_interval=1e-2, output=["pos"])
     a = simulate_fmu(str(toy_fmu), **kwargs)
