@@ -355,7 +355,7 @@ class CoSimulation:
         or a mapping of its fields, e.g. ``{"plant": {"solver": "cvode", "rtol": 1e-8}}``): the
         master integrates that FMU's Model Exchange interface itself between communication
         points, with its inputs held, instead of calling its doStep.  A run with such a member
-        takes the Python loop.
+        takes the Python loop (``"auto"`` chooses it without a warning).
 
     Raises
     ------
@@ -401,7 +401,7 @@ class CoSimulation:
         self.debug_logging = debug_logging
         #: The stepping loop, ``advance(plan, k_begin, k_end) -> Stop | None``
         #: (see :func:`advance` and :class:`LoopPlan`); ``loop_name`` says which.
-        self.advance, self.loop_name = _select_loop(loop)
+        self.advance, self.loop_name = _select_loop("python" if loop == "auto" and self.model_exchange else loop)
         self._loop_choice = loop
         if parameters:
             self.set_parameters(parameters)

@@ -59,6 +59,9 @@ class ModelExchangeOptions:
         The ``solve_ivp`` method of the ``"scipy"`` solver.
     max_steps
         CVODE's limit on its internal steps per communication step.
+    max_events
+        The limit on state events per communication step: more means the modes chatter (a
+        Zeno behaviour the model should not have) and the step fails rather than loop.
     """
 
     solver: str = "cvode"
@@ -66,6 +69,7 @@ class ModelExchangeOptions:
     max_step: float = math.inf
     method: str = "DOP853"
     max_steps: int = 100000
+    max_events: int = 1000
 
     def __post_init__(self) -> None:
         if self.solver not in SOLVERS:
@@ -229,15 +233,29 @@ class ModelExchangeMember(FMUInstance):
 
     def _cvode(self, t_end: float) -> None:
         t = self._t
+        events_here = 0
         while t < t_end:
             state_event, _, t = self._solver.step(t, t_end)
             self._t = t
             if state_event:
                 self.n_events += 1
+                events_here += 1
+                self._chatter(events_here, t)
                 self._set_time(t)
                 self._event_iteration()
 
+    def _chatter(self, events_here: int, t: float) -> None:
+        if events_here > self.options.max_events:
+            raise CosimError(f"more than {self.options.max_events} state events in one communication step "
+                             f"(t = {t!r}): the modes chatter; raise max_events or shorten the step")
+
     def _scipy(self, t_end: float) -> None:
+        """``solve_ivp`` from event to event.  An indicator exactly at zero where an integration
+        starts (a joint at rest at t = 0, just set slipping) is on its boundary, not across it:
+        ``solve_ivp`` would report that crossing at the start again and again.  Such indicators
+        sit out a first segment of ``1e-9`` of the rest of the step (the solver's first step
+        covers it; the indicator leaves zero by ``dz/dt`` times that), as CVODE's root finding
+        does with a root at its initial time."""
         from scipy.integrate import solve_ivp
 
         nx, nz = self.nx, self.nz
@@ -267,10 +285,14 @@ class ModelExchangeMember(FMUInstance):
 
         events = [indicator(j) for j in range(nz)]
         t = self._t
+        events_here = 0
         while t < t_end:
             self._get_x(x, nx)
-            sol = solve_ivp(rhs, (t, t_end), np.array(x[:nx]), method=self.options.method, rtol=self.options.rtol,
-                            atol=atol, events=events or None, max_step=self.options.max_step)
+            self._get_z(z, nz)
+            active = [events[j] for j in range(nz) if z[j] != 0.0]
+            stop = t_end if len(active) == nz else min(t_end, t + 1e-9 * (t_end - t))
+            sol = solve_ivp(rhs, (t, stop), np.array(x[:nx]), method=self.options.method, rtol=self.options.rtol,
+                            atol=atol, events=active or None, max_step=self.options.max_step)
             if not sol.success:
                 raise CosimError(f"solve_ivp ({self.options.method}) failed at t = {sol.t[-1]!r}: {sol.message}")
             t = float(sol.t[-1])
@@ -280,4 +302,6 @@ class ModelExchangeMember(FMUInstance):
             self._t = t
             if sol.status == 1:  # an event indicator crossed zero
                 self.n_events += 1
+                events_here += 1
+                self._chatter(events_here, t)
                 self._event_iteration()

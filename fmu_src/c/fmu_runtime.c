@@ -1279,19 +1279,35 @@ fmu_status fmu_do_step(fmu_instance *inst, const char *function, double current_
  * between events, so the runtime holds a value s_j in place of sign(z_j) and reports the events
  * where it must change:
  *
- *   mode m_j = +1 or -1   (slipping)  s_j = m_j; event indicator e_j = z_j: the solver locates
- *                                     the zero crossing of z_j, where the mode is chosen anew;
+ *   mode m_j = +1 or -1   (slipping)  s_j = m_j; event indicator e_j = z_j + m_j eta_j: the
+ *                                     solver locates where z_j crosses -m_j eta_j, just past
+ *                                     zero, where the mode is chosen anew;
  *   mode m_j = 0          (sticking)  s_j = the value in [-1, 1] that keeps z_j at rest,
  *                                     dz_j/dt = 0 (Filippov's sliding mode: the friction balances
  *                                     the other torques); e_j = 1 - |s_j|, which reaches 0 where
  *                                     the balance needs more than F_c: the joint breaks away.
  *
- * The mode of a switching point whose z_j is at zero (|z_j| <= 1e-8 of its nominal) is chosen
- * by where dz_j/dt points with either sign (fmu_choose_modes): +1 if z_j moves up even with
- * s_j = +1, -1 if it moves down even with s_j = -1, else 0.  dz/dt is affine in s for the
+ * The mode of a switching point whose z_j is at zero (|z_j| <= FMU_AT_REST = 1e-8 of its nominal)
+ * is chosen by where dz_j/dt points with either sign (fmu_choose_modes): +1 if z_j moves up even
+ * with s_j = +1, -1 if it moves down even with s_j = -1, else 0.  The hysteresis eta_j =
+ * FMU_HYSTERESIS = half that band (of the nominal) keeps a new slipping mode's indicator off zero:
+ * a solver locates a crossing to its time resolution, so it stops as often just before zero as
+ * just after; were e_j = z_j, a mode reversed at z_j = +1e-17 would report the same crossing
+ * again at once, forever.  With it the crossing is eta_j away, inside the band, where the mode is
+ * decided by dz_j/dt as above (the relations of Modelica tools carry the same kind of hysteresis).
+ * Within the band the held s_j may differ from sign(z_j): a friction torque misplaced for
+ * |qd| < 5e-9 rad/s, far below what any solver tolerance resolves.  dz/dt is affine in s for the
  * friction (qdd is affine in F), so the sticking values of the points at rest are one linear
  * solve (update_switching).
  */
+
+/* |z_j| at or below this fraction of its nominal is at rest (the mode decided by dz_j/dt): far
+   below any velocity the plant's solvers resolve (rtol 1e-8 of nominal 1 rad/s), far above the
+   rounding of a located crossing (1e-16). */
+#define FMU_AT_REST 1e-8
+/* The indicator's hysteresis (fraction of the nominal): half the band, so a located crossing lies
+   inside it. */
+#define FMU_HYSTERESIS 0.5e-8
 
 /* Solve the n x n system A s = b in place (partial pivoting); 1 if singular. */
 static int solve_dense(double *A, double *b, size_t n)
@@ -1373,6 +1389,7 @@ int fmu_event_indicators(fmu_instance *inst, double *e)
     if (fmu_update_switching(inst)) return 1;
     for (j = 0; j < m->n_z; j++) {
         if (inst->s.m[j] == 0.0) e[j] = 1.0 - fabs(inst->sw[j]);
+        else e[j] += inst->s.m[j] * FMU_HYSTERESIS * m->z_nominal[j];
     }
     return 0;
 }
@@ -1393,9 +1410,11 @@ int fmu_choose_modes(fmu_instance *inst, int all, int *states_changed)
     memcpy(s, inst->sw, nz * sizeof(double));
     for (j = 0; j < nz; j++) {
         const double mode = inst->s.m[j];
-        const double at_rest = 1e-8 * m->z_nominal[j];
+        const double at_rest = FMU_AT_REST * m->z_nominal[j];
         double up, down, chosen;
-        if (!all && mode != 0.0 && mode * z[j] > 0.0) continue;       /* still slipping that way */
+        /* still slipping that way; a z_j at rest is decided anew even with the mode's sign (a
+           solver stops just before the crossing as often as just after it) */
+        if (!all && mode != 0.0 && mode * z[j] > at_rest) continue;
         if (!all && mode == 0.0 && fabs(inst->sw[j]) < 1.0) continue; /* still sticking */
         if (fabs(z[j]) > at_rest) {
             chosen = z[j] > 0.0 ? 1.0 : -1.0;                           /* moving: sign(z) */

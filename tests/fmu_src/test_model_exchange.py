@@ -59,12 +59,17 @@ def test_a_model_without_states_is_co_simulation_only(tmp_path_factory, identifi
 @pytest.mark.parametrize("version", [2, 3])
 def test_derivatives_are_the_models_when_every_mode_is_the_sign(tmp_path_factory, version):
     """Plant in motion (every qd away from 0): der(x) of ME equals der(x) of CS bit for bit, at
-    several states, and the event indicators are the joint velocities."""
+    several states, and the event indicators are the joint velocities moved by the hysteresis,
+    ``qd + sign(qd) 0.5e-8 nominal(qd)`` (the crossing lies just past zero, inside the band where
+    the mode is decided by the acceleration: ``fmu_runtime.c``)."""
     where = _dir(tmp_path_factory, "ManipulatorPlant", version)
     me, cs = Instance(where, version, "me"), Instance(where, version, "cs")
     rng = np.random.default_rng(3)
     x_names = [f"x[{i}]" for i in range(1, 7)]
     d_names = [f"der(x[{i}])" for i in range(1, 7)]
+    md = fmpy.read_model_description(str(where))
+    by_name = {v.name: v for v in md.modelVariables}  # FMI 3.0: one array variable x
+    nominal = np.array([float((by_name.get(n) or by_name["x"]).nominal or 1.0) for n in x_names[3:]])
     for trial in range(5):
         q0, qd0 = rng.uniform(-1, 1, 3), rng.choice([-1, 1], 3) * rng.uniform(0.2, 2, 3)
         tau = rng.normal(0, 20, 3)
@@ -78,7 +83,7 @@ def test_derivatives_are_the_models_when_every_mode_is_the_sign(tmp_path_factory
         assert st == OK
         assert np.array_equal(dx, cs.get(*d_names)), trial
         st, z = me.event_indicators(3)
-        assert st == OK and np.array_equal(z, qd0)
+        assert st == OK and np.array_equal(z, qd0 + np.sign(qd0) * 0.5e-8 * nominal)
     me.free()
     cs.free()
 
