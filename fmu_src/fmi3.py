@@ -65,7 +65,8 @@ N_NAME, N_VR = "n", 0
 INDICATOR_NAME = "event_indicator"
 INDICATOR_DESCRIPTION = ("Event indicators of the switching points (Model Exchange): the argument "
                          "z of each sign(z) of the model (the plant: each joint velocity qd of the "
-                         "Coulomb friction), or 1 - |s| while that point sticks")
+                         "Coulomb friction) plus its mode times a hysteresis of 5e-9 of its nominal, "
+                         "or 1 - |s| while that point sticks")
 
 
 def time_vr(arrays: tuple) -> int:

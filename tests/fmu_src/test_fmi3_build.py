@@ -15,6 +15,7 @@ from fmpy.validation import validate_fmu
 
 from fmi3_harness import IDENTIFIERS, built, unzipped
 from fmu_src.errors import BuildError
+from fmu_src.package import builds_win64
 
 
 @pytest.mark.parametrize("identifier", IDENTIFIERS)
@@ -92,10 +93,12 @@ def test_only_fmi3_symbols_exported_and_rebuild_from_sources(tmp_path_factory, t
     names = exported(so)
     assert names and all(n.startswith("fmi3") for n in names), sorted(n for n in names if not n.startswith("fmi3"))
     assert len(names) == 75  # every function of fmi3Functions.h, none missing
-    assert dll.is_file()
+    assert dll.is_file() or not builds_win64()
     bd = ET.parse(where / "sources" / "buildDescription.xml").getroot()
     units = [f.get("name") for f in bd.iter("SourceFile")]
-    assert units[:2] == ["fmu_runtime.c", "fmi3_functions.c"]
+    # the version-neutral core, the FMI 3.0 entry points, the model and its FMI 3.0 tables
+    assert units == ["fmu_runtime.c", "fmu_state.c", "fmu_operations.c", "fmi3_functions.c", "PDController_model.c",
+                     "PDController_fmi3.c"]
     out = tmp_path / "rebuilt.so"
     subprocess.run(["gcc", "-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-I",
                     str(where / "sources"), *[str(where / "sources" / u) for u in units], "-o", str(out),
@@ -103,12 +106,15 @@ def test_only_fmi3_symbols_exported_and_rebuild_from_sources(tmp_path_factory, t
     assert exported(out) == names
 
 
-def test_fmi3_needs_q_and_a_known_version(tmp_path):
+def test_a_model_without_joints_has_fixed_sizes_and_versions_are_checked(tmp_path):
+    """A model without ``q[1] .. q[n]`` (the toy) builds for FMI 3.0 without the structural
+    parameter: its vectors keep fixed sizes."""
     from runtime_toy import toy_spec
     from fmu_src import build_fmu
 
-    with pytest.raises(Exception, match=r"q\[1\] \.\. q\[n\]"):
-        build_fmu(toy_spec(), tmp_path, fmi_version=3)
+    root, variables = _variables(build_fmu(toy_spec(), tmp_path, fmi_version=3))
+    assert "n" not in variables
+    assert all(d.get("valueReference") is None for v in variables.values() for d in v.findall("Dimension"))
     with pytest.raises(BuildError, match="fmi_version must be 2 or 3"):
         build_fmu(toy_spec(), tmp_path, fmi_version=4)
 

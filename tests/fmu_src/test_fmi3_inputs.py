@@ -56,7 +56,6 @@ def test_unknown_value_references_and_wrong_sizes(plant):
     cases = [
         ((n_arrays + 5,), 1, "unknown value reference"),
         ((0,), 1, "0 is the UInt64 structural parameter n"),
-        ((plant.vr["time"],), 1, "unknown value reference"),
         ((q,), 1, "nValues = 1, but the value references name 3 elements"),
         ((q, plant.vr["g"]), 3, "nValues = 3, but the value references name 4 elements"),
     ]
@@ -65,6 +64,8 @@ def test_unknown_value_references_and_wrong_sizes(plant):
         assert message in plant.last_error(), plant.last_error()
         plant("Reset")
         plant.initialize(stop=1.0)
+    # the independent variable time is readable: the instance's current time
+    assert plant("GetFloat64", vrs([plant.vr["time"]]), c_size_t(1), out, c_size_t(1)) == OK and out[0] == 0.0
     assert plant("GetFloat64", vrs([q, plant.vr["g"], q]), c_size_t(3), out, c_size_t(7)) == OK
     assert out[0:3] == out[4:7] and out[3] == 10.0
     for typ in ("Int32", "Boolean", "Float32"):

@@ -250,8 +250,10 @@ def test_instantiation_messages_name_the_fmi3_functions(plant_dir):
     s = Slave3(plant_dir, instantiate=False)
     f = s.dll.fmi3InstantiateModelExchange
     f.restype = c_void_p
-    assert f(b"me", s.token.encode(), b"", c_bool(False), c_bool(False), None, s._log) is None
+    assert f(b"me", b"{00000000-0000-0000-0000-000000000000}", b"", c_bool(False), c_bool(False), None,
+             s._log) is None
     _check(s.messages, ERROR, "fmi3InstantiateModelExchange")
+    assert "instantiationToken mismatch" in s.messages[-1][2]
 
 
 # --------------------------------------------------------------------------- through FMPy

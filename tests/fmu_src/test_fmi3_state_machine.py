@@ -1,7 +1,8 @@
 """The FMI 3.0 state machine of the Co-Simulation FMUs: every (state, call) pair that FMI 3.0
 forbids is refused with fmi3Error and "illegal call sequence"; the allowed ones are carried out.
-The functions of what the FMU does not support (event mode, Model Exchange, clocks, ...) refuse
-with fmi3Error and say why."""
+The functions of what the FMU does not support (event mode, clocks, Scheduled Execution, ...)
+refuse with fmi3Error and say why; the Model Exchange functions are not part of a Co-Simulation
+instance's state machine (an illegal call sequence)."""
 
 from __future__ import annotations
 
@@ -137,17 +138,19 @@ def test_discarded_step_reports_last_successful_time(plant_dir):
     s.free()
 
 
-UNSUPPORTED = {
-    "EnterEventMode": (), "EnterStepMode": (), "EvaluateDiscreteStates": (),
+#: The Model Exchange functions: not part of a Co-Simulation instance's state machine.
+MODEL_EXCHANGE_ONLY = {
     "EnterContinuousTimeMode": (), "SetTime": (c_double(0.0),),
-    "GetNumberOfContinuousStates": (byref(c_size_t()),),
-    "GetNumberOfEventIndicators": (byref(c_size_t()),),
     "GetContinuousStates": ((c_double * 6)(), c_size_t(6)),
     "GetContinuousStateDerivatives": ((c_double * 6)(), c_size_t(6)),
     "SetContinuousStates": ((c_double * 6)(), c_size_t(6)),
     "GetNominalsOfContinuousStates": ((c_double * 6)(), c_size_t(6)),
     "GetEventIndicators": ((c_double * 1)(), c_size_t(0)),
     "CompletedIntegratorStep": (c_bool(True), byref(c_bool()), byref(c_bool())),
+}
+
+UNSUPPORTED = {
+    "EnterEventMode": (), "EnterStepMode": (), "EvaluateDiscreteStates": (),
     "UpdateDiscreteStates": tuple(byref(x) for x in (c_bool(), c_bool(), c_bool(), c_bool(), c_bool(), c_double())),
     "GetClock": (vrs([1]), c_size_t(1), (c_bool * 1)()),
     "SetClock": (vrs([1]), c_size_t(1), (c_bool * 1)()),
@@ -174,13 +177,30 @@ def test_unsupported_functions_refuse_with_a_reason(plant_dir, name):
     s.free()
 
 
+@pytest.mark.parametrize("name", sorted(MODEL_EXCHANGE_ONLY))
+def test_model_exchange_functions_are_illegal_in_co_simulation(plant_dir, name):
+    s = in_state(plant_dir, "StepMode")
+    assert s(name, *MODEL_EXCHANGE_ONLY[name]) == ERROR
+    assert s.last_error() == f"fmi3{name}: illegal call sequence: the call is not allowed in state StepMode"
+    s.free()
+
+
+def test_the_counts_are_answered_in_every_interface(plant_dir):
+    """fmi3GetNumberOfContinuousStates / ...EventIndicators describe the model, not the interface
+    (as modelDescription.xml does): a Co-Simulation instance answers them too."""
+    s = in_state(plant_dir, "StepMode")
+    n = c_size_t()
+    assert s("GetNumberOfContinuousStates", byref(n)) == OK and n.value == 6
+    assert s("GetNumberOfEventIndicators", byref(n)) == OK and n.value == 3
+    s.free()
+
+
 def test_other_instantiations_refused(plant_dir):
     s = Slave3(plant_dir, instantiate=False)
-    for fn, extra in (("fmi3InstantiateModelExchange", ()), ("fmi3InstantiateScheduledExecution", (None, None, None))):
-        f = getattr(s.dll, fn)
-        f.restype = c_void_p
-        assert f(b"x", s.token.encode(), b"", c_bool(False), c_bool(False), None, s._log, *extra) is None
-        assert "Co-Simulation FMU only" in s.last_error()
+    f = s.dll.fmi3InstantiateScheduledExecution
+    f.restype = c_void_p
+    assert f(b"x", s.token.encode(), b"", c_bool(False), c_bool(False), None, s._log, None, None, None) is None
+    assert s.last_error().startswith("fmi3InstantiateScheduledExecution: ") and "Scheduled Execution" in s.last_error()
     ev = Slave3(plant_dir, event_mode=True)
     assert ev.c is None and "eventModeUsed" in ev.last_error()
     bad = Slave3(plant_dir, token="{00000000-0000-0000-0000-000000000000}")

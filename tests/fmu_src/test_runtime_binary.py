@@ -51,7 +51,10 @@ def test_toy_fmu_validates(toy_fmu, other_toy_fmu):
 def test_sources_listed_and_present(toy_dir):
     md = read_model_description(str(toy_dir))
     files = md.buildConfigurations[0].sourceFileSets[0].sourceFiles
-    assert set(files) == {"fmu_runtime.c", "fmi2_functions.c", "ToyDuffing_model.c"}
+    # the version-neutral core (fmu_runtime.c, fmu_state.c, fmu_operations.c), the FMI 2.0 entry
+    # points, the model
+    assert set(files) == {"fmu_runtime.c", "fmu_state.c", "fmu_operations.c", "fmi2_functions.c",
+                          "ToyDuffing_model.c"}
     present = {p.name for p in (toy_dir / "sources").iterdir()}
     assert set(files) | {"ToyDuffing_casadi.c", "fmu_runtime.h", "fmi2Functions.h",
                          "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"} == present

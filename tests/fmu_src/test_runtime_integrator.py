@@ -1,13 +1,16 @@
-"""The runtime parameter ``integrator`` (0 = RK4, the default; 1 = explicit Euler) and the lazy
-evaluation of the communication step: independent references, orders, refusals, FMU state."""
+"""The runtime parameter ``integrator`` (an Enumeration: rk4 = 0, the default; euler = 1) and the
+lazy evaluation of the communication step: independent references, orders, refusals, FMU state;
+every test for FMI 2.0 and 3.0 Co-Simulation (one harness, ``harness.py``)."""
 
 from __future__ import annotations
+
+import ctypes
 
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from runtime_harness import Slave
+from harness import CallFailed, uints
 from runtime_toy import PARAMS, toy_spec
 
 P0 = {v.name: v.start for v in PARAMS}
@@ -28,10 +31,8 @@ def _euler(x0, u: float, h: float, n_steps: int, n_internal: int) -> np.ndarray:
 
 
 @pytest.fixture
-def slave(toy_dir):
-    s = Slave(toy_dir)
-    yield s
-    s.free()
+def slave(make_cs):
+    return make_cs()
 
 
 def _run(slave, h: float, n: int, u: float = 0.7, read_outputs: bool = False, **params):
@@ -40,83 +41,94 @@ def _run(slave, h: float, n: int, u: float = 0.7, read_outputs: bool = False, **
     for k in range(n):
         if read_outputs:
             slave.get("force")  # a read of y_out before the step: k1 is taken from it
-        slave.fmu.doStep(k * h, h)
+        assert slave.step(k * h, h) == 0
     return slave.get("x[1]", "x[2]")
 
 
-def test_integrator_is_a_tunable_parameter_defaulting_to_rk4(slave):
+def test_integrator_is_a_tunable_enumeration_defaulting_to_rk4(slave):
     var = next(v for v in slave.md.modelVariables if v.name == "integrator")
-    assert (var.causality, var.variability, float(var.start)) == ("parameter", "tunable", 0.0)
+    assert (var.type, var.causality, var.variability, int(var.start)) == \
+        ("Enumeration", "parameter", "tunable", 0)
+    items = {i.name: int(i.value) for i in var.declaredType.items}
+    assert items == {"rk4": 0, "euler": 1}
     assert "explicit Euler" in var.description
     slave.initialize()
     assert slave.get("integrator").tolist() == [0.0]
 
 
 @pytest.mark.parametrize("n_internal", [1, 3])
-def test_euler_matches_plain_python_euler(toy_dir, n_internal):
-    s = Slave(toy_dir)
-    x = _run(s, 0.01, 50, integrator=1.0, max_internal_step=0.01 / n_internal)
-    s.free()
+def test_euler_matches_plain_python_euler(make_cs, n_internal):
+    s = make_cs()
+    x = _run(s, 0.01, 50, integrator=1, max_internal_step=0.01 / n_internal)
     np.testing.assert_allclose(x, _euler([P0["x1_0"], P0["x2_0"]], 0.7, 0.01, 50, n_internal),
                                rtol=1e-13, atol=1e-15)
 
 
-def test_euler_is_first_order(toy_dir):
+def test_euler_is_first_order(make_cs):
     p = np.array([P0[v.name] for v in PARAMS])
     spec = toy_spec()
     ref = solve_ivp(lambda t, x: np.array(spec.ode(t, x, 0.7, p)).ravel(), (0.0, 1.0),
                     [P0["x1_0"], P0["x2_0"]], method="DOP853", rtol=1e-12, atol=1e-12).y[:, -1]
     errors = []
     for m in (8, 16, 32):
-        s = Slave(toy_dir)
-        errors.append(np.max(np.abs(_run(s, 0.1, 10, integrator=1.0, max_internal_step=0.1 / m)
+        s = make_cs()
+        errors.append(np.max(np.abs(_run(s, 0.1, 10, integrator=1, max_internal_step=0.1 / m)
                                     - ref)))
-        s.free()
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     assert np.all(np.abs(orders - 1.0) < 0.15), (errors, orders)
 
 
-@pytest.mark.parametrize("integrator", [0.0, 1.0])
-def test_reading_the_outputs_before_a_step_changes_nothing(toy_dir, integrator):
+@pytest.mark.parametrize("integrator", [0, 1])
+def test_reading_the_outputs_before_a_step_changes_nothing(make_cs, integrator):
     """k1 from the output evaluation (a read of y_out) is the k1 the step would compute."""
-    a, b = Slave(toy_dir), Slave(toy_dir)
+    a, b = make_cs(), make_cs()
     xa = _run(a, 0.01, 30, integrator=integrator, read_outputs=False)
     xb = _run(b, 0.01, 30, integrator=integrator, read_outputs=True)
-    a.free()
-    b.free()
     assert np.array_equal(xa, xb)
 
 
 def test_switching_the_integrator_between_steps(slave):
     slave.initialize()
     slave.set(u=0.7)
-    slave.fmu.doStep(0.0, 0.01)
+    assert slave.step(0.0, 0.01) == 0
     x1 = slave.get("x[1]", "x[2]")
-    slave.set(integrator=1.0)
-    slave.fmu.doStep(0.01, 0.01)
+    slave.set(integrator=1)
+    assert slave.step(0.01, 0.01) == 0
     expected = _euler(x1, 0.7, 0.01, 1, 10)
     np.testing.assert_allclose(slave.get("x[1]", "x[2]"), expected, rtol=1e-13)
 
 
-@pytest.mark.parametrize("value", [0.5, 2.0, -1.0, float("nan")])
+@pytest.mark.parametrize("value", [2, -1, 7])
 def test_other_values_are_refused(slave, value):
     slave.initialize()
-    with pytest.raises(Exception):
+    with pytest.raises(CallFailed):
         slave.set(integrator=value)
     msg = slave.last_error()
-    assert "integrator" in msg and "0 (RK4) or 1 (explicit Euler)" in msg
+    assert "integrator" in msg and f"= {value} refused" in msg and "rk4 (0) or euler (1)" in msg, msg
+    assert slave.get("integrator").tolist() == [0.0]
+
+
+def test_the_integrator_is_not_a_real(slave):
+    """Written through the Real setter, the Enumeration is refused with the setter's name."""
+    slave.initialize()
+    vr = uints([slave.element("integrator").vr])
+    one = (ctypes.c_double * 1)(1.0)
+    args = (vr, ctypes.c_size_t(1), one) + ((ctypes.c_size_t(1),) if slave.version == 3 else ())
+    assert slave("SetReal", *args) == 3
+    msg = slave.last_error()
+    assert slave.f("SetReal") in msg and "integrator" in msg, msg
     assert slave.get("integrator").tolist() == [0.0]
 
 
 def test_fmu_state_keeps_the_integrator(slave):
-    slave.initialize(integrator=1.0)
-    state = slave.fmu.getFMUstate()
+    slave.initialize(integrator=1)
+    state = slave.get_state()
     blob = slave.serialize(state)
-    slave.fmu.freeFMUstate(state)
-    slave.set(integrator=0.0)
+    slave.free_state(state)
+    slave.set(integrator=0)
     restored = slave.deserialize(blob)
-    slave.fmu.setFMUstate(restored)
-    slave.fmu.freeFMUstate(restored)
+    slave.set_state(restored)
+    slave.free_state(restored)
     assert slave.get("integrator").tolist() == [1.0]
 
 
