@@ -63,27 +63,51 @@ def scenario_wall_times(fmus, t_stop: float | None) -> None:
 
 
 def _instance(fmus, ident: str, name: str) -> FMUInstance:
+    """The master's instance (its binding, cosim.master.fmi2), initialised."""
     from cosim.master.fmu import load_fmu
 
     inst = FMUInstance(load_fmu(fmus[ident]), name)
-    inst.call("fmi2SetupExperiment", 0, 0.0, 0.0, 0, 0.0)
-    inst.call("fmi2EnterInitializationMode")
-    inst.call("fmi2ExitInitializationMode")
+    inst.setup_experiment(0.0, None)
+    inst.enter_initialization_mode()
+    inst.exit_initialization_mode()
     return inst
+
+
+def _fmpy_slave(fmus, ident: str, name: str):
+    """FMPy's own FMU2Slave of the FMU, initialised, with ``variables`` by name (for the rows that
+    show FMPy's per-call costs)."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(fmus[ident]))
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmus[ident])),
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    slave.instantiate()
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    slave.variables = {v.name: v for v in md.modelVariables}
+    return slave
+
+
+def _free(slave) -> None:
+    slave.terminate()
+    slave.freeInstance()
 
 
 def call_costs(fmus) -> None:
     from fmpy.fmi2 import fmi2Real, fmi2ValueReference
 
+    slave = _fmpy_slave(fmus, "ManipulatorPlant", "plant")
     inst = _instance(fmus, "ManipulatorPlant", "plant")
-    vr_q1 = int(inst.variables["q[1]"].valueReference)
+    vr_q1 = int(slave.variables["q[1]"].valueReference)
     vr = (fmi2ValueReference * 1)(vr_q1)
     buf = (fmi2Real * 1)()
     n = 20000
-    fmpy_fn, raw = inst.functions["fmi2GetReal"], inst.raw["fmi2GetReal"]
-    c, rc, one = inst.component, inst.raw_component, ctypes.c_size_t(1)
+    fmpy_fn, raw = slave.fmi2GetReal, inst.exchange.get_real
+    c, rc, one = slave.component, inst.exchange.component, ctypes.c_size_t(1)
     rows = [
-        ("FMU2Slave.getReal([vr])", lambda: inst.slave.getReal([vr_q1])),
+        ("FMU2Slave.getReal([vr])", lambda: slave.getReal([vr_q1])),
         ("FMPy ctypes fmi2GetReal (argtypes)", lambda: fmpy_fn(c, vr, 1, buf)),
         ("raw fmi2GetReal (master's loop)", lambda: raw(rc, vr, one, buf)),
     ]
@@ -91,6 +115,7 @@ def call_costs(fmus) -> None:
     for label, fn in rows:
         us = statistics.median(timeit.repeat(fn, number=n, repeat=5)) / n * 1e6
         print(f"   {label:<36} {us:6.2f} us")
+    _free(slave)
     inst.free(terminate=True)
 
 
@@ -111,8 +136,8 @@ def master_step_time(run, fmus, h: float, window: float, repeats: int, loop: str
 
 def fmpy_methods_step_time(run, fmus, h: float, window: float) -> float:
     """A naive Gauss-Seidel master written with FMU2Slave's Python methods, for scale."""
-    plant = _instance(fmus, "ManipulatorPlant", "plant")
-    ctrl = _instance(fmus, run.controller, "controller")
+    plant = _fmpy_slave(fmus, "ManipulatorPlant", "plant")
+    ctrl = _fmpy_slave(fmus, run.controller, "controller")
     pv = plant.variables
     cv = ctrl.variables
     y_p = [int(pv[f"{b}[{i}]"].valueReference) for b in ("q", "qd") for i in (1, 2, 3)]
@@ -123,13 +148,13 @@ def fmpy_methods_step_time(run, fmus, h: float, window: float) -> float:
     t0 = time.perf_counter()
     for k in range(n):
         t = k * h
-        ctrl.slave.setReal(u_c, plant.slave.getReal(y_p))
-        plant.slave.setReal(u_p, ctrl.slave.getReal(y_c))
-        plant.slave.doStep(t, h)
-        ctrl.slave.doStep(t, h)
+        ctrl.setReal(u_c, plant.getReal(y_p))
+        plant.setReal(u_p, ctrl.getReal(y_c))
+        plant.doStep(t, h)
+        ctrl.doStep(t, h)
     dt = (time.perf_counter() - t0) / n
-    plant.free(True)
-    ctrl.free(True)
+    _free(plant)
+    _free(ctrl)
     return dt
 
 
@@ -404,7 +429,7 @@ def raw_call_cost(fmus) -> float:
 
     inst = _instance(fmus, "ManipulatorPlant", "plant")
     vr = (fmi2ValueReference * 1)(int(inst.variables["q[1]"].valueReference))
-    buf, rc, one, raw = (fmi2Real * 1)(), inst.raw_component, ctypes.c_size_t(1), inst.raw["fmi2GetReal"]
+    buf, rc, one, raw = (fmi2Real * 1)(), inst.exchange.component, ctypes.c_size_t(1), inst.exchange.get_real
     n = 20000
     us = statistics.median(timeit.repeat(lambda: raw(rc, vr, one, buf), number=n, repeat=5)) / n
     inst.free(terminate=True)

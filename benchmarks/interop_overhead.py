@@ -7,6 +7,8 @@ to the cheapest.  What is timed:
 
 * ``project master``: :meth:`cosim.master.cosimulation.CoSimulation.run` (``scheme="jacobi"``), recording
   the plant's q, qd every step (its default loop, whatever it is configured to use);
+* ``project master, FMI 3.0``: the same on the FMI 3.0 builds of the two FMUs (``fmi3DoStep``,
+  the exchange through whole arrays);
 * ``libcosim``: ``CosimExecution.step(N)`` in C, no observer;
 * ``libcosim + observer``: the same with a time-series observer on 6 variables;
 * ``Ecos``: ``EcosSimulation.step(N)`` in C (no Python per step; not ``step_until``, which can
@@ -21,6 +23,9 @@ Set-up (loading, instantiating, initialising) is excluded where the tool allows 
 is a few milliseconds.
 
     .venv/bin/python benchmarks/interop_overhead.py [--steps 20000] [--repeat 5] [--fmu-dir build/fmus]
+    .venv/bin/python benchmarks/interop_overhead.py --smoke   # 500 steps, once: every path, for CI
+
+A tool that is not installed here (libcosim, Ecos) is reported as such and left out.
 """
 
 from __future__ import annotations
@@ -34,14 +39,15 @@ from pathlib import Path
 H = 1e-5
 
 
-def _fmus(fmu_dir: Path) -> dict[str, Path]:
+def _fmus(fmu_dir: Path, fmi_version: int = 2) -> dict[str, Path]:
     import controller.fmu_spec as cs
     import plant
     from fmu_src import build_fmu
     from plant.fmu_spec import manipulator_spec
 
-    return {"plant": Path(build_fmu(manipulator_spec(plant.paper_arm()), fmu_dir)),
-            "controller": Path(build_fmu(cs.arnn_spec(), fmu_dir))}
+    out = fmu_dir if fmi_version == 2 else fmu_dir / f"fmi{fmi_version}"
+    return {"plant": Path(build_fmu(manipulator_spec(plant.paper_arm()), out, fmi_version=fmi_version)),
+            "controller": Path(build_fmu(cs.arnn_spec(), out, fmi_version=fmi_version))}
 
 
 def _loop() -> list[str]:
@@ -93,7 +99,6 @@ def time_libcosim(fmus, n: int, observe: bool) -> float:
 
 
 def time_ecos(fmus, n: int) -> float:
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "interop"))
     from interop_tools import import_ecospy
 
     ecospy = import_ecospy()
@@ -151,10 +156,18 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=20000)
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--fmu-dir", type=Path, default=Path("build") / "fmus")
+    ap.add_argument("--smoke", action="store_true", help="500 steps, once (every path, quickly; for CI)")
     args = ap.parse_args()
+    if args.smoke:
+        args.steps, args.repeat = 500, 1
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "interop"))
+    from interop_tools import ToolUnavailable
+
     fmus = _fmus(args.fmu_dir)
+    fmus3 = _fmus(args.fmu_dir, 3)
     runs = {
         "project master (jacobi)": lambda: time_master(fmus, args.steps),
+        "project master, FMI 3.0": lambda: time_master(fmus3, args.steps),
         "libcosim": lambda: time_libcosim(fmus, args.steps, observe=False),
         "libcosim + observer": lambda: time_libcosim(fmus, args.steps, observe=True),
         "Ecos": lambda: time_ecos(fmus, args.steps),
@@ -162,7 +175,11 @@ def main() -> None:
     }
     medians = {}
     for name, fn in runs.items():
-        fn()  # warm-up: page in the FMU binaries, compile caches
+        try:
+            fn()  # warm-up: page in the FMU binaries, compile caches
+        except (ImportError, ToolUnavailable) as exc:  # a tool not installed here
+            print(f"{name}: not installed here ({exc}); left out")
+            continue
         medians[name] = statistics.median(fn() for _ in range(args.repeat)) / args.steps
     best = min(medians.values())
     print(f"plant + ARNN, h = {H:g} s, {args.steps} steps, median of {args.repeat}")

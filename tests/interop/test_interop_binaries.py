@@ -153,7 +153,10 @@ def test_newest_symbol_versions_give_the_same_bits(fmu_paths, ident, tmp_path):
     so = binary_of(work)
     assert max(glibc_symbols(so).values()) <= GLIBC_CEILING
     src = work / "sources"
-    units = ["fmu_runtime.c", "fmi2_functions.c", f"{ident}_model.c"]
+    from fmpy import read_model_description
+
+    units = read_model_description(str(work)).buildConfigurations[0].sourceFileSets[0].sourceFiles
+    assert "fmi2_functions.c" in units and f"{ident}_model.c" in units
     so.unlink()
     flags = [f for f in CFLAGS if f != "-DFMU_GLIBC_COMPAT"]
     assert len(flags) == len(CFLAGS) - 1

@@ -59,7 +59,8 @@ def alone_reference(fmu_paths):
 
 #: Which clock each tool's fmi2DoStep arguments follow (see tool_drivers): libcosim converts
 #: integer nanoseconds, Ecos passes h itself (and accumulates its own time, which the FMUs only
-#: check against theirs with a tolerance).
+#: check against theirs with a tolerance).  The FMUs' results do not depend on the last bits of
+#: the step (test below); the reference still follows each tool's clock, as a tool does.
 CLOCK = {"libcosim": "libcosim", "ecos": "kh"}
 
 
@@ -76,12 +77,15 @@ def test_fmu_alone_matches_reference(tool, ident, fmu_paths, alone_reference, re
     assert any(np.ptp(ref[r]) > 1e-6 for r in record), f"{ident}: observables constant, the test shows nothing"
 
 
-def test_libcosim_clock_matters_for_the_plant_alone(libcosim, fmu_paths, alone_reference):
-    # The reason for CLOCK: with the plant alone, the last-bit differences of libcosim's step
-    # sizes are visible (friction chattering near qd = 0), so the reference must use its clock.
+def test_the_plant_alone_does_not_see_the_last_bits_of_libcosims_step(libcosim, fmu_paths, alone_reference):
+    # libcosim's steps t_{k+1} - t_k differ from h in the last bits.  The plant's sub-step
+    # schedule does not depend on them (the runtime's sub-step count has a relative guard of
+    # 1e-9 and a step that ends within 1e-9 h of the grid point k h is the grid step): the
+    # reference with libcosim's clock and the one with t_k = k h agree bit for bit, friction
+    # chattering near qd = 0 included.
     record, (_, kh) = alone_reference("ManipulatorPlant", "kh")
     _, (_, ns) = alone_reference("ManipulatorPlant", "libcosim")
-    assert max(np.max(np.abs(kh[r] - ns[r])) for r in record) > 1e-9
+    assert all(np.array_equal(kh[r], ns[r]) for r in record)
 
 
 # --------------------------------------------------------------------------- (b) the closed loop

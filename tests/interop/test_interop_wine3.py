@@ -84,7 +84,9 @@ class Extracted3:
                 self.start[v.name] = [float(x) for x in str(v.start).split()]
         ordered = sorted(floats, key=lambda v: v.valueReference)
         self.inputs = [v.name for v in ordered if v.causality == "input"]
-        self.read = [v.name for v in ordered if v.causality in ("output", "local")]
+        # event_indicator: FMI 3.0's variable of the Model Exchange event indicators, which FMI
+        # 2.0 reads with fmi2GetEventIndicators instead (no FMI 2.0 scalar to compare with)
+        self.read = [v.name for v in ordered if v.causality in ("output", "local") and v.name != "event_indicator"]
         self.outputs = [v.name for v in ordered if v.causality == "output"]
 
     def size(self, name: str) -> int:
