@@ -54,8 +54,8 @@ from fmu_src.spec import ModelSpec
 from fmu_src.variables import FmuVariable
 
 #: The runtime files an FMI 3.0 FMU adds to or uses instead of the FMI 2.0 ones.
-FMI3_RUNTIME_FILES = ("fmu_runtime.h", "fmu_runtime.c", "fmu_state.c", "fmu_operations.c",
-                      "fmu_fmi3.h", "fmi3_functions.c")
+FMI3_RUNTIME_FILES = ("fmu_runtime.h", "fmu_entries.h", "fmu_runtime.c", "fmu_state.c",
+                      "fmu_operations.c", "fmu_fmi3.h", "fmi3_functions.c")
 #: The FMI 3.0 headers a build needs (from fmpy's ``c-code``).
 FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
 #: Name and value reference of the structural parameter.

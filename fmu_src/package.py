@@ -43,8 +43,8 @@ PACKAGER_VERSION = "4"
 
 C_DIR = Path(__file__).resolve().parent / "c"
 #: Shared runtime files, copied into every FMU's sources/.
-RUNTIME_FILES = ("fmu_runtime.h", "fmu_runtime.c", "fmu_state.c", "fmu_operations.c",
-                 "fmi2_functions.c")
+RUNTIME_FILES = ("fmu_runtime.h", "fmu_entries.h", "fmu_runtime.c", "fmu_state.c",
+                 "fmu_operations.c", "fmi2_functions.c")
 #: The compilation units of the runtime an FMI 2.0 binary is built from (FMI 3.0: fmi3.py).
 RUNTIME_UNITS = ("fmu_runtime.c", "fmu_state.c", "fmu_operations.c")
 #: The packager's modules that write the generated C and the XML (hashed with the spec, so that a

@@ -31,6 +31,7 @@
                   | ST_STEP_COMPLETE | ST_STEP_FAILED | ST_EVENT_MODE | ST_CONTINUOUS_TIME_MODE \
                   | ST_TERMINATED | ST_ERROR)
 #define MASK_Reset MASK_ANY
+#define MASK_SetDebugLogging MASK_ANY
 #define MASK_EnterConfigurationMode ST_INSTANTIATED
 #define MASK_ExitConfigurationMode ST_CONFIGURATION_MODE
 #define MASK_EnterInitializationMode ST_INSTANTIATED
@@ -48,23 +49,11 @@
 #define MASK_DoStep ST_STEP_COMPLETE
 #define MASK_EnterEventMode ST_CONTINUOUS_TIME_MODE
 #define MASK_UpdateDiscreteStates ST_EVENT_MODE
-#define MASK_EnterContinuousTimeMode ST_EVENT_MODE
-#define MASK_CompletedIntegratorStep ST_CONTINUOUS_TIME_MODE
-#define MASK_SetTime (ST_EVENT_MODE | ST_CONTINUOUS_TIME_MODE)
-#define MASK_SetContinuousStates ST_CONTINUOUS_TIME_MODE
-#define MASK_GetModelValues (ST_INITIALIZATION_MODE | ST_EVENT_MODE | ST_CONTINUOUS_TIME_MODE \
-                             | ST_TERMINATED | ST_ERROR)
 
-static const fmu_api FMI3_API = {
-    "fmi3DoStep", "lastSuccessfulTime", "fmi3EnterInitializationMode", "fmi3ExitInitializationMode",
-    "fmi3Reset", "fmi3SerializedFMUStateSize", "fmi3GetFMUState", "FMUState", "instantiationToken",
-    {"Float64", "Int64", "Boolean", "Enumeration"},
-    {"fmi3GetFloat64/fmi3SetFloat64", "fmi3GetInt64/fmi3SetInt64", "fmi3GetBoolean/fmi3SetBoolean",
-     "fmi3GetInt64/fmi3SetInt64"},
-    {"StartAndEnd", "Instantiated", "InitializationMode", "StepMode", "StepInProgress",
-     "StepMode after a discarded step", "StepCanceled", "Terminated", "Error", "Fatal",
-     "ConfigurationMode", "EventMode", "ContinuousTimeMode"}
-};
+/* The entry points that are one runtime operation under their FMI 3.0 name (fmu_entries.h). */
+#define FMU_NAME(name2, name3) fmi3##name3
+#define FMU_TYPE(name) fmi3##name
+#include "fmu_entries.h"
 
 static const fmu_derivative_names DERIVATIVE_NAMES = {"unknowns[]", "knowns[]", "seed[]", "sensitivity[]"};
 
@@ -82,19 +71,6 @@ static void logger_adapter(void *env, const char *name, fmu_status status, const
     if (layer != NULL && layer->log != NULL) layer->log(layer->env, (fmi3Status)status, category, message);
 }
 
-#define BEGIN(function, mask) \
-    fmu_instance *inst = (fmu_instance *)instance; \
-    if (inst == NULL) return fmi3Error; \
-    if (!(inst->s.machine_state & (mask))) return (fmi3Status)fmu_refuse(inst, function); \
-    fmu_log(inst, FMU_OK, LOG_CALLS, "%s", function)
-
-/* The start of the exchange's entry points (get, set and step of Real values): the same checks,
-   the call's trace left to the runtime, which logs it apart from its fast path. */
-#define BEGIN_EXCHANGE(function, mask) \
-    fmu_instance *inst = (fmu_instance *)instance; \
-    if (inst == NULL) return fmi3Error; \
-    if (!(inst->s.machine_state & (mask))) return (fmi3Status)fmu_refuse(inst, function)
-
 /* A call the capability flags rule out, for any instance. */
 #define UNSUPPORTED(function, reason) \
     fmu_instance *inst = (fmu_instance *)instance; \
@@ -110,19 +86,15 @@ static void logger_adapter(void *env, const char *name, fmu_status status, const
 
 const char *fmi3GetVersion(void) { return fmi3Version; }
 
-fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories,
-                               const fmi3String categories[])
-{
-    BEGIN("fmi3SetDebugLogging", MASK_ANY);
-    return (fmi3Status)fmu_set_debug_logging(inst, "fmi3SetDebugLogging", loggingOn, nCategories,
-                                             categories);
-}
-
 static fmi3Instance instantiate(const char *function, fmu_interface interface,
                                 fmi3String instanceName, fmi3String instantiationToken,
                                 fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
                                 fmi3LogMessageCallback logMessage)
 {
+    static const fmu_api FMI3_API = {
+        FMU_API_FUNCTIONS, "lastSuccessfulTime", "FMUState", "instantiationToken",
+        {"Float64", "Int64", "Boolean", "Enumeration"}, FMU_STATE_NAMES("StepMode", "StepMode after a discarded step")
+    };
     fmu_environment env;
     fmu3_layer layer;
     layer.env = instanceEnvironment;
@@ -228,12 +200,6 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
     return (fmi3Status)fmu_enter_initialization(inst, F);
 }
 
-fmi3Status fmi3ExitInitializationMode(fmi3Instance instance)
-{
-    BEGIN("fmi3ExitInitializationMode", MASK_ExitInitializationMode);
-    return (fmi3Status)fmu_exit_initialization(inst, "fmi3ExitInitializationMode");
-}
-
 fmi3Status fmi3EnterConfigurationMode(fmi3Instance instance)
 {
     BEGIN("fmi3EnterConfigurationMode", MASK_EnterConfigurationMode);
@@ -246,18 +212,6 @@ fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance)
     BEGIN("fmi3ExitConfigurationMode", MASK_ExitConfigurationMode);
     inst->s.machine_state = ST_INSTANTIATED;
     return fmi3OK;
-}
-
-fmi3Status fmi3Terminate(fmi3Instance instance)
-{
-    BEGIN("fmi3Terminate", MASK_Terminate);
-    return (fmi3Status)fmu_terminate(inst);
-}
-
-fmi3Status fmi3Reset(fmi3Instance instance)
-{
-    BEGIN("fmi3Reset", MASK_Reset);
-    return (fmi3Status)fmu_reset(inst);
 }
 
 /* ------------------------------------------------------------------------------------------ */
@@ -458,46 +412,6 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
 /* FMU state                                                                                  */
 /* ------------------------------------------------------------------------------------------ */
 
-fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
-{
-    BEGIN("fmi3GetFMUState", MASK_FMUState);
-    return (fmi3Status)fmu_get_state(inst, "fmi3GetFMUState", FMUState);
-}
-
-fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState)
-{
-    BEGIN("fmi3SetFMUState", MASK_FMUState);
-    return (fmi3Status)fmu_set_state(inst, "fmi3SetFMUState", FMUState);
-}
-
-fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
-{
-    BEGIN("fmi3FreeFMUState", MASK_FMUState);
-    return (fmi3Status)fmu_free_state(inst, "fmi3FreeFMUState", FMUState);
-}
-
-fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size)
-{
-    BEGIN("fmi3SerializedFMUStateSize", MASK_FMUState);
-    return (fmi3Status)fmu_serialized_size(inst, "fmi3SerializedFMUStateSize", FMUState, size);
-}
-
-fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState,
-                                 fmi3Byte serializedState[], size_t size)
-{
-    BEGIN("fmi3SerializeFMUState", MASK_FMUState);
-    return (fmi3Status)fmu_serialize_state(inst, "fmi3SerializeFMUState", FMUState,
-                                           (unsigned char *)serializedState, size);
-}
-
-fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[],
-                                   size_t size, fmi3FMUState *FMUState)
-{
-    BEGIN("fmi3DeserializeFMUState", MASK_FMUState);
-    return (fmi3Status)fmu_deserialize_state(inst, "fmi3DeserializeFMUState",
-                                             (const unsigned char *)serializedState, size, FMUState);
-}
-
 /* ------------------------------------------------------------------------------------------ */
 /* Partial derivatives                                                                         */
 /* ------------------------------------------------------------------------------------------ */
@@ -610,74 +524,6 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discrete
         *nextEventTime = 0.0;
         return (fmi3Status)status;
     }
-}
-
-fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance)
-{
-    BEGIN("fmi3EnterContinuousTimeMode", MASK_EnterContinuousTimeMode);
-    return (fmi3Status)fmu_me_enter_continuous_time_mode(inst);
-}
-
-fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance,
-                                       fmi3Boolean noSetFMUStatePriorToCurrentPoint,
-                                       fmi3Boolean *enterEventMode,
-                                       fmi3Boolean *terminateSimulation)
-{
-    BEGIN("fmi3CompletedIntegratorStep", MASK_CompletedIntegratorStep);
-    (void)noSetFMUStatePriorToCurrentPoint;
-    if (enterEventMode == NULL || terminateSimulation == NULL) {
-        return (fmi3Status)fmu_fail(inst, "fmi3CompletedIntegratorStep: argument %s is NULL",
-                                    enterEventMode == NULL ? "enterEventMode" : "terminateSimulation");
-    }
-    *enterEventMode = fmi3False;
-    *terminateSimulation = fmi3False;
-    return (fmi3Status)fmu_me_completed_integrator_step(inst, "fmi3CompletedIntegratorStep");
-}
-
-fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time)
-{
-    BEGIN("fmi3SetTime", MASK_SetTime);
-    return (fmi3Status)fmu_me_set_time(inst, "fmi3SetTime", time);
-}
-
-fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
-                                   size_t nContinuousStates)
-{
-    BEGIN("fmi3SetContinuousStates", MASK_SetContinuousStates);
-    return (fmi3Status)fmu_me_set_states(inst, "fmi3SetContinuousStates", continuousStates,
-                                         nContinuousStates);
-}
-
-fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[],
-                                             size_t nContinuousStates)
-{
-    BEGIN("fmi3GetContinuousStateDerivatives", MASK_GetModelValues);
-    return (fmi3Status)fmu_me_get_derivatives(inst, "fmi3GetContinuousStateDerivatives",
-                                              derivatives, nContinuousStates);
-}
-
-fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[],
-                                  size_t nEventIndicators)
-{
-    BEGIN("fmi3GetEventIndicators", MASK_GetModelValues);
-    return (fmi3Status)fmu_me_get_event_indicators(inst, "fmi3GetEventIndicators", eventIndicators,
-                                                   nEventIndicators);
-}
-
-fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[],
-                                   size_t nContinuousStates)
-{
-    BEGIN("fmi3GetContinuousStates", MASK_GetModelValues);
-    return (fmi3Status)fmu_me_get_states(inst, "fmi3GetContinuousStates", continuousStates,
-                                         nContinuousStates);
-}
-
-fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[],
-                                             size_t nContinuousStates)
-{
-    BEGIN("fmi3GetNominalsOfContinuousStates", MASK_GetModelValues | ST_INSTANTIATED);
-    return (fmi3Status)fmu_me_get_nominals(inst, "fmi3GetNominalsOfContinuousStates", nominals,
-                                           nContinuousStates);
 }
 
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators)

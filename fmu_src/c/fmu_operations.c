@@ -171,14 +171,16 @@ fmu_status fmu_exit_initialization(fmu_instance *inst, const char *function)
     return FMU_OK;
 }
 
-fmu_status fmu_terminate(fmu_instance *inst)
+fmu_status fmu_terminate(fmu_instance *inst, const char *function)
 {
+    (void)function;
     inst->s.machine_state = ST_TERMINATED;
     return FMU_OK;
 }
 
-fmu_status fmu_reset(fmu_instance *inst)
+fmu_status fmu_reset(fmu_instance *inst, const char *function)
 {
+    (void)function;
     fmu_instance_reset(inst);
     return FMU_OK;
 }
@@ -518,15 +520,23 @@ fmu_status fmu_me_enter_event_mode(fmu_instance *inst)
     return FMU_OK;
 }
 
-fmu_status fmu_me_enter_continuous_time_mode(fmu_instance *inst)
+fmu_status fmu_me_enter_continuous_time_mode(fmu_instance *inst, const char *function)
 {
+    (void)function;
     inst->s.machine_state = ST_CONTINUOUS_TIME_MODE;
     return FMU_OK;
 }
 
-fmu_status fmu_me_completed_integrator_step(fmu_instance *inst, const char *function)
+fmu_status fmu_me_completed_integrator_step(fmu_instance *inst, const char *function, int no_set_prior,
+                                            void *enter_event_mode, void *terminate_simulation,
+                                            size_t flag_size)
 {
-    (void)inst;
-    (void)function;
-    return FMU_OK;  /* no step events: the modes change at state events only */
+    (void)no_set_prior;
+    if (enter_event_mode == NULL || terminate_simulation == NULL) {
+        return fmu_fail(inst, "%s: argument %s is NULL", function,
+                        enter_event_mode == NULL ? "enterEventMode" : "terminateSimulation");
+    }
+    memset(enter_event_mode, 0, flag_size);      /* no step events: the modes change at state */
+    memset(terminate_simulation, 0, flag_size);  /* events only */
+    return FMU_OK;
 }

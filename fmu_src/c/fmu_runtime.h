@@ -254,16 +254,16 @@ typedef struct {
    of the table.  Each entry-point layer defines one (a static table). */
 typedef struct {
     const char *do_step;               /* "fmi2DoStep", "fmi3DoStep"                        */
-    const char *last_successful_time;  /* "fmi2LastSuccessfulTime", "lastSuccessfulTime"    */
     const char *stop_time_from;        /* the call that sets stopTime                       */
     const char *exit_initialization;   /* "fmi2ExitInitializationMode", ...                 */
     const char *reset;                 /* "fmi2Reset", "fmi3Reset"                          */
     const char *serialized_size;       /* "fmi2SerializedFMUstateSize", ...                 */
     const char *get_state;             /* "fmi2GetFMUstate", "fmi3GetFMUState"              */
+    const char *accessors[FMU_N_TYPES]; /* the functions that get and set each type           */
+    const char *last_successful_time;  /* "fmi2LastSuccessfulTime", "lastSuccessfulTime"    */
     const char *state_arg;             /* "FMUstate", "FMUState"                            */
     const char *token;                 /* "GUID", "instantiationToken"                      */
     const char *type_names[FMU_N_TYPES];
-    const char *accessors[FMU_N_TYPES]; /* the functions that get and set each type           */
     const char *state_names[FMU_N_STATES];
 } fmu_api;
 
@@ -562,8 +562,8 @@ fmu_status fmu_setup_experiment(fmu_instance *inst, const char *function, int to
                                 double tolerance, double start, int stop_defined, double stop);
 fmu_status fmu_enter_initialization(fmu_instance *inst, const char *function);
 fmu_status fmu_exit_initialization(fmu_instance *inst, const char *function);
-fmu_status fmu_terminate(fmu_instance *inst);
-fmu_status fmu_reset(fmu_instance *inst);
+fmu_status fmu_terminate(fmu_instance *inst, const char *function);
+fmu_status fmu_reset(fmu_instance *inst, const char *function);
 /* Arguments' names of the derivative calls, for the messages: unknowns, knowns, seed, result. */
 typedef struct { const char *unknowns, *knowns, *seed, *result; } fmu_derivative_names;
 fmu_status fmu_directional_derivative(fmu_instance *inst, const char *function,
@@ -593,8 +593,12 @@ fmu_status fmu_me_get_event_indicators(fmu_instance *inst, const char *function,
 fmu_status fmu_me_update_discrete_states(fmu_instance *inst, const char *function,
                                          int *states_changed);
 fmu_status fmu_me_enter_event_mode(fmu_instance *inst);
-fmu_status fmu_me_enter_continuous_time_mode(fmu_instance *inst);
-fmu_status fmu_me_completed_integrator_step(fmu_instance *inst, const char *function);
+fmu_status fmu_me_enter_continuous_time_mode(fmu_instance *inst, const char *function);
+/* The end of an integrator step: no step event and no stop, each flag (of flag_size bytes, the
+   API's Boolean, false as all zero bytes) set so; an error if a flag pointer is NULL. */
+fmu_status fmu_me_completed_integrator_step(fmu_instance *inst, const char *function, int no_set_prior,
+                                            void *enter_event_mode, void *terminate_simulation,
+                                            size_t flag_size);
 /* A call the FMU's capability flags rule out: FMU_ERROR with the reason. */
 fmu_status fmu_unsupported(fmu_instance *inst, const char *function, const char *reason);
 

@@ -56,7 +56,7 @@ def test_sources_listed_and_present(toy_dir):
     assert set(files) == {"fmu_runtime.c", "fmu_state.c", "fmu_operations.c", "fmi2_functions.c",
                           "ToyDuffing_model.c"}
     present = {p.name for p in (toy_dir / "sources").iterdir()}
-    assert set(files) | {"ToyDuffing_casadi.c", "fmu_runtime.h", "fmi2Functions.h",
+    assert set(files) | {"ToyDuffing_casadi.c", "fmu_runtime.h", "fmu_entries.h", "fmi2Functions.h",
                          "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"} == present
 
 
