@@ -49,7 +49,7 @@ import numpy as np
 from fmu_src import codegen
 from fmu_src.codegen import Generated
 from fmu_src.errors import SpecError
-from fmu_src.model_description import LOG_CATEGORIES, _unit_definitions
+from fmu_src.model_description import LOG_CATEGORIES, _unit_definitions, type_definitions
 from fmu_src.spec import ModelSpec
 from fmu_src.variables import FmuVariable
 
@@ -234,23 +234,6 @@ def _variable(a: Fmi3Array, arrays_by_first: dict[int, Fmi3Array], n: int) -> st
     return "\n".join([f"    <{tag} {' '.join(attrs)}>", *dims, f"    </{tag}>"])
 
 
-def _type_definitions(table: tuple[FmuVariable, ...]) -> list[str]:
-    """``<TypeDefinitions>`` with an ``<EnumerationType>`` per Enumeration type of the table."""
-    from fmu_src.model_description import enumeration_types
-
-    types = enumeration_types(table)
-    if not types:
-        return []
-    lines = ["  <TypeDefinitions>"]
-    for name, items in types.items():
-        lines.append(f"    <EnumerationType name={quoteattr(name)}>")
-        lines += [f"      <Item name={quoteattr(i)} value=\"{v}\" description={quoteattr(d)}/>"
-                  for i, v, d in items]
-        lines.append("    </EnumerationType>")
-    lines.append("  </TypeDefinitions>")
-    return lines
-
-
 def model_description_xml(spec: ModelSpec, table: tuple[FmuVariable, ...], generated: Generated,
                           token: str, generation_tool: str, generation_date: str) -> str:
     """The text of an FMI 3.0 ``modelDescription.xml``."""
@@ -321,7 +304,7 @@ def model_description_xml(spec: ModelSpec, table: tuple[FmuVariable, ...], gener
     ]
     if units:
         parts.append(_unit_definitions(units))
-    parts += _type_definitions(table)
+    parts += type_definitions(table, fmi_version=3)
     parts.append("  <LogCategories>")
     parts += [f"    <Category name={quoteattr(c)} description={quoteattr(d.replace('fmi2', 'fmi3'))}/>"
               for c, d in LOG_CATEGORIES]

@@ -159,17 +159,21 @@ def enumeration_types(table: tuple[FmuVariable, ...]) -> dict[str, tuple[tuple[s
     return out
 
 
-def _type_definitions(table: tuple[FmuVariable, ...]) -> list[str]:
+def type_definitions(table: tuple[FmuVariable, ...], fmi_version: int = 2) -> list[str]:
+    """``<TypeDefinitions>`` with each Enumeration type of the table: FMI 2.0 ``<SimpleType>``
+    around ``<Enumeration>``, FMI 3.0 ``<EnumerationType>``; no lines without one."""
     types = enumeration_types(table)
     if not types:
         return []
+    opening, closing = (["<SimpleType name={}>", "  <Enumeration>"], ["  </Enumeration>", "</SimpleType>"]) \
+        if fmi_version == 2 else (["<EnumerationType name={}>"], ["</EnumerationType>"])
+    item_indent = "  " * (len(opening) + 2)
     lines = ["  <TypeDefinitions>"]
     for name, items in types.items():
-        lines.append(f"    <SimpleType name={quoteattr(name)}>")
-        lines.append("      <Enumeration>")
-        lines += [f"        <Item name={quoteattr(n)} value=\"{v}\" description={quoteattr(d)}/>"
+        lines += ["    " + opening[0].format(quoteattr(name)), *("    " + o for o in opening[1:])]
+        lines += [f"{item_indent}<Item name={quoteattr(n)} value=\"{v}\" description={quoteattr(d)}/>"
                   for n, v, d in items]
-        lines += ["      </Enumeration>", "    </SimpleType>"]
+        lines += ["    " + c for c in closing]
     lines.append("  </TypeDefinitions>")
     return lines
 
@@ -247,7 +251,7 @@ def model_description_xml(spec: ModelSpec, table: tuple[FmuVariable, ...], gener
     ]
     if units:
         parts.append(_unit_definitions(units))
-    parts += _type_definitions(table)
+    parts += type_definitions(table)
     parts.append("  <LogCategories>")
     parts += [f"    <Category name={quoteattr(n)} description={quoteattr(d)}/>"
               for n, d in LOG_CATEGORIES]
