@@ -62,6 +62,7 @@ import difflib
 import time as _time
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 from cosim.errors import CosimError, ParameterError
 from cosim.master.connections import Connection, as_connections, check_connections, step_order
@@ -69,7 +70,7 @@ from cosim.master.divergence import diagnose
 from cosim.master.drive import STEPPERS, StepFunction, Stepper, drive  # noqa: F401 - STEPPERS re-exported
 from cosim.master.events import ParameterEvent, ScheduledEvent, schedule
 from cosim.master.fastloop.stream import RowStream, chunk_rows, drain
-from cosim.master.fmu import FMUFile, FMUInstance, load_fmu
+from cosim.master.fmu import FMUFile, FMUInstance, load_fmu, member
 from cosim.master.options import CHUNK, DEFAULT_BOUND, SCHEMES, RunOptions  # noqa: F401 - SCHEMES re-exported
 from cosim.master.plan import ExchangePlan, check_record
 from cosim.master.run_result import RunRecord, run_result
@@ -112,6 +113,12 @@ class CoSimulation:
         function again: a few milliseconds per instance).  A run after a reset gives the results
         of a run on fresh instances, bit for bit; an instance that reported an error is always
         freed.  :meth:`close` frees the kept instances.
+    model_exchange
+        Instance name -> Model Exchange options (:class:`cosim.master.model_exchange.ModelExchangeOptions`
+        or a mapping of its fields, e.g. ``{"plant": {"solver": "cvode", "rtol": 1e-8}}``): the
+        master integrates that FMU's Model Exchange interface itself between communication
+        points, with its inputs held, instead of calling its doStep.  A run with such a member
+        takes the Python stepper (``"auto"`` chooses it without a warning).
 
     Raises
     ------
@@ -127,9 +134,13 @@ class CoSimulation:
         debug_logging: bool = False,
         stepper: str | StepFunction = "auto",
         reuse_instances: bool = False,
+        model_exchange: Mapping[str, Any] | None = None,
     ) -> None:
+        #: Instance -> Model Exchange options: those members are integrated by the master
+        #: (cosim.master.model_exchange), the others step by their own fmi2DoStep / fmi3DoStep.
+        self.model_exchange = dict(model_exchange or {})
         #: The stepping implementation (:class:`cosim.master.drive.Stepper`; ``.name`` says which).
-        self.stepper = Stepper.select(stepper)
+        self.stepper = Stepper.select("python" if stepper == "auto" and self.model_exchange else stepper)
         self.reuse_instances = bool(reuse_instances)
         self._kept: list[FMUInstance] = []
         self.files: dict[str, FMUFile] = {}
@@ -146,6 +157,10 @@ class CoSimulation:
             self.close()
             raise
         self.parameters: dict[str, dict[str, float]] = {n: {} for n in self.files}
+        unknown = sorted(set(self.model_exchange) - set(self.files))
+        if unknown:
+            self.close()
+            raise CosimError(f"model_exchange names unknown instances {unknown}; instances: {list(self.files)}")
         self.debug_logging = debug_logging
         if parameters:
             self.set_parameters(parameters)
@@ -303,7 +318,7 @@ class CoSimulation:
         instances: list[FMUInstance] = []
         try:
             for name in self.order:
-                instances.append(FMUInstance(self.files[name], name, debug_logging=self.debug_logging))
+                instances.append(member(self.files[name], name, self.debug_logging, self.model_exchange.get(name)))
         except BaseException:
             for inst in instances:
                 inst.free(terminate=True)
@@ -314,13 +329,13 @@ class CoSimulation:
                     ) -> dict[str, dict[str, float]]:
         """Set-up, parameters and initialisation in FMI order; the parameters in effect after it."""
         for inst in instances:
-            inst.call("fmi2SetupExperiment", 0, 0.0, float(opts.t0), 1, float(opts.t_stop))
+            inst.setup_experiment(float(opts.t0), float(opts.t_stop))
             inst.set_parameters(self.parameters.get(inst.name, {}))
         for inst in instances:
-            inst.call("fmi2EnterInitializationMode")
+            inst.enter_initialization_mode()
         exchange_once(state, instances)
         for inst in instances:
-            inst.call("fmi2ExitInitializationMode")
+            inst.exit_initialization_mode()
         exchange_once(state, instances)
         return {inst.name: _parameters_in_effect(inst) for inst in instances}
 

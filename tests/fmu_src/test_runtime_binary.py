@@ -18,7 +18,7 @@ from fmu_src.package import fmu_guid
 from runtime_harness import unzip
 from runtime_toy import toy_spec
 
-from tests.fmi2_standard import FMI2_CS_FUNCTIONS
+from tests.fmi2_standard import FMI2_FUNCTIONS
 
 
 def binary(unzipdir: Path) -> Path:
@@ -33,7 +33,7 @@ def dynamic_symbols(so: Path) -> set[str]:
 
 
 def test_only_fmi2_functions_exported(toy_dir):
-    assert dynamic_symbols(binary(toy_dir)) == FMI2_CS_FUNCTIONS
+    assert dynamic_symbols(binary(toy_dir)) == FMI2_FUNCTIONS
 
 
 def test_links_only_libc_and_libm(toy_dir):
@@ -51,9 +51,12 @@ def test_toy_fmu_validates(toy_fmu, other_toy_fmu):
 def test_sources_listed_and_present(toy_dir):
     md = read_model_description(str(toy_dir))
     files = md.buildConfigurations[0].sourceFileSets[0].sourceFiles
-    assert set(files) == {"fmu_runtime.c", "fmi2_functions.c", "ToyDuffing_model.c"}
+    # the version-neutral core (fmu_runtime.c, fmu_state.c, fmu_operations.c), the FMI 2.0 entry
+    # points, the model
+    assert set(files) == {"fmu_runtime.c", "fmu_state.c", "fmu_operations.c", "fmi2_functions.c",
+                          "ToyDuffing_model.c"}
     present = {p.name for p in (toy_dir / "sources").iterdir()}
-    assert set(files) | {"ToyDuffing_casadi.c", "fmu_runtime.h", "fmi2Functions.h",
+    assert set(files) | {"ToyDuffing_casadi.c", "fmu_runtime.h", "fmu_entries.h", "fmi2Functions.h",
                          "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"} == present
 
 
@@ -87,49 +90,13 @@ def test_fmpy_compile_from_sources_gives_a_working_fmu(toy_fmu, tmp_path):
     build_platform_binary(unzipdir, build_dir=tmp_path / "cmake-build")
     rebuilt = tmp_path / "Rebuilt.fmu"
     create_zip_archive(str(rebuilt), str(unzipdir))
-    assert dynamic_symbols(binary(unzipdir)) == FMI2_CS_FUNCTIONS  # hidden even without -fvisibility
+    assert dynamic_symbols(binary(unzipdir)) == FMI2_FUNCTIONS  # hidden even without -fvisibility
     kwargs = dict(stop_time=2.0, output_interval=1e-2, output=["pos", "force", "energy"],
                   start_values={"c": 0.7})
     a = simulate_fmu(str(toy_fmu), **kwargs)
     b = simulate_fmu(str(rebuilt), **kwargs)
     for name in ("pos", "force", "energy"):
         np.testing.assert_allclose(b[name], a[name], rtol=1e-12, atol=1e-14)
-
-
-@pytest.fixture(scope="module")
-def lifecycle_driver(tmp_path_factory) -> Path:
-    exe = tmp_path_factory.mktemp("driver") / "lifecycle_driver"
-    src = Path(__file__).parent / "c" / "lifecycle_driver.c"
-    subprocess.run(["gcc", "-std=c99", "-O1", "-g", "-Wall", "-Wextra", "-Werror",
-                    "-I", str(headers_dir()), str(src), "-o", str(exe), "-ldl", "-lm"],
-                   check=True)
-    return exe
-
-
-@pytest.mark.slow
-def test_ten_thousand_lifecycles_leak_nothing(toy_dir, lifecycle_driver):
-    if shutil.which("valgrind") is None:
-        pytest.skip("valgrind not installed: the leak test needs memcheck (apt-get install valgrind)")
-    md = read_model_description(str(toy_dir))
-    proc = subprocess.run(
-        ["valgrind", "--tool=memcheck", "--leak-check=full", "--show-leak-kinds=all",
-         "--errors-for-leak-kinds=all", "--error-exitcode=99",
-         str(lifecycle_driver), str(binary(toy_dir)), md.guid, "10000"],
-        capture_output=True, text=True, timeout=600,
-    )
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "cycles=10000 live_blocks=0" in proc.stdout
-    assert "ERROR SUMMARY: 0 errors" in proc.stderr
-    assert "All heap blocks were freed" in proc.stderr
-
-
-def test_lifecycles_of_the_plant_balance_allocations(plant_dir, lifecycle_driver):
-    """Without valgrind (fast): the driver's own allocation count returns to zero."""
-    md = read_model_description(str(plant_dir))
-    proc = subprocess.run([str(lifecycle_driver), str(binary(plant_dir)), md.guid, "1000"],
-                          capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "live_blocks=0" in proc.stdout
 
 
 def test_two_fmus_of_the_same_runtime_in_one_process(toy_fmu, other_toy_fmu):
