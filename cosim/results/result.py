@@ -216,10 +216,6 @@ class SimulationResult:
             seen.setdefault(split_qualified(name)[0], None)
         return list(seen)
 
-    def matrix(self, instance: str, base: str, n: int) -> np.ndarray:
-        """Stack ``instance.base[1] .. instance.base[n]`` into an ``(len, n)`` array."""
-        return np.column_stack([self[qualified(instance, f"{base}[{i}]")] for i in range(1, n + 1)])
-
     def to_structured(self, instance: str) -> np.ndarray:
         """One instance's signals as an FMPy-style structured array (``time`` + FMU variable names)."""
         names = [split_qualified(k)[1] for k in self.signals if split_qualified(k)[0] == instance]
