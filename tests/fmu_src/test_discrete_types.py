@@ -140,5 +140,7 @@ def test_the_master_takes_discrete_values_by_name(tmp_path_factory, version):
     with CoSimulation(fmus, conns, {"controller": values}) as sim:
         result = sim.run(h=1e-5, t_stop=1e-3, record=["plant.q[1]"])
     assert result.divergence is None
-    md_cat = Catalogue.of_description(sim.descriptions["controller"])
-    assert md_cat.expand(parse_all(["controller.integrator=euler"])[0]) == {"integrator": 1}
+    # the model description an importer reads declares the same items the vocabulary took
+    integrator = next(v for v in sim.descriptions["controller"].modelVariables if v.name == "integrator")
+    assert integrator.type == "Enumeration"
+    assert [(i.name, int(i.value)) for i in integrator.declaredType.items] == [("rk4", 0), ("euler", 1)]
