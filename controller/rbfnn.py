@@ -61,6 +61,15 @@ so ``eta_W`` must be small against ``||Xi|| / ||W*||``: the ARNN's 0.5 would
 cap the output at a few N m.  The defaults ``k_W = 100``, ``eta_W = 1e-3`` are
 justified in ``controller.parameters.RBFNN_PARAMETERS``.
 
+Beyond five joints.  The full lattice has ``m^n`` nodes: 15,625 at ``n = 6`` and 78,125 at
+``n = 7`` for the paper's five levels (``n m^n`` = 93,750 and 546,875 weights, against 375 at
+``n = 3``).  From ``n = 6`` on (where ``n m^n``
+exceeds :data:`MAX_WEIGHTS`) the lattice is truncated to two-joint interactions
+(:func:`default_order`, :func:`controller.rbf.lattice_gaussian_basis`): 265 nodes for the UR5,
+365 for the Panda, the one- and two-joint terms of the target ``f``; what the truncation leaves
+out (three-joint and higher products) is left, as the velocity terms are, to ``K_v r + v``.
+The full lattice stays the default up to ``n = 5``, so the paper's ``n = 3`` is unchanged.
+
 The terms shared with the ARNN.  ``r`` equals the ARNN's ``z2``, the gain on it
 is the ARNN's ``L2``, ``+ z1`` is the backstepping term of the ARNN's law (33)
 and ``v`` its robust term (37), with the same defaults: the non-network part
@@ -97,25 +106,56 @@ SIGNALS: tuple[Signal, ...] = (
 )
 
 
-def node_count(n: int, m: int = 5) -> int:
-    """Nodes of the lattice over the ``n`` scaled positions, ``m`` levels each: ``m^n``."""
-    return lattice_size(n, m)
+#: Interaction order of the truncated lattice when the full one is too large (:func:`default_order`).
+TRUNCATED_ORDER = 2
 
 
-def check_size(n: int, m: int) -> None:
-    """Refuse bad ``n, m`` and lattices of more than :data:`MAX_WEIGHTS` weights ``n m^n``."""
+def default_order(n: int, m: int = 5) -> int | None:
+    """The lattice used when none is asked for: the full one (``None``) while its ``n m^n`` weights
+    fit :data:`MAX_WEIGHTS` (the paper's ``n = 3``: 375; up to ``n = 5``), else its truncation to
+    two-joint interactions (:data:`TRUNCATED_ORDER`; ``n = 6``: 265 nodes, ``n = 7``: 365).
+
+    Why two: the one-joint (additive) truncation, ``1 + n (m - 1)`` nodes, cannot represent a
+    product of two joints' functions, and a serial arm's gravity and inertia are made of such
+    products (``sin(q_2 + q_3) = sin q_2 cos q_3 + cos q_2 sin q_3``); three-joint interactions
+    would take 2,605 nodes (18,235 weights) at ``n = 7``, 50 times the paper's network.
+    """
+    if n * lattice_size(n, m) <= MAX_WEIGHTS:
+        return None
+    return TRUNCATED_ORDER
+
+
+def node_count(n: int, m: int = 5, order: int | None = None) -> int:
+    """Nodes of the lattice over the ``n`` scaled positions, ``m`` levels each: ``m^n`` in full, or
+    of its truncation to ``order``-joint interactions (:func:`controller.rbf.lattice_size`)."""
+    return lattice_size(n, m, order)
+
+
+def check_size(n: int, m: int, order: int | None = None) -> None:
+    """Refuse bad ``n, m, order`` and lattices of more than :data:`MAX_WEIGHTS` weights ``n N``."""
     parameters.check_dimensions(n, m)
-    if n * node_count(n, m) > MAX_WEIGHTS:
+    if order is not None:
+        if not (isinstance(order, int) and order >= 1):
+            raise DimensionError(f"RBFNNController lattice order = {order!r}: give an integer >= 1 (or None: "
+                                 "the full lattice)")
+        if order < n and m % 2 == 0:
+            raise DimensionError(f"RBFNNController: the lattice truncated to order {order} needs an odd number "
+                                 f"of levels (a middle one), not m = {m}")
+    N = node_count(n, m, order)
+    if n * N > MAX_WEIGHTS:
+        hint = (f"use fewer levels m (m <= {max(1, int((MAX_WEIGHTS / n) ** (1.0 / n)))} for n = {n}) or "
+                f"a truncated lattice (order={TRUNCATED_ORDER}: {n * node_count(n, m, TRUNCATED_ORDER)} weights)"
+                if order is None else "use a lower order or fewer levels m")
         raise DimensionError(
-            f"RBFNNController with n = {n} joints and m = {m} levels has n m^n = "
-            f"{n * node_count(n, m)} weights, more than {MAX_WEIGHTS}: use fewer levels m "
-            f"(m <= {max(1, int((MAX_WEIGHTS / n) ** (1.0 / n)))} for n = {n})"
+            f"RBFNNController with n = {n} joints, m = {m} levels and "
+            f"{'the full lattice' if order is None else f'order {order}'} has n N = {n * N} weights, "
+            f"more than {MAX_WEIGHTS}: {hint}"
         )
 
 
-def state_names(n: int, m: int = 5) -> tuple[str, ...]:
-    """``W[k,l]``: weight of node ``l`` (1..m^n) in the output of joint ``k``, ``l`` fastest."""
-    N = node_count(n, m)
+def state_names(n: int, m: int = 5, order: int | None = None) -> tuple[str, ...]:
+    """``W[k,l]``: weight of node ``l`` (1..N) in the output of joint ``k``, ``l`` fastest."""
+    N = node_count(n, m, order)
     return tuple(f"W[{k},{l}]" for k in range(1, n + 1) for l in range(1, N + 1))
 
 
@@ -124,14 +164,15 @@ def network_input(q, offset, scale):
     return (q - offset) / scale
 
 
-def law(t, x, u, p, n: int, m: int):
+def law(t, x, u, p, n: int, m: int, order: int | None = None):
     """The Lewis-form RBFNN law on SX symbols (see the module docstring).
 
     The torque limit (``tau_limit > 0``) clips ``tau``; ``y_hat`` and
-    ``tau_smc`` are reported unclipped, as for the ARNN.
+    ``tau_smc`` are reported unclipped, as for the ARNN.  ``order``: the lattice's
+    truncation (:func:`controller.rbf.lattice_gaussian_basis`; ``None``: the full lattice).
     """
     P = parameters.split(MODEL_IDENTIFIER, p, n, m)
-    N = node_count(n, m)
+    N = node_count(n, m, order)
     q, qd = u[:n], u[n:]
     q_d, qd_d, qdd_d = desired_trajectory(
         t, P["traj_offset"], P["traj_amplitude"], P["traj_omega"], P["traj_phase"]
@@ -140,7 +181,7 @@ def law(t, x, u, p, n: int, m: int):
     z1_dot = qd_d - qd
     r = z1_dot + P["L1"] * z1
     s = network_input(q, P["rbf_q_offset"], P["rbf_q_range"])
-    Xi = lattice_gaussian_basis(s, P["rbf_centre"], P["rbf_width"])
+    Xi = lattice_gaussian_basis(s, P["rbf_centre"], P["rbf_width"], order)
     W = [x[k * N:(k + 1) * N] for k in range(n)]
     f_hat = casadi.vertcat(*[casadi.dot(W[k], Xi) for k in range(n)])
     v = robust_term(r, P["eta_P"], P["xi"], P["boundary_layer"])
@@ -153,8 +194,15 @@ def law(t, x, u, p, n: int, m: int):
     return xdot, signals
 
 
-def rbfnn_functions(n: int = 3, m: int = 5) -> ControllerFunctions:
-    """The RBFNN baseline as CasADi functions for ``n`` joints and ``m`` lattice levels (``m^n`` nodes)."""
-    check_size(n, m)
-    return build_functions(MODEL_IDENTIFIER, law, SIGNALS, state_names(n, m),
-                           parameters.size(MODEL_IDENTIFIER, n, m), n, m)
+def rbfnn_functions(n: int = 3, m: int = 5, order: int | None | str = "default") -> ControllerFunctions:
+    """The RBFNN baseline as CasADi functions for ``n`` joints and ``m`` lattice levels.
+
+    ``order``: ``None`` the full lattice (``m^n`` nodes), an integer ``r`` its truncation to
+    ``r``-joint interactions, ``"default"`` :func:`default_order` (the full lattice up to ``n = 5``).
+    """
+    if order == "default":
+        parameters.check_dimensions(n, m)
+        order = default_order(n, m)
+    check_size(n, m, order)
+    return build_functions(MODEL_IDENTIFIER, lambda t, x, u, p, n_, m_: law(t, x, u, p, n_, m_, order), SIGNALS,
+                           state_names(n, m, order), parameters.size(MODEL_IDENTIFIER, n, m), n, m)

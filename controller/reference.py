@@ -89,7 +89,9 @@ def arnn_reference(t: float, x: np.ndarray, q: np.ndarray, qd: np.ndarray,
     are taken at their start values.  The servo-rate techniques
     (``command_filter``, ``projection``, ``saturation``; their defaults 0 are
     the paper's law) are written here from their equations
-    (:mod:`controller.techniques`), in plain numpy.
+    (:mod:`controller.techniques`), in plain numpy, and so are the servo variant's scaled
+    network inputs ``s_q = (q - rbf_q_offset)/rbf_q_range``, ``s_qd = qd/rbf_qd_range`` and
+    its per-row rates ``k kappa_k`` (``k_joint``).
     """
     n = q.size
     c = np.asarray(P["rbf_centre"], dtype=float)
@@ -117,10 +119,13 @@ def arnn_reference(t: float, x: np.ndarray, q: np.ndarray, qd: np.ndarray,
         dx_filter = np.zeros(3 * n) if servo else np.zeros(0)
         v1 = z1
 
-    Xi_M = basis(q, c, d)
-    Xi_C = basis(np.concatenate([q, qd]), c, d)
-    Xi_G = basis(q, c, d)
-    Xi_F = basis(qd, c, d)
+    # the servo variant's scaled network inputs (absent: the paper's q, qd)
+    s_q = (q - P["rbf_q_offset"]) / P["rbf_q_range"] if "rbf_q_offset" in P else q
+    s_qd = qd / P["rbf_qd_range"] if "rbf_qd_range" in P else qd
+    Xi_M = basis(s_q, c, d)
+    Xi_C = basis(np.concatenate([s_q, s_qd]), c, d)
+    Xi_G = basis(s_q, c, d)
+    Xi_F = basis(s_qd, c, d)
 
     M_hat = np.zeros((n, n))
     C_hat = np.zeros((n, n))
@@ -142,12 +147,16 @@ def arnn_reference(t: float, x: np.ndarray, q: np.ndarray, qd: np.ndarray,
     tau = _limit(tau_law, _scalar(P, "tau_limit"))
 
     nz = np.linalg.norm(z2)
-    k_M, k_C, k_G, k_F = (_scalar(P, s) for s in ("k_M", "k_C", "k_G", "k_F"))
+    # per-row rates k kappa_k (a column over the rows k; absent: kappa = 1)
+    kappa = np.asarray(P["k_joint"], float) if "k_joint" in P else np.ones(n)
+    k_M, k_C, k_G, k_F = (_scalar(P, s) * kappa for s in ("k_M", "k_C", "k_G", "k_F"))
     e_M, e_C, e_G, e_F = (_scalar(P, s) for s in ("eta_M", "eta_C", "eta_G", "eta_F"))
-    dW_M = k_M * np.einsum("l,j,k->kjl", Xi_M, alpha1_dot, z2_learn) - e_M * k_M * nz * W_M
-    dW_C = k_C * np.einsum("l,j,k->kjl", Xi_C, alpha1, z2_learn) - e_C * k_C * nz * W_C
-    dW_G = k_G * np.outer(z2_learn, Xi_G) - e_G * k_G * nz * W_G
-    dW_F = k_F * np.outer(z2_learn, Xi_F) - e_F * k_F * nz * W_F
+    dW_M = (k_M[:, None, None] * np.einsum("l,j,k->kjl", Xi_M, alpha1_dot, z2_learn)
+            - e_M * k_M[:, None, None] * nz * W_M)
+    dW_C = (k_C[:, None, None] * np.einsum("l,j,k->kjl", Xi_C, alpha1, z2_learn)
+            - e_C * k_C[:, None, None] * nz * W_C)
+    dW_G = k_G[:, None] * np.outer(z2_learn, Xi_G) - e_G * k_G[:, None] * nz * W_G
+    dW_F = k_F[:, None] * np.outer(z2_learn, Xi_F) - e_F * k_F[:, None] * nz * W_F
     if servo and _scalar(P, "projection") > 0:
         eps = _scalar(P, "projection_tolerance")
         dW_M = _project(W_M, dW_M, _scalar(P, "W_max_M"), eps)
@@ -163,29 +172,35 @@ def arnn_reference(t: float, x: np.ndarray, q: np.ndarray, qd: np.ndarray,
     return xdot, signals
 
 
-def lattice_basis(s: np.ndarray, levels: np.ndarray, width: float) -> np.ndarray:
+def lattice_basis(s: np.ndarray, levels: np.ndarray, width: float, order: int | None = None) -> np.ndarray:
     """Gaussian nodes at every lattice point ``(levels[j_1], ..., levels[j_k])``, first coordinate slowest.
 
     ``Xi_l = exp(-||s - c_l||^2 / (2 d^2))`` with the centre vectors listed
-    explicitly (``itertools.product``), not in the product form of the CasADi code.
+    explicitly (``itertools.product``), not in the product form of the CasADi code.  ``order``:
+    keep only the points whose level index differs from the middle one, ``(p - 1) / 2``, in at
+    most ``order`` coordinates (the truncated lattice).
     """
     import itertools
 
-    centres = np.array(list(itertools.product(levels, repeat=s.size)), dtype=float).reshape(-1, s.size)
+    p = len(levels)
+    index = [j for j in itertools.product(range(p), repeat=s.size)
+             if order is None or sum(i != (p - 1) // 2 for i in j) <= order]
+    centres = np.array([[levels[i] for i in j] for j in index], dtype=float).reshape(-1, s.size)
     diff = s[None, :] - centres
     return np.exp(-np.sum(diff * diff, axis=1) / (2.0 * width * width))
 
 
 def rbfnn_reference(t: float, x: np.ndarray, q: np.ndarray, qd: np.ndarray,
-                    P: Mapping[str, np.ndarray]) -> tuple[np.ndarray, dict]:
-    """Lewis-form RBFNN [3]: ``tau = W Xi(s) + K_v r + z1 + v``, ``s = (q - o)/rho`` on a lattice."""
+                    P: Mapping[str, np.ndarray], order: int | None = None) -> tuple[np.ndarray, dict]:
+    """Lewis-form RBFNN [3]: ``tau = W Xi(s) + K_v r + z1 + v``, ``s = (q - o)/rho`` on a lattice
+    (``order``: truncated to ``order``-joint interactions, :func:`lattice_basis`)."""
     n = q.size
     q_d, qd_d, qdd_d = trajectory(t, P)
     z1 = q_d - q
     z1_dot = qd_d - qd
     r = z1_dot + P["L1"] * z1
     s = (q - P["rbf_q_offset"]) / P["rbf_q_range"]
-    Xi = lattice_basis(s, np.asarray(P["rbf_centre"], dtype=float), _scalar(P, "rbf_width"))
+    Xi = lattice_basis(s, np.asarray(P["rbf_centre"], dtype=float), _scalar(P, "rbf_width"), order)
     W = x.reshape(n, Xi.size)
     f_hat = W @ Xi
     v = _robust(r, P["eta_P"], _scalar(P, "xi"), _scalar(P, "boundary_layer"))

@@ -185,7 +185,13 @@ def test_bad_values_are_refused_naming_the_parameter_and_its_range(name, value, 
 
 
 def test_a_lattice_too_large_is_refused_with_the_fix():
-    with pytest.raises(DimensionError, match=r"n = 6 joints and m = 5 levels has n m\^n = 93750 weights.*"
-                                             r"use fewer levels m \(m <= 3 for n = 6\)"):
-        rbfnn_functions(6, 5)
-    assert len(rbfnn_functions(6, 3).states) == 6 * 3**6
+    with pytest.raises(DimensionError, match=r"n = 6 joints, m = 5 levels and the full lattice has n N = 93750 "
+                                             r"weights.*use fewer levels m \(m <= 3 for n = 6\) or a truncated "
+                                             r"lattice \(order=2: 1590 weights\)"):
+        rbfnn_functions(6, 5, order=None)
+    assert len(rbfnn_functions(6, 3).states) == 6 * 3**6  # the full lattice fits: the default keeps it
+    assert len(rbfnn_functions(6, 5).states) == 6 * 265  # it does not: two-joint interactions
+    with pytest.raises(DimensionError, match="odd number of levels"):
+        rbfnn_functions(6, 4, order=2)
+    with pytest.raises(DimensionError, match="order = 0"):
+        rbfnn_functions(3, 5, order=0)
