@@ -116,6 +116,33 @@ def split_weights(x, n: int, m: int) -> tuple:
     return W_M, W_C, W_G, W_F
 
 
+def network_inputs(q, qd, P) -> tuple:
+    """The scaled inputs of the servo variant's networks, ``s_q = (q - o)/rho_q``, ``s_qd = qd/rho_qd``.
+
+    ``o = rbf_q_offset``, ``rho_q = rbf_q_range``, ``rho_qd = rbf_qd_range`` (per joint).  Their
+    defaults 0, 1, 1 give ``s_q = q`` and ``s_qd = qd`` exactly (IEEE: ``x - 0 = x``, ``x / 1 = x``),
+    so the paper's law is unchanged bit for bit.
+
+    Why the scaling.  The diagonal centres ``c_j 1`` of :func:`controller.rbf.gaussian_basis`
+    suit the paper's arm, whose orbit ``|q_i| <= 1`` lies around the diagonal of ``[-1, 1]^3``.
+    A 6- or 7-axis arm moves about the middle of each joint's range, which is not 0 for every
+    joint (the Panda's joint 4 lives in ``[-3.07, -0.07]`` rad), with amplitudes that differ by
+    joint; unscaled, its orbit lies far from every centre and the basis values are tiny (on the
+    Panda's scenario orbit ``||Xi_M|| <= 0.06``, so the ideal weights are 20 times larger and the
+    gradient law learns them 400 times slower).  Scaled by the trajectory's offset and amplitude,
+    each joint's orbit fills ``[-1, 1]`` as the paper's does.
+
+    Why the width changes with ``n`` too (set by the servo design, not here): the squared distance
+    of a point of the box to the diagonal grows like the number of coordinates, so over the ``2n``
+    inputs of ``Xi_C`` the values shrink as ``exp(-2n/(6 d^2))``; on the UR5's orbit with the
+    scaled inputs and ``d = 1``, ``min ||Xi_C|| = 0.05`` and ``min ||Xi_M|| = 0.08``.  The design's
+    ``d^2 = n/3`` keeps the exponent per coordinate what the paper's ``d = 1`` gives at ``n = 3``
+    (``min ||Xi_C|| = 0.27``, ``min ||Xi_M|| = 0.38`` there).  The weight count ``2 m n (n + 1)``
+    grows only as ``n^2`` (560 at ``n = 7``): the partitioned networks have no lattice.
+    """
+    return (q - P["rbf_q_offset"]) / P["rbf_q_range"], qd / P["rbf_qd_range"]
+
+
 def law(t, x, u, p, n: int, m: int, servo: bool = False):
     """The ARNN control law (33) and adaptation laws (38) on SX symbols.
 
@@ -154,6 +181,10 @@ def law(t, x, u, p, n: int, m: int, servo: bool = False):
         ``tau_i`` is clipped to ``[-tau_max_i, tau_max_i]``, and the gradient
         terms of row ``k`` of (38) are dropped while joint ``k`` saturates
         (:func:`~controller.techniques.unsaturated`).
+    ``rbf_q_offset``, ``rbf_q_range``, ``rbf_qd_range``, ``k_joint``
+        the networks take the scaled inputs of :func:`network_inputs` and row ``k``
+        of (38) adapts at the rates ``k_M kappa_k, k_C kappa_k, k_G kappa_k, k_F kappa_k``
+        (defaults 0, 1, 1, 1: the paper's inputs and rates).
     ``boundary_layer > 0``
         the robust term's boundary layer (:func:`controller.robust.robust_term`):
         uniform ultimate boundedness of ``z2`` with a residual set of size of
@@ -199,10 +230,11 @@ def law(t, x, u, p, n: int, m: int, servo: bool = False):
         dx_filter = [casadi.if_else(filtered, d, zero) for d in (d_alpha1_c, d_alpha1_c_dot, d_chi1)]
 
     centres, width = P["rbf_centre"], P["rbf_width"]
-    Xi_M = gaussian_basis(q, centres, width)
-    Xi_C = gaussian_basis(casadi.vertcat(q, qd), centres, width)
+    s_q, s_qd = network_inputs(q, qd, P) if servo else (q, qd)
+    Xi_M = gaussian_basis(s_q, centres, width)
+    Xi_C = gaussian_basis(casadi.vertcat(s_q, s_qd), centres, width)
     Xi_G = Xi_M  # same input, centres and width: the same basis values, computed once
-    Xi_F = gaussian_basis(qd, centres, width)
+    Xi_F = gaussian_basis(s_qd, centres, width)
 
     W_M, W_C, W_G, W_F = split_weights(x, n, m)
     M_hat = casadi.vertcat(*[casadi.horzcat(*[casadi.dot(W_M[k * n + j], Xi_M) for j in range(n)])
@@ -226,13 +258,19 @@ def law(t, x, u, p, n: int, m: int, servo: bool = False):
         z2_learn = z2_law
     z2 = z2_law
     z2_norm = casadi.norm_2(z2)
-    k_M, k_C, k_G, k_F = P["k_M"], P["k_C"], P["k_G"], P["k_F"]
-    dW_M = [k_M * Xi_M * alpha1_dot[j] * z2_learn[k] - P["eta_M"] * k_M * z2_norm * W_M[k * n + j]
-            for k in range(n) for j in range(n)]
-    dW_C = [k_C * Xi_C * alpha1[j] * z2_learn[k] - P["eta_C"] * k_C * z2_norm * W_C[k * n + j]
-            for k in range(n) for j in range(n)]
-    dW_G = [k_G * Xi_G * z2_learn[k] - P["eta_G"] * k_G * z2_norm * W_G[k] for k in range(n)]
-    dW_F = [k_F * Xi_F * z2_learn[k] - P["eta_F"] * k_F * z2_norm * W_F[k] for k in range(n)]
+    # the rates of row k: k_M kappa_k, ... (servo variant; kappa = 1 is the paper's k_M itself)
+    rows = range(n)
+    if servo:
+        kappa = P["k_joint"]
+        k_M, k_C, k_G, k_F = ([P[r] * kappa[k] for k in rows] for r in ("k_M", "k_C", "k_G", "k_F"))
+    else:
+        k_M, k_C, k_G, k_F = ([P[r]] * n for r in ("k_M", "k_C", "k_G", "k_F"))
+    dW_M = [k_M[k] * Xi_M * alpha1_dot[j] * z2_learn[k] - P["eta_M"] * k_M[k] * z2_norm * W_M[k * n + j]
+            for k in rows for j in range(n)]
+    dW_C = [k_C[k] * Xi_C * alpha1[j] * z2_learn[k] - P["eta_C"] * k_C[k] * z2_norm * W_C[k * n + j]
+            for k in rows for j in range(n)]
+    dW_G = [k_G[k] * Xi_G * z2_learn[k] - P["eta_G"] * k_G[k] * z2_norm * W_G[k] for k in rows]
+    dW_F = [k_F[k] * Xi_F * z2_learn[k] - P["eta_F"] * k_F[k] * z2_norm * W_F[k] for k in rows]
 
     # Projection (off, or not compiled in: the updates themselves).
     if servo:

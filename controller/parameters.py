@@ -188,6 +188,44 @@ SERVO_ARNN = (COMMAND_FILTER, FILTER_OMEGA, FILTER_ZETA, PROJECTION,
               PROJECTION_TOLERANCE, SATURATION, TAU_MAX)
 SERVO_STATIC = (SATURATION, TAU_MAX)
 
+# --- the ARNN on an arm whose joints differ (servo variant; defaults: the paper's law) -------
+
+#: The servo variant's network inputs and per-joint adaptation rates.  Their defaults (offset 0,
+#: ranges 1, factors 1) change no value: (q - 0) / 1 = q and k 1 = k exactly, so the paper's
+#: law stays bit for bit.  controller.servo.servo_parameters(..., joint_scaling=True) sets them
+#: for a 6- or 7-axis arm (see controller.servo, "Arms whose joints differ").
+ARNN_ARM = (
+    ParameterDef(
+        "rbf_q_offset", "joint", _pattern(0.0), "rad",
+        "Centre o of the ARNN's scaled position input s_q = (q - o)/rho_q of Xi_M, Xi_G and Xi_C. "
+        "Default 0 (with rho_q = 1 the paper's unscaled q, bit for bit); the servo design of an arm "
+        "sets the trajectory's offset, so the orbit is centred on the diagonal centres.",
+    ),
+    ParameterDef(
+        "rbf_q_range", "joint", _pattern(1.0), "rad",
+        "Half-range rho_q of the ARNN's scaled position input s_q = (q - o)/rho_q. Default 1 (the "
+        "paper's unscaled q); the servo design of an arm sets the trajectory's amplitude, so the "
+        "orbit fills [-1, 1] in every joint, the span of the default centres.",
+        lower=0.0, lower_strict=True,
+    ),
+    ParameterDef(
+        "rbf_qd_range", "joint", _pattern(1.0), "rad/s",
+        "Half-range rho_qd of the ARNN's scaled velocity input s_qd = qd/rho_qd of Xi_C and Xi_F. "
+        "Default 1 (the paper's unscaled qd); the servo design of an arm sets the trajectory's peak "
+        "speed amplitude * omega.",
+        lower=0.0, lower_strict=True,
+    ),
+    ParameterDef(
+        "k_joint", "joint", _pattern(1.0), "",
+        "Factor kappa_k on every adaptation rate of row k of (38) (the weights W_M[k,:,:], "
+        "W_C[k,:,:], W_G[k,:], W_F[k,:] driven by z2_k): rates k_M kappa_k, ..., a diagonal "
+        "positive rate matrix, under which the paper's Lyapunov argument (39)-(46) holds unchanged. "
+        "Default 1 (the paper's law); the servo design of an arm sets each joint's inertia scale, "
+        "so a wrist learns at its own pace and not at the shoulder's.",
+        lower=0.0,
+    ),
+)
+
 
 def _rate(name: str, value: float, what: str) -> ParameterDef:
     return ParameterDef(
@@ -214,8 +252,9 @@ ARNN_PARAMETERS: tuple[ParameterDef, ...] = (
     ETA_P, XI, RBF_WIDTH, RBF_CENTRE, BOUNDARY_LAYER, TAU_LIMIT, *TRAJECTORY,
 )
 #: The ARNN with the servo-rate techniques compiled in (``ARNNServoController``): the paper's
-#: parameters, then the techniques' (every switch 0 by default).
-ARNN_SERVO_PARAMETERS: tuple[ParameterDef, ...] = (*ARNN_PARAMETERS, *SERVO_ARNN)
+#: parameters, then the techniques' (every switch 0 by default), then the network's input scaling
+#: and per-joint rates for arms whose joints differ (every default the paper's law).
+ARNN_SERVO_PARAMETERS: tuple[ParameterDef, ...] = (*ARNN_PARAMETERS, *SERVO_ARNN, *ARNN_ARM)
 
 RBFNN_PARAMETERS: tuple[ParameterDef, ...] = (
     replace(L1, description="Filtered-error gain Lambda of r = z1' + Lambda z1 (= z2), Lewis "
