@@ -48,12 +48,21 @@ def backstepping_functions(arm=None, servo: bool = False) -> ControllerFunctions
     ----------
     arm
         Any object with ``casadi.Function`` attributes ``M(q)``, ``C(q, qd)``,
-        ``G(q)``, ``F(qd)`` of the same ``n``.
-    """
-    if arm is None:
-        import plant  # the plant package builds its model only when asked
+        ``G(q)``, ``F(qd)`` of the same ``n`` (a :class:`plant.SymbolicModel`), or a
+        :class:`plant.SerialChain` / :class:`plant.Manipulator`, derived here.
 
+    For a spatial chain ``M`` comes from the composite rigid bodies and ``C`` from the
+    Christoffel symbols of that ``M`` (:mod:`plant.spatial`), so ``C alpha1`` is the factor of
+    Property 2, the one the stability argument of law (18) uses; its code is generated whole
+    (for the Panda about 6,300 operations, evaluated once per communication step: the law has
+    no state, so the FMU computes its output once per input).
+    """
+    import plant  # the plant package builds its model only when asked
+
+    if arm is None:
         arm = plant.paper_arm()
+    elif isinstance(arm, (plant.SerialChain, plant.Manipulator)):
+        arm = plant.derive_model(arm)
     n = arm.M.size1_in(0)
     parameters.check_dimensions(n, 1)
 

@@ -94,7 +94,7 @@ def _input_variables(n: int) -> tuple[Variable, ...]:
     return tuple(q + qd)
 
 
-def _spec(functions: ControllerFunctions, params: ParameterSet) -> ModelSpec:
+def _spec(functions: ControllerFunctions, params: ParameterSet, arm_name: str | None = None) -> ModelSpec:
     if params.controller != functions.model_identifier or params.n != functions.n or (
             params.m != functions.m):
         raise ParameterError(
@@ -112,9 +112,12 @@ def _spec(functions: ControllerFunctions, params: ParameterSet) -> ModelSpec:
                             description=_STATE_DESCRIPTIONS.get(name.split("[")[0],
                                                                 "Adaptive RBF weight (starts at 0)."))
                    for name in functions.states)
+    description = _DESCRIPTIONS[functions.model_identifier]
+    if arm_name is not None:
+        description += f" For {arm_name} ({n} joints)."
     return ModelSpec(
         model_identifier=functions.model_identifier,
-        description=_DESCRIPTIONS[functions.model_identifier],
+        description=description,
         parameters=_parameter_variables(params),
         inputs=_input_variables(n),
         outputs=tuple(outputs),
@@ -130,23 +133,44 @@ def _spec(functions: ControllerFunctions, params: ParameterSet) -> ModelSpec:
     )
 
 
-def arnn_spec(n: int = 3, m: int = 5, params: ParameterSet | None = None, servo: bool = False) -> ModelSpec:
+def _arm_name(arm) -> str | None:
+    return None if arm is None else str(getattr(arm, "name", arm))
+
+
+def _joints(arm, n: int | None) -> int:
+    """``n``: given, or the number of joints of ``arm``, or the paper's 3 (a mismatch is refused)."""
+    if arm is None:
+        return 3 if n is None else n
+    if n is not None and n != arm.n:
+        raise DimensionError(f"n = {n} joints, but the arm {_arm_name(arm)!r} has {arm.n}; leave n out")
+    return arm.n
+
+
+def arnn_spec(n: int | None = None, m: int = 5, params: ParameterSet | None = None, servo: bool = False,
+              arm=None) -> ModelSpec:
     """The ARNN controller FMU ``ARNNController`` for ``n`` joints and ``m`` RBF nodes.
 
     Parameters
     ----------
     n, m
-        Joints and RBF nodes; ``2 m n (n + 1)`` weights (120 for the defaults).
+        Joints and RBF nodes; ``2 m n (n + 1)`` weights (120 for the defaults, 420 for
+        ``n = 6``, 560 for ``n = 7``).
     params
         Start values of the parameters (default: the paper's,
         ``ParameterSet.default("ARNNController", n, m)``).
     servo
         ``ARNNServoController`` instead: the servo-rate techniques compiled in
         (:mod:`controller.arnn`).
+    arm
+        The arm it is built for (a :class:`plant.SerialChain` or a derived model): ``n`` is
+        its number of joints and its name goes into the FMU's description.  The law needs no
+        model; the arm's data enter through ``params``
+        (:func:`controller.robot_tracking.tracking_scenario` designs them).
     """
+    n = _joints(arm, n)
     ident = arnn.SERVO_IDENTIFIER if servo else arnn.MODEL_IDENTIFIER
     params = params or ParameterSet.default(ident, n, m)
-    return _spec(arnn.arnn_functions(n, m, servo=servo), params)
+    return _spec(arnn.arnn_functions(n, m, servo=servo), params, _arm_name(arm))
 
 
 def arnn_servo_spec() -> ModelSpec:
@@ -164,49 +188,60 @@ def backstepping_servo_spec() -> ModelSpec:
     return backstepping_spec(servo=True)
 
 
-def rbfnn_spec(n: int = 3, m: int = 5, params: ParameterSet | None = None) -> ModelSpec:
-    """The RBFNN baseline FMU ``RBFNNController`` (``m`` lattice levels, ``n m^n`` weights)."""
+def rbfnn_spec(n: int | None = None, m: int = 5, params: ParameterSet | None = None, order: int | None | str = "default",
+               arm=None) -> ModelSpec:
+    """The RBFNN baseline FMU ``RBFNNController`` (``m`` lattice levels; ``order``: the lattice,
+    :func:`controller.rbfnn.rbfnn_functions`: in full up to ``n = 5``, ``n m^n`` weights, truncated
+    to two-joint interactions beyond); ``arm`` as for :func:`arnn_spec`."""
+    n = _joints(arm, n)
     params = params or ParameterSet.default("RBFNNController", n, m)
-    return _spec(rbfnn.rbfnn_functions(n, m), params)
+    return _spec(rbfnn.rbfnn_functions(n, m, order), params, _arm_name(arm))
 
 
 def backstepping_spec(arm=None, params: ParameterSet | None = None, servo: bool = False) -> ModelSpec:
     """The model-based backstepping FMU ``BacksteppingController`` for ``arm``
     (``servo``: ``BacksteppingServoController``, the saturation compiled in).
 
-    ``arm`` defaults to ``plant.paper_arm()``; its ``M, C, G, F`` functions are
+    ``arm`` defaults to ``plant.paper_arm()``; a :class:`plant.SerialChain` (``plant.robot("ur5")``)
+    or a planar :class:`plant.Manipulator` is derived first.  Its ``M, C, G, F`` functions are
     generated into the FMU.
     """
     functions = backstepping.backstepping_functions(arm, servo=servo)
     params = params or ParameterSet.default(functions.model_identifier, functions.n, 1)
-    return _spec(functions, params)
+    return _spec(functions, params, _arm_name(arm))
 
 
-def pd_spec(n: int = 3, params: ParameterSet | None = None, servo: bool = False) -> ModelSpec:
-    """The PD baseline FMU ``PDController`` (``servo``: ``PDServoController``, the saturation compiled in)."""
+def pd_spec(n: int | None = None, params: ParameterSet | None = None, servo: bool = False, arm=None) -> ModelSpec:
+    """The PD baseline FMU ``PDController`` (``servo``: ``PDServoController``, the saturation compiled in);
+    ``arm`` as for :func:`arnn_spec`."""
+    n = _joints(arm, n)
     ident = pd.SERVO_IDENTIFIER if servo else pd.MODEL_IDENTIFIER
     params = params or ParameterSet.default(ident, n, 1)
-    return _spec(pd.pd_functions(n, servo=servo), params)
+    return _spec(pd.pd_functions(n, servo=servo), params, _arm_name(arm))
 
 
-def controller_spec(model_identifier: str, n: int = 3, params: ParameterSet | None = None) -> ModelSpec:
-    """The spec of a controller by its model identifier, for ``n`` joints (``m = 5`` nodes).
+def controller_spec(model_identifier: str, n: int | None = None, params: ParameterSet | None = None,
+                    arm=None) -> ModelSpec:
+    """The spec of a controller by its model identifier, for ``n`` joints (default 3; ``m = 5`` nodes).
 
-    ``"BacksteppingController"`` uses the paper's arm, so it needs ``n = 3``;
-    call :func:`backstepping_spec` with another ``arm`` for other arms.
+    ``arm`` (a :class:`plant.SerialChain`, a :class:`plant.Manipulator` or a derived model)
+    sets ``n`` to its joints and is the model of the backstepping.  Without it,
+    ``"BacksteppingController"`` uses the paper's arm, so it needs ``n = 3``.
     """
     servo = model_identifier.endswith("ServoController")
     if model_identifier in ("ARNNController", "ARNNServoController"):
-        return arnn_spec(n, params=params, servo=servo)
+        return arnn_spec(n, params=params, servo=servo, arm=arm)
     if model_identifier == "RBFNNController":
-        return rbfnn_spec(n, params=params)
+        return rbfnn_spec(n, params=params, arm=arm)
     if model_identifier in ("PDController", "PDServoController"):
-        return pd_spec(n, params=params, servo=servo)
+        return pd_spec(n, params=params, servo=servo, arm=arm)
     if model_identifier in ("BacksteppingController", "BacksteppingServoController"):
-        if n != 3:
+        if arm is not None:
+            return backstepping_spec(arm, params=params, servo=servo)
+        if n not in (None, 3):
             raise DimensionError(
                 f"{model_identifier} with the paper arm has n = 3 joints, not {n}; call "
-                "backstepping_spec(arm=...) with an arm of the size you need"
+                "controller_spec(..., arm=...) or backstepping_spec(arm=...) with an arm of the size you need"
             )
         return backstepping_spec(params=params, servo=servo)
     raise ParameterError(

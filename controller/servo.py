@@ -83,18 +83,28 @@ error; there the command filter matters: without it the limit drops to 1.80 ms.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
 from controller.errors import ParameterError
-from controller.parameters import SERVO_VARIANT, ParameterSet
+from controller.parameters import SERVO_VARIANT, TRAJECTORY, ParameterSet
 
 #: The sampled-data margin: the designed loop's own limit is ``margin * h``.
 DEFAULT_MARGIN = 2.5
 #: Damping of the adaptation loops (rule for k_C, k_G, k_F).
 ADAPTATION_DAMPING = 0.5
+#: Seeded samples of the workspace box (besides its ``2^n`` corners) for an arm of up to three
+#: joints: the paper arm's design, unchanged.
+SAMPLES = 3000
+#: The same for an arm of more joints (:func:`workspace_bounds`, "How many samples").
+SAMPLES_PER_JOINT = 4000
+#: Points on the diagonal of the scaled box, where the basis norms are largest (:func:`workspace_bounds`).
+DIAGONAL_POINTS = 401
+#: Margins of the workspace box around the trajectory: positions (rad) and velocities (rad/s).
+Q_MARGIN, QD_MARGIN = 0.2, 0.5
 
 
 @dataclass(frozen=True)
@@ -104,13 +114,21 @@ class WorkspaceBounds:
     Attributes
     ----------
     lambda_min, lambda_max
-        Extreme eigenvalues of ``M(q)`` (kg m^2).
+        Extreme eigenvalues of ``M(q)`` (kg m^2), or with joint scaling of
+        ``D^{-1/2} M(q) D^{-1/2}`` (``D = diag(joint_scale)``).
     M_max, C_max, G_max, F_max
         Largest absolute entry of ``M``, ``C``, ``G``, ``F``.
     Xi_q_min, Xi_C_min
         Smallest norm of ``Xi(q)`` and of ``Xi_C(q, qd)``; ``Xi_F_min`` of ``Xi_F(qd)``.
     Xi_q_max2, Xi_C_max2, Xi_F_max2
         Largest squared norms.
+    G_max_joint
+        Largest ``|G_k|`` of each joint.
+    joint_scale
+        The per-joint inertia scale ``D_k`` relative to the largest (module docstring, "Arms whose
+        joints differ"); all 1 without joint scaling.
+    samples
+        Number of points the bounds were taken over (seeded samples plus the box's corners).
     """
 
     lambda_min: float
@@ -125,6 +143,9 @@ class WorkspaceBounds:
     Xi_q_max2: float
     Xi_C_max2: float
     Xi_F_max2: float
+    joint_scale: tuple[float, ...] = ()
+    samples: int = 0
+    G_max_joint: tuple[float, ...] = ()
 
 
 def _basis(s: np.ndarray, centres: np.ndarray, width: float) -> np.ndarray:
@@ -132,23 +153,93 @@ def _basis(s: np.ndarray, centres: np.ndarray, width: float) -> np.ndarray:
     return np.exp(-np.sum(diff * diff, axis=2) / (2.0 * width * width))
 
 
-def workspace_bounds(arm, params: ParameterSet, samples: int = 3000, seed: int = 0) -> WorkspaceBounds:
+def _model(arm):
+    """The derived model of ``arm``: ``plant.paper_arm()`` for ``None``, a chain or a planar arm derived."""
+    import plant
+
+    if arm is None:
+        return plant.paper_arm()
+    if isinstance(arm, (plant.SerialChain, plant.Manipulator)):
+        return plant.derive_model(arm)
+    if all(hasattr(arm, f) for f in ("M", "C", "G", "F")):
+        return arm
+    raise ParameterError(f"servo design: arm {arm!r} is not a plant.SerialChain, a plant.Manipulator or a "
+                         "derived model (plant.derive_model(...), plant.paper_arm())")
+
+
+def _limits(model, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Position limits (lower, upper) and velocity limits of the arm's joints (infinite where none)."""
+    chain = getattr(model, "manipulator", None)
+    if hasattr(chain, "position_limits") and hasattr(chain, "velocity_limits"):
+        lo, hi = chain.position_limits
+        return np.asarray(lo, float), np.asarray(hi, float), np.asarray(chain.velocity_limits, float)
+    inf = np.full(n, np.inf)
+    return -inf, inf, inf
+
+
+def workspace_bounds(arm, params: ParameterSet, samples: int | None = None, seed: int = 0,
+                     joint_scaling: bool = False) -> WorkspaceBounds:
     """The model bounds over the box ``|q_i - o_i| <= a_i + 0.2``, ``|qd_i| <= a_i w_i + 0.5``.
 
-    ``o, a, w`` are the reference's offset, amplitude and frequency (the
-    parameters of ``params``); the box is sampled at ``samples`` seeded points
-    plus its corners.  ``arm`` is a :class:`plant.SymbolicModel`.
+    ``o, a, w`` are the reference's offset, amplitude and frequency (the parameters of
+    ``params``); the box is cut to the arm's joint position and velocity limits (a
+    :class:`plant.SerialChain` has them; the planar arms have none) and sampled at ``samples``
+    seeded points plus its ``2^n`` corners.  ``arm`` is a :class:`plant.SymbolicModel` (a
+    :class:`plant.SpatialModel` for a spatial chain), or a chain or planar arm, derived here.
+    The bases are those of ``params``: with the servo variant's ``rbf_q_offset``,
+    ``rbf_q_range``, ``rbf_qd_range`` (:func:`controller.arnn.network_inputs`) of the scaled inputs.
+
+    How many samples.  The bounds are extremes over the box (the smallest eigenvalue of ``M``,
+    the largest entries of ``C`` and ``G``, the smallest basis norms), and an extreme found by
+    sampling is approached from inside: too few samples make the design optimistic.  Up to three
+    joints ``samples = 3000`` (:data:`SAMPLES`, the paper arm's design); beyond,
+    ``4000 n`` (:data:`SAMPLES_PER_JOINT`: 24,000 for the UR5, 28,000 for the Panda, 1 s and 3 s
+    of evaluation).  Measured on the UR5 and the Panda scenarios, three seeds against 32,000 n
+    samples: at 4000 n the eigenvalue bounds, which set the gains, are within 2.5 % (the
+    margin ``m_h = 2.5`` absorbs that), the largest entry of ``C`` within 7 % (it sets only
+    ``W_max_C``, a bound with a factor 2 to spare), the joint scales ``D`` within 5 %; the basis
+    norms are exact, since their extremes lie at the box's corners (the smallest) and on the
+    diagonal of the scaled box (the largest), and both are among the points.  The samples stay
+    within the joint limits (the box is cut to them), since the arm never leaves them.
+
+    Parameters
+    ----------
+    arm
+        The model (or the arm it is derived from).
+    params
+        Its controller's parameter set: the trajectory and the basis.
+    samples
+        Seeded samples besides the corners; default :data:`SAMPLES` up to three joints,
+        :data:`SAMPLES_PER_JOINT` times ``n`` beyond.
+    seed
+        Seed of the samples.
+    joint_scaling
+        Also find the per-joint inertia scale ``D`` (module docstring, "Arms whose joints
+        differ") and give the eigenvalues of ``D^{-1/2} M D^{-1/2}``.
     """
+    model = _model(arm)
     n = params.n
+    if samples is None:
+        samples = SAMPLES if n <= 3 else SAMPLES_PER_JOINT * n
     o, a, w = params["traj_offset"], params["traj_amplitude"], params["traj_omega"]
-    q_half = np.abs(a) + 0.2
-    qd_half = np.abs(a * w) + 0.5
+    q_half = np.abs(a) + Q_MARGIN
+    qd_half = np.abs(a * w) + QD_MARGIN
+    lo, hi, v_max = _limits(model, n)
     rng = np.random.default_rng(seed)
     corners = np.array(np.meshgrid(*[[-1.0, 1.0]] * n)).reshape(n, -1).T
     unit = np.vstack([rng.uniform(-1, 1, (samples, n)), corners])
-    qs = o + unit * q_half
+    qs = np.clip(o + unit * q_half, lo, hi)
     qds = rng.uniform(-1, 1, (len(qs), n)) * qd_half
     qds[-len(corners):] = corners * qd_half
+    qds = np.clip(qds, -v_max, v_max)
+    names = {name for name, _ in params.values}
+    scaled = "rbf_qd_range" in names
+    if scaled:
+        # the largest basis norms lie on the diagonal s_q = s_qd = t 1 of the scaled box (the
+        # centres' line), which random points in 2n dimensions all but miss: add that line
+        t_line = np.linspace(-1.0, 1.0, DIAGONAL_POINTS)[:, None]
+        qs = np.vstack([qs, np.clip(params["rbf_q_offset"] + t_line * params["rbf_q_range"], lo, hi)])
+        qds = np.vstack([qds, np.clip(t_line * params["rbf_qd_range"], -v_max, v_max)])
     N = len(qs)
 
     def stacked(fun, *args) -> np.ndarray:
@@ -158,21 +249,36 @@ def workspace_bounds(arm, params: ParameterSet, samples: int = 3000, seed: int =
         cols = out.shape[1] // N
         return out.reshape(out.shape[0], N, cols).transpose(1, 0, 2)
 
-    M = stacked(arm.M, qs)
-    ev = np.linalg.eigvalsh(0.5 * (M + M.transpose(0, 2, 1)))
+    M = stacked(model.M, qs)
+    M = 0.5 * (M + M.transpose(0, 2, 1))
+    scale = np.ones(n)
+    if joint_scaling:
+        # D_k: the smallest effective inertia 1 / (M^-1)_kk of joint k, relative to the largest
+        effective = 1.0 / np.einsum("nkk->nk", np.linalg.inv(M))
+        D = effective.min(axis=0)
+        scale = D / D.max()
+        root = np.sqrt(scale)
+        M_scaled = M / (root[:, None] * root[None, :])
+        ev = np.linalg.eigvalsh(M_scaled)
+    else:
+        ev = np.linalg.eigvalsh(M)
     lam_lo, lam_hi = float(ev[:, 0].min()), float(ev[:, -1].max())
     M_max = float(np.max(np.abs(M)))
-    C_max = float(np.max(np.abs(stacked(arm.C, qs, qds))))
-    G_max = float(np.max(np.abs(stacked(arm.G, qs))))
-    F_max = float(np.max(np.abs(stacked(arm.F, qds))))
+    C_max = float(np.max(np.abs(stacked(model.C, qs, qds))))
+    G_joint = np.max(np.abs(stacked(model.G, qs)), axis=(0, 2))
+    G_max = float(np.max(G_joint))
+    F_max = float(np.max(np.abs(stacked(model.F, qds))))
     c, d = params["rbf_centre"], float(params["rbf_width"][0])
-    Xq = _basis(qs, c, d)
-    XC = _basis(np.hstack([qs, qds]), c, d)
-    XF = _basis(qds, c, d)
+    s_q = (qs - params["rbf_q_offset"]) / params["rbf_q_range"] if scaled else qs
+    s_qd = qds / params["rbf_qd_range"] if scaled else qds
+    Xq = _basis(s_q, c, d)
+    XC = _basis(np.hstack([s_q, s_qd]), c, d)
+    XF = _basis(s_qd, c, d)
     nq, nC, nF = (np.sqrt(np.sum(X * X, axis=1)) for X in (Xq, XC, XF))
     return WorkspaceBounds(lam_lo, lam_hi, M_max, C_max, G_max, F_max,
                            float(nq.min()), float(nC.min()), float(nF.min()),
-                           float(np.max(nq) ** 2), float(np.max(nC) ** 2), float(np.max(nF) ** 2))
+                           float(np.max(nq) ** 2), float(np.max(nC) ** 2), float(np.max(nF) ** 2),
+                           tuple(float(x) for x in scale), N, tuple(float(x) for x in G_joint))
 
 
 def _check(h: float, margin: float, tau_max, n: int) -> np.ndarray | None:
@@ -195,14 +301,26 @@ def _arm_limits(arm) -> np.ndarray:
     lim = getattr(man, "tau_max", None)
     if lim is None:
         raise ParameterError(
-            "the arm declares no torque limits (Manipulator.tau_max is None): pass tau_max=..."
+            "the arm declares no torque limits (Manipulator.tau_max is None, or a joint of the chain has "
+            "no effort limit): pass tau_max=..."
         )
     return np.asarray(lim, dtype=float)
 
 
+def _trajectory(trajectory: Mapping[str, object] | None) -> dict[str, object]:
+    if trajectory is None:
+        return {}
+    known = {d.name for d in TRAJECTORY}
+    unknown = sorted(set(trajectory) - known)
+    if unknown:
+        raise ParameterError(f"servo design: trajectory has unknown entries {unknown}; give {sorted(known)}")
+    return dict(trajectory)
+
+
 def servo_parameters(h: float, tau_max: float | Sequence[float] | None = None, arm=None,
                      controller: str = "ARNNController", margin: float = DEFAULT_MARGIN,
-                     n: int = 3, m: int = 5) -> dict[str, float | tuple[float, ...]]:
+                     n: int | None = None, m: int = 5, trajectory: Mapping[str, object] | None = None,
+                     joint_scaling: bool = False) -> dict[str, float | tuple[float, ...]]:
     """The parameter changes of the servo-rate design of ``controller`` for period ``h`` (module docstring).
 
     Parameters
@@ -211,17 +329,30 @@ def servo_parameters(h: float, tau_max: float | Sequence[float] | None = None, a
         Sampling (communication) period, s.
     tau_max
         Per-joint torque limits (N.m); default the arm's ``tau_max``
-        (``plant.paper.PAPER_TORQUE_LIMITS`` for the paper's arm).
+        (``plant.paper.PAPER_TORQUE_LIMITS`` for the paper's arm, the URDF's effort limits for a
+        chain).
     arm
-        The :class:`plant.SymbolicModel` the bounds come from (default
-        ``plant.paper_arm()``); only bounds of its ``M, C, G, F`` are used.
+        The arm the bounds come from: a :class:`plant.SymbolicModel` (default
+        ``plant.paper_arm()``), a :class:`plant.SerialChain` (``plant.robot("ur5")``) or a
+        planar :class:`plant.Manipulator`, derived here; only bounds of its ``M, C, G, F`` and
+        its joint limits are used.
     controller
         ``"ARNNController"``, ``"PDController"`` or ``"BacksteppingController"`` (or their servo
         variants, :data:`controller.parameters.SERVO_VARIANT`).
     margin
         ``m_h > 1``: the designed PD part's own sampled limit is ``m_h h``.
     n, m
-        Joints and RBF nodes.
+        Joints (default: the arm's) and RBF nodes.
+    trajectory
+        The reference the loop tracks, ``{"traj_offset": ..., "traj_amplitude": ...,
+        "traj_omega": ..., "traj_phase": ...}`` (any of them; per joint, as
+        :class:`~controller.parameters.ParameterSet` takes them), for instance
+        :func:`controller.trajectory.within_limits`; default the controller's (the paper's).
+        The workspace box is laid around it, and it is part of the returned changes.
+    joint_scaling
+        The design of an arm whose joints differ by orders of magnitude (module docstring,
+        "Arms whose joints differ"): per-joint gains and rates, the networks' inputs scaled to
+        the trajectory.  Default ``False``: the paper arm's design, one gain for every joint.
 
     Returns
     -------
@@ -236,62 +367,106 @@ def servo_parameters(h: float, tau_max: float | Sequence[float] | None = None, a
     >>> from controller.parameters import ParameterSet
     >>> ps = ParameterSet.default("ARNNServoController").replace(**servo_parameters(1e-3))  # doctest: +SKIP
     """
-    return {k: (tuple(float(x) for x in v) if isinstance(v, tuple) else float(v))
-            for k, v in _design(h, tau_max, arm, controller, margin, n, m).items()}
+    design = _design(h, tau_max, arm, controller, margin, n, m, _trajectory(trajectory), joint_scaling)
+    return {k: (tuple(float(x) for x in v) if isinstance(v, (tuple, list, np.ndarray)) else float(v))
+            for k, v in design.items()}
 
 
-def _design(h, tau_max, arm, controller, margin, n, m) -> dict:
+def _design(h, tau_max, arm, controller, margin, n, m, traj, joint_scaling) -> dict:
+    model = _model(arm)
+    if n is None:
+        n = model.n
+    elif n != model.n:
+        raise ParameterError(f"servo design: n = {n} joints, but the arm {model.name!r} has {model.n}; "
+                             "leave n out to take the arm's")
     lim = _check(h, margin, tau_max, n)
-    if arm is None:
-        import plant
-
-        arm = plant.paper_arm()
     if lim is None:
-        lim = _arm_limits(arm)
+        lim = _arm_limits(model)
     controller = {v: k for k, v in SERVO_VARIANT.items()}.get(controller, controller)
     if controller not in SERVO_VARIANT:
         raise ParameterError(f"servo_parameters: no servo design for {controller!r}; use ARNNController, "
                              "PDController or BacksteppingController (or their servo variants)")
-    base = ParameterSet.default("ARNNController", n, m)
-    b = workspace_bounds(arm, base)
+    base = ParameterSet.default("ARNNController", n, m).replace(**traj)
+    network: dict[str, object] = {}
+    if joint_scaling:
+        network = _network_scaling(base)
+        base = ParameterSet.default("ARNNServoController", n, m).replace(**traj, **network)
+    b = workspace_bounds(model, base, joint_scaling=joint_scaling)
+    D = np.asarray(b.joint_scale)
+
+    def gains(reference: float):
+        # one gain for every joint (the paper's uniform diag), or each joint's share of it
+        return tuple(reference * D) if joint_scaling else reference
+
     L1 = min(float(np.max(base["L1"])), 2.0 / (margin * h))
-    out: dict[str, float | tuple[float, ...]] = {"saturation": 1.0, "tau_max": tuple(map(float, lim)), "L1": L1}
+    out: dict[str, object] = {"saturation": 1.0, "tau_max": tuple(map(float, lim)), "L1": L1, **traj}
     if controller == "PDController":
-        out["L2"] = 2.0 * b.lambda_min / (margin * h)
+        out["L2"] = gains(2.0 * b.lambda_min / (margin * h))
         return out
     if controller == "BacksteppingController":
         L2 = b.lambda_min * (2.0 / (margin * h) - L1)
         if L2 <= 0:
             raise ParameterError(f"h = {h:g} s is too long for the backstepping's L1 = {L1:g}: L1 h >= 2/margin")
-        out["L2"] = L2
+        out["L2"] = gains(L2)
         ps = ParameterSet.default(controller, n)
-        out["boundary_layer"] = 2.0 * (float(ps["xi"][0]) + float(np.max(ps["eta_P"]))) / L2
+        out.update(_robust(float(ps["xi"][0]), float(np.max(ps["eta_P"])), L2, D, joint_scaling))
         return out
     L2 = 2.0 * b.lambda_min / (margin * h)
-    xi, eta_P = float(base["xi"][0]), float(np.max(base["eta_P"]))
     qd_d_max = float(np.max(np.abs(base["traj_amplitude"] * base["traj_omega"])))
     qdd_d_max = float(np.max(np.abs(base["traj_amplitude"] * base["traj_omega"] ** 2)))
-    z2_0 = _initial_z2(arm, base, L1)
+    # the start-up error: the initial state's, or the sag under gravity before the G-network has
+    # learnt anything (the PD part alone holds G with L2 z2 = G)
+    sag = float(np.max(np.asarray(b.G_max_joint) / np.broadcast_to(gains(L2), (n,))))
+    z2_0 = max(_initial_z2(model, base, L1), sag)
     s_M = L1 * z2_0 + qdd_d_max
     damp = L2 * L2 / (4.0 * ADAPTATION_DAMPING ** 2 * b.lambda_max)
+    eta_floor = float(np.max(base["eta_P"]))
     out.update({
-        "L2": L2,
+        "L2": gains(L2),
         "command_filter": 1.0,
         "filter_omega": min(2.5 * L1, 0.2 / h),
         "filter_zeta": 1.0,
-        "boundary_layer": 2.0 * (xi + eta_P) / L2,
+        **_robust(float(base["xi"][0]), float(np.max(base["eta_P"])), L2, D, joint_scaling),
         "projection": 1.0,
         "eta_M": 0.0, "eta_C": 0.0, "eta_G": 0.0, "eta_F": 0.0,
-        "W_max_M": 2.0 * b.M_max / b.Xi_q_min,
-        "W_max_C": 2.0 * b.C_max / b.Xi_C_min,
-        "W_max_G": 2.0 * b.G_max / b.Xi_q_min,
-        "W_max_F": 2.0 * b.F_max / b.Xi_F_min,
+        # a term that is 0 over the box (a URDF without friction) still gets a ball, the size of
+        # the robust term's largest gain: torques below it are the sign term's to cover
+        "W_max_M": 2.0 * max(b.M_max, eta_floor) / b.Xi_q_min,
+        "W_max_C": 2.0 * max(b.C_max, eta_floor) / b.Xi_C_min,
+        "W_max_G": 2.0 * max(b.G_max, eta_floor) / b.Xi_q_min,
+        "W_max_F": 2.0 * max(b.F_max, eta_floor) / b.Xi_F_min,
         "k_M": 2.0 * L2 / (margin * h * b.Xi_q_max2 * s_M * s_M),
         "k_C": damp / (b.Xi_C_max2 * qd_d_max * qd_d_max),
         "k_G": damp / b.Xi_q_max2,
         "k_F": damp / b.Xi_F_max2,
     })
+    if joint_scaling:
+        out.update(network)
+        out["k_joint"] = tuple(D)
     return out
+
+
+def _robust(xi: float, eta: float, L2: float, D: np.ndarray, joint_scaling: bool) -> dict:
+    """The robust term's gains and boundary layer ``phi = 2 (xi + eta) / L2`` (module docstring)."""
+    out: dict[str, object] = {"boundary_layer": 2.0 * (xi + eta) / L2}
+    if joint_scaling:
+        out["eta_P"] = tuple(eta * D)
+        out["xi"] = xi * float(np.min(D))
+    return out
+
+
+def _network_scaling(params: ParameterSet) -> dict[str, object]:
+    """The ARNN's scaled inputs for the trajectory of ``params`` and the width ``d = sqrt(n / 3)``.
+
+    ``rbf_q_offset = o``, ``rbf_q_range = a`` and ``rbf_qd_range = a w`` per joint (1 where the
+    joint does not move: it has no orbit to fill), so the orbit fills ``[-1, 1]`` in every
+    coordinate (:func:`controller.arnn.network_inputs`).
+    """
+    o, a, w = params["traj_offset"], np.abs(params["traj_amplitude"]), params["traj_omega"]
+    speed = np.abs(a * w)
+    return {"rbf_q_offset": tuple(o), "rbf_q_range": tuple(np.where(a > 0, a, 1.0)),
+            "rbf_qd_range": tuple(np.where(speed > 0, speed, 1.0)),
+            "rbf_width": math.sqrt(params.n / 3.0)}
 
 
 def _initial_z2(arm, params: ParameterSet, L1: float) -> float:
