@@ -128,17 +128,20 @@ def network_inputs(q, qd, P) -> tuple:
     A 6- or 7-axis arm moves about the middle of each joint's range, which is not 0 for every
     joint (the Panda's joint 4 lives in ``[-3.07, -0.07]`` rad), with amplitudes that differ by
     joint; unscaled, its orbit lies far from every centre and the basis values are tiny (on the
-    Panda's scenario orbit ``||Xi_M|| <= 0.06``, so the ideal weights are 20 times larger and the
-    gradient law learns them 400 times slower).  Scaled by the trajectory's offset and amplitude,
+    Panda's scenario orbit ``||Xi_M|| <= 0.062``, against up to 1.43 scaled, so the ideal weights
+    are some 20 times larger and the gradient law, whose rate goes with ``||Xi||^2``, learns them
+    some 400 times slower).  Scaled by the trajectory's offset and amplitude,
     each joint's orbit fills ``[-1, 1]`` as the paper's does.
 
     Why the width changes with ``n`` too (set by the servo design, not here): the squared distance
     of a point of the box to the diagonal grows like the number of coordinates, so over the ``2n``
-    inputs of ``Xi_C`` the values shrink as ``exp(-2n/(6 d^2))``; on the UR5's orbit with the
-    scaled inputs and ``d = 1``, ``min ||Xi_C|| = 0.05`` and ``min ||Xi_M|| = 0.08``.  The design's
-    ``d^2 = n/3`` keeps the exponent per coordinate what the paper's ``d = 1`` gives at ``n = 3``
-    (``min ||Xi_C|| = 0.27``, ``min ||Xi_M|| = 0.38`` there).  The weight count ``2 m n (n + 1)``
-    grows only as ``n^2`` (560 at ``n = 7``): the partitioned networks have no lattice.
+    inputs of ``Xi_C`` the values shrink as ``exp(-2n/(6 d^2))``: along the robot scenario's
+    orbits (:func:`controller.robot_tracking.tracking_scenario`) with the scaled inputs and
+    ``d = 1``, ``min ||Xi_C||`` is 0.05 on the UR5 and 0.03 on the Panda (unscaled: 0.004 and
+    0.005).  The design's ``d^2 = n/3`` keeps the exponent per coordinate what the paper's ``d = 1``
+    gives at ``n = 3``: ``min ||Xi_C|| = 0.27`` on both arms, ``min ||Xi_M||`` 0.73 and 0.42.  The
+    weight count ``2 m n (n + 1)`` grows only as ``n^2`` (560 at ``n = 7``): the partitioned
+    networks have no lattice.
     """
     return (q - P["rbf_q_offset"]) / P["rbf_q_range"], qd / P["rbf_qd_range"]
 
@@ -208,6 +211,16 @@ def law(t, x, u, p, n: int, m: int, servo: bool = False):
         Weight derivatives and the dict of ``SIGNALS`` expressions.
     """
     P = parameters.split(SERVO_IDENTIFIER if servo else MODEL_IDENTIFIER, p, n, m)
+    if not servo:
+        return _law_at(t, x, u, P, n, m, servo)
+    # the servo variant's states follow the law at t - state_time_shift, its outputs the law at t
+    xdot, _ = _law_at(t - P["state_time_shift"], x, u, P, n, m, servo)
+    _, signals = _law_at(t, x, u, P, n, m, servo)
+    return xdot, signals
+
+
+def _law_at(t, x, u, P, n: int, m: int, servo: bool):
+    """The body of :func:`law` at the time ``t`` of the reference, with the parameters ``P`` split."""
     q, qd = u[:n], u[n:]
     q_d, qd_d, qdd_d = desired_trajectory(
         t, P["traj_offset"], P["traj_amplitude"], P["traj_omega"], P["traj_phase"]

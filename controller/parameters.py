@@ -216,6 +216,16 @@ ARNN_ARM = (
         lower=0.0, lower_strict=True,
     ),
     ParameterDef(
+        "state_time_shift", "scalar", _scalar(0.0), "s",
+        "Delay delta of the reference in the servo variant's state equations (weights and command "
+        "filter): x' = f(t - delta, x, u, p), the outputs still at t. Default 0 (the paper's law). "
+        "With delta = h/2 the held-input RK4 step over [t_k, t_k + h] integrates them about the "
+        "sample t_k, where the measurement was taken, instead of its midpoint: without it the "
+        "adaptation's integral action nulls the error at mid-step and the arm leads the reference by "
+        "h/2 (controller.servo, 'What the ARNN's error is made of at a servo rate').",
+        lower=0.0,
+    ),
+    ParameterDef(
         "k_joint", "joint", _pattern(1.0), "",
         "Factor kappa_k on every adaptation rate of row k of (38) (the weights W_M[k,:,:], "
         "W_C[k,:,:], W_G[k,:], W_F[k,:] driven by z2_k): rates k_M kappa_k, ..., a diagonal "

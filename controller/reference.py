@@ -93,6 +93,10 @@ def arnn_reference(t: float, x: np.ndarray, q: np.ndarray, qd: np.ndarray,
     network inputs ``s_q = (q - rbf_q_offset)/rbf_q_range``, ``s_qd = qd/rbf_qd_range`` and
     its per-row rates ``k kappa_k`` (``k_joint``).
     """
+    shift = _scalar(P, "state_time_shift") if "state_time_shift" in P else 0.0
+    if shift != 0.0:  # the states follow the law at t - shift, the outputs the law at t
+        return arnn_reference(t - shift, x, q, qd, {**P, "state_time_shift": 0.0})[0], \
+            arnn_reference(t, x, q, qd, {**P, "state_time_shift": 0.0})[1]
     n = q.size
     c = np.asarray(P["rbf_centre"], dtype=float)
     m = c.size

@@ -47,9 +47,12 @@ box of :func:`workspace_bounds`):
     with ``|alpha1| <= max |q_d'|`` for ``C``.
 ``k_M``
     Its regressor is ``Xi alpha1_c'``, and ``alpha1_c'`` reaches
-    ``s_M = L1 ||z2(0)||_inf + max |q_d''|`` at start-up; the loop
-    ``k_M ||Xi||^2 s_M^2`` is kept below the sampled limit of the PD part:
-    ``k_M = 2 L2 / (m_h h ||Xi||^2_max s_M^2)``.
+    ``s_M = L1 z2_s + max |q_d''|`` at start-up, with ``z2_s`` the start-up error: the
+    larger of ``||z2(0)||_inf`` and the sag ``max_k G_max,k / L2_k`` of an arm started on
+    the reference (``z2(0) = 0``), which the PD part alone holds against gravity with
+    ``L2 z2 = G`` until the G-network has learnt it; the loop ``k_M ||Xi||^2 s_M^2`` is kept
+    below the sampled limit of the PD part: ``k_M = 2 L2 / (m_h h ||Xi||^2_max s_M^2)``.
+    (For the paper's arms ``||z2(0)||_inf = 9.5 rad/s`` exceeds the sag, 2.7 and 7.0 rad/s.)
 ``saturation``, ``tau_max``
     On, at the given limits or the arm's ``tau_max`` (plant data).
 
@@ -78,6 +81,61 @@ limits, and a largest stable step of 2.30 ms (64 times the paper law's 36 us).
 On the rod arm (``lambda_min(M)`` 3.7 times smaller, so ``L2 = 6``) the design is
 stable up to 2.38 ms (the paper's law: 21 us), with 4-7 times the paper law's
 error; there the command filter matters: without it the limit drops to 1.80 ms.
+
+Arms whose joints differ (``joint_scaling=True``)
+-------------------------------------------------
+A 6- or 7-axis arm's wrist has about 1/100 of its shoulder's inertia: over the UR5's workspace
+``lambda_min(M) = 0.016 kg m^2`` against a shoulder inertia of 3.7-4.0, so the uniform rule gives
+``L2 = 12.7`` on every joint, a bandwidth ``L2 / M_22`` of 3 rad/s for the shoulder that carries
+59 N m of gravity.  The rules above are therefore applied in joint coordinates scaled by each
+joint's inertia: with ``D_k`` the smallest effective inertia of joint ``k`` over the box,
+``1 / (M^-1)_kk`` (the inertia the joint feels with the others free; for a diagonal gain
+``K <= c M`` requires ``K_k <= c / (M^-1)_kk``), and ``D^ = D / max D``:
+
+* ``lambda_min``, ``lambda_max`` are those of ``D^^-1/2 M D^^-1/2``, and the gains per joint
+  ``L2_k = L2 D^_k`` (``L2`` the uniform rule's value with these eigenvalues), so
+  ``lambda_max(M^-1 K_d) h = 2 / m_h`` still holds at the worst sampled pose: the Jury bound of
+  every mode, coupled or not, is ``m_h h`` (PD's ``L2`` at 1 ms: for the UR5 96, 229, 42, 39, 41,
+  4.7; for the Panda 13, 164, 10, 47, 6.2, 8.3, 2.0 N m s/rad, against 12.7 and 4.2 uniform);
+* ``k_joint = D^`` (row ``k`` adapts at the rates times ``D^_k``), ``eta_P = max(eta_P) D^``,
+  ``xi = xi min D^``: in the scaled coordinates every row sees the uniform rule's loop, whose
+  damping and sampled-limit arguments hold as above; ``phi = 2 (xi / min D^ + max eta_P) / L2``
+  keeps the robust terms' gain inside the layer below ``L2_k / 2`` on every joint;
+* the networks' inputs are scaled to the reference (:func:`controller.arnn.network_inputs`:
+  ``rbf_q_offset = o``, ``rbf_q_range = a``, ``rbf_qd_range = a w``) and ``rbf_width = sqrt(n/3)``,
+  so the orbit fills the box the centres span and the basis over ``2n`` inputs keeps the values
+  the paper's has over 6 (the largest ``||Xi||^2``, on the centres' diagonal, is then the same
+  2.04 for every ``n``);
+* ``W_max`` has the floor ``2 max(eta_P) / min ||Xi||`` where a term vanishes over the box (a
+  URDF without friction);
+* ``state_time_shift = h/2``: the states (weights, filter) follow the law at ``t - h/2``, so the
+  held-input step integrates the adaptation about the sample instant (below: without it the arm
+  leads the reference by half a step);
+* no command filter (``command_filter = 0``), so the learnt ``Mhat alpha1'`` adds ``L1 Mhat`` to
+  the velocity gain, and ``L2`` takes the backstepping's rule ``lambda_min (2 / (m_h h) - L1)``.
+  Measured (``benchmarks/robot_controllers.py``, the robot scenario, RMS over 2-10 s): with the
+  filter (and ``L2`` by the PD rule) the UR5's error is the filter's lag ``2 zeta_f qdd_d /
+  (omega_f L1)``, 1.8-2.3e-4 rad on every joint (0.05-0.74 of PD's), and the Panda's joint 7
+  has 1.9 times PD's error; without it the UR5's errors are 1.8e-5 to 1.8e-4 rad (0.03-0.09 of
+  PD's) and every joint of both arms beats PD.  The price is stability margin: the largest
+  stable step of the 1 ms design is 2.8 ms (UR5) and 2.9 ms (Panda) without the filter, 3.2 and
+  3.1 ms with it.  (``omega_f`` is capped at ``0.2 / h`` by the runtime's RK4, so at 1 ms the
+  filter cannot be made faster.)
+
+What the ARNN's error is made of at a servo rate (measured on the UR5 with the monolithic
+reference of the same loop, no payload, the error over 5-10 s fitted as ``z1 = c_1 qd_d +
+c_2 qdd_d``).  Inside each step the runtime integrates the states with the measurement held at
+``t_k`` and the reference advancing (the held-input rule of :mod:`controller.fmu_spec`); the
+adaptation is an integral action on ``z2``, so with ``state_time_shift = 0`` it nulls the
+error's average over the step, ``q_d(t_k + h/2) - q(t_k)``, and the arm leads the reference by
+half a step: ``c_1 = -h/2`` (fitted ``-5.0e-4`` s at 1 ms, ``-1.2e-4`` s at 0.25 ms), 5.8e-4 rad
+RMS on the UR5's fast joints, more than PD's error on its wrists (2-2.5e-4 rad).  The command
+filter adds its lag ``c_2 = 2 zeta_f / (omega_f L1)`` (fitted ``1.25e-4`` s^2).  With the shift
+``c_1`` falls to a few 1e-6 s, and without the filter ``c_2`` to a few 1e-6 s^2.  PD and the
+exact-model backstepping have no integral action, so no half-step lead.  On the paper's arm the
+shift changes nothing that matters (RMS over 5-10 s 3.28e-3, 1.52e-3, 5.7e-4 rad with it,
+3.20e-3, 1.32e-3, 6.0e-4 without: the disturbance and the friction dominate there), so its
+uniform design keeps ``state_time_shift = 0`` and the figures above.
 """
 
 from __future__ import annotations
@@ -411,7 +469,12 @@ def _design(h, tau_max, arm, controller, margin, n, m, traj, joint_scaling) -> d
         ps = ParameterSet.default(controller, n)
         out.update(_robust(float(ps["xi"][0]), float(np.max(ps["eta_P"])), L2, D, joint_scaling))
         return out
-    L2 = 2.0 * b.lambda_min / (margin * h)
+    # the paper arm's design filters the command, so the learnt Mhat alpha1' adds no velocity gain
+    # (K_d = L2); the arm design does not (below), and then K_d = L2 + L1 Mhat -> L2 + L1 M
+    filtered = not joint_scaling
+    L2 = 2.0 * b.lambda_min / (margin * h) if filtered else b.lambda_min * (2.0 / (margin * h) - L1)
+    if L2 <= 0:
+        raise ParameterError(f"h = {h:g} s is too long for the ARNN's L1 = {L1:g}: L1 h >= 2/margin")
     qd_d_max = float(np.max(np.abs(base["traj_amplitude"] * base["traj_omega"])))
     qdd_d_max = float(np.max(np.abs(base["traj_amplitude"] * base["traj_omega"] ** 2)))
     # the start-up error: the initial state's, or the sag under gravity before the G-network has
@@ -423,7 +486,7 @@ def _design(h, tau_max, arm, controller, margin, n, m, traj, joint_scaling) -> d
     eta_floor = float(np.max(base["eta_P"]))
     out.update({
         "L2": gains(L2),
-        "command_filter": 1.0,
+        "command_filter": 1.0 if filtered else 0.0,
         "filter_omega": min(2.5 * L1, 0.2 / h),
         "filter_zeta": 1.0,
         **_robust(float(base["xi"][0]), float(np.max(base["eta_P"])), L2, D, joint_scaling),
@@ -443,6 +506,7 @@ def _design(h, tau_max, arm, controller, margin, n, m, traj, joint_scaling) -> d
     if joint_scaling:
         out.update(network)
         out["k_joint"] = tuple(D)
+        out["state_time_shift"] = 0.5 * h
     return out
 
 

@@ -138,6 +138,23 @@ def test_network_inputs_are_scaled_and_rows_adapt_at_their_own_rate(rng):
     assert np.array_equal(xdot_k[nw:], xdot_1[nw:])
 
 
+def test_state_time_shift_delays_the_states_reference_only(rng):
+    """x'(t) with the shift delta is x'(t - delta) without it, bit for bit; the outputs stay at t."""
+    n = 6
+    f = arnn_functions(n, servo=True)
+    base = ParameterSet.default("ARNNServoController", n).replace(saturation=1.0, tau_max=30.0)
+    shifted = base.replace(state_time_shift=0.37e-3)
+    for _ in range(5):
+        t, q, qd = float(rng.uniform(0, 10)), rng.uniform(-1, 1, n), rng.uniform(-1, 1, n)
+        x = np.concatenate([rng.normal(0, 1, weight_count(n)), rng.normal(0, 1, 3 * n)])
+        xdot_s, sig_s = evaluate(f, t, x, q, qd, shifted)
+        xdot_0, _ = evaluate(f, t - 0.37e-3, x, q, qd, base)
+        _, sig_0 = evaluate(f, t, x, q, qd, base)
+        assert np.array_equal(xdot_s, xdot_0)
+        for s in SIGNALS:
+            assert np.array_equal(sig_s[s.name], sig_0[s.name]), s.name
+
+
 @pytest.mark.parametrize("name", ROBOTS)
 @pytest.mark.parametrize("identifier", ["PDServoController", "BacksteppingServoController"])
 def test_baselines_of_the_arm_equal_numpy_references(rng, scenarios, name, identifier):
@@ -273,8 +290,9 @@ def _fresh_mass_matrices(sc, count=None, seed=123):
 
 @pytest.mark.parametrize("name", ROBOTS)
 def test_servo_design_puts_each_loops_sampled_limit_at_margin_times_h(scenarios, name):
-    """The joint-scaled design: with K_d = diag(L2) (PD, ARNN) or diag(L2) + M L1 (backstepping),
-    the Jury bound h < 2 / lambda_max(M^-1 K_d) is margin * h at the worst sampled pose.
+    """The joint-scaled design: with K_d = diag(L2) (PD) or diag(L2) + M L1 (the backstepping, and
+    the ARNN without command filter once Mhat = M), the Jury bound h < 2 / lambda_max(M^-1 K_d)
+    is margin * h at the worst sampled pose.
 
     The design takes its bound from its own 4000 n samples; these are as many others, so the worst
     pose differs: the eigenvalue bound the design uses is within 2.5 % of its value over 32,000 n
@@ -284,7 +302,7 @@ def test_servo_design_puts_each_loops_sampled_limit_at_margin_times_h(scenarios,
     sc = scenarios[name]
     M = _fresh_mass_matrices(sc)
     Minv = np.linalg.inv(M)
-    for controller, extra in (("PDServoController", 0.0), ("ARNNServoController", 0.0),
+    for controller, extra in (("PDServoController", 0.0), ("ARNNServoController", 1.0),
                               ("BacksteppingServoController", 1.0)):
         d = sc.designs[controller]
         K = np.diag(d["L2"])[None] + extra * d["L1"] * M
@@ -295,6 +313,7 @@ def test_servo_design_puts_each_loops_sampled_limit_at_margin_times_h(scenarios,
     np.testing.assert_allclose(np.array(arnn["L2"]) / max(arnn["L2"]), arnn["k_joint"], rtol=1e-12)
     assert max(arnn["k_joint"]) == 1.0 and min(arnn["k_joint"]) > 0.0
     assert arnn["rbf_width"] == pytest.approx(math.sqrt(sc.n / 3.0))
+    assert arnn["command_filter"] == 0.0 and arnn["state_time_shift"] == 0.5 * sc.h
 
 
 @pytest.mark.parametrize("name", ROBOTS)

@@ -1,0 +1,315 @@
+"""The controllers on 6- and 7-axis arms at 1 kHz: tracking, torque limits, the largest stable step,
+and instructions per communication step (callgrind).
+
+Usage::
+
+    python benchmarks/robot_controllers.py [--robots ur5 panda] [--smoke] [--fmu-dir DIR]
+                                           [--steps 1000] [--no-bisection] [--no-callgrind]
+
+For each arm, the scenario of :func:`controller.robot_tracking.tracking_scenario` (the reference
+inside the joint limits, the servo designs for h = 1 ms with the URDF's effort limits, a 2 kg
+payload at the tool at 5 s, no disturbance, 10 s) runs as a co-simulation of FMUs
+(:class:`cosim.master.cosimulation.CoSimulation`, Gauss-Seidel, every sample recorded):
+
+1. build times of the plant and controller FMUs (reused from ``--fmu-dir`` when their spec is
+   unchanged, then printed as ``cached``);
+2. per controller (ARNN servo design, PD and exact-model backstepping re-tuned for 1 ms): the
+   RMS tracking error of each joint over t >= 2 s, the ARNN's ratio to PD per joint, the largest
+   ``|tau_i| / tau_max_i`` over every sample, the samples at the limit after 1 s, and the largest
+   error after the payload step; and the ARNN with the command filter on (the paper arm's
+   choice, ``L2`` then by the PD rule), which the arm design leaves off;
+3. the largest stable communication step of the ARNN servo design and of that variant (designed
+   for 1 ms, run at larger h): a grid, then geometric bisection to 2 %; stable = the run completes without
+   divergence, ``max |z1_i|`` over t >= 5 s stays below 0.05 rad on every joint (the band of
+   ``benchmarks/servo_study.py``), and no torque sample sits at its limit after t = 1 s;
+4. instructions per communication step of the ARNN servo loop and of the PD loop (plant +
+   controller + master's compiled loop), by callgrind with collection on only inside ``ffi_call``
+   (every call from Python into C), each loop run for ``--steps`` and ``2 --steps`` steps and the
+   counts differenced, so the fixed cost of a run cancels.
+
+``--smoke`` (for CI): the UR5 only, 1 s runs without the payload, no bisection, 100 callgrind
+steps.  The last line is::
+
+    ur5: arnn_servo = X instr/step, pd = Y instr/step; panda: arnn_servo = Z instr/step, pd = W instr/step
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+LABELS = {"ARNNServoController": "ARNN servo", "PDServoController": "PD re-tuned",
+          "BacksteppingServoController": "backstepping re-tuned"}
+STABLE_ERROR = 0.05     # rad: max |z1| over t >= STABLE_FROM (the band of servo_study.py)
+STABLE_FROM = 5.0       # s
+TORQUE_AFTER = 1.0      # s: no sample at the limit after this
+GRID = (1e-3, 2e-3, 4e-3)
+RTOL = 0.02
+
+
+def scenario(name: str):
+    import plant
+    from controller.robot_tracking import tracking_scenario
+
+    return tracking_scenario(plant.robot(name))
+
+
+def build(sc, fmu_dir: Path) -> tuple[dict[str, Path], dict[str, str]]:
+    """FMU paths by role (``plant`` and the controllers' identifiers) and the build time of each."""
+    from fmu_src import build_fmu
+    from fmu_src.package import fmu_guid, guid_of_hash, spec_hash
+
+    folder = fmu_dir / sc.chain.name
+    paths, times = {}, {}
+    for role, spec in sc.specs().items():
+        target = folder / f"{spec.model_identifier}.fmu"
+        cached = target.is_file() and fmu_guid(target) == guid_of_hash(spec_hash(spec))
+        t0 = time.perf_counter()
+        paths[role] = Path(build_fmu(spec, folder))
+        times[role] = "cached" if cached else f"{time.perf_counter() - t0:.1f} s"
+    return paths, times
+
+
+def simulation(sc, fmus: dict[str, Path], controller: str):
+    from cosim.master.cosimulation import CoSimulation
+    from cosim.master.connections import connect_vectors
+
+    n = sc.n
+    connections = (connect_vectors("plant", "controller", ("q", "qd"), n)
+                   + connect_vectors("controller", "plant", ("tau",), n))
+    return CoSimulation({"plant": fmus["plant"], "controller": fmus[controller]}, connections,
+                        sc.parameters(controller), loop="fast")
+
+
+def payload_events(sc, on: bool) -> list:
+    """The payload step as the master's event (the one place this script names the event class)."""
+    from cosim.master.cosimulation import ParameterEvent
+
+    time_, instance, name, value = sc.payload_event
+    return [ParameterEvent(time_, instance, name, value)] if on else []
+
+
+def filtered_variant(sc) -> dict[str, float]:
+    """The ARNN design with the command filter on, and L2 then by the PD rule (``controller.servo``)."""
+    from controller.parameters import parameter_values
+
+    design = dict(sc.designs["ARNNServoController"])
+    design.update(command_filter=1.0, L2=sc.designs["PDServoController"]["L2"])
+    return parameter_values("ARNNServoController", sc.n, 5, **design)
+
+
+def run(sc, fmus, controller: str, h: float, t_stop: float, payload: bool = True, values=None):
+    n = sc.n
+    record = [f"controller.{b}[{i}]" for b in ("tau", "z1") for i in range(1, n + 1)]
+    with simulation(sc, fmus, controller) as sim:
+        if values is not None:
+            sim.set_parameters({"controller": values})
+        return sim.run(h=h, t_stop=t_stop, record=record, progress=False, events=payload_events(sc, payload))
+
+
+def figures(sc, res, t_stop: float) -> dict:
+    n = sc.n
+    t = np.asarray(res.time)
+    z1 = np.column_stack([res[f"controller.z1[{i}]"] for i in range(1, n + 1)])
+    tau = np.column_stack([res[f"controller.tau[{i}]"] for i in range(1, n + 1)])
+    lim = np.asarray(sc.tau_max)
+    window = t >= sc.transient - 1e-9
+    late = t >= min(STABLE_FROM, 0.5 * t_stop) - 1e-9
+    after = t >= sc.payload_event[0] - 1e-9
+    at_limit = np.sum(np.abs(tau[t >= TORQUE_AFTER - 1e-9]) >= lim * (1 - 1e-12))
+    out = {
+        "diverged": res.diverged, "complete": bool(res.complete and t[-1] >= t_stop - 1e-9),
+        "rms": np.sqrt(np.mean(z1[window] ** 2, axis=0)) if window.any() else np.full(n, np.nan),
+        "peak": np.max(np.abs(tau), axis=0) / lim,
+        "at_limit": int(at_limit),
+        "emax_late": np.max(np.abs(z1[late]), axis=0) if late.any() else np.full(n, np.nan),
+        "emax_payload": float(np.max(np.abs(z1[after]))) if after.any() else float("nan"),
+    }
+    out["stable"] = (not out["diverged"] and out["complete"] and bool(np.all(out["emax_late"] < STABLE_ERROR))
+                     and out["at_limit"] == 0)
+    return out
+
+
+def vector(v, fmt="{:.2e}") -> str:
+    return "(" + ", ".join(fmt.format(x) for x in v) + ")"
+
+
+def largest_stable(sc, fmus, t_stop: float, values=None) -> tuple[dict[float, bool], float, float]:
+    """Grid verdicts, then geometric bisection between the last stable and the first unstable step."""
+    verdicts: dict[float, bool] = {}
+
+    def stable(h: float) -> bool:
+        # the stop time rounded to a whole number of steps (so every h of the bisection is allowed)
+        steps = max(1, round(t_stop / h))
+        if h not in verdicts:
+            res = run(sc, fmus, "ARNNServoController", h, steps * h, payload=False, values=values)
+            verdicts[h] = figures(sc, res, steps * h)["stable"]
+        return verdicts[h]
+
+    grid = list(GRID)
+    for h in grid:
+        stable(h)
+    while all(verdicts.values()):
+        grid.append(grid[-1] * 2.0)
+        stable(grid[-1])
+    lo = max([h for h in verdicts if verdicts[h]], default=None)
+    if lo is None:
+        return verdicts, 0.0, min(verdicts)
+    hi = min(h for h in verdicts if not verdicts[h] and h > lo)
+    while hi / lo > 1 + RTOL:
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return verdicts, lo, hi
+
+
+# ---------------------------------------------------------------- instructions (callgrind)
+
+_DUMP_C = """
+#include <valgrind/callgrind.h>
+void robot_controllers_dump(void) { CALLGRIND_DUMP_STATS; }
+"""
+
+
+def child(plan: dict) -> None:
+    """Under callgrind: each loop for ``steps`` then ``2 steps`` steps, a dump before and after each."""
+    import ctypes
+
+    marker = ctypes.CDLL(plan["dump_library"]).robot_controllers_dump
+    steps = plan["steps"]
+    for loop in plan["loops"]:
+        sc = scenario(loop["robot"])
+        fmus = {k: Path(v) for k, v in loop["fmus"].items()}
+        with simulation(sc, fmus, loop["controller"]) as sim:
+            record = [f"controller.tau[{i}]" for i in range(1, sc.n + 1)]
+            marker()
+            for length in (steps, 2 * steps):
+                res = sim.run(h=sc.h, t_stop=length * sc.h, record=record, record_every=100, progress=False)
+                marker()
+                if not res.complete or sim.loop_name != "fast":
+                    raise SystemExit(f"{loop}: the run did not complete on the compiled loop")
+
+
+def _dump_totals(prefix: Path) -> list[int]:
+    files = sorted(prefix.parent.glob(prefix.name + ".*"), key=lambda p: int(p.suffix[1:]))
+    totals = []
+    for f in files:
+        m = re.search(r"^(?:summary|totals):\s+(\d+)", f.read_text(), re.M)
+        totals.append(int(m.group(1)) if m else 0)
+    return totals
+
+
+def instructions(loops: list[dict], steps: int) -> list[float]:
+    """Instructions per communication step of each loop (differenced callgrind counts)."""
+    with tempfile.TemporaryDirectory(prefix="robot-controllers-") as tmp:
+        dump_c, dump_so = Path(tmp) / "dump.c", Path(tmp) / "dump.so"
+        dump_c.write_text(_DUMP_C)
+        subprocess.run(["gcc", "-O2", "-fPIC", "-shared", str(dump_c), "-o", str(dump_so)], check=True)
+        plan_file = Path(tmp) / "plan.json"
+        plan_file.write_text(json.dumps({"steps": steps, "loops": loops, "dump_library": str(dump_so)}))
+        prefix = Path(tmp) / "cg.out"
+        cmd = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={prefix}", "--collect-atstart=no",
+               "--toggle-collect=ffi_call", sys.executable, str(Path(__file__).resolve()), "--child", str(plan_file)]
+        proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise SystemExit(f"callgrind run failed:\n{proc.stderr[-4000:]}")
+        totals = _dump_totals(prefix)
+    if len(totals) < 3 * len(loops):
+        raise SystemExit(f"expected {3 * len(loops) + 1} callgrind dumps, found {len(totals)}")
+    return [(totals[3 * i + 2] - totals[3 * i + 1]) / steps for i in range(len(loops))]
+
+
+# ---------------------------------------------------------------- main
+
+def study(name: str, fmu_dir: Path, smoke: bool, bisection: bool) -> dict[str, Path]:
+    t0 = time.perf_counter()
+    sc = scenario(name)
+    print(f"\n{name}: {sc.n} joints, tau_max = {vector(sc.tau_max, '{:g}')} N.m, design {time.perf_counter() - t0:.1f} s")
+    print(f"  reference: offset {vector(sc.trajectory['traj_offset'], '{:.3f}')} rad, amplitude "
+          f"{vector(sc.trajectory['traj_amplitude'], '{:.3f}')} rad, omega {vector(sc.trajectory['traj_omega'], '{:.3f}')} rad/s")
+    arnn = sc.designs["ARNNServoController"]
+    print(f"  ARNN design: L2 = {vector(arnn['L2'], '{:.3g}')}, k_joint = {vector(arnn['k_joint'], '{:.3g}')}, "
+          f"k_M, k_C, k_G, k_F = {arnn['k_M']:.4g}, {arnn['k_C']:.4g}, {arnn['k_G']:.4g}, {arnn['k_F']:.4g}")
+    fmus, times = build(sc, fmu_dir)
+    print("  FMU builds: " + ", ".join(f"{role} {t}" for role, t in times.items()))
+    t_stop = 1.0 if smoke else sc.t_stop
+    payload = not smoke
+    print(f"  closed loop, h = {sc.h:g} s, {t_stop:g} s" + (f", +{sc.payload_event[3]:g} kg at the tool at "
+                                                         f"{sc.payload_event[0]:g} s" if payload else "")
+          + f"; RMS z1 over t >= {sc.transient:g} s (rad):")
+    results = {}
+    for c in ("ARNNServoController", "PDServoController", "BacksteppingServoController"):
+        t0 = time.perf_counter()
+        res = run(sc, fmus, c, sc.h, t_stop, payload)
+        f = figures(sc, res, t_stop)
+        results[c] = f
+        status = "stable" if f["stable"] else ("diverged" if f["diverged"] else "not stable")
+        print(f"    {LABELS[c]:<22} {status}, wall {time.perf_counter() - t0:.2f} s; RMS {vector(f['rms'])}; "
+              f"peak |tau|/tau_max {vector(f['peak'], '{:.2f}')}; samples at the limit after {TORQUE_AFTER:g} s: "
+              f"{f['at_limit']}" + (f"; max |z1| after the payload {f['emax_payload']:.2e}" if payload else ""))
+    ratio = results["ARNNServoController"]["rms"] / results["PDServoController"]["rms"]
+    print(f"    ARNN / PD RMS per joint: {vector(ratio, '{:.2f}')} ({int(np.sum(ratio < 1))} of {sc.n} joints better)")
+    variant = filtered_variant(sc)
+    if not smoke:
+        f = figures(sc, run(sc, fmus, "ARNNServoController", sc.h, t_stop, payload, variant), t_stop)
+        print(f"    ARNN, command filter on (L2 by the PD rule): RMS {vector(f['rms'])}; ARNN / PD "
+              f"{vector(f['rms'] / results['PDServoController']['rms'], '{:.2f}')}")
+    if bisection and not smoke:
+        for label, values in (("the ARNN servo design", None), ("with the command filter on", variant)):
+            verdicts, lo, hi = largest_stable(sc, fmus, sc.t_stop, values)
+            grid = ", ".join(f"{h * 1e3:g} ms {'stable' if verdicts[h] else 'not'}" for h in sorted(verdicts) if h in GRID)
+            print(f"  largest stable step, {label} (designed for {sc.h * 1e3:g} ms, no payload): "
+                  f"{lo * 1e3:.3g}-{hi * 1e3:.3g} ms ({grid}; {len(verdicts)} runs)")
+    return {k: str(v) for k, v in fmus.items()}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robots", nargs="+", default=["ur5", "panda"])
+    parser.add_argument("--smoke", action="store_true", help="the UR5 only, 1 s runs, no bisection (for CI)")
+    parser.add_argument("--fmu-dir", type=Path, default=ROOT / "build" / "bench-fmus" / "robots")
+    parser.add_argument("--steps", type=int, default=1000, help="callgrind: communication steps per run")
+    parser.add_argument("--no-bisection", action="store_true")
+    parser.add_argument("--no-callgrind", action="store_true")
+    parser.add_argument("--child", type=Path, help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    sys.path.insert(0, str(ROOT))
+    if args.child is not None:
+        child(json.loads(args.child.read_text()))
+        return 0
+    if shutil.which("gcc") is None:
+        parser.error("gcc is needed (the FMUs, the compiled loop)")
+    robots = ["ur5"] if args.smoke else args.robots
+    steps = 100 if args.smoke else args.steps
+    if 2 * steps + 1 > 20000:
+        parser.error("--steps must be at most 9999 (one call of the compiled loop per run)")
+    fmus = {name: study(name, args.fmu_dir, args.smoke, not args.no_bisection) for name in robots}
+    if args.no_callgrind:
+        return 0
+    if shutil.which("valgrind") is None:
+        print("instructions: valgrind is not installed (apt-get install valgrind)")
+        return 0
+    loops = [{"robot": name, "controller": c, "fmus": fmus[name]}
+             for name in robots for c in ("ARNNServoController", "PDServoController")]
+    per = instructions(loops, steps)
+    parts = []
+    for i, name in enumerate(robots):
+        arnn, pd = per[2 * i], per[2 * i + 1]
+        parts.append(f"{name}: arnn_servo = {arnn:.0f} instr/step, pd = {pd:.0f} instr/step")
+    print("\ninstructions per communication step (callgrind; plant + controller + master):")
+    print("; ".join(parts))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
