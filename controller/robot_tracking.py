@@ -41,16 +41,19 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
-#: The payload at the tool frame (kg) and when it appears (s) (module docstring).
+#: The payload at the tool frame (kg) (module docstring).
 PAYLOAD = 2.0
+#: When the payload appears (s) (module docstring).
 PAYLOAD_TIME = 5.0
 #: Communication step (s): a 1 kHz joint controller.
 H = 1e-3
-#: Stop time and start of the metrics' window (s).
+#: Stop time (s).
 T_STOP = 10.0
+#: Start of the metrics' window (s), as in the paper's scenarios.
 TRANSIENT = 2.0
-#: The share of each joint's half-range the reference covers, and of its velocity limit.
+#: The share of each joint's half-range the reference covers.
 RANGE_FRACTION = 0.2
+#: The largest share of each joint's velocity limit the reference reaches.
 SPEED_FRACTION = 0.5
 #: The controllers of the scenario: the ARNN's servo design and the two baselines re-tuned for ``h``.
 CONTROLLERS = ("ARNNServoController", "PDServoController", "BacksteppingServoController")

@@ -4,10 +4,11 @@ under ``fmpy validate``, equal to the numpy references, and the closed loop of t
 Built once per arm into ``build/test-fmus/robots/<arm>`` (cached by spec hash; ``build/`` is not
 in git): the plant, the ARNN's servo design (``ARNNServoController``, 438 / 581 states), PD and
 the exact-model backstepping re-tuned for 1 ms, and the paper's ARNN law (``ARNNController``)
-at the arm's size.  On a 2-core machine the first build takes about 10 minutes, most of it gcc on
-the servo ARNN's RK4 step (3 and 5 minutes); the RBFNN of 6 and 7 joints (1,590 and 2,555
-weights) is tested symbolically only (``test_robot_controllers.py``), to spare its 3 + 5
-minutes of build.
+at the arm's size.  On the shared 2-core machine the first build took about 8 minutes, most of it
+gcc (and the mingw cross build) on the servo ARNN's four-stage RK4 step: 2.5-3.5 minutes per arm;
+the paper's ARNN, whose weights step in closed form, 16 and 45 s.  The RBFNN of 6 and 7 joints
+(1,590 and 2,555 weights) is tested symbolically only (``test_robot_controllers.py``), to spare
+its 3 + 4.5 minutes of build.
 """
 
 from __future__ import annotations
