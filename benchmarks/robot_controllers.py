@@ -27,10 +27,17 @@ payload at the tool at 5 s, no disturbance, 10 s) runs as a co-simulation of FMU
    (every call from Python into C), each loop run for ``--steps`` and ``2 --steps`` steps and the
    counts differenced, so the fixed cost of a run cancels.
 
-``--smoke`` (for CI): the UR5 only, 1 s runs without the payload, no bisection, 100 callgrind
-steps.  The last line is::
+``--smoke`` (for CI) runs every part on a small arm so that it takes seconds once its FMUs are
+built: the UR5 with its elbow and wrist locked at 0 (:data:`SMOKE_LOCK`; two joints, the
+shoulder's pan and lift, carrying the rest of the arm as one rigid body), 1 s runs without the
+payload, the bisection to 50 % on 1 s runs, 100 callgrind steps.  Its figures mean nothing about
+the 6- and 7-joint arms.  Building its four FMUs from nothing takes about 50 s on 2 shared cores
+(30 s of it the servo ARNN's RK4 step; the 6-joint arm's takes 2.5-3.5 minutes, which is why the
+smoke does not use it); they are reused from ``--fmu-dir`` afterwards.  The last line is::
 
     ur5: arnn_servo = X instr/step, pd = Y instr/step; panda: arnn_servo = Z instr/step, pd = W instr/step
+
+(``ur5_shoulder: ...`` alone with ``--smoke``).
 """
 
 from __future__ import annotations
@@ -56,12 +63,21 @@ STABLE_FROM = 5.0       # s
 TORQUE_AFTER = 1.0      # s: no sample at the limit after this
 GRID = (1e-3, 2e-3, 4e-3)
 RTOL = 0.02
+SMOKE_RTOL = 0.5
+#: The joints ``--smoke`` locks (rad): the UR5 keeps its shoulder's pan and lift.
+SMOKE_LOCK = {"elbow_joint": 0.0, "wrist_1_joint": 0.0, "wrist_2_joint": 0.0, "wrist_3_joint": 0.0}
+SMOKE_ARM = "ur5_shoulder"
 
 
 def scenario(name: str):
+    """The robot scenario of the named arm, or of :data:`SMOKE_ARM` (the UR5 with :data:`SMOKE_LOCK`)."""
     import plant
     from controller.robot_tracking import tracking_scenario
+    from plant.robots import ROBOTS, urdf_path
 
+    if name == SMOKE_ARM:
+        ur5 = ROBOTS["ur5"]
+        return tracking_scenario(plant.from_urdf(urdf_path(ur5.name), tool=ur5.tool, lock=SMOKE_LOCK, name=SMOKE_ARM))
     return tracking_scenario(plant.robot(name))
 
 
@@ -81,15 +97,15 @@ def build(sc, fmu_dir: Path) -> tuple[dict[str, Path], dict[str, str]]:
     return paths, times
 
 
-def simulation(sc, fmus: dict[str, Path], controller: str):
+def simulation(n: int, parameters: dict, fmus: dict[str, Path], controller: str):
+    """The plant and ``controller`` of an ``n``-joint arm coupled, with ``parameters`` per instance."""
     from cosim.master.cosimulation import CoSimulation
     from cosim.master.connections import connect_vectors
 
-    n = sc.n
     connections = (connect_vectors("plant", "controller", ("q", "qd"), n)
                    + connect_vectors("controller", "plant", ("tau",), n))
     return CoSimulation({"plant": fmus["plant"], "controller": fmus[controller]}, connections,
-                        sc.parameters(controller), loop="fast")
+                        parameters, loop="fast")
 
 
 def payload_events(sc, on: bool) -> list:
@@ -112,7 +128,7 @@ def filtered_variant(sc) -> dict[str, float]:
 def run(sc, fmus, controller: str, h: float, t_stop: float, payload: bool = True, values=None):
     n = sc.n
     record = [f"controller.{b}[{i}]" for b in ("tau", "z1") for i in range(1, n + 1)]
-    with simulation(sc, fmus, controller) as sim:
+    with simulation(n, sc.parameters(controller), fmus, controller) as sim:
         if values is not None:
             sim.set_parameters({"controller": values})
         return sim.run(h=h, t_stop=t_stop, record=record, progress=False, events=payload_events(sc, payload))
@@ -124,10 +140,11 @@ def figures(sc, res, t_stop: float) -> dict:
     z1 = np.column_stack([res[f"controller.z1[{i}]"] for i in range(1, n + 1)])
     tau = np.column_stack([res[f"controller.tau[{i}]"] for i in range(1, n + 1)])
     lim = np.asarray(sc.tau_max)
-    window = t >= sc.transient - 1e-9
+    # the windows of a 10 s run; a run shorter than twice a window's start uses its second half
+    window = t >= min(sc.transient, 0.5 * t_stop) - 1e-9
     late = t >= min(STABLE_FROM, 0.5 * t_stop) - 1e-9
     after = t >= sc.payload_event[0] - 1e-9
-    at_limit = np.sum(np.abs(tau[t >= TORQUE_AFTER - 1e-9]) >= lim * (1 - 1e-12))
+    at_limit = np.sum(np.abs(tau[t >= min(TORQUE_AFTER, 0.5 * t_stop) - 1e-9]) >= lim * (1 - 1e-12))
     out = {
         "diverged": res.diverged, "complete": bool(res.complete and t[-1] >= t_stop - 1e-9),
         "rms": np.sqrt(np.mean(z1[window] ** 2, axis=0)) if window.any() else np.full(n, np.nan),
@@ -145,7 +162,7 @@ def vector(v, fmt="{:.2e}") -> str:
     return "(" + ", ".join(fmt.format(x) for x in v) + ")"
 
 
-def largest_stable(sc, fmus, t_stop: float, values=None) -> tuple[dict[float, bool], float, float]:
+def largest_stable(sc, fmus, t_stop: float, values=None, rtol: float = RTOL) -> tuple[dict[float, bool], float, float]:
     """Grid verdicts, then geometric bisection between the last stable and the first unstable step."""
     verdicts: dict[float, bool] = {}
 
@@ -167,7 +184,7 @@ def largest_stable(sc, fmus, t_stop: float, values=None) -> tuple[dict[float, bo
     if lo is None:
         return verdicts, 0.0, min(verdicts)
     hi = min(h for h in verdicts if not verdicts[h] and h > lo)
-    while hi / lo > 1 + RTOL:
+    while hi / lo > 1 + rtol:
         mid = math.sqrt(lo * hi)
         lo, hi = (mid, hi) if stable(mid) else (lo, mid)
     return verdicts, lo, hi
@@ -182,22 +199,26 @@ void robot_controllers_dump(void) { CALLGRIND_DUMP_STATS; }
 
 
 def child(plan: dict) -> None:
-    """Under callgrind: each loop for ``steps`` then ``2 steps`` steps, a dump before and after each."""
+    """Under callgrind: each loop for ``steps`` then ``2 steps`` steps, a dump before and after each.
+
+    The plan carries each loop's joint count, step and parameter values, so nothing is derived
+    here: under callgrind the scenario's design would take minutes."""
     import ctypes
 
     marker = ctypes.CDLL(plan["dump_library"]).robot_controllers_dump
     steps = plan["steps"]
     for loop in plan["loops"]:
-        sc = scenario(loop["robot"])
+        n, h = loop["n"], loop["h"]
         fmus = {k: Path(v) for k, v in loop["fmus"].items()}
-        with simulation(sc, fmus, loop["controller"]) as sim:
-            record = [f"controller.tau[{i}]" for i in range(1, sc.n + 1)]
+        with simulation(n, loop["parameters"], fmus, loop["controller"]) as sim:
+            record = [f"controller.tau[{i}]" for i in range(1, n + 1)]
             marker()
             for length in (steps, 2 * steps):
-                res = sim.run(h=sc.h, t_stop=length * sc.h, record=record, record_every=100, progress=False)
+                res = sim.run(h=h, t_stop=length * h, record=record, record_every=100, progress=False)
                 marker()
                 if not res.complete or sim.loop_name != "fast":
-                    raise SystemExit(f"{loop}: the run did not complete on the compiled loop")
+                    raise SystemExit(f"{loop['robot']} {loop['controller']}: the run did not complete on the "
+                                     "compiled loop")
 
 
 def _dump_totals(prefix: Path) -> list[int]:
@@ -231,7 +252,7 @@ def instructions(loops: list[dict], steps: int) -> list[float]:
 
 # ---------------------------------------------------------------- main
 
-def study(name: str, fmu_dir: Path, smoke: bool, bisection: bool) -> dict[str, Path]:
+def study(name: str, fmu_dir: Path, smoke: bool, bisection: bool) -> tuple[object, dict[str, str]]:
     t0 = time.perf_counter()
     sc = scenario(name)
     print(f"\n{name}: {sc.n} joints, tau_max = {vector(sc.tau_max, '{:g}')} N.m, design {time.perf_counter() - t0:.1f} s")
@@ -246,7 +267,7 @@ def study(name: str, fmu_dir: Path, smoke: bool, bisection: bool) -> dict[str, P
     payload = not smoke
     print(f"  closed loop, h = {sc.h:g} s, {t_stop:g} s" + (f", +{sc.payload_event[3]:g} kg at the tool at "
                                                          f"{sc.payload_event[0]:g} s" if payload else "")
-          + f"; RMS z1 over t >= {sc.transient:g} s (rad):")
+          + f"; RMS z1 over t >= {min(sc.transient, 0.5 * t_stop):g} s (rad):")
     results = {}
     for c in ("ARNNServoController", "PDServoController", "BacksteppingServoController"):
         t0 = time.perf_counter()
@@ -255,28 +276,28 @@ def study(name: str, fmu_dir: Path, smoke: bool, bisection: bool) -> dict[str, P
         results[c] = f
         status = "stable" if f["stable"] else ("diverged" if f["diverged"] else "not stable")
         print(f"    {LABELS[c]:<22} {status}, wall {time.perf_counter() - t0:.2f} s; RMS {vector(f['rms'])}; "
-              f"peak |tau|/tau_max {vector(f['peak'], '{:.2f}')}; samples at the limit after {TORQUE_AFTER:g} s: "
+              f"peak |tau|/tau_max {vector(f['peak'], '{:.2f}')}; samples at the limit after {min(TORQUE_AFTER, 0.5 * t_stop):g} s: "
               f"{f['at_limit']}" + (f"; max |z1| after the payload {f['emax_payload']:.2e}" if payload else ""))
     ratio = results["ARNNServoController"]["rms"] / results["PDServoController"]["rms"]
     print(f"    ARNN / PD RMS per joint: {vector(ratio, '{:.2f}')} ({int(np.sum(ratio < 1))} of {sc.n} joints better)")
     variant = filtered_variant(sc)
-    if not smoke:
-        f = figures(sc, run(sc, fmus, "ARNNServoController", sc.h, t_stop, payload, variant), t_stop)
-        print(f"    ARNN, command filter on (L2 by the PD rule): RMS {vector(f['rms'])}; ARNN / PD "
-              f"{vector(f['rms'] / results['PDServoController']['rms'], '{:.2f}')}")
-    if bisection and not smoke:
+    f = figures(sc, run(sc, fmus, "ARNNServoController", sc.h, t_stop, payload, variant), t_stop)
+    print(f"    ARNN, command filter on (L2 by the PD rule): RMS {vector(f['rms'])}; ARNN / PD "
+          f"{vector(f['rms'] / results['PDServoController']['rms'], '{:.2f}')}")
+    if bisection:
         for label, values in (("the ARNN servo design", None), ("with the command filter on", variant)):
-            verdicts, lo, hi = largest_stable(sc, fmus, sc.t_stop, values)
+            verdicts, lo, hi = largest_stable(sc, fmus, t_stop, values, SMOKE_RTOL if smoke else RTOL)
             grid = ", ".join(f"{h * 1e3:g} ms {'stable' if verdicts[h] else 'not'}" for h in sorted(verdicts) if h in GRID)
             print(f"  largest stable step, {label} (designed for {sc.h * 1e3:g} ms, no payload): "
-                  f"{lo * 1e3:.3g}-{hi * 1e3:.3g} ms ({grid}; {len(verdicts)} runs)")
-    return {k: str(v) for k, v in fmus.items()}
+                  f"{lo * 1e3:.3g}-{hi * 1e3:.3g} ms ({grid}; {len(verdicts)} runs of {t_stop:g} s)")
+    return sc, {k: str(v) for k, v in fmus.items()}
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", nargs="+", default=["ur5", "panda"])
-    parser.add_argument("--smoke", action="store_true", help="the UR5 only, 1 s runs, no bisection (for CI)")
+    parser.add_argument("--smoke", action="store_true",
+                        help="every part on the UR5's shoulder (2 joints), 1 s runs: seconds once built (for CI)")
     parser.add_argument("--fmu-dir", type=Path, default=ROOT / "build" / "bench-fmus" / "robots")
     parser.add_argument("--steps", type=int, default=1000, help="callgrind: communication steps per run")
     parser.add_argument("--no-bisection", action="store_true")
@@ -289,18 +310,18 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if shutil.which("gcc") is None:
         parser.error("gcc is needed (the FMUs, the compiled loop)")
-    robots = ["ur5"] if args.smoke else args.robots
+    robots = [SMOKE_ARM] if args.smoke else args.robots
     steps = 100 if args.smoke else args.steps
     if 2 * steps + 1 > 20000:
         parser.error("--steps must be at most 9999 (one call of the compiled loop per run)")
-    fmus = {name: study(name, args.fmu_dir, args.smoke, not args.no_bisection) for name in robots}
+    studies = {name: study(name, args.fmu_dir, args.smoke, not args.no_bisection) for name in robots}
     if args.no_callgrind:
         return 0
     if shutil.which("valgrind") is None:
         print("instructions: valgrind is not installed (apt-get install valgrind)")
         return 0
-    loops = [{"robot": name, "controller": c, "fmus": fmus[name]}
-             for name in robots for c in ("ARNNServoController", "PDServoController")]
+    loops = [{"robot": name, "controller": c, "fmus": fmus, "n": sc.n, "h": sc.h, "parameters": sc.parameters(c)}
+             for name, (sc, fmus) in studies.items() for c in ("ARNNServoController", "PDServoController")]
     per = instructions(loops, steps)
     parts = []
     for i, name in enumerate(robots):

@@ -229,19 +229,22 @@ def test_servo_arnn_beats_re_tuned_pd_on_every_joint(robot_fmus, closed_loops, n
     assert np.max(np.abs(arnn["z1"][after])) < np.max(np.abs(pd["z1"][after]))
 
 
-def test_robot_benchmark_smoke(robot_fmus):
-    """benchmarks/robot_controllers.py --smoke on the FMUs built here: runs and prints its last line."""
+def test_robot_benchmark_smoke():
+    """benchmarks/robot_controllers.py --smoke (the UR5's shoulder, 2 joints; its FMUs cached beside
+    the arms' here): every part runs and prints its last line."""
     import re
     import shutil
     import subprocess
     import sys
 
-    robot_fmus("ur5")  # built (or found) in the cache the benchmark is pointed at
+    pytest.importorskip("plant")
     if shutil.which("valgrind") is None:
         pytest.skip("benchmarks/robot_controllers.py counts instructions with valgrind (apt-get install valgrind)")
     proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "robot_controllers.py"), "--smoke",
                            "--fmu-dir", str(CACHE)], capture_output=True, text=True, timeout=900, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr[-3000:]
-    lines = proc.stdout.strip().splitlines()
-    assert "FMU builds: plant cached" in "\n".join(lines), "the benchmark rebuilt the test's FMUs"
-    assert re.fullmatch(r"ur5: arnn_servo = (\d+) instr/step, pd = (\d+) instr/step", lines[-1]), lines[-1]
+    out = proc.stdout
+    for label in ("ARNN servo", "PD re-tuned", "backstepping re-tuned", "command filter on", "largest stable step"):
+        assert label in out, label
+    last = out.strip().splitlines()[-1]
+    assert re.fullmatch(r"ur5_shoulder: arnn_servo = (\d+) instr/step, pd = (\d+) instr/step", last), last
