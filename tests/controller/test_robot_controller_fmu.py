@@ -175,14 +175,15 @@ def closed_loops(robot_fmus):
             connections = (connect_vectors("plant", "controller", ("q", "qd"), n)
                            + connect_vectors("controller", "plant", ("tau",), n))
             record = [f"controller.{b}[{i}]" for b in ("tau", "z1", "q_d") for i in range(1, n + 1)]
-            record += [f"plant.q[{i}]" for i in range(1, n + 1)]
+            record += [f"plant.{b}[{i}]" for b in ("q", "qd") for i in range(1, n + 1)]
             with CoSimulation({"plant": fmus["plant"], "controller": fmus[controller]}, connections,
                               sc.parameters(controller)) as sim:
                 res = sim.run(h=sc.h, t_stop=sc.t_stop, record=record, progress=False,
                               events=[ParameterEvent(*sc.payload_event)])
             t = np.asarray(res.time)
             cols = {b: np.column_stack([res[f"{inst}.{b}[{i}]"] for i in range(1, n + 1)])
-                    for inst, b in (("controller", "tau"), ("controller", "z1"), ("controller", "q_d"), ("plant", "q"))}
+                    for inst, b in (("controller", "tau"), ("controller", "z1"), ("controller", "q_d"), ("plant", "q"),
+                                    ("plant", "qd"))}
             window = t >= sc.transient - 1e-9
             done[(name, controller)] = {
                 "complete": res.complete and not res.diverged, "t": t, **cols,
@@ -216,6 +217,33 @@ def test_closed_loop_is_stable_within_the_effort_limits_with_the_payload_step(ro
     o, a, w, ph = (np.array(sc.trajectory[k]) for k in ("traj_offset", "traj_amplitude", "traj_omega", "traj_phase"))
     np.testing.assert_allclose(f["q_d"], o + a * np.sin(np.outer(f["t"], w) + ph), rtol=0, atol=1e-12)
     assert np.max(np.abs(f["z1"][f["t"] >= 5.0])) < 0.05
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+@pytest.mark.parametrize("controller", ["PDServoController", "BacksteppingServoController"])
+def test_closed_loop_torque_is_the_law_of_the_recorded_state(robot_fmus, closed_loops, name, controller):
+    """Every 50th sample of the 10 s loop, before and after the payload step: the torque the FMU sent
+    is its law evaluated in numpy at the recorded time and plant state (PD and the exact-model
+    backstepping have no state, so the recorded q, qd determine it).  This checks the coupling
+    (each sample's torque comes from the same sample's measurement, the reference time is the
+    master's) besides the law.  Tolerance 1e-12 of max(|tau|, 1): as in the step-by-step test, the
+    same sums in another order, a few ulp of values of at most a few hundred N m."""
+    from controller.reference import backstepping_reference, pd_reference
+
+    sc, _ = robot_fmus(name)
+    f = closed_loops(name, controller)
+    ps = sc.parameter_set(controller)
+    P = {k: ps[k] for k, _ in ps.values}
+    if controller.startswith("Backstepping"):
+        model = {k: (lambda *a, _f=getattr(sc.model, k): np.asarray(_f(*a)).reshape(_f.size_out(0))) for k in "MCGF"}
+        ref = lambda t, x, q, qd, P_: backstepping_reference(t, x, q, qd, P_, model)  # noqa: E731
+    else:
+        ref = pd_reference
+    worst = 0.0
+    for k in range(0, len(f["t"]), 50):
+        tau_ref = ref(float(f["t"][k]), np.zeros(0), f["q"][k], f["qd"][k], P)[1]["tau"]
+        worst = max(worst, np.max(np.abs(f["tau"][k] - tau_ref)) / max(np.max(np.abs(tau_ref)), 1.0))
+    assert worst <= 1e-12, f"recorded torque against the law: max relative difference {worst:.3g}"
 
 
 @pytest.mark.parametrize("name", ROBOTS)
