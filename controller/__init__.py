@@ -4,18 +4,23 @@ Public API
 ----------
 Every name below is importable from here (``from controller import arnn_spec``).
 
-``arnn_spec(n, m, params)``, ``rbfnn_spec(n, m, params)``, ``backstepping_spec(arm, params)``, ``pd_spec(n, params)``, ``controller_spec(model_identifier, n, params)``
+``arnn_spec(n, m, params, servo, arm)``, ``rbfnn_spec(n, m, params, order, arm)``, ``backstepping_spec(arm, params, servo)``, ``pd_spec(n, params, servo, arm)``, ``controller_spec(model_identifier, n, params, arm)``
     :class:`fmu_src.spec.ModelSpec` objects for the packager (model identifiers
     ``ARNNController``, ``RBFNNController``, ``BacksteppingController``, ``PDController``;
     :mod:`controller.fmu_spec`); ``arnn_servo_spec()``, ``backstepping_servo_spec()``,
-    ``pd_servo_spec()``: the servo-rate variants.
+    ``pd_servo_spec()``: the servo-rate variants.  ``arm`` (a ``plant.SerialChain`` or a derived
+    model) gives ``n`` and the backstepping's model.
 ``arnn_functions``, ``rbfnn_functions``, ``backstepping_functions``, ``pd_functions``
     The laws (eqs. (5)-(38) for the ARNN) as CasADi functions of a held-input ODE,
     :class:`~controller.symbolic.ControllerFunctions` (:mod:`controller.arnn` and the others).
 ``parameter_values(controller, n, m, **changes)``, ``ParameterSet``, ``xi_from_weight_bounds``
     FMU parameter values by name, the parameter tables (:mod:`controller.parameters`).
-``servo_parameters(h, tau_max, ...)``
-    The servo-rate techniques' design for a sampling period (:mod:`controller.servo`).
+``servo_parameters(h, tau_max, arm, controller, margin, n, m, trajectory, joint_scaling)``
+    The servo-rate techniques' design for a sampling period (:mod:`controller.servo`;
+    ``joint_scaling=True``: per-joint gains of a 6- or 7-axis arm).
+``within_limits(chain)``, ``tracking_scenario(arm, h)``
+    A reference inside every joint's limits as ``traj_*`` values (:mod:`controller.trajectory`);
+    the robot scenario as data: reference, designs, payload event (:mod:`controller.robot_tracking`).
 ``arnn_reference``, ``rbfnn_reference``, ``backstepping_reference``, ``pd_reference``, ``rk4_held``
     Plain numpy references of the four laws and the runtime's held-input RK4 step
     (:mod:`controller.reference`).
@@ -44,6 +49,8 @@ _WHERE = {
     "ControllerFunctions": "controller.symbolic",
     **dict.fromkeys(("parameter_values", "ParameterSet", "xi_from_weight_bounds"), "controller.parameters"),
     "servo_parameters": "controller.servo",
+    "within_limits": "controller.trajectory",
+    "tracking_scenario": "controller.robot_tracking",
     **dict.fromkeys(("arnn_reference", "rbfnn_reference", "backstepping_reference", "pd_reference", "rk4_held"),
                     "controller.reference"),
     **dict.fromkeys(("ControllerError", "DimensionError", "ParameterError"), "controller.errors"),
@@ -63,7 +70,9 @@ if TYPE_CHECKING:  # what editors and type checkers see; at run time the names c
     from controller.pd import pd_functions
     from controller.rbfnn import rbfnn_functions
     from controller.reference import arnn_reference, backstepping_reference, pd_reference, rbfnn_reference, rk4_held
+    from controller.robot_tracking import tracking_scenario
     from controller.servo import servo_parameters
+    from controller.trajectory import within_limits
     from controller.symbolic import ControllerFunctions
 
 
