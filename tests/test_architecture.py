@@ -108,15 +108,17 @@ def test_one_parameter_error():
 
 
 def test_one_parameter_definition_type_and_one_range_check():
-    """Plant data and controller gains are declared with the same type, checked by the same range."""
+    """Plant data and controller gains are declared with the same type, checked by the same range
+    (a Real's :class:`Range`, a Boolean's or Enumeration's :class:`Choice`)."""
     from controller.parameters import TABLES
     from fmu_src.parameters import ParameterDef
-    from fmu_src.ranges import Range
+    from fmu_src.ranges import Choice, Range
     from plant.arm import PARAMETER_KINDS
 
     defs = [*PARAMETER_KINDS, *(d for table in TABLES.values() for d in table)]
     assert all(type(d) is ParameterDef for d in defs)
-    assert all(isinstance(d.range, Range) for d in defs)
+    assert all(type(d.range) in (Range, Choice) for d in defs)
+    assert any(type(d.range) is Choice for d in defs)  # the servo switches are Booleans
     kinds = {d.name: d for d in PARAMETER_KINDS}
     assert kinds["payload"].variability == "tunable" and kinds["m"].variability == "fixed"
 
