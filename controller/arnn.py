@@ -1,6 +1,7 @@
 """The ARNN law: adaptive robust RBF-network backstepping control, eqs. (22)-(38).
 
-State layout (the adaptive weights, all starting at 0), ``n`` joints, ``m`` nodes:
+State layout (the adaptive weights, node ``l`` of each starting at ``W0[l]``, 0 by default),
+``n`` joints, ``m`` nodes:
 
 ============  =====================  =========================================
 block         FMU names              index of entry (0-based, ``l`` fastest)
@@ -92,14 +93,20 @@ def state_names(n: int, m: int = 5, servo: bool = False) -> tuple[str, ...]:
     return weight_names(n, m) + tuple(f"{b}[{i}]" for b in FILTER_STATES for i in range(1, n + 1))
 
 
+def initial_weights(p, n: int, m: int, servo: bool = False):
+    """Start values of the weights: node ``l`` of every weight vector at ``W0[l]`` (0 by default)."""
+    P = parameters.split(SERVO_IDENTIFIER if servo else MODEL_IDENTIFIER, p, n, m)
+    return casadi.repmat(P["W0"], 2 * n * (n + 1), 1)
+
+
 def initial_state(p, n: int, m: int):
-    """Start values of the servo variant: weights 0, ``alpha1_c = q_d'(0)``, ``alpha1_c' = q_d''(0)``,
-    ``chi1 = 0``."""
+    """Start values of the servo variant: weights at ``W0`` (0 by default), ``alpha1_c = q_d'(0)``,
+    ``alpha1_c' = q_d''(0)``, ``chi1 = 0``."""
     P = parameters.split(SERVO_IDENTIFIER, p, n, m)
     _, qd_d, qdd_d = desired_trajectory(
         0.0, P["traj_offset"], P["traj_amplitude"], P["traj_omega"], P["traj_phase"]
     )
-    return casadi.vertcat(casadi.SX.zeros(weight_count(n, m), 1), qd_d, qdd_d, casadi.SX.zeros(n, 1))
+    return casadi.vertcat(initial_weights(p, n, m, servo=True), qd_d, qdd_d, casadi.SX.zeros(n, 1))
 
 
 def split_weights(x, n: int, m: int) -> tuple:
@@ -226,13 +233,14 @@ def law(t, x, u, p, n: int, m: int, servo: bool = False):
         z2_learn = z2_law
     z2 = z2_law
     z2_norm = casadi.norm_2(z2)
-    k_M, k_C, k_G, k_F = P["k_M"], P["k_C"], P["k_G"], P["k_F"]
-    dW_M = [k_M * Xi_M * alpha1_dot[j] * z2_learn[k] - P["eta_M"] * k_M * z2_norm * W_M[k * n + j]
+    # The rates of row k (k_joint = 1, the default, gives k_M ... k_F themselves, bit for bit).
+    k_M, k_C, k_G, k_F = ([P[name] * P["k_joint"][k] for k in range(n)] for name in ("k_M", "k_C", "k_G", "k_F"))
+    dW_M = [k_M[k] * Xi_M * alpha1_dot[j] * z2_learn[k] - P["eta_M"] * k_M[k] * z2_norm * W_M[k * n + j]
             for k in range(n) for j in range(n)]
-    dW_C = [k_C * Xi_C * alpha1[j] * z2_learn[k] - P["eta_C"] * k_C * z2_norm * W_C[k * n + j]
+    dW_C = [k_C[k] * Xi_C * alpha1[j] * z2_learn[k] - P["eta_C"] * k_C[k] * z2_norm * W_C[k * n + j]
             for k in range(n) for j in range(n)]
-    dW_G = [k_G * Xi_G * z2_learn[k] - P["eta_G"] * k_G * z2_norm * W_G[k] for k in range(n)]
-    dW_F = [k_F * Xi_F * z2_learn[k] - P["eta_F"] * k_F * z2_norm * W_F[k] for k in range(n)]
+    dW_G = [k_G[k] * Xi_G * z2_learn[k] - P["eta_G"] * k_G[k] * z2_norm * W_G[k] for k in range(n)]
+    dW_F = [k_F[k] * Xi_F * z2_learn[k] - P["eta_F"] * k_F[k] * z2_norm * W_F[k] for k in range(n)]
 
     # Projection (off, or not compiled in: the updates themselves).
     if servo:
@@ -267,7 +275,8 @@ def arnn_functions(n: int = 3, m: int = 5, servo: bool = False) -> ControllerFun
     parameters.check_dimensions(n, m)
     if not servo:
         return build_functions(MODEL_IDENTIFIER, law, SIGNALS, state_names(n, m),
-                               parameters.size(MODEL_IDENTIFIER, n, m), n, m)
+                               parameters.size(MODEL_IDENTIFIER, n, m), n, m,
+                               initial_state=lambda p: initial_weights(p, n, m))
     return build_functions(
         SERVO_IDENTIFIER, lambda t, x, u, p, n_, m_: law(t, x, u, p, n_, m_, servo=True), SIGNALS,
         state_names(n, m, servo=True), parameters.size(SERVO_IDENTIFIER, n, m), n, m,

@@ -12,8 +12,8 @@ Every controller FMU has the same interface:
 * states: the adaptive weights (ARNN: ``W_M[k,j,l]``, ``W_C[k,j,l]``,
   ``W_G[k,l]``, ``W_F[k,l]``, then the command filter's ``alpha1_c[i]``,
   ``alpha1_c_dot[i]``, ``chi1[i]``, order in :mod:`controller.arnn`; RBFNN:
-  ``W[k,l]``), starting at 0.  Backstepping and PD have no state (a
-  zero-length state vector).
+  ``W[k,l]``), starting at 0 (the ARNN's node ``l`` at ``W0[l]``, 0 by default).
+  Backstepping and PD have no state (a zero-length state vector).
 
 Held-input integration.  Inside ``doStep(t, h)`` the runtime integrates the
 weights ``W' = f(t, W, u, p)`` by classic RK4 with ``u = (q, qd)`` held at the
@@ -110,7 +110,7 @@ def _spec(functions: ControllerFunctions, params: ParameterSet) -> ModelSpec:
                                     variability="continuous"))
     states = tuple(Variable(name, start=0.0, variability="continuous",
                             description=_STATE_DESCRIPTIONS.get(name.split("[")[0],
-                                                                "Adaptive RBF weight (starts at 0)."))
+                                                                "Adaptive RBF weight (starts at 0, the ARNN's at W0[l])."))
                    for name in functions.states)
     return ModelSpec(
         model_identifier=functions.model_identifier,

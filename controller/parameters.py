@@ -198,6 +198,25 @@ def _rate(name: str, value: float, what: str) -> ParameterDef:
     )
 
 
+K_JOINT = ParameterDef(
+    "k_joint", "joint", _pattern(1.0), "",
+    "Per-joint factor on the adaptation rates of (38): row k of every network (the weights z2_k "
+    "drives: W_M[k,j,:], W_C[k,j,:], W_G[k,:], W_F[k,:]) adapts at k_M k_joint[k], k_C k_joint[k], "
+    "k_G k_joint[k], k_F k_joint[k]. Default 1: the paper's K_M = K_C = K_G = K_F = "
+    "diag(15, 25, 25, 20) read as the four rates k_M, k_C, k_G, k_F. k_M = k_C = k_G = k_F = 1 with "
+    "k_joint = (15, 25, 25) is the other reading: one diagonal rate matrix per joint, shared by the "
+    "four networks, its fourth entry dropped (cosim.experiments.readings, 'rates').",
+    lower=0.0,
+)
+W0 = ParameterDef(
+    "W0", "node", lambda n, m: (0.0,) * m, "",
+    "Initial value of node l of every weight vector (W_M[k,j,l], W_C[k,j,l], W_G[k,l], W_F[k,l] "
+    "start at W0[l]). Default 0: the paper's printed 'initial weights' rows read as the centres "
+    "(rbf_centre) and the weights starting at 0. W0 = (-1, -0.5, 0, 0.5, 1) is the other reading: "
+    "the printed rows as the initial weights (cosim.experiments.readings, 'rows').",
+)
+
+
 def _emod(name: str, what: str) -> ParameterDef:
     return ParameterDef(
         name, "scalar", _scalar(0.5), "s/rad",
@@ -211,7 +230,7 @@ ARNN_PARAMETERS: tuple[ParameterDef, ...] = (
     _rate("k_M", 15.0, "W_M"), _rate("k_C", 25.0, "W_C"),
     _rate("k_G", 25.0, "W_G"), _rate("k_F", 20.0, "W_F"),
     _emod("eta_M", "W_M"), _emod("eta_C", "W_C"), _emod("eta_G", "W_G"), _emod("eta_F", "W_F"),
-    ETA_P, XI, RBF_WIDTH, RBF_CENTRE, BOUNDARY_LAYER, TAU_LIMIT, *TRAJECTORY,
+    ETA_P, XI, RBF_WIDTH, RBF_CENTRE, BOUNDARY_LAYER, TAU_LIMIT, *TRAJECTORY, K_JOINT, W0,
 )
 #: The ARNN with the servo-rate techniques compiled in (``ARNNServoController``): the paper's
 #: parameters, then the techniques' (every switch 0 by default).

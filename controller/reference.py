@@ -142,12 +142,15 @@ def arnn_reference(t: float, x: np.ndarray, q: np.ndarray, qd: np.ndarray,
     tau = _limit(tau_law, _scalar(P, "tau_limit"))
 
     nz = np.linalg.norm(z2)
-    k_M, k_C, k_G, k_F = (_scalar(P, s) for s in ("k_M", "k_C", "k_G", "k_F"))
+    # row k's rates: k_X k_joint[k] (k_joint absent: 1)
+    k_joint = np.asarray(P["k_joint"], float) if "k_joint" in P else np.ones(n)
+    k_M, k_C, k_G, k_F = (_scalar(P, s) * k_joint for s in ("k_M", "k_C", "k_G", "k_F"))
     e_M, e_C, e_G, e_F = (_scalar(P, s) for s in ("eta_M", "eta_C", "eta_G", "eta_F"))
-    dW_M = k_M * np.einsum("l,j,k->kjl", Xi_M, alpha1_dot, z2_learn) - e_M * k_M * nz * W_M
-    dW_C = k_C * np.einsum("l,j,k->kjl", Xi_C, alpha1, z2_learn) - e_C * k_C * nz * W_C
-    dW_G = k_G * np.outer(z2_learn, Xi_G) - e_G * k_G * nz * W_G
-    dW_F = k_F * np.outer(z2_learn, Xi_F) - e_F * k_F * nz * W_F
+    row3, row2 = (slice(None), None, None), (slice(None), None)
+    dW_M = (k_M[row3] * np.einsum("l,j,k->kjl", Xi_M, alpha1_dot, z2_learn) - e_M * k_M[row3] * nz * W_M)
+    dW_C = (k_C[row3] * np.einsum("l,j,k->kjl", Xi_C, alpha1, z2_learn) - e_C * k_C[row3] * nz * W_C)
+    dW_G = k_G[row2] * np.outer(z2_learn, Xi_G) - e_G * k_G[row2] * nz * W_G
+    dW_F = k_F[row2] * np.outer(z2_learn, Xi_F) - e_F * k_F[row2] * nz * W_F
     if servo and _scalar(P, "projection") > 0:
         eps = _scalar(P, "projection_tolerance")
         dW_M = _project(W_M, dW_M, _scalar(P, "W_max_M"), eps)
