@@ -14,7 +14,20 @@ scenario       runs                                                          pap
 ``payload``    all four, with the disturbance; +1.6 kg at the tip at 5 s     "parameter variation"
 ``mismatch``   all four, with the disturbance; masses, friction +30 %        "parameter variation"
 ``servo``      ARNN, PD, backstepping designed for 1 ms; paper's law         (the project's variant)
+``matched``    ``fig4`` with matched initial conditions, beside the ARNN     (the start-up's cause)
+               with the paper's
 =============  ============================================================  =========================
+
+``matched``
+    The paper's initial state ``q(0) = (0.1, 0, -0.1)``, ``qd(0) = 0`` is off the reference
+    ``q_d(0) = 0``, ``q_d'(0) = (1.5, 1, 1.5)`` rad/s, so the law starts from
+    ``z2(0) = q_d'(0) + L1 z1(0) - qd(0) = (-6.5, 1, 9.5)`` rad/s and
+    ``alpha1'(0) = q_d''(0) + L1 (q_d'(0) - qd(0)) = (120, 80, 120)`` rad/s^2: the weight law (38)
+    drives ``W_M`` at ``k_M Xi alpha1'_j z2_k``, some 1e4 per second, and ``Mhat alpha1'`` asks for
+    about 5e4 N m within milliseconds.  The ``matched`` scenario starts the plant on the reference,
+    ``q(0) = q_d(0)``, ``qd(0) = q_d'(0)`` (:func:`matched_initial_state`), so ``z1(0) = z2(0) = 0``
+    and ``alpha1'(0) = q_d''(0) = 0``: the same loops, without the start-up peak.  ``arnn_dist`` (the
+    paper's start) runs beside them, so one table shows both peaks.
 
 ``servo``
     A real joint controller samples at 1-8 kHz and its torque is bounded: the paper's law is
@@ -110,10 +123,11 @@ from cosim.master.events import ParameterEvent
 from cosim.registry import ARNN, BACKSTEPPING, PD, RBFNN
 
 __all__ = [
-    "ARNN_DIST", "ARNN_NODIST", "ARNN_PAPER_REFERENCE", "ARNN_SERVO", "BACKSTEPPING_DIST", "BACKSTEPPING_SERVO",
+    "ARNN_DIST", "ARNN_MATCHED", "ARNN_NODIST", "ARNN_PAPER_REFERENCE", "ARNN_SERVO", "BACKSTEPPING_DIST", "BACKSTEPPING_SERVO",
     "BOUND", "DEFAULT_H", "E_BAND", "MISMATCH", "MISMATCH_RUNS", "N_JOINTS", "PAYLOAD_RUNS", "PAYLOAD_STEP",
-    "PD_DIST", "PD_SERVO", "RBFNN_DIST", "RECORD_EVERY", "SCENARIOS", "SERVO_H", "Scenario", "TRANSIENT",
-    "T_STOP", "disturbance_parameters", "get_scenario", "loop_connections", "mismatch_parameters",
+    "PD_DIST", "PD_SERVO", "RBFNN_DIST", "RBFNN_MATCHED", "RECORD_EVERY", "SCENARIOS", "SERVO_H", "Scenario", "TRANSIENT",
+    "T_STOP", "disturbance_parameters", "get_scenario", "loop_connections", "matched_initial_state",
+    "mismatch_parameters",
     "record_names", "servo_design_parameters",
 ]
 
@@ -160,13 +174,33 @@ PAYLOAD_STEP = (5.0, 1.6)
 MISMATCH = 1.3
 
 
-def mismatch_parameters(factor: float = MISMATCH) -> dict[str, float]:
-    """Plant parameters of the paper's arm with every link mass and the Coulomb friction times ``factor``."""
+def mismatch_parameters(factor: float = MISMATCH, link_model: str = "tip") -> dict[str, float]:
+    """Plant parameters of the paper's arm with every link mass and the Coulomb friction times ``factor``.
+
+    ``link_model="rod"``: the arm of uniform rods (:func:`plant.paper_manipulator`), whose inertias
+    ``I_c = m l^2 / 12`` grow with the masses; the tip arm's are 0.
+    """
     from plant.paper import paper_manipulator  # the arm's data, only for this scenario
 
-    arm = paper_manipulator("tip")
+    arm = paper_manipulator(link_model)
     out = {f"m[{k}]": factor * link.m for k, link in enumerate(arm.links, start=1)}
     out.update({f"F_c[{k}]": factor * f for k, f in enumerate(arm.F_c, start=1)})
+    if link_model != "tip":
+        out.update({f"r_c[{k}]": link.r_c for k, link in enumerate(arm.links, start=1)})
+        out.update({f"I_c[{k}]": factor * link.I_c for k, link in enumerate(arm.links, start=1)})
+    return out
+
+
+def matched_initial_state(n: int = N_JOINTS) -> dict[str, float]:
+    """Plant parameters ``q0[i] = q_d,i(0)``, ``qd0[i] = q_d,i'(0)``: the plant starts on the
+    controllers' default reference ``q_d = o + a sin(w t + phi)`` (``controller.parameters``)."""
+    import math
+
+    from controller.parameters import TRAJ_AMPLITUDE, TRAJ_OFFSET, TRAJ_OMEGA, TRAJ_PHASE
+
+    o, a, w, ph = (d.default(n, 1) for d in (TRAJ_OFFSET, TRAJ_AMPLITUDE, TRAJ_OMEGA, TRAJ_PHASE))
+    out = {f"q0[{i}]": o[i - 1] + a[i - 1] * math.sin(ph[i - 1]) for i in range(1, n + 1)}
+    out.update({f"qd0[{i}]": a[i - 1] * w[i - 1] * math.cos(ph[i - 1]) for i in range(1, n + 1)})
     return out
 
 
@@ -180,6 +214,11 @@ PAYLOAD_RUNS = _variation_runs("payload", f"+{PAYLOAD_STEP[1]:g} kg at {PAYLOAD_
                                events=(ParameterEvent(PAYLOAD_STEP[0], "plant", "payload", PAYLOAD_STEP[1]),))
 MISMATCH_RUNS = _variation_runs("mismatch", f"masses, friction +{(MISMATCH - 1) * 100:.0f} %",
                                 plant_parameters=mismatch_parameters())
+
+ARNN_MATCHED = ClosedLoop("arnn_matched", f"{ARNN.label}, q(0) = q_d(0), qd(0) = q_d'(0)", ARNN.identifier,
+                          disturbance=True, plant_parameters=matched_initial_state())
+RBFNN_MATCHED = ClosedLoop("rbfnn_matched", f"{RBFNN.label}, q(0) = q_d(0), qd(0) = q_d'(0)", RBFNN.identifier,
+                           disturbance=True, plant_parameters=matched_initial_state())
 
 #: The sampling period of the servo scenario (s): a 1 kHz joint controller.
 SERVO_H = 1e-3
@@ -229,6 +268,12 @@ SCENARIOS: Mapping[str, Scenario] = MappingProxyType({
         "1e-5 s beside them.",
         (ARNN_SERVO, PD_SERVO, BACKSTEPPING_SERVO, ARNN_PAPER_REFERENCE),
         h=SERVO_H, record_every=1,
+    ),
+    "matched": Scenario(
+        "matched", "Figure 4 with matched initial conditions: q(0) = q_d(0), qd(0) = q_d'(0)",
+        "The ARNN and the RBFNN [3] started on the reference (z1(0) = z2(0) = 0), with the disturbance, "
+        "beside the ARNN from the paper's initial state: the start-up peak and its cause.",
+        (ARNN_DIST, ARNN_MATCHED, RBFNN_MATCHED),
     ),
 })
 
