@@ -20,6 +20,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "build": ("cosim.commands.build", "generate, compile and package the FMUs into build/fmus/"),
     "run": ("cosim.commands.run", "run the paper's scenarios: results, metric table and figures"),
     "sweep": ("cosim.commands.sweep", "step-size sensitivity study: convergence order, stability boundary, tables and plots"),
+    "claims": ("cosim.commands.claims", "the paper's claims under every defensible reading: verdicts and what they depend on"),
     "export-ssp": ("cosim.commands.export_ssp", "write the coupled plant and ARNN controller as an SSP 1.0 file"),
 }
 

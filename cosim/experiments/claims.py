@@ -285,15 +285,55 @@ def _joints_text(holds: Sequence[bool]) -> str:
         f" of {len(holds)}"
 
 
-def format_claims(claims: Sequence[Claim], width: int | None = None) -> str:
+@dataclass(frozen=True)
+class ClaimsContext:
+    """What a claims table says besides its verdicts: the reading its runs used, and the record of
+    the sensitivity study (:func:`cosim.experiments.sensitivity.reading_context` makes one).
+
+    Attributes
+    ----------
+    reading
+        The choices of :mod:`cosim.experiments.readings` the runs used, as text (``"d = 1, xi = 0.5, ..."``).
+    choices
+        The same, ``{reading: choice}``.
+    record
+        Where the sensitivity record is, with its settings; ``""``: there is none.
+    notes
+        Claim key -> what the record says of it (``""`` without a record).
+    """
+
+    reading: str
+    choices: Mapping[str, str]
+    record: str
+    notes: Mapping[str, str]
+
+    def to_json(self) -> dict:
+        return {"reading": self.reading, "choices": dict(self.choices), "record": self.record,
+                "notes": dict(self.notes)}
+
+
+#: What a claims table says when no sensitivity record exists.
+NO_RECORD = ("the verdicts under the other readings: run 'arnn-cosim claims' (the readings and their evidence: "
+             "docs/paper.md, 'What each verdict depends on')")
+
+
+def format_claims(claims: Sequence[Claim], width: int | None = None, context: ClaimsContext | None = None) -> str:
     """The claims table as text: per claim its verdict, metric and the values per joint.
 
     ``width``: the prose is wrapped to it, and a value line too long for it puts its label on a
     line of its own (``None``: every claim's lines whole, the layout of ``claims.txt``).
+    ``context``: the reading the verdicts are for heads the table, and each claim says what the
+    sensitivity record finds under the other readings (or where to find out).
     """
     lines = []
+    if context is not None:
+        lines.append(wrap(f"reading: {context.reading or 'the project defaults'} "
+                          "(docs/paper.md; every verdict below is for this reading)", width))
+        lines.append(wrap(f"other readings: {context.record}" if context.record else NO_RECORD, width))
     for c in claims:
         lines.append(wrap(f"* {c.claim}: {c.verdict.upper()} ({c.detail})", width))
+        if context is not None and context.notes.get(c.key):
+            lines.append(wrap(f"    under the other readings: {context.notes[c.key]}", width, indent="        "))
         lines.append(wrap(f"    metric: {c.metric}", width, indent="        "))
         for label, vals in c.values.items():
             cells = "  ".join(f"{x:10.4g}" if math.isfinite(x) else f"{'-':>10}" for x in vals)

@@ -186,6 +186,13 @@ class ScenarioRuns:
         """The paper's claims tested on these runs (:func:`cosim.experiments.claims.evaluate`)."""
         return evaluate(self.results, {sc.name: sc for sc in self.scenarios})
 
+    def claims_context(self):
+        """The reading these runs used and what the sensitivity record says of each claim
+        (:func:`cosim.experiments.sensitivity.reading_context`)."""
+        from cosim.experiments.sensitivity import reading_context
+
+        return reading_context(self.results)
+
     def table(self, width: int | None = None) -> str:
         """The metric tables as text, one block per scenario, laid out for ``width`` characters
         (:func:`~cosim.experiments.metrics.format_table`; ``None``: the layout of ``metrics.txt``)."""
@@ -200,7 +207,7 @@ class ScenarioRuns:
     def report(self, out: Path, figures: bool, width: int | None = None) -> str:
         """What ``arnn-cosim run`` prints at the end: the metric tables, the claims, the files."""
         lines = ["", self.table(width), "== the paper's claims, tested (claims.txt, claims.json) ==",
-                 format_claims(self.claims(), width), ""]
+                 format_claims(self.claims(), width, self.claims_context()), ""]
         if figures:
             lines.append(f"figures: {len(self.files.get('figures', []))} PNG files in {out / 'figures'}/")
         lines.append(f"results: {out}/runs/ (npz, json, csv per run), {out}/metrics.txt, {out}/metrics.json, "
@@ -362,12 +369,13 @@ def _write_tables(campaign: ScenarioRuns, out: Path, experiment: Experiment) -> 
     by_name = {sc.name: sc for sc in campaign.scenarios}
     table = [{"scenario": name, "title": by_name[name].title, "transient": by_name[name].transient,
               "rows": metrics_json(rows)} for name, rows in campaign.metrics().items()]
-    claims = campaign.claims()
+    claims, context = campaign.claims(), campaign.claims_context()
     written = {}
     for key, text in (("metrics.txt", campaign.table() + "\n"),
                       ("metrics.json", json.dumps(table, indent=2, allow_nan=False) + "\n"),
-                      ("claims.txt", format_claims(claims) + "\n"),
-                      ("claims.json", strict_json.dumps([c.to_json() for c in claims])),
+                      ("claims.txt", format_claims(claims, None, context) + "\n"),
+                      ("claims.json", strict_json.dumps({"context": context.to_json(),
+                                                         "claims": [c.to_json() for c in claims]})),
                       ("experiment.toml", experiment.to_toml())):
         campaign.files[key] = written[key] = atomic_write_text(out / key, text)
     return written

@@ -78,3 +78,43 @@ def test_claims_are_strict_json_and_printable():
     json.loads(strict_json.dumps([c.to_json() for c in claims]), parse_constant=refuse)
     text = format_claims(claims)
     assert text.count("* ") == 5 and "REPRODUCED" in text
+
+
+def test_a_payload_step_after_the_runs_end_is_not_evaluated():
+    """Runs stopped before the payload step (5 s) say so; the mismatch pairs are still tested."""
+    from cosim.experiments.claims import RunSummary, evaluate_summaries, summarise
+
+    short = {k: summarise(v, k, SCENARIOS["fig4"]) for k, v in campaign().items()}
+    cut = {k: RunSummary(s.metrics, s.windows, 4.0) for k, s in short.items()}
+    claim = by_claim(evaluate_summaries(cut))["robust under parameter variation"]
+    assert claim.verdict == "reproduced" and len(claim.holds) == 3
+    assert "the payload runs end at t = 4 s, before its window from 5 s" in claim.detail
+    assert not any(label.endswith("payload") for label in claim.values)
+
+
+def test_run_summaries_survive_json():
+    from cosim.experiments.claims import RunSummary, evaluate_summaries, summarise
+    from cosim.results import strict_json
+
+    summaries = {k: summarise(v, k, SCENARIOS["fig4"]) for k, v in campaign().items()}
+    back = {k: RunSummary.from_json(json.loads(strict_json.dumps(s.to_json()))) for k, s in summaries.items()}
+    assert [c.to_json() for c in evaluate_summaries(back)] == [c.to_json() for c in evaluate(campaign(), SCENARIOS)]
+    assert [c.key for c in evaluate_summaries(back)] == ["converge", "faster", "smoother", "variation", "disturbance"]
+
+
+def test_the_matched_start_removes_the_start_up_peak(paper_fmus):
+    """The paper's q(0) != q_d(0), qd(0) != qd_d(0) drive the weight law to a start-up torque of
+    about 5e4 N m within milliseconds; started on the reference, the ARNN asks for the torques of
+    tracking only (87, 34, 7.8 N m over 10 s, docs/paper.md)."""
+    from cosim.experiments.experiment import run_cosim
+    from cosim.experiments.metrics import run_metrics
+    from cosim.experiments.scenarios import ARNN_DIST, ARNN_MATCHED
+
+    sc = SCENARIOS["matched"]
+    assert [r.key for r in sc.runs] == ["arnn_dist", "arnn_matched", "rbfnn_matched"]
+    peaks = {}
+    for loop in (ARNN_DIST, ARNN_MATCHED):
+        res = run_cosim(loop, sc, paper_fmus, t_stop=0.05, progress=False)
+        peaks[loop.key] = [m.peak_torque for m in run_metrics(res, loop.key, 3, 0.025)]
+    assert peaks["arnn_dist"][0] > 4e4 and peaks["arnn_dist"][1] > 1e4
+    assert max(peaks["arnn_matched"]) < 100

@@ -1,0 +1,710 @@
+"""The paper's claims under every defensible reading: the sensitivity study behind ``arnn-cosim claims``.
+
+A *selection* (:class:`cosim.experiments.readings.Selection`) is one choice for each reading the
+paper leaves open; under each, the claims of :mod:`cosim.experiments.claims` are tested on their
+seven runs (``arnn_dist``, ``rbfnn_dist``, ``arnn_nodist``, ``arnn_payload``, ``rbfnn_payload``,
+``arnn_mismatch``, ``rbfnn_mismatch``).  A run depends only on the readings that touch its
+controller and the plant (the RBF width changes the ARNN's runs, the baseline's settings the
+RBFNN's), so the study plans each distinct run once (:func:`plan`) and every selection reads the
+runs it needs.
+
+The full grid (every reading, :func:`cosim.experiments.readings.grid`) is 2 x 3 x 2 x 2 x 2 x 2 x 2
+= 192 selections; they need 96 x 4 ARNN runs and 24 x 3 RBFNN runs: 456 runs of 10 s at
+h = 1e-5 s, 1 to 2 s each.  A run is a pure function of its inputs (:meth:`StudyRun.key`: the
+sha256 of the loop, its parameters, the step, the stop time and both FMU files), so the runs go
+to local worker processes or a Dask cluster (:class:`Workers`, with the study runner's FMU
+sources and worker context, :mod:`cosim.studies.runner`) and into a cache that a restart reads
+back.
+
+Each verdict, per selection, then gives per claim (:class:`SensitivityStudy`):
+
+* the count of selections under which it is reproduced, partly, not reproduced;
+* what it *depends on*: a reading on which the verdict depends is one for which some two
+  selections that differ in that reading alone get different verdicts; the count of such groups
+  out of all groups is given (``depends on baseline (96 of 96)``: the baseline's settings decide
+  the verdict under every combination of the other readings);
+* per choice of each reading, how many of the selections with that choice reproduce it.
+
+:func:`reading_context` gives the main job's claims table the reading its runs used and, from a
+record this study wrote, which readings reproduce each claim.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import time
+import traceback
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from cosim.errors import CosimError
+from cosim.experiments import readings as rd
+from cosim.experiments.claims import (
+    CLAIM_KEYS, CLAIM_RUNS, RUN_SCENARIO, Claim, ClaimsContext, RunSummary, evaluate_summaries, summarise,
+)
+from cosim.experiments.closed_loop import ClosedLoop
+from cosim.experiments.scenarios import DEFAULT_H, MISMATCH, SCENARIOS, T_STOP, Scenario, mismatch_parameters
+from cosim.experiments.text import wrap
+from cosim.results import strict_json
+from cosim.results.atomic import atomic_write_text
+
+#: Bump when the meaning of a cached outcome changes.
+SCHEMA = 1
+#: The loops of the claims' runs, by key.
+CLAIM_LOOPS: Mapping[str, ClosedLoop] = {r.key: r for name in ("fig4", "fig5", "payload", "mismatch")
+                                         for r in SCENARIOS[name].runs if r.key in CLAIM_RUNS}
+#: Where ``arnn-cosim claims`` writes by default, and the record's name in it.
+DEFAULT_OUT = Path("results") / "claims"
+RECORD_NAME = "sensitivity.json"
+#: Verdict codes of the compact table.
+CODES = {"reproduced": "R", "partly": "P", "not reproduced": "N", "not evaluated": "-"}
+#: How many samples the learned-model series of a run keeps (for the figure).
+SERIES_POINTS = 1001
+
+
+class SensitivityError(CosimError, ValueError):
+    """The sensitivity study is set up wrongly (an unknown reading, a bad stop time, ...)."""
+
+
+# --- what to run ---------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class StudyRun:
+    """One run of the study: a claim loop with a selection's parameters folded in.
+
+    ``learned``: record the ARNN's weights and compare its model with the plant's
+    (:mod:`cosim.experiments.leakage`).
+    """
+
+    loop: ClosedLoop
+    scenario: str
+    h: float
+    t_stop: float
+    scheme: str = "gauss-seidel"
+    learned: bool = False
+
+    def settings(self) -> Scenario:
+        """The scenario's settings, its metric window kept inside a shortened run."""
+        sc = SCENARIOS[self.scenario]
+        return replace(sc, transient=min(sc.transient, self.t_stop / 2), t_stop=self.t_stop, h=self.h)
+
+    def inputs(self, sha: Mapping[str, str]) -> dict:
+        """Everything that determines the outcome, as JSON-ready data."""
+        p = self.loop.parameters()
+        return {"schema": SCHEMA, "loop": self.loop.key,
+                "plant": [self.loop.plant, sha[self.loop.plant]],
+                "controller": [self.loop.controller, sha[self.loop.controller]],
+                "parameters": {k: sorted((n, repr(float(v))) for n, v in p[k].items()) for k in p},
+                "events": [[repr(e.time), e.instance, e.name, repr(float(e.value))]
+                           for e in self.loop.events_until(self.t_stop)],
+                "h": repr(float(self.h)), "t_stop": repr(float(self.t_stop)), "scheme": self.scheme,
+                "learned": self.learned}
+
+    def key(self, sha: Mapping[str, str]) -> str:
+        """sha256 (first 20 hex digits) of :meth:`inputs`: the run's cache entry."""
+        text = json.dumps(self.inputs(sha), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+    def identity(self) -> str:
+        """What makes two planned runs the same run (the FMU files aside)."""
+        return json.dumps(self.inputs({self.loop.plant: "", self.loop.controller: ""}), sort_keys=True)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The distinct runs and, per selection, the index of each of its claim runs."""
+
+    selections: tuple[rd.Selection, ...]
+    runs: tuple[StudyRun, ...]
+    members: tuple[Mapping[str, int], ...]
+    varied: tuple[str, ...]
+
+
+def _loop_for(loop: ClosedLoop, selection: rd.Selection, overrides: Mapping[str, Mapping[str, float]]) -> ClosedLoop:
+    """``loop`` with the selection's parameters: its assignments, and the plant's link model."""
+    link = selection.link_model
+    plant = dict(loop.plant_parameters)
+    if loop.key.endswith("_mismatch"):
+        plant.update(mismatch_parameters(MISMATCH, link))
+    elif link != "tip":
+        plant.update(rd.link_model_parameters(link))
+    plant.update(overrides.get("plant", {}))
+    controller = {**dict(loop.controller_parameters), **overrides.get("controller", {})}
+    return replace(loop, plant_parameters=plant, controller_parameters=controller)
+
+
+def plan(selections: Sequence[rd.Selection], t_stop: float = T_STOP, h: float = DEFAULT_H,
+         scheme: str = "gauss-seidel", varied: Sequence[str] = ()) -> Plan:
+    """The runs of ``selections``, each distinct run once.
+
+    Every selection's assignments are checked (names, counts, ranges) against the FMUs' parameter
+    tables before anything runs (:func:`cosim.experiments.parameters.resolve`).
+    """
+    from cosim.experiments.parameters import parse_all, resolve
+
+    for what, v in (("t_stop", t_stop), ("h", h)):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise SensitivityError(f"{what} = {v!r} must be a finite number of seconds > 0")
+    loops = list(CLAIM_LOOPS.values())
+    index: dict[str, int] = {}
+    runs: list[StudyRun] = []
+    members = []
+    for sel in selections:
+        overrides, _ = resolve(parse_all(sel.assignments()), loops)
+        mine = {}
+        for lp in loops:
+            run = StudyRun(_loop_for(lp, sel, overrides[lp.key]), RUN_SCENARIO[lp.key], float(h), float(t_stop),
+                           scheme, learned=lp.key == "arnn_dist")
+            ident = run.identity()
+            if ident not in index:
+                index[ident] = len(runs)
+                runs.append(run)
+            mine[lp.key] = index[ident]
+        members.append(mine)
+    return Plan(tuple(selections), tuple(runs), tuple(members), tuple(varied))
+
+
+# --- one run, in a worker ---------------------------------------------------------------------------
+
+@dataclass
+class RunOutcome:
+    """What one run returns: its claims summary, and for a ``learned`` run the networks' model."""
+
+    key: str
+    loop: str
+    summary: RunSummary | None = None
+    learned: dict | None = None
+    series: dict | None = None
+    wall_s: float = 0.0
+    divergence: str = ""
+    error: str = ""
+
+    def to_json(self) -> dict:
+        return {"key": self.key, "loop": self.loop, "summary": None if self.summary is None else self.summary.to_json(),
+                "learned": self.learned, "series": self.series, "wall_s": self.wall_s,
+                "divergence": self.divergence, "error": self.error}
+
+    @classmethod
+    def from_json(cls, d: Mapping) -> RunOutcome:
+        return cls(d["key"], d["loop"], None if d["summary"] is None else RunSummary.from_json(d["summary"]),
+                   d["learned"], d["series"], float(d["wall_s"]), d["divergence"], d["error"])
+
+
+def execute(run: StudyRun, sources: Mapping) -> RunOutcome:
+    """Run ``run`` (in a worker); never raises (an exception becomes ``error``), except on Ctrl-C."""
+    from cosim.studies.runner import _cosimulation  # the study runner's per-process FMU instances
+
+    sha = {k: s.sha256 for k, s in sources.items()}
+    out = RunOutcome(run.key(sha), run.loop.key)
+    wall0 = time.perf_counter()
+    try:
+        sim = _cosimulation(run.loop, sources)
+        sim.parameters = {inst: {} for inst in sim.files}  # nothing of the previous run's
+        sim.set_parameters(run.loop.parameters())
+        res = _simulate(sim, run)
+        sc = run.settings()
+        out.summary = summarise(res, run.loop.key, sc)
+        if res.divergence is not None:
+            out.divergence = res.divergence.describe()
+        elif run.learned:
+            out.learned, out.series = _learned(res, sc)
+    except KeyboardInterrupt:
+        raise
+    except Exception as e:  # a failing run is an outcome, never a crashed study
+        out.error = f"{type(e).__name__}: {e}\n{traceback.format_exc(limit=4)}"
+    out.wall_s = time.perf_counter() - wall0
+    return out
+
+
+def _simulate(sim, run: StudyRun):
+    from cosim.experiments.experiment import record_for
+    from cosim.experiments.leakage import weight_names
+
+    sc = run.settings()
+    n = run.loop.n_joints
+    record = record_for(sim, n) + (weight_names(n, 5) if run.learned else [])
+    every = max(1, round(SCENARIOS[run.scenario].record_every * DEFAULT_H / run.h))
+    res = sim.run(h=run.h, t_stop=run.t_stop, scheme=run.scheme, record=record, record_every=every,
+                  bound=sc.bound, progress=False, stats_from=sc.transient, events=run.loop.events_until(run.t_stop))
+    if res.interrupted:
+        raise KeyboardInterrupt
+    return res
+
+
+def _learned(res, sc: Scenario) -> tuple[dict, dict]:
+    """The learned-model summary of an ARNN run and a thinned series of ``Mhat_11, M_11, Ghat_1, G_1``."""
+    from cosim.experiments import leakage
+
+    params = res.metadata["parameters_in_effect"]
+    sig = leakage.signals_of(res, params["controller"], sc.n_joints)
+    model = leakage.learned_model(sig, params["plant"], sc.transient)
+    M_hat, G_hat = leakage.estimates(sig)
+    step = max(1, len(sig.t) // (SERIES_POINTS - 1))
+    M, G = leakage.true_model(sig.q[::step], params["plant"])
+    series = {"t": sig.t[::step].tolist(), "M_hat_11": M_hat[::step, 0, 0].tolist(), "M_11": M[:, 0, 0].tolist(),
+              "G_hat_1": G_hat[::step, 0].tolist(), "G_1": G[:, 0].tolist()}
+    return strict_json.clean(model.to_json()), strict_json.clean(series)
+
+
+# --- running the plan -------------------------------------------------------------------------------
+
+class Workers:
+    """Runs :class:`StudyRun` objects in this process, in local worker processes or on a Dask cluster.
+
+    Parameters
+    ----------
+    fmus
+        Model identifier -> FMU path.
+    workers
+        Local processes (``None``: every core; 1: this process).
+    scheduler
+        A Dask scheduler address (``"tcp://host:port"``) or a :class:`distributed.Client`;
+        overrides ``workers``.
+    """
+
+    def __init__(self, fmus: Mapping[str, str | os.PathLike], workers: int | None = None, scheduler=None) -> None:
+        from cosim.studies.runner import FMUSource
+
+        self.workers = int(workers) if workers else (os.cpu_count() or 1)
+        if self.workers < 1:
+            raise SensitivityError(f"workers must be >= 1, not {workers!r}")
+        self.scheduler = scheduler
+        self.sources = {k: FMUSource.from_path(k, p, embed=scheduler is not None) for k, p in fmus.items()}
+        self.sha = {k: s.sha256 for k, s in self.sources.items()}
+
+    @property
+    def backend(self) -> str:
+        if self.scheduler is not None:
+            return f"dask {self.scheduler if isinstance(self.scheduler, str) else 'client'}"
+        return "in-process" if self.workers == 1 else f"{self.workers} local processes"
+
+    def map(self, runs: Sequence[StudyRun]) -> Iterator[tuple[int, RunOutcome]]:
+        """``(index, outcome)`` as the runs complete (any order)."""
+        if not runs:
+            return
+        if self.scheduler is not None:
+            yield from self._dask(runs)
+        elif self.workers == 1:
+            for i, r in enumerate(runs):
+                yield i, execute(r, self.sources)
+        else:
+            yield from self._local(runs)
+
+    def _failed(self, run: StudyRun, e: BaseException) -> RunOutcome:
+        return RunOutcome(run.key(self.sha), run.loop.key, error=f"worker failure: {type(e).__name__}: {e}")
+
+    def _local(self, runs):
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        from cosim.studies.runner import worker_context
+
+        with ProcessPoolExecutor(max_workers=min(self.workers, len(runs)), mp_context=worker_context()) as pool:
+            futures = {pool.submit(execute, r, self.sources): i for i, r in enumerate(runs)}
+            try:
+                for fut in as_completed(futures):
+                    i = futures[fut]
+                    try:
+                        yield i, fut.result()
+                    except Exception as e:  # the worker died
+                        yield i, self._failed(runs[i], e)
+            except BaseException:
+                for fut in futures:
+                    fut.cancel()
+                raise
+
+    def _dask(self, runs):
+        from cosim.studies.runner import SCHEDULER_TIMEOUT, SchedulerUnreachable
+
+        try:
+            from distributed import Client, as_completed
+        except ImportError as e:  # pragma: no cover - distributed is a dependency
+            raise SensitivityError(f"--scheduler needs the 'distributed' package ({e})") from None
+        own = isinstance(self.scheduler, str)
+        try:
+            client = Client(self.scheduler, timeout=SCHEDULER_TIMEOUT) if own else self.scheduler
+        except (OSError, TimeoutError) as e:
+            raise SchedulerUnreachable(
+                f"cannot reach the Dask scheduler at {self.scheduler} within {SCHEDULER_TIMEOUT:g} s ({e}); "
+                "start it ('dask scheduler', then 'dask worker <address>') or drop --scheduler") from None
+        try:
+            scattered = client.scatter(dict(self.sources), broadcast=True)
+            futures = {client.submit(execute, r, scattered, pure=False): i for i, r in enumerate(runs)}
+            for fut in as_completed(list(futures)):
+                i = futures[fut]
+                try:
+                    yield i, fut.result()
+                except Exception as e:  # the cluster lost the task
+                    yield i, self._failed(runs[i], e)
+        finally:
+            if own:
+                client.close()
+
+
+class OutcomeCache:
+    """Completed outcomes by key, ``<folder>/<key>.json`` with a checksum of its content; a
+    damaged or altered entry is run again, an outcome with an error is not stored."""
+
+    def __init__(self, folder: str | os.PathLike | None) -> None:
+        self.folder = None if folder is None else Path(folder)
+
+    def get(self, key: str) -> RunOutcome | None:
+        if self.folder is None or not (self.folder / f"{key}.json").is_file():
+            return None
+        try:
+            entry = json.loads((self.folder / f"{key}.json").read_text())
+            if entry["sha256"] != _digest(entry["outcome"]) or entry["outcome"]["key"] != key:
+                return None
+            return RunOutcome.from_json(entry["outcome"])
+        except (OSError, ValueError, KeyError, TypeError):
+            return None
+
+    def put(self, out: RunOutcome) -> None:
+        if self.folder is None or out.error:
+            return
+        self.folder.mkdir(parents=True, exist_ok=True)
+        body = strict_json.clean(out.to_json())
+        atomic_write_text(self.folder / f"{out.key}.json",
+                          strict_json.dumps({"outcome": body, "sha256": _digest(body)}, indent=None))
+
+
+def _digest(body) -> str:
+    return hashlib.sha256(json.dumps(body, sort_keys=True, allow_nan=False).encode()).hexdigest()
+
+
+def run_plan(p: Plan, workers: Workers, cache: OutcomeCache | None = None,
+             progress: Callable[[int, int], None] | None = None) -> tuple[list[RunOutcome], dict]:
+    """Every run of ``p`` (the cached ones read back); the outcomes in plan order and the timing."""
+    cache = cache or OutcomeCache(None)
+    t0 = time.perf_counter()
+    keys = [r.key(workers.sha) for r in p.runs]
+    out: list[RunOutcome | None] = [cache.get(k) for k in keys]
+    todo = [i for i, o in enumerate(out) if o is None]
+    if progress:
+        progress(len(p.runs) - len(todo), len(p.runs))
+    for j, o in workers.map([p.runs[i] for i in todo]):
+        out[todo[j]] = o
+        cache.put(o)
+        if progress:
+            progress(1, 0)
+    timing = {"runs": len(p.runs), "run_now": len(todo), "cached": len(p.runs) - len(todo),
+              "wall_s": time.perf_counter() - t0, "run_s": sum(o.wall_s for i, o in enumerate(out) if i in set(todo)),
+              "backend": workers.backend}
+    return out, timing  # type: ignore[return-value]
+
+
+# --- the verdicts, and what they depend on ---------------------------------------------------------
+
+@dataclass
+class SensitivityStudy:
+    """The claims under every selection of a study, and their analysis (module docstring)."""
+
+    plan: Plan
+    outcomes: list[RunOutcome]
+    timing: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.claims: list[list[Claim]] = [self._claims(i) for i in range(len(self.plan.selections))]
+
+    def _claims(self, i: int) -> list[Claim]:
+        summaries = {k: self.outcomes[j].summary for k, j in self.plan.members[i].items()
+                     if self.outcomes[j].summary is not None}
+        transient = self.plan.runs[self.plan.members[i]["arnn_dist"]].settings().transient
+        return evaluate_summaries(summaries, transient)
+
+    @property
+    def t_stop(self) -> float:
+        return self.plan.runs[0].t_stop
+
+    @property
+    def h(self) -> float:
+        return self.plan.runs[0].h
+
+    def verdicts(self, key: str) -> list[str]:
+        """The verdict of claim ``key`` under each selection, in plan order."""
+        k = CLAIM_KEYS.index(key)
+        return [cs[k].verdict for cs in self.claims]
+
+    def counts(self, key: str) -> dict[str, int]:
+        v = self.verdicts(key)
+        return {name: v.count(name) for name in CODES if v.count(name)}
+
+    def dependence(self, key: str) -> list[tuple[str, int, int]]:
+        """``(reading, groups whose verdict changes with it alone, groups)`` for each varied reading
+        on which the verdict depends, the most decisive first."""
+        verdicts = self.verdicts(key)
+        out = []
+        for r in self.plan.varied:
+            groups: dict[tuple, set] = {}
+            for sel, v in zip(self.plan.selections, verdicts):
+                rest = tuple(c for c in sel.choices if c[0] != r)
+                groups.setdefault(rest, set()).add(v)
+            flips = sum(len(g) > 1 for g in groups.values())
+            if flips:
+                out.append((r, flips, len(groups)))
+        return sorted(out, key=lambda x: (-x[1] / x[2], rd.READINGS.index(rd.reading(x[0]))))
+
+    def by_choice(self, key: str) -> dict[str, dict[str, dict[str, int]]]:
+        """``{reading: {choice: {verdict: count}}}`` over the selections with that choice."""
+        verdicts = self.verdicts(key)
+        out: dict[str, dict[str, dict[str, int]]] = {}
+        for r in self.plan.varied:
+            for c in rd.reading(r).choices:
+                vs = [v for sel, v in zip(self.plan.selections, verdicts) if dict(sel.choices)[r] == c.name]
+                out.setdefault(r, {})[c.name] = {name: vs.count(name) for name in CODES if vs.count(name)}
+        return out
+
+    def sentence(self, key: str) -> str:
+        """``"REPRODUCED under 96 of 192 readings (NOT REPRODUCED 96); depends on baseline (96 of 96)"``."""
+        return summary_sentence(self.counts(key), [list(d) for d in self.dependence(key)], len(self.plan.selections))
+
+    # -- output --------------------------------------------------------------------------------
+
+    def to_json(self, command: str = "") -> dict:
+        """The record of the study: settings, readings, per selection the verdicts and the values,
+        per claim the counts, dependence and per-choice counts, the learned model, the timing."""
+        from cosim.commands.cli import version
+
+        default = rd.DEFAULT
+        sels = []
+        for sel, claims, members in zip(self.plan.selections, self.claims, self.plan.members):
+            learned = self.outcomes[members["arnn_dist"]]
+            sels.append({"label": sel.label, "choices": dict(sel.choices),
+                         "verdicts": {c.key: c.verdict for c in claims},
+                         "claims": {c.key: {"detail": c.detail, "values": c.to_json()["values"], "holds": list(c.holds)}
+                                    for c in claims},
+                         "startup_peak": [m.peak_torque for m in learned.summary.metrics] if learned.summary else None,
+                         "learned_model": learned.learned,
+                         "errors": sorted({self.outcomes[j].loop for j in members.values() if self.outcomes[j].error})})
+        series = None
+        if default in self.plan.selections:
+            series = self.outcomes[self.plan.members[self.plan.selections.index(default)]["arnn_dist"]].series
+        first = self.claims[0]
+        return strict_json.clean({
+            "schema": SCHEMA, "command": command, "version": version(),
+            "settings": {"t_stop": self.t_stop, "h": self.h, "scheme": self.plan.runs[0].scheme},
+            "readings": [{"name": r.name, "question": r.question, "paper": r.paper,
+                          "choices": [{"name": c.name, "label": c.label, "assignments": list(c.assignments),
+                                       "evidence": c.evidence} for c in r.choices]} for r in rd.READINGS],
+            "varied": list(self.plan.varied),
+            "claims": [{"key": c.key, "claim": c.claim, "metric": c.metric, "counts": self.counts(c.key),
+                        "sentence": self.sentence(c.key),
+                        "dependence": [list(d) for d in self.dependence(c.key)],
+                        "by_choice": self.by_choice(c.key)} for c in first],
+            "selections": sels,
+            "default_series": series,
+            "timing": self.timing,
+        })
+
+    def summary(self, width: int | None = None) -> str:
+        """Per claim its sentence; then per choice of each varied reading how often each claim holds."""
+        n = len(self.plan.selections)
+        lines = [wrap(f"== the paper's claims under {n} readings ({', '.join(self.plan.varied) or 'none'} varied; "
+                      f"t_stop = {self.t_stop:g} s, h = {self.h:g} s) ==", width)]
+        for c in self.claims[0]:
+            lines.append(wrap(f"* {c.claim}: {self.sentence(c.key)}", width))
+        if self.plan.varied:
+            lines += ["", wrap("reproduced (+ partly) per choice, out of the readings with it:", width),
+                      self._choice_table()]
+        errors = sorted({o.loop for o in self.outcomes if o.error})
+        if errors:
+            lines.append(wrap(f"runs that failed (their claims not evaluated): {', '.join(errors)}", width))
+        return "\n".join(lines)
+
+    def _choice_table(self) -> str:
+        head = ["choice"] + list(CLAIM_KEYS)
+        rows = []
+        for r in self.plan.varied:
+            for c in rd.reading(r).choices:
+                cells = [f"{r}={c.name}"]
+                for key in CLAIM_KEYS:
+                    counts = self.by_choice(key)[r][c.name]
+                    total = sum(counts.values())
+                    cells.append(f"{counts.get('reproduced', 0)}+{counts.get('partly', 0)}/{total}")
+                rows.append(cells)
+        widths = [max(len(x) for x in col) for col in zip(head, *rows)]
+        fmt = lambda cells: "  ".join(x.ljust(w) if i == 0 else x.rjust(w)  # noqa: E731
+                                      for i, (x, w) in enumerate(zip(cells, widths)))
+        return "\n".join([fmt(head), fmt(["-" * w for w in widths])] + [fmt(r) for r in rows])
+
+    def grid(self, width: int | None = None) -> str:
+        """One line per selection: its choices and a verdict code per claim (``R``, ``P``, ``N``, ``-``).
+
+        ``width=None``: each line also carries the claims' metric values (the layout of
+        ``sensitivity.txt``); a width the full headers do not fit in gets the short ones of
+        :data:`SHORT`, explained in a legend line.
+        """
+        names = [r.name for r in rd.READINGS]
+        rows = []
+        for sel, claims in zip(self.plan.selections, self.claims):
+            cells = [dict(sel.choices)[r] for r in names] + [CODES[c.verdict] for c in claims]
+            if width is None:
+                cells.append("; ".join(f"{c.key}: " + ", ".join(f"{k} " + " ".join(_num(x) for x in v)
+                                                               for k, v in c.values.items()) for c in claims))
+            rows.append(cells)
+        legend = "R reproduced, P partly, N not reproduced, - not evaluated"
+        head = names + list(CLAIM_KEYS) + (["values"] if width is None else [])
+        table = _columns(head, rows)
+        if width is not None and max(len(x) for x in table) > width:
+            table = _columns([SHORT.get(h, h) for h in head], rows)
+            legend += "; " + ", ".join(f"{SHORT[h]}: {h}" for h in head if SHORT.get(h, h) != h)
+        return "\n".join([wrap(legend, width)] + table)
+
+    def values_table(self, width: int | None = None) -> str:
+        """Per selection, per claim: its verdict, detail and metric values (the layout of ``sensitivity.txt``
+        for ``width=None``; blocks wrapped to ``width`` otherwise)."""
+        from cosim.experiments.claims import format_claims
+
+        out = []
+        for sel, claims in zip(self.plan.selections, self.claims):
+            out += [wrap(f"-- {sel.label} --", width), format_claims(claims, width), ""]
+        return "\n".join(out)
+
+    def save(self, out: Path, figures: bool = True, command: str = "") -> dict[str, Path]:
+        """``sensitivity.json`` (the record), ``sensitivity.txt`` (summary, grid, values), figures."""
+        written = {}
+        text = "\n\n".join([self.summary(None), self.grid(None), self.values_table(None)]) + "\n"
+        written["sensitivity.txt"] = atomic_write_text(out / "sensitivity.txt", text)
+        written[RECORD_NAME] = atomic_write_text(out / RECORD_NAME, strict_json.dumps(self.to_json(command)))
+        if figures:
+            from cosim.experiments.sensitivity_plots import study_figures
+
+            for p in study_figures(self.to_json(command), out / "figures"):
+                written[f"figures/{p.name}"] = p
+        return written
+
+
+#: Short column headers of the grid for a narrow terminal.
+SHORT = {"width": "d", "lambda2": "L2", "baseline": "base", "converge": "conv", "faster": "fast",
+         "smoother": "smth", "variation": "var", "disturbance": "dist"}
+
+
+def _columns(head: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
+    """``head`` and ``rows`` as left-aligned columns two spaces apart, with a rule under the head."""
+    widths = [max(len(x) for x in col) for col in zip(head, *rows)]
+
+    def fmt(cells):
+        return "  ".join(x.ljust(w) for x, w in zip(cells, widths)).rstrip()
+
+    return [fmt(head), fmt(["-" * w for w in widths])] + [fmt(r) for r in rows]
+
+
+def _num(x: float) -> str:
+    return f"{x:.3g}" if isinstance(x, (int, float)) and math.isfinite(x) else "-"
+
+
+def summary_sentence(counts: Mapping[str, int], dependence: Sequence[Sequence], n: int) -> str:
+    """The one-line verdict of a claim over ``n`` selections (module docstring)."""
+    order = sorted(counts, key=lambda v: -counts[v])
+    main = order[0] if order else "not evaluated"
+    text = f"{main.upper()} under {counts.get(main, 0)} of {n} readings"
+    rest = [f"{v.upper()} {counts[v]}" for v in order[1:]]
+    if rest:
+        text += f" ({', '.join(rest)})"
+    if dependence:
+        text += "; depends on " + ", ".join(f"{r} ({f} of {g})" for r, f, g in dependence)
+    else:
+        text += "; the same under every reading tried"
+    return text
+
+
+def run_sensitivity(
+    varied: Sequence[str] | None = None,
+    t_stop: float = T_STOP,
+    h: float = DEFAULT_H,
+    fmu_dir: str | Path = Path("build") / "fmus",
+    workers: int | None = None,
+    scheduler=None,
+    cache_dir: str | Path | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    log: Callable[..., None] = print,
+) -> SensitivityStudy:
+    """The study as a function: plan the grid of ``varied`` readings (default: all), build the FMUs,
+    run (cached), evaluate.  See the module docstring."""
+    from cosim.experiments.experiment import build_fmus
+    from cosim.registry import ARNN, PLANT, RBFNN
+
+    names = list(rd.BY_NAME) if varied is None else list(dict.fromkeys(varied))
+    for n in names:
+        rd.reading(n)
+    selections = rd.grid(names)
+    p = plan(selections, t_stop, h, varied=names)
+    log(f"claims: {len(selections)} readings ({' x '.join(str(len(rd.reading(n).choices)) for n in names) or '1'}), "
+        f"{len(p.runs)} distinct runs of {t_stop:g} s at h = {h:g} s", flush=True)
+    fmus = build_fmus([PLANT.identifier, ARNN.identifier, RBFNN.identifier], fmu_dir)
+    pool = Workers(fmus, workers, scheduler)
+    outcomes, timing = run_plan(p, pool, OutcomeCache(cache_dir), progress)
+    return SensitivityStudy(p, outcomes, timing)
+
+
+# --- the main job's view ----------------------------------------------------------------------------
+
+def find_record(path: str | Path | None = None) -> Path | None:
+    """The sensitivity record to quote: ``path``, else ``results/claims/sensitivity.json`` (this
+    command's default output) if it exists, else the project's recorded study
+    ``docs/_data/claims_sensitivity.json`` of a source checkout."""
+    if path is not None:
+        return Path(path) if Path(path).is_file() else None
+    for candidate in (DEFAULT_OUT / RECORD_NAME,
+                      Path(__file__).resolve().parents[2] / "docs" / "_data" / "claims_sensitivity.json"):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def reading_context(results: Mapping[str, object], record: str | Path | None = None) -> ClaimsContext:
+    """The reading the runs of a campaign used and, per claim, what the sensitivity record says.
+
+    ``results``: run key -> :class:`~cosim.results.result.SimulationResult` (their
+    ``parameters_in_effect``).  The record is found by :func:`find_record`; without one, each claim
+    points to ``arnn-cosim claims``.
+    """
+    runs = {}
+    for key in CLAIM_RUNS:
+        res = results.get(key)
+        params = getattr(res, "metadata", {}).get("parameters_in_effect") if res is not None else None
+        if params:
+            runs[key] = ("arnn" if key.startswith("arnn_") else "rbfnn", params)
+    identified = rd.identify(runs)
+    found = find_record(record)
+    doc = None
+    if found is not None:
+        try:
+            doc = json.loads(found.read_text())
+        except (OSError, ValueError):
+            doc = None
+    notes = {}
+    for key in CLAIM_KEYS:
+        notes[key] = _record_note(doc, key, identified) if doc else ""
+    where = (f"{found} ({len(doc['selections'])} readings, t_stop = {doc['settings']['t_stop']:g} s, "
+             f"h = {doc['settings']['h']:g} s)") if doc else ""
+    return ClaimsContext(rd.describe(identified), identified, where, notes)
+
+
+def _record_note(doc: Mapping, key: str, identified: Mapping[str, str]) -> str:
+    """What the record says of claim ``key``: its sentence and, when this reading does not reproduce
+    it, the closest readings that do."""
+    claim = next((c for c in doc.get("claims", []) if c["key"] == key), None)
+    if claim is None:
+        return ""
+    text = claim["sentence"]
+    mine = {r: c for r, c in identified.items() if c not in ("other", "mixed")}
+    sels = doc.get("selections", [])
+    reproducing = [s for s in sels if s["verdicts"].get(key) == "reproduced"]
+    if not reproducing:
+        return text + "; reproduced under none of them"
+    def changed(s):  # noqa: E306 - the readings a selection changes from this campaign's
+        return [f"{r}={c}" for r, c in s["choices"].items() if mine.get(r, c) != c]
+    here = [s for s in sels if not changed(s)]
+    if here and here[0]["verdicts"].get(key) == "reproduced":
+        return text
+    fewest = min(len(changed(s)) for s in reproducing)
+    nearest = sorted({" ".join(changed(s)) for s in reproducing if len(changed(s)) == fewest})
+    shown = "; ".join(nearest[:4]) + (f"; and {len(nearest) - 4} more" if len(nearest) > 4 else "")
+    return (f"{text}; the closest readings that reproduce it change {fewest} reading"
+            f"{'s' if fewest != 1 else ''}: {shown}")
