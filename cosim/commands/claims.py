@@ -11,7 +11,7 @@ with their evidence) and writes into ``--out`` (default ``results/claims/``)::
     cache/<key>.json     completed runs; a restart with the same inputs skips them
     manifest.json        every file above with its SHA-256, written last
 
-The full grid is 192 readings and 456 distinct runs of 10 s at h = 1e-5 s (about 10 minutes on
+The full grid is 384 readings and 456 distinct runs of 10 s at h = 1e-5 s (about 12 minutes on
 two cores); ``--readings`` varies only some readings (the others at the project's choice) and
 ``--t-stop`` shortens the runs::
 

@@ -13,7 +13,8 @@ reading        the project's choice (default)              the alternative(s)
 ``width``      RBF width ``d = 1``                         ``d = 7.07``: the classic examples'
                                                            ``exp(-||x - c||^2 / b^2)``, ``b = 10``
 ``xi``         ``xi = 0.5`` N m                            ``xi = 0``; ``xi = 2 sqrt(3)`` N m
-``lambda2``    ``lambda_q2 = 60`` (first printed)          ``lambda_q2 = 40`` (second printed)
+``lambda2``    ``lambda_q2 = 60`` (first printed), for     40 for both; 40 for the ARNN only; 40 for
+               the ARNN and the baseline                   the baseline only (second printed)
 ``rates``      ``diag(15, 25, 25, 20)`` = ``k_M, k_C,      one rate per joint, ``diag(15, 25, 25)``
                k_G, k_F``                                  for every network, fourth entry dropped
 ``rows``       printed rows = the RBF centres, W(0) = 0    printed rows = the initial weights
@@ -131,12 +132,19 @@ READINGS: tuple[Reading, ...] = (
                 "represents gravity along the trajectory alone needs that)")),
         ("arnn", "rbfnn")),
     Reading(
-        "lambda2", "the gain lambda_q2 (L2) of the control law (33)",
+        "lambda2", "the gain lambda_q2 (L2) of the control law (33), the ARNN's and the baseline's",
         "printed twice: lambda_q2 = diag(60, 60, 60), then lambda_q2 = diag(40, 40, 40) on the next line",
-        (Choice("60", "L2 = 60", ("controller.L2=60",),
-                "printed first, on the line with lambda_q1; the second line repeats the symbol (a typo)"),
-         Choice("40", "L2 = 40", ("controller.L2=40",),
-                "printed last: a value written over the first")),
+        (Choice("60", "L2 = 60", ("arnn.L2=60", "rbfnn.L2=60"),
+                "printed first, on the line with lambda_q1; the second line repeats the symbol (a typo); the "
+                "baseline shares the ARNN's gain, like for like"),
+         Choice("40", "L2 = 40", ("arnn.L2=40", "rbfnn.L2=40"),
+                "printed last: a value written over the first; the baseline shares it"),
+         Choice("40/60", "ARNN L2 = 40, RBFNN 60", ("arnn.L2=40", "rbfnn.L2=60"),
+                "the second line corrects the ARNN's own gain; the baseline, whose gains the paper does not "
+                "print, keeps the 60 it was tuned with"),
+         Choice("60/40", "ARNN L2 = 60, RBFNN 40", ("arnn.L2=60", "rbfnn.L2=40"),
+                "the second line is the gain of the comparison controller [3], which the paper otherwise "
+                "leaves out")),
         ("arnn", "rbfnn")),
     Reading(
         "rates", "the adaptation rates of (38)",
@@ -243,13 +251,17 @@ def link_model_parameters(link_model: str, mass_factor: float = 1.0) -> dict[str
     return out
 
 
-def _matches(choice: Choice, values: Mapping[str, Mapping[str, float]], expand) -> bool:
-    """Whether the run's parameters in effect (``{"plant": ..., "controller": ...}``) are ``choice``'s."""
+def _matches(choice: Choice, controller: str, values: Mapping[str, Mapping[str, float]], expand) -> bool:
+    """Whether a run of ``controller`` (CLI name) whose parameters in effect are ``values``
+    (``{"plant": ..., "controller": ...}``) is consistent with ``choice``: every assignment aimed at
+    its controller (or at every controller) holds, and for a link model its plant's ``r_c``."""
     if choice.link_model is not None:
         want = link_model_parameters(choice.link_model)
         plant = values.get("plant", {})
         return all(name in plant and _close(plant[name], v) for name, v in want.items() if name.startswith("r_c"))
     for text in choice.assignments:
+        if parse(text).target not in (controller, "controller"):
+            continue
         for name, v in expand(text).items():
             have = values.get("controller", {}).get(name)
             if have is None or not _close(have, v):
@@ -275,9 +287,10 @@ def identify(runs: Mapping[str, tuple[str, Mapping[str, Mapping[str, float]]]],
     Returns
     -------
     dict
-        A reading whose runs all match one choice gets its name; one whose runs match none
-        gets ``"other"``; one whose runs disagree (an assignment given to one controller only,
-        or one plant changed) gets ``"mixed"``; one with no run it applies to is left out.
+        A reading gets the first choice every run it applies to is consistent with; ``"mixed"``
+        when each run is consistent with some choice but no one choice fits them all (the plant
+        changed in one run only); ``"other"`` when some run fits no choice (a value no reading
+        has); a reading that applies to none of the runs is left out.
     """
     def expander(controller: str):
         cat = catalogue(registry.controller(controller).identifier)
@@ -289,14 +302,12 @@ def identify(runs: Mapping[str, tuple[str, Mapping[str, Mapping[str, float]]]],
 
     out: dict[str, str] = {}
     for r in readings:
-        found = set()
-        for controller, values in runs.values():
-            if r.controllers != ("plant",) and controller not in r.controllers:
-                continue
-            matching = [c.name for c in r.choices if _matches(c, values, expander(controller))]
-            found.add(matching[0] if matching else "other")
-        if found:
-            out[r.name] = found.pop() if len(found) == 1 else "mixed"
+        mine = [(c, v) for c, v in runs.values() if r.controllers == ("plant",) or c in r.controllers]
+        if not mine:
+            continue
+        fits = [[ch.name for ch in r.choices if _matches(ch, c, v, expander(c))] for c, v in mine]
+        common = [ch.name for ch in r.choices if all(ch.name in f for f in fits)]
+        out[r.name] = common[0] if common else ("mixed" if all(fits) else "other")
     return out
 
 

@@ -8,9 +8,11 @@ controller and the plant (the RBF width changes the ARNN's runs, the baseline's 
 RBFNN's), so the study plans each distinct run once (:func:`plan`) and every selection reads the
 runs it needs.
 
-The full grid (every reading, :func:`cosim.experiments.readings.grid`) is 2 x 3 x 2 x 2 x 2 x 2 x 2
-= 192 selections; they need 96 x 4 ARNN runs and 24 x 3 RBFNN runs: 456 runs of 10 s at
-h = 1e-5 s, 1 to 2 s each.  A run is a pure function of its inputs (:meth:`StudyRun.key`: the
+The full grid (every reading, :func:`cosim.experiments.readings.grid`) is 2 x 3 x 4 x 2 x 2 x 2 x 2
+= 384 selections.  An ARNN run depends on the width, xi, the ARNN's L2 (60 or 40), the rates, the
+rows and the plant (2 x 3 x 2 x 2 x 2 x 2 = 96 combinations, four runs each), an RBFNN run on xi,
+its L2, the plant and its settings (3 x 2 x 2 x 2 = 24, three runs each): 456 runs of 10 s at
+h = 1e-5 s, 1 to 3 s each (about 12 minutes on two cores).  A run is a pure function of its inputs (:meth:`StudyRun.key`: the
 sha256 of the loop, its parameters, the step, the stop time and both FMU files), so the runs go
 to local worker processes or a Dask cluster (:class:`Workers`, with the study runner's FMU
 sources and worker context, :mod:`cosim.studies.runner`) and into a cache that a restart reads
@@ -480,7 +482,9 @@ class SensitivityStudy:
                                     for c in claims},
                          "startup_peak": [m.peak_torque for m in learned.summary.metrics] if learned.summary else None,
                          "learned_model": learned.learned,
-                         "errors": sorted({self.outcomes[j].loop for j in members.values() if self.outcomes[j].error})})
+                         "errors": sorted({self.outcomes[j].loop for j in members.values() if self.outcomes[j].error}),
+                         "diverged": sorted({self.outcomes[j].loop for j in members.values()
+                                             if self.outcomes[j].divergence})})
         series = None
         if default in self.plan.selections:
             series = self.outcomes[self.plan.members[self.plan.selections.index(default)]["arnn_dist"]].series
@@ -511,10 +515,28 @@ class SensitivityStudy:
         if self.plan.varied:
             lines += ["", wrap("reproduced (+ partly) per choice, out of the readings with it:", width),
                       self._choice_table()]
+        diverged = self.diverged()
+        if diverged:
+            lines += ["", wrap(diverged, width)]
         errors = sorted({o.loop for o in self.outcomes if o.error})
         if errors:
             lines.append(wrap(f"runs that failed (their claims not evaluated): {', '.join(errors)}", width))
         return "\n".join(lines)
+
+    def diverged(self) -> str:
+        """Which runs diverged at the study's step, under which readings (``""``: none did)."""
+        runs = [i for i, o in enumerate(self.outcomes) if o.divergence]
+        if not runs:
+            return ""
+        sels = [sel for sel, members in zip(self.plan.selections, self.plan.members)
+                if any(j in runs for j in members.values())]
+        common = set(sels[0].choices).intersection(*(set(s.choices) for s in sels[1:]))
+        shared = " ".join(f"{r}={c}" for r, c in sels[0].choices if (r, c) in common and r in self.plan.varied)
+        loops = sorted({self.outcomes[i].loop for i in runs})
+        return (f"diverged at h = {self.h:g} s: {len(runs)} runs ({', '.join(loops)}) under {len(sels)} readings"
+                + (f", all with {shared}" if shared else "")
+                + ": their claims are NOT REPRODUCED at this step (the law's stable step is smaller under them; "
+                  "rerun with a smaller --h)")
 
     def _choice_table(self) -> str:
         head = ["choice"] + list(CLAIM_KEYS)
@@ -640,6 +662,43 @@ def run_sensitivity(
     pool = Workers(fmus, workers, scheduler)
     outcomes, timing = run_plan(p, pool, OutcomeCache(cache_dir), progress)
     return SensitivityStudy(p, outcomes, timing)
+
+
+# --- the record as the docs quote it ---------------------------------------------------------------
+
+def docs_tables(record: Mapping) -> dict[str, str]:
+    """The record's numbers as the Markdown tables the paper page quotes (a test checks that the
+    page holds them verbatim, so a quoted number is always the record's).
+
+    ``"claims"``: per claim its sentence; ``"choices"``: per choice of each varied reading, per claim,
+    reproduced + partly out of the readings with it; ``"learned"``: the ARNN's ``Mhat_kk`` and
+    ``Ghat_k`` against the plant's under the project's reading; ``"readings"``: per claim the
+    project's verdict and, for a metric, the joint-1 values under a few readings.
+    """
+    n = len(record["selections"])
+    claims = record["claims"]
+    out = {"claims": "\n".join(["| claim | over the " + f"{n} readings |", "|---|---|"]
+                               + [f"| {c['claim']} | {c['sentence']} |" for c in claims])}
+    head = "| choice | " + " | ".join(c["key"] for c in claims) + " |"
+    rows = [head, "|---|" + "---:|" * len(claims)]
+    for r in record["varied"]:
+        for choice in claims[0]["by_choice"][r]:
+            cells = []
+            for c in claims:
+                counts = c["by_choice"][r][choice]
+                cells.append(f"{counts.get('reproduced', 0)} + {counts.get('partly', 0)} / {sum(counts.values())}")
+            rows.append(f"| `{r}={choice}` | " + " | ".join(cells) + " |")
+    out["choices"] = "\n".join(rows)
+    default = next((s for s in record["selections"] if s["choices"] == dict(rd.DEFAULT.choices)), None)
+    if default is not None and default.get("learned_model"):
+        lm = default["learned_model"]
+        lines = [f"| joint k | mean Mhat_kk | mean M_kk | RMS Ghat_k | RMS G_k | max abs Ghat_k (cap {lm['G_cap']:g}) |",
+                 "|---|---:|---:|---:|---:|---:|"]
+        for k in range(len(lm["G_rms"])):
+            lines.append(f"| {k + 1} | {lm['M_hat_mean'][k][k]:.3g} | {lm['M_mean'][k][k]:.3g} | "
+                         f"{lm['G_hat_rms'][k]:.3g} | {lm['G_rms'][k]:.3g} | {lm['G_hat_max'][k]:.3g} |")
+        out["learned"] = "\n".join(lines)
+    return out
 
 
 # --- the main job's view ----------------------------------------------------------------------------

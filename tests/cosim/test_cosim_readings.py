@@ -56,8 +56,8 @@ def test_the_defaults_are_the_fmus_own_values():
 
 def test_the_grid_crosses_the_varied_readings_and_keeps_the_others_at_the_default():
     full = rd.grid()
-    assert len(full) == math.prod(len(r.choices) for r in rd.READINGS) == 192
-    assert full[0] == rd.DEFAULT and len(set(full)) == 192
+    assert len(full) == math.prod(len(r.choices) for r in rd.READINGS) == 384
+    assert full[0] == rd.DEFAULT and len(set(full)) == 384
     two = rd.grid(["baseline", "width"])
     assert len(two) == 4 and two[0] == rd.DEFAULT
     for sel in two:
@@ -114,9 +114,13 @@ def test_identify_names_the_choice_of_each_reading_a_run_used():
     assert found == {**dict(rd.DEFAULT.choices), "width": "7.07", "lambda2": "40", "baseline": "held", "plant": "rod"}
     weights = rd.identify(_in_effect(arnn={f"W0[{l}]": v for l, v in enumerate((-1, -0.5, 0, 0.5, 1), 1)}))
     assert weights["rows"] == "weights"
-    # a value no choice has, and a reading the two controllers' runs disagree on
+    # the ARNN's gain alone is a choice of its own; a value no choice has is "other"
     odd = rd.identify(_in_effect(arnn={"xi": 2.0, "L2[1]": 40.0, "L2[2]": 40.0, "L2[3]": 40.0}))
-    assert odd["xi"] == "mixed" and odd["lambda2"] == "mixed"
+    assert odd["lambda2"] == "40/60" and odd["xi"] == "other"
+    assert rd.identify(_in_effect(rbfnn={"L2[1]": 40.0, "L2[2]": 40.0, "L2[3]": 40.0}))["lambda2"] == "60/40"
+    # runs that each fit a choice but no one choice together: one plant of rods, one of tips
+    rod = _in_effect(plant=rd.link_model_parameters("rod"))
+    assert rd.identify({"arnn_dist": rod["arnn_dist"], "rbfnn_dist": _in_effect()["rbfnn_dist"]})["plant"] == "mixed"
     only_arnn = rd.identify({"arnn_dist": _in_effect(arnn={"xi": 2.0})["arnn_dist"]})
     assert only_arnn["xi"] == "other" and "baseline" not in only_arnn
     assert "xi: another value" in rd.describe(only_arnn)

@@ -15,11 +15,12 @@ from cosim.experiments.metrics import JointMetrics
 
 
 def test_the_full_grid_runs_each_distinct_run_once():
-    """192 readings; an ARNN run depends on the six readings of the ARNN and the plant (2 x 3 x 2 x 2
-    x 2 x 2 = 96 combinations, 4 runs each), an RBFNN run on xi, lambda2, the plant and the baseline
-    (3 x 2 x 2 x 2 = 24, 3 runs each): 456 runs."""
+    """384 readings; an ARNN run depends on the width, xi, its own L2 (60 or 40 of the four lambda2
+    choices), the rates, the rows and the plant (2 x 3 x 2 x 2 x 2 x 2 = 96 combinations, 4 runs
+    each), an RBFNN run on xi, its L2, the plant and the baseline (3 x 2 x 2 x 2 = 24, 3 runs each):
+    456 runs."""
     p = sy.plan(rd.grid(), t_stop=10.0, h=1e-5, varied=list(rd.BY_NAME))
-    assert len(p.selections) == 192 and len(p.runs) == 96 * 4 + 24 * 3 == 456
+    assert len(p.selections) == 384 and len(p.runs) == 96 * 4 + 24 * 3 == 456
     by_loop = {}
     for r in p.runs:
         by_loop[r.loop.key] = by_loop.get(r.loop.key, 0) + 1
