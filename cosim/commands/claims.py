@@ -124,7 +124,7 @@ def main(args: argparse.Namespace) -> int:
     if args.scheduler is None and (args.workers or os.cpu_count() or 1) > 1:
         start_workers()  # the workers' imports overlap this process's set-up
     from cosim.experiments.scenarios import DEFAULT_H, T_STOP
-    from cosim.experiments.sensitivity import run_sensitivity
+    from cosim.studies.claims import run_sensitivity
     from cosim.results.output import OutputFolder
 
     def say(text: str, **_) -> None:

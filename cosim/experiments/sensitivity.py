@@ -12,11 +12,10 @@ The full grid (every reading, :func:`cosim.experiments.readings.grid`) is 2 x 3 
 = 384 selections.  An ARNN run depends on the width, xi, the ARNN's L2 (60 or 40), the rates, the
 rows and the plant (2 x 3 x 2 x 2 x 2 x 2 = 96 combinations, four runs each), an RBFNN run on xi,
 its L2, the plant and its settings (3 x 2 x 2 x 2 = 24, three runs each): 456 runs of 10 s at
-h = 1e-5 s, 1 to 3 s each (about 12 minutes on two cores).  A run is a pure function of its inputs (:meth:`StudyRun.key`: the
-sha256 of the loop, its parameters, the step, the stop time and both FMU files), so the runs go
-to local worker processes or a Dask cluster (:class:`Workers`, with the study runner's FMU
-sources and worker context, :mod:`cosim.studies.runner`) and into a cache that a restart reads
-back.
+h = 1e-5 s, 1 to 3 s each (about 12 minutes on two cores).  A run is a pure function of its
+inputs (:meth:`StudyRun.key`: the sha256 of the loop, its parameters, the step, the stop time and
+both FMU files); :mod:`cosim.studies.claims` runs the plan on local worker processes or a Dask
+cluster, with a cache that a restart reads back, and returns a :class:`SensitivityStudy`.
 
 Each verdict, per selection, then gives per claim (:class:`SensitivityStudy`):
 
@@ -36,19 +35,14 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
-import time
-import traceback
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-
-import numpy as np
 
 from cosim.errors import CosimError
 from cosim.experiments import readings as rd
 from cosim.experiments.claims import (
-    CLAIM_KEYS, CLAIM_RUNS, RUN_SCENARIO, Claim, ClaimsContext, RunSummary, evaluate_summaries, summarise,
+    CLAIM_KEYS, CLAIM_RUNS, RUN_SCENARIO, Claim, ClaimsContext, RunSummary, evaluate_summaries,
 )
 from cosim.experiments.closed_loop import ClosedLoop
 from cosim.experiments.scenarios import DEFAULT_H, MISMATCH, SCENARIOS, T_STOP, Scenario, mismatch_parameters
@@ -66,8 +60,6 @@ DEFAULT_OUT = Path("results") / "claims"
 RECORD_NAME = "sensitivity.json"
 #: Verdict codes of the compact table.
 CODES = {"reproduced": "R", "partly": "P", "not reproduced": "N", "not evaluated": "-"}
-#: How many samples the learned-model series of a run keeps (for the figure).
-SERIES_POINTS = 1001
 
 
 class SensitivityError(CosimError, ValueError):
@@ -198,208 +190,6 @@ class RunOutcome:
                    d["learned"], d["series"], float(d["wall_s"]), d["divergence"], d["error"])
 
 
-def execute(run: StudyRun, sources: Mapping) -> RunOutcome:
-    """Run ``run`` (in a worker); never raises (an exception becomes ``error``), except on Ctrl-C."""
-    from cosim.studies.runner import _cosimulation  # the study runner's per-process FMU instances
-
-    sha = {k: s.sha256 for k, s in sources.items()}
-    out = RunOutcome(run.key(sha), run.loop.key)
-    wall0 = time.perf_counter()
-    try:
-        sim = _cosimulation(run.loop, sources)
-        sim.parameters = {inst: {} for inst in sim.files}  # nothing of the previous run's
-        sim.set_parameters(run.loop.parameters())
-        res = _simulate(sim, run)
-        sc = run.settings()
-        out.summary = summarise(res, run.loop.key, sc)
-        if res.divergence is not None:
-            out.divergence = res.divergence.describe()
-        elif run.learned:
-            out.learned, out.series = _learned(res, sc)
-    except KeyboardInterrupt:
-        raise
-    except Exception as e:  # a failing run is an outcome, never a crashed study
-        out.error = f"{type(e).__name__}: {e}\n{traceback.format_exc(limit=4)}"
-    out.wall_s = time.perf_counter() - wall0
-    return out
-
-
-def _simulate(sim, run: StudyRun):
-    from cosim.experiments.experiment import record_for
-    from cosim.experiments.leakage import weight_names
-
-    sc = run.settings()
-    n = run.loop.n_joints
-    record = record_for(sim, n) + (weight_names(n, 5) if run.learned else [])
-    every = max(1, round(SCENARIOS[run.scenario].record_every * DEFAULT_H / run.h))
-    res = sim.run(h=run.h, t_stop=run.t_stop, scheme=run.scheme, record=record, record_every=every,
-                  bound=sc.bound, progress=False, stats_from=sc.transient, events=run.loop.events_until(run.t_stop))
-    if res.interrupted:
-        raise KeyboardInterrupt
-    return res
-
-
-def _learned(res, sc: Scenario) -> tuple[dict, dict]:
-    """The learned-model summary of an ARNN run and a thinned series of ``Mhat_11, M_11, Ghat_1, G_1``."""
-    from cosim.experiments import leakage
-
-    params = res.metadata["parameters_in_effect"]
-    sig = leakage.signals_of(res, params["controller"], sc.n_joints)
-    model = leakage.learned_model(sig, params["plant"], sc.transient)
-    M_hat, G_hat = leakage.estimates(sig)
-    step = max(1, len(sig.t) // (SERIES_POINTS - 1))
-    M, G = leakage.true_model(sig.q[::step], params["plant"])
-    series = {"t": sig.t[::step].tolist(), "M_hat_11": M_hat[::step, 0, 0].tolist(), "M_11": M[:, 0, 0].tolist(),
-              "G_hat_1": G_hat[::step, 0].tolist(), "G_1": G[:, 0].tolist()}
-    return strict_json.clean(model.to_json()), strict_json.clean(series)
-
-
-# --- running the plan -------------------------------------------------------------------------------
-
-class Workers:
-    """Runs :class:`StudyRun` objects in this process, in local worker processes or on a Dask cluster.
-
-    Parameters
-    ----------
-    fmus
-        Model identifier -> FMU path.
-    workers
-        Local processes (``None``: every core; 1: this process).
-    scheduler
-        A Dask scheduler address (``"tcp://host:port"``) or a :class:`distributed.Client`;
-        overrides ``workers``.
-    """
-
-    def __init__(self, fmus: Mapping[str, str | os.PathLike], workers: int | None = None, scheduler=None) -> None:
-        from cosim.studies.runner import FMUSource
-
-        self.workers = int(workers) if workers else (os.cpu_count() or 1)
-        if self.workers < 1:
-            raise SensitivityError(f"workers must be >= 1, not {workers!r}")
-        self.scheduler = scheduler
-        self.sources = {k: FMUSource.from_path(k, p, embed=scheduler is not None) for k, p in fmus.items()}
-        self.sha = {k: s.sha256 for k, s in self.sources.items()}
-
-    @property
-    def backend(self) -> str:
-        if self.scheduler is not None:
-            return f"dask {self.scheduler if isinstance(self.scheduler, str) else 'client'}"
-        return "in-process" if self.workers == 1 else f"{self.workers} local processes"
-
-    def map(self, runs: Sequence[StudyRun]) -> Iterator[tuple[int, RunOutcome]]:
-        """``(index, outcome)`` as the runs complete (any order)."""
-        if not runs:
-            return
-        if self.scheduler is not None:
-            yield from self._dask(runs)
-        elif self.workers == 1:
-            for i, r in enumerate(runs):
-                yield i, execute(r, self.sources)
-        else:
-            yield from self._local(runs)
-
-    def _failed(self, run: StudyRun, e: BaseException) -> RunOutcome:
-        return RunOutcome(run.key(self.sha), run.loop.key, error=f"worker failure: {type(e).__name__}: {e}")
-
-    def _local(self, runs):
-        from concurrent.futures import ProcessPoolExecutor, as_completed
-
-        from cosim.studies.runner import worker_context
-
-        with ProcessPoolExecutor(max_workers=min(self.workers, len(runs)), mp_context=worker_context()) as pool:
-            futures = {pool.submit(execute, r, self.sources): i for i, r in enumerate(runs)}
-            try:
-                for fut in as_completed(futures):
-                    i = futures[fut]
-                    try:
-                        yield i, fut.result()
-                    except Exception as e:  # the worker died
-                        yield i, self._failed(runs[i], e)
-            except BaseException:
-                for fut in futures:
-                    fut.cancel()
-                raise
-
-    def _dask(self, runs):
-        from cosim.studies.runner import SCHEDULER_TIMEOUT, SchedulerUnreachable
-
-        try:
-            from distributed import Client, as_completed
-        except ImportError as e:  # pragma: no cover - distributed is a dependency
-            raise SensitivityError(f"--scheduler needs the 'distributed' package ({e})") from None
-        own = isinstance(self.scheduler, str)
-        try:
-            client = Client(self.scheduler, timeout=SCHEDULER_TIMEOUT) if own else self.scheduler
-        except (OSError, TimeoutError) as e:
-            raise SchedulerUnreachable(
-                f"cannot reach the Dask scheduler at {self.scheduler} within {SCHEDULER_TIMEOUT:g} s ({e}); "
-                "start it ('dask scheduler', then 'dask worker <address>') or drop --scheduler") from None
-        try:
-            scattered = client.scatter(dict(self.sources), broadcast=True)
-            futures = {client.submit(execute, r, scattered, pure=False): i for i, r in enumerate(runs)}
-            for fut in as_completed(list(futures)):
-                i = futures[fut]
-                try:
-                    yield i, fut.result()
-                except Exception as e:  # the cluster lost the task
-                    yield i, self._failed(runs[i], e)
-        finally:
-            if own:
-                client.close()
-
-
-class OutcomeCache:
-    """Completed outcomes by key, ``<folder>/<key>.json`` with a checksum of its content; a
-    damaged or altered entry is run again, an outcome with an error is not stored."""
-
-    def __init__(self, folder: str | os.PathLike | None) -> None:
-        self.folder = None if folder is None else Path(folder)
-
-    def get(self, key: str) -> RunOutcome | None:
-        if self.folder is None or not (self.folder / f"{key}.json").is_file():
-            return None
-        try:
-            entry = json.loads((self.folder / f"{key}.json").read_text())
-            if entry["sha256"] != _digest(entry["outcome"]) or entry["outcome"]["key"] != key:
-                return None
-            return RunOutcome.from_json(entry["outcome"])
-        except (OSError, ValueError, KeyError, TypeError):
-            return None
-
-    def put(self, out: RunOutcome) -> None:
-        if self.folder is None or out.error:
-            return
-        self.folder.mkdir(parents=True, exist_ok=True)
-        body = strict_json.clean(out.to_json())
-        atomic_write_text(self.folder / f"{out.key}.json",
-                          strict_json.dumps({"outcome": body, "sha256": _digest(body)}, indent=None))
-
-
-def _digest(body) -> str:
-    return hashlib.sha256(json.dumps(body, sort_keys=True, allow_nan=False).encode()).hexdigest()
-
-
-def run_plan(p: Plan, workers: Workers, cache: OutcomeCache | None = None,
-             progress: Callable[[int, int], None] | None = None) -> tuple[list[RunOutcome], dict]:
-    """Every run of ``p`` (the cached ones read back); the outcomes in plan order and the timing."""
-    cache = cache or OutcomeCache(None)
-    t0 = time.perf_counter()
-    keys = [r.key(workers.sha) for r in p.runs]
-    out: list[RunOutcome | None] = [cache.get(k) for k in keys]
-    todo = [i for i, o in enumerate(out) if o is None]
-    if progress:
-        progress(len(p.runs) - len(todo), len(p.runs))
-    for j, o in workers.map([p.runs[i] for i in todo]):
-        out[todo[j]] = o
-        cache.put(o)
-        if progress:
-            progress(1, 0)
-    timing = {"runs": len(p.runs), "run_now": len(todo), "cached": len(p.runs) - len(todo),
-              "wall_s": time.perf_counter() - t0, "run_s": sum(o.wall_s for i, o in enumerate(out) if i in set(todo)),
-              "backend": workers.backend}
-    return out, timing  # type: ignore[return-value]
-
-
 # --- the verdicts, and what they depend on ---------------------------------------------------------
 
 @dataclass
@@ -470,8 +260,6 @@ class SensitivityStudy:
     def to_json(self, command: str = "") -> dict:
         """The record of the study: settings, readings, per selection the verdicts and the values,
         per claim the counts, dependence and per-choice counts, the learned model, the timing."""
-        from cosim.commands.cli import version
-
         default = rd.DEFAULT
         sels = []
         for sel, claims, members in zip(self.plan.selections, self.claims, self.plan.members):
@@ -490,7 +278,7 @@ class SensitivityStudy:
             series = self.outcomes[self.plan.members[self.plan.selections.index(default)]["arnn_dist"]].series
         first = self.claims[0]
         return strict_json.clean({
-            "schema": SCHEMA, "command": command, "version": version(),
+            "schema": SCHEMA, "command": command, "version": _version(),
             "settings": {"t_stop": self.t_stop, "h": self.h, "scheme": self.plan.runs[0].scheme},
             "readings": [{"name": r.name, "question": r.question, "paper": r.paper,
                           "choices": [{"name": c.name, "label": c.label, "assignments": list(c.assignments),
@@ -616,6 +404,15 @@ def _columns(head: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
     return [fmt(head), fmt(["-" * w for w in widths])] + [fmt(r) for r in rows]
 
 
+def _version() -> str:
+    from importlib import metadata
+
+    try:
+        return metadata.version("arnn-cosim")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
 def _num(x: float) -> str:
     return f"{x:.3g}" if isinstance(x, (int, float)) and math.isfinite(x) else "-"
 
@@ -633,35 +430,6 @@ def summary_sentence(counts: Mapping[str, int], dependence: Sequence[Sequence], 
     else:
         text += "; the same under every reading tried"
     return text
-
-
-def run_sensitivity(
-    varied: Sequence[str] | None = None,
-    t_stop: float = T_STOP,
-    h: float = DEFAULT_H,
-    fmu_dir: str | Path = Path("build") / "fmus",
-    workers: int | None = None,
-    scheduler=None,
-    cache_dir: str | Path | None = None,
-    progress: Callable[[int, int], None] | None = None,
-    log: Callable[..., None] = print,
-) -> SensitivityStudy:
-    """The study as a function: plan the grid of ``varied`` readings (default: all), build the FMUs,
-    run (cached), evaluate.  See the module docstring."""
-    from cosim.experiments.experiment import build_fmus
-    from cosim.registry import ARNN, PLANT, RBFNN
-
-    names = list(rd.BY_NAME) if varied is None else list(dict.fromkeys(varied))
-    for n in names:
-        rd.reading(n)
-    selections = rd.grid(names)
-    p = plan(selections, t_stop, h, varied=names)
-    log(f"claims: {len(selections)} readings ({' x '.join(str(len(rd.reading(n).choices)) for n in names) or '1'}), "
-        f"{len(p.runs)} distinct runs of {t_stop:g} s at h = {h:g} s", flush=True)
-    fmus = build_fmus([PLANT.identifier, ARNN.identifier, RBFNN.identifier], fmu_dir)
-    pool = Workers(fmus, workers, scheduler)
-    outcomes, timing = run_plan(p, pool, OutcomeCache(cache_dir), progress)
-    return SensitivityStudy(p, outcomes, timing)
 
 
 # --- the record as the docs quote it ---------------------------------------------------------------

@@ -12,6 +12,7 @@ from cosim.experiments import readings as rd
 from cosim.experiments import sensitivity as sy
 from cosim.experiments.claims import RunSummary, format_claims
 from cosim.experiments.metrics import JointMetrics
+from cosim.studies.claims import run_sensitivity
 
 
 def test_the_full_grid_runs_each_distinct_run_once():
@@ -54,7 +55,7 @@ def test_a_bad_setting_is_refused_before_anything_runs():
     with pytest.raises(sy.SensitivityError, match="t_stop"):
         sy.plan(rd.grid(["width"]), t_stop=0.0)
     with pytest.raises(Exception, match="unknown reading 'widht'"):
-        sy.run_sensitivity(["widht"])
+        run_sensitivity(["widht"])
 
 
 def _summary(rms: float, tv: float, peak: float = 20.0) -> RunSummary:
@@ -180,7 +181,7 @@ def test_the_default_selection_gives_the_main_jobs_verdicts_and_values(study_fmu
     from cosim.experiments.experiment import run_scenarios
 
     fmu_dir = study_fmus["ARNNController"].parent
-    study = sy.run_sensitivity(["baseline"], t_stop=T_SHORT, fmu_dir=fmu_dir, workers=2, log=lambda *a, **k: None)
+    study = run_sensitivity(["baseline"], t_stop=T_SHORT, fmu_dir=fmu_dir, workers=2, log=lambda *a, **k: None)
     campaign = run_scenarios(["fig4", "fig5", "payload", "mismatch"], out=None, fmu_dir=fmu_dir, t_stop=T_SHORT,
                              figures=False, progress=False, log=lambda *a, **k: None)
     assert [c.to_json() for c in study.claims[0]] == [c.to_json() for c in campaign.claims()]
@@ -190,10 +191,10 @@ def test_the_default_selection_gives_the_main_jobs_verdicts_and_values(study_fmu
 def test_a_dask_cluster_gives_the_same_study(study_fmus):
     distributed = pytest.importorskip("distributed", reason="dask[distributed] is needed for the Dask back end")
     fmu_dir = study_fmus["ARNNController"].parent
-    serial = sy.run_sensitivity(["baseline"], t_stop=0.05, fmu_dir=fmu_dir, workers=1, log=lambda *a, **k: None)
+    serial = run_sensitivity(["baseline"], t_stop=0.05, fmu_dir=fmu_dir, workers=1, log=lambda *a, **k: None)
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None,
                                   silence_logs=40) as cluster:
-        dask = sy.run_sensitivity(["baseline"], t_stop=0.05, fmu_dir=fmu_dir, scheduler=cluster.scheduler_address,
+        dask = run_sensitivity(["baseline"], t_stop=0.05, fmu_dir=fmu_dir, scheduler=cluster.scheduler_address,
                                   log=lambda *a, **k: None)
     assert dask.timing["backend"].startswith("dask")
     assert [[c.to_json() for c in cs] for cs in dask.claims] == [[c.to_json() for c in cs] for cs in serial.claims]
