@@ -333,7 +333,7 @@ def format_claims(claims: Sequence[Claim], width: int | None = None, context: Cl
     for c in claims:
         lines.append(wrap(f"* {c.claim}: {c.verdict.upper()} ({c.detail})", width))
         if context is not None and context.notes.get(c.key):
-            lines.append(wrap(f"    under the other readings: {context.notes[c.key]}", width, indent="        "))
+            lines.append(wrap(f"    under the other readings: {context.notes[c.key]}", width))
         lines.append(wrap(f"    metric: {c.metric}", width, indent="        "))
         for label, vals in c.values.items():
             cells = "  ".join(f"{x:10.4g}" if math.isfinite(x) else f"{'-':>10}" for x in vals)

@@ -215,9 +215,9 @@ PAYLOAD_RUNS = _variation_runs("payload", f"+{PAYLOAD_STEP[1]:g} kg at {PAYLOAD_
 MISMATCH_RUNS = _variation_runs("mismatch", f"masses, friction +{(MISMATCH - 1) * 100:.0f} %",
                                 plant_parameters=mismatch_parameters())
 
-ARNN_MATCHED = ClosedLoop("arnn_matched", f"{ARNN.label}, q(0) = q_d(0), qd(0) = q_d'(0)", ARNN.identifier,
+ARNN_MATCHED = ClosedLoop("arnn_matched", f"{ARNN.label}, matched start", ARNN.identifier,
                           disturbance=True, plant_parameters=matched_initial_state())
-RBFNN_MATCHED = ClosedLoop("rbfnn_matched", f"{RBFNN.label}, q(0) = q_d(0), qd(0) = q_d'(0)", RBFNN.identifier,
+RBFNN_MATCHED = ClosedLoop("rbfnn_matched", f"{RBFNN.label}, matched start", RBFNN.identifier,
                            disturbance=True, plant_parameters=matched_initial_state())
 
 #: The sampling period of the servo scenario (s): a 1 kHz joint controller.
@@ -270,7 +270,7 @@ SCENARIOS: Mapping[str, Scenario] = MappingProxyType({
         h=SERVO_H, record_every=1,
     ),
     "matched": Scenario(
-        "matched", "Figure 4 with matched initial conditions: q(0) = q_d(0), qd(0) = q_d'(0)",
+        "matched", "Figure 4 from a matched start, q(0) = q_d(0), qd(0) = q_d'(0)",
         "The ARNN and the RBFNN [3] started on the reference (z1(0) = z2(0) = 0), with the disturbance, "
         "beside the ARNN from the paper's initial state: the start-up peak and its cause.",
         (ARNN_DIST, ARNN_MATCHED, RBFNN_MATCHED),

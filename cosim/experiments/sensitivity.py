@@ -58,6 +58,8 @@ CLAIM_LOOPS: Mapping[str, ClosedLoop] = {r.key: r for name in ("fig4", "fig5", "
 #: Where ``arnn-cosim claims`` writes by default, and the record's name in it.
 DEFAULT_OUT = Path("results") / "claims"
 RECORD_NAME = "sensitivity.json"
+#: The record without the metric values of every reading (:func:`summary_record`): what the docs keep.
+SUMMARY_NAME = "sensitivity-summary.json"
 #: Verdict codes of the compact table.
 CODES = {"reproduced": "R", "partly": "P", "not reproduced": "N", "not evaluated": "-"}
 
@@ -266,16 +268,17 @@ class SensitivityStudy:
             learned = self.outcomes[members["arnn_dist"]]
             sels.append({"label": sel.label, "choices": dict(sel.choices),
                          "verdicts": {c.key: c.verdict for c in claims},
-                         "claims": {c.key: {"detail": c.detail, "values": c.to_json()["values"], "holds": list(c.holds)}
+                         "claims": {c.key: {"values": _rounded(c.to_json()["values"]), "holds": list(c.holds)}
                                     for c in claims},
-                         "startup_peak": [m.peak_torque for m in learned.summary.metrics] if learned.summary else None,
-                         "learned_model": learned.learned,
+                         "startup_peak": _rounded([m.peak_torque for m in learned.summary.metrics])
+                         if learned.summary else None,
+                         "learned_model": _rounded(learned.learned),
                          "errors": sorted({self.outcomes[j].loop for j in members.values() if self.outcomes[j].error}),
                          "diverged": sorted({self.outcomes[j].loop for j in members.values()
                                              if self.outcomes[j].divergence})})
         series = None
         if default in self.plan.selections:
-            series = self.outcomes[self.plan.members[self.plan.selections.index(default)]["arnn_dist"]].series
+            series = _rounded(self.outcomes[self.plan.members[self.plan.selections.index(default)]["arnn_dist"]].series)
         first = self.claims[0]
         return strict_json.clean({
             "schema": SCHEMA, "command": command, "version": _version(),
@@ -380,7 +383,9 @@ class SensitivityStudy:
         written = {}
         text = "\n\n".join([self.summary(None), self.grid(None), self.values_table(None)]) + "\n"
         written["sensitivity.txt"] = atomic_write_text(out / "sensitivity.txt", text)
-        written[RECORD_NAME] = atomic_write_text(out / RECORD_NAME, strict_json.dumps(self.to_json(command)))
+        record = self.to_json(command)
+        written[RECORD_NAME] = atomic_write_text(out / RECORD_NAME, strict_json.dumps(record, indent=None))
+        written[SUMMARY_NAME] = atomic_write_text(out / SUMMARY_NAME, strict_json.dumps(summary_record(record), indent=None))
         if figures:
             from cosim.experiments.sensitivity_plots import study_figures
 
@@ -402,6 +407,21 @@ def _columns(head: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
         return "  ".join(x.ljust(w) for x, w in zip(cells, widths)).rstrip()
 
     return [fmt(head), fmt(["-" * w for w in widths])] + [fmt(r) for r in rows]
+
+
+#: Significant digits of the record's metric values: beyond the four the tables print.
+DIGITS = 6
+
+
+def _rounded(obj):
+    """``obj`` with every float to :data:`DIGITS` significant digits (non-finite kept for strict JSON)."""
+    if isinstance(obj, float):
+        return float(f"{obj:.{DIGITS}g}") if math.isfinite(obj) else obj
+    if isinstance(obj, Mapping):
+        return {k: _rounded(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_rounded(v) for v in obj]
+    return obj
 
 
 def _version() -> str:
@@ -434,14 +454,28 @@ def summary_sentence(counts: Mapping[str, int], dependence: Sequence[Sequence], 
 
 # --- the record as the docs quote it ---------------------------------------------------------------
 
+def summary_record(record: Mapping) -> dict:
+    """``record`` with the metric values and the learned model kept only for the project's selection
+    and those that change one reading from it; every selection keeps its choices and verdicts (what
+    :func:`reading_context` reads).  A tenth of the size: the record the docs keep
+    (``docs/_data/claims_sensitivity.json``)."""
+    default = dict(rd.DEFAULT.choices)
+    sels = []
+    for sel in record["selections"]:
+        near = sum(default.get(r) != c for r, c in sel["choices"].items()) <= 1
+        sels.append(dict(sel) if near else {k: sel[k] for k in ("choices", "verdicts", "diverged", "errors")})
+    return {**record, "selections": sels}
+
+
 def docs_tables(record: Mapping) -> dict[str, str]:
     """The record's numbers as the Markdown tables the paper page quotes (a test checks that the
     page holds them verbatim, so a quoted number is always the record's).
 
     ``"claims"``: per claim its sentence; ``"choices"``: per choice of each varied reading, per claim,
     reproduced + partly out of the readings with it; ``"learned"``: the ARNN's ``Mhat_kk`` and
-    ``Ghat_k`` against the plant's under the project's reading; ``"readings"``: per claim the
-    project's verdict and, for a metric, the joint-1 values under a few readings.
+    ``Ghat_k`` against the plant's under the project's reading; ``"single"``: the verdict codes
+    of the project's reading and of each reading that changes one choice of it, with the RMS errors
+    after the transient (with the disturbance) of both controllers.
     """
     n = len(record["selections"])
     claims = record["claims"]
@@ -457,7 +491,24 @@ def docs_tables(record: Mapping) -> dict[str, str]:
                 cells.append(f"{counts.get('reproduced', 0)} + {counts.get('partly', 0)} / {sum(counts.values())}")
             rows.append(f"| `{r}={choice}` | " + " | ".join(cells) + " |")
     out["choices"] = "\n".join(rows)
-    default = next((s for s in record["selections"] if s["choices"] == dict(rd.DEFAULT.choices)), None)
+    base = dict(rd.DEFAULT.choices)
+    lines = ["| reading | " + " | ".join(c["key"] for c in claims) + " | RMS e ARNN (rad) | RMS e RBFNN (rad) |",
+             "|---|" + "---|" * len(claims) + "---|---|"]
+    def order(sel):  # the project's first, then by reading and choice
+        changed = [(i, [c.name for c in r.choices].index(sel["choices"][r.name]))
+                   for i, r in enumerate(rd.READINGS) if base[r.name] != sel["choices"].get(r.name, base[r.name])]
+        return changed
+
+    near = [s for s in record["selections"] if "claims" in s and len(order(s)) <= 1]
+    for sel in sorted(near, key=order):
+        changed = [f"{r}={c}" for r, c in sel["choices"].items() if base.get(r) != c]
+        dist = sel["claims"]["disturbance"]["values"]
+        errors = [" / ".join(_num(x) if x is not None else "-" for x in dist.get(who, [])) for who in ("ARNN", "RBFNN [3]")]
+        name = f"`{changed[0]}`" if changed else "the project's"
+        codes = " | ".join(CODES[sel["verdicts"][c["key"]]] for c in claims)
+        lines.append(f"| {name} | {codes} | {errors[0]} | {errors[1]} |")
+    out["single"] = "\n".join(lines)
+    default = next((s for s in record["selections"] if s["choices"] == base), None)
     if default is not None and default.get("learned_model"):
         lm = default["learned_model"]
         lines = [f"| joint k | mean Mhat_kk | mean M_kk | RMS Ghat_k | RMS G_k | max abs Ghat_k (cap {lm['G_cap']:g}) |",
