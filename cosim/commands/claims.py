@@ -142,7 +142,8 @@ def main(args: argparse.Namespace) -> int:
                                     progress=progress, log=say)
         except KeyboardInterrupt:
             close_bar()
-            say("interrupted; completed runs are in the cache, run the same command again to continue")
+            say("interrupted; " + ("nothing was kept (--no-cache)" if args.no_cache else
+                                   "completed runs are in the cache, run the same command again to continue"))
             return 130
         close_bar()
         written = study.save(args.out, figures=not args.no_figures, command=command)

@@ -463,11 +463,13 @@ def summary_record(record: Mapping) -> dict:
     sels = []
     for sel in record["selections"]:
         near = sum(default.get(r) != c for r, c in sel["choices"].items()) <= 1
-        sels.append(dict(sel) if near else {k: sel[k] for k in ("choices", "verdicts", "diverged", "errors")})
+        sels.append(dict(sel) if near else {k: sel[k] for k in ("choices", "verdicts", "startup_peak", "diverged",
+                                                                "errors")})
     return {**record, "selections": sels}
 
 
-def docs_tables(record: Mapping) -> dict[str, str]:
+def docs_tables(record: Mapping, matched: Sequence[Mapping] | None = None,
+                frozen: Sequence[Mapping] | None = None) -> dict[str, str]:
     """The record's numbers as the Markdown tables the paper page quotes (a test checks that the
     page holds them verbatim, so a quoted number is always the record's).
 
@@ -475,7 +477,13 @@ def docs_tables(record: Mapping) -> dict[str, str]:
     reproduced + partly out of the readings with it; ``"learned"``: the ARNN's ``Mhat_kk`` and
     ``Ghat_k`` against the plant's under the project's reading; ``"single"``: the verdict codes
     of the project's reading and of each reading that changes one choice of it, with the RMS errors
-    after the transient (with the disturbance) of both controllers.
+    after the transient (with the disturbance) of both controllers; ``"startup"`` (with
+    ``matched``, the ``metrics.json`` of ``arnn-cosim run --scenarios matched``): per run the peak
+    torque over the whole run and after the transient, and the range of the ARNN's start-up peak
+    over every reading of the record; ``"tv"`` (with ``frozen``, the ``metrics.json`` of
+    ``arnn-cosim run --scenarios fig4 -p arnn.k_M=0``): the ARNN's joint-1 TV(tau)/s after the
+    transient under the project's reading, then with its M network frozen; ``"timing"``: how long
+    the study's runs took.
     """
     n = len(record["selections"])
     claims = record["claims"]
@@ -517,6 +525,29 @@ def docs_tables(record: Mapping) -> dict[str, str]:
             lines.append(f"| {k + 1} | {lm['M_hat_mean'][k][k]:.3g} | {lm['M_mean'][k][k]:.3g} | "
                          f"{lm['G_hat_rms'][k]:.3g} | {lm['G_rms'][k]:.3g} | {lm['G_hat_max'][k]:.3g} |")
         out["learned"] = "\n".join(lines)
+    if matched:
+        rows = {}
+        for sc in matched:
+            for r in sc["rows"]:
+                rows.setdefault(r["run"], []).append(r)
+        lines = ["| run | peak abs tau (N m), joints 1 / 2 / 3 | after the transient |", "|---|---:|---:|"]
+        for run, joints in rows.items():
+            lines.append(f"| {run} | " + " / ".join(_num(j["peak_torque"]) for j in joints) + " | "
+                         + " / ".join(_num(j["peak_torque_after"]) for j in joints) + " |")
+        peaks = [s["startup_peak"] for s in record["selections"] if s.get("startup_peak") and not s["diverged"]]
+        if peaks:
+            lo = [min(p[j] for p in peaks) for j in range(len(peaks[0]))]
+            hi = [max(p[j] for p in peaks) for j in range(len(peaks[0]))]
+            lines.append(f"| ARNN, the paper's start, over the {len(peaks)} readings whose runs do not diverge | "
+                         + " / ".join(f"{_num(a)}-{_num(b)}" for a, b in zip(lo, hi)) + " | |")
+        out["startup"] = "\n".join(lines)
+    if frozen and default is not None and "claims" in default:
+        arnn = next(r for sc in frozen for r in sc["rows"] if r["run"] == "ARNN" and r["joint"] == 1)
+        out["tv"] = f"{_num(default['claims']['smoother']['values']['ARNN TV/s'][0])} to {_num(arnn['chattering_after'])}"
+    t = record.get("timing") or {}
+    if t.get("run_now"):
+        out["timing"] = (f"The record's {t['run_now']} runs took {t['run_s']:.0f} s of run time, "
+                         f"{t['wall_s'] / 60:.1f} minutes on {t['backend']}.")
     return out
 
 

@@ -218,3 +218,25 @@ def test_the_command_lists_the_readings_and_refuses_bad_input(tmp_path, monkeypa
     blocker.write_text("")
     assert main(["claims", "--readings", "width", "--out", str(blocker / "sub")]) == 3
     assert "is a file" in capsys.readouterr().err
+
+
+def test_the_paper_page_quotes_its_records():
+    """docs/paper.md quotes the records under docs/_data/ (written by ``arnn-cosim claims`` and
+    ``arnn-cosim run``) exactly, and the claims record is of the readings the code has now."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    page = (root / "docs" / "paper.md").read_text()
+    data = root / "docs" / "_data"
+    record = json.loads((data / "claims_sensitivity.json").read_text())
+    assert [(r["name"], [(c["name"], c["assignments"]) for c in r["choices"]]) for r in record["readings"]] == \
+        [(r.name, [(c.name, list(c.assignments)) for c in r.choices]) for r in rd.READINGS]
+    assert len(record["selections"]) == len(rd.grid()) and record["settings"] == {"t_stop": 10.0, "h": 1e-05,
+                                                                                     "scheme": "gauss-seidel"}
+    blocks = sy.docs_tables(record, json.loads((data / "matched_metrics.json").read_text()),
+                            json.loads((data / "arnn_frozen_M_metrics.json").read_text()))
+    assert set(blocks) == {"claims", "choices", "single", "learned", "startup", "tv", "timing"}
+    for name, text in blocks.items():
+        assert text in page, f"docs/paper.md does not quote the record's {name!r}:\n{text}"
+    for figure in ("claims_by_reading.png", "claims_metrics.png", "learned_model.png"):
+        assert (root / "docs" / "_static" / figure).is_file() and f"_static/{figure}" in page
