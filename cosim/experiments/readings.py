@@ -58,8 +58,8 @@ class Choice:
     assignments
         Parameter assignments in the vocabulary of :mod:`cosim.experiments.parameters`
         (``"arnn.rbf_width=7.0710678118654755"``); empty for a choice that is the FMUs' default
-        values (:meth:`Reading.default`).  A choice of the plant's link model sets no
-        assignment here: :attr:`link_model` gives the plant's values, per run.
+        values (the reading's ``default``).  A choice of the plant's link model sets no
+        assignment here: ``link_model`` gives the plant's values, per run.
     evidence
         Why this reading is defensible: what in the paper or its lineage supports it.
     link_model
@@ -106,6 +106,7 @@ def _rates(k_M: float, k_C: float, k_G: float, k_F: float, k_joint: str) -> tupl
             f"arnn.k_joint={k_joint}")
 
 
+#: The readings, in the order of the module docstring's table (and of every selection).
 READINGS: tuple[Reading, ...] = (
     Reading(
         "width", "the width d of the Gaussian basis (22)",

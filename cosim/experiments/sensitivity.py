@@ -602,7 +602,10 @@ def _record_note(doc: Mapping, key: str, identified: Mapping[str, str]) -> str:
     if claim is None:
         return ""
     text = claim["sentence"]
-    mine = {r: c for r, c in identified.items() if c not in ("other", "mixed")}
+    unknown = [r for r, c in identified.items() if c in ("other", "mixed")]
+    if unknown:
+        return f"{text}; this campaign's reading is none of the record's ({', '.join(unknown)}: another value)"
+    mine = dict(identified)
     sels = doc.get("selections", [])
     reproducing = [s for s in sels if s["verdicts"].get(key) == "reproduced"]
     if not reproducing:

@@ -96,7 +96,7 @@ def _learned(res, sc: Scenario) -> tuple[dict, dict]:
 
 
 class Workers:
-    """Runs :class:`StudyRun` objects in this process, in local worker processes or on a Dask cluster.
+    """Runs :class:`~cosim.experiments.sensitivity.StudyRun` objects here, in local worker processes or on Dask.
 
     Parameters
     ----------

@@ -132,6 +132,13 @@ def test_the_main_job_says_which_readings_reproduce_a_claim_it_does_not(fake_stu
     text = format_claims(claims, 100, ctx)
     assert text.startswith("reading: d = 1, xi = 0.5, L2 = 60, rates by network, rows = centres, tip masses, RBFNN")
     assert "baseline=held" in text.split("* robust under the external disturbance: NOT REPRODUCED")[1]
+    # a campaign whose reading the record does not hold says so, and claims nothing of it
+    other = {k: SimpleNamespace(metadata={"parameters_in_effect": {
+        **v.metadata["parameters_in_effect"],
+        "controller": {**v.metadata["parameters_in_effect"]["controller"], "L2[1]": 50.0}}})
+        for k, v in results.items()}
+    odd = sy.reading_context(other, record)
+    assert odd.notes["disturbance"].endswith("this campaign's reading is none of the record's (lambda2: another value)")
     # without a record the table says how to get one
     none = sy.reading_context(results, tmp_path / "missing.json")
     assert none.record == "" and "arnn-cosim claims" in format_claims(claims, 100, none)
