@@ -288,7 +288,7 @@ def _joints_text(holds: Sequence[bool]) -> str:
 @dataclass(frozen=True)
 class ClaimsContext:
     """What a claims table says besides its verdicts: the reading its runs used, and the record of
-    the sensitivity study (:func:`cosim.experiments.sensitivity.reading_context` makes one).
+    the sensitivity study (:func:`cosim.experiments.sensitivity_record.reading_context` makes one).
 
     Attributes
     ----------

@@ -188,8 +188,8 @@ class ScenarioRuns:
 
     def claims_context(self):
         """The reading these runs used and what the sensitivity record says of each claim
-        (:func:`cosim.experiments.sensitivity.reading_context`)."""
-        from cosim.experiments.sensitivity import reading_context
+        (:func:`cosim.experiments.sensitivity_record.reading_context`)."""
+        from cosim.experiments.sensitivity_record import reading_context
 
         return reading_context(self.results)
 

@@ -34,8 +34,9 @@ For the G and F networks (``s_j = 1``, ``Xi_l <= 1``) every weight stays within 
 at most ``m / eta`` = 10 N m for ``m = 5`` nodes, and near ``||Xi||^2 / eta`` at the fixed point:
 whatever the rate, the G network cannot carry the 30-50 N m of gravity on joint 1.
 
-:func:`cap_check` evaluates the invariant step by step along a run recorded at every step; :func:`learned_model` compares
-the networks' ``M_hat``, ``G_hat`` with the true ``M(q)``, ``G(q)`` of the plant the run drove.
+:func:`cap_check` evaluates the invariant step by step along a run recorded at every step;
+:func:`learned_model` compares the networks' ``M_hat``, ``G_hat`` with the true ``M(q)``, ``G(q)`` of
+the plant the run drove.
 """
 
 from __future__ import annotations

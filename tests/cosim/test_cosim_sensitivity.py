@@ -10,6 +10,7 @@ import pytest
 
 from cosim.experiments import readings as rd
 from cosim.experiments import sensitivity as sy
+from cosim.experiments import sensitivity_record as sr
 from cosim.experiments.claims import RunSummary, format_claims
 from cosim.experiments.metrics import JointMetrics
 from cosim.studies.claims import run_sensitivity
@@ -47,7 +48,8 @@ def test_the_rod_reading_changes_every_run_and_its_mismatch_scales_the_inertias(
     p = sy.plan(rd.grid(["plant"]), t_stop=1.0, varied=["plant"])
     rod = p.members[1]
     mismatch = p.runs[rod["arnn_mismatch"]].loop.parameters()["plant"]
-    assert mismatch["r_c[1]"] == pytest.approx(0.225) and mismatch["I_c[1]"] == pytest.approx(1.3 * 4.5 * 0.45 ** 2 / 12)
+    assert mismatch["r_c[1]"] == pytest.approx(0.225)
+    assert mismatch["I_c[1]"] == pytest.approx(1.3 * 4.5 * 0.45 ** 2 / 12)
     assert p.runs[rod["rbfnn_dist"]].loop.parameters()["plant"]["I_c[2]"] == pytest.approx(3.2 * 0.34 ** 2 / 12)
 
 
@@ -123,7 +125,7 @@ def test_the_main_job_says_which_readings_reproduce_a_claim_it_does_not(fake_stu
                    "controller": ParameterSet.default("ARNNController").flat(), "plant": parameter_values()}}),
                "rbfnn_dist": SimpleNamespace(metadata={"parameters_in_effect": {
                    "controller": ParameterSet.default("RBFNNController").flat(), "plant": parameter_values()}})}
-    ctx = sy.reading_context(results, record)
+    ctx = sr.reading_context(results, record)
     assert ctx.choices == dict(rd.DEFAULT.choices)
     assert "4 readings, t_stop = 10 s" in ctx.record
     assert ctx.notes["disturbance"].endswith("the closest readings that reproduce it change 1 reading: baseline=held")
@@ -137,10 +139,10 @@ def test_the_main_job_says_which_readings_reproduce_a_claim_it_does_not(fake_stu
         **v.metadata["parameters_in_effect"],
         "controller": {**v.metadata["parameters_in_effect"]["controller"], "L2[1]": 50.0}}})
         for k, v in results.items()}
-    odd = sy.reading_context(other, record)
+    odd = sr.reading_context(other, record)
     assert odd.notes["disturbance"].endswith("this campaign's reading is none of the record's (lambda2: another value)")
     # without a record the table says how to get one
-    none = sy.reading_context(results, tmp_path / "missing.json")
+    none = sr.reading_context(results, tmp_path / "missing.json")
     assert none.record == "" and "arnn-cosim claims" in format_claims(claims, 100, none)
 
 
@@ -240,7 +242,7 @@ def test_the_paper_page_quotes_its_records():
         [(r.name, [(c.name, list(c.assignments)) for c in r.choices]) for r in rd.READINGS]
     assert len(record["selections"]) == len(rd.grid()) and record["settings"] == {"t_stop": 10.0, "h": 1e-05,
                                                                                      "scheme": "gauss-seidel"}
-    blocks = sy.docs_tables(record, json.loads((data / "matched_metrics.json").read_text()),
+    blocks = sr.docs_tables(record, json.loads((data / "matched_metrics.json").read_text()),
                             json.loads((data / "arnn_frozen_M_metrics.json").read_text()))
     assert set(blocks) == {"claims", "choices", "single", "learned", "startup", "tv", "timing"}
     for name, text in blocks.items():
