@@ -233,8 +233,12 @@ def law(t, x, u, p, n: int, m: int, servo: bool = False):
         z2_learn = z2_law
     z2 = z2_law
     z2_norm = casadi.norm_2(z2)
-    # The rates of row k (k_joint = 1, the default, gives k_M ... k_F themselves, bit for bit).
-    k_M, k_C, k_G, k_F = ([P[name] * P["k_joint"][k] for k in range(n)] for name in ("k_M", "k_C", "k_G", "k_F"))
+    # The rates of row k: the four rates of (38); the servo variant scales row k by k_joint[k]
+    # (controller.parameters.K_JOINT: a leakage rate per row, compiled into that variant only).
+    def rates(name):
+        return [P[name] * P["k_joint"][k] for k in range(n)] if servo else [P[name]] * n
+
+    k_M, k_C, k_G, k_F = (rates(name) for name in ("k_M", "k_C", "k_G", "k_F"))
     dW_M = [k_M[k] * Xi_M * alpha1_dot[j] * z2_learn[k] - P["eta_M"] * k_M[k] * z2_norm * W_M[k * n + j]
             for k in range(n) for j in range(n)]
     dW_C = [k_C[k] * Xi_C * alpha1[j] * z2_learn[k] - P["eta_C"] * k_C[k] * z2_norm * W_C[k * n + j]

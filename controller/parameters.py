@@ -205,7 +205,10 @@ K_JOINT = ParameterDef(
     "k_G k_joint[k], k_F k_joint[k]. Default 1: the paper's K_M = K_C = K_G = K_F = "
     "diag(15, 25, 25, 20) read as the four rates k_M, k_C, k_G, k_F. k_M = k_C = k_G = k_F = 1 with "
     "k_joint = (15, 25, 25) is the other reading: one diagonal rate matrix per joint, shared by the "
-    "four networks, its fourth entry dropped (cosim.experiments.readings, 'rates').",
+    "four networks, its fourth entry dropped (cosim.experiments.readings, 'rates'). ARNNServoController "
+    "only: a rate per row instead of per network costs the paper's weight derivatives 1027 instead of "
+    "896 CasADi operations after common-subexpression elimination (+15 %) for a factor that is 1 in "
+    "its law.",
     lower=0.0,
 )
 W0 = ParameterDef(
@@ -230,11 +233,11 @@ ARNN_PARAMETERS: tuple[ParameterDef, ...] = (
     _rate("k_M", 15.0, "W_M"), _rate("k_C", 25.0, "W_C"),
     _rate("k_G", 25.0, "W_G"), _rate("k_F", 20.0, "W_F"),
     _emod("eta_M", "W_M"), _emod("eta_C", "W_C"), _emod("eta_G", "W_G"), _emod("eta_F", "W_F"),
-    ETA_P, XI, RBF_WIDTH, RBF_CENTRE, BOUNDARY_LAYER, TAU_LIMIT, *TRAJECTORY, K_JOINT, W0,
+    ETA_P, XI, RBF_WIDTH, RBF_CENTRE, BOUNDARY_LAYER, TAU_LIMIT, *TRAJECTORY, W0,
 )
 #: The ARNN with the servo-rate techniques compiled in (``ARNNServoController``): the paper's
 #: parameters, then the techniques' (every switch 0 by default).
-ARNN_SERVO_PARAMETERS: tuple[ParameterDef, ...] = (*ARNN_PARAMETERS, *SERVO_ARNN)
+ARNN_SERVO_PARAMETERS: tuple[ParameterDef, ...] = (*ARNN_PARAMETERS, K_JOINT, *SERVO_ARNN)
 
 RBFNN_PARAMETERS: tuple[ParameterDef, ...] = (
     replace(L1, description="Filtered-error gain Lambda of r = z1' + Lambda z1 (= z2), Lewis "

@@ -87,6 +87,8 @@ def _list(width: int | None) -> str:
         for i, c in enumerate(r.choices):
             tag = " [default]" if i == 0 else ""
             how = " ".join(c.assignments) or f"the plant's {c.link_model} links"
+            if c.arnn_model:
+                how += f" (the ARNN's runs on the {c.arnn_model} FMU)"
             lines.append(wrap(f"  {c.name}{tag}: {c.label}; {how}", width, indent="      "))
             lines.append(wrap(f"      evidence: {c.evidence}", width, indent="    "))
     return "\n".join(lines)

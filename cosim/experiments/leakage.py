@@ -10,7 +10,7 @@ Each weight of (38) obeys, with the inputs of one communication step held, a sca
     b = k\\, \\Xi_l\\, s_j\\, z_{2,k},
 
 with ``s_j = alpha1'_j`` for ``W_M[k,j,l]``, ``alpha1_j`` for ``W_C[k,j,l]`` and 1 for ``W_G[k,l]``,
-``W_F[k,l]`` (``k`` is the row's rate, ``k_X k_joint[k]``).  Where ``z2 != 0``, ``|b| = a r`` with
+``W_F[k,l]`` (``k`` is the row's rate: ``k_X``, times ``k_joint[k]`` in the servo build).  Where ``z2 != 0``, ``|b| = a r`` with
 
 .. math::
 

@@ -17,6 +17,8 @@ reading        the project's choice (default)              the alternative(s)
                the ARNN and the baseline                   the baseline only (second printed)
 ``rates``      ``diag(15, 25, 25, 20)`` = ``k_M, k_C,      one rate per joint, ``diag(15, 25, 25)``
                k_G, k_F``                                  for every network, fourth entry dropped
+                                                           (``k_joint``: on the servo build, every
+                                                           technique off)
 ``rows``       printed rows = the RBF centres, W(0) = 0    printed rows = the initial weights
 ``plant``      point masses at the link tips               uniform rods
 ``baseline``   RBFNN [3] tuned to learn:                   held to the ARNN's printed adaptation
@@ -65,6 +67,10 @@ class Choice:
     link_model
         ``"tip"`` or ``"rod"`` for the plant reading (:func:`plant.paper_manipulator`), else
         ``None``.
+    arnn_model
+        The CLI name of the FMU the ARNN's runs use under this choice, when it is not the paper's
+        ``ARNNController`` (``"arnn-servo"``: the servo build, every technique off, which alone has
+        the per-joint rates); its assignments to ``arnn`` then go to that FMU.
     """
 
     name: str
@@ -72,6 +78,7 @@ class Choice:
     assignments: tuple[str, ...]
     evidence: str
     link_model: str | None = None
+    arnn_model: str | None = None
 
 
 @dataclass(frozen=True)
@@ -101,9 +108,9 @@ class Reading:
                             f"{', '.join(c.name for c in self.choices)}")
 
 
-def _rates(k_M: float, k_C: float, k_G: float, k_F: float, k_joint: str) -> tuple[str, ...]:
-    return (f"arnn.k_M={k_M:g}", f"arnn.k_C={k_C:g}", f"arnn.k_G={k_G:g}", f"arnn.k_F={k_F:g}",
-            f"arnn.k_joint={k_joint}")
+def _rates(k_M: float, k_C: float, k_G: float, k_F: float, k_joint: str | None = None) -> tuple[str, ...]:
+    rates = (f"arnn.k_M={k_M:g}", f"arnn.k_C={k_C:g}", f"arnn.k_G={k_G:g}", f"arnn.k_F={k_F:g}")
+    return rates + ((f"arnn.k_joint={k_joint}",) if k_joint is not None else ())
 
 
 #: The readings, in the order of the module docstring's table (and of every selection).
@@ -150,11 +157,13 @@ READINGS: tuple[Reading, ...] = (
     Reading(
         "rates", "the adaptation rates of (38)",
         "K_M = K_C = K_G = K_F = diag(15, 25, 25, 20): four entries for three joints",
-        (Choice("network", "rates by network", _rates(15, 25, 25, 20, "1"),
+        (Choice("network", "rates by network", _rates(15, 25, 25, 20),
                 "four entries for the four networks: k_M = 15, k_C = 25, k_G = 25, k_F = 20"),
          Choice("joint", "rates by joint", _rates(1, 1, 1, 1, "15,25,25"),
                 "the paper calls k_M ... k_F 'positive and diagonal constant matrices' and sets them equal: "
-                "one matrix diag(15, 25, 25) over the joints, the fourth entry a stray")),
+                "one matrix diag(15, 25, 25) over the joints, the fourth entry a stray (run on the servo "
+                "build of the ARNN, every technique off: the paper's law with a rate per joint)",
+                arnn_model="arnn-servo")),
         ("arnn",)),
     Reading(
         "rows", "what the printed 'initial weight values' rows (-1, -0.5, 0, 0.5, 1) are",
@@ -222,6 +231,18 @@ class Selection:
     @property
     def link_model(self) -> str:
         return self["plant"].link_model or "tip"
+
+    @property
+    def arnn_model(self) -> str:
+        """The CLI name of the ARNN FMU the selection's runs use (``"arnn"`` unless a choice says)."""
+        return next((self[r].arnn_model for r, _ in self.choices if self[r].arnn_model), "arnn")
+
+    def assignments_for_runs(self) -> list[str]:
+        """:meth:`assignments`, those to ``arnn`` aimed at :attr:`arnn_model` (by its model identifier)."""
+        if self.arnn_model == "arnn":
+            return self.assignments()
+        target = registry.controller(self.arnn_model).identifier
+        return [f"{target}.{a.split('.', 1)[1]}" if a.startswith("arnn.") else a for a in self.assignments()]
 
     def differs_from_default(self) -> list[str]:
         """Names of the readings whose choice is not the project's."""

@@ -135,6 +135,15 @@ def _loop_for(loop: ClosedLoop, selection: rd.Selection, overrides: Mapping[str,
     return replace(loop, plant_parameters=plant, controller_parameters=controller)
 
 
+def claim_loops(arnn_model: str = "arnn") -> list[ClosedLoop]:
+    """The claim loops, the ARNN's on the FMU ``arnn_model`` (a CLI name of :mod:`cosim.registry`)."""
+    from cosim import registry
+
+    ident = registry.controller(arnn_model).identifier
+    return [replace(lp, controller=ident) if lp.controller == registry.ARNN.identifier else lp
+            for lp in CLAIM_LOOPS.values()]
+
+
 def plan(selections: Sequence[rd.Selection], t_stop: float = T_STOP, h: float = DEFAULT_H,
          scheme: str = "gauss-seidel", varied: Sequence[str] = ()) -> Plan:
     """The runs of ``selections``, each distinct run once.
@@ -147,12 +156,12 @@ def plan(selections: Sequence[rd.Selection], t_stop: float = T_STOP, h: float = 
     for what, v in (("t_stop", t_stop), ("h", h)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
             raise SensitivityError(f"{what} = {v!r} must be a finite number of seconds > 0")
-    loops = list(CLAIM_LOOPS.values())
     index: dict[str, int] = {}
     runs: list[StudyRun] = []
     members = []
     for sel in selections:
-        overrides, _ = resolve(parse_all(sel.assignments()), loops)
+        loops = claim_loops(sel.arnn_model)
+        overrides, _ = resolve(parse_all(sel.assignments_for_runs()), loops)
         mine = {}
         for lp in loops:
             run = StudyRun(_loop_for(lp, sel, overrides[lp.key]), RUN_SCENARIO[lp.key], float(h), float(t_stop),

@@ -37,7 +37,7 @@ from cosim.experiments.scenarios import DEFAULT_H, SCENARIOS, T_STOP, Scenario
 from cosim.experiments.sensitivity import (
     Plan, RunOutcome, SensitivityError, SensitivityStudy, StudyRun, plan,
 )
-from cosim.registry import ARNN, PLANT, RBFNN
+from cosim.registry import PLANT, RBFNN
 from cosim.results import strict_json
 from cosim.results.atomic import atomic_write_text
 from cosim.studies.runner import SCHEDULER_TIMEOUT, FMUSource, SchedulerUnreachable, _cosimulation, worker_context
@@ -255,7 +255,7 @@ def run_sensitivity(
     p = plan(selections, t_stop, h, varied=names)
     log(f"claims: {len(selections)} readings ({' x '.join(str(len(rd.reading(n).choices)) for n in names) or '1'}), "
         f"{len(p.runs)} distinct runs of {t_stop:g} s at h = {h:g} s", flush=True)
-    fmus = build_fmus([PLANT.identifier, ARNN.identifier, RBFNN.identifier], fmu_dir)
+    fmus = build_fmus([PLANT.identifier, RBFNN.identifier, *(r.loop.controller for r in p.runs)], fmu_dir)
     pool = Workers(fmus, workers, scheduler)
     outcomes, timing = run_plan(p, pool, OutcomeCache(cache_dir), progress)
     return SensitivityStudy(p, outcomes, timing)

@@ -69,8 +69,8 @@ def test_the_fixed_point_of_frozen_inputs_is_where_the_law_stops(rng):
     from controller.arnn import arnn_functions
     from controller.reference import _errors, basis
 
-    f = arnn_functions(3, 5)
-    ps = ParameterSet.default("ARNNController").replace(k_joint=(1.0, 3.0, 0.5))
+    f = arnn_functions(3, 5, servo=True)  # the build with a rate per row (k_joint), techniques off
+    ps = ParameterSet.default("ARNNServoController").replace(k_joint=(1.0, 3.0, 0.5))
     P = {d: ps[d] for d, _ in ps.values}
     for _ in range(5):
         t, q, qd = rng.uniform(0, 5), rng.uniform(-1, 1, 3), rng.uniform(-2, 2, 3)
@@ -81,8 +81,8 @@ def test_the_fixed_point_of_frozen_inputs_is_where_the_law_stops(rng):
         W_M = np.einsum("l,j,k->kjl", Xi_M, alpha1_dot, z2) / (eta * nz)
         W_C = np.einsum("l,j,k->kjl", Xi_C, alpha1, z2) / (eta * nz)
         W_G, W_F = np.outer(z2, Xi_M) / (eta * nz), np.outer(z2, Xi_F) / (eta * nz)
-        x = np.concatenate([W_M.ravel(), W_C.ravel(), W_G.ravel(), W_F.ravel()])
-        xdot = np.asarray(f.ode(t, x, np.r_[q, qd], ps.vector())).ravel()
+        x = np.concatenate([W_M.ravel(), W_C.ravel(), W_G.ravel(), W_F.ravel(), np.zeros(9)])  # + inert filter
+        xdot = np.asarray(f.ode(t, x, np.r_[q, qd], ps.vector())).ravel()[:-9]
         scale = 25 * 3.0 * nz * np.abs(x).max()  # the size of each of the law's two terms
         assert np.abs(xdot).max() <= 1e-13 * scale
 

@@ -11,9 +11,7 @@ import pytest
 from controller.parameters import ParameterSet
 from cosim.experiments import readings as rd
 from cosim.experiments.parameters import catalogue, parse_all, resolve
-from cosim.experiments.scenarios import (
-    MISMATCH_RUNS, SCENARIOS, matched_initial_state, mismatch_parameters,
-)
+from cosim.experiments.scenarios import MISMATCH_RUNS, matched_initial_state, mismatch_parameters
 
 
 def test_every_reading_names_its_choices_and_the_default_comes_first():
@@ -30,15 +28,23 @@ def test_every_reading_names_its_choices_and_the_default_comes_first():
 
 
 def test_every_choice_is_a_valid_parameter_setting_of_the_runs_it_changes():
-    """Each assignment names a real parameter of the controller it targets, with a value in range."""
-    loops = [r for name in ("fig4", "fig5") for r in SCENARIOS[name].runs]
+    """Each assignment names a real parameter of the controller it targets (on the FMU the choice's
+    ARNN runs use), with a value in range."""
+    from cosim.experiments.sensitivity import claim_loops
+
     for r in rd.READINGS:
         for c in r.choices:
-            values, _ = resolve(parse_all(c.assignments), loops)
-            touched = {key for key, v in values.items() if v["controller"] or v["plant"]}
+            sel = rd.Selection(tuple((x.name, c.name if x is r else x.default.name) for x in rd.READINGS))
+            values, _ = resolve(parse_all(sel.assignments_for_runs()), claim_loops(sel.arnn_model))
+            own = [a for a in sel.assignments_for_runs() if a.split(".", 1)[1] in
+                   {b.split(".", 1)[1] for b in c.assignments}]
+            mine, _ = resolve(parse_all(own), claim_loops(sel.arnn_model)) if own else ({}, [])
+            touched = {key for key, v in mine.items() if v["controller"] or v["plant"]}
             if c.assignments:
                 assert touched, (r.name, c.name)
                 assert all(key.split("_")[0] in r.controllers for key in touched), (r.name, c.name, touched)
+            assert values
+    assert rd.reading("rates").choice("joint").arnn_model == "arnn-servo"
 
 
 def test_the_defaults_are_the_fmus_own_values():
@@ -127,30 +133,33 @@ def test_identify_names_the_choice_of_each_reading_a_run_used():
 
 
 def test_initial_weights_and_per_joint_rates_in_the_law(rng):
-    """W0 sets every weight vector's start; k_joint scales row k of every network's update, exactly."""
+    """W0 sets every weight vector's start (both ARNN builds); k_joint (the servo build's) scales
+    row k of every network's update, exactly, and is the numpy reference's per-row rate."""
     from controller.arnn import arnn_functions, weight_count, weight_names
     from controller.reference import arnn_reference
 
-    f = arnn_functions(3, 5)
     w0 = (-1.0, -0.5, 0.0, 0.5, 1.0)
-    ps = ParameterSet.default("ARNNController")
-    x0 = np.asarray(f.initial_state(ps.replace(W0=w0).vector())).ravel()
-    assert x0.size == weight_count(3) and np.array_equal(x0, np.tile(w0, 24))
-    assert not np.asarray(f.initial_state(ps.vector())).any()
+    nw = weight_count(3)
+    for servo, ident in ((False, "ARNNController"), (True, "ARNNServoController")):
+        f, ps = arnn_functions(3, 5, servo=servo), ParameterSet.default(ident)
+        x0 = np.asarray(f.initial_state(ps.replace(W0=w0).vector())).ravel()
+        assert np.array_equal(x0[:nw], np.tile(w0, 24))
+        assert not np.asarray(f.initial_state(ps.vector())).ravel()[:nw].any()
+    assert "k_joint" not in dict(ParameterSet.default("ARNNController").values)
     names = weight_names(3, 5)
     row = np.array([int(n.split("[")[1].split(",")[0]) for n in names])  # k of W_X[k, ...]
     for _ in range(5):
         t, q, qd = rng.uniform(0, 5), rng.uniform(-1, 1, 3), rng.uniform(-2, 2, 3)
-        x = rng.normal(size=weight_count(3))
-        base = np.asarray(f.ode(t, x, np.r_[q, qd], ps.vector())).ravel()
-        scaled = np.asarray(f.ode(t, x, np.r_[q, qd], ps.replace(k_joint=(2.0, 0.5, 4.0)).vector())).ravel()
+        x = np.r_[rng.normal(size=nw), np.zeros(9)]  # the weights, then the (inert) command filter
+        base = np.asarray(f.ode(t, x, np.r_[q, qd], ps.vector())).ravel()[:nw]
+        scaled = np.asarray(f.ode(t, x, np.r_[q, qd], ps.replace(k_joint=(2.0, 0.5, 4.0)).vector())).ravel()[:nw]
         assert np.allclose(scaled, base * np.array([2.0, 0.5, 4.0])[row - 1], rtol=1e-14, atol=0)
         # the other reading of the gain table, against the numpy reference written from (38)
         joint = ps.replace(k_M=1, k_C=1, k_G=1, k_F=1, k_joint=(15, 25, 25))
         P = {d: joint[d] for d, _ in joint.values}
         ref, _ = arnn_reference(t, x, q, qd, P)
         got = np.asarray(f.ode(t, x, np.r_[q, qd], joint.vector())).ravel()
-        assert np.allclose(got, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+        assert np.allclose(got[:nw], ref[:nw], rtol=1e-12, atol=1e-12 * np.abs(ref).max())
 
 
 def test_initial_weights_reach_the_fmu(paper_fmus):
