@@ -69,8 +69,10 @@ def docs_tables(record: Mapping, matched: Sequence[Mapping] | None = None,
         out["tv"] = f"{short_number(mine)} to {short_number(arnn['chattering_after'])}"
     t = record.get("timing") or {}
     if t.get("run_now"):
+        cached = (f" (the other {t['cached']} of its {t['runs']} came from the cache, their inputs and FMUs "
+                  "unchanged)") if t.get("cached") else ""
         out["timing"] = (f"The record's {t['run_now']} runs took {t['run_s']:.0f} s of run time, "
-                         f"{t['wall_s'] / 60:.1f} minutes on {t['backend']}.")
+                         f"{t['wall_s'] / 60:.1f} minutes on {t['backend']}{cached}.")
     return out
 
 
