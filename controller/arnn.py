@@ -1,6 +1,7 @@
 """The ARNN law: adaptive robust RBF-network backstepping control, eqs. (22)-(38).
 
-State layout (the adaptive weights, all starting at 0), ``n`` joints, ``m`` nodes:
+State layout (the adaptive weights, node ``l`` of each starting at ``W0[l]``, 0 by default),
+``n`` joints, ``m`` nodes:
 
 ============  =====================  =========================================
 block         FMU names              index of entry (0-based, ``l`` fastest)
@@ -92,14 +93,20 @@ def state_names(n: int, m: int = 5, servo: bool = False) -> tuple[str, ...]:
     return weight_names(n, m) + tuple(f"{b}[{i}]" for b in FILTER_STATES for i in range(1, n + 1))
 
 
+def initial_weights(p, n: int, m: int, servo: bool = False):
+    """Start values of the weights: node ``l`` of every weight vector at ``W0[l]`` (0 by default)."""
+    P = parameters.split(SERVO_IDENTIFIER if servo else MODEL_IDENTIFIER, p, n, m)
+    return casadi.repmat(P["W0"], 2 * n * (n + 1), 1)
+
+
 def initial_state(p, n: int, m: int):
-    """Start values of the servo variant: weights 0, ``alpha1_c = q_d'(0)``, ``alpha1_c' = q_d''(0)``,
-    ``chi1 = 0``."""
+    """Start values of the servo variant: weights at ``W0`` (0 by default), ``alpha1_c = q_d'(0)``,
+    ``alpha1_c' = q_d''(0)``, ``chi1 = 0``."""
     P = parameters.split(SERVO_IDENTIFIER, p, n, m)
     _, qd_d, qdd_d = desired_trajectory(
         0.0, P["traj_offset"], P["traj_amplitude"], P["traj_omega"], P["traj_phase"]
     )
-    return casadi.vertcat(casadi.SX.zeros(weight_count(n, m), 1), qd_d, qdd_d, casadi.SX.zeros(n, 1))
+    return casadi.vertcat(initial_weights(p, n, m, servo=True), qd_d, qdd_d, casadi.SX.zeros(n, 1))
 
 
 def split_weights(x, n: int, m: int) -> tuple:
@@ -186,7 +193,7 @@ def law(t, x, u, p, n: int, m: int, servo: bool = False):
         (:func:`~controller.techniques.unsaturated`).
     ``rbf_q_offset``, ``rbf_q_range``, ``rbf_qd_range``, ``k_joint``
         the networks take the scaled inputs of :func:`network_inputs` and row ``k``
-        of (38) adapts at the rates ``k_M kappa_k, k_C kappa_k, k_G kappa_k, k_F kappa_k``
+        of (38) adapts at the rates ``k_M k_joint[k], k_C k_joint[k], k_G k_joint[k], k_F k_joint[k]``
         (defaults 0, 1, 1, 1: the paper's inputs and rates).
     ``boundary_layer > 0``
         the robust term's boundary layer (:func:`controller.robust.robust_term`):
@@ -271,19 +278,18 @@ def _law_at(t, x, u, P, n: int, m: int, servo: bool):
         z2_learn = z2_law
     z2 = z2_law
     z2_norm = casadi.norm_2(z2)
-    # the rates of row k: k_M kappa_k, ... (servo variant; kappa = 1 is the paper's k_M itself)
-    rows = range(n)
-    if servo:
-        kappa = P["k_joint"]
-        k_M, k_C, k_G, k_F = ([P[r] * kappa[k] for k in rows] for r in ("k_M", "k_C", "k_G", "k_F"))
-    else:
-        k_M, k_C, k_G, k_F = ([P[r]] * n for r in ("k_M", "k_C", "k_G", "k_F"))
+    # The rates of row k: the four rates of (38); the servo variant scales row k by k_joint[k]
+    # (controller.parameters.K_JOINT: a rate factor per row, compiled into that variant only).
+    def rates(name):
+        return [P[name] * P["k_joint"][k] for k in range(n)] if servo else [P[name]] * n
+
+    k_M, k_C, k_G, k_F = (rates(name) for name in ("k_M", "k_C", "k_G", "k_F"))
     dW_M = [k_M[k] * Xi_M * alpha1_dot[j] * z2_learn[k] - P["eta_M"] * k_M[k] * z2_norm * W_M[k * n + j]
-            for k in rows for j in range(n)]
+            for k in range(n) for j in range(n)]
     dW_C = [k_C[k] * Xi_C * alpha1[j] * z2_learn[k] - P["eta_C"] * k_C[k] * z2_norm * W_C[k * n + j]
-            for k in rows for j in range(n)]
-    dW_G = [k_G[k] * Xi_G * z2_learn[k] - P["eta_G"] * k_G[k] * z2_norm * W_G[k] for k in rows]
-    dW_F = [k_F[k] * Xi_F * z2_learn[k] - P["eta_F"] * k_F[k] * z2_norm * W_F[k] for k in rows]
+            for k in range(n) for j in range(n)]
+    dW_G = [k_G[k] * Xi_G * z2_learn[k] - P["eta_G"] * k_G[k] * z2_norm * W_G[k] for k in range(n)]
+    dW_F = [k_F[k] * Xi_F * z2_learn[k] - P["eta_F"] * k_F[k] * z2_norm * W_F[k] for k in range(n)]
 
     # Projection (off, or not compiled in: the updates themselves).
     if servo:
@@ -318,7 +324,8 @@ def arnn_functions(n: int = 3, m: int = 5, servo: bool = False) -> ControllerFun
     parameters.check_dimensions(n, m)
     if not servo:
         return build_functions(MODEL_IDENTIFIER, law, SIGNALS, state_names(n, m),
-                               parameters.size(MODEL_IDENTIFIER, n, m), n, m)
+                               parameters.size(MODEL_IDENTIFIER, n, m), n, m,
+                               initial_state=lambda p: initial_weights(p, n, m))
     return build_functions(
         SERVO_IDENTIFIER, lambda t, x, u, p, n_, m_: law(t, x, u, p, n_, m_, servo=True), SIGNALS,
         state_names(n, m, servo=True), parameters.size(SERVO_IDENTIFIER, n, m), n, m,

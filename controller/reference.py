@@ -91,7 +91,7 @@ def arnn_reference(t: float, x: np.ndarray, q: np.ndarray, qd: np.ndarray,
     the paper's law) are written here from their equations
     (:mod:`controller.techniques`), in plain numpy, and so are the servo variant's scaled
     network inputs ``s_q = (q - rbf_q_offset)/rbf_q_range``, ``s_qd = qd/rbf_qd_range`` and
-    its per-row rates ``k kappa_k`` (``k_joint``).
+    its per-row rates ``k k_joint[k]`` (``k_joint``).
     """
     shift = _scalar(P, "state_time_shift") if "state_time_shift" in P else 0.0
     if shift != 0.0:  # the states follow the law at t - shift, the outputs the law at t
@@ -151,16 +151,15 @@ def arnn_reference(t: float, x: np.ndarray, q: np.ndarray, qd: np.ndarray,
     tau = _limit(tau_law, _scalar(P, "tau_limit"))
 
     nz = np.linalg.norm(z2)
-    # per-row rates k kappa_k (a column over the rows k; absent: kappa = 1)
-    kappa = np.asarray(P["k_joint"], float) if "k_joint" in P else np.ones(n)
-    k_M, k_C, k_G, k_F = (_scalar(P, s) * kappa for s in ("k_M", "k_C", "k_G", "k_F"))
+    # row k's rates: k_X k_joint[k] (k_joint absent: 1)
+    k_joint = np.asarray(P["k_joint"], float) if "k_joint" in P else np.ones(n)
+    k_M, k_C, k_G, k_F = (_scalar(P, s) * k_joint for s in ("k_M", "k_C", "k_G", "k_F"))
     e_M, e_C, e_G, e_F = (_scalar(P, s) for s in ("eta_M", "eta_C", "eta_G", "eta_F"))
-    dW_M = (k_M[:, None, None] * np.einsum("l,j,k->kjl", Xi_M, alpha1_dot, z2_learn)
-            - e_M * k_M[:, None, None] * nz * W_M)
-    dW_C = (k_C[:, None, None] * np.einsum("l,j,k->kjl", Xi_C, alpha1, z2_learn)
-            - e_C * k_C[:, None, None] * nz * W_C)
-    dW_G = k_G[:, None] * np.outer(z2_learn, Xi_G) - e_G * k_G[:, None] * nz * W_G
-    dW_F = k_F[:, None] * np.outer(z2_learn, Xi_F) - e_F * k_F[:, None] * nz * W_F
+    row3, row2 = (slice(None), None, None), (slice(None), None)
+    dW_M = (k_M[row3] * np.einsum("l,j,k->kjl", Xi_M, alpha1_dot, z2_learn) - e_M * k_M[row3] * nz * W_M)
+    dW_C = (k_C[row3] * np.einsum("l,j,k->kjl", Xi_C, alpha1, z2_learn) - e_C * k_C[row3] * nz * W_C)
+    dW_G = k_G[row2] * np.outer(z2_learn, Xi_G) - e_G * k_G[row2] * nz * W_G
+    dW_F = k_F[row2] * np.outer(z2_learn, Xi_F) - e_F * k_F[row2] * nz * W_F
     if servo and _scalar(P, "projection") > 0:
         eps = _scalar(P, "projection_tolerance")
         dW_M = _project(W_M, dW_M, _scalar(P, "W_max_M"), eps)
