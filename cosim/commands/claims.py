@@ -7,7 +7,7 @@ with their evidence) and writes into ``--out`` (default ``results/claims/``)::
     sensitivity.json     the record: settings, readings, per reading the verdicts and metric values,
                          per claim the counts and what it depends on, the learned model, timing
     sensitivity-summary.json   the same without the values of readings that change more than
-                         one reading from the project's (what docs/_data/ keeps)
+                         one reading from the project's (what docs/_data/claims/ keeps)
     sensitivity.txt      the summary, the verdict grid and every reading's claims table
     figures/claims_by_reading.png, claims_metrics.png, learned_model.png
     cache/<key>.json     completed runs; a restart with the same inputs skips them

@@ -1,7 +1,7 @@
 """The record of the claims' sensitivity study, as the docs and the main job read it.
 
 ``arnn-cosim claims`` writes ``sensitivity.json`` (:meth:`cosim.experiments.sensitivity.SensitivityStudy.to_json`)
-and its summary (:func:`summary_record`), which ``docs/_data/claims_sensitivity.json`` keeps.  From
+and its summary (:func:`summary_record`), which ``docs/_data/claims/claims_sensitivity.json`` keeps.  From
 a record:
 
 :func:`docs_tables`
@@ -28,7 +28,7 @@ def summary_record(record: Mapping) -> dict:
     """``record`` with the metric values and the learned model kept only for the project's selection
     and those that change one reading from it; every selection keeps its choices and verdicts (what
     :func:`reading_context` reads).  A tenth of the size: the record the docs keep
-    (``docs/_data/claims_sensitivity.json``)."""
+    (``docs/_data/claims/claims_sensitivity.json``)."""
     default = dict(rd.DEFAULT.choices)
     sels = []
     for sel in record["selections"]:
@@ -141,11 +141,11 @@ def _startup_table(record: Mapping, matched: Sequence[Mapping]) -> str:
 def find_record(path: str | Path | None = None) -> Path | None:
     """The sensitivity record to quote: ``path``, else ``results/claims/sensitivity.json`` (this
     command's default output) if it exists, else the project's recorded study
-    ``docs/_data/claims_sensitivity.json`` of a source checkout."""
+    ``docs/_data/claims/claims_sensitivity.json`` of a source checkout."""
     if path is not None:
         return Path(path) if Path(path).is_file() else None
     for candidate in (DEFAULT_OUT / RECORD_NAME,
-                      Path(__file__).resolve().parents[2] / "docs" / "_data" / "claims_sensitivity.json"):
+                      Path(__file__).resolve().parents[2] / "docs" / "_data" / "claims" / "claims_sensitivity.json"):
         if candidate.is_file():
             return candidate
     return None

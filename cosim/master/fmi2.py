@@ -48,14 +48,14 @@ class Fmi2Binding:
     debug_logging
         ``loggingOn``, and every log category switched on.
     log_size
-        How many recent messages :attr:`log` keeps.
+        How many recent messages ``log`` keeps.
 
     Raises
     ------
     OSError
         The shared library does not load.
     RuntimeError
-        ``fmi2Instantiate`` returned NULL (the message is in :attr:`log`).
+        ``fmi2Instantiate`` returned NULL (the message is in ``log``).
     """
 
     version = 2

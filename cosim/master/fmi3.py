@@ -4,12 +4,12 @@ Every call is the FMI 3.0 one (``fmi3InstantiateCoSimulation``, ``fmi3GetFloat64
 ``fmi3DoStep``, ...), through ctypes on the FMU's C functions.  The master names variables by
 the scalar view (:func:`cosim.master.fmu.scalar_view`): element ``j`` of the array with value
 reference ``a`` is ``(a << ELEMENT_BITS) | j``.  A read of scalar-view references reads each
-array named once and picks the elements (:class:`_Plan`); a write writes whole arrays, the
+array named once and picks the elements (``_Plan``); a write writes whole arrays, the
 elements not named keeping the values this binding last wrote to them (their start values after
 instantiation and reset).  When the references name whole arrays in order, the values go
 straight between the master's buffer and the FMU, with no copy.
 
-The exchange of the stepping loop (:attr:`Fmi3Binding.exchange`) are callables with the
+The exchange of the stepping loop (``Fmi3Binding.exchange``) are callables with the
 signature of the FMI 2.0 functions the loop calls (``(component, vr, n, buf)``,
 ``(component, t, h, no_set_prior)``), named after the FMI 3.0 function they call, that also
 describe themselves to the compiled loop (``fastloop``: the address of ``fmi3GetFloat64`` /
@@ -109,7 +109,7 @@ class Fmi3Binding:
     OSError
         The shared library does not load.
     RuntimeError
-        The instantiate function returned NULL (the message is in :attr:`log`).
+        The instantiate function returned NULL (the message is in ``log``).
     """
 
     version = 3
@@ -223,7 +223,7 @@ class Fmi3Binding:
             self.fill_from_shadow(plan)
 
     def plan(self, key: tuple[int, ...], type_name: str) -> _Plan:
-        """The :class:`_Plan` of the references ``key`` for values of ``type_name``."""
+        """The ``_Plan`` of the references ``key`` for values of ``type_name``."""
         plan = self._plans.get((key, type_name))
         if plan is None:
             plan = _Plan(key, self._sizes, _TYPES[type_name][0])
@@ -267,7 +267,7 @@ class Fmi3Binding:
         return self._f["fmi3SetDebugLogging"](self.component, on, 0, None)
 
     def setup_experiment(self, t0: float, t_stop: float | None) -> int:
-        """Records the start and stop time for :meth:`enter_initialization_mode` (FMI 3.0 passes
+        """Records the start and stop time for ``enter_initialization_mode`` (FMI 3.0 passes
         them there)."""
         self._experiment = (False, 0.0, float(t0), t_stop is not None, float(t_stop or 0.0))
         return 0

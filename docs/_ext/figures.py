@@ -152,7 +152,8 @@ def record_results(name: str, folder: Path, files: list[str]) -> Path:
 
 
 def load_records(data: Path = DATA) -> dict[str, dict]:
-    """Every record of ``data`` by name."""
+    """Every record of ``data`` by name (the files directly in it; a study's own records, such as
+    the claims study's under ``claims/``, are read by that study's code)."""
     records = {}
     for path in sorted(data.glob("*.json")):
         doc = json.loads(path.read_text(encoding="utf-8"))

@@ -230,13 +230,13 @@ def test_the_command_lists_the_readings_and_refuses_bad_input(tmp_path, monkeypa
 
 
 def test_the_paper_page_quotes_its_records():
-    """docs/paper.md quotes the records under docs/_data/ (written by ``arnn-cosim claims`` and
+    """docs/paper.md quotes the records under docs/_data/claims/ (written by ``arnn-cosim claims`` and
     ``arnn-cosim run``) exactly, and the claims record is of the readings the code has now."""
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[2]
     page = (root / "docs" / "paper.md").read_text()
-    data = root / "docs" / "_data"
+    data = root / "docs" / "_data" / "claims"
     record = json.loads((data / "claims_sensitivity.json").read_text())
     assert [(r["name"], [(c["name"], c["assignments"]) for c in r["choices"]]) for r in record["readings"]] == \
         [(r.name, [(c.name, list(c.assignments)) for c in r.choices]) for r in rd.READINGS]
