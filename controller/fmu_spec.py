@@ -192,7 +192,7 @@ def rbfnn_spec(n: int | None = None, m: int = 5, params: ParameterSet | None = N
                arm=None) -> ModelSpec:
     """The RBFNN baseline FMU ``RBFNNController`` (``m`` lattice levels; ``order``: the lattice,
     :func:`controller.rbfnn.rbfnn_functions`: in full up to ``n = 5``, ``n m^n`` weights, truncated
-    to two-joint interactions beyond); ``arm`` as for :func:`arnn_spec`."""
+    to two-joint interactions beyond); ``arm`` as for :func:`~controller.fmu_spec.arnn_spec`."""
     n = _joints(arm, n)
     params = params or ParameterSet.default("RBFNNController", n, m)
     return _spec(rbfnn.rbfnn_functions(n, m, order), params, _arm_name(arm))
@@ -213,7 +213,7 @@ def backstepping_spec(arm=None, params: ParameterSet | None = None, servo: bool 
 
 def pd_spec(n: int | None = None, params: ParameterSet | None = None, servo: bool = False, arm=None) -> ModelSpec:
     """The PD baseline FMU ``PDController`` (``servo``: ``PDServoController``, the saturation compiled in);
-    ``arm`` as for :func:`arnn_spec`."""
+    ``arm`` as for :func:`~controller.fmu_spec.arnn_spec`."""
     n = _joints(arm, n)
     ident = pd.SERVO_IDENTIFIER if servo else pd.MODEL_IDENTIFIER
     params = params or ParameterSet.default(ident, n, 1)

@@ -196,7 +196,7 @@ def lattice_basis(s: np.ndarray, levels: np.ndarray, width: float, order: int | 
 def rbfnn_reference(t: float, x: np.ndarray, q: np.ndarray, qd: np.ndarray,
                     P: Mapping[str, np.ndarray], order: int | None = None) -> tuple[np.ndarray, dict]:
     """Lewis-form RBFNN [3]: ``tau = W Xi(s) + K_v r + z1 + v``, ``s = (q - o)/rho`` on a lattice
-    (``order``: truncated to ``order``-joint interactions, :func:`lattice_basis`)."""
+    (``order``: truncated to ``order``-joint interactions, :func:`~controller.reference.lattice_basis`)."""
     n = q.size
     q_d, qd_d, qdd_d = trajectory(t, P)
     z1 = q_d - q

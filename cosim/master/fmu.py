@@ -323,7 +323,7 @@ class FMUInstance:
 
         A Real takes a finite number; a Boolean ``True``/``False`` (or 0/1, or ``"true"``/
         ``"false"``); an Enumeration its item's value or name (``integrator=1`` or
-        ``integrator="euler"``).  A refused value is named in the :class:`~cosim.errors.ParameterError`.
+        ``integrator="euler"``).  A refused value is named in the :class:`~fmu_src.errors.ParameterError`.
         """
         groups: dict[str, list[tuple[int, object]]] = {}
         for name, value in values.items():
