@@ -105,7 +105,7 @@ def simulation(n: int, parameters: dict, fmus: dict[str, Path], controller: str)
     connections = (connect_vectors("plant", "controller", ("q", "qd"), n)
                    + connect_vectors("controller", "plant", ("tau",), n))
     return CoSimulation({"plant": fmus["plant"], "controller": fmus[controller]}, connections,
-                        parameters, loop="fast")
+                        parameters, stepper="fast")
 
 
 def payload_events(sc, on: bool) -> list:
@@ -216,9 +216,9 @@ def child(plan: dict) -> None:
             for length in (steps, 2 * steps):
                 res = sim.run(h=h, t_stop=length * h, record=record, record_every=100, progress=False)
                 marker()
-                if not res.complete or sim.loop_name != "fast":
+                if not res.complete or res.metadata["stepper"] != "fast":
                     raise SystemExit(f"{loop['robot']} {loop['controller']}: the run did not complete on the "
-                                     "compiled loop")
+                                     "compiled stepper")
 
 
 def _dump_totals(prefix: Path) -> list[int]:

@@ -20,3 +20,22 @@ PAPER_MODELS = ("ManipulatorPlant", "ARNNController", "PDController")
 def build_test_fmu(spec, folder: Path = FMU_CACHE) -> Path:
     """``spec`` built (or reused, by spec hash) into ``folder``."""
     return Path(build_fmu(spec, folder))
+
+
+def set_by_type(slave, description, values: dict[str, float]) -> None:
+    """Set ``{name: value}`` on an FMPy slave through the setter of each variable's type: Reals
+    with ``setReal``, the Boolean switches with ``setBoolean``, Enumerations and Integers with
+    ``setInteger`` (an FMU refuses a value through another type's setter)."""
+    by_name = {v.name: v for v in description.modelVariables}
+    groups: dict[str, list[tuple[int, float]]] = {}
+    for name, value in values.items():
+        v = by_name[name]
+        groups.setdefault(v.type, []).append((v.valueReference, value))
+    for type_name, pairs in groups.items():
+        refs = [r for r, _ in pairs]
+        if type_name == "Real":
+            slave.setReal(refs, [float(x) for _, x in pairs])
+        elif type_name == "Boolean":
+            slave.setBoolean(refs, [bool(x) for _, x in pairs])
+        else:
+            slave.setInteger(refs, [int(x) for _, x in pairs])

@@ -19,10 +19,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controller.reference import arnn_reference, backstepping_reference, pd_reference, rk4_held
+import fmpy
+import fmpy.validation
 
-fmpy = pytest.importorskip("fmpy")
-import fmpy.validation  # noqa: E402
+from controller.reference import arnn_reference, backstepping_reference, pd_reference, rk4_held
+from tests.shared_fmus import set_by_type
 
 ROOT = Path(__file__).resolve().parents[2]
 CACHE = ROOT / "build" / "test-fmus" / "robots"
@@ -76,7 +77,7 @@ def _instance(path: Path, values: dict[str, float]):
                     modelIdentifier=md.coSimulation.modelIdentifier, instanceName="controller")
     fmu.instantiate()
     fmu.setupExperiment(startTime=0.0)
-    fmu.setReal([vr[k] for k in values], list(values.values()))
+    set_by_type(fmu, md, values)
     fmu.enterInitializationMode()
     fmu.exitInitializationMode()
     return fmu, vr
