@@ -47,7 +47,7 @@ from controller.symbolic import (
     Q_D, TAU, TAU_SMC, Z1, Z2, ControllerFunctions, Signal, build_functions,
 )
 from controller.tracking import backstepping_errors
-from controller.trajectory import desired_trajectory
+from controller.trajectory import desired_trajectory, reference
 
 MODEL_IDENTIFIER = "ARNNController"
 #: The same law with the servo-rate techniques compiled in (module docstring).
@@ -116,7 +116,7 @@ def split_weights(x, n: int, m: int) -> tuple:
     return W_M, W_C, W_G, W_F
 
 
-def law(t, x, u, p, n: int, m: int, servo: bool = False):
+def law(t, x, u, p, n: int, m: int, servo: bool = False, trajectory: str = "paper"):
     """The ARNN control law (33) and adaptation laws (38) on SX symbols.
 
     .. math::
@@ -166,8 +166,10 @@ def law(t, x, u, p, n: int, m: int, servo: bool = False):
     Parameters
     ----------
     t, x, u, p
-        Time, weights, ``u = (q, qd)``, parameters in the order of
-        ``controller.parameters.ARNN_PARAMETERS``.
+        Time, weights, ``u = (q, qd)`` (then ``q_d, qd_d, qdd_d`` for trajectory inputs),
+        parameters in the order of ``controller.parameters.ARNN_PARAMETERS``.
+    trajectory
+        ``"paper"`` or ``"inputs"`` (:func:`controller.trajectory.reference`).
     n, m
         Joints and RBF nodes.
 
@@ -177,10 +179,8 @@ def law(t, x, u, p, n: int, m: int, servo: bool = False):
         Weight derivatives and the dict of ``SIGNALS`` expressions.
     """
     P = parameters.split(SERVO_IDENTIFIER if servo else MODEL_IDENTIFIER, p, n, m)
-    q, qd = u[:n], u[n:]
-    q_d, qd_d, qdd_d = desired_trajectory(
-        t, P["traj_offset"], P["traj_amplitude"], P["traj_omega"], P["traj_phase"]
-    )
+    q, qd = u[:n], u[n:2 * n]
+    q_d, qd_d, qdd_d = reference(t, u, P, n, trajectory)
     z1, alpha1, z2, alpha1_dot = backstepping_errors(q, qd, q_d, qd_d, qdd_d, P["L1"])
 
     # Command filter (off, or not compiled in: the paper's alpha1, alpha1', z2 and z1 themselves).
@@ -259,17 +259,22 @@ def law(t, x, u, p, n: int, m: int, servo: bool = False):
     return xdot, signals
 
 
-def arnn_functions(n: int = 3, m: int = 5, servo: bool = False) -> ControllerFunctions:
+def arnn_functions(n: int = 3, m: int = 5, servo: bool = False,
+                   trajectory: str = "paper") -> ControllerFunctions:
     """The ARNN controller as CasADi functions ``ode``, ``output``, ``initial_state`` for ``n`` joints.
 
-    ``servo`` compiles the servo-rate techniques in (``ARNNServoController``, module docstring).
+    ``servo`` compiles the servo-rate techniques in (``ARNNServoController``, module docstring);
+    ``trajectory`` is ``"paper"`` or ``"inputs"`` (:mod:`controller.trajectory`).
     """
     parameters.check_dimensions(n, m)
     if not servo:
-        return build_functions(MODEL_IDENTIFIER, law, SIGNALS, state_names(n, m),
-                               parameters.size(MODEL_IDENTIFIER, n, m), n, m)
+        return build_functions(MODEL_IDENTIFIER,
+                               lambda t, x, u, p, n_, m_: law(t, x, u, p, n_, m_, trajectory=trajectory),
+                               SIGNALS, state_names(n, m), parameters.size(MODEL_IDENTIFIER, n, m), n, m,
+                               trajectory=trajectory)
     return build_functions(
-        SERVO_IDENTIFIER, lambda t, x, u, p, n_, m_: law(t, x, u, p, n_, m_, servo=True), SIGNALS,
+        SERVO_IDENTIFIER,
+        lambda t, x, u, p, n_, m_: law(t, x, u, p, n_, m_, servo=True, trajectory=trajectory), SIGNALS,
         state_names(n, m, servo=True), parameters.size(SERVO_IDENTIFIER, n, m), n, m,
-        initial_state=lambda p: initial_state(p, n, m),
+        initial_state=lambda p: initial_state(p, n, m), trajectory=trajectory,
     )

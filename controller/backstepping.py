@@ -27,7 +27,7 @@ from controller.symbolic import (
     Q_D, TAU, TAU_SMC, Z1, Z2, ControllerFunctions, Signal, build_functions,
 )
 from controller.tracking import backstepping_errors
-from controller.trajectory import desired_trajectory
+from controller.trajectory import reference
 
 MODEL_IDENTIFIER = "BacksteppingController"
 #: The same law with the saturation compiled in.
@@ -41,7 +41,7 @@ SIGNALS: tuple[Signal, ...] = (
 )
 
 
-def backstepping_functions(arm=None, servo: bool = False) -> ControllerFunctions:
+def backstepping_functions(arm=None, servo: bool = False, trajectory: str = "paper") -> ControllerFunctions:
     """Law (18) as CasADi functions, for ``arm`` (default ``plant.paper_arm()``).
 
     Parameters
@@ -49,6 +49,8 @@ def backstepping_functions(arm=None, servo: bool = False) -> ControllerFunctions
     arm
         Any object with ``casadi.Function`` attributes ``M(q)``, ``C(q, qd)``,
         ``G(q)``, ``F(qd)`` of the same ``n``.
+    trajectory
+        ``"paper"`` or ``"inputs"`` (:mod:`controller.trajectory`).
     """
     if arm is None:
         import plant  # the plant package builds its model only when asked
@@ -61,10 +63,8 @@ def backstepping_functions(arm=None, servo: bool = False) -> ControllerFunctions
 
     def law(t, x, u, p, n_, m_):
         P = parameters.split(ident, p, n, 1)
-        q, qd = u[:n], u[n:]
-        q_d, qd_d, qdd_d = desired_trajectory(
-            t, P["traj_offset"], P["traj_amplitude"], P["traj_omega"], P["traj_phase"]
-        )
+        q, qd = u[:n], u[n:2 * n]
+        q_d, qd_d, qdd_d = reference(t, u, P, n, trajectory)
         z1, alpha1, z2, alpha1_dot = backstepping_errors(q, qd, q_d, qd_d, qdd_d, P["L1"])
         y = (casadi.mtimes(arm.M(q), alpha1_dot) + casadi.mtimes(arm.C(q, qd), alpha1)
              + arm.G(q) + arm.F(qd))
@@ -76,4 +76,5 @@ def backstepping_functions(arm=None, servo: bool = False) -> ControllerFunctions
         return casadi.SX(0, 1), {"tau": tau, "q_d": q_d, "z1": z1, "z2": z2, "y_hat": y,
                                  "tau_smc": tau_smc}
 
-    return build_functions(ident, law, SIGNALS, (), parameters.size(ident, n, 1), n, 1)
+    return build_functions(ident, law, SIGNALS, (), parameters.size(ident, n, 1), n, 1,
+                           trajectory=trajectory)

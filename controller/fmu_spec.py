@@ -2,7 +2,11 @@
 
 Every controller FMU has the same interface:
 
-* inputs ``q[1..n]`` (rad), ``qd[1..n]`` (rad/s), the measured joint state;
+* inputs ``q[1..n]`` (rad), ``qd[1..n]`` (rad/s), the measured joint state, and, for a controller
+  built with ``trajectory="inputs"`` (model identifier with the suffix ``TrajectoryInputs``), the
+  desired trajectory ``q_d[i]``, ``qd_d[i]``, ``qdd_d[i]``, held over the communication step like
+  every input (:mod:`controller.trajectory` says why held and not interpolated); the default,
+  ``trajectory="paper"``, computes the paper's sinusoid inside from the ``traj_*`` parameters;
 * output ``tau[1..n]`` (N.m), direct feedthrough: the runtime computes it
   from ``(t, x, u, p)`` at the communication point, from the inputs just set;
 * local observables (``q_d``, ``z1``, ``z2``, and per controller ``y_hat``,
@@ -33,6 +37,7 @@ from controller import arnn, backstepping, pd, rbfnn
 from controller.errors import DimensionError, ParameterError
 from controller.parameters import ParameterSet, table
 from controller.symbolic import ControllerFunctions
+from controller.trajectory import INPUTS as TRAJECTORY_INPUTS
 
 #: The DefaultExperiment of every controller FMU (s): the paper's scenarios' step and stop time, at
 #: which each default closed loop with the plant is stable (the ARNN's limit is about 36 us, the
@@ -75,10 +80,12 @@ _STATE_DESCRIPTIONS = {
 }
 
 
-def _parameter_variables(params: ParameterSet) -> tuple[Variable, ...]:
+def _parameter_variables(params: ParameterSet, names: tuple[str, ...]) -> tuple[Variable, ...]:
     values = params.flat()
     out = []
     for d in table(params.controller):
+        if d.name not in names:
+            continue
         for name in d.fmu_names(params.n, params.m):
             out.append(Variable(name, start=values[name], unit=d.unit, description=d.description,
                                 lower=d.lower, upper=d.upper, lower_strict=d.lower_strict,
@@ -86,21 +93,24 @@ def _parameter_variables(params: ParameterSet) -> tuple[Variable, ...]:
     return tuple(out)
 
 
-def _input_variables(n: int) -> tuple[Variable, ...]:
+def _input_variables(n: int, trajectory: str) -> tuple[Variable, ...]:
     q = [Variable(f"q[{i}]", start=0.0, unit="rad", variability="continuous",
                   description=f"Measured position of joint {i}.") for i in range(1, n + 1)]
     qd = [Variable(f"qd[{i}]", start=0.0, unit="rad/s", variability="continuous",
                    description=f"Measured velocity of joint {i}.") for i in range(1, n + 1)]
-    return tuple(q + qd)
+    desired = [Variable(f"{name}[{i}]", start=0.0, unit=unit, variability="continuous",
+                        description=f"{what} of joint {i}, held over the communication step.")
+               for name, unit, what in TRAJECTORY_INPUTS for i in range(1, n + 1)] if trajectory == "inputs" else []
+    return tuple(q + qd + desired)
 
 
 def _spec(functions: ControllerFunctions, params: ParameterSet) -> ModelSpec:
-    if params.controller != functions.model_identifier or params.n != functions.n or (
+    if params.controller != functions.law or params.n != functions.n or (
             params.m != functions.m):
         raise ParameterError(
             f"parameter set for {params.controller} (n={params.n}, m={params.m}) does not fit "
-            f"{functions.model_identifier} (n={functions.n}, m={functions.m}); build it with "
-            f"ParameterSet.default({functions.model_identifier!r}, n, m)"
+            f"{functions.law} (n={functions.n}, m={functions.m}); build it with "
+            f"ParameterSet.default({functions.law!r}, n, m)"
         )
     n = functions.n
     outputs = []
@@ -114,9 +124,10 @@ def _spec(functions: ControllerFunctions, params: ParameterSet) -> ModelSpec:
                    for name in functions.states)
     return ModelSpec(
         model_identifier=functions.model_identifier,
-        description=_DESCRIPTIONS[functions.model_identifier],
-        parameters=_parameter_variables(params),
-        inputs=_input_variables(n),
+        description=_DESCRIPTIONS[functions.law] + (
+            " The desired trajectory q_d, qd_d, qdd_d is an input." if functions.trajectory == "inputs" else ""),
+        parameters=_parameter_variables(params, functions.parameter_names),
+        inputs=_input_variables(n, functions.trajectory),
         outputs=tuple(outputs),
         states=states,
         ode=functions.ode,
@@ -130,7 +141,8 @@ def _spec(functions: ControllerFunctions, params: ParameterSet) -> ModelSpec:
     )
 
 
-def arnn_spec(n: int = 3, m: int = 5, params: ParameterSet | None = None, servo: bool = False) -> ModelSpec:
+def arnn_spec(n: int = 3, m: int = 5, params: ParameterSet | None = None, servo: bool = False,
+              trajectory: str = "paper") -> ModelSpec:
     """The ARNN controller FMU ``ARNNController`` for ``n`` joints and ``m`` RBF nodes.
 
     Parameters
@@ -143,10 +155,13 @@ def arnn_spec(n: int = 3, m: int = 5, params: ParameterSet | None = None, servo:
     servo
         ``ARNNServoController`` instead: the servo-rate techniques compiled in
         (:mod:`controller.arnn`).
+    trajectory
+        ``"paper"`` (default: the sinusoid of the ``traj_*`` parameters) or ``"inputs"``
+        (``ARNNControllerTrajectoryInputs``: inputs ``q_d, qd_d, qdd_d``, :mod:`controller.trajectory`).
     """
     ident = arnn.SERVO_IDENTIFIER if servo else arnn.MODEL_IDENTIFIER
     params = params or ParameterSet.default(ident, n, m)
-    return _spec(arnn.arnn_functions(n, m, servo=servo), params)
+    return _spec(arnn.arnn_functions(n, m, servo=servo, trajectory=trajectory), params)
 
 
 def arnn_servo_spec() -> ModelSpec:
@@ -164,51 +179,58 @@ def backstepping_servo_spec() -> ModelSpec:
     return backstepping_spec(servo=True)
 
 
-def rbfnn_spec(n: int = 3, m: int = 5, params: ParameterSet | None = None) -> ModelSpec:
-    """The RBFNN baseline FMU ``RBFNNController`` (``m`` lattice levels, ``n m^n`` weights)."""
+def rbfnn_spec(n: int = 3, m: int = 5, params: ParameterSet | None = None,
+               trajectory: str = "paper") -> ModelSpec:
+    """The RBFNN baseline FMU ``RBFNNController`` (``m`` lattice levels, ``n m^n`` weights;
+    ``trajectory`` as in :func:`arnn_spec`)."""
     params = params or ParameterSet.default("RBFNNController", n, m)
-    return _spec(rbfnn.rbfnn_functions(n, m), params)
+    return _spec(rbfnn.rbfnn_functions(n, m, trajectory=trajectory), params)
 
 
-def backstepping_spec(arm=None, params: ParameterSet | None = None, servo: bool = False) -> ModelSpec:
+def backstepping_spec(arm=None, params: ParameterSet | None = None, servo: bool = False,
+                      trajectory: str = "paper") -> ModelSpec:
     """The model-based backstepping FMU ``BacksteppingController`` for ``arm``
     (``servo``: ``BacksteppingServoController``, the saturation compiled in).
 
     ``arm`` defaults to ``plant.paper_arm()``; its ``M, C, G, F`` functions are
-    generated into the FMU.
+    generated into the FMU; ``trajectory`` as in :func:`arnn_spec`.
     """
-    functions = backstepping.backstepping_functions(arm, servo=servo)
-    params = params or ParameterSet.default(functions.model_identifier, functions.n, 1)
+    functions = backstepping.backstepping_functions(arm, servo=servo, trajectory=trajectory)
+    params = params or ParameterSet.default(functions.law, functions.n, 1)
     return _spec(functions, params)
 
 
-def pd_spec(n: int = 3, params: ParameterSet | None = None, servo: bool = False) -> ModelSpec:
-    """The PD baseline FMU ``PDController`` (``servo``: ``PDServoController``, the saturation compiled in)."""
+def pd_spec(n: int = 3, params: ParameterSet | None = None, servo: bool = False,
+            trajectory: str = "paper") -> ModelSpec:
+    """The PD baseline FMU ``PDController`` (``servo``: ``PDServoController``, the saturation compiled
+    in; ``trajectory`` as in :func:`arnn_spec`)."""
     ident = pd.SERVO_IDENTIFIER if servo else pd.MODEL_IDENTIFIER
     params = params or ParameterSet.default(ident, n, 1)
-    return _spec(pd.pd_functions(n, servo=servo), params)
+    return _spec(pd.pd_functions(n, servo=servo, trajectory=trajectory), params)
 
 
-def controller_spec(model_identifier: str, n: int = 3, params: ParameterSet | None = None) -> ModelSpec:
+def controller_spec(model_identifier: str, n: int = 3, params: ParameterSet | None = None,
+                    trajectory: str = "paper") -> ModelSpec:
     """The spec of a controller by its model identifier, for ``n`` joints (``m = 5`` nodes).
 
     ``"BacksteppingController"`` uses the paper's arm, so it needs ``n = 3``;
-    call :func:`backstepping_spec` with another ``arm`` for other arms.
+    call :func:`backstepping_spec` with another ``arm`` for other arms.  ``trajectory`` as in
+    :func:`arnn_spec` (the identifier is the law's, without the ``TrajectoryInputs`` suffix).
     """
     servo = model_identifier.endswith("ServoController")
     if model_identifier in ("ARNNController", "ARNNServoController"):
-        return arnn_spec(n, params=params, servo=servo)
+        return arnn_spec(n, params=params, servo=servo, trajectory=trajectory)
     if model_identifier == "RBFNNController":
-        return rbfnn_spec(n, params=params)
+        return rbfnn_spec(n, params=params, trajectory=trajectory)
     if model_identifier in ("PDController", "PDServoController"):
-        return pd_spec(n, params=params, servo=servo)
+        return pd_spec(n, params=params, servo=servo, trajectory=trajectory)
     if model_identifier in ("BacksteppingController", "BacksteppingServoController"):
         if n != 3:
             raise DimensionError(
                 f"{model_identifier} with the paper arm has n = 3 joints, not {n}; call "
                 "backstepping_spec(arm=...) with an arm of the size you need"
             )
-        return backstepping_spec(params=params, servo=servo)
+        return backstepping_spec(params=params, servo=servo, trajectory=trajectory)
     raise ParameterError(
         f"unknown controller {model_identifier!r}: use one of {sorted(_DESCRIPTIONS)}"
     )

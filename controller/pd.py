@@ -20,7 +20,7 @@ from controller.robust import limit_torque
 from controller.techniques import saturate
 from controller.symbolic import Q_D, TAU, Z1, Z2, ControllerFunctions, Signal, build_functions
 from controller.tracking import backstepping_errors
-from controller.trajectory import desired_trajectory
+from controller.trajectory import reference
 
 MODEL_IDENTIFIER = "PDController"
 SERVO_IDENTIFIER = "PDServoController"
@@ -28,13 +28,12 @@ SERVO_IDENTIFIER = "PDServoController"
 SIGNALS: tuple[Signal, ...] = (TAU, Q_D, Z1, Z2)
 
 
-def law(t, x, u, p, n: int, m: int, servo: bool = False):
-    """``tau = L2 z2 + z1`` on SX symbols (``servo``: the saturation compiled in)."""
+def law(t, x, u, p, n: int, m: int, servo: bool = False, trajectory: str = "paper"):
+    """``tau = L2 z2 + z1`` on SX symbols (``servo``: the saturation compiled in; ``trajectory``:
+    :func:`controller.trajectory.reference`)."""
     P = parameters.split(SERVO_IDENTIFIER if servo else MODEL_IDENTIFIER, p, n, m)
-    q, qd = u[:n], u[n:]
-    q_d, qd_d, qdd_d = desired_trajectory(
-        t, P["traj_offset"], P["traj_amplitude"], P["traj_omega"], P["traj_phase"]
-    )
+    q, qd = u[:n], u[n:2 * n]
+    q_d, qd_d, qdd_d = reference(t, u, P, n, trajectory)
     z1, _, z2, _ = backstepping_errors(q, qd, q_d, qd_d, qdd_d, P["L1"])
     tau_law = P["L2"] * z2 + z1
     if servo:
@@ -43,9 +42,10 @@ def law(t, x, u, p, n: int, m: int, servo: bool = False):
     return casadi.SX(0, 1), {"tau": tau, "q_d": q_d, "z1": z1, "z2": z2}
 
 
-def pd_functions(n: int = 3, servo: bool = False) -> ControllerFunctions:
-    """The PD baseline as CasADi functions for ``n`` joints (no states); ``servo``: ``PDServoController``."""
+def pd_functions(n: int = 3, servo: bool = False, trajectory: str = "paper") -> ControllerFunctions:
+    """The PD baseline as CasADi functions for ``n`` joints (no states); ``servo``: ``PDServoController``;
+    ``trajectory``: ``"paper"`` or ``"inputs"`` (:mod:`controller.trajectory`)."""
     parameters.check_dimensions(n, 1)
     ident = SERVO_IDENTIFIER if servo else MODEL_IDENTIFIER
-    return build_functions(ident, lambda t, x, u, p, n_, m_: law(t, x, u, p, n_, m_, servo), SIGNALS, (),
-                           parameters.size(ident, n, 1), n, 1)
+    return build_functions(ident, lambda t, x, u, p, n_, m_: law(t, x, u, p, n_, m_, servo, trajectory),
+                           SIGNALS, (), parameters.size(ident, n, 1), n, 1, trajectory=trajectory)

@@ -81,7 +81,7 @@ from controller.errors import DimensionError
 from controller.rbf import lattice_gaussian_basis, lattice_size
 from controller.robust import limit_torque, robust_term
 from controller.symbolic import Q_D, TAU, Z1, ControllerFunctions, Signal, build_functions
-from controller.trajectory import desired_trajectory
+from controller.trajectory import reference
 
 MODEL_IDENTIFIER = "RBFNNController"
 
@@ -124,7 +124,7 @@ def network_input(q, offset, scale):
     return (q - offset) / scale
 
 
-def law(t, x, u, p, n: int, m: int):
+def law(t, x, u, p, n: int, m: int, trajectory: str = "paper"):
     """The Lewis-form RBFNN law on SX symbols (see the module docstring).
 
     The torque limit (``tau_limit > 0``) clips ``tau``; ``y_hat`` and
@@ -132,10 +132,8 @@ def law(t, x, u, p, n: int, m: int):
     """
     P = parameters.split(MODEL_IDENTIFIER, p, n, m)
     N = node_count(n, m)
-    q, qd = u[:n], u[n:]
-    q_d, qd_d, qdd_d = desired_trajectory(
-        t, P["traj_offset"], P["traj_amplitude"], P["traj_omega"], P["traj_phase"]
-    )
+    q, qd = u[:n], u[n:2 * n]
+    q_d, qd_d, qdd_d = reference(t, u, P, n, trajectory)
     z1 = q_d - q
     z1_dot = qd_d - qd
     r = z1_dot + P["L1"] * z1
@@ -153,8 +151,11 @@ def law(t, x, u, p, n: int, m: int):
     return xdot, signals
 
 
-def rbfnn_functions(n: int = 3, m: int = 5) -> ControllerFunctions:
-    """The RBFNN baseline as CasADi functions for ``n`` joints and ``m`` lattice levels (``m^n`` nodes)."""
+def rbfnn_functions(n: int = 3, m: int = 5, trajectory: str = "paper") -> ControllerFunctions:
+    """The RBFNN baseline as CasADi functions for ``n`` joints and ``m`` lattice levels (``m^n`` nodes);
+    ``trajectory``: ``"paper"`` or ``"inputs"`` (:mod:`controller.trajectory`)."""
     check_size(n, m)
-    return build_functions(MODEL_IDENTIFIER, law, SIGNALS, state_names(n, m),
-                           parameters.size(MODEL_IDENTIFIER, n, m), n, m)
+    return build_functions(MODEL_IDENTIFIER,
+                           lambda t, x, u, p, n_, m_: law(t, x, u, p, n_, m_, trajectory=trajectory),
+                           SIGNALS, state_names(n, m), parameters.size(MODEL_IDENTIFIER, n, m), n, m,
+                           trajectory=trajectory)

@@ -15,6 +15,7 @@ from typing import Callable
 
 import casadi
 
+from controller import parameters, trajectory as trajectories
 from controller.errors import ControllerError
 
 
@@ -63,6 +64,14 @@ class ControllerFunctions:
         FMU names of the entries of ``x``, in order.
     signals
         The entries of ``y``, in order (``tau`` first).
+    trajectory
+        Where the desired trajectory comes from (:data:`controller.trajectory.TRAJECTORIES`):
+        ``"paper"``, or ``"inputs"`` (``u = (q, qd, q_d, qd_d, qdd_d)``, and ``p`` without the
+        ``traj_*`` parameters).
+    law
+        The law's model identifier, which names its parameter table
+        (:func:`controller.parameters.table`); ``model_identifier`` is the FMU's, the law's
+        with :data:`TRAJECTORY_INPUTS_SUFFIX` for trajectory inputs.
     """
 
     model_identifier: str
@@ -73,6 +82,15 @@ class ControllerFunctions:
     initial_state: casadi.Function
     states: tuple[str, ...]
     signals: tuple[Signal, ...]
+    trajectory: str = "paper"
+    law: str = ""
+
+    @property
+    def parameter_names(self) -> tuple[str, ...]:
+        """The names of the parameter table's entries in ``p`` (``traj_*`` left out for
+        trajectory inputs)."""
+        return tuple(d.name for d in parameters.table(self.law or self.model_identifier)
+                     if self.trajectory == "paper" or d.name not in trajectories.PARAMETERS)
 
     def output_names(self) -> list[str]:
         """FMU names of the entries of ``y``."""
@@ -88,6 +106,27 @@ class ControllerFunctions:
         return out
 
 
+#: The suffix of the model identifier of a controller with trajectory inputs
+#: (``ARNNController`` -> ``ARNNControllerTrajectoryInputs``).
+TRAJECTORY_INPUTS_SUFFIX = "TrajectoryInputs"
+
+
+def _law_parameters(model_identifier: str, p: casadi.SX, n: int, m: int) -> casadi.SX:
+    """The law's full parameter vector from the FMU's ``p`` of a controller with trajectory
+    inputs: the ``traj_*`` entries, absent from ``p``, are 0 (the law does not read them; the
+    servo ARNN's command filter then starts at rest, ``alpha1_c(0) = alpha1_c'(0) = 0``, as no
+    trajectory is known before the first sample)."""
+    entries, k = [], 0
+    for d in parameters.table(model_identifier):
+        length = d.length(n, m)
+        if d.name in trajectories.PARAMETERS:
+            entries += [casadi.SX(0.0)] * length
+        else:
+            entries += [p[k + j] for j in range(length)]
+            k += length
+    return casadi.vertcat(*entries) if entries else casadi.SX(0, 1)
+
+
 def build_functions(
     model_identifier: str,
     law: Callable,
@@ -97,17 +136,32 @@ def build_functions(
     n: int,
     m: int,
     initial_state: Callable | None = None,
+    trajectory: str = "paper",
 ) -> ControllerFunctions:
     """Evaluate ``law`` on SX symbols and wrap it as named CasADi functions.
 
     The states start at zero (the adaptive weights), unless ``initial_state``,
     a function of the SX parameter vector ``p``, gives their start values.
+    ``trajectory = "inputs"`` gives ``u`` the ``3 n`` trajectory inputs after ``q, qd`` and
+    leaves the ``traj_*`` parameters out of ``p`` (:mod:`controller.trajectory`); ``law``
+    then reads the trajectory from ``u``, and the signal ``q_d``, an input then, is no output.
     """
+    trajectories.check(trajectory)
+    law_identifier = model_identifier
     t = casadi.SX.sym("t")
     x = casadi.SX.sym("x", len(states))
-    u = casadi.SX.sym("u", 2 * n)
-    p = casadi.SX.sym("p", n_parameters)
-    xdot, values = law(t, x, u, p, n, m)
+    u = casadi.SX.sym("u", trajectories.input_count(n, trajectory))
+    if trajectory == "paper":
+        p = p_law = casadi.SX.sym("p", n_parameters)
+    else:
+        model_identifier += TRAJECTORY_INPUTS_SUFFIX
+        n_traj = sum(d.length(n, m) for d in parameters.table(law_identifier)
+                     if d.name in trajectories.PARAMETERS)
+        p = casadi.SX.sym("p", n_parameters - n_traj)
+        p_law = _law_parameters(law_identifier, p, n, m)
+    xdot, values = law(t, x, u, p_law, n, m)
+    if trajectory == "inputs":  # the desired position is an input then, not an output as well
+        signals = tuple(s for s in signals if s.name != "q_d")
     missing = [s.name for s in signals if s.name not in values]
     if missing:
         raise ControllerError(f"{model_identifier}: the law gives no value for signals {missing}")
@@ -116,8 +170,9 @@ def build_functions(
     names_in = ["t", "x", "u", "p"]
     ode = casadi.Function(f"{model_identifier}_ode", [t, x, u, p], [xdot], names_in, ["xdot"])
     output = casadi.Function(f"{model_identifier}_output", [t, x, u, p], [y], names_in, ["y"])
-    x0 = casadi.SX.zeros(len(states), 1) if initial_state is None else initial_state(p)
+    x0 = casadi.SX.zeros(len(states), 1) if initial_state is None else initial_state(p_law)
     initial_state = casadi.Function(
         f"{model_identifier}_initial_state", [p], [casadi.densify(x0)], ["p"], ["x0"]
     )
-    return ControllerFunctions(model_identifier, n, m, ode, output, initial_state, states, signals)
+    return ControllerFunctions(model_identifier, n, m, ode, output, initial_state, states, signals,
+                               trajectory, law_identifier)

@@ -1,8 +1,56 @@
-"""The desired joint trajectory the controllers track, with analytic derivatives."""
+"""The desired joint trajectory the controllers track: the paper's sinusoid or inputs.
+
+A controller is built with one of two sources of ``q_d, qd_d, qdd_d`` (:data:`TRAJECTORIES`):
+
+``"paper"`` (the default)
+    The sinusoid of :func:`desired_trajectory`, computed inside the controller from the
+    ``traj_*`` parameters with its analytic derivatives; inside a communication step the time
+    advances, so the reference of every RK4 stage is exact.
+``"inputs"``
+    ``3 n`` more inputs after ``q, qd``: ``q_d[i]``, ``qd_d[i]``, ``qdd_d[i]`` (rad, rad/s,
+    rad/s^2), for a motion planner or any other source.  Like every input of this project's
+    FMUs they are *held* over the communication step (a zero-order hold), not interpolated: the
+    controller samples ``q, qd`` at the communication point ``t_k`` and holds them, so the
+    reference sampled at the same instant keeps the errors ``z1 = q_d - q`` and
+    ``z2 = alpha1 - qd`` of one instant; interpolating it over the step would need the next
+    sample, which a causal master does not have at ``t_k`` (an extrapolation would add an error
+    of its own), and the derivatives the law needs are given explicitly, so nothing is lost by
+    holding.  The ``traj_*`` parameters are then not in the FMU.  Fed the paper's sinusoid,
+    the outputs at a communication point are those of the built-in trajectory bit for bit when
+    the state is the same; the weights of an adaptive law differ by O(h), the time the
+    built-in reference advances inside a step.
+"""
 
 from __future__ import annotations
 
 import casadi
+
+from controller.errors import ParameterError
+
+#: The sources of the desired trajectory (see the module docstring).
+TRAJECTORIES = ("paper", "inputs")
+#: The parameters of the paper's trajectory, absent from a controller with trajectory inputs.
+PARAMETERS = ("traj_offset", "traj_amplitude", "traj_omega", "traj_phase")
+#: The trajectory inputs, each one per joint: (name, unit, what it is).
+INPUTS = (
+    ("q_d", "rad", "Desired position"),
+    ("qd_d", "rad/s", "Desired velocity (the time derivative of q_d)"),
+    ("qdd_d", "rad/s2", "Desired acceleration (the time derivative of qd_d)"),
+)
+
+
+def check(trajectory: str) -> str:
+    """``trajectory`` if it is one of :data:`TRAJECTORIES`, else a :class:`ParameterError`."""
+    if trajectory not in TRAJECTORIES:
+        raise ParameterError(
+            f"trajectory = {trajectory!r}: use 'paper' (the sinusoid of the traj_* parameters) "
+            "or 'inputs' (q_d, qd_d, qdd_d as inputs)")
+    return trajectory
+
+
+def input_count(n: int, trajectory: str) -> int:
+    """Length of a controller's input vector ``u``: ``(q, qd)``, then the trajectory inputs."""
+    return 2 * n + (3 * n if check(trajectory) == "inputs" else 0)
 
 
 def desired_trajectory(
@@ -36,3 +84,12 @@ def desired_trajectory(
     qd_d = amplitude * omega * casadi.cos(arg)
     qdd_d = -amplitude * omega**2 * casadi.sin(arg)
     return q_d, qd_d, qdd_d
+
+
+def reference(t, u, P, n: int, trajectory: str = "paper"):
+    """``q_d, qd_d, qdd_d`` of a law: the paper's sinusoid from the parameters ``P``
+    (:func:`desired_trajectory`), or the held inputs ``u[2n:3n], u[3n:4n], u[4n:5n]``."""
+    if check(trajectory) == "paper":
+        return desired_trajectory(t, P["traj_offset"], P["traj_amplitude"], P["traj_omega"],
+                                  P["traj_phase"])
+    return u[2 * n:3 * n], u[3 * n:4 * n], u[4 * n:5 * n]
