@@ -224,8 +224,13 @@ def build_functions(spec: ModelSpec) -> tuple[dict[str, casadi.Function], dict[s
     # the step (fmu_src.rk4): the closed form of an affine-diagonal law, from scratch and from its
     # time-t values, or the four stages in the runtime's operation order, with and without k1
     dt, half, sixth = sym_kind.sym("dt"), sym_kind.sym("half"), sym_kind.sym("sixth")
-    closed = rk4.is_affine_diagonal(ode)  # as rk4.step_function decides, for the reference
-    if closed and sym_kind is casadi.SX:
+    closed = spec.loop is None and rk4.is_affine_diagonal(ode)  # as rk4.step_function decides
+    if spec.loop is not None:
+        # a closed loop's step is one control period, the generated C of fmu_src.closed_loop over
+        # the plant's and the controller's own steps: no RK4 of ode, nothing handed on
+        k1_out, k1_in, x_next = sym_kind(0, 1), sym_kind.sym("k1", 0), sym_kind(0, 1)
+        x_next_k = x_next
+    elif closed and sym_kind is casadi.SX:
         # the closed form's first-stage values, each distinct one once, are what out hands on
         x_next, stage1, given = rk4.affine_first_stage(ode, t, x, u, p, dt, half, sixth)
         k1_out, k1_in, x_next_k = _first_stage(stage1, given)
@@ -278,7 +283,7 @@ def build_functions(spec: ModelSpec) -> tuple[dict[str, casadi.Function], dict[s
         "rk4k": casadi.Function(f"{mid}_rk4k", [t, x, u, p, c, k1_in, *step_in], [rk4k_c],
                                 [*names, "c", k1_name, *step_names], ["x_next"], cse),
     }
-    if nx > 0:
+    if nx > 0 and spec.loop is None:  # a sampled closed loop is Co-Simulation only
         funs.update(model_exchange_functions(spec, ode, out))
     up = casadi.vertcat(u, p)
     xdot0 = casadi.substitute(xdot, x, x0)

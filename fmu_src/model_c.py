@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 
+from fmu_src.closed_loop import LoopGlue
 from fmu_src.codegen import Generated
 from fmu_src.spec import ModelSpec
 from fmu_src.variables import FmuVariable
@@ -98,7 +99,7 @@ _TEMPLATE = """\
 #pragma GCC diagnostic pop
 #pragma GCC visibility pop
 #endif
-
+{loop_c}
 static const fmu_variable VARIABLES[{n_vars}] = {{
 {rows}
 }};
@@ -132,7 +133,7 @@ static int model_param(const double *p, double *c_p, const fmu_work *work)
     double **out = work->res;
     in[0] = p;
     out[0] = c_p;
-    return {f_param}(in, out, work->iw, work->w, 0);
+    {param_return}
 }}
 
 static int model_hold(const double *u, const double *p, const double *c_p, double *c_u,
@@ -179,24 +180,14 @@ static int model_rk4(double t, const double *x, const double *u, const double *p
                      const double *c, double dt, double half, double sixth, double *x_next,
                      const fmu_work *work)
 {{
-    const double **in = work->arg;
-    double **out = work->res;
-    in[0] = &t; in[1] = x; in[2] = u; in[3] = p; in[4] = c; in[5] = &dt; in[6] = &half;
-    in[7] = &sixth;
-    out[0] = x_next;
-    return {f_rk4}(in, out, work->iw, work->w, 0);
+{rk4_body}
 }}
 
 static int model_rk4k(double t, const double *x, const double *u, const double *p,
                       const double *c, const double *k1, double dt, double half, double sixth,
                       double *x_next, const fmu_work *work)
 {{
-    const double **in = work->arg;
-    double **out = work->res;
-    in[0] = &t; in[1] = x; in[2] = u; in[3] = p; in[4] = c; in[5] = k1; in[6] = &dt;
-    in[7] = &half; in[8] = &sixth;
-    out[0] = x_next;
-    return {f_rk4k}(in, out, work->iw, work->w, 0);
+{rk4k_body}
 }}
 
 static const fmu_output_source Y_SOURCE[{n_y_table}] = {{
@@ -213,6 +204,7 @@ const fmu_model FMU_MODEL = {{
     VARIABLES,
     Y_SOURCE,
     {max_step},
+    {sampled},
     {{{sz_arg}, {sz_res}, {sz_iw}, {sz_w}}},
     model_initial_state,
     model_directional,
@@ -277,11 +269,34 @@ static int model_me_zdot(double t, const double *x, const double *u, const doubl
 """
 
 
+_RK4_BODY = """\
+    const double **in = work->arg;
+    double **out = work->res;
+    in[0] = &t; in[1] = x; in[2] = u; in[3] = p; in[4] = c; in[5] = &dt; in[6] = &half;
+    in[7] = &sixth;
+    out[0] = x_next;
+    return {f_rk4}(in, out, work->iw, work->w, 0);"""
+
+_RK4K_BODY = """\
+    const double **in = work->arg;
+    double **out = work->res;
+    in[0] = &t; in[1] = x; in[2] = u; in[3] = p; in[4] = c; in[5] = k1; in[6] = &dt;
+    in[7] = &half; in[8] = &sixth;
+    out[0] = x_next;
+    return {f_rk4k}(in, out, work->iw, work->w, 0);"""
+
+#: A closed loop's step (fmu_src.closed_loop): one control period; nothing is handed on (n_k1 = 0).
+_LOOP_BODY = """\
+    (void)c; (void)half; (void)sixth;{unused}
+    return cl_period(t, x, u, p, dt, x_next, work);"""
+
+
 def model_c_source(spec: ModelSpec, table: tuple[FmuVariable, ...], generated: Generated,
-                   guid: str) -> str:
-    """The text of ``<id>_model.c``."""
+                   guid: str, loop: LoopGlue | None = None) -> str:
+    """The text of ``<id>_model.c`` (``loop``: the control period of a closed loop,
+    :func:`fmu_src.closed_loop.write_parts`)."""
     mid = spec.model_identifier
-    sz_arg, sz_res, sz_iw, sz_w = generated.work
+    sz_arg, sz_res, sz_iw, sz_w = generated.work if loop is None else loop.work
     names = generated.function_names
     from_kind = {"state": "FMU_FROM_STATE", "input": "FMU_FROM_INPUT", "out": "FMU_FROM_OUT",
                  "loc": "FMU_FROM_LOC"}
@@ -312,8 +327,14 @@ def model_c_source(spec: ModelSpec, table: tuple[FmuVariable, ...], generated: G
         f_out=names["out"],
         f_loc=names["loc"],
         f_f=names["f"],
-        f_rk4=names["rk4"],
-        f_rk4k=names["rk4k"],
+        loop_c=loop.step_c if loop is not None else "",
+        param_return=(f"return {names['param']}(in, out, work->iw, work->w, 0);" if loop is None else
+                      f"if ({names['param']}(in, out, work->iw, work->w, 0)) return 1;\n"
+                      "    return cl_param(p, work);"),
+        rk4_body=(_RK4_BODY.format(f_rk4=names["rk4"]) if loop is None
+                  else _LOOP_BODY.format(unused="")),
+        rk4k_body=(_RK4K_BODY.format(f_rk4k=names["rk4k"]) if loop is None
+                   else _LOOP_BODY.format(unused=" (void)k1;")),
         n_y_table=max(len(sources), 1),
         sources="\n".join(sources) if sources else "    {FMU_FROM_STATE, 0}, /* unused: no outputs */",
         n_p=len(spec.parameters),
@@ -327,6 +348,7 @@ def model_c_source(spec: ModelSpec, table: tuple[FmuVariable, ...], generated: G
         k1_is_xdot=int(generated.k1_is_xdot),
         n_loc=generated.n_loc,
         max_step=_c_double(spec.default_max_internal_step),
+        sampled=int(spec.loop is not None),
         sz_arg=max(sz_arg, 9),
         sz_res=max(sz_res, 2),
         sz_iw=sz_iw,

@@ -29,7 +29,7 @@ import zipfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from fmu_src import codegen, fmi3
+from fmu_src import closed_loop, codegen, fmi3
 from fmu_src.compile import CFLAGS, WIN64_CC, WIN64_CFLAGS, compile_shared, compile_win64, win64_compiler
 from fmu_src.errors import BuildError, Win64Unavailable
 from fmu_src.fmi_headers import FMI2_HEADERS, headers_dir
@@ -50,7 +50,7 @@ RUNTIME_UNITS = ("fmu_runtime.c", "fmu_state.c", "fmu_operations.c")
 #: The packager's modules that write the generated C and the XML (hashed with the spec, so that a
 #: change of the generator rebuilds the FMUs).
 GENERATOR_FILES = ("codegen.py", "rk4.py", "switching.py", "model_c.py", "variables.py",
-                   "model_description.py", "spec.py", "ranges.py")
+                   "model_description.py", "spec.py", "ranges.py", "closed_loop.py")
 
 
 def builds_win64() -> bool:
@@ -96,6 +96,11 @@ def spec_hash(spec: ModelSpec, fmi_version: int = 2) -> str:
     put(repr((spec.default_step, spec.default_stop_time)))
     for fun in (spec.ode, spec.output, spec.initial_state):
         put(fun.serialize())
+    if spec.loop is not None:  # a closed loop: the two models its period steps, and the wiring
+        put(spec.loop.scheme)
+        put(repr((spec.loop.controller_inputs, spec.loop.plant_inputs, spec.loop.held)))
+        for sub in (spec.loop.plant, spec.loop.controller):
+            put(spec_hash(sub, 2))
     for name in RUNTIME_FILES:
         put((C_DIR / name).read_bytes())
     for name in GENERATOR_FILES:
@@ -144,8 +149,9 @@ def write_sources(spec: ModelSpec, work: Path, guid: str, digest: str,
         shutil.copyfile(headers_dir() / name, src / name)
     table = variable_table(spec)
     generated = codegen.generate(spec, src)
-    (src / f"{mid}_model.c").write_text(model_c_source(spec, table, generated, guid))
-    units = [*RUNTIME_UNITS, "fmi2_functions.c", f"{mid}_model.c"]
+    loop = closed_loop.write_parts(spec, src, generated) if spec.loop is not None else None
+    (src / f"{mid}_model.c").write_text(model_c_source(spec, table, generated, guid, loop))
+    units = [*RUNTIME_UNITS, "fmi2_functions.c", f"{mid}_model.c", *(loop.units if loop else ())]
     xml = model_description_xml(
         spec, table, generated, guid,
         generation_tool=f"arnn-cosim fmu_src packager {PACKAGER_VERSION} (spec sha256 {digest})",
@@ -168,8 +174,9 @@ def _write_sources_fmi3(spec: ModelSpec, work: Path, token: str, digest: str) ->
     table = variable_table(spec)
     fmi3.fmi3_arrays(table)  # refuse a table that has no FMI 3.0 form before generating
     generated = codegen.generate(spec, src)
-    (src / f"{mid}_model.c").write_text(model_c_source(spec, table, generated, token))
-    units = [*RUNTIME_UNITS, "fmi3_functions.c", f"{mid}_model.c",
+    loop = closed_loop.write_parts(spec, src, generated) if spec.loop is not None else None
+    (src / f"{mid}_model.c").write_text(model_c_source(spec, table, generated, token, loop))
+    units = [*RUNTIME_UNITS, "fmi3_functions.c", f"{mid}_model.c", *(loop.units if loop else ()),
              *fmi3.write_fmi3_sources(spec, table, generated, src)]
     (src / "buildDescription.xml").write_text(fmi3.build_description_xml(spec, units))
     xml = fmi3.model_description_xml(

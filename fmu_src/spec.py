@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, field
+from typing import Any
 
 import casadi
 
@@ -30,7 +31,7 @@ from fmu_src.ranges import Choice, Range
 #: or 1, an Integer or Enumeration as an integral value).
 TYPES = ("Real", "Integer", "Boolean", "Enumeration")
 
-_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\[[0-9]+(,[0-9]+)*\])?$")
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*(\[[0-9]+(,[0-9]+)*\])?$")
 _IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
@@ -41,7 +42,8 @@ class Variable:
     Parameters
     ----------
     name
-        Structured FMI name, for example ``"q[1]"``, ``"L1[2]"``, ``"W_norm_M"``.
+        Structured FMI name, for example ``"q[1]"``, ``"L1[2]"``, ``"W_norm_M"``, or qualified by
+        the component it belongs to, ``"plant.m[3]"`` (a closed loop, :mod:`fmu_src.closed_loop`).
     start
         Start value (SI units).  Required for parameters and inputs; for
         outputs and states it is informative only (the FMU computes them).
@@ -85,7 +87,8 @@ class Variable:
     def __post_init__(self) -> None:
         if not _NAME.match(self.name):
             raise SpecError(
-                f"variable name {self.name!r} is not a structured FMI name like 'q' or 'q[1]'"
+                f"variable name {self.name!r} is not a structured FMI name like 'q', 'q[1]' or "
+                "'plant.m[1]'"
             )
         if self.start is not None and not math.isfinite(self.start):
             raise SpecError(f"variable {self.name!r} has a non-finite start value {self.start!r}")
@@ -172,6 +175,13 @@ class ModelSpec:
     default_step, default_stop_time
         The ``DefaultExperiment`` (s): a communication step and stop time at which the model's
         default closed loop runs as intended, for tools that honour it.
+    loop
+        ``None`` for a held-input ODE (every model but one kind).  A
+        :class:`fmu_src.closed_loop.ClosedLoop` for the sampled closed loop of a plant and a
+        controller (:func:`fmu_src.closed_loop.closed_loop_spec`): the functions above are then
+        those of the loop at a communication point (``ode`` its derivative between samples,
+        ``output`` its outputs), and the internal step is the loop's control period, taken by the
+        generated C of :mod:`fmu_src.closed_loop`, not by RK4 of ``ode``.
     """
 
     model_identifier: str
@@ -188,6 +198,7 @@ class ModelSpec:
     max_internal_step_reason: str = ""
     default_step: float = 1e-3
     default_stop_time: float = 1.0
+    loop: Any = None
 
     def __post_init__(self) -> None:
         if not _IDENTIFIER.match(self.model_identifier):

@@ -19,6 +19,10 @@ group                       causality        variability / initial
                                              ``rk4`` = 0, ``euler`` = 1)
 ==========================  ===============  ====================================================
 
+A closed loop (``spec.loop``, :mod:`fmu_src.closed_loop`) names its internal step ``h_control``,
+the control period (its internal step is one sample of the loop), and has no ``integrator``: the
+plant and the controller inside take their own RK4 sub-steps.
+
 The C table (``model_c.py``) adds one more row after these, the independent variable ``time``
 (FMI 3.0 value reference of its own; FMI 2.0 has none).
 """
@@ -33,6 +37,9 @@ from fmu_src.spec import ModelSpec, Variable
 
 #: Name of the runtime parameter every FMU gets: the largest internal step (s).
 MAX_STEP_NAME = "max_internal_step"
+
+#: The name of that runtime parameter in a closed loop: the control period.
+H_CONTROL_NAME = "h_control"
 
 #: Name of the runtime parameter every FMU gets: the rule of the internal steps.
 INTEGRATOR_NAME = "integrator"
@@ -78,6 +85,13 @@ class FmuVariable:
 
 def _max_step_variable(spec: ModelSpec) -> Variable:
     reason = spec.max_internal_step_reason or "chosen by the model author"
+    if spec.loop is not None:
+        return Variable(
+            name=H_CONTROL_NAME, start=spec.default_max_internal_step, unit="s",
+            description=("Control period: the controller inside is sampled every h_control, its "
+                         "torque held over the period while the plant and the controller take their "
+                         "own internal steps; a doStep must be a multiple of it. Default: " + reason),
+            lower=0.0, lower_strict=True, variability="tunable")
     return Variable(
         name=MAX_STEP_NAME,
         start=spec.default_max_internal_step,
@@ -146,7 +160,7 @@ def variable_table(spec: ModelSpec) -> tuple[FmuVariable, ...]:
     """
     rows: list[FmuVariable] = []
     for v in (*spec.parameters, *spec.inputs, *spec.outputs, *spec.states):
-        if v.name in (MAX_STEP_NAME, INTEGRATOR_NAME) or v.name.startswith("der("):
+        if v.name in (MAX_STEP_NAME, INTEGRATOR_NAME, H_CONTROL_NAME) or v.name.startswith("der("):
             raise SpecError(
                 f"{spec.model_identifier}: variable name {v.name!r} is reserved by the packager; "
                 "rename it"
@@ -177,5 +191,6 @@ def variable_table(spec: ModelSpec) -> tuple[FmuVariable, ...]:
     for i, v in enumerate(spec.states):
         add("derivative", i, _derivative_variable(v), "local", "continuous", "calculated",
             derivative_of=state_vr[i])
-    add("integrator", 0, _integrator_variable(), "parameter", "tunable", "exact")
+    if spec.loop is None:
+        add("integrator", 0, _integrator_variable(), "parameter", "tunable", "exact")
     return tuple(rows)

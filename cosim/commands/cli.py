@@ -21,6 +21,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "run": ("cosim.commands.run", "run the paper's scenarios: results, metric table and figures"),
     "sweep": ("cosim.commands.sweep", "step-size sensitivity study: convergence order, stability boundary, tables and plots"),
     "export-ssp": ("cosim.commands.export_ssp", "write the coupled plant and ARNN controller as an SSP 1.0 file"),
+    "export-fmu": ("cosim.commands.export_fmu", "build the plant and a controller, closed loop, as one Co-Simulation FMU"),
 }
 
 

@@ -1054,6 +1054,13 @@ static FMU_NOINLINE long long internal_step_count(fmu_instance *inst, double h)
     }
     N = (long long)ceil(ratio * (1.0 - FMU_STEP_GUARD));
     if (N < 1) N = 1;
+    if (FMU_MODEL.sampled && !(fabs((double)N * max_step - h) <= FMU_STEP_GUARD * h)) {
+        fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR,
+                "%s: communicationStepSize = %.16g is not a multiple of h_control = %.16g, the "
+                "period the controller inside is sampled with; take a step of k * h_control, or "
+                "set h_control to a divisor of the step", inst->api->do_step, h, max_step);
+        return 0;
+    }
     inst->n_for_h = h;
     inst->n_for_max_step = max_step;
     inst->n_internal = N;

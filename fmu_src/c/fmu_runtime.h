@@ -174,6 +174,9 @@ typedef struct {
     const fmu_variable *vars;
     const fmu_output_source *y_source;   /* n_y entries */
     double default_max_internal_step;
+    /* 1: a sampled closed loop (fmu_src/closed_loop.py): an internal step is one control period
+       (the row FMU_MAX_STEP is h_control), taken by rk4, and a doStep must be a multiple of it */
+    int sampled;
     fmu_work_size work_size;
     int (*initial_state)(const double *p, double *x0, const fmu_work *work);
     /* Forward directional derivatives: dxdot = J_f (dx, du, dp), dy = J_g (dx, du, dp). */

@@ -1,0 +1,230 @@
+"""The closed-loop FMU (plant and controller in one, ``fmu_src.closed_loop``) against the master.
+
+Its control period calls the plant's and the controller's generated functions as their FMUs'
+runtime does under the master, so its run equals the master's run of the two FMUs bit for bit:
+Gauss-Seidel (the paper's ARNN at 1e-5 s, the servo ARNN at 1 ms with the payload step) and
+Jacobi (the torque the plant receives).  FMU states continue bit for bit, FMI 3.0 computes what
+FMI 2.0 does, a step that is not a multiple of ``h_control`` is refused with a message.
+"""
+
+from __future__ import annotations
+
+from ctypes import byref
+
+import numpy as np
+import pytest
+
+from controller import fmu_spec
+from controller.parameters import ParameterSet
+from controller.servo import servo_parameters
+from cosim import CoSimulation
+from cosim.experiments.experiment import model_spec
+from cosim.master.connections import connect_vectors
+from cosim.master.events import ParameterEvent
+from fmu_src.closed_loop import closed_loop_spec
+from fmu_src.errors import SpecError
+from tests.shared_fmus import build_test_fmu
+
+fmpy = pytest.importorskip("fmpy")
+import fmpy.validation  # noqa: E402
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, defaultCallbacks  # noqa: E402
+
+N = 3
+MEASURED = [f"{b}[{i}]" for b in ("q", "qd") for i in range(1, N + 1)]
+TAU = [f"tau[{i}]" for i in range(1, N + 1)]
+CONNECTIONS = connect_vectors("plant", "controller", ["q", "qd"], N) + connect_vectors("controller", "plant", ["tau"], N)
+
+
+def _fmus(controller_spec, scheme="gauss-seidel"):
+    plant = model_spec("ManipulatorPlant")
+    return (build_test_fmu(plant), build_test_fmu(controller_spec),
+            build_test_fmu(closed_loop_spec(plant, controller_spec, scheme=scheme)))
+
+
+@pytest.fixture(scope="module")
+def arnn():
+    return _fmus(model_spec("ARNNController"))
+
+
+@pytest.fixture(scope="module")
+def pd_jacobi():
+    return _fmus(model_spec("PDController"), "jacobi")
+
+
+def _servo_spec(h):
+    ps = ParameterSet.default("ARNNServoController").replace(**servo_parameters(h, controller="ARNNServoController"))
+    return fmu_spec.arnn_spec(servo=True, params=ps)
+
+
+def master_run(plant, controller, h, t_stop, scheme="gauss-seidel", events=()):
+    """q, qd and the torque the plant receives, every communication point, from the master."""
+    with CoSimulation({"plant": plant, "controller": controller}, CONNECTIONS) as sim:
+        r = sim.run(h=h, t_stop=t_stop, scheme=scheme, record=[f"plant.{v}" for v in MEASURED + TAU],
+                    events=events)
+    assert r.divergence is None
+    return np.column_stack([r[f"plant.{v}"] for v in MEASURED + TAU])
+
+
+class Loop:
+    """The closed-loop FMU in FMPy's FMI 2.0 slave, its log captured."""
+
+    def __init__(self, path, h, t_stop=None, name="loop"):
+        self.md = fmpy.read_model_description(str(path))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.messages: list[str] = []
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(
+            lambda c, i, s, cat, msg: self.messages.append(msg.decode("utf-8", "replace")))
+        self._callbacks.allocateMemory = defaultCallbacks.allocateMemory
+        self._callbacks.freeMemory = defaultCallbacks.freeMemory
+        from fmpy.logging import addLoggerProxy
+
+        addLoggerProxy(byref(self._callbacks))
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=fmpy.extract(str(path)),
+                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
+        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        self.fmu.setupExperiment(startTime=0.0, stopTime=t_stop)
+        self.set({"h_control": h})
+        self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+        self.h = h
+
+    def set(self, values):
+        self.fmu.setReal([self.vr[k] for k in values], list(values.values()))
+
+    def get(self, names):
+        return np.array(self.fmu.getReal([self.vr[k] for k in names]))
+
+    def run(self, k0, k1, changes=None):
+        """Rows of q, qd, tau at the points k0 .. k1 (steps k0 .. k1 - 1 taken)."""
+        rows = []
+        for k in range(k0, k1 + 1):
+            if changes and k in changes:
+                self.set(changes[k])
+            rows.append(self.get(MEASURED + TAU))
+            if k < k1:
+                self.fmu.doStep(k * self.h, self.h)
+        return np.array(rows)
+
+    def close(self):
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+
+
+def loop_run(path, h, t_stop, changes=None):
+    loop = Loop(path, h, t_stop)
+    try:
+        return loop.run(0, round(t_stop / h), changes)
+    finally:
+        loop.close()
+
+
+def test_arnn_loop_fmu_equals_the_master_gauss_seidel_run_bit_for_bit(arnn):
+    plant, controller, loop = arnn
+    expected = master_run(plant, controller, 1e-5, 0.05)
+    np.testing.assert_array_equal(loop_run(loop, 1e-5, 0.05), expected)
+
+
+def test_servo_arnn_loop_fmu_equals_the_master_at_1_ms_with_the_payload_step(tmp_path):
+    plant, controller, loop = _fmus(_servo_spec(1e-3))
+    h, t_stop, k_payload = 1e-3, 2.0, 1000
+    expected = master_run(plant, controller, h, t_stop,
+                          events=[ParameterEvent(k_payload * h, "plant", "payload", 1.6)])
+    got = loop_run(loop, h, t_stop, {k_payload: {"plant.payload": 1.6}})
+    np.testing.assert_array_equal(got, expected)
+    # the step changed the run: without it the two differ after 1 s
+    assert not np.array_equal(loop_run(loop, h, t_stop)[k_payload + 10:], got[k_payload + 10:])
+
+
+def test_jacobi_loop_fmu_equals_the_master_jacobi_run_bit_for_bit(pd_jacobi):
+    plant, controller, loop = pd_jacobi
+    expected = master_run(plant, controller, 1e-4, 0.5, scheme="jacobi")
+    np.testing.assert_array_equal(loop_run(loop, 1e-4, 0.5), expected)
+    assert not np.array_equal(expected, master_run(plant, controller, 1e-4, 0.5))  # Jacobi is not GS
+
+
+def test_loop_fmus_validate_and_fmi3_computes_what_fmi2_does(arnn, fmu_cache):
+    assert fmpy.validation.validate_fmu(str(arnn[2])) == []
+    plant = model_spec("ManipulatorPlant")
+    spec = closed_loop_spec(plant, model_spec("PDController"))
+    from fmu_src import build_fmu
+
+    fmi2 = build_test_fmu(spec)
+    fmi3 = build_fmu(spec, fmu_cache / "fmi3", fmi_version=3)
+    assert fmpy.validation.validate_fmu(str(fmi3)) == []
+    a = fmpy.simulate_fmu(str(fmi2), stop_time=0.02, step_size=1e-5, output_interval=1e-5,
+                          output=MEASURED + TAU)
+    b = fmpy.simulate_fmu(str(fmi3), stop_time=0.02, step_size=1e-5, output_interval=1e-5,
+                          output=["q", "qd", "tau"])
+    np.testing.assert_array_equal(np.column_stack([a[v] for v in MEASURED + TAU]),
+                                  np.column_stack([b["q"], b["qd"], b["tau"]]))
+
+
+def test_loop_fmu_names_every_parameter_and_signal(arnn):
+    md = fmpy.read_model_description(str(arnn[2]))
+    by = {v.name: v for v in md.modelVariables}
+    for name in ("plant.m[3]", "plant.payload", "controller.L2[1]", "controller.k_M",
+                 "h_control", "plant.max_internal_step", "controller.max_internal_step"):
+        assert by[name].causality == "parameter", name
+    for name in (*MEASURED, *TAU):
+        assert by[name].causality == "output", name
+    for name in ("controller.z1[1]", "controller.z2[3]", "controller.W_norm_M", "plant.energy"):
+        assert by[name].causality == "local", name
+    assert by["plant.payload"].variability == "tunable"
+    assert "integrator" not in by and "max_internal_step" not in by
+
+
+def test_state_get_set_and_serialisation_continue_bit_for_bit(arnn):
+    h = 1e-5
+    loop = Loop(arnn[2], h)
+    other = Loop(arnn[2], h, name="other")
+    try:
+        loop.run(0, 200)
+        state = loop.fmu.getFMUstate()
+        blob = loop.fmu.serializeFMUstate(state)
+        first = loop.run(200, 700)
+        loop.set({"controller.max_internal_step": 1e-6})  # moved on: another state
+        loop.fmu.setFMUstate(state)
+        np.testing.assert_array_equal(loop.run(200, 700), first)
+        other.fmu.setFMUstate(other.fmu.deSerializeFMUstate(blob))
+        np.testing.assert_array_equal(other.run(200, 700), first)
+        loop.fmu.freeFMUstate(state)
+    finally:
+        loop.close()
+        other.close()
+
+
+def test_a_step_of_several_periods_and_a_step_that_is_not_a_multiple(arnn):
+    h = 1e-5
+    single, multi = Loop(arnn[2], h), Loop(arnn[2], h, name="multi")
+    try:
+        single.run(0, 100)
+        multi.fmu.doStep(0.0, 100 * h)  # 100 control periods (fmpy raises on a status other than OK)
+        # the periods of one doStep start at t + j (100 h) / 100, a few ulp from the k h of single
+        # steps, and the controller reads its time: agreement to rounding, not bit for bit
+        np.testing.assert_allclose(multi.get(MEASURED + TAU), single.get(MEASURED + TAU),
+                                   rtol=1e-12, atol=1e-12)
+        with pytest.raises(Exception, match="status 3"):  # fmi2Error
+            multi.fmu.doStep(100 * h, 2.5 * h)
+        assert any("not a multiple of h_control" in m for m in multi.messages), multi.messages[-3:]
+    finally:
+        single.close()
+        multi.fmu.freeInstance()
+
+
+def test_a_loop_whose_controller_measures_what_the_plant_does_not_hold_is_refused():
+    plant = model_spec("ManipulatorPlant")
+    ctrl = model_spec("PDController")
+    with pytest.raises(SpecError, match="scheme"):
+        closed_loop_spec(plant, ctrl, scheme="newton")
+    with pytest.raises(SpecError, match="closed loop is made of two models"):
+        closed_loop_spec(closed_loop_spec(plant, ctrl), ctrl)
+
+
+def test_export_fmu_refuses_unknown_names_with_what_to_give(capsys):
+    from cosim.commands.cli import main
+
+    assert main(["export-fmu", "--controller", "foo"]) != 0
+    assert "give one of arnn" in capsys.readouterr().err
+    assert main(["export-fmu", "--arm", "missing.urdf"]) != 0
+    assert "no such URDF file" in capsys.readouterr().err
