@@ -29,7 +29,11 @@ without the fixed cost of a run.  Loops:
   ``controller.fmu_spec.arnn_spec(6)``, 420 weights), reported beside ``arnn`` as a ratio;
 * ``arnn_fmi3``, ``pd_fmi3``: the ``arnn`` and ``pd`` loops with the FMI 3.0 FMUs of the same
   models (the compiled loop then calls ``fmi3GetFloat64``, ``fmi3SetFloat64``, ``fmi3DoStep``),
-  reported as a ratio to the FMI 2.0 loop.
+  reported as a ratio to the FMI 2.0 loop;
+* ``arnn_one``, ``pd_one``: the same loops as one FMU (:mod:`fmu_src.closed_loop`, plant and
+  controller inside, ``h_control = h``), the only member of the master, recording the same
+  signals under its names (``q[1]``, ``tau[1]``, ``controller.z1[1]``): its run is the two-FMU
+  run bit for bit, so the ratio to ``arnn`` and ``pd`` is what the exchange between two FMUs costs.
 
 Wall time.  In this process (no valgrind), the default ARNN loop (``stepper="fast"``) and the
 project's monolithic sampled reference (:class:`cosim.master.reference.SampledReference`, CasADi JIT)
@@ -69,6 +73,8 @@ def _loops(n6: bool) -> dict[str, dict]:
         "arnn_fmi3": {"controller": "ARNNController", "n": 3, "integrator": None, "fmi": 3},
         "pd_fmi3": {"controller": "PDController", "n": 3, "integrator": None, "fmi": 3},
     }
+    loops["arnn_one"] = {"controller": "ARNNController", "n": 3, "integrator": None, "fmi": 2, "one_fmu": True}
+    loops["pd_one"] = {"controller": "PDController", "n": 3, "integrator": None, "fmi": 2, "one_fmu": True}
     if n6:
         loops["arnn6"] = {"controller": "ARNNController", "n": 6, "integrator": None, "fmi": 2}
     return loops
@@ -98,6 +104,11 @@ def build(loops: dict[str, dict], fmu_dir: Path) -> dict[str, dict[str, str]]:
         plant, ctrl = _specs(cfg["controller"], cfg["n"])
         version = cfg.get("fmi", 2)
         sub = fmu_dir / f"n{cfg['n']}" / f"fmi{version}"
+        if cfg.get("one_fmu"):
+            from fmu_src.closed_loop import closed_loop_spec
+
+            out[key] = {"robot": str(build_fmu(closed_loop_spec(plant, ctrl), sub, fmi_version=version))}
+            continue
         out[key] = {"plant": str(build_fmu(plant, sub, fmi_version=version)),
                     "controller": str(build_fmu(ctrl, sub, fmi_version=version))}
     return out
@@ -108,6 +119,10 @@ def _simulation(cfg: dict, fmus: dict[str, str]):
     from cosim.experiments.scenarios import disturbance_parameters, loop_connections
 
     n = cfg["n"]
+    if cfg.get("one_fmu"):  # the closed-loop FMU alone: its parameters under plant.<name>
+        params = {f"plant.{k}": v for k, v in disturbance_parameters(True, n=n).items()}
+        return CoSimulation({"robot": fmus["robot"]}, [], {"robot": {**params, "h_control": H}},
+                            stepper="fast"), n
     params = {"plant": disturbance_parameters(True, n=n), "controller": {}}
     if cfg["integrator"] is not None:
         params["plant"]["integrator"] = int(cfg["integrator"])
@@ -116,9 +131,22 @@ def _simulation(cfg: dict, fmus: dict[str, str]):
                         loop_connections(n), params, stepper="fast"), n
 
 
+def _one_fmu_name(name: str) -> str:
+    """A two-FMU record name as the closed-loop FMU ``robot`` calls it: ``plant.q[1]`` ->
+    ``robot.q[1]``, ``controller.tau[1]`` -> ``robot.tau[1]``, ``controller.z1[1]`` ->
+    ``robot.controller.z1[1]``."""
+    inst, var = name.split(".", 1)
+    top = (inst == "plant" and var.split("[")[0] in ("q", "qd")) or (inst == "controller" and var.startswith("tau["))
+    return f"robot.{var}" if top else f"robot.{name}"
+
+
 def _record(sim, n: int) -> list[str]:
     from cosim.experiments.experiment import record_for
+    from cosim.experiments.scenarios import record_names
 
+    if "robot" in sim.files:
+        have = {f"robot.{v}" for v in sim.variables("robot")}
+        return [r for r in map(_one_fmu_name, record_names(n)) if r in have]
     return record_for(sim, n)
 
 
@@ -241,6 +269,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"n = 6: arnn6 = {per['arnn6']:.0f} instr/step, {per['arnn6'] / per['arnn']:.2f} x n = 3")
     print(f"FMI 3.0: arnn_fmi3 = {per['arnn_fmi3']:.0f} instr/step ({per['arnn_fmi3'] / per['arnn']:.3f} x FMI 2.0), "
           f"pd_fmi3 = {per['pd_fmi3']:.0f} instr/step ({per['pd_fmi3'] / per['pd']:.3f} x FMI 2.0)")
+    print(f"one FMU: arnn_one = {per['arnn_one']:.0f} instr/step ({per['arnn_one'] / per['arnn']:.3f} x two FMUs), "
+          f"pd_one = {per['pd_one']:.0f} instr/step ({per['pd_one'] / per['pd']:.3f} x two FMUs)")
     print(f"arnn = {per['arnn']:.0f} instr/step, pd = {per['pd']:.0f} instr/step, "
           f"arnn_euler = {per['arnn_euler']:.0f} instr/step")
     return 0

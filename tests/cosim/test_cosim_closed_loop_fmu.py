@@ -228,3 +228,19 @@ def test_export_fmu_refuses_unknown_names_with_what_to_give(capsys):
     assert "give one of arnn" in capsys.readouterr().err
     assert main(["export-fmu", "--arm", "missing.urdf"]) != 0
     assert "no such URDF file" in capsys.readouterr().err
+
+
+def test_the_master_runs_the_loop_fmu_as_one_member(arnn):
+    """No connections, one instance: the master's compiled loop steps it as FMPy's slave does."""
+    h, t_stop = 1e-5, 0.01
+    with CoSimulation({"robot": arnn[2]}, [], {"robot": {"h_control": h, "plant.d_amp[1]": 0.5}},
+                      stepper="fast") as sim:
+        r = sim.run(h=h, t_stop=t_stop, record=[f"robot.{v}" for v in MEASURED + TAU])
+    assert r.metadata["stepper"] == "fast"
+    loop = Loop(arnn[2], h, t_stop)
+    try:
+        loop.set({"plant.d_amp[1]": 0.5})
+        expected = loop.run(0, round(t_stop / h))
+    finally:
+        loop.close()
+    np.testing.assert_array_equal(np.column_stack([r[f"robot.{v}"] for v in MEASURED + TAU]), expected)
