@@ -40,6 +40,7 @@ there too.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -113,7 +114,8 @@ def _qualified(prefix: str, v: Variable, **changes) -> Variable:
 
 
 def closed_loop_spec(plant: ModelSpec, controller: ModelSpec, scheme: str = "gauss-seidel",
-                     model_identifier: str | None = None, description: str | None = None) -> ModelSpec:
+                     model_identifier: str | None = None, description: str | None = None,
+                     input_limits: Mapping[str, tuple[float, float]] | None = None) -> ModelSpec:
     """The spec of the FMU of ``plant`` controlled by ``controller`` (module docstring).
 
     Parameters
@@ -130,6 +132,11 @@ def closed_loop_spec(plant: ModelSpec, controller: ModelSpec, scheme: str = "gau
         (``...LoopJacobi`` for Jacobi).
     description
         Default: the two descriptions.
+    input_limits
+        Input name -> ``(lower, upper)``: the range of that input of the loop (for example the
+        joint limits of the arm for the desired positions ``q_d[i]``); the FMU refuses a value
+        outside it with an error naming the input and the range, so a trajectory beyond the
+        limits is reported, never followed.
 
     Raises
     ------
@@ -167,6 +174,14 @@ def closed_loop_spec(plant: ModelSpec, controller: ModelSpec, scheme: str = "gau
         else:
             plant_inputs.append(("input", len(inputs)))
             inputs.append(v)
+    limits = dict(input_limits or {})
+    unknown = sorted(set(limits) - {v.name for v in inputs})
+    if unknown:
+        raise SpecError(f"{mid}: input_limits names {unknown}, which are not inputs of the loop "
+                        f"({[v.name for v in inputs]})")
+    inputs = [replace(v, lower=float(limits[v.name][0]), upper=float(limits[v.name][1]),
+                      description=f"{v.description} Limited to [{limits[v.name][0]:g}, {limits[v.name][1]:g}].")
+              if v.name in limits else v for v in inputs]
     if not any(kind == "controller" for kind, _ in plant_inputs):
         raise SpecError(f"{mid}: no controller output feeds a plant input (names such as 'tau[1]' "
                         "must match)")

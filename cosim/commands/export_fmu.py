@@ -12,12 +12,15 @@ parameter under its own name (``plant.m[3]``, ``controller.L2[1]``), outputs ``q
 is the paper's, a named robot of ``plant.robot`` or a URDF file (``--arm``); the controller any of
 :mod:`cosim.registry`, built for the arm's number of joints.  The FMU goes into ``--fmu-dir``
 (default ``build/fmus``, ``build/fmus3`` for FMI 3.0), cached by spec hash like every FMU there;
+with ``--trajectory inputs`` and an arm with position limits (a URDF arm), a desired position
+``q_d[i]`` beyond joint ``i``'s limits is refused by the FMU with an error naming it;
 an FMU there that arnn-cosim did not build is never overwritten (:mod:`cosim.commands.fmu_folder`).
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import re
 from pathlib import Path
 
@@ -96,7 +99,11 @@ def loop_spec(controller: str, arm: str = "paper", trajectory: str = "paper", sc
                 + ("Jacobi" if scheme == "jacobi" else ""))
         if not re.match(r"^[A-Za-z_]", name):
             name = "Loop" + name
-    return closed_loop_spec(plant_spec, ctrl, scheme=scheme, model_identifier=name)
+    limits = {}
+    if trajectory == "inputs" and arm != "paper":  # a desired position beyond a joint limit is refused
+        limits = {f"q_d[{i}]": (j.lower, j.upper) for i, j in enumerate(chain.joints, start=1)
+                  if math.isfinite(j.lower) and math.isfinite(j.upper)}
+    return closed_loop_spec(plant_spec, ctrl, scheme=scheme, model_identifier=name, input_limits=limits)
 
 
 def main(args: argparse.Namespace) -> int:

@@ -244,3 +244,58 @@ def test_the_master_runs_the_loop_fmu_as_one_member(arnn):
     finally:
         loop.close()
     np.testing.assert_array_equal(np.column_stack([r[f"robot.{v}"] for v in MEASURED + TAU]), expected)
+
+
+def test_a_desired_position_beyond_its_limit_is_refused_with_its_name(fmu_cache):
+    spec = closed_loop_spec(model_spec("ManipulatorPlant"), fmu_spec.pd_spec(trajectory="inputs"),
+                            input_limits={"q_d[2]": (-0.5, 0.5)})
+    loop = Loop(build_test_fmu(spec), 1e-3)
+    try:
+        loop.set({"q_d[2]": 0.4})
+        with pytest.raises(Exception, match="status 3"):
+            loop.set({"q_d[2]": 0.6})
+        assert any("q_d[2]" in m and "0.5" in m for m in loop.messages), loop.messages[-3:]
+    finally:
+        loop.fmu.freeInstance()
+    with pytest.raises(SpecError, match="not inputs of the loop"):
+        closed_loop_spec(model_spec("ManipulatorPlant"), model_spec("PDController"), input_limits={"q_d[1]": (-1, 1)})
+
+
+def test_driven_by_a_spline_the_loop_tracks_it_as_the_builtin_trajectory_is_tracked():
+    """The servo ARNN at 1 ms as one FMU with trajectory inputs, fed a cubic spline through
+    samples of another path every 0.2 s (values and the spline's own derivatives), tracks it as
+    closely as the same loop tracks its built-in sinusoid: the RMS of z1 = q_d - q over the last
+    two seconds within a factor of two (both are set by the same gains and sampling period;
+    measured 2.14e-3 rad for the spline, 2.30e-3 rad for the sinusoid)."""
+    from scipy.interpolate import CubicSpline
+
+    h, t_stop = 1e-3, 5.0
+    design = servo_parameters(h, controller="ARNNServoController")
+    ps = ParameterSet.default("ARNNServoController").replace(**design)
+    plant = model_spec("ManipulatorPlant")
+    builtin = build_test_fmu(closed_loop_spec(plant, fmu_spec.arnn_spec(servo=True, params=ps)))
+    inputs = build_test_fmu(closed_loop_spec(plant, fmu_spec.arnn_spec(servo=True, params=ps,
+                                                                       trajectory="inputs")))
+    knots = np.arange(0.0, t_stop + 0.4, 0.2)
+    path = np.column_stack([0.8 * np.sin(1.2 * knots) * np.exp(-0.05 * knots),
+                            0.4 * np.sin(1.7 * knots + 0.5) - 0.2, 0.6 * np.cos(0.9 * knots) - 0.6])
+    spline = CubicSpline(knots, path, bc_type="clamped")
+    z1 = [f"controller.z1[{i}]" for i in range(1, N + 1)]
+    desired = [f"{b}[{i}]" for b in ("q_d", "qd_d", "qdd_d") for i in range(1, N + 1)]
+    errors = {}
+    for key, path_fmu in (("builtin", builtin), ("spline", inputs)):
+        loop = Loop(path_fmu, h, t_stop)
+        rows = []
+        try:
+            for k in range(round(t_stop / h)):
+                t = k * h
+                if key == "spline":
+                    loop.set(dict(zip(desired, np.concatenate([spline(t), spline(t, 1), spline(t, 2)]))))
+                    assert np.allclose(loop.get(z1), spline(t) - loop.get(MEASURED[:N]), rtol=0, atol=1e-15)
+                rows.append(loop.get(z1))
+                loop.fmu.doStep(t, h)
+        finally:
+            loop.close()
+        tail = np.array(rows)[round(3.0 / h):]
+        errors[key] = float(np.sqrt(np.mean(tail ** 2)))
+    assert 0.0 < errors["spline"] <= 2.0 * errors["builtin"], errors
