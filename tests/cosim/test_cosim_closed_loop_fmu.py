@@ -10,6 +10,7 @@ FMI 2.0 does, a step that is not a multiple of ``h_control`` is refused with a m
 from __future__ import annotations
 
 from ctypes import byref
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -299,3 +300,113 @@ def test_driven_by_a_spline_the_loop_tracks_it_as_the_builtin_trajectory_is_trac
         tail = np.array(rows)[round(3.0 / h):]
         errors[key] = float(np.sqrt(np.mean(tail ** 2)))
     assert 0.0 < errors["spline"] <= 2.0 * errors["builtin"], errors
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("version", [2, 3])
+def test_loop_fmu_life_cycles_leak_nothing_under_valgrind(tmp_path, fmu_cache, version):
+    """The runtime's life-cycle driver (tests/fmu_src/c/lifecycle_driver.c: a refused token, a
+    refused NaN input, steps of 1e-3 s = 100 periods, directional derivatives, FMU states and a
+    corrupted blob) under memcheck, on the PD loop with trajectory inputs (the driver sets the
+    first input array)."""
+    import shutil
+    import subprocess
+    import zipfile
+
+    from fmu_src import build_fmu
+    from fmu_src.fmi_headers import headers_dir
+
+    if shutil.which("valgrind") is None:
+        pytest.skip("valgrind is not installed (apt-get install valgrind): the leak test needs memcheck")
+    driver = tmp_path / "lifecycle_driver"
+    source = Path(__file__).resolve().parents[1] / "fmu_src" / "c" / "lifecycle_driver.c"
+    subprocess.run(["gcc", "-std=c99", "-O1", "-g", "-Wall", "-Wextra", "-Werror", "-I", str(headers_dir()),
+                    str(source), "-o", str(driver), "-ldl", "-lm"], check=True)
+    spec = closed_loop_spec(model_spec("ManipulatorPlant"), fmu_spec.pd_spec(trajectory="inputs"))
+    fmu = build_fmu(spec, fmu_cache / f"fmi{version}", fmi_version=version)
+    where = tmp_path / "fmu"
+    zipfile.ZipFile(fmu).extractall(where)
+    md = fmpy.read_model_description(str(fmu))
+    by = {v.name: v for v in md.modelVariables}
+    folder = "linux64" if version == 2 else "x86_64-linux"
+    first_in, first_out = ("q_d[1]", "q[1]") if version == 2 else ("q_d", "q")
+    n_x = len(spec.states)
+    cycles = 100
+    proc = subprocess.run(
+        ["valgrind", "--tool=memcheck", "--leak-check=full", "--show-leak-kinds=all", "--errors-for-leak-kinds=all",
+         "--error-exitcode=99", str(driver), str(version), "cs",
+         str(where / "binaries" / folder / f"{spec.model_identifier}.so"), md.guid,
+         str(by[first_in].valueReference), str(N), str(by[first_out].valueReference), str(N), str(n_x), "0",
+         str(cycles)], capture_output=True, text=True, timeout=1200)
+    assert proc.returncode == 0, proc.stdout + proc.stderr[-3000:]
+    assert f"cycles={cycles} live_blocks=0 errors_logged={3 * cycles}" in proc.stdout, proc.stdout
+    assert "ERROR SUMMARY: 0 errors" in proc.stderr and "All heap blocks were freed" in proc.stderr
+
+
+def _container(plant_fmu, controller_fmu, h, folder):
+    """FMPy's container FMU of the two FMUs (``fmpy.container_fmu``, FMI 3.0): outputs q, qd, tau,
+    connections plant -> controller first (its fixed internal step then runs them in
+    Gauss-Seidel order), and the fix it needs: the FMI 2.0 components' connections are typed
+    ``Real`` in its ``container.json``, which its runtime instantiates only as ``Float64``.
+    Its limits, beside the loop FMU: a fixed internal step, no FMU state, no directional
+    derivatives, only the variables mapped here, Co-Simulation only, and a modelDescription
+    without ModelStructure (``fmpy validate`` reports those two problems)."""
+    import json
+    import shutil
+    import uuid
+    import zipfile
+
+    from fmpy.container_fmu import Configuration
+    from fmpy.container_fmu.cli import create_container_fmu
+    from fmpy.container_fmu.config import Component, Connection
+    from fmpy.model_description import CoSimulation as CoSimulationType
+    from fmpy.model_description import ModelDescription, ModelVariable
+
+    plant = Component("plant", Path(plant_fmu), fmpy.read_model_description(str(plant_fmu)))
+    ctrl = Component("controller", Path(controller_fmu), fmpy.read_model_description(str(controller_fmu)))
+    pv = {v.name: v for v in plant.modelDescription.modelVariables}
+    cv = {v.name: v for v in ctrl.modelDescription.modelVariables}
+    md = ModelDescription(fmiVersion="3.0", modelName="container", instantiationToken="{" + str(uuid.uuid4()) + "}")
+    md.coSimulation = CoSimulationType(modelIdentifier="container_fmu")
+    md.coSimulation.fixedInternalStepSize = h
+    md.modelVariables.append(ModelVariable(name="time", type="Float64", causality="independent",
+                                           variability="continuous"))
+    mappings = {}
+    for name in MEASURED + TAU:
+        v = ModelVariable(name=name, type="Float64", causality="output", variability="continuous",
+                          initial="calculated")
+        md.modelVariables.append(v)
+        mappings[v] = [(plant, pv[name])] if name in MEASURED else [(ctrl, cv[name])]
+    connections = [Connection(plant, [pv[v] for v in MEASURED], ctrl, [cv[v] for v in MEASURED]),
+                   Connection(ctrl, [cv[v] for v in TAU], plant, [pv[v] for v in TAU])]
+    unzip = folder / "unzip"
+    unzip.mkdir(parents=True)
+    raw = folder / "raw.fmu"
+    create_container_fmu(Configuration(parallelDoStep=False, modelDescription=md, components=[plant, ctrl],
+                                       connections=connections, variableMappings=mappings), unzip, raw)
+    fixed = folder / "Container.fmu"
+    with zipfile.ZipFile(raw) as zin, zipfile.ZipFile(fixed, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "resources/container.json":
+                config = json.loads(data)
+                assert {c["variableType"] for c in config["connections"]} == {"Real"}
+                for c in config["connections"]:
+                    c["variableType"] = "Float64"
+                data = json.dumps(config).encode()
+            zout.writestr(item, data)
+    shutil.rmtree(unzip)
+    return fixed
+
+
+@pytest.mark.parametrize("controller, h, t_stop", [("PDController", 5e-4, 0.5), ("ARNNController", 1e-5, 0.02)])
+def test_fmpy_container_of_the_two_fmus_agrees_with_the_master_and_the_loop_fmu(tmp_path, controller, h, t_stop):
+    plant_fmu, controller_fmu, loop = _fmus(model_spec(controller))
+    container = _container(plant_fmu, controller_fmu, h, tmp_path)
+    problems = fmpy.validation.validate_fmu(str(container))
+    assert len(problems) == 2 and all("ModelStructure" in p for p in problems), problems
+    r = fmpy.simulate_fmu(str(container), stop_time=t_stop, step_size=h, output_interval=h,
+                          output=MEASURED + TAU, validate=False)
+    from_container = np.column_stack([r[v] for v in MEASURED + TAU])
+    np.testing.assert_array_equal(from_container, master_run(plant_fmu, controller_fmu, h, t_stop))
+    np.testing.assert_array_equal(from_container, loop_run(loop, h, t_stop))
