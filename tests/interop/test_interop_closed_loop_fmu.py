@@ -1,0 +1,51 @@
+"""The closed-loop FMU (the plant and the ARNN in one, ``fmu_src.closed_loop``) alone in libcosim
+and Ecos, against this project's master running it alone.
+
+Alone it has no connections, so the tools' Jacobi order does not matter: each runs the loop
+inside the FMU, and the tools differ from the master only in the step they pass (libcosim
+converts integer nanoseconds, Ecos passes h), which the runtime takes as the same grid step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from interop_setup import H_LOOP, N, assert_same, model_spec
+from tool_drivers import run_ecos, run_libcosim
+
+N_STEPS = 2000
+RECORD = ([f"robot.{b}[{i}]" for b in ("q", "qd", "tau") for i in range(1, N + 1)]
+          + [f"robot.controller.z1[{i}]" for i in range(1, N + 1)])
+#: The loop's own values, set on the FMU in each tool (the disturbance off, a start off the path).
+PARAMETERS = {"robot": {"h_control": H_LOOP, "plant.d_amp[1]": 0.0, "plant.q0[2]": 0.05}}
+
+
+@pytest.fixture(scope="module")
+def loop_fmu(tmp_path_factory):
+    from fmu_src import build_fmu
+    from fmu_src.closed_loop import closed_loop_spec
+
+    out = tmp_path_factory.mktemp("loop_fmu")
+    return build_fmu(closed_loop_spec(model_spec("ManipulatorPlant"), model_spec("ARNNController")), out)
+
+
+@pytest.fixture(scope="module")
+def master_alone(loop_fmu):
+    from cosim import CoSimulation
+
+    with CoSimulation({"robot": loop_fmu}, [], PARAMETERS) as sim:
+        r = sim.run(h=H_LOOP, t_stop=N_STEPS * H_LOOP, record=RECORD)
+    assert r.divergence is None
+    return {name: r[name] for name in RECORD}
+
+
+@pytest.mark.parametrize("tool", ["libcosim", "ecos"])
+def test_loop_fmu_alone_in_the_tool_matches_the_master(tool, loop_fmu, master_alone, request):
+    request.getfixturevalue({"libcosim": "libcosim", "ecos": "ecospy"}[tool])
+    run = {"libcosim": run_libcosim, "ecos": run_ecos}[tool]
+    t, got = run({"robot": loop_fmu}, [], H_LOOP, N_STEPS, RECORD, parameters=PARAMETERS)
+    np.testing.assert_allclose(t, np.arange(N_STEPS + 1) * H_LOOP, rtol=0, atol=1e-12)
+    assert got["robot.q[2]"][0] == 0.05
+    # the same grid steps: agreement to rounding (1e-12 of each signal's largest magnitude)
+    assert_same(got, master_alone, RECORD, rtol=1e-12, what=f"{tool} vs master, the loop FMU alone:")
