@@ -410,3 +410,21 @@ def test_fmpy_container_of_the_two_fmus_agrees_with_the_master_and_the_loop_fmu(
     from_container = np.column_stack([r[v] for v in MEASURED + TAU])
     np.testing.assert_array_equal(from_container, master_run(plant_fmu, controller_fmu, h, t_stop))
     np.testing.assert_array_equal(from_container, loop_run(loop, h, t_stop))
+
+
+def test_directional_derivatives_of_the_loop_are_the_laws(fmu_cache):
+    """PD inside, trajectory inputs: tau = L2 z2 + z1 with z1 = q_d - q, z2 = qd_d + L1 z1 - qd, so
+    d tau_i / d q_d_j = (L2 L1 + 1) delta_ij = 4801 delta_ij and d tau_i / d qd_d_j = L2 delta_ij = 60
+    at the paper's gains (exact: the law is linear, the derivative is evaluated, not differenced)."""
+    spec = closed_loop_spec(model_spec("ManipulatorPlant"), fmu_spec.pd_spec(trajectory="inputs"))
+    loop = Loop(build_test_fmu(spec), 1e-3)
+    try:
+        tau = [loop.vr[v] for v in TAU]
+        for base, expected in (("q_d", 80.0 * 60.0 + 1.0), ("qd_d", 60.0)):
+            known = [loop.vr[f"{base}[{i}]"] for i in range(1, N + 1)]
+            for j in range(N):
+                seed = [1.0 if i == j else 0.0 for i in range(N)]
+                got = loop.fmu.getDirectionalDerivative(tau, known, seed)
+                np.testing.assert_array_equal(got, np.array(seed) * expected)
+    finally:
+        loop.close()
