@@ -182,7 +182,7 @@ def backstepping_servo_spec() -> ModelSpec:
 def rbfnn_spec(n: int = 3, m: int = 5, params: ParameterSet | None = None,
                trajectory: str = "paper") -> ModelSpec:
     """The RBFNN baseline FMU ``RBFNNController`` (``m`` lattice levels, ``n m^n`` weights;
-    ``trajectory`` as in :func:`arnn_spec`)."""
+    ``trajectory`` as in :func:`~controller.fmu_spec.arnn_spec`)."""
     params = params or ParameterSet.default("RBFNNController", n, m)
     return _spec(rbfnn.rbfnn_functions(n, m, trajectory=trajectory), params)
 
@@ -193,7 +193,7 @@ def backstepping_spec(arm=None, params: ParameterSet | None = None, servo: bool 
     (``servo``: ``BacksteppingServoController``, the saturation compiled in).
 
     ``arm`` defaults to ``plant.paper_arm()``; its ``M, C, G, F`` functions are
-    generated into the FMU; ``trajectory`` as in :func:`arnn_spec`.
+    generated into the FMU; ``trajectory`` as in :func:`~controller.fmu_spec.arnn_spec`.
     """
     functions = backstepping.backstepping_functions(arm, servo=servo, trajectory=trajectory)
     params = params or ParameterSet.default(functions.law, functions.n, 1)
@@ -203,7 +203,7 @@ def backstepping_spec(arm=None, params: ParameterSet | None = None, servo: bool 
 def pd_spec(n: int = 3, params: ParameterSet | None = None, servo: bool = False,
             trajectory: str = "paper") -> ModelSpec:
     """The PD baseline FMU ``PDController`` (``servo``: ``PDServoController``, the saturation compiled
-    in; ``trajectory`` as in :func:`arnn_spec`)."""
+    in; ``trajectory`` as in :func:`~controller.fmu_spec.arnn_spec`)."""
     ident = pd.SERVO_IDENTIFIER if servo else pd.MODEL_IDENTIFIER
     params = params or ParameterSet.default(ident, n, 1)
     return _spec(pd.pd_functions(n, servo=servo, trajectory=trajectory), params)
@@ -215,7 +215,7 @@ def controller_spec(model_identifier: str, n: int = 3, params: ParameterSet | No
 
     ``"BacksteppingController"`` uses the paper's arm, so it needs ``n = 3``;
     call :func:`backstepping_spec` with another ``arm`` for other arms.  ``trajectory`` as in
-    :func:`arnn_spec` (the identifier is the law's, without the ``TrajectoryInputs`` suffix).
+    :func:`~controller.fmu_spec.arnn_spec` (the identifier is the law's, without the ``TrajectoryInputs`` suffix).
     """
     servo = model_identifier.endswith("ServoController")
     if model_identifier in ("ARNNController", "ARNNServoController"):
