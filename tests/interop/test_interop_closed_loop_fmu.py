@@ -49,3 +49,38 @@ def test_loop_fmu_alone_in_the_tool_matches_the_master(tool, loop_fmu, master_al
     assert got["robot.q[2]"][0] == 0.05
     # the same grid steps: agreement to rounding (1e-12 of each signal's largest magnitude)
     assert_same(got, master_alone, RECORD, rtol=1e-12, what=f"{tool} vs master, the loop FMU alone:")
+
+
+@pytest.fixture(scope="module")
+def fmi4j(tmp_path_factory):
+    from fmi4j_tool import driver_classes
+    from interop_tools import ToolUnavailable
+
+    try:
+        return driver_classes(tmp_path_factory.mktemp("fmi4j"))
+    except ToolUnavailable as exc:
+        pytest.skip(f"FMI4j is not available here: {exc}")
+
+
+def test_loop_fmu_alone_in_fmi4j_equals_the_reference_and_replays_its_state(fmi4j, loop_fmu):
+    """As every FMU in tests/interop/test_interop_fmi4j.py: FMI4j passes k h and h, so every output
+    and local Real equals the reference loop on FMPy bit for bit (steps of 1e-4 s: ten control
+    periods each), and the FMU state taken halfway, and its serialised bytes, replay the second
+    half bit for bit."""
+    from fmpy import read_model_description
+
+    from fmi4j_tool import run_fmi4j
+    from interop_setup import H_ALONE, N_ALONE
+    from jacobi_reference import run_jacobi
+
+    chosen = [v for v in read_model_description(str(loop_fmu)).modelVariables
+              if v.causality in ("output", "local") and v.type == "Real"]
+    got = run_fmi4j(fmi4j, loop_fmu, H_ALONE, N_ALONE, [v.valueReference for v in chosen])
+    record = [f"fmu.{v.name}" for v in chosen]
+    _, ref = run_jacobi({"fmu": loop_fmu}, [], H_ALONE, N_ALONE, record)
+    run = got["RUN"]
+    for j, r in enumerate(record):
+        assert np.array_equal(run[:, j], ref[r]), f"{chosen[j].name}: FMI4j differs from the reference loop"
+    assert np.ptp(ref["fmu.q[1]"]) > 1e-3
+    for replay in ("STATE", "BLOB"):
+        assert np.array_equal(got[replay], run[N_ALONE // 2 + 1:]), f"the {replay} replay differs"
