@@ -84,3 +84,45 @@ def test_loop_fmu_alone_in_fmi4j_equals_the_reference_and_replays_its_state(fmi4
     assert np.ptp(ref["fmu.q[1]"]) > 1e-3
     for replay in ("STATE", "BLOB"):
         assert np.array_equal(got[replay], run[N_ALONE // 2 + 1:]), f"the {replay} replay differs"
+
+
+@pytest.mark.slow
+def test_loop_fmu_for_one_link_runs_in_fmi_sim_as_in_fmpy(tmp_path, fmi_sim):
+    """FMI 3.0, the 1-link arm under PD with trajectory inputs (fmi-sim reads and writes one value
+    per variable, tests/interop/test_interop_fmi3_importer.py), h_control = 2^-13 s so the 2^-10 s
+    communication step is eight periods: every output fmi-sim writes equals FMPy's bit for bit."""
+    import dataclasses
+
+    import fmpy
+
+    from controller.fmu_spec import pd_spec
+    from fmi_sim_tool import read_output_csv, run_fmi_sim, without_float64_units, write_input_csv
+    from fmu_src import build_fmu
+    from fmu_src.closed_loop import closed_loop_spec
+    from plant.examples import example_arm
+    from plant.fmu_spec import manipulator_spec
+    from plant.lagrangian import derive_model
+
+    h, t_stop = 2.0 ** -10, 2.0
+    t = np.arange(round(t_stop / h) + 1) * h
+    spec = closed_loop_spec(manipulator_spec(derive_model(example_arm(1))), pd_spec(1, trajectory="inputs"))
+    spec = dataclasses.replace(spec, default_max_internal_step=h / 8)
+    fmu = build_fmu(spec, tmp_path / "fmu", fmi_version=3)
+    signals = {"q_d": 0.4 * np.sin(1.3 * t), "qd_d": 0.4 * 1.3 * np.cos(1.3 * t),
+               "qdd_d": -0.4 * 1.3 ** 2 * np.sin(1.3 * t)}
+    input_csv = write_input_csv(tmp_path / "input.csv", t, signals)
+    out = tmp_path / "fmi_sim.csv"
+    proc = run_fmi_sim(fmi_sim, without_float64_units(fmu, tmp_path / fmu.name), out, t_stop, h, input_csv)
+    assert proc.returncode == 0, proc.stderr
+    got = read_output_csv(out)
+    outputs = ["q", "qd", "tau"]
+    table = np.zeros(len(t), dtype=[("time", float), *((name, float) for name in signals)])
+    table["time"] = t
+    for name, values in signals.items():
+        table[name] = values
+    ref = fmpy.simulate_fmu(str(fmu), fmi_type="CoSimulation", start_time=0.0, stop_time=t_stop,
+                            output_interval=h, input=table, output=outputs)
+    for name in outputs:
+        a, e = got[name], np.asarray(ref[name]).reshape(len(t))
+        assert np.ptp(a) > 0.1, f"{name} hardly moves"
+        assert np.array_equal(a, e), f"{name}: fmi-sim differs from FMPy"
