@@ -40,7 +40,7 @@ INPUTS = (
 
 
 def check(trajectory: str) -> str:
-    """``trajectory`` if it is one of :data:`TRAJECTORIES`, else a :class:`~controller.errors.ParameterError`."""
+    """``trajectory`` if it is one of :data:`TRAJECTORIES`, else a ``ParameterError``."""
     if trajectory not in TRAJECTORIES:
         raise ParameterError(
             f"trajectory = {trajectory!r}: use 'paper' (the sinusoid of the traj_* parameters) "
