@@ -48,7 +48,7 @@ from controller.symbolic import (
     Q_D, TAU, TAU_SMC, Z1, Z2, ControllerFunctions, Signal, build_functions,
 )
 from controller.tracking import backstepping_errors
-from controller.trajectory import desired_trajectory
+from controller.trajectory import desired_trajectory, reference
 
 MODEL_IDENTIFIER = "ARNNController"
 #: The same law with the servo-rate techniques compiled in (module docstring).
@@ -153,7 +153,7 @@ def network_inputs(q, qd, P) -> tuple:
     return (q - P["rbf_q_offset"]) / P["rbf_q_range"], qd / P["rbf_qd_range"]
 
 
-def law(t, x, u, p, n: int, m: int, servo: bool = False):
+def law(t, x, u, p, n: int, m: int, servo: bool = False, trajectory: str = "paper"):
     """The ARNN control law (33) and adaptation laws (38) on SX symbols.
 
     .. math::
@@ -207,8 +207,10 @@ def law(t, x, u, p, n: int, m: int, servo: bool = False):
     Parameters
     ----------
     t, x, u, p
-        Time, weights, ``u = (q, qd)``, parameters in the order of
-        ``controller.parameters.ARNN_PARAMETERS``.
+        Time, weights, ``u = (q, qd)`` (then ``q_d, qd_d, qdd_d`` for trajectory inputs),
+        parameters in the order of ``controller.parameters.ARNN_PARAMETERS``.
+    trajectory
+        ``"paper"`` or ``"inputs"`` (:func:`controller.trajectory.reference`).
     n, m
         Joints and RBF nodes.
 
@@ -219,19 +221,17 @@ def law(t, x, u, p, n: int, m: int, servo: bool = False):
     """
     P = parameters.split(SERVO_IDENTIFIER if servo else MODEL_IDENTIFIER, p, n, m)
     if not servo:
-        return _law_at(t, x, u, P, n, m, servo)
+        return _law_at(t, x, u, P, n, m, servo, trajectory)
     # the servo variant's states follow the law at t - state_time_shift, its outputs the law at t
-    xdot, _ = _law_at(t - P["state_time_shift"], x, u, P, n, m, servo)
-    _, signals = _law_at(t, x, u, P, n, m, servo)
+    xdot, _ = _law_at(t - P["state_time_shift"], x, u, P, n, m, servo, trajectory)
+    _, signals = _law_at(t, x, u, P, n, m, servo, trajectory)
     return xdot, signals
 
 
-def _law_at(t, x, u, P, n: int, m: int, servo: bool):
+def _law_at(t, x, u, P, n: int, m: int, servo: bool, trajectory: str = "paper"):
     """The body of :func:`law` at the time ``t`` of the reference, with the parameters ``P`` split."""
-    q, qd = u[:n], u[n:]
-    q_d, qd_d, qdd_d = desired_trajectory(
-        t, P["traj_offset"], P["traj_amplitude"], P["traj_omega"], P["traj_phase"]
-    )
+    q, qd = u[:n], u[n:2 * n]
+    q_d, qd_d, qdd_d = reference(t, u, P, n, trajectory)
     z1, alpha1, z2, alpha1_dot = backstepping_errors(q, qd, q_d, qd_d, qdd_d, P["L1"])
 
     # Command filter (off, or not compiled in: the paper's alpha1, alpha1', z2 and z1 themselves).
@@ -316,18 +316,22 @@ def _law_at(t, x, u, P, n: int, m: int, servo: bool):
     return xdot, signals
 
 
-def arnn_functions(n: int = 3, m: int = 5, servo: bool = False) -> ControllerFunctions:
+def arnn_functions(n: int = 3, m: int = 5, servo: bool = False,
+                   trajectory: str = "paper") -> ControllerFunctions:
     """The ARNN controller as CasADi functions ``ode``, ``output``, ``initial_state`` for ``n`` joints.
 
-    ``servo`` compiles the servo-rate techniques in (``ARNNServoController``, module docstring).
+    ``servo`` compiles the servo-rate techniques in (``ARNNServoController``, module docstring);
+    ``trajectory`` is ``"paper"`` or ``"inputs"`` (:mod:`controller.trajectory`).
     """
     parameters.check_dimensions(n, m)
     if not servo:
-        return build_functions(MODEL_IDENTIFIER, law, SIGNALS, state_names(n, m),
-                               parameters.size(MODEL_IDENTIFIER, n, m), n, m,
-                               initial_state=lambda p: initial_weights(p, n, m))
+        return build_functions(MODEL_IDENTIFIER,
+                               lambda t, x, u, p, n_, m_: law(t, x, u, p, n_, m_, trajectory=trajectory),
+                               SIGNALS, state_names(n, m), parameters.size(MODEL_IDENTIFIER, n, m), n, m,
+                               initial_state=lambda p: initial_weights(p, n, m), trajectory=trajectory)
     return build_functions(
-        SERVO_IDENTIFIER, lambda t, x, u, p, n_, m_: law(t, x, u, p, n_, m_, servo=True), SIGNALS,
+        SERVO_IDENTIFIER,
+        lambda t, x, u, p, n_, m_: law(t, x, u, p, n_, m_, servo=True, trajectory=trajectory), SIGNALS,
         state_names(n, m, servo=True), parameters.size(SERVO_IDENTIFIER, n, m), n, m,
-        initial_state=lambda p: initial_state(p, n, m),
+        initial_state=lambda p: initial_state(p, n, m), trajectory=trajectory,
     )

@@ -90,7 +90,7 @@ from controller.errors import DimensionError
 from controller.rbf import lattice_gaussian_basis, lattice_size
 from controller.robust import limit_torque, robust_term
 from controller.symbolic import Q_D, TAU, Z1, ControllerFunctions, Signal, build_functions
-from controller.trajectory import desired_trajectory
+from controller.trajectory import reference
 
 MODEL_IDENTIFIER = "RBFNNController"
 
@@ -164,7 +164,7 @@ def network_input(q, offset, scale):
     return (q - offset) / scale
 
 
-def law(t, x, u, p, n: int, m: int, order: int | None = None):
+def law(t, x, u, p, n: int, m: int, order: int | None = None, trajectory: str = "paper"):
     """The Lewis-form RBFNN law on SX symbols (see the module docstring).
 
     The torque limit (``tau_limit > 0``) clips ``tau``; ``y_hat`` and
@@ -173,10 +173,8 @@ def law(t, x, u, p, n: int, m: int, order: int | None = None):
     """
     P = parameters.split(MODEL_IDENTIFIER, p, n, m)
     N = node_count(n, m, order)
-    q, qd = u[:n], u[n:]
-    q_d, qd_d, qdd_d = desired_trajectory(
-        t, P["traj_offset"], P["traj_amplitude"], P["traj_omega"], P["traj_phase"]
-    )
+    q, qd = u[:n], u[n:2 * n]
+    q_d, qd_d, qdd_d = reference(t, u, P, n, trajectory)
     z1 = q_d - q
     z1_dot = qd_d - qd
     r = z1_dot + P["L1"] * z1
@@ -194,15 +192,19 @@ def law(t, x, u, p, n: int, m: int, order: int | None = None):
     return xdot, signals
 
 
-def rbfnn_functions(n: int = 3, m: int = 5, order: int | None | str = "default") -> ControllerFunctions:
+def rbfnn_functions(n: int = 3, m: int = 5, order: int | None | str = "default",
+                    trajectory: str = "paper") -> ControllerFunctions:
     """The RBFNN baseline as CasADi functions for ``n`` joints and ``m`` lattice levels.
 
     ``order``: ``None`` the full lattice (``m^n`` nodes), an integer ``r`` its truncation to
     ``r``-joint interactions, ``"default"`` :func:`default_order` (the full lattice up to ``n = 5``).
+    ``trajectory``: ``"paper"`` or ``"inputs"`` (:mod:`controller.trajectory`).
     """
     if order == "default":
         parameters.check_dimensions(n, m)
         order = default_order(n, m)
     check_size(n, m, order)
-    return build_functions(MODEL_IDENTIFIER, lambda t, x, u, p, n_, m_: law(t, x, u, p, n_, m_, order), SIGNALS,
-                           state_names(n, m, order), parameters.size(MODEL_IDENTIFIER, n, m), n, m)
+    return build_functions(MODEL_IDENTIFIER,
+                           lambda t, x, u, p, n_, m_: law(t, x, u, p, n_, m_, order, trajectory=trajectory),
+                           SIGNALS, state_names(n, m, order), parameters.size(MODEL_IDENTIFIER, n, m), n, m,
+                           trajectory=trajectory)

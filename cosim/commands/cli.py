@@ -22,6 +22,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "sweep": ("cosim.commands.sweep", "step-size sensitivity study: convergence order, stability boundary, tables and plots"),
     "claims": ("cosim.commands.claims", "the paper's claims under every defensible reading: verdicts and what they depend on"),
     "export-ssp": ("cosim.commands.export_ssp", "write the coupled plant and ARNN controller as an SSP 1.0 file"),
+    "export-fmu": ("cosim.commands.export_fmu", "build the plant and a controller, closed loop, as one Co-Simulation FMU"),
 }
 
 
