@@ -66,6 +66,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="output folder (default: results/claims/)")
     parser.add_argument("--fmu-dir", type=Path, default=Path("build") / "fmus",
                         help="where the FMUs are built and cached (default: build/fmus/)")
+    parser.add_argument("--force", action="store_true",
+                        help="write into --out although it holds files arnn-cosim did not write (they are "
+                             "kept; only a file at a path this command writes is replaced)")
     parser.add_argument("--no-cache", action="store_true", help="do not read or write the run cache")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.add_argument("--wide", action="store_true",
@@ -136,7 +139,8 @@ def main(args: argparse.Namespace) -> int:
 
     progress, close_bar = _bar(False if args.no_progress else (True if args.progress else None))
     command = "arnn-cosim claims " + " ".join(shlex.quote(a) for a in sys.argv[2:]) if len(sys.argv) > 1 else ""
-    with OutputFolder(args.out, "claims", say) as folder:
+    # the run cache outlives an invocation (a restart skips the completed runs), as the sweep's does
+    with OutputFolder(args.out, "claims", say, force=args.force, fmu_dir=args.fmu_dir, keep=("cache/",)) as folder:
         try:
             study = run_sensitivity(args.readings, t_stop=args.t_stop or T_STOP, h=args.h or DEFAULT_H,
                                     fmu_dir=args.fmu_dir, workers=args.workers, scheduler=args.scheduler,
