@@ -242,7 +242,8 @@ def get_scenario(name: str) -> Scenario:
 
 
 def record_names(n: int = N_JOINTS) -> list[str]:
-    """What the scenarios record: plant q, qd; controller tau, q_d, z1, z2 and (where present) y_hat, tau_smc."""
-    names = [f"plant.{b}[{i}]" for b in ("q", "qd") for i in range(1, n + 1)]
+    """What the scenarios record: plant q, qd and the torque it received, tau; controller tau, q_d, z1, z2
+    and (where present) y_hat, tau_smc."""
+    names = [f"plant.{b}[{i}]" for b in ("q", "qd", "tau") for i in range(1, n + 1)]
     names += [f"controller.{b}[{i}]" for b in ("tau", "q_d", "z1", "z2", "y_hat", "tau_smc") for i in range(1, n + 1)]
     return names

@@ -176,9 +176,10 @@ class CoSimulation:
                 if causality is None or v.causality == causality]
 
     def default_record(self) -> list[str]:
-        """Every output and local Real variable of every instance, qualified."""
+        """Every output, local and input Real variable of every instance, qualified (an input is the
+        value it received in the step's exchange, :mod:`cosim.master.plan`)."""
         return [qualified(inst, v.name) for inst, md in self.descriptions.items() for v in md.modelVariables
-                if v.causality in ("output", "local") and v.type == "Real"]
+                if v.causality in ("output", "local", "input") and v.type == "Real"]
 
     def plan(self, record: Sequence[str] | None = None, scheme: str = "gauss-seidel") -> ExchangePlan:
         """The :class:`~cosim.master.plan.ExchangePlan` a run recording ``record`` (default
@@ -226,6 +227,7 @@ class CoSimulation:
         stream: str | Path | None = None,
         stats_from: float | None = None,
         events: Sequence[ParameterEvent] = (),
+        stats_limits: Mapping[str, float] | None = None,
     ) -> SimulationResult:
         """Run one co-simulation from ``t0`` to ``t_stop`` with step ``h``.
 
@@ -258,6 +260,10 @@ class CoSimulation:
             communication point, recorded or not: total variation, RMS and peak
             (``result.metadata["window"]``, :func:`cosim.master.stepper.window_stats`).
             ``None``: no window.
+        stats_limits
+            Connected inputs (qualified names, ``"plant.tau[1]"``) -> a limit ``L > 0``: the window
+            also counts the communication points where ``|v| >= L`` (``at_limit``), for example
+            the time a torque spends at its actuator limit.
         events
             :class:`~cosim.master.events.ParameterEvent` objects: tunable parameters the master sets at given
             communication points during the run (checked before the run: the instance, a tunable
@@ -269,10 +275,12 @@ class CoSimulation:
             Complete, diverged (``result.divergence``) or interrupted.
         """
         opts = RunOptions(h=h, t_stop=t_stop, t0=t0, scheme=scheme, record_every=int(record_every),
-                          bound=bound, record=record, progress=progress, stats_from=stats_from)
+                          bound=bound, record=record, progress=progress, stats_from=stats_from,
+                          stats_limits=dict(stats_limits) if stats_limits else None)
         n_steps = opts.check()
         timed = schedule(events, self.descriptions, opts, n_steps)
         plan = self.plan(record, scheme)
+        _check_limited(plan, opts.stats_limits)
         n_rows = chunk_rows(CHUNK, opts.record_every) if stream is not None else n_steps // opts.record_every + 2
         wall0 = _time.perf_counter()
         instances = self._instances()
@@ -342,6 +350,16 @@ class CoSimulation:
             return
         for i, inst in enumerate(instances):
             inst.free(terminate=i not in errored)
+
+
+def _check_limited(plan: ExchangePlan, limits: Mapping[str, float] | None) -> None:
+    """Every name given a statistics limit is a connected input (a :class:`CosimError` naming the others)."""
+    inputs = {name for names in plan.input_names for name in names}
+    unknown = sorted(set(limits or {}) - inputs)
+    if unknown:
+        close = difflib.get_close_matches(unknown[0], sorted(inputs), n=3)
+        raise CosimError(f"stats_limits: {', '.join(unknown)} is not a connected input"
+                         + (f"; did you mean {', '.join(map(repr, close))}?" if close else ""))
 
 
 def _parameters_in_effect(inst: FMUInstance) -> dict[str, float]:

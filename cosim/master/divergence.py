@@ -19,7 +19,7 @@ from collections.abc import Sequence
 from cosim.master.fmu import FMUInstance, status_name
 from cosim.master.plan import ExchangePlan
 from cosim.master.stepper import StepState, Stop
-from cosim.results.result import Divergence
+from cosim.results.result import Divergence, split_qualified
 
 
 def diagnose(stop: Stop, plan: ExchangePlan, state: StepState, instances: Sequence[FMUInstance]) -> Divergence:
@@ -31,7 +31,10 @@ def diagnose(stop: Stop, plan: ExchangePlan, state: StepState, instances: Sequen
     variable, value = "", None
     if stop.reason in ("non-finite", "bound"):
         candidates = [(rc.connection.dst_var, x) for rc, x in inputs]
-        candidates += list(zip(plan.record[i], list(state.rec_view[i])))
+        layout = plan.record_layout
+        for j, (a, b) in enumerate(state.rec_cols):
+            if state.rec_inst[j] == i:
+                candidates += [(split_qualified(layout[c])[1], x) for c, x in zip(range(a, b), list(state.rec_view[j]))]
         for name, x in candidates:
             if not abs(x) < state.bound:
                 variable, value = name, float(x)

@@ -9,7 +9,7 @@ bound, statistics window) and :meth:`RunOptions.check` refuses a bad value with 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from cosim.errors import CosimError
@@ -40,6 +40,7 @@ class RunOptions:
     record: Sequence[str] | None = None
     progress: bool | None = None
     stats_from: float | None = None
+    stats_limits: Mapping[str, float] | None = None
 
     def check(self) -> int:
         """Validate and return the number of steps ``N = (t_stop - t0) / h``.
@@ -69,6 +70,11 @@ class RunOptions:
             raise CosimError(f"divergence bound must be > 0, not {self.bound!r}")
         if self.stats_from is not None and not (math.isfinite(self.stats_from) and self.stats_from >= self.t0):
             raise CosimError(f"stats_from must be a finite time >= t0, not {self.stats_from!r}")
+        if self.stats_limits and self.stats_from is None:
+            raise CosimError("stats_limits count the points of the statistics window: give stats_from as well")
+        for name, limit in (self.stats_limits or {}).items():
+            if not (isinstance(limit, (int, float)) and not isinstance(limit, bool) and limit > 0):
+                raise CosimError(f"stats_limits[{name!r}] = {limit!r} must be a number > 0 (inf: no limit)")
         return n
 
     def stats_start(self, n_steps: int) -> int:

@@ -16,6 +16,14 @@ instance ``i`` from its buffer.
   every source feeding them has been read at this point, its outputs then read.  For plant ->
   controller: get ``q, qd``, set the controller's inputs, get ``tau``, set the plant's.
 * **Jacobi**: every transfer first (all outputs at ``t_k``), then every set.
+
+What is recorded is what was applied.  A recorded connected output (``controller.tau[1]``) is
+the value its destination received in that step, copied from the destination's input buffer,
+and a recorded input (``plant.tau[1]``) is the value set into it; only a variable that is not
+connected is read from its FMU (``fmi2GetReal``) at the recording point.  Under Gauss-Seidel
+the two readings agree; under Jacobi the outputs are read before the new inputs are set, and
+an output with direct feedthrough read again afterwards would give the value of the *next*
+inputs, a torque the plant never received (:class:`RecordSegment`).
 """
 
 from __future__ import annotations
@@ -44,6 +52,28 @@ class Transfer:
 
 
 @dataclass(frozen=True)
+class RecordSegment:
+    """Recorded columns ``[a, b)`` of instance ``instance``, all obtained one way.
+
+    ``buffer is None``: read from the instance with ``fmi2GetReal`` of ``vrs`` at the recording
+    point.  Otherwise copied from the input buffer of instance ``buffer``, positions ``offset``
+    to ``offset + b - a``: the values that instance received in this step's exchange (module
+    docstring).
+    """
+
+    instance: int
+    a: int
+    b: int
+    vrs: tuple[int, ...] = ()
+    buffer: int | None = None
+    offset: int = 0
+
+    @property
+    def n(self) -> int:
+        return self.b - self.a
+
+
+@dataclass(frozen=True)
 class ExchangePlan:
     """What one run exchanges and records (see the module docstring); immutable.
 
@@ -63,8 +93,8 @@ class ExchangePlan:
         The per-step exchange, ``("get", transfer)`` and ``("set", instance)``.
     record
         Per instance, the recorded variable names, in the order asked for.
-    record_vrs
-        Their value references.
+    record_segments
+        How the recorded columns are obtained, in column order (:class:`RecordSegment`).
     """
 
     instances: tuple[str, ...]
@@ -74,7 +104,7 @@ class ExchangePlan:
     transfers: tuple[Transfer, ...]
     ops: tuple[tuple[str, int], ...]
     record: tuple[tuple[str, ...], ...]
-    record_vrs: tuple[tuple[int, ...], ...]
+    record_segments: tuple[RecordSegment, ...]
 
     @property
     def input_names(self) -> tuple[tuple[str, ...], ...]:
@@ -127,9 +157,38 @@ class ExchangePlan:
             input_starts=starts, transfers=transfers,
             ops=_exchange(scheme, transfers, [len(rcs) for rcs in inputs]),
             record=tuple(tuple(names) for names in per_inst),
-            record_vrs=tuple(tuple(int(variables[i][v].valueReference) for v in names)
-                             for i, names in enumerate(per_inst)),
+            record_segments=_record_segments(per_inst, variables, inputs, index),
         )
+
+
+def _record_segments(per_inst: Sequence[Sequence[str]], variables: Sequence[Mapping[str, object]],
+                     inputs: Sequence[Sequence[ResolvedConnection]], index: Mapping[str, int]
+                     ) -> tuple[RecordSegment, ...]:
+    """The recorded columns in segments (:class:`RecordSegment`): a connected output or an input
+    copied from the input buffer that received it, any other variable read from its FMU."""
+    applied: dict[tuple[int, str], tuple[int, int]] = {}  # (instance, variable) -> (buffer, position)
+    for dst, rcs in enumerate(inputs):
+        for pos, rc in enumerate(rcs):
+            applied[(dst, rc.connection.dst_var)] = (dst, pos)
+            applied.setdefault((index[rc.connection.src], rc.connection.src_var), (dst, pos))
+    segments: list[RecordSegment] = []
+    col = 0
+    for i, names in enumerate(per_inst):
+        for var in names:
+            where = applied.get((i, var))
+            last = segments[-1] if segments and segments[-1].instance == i and segments[-1].b == col else None
+            if where is None:
+                vr = int(variables[i][var].valueReference)
+                if last is not None and last.buffer is None:
+                    segments[-1] = RecordSegment(i, last.a, col + 1, (*last.vrs, vr))
+                else:
+                    segments.append(RecordSegment(i, col, col + 1, (vr,)))
+            elif last is not None and last.buffer == where[0] and last.offset + last.n == where[1]:
+                segments[-1] = RecordSegment(i, last.a, col + 1, (), where[0], last.offset)
+            else:
+                segments.append(RecordSegment(i, col, col + 1, (), where[0], where[1]))
+            col += 1
+    return tuple(segments)
 
 
 def _start(v) -> float:

@@ -4,7 +4,8 @@ Both references take the models' :class:`fmu_src.spec.ModelSpec` (the very
 CasADi functions the FMUs are generated from: ``ode``, ``output``,
 ``initial_state``) and the same connections and parameter values as the
 master, so they differ from a co-simulation only in what they are meant to
-differ in.
+differ in.  The sampled one records what the master records: a connected output is the value
+its destination received in that step (:mod:`cosim.master.plan`).
 
 :class:`SampledReference` (monolithic, sampled)
     One process, one CasADi function per communication step that does what
@@ -246,10 +247,13 @@ class SampledReference:
                 xn[m.name] = _rk4(t, xs[m.name], un[m.name], m.p, h, n_internal, self._rk4_step(m))
         rec = []
         by = {m.name: m for m in self.models}
+        applied = self._applied(un)
         for name in record:
             inst, var = split_qualified(name)
             m = by[inst]
-            if var in m.outputs:
+            if (inst, var) in applied:  # a connected output: the value its destination received
+                rec.append(applied[(inst, var)])
+            elif var in m.outputs:
                 rec.append(ys[inst][m.outputs.index(var)])
             elif var in m.states:
                 rec.append(xs[inst][m.states.index(var)])
@@ -271,6 +275,15 @@ class SampledReference:
         loop = step.mapaccum("cosim_reference_loop", self.chunk, [0], [0], opts)
         self._cache[key] = (step, loop)
         return self._cache[key]
+
+    def _applied(self, un: dict) -> dict:
+        """``(instance, output) -> value`` of every connected output: what its destination received
+        in this exchange (the co-simulation records the same, :mod:`cosim.master.plan`)."""
+        by = {m.name: m for m in self.models}
+        out = {}
+        for (dst, uname), (src, idx) in self.wires.items():
+            out.setdefault((src, by[src].outputs[idx]), un[dst][by[dst].inputs.index(uname)])
+        return out
 
     def _rk4_step(self, m: _Model):
         """The RK4 step function of ``m`` (:func:`fmu_src.rk4.step_function`), built once."""

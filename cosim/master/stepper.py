@@ -53,7 +53,14 @@ class StepState:
     values (every instance's inputs, in buffer order): from communication point ``stats_from``
     on, per value ``[total variation, sum of squares, max |v|, last v, count]``, and ``max |v|``
     over the whole run (:data:`STAT_COLUMNS`), instance ``i``'s inputs from row
-    ``stats_offset[i]`` on.  ``stats_from > n_steps``: no window.
+    ``stats_offset[i]`` on.  ``stats_from > n_steps``: no window.  ``at_limit`` counts, per
+    value and over the same window, the points where ``|v| >= stats_limit`` (a limit of ``inf``,
+    the default, is never reached).
+
+    The recorded columns come in segments (:class:`~cosim.master.plan.RecordSegment`), segment
+    ``j`` filling columns ``rec_cols[j]`` of instance ``rec_inst[j]``: read with
+    ``fmi2GetReal(rec_vr[j])`` into ``rec_buf[j]`` when ``rec_vr[j]`` is set, else ``rec_buf[j]``
+    is a view of the input buffer that received the values in this step's exchange.
     """
 
     names: list[str]
@@ -66,6 +73,7 @@ class StepState:
     in_buf: list[Any]
     transfers: list[BufferTransfer]
     ops: list[tuple[str, int]]
+    rec_inst: list[int]
     rec_vr: list[Any]
     rec_n: list[int]
     rec_buf: list[Any]
@@ -81,6 +89,8 @@ class StepState:
     stats_from: int
     stats: np.ndarray
     stats_offset: list[int]
+    stats_limit: np.ndarray
+    at_limit: np.ndarray
     n_rows: int = 0
 
 
@@ -110,15 +120,19 @@ def allocate(plan: ExchangePlan, instances: Sequence[FMUInstance], opts: RunOpti
     transfers = [BufferTransfer(t.src, t.dst, (fmi2ValueReference * t.n)(*t.src_vrs), t.n,
                                 (fmi2Real * t.n).from_buffer(in_buf[t.dst], t.offset * ctypes.sizeof(fmi2Real)))
                  for t in plan.transfers]
-    rec_vr, rec_n, rec_buf, rec_view = [], [], [], []
-    for vrs in plan.record_vrs:
-        n = len(vrs)
-        rec_vr.append((fmi2ValueReference * n)(*vrs))
-        rec_n.append(n)
-        buf = (fmi2Real * max(n, 1))()
+    rec_vr, rec_buf, rec_view = [], [], []
+    for seg in plan.record_segments:
+        if seg.buffer is None:
+            rec_vr.append((fmi2ValueReference * seg.n)(*seg.vrs))
+            buf = (fmi2Real * seg.n)()
+        else:  # the values the instance received in this step's exchange
+            rec_vr.append(None)
+            buf = (fmi2Real * seg.n).from_buffer(in_buf[seg.buffer], seg.offset * ctypes.sizeof(fmi2Real))
         rec_buf.append(buf)
-        rec_view.append(np.ctypeslib.as_array(buf)[:n])
+        rec_view.append(np.ctypeslib.as_array(buf)[:seg.n])
     n_cols = len(plan.record_layout)
+    names = [name for inst_names in plan.input_names for name in inst_names]
+    limits = dict(opts.stats_limits or {})
     return StepState(
         names=[inst.name for inst in instances],
         components=[inst.raw_component for inst in instances],
@@ -126,11 +140,15 @@ def allocate(plan: ExchangePlan, instances: Sequence[FMUInstance], opts: RunOpti
         set_real=[inst.raw["fmi2SetReal"] for inst in instances],
         do_step=[inst.raw["fmi2DoStep"] for inst in instances],
         in_vr=in_vr, in_n=in_n, in_buf=in_buf, transfers=transfers, ops=list(plan.ops),
-        rec_vr=rec_vr, rec_n=rec_n, rec_buf=rec_buf, rec_view=rec_view, rec_cols=list(plan.record_columns),
+        rec_inst=[seg.instance for seg in plan.record_segments], rec_vr=rec_vr,
+        rec_n=[seg.n for seg in plan.record_segments], rec_buf=rec_buf, rec_view=rec_view,
+        rec_cols=[(seg.a, seg.b) for seg in plan.record_segments],
         t0=float(opts.t0), h=float(opts.h), n_steps=n_steps, record_every=opts.record_every,
         bound=float(opts.bound), times=np.empty(n_rows), rows=np.empty((n_rows, n_cols)),
         stats_from=opts.stats_start(n_steps), stats=np.zeros((sum(in_n), len(STAT_COLUMNS))),
         stats_offset=[int(x) for x in np.cumsum([0, *in_n[:-1]])],
+        stats_limit=np.array([float(limits.get(name, math.inf)) for name in names]),
+        at_limit=np.zeros(len(names)),
     )
 
 
@@ -170,10 +188,14 @@ def advance(plan: StepState, k_begin: int, k_end: int) -> Stop | None:
     h_c, t_c, true_c = real(h), real(t0), ctypes.c_int(1)
     inputs = [(np.ctypeslib.as_array(buf)[:n], i) for i, (buf, n) in enumerate(zip(plan.in_buf, plan.in_n)) if n]
     stats_from = plan.stats_from
-    windows = [(view, plan.stats[plan.stats_offset[i]:plan.stats_offset[i] + len(view)]) for view, i in inputs]
+    windows = [(view, plan.stats[plan.stats_offset[i]:plan.stats_offset[i] + len(view)],
+                plan.stats_limit[plan.stats_offset[i]:plan.stats_offset[i] + len(view)],
+                plan.at_limit[plan.stats_offset[i]:plan.stats_offset[i] + len(view)]) for view, i in inputs]
+    counting = bool(np.any(np.isfinite(plan.stats_limit)))
     stats_on = stats_from <= n_steps
-    rec = [(get_real[i], comps[i], plan.rec_vr[i], size(plan.rec_n[i]), plan.rec_buf[i], plan.rec_view[i], a, b, i)
-           for i, (a, b) in enumerate(plan.rec_cols) if plan.rec_n[i]]
+    rec = [(get_real[i] if vr is not None else None, comps[i], vr, size(n), buf, view, a, b, i)
+           for i, vr, n, buf, view, (a, b) in zip(plan.rec_inst, plan.rec_vr, plan.rec_n, plan.rec_buf,
+                                                   plan.rec_view, plan.rec_cols) if n]
     times, rows = plan.times, plan.rows
     k_next = k_begin + (-k_begin) % every  # next recording point >= k_begin
     for k in range(k_begin, k_end):
@@ -182,7 +204,7 @@ def advance(plan: StepState, k_begin: int, k_end: int) -> Stop | None:
             if st > 1:
                 return Stop(k, "fmi-status", i, fn.__name__, st)
         if stats_on:  # the same operations, in the same order, as loop.c
-            for view, w in windows:
+            for view, w, lim, at in windows:
                 np.fmax(w[:, 5], np.abs(view), out=w[:, 5])  # a NaN is skipped, as by C's >
                 if k >= stats_from:
                     if k > stats_from:
@@ -191,6 +213,8 @@ def advance(plan: StepState, k_begin: int, k_end: int) -> Stop | None:
                     np.fmax(w[:, 2], np.abs(view), out=w[:, 2])
                     w[:, 3] = view
                     w[:, 4] += 1.0
+                    if counting:
+                        at += np.abs(view) >= lim  # a NaN is never at its limit, as in C
         if k == k_next or k == n_steps:
             k_next = k + every
             for view, i in inputs:
@@ -198,9 +222,10 @@ def advance(plan: StepState, k_begin: int, k_end: int) -> Stop | None:
                     return Stop(k, "non-finite" if not np.all(np.isfinite(view)) else "bound", i)
             j = plan.n_rows
             for fn, c, vr, n, buf, view, a, b, i in rec:
-                st = fn(c, vr, n, buf)
-                if st > 1:
-                    return Stop(k, "fmi-status", i, "fmi2GetReal", st)
+                if fn is not None:  # else: a view of the values applied in this exchange
+                    st = fn(c, vr, n, buf)
+                    if st > 1:
+                        return Stop(k, "fmi-status", i, "fmi2GetReal", st)
                 if not np.all(np.abs(view) < bound):
                     return Stop(k, "non-finite" if not np.all(np.isfinite(view)) else "bound", i)
                 rows[j, a:b] = view
@@ -223,6 +248,8 @@ def window_stats(state: StepState, names: Sequence[Sequence[str]]) -> dict[str, 
     communication points ``t_k >= t_from`` the loop ran: the total variation
     :math:`\\sum_k |v_k - v_{k-1}|`, the RMS and the largest :math:`|v_k|`, every sample counted
     (not only the recorded ones); ``max_abs_run`` is the largest :math:`|v_k|` of the whole run.
+    A value given a limit (``stats_limits`` of the run) also has ``limit`` and ``at_limit``, the
+    number of those points where :math:`|v_k| \\ge` ``limit``.
     """
     signals = {}
     n = 0
@@ -232,5 +259,8 @@ def window_stats(state: StepState, names: Sequence[Sequence[str]]) -> dict[str, 
             n = int(count)
             signals[name] = {"total_variation": float(tv), "rms": float(math.sqrt(sq / n)) if n else None,
                              "max_abs": float(mx) if n else None, "max_abs_run": float(mx_run)}
+            limit = float(state.stats_limit[state.stats_offset[i] + j])
+            if math.isfinite(limit):
+                signals[name].update(limit=limit, at_limit=int(state.at_limit[state.stats_offset[i] + j]))
     t_from = state.t0 + state.stats_from * state.h if state.stats_from <= state.n_steps else None
     return {"t_from": t_from, "n_samples": n, "signals": signals}

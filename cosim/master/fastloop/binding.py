@@ -51,7 +51,7 @@ class _Plan(ctypes.Structure):
                 ("t0", ctypes.c_double), ("h", ctypes.c_double), ("bound", ctypes.c_double),
                 ("n_steps", _ll), ("record_every", _ll),
                 ("times", _dp), ("rows", _dp), ("n_cols", _ll), ("n_rows", _ll),
-                ("stats_from", _ll), ("stats", _dp)]
+                ("stats_from", _ll), ("stats", _dp), ("limits", _dp), ("at_limit", _dp)]
 
 
 class _Stop(ctypes.Structure):
@@ -63,7 +63,7 @@ LAYOUT = (
     lambda: ctypes.sizeof(_Op), lambda: _Op.buf.offset, lambda: ctypes.sizeof(_Rec), lambda: _Rec.col.offset,
     lambda: ctypes.sizeof(_Input), lambda: ctypes.sizeof(_Plan), lambda: _Plan.t0.offset,
     lambda: _Plan.n_rows.offset, lambda: ctypes.sizeof(_Stop), lambda: _Stop.op.offset,
-    lambda: _Plan.stats.offset, lambda: _Input.off.offset,
+    lambda: _Plan.stats.offset, lambda: _Input.off.offset, lambda: _Plan.at_limit.offset,
 )
 
 
@@ -138,10 +138,11 @@ class CPlan:
             self.op_names.append(getattr(fn, "__name__", CALLS[ops[-1].kind]))
         inputs = [_Input(i, n, _address(buf, "input buffer"), plan.stats_offset[i])
                   for i, (buf, n) in enumerate(zip(plan.in_buf, plan.in_n)) if n]
-        rec = [_Rec(i, _function_address(plan.get_real[i], f"fmi2GetReal of {plan.names[i]}"), comps[i],
-                    _address(plan.rec_vr[i], "value references"), plan.rec_n[i],
-                    _address(plan.rec_buf[i], "recording buffer"), a)
-               for i, (a, _b) in enumerate(plan.rec_cols) if plan.rec_n[i]]
+        rec = [_Rec(i, _function_address(plan.get_real[i], f"fmi2GetReal of {plan.names[i]}") if vr is not None else None,
+                    comps[i], _address(vr, "value references") if vr is not None else None, n,
+                    _address(buf, "recording buffer"), a)  # no function: a view of an input buffer
+               for i, vr, n, buf, (a, _b) in zip(plan.rec_inst, plan.rec_vr, plan.rec_n, plan.rec_buf, plan.rec_cols)
+               if n]
         m = len(comps)
         self._ops = (_Op * max(1, len(ops)))(*ops)
         self._inputs = (_Input * max(1, len(inputs)))(*inputs)
@@ -161,6 +162,12 @@ class CPlan:
             raise FastLoopUnsupported("plan.stats must be a C-contiguous float64 array of 6 columns per input")
         self._stats = plan.stats
         self.c.stats = _array(plan.stats, "plan.stats")
+        if np.any(np.isfinite(plan.stats_limit)):  # count the points at a limit (else NULL: none)
+            if plan.at_limit.shape != plan.stats_limit.shape or plan.stats_limit.shape != (sum(plan.in_n),):
+                raise FastLoopUnsupported("plan.stats_limit and plan.at_limit must hold one value per input")
+            self._limits = np.ascontiguousarray(plan.stats_limit, dtype=np.float64)
+            self.c.limits = self._limits.ctypes.data
+            self.c.at_limit = _array(plan.at_limit, "plan.at_limit")
         self.stop = _Stop()
         lib = library()
         check_layout(lib)

@@ -8,11 +8,13 @@
  *      fmi2SetReal of an instance's whole input buffer; any status > fmi2Warning stops;
  *      from k = stats_from on, every input value's window statistics are updated (total variation,
  *      sum of squares, max |v|, last value, count; and max |v| over the whole run: six doubles
- *      per value at stats + 6 off) when a window is set (stats_from <= n_steps);
+ *      per value at stats + 6 off) when a window is set (stats_from <= n_steps), and, when
+ *      at_limit is set, the count of points with |v| >= limits[off] (at_limit[off]);
  *   2. at a recording point (k a multiple of record_every, or k = n_steps): every connected value
- *      must satisfy |v| < bound (instances in order), then per instance fmi2GetReal of the recorded
- *      variables, their status, |v| < bound, copy into rows[j, col:col+n]; then times[j] = t_k and
- *      only then n_rows = j + 1 (a stop leaves the row uncounted);
+ *      must satisfy |v| < bound (instances in order), then per recorded segment fmi2GetReal of its
+ *      variables and their status (a segment without fn is a view of the values an input buffer
+ *      received in this exchange: nothing to call), |v| < bound, copy into rows[j, col:col+n];
+ *      then times[j] = t_k and only then n_rows = j + 1 (a stop leaves the row uncounted);
  *   3. unless k = n_steps: fmi2DoStep(t_k, h, fmi2True) for every instance in order.
  * A failed check sets *stop and returns 1 (the Python side turns it into cosim.master.cosimulation.Stop).
  *
@@ -41,7 +43,8 @@ typedef struct {
     double *buf;
 } fl_op;
 
-/* the recorded variables of one instance, and the first column they fill */
+/* recorded variables of one instance, read with fn (NULL: buf is a view of the values an input
+   buffer received), and the first column they fill */
 typedef struct {
     int instance;
     void *fn;
@@ -79,6 +82,8 @@ typedef struct {
     long long n_rows;
     long long stats_from;
     double *stats;
+    const double *limits; /* per input value: the |v| counted in at_limit (NULL: no count) */
+    double *at_limit;
 } fl_plan;
 
 typedef struct {
@@ -150,6 +155,8 @@ int fl_advance(fl_plan *p, long long k_begin, long long k_end, fl_stop *stop)
                         if (fabs(v) > w[2]) w[2] = fabs(v);
                         w[3] = v;
                         w[4] += 1.0;
+                        if (p->at_limit && fabs(v) >= p->limits[in->off + (long long)m])
+                            p->at_limit[in->off + (long long)m] += 1.0;
                     }
                 }
             }
@@ -165,8 +172,10 @@ int fl_advance(fl_plan *p, long long k_begin, long long k_end, fl_stop *stop)
             for (i = 0; i < p->n_rec; i++) {
                 const fl_rec *r = &p->rec[i];
                 size_t m;
-                st = ((fl_get_real)r->fn)(r->component, r->vr, r->n, r->buf);
-                if (st > 1) return fl_stopped(stop, k, FL_FMI_STATUS, r->instance, FL_CALL_GET, st, -1);
+                if (r->fn) {
+                    st = ((fl_get_real)r->fn)(r->component, r->vr, r->n, r->buf);
+                    if (st > 1) return fl_stopped(stop, k, FL_FMI_STATUS, r->instance, FL_CALL_GET, st, -1);
+                }
                 why = fl_check(r->buf, r->n, bound);
                 if (why) return fl_stopped(stop, k, why, r->instance, FL_CALL_NONE, 0, -1);
                 for (m = 0; m < r->n; m++) row[r->col + (long long)m] = r->buf[m];
@@ -202,6 +211,7 @@ size_t fl_layout(int what)
     case 9: return offsetof(fl_stop, op);
     case 10: return offsetof(fl_plan, stats);
     case 11: return offsetof(fl_input, off);
+    case 12: return offsetof(fl_plan, at_limit);
     default: return 0;
     }
 }

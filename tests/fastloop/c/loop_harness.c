@@ -59,7 +59,7 @@ int main(int argc, char **argv)
     double stats[12] = {0};
     fl_rec rec[2] = {{0, (void *)get_real, &f[0], rec_vr, 2, rec0, 0}, {1, (void *)get_real, &f[1], rec_vr, 2, rec1, 2}};
     fl_plan p = {4, ops, 2, steps, comps, 2, inputs, 2, rec, 0.5, 0.25, 1e6, n_steps, every,
-                 times, rows, 4, 0, n_steps + 1, stats};  /* no statistics window */
+                 times, rows, 4, 0, n_steps + 1, stats, NULL, NULL};  /* no statistics window, no limits */
     fl_stop stop;
     long long j, k;
     int stopped = 0;
