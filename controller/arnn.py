@@ -47,7 +47,7 @@ from controller.symbolic import (
     Q_D, TAU, TAU_SMC, Z1, Z2, ControllerFunctions, Signal, build_functions,
 )
 from controller.tracking import backstepping_errors
-from controller.trajectory import desired_trajectory
+from controller.trajectory import blended_trajectory, desired_trajectory
 
 MODEL_IDENTIFIER = "ARNNController"
 #: The same law with the servo-rate techniques compiled in (module docstring).
@@ -93,13 +93,24 @@ def state_names(n: int, m: int = 5, servo: bool = False) -> tuple[str, ...]:
 
 
 def initial_state(p, n: int, m: int):
-    """Start values of the servo variant: weights 0, ``alpha1_c = q_d'(0)``, ``alpha1_c' = q_d''(0)``,
-    ``chi1 = 0``."""
+    """Start values of the servo variant: weights 0, ``alpha1_c = q_r'(0)``, ``alpha1_c' = q_r''(0)``,
+    ``chi1 = 0``, with ``q_r`` the reference the law tracks (:func:`reference`: ``q_d`` itself, or its
+    blend-in from the start state)."""
     P = parameters.split(SERVO_IDENTIFIER, p, n, m)
-    _, qd_d, qdd_d = desired_trajectory(
-        0.0, P["traj_offset"], P["traj_amplitude"], P["traj_omega"], P["traj_phase"]
-    )
-    return casadi.vertcat(casadi.SX.zeros(weight_count(n, m), 1), qd_d, qdd_d, casadi.SX.zeros(n, 1))
+    _, qd_r, qdd_r = reference(casadi.SX(0.0), P, servo=True)
+    return casadi.vertcat(casadi.SX.zeros(weight_count(n, m), 1), qd_r, qdd_r, casadi.SX.zeros(n, 1))
+
+
+def reference(t, P: dict, servo: bool = False):
+    """The reference the law tracks: the desired trajectory (paper), or in the servo variant its
+    blend-in from the start state over ``blend_time`` (:func:`controller.trajectory.blended_trajectory`;
+    the trajectory itself with ``blend_time = 0``)."""
+    traj = (P["traj_offset"], P["traj_amplitude"], P["traj_omega"], P["traj_phase"])
+    q_d, qd_d, qdd_d = desired_trajectory(t, *traj)
+    if not servo:
+        return q_d, qd_d, qdd_d
+    q_d0, qd_d0, _ = desired_trajectory(0.0, *traj)
+    return blended_trajectory(t, q_d, qd_d, qdd_d, q_d0, qd_d0, P["q_start"], P["qd_start"], P["blend_time"])
 
 
 def split_weights(x, n: int, m: int) -> tuple:
@@ -154,6 +165,10 @@ def law(t, x, u, p, n: int, m: int, servo: bool = False):
         ``tau_i`` is clipped to ``[-tau_max_i, tau_max_i]``, and the gradient
         terms of row ``k`` of (38) are dropped while joint ``k`` saturates
         (:func:`~controller.techniques.unsaturated`).
+    ``blend_time > 0``
+        the law tracks the reference blended in from the start state ``q_start, qd_start``
+        (:func:`controller.trajectory.blended_trajectory`, reported as ``q_d``), so the start-up
+        begins at zero tracking error instead of riding the torque limits.
     ``boundary_layer > 0``
         the robust term's boundary layer (:func:`controller.robust.robust_term`):
         uniform ultimate boundedness of ``z2`` with a residual set of size of
@@ -178,9 +193,7 @@ def law(t, x, u, p, n: int, m: int, servo: bool = False):
     """
     P = parameters.split(SERVO_IDENTIFIER if servo else MODEL_IDENTIFIER, p, n, m)
     q, qd = u[:n], u[n:]
-    q_d, qd_d, qdd_d = desired_trajectory(
-        t, P["traj_offset"], P["traj_amplitude"], P["traj_omega"], P["traj_phase"]
-    )
+    q_d, qd_d, qdd_d = reference(t, P, servo)
     z1, alpha1, z2, alpha1_dot = backstepping_errors(q, qd, q_d, qd_d, qdd_d, P["L1"])
 
     # Command filter (off, or not compiled in: the paper's alpha1, alpha1', z2 and z1 themselves).

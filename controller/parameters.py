@@ -182,10 +182,28 @@ TAU_MAX = ParameterDef(
     "arm's limits plant.paper.PAPER_TORQUE_LIMITS = (150, 60, 20) N.m.",
     lower=0.0, lower_strict=True,
 )
+BLEND_TIME = ParameterDef(
+    "blend_time", "scalar", _scalar(0.0), "s",
+    "Start-up blend-in T_b of the reference from the measured start state q_start, qd_start "
+    "(controller.trajectory.blended_trajectory): the controller tracks q_d + beta(t) (e_p + e_v t) "
+    "for t < T_b, q_d after. 0 (default): no blend, the paper's reference; "
+    "controller.servo.servo_parameters sets it (design rule there).",
+    lower=0.0,
+)
+Q_START = ParameterDef(
+    "q_start", "joint", _pattern(0.0), "rad",
+    "The arm's position at t = 0 the blend-in starts from (the plant's q0); used only with "
+    "blend_time > 0.",
+)
+QD_START = ParameterDef(
+    "qd_start", "joint", _pattern(0.0), "rad/s",
+    "The arm's velocity at t = 0 the blend-in starts from (the plant's qd0); used only with "
+    "blend_time > 0.",
+)
 SERVO_ARNN = (COMMAND_FILTER, FILTER_OMEGA, FILTER_ZETA, PROJECTION,
               _weight_bound("W_max_M", 30.0, "W_M"), _weight_bound("W_max_C", 2700.0, "W_C"),
               _weight_bound("W_max_G", 400.0, "W_G"), _weight_bound("W_max_F", 330.0, "W_F"),
-              PROJECTION_TOLERANCE, SATURATION, TAU_MAX)
+              PROJECTION_TOLERANCE, SATURATION, TAU_MAX, BLEND_TIME, Q_START, QD_START)
 SERVO_STATIC = (SATURATION, TAU_MAX)
 
 

@@ -52,6 +52,19 @@ box of :func:`workspace_bounds`):
     ``k_M = 2 L2 / (m_h h ||Xi||^2_max s_M^2)``.
 ``saturation``, ``tau_max``
     On, at the given limits or the arm's ``tau_max`` (plant data).
+``blend_time``, ``q_start``, ``qd_start`` (the ARNN; :func:`startup_blend`)
+    The reference is blended in from the arm's start state ``q0, qd0`` over
+    :data:`BLEND_TIME` = 1.5 s (:func:`controller.trajectory.blended_trajectory`): the law starts at
+    zero tracking error instead of at ``z2(0) = 9.5`` rad/s, which at the design's ``L2`` asks for
+    several times the torque limits and rode them, switching between ``+tau_max`` and
+    ``-tau_max``, for most of the first second.  With the start-up no longer exciting the networks,
+    the adaptation damping of the rule for ``k_C, k_G, k_F`` below is :data:`BLENDED_DAMPING` =
+    0.4 instead of 0.5 (rates 1.56 times higher), which gives back the tracking the large start-up
+    error bought.  Measured at 1 ms (:mod:`cosim.studies` servo start-up, 10 s, disturbance on):
+    no torque sample at a limit on any joint, at any time (the largest 142, 53, 12 N m against
+    150, 60, 20), and RMS errors over 5-10 s of 0.88, 0.95, 1.06 times the design without the
+    blend (which touched the limits 253, 242 and 0 times after 0.2 s, changing sign between them).
+    ``k_M`` keeps its rule: its ``s_M`` bound is the start-up's ``alpha1'`` without the blend.
 
 What limits the sampled paper law, by measurement (``benchmarks/servo_study.py``:
 tip arm, disturbance on, 10 s at h = 1 ms, the design with one piece taken back):
@@ -95,6 +108,9 @@ from controller.parameters import SERVO_VARIANT, ParameterSet
 DEFAULT_MARGIN = 2.5
 #: Damping of the adaptation loops (rule for k_C, k_G, k_F).
 ADAPTATION_DAMPING = 0.5
+#: The ARNN's start-up blend-in time (s) and its adaptation damping with the blend (module docstring).
+BLEND_TIME = 1.5
+BLENDED_DAMPING = 0.4
 
 
 @dataclass(frozen=True)
@@ -273,7 +289,7 @@ def _design(h, tau_max, arm, controller, margin, n, m) -> dict:
     qdd_d_max = float(np.max(np.abs(base["traj_amplitude"] * base["traj_omega"] ** 2)))
     z2_0 = _initial_z2(arm, base, L1)
     s_M = L1 * z2_0 + qdd_d_max
-    damp = L2 * L2 / (4.0 * ADAPTATION_DAMPING ** 2 * b.lambda_max)
+    damp = L2 * L2 / (4.0 * BLENDED_DAMPING ** 2 * b.lambda_max)
     out.update({
         "L2": L2,
         "command_filter": 1.0,
@@ -290,8 +306,18 @@ def _design(h, tau_max, arm, controller, margin, n, m) -> dict:
         "k_C": damp / (b.Xi_C_max2 * qd_d_max * qd_d_max),
         "k_G": damp / b.Xi_q_max2,
         "k_F": damp / b.Xi_F_max2,
+        **startup_blend(arm, n),
     })
     return out
+
+
+def startup_blend(arm, n: int, blend_time: float = BLEND_TIME) -> dict[str, float | tuple[float, ...]]:
+    """The ARNN's start-up blend-in (module docstring): ``blend_time`` and the arm's start state
+    ``q0, qd0`` as ``q_start, qd_start`` (:func:`controller.trajectory.blended_trajectory`)."""
+    man = getattr(arm, "manipulator", None)
+    q0 = np.broadcast_to(np.asarray(getattr(man, "q0", 0.0), float), (n,))
+    qd0 = np.broadcast_to(np.asarray(getattr(man, "qd0", 0.0), float), (n,))
+    return {"blend_time": float(blend_time), "q_start": tuple(map(float, q0)), "qd_start": tuple(map(float, qd0))}
 
 
 def _initial_z2(arm, params: ParameterSet, L1: float) -> float:

@@ -36,3 +36,61 @@ def desired_trajectory(
     qd_d = amplitude * omega * casadi.cos(arg)
     qdd_d = -amplitude * omega**2 * casadi.sin(arg)
     return q_d, qd_d, qdd_d
+
+
+def blended_trajectory(
+    t: casadi.SX, q_d: casadi.SX, qd_d: casadi.SX, qdd_d: casadi.SX, q_d0: casadi.SX, qd_d0: casadi.SX,
+    q_start: casadi.SX, qd_start: casadi.SX, blend_time: casadi.SX,
+) -> tuple[casadi.SX, casadi.SX, casadi.SX]:
+    """The reference blended in from the measured start state over ``T_b = blend_time`` seconds.
+
+    A start-up technique of the servo variant (not in the paper).  The desired trajectory starts
+    where the arm is not (``q_d(0) - q(0) = (-0.1, 0, 0.1)`` rad and ``q_d'(0) - qd(0) = (1.5, 1,
+    1.5)`` rad/s for the paper's arm): the tracking errors ``z1(0)``, ``z2(0) = q_d'(0) + L1 z1(0) -
+    qd(0)`` are then large, and a sampled loop with gains high enough for its steady tracking rides
+    its torque limits, switching between them, until they decay.  The controller tracks instead
+
+    .. math::
+
+        q_r(t) = q_d(t) + \\beta(t)\\,(e_p + e_v t), \\qquad
+        e_p = q_{start} - q_d(0), \\quad e_v = \\dot q_{start} - \\dot q_d(0),
+
+    with the quintic blend ``beta(t) = 1 - (10 s^3 - 15 s^4 + 6 s^5)``, ``s = t / T_b``, for
+    ``t < T_b`` and ``beta = 0`` after: ``q_r(0) = q_start``, ``q_r'(0) = qd_start`` and ``q_r''(0) =
+    q_d''(0)`` (``beta'(0) = beta''(0) = 0``), and ``q_r`` joins ``q_d`` at ``T_b`` with its first two
+    derivatives (``beta'(T_b) = beta''(T_b) = 0``), so the start-up needs no step in torque.  From
+    ``T_b`` on the reference is the paper's.  ``blend_time = 0`` (default) returns ``q_d, q_d', q_d''``
+    themselves.
+
+    Stability argument: the paper's proof (39)-(46) holds for any reference with bounded first and
+    second derivatives; ``q_r`` is one (its derivatives exceed ``q_d``'s by at most
+    ``5.77 |e_p| / T_b^2 + 9.52 |e_v| / T_b`` in acceleration), and equals ``q_d`` after ``T_b``.
+
+    Parameters
+    ----------
+    t
+        Time (s).
+    q_d, qd_d, qdd_d
+        The desired trajectory at ``t`` (:func:`desired_trajectory`).
+    q_d0, qd_d0
+        It and its velocity at ``t = 0``.
+    q_start, qd_start
+        The arm's state at ``t = 0`` (the plant's ``q0``, ``qd0``).
+    blend_time
+        ``T_b`` (s); 0: no blend.
+
+    Returns
+    -------
+    q_r, qd_r, qdd_r
+    """
+    on = casadi.logic_and(blend_time > 0, t < blend_time)
+    T = casadi.if_else(blend_time > 0, blend_time, 1.0)
+    s = t / T
+    beta = 1.0 - s**3 * (10.0 - 15.0 * s + 6.0 * s * s)
+    d_beta = -30.0 * s * s * (1.0 - s) ** 2 / T
+    dd_beta = -60.0 * s * (1.0 - s) * (1.0 - 2.0 * s) / (T * T)
+    e_p, e_v = q_start - q_d0, qd_start - qd_d0
+    offset = e_p + e_v * t
+    return (casadi.if_else(on, q_d + beta * offset, q_d),
+            casadi.if_else(on, qd_d + d_beta * offset + beta * e_v, qd_d),
+            casadi.if_else(on, qdd_d + dd_beta * offset + 2.0 * d_beta * e_v, qdd_d))

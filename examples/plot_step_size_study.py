@@ -2,10 +2,11 @@
 A tiny step-size study
 ======================
 
-How the PD loop depends on the communication step ``h``: a grid of halvings, each run's verdict,
-the observed order of the zero-order hold, and the largest stable step with the linearised
-prediction beside it.  ``arnn-cosim sweep`` runs the full study (four controllers, both schemes,
-2 s grid runs, boundary search with 10 s runs); this one is cut down to seconds.
+How the PD loop depends on the communication step ``h``: a grid of halvings, each run's verdict
+(:mod:`cosim.studies.verdict`), the observed order of the zero-order hold, and the stable set with
+its guaranteed limit.  ``arnn-cosim sweep`` runs the full study (five loops, both schemes, 2 s grid
+runs, the stable sets sampled densely with 10 s runs; ``--predict`` adds the linearised
+prediction); this one is cut down to seconds.
 """
 
 import os
@@ -13,6 +14,7 @@ import os
 from cosim.experiments.experiment import build_fmus
 from cosim.studies.plan import Recording
 from cosim.studies.sweep import default_loops, run_sweep
+from cosim.studies.verdict import Thresholds
 
 FMU_DIR = os.environ.get("ARNN_COSIM_FMU_DIR", "build/fmus")
 
@@ -26,7 +28,7 @@ fmus = build_fmus({"ManipulatorPlant", "PDController"}, FMU_DIR)
 # process (several workers need a script's ``if __name__ == "__main__":``).
 study = run_sweep(loops, fmus, steps=[4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5], t_stop=0.5,
                   schemes=["gauss-seidel"], rtol=0.1, boundary_t_stop=0.5, workers=1,
-                  recording=Recording(t_settle=0.25))
+                  recording=Recording(thresholds=Thresholds(t_settle=0.25)))
 print(study.summary())
 
 # %%

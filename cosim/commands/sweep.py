@@ -2,11 +2,11 @@
 
 What it writes into ``--out`` (default ``results/sweep/``)::
 
-    table.csv, table.json        one row per run (grid and bisection), derived results per group in the JSON
+    table.csv, table.json        one row per run (grid, dense sampling, bisection), derived results per group in the JSON
     summary.txt                  the text summary printed at the end
     timing.json                  how it ran: back end, wall times, runs made and read from the cache
     figures/sweep_error_vs_h.png, figures/sweep_stability_map.png
-    cache/<key>.json, .npz       completed runs; a restart with the same inputs skips them
+    cache/<key>.json, .npz       completed runs (cache/predictions/: the predictions); a restart with the same inputs skips them
 
 Parameter variations use the vocabulary of :mod:`cosim.experiments.parameters`; each ``--vary`` is
 one axis, crossed with the others, with ``--payload`` and with ``--disturbance``::
@@ -63,6 +63,10 @@ def _settle(text: str) -> float:
     return _number(text, "the settling time (s)", 0.0, False)
 
 
+def _fraction(text: str) -> float:
+    return _number(text, "the fraction of the time at an actuator limit", 0.0, False, 1.0)
+
+
 def _mass(text: str) -> float:
     return _number(text, "a payload mass (kg)", 0.0, False)
 
@@ -111,7 +115,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         default=["gauss-seidel", "jacobi"], help="master orderings (default: both)")
     parser.add_argument("--rtol", type=_rtol, default=None,
                         help="relative width of the bisected stability bracket, in (0, 1) (default: 0.01)")
-    parser.add_argument("--no-bisect", action="store_true", help="grid only, no boundary search")
+    parser.add_argument("--no-bisect", action="store_true", help="grid only, no dense sampling of the stable set")
+    parser.add_argument("--density", type=_count, default=None,
+                        help="samples per octave of h where the verdict changes (default: 8, a 9 %% spacing)")
+    parser.add_argument("--predict", action="store_true",
+                        help="also predict each limit from the linearised communication step (minutes on two cores; "
+                             "cached in --out/cache/predictions/)")
     v = parser.add_argument_group("parameter variations (crossed with every controller)")
     v.add_argument("--payload", type=_mass, nargs="+", default=[0.0], metavar="KG",
                    help="payload masses added to the last link (default: 0)")
@@ -124,10 +133,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--e-tol", type=_tolerance, default=None,
                         help="tracking-error tolerance of the 'stable' verdict in rad, > 0 (default: 0.05)")
     parser.add_argument("--tau-max", type=_torque, default=None,
-                        help="torque criterion of the 'stable' verdict: |tau| after --t-settle in N m, > 0 "
-                             "(default: 1000)")
+                        help="torque criterion of the 'stable' verdict for a loop without actuator limits: |tau| "
+                             "after --t-settle in N m, > 0 (default: 1000)")
+    parser.add_argument("--saturation-tolerance", type=_fraction, default=None,
+                        help="largest fraction of the steps after --t-settle at an actuator limit of a 'stable' "
+                             "saturated loop, in [0, 1) (default: 0.01)")
     parser.add_argument("--t-settle", type=_settle, default=None,
-                        help="start of the torque criterion and the growth check in s, >= 0 (default: 1)")
+                        help="start of everything the verdict judges in s, >= 0 (default: 1)")
     parser.add_argument("--workers", type=_count, default=None, help="local worker processes (default: all cores)")
     parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                         help="run on this Dask distributed scheduler instead of local processes")
@@ -191,9 +203,11 @@ def main(args: argparse.Namespace) -> int:
     from cosim.experiments.experiment import build_fmus
     from cosim.results.output import OutputFolder
     from cosim.studies.plan import Recording, crossed_variations, halving_grid, log_grid
+    from cosim.studies.stable_set import DEFAULT_DENSITY
     from cosim.studies.sweep import (
         DEFAULT_BOUNDARY_T_STOP, DEFAULT_RTOL, DEFAULT_T_STOP, default_loops, default_steps, run_sweep,
     )
+    from cosim.studies.verdict import Thresholds
 
     loops = default_loops({LOOP_KEYS[c] for c in args.controllers} if args.controllers else None)
     if args.h:
@@ -213,8 +227,9 @@ def main(args: argparse.Namespace) -> int:
         say(note)
     dist = [d == "on" for d in args.disturbance] if args.disturbance else [None]
     variations = crossed_variations(args.payload, dist, axes)
-    rec = Recording(**{k: v for k, v in (("e_tol", args.e_tol), ("tau_max", args.tau_max),
-                                         ("t_settle", args.t_settle)) if v is not None})
+    rec = Recording(thresholds=Thresholds(**{k: v for k, v in (
+        ("e_tol", args.e_tol), ("tau_max", args.tau_max), ("t_settle", args.t_settle),
+        ("saturation_tolerance", args.saturation_tolerance)) if v is not None}))
     t_stop = DEFAULT_T_STOP if args.t_stop is None else args.t_stop
     rtol = DEFAULT_RTOL if args.rtol is None else args.rtol
     progress = False if args.no_progress else (True if args.progress else None)
@@ -227,10 +242,12 @@ def main(args: argparse.Namespace) -> int:
         n_steps = sum(len(v) for v in steps.values()) if isinstance(steps, dict) else len(steps) * len(loops)
         n_grid = len(variations) * len(args.schemes) * n_steps
         say(f"sweep: {len(loops)} controllers x {len(variations)} variations x {len(args.schemes)} schemes, "
-            f"{n_steps} (controller, h) pairs = {n_grid} grid runs, t_stop = {t_stop:g} s, then the bisection")
+            f"{n_steps} (controller, h) pairs = {n_grid} grid runs, t_stop = {t_stop:g} s, then the stable sets"
+            + (" and the predictions" if args.predict else ""))
         try:
             study = run_sweep(loops, fmus, steps=steps, t_stop=t_stop, schemes=args.schemes, variations=variations,
-                              recording=rec, rtol=rtol, bisect=not args.no_bisect,
+                              recording=rec, rtol=rtol, bisect=not args.no_bisect, predict=args.predict,
+                              density=DEFAULT_DENSITY if args.density is None else args.density,
                               boundary_t_stop=DEFAULT_BOUNDARY_T_STOP if args.boundary_t_stop is None
                               else args.boundary_t_stop,
                               workers=args.workers, scheduler=args.scheduler,

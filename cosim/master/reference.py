@@ -227,10 +227,10 @@ class SampledReference:
             us = {k: casadi.DM(v) for k, v in self._exchange(casadi.DM(t0), xs, us, "gauss-seidel").items()}
         return xs, us
 
-    def _step_function(self, h: float, scheme: str, record: tuple[str, ...]):
+    def _step_function(self, h: float, scheme: str, record: tuple[str, ...], states: bool = False):
         import casadi
 
-        key = (h, scheme, record)
+        key = (h, scheme, record, states)
         if key in self._cache:
             return self._cache[key]
         t = casadi.MX.sym("t")
@@ -263,6 +263,8 @@ class SampledReference:
                 raise ConnectionConfigError(f"record: {inst} has no output, state or input {var!r}")
         X = casadi.vertcat(*[xs[m.name] for m in self.models], *[us[m.name] for m in self.models])
         Xn = casadi.vertcat(*[xn[m.name] for m in self.models], *[un[m.name] for m in self.models])
+        if states:  # the loop's state at the step's start, and the inputs this exchange set
+            rec = [*[xs[m.name] for m in self.models], *[un[m.name] for m in self.models], *rec]
         R = casadi.vertcat(*rec) if rec else casadi.MX(0, 1)
         step = casadi.Function("cosim_reference_step", [X, t], [Xn, R], ["X", "t"], ["X_next", "record"])
         opts = {}
@@ -327,40 +329,8 @@ class SampledReference:
         record = tuple(record) if record is not None else tuple(self.default_record())
         wall0 = _time.perf_counter()
         step, loop = self._step_function(float(h), scheme, record)
-        xs, us = self._initial(t0)
-        X = np.concatenate([np.asarray(xs[m.name]).ravel() for m in self.models]
-                           + [np.asarray(us[m.name]).ravel() for m in self.models])
+        time, data, divergence = self._roll(loop, t0, h, n_steps, int(record_every), record, bound)
         every = int(record_every)
-        times, rows = [], []
-        divergence = None
-        k = 0
-        K = self.chunk
-        while k <= n_steps and divergence is None:
-            ks = np.arange(k, k + K)
-            tk = t0 + ks * h  # t_k = t0 + k h from the integer count
-            Xn, R = loop(X, tk.reshape(1, -1))
-            R = np.asarray(R).reshape(len(record), K) if record else np.zeros((0, K))
-            valid = ks <= n_steps
-            Rv = R[:, valid]
-            bad = ~np.all(np.abs(Rv) < bound, axis=0)
-            if np.any(bad):
-                j = int(np.argmax(bad))
-                col = Rv[:, j]
-                i = int(np.argmax(~(np.abs(col) < bound)))
-                inst, var = split_qualified(record[i])
-                v = float(col[i])
-                divergence = Divergence(float(tk[j]), int(ks[j]), inst, var, v,
-                                        "non-finite" if not math.isfinite(v) else "bound",
-                                        "monolithic sampled reference")
-                valid = ks < ks[j]
-                Rv = R[:, valid]
-            sel = valid & ((ks % every == 0) | (ks == n_steps))
-            times.append(tk[sel])
-            rows.append(R[:, sel])
-            X = np.asarray(Xn)[:, -1]
-            k += K
-        time = np.concatenate(times)
-        data = np.concatenate(rows, axis=1)
         units = {}
         by = {m.name: m for m in self.models}
         for name in record:
@@ -379,6 +349,102 @@ class SampledReference:
         }
         return SimulationResult(time=time, signals={n: data[i].copy() for i, n in enumerate(record)},
                                 units=units, divergence=divergence, metadata=meta)
+
+    def _roll(self, loop, t0: float, h: float, n_steps: int, every: int, names: Sequence[str], bound: float):
+        """Run ``loop`` (:meth:`_step_function`'s) from the initialisation: the times and rows of
+        every ``every``-th step and the last, and the divergence (``names`` label the rows)."""
+        xs, us = self._initial(t0)
+        X = np.concatenate([np.asarray(xs[m.name]).ravel() for m in self.models]
+                           + [np.asarray(us[m.name]).ravel() for m in self.models])
+        times, rows = [], []
+        divergence = None
+        k = 0
+        K = self.chunk
+        while k <= n_steps and divergence is None:
+            ks = np.arange(k, k + K)
+            tk = t0 + ks * h  # t_k = t0 + k h from the integer count
+            Xn, R = loop(X, tk.reshape(1, -1))
+            R = np.asarray(R).reshape(len(names), K) if len(names) else np.zeros((0, K))
+            valid = ks <= n_steps
+            Rv = R[:, valid]
+            bad = ~np.all(np.abs(Rv) < bound, axis=0)
+            if np.any(bad):
+                j = int(np.argmax(bad))
+                col = Rv[:, j]
+                i = int(np.argmax(~(np.abs(col) < bound)))
+                inst, var = split_qualified(names[i])
+                v = float(col[i])
+                divergence = Divergence(float(tk[j]), int(ks[j]), inst, var, v,
+                                        "non-finite" if not math.isfinite(v) else "bound",
+                                        "monolithic sampled reference")
+                valid = ks < ks[j]
+            sel = valid & ((ks % every == 0) | (ks == n_steps))
+            times.append(tk[sel])
+            rows.append(R[:, sel])
+            X = np.asarray(Xn)[:, -1]
+            k += K
+        return np.concatenate(times), np.concatenate(rows, axis=1), divergence
+
+    # -- linearisation --------------------------------------------------------
+
+    def state_layout(self) -> list[str]:
+        """The entries of the loop's state ``X`` over one communication step: every model's states,
+        then every model's inputs as held from the previous exchange (qualified names)."""
+        return ([qualified(m.name, x) for m in self.models for x in m.states]
+                + [qualified(m.name, u) for m in self.models for u in m.inputs])
+
+    def trajectory(self, h: float, t_stop: float, scheme: str = "gauss-seidel", every: int = 1,
+                   bound: float = DEFAULT_BOUND) -> tuple[np.ndarray, np.ndarray, Divergence | None]:
+        """The loop's trajectory: ``(times, S, divergence)``, ``S[:, j]`` at ``times[j]`` (every
+        ``every``-th step from 0 and the last) holding every model's states at the step's start, then
+        the inputs the step's exchange set (:meth:`state_layout`'s order; the inputs a step *holds*
+        under Jacobi are those set at the previous step)."""
+        n_steps = round(t_stop / h)
+        if n_steps < 1 or abs(n_steps * h - t_stop) > 1e-9 * max(1.0, t_stop):
+            raise CosimError(f"t_stop = {t_stop!r} s is not an integer multiple of h = {h!r} s")
+        _, loop = self._step_function(float(h), scheme, (), states=True)
+        return self._roll(loop, 0.0, h, n_steps, int(every), self.state_layout(), bound)
+
+    def tangent_function(self, scheme: str, n_internal: Sequence[int], n_dirs: int, chunk: int):
+        """The linearised step, rolled over ``chunk`` steps: a CasADi function
+        ``(V, X, t, h) -> (V_next, log_norms)``.
+
+        One communication step maps ``X_k`` to ``X_{k+1} = F(X_k, t_k; h)`` (the exchange and the
+        models' internal steps of :meth:`_step_function`, ``h`` symbolic); its Jacobian ``J_k``
+        (exact, by CasADi's forward mode) acts on ``n_dirs`` directions ``V``.  Rolled over
+        ``chunk`` steps with the points ``X_k, t_k`` given (columns of ``X`` and ``t``) and ``h``
+        repeated: ``V <- J_k V``, each column then divided by its norm, whose logarithm is the
+        output (``n_dirs x chunk``).  ``n_internal`` is each model's internal step count (it fixes
+        the graph, so one function serves every ``h`` with those counts).
+        """
+        import casadi
+
+        key = ("tangent", scheme, tuple(n_internal), n_dirs, chunk)
+        if key in self._cache:
+            return self._cache[key]
+        t, h = casadi.MX.sym("t"), casadi.MX.sym("h")
+        sizes = [len(m.states) for m in self.models] + [len(m.inputs) for m in self.models]
+        X = casadi.MX.sym("X", sum(sizes))
+        V = casadi.MX.sym("V", sum(sizes), n_dirs)
+        parts = casadi.vertsplit(X, [int(x) for x in np.cumsum([0, *sizes])])
+        xs = {m.name: parts[i] for i, m in enumerate(self.models)}
+        us = {m.name: parts[len(self.models) + i] for i, m in enumerate(self.models)}
+        un = self._exchange(t, xs, us, scheme)
+        xn = {m.name: (_euler(m.spec.ode, t, xs[m.name], un[m.name], m.p, h, n) if m.integrator == 1 else
+                       _rk4(t, xs[m.name], un[m.name], m.p, h, n, self._rk4_step(m)))
+              for m, n in zip(self.models, n_internal)}
+        Xn = casadi.vertcat(*[xn[m.name] for m in self.models], *[un[m.name] for m in self.models])
+        JV = casadi.jtimes(Xn, X, V)
+        norms = casadi.sqrt(casadi.sum1(JV * JV))
+        step = casadi.Function("cosim_tangent_step", [V, X, t, h],
+                               [JV / casadi.repmat(norms, JV.size1(), 1), casadi.log(norms).T])
+        opts = {}
+        if self.jit:  # -O1: a third faster to compile than -O2 for a loop evaluated a few times
+            opts = {"jit": True, "compiler": "shell", "jit_name": "cosim_tangent", "jit_cleanup": False,
+                    "jit_options": {"flags": ["-O1"], "verbose": False, "cleanup": False,
+                                    "directory": self._jit_dir()}}
+        self._cache[key] = step.mapaccum("cosim_tangent_loop", chunk, [0], [0], opts)
+        return self._cache[key]
 
 
 def _rk4(t, x, u, p, h: float, n_internal: int, step):

@@ -40,16 +40,16 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 
-from cosim.errors import CosimError
 from cosim.experiments.closed_loop import ClosedLoop, disturbance_parameters
 from cosim.master.options import SCHEMES
+from cosim.studies.errors import SweepError
+from cosim.studies.verdict import Thresholds
+
+__all__ = ["NOMINAL", "ROW_SCHEMA", "Case", "Recording", "SweepError", "Variation", "crossed_variations",
+           "halving_grid", "log_grid", "plan_grid", "steps_for", "with_step"]
 
 #: Bump when the meaning of a cached row changes, so old cache entries are not reused.
-ROW_SCHEMA = 2
-
-
-class SweepError(CosimError, ValueError):
-    """A step-size study is set up wrongly (empty grid, unknown controller, bad tolerance, ...)."""
+ROW_SCHEMA = 3
 
 
 def _frozen(d) -> tuple[tuple[str, float], ...]:
@@ -104,38 +104,21 @@ class Recording:
         master's ``bound``): a run stops at the first communication point
         where a value exceeds it.  Default 1e6, the scenarios' bound (the
         ARNN legitimately commands 5e4 N m in its first millisecond).
-    e_tol
-        Tracking-error tolerance (rad) of the verdict, see
-        :func:`cosim.studies.stability.classify`.  Default 0.05 rad, five times the largest
-        error the ARNN keeps after its transient.
-    tau_max
-        Torque criterion of the verdict (N m): after ``t_settle`` every joint torque, at every
-        step, stays below it.  Default 1e3 N m: above anything the paper's trajectory needs after
-        the start-up (tens of N m) and far below what a loop past its limit commands.
-    t_settle
-        Start (s) of the torque criterion and of the growth check: the start-up spike (5e4 N m
-        in the ARNN's first millisecond) is over.  Default 1 s.
-    growth
-        Growth factor of the growing-envelope check: the largest ``|e|`` of the last quarter of
-        the run after ``t_settle`` over that of the second quarter.  Default 2.
+    thresholds
+        The numbers of the verdict's criteria (:class:`cosim.studies.verdict.Thresholds`).
     """
 
     sample: float = 4e-3
     bound: float = 1e6
-    e_tol: float = 0.05
-    tau_max: float = 1e3
-    t_settle: float = 1.0
-    growth: float = 2.0
+    thresholds: Thresholds = Thresholds()
 
     def __post_init__(self) -> None:
-        for name, lower, strict in (("sample", 0.0, True), ("bound", 0.0, True), ("e_tol", 0.0, True),
-                                    ("tau_max", 0.0, True), ("t_settle", 0.0, False), ("growth", 1.0, True)):
+        for name in ("sample", "bound"):
             v = getattr(self, name)
-            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and (
-                v > lower if strict else v >= lower)
-            if not ok:
-                raise SweepError(f"recording setting {name} = {v!r} must be a finite number "
-                                 f"{'>' if strict else '>='} {lower:g}")
+            if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0):
+                raise SweepError(f"recording setting {name} = {v!r} must be a finite number > 0")
+        if not isinstance(self.thresholds, Thresholds):
+            raise SweepError(f"recording thresholds must be a cosim.studies.verdict.Thresholds, not {self.thresholds!r}")
 
     def record_every(self, h: float) -> int:
         """Recording stride of a run with step ``h``."""
@@ -187,7 +170,8 @@ class Case:
             "scheme": self.scheme,
             "h": repr(float(self.h)),
             "t_stop": repr(float(self.t_stop)),
-            "recording": [repr(self.recording.sample), repr(self.recording.bound), repr(self.recording.e_tol)],
+            "recording": [repr(self.recording.sample), repr(self.recording.bound)],
+            "thresholds": {k: repr(float(v)) for k, v in self.recording.thresholds.to_json().items()},
         }
 
     def key(self, fmu_sha256: Mapping[str, str]) -> str:

@@ -15,7 +15,7 @@ import numpy as np
 from cosim.results.atomic import atomic_write_bytes
 
 _MARK = {"stable": ("o", "tab:green"), "growing-oscillation": ("d", "tab:olive"),
-         "bounded-oscillation": ("s", "tab:orange"), "excessive-torque": ("P", "tab:brown"),
+         "tracking-lost": ("s", "tab:orange"), "saturated": ("*", "tab:pink"), "excessive-torque": ("P", "tab:brown"),
          "diverged": ("x", "tab:red"), "error": ("^", "black")}
 
 
@@ -85,36 +85,49 @@ def error_axes(study):
 
 
 def stability_figure(study, path: str | Path) -> Path:
-    """Verdict of every run by group and ``h`` (log axis), the bisected bracket and the predicted limit."""
+    """Verdict of every run by group and ``h`` (log axis), the stable set, the guaranteed limit and
+    the predicted one."""
     plt, fig = stability_axes(study)
     return _save(plt, fig, path)
 
 
 def stability_axes(study):
-    """``(pyplot, figure)`` of :func:`stability_figure`, not yet saved."""
+    """``(pyplot, figure)`` of :func:`stability_figure`, not yet saved.
+
+    Per group one row: a marker per judged step (its verdict; small: the grid's shorter runs),
+    the stable intervals as green bars, the guaranteed limit as a blue bar (from its largest
+    stable sample to the first unstable one above) and the predicted limit as a purple triangle.
+    """
     plt, (fig, ax) = _figure(figsize=(10, 0.5 * max(3, len(study.groups)) + 1.5))
     seen = set()
+
+    def label(key: str, text: str) -> str | None:
+        first = key not in seen
+        seen.add(key)
+        return text if first else None
+
     for y, g in enumerate(study.groups):
-        rows = [r for r in study.rows if (r.loop, r.variation, r.scheme) == (g.loop, g.variation, g.scheme)]
-        for r in rows:
-            m, c = _MARK.get(r.verdict, ("?", "grey"))
-            lab = r.verdict if r.verdict not in seen else None
-            seen.add(r.verdict)
-            ax.semilogx([r.h], [y], m, color=c, ms=6 if r.phase == "grid" else 3.5, label=lab, ls="none")
-        b = g.bracket
-        if b.h_lo is not None and b.h_hi is not None:
-            ax.plot([b.h_lo, b.h_hi], [y + 0.25, y + 0.25], "-", color="tab:blue", lw=3,
-                    label="bisected limit" if "lim" not in seen else None)
-            seen.add("lim")
-        if g.prediction is not None and math.isfinite(g.prediction.h_limit):
-            ax.plot([g.prediction.h_limit], [y - 0.25], "v", color="tab:purple",
-                    label="predicted (linearised)" if "pred" not in seen else None)
-            seen.add("pred")
+        samples = g.stable_set.ordered()
+        long = max((x.t_stop for x in samples), default=0.0)
+        for x in samples:
+            m, c = _MARK.get(x.verdict, ("?", "grey"))
+            ax.semilogx([x.h], [y], m, color=c, ms=6 if x.t_stop >= long * (1 - 1e-9) else 3.5,
+                        label=label(x.verdict, x.verdict), ls="none")
+        for iv in g.stable_set.intervals():
+            ax.plot([iv.lo, iv.hi], [y + 0.22, y + 0.22], "-", color="tab:green", lw=3, solid_capstyle="butt",
+                    label=label("set", "stable set"))
+        lim = g.stable_set.guaranteed()
+        if lim is not None and lim[1] is not None:
+            ax.plot([lim[0], lim[1]], [y + 0.22, y + 0.22], "-", color="tab:blue", lw=5,
+                    label=label("lim", "guaranteed limit (bracket)"))
+        p = g.prediction
+        if p is not None and p.h_limit is not None:
+            ax.plot([p.h_limit], [y - 0.25], "v", color="tab:purple", label=label("pred", "predicted (linearised)"))
     ax.set_yticks(range(len(study.groups)))
     ax.set_yticklabels([f"{g.label} / {g.scheme}" + (f" / {g.variation}" if g.variation != "nominal" else "")
                         for g in study.groups], fontsize=8)
     ax.set_xlabel("communication step h [s]")
-    ax.set_title("Stability map (small markers: bisection runs)")
+    ax.set_title("Stability map (small markers: the grid's shorter runs)")
     ax.grid(True, axis="x", which="both", alpha=0.3)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return plt, fig

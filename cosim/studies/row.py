@@ -1,7 +1,7 @@
 """One row of a step-size study's table: :class:`~cosim.studies.row.StudyRow`, what one run was, how it went, what it measured.
 
-A row is filled in stages: the worker writes the run's outcome (status, verdict, divergence,
-metrics per joint) and its wall time, the executor whether it came from the cache, the study the
+A row is filled in stages: the worker writes the run's outcome (status, the verdict with the
+value of each criterion, :mod:`cosim.studies.verdict`, divergence, metrics per joint) and its wall time, the executor whether it came from the cache, the study the
 deviation from the group's finest run and the successive difference ``e_h``.
 :meth:`StudyRow.to_dict` is the row as the table files hold it: the fixed columns of
 :data:`COLUMNS` and one column per joint and metric (``rms_error[1]``, ``dev_max[2]``, ...), a
@@ -18,7 +18,11 @@ from dataclasses import dataclass, fields, replace
 
 #: The fixed columns of the table, in order.
 COLUMNS = ("loop", "label", "controller", "variation", "scheme", "h", "t_stop", "phase", "status", "verdict",
+           "failed", "error_after", "torque_ratio", "time_at_limit", "envelope_growth",
            "t_diverged", "divergence", "error", "n_steps", "steps_done", "e_successive", "key")
+#: The verdict's columns (:meth:`cosim.studies.verdict.Verdict.columns`): the failing criteria and
+#: the value of each criterion (``None`` where it does not apply).
+VERDICT_COLUMNS = ("failed", "error_after", "torque_ratio", "time_at_limit", "envelope_growth")
 #: How a row was obtained, not what it says: its wall time (s) and whether it came from the cache.
 TIMING = ("wall_s", "cached")
 
@@ -62,6 +66,11 @@ class StudyRow:
     n_steps: int
     status: str = "ok"
     verdict: str = ""
+    failed: str = ""
+    error_after: float | None = None
+    torque_ratio: float | None = None
+    time_at_limit: float | None = None
+    envelope_growth: float | None = None
     t_diverged: float | None = None
     divergence: str = ""
     error: str = ""
@@ -84,7 +93,12 @@ class StudyRow:
     def stable(self) -> bool:
         return self.verdict == "stable"
 
-    def failed(self, error: str, traceback: str | None = None) -> None:
+    def judged(self, verdict) -> None:
+        """Write a :class:`cosim.studies.verdict.Verdict` into the row (label, criteria, divergence time)."""
+        for name, value in verdict.columns().items():
+            setattr(self, name, value)
+
+    def errored(self, error: str, traceback: str | None = None) -> None:
         """Mark the row as an error row."""
         self.status, self.verdict, self.error = "error", "error", error
         if traceback is not None:
@@ -95,7 +109,7 @@ class StudyRow:
         :data:`~cosim.studies.row.TIMING` (the table's form)."""
         d: dict[str, object] = {"key": self.key}
         for name in ("loop", "label", "controller", "variation", "scheme", "h", "t_stop", "phase", "status",
-                     "verdict", "t_diverged", "divergence", "error", "n_steps", "wall_s"):
+                     "verdict", *VERDICT_COLUMNS, "t_diverged", "divergence", "error", "n_steps", "wall_s"):
             d[name] = getattr(self, name)
         for name in ("ignored_parameters", "steps_done"):
             if getattr(self, name) is not None:

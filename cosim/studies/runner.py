@@ -62,7 +62,7 @@ from cosim.results import strict_json
 from cosim.results.atomic import atomic_write_bytes, atomic_write_text
 from cosim.studies.plan import Case, SweepError
 from cosim.studies.row import JointNumbers, StudyRow
-from cosim.studies.stability import classify
+from cosim.studies.verdict import actuator_limits, judge
 
 
 @dataclass(frozen=True)
@@ -144,7 +144,7 @@ def _run_parameters(sim, case: Case) -> tuple[dict[str, dict[str, float]], list[
 
 
 #: What a local worker imports to run a case, once, in the fork server (module docstring).
-WORKER_MODULES = ("cosim.studies.runner", "cosim.studies.stability", "cosim.master.cosimulation",
+WORKER_MODULES = ("cosim.studies.runner", "cosim.studies.verdict", "cosim.master.cosimulation",
                   "cosim.experiments.scenarios")
 
 
@@ -227,9 +227,9 @@ def execute(case: Case, fmus: Mapping[str, FMUSource]) -> Outcome:
     row = _base_row(case, case.key(sha))
     wall0 = _time.perf_counter()
     try:
-        res = _simulate(case, fmus, row)
+        res, limits = _simulate(case, fmus, row)
         n = case.loop.n_joints
-        row.verdict, row.t_diverged = classify(res, n, case.recording)
+        row.judged(judge(res, n, case.recording.thresholds, limits))
         if res.divergence is not None:
             row.divergence = res.divergence.describe()
         row.steps_done = int(res.divergence.step) if res.divergence is not None else row.n_steps
@@ -240,13 +240,19 @@ def execute(case: Case, fmus: Mapping[str, FMUSource]) -> Outcome:
         row.wall_s = _time.perf_counter() - wall0
         return Outcome(row, res.time.copy(), q, extras)
     except Exception as e:  # a failing run is a row, never a crashed study
-        row.failed(f"{type(e).__name__}: {e}", traceback.format_exc(limit=6))
+        row.errored(f"{type(e).__name__}: {e}", traceback.format_exc(limit=6))
         row.wall_s = _time.perf_counter() - wall0
         return Outcome(row)
 
 
 def _simulate(case: Case, fmus: Mapping[str, FMUSource], row: StudyRow):
-    """The co-simulation of ``case`` (the variation's names its FMUs lack noted in ``row``)."""
+    """The co-simulation of ``case`` (the variation's names its FMUs lack noted in ``row``) and the
+    loop's actuator limits (:func:`cosim.studies.verdict.actuator_limits`; ``None``: none).
+
+    Recorded: ``q, qd`` and the torque the plant received, ``plant.tau``, and the controller's
+    ``tau, q_d, z1, z2``; the window statistics from ``t_settle`` on count every step's torque,
+    and the points at an actuator limit.
+    """
     lp, n = case.loop, case.loop.n_joints
     sim = _cosimulation(lp, fmus)
     params, ignored = _run_parameters(sim, case)
@@ -255,22 +261,31 @@ def _simulate(case: Case, fmus: Mapping[str, FMUSource], row: StudyRow):
     if ignored:
         row.ignored_parameters = " ".join(ignored)
     have = {f"{i}.{v}" for i in sim.files for v in sim.variables(i)}
-    record = [f"plant.{b}[{i}]" for b in ("q", "qd") for i in range(1, n + 1)]
+    record = [f"plant.{b}[{i}]" for b in ("q", "qd", "tau") for i in range(1, n + 1)]
     record += [f"controller.{b}[{i}]" for b in ("tau", "q_d", "z1", "z2") for i in range(1, n + 1)
                if f"controller.{b}[{i}]" in have]
+    limits = actuator_limits(_values(sim, "controller", params["controller"]), n)
+    stats_from = min(case.t_stop, case.recording.thresholds.t_settle)
     res = sim.run(h=case.h, t_stop=case.t_stop, scheme=case.scheme, record=record,
                   record_every=case.recording.record_every(case.h), bound=case.recording.bound,
-                  progress=False, stats_from=min(case.t_stop, case.recording.t_settle),
-                  events=lp.events_until(case.t_stop))
+                  progress=False, stats_from=stats_from, events=lp.events_until(case.t_stop),
+                  stats_limits={f"plant.tau[{i + 1}]": lim for i, lim in enumerate(limits)} if limits else None)
     if res.interrupted:  # Ctrl-C: the master returned a partial run; never record or cache it
         raise KeyboardInterrupt
-    return res
+    return res, limits
+
+
+def _values(sim, instance: str, overrides: Mapping[str, float]) -> dict[str, float]:
+    """The parameter values ``instance`` runs with: its FMU's start values, then ``overrides``."""
+    starts = {v.name: float(v.start) for v in sim.descriptions[instance].modelVariables
+              if v.causality == "parameter" and v.type == "Real" and v.start is not None}
+    return {**starts, **{k: float(v) for k, v in overrides.items()}}
 
 
 def error_outcome(case: Case, sha: Mapping[str, str], error: BaseException) -> Outcome:
     """The row of a run whose worker failed (died, lost, or could not unpickle the task)."""
     row = _base_row(case, case.key(sha))
-    row.failed(f"worker failure: {type(error).__name__}: {error}")
+    row.errored(f"worker failure: {type(error).__name__}: {error}")
     return Outcome(row)
 
 
@@ -451,6 +466,26 @@ class Executor:
                 if self.progress:
                     self.progress(1, 0)
         return out  # type: ignore[return-value]
+
+    def submit(self, fn: Callable, items: Sequence) -> list:
+        """Start ``fn(item)`` for every item on this back end, beside the runs to come; the handles
+        for :meth:`gather` (in this process: nothing starts before :meth:`gather`).  ``fn`` and the
+        items must be picklable, and ``fn`` should not raise."""
+        if self.scheduler is not None:
+            return [self._dask().submit(fn, item, pure=False) for item in items]
+        if self.workers == 1:
+            return [(fn, item) for item in items]
+        return [self._local_pool().submit(fn, item) for item in items]
+
+    def gather(self, handles: Sequence) -> list:
+        """The results of :meth:`submit`'s handles, in order; a failure is its exception object."""
+        out = []
+        for handle in handles:
+            try:
+                out.append(handle[0](handle[1]) if isinstance(handle, tuple) else handle.result())
+            except Exception as e:  # a dead worker, a lost future: the caller reports it
+                out.append(e)
+        return out
 
     def _run_on_dask(self, cases: Sequence[Case], index: Sequence[int]):
         """``(index, outcome)`` as the Dask cluster completes them.

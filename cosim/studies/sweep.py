@@ -15,24 +15,27 @@ What a study does, in order:
    (:func:`cosim.studies.plan.plan_grid`) is run once, in parallel
    (:class:`cosim.studies.runner.Executor`: local processes by default, all cores;
    a Dask cluster with ``scheduler=``), completed runs read from the cache.
-   Each run gets a verdict (:func:`cosim.studies.stability.classify`).
+   Each run gets a verdict (:func:`cosim.studies.verdict.judge`: five named criteria and the
+   rule that combines them; the row holds each criterion's value).
 2. **Deviation and order.** Per group (loop, variation, scheme), every grid
    run's ``q`` is compared with the finest grid run's
    (:func:`cosim.studies.convergence.deviation`, max and RMS per joint), and the
    observed order is taken from successive halvings among the *stable*
    grid runs (:func:`cosim.studies.convergence.observed_orders`,
    :func:`~cosim.studies.convergence.asymptotic_range`).
-3. **Boundary.** Per group, the grid verdicts bracket the largest stable
-   step; the bracket is bisected (one run per group per round, all groups
-   of a round in parallel) to the relative tolerance ``rtol``
-   (:mod:`cosim.studies.stability`).  Which steps are run depends only on
-   verdicts, never on timing or the number of workers, so the study is
-   the same whatever runs it.
-4. **Prediction.** For the PD and exact-backstepping loops, the limit of the
-   linearised sampled loop along the finest run's trajectory
-   (:func:`cosim.studies.stability.predicted_limit`), beside the measured one.
+3. **Stable set.** Per group, ``h`` is sampled densely (``density`` samples per octave) over
+   the region where the grid's verdict changes, with runs of ``boundary_t_stop``, and every
+   transition between neighbouring samples is bisected to ``rtol``
+   (:mod:`cosim.studies.search`): the stable set as intervals, and the guaranteed limit, the
+   largest sampled ``h`` below which every sampled step is stable
+   (:mod:`cosim.studies.stable_set`).  Which steps are run depends only on verdicts, never on
+   timing or the number of workers, so the study is the same whatever runs it.
+4. **Prediction** (``predict=True``). Per group, the step where the growth of perturbations of the linearised
+   communication step, along the converged trajectory, crosses 0
+   (:mod:`cosim.studies.prediction`), beside the guaranteed limit, with its relative error.
+   It runs beside the stable set's runs, on the same workers, and is cached as they are.
 
-Rows: one per run (grid and bisection), the columns listed in
+Rows: one per run (grid, dense and bisection), the columns listed in
 :data:`~cosim.studies.row.COLUMNS` plus per-joint metrics (``rms_error[i]``,
 ``max_error_after[i]`` with the transient ``t_stop/2``, ``peak_torque[i]``,
 ``rms_torque_after[i]``) and deviations (``dev_max[i]``, ``dev_rms[i]``).
@@ -43,25 +46,25 @@ Defaults (:data:`DEFAULT_STEPS`, :data:`DEFAULT_T_STOP`, :data:`DEFAULT_BOUNDARY
     Long enough for every controller's start transient (errors decay with
     ``exp(-L1 t)`` and the PD's slower mode in well under a second), so the
     deviations between halvings measure the step's effect on the whole motion; short enough
-    that the grid takes well under a minute on two cores.
-``boundary_t_stop = 10 s`` (boundary search)
-    Just above the true limit the sampled loop grows slowly (a limit cycle whose amplitude
+    that the grid takes seconds on two cores.
+``boundary_t_stop = 10 s`` (stable set)
+    Just above a limit the sampled loop grows slowly (a limit cycle whose amplitude
     doubles in seconds): 2 s runs call such steps stable, and put the PD and backstepping limits
-    6-8 % too high.  The stable end of the grid's bracket is run again for 10 s, and so is every
-    bisection step; with the verdict's torque criterion and growth check
-    (:mod:`cosim.studies.stability`) the bisected limit is the 10 s limit.
+    6-8 % too high.  Every dense sample and every bisection step runs 10 s.
 steps ``4 ms 2^-k`` (:func:`default_steps`)
-    From 4 ms, past every limit (PD and backstepping about 1 ms, RBFNN
-    0.9 ms, ARNN 36 us with Gauss-Seidel), down to 15.6 us (``k = 8``) for
-    PD, backstepping and RBFNN, and to 3.9 us (``k = 10``) for the ARNN,
-    whose stable region is two decades lower: every controller gets a
-    bracket for the bisection and at least two stable halvings for the
-    order (four or more for all but the ARNN).
+    From 4 ms (8 ms for the servo design, whose stable region reaches past 4 ms), past every
+    limit (PD and backstepping about 1 ms, RBFNN 0.9 ms, ARNN 36 us with Gauss-Seidel), down to
+    15.6 us (``k = 8``) for PD, backstepping, RBFNN and the servo design, and to 3.9 us
+    (``k = 10``) for the ARNN, whose stable region is two decades lower: every controller gets
+    a region to sample densely and at least two stable halvings for the order (four or more
+    for all but the ARNN).
+``density = 8`` samples per octave
+    A spacing of 9 %: narrower than the narrowest band of the other verdict a study must find
+    (the servo ARNN's unstable band at 5.0-5.6 ms is 12 % wide), :mod:`cosim.studies.stable_set`.
 ``rtol = 0.01``
-    The bracket's relative width: seven rounds from a factor-2 grid bracket, so the reported
-    largest stable step is within 1 % of the limit.
+    Every transition bracketed to 1 %: four bisection rounds from a 9 % spacing.
 
-Both schemes, the four controllers with the disturbance on.
+Both schemes, the four controllers with the disturbance on, and the ARNN's servo design.
 """
 
 from __future__ import annotations
@@ -85,16 +88,20 @@ from cosim.master.drive import stderr_is_terminal
 from cosim.results import strict_json
 from cosim.results.atomic import atomic_write_text
 from cosim.studies.convergence import OrderRange, asymptotic_range, deviation, observed_orders
-from cosim.studies.plan import NOMINAL, Case, Recording, SweepError, Variation, halving_grid, plan_grid, with_step
+from cosim.studies.plan import NOMINAL, Case, Recording, SweepError, Variation, halving_grid, plan_grid
 from cosim.studies.plots import error_figure, stability_figure
+from cosim.studies.prediction import Prediction, PredictionCache, matching_specs, predict, prediction_task
 from cosim.studies.row import COLUMNS, Deviation, StudyRow
 from cosim.studies.runner import Executor, Outcome, RunCache
-from cosim.studies.stability import Bracket, Prediction, initial_bracket, mass_matrix_function, predicted_limit
+from cosim.studies.search import grid_sets, search
+from cosim.studies.stable_set import DEFAULT_DENSITY, StableSet
 
 #: Default stop time of every run (s); see the module docstring.
 DEFAULT_T_STOP = 2.0
-#: Largest default grid step (s): past every controller's limit.
+#: Largest default grid step (s): past every controller's limit; per loop key, see DEFAULT_H_MAX_OF.
 DEFAULT_H_MAX = 4e-3
+#: Largest default grid step of the loops whose stable region reaches past DEFAULT_H_MAX (s).
+DEFAULT_H_MAX_OF: Mapping[str, float] = MappingProxyType({"arnn_servo": 8e-3})
 #: Smallest default grid step per loop key (s); others: ``DEFAULT_H_MIN_OTHERS``.
 DEFAULT_H_MIN: Mapping[str, float] = MappingProxyType({"arnn_dist": 3.9e-6})
 DEFAULT_H_MIN_OTHERS = 1.5e-5
@@ -103,15 +110,15 @@ DEFAULT_STEPS: tuple[float, ...] = tuple(halving_grid(DEFAULT_H_MAX, DEFAULT_H_M
 
 
 def default_steps(loops: Sequence[ClosedLoop]) -> dict[str, list[float]]:
-    """``{loop key: grid}``: ``4 ms 2^-k`` down to the controller's :data:`DEFAULT_H_MIN` (module docstring)."""
-    return {lp.key: halving_grid(DEFAULT_H_MAX, DEFAULT_H_MIN.get(lp.key, DEFAULT_H_MIN_OTHERS))
+    """``{loop key: grid}``: ``4 ms 2^-k`` (from 8 ms for the servo design) down to the controller's
+    :data:`DEFAULT_H_MIN` (module docstring)."""
+    return {lp.key: halving_grid(DEFAULT_H_MAX_OF.get(lp.key, DEFAULT_H_MAX),
+                                 DEFAULT_H_MIN.get(lp.key, DEFAULT_H_MIN_OTHERS))
             for lp in loops}
 #: Default stop time of the boundary search's runs (s); see the module docstring.
 DEFAULT_BOUNDARY_T_STOP = 10.0
-#: Default relative tolerance of the stability-boundary bisection.
+#: Default relative tolerance of the bisection of every transition.
 DEFAULT_RTOL = 0.01
-#: Controllers with a linearised prediction.
-PREDICTABLE = ("PDController", "BacksteppingController")
 
 def default_loops(keys: Collection[str] | None = None) -> list[ClosedLoop]:
     """The four controllers of the scenarios against the paper arm, with the disturbance (``tau_d = 2 sin t``),
@@ -125,7 +132,7 @@ def default_loops(keys: Collection[str] | None = None) -> list[ClosedLoop]:
 
 @dataclass
 class GroupResult:
-    """The derived results of one (loop, variation, scheme) group."""
+    """The derived results of one (loop, variation, scheme) group: order, stable set, prediction."""
 
     loop: str
     label: str
@@ -133,29 +140,30 @@ class GroupResult:
     variation: str
     scheme: str
     order: OrderRange
-    bracket: Bracket
+    stable_set: StableSet
     prediction: Prediction | None = None
     reference_h: float | None = None
     n_errors: int = 0
 
+    def prediction_error(self) -> float | None:
+        """``h_predicted / h_guaranteed - 1``, the guaranteed limit taken at the middle of its bracket."""
+        g = self.stable_set.guaranteed()
+        if self.prediction is None or self.prediction.h_limit is None or g is None or g[1] is None:
+            return None
+        return self.prediction.h_limit / math.sqrt(g[0] * g[1]) - 1.0
+
     def to_json(self) -> dict:
-        b = self.bracket
-        d = {
+        return {
             "loop": self.loop, "label": self.label, "controller": self.controller, "variation": self.variation,
             "scheme": self.scheme, "reference_h": self.reference_h, "n_errors": self.n_errors,
             "order": {"p": _finite(self.order.p), "h_min": _finite(self.order.h_min), "h_max": _finite(self.order.h_max),
                       "n_halvings": self.order.n_halvings,
                       "halvings": [{"h": o.h, "e_h": o.e_h, "e_half": o.e_half, "p": _finite(o.p)}
                                    for o in self.order.orders]},
-            "stable_limit": {"h_lo": b.h_lo, "h_hi": b.h_hi, "relative_width": _finite(b.width()),
-                             "bisection_rounds": b.rounds, "nonmonotone_stable_steps": b.nonmonotone},
-            "prediction": None,
+            "stable_set": self.stable_set.to_json(),
+            "prediction": None if self.prediction is None else {**self.prediction.to_json(),
+                                                                "relative_error": self.prediction_error()},
         }
-        if self.prediction is not None:
-            p = self.prediction
-            d["prediction"] = {"h_limit": _finite(p.h_limit), "lambda_max_Minv": p.lambda_max_Minv,
-                               "q_worst": list(p.q_worst), "n_poses": p.n_poses, "closed_form": p.closed_form}
-        return d
 
 
 def _finite(x):
@@ -230,19 +238,23 @@ class SweepResult:
     # -- summary -------------------------------------------------------------
 
     def summary(self, width: int | None = None) -> str:
-        """A short text summary: per group the order, the limit, the prediction; then failures.
+        """A short text summary: per group the order, the guaranteed limit, the stable set, what is
+        not stable above the limit, the prediction; then the verdict counts and failures.
 
         One line per group when ``width`` is ``None`` (the layout of ``summary.txt``) or that
         table fits in it; else one block per group, one line per result.
         """
-        s = self.settings
-        lines = [wrap(f"step-size study: {len(self.rows)} runs; grid runs t_stop = {s['t_stop']:g} s, boundary "
-                      f"search {s['boundary_t_stop']:g} s runs to rtol = {s['rtol']:g}; stable: e <= "
-                      f"{s['e_tol']:g} rad in the last quarter, |tau| <= {s['tau_max']:g} N m after "
-                      f"{s['t_settle']:g} s, no growth", width), ""]
-        head = ["loop", "variation", "scheme", "observed order (stable halvings)", "largest stable h [s]",
-                "predicted (linearised) [s]"]
-        body = [[g.label, g.variation, g.scheme, _order_text(g), _limit_text(g), _prediction_text(g)]
+        s, th = self.settings, self.settings["thresholds"]
+        lines = [wrap(f"step-size study: {len(self.rows)} runs; grid runs t_stop = {s['t_stop']:g} s, stable set "
+                      f"from {s['boundary_t_stop']:g} s runs, {s['density']} per octave, transitions to rtol = "
+                      f"{s['rtol']:g}; stable (cosim.studies.verdict): finite; after {th['t_settle']:g} s |tau| <= "
+                      f"{th['tau_max']:g} N m (no actuator limits) or its limit, at the limit <= "
+                      f"{th['saturation_tolerance']:.0%} of the time, |e| <= {th['e_tol']:g} rad, no growing "
+                      "envelope", width), ""]
+        head = ["loop", "variation", "scheme", "observed order (stable halvings)", "guaranteed stable h [s]",
+                "stable set [s]", "not stable above (verdict h [s])", "predicted [s] (error)"]
+        body = [[g.label, g.variation, g.scheme, _order_text(g), g.stable_set.guaranteed_text(),
+                 g.stable_set.intervals_text(), g.stable_set.above_text(), _prediction_text(g)]
                 for g in self.groups]
         widths = [max(len(x) for x in col) for col in zip(head, *body)]
         fmt = lambda cells: "  ".join(c.ljust(w) for c, w in zip(cells, widths)).rstrip()  # noqa: E731
@@ -270,27 +282,14 @@ def _order_text(g: GroupResult) -> str:
     return g.order.describe() if math.isfinite(g.order.p) else "-"
 
 
-def _limit_text(g: GroupResult) -> str:
-    b = g.bracket
-    if b.h_hi is None:
-        lim = f">= {b.h_lo:.4g} (all grid steps stable)"
-    elif b.h_lo is None:
-        lim = f"< {b.h_hi:.4g} (no grid step stable)"
-    else:
-        lim = f"{b.h_lo:.4g} .. {b.h_hi:.4g}"
-    if b.nonmonotone:
-        lim += f"; NON-MONOTONE: stable again at {', '.join(f'{h:.3g}' for h in b.nonmonotone)}"
-    return lim
-
-
 def _prediction_text(g: GroupResult) -> str:
-    if g.prediction is None:
+    p = g.prediction
+    if p is None:
         return "-"
-    b = g.bracket
-    pred = f"{g.prediction.h_limit:.4g}"
-    if b.h_lo is not None and b.h_hi is not None and math.isfinite(g.prediction.h_limit):
-        pred += f" (measured/predicted {math.sqrt(b.h_lo * b.h_hi) / g.prediction.h_limit:.2f})"
-    return pred
+    if p.h_limit is None:
+        return f"- ({p.note})" if p.note else "-"
+    err = g.prediction_error()
+    return f"{p.h_limit:.4g}" + (f" ({err:+.1%})" if err is not None else "")
 
 
 def _column_order(name: str):
@@ -352,12 +351,14 @@ def run_sweep(
     recording: Recording = Recording(),
     rtol: float = DEFAULT_RTOL,
     bisect: bool = True,
-    predict: bool = True,
+    predict: bool = False,
     boundary_t_stop: float = DEFAULT_BOUNDARY_T_STOP,
+    density: int = DEFAULT_DENSITY,
     workers: int | None = None,
     scheduler=None,
     cache_dir: str | Path | None = None,
     progress: bool | None = False,
+    specs: Mapping[str, object] | None = None,
 ) -> SweepResult:
     """Run a step-size study (see the module docstring) and return its rows and derived results.
 
@@ -372,22 +373,29 @@ def run_sweep(
     t_stop
         Stop time of the grid runs (s), which give the deviations and the observed order.
     boundary_t_stop
-        Stop time of the boundary search's runs (s, rounded up to whole steps): the stable end of
-        the grid's bracket is confirmed with it, then bisected.
+        Stop time of the stable set's runs (s, rounded up to whole steps): every dense sample
+        and every bisection step.
     schemes, variations
         Crossed with every loop.
     recording
-        Sampling, divergence bound and verdict tolerance.
+        Sampling, divergence bound and the verdict's thresholds.
     rtol
-        Relative width of the final stability bracket.
+        Relative width to which every transition of a stable set is bisected.
     bisect, predict
-        Whether to search the boundary / compute the linearised prediction.
+        Whether to sample the stable set densely (else it is the grid's) / to compute the
+        linearised prediction.
+    density
+        Samples per octave of the dense sampling (:mod:`cosim.studies.stable_set`).
     workers, scheduler
         Local processes (default all cores) or a Dask scheduler address / client.
     cache_dir
-        Run cache folder (``None``: no cache).
+        Run cache folder (``None``: no cache); predictions are cached in its ``predictions/``.
     progress
         Show a progress bar with the estimated time left (``None``: when stderr is a terminal).
+    specs
+        Model identifier -> :class:`fmu_src.spec.ModelSpec` for the prediction, for models that
+        are not the registry's (a spec is used only when its FMU was built from it: same GUID);
+        default the registry's models.
 
     Notes
     -----
@@ -405,40 +413,104 @@ def run_sweep(
     if steps is None:
         steps = default_steps(loops)
     grid = plan_grid(loops, steps, t_stop, schemes, variations, recording)
+    StableSet(density)  # checks the density before anything runs
     wall0 = _time.perf_counter()
     executor = Executor({k: fmus[k] for k in used}, workers=workers, scheduler=scheduler, cache=RunCache(cache_dir))
-    groups, brackets, bis_out = _run_study(executor, grid, rtol, boundary_t_stop if bisect else None, progress)
-    backend, n_cached, n_run = executor.backend, executor.n_cached, executor.n_run
-    results = [_group_result(members, brackets[g], [o for c, o in bis_out if c.group == g], predict)
-               for g, members in groups.items()]
-    rows = [o.row for _, members in groups.items() for _, o in members]
-    rows += [o.row for _, o in sorted(bis_out, key=lambda co: (list(groups).index(co[0].group), -co[0].h))]
+    study = _Study(executor, grid, rtol, boundary_t_stop if bisect else None, density)
+    model_specs = matching_specs({k: fmus[k] for k in used}, specs) if predict else None
+    cache = PredictionCache(None if cache_dir is None else Path(cache_dir) / "predictions")
+    study.run(progress, lambda sets: _predictions(executor, study.groups, sets, model_specs, boundary_t_stop,
+                                                  rtol, cache, executor.sha) if predict else {})
+    results = [_group_result(members, study.sets[g], study.predicted.get(g),
+                             [o for c, o in study.boundary if c.group == g])
+               for g, members in study.groups.items()]
+    rows = [o.row for _, members in study.groups.items() for _, o in members]
+    order = list(study.groups)
+    rows += [o.row for _, o in sorted(study.boundary, key=lambda co: (order.index(co[0].group), -co[0].h))]
     settings = {"t_stop": t_stop, "boundary_t_stop": boundary_t_stop, "schemes": list(schemes), "rtol": rtol,
-                "steps": _json_steps(steps), **_recording_json(recording),
+                "density": density, "steps": _json_steps(steps), **_recording_json(recording),
                 "variations": [v.label for v in variations], "loops": [lp.key for lp in loops],
                 "fmus": {k: str(v) for k, v in fmus.items() if k in used}}
-    outcomes = {o.row.key: o for _, members in groups.items() for _, o in members}
-    return SweepResult(rows, results, settings, _time.perf_counter() - wall0, n_cached, n_run, outcomes, backend)
+    outcomes = {o.row.key: o for _, members in study.groups.items() for _, o in members}
+    return SweepResult(rows, results, settings, _time.perf_counter() - wall0, executor.n_cached, executor.n_run,
+                       outcomes, executor.backend)
 
 
-def _recording_json(recording: Recording) -> dict[str, float]:
-    return {name: getattr(recording, name) for name in ("sample", "bound", "e_tol", "tau_max", "t_settle", "growth")}
+def _recording_json(recording: Recording) -> dict:
+    return {"sample": recording.sample, "bound": recording.bound, "thresholds": recording.thresholds.to_json()}
 
 
-def _run_study(ex: Executor, grid: Sequence[Case], rtol: float, boundary_t_stop: float | None,
-               progress: bool | None):
-    """The grid's groups, their brackets and the boundary search's runs (none for
-    ``boundary_t_stop=None``), run on ``ex`` (closed after) with a progress bar (:class:`_Progress`)."""
-    ex.progress = _Progress(progress)
-    try:
-        with ex:
-            groups = _groups(grid, ex.run(grid))
-            brackets = {g: initial_bracket([c.h for c, o in members], [o.row.stable for c, o in members])
-                        for g, members in groups.items()}
-            bis_out = _bisect(ex, groups, brackets, rtol, boundary_t_stop) if boundary_t_stop is not None else []
-    finally:
-        ex.progress.close()
-    return groups, brackets, bis_out
+class _Study:
+    """The runs of one study on an executor: the grid, then the stable sets (and the predictions
+    beside them); :meth:`run` fills ``groups``, ``sets``, ``boundary`` and ``predicted``."""
+
+    def __init__(self, ex: Executor, grid: Sequence[Case], rtol: float, boundary_t_stop: float | None,
+                 density: int) -> None:
+        self.ex, self.grid, self.rtol, self.boundary_t_stop, self.density = ex, grid, rtol, boundary_t_stop, density
+        self.groups: _Groups = {}
+        self.sets: dict = {}
+        self.boundary: list[tuple[Case, Outcome]] = []
+        self.predicted: dict = {}
+
+    def run(self, progress: bool | None, start_predictions) -> None:
+        """Run everything with a progress bar (:class:`_Progress`); the executor is closed after.
+
+        ``start_predictions(sets)`` submits the predictions once the grid is known and returns a
+        function that collects them (``{group: Prediction}``), called after the stable sets' runs.
+        """
+        self.ex.progress = _Progress(progress)
+        try:
+            with self.ex:
+                self.groups = _groups(self.grid, self.ex.run(self.grid))
+                self.sets = grid_sets(self.groups, self.density)
+                collect = start_predictions(self.sets)
+                if self.boundary_t_stop is not None:
+                    self.boundary = search(self.ex, self.groups, self.sets, self.rtol, self.boundary_t_stop)
+                self.predicted = collect() if callable(collect) else {}
+        finally:
+            self.ex.progress.close()
+
+
+def _predictions(ex: Executor, groups: _Groups, sets: Mapping, specs, t_stop: float, rtol: float,
+                 cache: PredictionCache, fmu_sha: Mapping[str, str]):
+    """Submit the prediction of every group that has a stable grid step and matching model specs
+    (cached ones read back); return the function that collects them."""
+    tasks, done = {}, {}
+    for g, members in groups.items():
+        case = members[0][0]
+        r = StableSet.dense_range(sets[g].ordered())
+        task = prediction_task(case, specs or {}, r[0], t_stop, rtol, fmu_sha) if r is not None else None
+        if task is None:
+            continue
+        hit = cache.get(task.key)
+        if hit is not None:
+            done[g] = hit
+        else:
+            tasks[g] = task
+    handles = ex.submit(predict, list(tasks.values()))
+
+    def collect() -> dict:
+        for (g, task), out in zip(tasks.items(), ex.gather(handles)):
+            if isinstance(out, Exception):
+                done[g] = Prediction(None, None, None, None, None,
+                                     note=f"prediction failed: {type(out).__name__}: {out}")
+            else:
+                cache.put(task.key, out)
+                done[g] = out
+        return done
+
+    return collect
+
+
+def _group_result(members: list[tuple[Case, Outcome]], stable_set: StableSet, prediction: Prediction | None,
+                  boundary: Sequence[Outcome]) -> GroupResult:
+    """One group's deviations (written into its rows), order, stable set and prediction."""
+    case0 = members[0][0]
+    ref = _deviations(members)
+    order = asymptotic_range(observed_orders(*_successive(members)))
+    n_err = sum(not o.row.ok for _, o in members) + sum(not o.row.ok for o in boundary)
+    return GroupResult(case0.loop.key, case0.loop.label, case0.loop.controller, case0.variation.label,
+                       case0.scheme, order, stable_set, prediction, reference_h=ref, n_errors=n_err)
 
 
 def _models_of(loops: Sequence[ClosedLoop], fmus: Mapping[str, object]) -> set[str]:
@@ -448,20 +520,6 @@ def _models_of(loops: Sequence[ClosedLoop], fmus: Mapping[str, object]) -> set[s
     if missing:
         raise SweepError(f"no FMU given for {sorted(missing)}; pass fmus={{identifier: path}} (arnn-cosim build)")
     return used
-
-
-def _group_result(members: list[tuple[Case, Outcome]], bracket: Bracket, bisection: Sequence[Outcome],
-                  predict: bool) -> GroupResult:
-    """One group's deviations (written into its rows), order, limit and prediction."""
-    case0 = members[0][0]
-    ref = _deviations(members)
-    order = asymptotic_range(observed_orders(*_successive(members)))
-    n_err = sum(not o.row.ok for _, o in members) + sum(not o.row.ok for o in bisection)
-    gr = GroupResult(case0.loop.key, case0.loop.label, case0.loop.controller, case0.variation.label,
-                     case0.scheme, order, bracket, reference_h=ref, n_errors=n_err)
-    if predict and case0.loop.controller in PREDICTABLE:
-        gr.prediction = _prediction(members)
-    return gr
 
 
 def _json_steps(steps):
@@ -511,68 +569,3 @@ def _successive(members: list[tuple[Case, Outcome]]) -> tuple[list[float], list[
         hs.append(c.h)
         es.append(e)
     return hs, es
-
-
-def _confirm(ex: Executor, groups: _Groups, brackets: dict[tuple, Bracket], t_stop: float
-             ) -> list[tuple[Case, Outcome]]:
-    """Run each bracket's stable end again for the boundary search's ``t_stop``.
-
-    A step stable for the grid's short runs may not be for long ones (a slow limit cycle has not
-    grown yet): while the lower end is not stable at ``t_stop`` it becomes the upper end and the
-    next stable grid step below takes its place.
-    """
-    done: list[tuple[Case, Outcome]] = []
-    pending = {g: b for g, b in brackets.items() if b.h_lo is not None and b.h_hi is not None}
-    while pending:
-        cases = [with_step(groups[g][0][0], b.h_lo, t_stop, "confirm") for g, b in pending.items()]
-        outs = ex.run(cases)
-        again = {}
-        for (g, b), c, o in zip(pending.items(), cases, outs):
-            done.append((c, o))
-            if not o.row.stable:
-                b.h_hi = b.h_lo
-                lower = [cc.h for cc, oo in groups[g] if cc.h < b.h_lo and oo.row.stable]
-                b.h_lo = max(lower) if lower else None
-                if b.h_lo is not None:
-                    again[g] = b
-        pending = again
-    return done
-
-
-def _bisect(ex: Executor, groups: _Groups, brackets: dict[tuple, Bracket], rtol: float, t_stop: float):
-    """Bisection rounds, one run per unfinished group per round, all groups of a round together."""
-    done: list[tuple[Case, Outcome]] = _confirm(ex, groups, brackets, t_stop)
-    for _ in range(60):
-        todo = [(g, b) for g, b in brackets.items() if not b.done(rtol)]
-        if not todo:
-            break
-        cases = [with_step(groups[g][0][0], b.next_step(), t_stop, "bisection") for g, b in todo]
-        outs = ex.run(cases)
-        for (g, b), c, o in zip(todo, cases, outs):
-            b.update(c.h, o.row.stable)
-            done.append((c, o))
-    return done
-
-
-_M_CACHE: dict = {}
-
-
-def _prediction(members: list[tuple[Case, Outcome]]) -> Prediction | None:
-    """The linearised limit along the finest completed run's recorded ``q`` (at most 40 poses)."""
-    usable = [(c, o) for c, o in members if o.row.ok and len(o.time) > 1 and o.extras]
-    if not usable:
-        return None
-    c, o = min(usable, key=lambda co: co[0].h)
-    n = c.loop.n_joints
-    eff = o.extras.get("parameters_in_effect", {})
-    pv, cv = eff.get("plant", {}), eff.get("controller", {})
-    try:
-        L1 = [cv[f"L1[{i}]"] for i in range(1, n + 1)]
-        L2 = [cv[f"L2[{i}]"] for i in range(1, n + 1)]
-        key = tuple(sorted(pv.items()))
-        if key not in _M_CACHE:
-            _M_CACHE[key] = mass_matrix_function(pv)
-    except (KeyError, ValueError):
-        return None  # not a ManipulatorPlant-like FMU (plant.ConfigurationError): no prediction
-    idx = np.unique(np.linspace(0, len(o.time) - 1, min(40, len(o.time))).astype(int))
-    return predicted_limit(c.loop.controller, c.scheme, _M_CACHE[key], o.q[idx], L1, L2)

@@ -21,10 +21,11 @@ def test_cli_small_study_writes_table_summary_and_figures(paper_fmus, tmp_path, 
     grid = [r for r in rows if r["phase"] == "grid"]
     assert len(grid) == 8 and {r["scheme"] for r in grid} == {"gauss-seidel", "jacobi"}
     assert any(r["phase"] == "bisection" for r in rows)
+    assert {"failed", "error_after", "torque_ratio", "time_at_limit", "envelope_growth"} <= set(rows[0])
     table = json.loads((out / "table.json").read_text())
     assert len(table["rows"]) == len(rows) and len(table["groups"]) == 2
     summary = (out / "summary.txt").read_text()
-    assert "largest stable h" in summary and "predicted" in summary and summary.strip() in text
+    assert "guaranteed stable h" in summary and "stable set" in summary and summary.strip() in text
     for name in ("sweep_error_vs_h.png", "sweep_stability_map.png"):
         assert (out / "figures" / name).read_bytes()[:4] == b"\x89PNG"
     # the same command again reads every run from the cache

@@ -87,7 +87,7 @@ def test_a_worker_killed_mid_study_is_survived(cluster, paper_fmus):
 
     address, procs = cluster
     kw = dict(steps=[1e-3, 5e-4, 2.5e-4], t_stop=10.0, bisect=False, predict=False,
-              recording=Recording(sample=1e-2, e_tol=0.05))
+              recording=Recording(sample=1e-2))
     pd_loop = [lp for lp in sweep.default_loops() if lp.controller == "PDController"]
     local = run_sweep(pd_loop, paper_fmus, workers=1, **kw)
     by_pid = {p.pid: p for p in procs[1:]}

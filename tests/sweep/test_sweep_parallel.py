@@ -7,6 +7,7 @@ import pytest
 from cosim.studies.sweep import run_sweep
 from cosim.experiments.closed_loop import ClosedLoop
 from cosim.studies.plan import Recording
+from cosim.studies.verdict import Thresholds
 
 #: Small but not trivial: the PD is stable at 0.5 ms and not at 2 ms (bisected), the ARNN diverges at all three.
 STEPS = [2e-3, 1e-3, 5e-4]
@@ -20,7 +21,7 @@ def _loops() -> list[ClosedLoop]:
     return [lp for lp in default_loops() if lp.controller in ("PDController", "ARNNController")]
 
 
-def _study(paper_fmus, recording=Recording(sample=2e-3, e_tol=0.05), **kwargs):
+def _study(paper_fmus, recording=Recording(sample=2e-3, thresholds=Thresholds(t_settle=0.1)), **kwargs):
     return run_sweep(_loops(), paper_fmus, steps=STEPS, t_stop=T_STOP, boundary_t_stop=T_STOP, rtol=RTOL,
                      recording=recording, **kwargs)
 
@@ -43,8 +44,9 @@ def test_serial_study_has_the_expected_shape(serial):
     assert arnn and all(r["verdict"] == "diverged" and r["t_diverged"] is not None for r in arnn)
     assert all(r["divergence"].startswith("diverged at t =") for r in arnn)
     pd_gs = next(g for g in serial.groups if g.controller == "PDController" and g.scheme == "gauss-seidel")
-    assert 5e-4 <= pd_gs.bracket.h_lo < pd_gs.bracket.h_hi <= 2e-3 and pd_gs.bracket.rounds >= 2
-    assert any(r["phase"] == "bisection" for r in rows)
+    lo, hi = pd_gs.stable_set.guaranteed()
+    assert 5e-4 <= lo < hi <= 2e-3 and hi / lo - 1 <= RTOL
+    assert any(r["phase"] == "bisection" for r in rows) and any(r["phase"] == "dense" for r in rows)
 
 
 def test_two_local_processes_give_identical_results(serial, paper_fmus):
@@ -54,7 +56,7 @@ def test_two_local_processes_give_identical_results(serial, paper_fmus):
 def test_the_written_files_are_the_same_byte_for_byte_for_one_and_two_workers(paper_fmus, tmp_path):
     """Runs that diverge with the FMU's own message (a bound far above anything finite: the plant
     rejects the step), bisection and reused instances, in whatever order two workers finish them."""
-    rec = Recording(sample=2e-3, e_tol=0.05, bound=1e300)
+    rec = Recording(sample=2e-3, bound=1e300, thresholds=Thresholds(t_settle=0.1))
     folders = []
     for workers in (1, 2):
         study = _study(paper_fmus, workers=workers, recording=rec)

@@ -42,13 +42,18 @@ def test_figure_file_is_written(tmp_path):
 
 
 def _ordered_study(n_variations: int):
-    """Groups with a fitted order (its label 'p=...' at the fitted line), a bracket and a prediction."""
+    """Groups with a fitted order (its label 'p=...' at the fitted line), a stable set with a band and
+    an island, every verdict, and a prediction."""
+    from cosim.studies.stable_set import StableSet
+
     study = fake_study(n_variations)
+    verdicts = ["stable", "diverged", "tracking-lost", "saturated", "excessive-torque", "growing-oscillation", "error"]
     for g in study.groups:
         g.order = SimpleNamespace(p=1.0, h_min=2.5e-4, h_max=1e-3)
-        g.bracket = SimpleNamespace(h_lo=1.0e-3, h_hi=1.1e-3)
+        g.stable_set = StableSet()
+        for j, h in enumerate((2.5e-4, 5e-4, 1e-3, 1.1e-3, 1.2e-3, 1.3e-3, 1.4e-3, 2e-3)):
+            g.stable_set.add(h, "stable" if j in (0, 1, 2, 5) else verdicts[1 + j % 6], 2.0 if j < 3 else 10.0)
         g.prediction = SimpleNamespace(h_limit=0.9e-3)
-    verdicts = ["stable", "diverged", "bounded-oscillation", "excessive-torque", "growing-oscillation", "error"]
     for i, r in enumerate(study.rows):
         r.verdict = verdicts[i % len(verdicts)]
     return study

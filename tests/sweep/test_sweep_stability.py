@@ -1,94 +1,130 @@
-"""The linearised sampled-loop analysis and the bracket logic (cosim.studies.stability), against closed forms."""
+"""The stable set (cosim.studies.stable_set) and the search that fills it (cosim.studies.search), on
+verdict functions whose stable set is known: bands, islands, a limit the grid misses."""
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
 import pytest
 
-from cosim.studies.stability import (
-    Bracket, gauss_seidel_limit, gains, initial_bracket, limit_at_pose, predicted_limit, sampled_loop_matrix,
-    spectral_radius,
-)
-from cosim.studies.plan import SweepError
+from cosim.experiments.closed_loop import ClosedLoop
+from cosim.studies.plan import NOMINAL, Case, SweepError
+from cosim.studies.row import StudyRow
+from cosim.studies.runner import Outcome
+from cosim.studies.search import grid_sets, search
+from cosim.studies.stable_set import Sample, StableSet, midpoint
+
+LOOP = ClosedLoop("fake", "fake", "PDController")
+GRID = [4e-3 * 2.0**-k for k in range(8)]  # 4 ms .. 31 us
+T_GRID, T_LONG = 2.0, 10.0
 
 
-def _scalar(a, Kp, Kd):
-    return np.array([[a]]), np.array([[Kp]]), np.array([[Kd]])
+class FakeExecutor:
+    """Runs a case by asking ``verdict(h, t_stop)``; counts the runs."""
+
+    def __init__(self, verdict):
+        self.verdict, self.runs = verdict, []
+
+    def run(self, cases):
+        out = []
+        for c in cases:
+            self.runs.append((c.h, c.phase))
+            row = StudyRow(key=f"{c.h!r}", loop=c.loop.key, label="", controller="", variation="", scheme=c.scheme,
+                           h=c.h, t_stop=c.t_stop, phase=c.phase, n_steps=round(c.t_stop / c.h))
+            row.verdict = self.verdict(c.h, c.t_stop)
+            out.append(Outcome(row))
+        return out
 
 
-def test_loop_matrix_is_the_exact_zoh_discretisation():
-    # a double integrator q'' = a u, u held: q1 = q0 + h qd0 + h^2/2 a u, qd1 = qd0 + h a u, u = -Kp q0 - Kd qd0
-    a, Kp, Kd, h = 2.0, 51.0, 10.0, 0.03
-    A = sampled_loop_matrix(*_scalar(a, Kp, Kd), h, "gauss-seidel")
-    x0 = np.array([0.3, -0.7])
-    u = -Kp * x0[0] - Kd * x0[1]
-    expected = np.array([x0[0] + h * x0[1] + 0.5 * h * h * a * u, x0[1] + h * a * u])
-    assert A @ x0 == pytest.approx(expected, rel=1e-14)
-    # Jacobi: the torque of the previous sample
-    J = sampled_loop_matrix(*_scalar(a, Kp, Kd), h, "jacobi")
-    xm1 = np.array([0.1, 0.2])
-    u = -Kp * xm1[0] - Kd * xm1[1]
-    nxt = J @ np.concatenate([x0, xm1])
-    assert nxt[:2] == pytest.approx([x0[0] + h * x0[1] + 0.5 * h * h * a * u, x0[1] + h * a * u], rel=1e-14)
-    assert nxt[2:] == pytest.approx(x0)
+def study(verdict, rtol=0.01, density=8):
+    ex = FakeExecutor(verdict)
+    cases = [Case(LOOP, NOMINAL, "gauss-seidel", h, T_GRID) for h in GRID]
+    groups = {cases[0].group: list(zip(cases, ex.run(cases)))}
+    sets = grid_sets(groups, density)
+    search(ex, groups, sets, rtol, T_LONG)
+    return sets[cases[0].group], ex
 
 
-@pytest.mark.parametrize("a,L1,L2", [(1.0, 5.0, 10.0), (1.0, 80.0, 60.0), (27.6, 80.0, 60.0), (3.0, 1.0, 0.5)])
-def test_closed_form_equals_the_eigenvalue_crossing(a, L1, L2):
-    Kp, Kd = L1 * L2 + 1.0, L2
-    h_cf = gauss_seidel_limit(a * Kp, a * Kd)
-    h_num = limit_at_pose(*_scalar(a, Kp, Kd), "gauss-seidel")
-    assert h_num == pytest.approx(h_cf, rel=1e-8)
-    rho = lambda h: float(spectral_radius(sampled_loop_matrix(*_scalar(a, Kp, Kd), h, "gauss-seidel")))
-    assert rho(h_cf * (1 - 1e-4)) < 1.0 < rho(h_cf * (1 + 1e-4))
+def test_a_monotone_limit_is_bracketed_to_rtol_and_is_the_guaranteed_limit():
+    h_star = 9.3e-4
+    s, ex = study(lambda h, t: "stable" if h < h_star else "diverged")
+    lo, hi = s.guaranteed()
+    assert lo < h_star <= hi and hi / lo - 1 <= 0.01
+    assert [(iv.lo, iv.below, iv.above) for iv in s.intervals()] == [(min(GRID), None, hi)]
+    assert all(ph in ("grid", "dense", "bisection") for _, ph in ex.runs)
 
 
-def test_closed_form_values_by_hand():
-    # PD, a = 1/M = 1, L1 = 5, L2 = 10: the z = -1 bound 2/(a L2) = 0.2 is below 2 L2/(L1 L2 + 1) = 20/51
-    assert gauss_seidel_limit(51.0, 10.0) == pytest.approx(0.2, rel=1e-15)
-    # L1 = 80, L2 = 60: the |z| = 1 bound 2 L2/(L1 L2 + 1) = 120/4801 is the smaller one
-    assert gauss_seidel_limit(4801.0, 60.0) == pytest.approx(120.0 / 4801.0, rel=1e-15)
+def test_the_unstable_band_and_the_island_above_it_are_both_found_and_no_limit_is_reported_above_the_band():
+    """Stable below 5 ms and between 5.6 and 5.9 ms (the servo design's shape); the grid's 4 ms and
+    8 ms steps say stable and unstable, nothing of the band."""
+    def verdict(h, t):
+        return "stable" if h < 5.0e-3 or 5.6e-3 < h < 5.9e-3 else "diverged"
+
+    s, _ = study(verdict)
+    (a, b) = s.intervals()
+    assert a.hi < 5.0e-3 <= a.above and a.above / a.hi - 1 <= 0.01
+    assert b.below <= 5.6e-3 < b.lo and b.hi < 5.9e-3 <= b.above
+    lo, hi = s.guaranteed()
+    assert (lo, hi) == (a.hi, a.above)  # the guaranteed limit stops at the band
+    assert s.unstable_above()["diverged"][0] == a.above
 
 
-def test_backstepping_gains_include_the_model_velocity_feedback():
-    M = np.array([[2.0, 0.3], [0.3, 1.0]])
-    Kp, Kd = gains("BacksteppingController", [80.0, 80.0], [60.0, 60.0], M)
-    assert Kp == pytest.approx(4801.0 * np.eye(2))
-    assert Kd == pytest.approx(60.0 * np.eye(2) + 80.0 * M)
-    with pytest.raises(SweepError, match="ARNNController"):
-        gains("ARNNController", [1.0], [1.0], M)
+def test_a_long_run_that_fails_where_the_short_grid_run_did_not_moves_the_limit_down():
+    """Stable at 2 s up to 2 ms, at 10 s only below 0.7 ms: the samples continue below the dense range."""
+    def verdict(h, t):
+        return "stable" if h < (2.1e-3 if t < 5 else 7e-4) else "excessive-torque"
+
+    s, ex = study(verdict)
+    lo, hi = s.guaranteed()
+    assert lo < 7e-4 <= hi and hi / lo - 1 <= 0.01
+    assert min(h for h, ph in ex.runs if ph == "dense") < 7e-4
 
 
-@pytest.mark.parametrize("controller", ["PDController", "BacksteppingController"])
-def test_prediction_picks_the_hardest_pose_and_matches_its_closed_form(controller):
-    # M(q) = diag(1 + 0.5 cos q1, 2): lambda_max(M^-1) = 1/(1 + 0.5 cos q1), largest at q1 = pi
-    M_of_q = lambda q: np.diag([1.0 + 0.5 * math.cos(q[0]), 2.0])
-    qs = np.column_stack([np.linspace(0, math.pi, 7), np.zeros(7)])
-    pred = predicted_limit(controller, "gauss-seidel", M_of_q, qs, [80.0, 80.0], [60.0, 60.0])
-    assert pred.lambda_max_Minv == pytest.approx(2.0)
-    assert pred.q_worst[0] == pytest.approx(math.pi)
-    extra = 80.0 if controller == "BacksteppingController" else 0.0
-    assert pred.closed_form == pytest.approx(gauss_seidel_limit(2.0 * 4801.0, 2.0 * 60.0 + extra), rel=1e-15)
-    assert pred.h_limit == pytest.approx(pred.closed_form, rel=1e-8)
-    jac = predicted_limit(controller, "jacobi", M_of_q, qs, [80.0, 80.0], [60.0, 60.0])
-    assert jac.closed_form is None and jac.h_limit < pred.h_limit  # the extra delay costs stability
+def test_no_stable_grid_step_means_nothing_to_refine():
+    s, ex = study(lambda h, t: "diverged")
+    assert s.guaranteed() is None and s.intervals() == [] and {ph for _, ph in ex.runs} == {"grid"}
+    assert s.guaranteed_text().startswith("< ")
 
 
-def test_bracket_from_grid_reports_nonmonotone_regions():
-    b = initial_bracket([1e-3, 2e-3, 4e-3, 8e-3], [True, True, False, True])
-    assert (b.h_lo, b.h_hi, b.nonmonotone) == (2e-3, 4e-3, [8e-3])
-    assert initial_bracket([1e-3, 2e-3], [True, True]).h_hi is None
-    none = initial_bracket([1e-3, 2e-3], [False, False])
-    assert none.h_lo is None and none.h_hi == 1e-3 and none.done(0.01)
+def test_bisection_rounds_from_one_spacing():
+    """A transition inside one 9 % spacing needs ceil(log2(log(r) / log(1 + rtol))) rounds."""
+    s = StableSet(8)
+    h_star = 1.234e-3
+    s.add(1e-3, "stable", 10.0)
+    s.add(1e-3 * s.ratio ** 3, "diverged", 10.0)
+    s.add(1e-3 * s.ratio ** 2, "stable", 10.0)
+    rounds = 0
+    while s.transitions(1e-3):
+        for pair in s.transitions(1e-3):
+            h = midpoint(pair)
+            s.add(h, "stable" if h < h_star else "diverged", 10.0)
+        rounds += 1
+    lo, hi = s.guaranteed()
+    assert lo < h_star <= hi and hi / lo - 1 <= 1e-3
+    assert rounds == math.ceil(math.log2(math.log(s.ratio) / math.log(1.001)))
 
 
-def test_bisection_converges_to_a_known_threshold():
-    h_star = 0.0123456
-    b = Bracket(0.01, 0.02)
-    while not b.done(1e-3):
-        h = b.next_step()
-        b.update(h, h < h_star)
-    assert b.h_lo <= h_star <= b.h_hi and b.width() <= 1e-3
-    assert b.rounds == math.ceil(math.log2(math.log(2.0) / math.log(1.001)))
+def test_dense_range_and_steps():
+    pts = [Sample(h, v, 2.0) for h, v in [(1e-3, "stable"), (2e-3, "stable"), (4e-3, "diverged"), (8e-3, "stable"),
+                                          (1.6e-2, "diverged")]]
+    assert StableSet.dense_range(pts) == (2e-3, 1.6e-2)  # up to where every grid step above is unstable
+    assert StableSet.dense_range(pts[:2]) == (2e-3, 4e-3)  # the top stable: one octave past it
+    assert StableSet.dense_range([Sample(1e-3, "diverged", 2.0)]) is None
+    s = StableSet(4)
+    steps = s.dense_steps(1e-3, 2e-3)
+    assert steps == pytest.approx([1e-3 * 2 ** (j / 4) for j in range(4)] + [2e-3])
+    s.add(1e-3, "stable", 10.0)
+    assert s.dense_steps(1e-3, 2e-3)[0] == pytest.approx(1e-3 * 2 ** 0.25)
+
+
+def test_a_longer_run_replaces_a_shorter_ones_verdict_and_not_the_other_way():
+    s = StableSet()
+    s.add(1e-3, "stable", 2.0)
+    s.add(1e-3, "excessive-torque", 10.0)
+    s.add(1e-3, "stable", 2.0)
+    assert s.samples[1e-3].verdict == "excessive-torque"
+
+
+def test_bad_density_is_refused():
+    with pytest.raises(SweepError, match="density must be a whole number"):
+        StableSet(0)

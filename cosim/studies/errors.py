@@ -1,0 +1,9 @@
+"""The error of a step-size study set up wrongly: :class:`SweepError`."""
+
+from __future__ import annotations
+
+from cosim.errors import CosimError
+
+
+class SweepError(CosimError, ValueError):
+    """A step-size study is set up wrongly (empty grid, unknown controller, bad tolerance, ...)."""
