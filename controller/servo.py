@@ -14,7 +14,7 @@ box of :func:`workspace_bounds`):
 ``L2`` (PD part)
     A zero-order-held double integrator ``M q'' = -K_d qd - K_p q`` is stable
     at ``h`` only if ``h < 2 / lambda_max(M^-1 K_d)`` (the Jury condition at
-    ``z = -1``, see :mod:`cosim.studies.stability`).  For PD and for the ARNN (whose
+    ``z = -1`` of its loop matrix).  For PD and for the ARNN (whose
     ``Mhat alpha1_c'`` term is low-passed by the command filter and adds no
     velocity gain above ``omega_f``) ``K_d = L2``:
     ``L2 = 2 lambda_min(M) / (m_h h)``, so the loop's own limit is ``m_h h``.

@@ -379,11 +379,30 @@ def test_servo_parameters_refuse_bad_arguments():
 
 # --- the design rule --------------------------------------------------------------------------
 
+def sampled_pd_limit(k_p: float, k_d: float) -> float:
+    """The first ``h`` at which the zero-order-held double integrator ``q'' = -k_p q - k_d qd``
+    (one mode: the gains times an eigenvalue of ``M^-1``), sampled and held over ``h``, has a loop
+    matrix of spectral radius 1: a geometric scan by 1 % from far below, then bisection to 1e-10.
+    An independent check of the design rule's Jury bounds."""
+    def unstable(h: float) -> bool:
+        loop = np.array([[1 - k_p * h * h / 2, h - k_d * h * h / 2], [-k_p * h, 1 - k_d * h]])
+        return float(np.max(np.abs(np.linalg.eigvals(loop)))) >= 1.0
+
+    lo = 1e-3 / max(k_d, math.sqrt(k_p))  # omega h = 1e-3: deep inside the stable region
+    assert not unstable(lo)
+    hi = lo
+    while not unstable(hi):
+        lo, hi = hi, hi * 1.01
+    while hi / lo - 1 > 1e-10:
+        mid = math.sqrt(lo * hi)
+        lo, hi = (lo, mid) if unstable(mid) else (mid, hi)
+    return lo
+
+
 def test_servo_design_puts_the_pd_parts_sampled_limit_at_margin_times_h():
-    """L2 from lambda_min(M): the Jury limit of the PD part (cosim.studies.stability) is margin * h."""
+    """L2 from lambda_min(M): the sampled limit of the PD part (sampled_pd_limit) is margin * h."""
     import plant
     from controller.servo import servo_parameters
-    from cosim.studies.stability import gauss_seidel_limit
 
     arm = plant.paper_arm()
     rng = np.random.default_rng(0)
@@ -394,11 +413,11 @@ def test_servo_design_puts_the_pd_parts_sampled_limit_at_margin_times_h():
         assert d["command_filter"] == d["projection"] == d["saturation"] == 1.0
         a = 1.0 / lam
         L1, L2 = d["L1"], d["L2"]
-        assert gauss_seidel_limit(a * (L1 * L2 + 1), a * L2) == pytest.approx(margin * h, rel=2e-2)
+        assert sampled_pd_limit(a * (L1 * L2 + 1), a * L2) == pytest.approx(margin * h, rel=2e-2)
         pd = servo_parameters(h, margin=margin, controller="PDController")
         assert pd["L2"] == d["L2"] and pd["saturation"] == 1.0
         bs = servo_parameters(h, margin=margin, controller="BacksteppingController")
-        assert gauss_seidel_limit(a * (L1 * bs["L2"] + 1), a * bs["L2"] + L1) == pytest.approx(
+        assert sampled_pd_limit(a * (L1 * bs["L2"] + 1), a * bs["L2"] + L1) == pytest.approx(
             margin * h, rel=2e-2)
         ParameterSet.default(ID).replace(**d)  # every value in range
 
