@@ -55,6 +55,8 @@ from cosim.master.run_result import package_versions
 from cosim.results.result import Divergence, SimulationResult, qualified, split_qualified
 
 MAX_STEP_NAME = "max_internal_step"
+#: The linearised step (:meth:`SampledReference.tangent_function`) unrolls at most this many internal steps.
+UNROLLED = 16
 #: The FMUs' runtime parameter choosing the internal rule: 0 = RK4 (default), 1 = explicit Euler.
 INTEGRATOR_NAME = "integrator"
 _EPS = np.finfo(float).eps
@@ -287,6 +289,31 @@ class SampledReference:
             out.setdefault((src, by[src].outputs[idx]), un[dst][by[dst].inputs.index(uname)])
         return out
 
+    def _internal_steps_rolled(self, m: _Model, t, x, u, h, n: int):
+        """``n`` internal steps of ``m`` over ``h`` (symbolic): the same steps as :func:`_rk4` /
+        :func:`_euler`, at the internal times ``t + j h / n``; beyond :data:`UNROLLED` steps as one
+        rolled-up call (``mapaccum``), so that the graph, and its compiled code, stop growing
+        with ``n`` (unrolled, a short loop evaluates about twice as fast)."""
+        import casadi
+
+        if x.size1() == 0:
+            return x
+        if n <= UNROLLED:
+            if m.integrator == 1:
+                return _euler(m.spec.ode, t, x, u, m.p, h, n)
+            return _rk4(t, x, u, m.p, h, n, self._rk4_step(m))
+        xs, ts, us, dts = (casadi.MX.sym(name, size) for name, size in
+                           (("x", x.size1()), ("t", 1), ("u", u.size1()), ("dt", 1)))
+        if m.integrator == 1:
+            nxt = xs + dts * m.spec.ode(ts, xs, us, m.p)
+        else:
+            nxt = self._rk4_step(m)(ts, xs, us, m.p, dts, 0.5 * dts, dts / 6.0)
+        sub = casadi.Function(f"{m.name}_internal_step", [xs, ts, us, dts], [nxt])
+        dt = h / float(n)
+        times = t + dt * casadi.DM(list(map(float, range(n)))).T
+        rolled = sub.mapaccum(f"{m.name}_internal_steps", n)
+        return rolled(x, times, casadi.repmat(u, 1, n), casadi.repmat(dt, 1, n))[:, n - 1]
+
     def _rk4_step(self, m: _Model):
         """The RK4 step function of ``m`` (:func:`fmu_src.rk4.step_function`), built once."""
         if m.name not in self._rk4_steps:
@@ -430,8 +457,7 @@ class SampledReference:
         xs = {m.name: parts[i] for i, m in enumerate(self.models)}
         us = {m.name: parts[len(self.models) + i] for i, m in enumerate(self.models)}
         un = self._exchange(t, xs, us, scheme)
-        xn = {m.name: (_euler(m.spec.ode, t, xs[m.name], un[m.name], m.p, h, n) if m.integrator == 1 else
-                       _rk4(t, xs[m.name], un[m.name], m.p, h, n, self._rk4_step(m)))
+        xn = {m.name: self._internal_steps_rolled(m, t, xs[m.name], un[m.name], h, n)
               for m, n in zip(self.models, n_internal)}
         Xn = casadi.vertcat(*[xn[m.name] for m in self.models], *[un[m.name] for m in self.models])
         JV = casadi.jtimes(Xn, X, V)
