@@ -14,12 +14,20 @@ Where
     (the interpolation error, below 1e-6 of the states' scale, moves a linearisation point, not the
     growth it predicts).
 Growth of perturbations over a window
-    The finite-time Lyapunov exponent ``lambda_w(h) = log sigma_1(Phi_w V) / T_w`` of the product
-    ``Phi_w = J_{k_1 - 1} ... J_{k_0}`` over a window of ``T_w`` seconds, on :data:`N_DIRECTIONS`
-    random orthonormal directions ``V`` (orthonormalised every :data:`CHUNK` steps).  The window is
+    The growth rate ``lambda_w(h) = log rho(Phi_w) / T_w`` of the product ``Phi_w = J_{k_1 - 1}
+    ... J_{k_0}`` over a window of ``T_w`` seconds, ``rho`` its spectral radius.  ``rho(Phi_w)`` is
+    estimated by one step of subspace iteration on :data:`N_DIRECTIONS` directions: random
+    orthonormal ``V`` carried through the window once give ``Q``, an orthonormal basis of
+    ``Phi_w V`` (the dominant invariant subspace, to a factor ``|mu_3 / mu_2|`` of the product's
+    eigenvalues, ``(|z_3| / |z_2|)^N`` for a constant ``J``); ``Q`` carried through the same window
+    again gives the Ritz matrix ``Q^T Phi_w Q``, whose spectral radius is the estimate (the
+    directions are orthonormalised every :data:`CHUNK` steps).  Not the largest singular value
+    ``sigma_1(Phi_w V)``: in the state's mixed units (rad, rad/s, N m, the weights) ``sigma_1`` adds
+    the transient ``log cond / T_w`` of the eigenvectors' conditioning, which on a linear loop
+    moved the crossing by 2 % in ``h``; ``rho(J^N) = rho(J)^N`` has no such term.  The window is
     half the time the verdict judges, ``T_w = (t_stop - t_settle) / 2``, the span over which its
-    growth criterion compares the envelope, and the windows start at ``t_settle``, ``t_settle +
-    T_w / 2`` and ``t_settle + T_w``; ``lambda(h)`` is the largest of the three.  A perturbation
+    growth criterion compares the envelope, and :data:`WINDOW_STARTS` windows start evenly from
+    ``t_settle`` to ``t_settle + T_w``; ``lambda(h)`` is the largest of them.  A perturbation
     that grows over some window of that length is one the verdict would see grow.  Shorter windows
     are dominated by the transient growth of the continuous-time loop (the adaptation's slow,
     nearly neutral modes wander by a few e-folds over a second), longer ones average the growth of
@@ -67,9 +75,9 @@ from cosim.results.atomic import atomic_write_text
 from cosim.studies.errors import SweepError
 
 #: Bump when what a cached prediction means changes.
-PREDICTION_SCHEMA = 1
+PREDICTION_SCHEMA = 2
 
-#: Random directions propagated through each window (orthonormalised every CHUNK steps).
+#: Directions of the subspace iteration through each window (orthonormalised every CHUNK steps).
 N_DIRECTIONS = 2
 #: Windows per evaluation: starting every ``T_w / (WINDOW_STARTS - 1)`` from ``t_settle``, the last ending at ``t_stop``.
 WINDOW_STARTS = 5
@@ -288,11 +296,29 @@ class _Growth:
         return max(self._window(loop, h, t_a) for t_a in starts)
 
     def _window(self, loop, h: float, t_a: float) -> float:
-        """``lambda_w(h)`` of the window starting at ``t_a``."""
-        k0 = math.ceil(t_a / h - 1e-9)
-        n_chunks = max(1, int(self.window / h) // CHUNK)
+        """``lambda_w(h)`` of the window starting at ``t_a``: random directions through the window,
+        then their basis again, the Ritz values of the second pass (module docstring)."""
         rng = np.random.default_rng([self.task.seed, int(round(t_a * 1e6))])
         V, _ = np.linalg.qr(rng.standard_normal((self.S.shape[0], N_DIRECTIONS)))
+        Q, _, _ = self._through(loop, h, t_a, V)
+        if Q is None:
+            return math.inf
+        Q2, M, log_scale = self._through(loop, h, t_a, Q)
+        if Q2 is None:
+            return math.inf
+        ritz = (Q.T @ Q2) @ M  # Q^T Phi_w Q / exp(log_scale)
+        rho = float(np.max(np.abs(np.linalg.eigvals(ritz))))
+        if rho == 0.0:
+            return -math.inf
+        n_steps = max(1, int(self.window / h) // CHUNK) * CHUNK
+        return (math.log(rho) + log_scale) / (n_steps * h)
+
+    def _through(self, loop, h: float, t_a: float, V: np.ndarray):
+        """``V`` (orthonormal columns) carried through the window from ``t_a``: ``(Q, M, log_scale)``
+        with ``Phi_w V = Q M exp(log_scale)``, ``Q`` orthonormal; ``(None, None, None)`` when a
+        direction's norm overflows."""
+        k0 = math.ceil(t_a / h - 1e-9)
+        n_chunks = max(1, int(self.window / h) // CHUNK)
         M, log_scale = np.eye(N_DIRECTIONS), 0.0
         for c in range(n_chunks):
             k = k0 + c * CHUNK + np.arange(CHUNK)
@@ -300,20 +326,25 @@ class _Growth:
             Vn, logs = loop(V, X, (k * h).reshape(1, -1), np.full((1, CHUNK), h))
             logs = np.asarray(logs).reshape(N_DIRECTIONS, CHUNK).sum(axis=1)
             if not np.all(np.isfinite(logs)):
-                return math.inf
+                return None, None, None
             Q, R = np.linalg.qr(np.asarray(Vn)[:, -N_DIRECTIONS:])  # the directions after the last step
-            M = (R * np.exp(logs - logs.max())) @ M
+            M = (R * np.exp(logs - logs.max())) @ M  # J_chunk V = Q R diag(exp(logs))
             scale = np.max(np.abs(M))
             M /= scale
             log_scale += logs.max() + math.log(scale)
             V = Q
-        return (math.log(np.linalg.norm(M, 2)) + log_scale) / (n_chunks * CHUNK * h)
+        return V, M, log_scale
 
     def _points(self, t: np.ndarray, h: float) -> np.ndarray:
         """The linearisation points ``X_k`` at the times ``t``: states at ``t_k``, and the inputs
-        held over step ``k`` (under Jacobi those set at ``t_k - h``)."""
+        held over step ``k`` (under Jacobi those set at ``t_k - h``), interpolated linearly."""
         ns = self.n_states
         lag = h if self.task.scheme == "jacobi" else 0.0
-        rows = [np.interp(t, self.times, self.S[i]) for i in range(ns)]
-        rows += [np.interp(t - lag, self.times, self.S[i]) for i in range(ns, self.S.shape[0])]
-        return np.vstack(rows) if rows else np.zeros((0, len(t)))
+        return np.vstack([self._interp(t, slice(0, ns)), self._interp(t - lag, slice(ns, self.S.shape[0]))])
+
+    def _interp(self, t: np.ndarray, rows: slice) -> np.ndarray:
+        """``S[rows]`` at the times ``t`` (within the recorded span), linearly between records."""
+        j = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.times) - 2)
+        w = (t - self.times[j]) / (self.times[j + 1] - self.times[j])
+        S = self.S[rows]
+        return S[:, j] * (1.0 - w) + S[:, j + 1] * w

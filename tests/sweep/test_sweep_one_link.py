@@ -82,11 +82,12 @@ def test_stable_set_and_prediction_find_the_closed_form_limit(one_link_fmus):
         assert hi / lo - 1 <= RTOL
         assert lo <= h_limit * (1 + slack) and hi >= h_limit * (1 - slack), (g.scheme, lo, hi)
         assert [iv.lo for iv in g.stable_set.intervals()] == [0.04]  # one interval, from the grid's bottom
-        # the linearised step is exact on a linear loop: its growth crosses 0 where rho(A) = 1, to the
-        # bisection's tolerance and the finite window's transient (a factor sigma_1 / rho^N of at
-        # most a few units over 125 steps: below 1e-2 relative in h)
+        # the linearised step is exact on a linear loop, and the window's product is J^N, whose spectral
+        # radius is rho(J)^N: the estimate crosses 0 where rho(J) = 1, inside the bisection's bracket.
+        # The slack 1e-6 covers the subspace's alignment, (|z_3| / |z_2|)^N over N >= 125 steps, and
+        # rounding in log rho (1e-13 against a slope d log rho / d log h of order 1 at the crossing)
         p = g.prediction
-        assert p.h_stable <= h_limit * (1 + 1e-2) and p.h_unstable >= h_limit * (1 - 1e-2), (g.scheme, p)
+        assert p.h_stable <= h_limit * (1 + 1e-6) and p.h_unstable >= h_limit * (1 - 1e-6), (g.scheme, p)
     # the grid verdicts: stable below the limit, not stable above
     for r in study.rows:
         if r.phase == "grid" and r.scheme == "gauss-seidel":
