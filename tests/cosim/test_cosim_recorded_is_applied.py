@@ -75,8 +75,9 @@ def test_recorded_torque_is_the_torque_the_plant_holds(fmus, loop, h, scheme):
                                ).ravel()[[ctrl.outputs.index(f"tau[{i}]") for i in range(1, N + 1)]]
                     for k, t in enumerate(res.time)])
     gap = np.max(np.abs(now - held))
-    if scheme == "jacobi":
-        assert gap > 1.0, f"the law on the row's own sample differs by only {gap:g} N m here"
+    if scheme == "jacobi":  # a thousand times the round-off bound of the Gauss-Seidel branch: not rounding
+        # (the servo design's blended start-up is smooth, so one sample moves its torque by 0.1 N m only)
+        assert gap > 1e-6 * np.max(np.abs(held)), f"the law on the row's own sample differs by only {gap:g} N m here"
     else:  # the generated C and its CasADi function: equal to round-off of the torque's scale
         assert gap <= 1e-9 * np.max(np.abs(held)), gap
 
