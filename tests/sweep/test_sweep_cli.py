@@ -13,14 +13,14 @@ from tests.sweep.conftest import PAPER_CACHE
 def test_cli_small_study_writes_table_summary_and_figures(paper_fmus, tmp_path, capsys):
     out = tmp_path / "sweep"
     status = main(["sweep", "--controllers", "pd", "--h", "2e-3", "1e-3", "5e-4", "2.5e-4", "--t-stop", "0.4",
-                   "--rtol", "0.2", "--workers", "1", "--out", str(out), "--fmu-dir", str(PAPER_CACHE),
-                   "--no-progress"])
+                   "--rtol", "0.2", "--density", "2", "--workers", "1", "--out", str(out), "--fmu-dir",
+                   str(PAPER_CACHE), "--no-progress"])
     text = capsys.readouterr().out
     assert status == 0, text
     rows = list(csv.DictReader((out / "table.csv").open()))
     grid = [r for r in rows if r["phase"] == "grid"]
     assert len(grid) == 8 and {r["scheme"] for r in grid} == {"gauss-seidel", "jacobi"}
-    assert any(r["phase"] == "bisection" for r in rows)
+    assert any(r["phase"] == "bisection" for r in rows) and any(r["phase"] == "dense" for r in rows)
     assert {"failed", "error_after", "torque_ratio", "time_at_limit", "envelope_growth"} <= set(rows[0])
     table = json.loads((out / "table.json").read_text())
     assert len(table["rows"]) == len(rows) and len(table["groups"]) == 2
@@ -30,8 +30,8 @@ def test_cli_small_study_writes_table_summary_and_figures(paper_fmus, tmp_path, 
         assert (out / "figures" / name).read_bytes()[:4] == b"\x89PNG"
     # the same command again reads every run from the cache
     assert main(["sweep", "--controllers", "pd", "--h", "2e-3", "1e-3", "5e-4", "2.5e-4", "--t-stop", "0.4",
-                 "--rtol", "0.2", "--workers", "1", "--out", str(out), "--fmu-dir", str(PAPER_CACHE),
-                 "--no-progress", "--no-figures"]) == 0
+                 "--rtol", "0.2", "--density", "2", "--workers", "1", "--out", str(out), "--fmu-dir",
+                 str(PAPER_CACHE), "--no-progress", "--no-figures"]) == 0
     assert f"({0} run, {len(rows)} from the cache)" in capsys.readouterr().out
 
 

@@ -23,7 +23,7 @@ def _loops() -> list[ClosedLoop]:
 
 def _study(paper_fmus, recording=Recording(sample=2e-3, thresholds=Thresholds(t_settle=0.1)), **kwargs):
     return run_sweep(_loops(), paper_fmus, steps=STEPS, t_stop=T_STOP, boundary_t_stop=T_STOP, rtol=RTOL,
-                     recording=recording, **kwargs)
+                     density=2, recording=recording, **kwargs)
 
 
 def _comparable(study):

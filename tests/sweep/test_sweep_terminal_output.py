@@ -24,7 +24,7 @@ def test_every_line_of_a_sweep_fits_in_100_columns(paper_fmus, capsys, monkeypat
     assert status == 0, stderr
     too_long = [line for line in [*stdout.splitlines(), *stderr.splitlines()] if len(line) > 100]
     assert not too_long, "\n".join(too_long)
-    assert "PD / nominal / gauss-seidel" in stdout and "largest stable h [s]: 0.0008409 .. 0.001" in stdout
+    assert "PD / nominal / gauss-seidel" in stdout and "guaranteed stable h [s]: 0.000917 .. 0.001" in stdout
     # the file keeps one line per group, whatever the terminal
     assert max(len(line) for line in (out / "summary.txt").read_text().splitlines()) > 100
 
