@@ -108,8 +108,9 @@ from controller.parameters import SERVO_VARIANT, ParameterSet
 DEFAULT_MARGIN = 2.5
 #: Damping of the adaptation loops (rule for k_C, k_G, k_F).
 ADAPTATION_DAMPING = 0.5
-#: The ARNN's start-up blend-in time (s) and its adaptation damping with the blend (module docstring).
+#: The ARNN's start-up blend-in time (s) (module docstring).
 BLEND_TIME = 1.5
+#: The adaptation damping of the rule for k_C, k_G, k_F with the blend-in (module docstring).
 BLENDED_DAMPING = 0.4
 
 

@@ -3,7 +3,7 @@
 ``example-robot-data`` (the ``robots`` extra of this project, installed from the package index by
 ``setup.sh``) ships the URDF files of many robots; their files are data read in place, not copied
 into this project.
-:func:`robot` reads one with :func:`plant.urdf.from_urdf` and the choices of this table:
+:func:`~plant.robots.robot` reads one with :func:`plant.urdf.from_urdf` and the choices of this table:
 
 * ``ur5``: ``ur_description/urdf/ur5_robot.urdf`` (in the package's ``robots/`` folder), tool frame
   ``tool0`` (the flange); 6 revolute joints.
@@ -70,7 +70,7 @@ ROBOTS: dict[str, Robot] = {
 
 
 def robot_names() -> tuple[str, ...]:
-    """The names :func:`robot` knows."""
+    """The names :func:`~plant.robots.robot` knows."""
     return tuple(ROBOTS)
 
 

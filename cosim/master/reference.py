@@ -437,7 +437,7 @@ class SampledReference:
         ``(V, X, t, h) -> (V_next, log_norms)``.
 
         One communication step maps ``X_k`` to ``X_{k+1} = F(X_k, t_k; h)`` (the exchange and the
-        models' internal steps of :meth:`_step_function`, ``h`` symbolic); its Jacobian ``J_k``
+        models' internal steps of ``_step_function``, ``h`` symbolic); its Jacobian ``J_k``
         (exact, by CasADi's forward mode) acts on ``n_dirs`` directions ``V``.  Rolled over
         ``chunk`` steps with the points ``X_k, t_k`` given (columns of ``X`` and ``t``) and ``h``
         repeated: ``V <- J_k V``, each column then divided by its norm, whose logarithm is the

@@ -1,4 +1,4 @@
-"""The error of a step-size study set up wrongly: :class:`SweepError`."""
+"""The error of a step-size study set up wrongly: :class:`~cosim.studies.errors.SweepError`."""
 
 from __future__ import annotations
 

@@ -76,6 +76,9 @@ def startup_runs(fmus, t_stop: float, h: float = 1e-3) -> dict[str, list]:
 
 
 def startup_figures(runs: dict[str, list]) -> dict[str, str]:
+    """``name -> value`` of the start-ups (:func:`startup_runs`): per joint the steps at a limit after
+    0.2 s, the switches between the limits, the RMS error over 5-10 s and the peak torque, and the
+    ratio of the RMS errors with and without the blend-in."""
     out = {}
     for name, joints in runs.items():
         for i, m in enumerate(joints, start=1):
@@ -103,6 +106,8 @@ def _commit() -> tuple[str, bool]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the study and the start-ups, print every figure and write the record (module docstring);
+    the exit status."""
     from cosim.experiments.experiment import build_fmus
     from cosim.registry import PLANT
     from cosim.results import strict_json

@@ -3,7 +3,7 @@
 After the grid (:func:`cosim.studies.plan.plan_grid`), for every (loop, variation, scheme)
 group at once, in rounds (:mod:`cosim.studies.stable_set` says what each sample means):
 
-1. **dense**: the steps ``h_a r^j`` from ``h_a`` to ``h_b`` (:meth:`StableSet.dense_range`), run
+1. **dense**: the steps ``h_a r^j`` from ``h_a`` to ``h_b`` (:meth:`~cosim.studies.stable_set.StableSet.dense_range`), run
    for ``boundary_t_stop``;
 2. **below**: while a group's smallest dense sample is not stable, one more spacing below it;
 3. **bisection**: every transition between neighbouring samples, at its geometric midpoint, until

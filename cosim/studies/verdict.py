@@ -7,7 +7,7 @@ transient, 5e4 N m in the paper ARNN's first millisecond, is over) with the trac
 ``e_i = q_d,i - q_i`` (``z1``, eq. (5)) of every joint ``i``.
 
 The criteria, in the order the rule reads them
----------------------------------------------
+----------------------------------------------
 ``finite``
     The run reached ``t_stop``: the master did not stop it because a value became non-finite,
     exceeded the divergence bound, or an FMU rejected a step.  Value: the time it stopped.
