@@ -298,7 +298,11 @@ def test_saturation_clips_and_stops_learning_on_saturated_joints(functions, rng)
 
 @pytest.mark.parametrize("controller", ["ARNNServoController", "PDServoController", "BacksteppingServoController"])
 def test_saturation_is_respected_at_every_sample_of_a_closed_loop(controller):
-    """The servo design at h = 1 ms, 2 s against the plant: |tau_i| <= tau_max_i at every sample, and reached."""
+    """The servo design at h = 1 ms, 2 s against the plant: |tau_i| <= tau_max_i at every sample, and reached.
+
+    The ARNN's design blends its reference in from the start state and then stays inside its limits
+    (cosim.studies.startup); without the blend-in (``blend_time = 0``) its start-up reaches them, so
+    the clip is exercised."""
     import plant
     from controller.fmu_spec import arnn_spec, backstepping_spec, pd_spec
     from controller.servo import servo_parameters
@@ -309,8 +313,10 @@ def test_saturation_is_respected_at_every_sample_of_a_closed_loop(controller):
     arm = plant.paper_arm()
     spec = {"ARNNServoController": arnn_spec, "PDServoController": pd_spec}.get(controller)
     spec = spec(servo=True) if spec else backstepping_spec(arm, servo=True)
-    values = parameter_values(controller, 3, 5 if controller == ID else 1,
-                              **servo_parameters(1e-3, controller=controller))
+    changes = servo_parameters(1e-3, controller=controller)
+    if controller == ID:
+        changes["blend_time"] = 0.0
+    values = parameter_values(controller, 3, 5 if controller == ID else 1, **changes)
     ref = SampledReference({"plant": manipulator_spec(arm), "controller": spec}, loop_connections(),
                            {"controller": values}, jit=False, chunk=500)
     record = [f"controller.tau[{i}]" for i in (1, 2, 3)]
