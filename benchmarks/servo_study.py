@@ -16,7 +16,8 @@ disturbance tau_d = 2 sin(t) on every joint.  Printed:
 5. the same (no target) for the rod arm, plant.paper_arm(link_model="rod").
 
 Every "stable" is the project's one verdict, cosim.studies.verdict.judge with its
-default thresholds (after t_settle = 1 s: the torque within the actuator limits
+default thresholds (after t_settle = 1 s, or after its blend-in, 1.5 s, for the
+servo ARNN whose reference is blended in: the torque within the actuator limits
 and at them at most 1 % of the steps, or within 1e3 N m for the unsaturated
 paper's law; |e_i| <= 0.05 rad over the whole rest of the run; no growing
 envelope), on every step recorded (every 10th for the paper's law at 1e-5 s,
@@ -53,7 +54,7 @@ from controller.servo import servo_parameters
 from cosim.experiments.scenarios import loop_connections, record_names
 from cosim.master.reference import SampledReference
 from cosim.studies.startup import startup_metrics
-from cosim.studies.verdict import Thresholds, actuator_limits, judge
+from cosim.studies.verdict import Thresholds, actuator_limits, blend_in_time, judge
 from plant.fmu_spec import manipulator_spec
 
 T_STOP = 10.0
@@ -101,8 +102,9 @@ def specs(controller: str, link: str):
 
 
 def run(controller: str, changes: dict, h: float, link: str = "tip", cfg: Settings = Settings()):
-    """One closed loop of ``cfg.t_stop`` (rounded to a multiple of h): the result, its wall time and
-    the loop's actuator limits (:func:`cosim.studies.verdict.actuator_limits`, ``None`` unsaturated)."""
+    """One closed loop of ``cfg.t_stop`` (rounded to a multiple of h): the result, its wall time,
+    the loop's actuator limits (:func:`cosim.studies.verdict.actuator_limits`, ``None`` unsaturated)
+    and its reference blend-in time (:func:`cosim.studies.verdict.blend_in_time`, 0 without)."""
     sp = specs(controller, link)
     have = {f"{i}.{v.name}" for i, s in sp.items() for v in (*s.outputs, *s.states, *s.inputs)}
     record = [r for r in record_names(3) if r in have]
@@ -113,14 +115,14 @@ def run(controller: str, changes: dict, h: float, link: str = "tip", cfg: Settin
                            chunk=min(2000, n))
     t0 = time.perf_counter()
     res = ref.run(h=h, t_stop=n * h, record=record, record_every=max(1, round(1e-4 / h)), bound=1e6)
-    return res, time.perf_counter() - t0, actuator_limits(values, 3)
+    return res, time.perf_counter() - t0, actuator_limits(values, 3), blend_in_time(values)
 
 
-def figures(res, limits, arm_limits, cfg: Settings = Settings()) -> dict:
+def figures(res, limits, arm_limits, cfg: Settings = Settings(), blend: float = 0.0) -> dict:
     """The verdict (:func:`~cosim.studies.verdict.judge`), RMS of ``e_i`` over ``t >= cfg.window``,
     peak ``|tau_i|`` / the arm's limit, and the start-up (steps at a limit after 0.2 s, sign
     changes between the limits; against the arm's limits for an unsaturated loop)."""
-    verdict = judge(res, 3, Thresholds(t_settle=cfg.t_settle), limits)
+    verdict = judge(res, 3, Thresholds(t_settle=cfg.t_settle), limits, blend)
     t = res.time
     win = t >= cfg.window - 1e-12
     out = {"verdict": verdict, "stable": verdict.stable, "rms": [], "peak": [], "at_limit": [], "switches": []}
@@ -157,8 +159,8 @@ def largest_stable(controller, changes, link, arm_limits, cfg: Settings, grid=GR
     """Grid verdicts, then geometric bisection between the last stable and first non-stable step
     (one boundary assumed: the study's stable set, :mod:`cosim.studies.stable_set`, does not)."""
     def stable(h):
-        res, _, limits = run(controller, changes, h, link, cfg)
-        return figures(res, limits, arm_limits, cfg)["stable"]
+        res, _, limits, blend = run(controller, changes, h, link, cfg)
+        return figures(res, limits, arm_limits, cfg, blend)["stable"]
 
     verdicts = dict(known or {})
     for h in grid:
@@ -218,8 +220,8 @@ def ablation(arm_limits, link, cfg: Settings):
     print(f"\n2. What limits the sampled loop at h = {H_DESIGN:g} s ({link} arm): the design with one piece "
           "taken back")
     for label, controller, ch in cases:
-        res, wall, limits = run(controller, ch, H_DESIGN, link, cfg)
-        line(label, figures(res, limits, arm_limits, cfg), wall)
+        res, wall, limits, blend = run(controller, ch, H_DESIGN, link, cfg)
+        line(label, figures(res, limits, arm_limits, cfg, blend), wall)
 
 
 def study(link: str, paper_limit: bool, cfg: Settings = Settings()) -> None:
@@ -236,16 +238,16 @@ def study(link: str, paper_limit: bool, cfg: Settings = Settings()) -> None:
 
     print(f"\n3. At h = {H_DESIGN:g} s against the paper's law at h = {H_PAPER:g} s "
           f"(RMS of e_i over t >= {cfg.window:g} s, rad; columns: joints 1 2 3)")
-    res, wall, limits = run("ARNNController", {}, H_PAPER, link, cfg)
-    ref = figures(res, limits, arm_limits, cfg)
+    res, wall, limits, blend = run("ARNNController", {}, H_PAPER, link, cfg)
+    ref = figures(res, limits, arm_limits, cfg, blend)
     line(f"paper's law, h = {H_PAPER:g} s", ref, wall)
     late = res.time >= cfg.t_settle
     print(f"    paper's law peak |tau_i| after {cfg.t_settle:g} s: "
           + " ".join(f"{np.max(np.abs(res[f'controller.tau[{i}]'][late])):.1f}" for i in (1, 2, 3)) + " N m")
     rows = {}
     for c, d in designs.items():
-        res, wall, limits = run(SERVO[c], d, H_DESIGN, link, cfg)
-        rows[c] = figures(res, limits, arm_limits, cfg)
+        res, wall, limits, blend = run(SERVO[c], d, H_DESIGN, link, cfg)
+        rows[c] = figures(res, limits, arm_limits, cfg, blend)
         line(f"{NAMES[c]}, h = {H_DESIGN:g} s", rows[c], wall)
     v, pd = rows["ARNNController"], rows["PDController"]
     figs = {"servo_verdict": v["verdict"].label,

@@ -4,8 +4,8 @@ The independent reference does not use the study machinery (no runner, no stable
 search): for each loop (plant with the disturbance, Gauss-Seidel) it bisects ``h`` geometrically
 with plain :class:`cosim.master.cosimulation.CoSimulation` runs of 10 s that record every step and
 keep no statistics window, and judges each run with the project's one verdict,
-:func:`cosim.studies.verdict.judge` (the study's default thresholds: after ``t_settle`` = 1 s the
-torque within 1e3 N m, or within the actuator limits and at them at most 1 % of the time for a
+:func:`cosim.studies.verdict.judge` (the study's default thresholds: after ``t_settle`` = 1 s, or
+after the reference blend-in for a loop that has one, the servo ARNN's 1.5 s, the torque within 1e3 N m, or within the actuator limits and at them at most 1 % of the time for a
 saturated loop; ``|e| <= 0.05`` rad over the whole rest of the run; no growing envelope).  It
 stops at a relative bracket width of 0.2 %.  Then the study (``run_sweep`` with its default
 steps, stop times, verdict, density and ``rtol``, Gauss-Seidel only) runs on the same loops, and
@@ -52,12 +52,13 @@ SMOKE = Settings(t_stop=1.0, t_settle=0.25, rtol=0.5)
 def stable_at(run, fmus, h: float, cfg: Settings = Settings()) -> tuple[bool, str]:
     """The verdict of one plain co-simulation of ``run`` at ``h`` (every step recorded)."""
     from cosim.experiments.experiment import cosimulation_for
-    from cosim.studies.verdict import Thresholds, actuator_limits, judge
+    from cosim.studies.verdict import Thresholds, actuator_limits, blend_in_time, judge
 
     t_stop = math.ceil(cfg.t_stop / h - 1e-9) * h
     with cosimulation_for(run, fmus) as sim:
         res = sim.run(h=h, t_stop=t_stop, record=RECORD, record_every=1, bound=1e6, progress=False)
-    verdict = judge(res, N, Thresholds(t_settle=cfg.t_settle), actuator_limits(run.parameters()["controller"], N))
+    values = run.parameters()["controller"]
+    verdict = judge(res, N, Thresholds(t_settle=cfg.t_settle), actuator_limits(values, N), blend_in_time(values))
     values = ", ".join(f"{c.name} {c.value:.4g} (threshold {c.threshold:g})" for c in verdict.criteria
                        if c.applies and c.value is not None and c.threshold is not None)
     return verdict.stable, f"{verdict.label}: {values}"

@@ -49,7 +49,7 @@ __all__ = ["NOMINAL", "ROW_SCHEMA", "Case", "Recording", "SweepError", "Variatio
            "halving_grid", "log_grid", "plan_grid", "steps_for", "with_step"]
 
 #: Bump when the meaning of a cached row changes, so old cache entries are not reused.
-ROW_SCHEMA = 3
+ROW_SCHEMA = 4
 
 
 def _frozen(d) -> tuple[tuple[str, float], ...]:

@@ -25,8 +25,9 @@ Growth of perturbations over a window
     ``sigma_1(Phi_w V)``: in the state's mixed units (rad, rad/s, N m, the weights) ``sigma_1`` adds
     the transient ``log cond / T_w`` of the eigenvectors' conditioning, which on a linear loop
     moved the crossing by 2 % in ``h``; ``rho(J^N) = rho(J)^N`` has no such term.  The window is
-    half the time the verdict judges, ``T_w = (t_stop - t_settle) / 2``, the span over which its
-    growth criterion compares the envelope, and :data:`WINDOW_STARTS` windows start evenly from
+    half the time the verdict judges, ``T_w = (t_stop - t_settle) / 2`` with ``t_settle`` the
+    verdict's settle time (:meth:`cosim.studies.verdict.Thresholds.settle_time`: the end of a
+    reference blend-in if later), the span over which its growth criterion compares the envelope, and :data:`WINDOW_STARTS` windows start evenly from
     ``t_settle`` to ``t_settle + T_w``; ``lambda(h)`` is the largest of them.  A perturbation
     that grows over some window of that length is one the verdict would see grow.  Shorter windows
     are dominated by the transient growth of the continuous-time loop (the adaptation's slow,
@@ -73,6 +74,7 @@ import numpy as np
 from cosim.results import strict_json
 from cosim.results.atomic import atomic_write_text
 from cosim.studies.errors import SweepError
+from cosim.studies.verdict import blend_in_time
 
 #: Bump when what a cached prediction means changes.
 PREDICTION_SCHEMA = 2
@@ -196,7 +198,7 @@ def prediction_task(case, specs: Mapping[str, object], h_start: float, t_stop: f
         starts = {v.name: v.start for v in specs[members["plant"]].parameters}
         base = params["plant"].get(f"m[{n}]", starts.get(f"m[{n}]"))
         params["plant"][f"m[{n}]"] = float(base) + case.variation.payload
-    t_settle = case.recording.thresholds.t_settle
+    t_settle = case.recording.thresholds.settle_time(blend_in_time(params["controller"]))
     inputs = {"schema": PREDICTION_SCHEMA, "fmus": {inst: fmu_sha[ident] for inst, ident in members.items()},
               "connections": [str(c) for c in case.loop.connections()], "parameters": params,
               "scheme": case.scheme, "h_start": repr(float(h_start)), "t_settle": repr(float(t_settle)),

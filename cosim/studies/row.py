@@ -18,11 +18,12 @@ from dataclasses import dataclass, fields, replace
 
 #: The fixed columns of the table, in order.
 COLUMNS = ("loop", "label", "controller", "variation", "scheme", "h", "t_stop", "phase", "status", "verdict",
-           "failed", "error_after", "torque_ratio", "time_at_limit", "envelope_growth",
+           "failed", "t_settle", "error_after", "torque_ratio", "time_at_limit", "envelope_growth",
            "t_diverged", "divergence", "error", "n_steps", "steps_done", "e_successive", "key")
-#: The verdict's columns (:meth:`cosim.studies.verdict.Verdict.columns`): the failing criteria and
-#: the value of each criterion (``None`` where it does not apply).
-VERDICT_COLUMNS = ("failed", "error_after", "torque_ratio", "time_at_limit", "envelope_growth")
+#: The verdict's columns (:meth:`cosim.studies.verdict.Verdict.columns`): the failing criteria, the
+#: settle time the criteria were judged from (s) and the value of each criterion (``None`` where it
+#: does not apply).
+VERDICT_COLUMNS = ("failed", "t_settle", "error_after", "torque_ratio", "time_at_limit", "envelope_growth")
 #: How a row was obtained, not what it says: its wall time (s) and whether it came from the cache.
 TIMING = ("wall_s", "cached")
 
@@ -67,6 +68,7 @@ class StudyRow:
     status: str = "ok"
     verdict: str = ""
     failed: str = ""
+    t_settle: float | None = None
     error_after: float | None = None
     torque_ratio: float | None = None
     time_at_limit: float | None = None

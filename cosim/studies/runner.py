@@ -62,7 +62,7 @@ from cosim.results import strict_json
 from cosim.results.atomic import atomic_write_bytes, atomic_write_text
 from cosim.studies.plan import Case, SweepError
 from cosim.studies.row import JointNumbers, StudyRow
-from cosim.studies.verdict import actuator_limits, judge
+from cosim.studies.verdict import actuator_limits, blend_in_time, judge
 
 
 @dataclass(frozen=True)
@@ -227,9 +227,9 @@ def execute(case: Case, fmus: Mapping[str, FMUSource]) -> Outcome:
     row = _base_row(case, case.key(sha))
     wall0 = _time.perf_counter()
     try:
-        res, limits = _simulate(case, fmus, row)
+        res, limits, blend = _simulate(case, fmus, row)
         n = case.loop.n_joints
-        row.judged(judge(res, n, case.recording.thresholds, limits))
+        row.judged(judge(res, n, case.recording.thresholds, limits, blend))
         if res.divergence is not None:
             row.divergence = res.divergence.describe()
         row.steps_done = int(res.divergence.step) if res.divergence is not None else row.n_steps
@@ -246,12 +246,14 @@ def execute(case: Case, fmus: Mapping[str, FMUSource]) -> Outcome:
 
 
 def _simulate(case: Case, fmus: Mapping[str, FMUSource], row: StudyRow):
-    """The co-simulation of ``case`` (the variation's names its FMUs lack noted in ``row``) and the
-    loop's actuator limits (:func:`cosim.studies.verdict.actuator_limits`; ``None``: none).
+    """The co-simulation of ``case`` (the variation's names its FMUs lack noted in ``row``), the
+    loop's actuator limits (:func:`cosim.studies.verdict.actuator_limits`; ``None``: none) and its
+    reference blend-in time (:func:`cosim.studies.verdict.blend_in_time`; 0: none).
 
     Recorded: ``q, qd`` and the torque the plant received, ``plant.tau``, and the controller's
-    ``tau, q_d, z1, z2``; the window statistics from ``t_settle`` on count every step's torque,
-    and the points at an actuator limit.
+    ``tau, q_d, z1, z2``; the window statistics from the verdict's settle time on
+    (:meth:`cosim.studies.verdict.Thresholds.settle_time`) count every step's torque, and the
+    points at an actuator limit.
     """
     lp, n = case.loop, case.loop.n_joints
     sim = _cosimulation(lp, fmus)
@@ -264,15 +266,16 @@ def _simulate(case: Case, fmus: Mapping[str, FMUSource], row: StudyRow):
     record = [f"plant.{b}[{i}]" for b in ("q", "qd", "tau") for i in range(1, n + 1)]
     record += [f"controller.{b}[{i}]" for b in ("tau", "q_d", "z1", "z2") for i in range(1, n + 1)
                if f"controller.{b}[{i}]" in have]
-    limits = actuator_limits(_values(sim, "controller", params["controller"]), n)
-    stats_from = min(case.t_stop, case.recording.thresholds.t_settle)
+    values = _values(sim, "controller", params["controller"])
+    limits, blend = actuator_limits(values, n), blend_in_time(values)
+    stats_from = min(case.t_stop, case.recording.thresholds.settle_time(blend))
     res = sim.run(h=case.h, t_stop=case.t_stop, scheme=case.scheme, record=record,
                   record_every=case.recording.record_every(case.h), bound=case.recording.bound,
                   progress=False, stats_from=stats_from, events=lp.events_until(case.t_stop),
                   stats_limits={f"plant.tau[{i + 1}]": lim for i, lim in enumerate(limits)} if limits else None)
     if res.interrupted:  # Ctrl-C: the master returned a partial run; never record or cache it
         raise KeyboardInterrupt
-    return res, limits
+    return res, limits, blend
 
 
 def _values(sim, instance: str, overrides: Mapping[str, float]) -> dict[str, float]:

@@ -144,6 +144,9 @@ class GroupResult:
     prediction: Prediction | None = None
     reference_h: float | None = None
     n_errors: int = 0
+    #: The settle time (s) its runs were judged from (:meth:`cosim.studies.verdict.Thresholds.settle_time`):
+    #: ``t_settle``, or the end of the loop's reference blend-in if later.
+    t_settle: float | None = None
 
     def prediction_error(self) -> float | None:
         """``h_predicted / h_guaranteed - 1``, the guaranteed limit taken at the middle of its bracket."""
@@ -156,6 +159,7 @@ class GroupResult:
         return {
             "loop": self.loop, "label": self.label, "controller": self.controller, "variation": self.variation,
             "scheme": self.scheme, "reference_h": self.reference_h, "n_errors": self.n_errors,
+            "t_settle": self.t_settle,
             "order": {"p": _finite(self.order.p), "h_min": _finite(self.order.h_min), "h_max": _finite(self.order.h_max),
                       "n_halvings": self.order.n_halvings,
                       "halvings": [{"h": o.h, "e_h": o.e_h, "e_half": o.e_half, "p": _finite(o.p)}
@@ -247,13 +251,15 @@ class SweepResult:
         s, th = self.settings, self.settings["thresholds"]
         lines = [wrap(f"step-size study: {len(self.rows)} runs; grid runs t_stop = {s['t_stop']:g} s, stable set "
                       f"from {s['boundary_t_stop']:g} s runs, {s['density']} per octave, transitions to rtol = "
-                      f"{s['rtol']:g}; stable (cosim.studies.verdict): finite; after {th['t_settle']:g} s |tau| <= "
+                      f"{s['rtol']:g}; stable (cosim.studies.verdict): finite; after {th['t_settle']:g} s (or the end of "
+                      f"the loop's reference blend-in if later: 'judged after') |tau| <= "
                       f"{th['tau_max']:g} N m (no actuator limits) or its limit, at the limit <= "
                       f"{th['saturation_tolerance']:.0%} of the time, |e| <= {th['e_tol']:g} rad, no growing "
                       "envelope", width), ""]
-        head = ["loop", "variation", "scheme", "observed order (stable halvings)", "guaranteed stable h [s]",
-                "stable set [s]", "not stable above (verdict h [s])", "predicted [s] (error)"]
-        body = [[g.label, g.variation, g.scheme, _order_text(g), g.stable_set.guaranteed_text(),
+        head = ["loop", "variation", "scheme", "judged after [s]", "observed order (stable halvings)",
+                "guaranteed stable h [s]", "stable set [s]", "not stable above (verdict h [s])", "predicted [s] (error)"]
+        body = [[g.label, g.variation, g.scheme, "-" if g.t_settle is None else f"{g.t_settle:g}", _order_text(g),
+                 g.stable_set.guaranteed_text(),
                  g.stable_set.intervals_text(), g.stable_set.above_text(), _prediction_text(g)]
                 for g in self.groups]
         widths = [max(len(x) for x in col) for col in zip(head, *body)]
@@ -509,8 +515,9 @@ def _group_result(members: list[tuple[Case, Outcome]], stable_set: StableSet, pr
     ref = _deviations(members)
     order = asymptotic_range(observed_orders(*_successive(members)))
     n_err = sum(not o.row.ok for _, o in members) + sum(not o.row.ok for o in boundary)
+    settle = next((o.row.t_settle for o in (*(o for _, o in members), *boundary) if o.row.t_settle is not None), None)
     return GroupResult(case0.loop.key, case0.loop.label, case0.loop.controller, case0.variation.label,
-                       case0.scheme, order, stable_set, prediction, reference_h=ref, n_errors=n_err)
+                       case0.scheme, order, stable_set, prediction, reference_h=ref, n_errors=n_err, t_settle=settle)
 
 
 def _models_of(loops: Sequence[ClosedLoop], fmus: Mapping[str, object]) -> set[str]:

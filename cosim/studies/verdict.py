@@ -2,9 +2,20 @@
 
 This module is the one definition of "stable" of the project: the step-size study
 (:mod:`cosim.studies.sweep`), the benchmarks and the documentation all call :func:`judge` (or
-read the columns it fills).  A run is judged after ``t_settle`` (default 1 s: the start-up
-transient, 5e4 N m in the paper ARNN's first millisecond, is over) with the tracking error
-``e_i = q_d,i - q_i`` (``z1``, eq. (5)) of every joint ``i``.
+read the columns it fills).  A run is judged after its settle time (:meth:`Thresholds.settle_time`)
+with the tracking error ``e_i = q_d,i - q_i`` (``z1``, eq. (5)) of every joint ``i``.
+
+The settle time
+---------------
+``t_settle`` (default 1 s: the start-up transient, 5e4 N m in the paper ARNN's first
+millisecond, is over), and for a loop whose reference is blended in from the start state
+(``blend_time = T_b > 0``, :func:`controller.trajectory.blended_trajectory`; the servo ARNN's
+1.5 s) ``max(t_settle, T_b)``: before ``T_b`` the controller by design tracks the blend
+``q_d + beta(t) (e_p + e_v t)``, not the paper's trajectory, so an error to ``q_d`` there (0.048 rad
+at 1.4 s for the servo ARNN at its 1 ms design step) is the blend's, not a loss of tracking.
+Every criterion below is judged from that time on; it is reported with the verdict
+(:attr:`Verdict.t_settle`, the row's column ``t_settle``).  In the criteria, ``t_settle`` means
+that settle time.
 
 The criteria, in the order the rule reads them
 ----------------------------------------------
@@ -73,7 +84,8 @@ class Thresholds:
     e_tol
         Tracking-error tolerance (rad) after ``t_settle``.
     t_settle
-        Start (s) of everything judged: torque, saturation, tracking and growth.
+        Start (s) of everything judged: torque, saturation, tracking and growth; for a loop whose
+        reference is blended in, its blend's end if later (:meth:`settle_time`).
     tau_max
         Torque bound (N m) of a loop without actuator limits.
     saturation_tolerance
@@ -98,6 +110,14 @@ class Thresholds:
             if not ok:
                 bound = f"{'>' if strict else '>='} {lower:g}" + (f" and < {upper:g}" if upper is not None else "")
                 raise SweepError(f"verdict setting {name} = {v!r} must be a finite number {bound}")
+
+    def settle_time(self, blend_time: float = 0.0) -> float:
+        """The start (s) of what is judged for a loop whose reference is blended in over
+        ``blend_time`` s (0: none): ``max(t_settle, blend_time)`` (module docstring)."""
+        if not (isinstance(blend_time, (int, float)) and not isinstance(blend_time, bool)
+                and math.isfinite(blend_time) and blend_time >= 0):
+            raise SweepError(f"blend_time = {blend_time!r} must be a finite number >= 0 s (0: no blend-in)")
+        return max(float(self.t_settle), float(blend_time))
 
     def to_json(self) -> dict[str, float]:
         return {name: getattr(self, name) for name in ("e_tol", "t_settle", "tau_max", "saturation_tolerance",
@@ -125,6 +145,8 @@ class Verdict:
 
     criteria: tuple[Criterion, ...]
     t_diverged: float | None = None
+    #: The settle time (s) the criteria were judged from (:meth:`Thresholds.settle_time`).
+    t_settle: float | None = None
 
     @property
     def failed(self) -> tuple[str, ...]:
@@ -145,7 +167,8 @@ class Verdict:
     def columns(self) -> dict[str, object]:
         """The row's columns of this verdict: label, failing criteria, and each criterion's value."""
         value = {c.name: (c.value if c.applies else None) for c in self.criteria}
-        return {"verdict": self.label, "failed": " ".join(self.failed), "t_diverged": self.t_diverged,
+        return {"verdict": self.label, "failed": " ".join(self.failed), "t_settle": self.t_settle,
+                "t_diverged": self.t_diverged,
                 "torque_ratio": value["torque"], "time_at_limit": value["saturation"],
                 "error_after": value["tracking"], "envelope_growth": value["growth"]}
 
@@ -167,31 +190,40 @@ def actuator_limits(controller_values: Mapping[str, float], n_joints: int) -> tu
     return tuple(limits) if all(math.isfinite(x) for x in limits) else None
 
 
+def blend_in_time(controller_values: Mapping[str, float]) -> float:
+    """The time (s) over which a controller's parameter values blend its reference in from the
+    start state: their ``blend_time`` (:func:`controller.trajectory.blended_trajectory`), 0 without."""
+    return float(controller_values.get("blend_time", 0.0))
+
+
 def judge(result, n_joints: int, thresholds: Thresholds = Thresholds(),
-          limits: Sequence[float] | None = None) -> Verdict:
+          limits: Sequence[float] | None = None, blend_time: float = 0.0) -> Verdict:
     """The :class:`Verdict` of ``result`` (a :class:`~cosim.results.result.SimulationResult`).
 
     ``limits``: the loop's actuator limits (:func:`actuator_limits`), ``None`` for a loop without.
+    ``blend_time``: the loop's reference blend-in (:func:`blend_in_time`, 0: none); everything is
+    judged from ``thresholds.settle_time(blend_time)`` on (module docstring).
     The result must hold ``controller.q_d[i]`` and ``plant.q[i]`` (or ``controller.z1[i]``), and the
     torque as ``plant.tau[i]`` or ``controller.tau[i]``; the master's window statistics from
-    ``t_settle`` on (``stats_from``, and ``stats_limits`` at the limits) make the torque and
+    settle time on (``stats_from``, and ``stats_limits`` at the limits) make the torque and
     saturation criteria count every step.
     """
     th = thresholds
+    settle = th.settle_time(blend_time)
     t = result.time
     if result.diverged or len(t) < 2:
         when = float(result.divergence.time) if result.diverged else (float(t[-1]) if len(t) else 0.0)
         rest = [Criterion(name, True, applies=False) for name in CRITERIA[1:]]
-        return Verdict((Criterion("finite", False, when), *rest), when)
+        return Verdict((Criterion("finite", False, when), *rest), when, settle)
     t0, t_end = float(t[0]), float(t[-1])
-    start = min(t_end, t0 + th.t_settle)
+    start = min(t_end, t0 + settle)
     after = t >= start - 1e-12
     e = np.max(np.abs(np.column_stack([_error(result, i) for i in range(1, n_joints + 1)])), axis=1)
     return Verdict((Criterion("finite", True, None),
                     _torque(result, n_joints, th, limits, start, after),
                     _saturation(result, n_joints, th, limits, start, after),
                     _tracking(e, after, th),
-                    _growth(t, e, start, t_end, th)))
+                    _growth(t, e, start, t_end, th)), None, settle)
 
 
 def _error(result, i: int) -> np.ndarray:
@@ -201,12 +233,20 @@ def _error(result, i: int) -> np.ndarray:
 
 
 def _window(result, n_joints: int, start: float) -> dict | None:
-    """The master's every-step statistics of the torques from ``start`` on, if it kept them."""
+    """The master's every-step statistics of the torques from ``start`` on, if it kept them.
+
+    Used when the window starts at or before ``start`` or at the first communication point after
+    it (``t_from < start + h``: the master starts it at the first point ``t_k >= stats_from``, and a
+    settle time such as 1.5 s is rarely a multiple of ``h``), so it counts the same points as the
+    recorded rows at and after ``start``, every one of them; else the recorded rows are read.
+    """
     window = result.metadata.get("window") or {}
     signals = window.get("signals") or {}
     t_from = window.get("t_from")
+    h = result.metadata.get("h")
+    slack = float(h) if isinstance(h, (int, float)) and h > 0 else 0.0
     names = [f"plant.tau[{i}]" for i in range(1, n_joints + 1)]
-    if t_from is not None and t_from <= start + 1e-9 and all(n in signals for n in names):
+    if t_from is not None and t_from <= start + max(slack * (1 - 1e-9), 1e-9) and all(n in signals for n in names):
         return {"n_samples": window.get("n_samples", 0), "signals": [signals[n] for n in names]}
     return None
 

@@ -9,7 +9,7 @@ import pytest
 
 from cosim.results.result import Divergence, SimulationResult
 from cosim.studies.plan import SweepError
-from cosim.studies.verdict import CRITERIA, Thresholds, actuator_limits, judge
+from cosim.studies.verdict import CRITERIA, Thresholds, actuator_limits, blend_in_time, judge
 
 T = np.arange(0.0, 10.0 + 1e-9, 1e-3)
 Q_D = np.sin(1.5 * T)
@@ -18,14 +18,16 @@ Q_D = np.sin(1.5 * T)
 def run(e: np.ndarray, tau: np.ndarray | None = None, window: dict | None = None, divergence=None):
     tau = np.full_like(T, 20.0) if tau is None else tau
     signals = {"controller.q_d[1]": Q_D, "plant.q[1]": Q_D - e, "plant.tau[1]": tau}
-    return SimulationResult(T, signals, divergence=divergence, metadata={"window": window} if window else {})
+    meta = {"h": 1e-3, **({"window": window} if window else {})}
+    return SimulationResult(T, signals, divergence=divergence, metadata=meta)
 
 
-def window(max_abs: float, at_limit: int | None = None, limit: float | None = None, n: int = 9001) -> dict:
+def window(max_abs: float, at_limit: int | None = None, limit: float | None = None, n: int = 9001,
+           t_from: float = 1.0) -> dict:
     s = {"max_abs": max_abs, "rms": 20.0, "total_variation": 1.0, "max_abs_run": 5e4}
     if at_limit is not None:
         s.update(at_limit=at_limit, limit=limit)
-    return {"t_from": 1.0, "n_samples": n, "signals": {"plant.tau[1]": s}}
+    return {"t_from": t_from, "n_samples": n, "signals": {"plant.tau[1]": s}}
 
 
 def test_a_steady_tracking_error_is_stable_and_every_criterion_is_reported():
@@ -89,6 +91,33 @@ def test_a_saturated_loop_is_judged_against_its_limits_not_an_absolute_torque():
     assert v.label == "saturated" and v["saturation"].value == pytest.approx(91 / 9001)
     # a torque beyond the actuator's limit is the loop's fault, whatever the tolerance
     assert judge(run(e, calm, window(25.0, 0, 20.0)), 1, limits=(20.0,)).label == "excessive-torque"
+
+
+def test_the_every_step_window_is_used_when_it_starts_at_the_first_point_after_the_settle_time():
+    """A settle time between two communication points: the master starts its window at the next
+    point, which still holds every point after the settle time, so its count is the one used."""
+    e = 0.01 * np.sin(2.0 * T)
+    calm = np.full_like(T, 10.0)  # the recorded rows never touch the limit
+    th = Thresholds(t_settle=1.0005)
+    v = judge(run(e, calm, window(20.0, 91, 20.0, t_from=1.001)), 1, th, limits=(20.0,))
+    assert v.label == "saturated" and v["saturation"].value == pytest.approx(91 / 9001)
+    # a window that starts a whole step or more after the settle time misses points: the rows are read
+    v = judge(run(e, calm, window(20.0, 91, 20.0, t_from=1.0015)), 1, th, limits=(20.0,))
+    assert v.stable and v["saturation"].value == 0.0
+
+
+def test_a_loop_whose_reference_is_blended_in_is_judged_after_its_blend():
+    """``max(t_settle, blend_time)``: an error inside the blend is the blend's, not lost tracking."""
+    e = 0.01 * np.sin(2.0 * T) + np.where((T > 1.2) & (T < 1.4), 0.06, 0.0)
+    v = judge(run(e), 1)
+    assert v.label == "tracking-lost" and v.t_settle == 1.0
+    v = judge(run(e), 1, blend_time=1.5)
+    assert v.stable and v.t_settle == 1.5 and v.columns()["t_settle"] == 1.5
+    assert v["tracking"].value == pytest.approx(np.max(np.abs(e[T >= 1.5 - 1e-12])))
+    assert judge(run(e), 1, Thresholds(t_settle=2.0), blend_time=1.5).t_settle == 2.0  # the later one
+    assert blend_in_time({"blend_time": 1.5, "L1": 2.0}) == 1.5 and blend_in_time({"L1": 2.0}) == 0.0
+    with pytest.raises(SweepError, match="blend_time = -1.0 must be a finite number >= 0"):
+        judge(run(e), 1, blend_time=-1.0)
 
 
 def test_actuator_limits_come_from_the_saturation_switch_and_the_torque_limit():
