@@ -65,11 +65,11 @@ H_DESIGN = 1e-3
 H_PAPER = 1e-5
 GRID = (5e-4, 1e-3, 2e-3)
 RTOL = 0.02
-NAMES = {"ARNNController": "ARNN servo", "PDController": "PD re-tuned",
-         "BacksteppingController": "backstepping re-tuned"}
-#: The servo variant of each design.
+#: The servo variant of each design, and how the tables name it.
 SERVO = {"ARNNController": "ARNNServoController", "PDController": "PDServoController",
          "BacksteppingController": "BacksteppingServoController"}
+NAMES = {"ARNNController": "ARNN servo", "PDController": "PD re-tuned",
+         "BacksteppingController": "backstepping re-tuned"}
 
 
 @dataclass(frozen=True)

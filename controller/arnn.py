@@ -1,6 +1,7 @@
 """The ARNN law: adaptive robust RBF-network backstepping control, eqs. (22)-(38).
 
-State layout (the adaptive weights, all starting at 0), ``n`` joints, ``m`` nodes:
+State layout (the adaptive weights, node ``l`` of each starting at ``W0[l]``, 0 by default),
+``n`` joints, ``m`` nodes:
 
 ============  =====================  =========================================
 block         FMU names              index of entry (0-based, ``l`` fastest)
@@ -92,13 +93,19 @@ def state_names(n: int, m: int = 5, servo: bool = False) -> tuple[str, ...]:
     return weight_names(n, m) + tuple(f"{b}[{i}]" for b in FILTER_STATES for i in range(1, n + 1))
 
 
+def initial_weights(p, n: int, m: int, servo: bool = False):
+    """Start values of the weights: node ``l`` of every weight vector at ``W0[l]`` (0 by default)."""
+    P = parameters.split(SERVO_IDENTIFIER if servo else MODEL_IDENTIFIER, p, n, m)
+    return casadi.repmat(P["W0"], 2 * n * (n + 1), 1)
+
+
 def initial_state(p, n: int, m: int):
-    """Start values of the servo variant: weights 0, ``alpha1_c = q_r'(0)``, ``alpha1_c' = q_r''(0)``,
-    ``chi1 = 0``, with ``q_r`` the reference the law tracks (:func:`reference`: ``q_d`` itself, or its
-    blend-in from the start state)."""
+    """Start values of the servo variant: weights at ``W0`` (0 by default), ``alpha1_c = q_r'(0)``,
+    ``alpha1_c' = q_r''(0)``, ``chi1 = 0``, with ``q_r`` the reference the law tracks (:func:`reference`:
+    ``q_d`` itself, or its blend-in from the start state)."""
     P = parameters.split(SERVO_IDENTIFIER, p, n, m)
     _, qd_r, qdd_r = reference(casadi.SX(0.0), P, servo=True)
-    return casadi.vertcat(casadi.SX.zeros(weight_count(n, m), 1), qd_r, qdd_r, casadi.SX.zeros(n, 1))
+    return casadi.vertcat(initial_weights(p, n, m, servo=True), qd_r, qdd_r, casadi.SX.zeros(n, 1))
 
 
 def reference(t, P: dict, servo: bool = False):
@@ -125,6 +132,36 @@ def split_weights(x, n: int, m: int) -> tuple:
     W_G = [x[2 * nm2 + k * m:2 * nm2 + k * m + m] for k in range(n)]
     W_F = [x[2 * nm2 + n * m + k * m:2 * nm2 + n * m + k * m + m] for k in range(n)]
     return W_M, W_C, W_G, W_F
+
+
+def network_inputs(q, qd, P) -> tuple:
+    """The scaled inputs of the servo variant's networks, ``s_q = (q - o)/rho_q``, ``s_qd = qd/rho_qd``.
+
+    ``o = rbf_q_offset``, ``rho_q = rbf_q_range``, ``rho_qd = rbf_qd_range`` (per joint).  Their
+    defaults 0, 1, 1 give ``s_q = q`` and ``s_qd = qd`` exactly (IEEE: ``x - 0 = x``, ``x / 1 = x``),
+    so the paper's law is unchanged bit for bit.
+
+    Why the scaling.  The diagonal centres ``c_j 1`` of :func:`controller.rbf.gaussian_basis`
+    suit the paper's arm, whose orbit ``|q_i| <= 1`` lies around the diagonal of ``[-1, 1]^3``.
+    A 6- or 7-axis arm moves about the middle of each joint's range, which is not 0 for every
+    joint (the Panda's joint 4 lives in ``[-3.07, -0.07]`` rad), with amplitudes that differ by
+    joint; unscaled, its orbit lies far from every centre and the basis values are tiny (on the
+    Panda's scenario orbit ``||Xi_M|| <= 0.062``, against up to 1.43 scaled, so the ideal weights
+    are some 20 times larger and the gradient law, whose rate goes with ``||Xi||^2``, learns them
+    some 400 times slower).  Scaled by the trajectory's offset and amplitude,
+    each joint's orbit fills ``[-1, 1]`` as the paper's does.
+
+    Why the width changes with ``n`` too (set by the servo design, not here): the squared distance
+    of a point of the box to the diagonal grows like the number of coordinates, so over the ``2n``
+    inputs of ``Xi_C`` the values shrink as ``exp(-2n/(6 d^2))``: along the robot scenario's
+    orbits (:func:`controller.robot_tracking.tracking_scenario`) with the scaled inputs and
+    ``d = 1``, ``min ||Xi_C||`` is 0.05 on the UR5 and 0.03 on the Panda (unscaled: 0.004 and
+    0.005).  The design's ``d^2 = n/3`` keeps the exponent per coordinate what the paper's ``d = 1``
+    gives at ``n = 3``: ``min ||Xi_C|| = 0.27`` on both arms, ``min ||Xi_M||`` 0.73 and 0.42.  The
+    weight count ``2 m n (n + 1)`` grows only as ``n^2`` (560 at ``n = 7``): the partitioned
+    networks have no lattice.
+    """
+    return (q - P["rbf_q_offset"]) / P["rbf_q_range"], qd / P["rbf_qd_range"]
 
 
 def law(t, x, u, p, n: int, m: int, servo: bool = False):
@@ -169,6 +206,10 @@ def law(t, x, u, p, n: int, m: int, servo: bool = False):
         the law tracks the reference blended in from the start state ``q_start, qd_start``
         (:func:`controller.trajectory.blended_trajectory`, reported as ``q_d``), so the start-up
         begins at zero tracking error instead of riding the torque limits.
+    ``rbf_q_offset``, ``rbf_q_range``, ``rbf_qd_range``, ``k_joint``
+        the networks take the scaled inputs of :func:`network_inputs` and row ``k``
+        of (38) adapts at the rates ``k_M k_joint[k], k_C k_joint[k], k_G k_joint[k], k_F k_joint[k]``
+        (defaults 0, 1, 1, 1: the paper's inputs and rates).
     ``boundary_layer > 0``
         the robust term's boundary layer (:func:`controller.robust.robust_term`):
         uniform ultimate boundedness of ``z2`` with a residual set of size of
@@ -192,6 +233,16 @@ def law(t, x, u, p, n: int, m: int, servo: bool = False):
         Weight derivatives and the dict of ``SIGNALS`` expressions.
     """
     P = parameters.split(SERVO_IDENTIFIER if servo else MODEL_IDENTIFIER, p, n, m)
+    if not servo:
+        return _law_at(t, x, u, P, n, m, servo)
+    # the servo variant's states follow the law at t - state_time_shift, its outputs the law at t
+    xdot, _ = _law_at(t - P["state_time_shift"], x, u, P, n, m, servo)
+    _, signals = _law_at(t, x, u, P, n, m, servo)
+    return xdot, signals
+
+
+def _law_at(t, x, u, P, n: int, m: int, servo: bool):
+    """The body of :func:`law` at the time ``t`` of the reference, with the parameters ``P`` split."""
     q, qd = u[:n], u[n:]
     q_d, qd_d, qdd_d = reference(t, P, servo)
     z1, alpha1, z2, alpha1_dot = backstepping_errors(q, qd, q_d, qd_d, qdd_d, P["L1"])
@@ -212,10 +263,11 @@ def law(t, x, u, p, n: int, m: int, servo: bool = False):
         dx_filter = [casadi.if_else(filtered, d, zero) for d in (d_alpha1_c, d_alpha1_c_dot, d_chi1)]
 
     centres, width = P["rbf_centre"], P["rbf_width"]
-    Xi_M = gaussian_basis(q, centres, width)
-    Xi_C = gaussian_basis(casadi.vertcat(q, qd), centres, width)
+    s_q, s_qd = network_inputs(q, qd, P) if servo else (q, qd)
+    Xi_M = gaussian_basis(s_q, centres, width)
+    Xi_C = gaussian_basis(casadi.vertcat(s_q, s_qd), centres, width)
     Xi_G = Xi_M  # same input, centres and width: the same basis values, computed once
-    Xi_F = gaussian_basis(qd, centres, width)
+    Xi_F = gaussian_basis(s_qd, centres, width)
 
     W_M, W_C, W_G, W_F = split_weights(x, n, m)
     M_hat = casadi.vertcat(*[casadi.horzcat(*[casadi.dot(W_M[k * n + j], Xi_M) for j in range(n)])
@@ -239,13 +291,18 @@ def law(t, x, u, p, n: int, m: int, servo: bool = False):
         z2_learn = z2_law
     z2 = z2_law
     z2_norm = casadi.norm_2(z2)
-    k_M, k_C, k_G, k_F = P["k_M"], P["k_C"], P["k_G"], P["k_F"]
-    dW_M = [k_M * Xi_M * alpha1_dot[j] * z2_learn[k] - P["eta_M"] * k_M * z2_norm * W_M[k * n + j]
+    # The rates of row k: the four rates of (38); the servo variant scales row k by k_joint[k]
+    # (controller.parameters.K_JOINT: a rate factor per row, compiled into that variant only).
+    def rates(name):
+        return [P[name] * P["k_joint"][k] for k in range(n)] if servo else [P[name]] * n
+
+    k_M, k_C, k_G, k_F = (rates(name) for name in ("k_M", "k_C", "k_G", "k_F"))
+    dW_M = [k_M[k] * Xi_M * alpha1_dot[j] * z2_learn[k] - P["eta_M"] * k_M[k] * z2_norm * W_M[k * n + j]
             for k in range(n) for j in range(n)]
-    dW_C = [k_C * Xi_C * alpha1[j] * z2_learn[k] - P["eta_C"] * k_C * z2_norm * W_C[k * n + j]
+    dW_C = [k_C[k] * Xi_C * alpha1[j] * z2_learn[k] - P["eta_C"] * k_C[k] * z2_norm * W_C[k * n + j]
             for k in range(n) for j in range(n)]
-    dW_G = [k_G * Xi_G * z2_learn[k] - P["eta_G"] * k_G * z2_norm * W_G[k] for k in range(n)]
-    dW_F = [k_F * Xi_F * z2_learn[k] - P["eta_F"] * k_F * z2_norm * W_F[k] for k in range(n)]
+    dW_G = [k_G[k] * Xi_G * z2_learn[k] - P["eta_G"] * k_G[k] * z2_norm * W_G[k] for k in range(n)]
+    dW_F = [k_F[k] * Xi_F * z2_learn[k] - P["eta_F"] * k_F[k] * z2_norm * W_F[k] for k in range(n)]
 
     # Projection (off, or not compiled in: the updates themselves).
     if servo:
@@ -280,7 +337,8 @@ def arnn_functions(n: int = 3, m: int = 5, servo: bool = False) -> ControllerFun
     parameters.check_dimensions(n, m)
     if not servo:
         return build_functions(MODEL_IDENTIFIER, law, SIGNALS, state_names(n, m),
-                               parameters.size(MODEL_IDENTIFIER, n, m), n, m)
+                               parameters.size(MODEL_IDENTIFIER, n, m), n, m,
+                               initial_state=lambda p: initial_weights(p, n, m))
     return build_functions(
         SERVO_IDENTIFIER, lambda t, x, u, p, n_, m_: law(t, x, u, p, n_, m_, servo=True), SIGNALS,
         state_names(n, m, servo=True), parameters.size(SERVO_IDENTIFIER, n, m), n, m,

@@ -121,9 +121,9 @@ TRAJECTORY = (TRAJ_OFFSET, TRAJ_AMPLITUDE, TRAJ_OMEGA, TRAJ_PHASE)
 def _switch(name: str, what: str) -> ParameterDef:
     return ParameterDef(
         name, "scalar", _scalar(0.0), "",
-        f"Switch of {what}: 0 (default) is the paper's law, bit for bit; any value > 0 (use 1) "
-        "switches it on (see controller.servo for the design rule).",
-        lower=0.0, upper=1.0,
+        f"Switch of {what}: false (default) is the paper's law, bit for bit; true switches it on "
+        "(see controller.servo for the design rule).",
+        lower=0.0, upper=1.0, type="Boolean",
     )
 
 
@@ -206,6 +206,46 @@ SERVO_ARNN = (COMMAND_FILTER, FILTER_OMEGA, FILTER_ZETA, PROJECTION,
               PROJECTION_TOLERANCE, SATURATION, TAU_MAX, BLEND_TIME, Q_START, QD_START)
 SERVO_STATIC = (SATURATION, TAU_MAX)
 
+# --- the ARNN on an arm whose joints differ (servo variant; defaults: the paper's law) -------
+
+#: The servo variant's network inputs and per-joint adaptation rates.  Their defaults (offset 0,
+#: ranges 1, factors 1) change no value: (q - 0) / 1 = q and k 1 = k exactly, so the paper's
+#: law stays bit for bit.  controller.servo.servo_parameters(..., joint_scaling=True) sets them
+#: for a 6- or 7-axis arm (see controller.servo, "Arms whose joints differ").
+ARNN_ARM = (
+    ParameterDef(
+        "rbf_q_offset", "joint", _pattern(0.0), "rad",
+        "Centre o of the ARNN's scaled position input s_q = (q - o)/rho_q of Xi_M, Xi_G and Xi_C. "
+        "Default 0 (with rho_q = 1 the paper's unscaled q, bit for bit); the servo design of an arm "
+        "sets the trajectory's offset, so the orbit is centred on the diagonal centres.",
+    ),
+    ParameterDef(
+        "rbf_q_range", "joint", _pattern(1.0), "rad",
+        "Half-range rho_q of the ARNN's scaled position input s_q = (q - o)/rho_q. Default 1 (the "
+        "paper's unscaled q); the servo design of an arm sets the trajectory's amplitude, so the "
+        "orbit fills [-1, 1] in every joint, the span of the default centres.",
+        lower=0.0, lower_strict=True,
+    ),
+    ParameterDef(
+        "rbf_qd_range", "joint", _pattern(1.0), "rad/s",
+        "Half-range rho_qd of the ARNN's scaled velocity input s_qd = qd/rho_qd of Xi_C and Xi_F. "
+        "Default 1 (the paper's unscaled qd); the servo design of an arm sets the trajectory's peak "
+        "speed amplitude * omega.",
+        lower=0.0, lower_strict=True,
+    ),
+    ParameterDef(
+        "state_time_shift", "scalar", _scalar(0.0), "s",
+        "Delay delta of the reference in the servo variant's state equations (weights and command "
+        "filter): x' = f(t - delta, x, u, p), the outputs still at t. Default 0 (the paper's law). "
+        "With delta = h/2 the held-input RK4 step over [t_k, t_k + h] integrates them about the "
+        "sample t_k, where the measurement was taken, instead of its midpoint: without it the "
+        "adaptation's integral action nulls the error at mid-step and the arm leads the reference by "
+        "h/2 (controller.servo, 'What the ARNN's error is made of at a servo rate').",
+        lower=0.0,
+    ),
+    # k_joint, the per-joint rate factor, is K_JOINT below (a reading of the paper as well)
+)
+
 
 def _rate(name: str, value: float, what: str) -> ParameterDef:
     return ParameterDef(
@@ -214,6 +254,29 @@ def _rate(name: str, value: float, what: str) -> ParameterDef:
         "'K_M = K_C = K_G = K_F = diag(15, 25, 25, 20)' read as k_M, k_C, k_G, k_F.",
         lower=0.0,
     )
+
+
+K_JOINT = ParameterDef(
+    "k_joint", "joint", _pattern(1.0), "",
+    "Per-joint factor on the adaptation rates of (38): row k of every network (the weights z2_k "
+    "drives: W_M[k,j,:], W_C[k,j,:], W_G[k,:], W_F[k,:]) adapts at k_M k_joint[k], k_C k_joint[k], "
+    "k_G k_joint[k], k_F k_joint[k]. Default 1: the paper's K_M = K_C = K_G = K_F = "
+    "diag(15, 25, 25, 20) read as the four rates k_M, k_C, k_G, k_F. k_M = k_C = k_G = k_F = 1 with "
+    "k_joint = (15, 25, 25) is the other reading: one diagonal rate matrix per joint, shared by the "
+    "four networks, its fourth entry dropped (cosim.experiments.readings, 'rates'). ARNNServoController "
+    "only: a rate per row instead of per network costs the paper's weight derivatives 1027 instead of "
+    "896 CasADi operations after common-subexpression elimination (+15 %) for a factor that is 1 in "
+    "its law. The servo design of an arm (controller.servo, joint_scaling=True) sets each joint's "
+    "inertia scale, so a wrist learns at its own pace and not at the shoulder's.",
+    lower=0.0,
+)
+W0 = ParameterDef(
+    "W0", "node", lambda n, m: (0.0,) * m, "",
+    "Initial value of node l of every weight vector (W_M[k,j,l], W_C[k,j,l], W_G[k,l], W_F[k,l] "
+    "start at W0[l]). Default 0: the paper's printed 'initial weights' rows read as the centres "
+    "(rbf_centre) and the weights starting at 0. W0 = (-1, -0.5, 0, 0.5, 1) is the other reading: "
+    "the printed rows as the initial weights (cosim.experiments.readings, 'rows').",
+)
 
 
 def _emod(name: str, what: str) -> ParameterDef:
@@ -229,11 +292,12 @@ ARNN_PARAMETERS: tuple[ParameterDef, ...] = (
     _rate("k_M", 15.0, "W_M"), _rate("k_C", 25.0, "W_C"),
     _rate("k_G", 25.0, "W_G"), _rate("k_F", 20.0, "W_F"),
     _emod("eta_M", "W_M"), _emod("eta_C", "W_C"), _emod("eta_G", "W_G"), _emod("eta_F", "W_F"),
-    ETA_P, XI, RBF_WIDTH, RBF_CENTRE, BOUNDARY_LAYER, TAU_LIMIT, *TRAJECTORY,
+    ETA_P, XI, RBF_WIDTH, RBF_CENTRE, BOUNDARY_LAYER, TAU_LIMIT, *TRAJECTORY, W0,
 )
 #: The ARNN with the servo-rate techniques compiled in (``ARNNServoController``): the paper's
-#: parameters, then the techniques' (every switch 0 by default).
-ARNN_SERVO_PARAMETERS: tuple[ParameterDef, ...] = (*ARNN_PARAMETERS, *SERVO_ARNN)
+#: parameters, the per-joint rate factor, then the techniques' (every switch off by default), then
+#: the network's input scaling for arms whose joints differ (every default the paper's law).
+ARNN_SERVO_PARAMETERS: tuple[ParameterDef, ...] = (*ARNN_PARAMETERS, K_JOINT, *SERVO_ARNN, *ARNN_ARM)
 
 RBFNN_PARAMETERS: tuple[ParameterDef, ...] = (
     replace(L1, description="Filtered-error gain Lambda of r = z1' + Lambda z1 (= z2), Lewis "

@@ -8,6 +8,13 @@ What it writes into ``--out`` (default ``results/``)::
     figures/<scenario>_{tracking,errors,torques,robust,yhat}.png
     experiment.toml                    what ran: rerun it with --experiment
     manifest.json                      every file above with its SHA-256, written last
+    .arnn-cosim.journal                which files arnn-cosim wrote here (signed; cosim.results.ownership)
+
+The folder is the command's own: it is refused if it lies among the project's sources, in a
+package, in the FMU folder or in another command's results, and when it holds files arnn-cosim
+did not write (unless ``--force``, which keeps them); a rerun removes only the files the previous
+run provably wrote.  An FMU in ``--fmu-dir`` that arnn-cosim did not build there is never
+overwritten.
 
 Parameters use the FMU variable names (:mod:`cosim.experiments.parameters`)::
 
@@ -26,6 +33,8 @@ import argparse
 import math
 import sys
 from pathlib import Path
+
+from cosim.commands.budget import MAX_INTERNAL_STEPS, count
 
 
 def positive_seconds(text: str) -> float:
@@ -51,12 +60,18 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              "controller.L2=40,60,60 (each joint), arnn.k_M=10 (only the ARNN's runs); "
                              "repeatable")
     parser.add_argument("--out", type=Path, default=None, help="results folder (default: results/)")
+    parser.add_argument("--force", action="store_true",
+                        help="write into --out although it holds files arnn-cosim did not write (they are "
+                             "kept; only a file at a path this command writes is replaced)")
     parser.add_argument("--fmu-dir", type=Path, default=None,
                         help="where the FMUs are built and cached (default: build/fmus/)")
     parser.add_argument("--h", type=positive_seconds, default=None,
                         help="communication step in s (default: the scenarios' measured default, 1e-5)")
     parser.add_argument("--t-stop", type=positive_seconds, default=None,
                         help="stop time in s, a whole number of steps (default: the scenarios', 10)")
+    parser.add_argument("--max-internal-steps", type=count, default=MAX_INTERNAL_STEPS, metavar="N",
+                        help="refuse a command that needs more internal RK4 steps than this, all runs and FMUs "
+                             "together (default: %(default)g, about eight minutes; checked before anything runs)")
     parser.add_argument("--scheme", choices=("gauss-seidel", "jacobi"), default=None,
                         help="master ordering (default: gauss-seidel, sampled-data control with a zero-order hold)")
     parser.add_argument("--stepper", choices=("auto", "python", "fast"), default="auto",
@@ -72,6 +87,45 @@ def configure(parser: argparse.ArgumentParser) -> None:
     bars.add_argument("--no-progress", action="store_true", help="no progress bars")
 
 
+def prepare(exp, out: Path, fmu_dir: Path, force: bool, max_internal: float) -> None:
+    """What is checked before anything is built or run: the output folder (where it is, what it
+    holds), every run's cost (:mod:`cosim.commands.budget`) and the FMU folder (no FMU there
+    that arnn-cosim did not build)."""
+    from cosim.commands.budget import RunCost, check
+    from cosim.commands.fmu_folder import check_fmu_folder
+    from cosim.experiments.experiment import identifiers_of, model_spec, record_for, run_step, specs_for
+    from cosim.experiments.parameters import merged, parse_all, resolve
+    from cosim.experiments.scenarios import SCENARIOS, get_scenario
+    from cosim.results.output import OutputFolder
+
+    from cosim.errors import ScenarioError
+
+    names = list(exp.scenarios or SCENARIOS)
+    for i, name in enumerate(names):
+        if name in names[:i]:
+            raise ScenarioError(f"scenario {name!r} is given twice; give each once (its runs would be run and "
+                                "tabled twice)")
+    OutputFolder(out, "run", force=force, fmu_dir=fmu_dir).check()
+    scenarios = [get_scenario(n) for n in names]
+    runs = {r.key: (r, sc) for sc in scenarios for r in sc.runs}
+    overrides, _ = resolve(parse_all(exp.parameters), [r for r, _ in runs.values()])
+    costs = []
+    for key, (r, sc) in runs.items():
+        h = run_step(r, sc, exp.h)
+        t_stop = sc.t_stop if exp.t_stop is None else exp.t_stop
+        n = max(0, round(t_stop / h))
+        every = max(1, round(sc.record_every * sc.h / h))
+        params = merged(r.parameters(), overrides[key])
+        idents = r.members()
+        mis = {inst: float(params.get(inst, {}).get("max_internal_step",
+                                                      model_spec(ident).default_max_internal_step))
+               for inst, ident in idents.items()}
+        costs.append(RunCost(f"run {key}", h, n, mis, n // every + 2,
+                             len(record_for(specs_for(r), sc.n_joints)) + 1))
+    check(costs, max_internal)
+    check_fmu_folder(fmu_dir, identifiers_of(scenarios))
+
+
 def main(args: argparse.Namespace) -> int:
     """Run the scenarios; return 0 when every run completed, 1 when one diverged, 130 on Ctrl-C."""
     from cosim.experiments.experiment import FMU_DIR, run_scenarios
@@ -85,11 +139,13 @@ def main(args: argparse.Namespace) -> int:
         parameters=tuple(args.param) if args.param else None,
     )
     out = Path(exp.out or "results")
+    fmu_dir = Path(exp.fmu_dir or FMU_DIR)
     progress = False if args.no_progress else (True if args.progress else None)
+    prepare(exp, out, fmu_dir, args.force, args.max_internal_steps)
     campaign = run_scenarios(
-        exp.scenarios, out=out, fmu_dir=exp.fmu_dir or FMU_DIR, h=exp.h, t_stop=exp.t_stop,
+        exp.scenarios, out=out, fmu_dir=fmu_dir, h=exp.h, t_stop=exp.t_stop,
         scheme=exp.scheme or "gauss-seidel", stepper=args.stepper, figures=not args.no_figures,
-        progress=progress, parameters=exp.parameters, experiment=exp,
+        progress=progress, parameters=exp.parameters, experiment=exp, force=args.force,
     )
     from cosim.experiments.text import terminal_width, wrap
 

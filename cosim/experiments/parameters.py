@@ -10,8 +10,11 @@ One vocabulary for every command, experiment file and the Python API: the FMU va
 ``arnn.k_M=10``
     A controller by its CLI name (:mod:`cosim.registry`): only the runs with that controller.
     ``controller.`` means the controller of every run that has the parameter.
+``controller.integrator=euler``, ``arnn-servo.projection=false``
+    A discrete parameter by the name of its value: an Enumeration's item (``rk4``, ``euler``; its
+    integer value works too), a Boolean's ``true`` or ``false`` (or 1, 0).
 
-:func:`parse` checks the syntax, every value with the one number parser :func:`parse_number`
+:func:`parse` checks the syntax, every value that is not a word with the one number parser :func:`parse_number`
 (decimal, finite, at most :data:`MAX_DIGITS` significant digits: ``1_5``, ``0x10`` or a
 400-digit integer are refused, not read as 15, 16 or infinity); :meth:`Catalogue.expand` checks
 the name (an unknown or misspelt one gets the closest known names), the count, and the range of
@@ -36,9 +39,11 @@ from cosim.errors import ParameterError, ScenarioError
 from fmu_src.ranges import Range
 from fmu_src.variables import variable_table
 
-_ASSIGNMENT = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\.([A-Za-z_][A-Za-z0-9_]*(?:\[[0-9]+(?:,[0-9]+)*\])?)"
+_ASSIGNMENT = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_-]*)\.([A-Za-z_][A-Za-z0-9_]*(?:\[[0-9]+(?:,[0-9]+)*\])?)"
                          r"\s*=\s*(.+?)\s*$")
 _INDEXED = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\[([0-9]+)\]$")
+#: The value name of a discrete parameter (``euler``, ``false``).
+_WORD = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 #: A decimal number: sign, digits with an optional fraction, an optional exponent.
 _NUMBER = re.compile(r"^[+-]?(?P<mantissa>[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE](?P<exponent>[+-]?[0-9]+))?$")
 #: Significant digits a number may have: a double holds 17, so more can only be a typo.
@@ -61,14 +66,15 @@ class Assignment:
     name
         An FMU parameter name (``"m[3]"``) or the base name of a vector parameter (``"L2"``).
     values
-        The finite values given, in order.
+        The values given, in order: finite numbers, or words (the value names of a discrete
+        parameter, checked by its :class:`fmu_src.ranges.Choice`).
     text
         The assignment as written, for messages.
     """
 
     target: str
     name: str
-    values: tuple[float, ...]
+    values: tuple[float | str, ...]
     text: str
 
 
@@ -95,19 +101,27 @@ def parse_number(text: str, what: str) -> float:
     return x
 
 
+def _is_word(text: str) -> bool:
+    """A value name (``euler``, ``false``), not a number; ``nan`` and ``inf`` are neither: they
+    go to :func:`parse_number`, which refuses them with its reason."""
+    t = text.strip()
+    return bool(_WORD.match(t)) and t.lower().lstrip("+-") not in ("inf", "infinity", "nan")
+
+
 def parse(text: str) -> Assignment:
     """Parse ``"target.name=value[,value...]"``.
 
     Raises
     ------
     ParameterError
-        The text is not of that form, or a value is not a finite number.
+        The text is not of that form, or a value is neither a finite number nor a word.
     """
     m = _ASSIGNMENT.match(text)
     if not m:
         raise ParameterError(f"parameter assignment {text!r} must read instance.name=value, for example {EXAMPLE}")
     target, name, rhs = m.groups()
-    values = tuple(parse_number(v, f"parameter assignment {text!r}") for v in rhs.split(","))
+    values = tuple(v.strip() if _is_word(v) else parse_number(v, f"parameter assignment {text!r}")
+                   for v in rhs.split(","))
     return Assignment(target, name, values, text.strip())
 
 
@@ -133,7 +147,8 @@ class Catalogue:
     owner
         The FMU's model identifier, for messages.
     parameters
-        FMU parameter name -> accepted range, in declaration order.
+        FMU parameter name -> accepted values (a :class:`fmu_src.ranges.Range`, or the
+        :class:`fmu_src.ranges.Choice` of a Boolean or Enumeration), in declaration order.
     others
         Names of the FMU's other variables -> their causality (``"output"``, ``"input"``, ...),
         so that a misdirected name gets a precise message.

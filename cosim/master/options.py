@@ -20,6 +20,10 @@ SCHEMES = ("gauss-seidel", "jacobi")
 #: Communication points per call of a stepper: between calls the master updates the progress
 #: bar, drains streamed rows, sets scheduled parameters and handles Ctrl-C.
 CHUNK = 20000
+#: Wall time a call of the stepping loop aims at (s): the first call takes one step, each next
+#: one as many as took about this long, so Ctrl-C (handled between calls) is answered within
+#: about this plus one doStep, however long the steps are.
+CHUNK_SECONDS = 0.1
 
 #: Default divergence bound: any connected or recorded value with a larger magnitude stops the
 #: run.  Far above anything physical here (angles of a few rad, torques of hundreds of N m), so

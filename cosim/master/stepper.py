@@ -4,8 +4,8 @@ A *stepper* is a function ``advance(state, k_begin, k_end) -> Stop | None`` that
 communication points ``k_begin <= k < k_end`` of one run.  Two implementations exist and give
 the same results bit for bit: :func:`advance` here, and the same loop compiled
 (:func:`cosim.master.fastloop.advance_fast`).  Both read and write one :class:`StepState`:
-pre-resolved value references, pre-allocated ctypes buffers and the raw ``fmi2*`` ctypes
-functions of the instances (:attr:`cosim.master.fmu.FMUInstance.raw`), allocated once per run
+pre-resolved value references, pre-allocated ctypes buffers and the exchange functions of
+the instances (:attr:`cosim.master.fmu.FMUInstance.exchange`), allocated once per run
 from an :class:`~cosim.master.plan.ExchangePlan` by :func:`allocate`.
 """
 
@@ -46,8 +46,9 @@ class BufferTransfer:
 class StepState:
     """Everything a stepper reads and writes during one run, resolved before the loop.
 
-    The functions are the raw ``fmi2*`` entry points without ``argtypes``
-    (:attr:`cosim.master.fmu.FMUInstance.raw`): every argument is a ctypes object.  ``ops`` is
+    The functions are each member's exchange (:attr:`cosim.master.fmu.FMUInstance.exchange`:
+    an FMI 2.0 FMU's raw ``fmi2*`` entry points without ``argtypes``, an FMI 3.0 FMU's callables
+    of ``fmi3*``): every argument is a ctypes object.  ``ops`` is
     the plan's exchange (``ExchangePlan.ops``, :class:`~cosim.master.plan.ExchangePlan`).  ``times``, ``rows`` and
     ``n_rows`` are the recorded rows so far; ``stats`` the window statistics of the connected
     values (every instance's inputs, in buffer order): from communication point ``stats_from``
@@ -58,8 +59,8 @@ class StepState:
     the default, is never reached).
 
     The recorded columns come in segments (:class:`~cosim.master.plan.RecordSegment`), segment
-    ``j`` filling columns ``rec_cols[j]`` of instance ``rec_inst[j]``: read with
-    ``fmi2GetReal(rec_vr[j])`` into ``rec_buf[j]`` when ``rec_vr[j]`` is set, else ``rec_buf[j]``
+    ``j`` filling columns ``rec_cols[j]`` of instance ``rec_inst[j]``: read with that instance's
+    ``get_real`` at ``rec_vr[j]`` into ``rec_buf[j]`` when ``rec_vr[j]`` is set, else ``rec_buf[j]``
     is a view of the input buffer that received the values in this step's exchange.
     """
 
@@ -135,10 +136,10 @@ def allocate(plan: ExchangePlan, instances: Sequence[FMUInstance], opts: RunOpti
     limits = dict(opts.stats_limits or {})
     return StepState(
         names=[inst.name for inst in instances],
-        components=[inst.raw_component for inst in instances],
-        get_real=[inst.raw["fmi2GetReal"] for inst in instances],
-        set_real=[inst.raw["fmi2SetReal"] for inst in instances],
-        do_step=[inst.raw["fmi2DoStep"] for inst in instances],
+        components=[inst.exchange.component for inst in instances],
+        get_real=[inst.exchange.get_real for inst in instances],
+        set_real=[inst.exchange.set_real for inst in instances],
+        do_step=[inst.exchange.do_step for inst in instances],
         in_vr=in_vr, in_n=in_n, in_buf=in_buf, transfers=transfers, ops=list(plan.ops),
         rec_inst=[seg.instance for seg in plan.record_segments], rec_vr=rec_vr,
         rec_n=[seg.n for seg in plan.record_segments], rec_buf=rec_buf, rec_view=rec_view,
@@ -156,13 +157,13 @@ def exchange_once(state: StepState, instances: Sequence[FMUInstance]) -> None:
     """One Gauss-Seidel exchange in dependency order, each FMI call checked (around initialisation)."""
     for i, inst in enumerate(instances):
         if state.in_n[i]:
-            inst.call("fmi2SetReal", state.in_vr[i], state.in_n[i], state.in_buf[i])
+            inst.write_reals(state.in_vr[i], state.in_n[i], state.in_buf[i])
         for t in state.transfers:
             if t.src == i:
-                inst.call("fmi2GetReal", t.vr, t.n, t.target)
+                inst.read_reals(t.vr, t.n, t.target)
     for i, inst in enumerate(instances):
         if state.in_n[i]:
-            inst.call("fmi2SetReal", state.in_vr[i], state.in_n[i], state.in_buf[i])
+            inst.write_reals(state.in_vr[i], state.in_n[i], state.in_buf[i])
 
 
 def advance(plan: StepState, k_begin: int, k_end: int) -> Stop | None:
@@ -225,7 +226,7 @@ def advance(plan: StepState, k_begin: int, k_end: int) -> Stop | None:
                 if fn is not None:  # else: a view of the values applied in this exchange
                     st = fn(c, vr, n, buf)
                     if st > 1:
-                        return Stop(k, "fmi-status", i, "fmi2GetReal", st)
+                        return Stop(k, "fmi-status", i, getattr(fn, "__name__", "get"), st)
                 if not np.all(np.abs(view) < bound):
                     return Stop(k, "non-finite" if not np.all(np.isfinite(view)) else "bound", i)
                 rows[j, a:b] = view
@@ -236,7 +237,7 @@ def advance(plan: StepState, k_begin: int, k_end: int) -> Stop | None:
             for fn, c, i in stepping:
                 st = fn(c, t_c, h_c, true_c)
                 if st > 1:
-                    return Stop(k, "fmi-status", i, "fmi2DoStep", st)
+                    return Stop(k, "fmi-status", i, getattr(fn, "__name__", "doStep"), st)
     return None
 
 

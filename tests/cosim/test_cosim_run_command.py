@@ -119,25 +119,29 @@ def test_experiment_file_errors(capsys, tmp_path):
 
 
 def test_a_folder_in_use_is_refused(capsys, tmp_path):
-    other = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    """A running arnn-cosim holds the folder; the message names its command and process."""
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import time\nfrom cosim.results.output import OutputFolder\n"
+         f"with OutputFolder({str(tmp_path)!r}, 'run', log=lambda *a, **k: None):\n"
+         "    print('ready', flush=True)\n    time.sleep(60)\n"],
+        stdout=subprocess.PIPE, text=True)
     try:
-        (tmp_path / ".arnn-cosim.lock").write_text(f"{other.pid} run\n")
+        assert holder.stdout.readline().strip() == "ready"
         status, _, err = run([*SHORT, "--out", str(tmp_path)], capsys)
     finally:
-        other.kill()
-        other.wait()
-    assert status == 3 and f"in use by another arnn-cosim (process {other.pid})" in err
+        holder.kill()
+        holder.wait()
+    assert status == 3 and f"in use by arnn-cosim run (process {holder.pid})" in err
 
 
 def test_a_second_invocation_replaces_the_first_ones_files(paper_fmus, fmu_cache, capsys, tmp_path):
     status, _, _ = run([*SHORT, "--fmu-dir", str(fmu_cache), "--out", str(tmp_path)], capsys)
     assert status == 0 and (tmp_path / "runs" / "arnn_nodist.npz").is_file()
-    (tmp_path / "mine.txt").write_text("not a result")
     status, out, _ = run(["--scenarios", "baselines", "--t-stop", "0.002", "--no-figures", "--no-progress",
                           "--fmu-dir", str(fmu_cache), "--out", str(tmp_path)], capsys)
     assert status == 0 and "were removed so the two never mix" in out
     assert not (tmp_path / "runs" / "arnn_nodist.npz").exists()
-    assert (tmp_path / "runs" / "pd_dist.npz").is_file() and (tmp_path / "mine.txt").is_file()
+    assert (tmp_path / "runs" / "pd_dist.npz").is_file()
     assert not (tmp_path / ".arnn-cosim.lock").exists()
 
 
@@ -174,6 +178,31 @@ def test_ctrl_c_exits_130_without_traceback(paper_fmus, fmu_cache, tmp_path):
     assert "Traceback" not in err
     assert "\r" not in err and "\r" not in out  # piped: no progress bar, no carriage-return trail
     assert not (tmp_path / ".arnn-cosim.lock").exists()
+
+
+@pytest.mark.slow
+def test_ctrl_c_is_answered_within_a_second_even_when_each_step_is_long(paper_fmus, fmu_cache, tmp_path):
+    """With max_internal_step = 1e-10 s the plant takes 1e5 internal steps per communication step
+    (the most the budget allows), 40 ms each: the master returns to Python after every chunk
+    sized to take about 0.1 s, so Ctrl-C ends the run at once instead of after the whole chunk
+    of steps (35 s here when the chunk was 20000 steps)."""
+    exe = Path(sys.executable).with_name("arnn-cosim")
+    proc = subprocess.Popen([str(exe), "run", "--scenarios", "fig5", "--t-stop", "0.01", "-p",
+                             "plant.max_internal_step=1e-10", "--no-figures", "--no-progress",
+                             "--fmu-dir", str(fmu_cache), "--out", str(tmp_path)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = ""
+    deadline = time.monotonic() + 120
+    while "run arnn_dist" not in line and time.monotonic() < deadline:
+        line = proc.stdout.readline()
+    time.sleep(1.5)
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    took = time.monotonic() - sent
+    assert proc.returncode == 130, (out, err)
+    assert "interrupted at t =" in out
+    assert took < 3.0, f"{took:.1f} s from Ctrl-C to the end (saving the partial result included)"
 
 
 @pytest.mark.parametrize("where", ["building", "saving"])
