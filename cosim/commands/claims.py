@@ -136,7 +136,7 @@ def main(args: argparse.Namespace) -> int:
 
     progress, close_bar = _bar(False if args.no_progress else (True if args.progress else None))
     command = "arnn-cosim claims " + " ".join(shlex.quote(a) for a in sys.argv[2:]) if len(sys.argv) > 1 else ""
-    with OutputFolder(args.out, "claims", say) as folder:
+    with OutputFolder(args.out, "claims", say, fmu_dir=args.fmu_dir, keep=("cache/",)) as folder:
         try:
             study = run_sensitivity(args.readings, t_stop=args.t_stop or T_STOP, h=args.h or DEFAULT_H,
                                     fmu_dir=args.fmu_dir, workers=args.workers, scheduler=args.scheduler,

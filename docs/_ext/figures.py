@@ -234,6 +234,19 @@ def paper_run(rec: dict) -> dict[str, str]:
     return out
 
 
+def _limit_bracket(group: dict) -> tuple[float, float | None] | None:
+    """A study group's limit as ``(largest stable h, smallest unstable h above it or None)``: the
+    stable set's guaranteed limit (``stable_set.guaranteed``), or the one bracket of a study
+    recorded before the stable set (``stable_limit``)."""
+    g = (group.get("stable_set") or {}).get("guaranteed")
+    if g:
+        return g["h_stable"], g.get("h_unstable")
+    old = group.get("stable_limit")
+    if old and old.get("h_lo"):
+        return old["h_lo"], old.get("h_hi")
+    return None
+
+
 def sweep_study(rec: dict) -> dict[str, str]:
     """Sentences of a step-size study from its ``table.json`` groups (orders, limits, ratios)."""
     table = rec["files"]["table.json"]
@@ -241,13 +254,18 @@ def sweep_study(rec: dict) -> dict[str, str]:
     out = {"runs": str(table["n_run"]), "wall_s": f"{table['wall_s']:.0f}"}
     orders = [g["order"]["p"] for g in groups.values() if g.get("order") and g["order"].get("p") is not None]
     out["order_range"] = f"{min(orders):.2f}-{max(orders):.2f}"
+    brackets = {k: _limit_bracket(g) for k, g in groups.items()}
 
     def limit(loop, scheme):
-        g = groups.get((loop, scheme))
-        return (g or {}).get("stable_limit", {}).get("h_lo") if g and g.get("stable_limit") else None
+        b = brackets.get((loop, scheme))
+        return b[0] if b else None
+
+    def bracketed(loop, scheme):  # a limit with an unstable step above it
+        b = brackets.get((loop, scheme))
+        return bool(b and b[1])
 
     ratios = [limit(lp, "jacobi") / limit(lp, "gauss-seidel") for lp, s in groups if s == "gauss-seidel"
-              and limit(lp, "jacobi") and limit(lp, "gauss-seidel") and groups[(lp, s)]["stable_limit"].get("h_hi")]
+              and bracketed(lp, "jacobi") and bracketed(lp, "gauss-seidel")]
     if ratios:
         out["jacobi_over_gs"] = f"{min(ratios):.2f}-{max(ratios):.2f}"
     arnn, pd = limit("arnn_dist", "gauss-seidel"), limit("pd_dist", "gauss-seidel")
@@ -256,10 +274,9 @@ def sweep_study(rec: dict) -> dict[str, str]:
         out["arnn_limit_over_default_h"] = f"{arnn / 1e-5:.2g}"
     if arnn and pd:
         out["pd_over_arnn"] = f"{pd / arnn:.0f}"
-    predicted = [(g["stable_limit"]["h_lo"] * g["stable_limit"]["h_hi"]) ** 0.5 / g["prediction"]["h_limit"]
-                 for g in groups.values()
-                 if g.get("prediction") and g["prediction"].get("h_limit") and g.get("stable_limit")
-                 and g["stable_limit"].get("h_hi")]
+    predicted = [(brackets[k][0] * brackets[k][1]) ** 0.5 / g["prediction"]["h_limit"]
+                 for k, g in groups.items()
+                 if g.get("prediction") and g["prediction"].get("h_limit") and brackets[k] and brackets[k][1]]
     if predicted:
         out["measured_over_predicted"] = f"{min(predicted):.2f}-{max(predicted):.2f}"
     return out

@@ -170,7 +170,7 @@ def test_the_command_runs_a_reduced_study_and_writes_its_record(study_fmus, tmp_
     assert max(len(line) for line in printed.splitlines()) <= 100
     assert "== the paper's claims under 2 readings (baseline varied; t_stop = 0.2 s" in printed
     names = sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file() and "cache" not in p.parts)
-    assert names == ["figures/claims_by_reading.png", "figures/claims_metrics.png", "figures/learned_model.png",
+    assert names == [".arnn-cosim.journal", "figures/claims_by_reading.png", "figures/claims_metrics.png", "figures/learned_model.png",
                      "manifest.json", "sensitivity-summary.json", "sensitivity.json", "sensitivity.txt"]
     doc = json.loads((out / "sensitivity.json").read_text())
     assert [s["label"] for s in doc["selections"]] == [sel.label for sel in rd.grid(["baseline"])]
