@@ -250,8 +250,9 @@ def _limit_bracket(group: dict) -> tuple[float, float | None] | None:
 def sweep_study(rec: dict) -> dict[str, str]:
     """Sentences of a step-size study from its ``table.json`` groups (orders, limits, ratios)."""
     table = rec["files"]["table.json"]
+    timing = rec["files"].get("timing.json", table)  # how it ran (in table.json in older records)
     groups = {(g["loop"], g["scheme"]): g for g in table["groups"] if g["variation"] == "nominal"}
-    out = {"runs": str(table["n_run"]), "wall_s": f"{table['wall_s']:.0f}"}
+    out = {"runs": str(timing["n_run"]), "wall_s": f"{timing['wall_s']:.0f}"}
     orders = [g["order"]["p"] for g in groups.values() if g.get("order") and g["order"].get("p") is not None]
     out["order_range"] = f"{min(orders):.2f}-{max(orders):.2f}"
     brackets = {k: _limit_bracket(g) for k, g in groups.items()}
