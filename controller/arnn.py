@@ -48,7 +48,8 @@ from controller.symbolic import (
     Q_D, TAU, TAU_SMC, Z1, Z2, ControllerFunctions, Signal, build_functions,
 )
 from controller.tracking import backstepping_errors
-from controller.trajectory import desired_trajectory, reference
+from controller.trajectory import blended_trajectory, desired_trajectory
+from controller.trajectory import reference as desired_reference
 
 MODEL_IDENTIFIER = "ARNNController"
 #: The same law with the servo-rate techniques compiled in (module docstring).
@@ -100,13 +101,26 @@ def initial_weights(p, n: int, m: int, servo: bool = False):
 
 
 def initial_state(p, n: int, m: int):
-    """Start values of the servo variant: weights at ``W0`` (0 by default), ``alpha1_c = q_d'(0)``,
-    ``alpha1_c' = q_d''(0)``, ``chi1 = 0``."""
+    """Start values of the servo variant: weights at ``W0`` (0 by default), ``alpha1_c = q_r'(0)``,
+    ``alpha1_c' = q_r''(0)``, ``chi1 = 0``, with ``q_r`` the reference the law tracks (:func:`reference`:
+    ``q_d`` itself, or its blend-in from the start state)."""
     P = parameters.split(SERVO_IDENTIFIER, p, n, m)
-    _, qd_d, qdd_d = desired_trajectory(
-        0.0, P["traj_offset"], P["traj_amplitude"], P["traj_omega"], P["traj_phase"]
-    )
-    return casadi.vertcat(initial_weights(p, n, m, servo=True), qd_d, qdd_d, casadi.SX.zeros(n, 1))
+    _, qd_r, qdd_r = reference(casadi.SX(0.0), P, servo=True)
+    return casadi.vertcat(initial_weights(p, n, m, servo=True), qd_r, qdd_r, casadi.SX.zeros(n, 1))
+
+
+def reference(t, P: dict, servo: bool = False, u=None, n: int = 0, trajectory: str = "paper"):
+    """The reference the law tracks: the desired trajectory (the paper's sinusoid, or the held
+    inputs ``q_d, qd_d, qdd_d`` in ``u``: :func:`controller.trajectory.reference`), or in the servo
+    variant with the paper's trajectory its blend-in from the start state over ``blend_time``
+    (:func:`controller.trajectory.blended_trajectory`; the trajectory itself with ``blend_time = 0``).
+    Trajectory inputs are not blended: their source chooses where they start."""
+    q_d, qd_d, qdd_d = desired_reference(t, u, P, n, trajectory)
+    if not servo or trajectory == "inputs":
+        return q_d, qd_d, qdd_d
+    traj = (P["traj_offset"], P["traj_amplitude"], P["traj_omega"], P["traj_phase"])
+    q_d0, qd_d0, _ = desired_trajectory(0.0, *traj)
+    return blended_trajectory(t, q_d, qd_d, qdd_d, q_d0, qd_d0, P["q_start"], P["qd_start"], P["blend_time"])
 
 
 def split_weights(x, n: int, m: int) -> tuple:
@@ -191,6 +205,10 @@ def law(t, x, u, p, n: int, m: int, servo: bool = False, trajectory: str = "pape
         ``tau_i`` is clipped to ``[-tau_max_i, tau_max_i]``, and the gradient
         terms of row ``k`` of (38) are dropped while joint ``k`` saturates
         (:func:`~controller.techniques.unsaturated`).
+    ``blend_time > 0``
+        the law tracks the reference blended in from the start state ``q_start, qd_start``
+        (:func:`controller.trajectory.blended_trajectory`, reported as ``q_d``), so the start-up
+        begins at zero tracking error instead of riding the torque limits.
     ``rbf_q_offset``, ``rbf_q_range``, ``rbf_qd_range``, ``k_joint``
         the networks take the scaled inputs of :func:`network_inputs` and row ``k``
         of (38) adapts at the rates ``k_M k_joint[k], k_C k_joint[k], k_G k_joint[k], k_F k_joint[k]``
@@ -231,7 +249,7 @@ def law(t, x, u, p, n: int, m: int, servo: bool = False, trajectory: str = "pape
 def _law_at(t, x, u, P, n: int, m: int, servo: bool, trajectory: str = "paper"):
     """The body of :func:`law` at the time ``t`` of the reference, with the parameters ``P`` split."""
     q, qd = u[:n], u[n:2 * n]
-    q_d, qd_d, qdd_d = reference(t, u, P, n, trajectory)
+    q_d, qd_d, qdd_d = reference(t, P, servo, u, n, trajectory)
     z1, alpha1, z2, alpha1_dot = backstepping_errors(q, qd, q_d, qd_d, qdd_d, P["L1"])
 
     # Command filter (off, or not compiled in: the paper's alpha1, alpha1', z2 and z1 themselves).

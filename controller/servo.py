@@ -14,7 +14,7 @@ box of :func:`workspace_bounds`):
 ``L2`` (PD part)
     A zero-order-held double integrator ``M q'' = -K_d qd - K_p q`` is stable
     at ``h`` only if ``h < 2 / lambda_max(M^-1 K_d)`` (the Jury condition at
-    ``z = -1``, see :mod:`cosim.studies.stability`).  For PD and for the ARNN (whose
+    ``z = -1`` of its loop matrix).  For PD and for the ARNN (whose
     ``Mhat alpha1_c'`` term is low-passed by the command filter and adds no
     velocity gain above ``omega_f``) ``K_d = L2``:
     ``L2 = 2 lambda_min(M) / (m_h h)``, so the loop's own limit is ``m_h h``.
@@ -55,6 +55,21 @@ box of :func:`workspace_bounds`):
     (For the paper's arms ``||z2(0)||_inf = 9.5 rad/s`` exceeds the sag, 2.7 and 7.0 rad/s.)
 ``saturation``, ``tau_max``
     On, at the given limits or the arm's ``tau_max`` (plant data).
+``blend_time``, ``q_start``, ``qd_start`` (the ARNN; :func:`startup_blend`)
+    The reference is blended in from the arm's start state ``q0, qd0`` over
+    :data:`BLEND_TIME` = 1.5 s (:func:`controller.trajectory.blended_trajectory`): the law starts at
+    zero tracking error instead of at ``z2(0) = 9.5`` rad/s, which at the design's ``L2`` asks for
+    several times the torque limits and rode them, switching between ``+tau_max`` and
+    ``-tau_max``, for most of the first second.  With the start-up no longer exciting the networks,
+    the adaptation damping of the rule for ``k_C, k_G, k_F`` below is :data:`BLENDED_DAMPING` =
+    0.4 instead of 0.5 (rates 1.56 times higher), which gives back the tracking the large start-up
+    error bought.  Measured at 1 ms (:mod:`cosim.studies` servo start-up, 10 s, disturbance on):
+    no torque sample at a limit on any joint, at any time (the largest 142, 53, 12 N m against
+    150, 60, 20), and RMS errors over 5-10 s of 0.88, 0.95, 1.06 times the design without the
+    blend (which touched the limits 253, 242 and 0 times after 0.2 s, changing sign between them).
+    ``k_M`` keeps its rule: its ``s_M`` bound is the start-up's ``alpha1'`` without the blend.
+    The joint-scaled design (``joint_scaling``, below) starts its arm on the reference: it has no
+    blend, and keeps :data:`ADAPTATION_DAMPING`.
 
 What limits the sampled paper law, by measurement (``benchmarks/servo_study.py``:
 tip arm, disturbance on, 10 s at h = 1 ms, the design with one piece taken back):
@@ -154,6 +169,10 @@ from controller.parameters import SERVO_VARIANT, TRAJECTORY, ParameterSet
 DEFAULT_MARGIN = 2.5
 #: Damping of the adaptation loops (rule for k_C, k_G, k_F).
 ADAPTATION_DAMPING = 0.5
+#: The ARNN's start-up blend-in time (s) (module docstring).
+BLEND_TIME = 1.5
+#: The adaptation damping of the rule for k_C, k_G, k_F with the blend-in (module docstring).
+BLENDED_DAMPING = 0.4
 #: Seeded samples of the workspace box (besides its ``2^n`` corners) for an arm of up to three
 #: joints: the paper arm's design, unchanged.
 SAMPLES = 3000
@@ -482,7 +501,12 @@ def _design(h, tau_max, arm, controller, margin, n, m, traj, joint_scaling) -> d
     sag = float(np.max(np.asarray(b.G_max_joint) / np.broadcast_to(gains(L2), (n,))))
     z2_0 = max(_initial_z2(model, base, L1), sag)
     s_M = L1 * z2_0 + qdd_d_max
-    damp = L2 * L2 / (4.0 * ADAPTATION_DAMPING ** 2 * b.lambda_max)
+    # the blend-in (the paper arm's design) leaves the start-up's error out of the networks, which
+    # then take the higher rates of BLENDED_DAMPING (module docstring); the joint-scaled design
+    # starts its arm on the reference (controller.trajectory.within_limits): nothing to blend,
+    # the rates of ADAPTATION_DAMPING
+    blend = {} if joint_scaling else startup_blend(model, n)
+    damp = L2 * L2 / (4.0 * (BLENDED_DAMPING if blend else ADAPTATION_DAMPING) ** 2 * b.lambda_max)
     eta_floor = float(np.max(base["eta_P"]))
     out.update({
         "L2": gains(L2),
@@ -502,12 +526,22 @@ def _design(h, tau_max, arm, controller, margin, n, m, traj, joint_scaling) -> d
         "k_C": damp / (b.Xi_C_max2 * qd_d_max * qd_d_max),
         "k_G": damp / b.Xi_q_max2,
         "k_F": damp / b.Xi_F_max2,
+        **blend,
     })
     if joint_scaling:
         out.update(network)
         out["k_joint"] = tuple(D)
         out["state_time_shift"] = 0.5 * h
     return out
+
+
+def startup_blend(arm, n: int, blend_time: float = BLEND_TIME) -> dict[str, float | tuple[float, ...]]:
+    """The ARNN's start-up blend-in (module docstring): ``blend_time`` and the arm's start state
+    ``q0, qd0`` as ``q_start, qd_start`` (:func:`controller.trajectory.blended_trajectory`)."""
+    man = getattr(arm, "manipulator", None)
+    q0 = np.broadcast_to(np.asarray(getattr(man, "q0", 0.0), float), (n,))
+    qd0 = np.broadcast_to(np.asarray(getattr(man, "qd0", 0.0), float), (n,))
+    return {"blend_time": float(blend_time), "q_start": tuple(map(float, q0)), "qd_start": tuple(map(float, qd0))}
 
 
 def _robust(xi: float, eta: float, L2: float, D: np.ndarray, joint_scaling: bool) -> dict:

@@ -184,7 +184,7 @@ def test_a_short_study_keeps_its_torque_criterion(paper_fmus_for_cli, capsys, tm
                      "--fmu-dir", str(paper_fmus_for_cli), "--out", str(out)])
     captured = capsys.readouterr()
     assert code == 0, captured.err
-    assert "the torque criterion and the growth check start at 0.25 s" in captured.out
+    assert "the verdict judges from 0.25 s on" in captured.out
     import csv
 
     with open(out / "table.csv", newline="") as f:

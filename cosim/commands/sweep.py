@@ -2,11 +2,11 @@
 
 What it writes into ``--out`` (default ``results/sweep/``)::
 
-    table.csv, table.json        one row per run (grid and bisection), derived results per group in the JSON
+    table.csv, table.json        one row per run (grid, dense sampling, bisection), derived results per group in the JSON
     summary.txt                  the text summary printed at the end
     timing.json                  how it ran: back end, wall times, runs made and read from the cache
     figures/sweep_error_vs_h.png, figures/sweep_stability_map.png
-    cache/<key>.json, .npz       completed runs; a restart with the same inputs skips them
+    cache/<key>.json, .npz       completed runs (cache/predictions/: the predictions); a restart with the same inputs skips them
     .arnn-cosim.journal          which files arnn-cosim wrote here (signed; cosim.results.ownership)
 
 The folder is the command's own, as for ``arnn-cosim run``: refused among sources, in a package,
@@ -72,6 +72,10 @@ def _settle(text: str) -> float:
     return _number(text, "the settling time (s)", 0.0, False)
 
 
+def _fraction(text: str) -> float:
+    return _number(text, "the fraction of the time at an actuator limit", 0.0, False, 1.0)
+
+
 def _mass(text: str) -> float:
     return _number(text, "a payload mass (kg)", 0.0, False)
 
@@ -132,7 +136,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         default=["gauss-seidel", "jacobi"], help="master orderings (default: both)")
     parser.add_argument("--rtol", type=_rtol, default=None,
                         help="relative width of the bisected stability bracket, in (0, 1) (default: 0.01)")
-    parser.add_argument("--no-bisect", action="store_true", help="grid only, no boundary search")
+    parser.add_argument("--no-bisect", action="store_true", help="grid only, no dense sampling of the stable set")
+    parser.add_argument("--density", type=_count, default=None,
+                        help="samples per octave of h where the verdict changes (default: 8, a 9 %% spacing)")
+    parser.add_argument("--predict", action="store_true",
+                        help="also predict each limit from the linearised communication step (minutes on two cores; "
+                             "cached in --out/cache/predictions/)")
     v = parser.add_argument_group("parameter variations (crossed with every controller)")
     v.add_argument("--payload", type=_mass, nargs="+", default=[0.0], metavar="KG",
                    help="payload masses added to the last link (default: 0)")
@@ -145,10 +154,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--e-tol", type=_tolerance, default=None,
                         help="tracking-error tolerance of the 'stable' verdict in rad, > 0 (default: 0.05)")
     parser.add_argument("--tau-max", type=_torque, default=None,
-                        help="torque criterion of the 'stable' verdict: |tau| after --t-settle in N m, > 0 "
-                             "(default: 1000)")
+                        help="torque criterion of the 'stable' verdict for a loop without actuator limits: |tau| "
+                             "after --t-settle in N m, > 0 (default: 1000)")
+    parser.add_argument("--saturation-tolerance", type=_fraction, default=None,
+                        help="largest fraction of the steps after --t-settle at an actuator limit of a 'stable' "
+                             "saturated loop, in [0, 1) (default: 0.01)")
     parser.add_argument("--t-settle", type=_settle, default=None,
-                        help="start of the torque criterion and the growth check in s, >= 0 (default: 1)")
+                        help="start of everything the verdict judges in s, >= 0 (default: 1)")
     parser.add_argument("--workers", type=_count, default=None, help="local worker processes (default: all cores)")
     parser.add_argument("--scheduler", type=_scheduler, default=None, metavar="tcp://HOST:PORT",
                         help="run on this Dask distributed scheduler instead of local processes")
@@ -209,7 +221,7 @@ def check_options(args, t_stop: float, boundary_t_stop: float, t_settle: float) 
     stops = [("--t-stop", t_stop)] + ([] if args.no_bisect else [("--boundary-t-stop", boundary_t_stop)])
     for option, value in stops:
         if t_settle >= value:
-            raise SweepError(f"--t-settle {t_settle:g} s (the start of the torque criterion and the growth check) "
+            raise SweepError(f"--t-settle {t_settle:g} s (the start of everything the verdict judges) "
                              f"is not before {option} {value:g} s: the runs would end before the criterion starts "
                              f"and a run with any torque would count as stable; give a --t-settle below {value:g} s "
                              f"or a longer {option}")
@@ -224,14 +236,15 @@ def settle_default(default: float, t_stop: float, boundary_t_stop: float | None)
         return default
     from cosim.experiments.text import terminal_width, wrap
 
-    print(wrap(f"note: runs of {shortest:g} s end before the default --t-settle of {default:g} s; the torque "
-               f"criterion and the growth check start at {shortest / 2:g} s", terminal_width()), flush=True)
+    print(wrap(f"note: runs of {shortest:g} s end before the default --t-settle of {default:g} s; the verdict "
+               f"judges from {shortest / 2:g} s on (or from the end of a loop's reference blend-in)", terminal_width()),
+          flush=True)
     return shortest / 2
 
 
 def check_steps(steps, t_stop: float, boundary_t_stop: float, t_settle: float, bisect: bool) -> None:
-    """Each grid step leaves at least 4 steps after ``t_settle`` in the runs (the growth check
-    compares the second quarter of that window with the last)."""
+    """Each grid step leaves at least 4 steps after ``t_settle`` in the runs (the verdict's growth
+    criterion compares the second quarter of that window with the last)."""
     from cosim.studies.plan import SweepError
 
     all_steps = [h for hs in steps.values() for h in hs] if isinstance(steps, dict) else list(steps)
@@ -318,15 +331,17 @@ def main(args: argparse.Namespace) -> int:
 
     from cosim.studies.plan import Recording
     from cosim.studies.sweep import DEFAULT_BOUNDARY_T_STOP, DEFAULT_RTOL, DEFAULT_T_STOP
+    from cosim.studies.verdict import Thresholds
 
     t_stop = DEFAULT_T_STOP if args.t_stop is None else args.t_stop
     boundary_t_stop = DEFAULT_BOUNDARY_T_STOP if args.boundary_t_stop is None else args.boundary_t_stop
     t_settle = args.t_settle
     if t_settle is None:
-        t_settle = settle_default(Recording().t_settle, t_stop, None if args.no_bisect else boundary_t_stop)
-    rec = Recording(**{k: v for k, v in (("e_tol", args.e_tol), ("tau_max", args.tau_max),
-                                         ("t_settle", t_settle)) if v is not None})
-    check_options(args, t_stop, boundary_t_stop, rec.t_settle)
+        t_settle = settle_default(Thresholds().t_settle, t_stop, None if args.no_bisect else boundary_t_stop)
+    rec = Recording(thresholds=Thresholds(**{k: v for k, v in (
+        ("e_tol", args.e_tol), ("tau_max", args.tau_max), ("t_settle", t_settle),
+        ("saturation_tolerance", args.saturation_tolerance)) if v is not None}))
+    check_options(args, t_stop, boundary_t_stop, rec.thresholds.t_settle)
     folder = OutputFolder(args.out, "sweep", force=args.force, fmu_dir=args.fmu_dir, keep=("cache/",))
     folder.check()  # before anything starts: a folder the study cannot use is refused now
     check_fmu_folder(args.fmu_dir, [PLANT.identifier, *studied_controllers(args.controllers)])
@@ -334,6 +349,7 @@ def main(args: argparse.Namespace) -> int:
         start_workers()  # the workers' imports run beside this process's imports and set-up below
     from cosim.experiments.experiment import build_fmus
     from cosim.studies.plan import crossed_variations, halving_grid, log_grid
+    from cosim.studies.stable_set import DEFAULT_DENSITY
     from cosim.studies.sweep import default_loops, default_steps, run_sweep
 
     loops = default_loops({LOOP_KEYS[c] for c in args.controllers} if args.controllers else None)
@@ -354,7 +370,7 @@ def main(args: argparse.Namespace) -> int:
         say(note)
     dist = [d == "on" for d in args.disturbance] if args.disturbance else [None]
     variations = crossed_variations(args.payload, dist, axes)
-    check_steps(steps, t_stop, boundary_t_stop, rec.t_settle, not args.no_bisect)
+    check_steps(steps, t_stop, boundary_t_stop, rec.thresholds.t_settle, not args.no_bisect)
     check_budget(loops, steps, variations, args.schemes, t_stop, rec, args.max_internal_steps)
     rtol = DEFAULT_RTOL if args.rtol is None else args.rtol
     progress = False if args.no_progress else (True if args.progress else None)
@@ -367,10 +383,12 @@ def main(args: argparse.Namespace) -> int:
         n_steps = sum(len(v) for v in steps.values()) if isinstance(steps, dict) else len(steps) * len(loops)
         n_grid = len(variations) * len(args.schemes) * n_steps
         say(f"sweep: {len(loops)} controllers x {len(variations)} variations x {len(args.schemes)} schemes, "
-            f"{n_steps} (controller, h) pairs = {n_grid} grid runs, t_stop = {t_stop:g} s, then the bisection")
+            f"{n_steps} (controller, h) pairs = {n_grid} grid runs, t_stop = {t_stop:g} s, then the stable sets"
+            + (" and the predictions" if args.predict else ""))
         try:
             study = run_sweep(loops, fmus, steps=steps, t_stop=t_stop, schemes=args.schemes, variations=variations,
-                              recording=rec, rtol=rtol, bisect=not args.no_bisect,
+                              recording=rec, rtol=rtol, bisect=not args.no_bisect, predict=args.predict,
+                              density=DEFAULT_DENSITY if args.density is None else args.density,
                               boundary_t_stop=boundary_t_stop,
                               workers=args.workers, scheduler=args.scheduler,
                               cache_dir=None if args.no_cache else args.out / "cache",
