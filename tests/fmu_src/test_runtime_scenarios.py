@@ -60,7 +60,13 @@ def test_scenario_run_reproduces_the_reference_commit(scenario_fmus, key):
     assert res.complete
     rows = sorted(set(range(0, len(res), info["keep"])) | {len(res) - 1})
     np.testing.assert_array_equal(res.time[rows], data[f"{key}.time"])
-    assert list(res.names) == info["signals"]
+    # the reference's signals, in its order; the record now also holds the plant's inputs, the
+    # torques it was applied, which are the controller's recorded outputs (recorded = applied)
+    assert [n for n in res.names if n in set(info["signals"])] == info["signals"]
+    extra = [n for n in res.names if n not in set(info["signals"])]
+    assert extra and all(n.startswith("plant.tau[") for n in extra), extra
+    for name in extra:
+        np.testing.assert_array_equal(res[name], res["controller." + name.split(".", 1)[1]])
     for name in info["signals"]:
         ref = data[f"{key}.{name}"]
         scale = max(float(np.max(np.abs(ref))), 1e-300)
