@@ -16,6 +16,20 @@ did not write (unless ``--force``, which keeps them); a rerun removes only the f
 run provably wrote.  An FMU in ``--fmu-dir`` that arnn-cosim did not build there is never
 overwritten.
 
+A robot arm instead of the paper's 3-link arm, ``--robot NAME`` (ur5, ur10, panda, xarm7, kinova)
+or ``--urdf FILE``: the robot scenario of :mod:`cosim.experiments.robot_scenario` (the arm
+tracking a reference inside its joint limits at h = 1 ms, within the URDF's effort limits, a
+payload step at the tool), with the servo ARNN, re-tuned PD and re-tuned exact-model
+backstepping (``--controllers`` chooses among ``arnn-servo pd-servo backstepping-servo``); it
+writes ``runs/``, ``metrics.txt``, ``metrics.json``, ``verdicts.json`` (each run's verdict,
+:mod:`cosim.studies.verdict`), ``figures/`` and ``manifest.json``::
+
+    arnn-cosim run --robot ur5
+    arnn-cosim run --urdf my_arm.urdf --t-stop 2 --controllers arnn-servo pd-servo
+
+Building the UR5's FMUs takes minutes once (the servo ARNN's RK4 step for 6 joints), then they
+are reused from ``<fmu-dir>/ur5/``.
+
 Parameters use the FMU variable names (:mod:`cosim.experiments.parameters`)::
 
     arnn-cosim run --scenarios fig4 -p plant.m[3]=3.2 -p controller.L2=40 -p arnn.k_M=10
@@ -48,6 +62,16 @@ def positive_seconds(text: str) -> float:
     return x
 
 
+def add_arm_options(parser: argparse.ArgumentParser, command: str) -> None:
+    """``--robot NAME`` / ``--urdf FILE``, one of them: the arm instead of the paper's 3-link arm."""
+    arm = parser.add_mutually_exclusive_group()
+    arm.add_argument("--robot", default=None, metavar="NAME",
+                     help=f"{command} the robot scenario on a named arm: ur5, ur10, panda, xarm7 or kinova "
+                          "(the URDF files of example-robot-data)")
+    arm.add_argument("--urdf", type=Path, default=None, metavar="FILE",
+                     help=f"{command} the robot scenario on the arm of this URDF file")
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the ``run`` arguments (no heavy imports here)."""
     parser.add_argument("--experiment", type=Path, default=None, metavar="FILE",
@@ -55,6 +79,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              "[parameters]); options given here win over it")
     parser.add_argument("--scenarios", nargs="+", default=None, metavar="NAME",
                         help="scenarios to run (default: all: fig4 fig5 baselines payload mismatch servo)")
+    add_arm_options(parser, "run")
+    parser.add_argument("--controllers", nargs="+", default=None, metavar="NAME",
+                        help="with --robot or --urdf: the controllers to run (default: all three: arnn-servo "
+                             "pd-servo backstepping-servo)")
     parser.add_argument("-p", "--param", action="append", default=None, metavar="INSTANCE.NAME=VALUE",
                         help="a parameter value, e.g. plant.m[3]=3.2, controller.L2=40 (every joint), "
                              "controller.L2=40,60,60 (each joint), arnn.k_M=10 (only the ARNN's runs); "
@@ -131,6 +159,13 @@ def main(args: argparse.Namespace) -> int:
     from cosim.experiments.experiment import FMU_DIR, run_scenarios
     from cosim.experiments.experiment_file import Experiment, load
 
+    if args.robot is not None or args.urdf is not None:
+        return robot_main(args)
+    if args.controllers:
+        from cosim.errors import ScenarioError
+
+        raise ScenarioError("--controllers chooses the robot scenario's controllers; give --robot NAME or "
+                            "--urdf FILE with it, or choose the paper arm's runs with --scenarios")
     base = load(args.experiment) if args.experiment is not None else Experiment()
     exp = base.overridden(
         scenarios=tuple(args.scenarios) if args.scenarios else None, h=args.h, t_stop=args.t_stop,
@@ -151,6 +186,49 @@ def main(args: argparse.Namespace) -> int:
 
     width = None if args.wide else terminal_width()
     print(campaign.report(out, figures=not args.no_figures, width=width))
+    if campaign.diverged:
+        print(wrap(f"diverged: {', '.join(campaign.diverged)} (see the table; partial results saved)", width),
+              file=sys.stderr)
+    return campaign.status
+
+
+def robot_main(args: argparse.Namespace) -> int:
+    """``run --robot NAME`` / ``--urdf FILE``: the robot scenario (:mod:`cosim.experiments.robot_scenario`)
+    on that arm, checked before anything is built; the metric table and each run's verdict."""
+    from cosim.commands.budget import check
+    from cosim.errors import ScenarioError
+    from cosim.experiments import robot_scenario as rs
+    from cosim.experiments.experiment import FMU_DIR
+    from cosim.experiments.parameters import parse_all, resolve
+    from cosim.experiments.text import terminal_width, wrap
+    from cosim.results.output import OutputFolder
+
+    if args.scenarios or args.experiment is not None:
+        raise ScenarioError("--robot and --urdf run the robot scenario on that arm; give --scenarios and "
+                            "--experiment only for the paper's 3-link arm")
+    out, fmu_dir = args.out or Path("results"), args.fmu_dir or FMU_DIR
+    OutputFolder(out, "run", force=args.force, fmu_dir=fmu_dir).check()
+    chain = rs.arm_of(args.robot, args.urdf)
+    sc = rs.tracking(chain, args.h, args.t_stop, rs.controller_identifiers(args.controllers))
+    scen, model_specs = rs.scenario(sc), rs.specs(sc)
+    overrides, notes = resolve(parse_all(args.param or []), scen.runs,
+                               rs.catalogue_of(model_specs, rs.plant_identifier(chain)))
+    for note in notes:
+        print(note)
+    check(rs.run_costs(scen, model_specs, overrides), args.max_internal_steps)
+    width = None if args.wide else terminal_width()
+    say = lambda *a, **k: print(*(wrap(str(x), width) for x in a), **k)  # noqa: E731 - lines fit the terminal
+    progress = False if args.no_progress else (True if args.progress else None)
+    with OutputFolder(out, "run", say, force=args.force, fmu_dir=fmu_dir) as folder:
+        fmus = rs.build(model_specs, rs.fmu_folder(fmu_dir, chain), say)
+        campaign, found, written = rs.run_campaign(
+            scen, fmus, out, overrides, scheme=args.scheme or "gauss-seidel", stepper=args.stepper,
+            progress=progress, figures=not args.no_figures, log=say)
+        folder.commit(written, {"status": campaign.status})
+    say("\n" + campaign.table(width))
+    say("verdicts (cosim.studies.verdict; verdicts.json):", *rs.verdict_lines(scen, found), sep="\n")
+    say(f"results: {out}/runs/, {out}/metrics.txt, {out}/metrics.json, {out}/verdicts.json, {out}/manifest.json"
+        + (f", {out}/figures/" if not args.no_figures else ""))
     if campaign.diverged:
         print(wrap(f"diverged: {', '.join(campaign.diverged)} (see the table; partial results saved)", width),
               file=sys.stderr)

@@ -1,0 +1,248 @@
+"""The robot scenario on the command line: a named arm or a URDF file, its plant FMU and its controllers.
+
+``arnn-cosim run``, ``sweep`` and ``export-ssp`` take ``--robot NAME`` (:func:`plant.robot_names`)
+or ``--urdf FILE`` (:func:`plant.from_urdf`) instead of the paper's 3-link arm.  What they then
+run is the scenario of :func:`controller.robot_tracking.tracking_scenario`: the reference inside
+the joint limits, the servo-rate designs for ``h`` (default 1 ms) with the URDF's effort limits
+as the actuator limits, and a payload step at the tool frame.  This module turns it into the
+data the commands already run (:class:`~cosim.experiments.closed_loop.ClosedLoop`,
+:class:`~cosim.experiments.scenarios.Scenario`) and builds its FMUs.
+
+Choices, and why:
+
+* The FMUs of an arm are built into ``<fmu-dir>/<arm>/`` (:func:`fmu_folder`): the plant as
+  ``ManipulatorPlant_<arm>``, the controllers under their own identifiers (their specs carry the
+  arm's joint count, designs and model), so they never replace the paper arm's FMUs of the same
+  identifiers in ``<fmu-dir>/``.
+* A run shorter than the scenario's 10 s keeps its payload step inside the run: at
+  ``min(5 s, t_stop / 2)`` (:func:`payload_time`).
+* The loops record every communication point (``record_every = 1``): at 1 ms a 10 s run is
+  10 001 rows, and the verdict (:func:`cosim.studies.verdict.judge`) reads the recorded torque.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from cosim.errors import ScenarioError
+from cosim.experiments.closed_loop import ClosedLoop
+from cosim.experiments.scenarios import Scenario
+from cosim.master.events import ParameterEvent
+
+#: Command-line names of the controllers the robot scenario designs, -> model identifiers.
+CONTROLLERS = {"arnn-servo": "ARNNServoController", "pd-servo": "PDServoController",
+               "backstepping-servo": "BacksteppingServoController"}
+#: Loop keys of the robot scenario's controllers.
+LOOP_KEYS = {"ARNNServoController": "arnn_servo", "PDServoController": "pd_servo",
+             "BacksteppingServoController": "backstepping_servo"}
+
+
+def arm_of(robot: str | None, urdf: str | Path | None):
+    """The :class:`plant.SerialChain` of ``--robot NAME`` or ``--urdf FILE`` (exactly one given).
+
+    Raises
+    ------
+    ScenarioError
+        Both or neither given, an unknown robot name (with the known ones), a URDF path that is
+        not a file.
+    plant.errors.UrdfError, controller.errors.ParameterError
+        A URDF the plant refuses (:func:`plant.from_urdf`: the joint or link and what to do).
+    """
+    import plant
+
+    if (robot is None) == (urdf is None):
+        raise ScenarioError("give one arm: --robot NAME or --urdf FILE, not both")
+    if robot is not None:
+        names = plant.robot_names()
+        if str(robot).lower() not in names:
+            raise ScenarioError(f"--robot {robot!r} is not a robot this package names; give one of "
+                                f"{', '.join(names)}, or the arm's URDF file with --urdf FILE")
+        return plant.robot(robot)
+    path = Path(urdf)
+    if not path.is_file():
+        raise ScenarioError(f"--urdf {path}: no such file; give the path of the arm's .urdf file "
+                            f"(or a named robot: --robot {plant.robot_names()[0]})")
+    return plant.from_urdf(path)
+
+
+def payload_time(t_stop: float) -> float:
+    """When the payload appears (s): the scenario's 5 s, or half a shorter run (module docstring)."""
+    from controller.robot_tracking import PAYLOAD_TIME
+
+    return min(PAYLOAD_TIME, 0.5 * float(t_stop))
+
+
+def controller_identifiers(names) -> tuple[str, ...]:
+    """Model identifiers of the ``--controllers`` names of the robot scenario (default: all three)."""
+    if not names:
+        return tuple(CONTROLLERS.values())
+    bad = [n for n in names if n not in CONTROLLERS]
+    if bad:
+        raise ScenarioError(f"--controllers {' '.join(bad)}: the robot scenario designs "
+                            f"{', '.join(CONTROLLERS)} for the arm; choose among them")
+    return tuple(dict.fromkeys(CONTROLLERS[n] for n in names))
+
+
+def tracking(chain, h: float | None, t_stop: float | None, controllers: tuple[str, ...]):
+    """The :class:`controller.robot_tracking.RobotTracking` of ``chain`` for the command's ``h``
+    and ``t_stop`` (defaults: the scenario's 1 ms and 10 s)."""
+    from controller.robot_tracking import H, T_STOP, tracking_scenario
+
+    t_stop = T_STOP if t_stop is None else float(t_stop)
+    return tracking_scenario(chain, h=H if h is None else float(h), payload_time=payload_time(t_stop),
+                             t_stop=t_stop, controllers=controllers)
+
+
+def plant_identifier(chain) -> str:
+    """The plant FMU's model identifier of ``chain``: ``ManipulatorPlant_<arm name>``."""
+    return "ManipulatorPlant_" + "".join(ch if ch.isalnum() else "_" for ch in str(chain.name))
+
+
+def fmu_folder(fmu_dir: str | Path, chain) -> Path:
+    """Where the FMUs of ``chain`` are built: ``<fmu_dir>/<arm name>/`` (module docstring)."""
+    return Path(fmu_dir) / plant_identifier(chain).removeprefix("ManipulatorPlant_")
+
+
+def loops(sc) -> tuple[ClosedLoop, ...]:
+    """The closed loops of the robot scenario ``sc`` (a ``RobotTracking``), one per designed controller."""
+    from cosim import registry
+
+    t, inst, name, value = sc.payload_event
+    events = (ParameterEvent(t, inst, name, value),) if value > 0 else ()
+    out = []
+    for ident in sc.controllers:
+        label = registry.controller(ident).label.replace("(servo variant)", f"servo design, {sc.h * 1e3:g} ms")
+        out.append(ClosedLoop(LOOP_KEYS[ident], label, ident, plant=plant_identifier(sc.chain), n_joints=sc.n,
+                              plant_parameters=sc.plant_parameters, controller_parameters=sc.controllers[ident],
+                              events=events))
+    return tuple(out)
+
+
+def scenario(sc) -> Scenario:
+    """The robot scenario ``sc`` as a :class:`~cosim.experiments.scenarios.Scenario` of ``arnn-cosim run``."""
+    t, _, _, mass = sc.payload_event
+    title = (f"{sc.n} joints tracking inside their limits at h = {sc.h * 1e3:g} ms"
+             + (f", +{mass:g} kg at the tool at {t:g} s" if mass > 0 else ""))
+    return Scenario(sc.chain.name, title, "The servo-rate designs within the URDF's effort limits.", loops(sc),
+                    t_stop=sc.t_stop, h=sc.h, transient=min(sc.transient, 0.5 * sc.t_stop), record_every=1,
+                    n_joints=sc.n)
+
+
+def specs(sc) -> dict[str, object]:
+    """Model identifier -> :class:`fmu_src.spec.ModelSpec` of the robot scenario's FMUs."""
+    by_role = sc.specs(tuple(sc.controllers), plant_identifier(sc.chain))
+    return {spec.model_identifier: spec for spec in by_role.values()}
+
+
+def build(model_specs, folder: Path, log=print) -> dict[str, Path]:
+    """Build (or reuse, by spec hash) ``model_specs`` into ``folder``; model identifier -> FMU path."""
+    import time
+
+    from cosim.commands.fmu_folder import check_fmu_folder
+    from fmu_src import build_fmu
+
+    check_fmu_folder(folder, list(model_specs))
+    t0 = time.perf_counter()
+    log(f"building the arm's FMUs (cached by spec hash) into {folder}/ ...", flush=True)
+    out = {ident: Path(build_fmu(spec, folder)) for ident, spec in model_specs.items()}
+    log(f"  {', '.join(p.name for p in out.values())} ready in {time.perf_counter() - t0:.1f} s", flush=True)
+    return out
+
+
+def catalogue_of(model_specs, plant: str):
+    """A :func:`cosim.experiments.parameters.resolve` catalogue for the arm's FMUs: the paper
+    plant's identifier reads the arm's plant ``plant`` (``-p plant.m[6]=4`` sets the arm's)."""
+    from cosim import registry
+    from cosim.experiments.parameters import Catalogue
+
+    def catalogue(identifier: str):
+        ident = plant if identifier == registry.PLANT.identifier else identifier
+        if ident not in model_specs:
+            raise ScenarioError(f"{identifier!r} is not among the robot scenario's FMUs ({', '.join(model_specs)})")
+        return Catalogue.of_spec(model_specs[ident])
+
+    return catalogue
+
+
+def run_costs(scen: Scenario, model_specs, overrides) -> list:
+    """The :class:`cosim.commands.budget.RunCost` of every loop of ``scen`` (checked before anything runs)."""
+    from cosim.commands.budget import RunCost
+
+    costs = []
+    for lp in scen.runs:
+        params = {inst: {**lp.parameters()[inst], **overrides[lp.key][inst]} for inst in ("plant", "controller")}
+        mis = {inst: float(params[inst].get("max_internal_step", model_specs[ident].default_max_internal_step))
+               for inst, ident in lp.members().items()}
+        n = max(0, round(scen.t_stop / scen.h))
+        costs.append(RunCost(f"run {lp.key}", scen.h, n, mis, n + 2, 10 * scen.n_joints + 1))
+    return costs
+
+
+def verdicts(campaign, scen: Scenario, overrides) -> dict[str, object]:
+    """Run key -> :class:`cosim.studies.verdict.Verdict` of each completed run: the project's one
+    meaning of "stable" (:mod:`cosim.studies.verdict`), at the loop's actuator limits and after its
+    blend-in, judged from 1 s on (half a run shorter than 2 s)."""
+    from cosim.studies.verdict import Thresholds, actuator_limits, blend_in_time, judge
+
+    th = Thresholds(t_settle=min(Thresholds().t_settle, 0.5 * scen.t_stop))
+    out = {}
+    for lp in scen.runs:
+        if lp.key in campaign.results:
+            values = {**lp.parameters()["controller"], **overrides[lp.key]["controller"]}
+            out[lp.key] = judge(campaign.results[lp.key], scen.n_joints, th,
+                                actuator_limits(values, scen.n_joints), blend_in_time(values))
+    return out
+
+
+def verdict_lines(scen: Scenario, found) -> list[str]:
+    """One line per run: its verdict, the criteria's values and the settle time."""
+    lines = []
+    for lp in scen.runs:
+        if lp.key in found:
+            v = found[lp.key]
+            cols = v.columns()
+            worst = "" if cols["error_after"] is None else f", max |e| after {v.t_settle:g} s {cols['error_after']:.3g} rad"
+            peak = "" if cols["torque_ratio"] is None else f", peak |tau|/limit {cols['torque_ratio']:.3g}"
+            sat = "" if cols["time_at_limit"] is None else f", time at a limit {100 * cols['time_at_limit']:.2g} %"
+            lines.append(f"  {lp.key}: {v.label}{worst}{peak}{sat}"
+                         + (f" (also failing: {', '.join(v.failed[1:])})" if len(v.failed) > 1 else ""))
+    return lines
+
+
+def run_campaign(scen: Scenario, fmus, out: Path, overrides, scheme: str = "gauss-seidel", stepper: str = "auto",
+                 progress=None, figures: bool = True, log=print):
+    """Run every loop of ``scen`` once, save each into ``out/runs``; return the campaign and the files.
+
+    ``out`` is an open :class:`cosim.results.output.OutputFolder`'s folder; the caller commits."""
+    import json
+
+    from cosim.experiments.experiment import ScenarioRuns, run_cosim
+    from cosim.experiments.metrics import metrics_json
+    from cosim.experiments.plots import scenario_figures
+    from cosim.results import strict_json
+    from cosim.results.atomic import atomic_write_text
+
+    campaign = ScenarioRuns([scen])
+    written: dict[str, Path] = {}
+    for lp in scen.runs:
+        log(f"run {lp.key}: {lp.label} on {scen.name}, h = {scen.h:g} s, t_stop = {scen.t_stop:g} s ...", flush=True)
+        res = run_cosim(lp, scen, fmus, scheme=scheme, progress=progress, stepper=stepper,
+                        extra_parameters=overrides[lp.key])
+        campaign.results[lp.key] = res
+        paths = res.save(out / "runs", lp.key)
+        written.update({f"runs/{lp.key}:{k}": v for k, v in paths.items()})
+        if res.diverged:
+            log(f"  DIVERGED: {res.divergence.describe()}", flush=True)
+    found = verdicts(campaign, scen, overrides)
+    table = [{"scenario": scen.name, "title": scen.title, "transient": scen.transient,
+              "rows": metrics_json(rows)} for rows in campaign.metrics().values()]
+    written["metrics.txt"] = atomic_write_text(out / "metrics.txt", campaign.table() + "\n")
+    written["metrics.json"] = atomic_write_text(out / "metrics.json", json.dumps(table, indent=2, allow_nan=False) + "\n")
+    written["verdicts.json"] = atomic_write_text(out / "verdicts.json", strict_json.dumps(
+        {k: {**v.columns(), "failed": list(v.failed)} for k, v in found.items()}))
+    if figures:
+        rs = {lp.label: campaign.results[lp.key] for lp in scen.runs}
+        figs = scenario_figures(rs, scen.name, scen.title, scen.n_joints, out / "figures", t_max=scen.t_stop)
+        campaign.files["figures"] = figs
+        written.update({f"figures/{Path(f).name}": Path(f) for f in figs})
+    return campaign, found, written
