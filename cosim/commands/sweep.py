@@ -23,7 +23,17 @@ Every value is checked (name, count, range) before any run, as are the steps, th
 tolerances and the output folder.  Exit status 0 when the study completed (diverged runs are
 results, not failures), 1 when some runs failed with an error (they are rows of the table), 2 for
 a usage or configuration error, 3 for an output or environment error (an unwritable folder, an
-unreachable scheduler), 130 on Ctrl-C.  The Python API is :func:`cosim.studies.sweep.run_sweep`.
+unreachable scheduler), 130 on Ctrl-C.
+
+``--robot NAME`` or ``--urdf FILE`` studies the robot scenario's loops on that arm instead
+(:mod:`cosim.experiments.robot_scenario`: the designs for 1 ms run at every step; without its
+payload step, whose time a bisected step rarely makes a communication point: ``--payload KG``
+adds a mass to the last link from the start instead), on the grid 8 ms 2^-k down to
+0.25 ms unless the steps are given, its FMUs in ``<fmu-dir>/<arm>/``::
+
+    arnn-cosim sweep --robot ur5 --controllers arnn-servo pd-servo --schemes gauss-seidel
+
+The Python API is :func:`cosim.studies.sweep.run_sweep`.
 """
 
 from __future__ import annotations
@@ -36,9 +46,15 @@ from pathlib import Path
 
 from cosim.commands.budget import MAX_INTERNAL_STEPS, count
 
-from cosim.commands.run import positive_seconds
+from cosim.commands.run import add_arm_options, positive_seconds
 from cosim.registry import CONTROLLERS, PLANT
 
+#: ``--controllers`` names of a robot arm's study (``--robot``, ``--urdf``): the designs of
+#: :mod:`cosim.experiments.robot_scenario`.
+ROBOT_CONTROLLERS = ("arnn-servo", "backstepping-servo", "pd-servo")
+#: The default grid of a robot arm (s): 8 ms 2^-k down to 0.25 ms, from past the servo ARNN's
+#: limit on the UR5 (2.8 ms at its 1 ms design) to four times finer than the design step.
+ROBOT_STEPS = (8e-3, 2.5e-4)
 #: ``--controllers`` names -> the loop keys of :func:`cosim.studies.sweep.default_loops`.
 LOOP_KEYS = {**{m.cli_name: f"{m.cli_name}_dist" for m in CONTROLLERS.values()
                 if not m.identifier.endswith("ServoController")}, "arnn-servo": "arnn_servo"}
@@ -118,9 +134,11 @@ class LogRange(argparse.Action):
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the ``sweep`` arguments (no heavy imports here)."""
-    parser.add_argument("--controllers", nargs="+", choices=sorted(LOOP_KEYS), default=None,
+    add_arm_options(parser, "sweep")
+    parser.add_argument("--controllers", nargs="+", choices=sorted({*LOOP_KEYS, *ROBOT_CONTROLLERS}), default=None,
                         help="controllers to study (default: all four with the disturbance, and arnn-servo, "
-                             "the ARNN's servo-rate design for 1 ms)")
+                             "the ARNN's servo-rate design for 1 ms; with --robot or --urdf: "
+                             "arnn-servo, pd-servo and backstepping-servo designed for the arm)")
     g = parser.add_argument_group("steps (one of these)").add_mutually_exclusive_group()
     g.add_argument("--h", type=positive_seconds, nargs="+", default=None, metavar="H",
                    help="explicit list of communication steps in s (default: 4 ms 2^-k down to 15.6 us, 3.9 us for the ARNN)")
@@ -256,11 +274,15 @@ def check_steps(steps, t_stop: float, boundary_t_stop: float, t_settle: float, b
                              f"samples; give a {option} of at least {t_settle + 4 * h_max:g} s or smaller steps")
 
 
-def check_budget(loops, steps, variations, schemes, t_stop: float, recording, max_internal: float) -> None:
-    """The grid's memory and internal steps (:mod:`cosim.commands.budget`), before anything runs."""
+def check_budget(loops, steps, variations, schemes, t_stop: float, recording, max_internal: float,
+                 model_spec=None) -> None:
+    """The grid's memory and internal steps (:mod:`cosim.commands.budget`), before anything runs;
+    ``model_spec``: model identifier -> its spec (default the registry's)."""
     from cosim.commands.budget import RunCost, check
-    from cosim.experiments.experiment import model_spec
     from cosim.studies.plan import steps_for
+
+    if model_spec is None:
+        from cosim.experiments.experiment import model_spec
 
     costs = []
     for lp in loops:
@@ -286,7 +308,7 @@ def studied_controllers(names: list[str] | None) -> list[str]:
     return [registry.controller(n).identifier for n in (names or LOOP_KEYS)]
 
 
-def variation_axes(vary: list[list[str]], loops) -> tuple[dict, list[str]]:
+def variation_axes(vary: list[list[str]], loops, catalogue=None) -> tuple[dict, list[str]]:
     """The ``--vary`` axes resolved on the studied loops: ``{axis: [(label, values), ...]}`` and notes.
 
     Raises
@@ -310,7 +332,8 @@ def variation_axes(vary: list[list[str]], loops) -> tuple[dict, list[str]]:
             raise ParameterError(f"--vary {target} is given twice; give all its values in one --vary")
         axis = []
         for value in values:
-            resolved, axis_notes = resolve([parse(f"{target}={value}")], loops)
+            resolved, axis_notes = resolve([parse(f"{target}={value}")], loops,
+                                           *([catalogue] if catalogue is not None else []))
             merged_values: dict[str, dict[str, float]] = {"plant": {}, "controller": {}}
             for per_loop in resolved.values():
                 for inst in merged_values:
@@ -321,16 +344,11 @@ def variation_axes(vary: list[list[str]], loops) -> tuple[dict, list[str]]:
     return axes, notes
 
 
-def main(args: argparse.Namespace) -> int:
-    """Run the study; see the module docstring for the exit status."""
-    import time
-
-    from cosim.commands.fmu_folder import check_fmu_folder
-    from cosim.results.output import OutputFolder
-    from cosim.studies.runner import start_workers
-
+def settings(args) -> tuple[float, float, object]:
+    """The grid's and the boundary search's stop times, and the recording with the verdict's
+    thresholds, from the options (their defaults kept inside shortened runs)."""
     from cosim.studies.plan import Recording
-    from cosim.studies.sweep import DEFAULT_BOUNDARY_T_STOP, DEFAULT_RTOL, DEFAULT_T_STOP
+    from cosim.studies.sweep import DEFAULT_BOUNDARY_T_STOP, DEFAULT_T_STOP
     from cosim.studies.verdict import Thresholds
 
     t_stop = DEFAULT_T_STOP if args.t_stop is None else args.t_stop
@@ -341,60 +359,115 @@ def main(args: argparse.Namespace) -> int:
     rec = Recording(thresholds=Thresholds(**{k: v for k, v in (
         ("e_tol", args.e_tol), ("tau_max", args.tau_max), ("t_settle", t_settle),
         ("saturation_tolerance", args.saturation_tolerance)) if v is not None}))
+    return t_stop, boundary_t_stop, rec
+
+
+class Arm:
+    """What the study runs on: the paper's 3-link arm, or the robot scenario of ``--robot`` /
+    ``--urdf`` (:mod:`cosim.experiments.robot_scenario`), its loops, specs and FMU folder."""
+
+    def __init__(self, args, t_stop: float) -> None:
+        self.robot = args.robot is not None or args.urdf is not None
+        self.fmu_dir = args.fmu_dir
+        if not self.robot:
+            bad = [c for c in args.controllers or () if c not in LOOP_KEYS]
+            if bad:
+                from cosim.studies.plan import SweepError
+
+                raise SweepError(f"--controllers {' '.join(bad)}: designed for a robot arm; give --robot NAME or "
+                                 f"--urdf FILE with it, or choose from {', '.join(sorted(LOOP_KEYS))}")
+            from cosim.studies.sweep import default_loops
+
+            self.loops = default_loops({LOOP_KEYS[c] for c in args.controllers} if args.controllers else None)
+            self.identifiers = [PLANT.identifier, *studied_controllers(args.controllers)]
+            self.specs, self.catalogue, self.n = None, None, 3
+            return
+        import dataclasses
+
+        from cosim.experiments import robot_scenario as rs
+
+        chain = rs.arm_of(args.robot, args.urdf)
+        sc = rs.tracking(chain, None, t_stop, rs.controller_identifiers(args.controllers))
+        # no payload event: a bisected step rarely has the event's time as a communication point
+        self.loops = [dataclasses.replace(lp, events=()) for lp in rs.loops(sc)]
+        self.specs, self.n = rs.specs(sc), sc.n
+        self.identifiers = list(self.specs)
+        self.catalogue = rs.catalogue_of(self.specs, rs.plant_identifier(chain))
+        self.fmu_dir = rs.fmu_folder(args.fmu_dir, chain)
+
+    def spec(self, identifier: str):
+        """The spec of one of the study's models."""
+        from cosim.experiments.experiment import model_spec
+
+        return self.specs[identifier] if self.specs is not None else model_spec(identifier)
+
+    def steps(self):
+        """The default grid: :func:`cosim.studies.sweep.default_steps`; for an arm, 8 ms 2^-k down to
+        0.25 ms (:data:`ROBOT_STEPS`) for every controller."""
+        from cosim.studies.plan import halving_grid
+        from cosim.studies.sweep import default_steps
+
+        return halving_grid(*ROBOT_STEPS) if self.robot else default_steps(self.loops)
+
+    def build(self, say):
+        """Build (or reuse) the study's FMUs; model identifier -> path."""
+        if self.robot:
+            from cosim.experiments import robot_scenario as rs
+
+            return rs.build(self.specs, self.fmu_dir, say)
+        from cosim.experiments.experiment import build_fmus
+
+        say(f"building the FMUs (cached by spec hash) into {self.fmu_dir}/ ...")
+        return build_fmus(self.identifiers, self.fmu_dir)
+
+
+def grid_steps(args, arm: Arm):
+    """The grid of ``--h``, ``--h-range`` or ``--log-range``, else the arm's default."""
+    from cosim.studies.plan import halving_grid, log_grid
+
+    if args.h:
+        return list(args.h)
+    if args.h_range:
+        return halving_grid(*args.h_range)
+    if args.log_range:
+        return log_grid(*args.log_range)
+    return arm.steps()
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run the study; see the module docstring for the exit status."""
+    import time
+
+    from cosim.commands.fmu_folder import check_fmu_folder
+    from cosim.experiments.text import terminal_width, wrap
+    from cosim.results.output import OutputFolder
+    from cosim.studies.plan import crossed_variations
+    from cosim.studies.runner import start_workers
+
+    t_stop, boundary_t_stop, rec = settings(args)
     check_options(args, t_stop, boundary_t_stop, rec.thresholds.t_settle)
     folder = OutputFolder(args.out, "sweep", force=args.force, fmu_dir=args.fmu_dir, keep=("cache/",))
     folder.check()  # before anything starts: a folder the study cannot use is refused now
-    check_fmu_folder(args.fmu_dir, [PLANT.identifier, *studied_controllers(args.controllers)])
+    arm = Arm(args, max(t_stop, boundary_t_stop))
+    check_fmu_folder(arm.fmu_dir, arm.identifiers)
     if args.scheduler is None and (args.workers or os.cpu_count() or 1) > 1:
         start_workers()  # the workers' imports run beside this process's imports and set-up below
-    from cosim.experiments.experiment import build_fmus
-    from cosim.studies.plan import crossed_variations, halving_grid, log_grid
-    from cosim.studies.stable_set import DEFAULT_DENSITY
-    from cosim.studies.sweep import default_loops, default_steps, run_sweep
-
-    loops = default_loops({LOOP_KEYS[c] for c in args.controllers} if args.controllers else None)
-    if args.h:
-        steps = list(args.h)
-    elif args.h_range:
-        steps = halving_grid(*args.h_range)
-    elif args.log_range:
-        steps = log_grid(*args.log_range)
-    else:
-        steps = default_steps(loops)
-    from cosim.experiments.text import terminal_width, wrap
-
+    steps = grid_steps(args, arm)
     width = None if args.wide else terminal_width()
-    say = lambda text: print(wrap(text, width), flush=True)  # noqa: E731 - every line fits the terminal
-    axes, notes = variation_axes(args.vary, loops)
+    say = lambda text, **_: print(wrap(text, width), flush=True)  # noqa: E731 - every line fits the terminal
+    axes, notes = variation_axes(args.vary, arm.loops, arm.catalogue)
     for note in notes:
         say(note)
     dist = [d == "on" for d in args.disturbance] if args.disturbance else [None]
-    variations = crossed_variations(args.payload, dist, axes)
+    variations = crossed_variations(args.payload, dist, axes, n_joints=arm.n)
     check_steps(steps, t_stop, boundary_t_stop, rec.thresholds.t_settle, not args.no_bisect)
-    check_budget(loops, steps, variations, args.schemes, t_stop, rec, args.max_internal_steps)
-    rtol = DEFAULT_RTOL if args.rtol is None else args.rtol
-    progress = False if args.no_progress else (True if args.progress else None)
-
+    check_budget(arm.loops, steps, variations, args.schemes, t_stop, rec, args.max_internal_steps, arm.spec)
     with folder:
         t0 = time.perf_counter()
-        say(f"building the FMUs (cached by spec hash) into {args.fmu_dir}/ ...")
-        fmus = build_fmus([PLANT.identifier, *[lp.controller for lp in loops]], args.fmu_dir)
+        fmus = arm.build(say)
         say(f"  ready in {time.perf_counter() - t0:.1f} s")
-        n_steps = sum(len(v) for v in steps.values()) if isinstance(steps, dict) else len(steps) * len(loops)
-        n_grid = len(variations) * len(args.schemes) * n_steps
-        say(f"sweep: {len(loops)} controllers x {len(variations)} variations x {len(args.schemes)} schemes, "
-            f"{n_steps} (controller, h) pairs = {n_grid} grid runs, t_stop = {t_stop:g} s, then the stable sets"
-            + (" and the predictions" if args.predict else ""))
-        try:
-            study = run_sweep(loops, fmus, steps=steps, t_stop=t_stop, schemes=args.schemes, variations=variations,
-                              recording=rec, rtol=rtol, bisect=not args.no_bisect, predict=args.predict,
-                              density=DEFAULT_DENSITY if args.density is None else args.density,
-                              boundary_t_stop=boundary_t_stop,
-                              workers=args.workers, scheduler=args.scheduler,
-                              cache_dir=None if args.no_cache else args.out / "cache",
-                              progress=progress)
-        except KeyboardInterrupt:
-            say("interrupted; completed runs are in the cache, run the same command again to continue")
+        study = study_of(args, arm, fmus, steps, variations, rec, t_stop, boundary_t_stop, say)
+        if study is None:
             return 130
         written = study.save(args.out, figures=not args.no_figures)
         folder.commit({str(p.relative_to(args.out)): p for p in _flat(written)})
@@ -402,6 +475,30 @@ def main(args: argparse.Namespace) -> int:
     say(study.timing() + "\n")
     say("written: " + ", ".join(str(p) for p in _flat(written)))
     return 1 if any(not r.ok for r in study.rows) else 0
+
+
+def study_of(args, arm: Arm, fmus, steps, variations, rec, t_stop: float, boundary_t_stop: float, say):
+    """:func:`cosim.studies.sweep.run_sweep` of the options; ``None`` on Ctrl-C (runs kept in the cache)."""
+    from cosim.studies.stable_set import DEFAULT_DENSITY
+    from cosim.studies.sweep import DEFAULT_RTOL, run_sweep
+
+    n_steps = sum(len(v) for v in steps.values()) if isinstance(steps, dict) else len(steps) * len(arm.loops)
+    n_grid = len(variations) * len(args.schemes) * n_steps
+    say(f"sweep: {len(arm.loops)} controllers x {len(variations)} variations x {len(args.schemes)} schemes, "
+        f"{n_steps} (controller, h) pairs = {n_grid} grid runs, t_stop = {t_stop:g} s, then the stable sets"
+        + (" and the predictions" if args.predict else ""))
+    try:
+        return run_sweep(arm.loops, fmus, steps=steps, t_stop=t_stop, schemes=args.schemes, variations=variations,
+                         recording=rec, rtol=DEFAULT_RTOL if args.rtol is None else args.rtol,
+                         bisect=not args.no_bisect, predict=args.predict,
+                         density=DEFAULT_DENSITY if args.density is None else args.density,
+                         boundary_t_stop=boundary_t_stop, workers=args.workers, scheduler=args.scheduler,
+                         cache_dir=None if args.no_cache else args.out / "cache",
+                         progress=False if args.no_progress else (True if args.progress else None),
+                         specs=arm.specs)
+    except KeyboardInterrupt:
+        say("interrupted; completed runs are in the cache, run the same command again to continue")
+        return None
 
 
 def _flat(written) -> list[Path]:
