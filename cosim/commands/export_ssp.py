@@ -11,6 +11,12 @@ GUID, a hash of everything that determines it, is current); an FMU there that ar
 build is never overwritten (:mod:`cosim.commands.fmu_folder`).  ``--out`` must be an ``.ssp`` file
 outside the FMU folder; an existing file is replaced only if arnn-cosim wrote it (recorded beside
 it, :func:`cosim.results.ownership.claim_file`) or with ``--force``.
+
+``--robot NAME`` or ``--urdf FILE`` couples that arm's plant FMU with one of its controllers
+designed for ``--h`` (default 1 ms; :mod:`cosim.experiments.robot_scenario`), both built into
+``<fmu-dir>/<arm>/``::
+
+    arnn-cosim export-ssp --robot ur5 --controller PDServoController --out build/UR5_PD.ssp --t-stop 10
 """
 
 from __future__ import annotations
@@ -19,7 +25,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from cosim.commands.run import positive_seconds
+from cosim.commands.run import add_arm_options, positive_seconds
 from cosim.registry import CONTROLLERS, PLANT
 
 
@@ -27,14 +33,16 @@ def configure(parser: argparse.ArgumentParser) -> None:
     """Add the subcommand's arguments (no heavy imports here)."""
     parser.add_argument("--out", type=Path, default=Path("build") / "ARNNManipulator.ssp",
                         help="the .ssp file to write (default: %(default)s)")
-    parser.add_argument("--controller", choices=sorted(CONTROLLERS), default="ARNNController",
-                        help="the controller FMU coupled with the plant (default: %(default)s)")
+    parser.add_argument("--controller", choices=sorted(CONTROLLERS), default=None,
+                        help="the controller FMU coupled with the plant (default: %(default)s; with --robot or "
+                             "--urdf one of the arm's designs, ARNNServoController by default)")
     parser.add_argument("--fmu-dir", type=Path, default=Path("build") / "fmus",
                         help="where the FMUs are, or are built if missing (default: %(default)s)")
-    parser.add_argument("--h", type=positive_seconds, default=1e-5,
+    add_arm_options(parser, "couple")
+    parser.add_argument("--h", type=positive_seconds, default=None,
                         help="communication step in s, written as the OSP fixed-step annotation "
-                             "(default: %(default)g; the paper's gains need about 1e-5 s in "
-                             "Jacobi order)")
+                             "(default: 1e-05; the paper's gains need about 1e-5 s in Jacobi order; with "
+                             "--robot or --urdf 0.001, the step the arm's controllers are designed for)")
     parser.add_argument("--t-stop", type=positive_seconds, default=10.0,
                         help="DefaultExperiment stopTime in s (default: %(default)g)")
     parser.add_argument("-p", "--param", action="append", default=None, metavar="INSTANCE.NAME=VALUE",
@@ -82,33 +90,64 @@ def check_out(out: Path, fmu_dir: Path, force: bool) -> None:
                           "choose another --out, or pass --force to replace it")
 
 
+def coupled_fmus(args, h: float) -> tuple[list[str], object, str, str, int]:
+    """What the SSP couples: the model identifiers to build, how to build them (``None``: the
+    registry's into ``--fmu-dir``; else the arm's specs and FMU folder), the SSP's name and
+    description, and the number of joints.
+
+    With ``--robot`` or ``--urdf``: the robot scenario's plant and ``--controller`` designed for ``h``
+    (:mod:`cosim.experiments.robot_scenario`), built into ``<fmu-dir>/<arm>/``."""
+    if args.robot is None and args.urdf is None:
+        controller = args.controller or "ARNNController"
+        return ([PLANT.identifier, controller], None, f"{PLANT.identifier}_{controller}",
+                f"the paper's 3-link arm ({PLANT.identifier}) under {controller}, "
+                "coupled q, qd -> controller, tau -> plant", 3)
+    from cosim.errors import ScenarioError
+    from cosim.experiments import robot_scenario as rs
+
+    controller = args.controller or "ARNNServoController"
+    if controller not in rs.LOOP_KEYS:
+        raise ScenarioError(f"--controller {controller}: the arm's controllers are designed for it; give one of "
+                            f"{', '.join(rs.LOOP_KEYS)} with --robot or --urdf")
+    chain = rs.arm_of(args.robot, args.urdf)
+    sc = rs.tracking(chain, h, None, (controller,))
+    plant = rs.plant_identifier(chain)
+    build = (rs.specs(sc), rs.fmu_folder(args.fmu_dir, chain))
+    return ([plant, controller], build, f"{plant}_{controller}",
+            f"the arm {chain.name} ({sc.n} joints, {plant}) under {controller} designed for h = {h:g} s, "
+            "coupled q, qd -> controller, tau -> plant", sc.n)
+
+
 def main(args: argparse.Namespace) -> int:
     """Write the SSP; print its path.  A bad argument is an error before anything is built."""
     from types import SimpleNamespace
 
+    from cosim.commands.fmu_folder import check_fmu_folder
+    from cosim.experiments import robot_scenario as rs
     from cosim.experiments.experiment import build_fmus
     from cosim.experiments.parameters import parse_all, resolve
     from cosim.experiments.scenarios import loop_connections
     from cosim.master.ssp import write_ssp
-    from cosim.commands.fmu_folder import check_fmu_folder
     from cosim.results import ownership
     from cosim.results.output import check_writable
 
-    check_times(args.h, args.t_stop)
-    coupled = SimpleNamespace(key="ssp", label=args.controller, controller=args.controller)
-    values, notes = resolve(parse_all(args.param or []), [coupled])
+    robot = args.robot is not None or args.urdf is not None
+    h = args.h if args.h is not None else (1e-3 if robot else 1e-5)
+    check_times(h, args.t_stop)
+    (plant, controller), build, name, description, n = coupled_fmus(args, h)
+    coupled = SimpleNamespace(key="ssp", label=controller, controller=controller)
+    catalogue = () if build is None else (rs.catalogue_of(build[0], plant),)
+    values, notes = resolve(parse_all(args.param or []), [coupled], *catalogue)
     for note in notes:
         print(note, file=sys.stderr)
     parameters = {inst: v for inst, v in values["ssp"].items() if v}
     check_out(args.out, args.fmu_dir, args.force)
-    check_fmu_folder(args.fmu_dir, [PLANT.identifier, args.controller])
+    check_fmu_folder(args.fmu_dir if build is None else build[1], [plant, controller])
     check_writable(args.out.parent)
-    built = build_fmus([PLANT.identifier, args.controller], args.fmu_dir)
-    fmus = {"plant": built[PLANT.identifier], "controller": built[args.controller]}
-    path = write_ssp(args.out, fmus, loop_connections(), h=args.h, t_stop=args.t_stop,
-                     parameters=parameters, name=f"{PLANT.identifier}_{args.controller}",
-                     description=f"the paper's 3-link arm ({PLANT.identifier}) under {args.controller}, "
-                                 "coupled q, qd -> controller, tau -> plant")
+    built = build_fmus([plant, controller], args.fmu_dir) if build is None else rs.build(*build, log=lambda *a, **k: None)
+    fmus = {"plant": built[plant], "controller": built[controller]}
+    path = write_ssp(args.out, fmus, loop_connections(n), h=h, t_stop=args.t_stop,
+                     parameters=parameters, name=name, description=description)
     ownership.claim_file(path, "export-ssp")
     print(path)
     return 0

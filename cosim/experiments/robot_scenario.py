@@ -62,7 +62,25 @@ def arm_of(robot: str | None, urdf: str | Path | None):
     if not path.is_file():
         raise ScenarioError(f"--urdf {path}: no such file; give the path of the arm's .urdf file "
                             f"(or a named robot: --robot {plant.robot_names()[0]})")
+    check_xml(path)
     return plant.from_urdf(path)
+
+
+def check_xml(path: Path) -> None:
+    """Refuse a file that is not well-formed XML with a ``<robot>`` root, with where and what to do,
+    before the URDF reader sees it (its message for a broken file names only the missing piece)."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as e:
+        raise ScenarioError(f"--urdf {path}: not well-formed XML ({e}); repair the file, or generate it again "
+                            "(xacro arm.urdf.xacro > arm.urdf for a xacro description)") from None
+    except OSError as e:
+        raise ScenarioError(f"--urdf {path}: cannot be read ({e.strerror}); check its permissions") from None
+    if root.tag != "robot":
+        raise ScenarioError(f"--urdf {path}: its root element is <{root.tag}>, not <robot>: it is not a URDF file; "
+                            "give the arm's .urdf file")
 
 
 def payload_time(t_stop: float) -> float:
