@@ -236,7 +236,6 @@ def run_campaign(scen: Scenario, fmus, out: Path, overrides, scheme: str = "gaus
 
     from cosim.experiments.experiment import ScenarioRuns, run_cosim
     from cosim.experiments.metrics import metrics_json
-    from cosim.experiments.plots import scenario_figures
     from cosim.results import strict_json
     from cosim.results.atomic import atomic_write_text
 
@@ -259,8 +258,31 @@ def run_campaign(scen: Scenario, fmus, out: Path, overrides, scheme: str = "gaus
     written["verdicts.json"] = atomic_write_text(out / "verdicts.json", strict_json.dumps(
         {k: {**v.columns(), "failed": list(v.failed)} for k, v in found.items()}))
     if figures:
-        rs = {lp.label: campaign.results[lp.key] for lp in scen.runs}
-        figs = scenario_figures(rs, scen.name, scen.title, scen.n_joints, out / "figures", t_max=scen.t_stop)
+        figs = arm_figures({lp.label: campaign.results[lp.key] for lp in scen.runs}, scen, out / "figures")
         campaign.files["figures"] = figs
         written.update({f"figures/{Path(f).name}": Path(f) for f in figs})
     return campaign, found, written
+
+
+def arm_figures(results, scen: Scenario, folder: Path) -> list[Path]:
+    """``<arm>_{tracking,errors,torques}.png`` (:mod:`cosim.experiments.plots`), and ``_yhat`` when
+    a run has a network.  The paper scenarios' learning figure is left out: its true term is
+    computed from the planar arm's parameters (:mod:`cosim.experiments.learning`)."""
+    from cosim.experiments.metrics import tracking_error
+    from cosim.experiments.plots import joints_figure, save_figure, torque_peak
+
+    def signal(name: str):
+        return lambda r, j: r[f"controller.{name}[{j}]"] if f"controller.{name}[{j}]" in r else None
+
+    kinds = (("tracking", lambda r, j: r[f"plant.q[{j}]"], "q [rad], joint", "position tracking", signal("q_d"),
+              False, None),
+             ("errors", lambda r, j: tracking_error(r, j), "e [rad], joint", "tracking errors e = q_d - q", None,
+              False, None),
+             ("torques", signal("tau"), "tau [N m], joint", "control torques", None, True, torque_peak),
+             ("yhat", signal("y_hat"), "y_hat [N m], joint", "approximation function y_hat (35)", None, True, None))
+    written = []
+    for kind, sig, ylabel, what, ref, clip, peak in kinds:
+        fig = joints_figure(results, sig, scen.n_joints, ylabel, f"{scen.name}: {what}", ref, scen.t_stop, clip, peak)
+        if fig is not None:
+            written.append(save_figure(fig, folder / f"{scen.name}_{kind}.png"))
+    return written

@@ -1,0 +1,144 @@
+"""The robot scenario through the command line: ``run``, ``sweep`` and ``export-ssp`` with
+``--urdf FILE`` (a two-link arm written here) and ``--robot NAME``, and their errors.
+
+The runs are short (0.5-1 s at 1 ms) on a two-joint arm, so its FMUs build in about 40 s once
+(the servo ARNN's RK4 step most of it) into ``build/test-fmus/robot-cli`` and are reused by spec
+hash afterwards.  The 6- and 7-joint arms' FMUs take minutes to build; they are exercised by
+``benchmarks/robot_controllers.py`` and ``tests/controller/test_robot_controller_fmu.py``; here a
+named robot is only asked for where the command refuses it before building anything.
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.commands import cli
+from tests.plant.urdf_samples import inertial, joint, link, robot, two_link, write
+
+ROOT = Path(__file__).resolve().parents[2]
+FMUS = ROOT / "build" / "test-fmus" / "robot-cli"
+#: The two-link sample's effort limit on both joints (N m): ``urdf_samples.joint``'s ``<limit effort="50">``.
+EFFORT = 50.0
+
+
+@pytest.fixture(scope="module")
+def arm(tmp_path_factory) -> Path:
+    return write(tmp_path_factory.mktemp("arm"), two_link())
+
+
+def _run(argv, capsys) -> tuple[int, str, str]:
+    status = cli.main(argv)
+    out = capsys.readouterr()
+    return status, out.out, out.err
+
+
+def _npz(path: Path) -> dict[str, np.ndarray]:
+    with np.load(path) as f:
+        return {str(n): f["data"][:, i] for i, n in enumerate(f["names"])} | {"time": f["time"]}
+
+
+@pytest.mark.slow
+def test_run_urdf_tracks_within_the_effort_limits(arm, tmp_path, capsys):
+    """``run --urdf``: both designs run on the arm of the file, every torque sample within the
+    file's effort limit, the error after 0.25 s under the verdict's 0.05 rad, each run judged."""
+    out = tmp_path / "res"
+    status, text, err = _run(["run", "--urdf", str(arm), "--controllers", "arnn-servo", "pd-servo",
+                              "--t-stop", "0.5", "--out", str(out), "--fmu-dir", str(FMUS), "--no-progress"], capsys)
+    assert status == 0, err
+    verdicts = json.loads((out / "verdicts.json").read_text())
+    assert set(verdicts) == {"arnn_servo", "pd_servo"}
+    assert all(v["verdict"] == "stable" for v in verdicts.values()), verdicts
+    for key in ("arnn_servo", "pd_servo"):
+        sig = _npz(out / "runs" / f"{key}.npz")
+        t = sig["time"]
+        assert len(t) == 501 and abs(t[-1] - 0.5) < 1e-12  # every 1 ms sample recorded
+        for i in (1, 2):
+            assert np.max(np.abs(sig[f"plant.tau[{i}]"])) <= EFFORT
+            late = t >= 0.25
+            assert np.max(np.abs(sig[f"controller.z1[{i}]"][late])) < 0.05
+    rows = json.loads((out / "metrics.json").read_text())[0]["rows"]
+    assert sorted({r["joint"] for r in rows}) == [1, 2]
+    assert "stable" in text and "verdicts" in text
+
+
+@pytest.mark.slow
+def test_sweep_urdf_studies_the_arm(arm, tmp_path, capsys):
+    """``sweep --urdf``: the arm's PD design on a two-step grid, one row per step, both finite."""
+    out = tmp_path / "sweep"
+    status, text, err = _run(["sweep", "--urdf", str(arm), "--controllers", "pd-servo", "--h", "2e-3", "1e-3",
+                              "--t-stop", "0.5", "--no-bisect", "--schemes", "gauss-seidel", "--workers", "1",
+                              "--out", str(out), "--fmu-dir", str(FMUS), "--no-progress", "--no-figures"], capsys)
+    assert status == 0, err
+    rows = json.loads((out / "table.json").read_text())["rows"]
+    assert sorted(r["h"] for r in rows) == [1e-3, 2e-3]
+    assert all(r["verdict"] != "diverged" for r in rows)
+
+
+@pytest.mark.slow
+def test_export_ssp_urdf_couples_every_joint(arm, tmp_path, capsys):
+    """``export-ssp --urdf``: the arm's plant and PD design, 3 n = 6 connections, the 1 ms step."""
+    ssp = tmp_path / "arm.ssp"
+    status, text, err = _run(["export-ssp", "--urdf", str(arm), "--controller", "PDServoController",
+                              "--t-stop", "1", "--out", str(ssp), "--fmu-dir", str(FMUS)], capsys)
+    assert status == 0, err
+    with zipfile.ZipFile(ssp) as z:
+        names = set(z.namelist())
+        ssd = z.read("SystemStructure.ssd").decode()
+    assert {"resources/ManipulatorPlant_sample.fmu", "resources/PDServoController.fmu"} <= names
+    assert ssd.count("<ssd:Connection ") == 6
+    assert "0.001" in ssd or "1e-3" in ssd or "1000000" in ssd
+
+
+def _negative_mass(t: Path) -> str:
+    text = robot(link("base", inertial(5.0, "0 0 0", 0.1, 0.1, 0.1)), link("upper", inertial(-1.0)),
+                 joint("shoulder", "base", "upper"))
+    return str(write(t, text, "negative.urdf"))
+
+
+# (id, argv builder(tmp_path) -> argv, exit status, text the one line must hold); nothing is built
+CASES = [
+    ("unknown robot", lambda t: ["run", "--robot", "ur6", "--out", str(t / "o")], 2, "ur5, ur10, panda"),
+    ("unknown robot names --urdf", lambda t: ["sweep", "--robot", "ur6", "--out", str(t / "o")], 2, "--urdf FILE"),
+    ("missing URDF", lambda t: ["run", "--urdf", str(t / "none.urdf"), "--out", str(t / "o")], 2, "no such file"),
+    ("URDF not XML", lambda t: ["run", "--urdf", str(write(t, "<robot name='x'><link", "bad.urdf")),
+                                "--out", str(t / "o")], 2, "not well-formed XML"),
+    ("URDF not a robot", lambda t: ["export-ssp", "--urdf", str(write(t, "<sdf/>", "x.urdf")),
+                                    "--out", str(t / "x.ssp")], 2, "not <robot>"),
+    ("negative mass", lambda t: ["run", "--urdf", _negative_mass(t), "--out", str(t / "o")], 2, "upper"),
+    ("both arms", lambda t: ["run", "--robot", "ur5", "--urdf", "a.urdf"], 2, "not allowed with argument"),
+    ("robot with paper scenarios", lambda t: ["run", "--robot", "ur5", "--scenarios", "fig4", "--out", str(t / "o")],
+     2, "only for the paper's 3-link arm"),
+    ("robot controllers without a robot", lambda t: ["run", "--controllers", "pd-servo", "--out", str(t / "o")],
+     2, "give --robot NAME or --urdf FILE"),
+    ("paper controller on a robot", lambda t: ["run", "--robot", "ur5", "--controllers", "pd", "--out", str(t / "o")],
+     2, "arnn-servo, pd-servo, backstepping-servo"),
+    ("sweep robot design on the paper arm", lambda t: ["sweep", "--controllers", "pd-servo", "--out", str(t / "o")],
+     2, "designed for a robot arm"),
+    ("SSP paper controller on a robot", lambda t: ["export-ssp", "--robot", "ur5", "--controller", "PDController",
+                                                   "--out", str(t / "x.ssp")], 2, "PDServoController"),
+]
+
+
+@pytest.mark.parametrize("argv, status, text", [c[1:] for c in CASES], ids=[c[0] for c in CASES])
+def test_robot_misuse_is_one_line_before_any_work(argv, status, text, tmp_path, capsys):
+    with pytest.raises(SystemExit) if text == "not allowed with argument" else _nothing() as exc:
+        got = cli.main(argv(tmp_path))
+    err = capsys.readouterr().err
+    got = exc.value.code if text == "not allowed with argument" else got
+    assert got == status
+    assert text in err, err
+    assert len([line for line in err.splitlines() if line.startswith("arnn-cosim")]) == 1
+    assert not (tmp_path / "o").exists()
+
+
+class _nothing:
+    def __enter__(self):
+        return None
+
+    def __exit__(self, *exc):
+        return False
