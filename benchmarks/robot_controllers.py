@@ -13,15 +13,17 @@ payload at the tool at 5 s, no disturbance, 10 s) runs as a co-simulation of FMU
 
 1. build times of the plant and controller FMUs (reused from ``--fmu-dir`` when their spec is
    unchanged, then printed as ``cached``);
-2. per controller (ARNN servo design, PD and exact-model backstepping re-tuned for 1 ms): the
-   RMS tracking error of each joint over t >= 2 s, the ARNN's ratio to PD per joint, the largest
-   ``|tau_i| / tau_max_i`` over every sample, the samples at the limit after 1 s, and the largest
-   error after the payload step; and the ARNN with the command filter on (the paper arm's
-   choice, ``L2`` then by the PD rule), which the arm design leaves off;
+2. per controller (ARNN servo design, PD and exact-model backstepping re-tuned for 1 ms): its
+   verdict (:func:`cosim.studies.verdict.judge`, the project's one meaning of "stable": the run
+   completes, every torque sample within the URDF's effort limit, at most 1 % of the samples at
+   it, ``max |e_i| <= 0.05 rad`` on every joint and no growing envelope, all after 1 s or the
+   end of the ARNN's 1.5 s blend-in), the RMS tracking error of each joint over t >= 2 s, the
+   ARNN's ratio to PD per joint, the largest ``|tau_i| / tau_max_i`` over every sample, and the
+   largest error after the payload step; and the ARNN with the command filter on (the paper
+   arm's choice, ``L2`` then by the PD rule), which the arm design leaves off;
 3. the largest stable communication step of the ARNN servo design and of that variant (designed
-   for 1 ms, run at larger h): a grid, then geometric bisection to 2 %; stable = the run completes without
-   divergence, ``max |z1_i|`` over t >= 5 s stays below 0.05 rad on every joint (the band of
-   ``benchmarks/servo_study.py``), and no torque sample sits at its limit after t = 1 s;
+   for 1 ms, run at larger h, without the payload step, whose 5 s a bisected step would not land
+   on): a grid, then geometric bisection to 2 %; stable = the verdict of part 2;
 4. instructions per communication step of the ARNN servo loop and of the PD loop (plant +
    controller + master's compiled loop), by callgrind with collection on only inside ``ffi_call``
    (every call from Python into C), each loop run for ``--steps`` and ``2 --steps`` steps and the
@@ -37,7 +39,11 @@ smoke does not use it); they are reused from ``--fmu-dir`` afterwards.  The last
 
     ur5: arnn_servo = X instr/step, pd = Y instr/step; panda: arnn_servo = Z instr/step, pd = W instr/step
 
-(``ur5_shoulder: ...`` alone with ``--smoke``).
+(``ur5_shoulder: ...`` alone with ``--smoke``), after the line ``figures: ...`` of the
+``name = value`` pairs the documentation's record keeps (``docs/_data/robot_controllers.json``,
+written by ``docs/_ext/figures.py record``): per arm, whether the ARNN and PD are stable (1/0),
+the ARNN's largest ``|tau| / tau_max``, the range of its RMS ratio to PD over the joints, the
+joints it beats PD on, and the bracket of each largest stable step (ms).
 """
 
 from __future__ import annotations
@@ -58,9 +64,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 LABELS = {"ARNNServoController": "ARNN servo", "PDServoController": "PD re-tuned",
           "BacksteppingServoController": "backstepping re-tuned"}
-STABLE_ERROR = 0.05     # rad: max |z1| over t >= STABLE_FROM (the band of servo_study.py)
-STABLE_FROM = 5.0       # s
-TORQUE_AFTER = 1.0      # s: no sample at the limit after this
+#: Start (s) of what the verdict judges: its default settle time (the servo ARNN's 1.5 s blend-in
+#: then moves it later, cosim.studies.verdict).
+SETTLE = 1.0
 GRID = (1e-3, 2e-3, 4e-3)
 RTOL = 0.02
 SMOKE_RTOL = 0.5
@@ -131,10 +137,25 @@ def run(sc, fmus, controller: str, h: float, t_stop: float, payload: bool = True
     with simulation(n, sc.parameters(controller), fmus, controller) as sim:
         if values is not None:
             sim.set_parameters({"controller": values})
-        return sim.run(h=h, t_stop=t_stop, record=record, progress=False, events=payload_events(sc, payload))
+        res = sim.run(h=h, t_stop=t_stop, record=record, progress=False, events=payload_events(sc, payload))
+    res.metadata["controller_key"] = controller
+    return res
 
 
-def figures(sc, res, t_stop: float) -> dict:
+def verdict_of(sc, res, t_stop: float, values=None):
+    """The run's :class:`cosim.studies.verdict.Verdict`: the project's one meaning of "stable", at
+    the controller's actuator limits (the URDF's effort limits) and after its reference blend-in,
+    judged from :data:`SETTLE` s on (half a shorter run)."""
+    from cosim.studies.verdict import Thresholds, actuator_limits, blend_in_time, judge
+
+    values = values if values is not None else sc.controllers[res.metadata["controller_key"]]
+    th = Thresholds(t_settle=min(SETTLE, 0.5 * t_stop))
+    return judge(res, sc.n, th, actuator_limits(values, sc.n), blend_in_time(values))
+
+
+def figures(sc, res, t_stop: float, values=None) -> dict:
+    """The run's tracking figures (RMS per joint after the transient, peak torque over its limit per
+    joint over every sample, the largest error after the payload step) and its verdict."""
     n = sc.n
     t = np.asarray(res.time)
     z1 = np.column_stack([res[f"controller.z1[{i}]"] for i in range(1, n + 1)])
@@ -142,20 +163,14 @@ def figures(sc, res, t_stop: float) -> dict:
     lim = np.asarray(sc.tau_max)
     # the windows of a 10 s run; a run shorter than twice a window's start uses its second half
     window = t >= min(sc.transient, 0.5 * t_stop) - 1e-9
-    late = t >= min(STABLE_FROM, 0.5 * t_stop) - 1e-9
     after = t >= sc.payload_event[0] - 1e-9
-    at_limit = np.sum(np.abs(tau[t >= min(TORQUE_AFTER, 0.5 * t_stop) - 1e-9]) >= lim * (1 - 1e-12))
-    out = {
-        "diverged": res.diverged, "complete": bool(res.complete and t[-1] >= t_stop - 1e-9),
+    verdict = verdict_of(sc, res, t_stop, values)
+    return {
+        "verdict": verdict, "stable": verdict.stable,
         "rms": np.sqrt(np.mean(z1[window] ** 2, axis=0)) if window.any() else np.full(n, np.nan),
         "peak": np.max(np.abs(tau), axis=0) / lim,
-        "at_limit": int(at_limit),
-        "emax_late": np.max(np.abs(z1[late]), axis=0) if late.any() else np.full(n, np.nan),
         "emax_payload": float(np.max(np.abs(z1[after]))) if after.any() else float("nan"),
     }
-    out["stable"] = (not out["diverged"] and out["complete"] and bool(np.all(out["emax_late"] < STABLE_ERROR))
-                     and out["at_limit"] == 0)
-    return out
 
 
 def vector(v, fmt="{:.2e}") -> str:
@@ -171,7 +186,7 @@ def largest_stable(sc, fmus, t_stop: float, values=None, rtol: float = RTOL) -> 
         steps = max(1, round(t_stop / h))
         if h not in verdicts:
             res = run(sc, fmus, "ARNNServoController", h, steps * h, payload=False, values=values)
-            verdicts[h] = figures(sc, res, steps * h)["stable"]
+            verdicts[h] = verdict_of(sc, res, steps * h, values).stable
         return verdicts[h]
 
     grid = list(GRID)
@@ -252,7 +267,8 @@ def instructions(loops: list[dict], steps: int) -> list[float]:
 
 # ---------------------------------------------------------------- main
 
-def study(name: str, fmu_dir: Path, smoke: bool, bisection: bool) -> tuple[object, dict[str, str]]:
+def study(name: str, fmu_dir: Path, smoke: bool, bisection: bool) -> tuple[object, dict[str, str], dict]:
+    """Parts 1-3 of the module docstring for one arm; its FMUs and its ``figures:`` pairs."""
     t0 = time.perf_counter()
     sc = scenario(name)
     print(f"\n{name}: {sc.n} joints, tau_max = {vector(sc.tau_max, '{:g}')} N.m, design {time.perf_counter() - t0:.1f} s")
@@ -267,30 +283,43 @@ def study(name: str, fmu_dir: Path, smoke: bool, bisection: bool) -> tuple[objec
     payload = not smoke
     print(f"  closed loop, h = {sc.h:g} s, {t_stop:g} s" + (f", +{sc.payload_event[3]:g} kg at the tool at "
                                                          f"{sc.payload_event[0]:g} s" if payload else "")
-          + f"; RMS z1 over t >= {min(sc.transient, 0.5 * t_stop):g} s (rad):")
+          + f"; RMS z1 over t >= {min(sc.transient, 0.5 * t_stop):g} s (rad); verdict (cosim.studies.verdict):")
     results = {}
     for c in ("ARNNServoController", "PDServoController", "BacksteppingServoController"):
         t0 = time.perf_counter()
-        res = run(sc, fmus, c, sc.h, t_stop, payload)
-        f = figures(sc, res, t_stop)
-        results[c] = f
-        status = "stable" if f["stable"] else ("diverged" if f["diverged"] else "not stable")
-        print(f"    {LABELS[c]:<22} {status}, wall {time.perf_counter() - t0:.2f} s; RMS {vector(f['rms'])}; "
-              f"peak |tau|/tau_max {vector(f['peak'], '{:.2f}')}; samples at the limit after {min(TORQUE_AFTER, 0.5 * t_stop):g} s: "
-              f"{f['at_limit']}" + (f"; max |z1| after the payload {f['emax_payload']:.2e}" if payload else ""))
+        f = results[c] = figures(sc, run(sc, fmus, c, sc.h, t_stop, payload), t_stop)
+        print(f"    {LABELS[c]:<22} {describe(f['verdict'])}, wall {time.perf_counter() - t0:.2f} s; RMS {vector(f['rms'])}; "
+              f"peak |tau|/tau_max {vector(f['peak'], '{:.2f}')}"
+              + (f"; max |z1| after the payload {f['emax_payload']:.2e}" if payload else ""))
     ratio = results["ARNNServoController"]["rms"] / results["PDServoController"]["rms"]
     print(f"    ARNN / PD RMS per joint: {vector(ratio, '{:.2f}')} ({int(np.sum(ratio < 1))} of {sc.n} joints better)")
     variant = filtered_variant(sc)
-    f = figures(sc, run(sc, fmus, "ARNNServoController", sc.h, t_stop, payload, variant), t_stop)
-    print(f"    ARNN, command filter on (L2 by the PD rule): RMS {vector(f['rms'])}; ARNN / PD "
+    f = figures(sc, run(sc, fmus, "ARNNServoController", sc.h, t_stop, payload, variant), t_stop, variant)
+    print(f"    ARNN, command filter on (L2 by the PD rule): {describe(f['verdict'])}; RMS {vector(f['rms'])}; ARNN / PD "
           f"{vector(f['rms'] / results['PDServoController']['rms'], '{:.2f}')}")
+    arnn_f = results["ARNNServoController"]
+    found = {f"{name}_arnn_stable": int(arnn_f["stable"]), f"{name}_pd_stable": int(results["PDServoController"]["stable"]),
+             f"{name}_arnn_peak_torque": f"{np.max(arnn_f['peak']):.2f}",
+             f"{name}_ratio_min": f"{np.min(ratio):.2f}", f"{name}_ratio_max": f"{np.max(ratio):.2f}",
+             f"{name}_joints_better": int(np.sum(ratio < 1)), f"{name}_joints": sc.n}
     if bisection:
-        for label, values in (("the ARNN servo design", None), ("with the command filter on", variant)):
+        for label, key, values in (("the ARNN servo design", "arnn", None), ("with the command filter on", "filtered", variant)):
             verdicts, lo, hi = largest_stable(sc, fmus, t_stop, values, SMOKE_RTOL if smoke else RTOL)
             grid = ", ".join(f"{h * 1e3:g} ms {'stable' if verdicts[h] else 'not'}" for h in sorted(verdicts) if h in GRID)
             print(f"  largest stable step, {label} (designed for {sc.h * 1e3:g} ms, no payload): "
                   f"{lo * 1e3:.3g}-{hi * 1e3:.3g} ms ({grid}; {len(verdicts)} runs of {t_stop:g} s)")
-    return sc, {k: str(v) for k, v in fmus.items()}
+            found[f"{name}_{key}_h_stable_ms"], found[f"{name}_{key}_h_unstable_ms"] = f"{lo * 1e3:.3g}", f"{hi * 1e3:.3g}"
+    return sc, {k: str(v) for k, v in fmus.items()}, found
+
+
+def describe(verdict) -> str:
+    """The verdict's label, its largest error after the settle time and its time at a limit."""
+    c = verdict.columns()
+    if verdict.label == "diverged":
+        return f"diverged at t = {c['t_diverged']:g} s"
+    sat = "" if c["time_at_limit"] is None else f", at a limit {100 * c['time_at_limit']:.2g} % of the time"
+    return (f"{verdict.label} (max |e| after {verdict.t_settle:g} s {c['error_after']:.2e} rad{sat}"
+            + (f"; also {', '.join(verdict.failed[1:])}" if len(verdict.failed) > 1 else "") + ")")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -315,13 +344,14 @@ def main(argv: list[str] | None = None) -> int:
     if 2 * steps + 1 > 20000:
         parser.error("--steps must be at most 9999 (one call of the compiled loop per run)")
     studies = {name: study(name, args.fmu_dir, args.smoke, not args.no_bisection) for name in robots}
+    print("\nfigures: " + ", ".join(f"{k} = {v}" for _, _, found in studies.values() for k, v in found.items()))
     if args.no_callgrind:
         return 0
     if shutil.which("valgrind") is None:
         print("instructions: valgrind is not installed (apt-get install valgrind)")
         return 0
     loops = [{"robot": name, "controller": c, "fmus": fmus, "n": sc.n, "h": sc.h, "parameters": sc.parameters(c)}
-             for name, (sc, fmus) in studies.items() for c in ("ARNNServoController", "PDServoController")]
+             for name, (sc, fmus, _) in studies.items() for c in ("ARNNServoController", "PDServoController")]
     per = instructions(loops, steps)
     parts = []
     for i, name in enumerate(robots):
