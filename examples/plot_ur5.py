@@ -18,6 +18,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import plant
+from cosim.commands.robot import build
 from cosim.experiments import robot_scenario
 from cosim.experiments.experiment import run_cosim
 from plant.robots import urdf_path
@@ -34,7 +35,7 @@ print(f"{ur5.n} joints, effort limits {ur5.tau_max} N m")
 # The scenario's designs for h = 1 ms and its FMUs (plant ``ManipulatorPlant_ur5``).
 sc = robot_scenario.tracking(ur5, 1e-3, T_STOP, ("ARNNServoController", "PDServoController"))
 scenario = robot_scenario.scenario(sc)
-fmus = robot_scenario.build(robot_scenario.specs(sc), robot_scenario.fmu_folder(FMU_DIR, ur5))
+fmus = build(robot_scenario.specs(sc), robot_scenario.fmu_folder(FMU_DIR, ur5))
 
 # %%
 # Each loop co-simulated at 1 ms: the tracking error of every joint, and the torques against

@@ -122,6 +122,7 @@ def main(args: argparse.Namespace) -> int:
     """Write the SSP; print its path.  A bad argument is an error before anything is built."""
     from types import SimpleNamespace
 
+    from cosim.commands import robot
     from cosim.commands.fmu_folder import check_fmu_folder
     from cosim.experiments import robot_scenario as rs
     from cosim.experiments.experiment import build_fmus
@@ -131,8 +132,8 @@ def main(args: argparse.Namespace) -> int:
     from cosim.results import ownership
     from cosim.results.output import check_writable
 
-    robot = args.robot is not None or args.urdf is not None
-    h = args.h if args.h is not None else (1e-3 if robot else 1e-5)
+    on_arm = args.robot is not None or args.urdf is not None
+    h = args.h if args.h is not None else (1e-3 if on_arm else 1e-5)
     check_times(h, args.t_stop)
     (plant, controller), build, name, description, n = coupled_fmus(args, h)
     coupled = SimpleNamespace(key="ssp", label=controller, controller=controller)
@@ -144,7 +145,7 @@ def main(args: argparse.Namespace) -> int:
     check_out(args.out, args.fmu_dir, args.force)
     check_fmu_folder(args.fmu_dir if build is None else build[1], [plant, controller])
     check_writable(args.out.parent)
-    built = build_fmus([plant, controller], args.fmu_dir) if build is None else rs.build(*build, log=lambda *a, **k: None)
+    built = build_fmus([plant, controller], args.fmu_dir) if build is None else robot.build(*build, log=lambda *a, **k: None)
     fmus = {"plant": built[plant], "controller": built[controller]}
     path = write_ssp(args.out, fmus, loop_connections(n), h=h, t_stop=args.t_stop,
                      parameters=parameters, name=name, description=description)

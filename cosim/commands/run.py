@@ -195,6 +195,7 @@ def main(args: argparse.Namespace) -> int:
 def robot_main(args: argparse.Namespace) -> int:
     """``run --robot NAME`` / ``--urdf FILE``: the robot scenario (:mod:`cosim.experiments.robot_scenario`)
     on that arm, checked before anything is built; the metric table and each run's verdict."""
+    from cosim.commands import robot
     from cosim.commands.budget import check
     from cosim.errors import ScenarioError
     from cosim.experiments import robot_scenario as rs
@@ -215,18 +216,18 @@ def robot_main(args: argparse.Namespace) -> int:
                                rs.catalogue_of(model_specs, rs.plant_identifier(chain)))
     for note in notes:
         print(note)
-    check(rs.run_costs(scen, model_specs, overrides), args.max_internal_steps)
+    check(robot.run_costs(scen, model_specs, overrides), args.max_internal_steps)
     width = None if args.wide else terminal_width()
     say = lambda *a, **k: print(*(wrap(str(x), width) for x in a), **k)  # noqa: E731 - lines fit the terminal
     progress = False if args.no_progress else (True if args.progress else None)
     with OutputFolder(out, "run", say, force=args.force, fmu_dir=fmu_dir) as folder:
-        fmus = rs.build(model_specs, rs.fmu_folder(fmu_dir, chain), say)
-        campaign, found, written = rs.run_campaign(
+        fmus = robot.build(model_specs, rs.fmu_folder(fmu_dir, chain), say)
+        campaign, found, written = robot.run_campaign(
             scen, fmus, out, overrides, scheme=args.scheme or "gauss-seidel", stepper=args.stepper,
             progress=progress, figures=not args.no_figures, log=say)
         folder.commit(written, {"status": campaign.status})
     say("\n" + campaign.table(width))
-    say("verdicts (cosim.studies.verdict; verdicts.json):", *rs.verdict_lines(scen, found), sep="\n")
+    say("verdicts (cosim.studies.verdict; verdicts.json):", *robot.verdict_lines(scen, found), sep="\n")
     say(f"results: {out}/runs/, {out}/metrics.txt, {out}/metrics.json, {out}/verdicts.json, {out}/manifest.json"
         + (f", {out}/figures/" if not args.no_figures else ""))
     if campaign.diverged:

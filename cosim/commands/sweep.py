@@ -412,9 +412,9 @@ class Arm:
     def build(self, say):
         """Build (or reuse) the study's FMUs; model identifier -> path."""
         if self.robot:
-            from cosim.experiments import robot_scenario as rs
+            from cosim.commands.robot import build
 
-            return rs.build(self.specs, self.fmu_dir, say)
+            return build(self.specs, self.fmu_dir, say)
         from cosim.experiments.experiment import build_fmus
 
         say(f"building the FMUs (cached by spec hash) into {self.fmu_dir}/ ...")

@@ -6,7 +6,8 @@ run is the scenario of :func:`controller.robot_tracking.tracking_scenario`: the 
 the joint limits, the servo-rate designs for ``h`` (default 1 ms) with the URDF's effort limits
 as the actuator limits, and a payload step at the tool frame.  This module turns it into the
 data the commands already run (:class:`~cosim.experiments.closed_loop.ClosedLoop`,
-:class:`~cosim.experiments.scenarios.Scenario`) and builds its FMUs.
+:class:`~cosim.experiments.scenarios.Scenario`), its FMU specs and figures; :mod:`cosim.commands.robot`
+builds and runs it.
 
 Choices, and why:
 
@@ -152,21 +153,6 @@ def specs(sc) -> dict[str, object]:
     return {spec.model_identifier: spec for spec in by_role.values()}
 
 
-def build(model_specs, folder: Path, log=print) -> dict[str, Path]:
-    """Build (or reuse, by spec hash) ``model_specs`` into ``folder``; model identifier -> FMU path."""
-    import time
-
-    from cosim.commands.fmu_folder import check_fmu_folder
-    from fmu_src import build_fmu
-
-    check_fmu_folder(folder, list(model_specs))
-    t0 = time.perf_counter()
-    log(f"building the arm's FMUs (cached by spec hash) into {folder}/ ...", flush=True)
-    out = {ident: Path(build_fmu(spec, folder)) for ident, spec in model_specs.items()}
-    log(f"  {', '.join(p.name for p in out.values())} ready in {time.perf_counter() - t0:.1f} s", flush=True)
-    return out
-
-
 def catalogue_of(model_specs, plant: str):
     """A :func:`cosim.experiments.parameters.resolve` catalogue for the arm's FMUs: the paper
     plant's identifier reads the arm's plant ``plant`` (``-p plant.m[6]=4`` sets the arm's)."""
@@ -180,88 +166,6 @@ def catalogue_of(model_specs, plant: str):
         return Catalogue.of_spec(model_specs[ident])
 
     return catalogue
-
-
-def run_costs(scen: Scenario, model_specs, overrides) -> list:
-    """The :class:`cosim.commands.budget.RunCost` of every loop of ``scen`` (checked before anything runs)."""
-    from cosim.commands.budget import RunCost
-
-    costs = []
-    for lp in scen.runs:
-        params = {inst: {**lp.parameters()[inst], **overrides[lp.key][inst]} for inst in ("plant", "controller")}
-        mis = {inst: float(params[inst].get("max_internal_step", model_specs[ident].default_max_internal_step))
-               for inst, ident in lp.members().items()}
-        n = max(0, round(scen.t_stop / scen.h))
-        costs.append(RunCost(f"run {lp.key}", scen.h, n, mis, n + 2, 10 * scen.n_joints + 1))
-    return costs
-
-
-def verdicts(campaign, scen: Scenario, overrides) -> dict[str, object]:
-    """Run key -> :class:`cosim.studies.verdict.Verdict` of each completed run: the project's one
-    meaning of "stable" (:mod:`cosim.studies.verdict`), at the loop's actuator limits and after its
-    blend-in, judged from 1 s on (half a run shorter than 2 s)."""
-    from cosim.studies.verdict import Thresholds, actuator_limits, blend_in_time, judge
-
-    th = Thresholds(t_settle=min(Thresholds().t_settle, 0.5 * scen.t_stop))
-    out = {}
-    for lp in scen.runs:
-        if lp.key in campaign.results:
-            values = {**lp.parameters()["controller"], **overrides[lp.key]["controller"]}
-            out[lp.key] = judge(campaign.results[lp.key], scen.n_joints, th,
-                                actuator_limits(values, scen.n_joints), blend_in_time(values))
-    return out
-
-
-def verdict_lines(scen: Scenario, found) -> list[str]:
-    """One line per run: its verdict, the criteria's values and the settle time."""
-    lines = []
-    for lp in scen.runs:
-        if lp.key in found:
-            v = found[lp.key]
-            cols = v.columns()
-            worst = "" if cols["error_after"] is None else f", max |e| after {v.t_settle:g} s {cols['error_after']:.3g} rad"
-            peak = "" if cols["torque_ratio"] is None else f", peak |tau|/limit {cols['torque_ratio']:.3g}"
-            sat = "" if cols["time_at_limit"] is None else f", time at a limit {100 * cols['time_at_limit']:.2g} %"
-            lines.append(f"  {lp.key}: {v.label}{worst}{peak}{sat}"
-                         + (f" (also failing: {', '.join(v.failed[1:])})" if len(v.failed) > 1 else ""))
-    return lines
-
-
-def run_campaign(scen: Scenario, fmus, out: Path, overrides, scheme: str = "gauss-seidel", stepper: str = "auto",
-                 progress=None, figures: bool = True, log=print):
-    """Run every loop of ``scen`` once, save each into ``out/runs``; return the campaign and the files.
-
-    ``out`` is an open :class:`cosim.results.output.OutputFolder`'s folder; the caller commits."""
-    import json
-
-    from cosim.experiments.experiment import ScenarioRuns, run_cosim
-    from cosim.experiments.metrics import metrics_json
-    from cosim.results import strict_json
-    from cosim.results.atomic import atomic_write_text
-
-    campaign = ScenarioRuns([scen])
-    written: dict[str, Path] = {}
-    for lp in scen.runs:
-        log(f"run {lp.key}: {lp.label} on {scen.name}, h = {scen.h:g} s, t_stop = {scen.t_stop:g} s ...", flush=True)
-        res = run_cosim(lp, scen, fmus, scheme=scheme, progress=progress, stepper=stepper,
-                        extra_parameters=overrides[lp.key])
-        campaign.results[lp.key] = res
-        paths = res.save(out / "runs", lp.key)
-        written.update({f"runs/{lp.key}:{k}": v for k, v in paths.items()})
-        if res.diverged:
-            log(f"  DIVERGED: {res.divergence.describe()}", flush=True)
-    found = verdicts(campaign, scen, overrides)
-    table = [{"scenario": scen.name, "title": scen.title, "transient": scen.transient,
-              "rows": metrics_json(rows)} for rows in campaign.metrics().values()]
-    written["metrics.txt"] = atomic_write_text(out / "metrics.txt", campaign.table() + "\n")
-    written["metrics.json"] = atomic_write_text(out / "metrics.json", json.dumps(table, indent=2, allow_nan=False) + "\n")
-    written["verdicts.json"] = atomic_write_text(out / "verdicts.json", strict_json.dumps(
-        {k: {**v.columns(), "failed": list(v.failed)} for k, v in found.items()}))
-    if figures:
-        figs = arm_figures({lp.label: campaign.results[lp.key] for lp in scen.runs}, scen, out / "figures")
-        campaign.files["figures"] = figs
-        written.update({f"figures/{Path(f).name}": Path(f) for f in figs})
-    return campaign, found, written
 
 
 def arm_figures(results, scen: Scenario, folder: Path) -> list[Path]:
