@@ -142,3 +142,19 @@ class _nothing:
 
     def __exit__(self, *exc):
         return False
+
+
+@pytest.mark.parametrize("command", ["run", "sweep", "export-ssp"])
+def test_the_help_names_every_robot_the_plant_knows(command):
+    """``--robot``'s help lists its names by hand (the help imports nothing heavy): each of
+    :func:`plant.robot_names`."""
+    import argparse
+    import importlib
+
+    import plant
+
+    parser = argparse.ArgumentParser(prog=f"arnn-cosim {command}")
+    importlib.import_module(cli.SUBCOMMANDS[command][0]).configure(parser)
+    text = " ".join(parser.format_help().split())
+    assert "--robot NAME" in text and "--urdf FILE" in text
+    assert all(name in text for name in plant.robot_names())
