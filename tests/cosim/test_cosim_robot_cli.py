@@ -158,3 +158,19 @@ def test_the_help_names_every_robot_the_plant_knows(command):
     text = " ".join(parser.format_help().split())
     assert "--robot NAME" in text and "--urdf FILE" in text
     assert all(name in text for name in plant.robot_names())
+
+
+@pytest.mark.slow
+def test_run_urdf_takes_parameters_by_the_arms_fmu_names(arm, tmp_path, capsys):
+    """``-p`` resolves against the arm's FMUs: a controller gain and a plant friction are the
+    values the run's record holds; a body the arm does not have is refused by name."""
+    out = tmp_path / "res"
+    argv = ["run", "--urdf", str(arm), "--controllers", "pd-servo", "--t-stop", "0.2", "--out", str(out),
+            "--fmu-dir", str(FMUS), "--no-progress", "--no-figures"]
+    status, _, err = _run(argv + ["-p", "pd-servo.L2=30", "-p", "plant.F_v=0.2"], capsys)
+    assert status == 0, err
+    meta = json.dumps(json.loads((out / "runs" / "pd_servo.json").read_text()))
+    assert '"L2[2]": 30.0' in meta and '"F_v[2]": 0.2' in meta
+    status, _, err = _run(argv[:-4] + ["--out", str(tmp_path / "o"), "--fmu-dir", str(FMUS), "-p", "plant.m[3]=2"],
+                          capsys)
+    assert status == 2 and "has no parameter 'm[3]'" in err
