@@ -25,7 +25,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from cosim.commands.run import add_arm_options, positive_seconds
+from cosim.commands.robot import add_arm_options
+from cosim.commands.run import positive_seconds
 from cosim.registry import CONTROLLERS, PLANT
 
 
@@ -38,7 +39,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              "--urdf one of the arm's designs, ARNNServoController by default)")
     parser.add_argument("--fmu-dir", type=Path, default=Path("build") / "fmus",
                         help="where the FMUs are, or are built if missing (default: %(default)s)")
-    add_arm_options(parser, "couple")
+    add_arm_options(parser, "couple the plant and a controller of")
     parser.add_argument("--h", type=positive_seconds, default=None,
                         help="communication step in s, written as the OSP fixed-step annotation "
                              "(default: 1e-05; the paper's gains need about 1e-5 s in Jacobi order; with "

@@ -1,20 +1,58 @@
-"""The robot scenario's commands' shared part: build its FMUs, check its cost, run and judge it.
+"""The robot arms' commands' shared part: their options, and the robot scenario's FMUs, cost, runs and verdicts.
 
-``arnn-cosim run``, ``sweep`` and ``export-ssp`` with ``--robot NAME`` or ``--urdf FILE``
-(:mod:`cosim.experiments.robot_scenario` holds the scenario as data).  Each run is judged by
-:func:`cosim.studies.verdict.judge`, the project's one meaning of "stable", at the loop's actuator
-limits (the URDF's effort limits) and after its reference blend-in.
+``arnn-cosim build``, ``run``, ``sweep``, ``export-ssp`` and ``verify`` take ``--robot NAME`` or
+``--urdf FILE`` (:func:`add_arm_options`; :mod:`cosim.experiments.robot_scenario` holds the
+scenario as data).  Each run is judged by :func:`cosim.studies.verdict.judge`, the project's one
+meaning of "stable", at the loop's actuator limits (the URDF's effort limits) and after its
+reference blend-in.  Importing this module imports nothing heavy (the commands' ``configure``
+uses it).
 """
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from cosim.experiments.scenarios import Scenario
+if TYPE_CHECKING:  # annotations only: the commands' --help imports this module
+    from cosim.experiments.scenarios import Scenario
+
+#: The names ``--robot`` takes, as its help lists them (by hand, so that ``--help`` imports no
+#: URDF reader; the command-line tests hold it equal to :func:`plant.robot_names`).
+ROBOT_NAMES = "ur5, ur10, panda, xarm7 or kinova"
 
 
-def build(model_specs, folder: Path, log=print) -> dict[str, Path]:
-    """Build (or reuse, by spec hash) ``model_specs`` into ``folder``; model identifier -> FMU path."""
+def add_arm_options(parser: argparse.ArgumentParser, purpose: str, repeatable: bool = False) -> None:
+    """Add ``--robot NAME`` and ``--urdf FILE``: the arm a command works on instead of the paper's 3-link arm.
+
+    Parameters
+    ----------
+    parser
+        The command's parser.
+    purpose
+        What the command does with the arm, completing "<purpose> a named arm" in the help
+        (``"run the robot scenario on"``, ``"build the FMUs of"``).
+    repeatable
+        ``False``: at most one of the two, one arm, as ``args.robot`` / ``args.urdf`` (``None``
+        when not given).  ``True``: each repeatable and both allowed, every arm, as the lists
+        ``args.robots`` / ``args.urdfs`` (``None`` when not given).
+    """
+    more = "; repeatable" if repeatable else ""
+    group = parser if repeatable else parser.add_mutually_exclusive_group()
+    kind = {"action": "append", "default": None} if repeatable else {"default": None}
+    group.add_argument("--robot", metavar="NAME", dest="robots" if repeatable else "robot", **kind,
+                       help=f"{purpose} a named arm: {ROBOT_NAMES} (the URDF files of example-robot-data){more}")
+    group.add_argument("--urdf", type=Path, metavar="FILE", dest="urdfs" if repeatable else "urdf", **kind,
+                       help=f"{purpose} the arm of this URDF file (its tool frame: the child link of its "
+                            f"last joint){more}")
+
+
+def build(model_specs, folder: Path, log=print, force: bool = False,
+          keep_sources: Path | None = None) -> dict[str, Path]:
+    """Build (or reuse, by spec hash) ``model_specs`` into ``folder``; model identifier -> FMU path.
+
+    ``force`` rebuilds FMUs whose spec hash is already there; ``keep_sources`` also keeps each
+    FMU's generated sources and binary in ``keep_sources/<identifier>/``."""
     import time
 
     from cosim.commands.fmu_folder import check_fmu_folder
@@ -23,7 +61,9 @@ def build(model_specs, folder: Path, log=print) -> dict[str, Path]:
     check_fmu_folder(folder, list(model_specs))
     t0 = time.perf_counter()
     log(f"building the arm's FMUs (cached by spec hash) into {folder}/ ...", flush=True)
-    out = {ident: Path(build_fmu(spec, folder)) for ident, spec in model_specs.items()}
+    out = {ident: Path(build_fmu(spec, folder, force=force,
+                                 build_dir=None if keep_sources is None else keep_sources / ident))
+           for ident, spec in model_specs.items()}
     log(f"  {', '.join(p.name for p in out.values())} ready in {time.perf_counter() - t0:.1f} s", flush=True)
     return out
 

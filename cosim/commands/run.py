@@ -49,6 +49,7 @@ import sys
 from pathlib import Path
 
 from cosim.commands.budget import MAX_INTERNAL_STEPS, count
+from cosim.commands.robot import add_arm_options
 
 
 def positive_seconds(text: str) -> float:
@@ -62,16 +63,6 @@ def positive_seconds(text: str) -> float:
     return x
 
 
-def add_arm_options(parser: argparse.ArgumentParser, command: str) -> None:
-    """``--robot NAME`` / ``--urdf FILE``, one of them: the arm instead of the paper's 3-link arm."""
-    arm = parser.add_mutually_exclusive_group()
-    arm.add_argument("--robot", default=None, metavar="NAME",
-                     help=f"{command} the robot scenario on a named arm: ur5, ur10, panda, xarm7 or kinova "
-                          "(the URDF files of example-robot-data)")
-    arm.add_argument("--urdf", type=Path, default=None, metavar="FILE",
-                     help=f"{command} the robot scenario on the arm of this URDF file")
-
-
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the ``run`` arguments (no heavy imports here)."""
     parser.add_argument("--experiment", type=Path, default=None, metavar="FILE",
@@ -79,7 +70,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              "[parameters]); options given here win over it")
     parser.add_argument("--scenarios", nargs="+", default=None, metavar="NAME",
                         help="scenarios to run (default: all: fig4 fig5 baselines payload mismatch servo)")
-    add_arm_options(parser, "run")
+    add_arm_options(parser, "run the robot scenario on")
     parser.add_argument("--controllers", nargs="+", default=None, metavar="NAME",
                         help="with --robot or --urdf: the controllers to run (default: all three: arnn-servo "
                              "pd-servo backstepping-servo)")

@@ -46,7 +46,8 @@ from pathlib import Path
 
 from cosim.commands.budget import MAX_INTERNAL_STEPS, count
 
-from cosim.commands.run import add_arm_options, positive_seconds
+from cosim.commands.robot import add_arm_options
+from cosim.commands.run import positive_seconds
 from cosim.registry import CONTROLLERS, PLANT
 
 #: ``--controllers`` names of a robot arm's study (``--robot``, ``--urdf``): the designs of
@@ -134,7 +135,7 @@ class LogRange(argparse.Action):
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the ``sweep`` arguments (no heavy imports here)."""
-    add_arm_options(parser, "sweep")
+    add_arm_options(parser, "sweep the robot scenario on")
     parser.add_argument("--controllers", nargs="+", choices=sorted({*LOOP_KEYS, *ROBOT_CONTROLLERS}), default=None,
                         help="controllers to study (default: all four with the disturbance, and arnn-servo, "
                              "the ARNN's servo-rate design for 1 ms; with --robot or --urdf: "

@@ -17,6 +17,8 @@ import json
 import math
 import sys
 
+from cosim.commands.robot import add_arm_options
+
 #: name on the command line -> (what it is, expected Property 2 verdict)
 MODELS: dict[str, tuple[str, str]] = {
     "tip": ("paper arm, point masses at the link tips (default link model)", "PROVEN"),
@@ -67,10 +69,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     """Add the ``verify`` options (no heavy imports here)."""
     parser.add_argument("--model", action="append", choices=sorted(MODELS), dest="models",
                         help="model to check (repeatable; default: all of " + ", ".join(MODELS) + ")")
-    parser.add_argument("--robot", action="append", dest="robots", metavar="NAME",
-                        help="a named robot arm to check (repeatable): one of ur5, ur10, panda, xarm7, kinova")
-    parser.add_argument("--urdf", action="append", dest="urdfs", metavar="FILE",
-                        help="a URDF file to check (repeatable); its tool link is the child of the last joint")
+    add_arm_options(parser, "check", repeatable=True)
     parser.add_argument("--samples", type=_samples, default=2000,
                         help=f"workspace samples for Properties 1 and 3, 1 to {MAX_SAMPLES} (default 2000)")
     parser.add_argument("-K", type=_samples, default=1000, dest="K",
