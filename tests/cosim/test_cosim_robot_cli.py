@@ -1,5 +1,5 @@
-"""The robot scenario through the command line: ``run``, ``sweep`` and ``export-ssp`` with
-``--urdf FILE`` (a two-link arm written here) and ``--robot NAME``, and their errors.
+"""The robot scenario through the command line: ``build``, ``run``, ``sweep`` and ``export-ssp``
+with ``--urdf FILE`` (a two-link arm written here) and ``--robot NAME``, and their errors.
 
 The runs are short (0.5-1 s at 1 ms) on a two-joint arm, so its FMUs build in about 40 s once
 (the servo ARNN's RK4 step most of it) into ``build/test-fmus/robot-cli`` and are reused by spec
@@ -94,23 +94,50 @@ def test_export_ssp_urdf_couples_every_joint(arm, tmp_path, capsys):
     assert "0.001" in ssd or "1e-3" in ssd or "1000000" in ssd
 
 
+@pytest.mark.slow
+def test_build_urdf_builds_the_fmus_run_reuses(arm, tmp_path, capsys):
+    """``build --urdf``: the arm's plant and its three controller designs into ``<out>/<arm>/``,
+    one line each; ``run --urdf`` on the same folder then rebuilds none of them (same files,
+    untouched), and a second ``build`` reuses them too."""
+    status, text, err = _run(["build", "--urdf", str(arm), "--out", str(FMUS)], capsys)
+    assert status == 0, err
+    folder = FMUS / "sample"
+    names = {"ManipulatorPlant_sample", "ARNNServoController", "PDServoController", "BacksteppingServoController"}
+    printed = dict(line.split()[:2] for line in text.splitlines() if line.split()[:1] and line.split()[0] in names)
+    assert printed == {n: str(folder / f"{n}.fmu") for n in names}
+    stamps = {n: (folder / f"{n}.fmu").stat().st_mtime_ns for n in names}
+    status, _, err = _run(["run", "--urdf", str(arm), "--t-stop", "0.05", "--out", str(tmp_path / "res"),
+                           "--fmu-dir", str(FMUS), "--no-progress", "--no-figures"], capsys)
+    assert status == 0, err
+    assert set(json.loads((tmp_path / "res" / "verdicts.json").read_text())) == {
+        "arnn_servo", "pd_servo", "backstepping_servo"}
+    status, _, err = _run(["build", "--urdf", str(arm), "--out", str(FMUS)], capsys)
+    assert status == 0, err
+    assert {n: (folder / f"{n}.fmu").stat().st_mtime_ns for n in names} == stamps
+
+
 def _negative_mass(t: Path) -> str:
     text = robot(link("base", inertial(5.0, "0 0 0", 0.1, 0.1, 0.1)), link("upper", inertial(-1.0)),
                  joint("shoulder", "base", "upper"))
     return str(write(t, text, "negative.urdf"))
 
 
+#: The commands that take an arm, with the --out each writes (a folder, or the .ssp file).
+ARM_COMMANDS = {"build": "o", "run": "o", "sweep": "o", "export-ssp": "o.ssp"}
+#: (id, the arm's options (tmp_path) -> argv, text the one line must hold): refused by every
+#: command of ARM_COMMANDS, status 2, before anything is built or written
+ARM_ERRORS = [
+    ("unknown robot", lambda t: ["--robot", "ur6"], "ur5, ur10, panda"),
+    ("missing URDF", lambda t: ["--urdf", str(t / "none.urdf")], "no such file"),
+    ("URDF not XML", lambda t: ["--urdf", str(write(t, "<robot name='x'><link", "bad.urdf"))], "not well-formed XML"),
+    ("URDF not a robot", lambda t: ["--urdf", str(write(t, "<sdf/>", "x.urdf"))], "not <robot>"),
+    ("negative mass", lambda t: ["--urdf", _negative_mass(t)], "upper"),
+    ("both arms", lambda t: ["--robot", "ur5", "--urdf", "a.urdf"], "not allowed with argument"),
+]
 # (id, argv builder(tmp_path) -> argv, exit status, text the one line must hold); nothing is built
-CASES = [
-    ("unknown robot", lambda t: ["run", "--robot", "ur6", "--out", str(t / "o")], 2, "ur5, ur10, panda"),
+CASES = [(f"{command} {name}", lambda t, c=command, o=out, arm=arm: [c, *arm(t), "--out", str(t / o)], 2, text)
+         for command, out in ARM_COMMANDS.items() for name, arm, text in ARM_ERRORS] + [
     ("unknown robot names --urdf", lambda t: ["sweep", "--robot", "ur6", "--out", str(t / "o")], 2, "--urdf FILE"),
-    ("missing URDF", lambda t: ["run", "--urdf", str(t / "none.urdf"), "--out", str(t / "o")], 2, "no such file"),
-    ("URDF not XML", lambda t: ["run", "--urdf", str(write(t, "<robot name='x'><link", "bad.urdf")),
-                                "--out", str(t / "o")], 2, "not well-formed XML"),
-    ("URDF not a robot", lambda t: ["export-ssp", "--urdf", str(write(t, "<sdf/>", "x.urdf")),
-                                    "--out", str(t / "x.ssp")], 2, "not <robot>"),
-    ("negative mass", lambda t: ["run", "--urdf", _negative_mass(t), "--out", str(t / "o")], 2, "upper"),
-    ("both arms", lambda t: ["run", "--robot", "ur5", "--urdf", "a.urdf"], 2, "not allowed with argument"),
     ("robot with paper scenarios", lambda t: ["run", "--robot", "ur5", "--scenarios", "fig4", "--out", str(t / "o")],
      2, "only for the paper's 3-link arm"),
     ("robot controllers without a robot", lambda t: ["run", "--controllers", "pd-servo", "--out", str(t / "o")],
@@ -119,8 +146,10 @@ CASES = [
      2, "arnn-servo, pd-servo, backstepping-servo"),
     ("sweep robot design on the paper arm", lambda t: ["sweep", "--controllers", "pd-servo", "--out", str(t / "o")],
      2, "designed for a robot arm"),
+    ("build robot as FMI 3.0", lambda t: ["build", "--robot", "ur5", "--fmi-version", "3", "--out", str(t / "o")],
+     2, "leave out --fmi-version 3"),
     ("SSP paper controller on a robot", lambda t: ["export-ssp", "--robot", "ur5", "--controller", "PDController",
-                                                   "--out", str(t / "x.ssp")], 2, "PDServoController"),
+                                                   "--out", str(t / "o.ssp")], 2, "PDServoController"),
 ]
 
 
@@ -133,7 +162,7 @@ def test_robot_misuse_is_one_line_before_any_work(argv, status, text, tmp_path, 
     assert got == status
     assert text in err, err
     assert len([line for line in err.splitlines() if line.startswith("arnn-cosim")]) == 1
-    assert not (tmp_path / "o").exists()
+    assert not (tmp_path / "o").exists() and not (tmp_path / "o.ssp").exists()
 
 
 class _nothing:
@@ -144,7 +173,7 @@ class _nothing:
         return False
 
 
-@pytest.mark.parametrize("command", ["run", "sweep", "export-ssp"])
+@pytest.mark.parametrize("command", ["build", "run", "sweep", "export-ssp", "verify"])
 def test_the_help_names_every_robot_the_plant_knows(command):
     """``--robot``'s help lists its names by hand (the help imports nothing heavy): each of
     :func:`plant.robot_names`."""
