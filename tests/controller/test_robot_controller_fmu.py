@@ -1,14 +1,18 @@
 """The controller FMUs of the UR5 (6 joints) and the Panda (7): built from the arm's data, clean
 under ``fmpy validate``, equal to the numpy references, and the closed loop of the robot scenario.
 
-Built once per arm into ``build/test-fmus/robots/<arm>`` (cached by spec hash; ``build/`` is not
-in git): the plant, the ARNN's servo design (``ARNNServoController``, 438 / 581 states), PD and
-the exact-model backstepping re-tuned for 1 ms, and the paper's ARNN law (``ARNNController``)
-at the arm's size.  On the shared 2-core machine the first build took about 8 minutes, most of it
-gcc (and the mingw cross build) on the servo ARNN's four-stage RK4 step: 2.5-3.5 minutes per arm;
-the paper's ARNN, whose weights step in closed form, 16 and 45 s.  The RBFNN of 6 and 7 joints
-(1,590 and 2,555 weights) is tested symbolically only (``test_robot_controllers.py``), to spare
-its 3 + 4.5 minutes of build.
+Built once per arm into ``build/test-fmus/<arm>`` (cached by spec hash; ``build/`` is not in
+git), the folder :func:`cosim.experiments.robot_scenario.fmu_folder` gives in the tests' FMU
+cache, where the gallery's UR5 example (its FMUs in ``<ARNN_COSIM_FMU_DIR>/ur5/``,
+``build/test-fmus/ur5`` under ``tests/test_docs.py``) builds the same plant and servo designs:
+one build serves both.  The plant, the ARNN's servo design (``ARNNServoController``, 438 / 581
+states), PD and the exact-model backstepping re-tuned for 1 ms, and the paper's ARNN law
+(``ARNNController``) at the arm's size.  On the shared 2-core machine the first build took about
+8 minutes, most of it gcc (and the mingw cross build) on the servo ARNN's four-stage RK4 step:
+2.5-3.5 minutes per arm; the paper's ARNN, whose weights step in closed form, 16 and 45 s.  The
+RBFNN of 6 and 7 joints (1,590 and 2,555 weights) is tested symbolically here
+(``test_robot_controllers.py``), to spare its 3 + 4.5 minutes of build; the UR5's alone as an FMU
+in ``test_robot_rbfnn_fmu.py``.
 """
 
 from __future__ import annotations
@@ -23,10 +27,9 @@ import fmpy
 import fmpy.validation
 
 from controller.reference import arnn_reference, backstepping_reference, pd_reference, rk4_held
-from tests.shared_fmus import set_by_type
+from tests.shared_fmus import FMU_CACHE as CACHE, set_by_type
 
 ROOT = Path(__file__).resolve().parents[2]
-CACHE = ROOT / "build" / "test-fmus" / "robots"
 ROBOTS = ("ur5", "panda")
 SERVO = ("ARNNServoController", "PDServoController", "BacksteppingServoController")
 pytestmark = pytest.mark.slow
@@ -40,6 +43,7 @@ def robot_fmus():
 
     from controller.fmu_spec import arnn_spec
     from controller.robot_tracking import tracking_scenario
+    from cosim.experiments.robot_scenario import fmu_folder
 
     built: dict[str, tuple] = {}
 
@@ -52,7 +56,7 @@ def robot_fmus():
             sc = tracking_scenario(chain)
             specs = sc.specs()
             specs["ARNNController"] = arnn_spec(arm=sc.chain)
-            built[name] = (sc, {role: Path(build_fmu(spec, CACHE / name)) for role, spec in specs.items()})
+            built[name] = (sc, {role: Path(build_fmu(spec, fmu_folder(CACHE, chain))) for role, spec in specs.items()})
         return built[name]
 
     return get

@@ -6,7 +6,8 @@ per joint, 1,590 weights, instead of the 5^6 = 15,625 nodes of the full lattice)
 inputs are scaled to the reference (``rbf_q_offset = traj_offset``, ``rbf_q_range =
 traj_amplitude``), so the lattice's centres span each joint's swing.  The gains stay the paper's
 (``L1 = 80``, ``L2 = 60``): the RBFNN has no servo design.  The FMU is built once into
-``build/test-fmus/robots/ur5`` (about 3 minutes of gcc on an unloaded 2-core machine, most of it
+``build/test-fmus/ur5``, the UR5's folder of the other robot FMU tests and of the gallery's UR5
+example, whose plant FMU it reuses (about 3 minutes of gcc on an unloaded 2-core machine, most of it
 the RK4 step of 1,590 weights) and reused by spec hash.
 """
 
@@ -21,10 +22,7 @@ import fmpy
 import fmpy.validation
 
 from controller.reference import rbfnn_reference, rk4_held
-from tests.shared_fmus import set_by_type
-
-ROOT = Path(__file__).resolve().parents[2]
-CACHE = ROOT / "build" / "test-fmus" / "robots" / "ur5"
+from tests.shared_fmus import FMU_CACHE, set_by_type
 pytestmark = pytest.mark.slow
 
 
@@ -35,6 +33,7 @@ def ur5_rbfnn():
     from controller.fmu_spec import rbfnn_spec
     from controller.parameters import ParameterSet
     from controller.robot_tracking import tracking_scenario
+    from cosim.experiments.robot_scenario import fmu_folder
     from fmu_src import build_fmu
 
     try:
@@ -44,8 +43,9 @@ def ur5_rbfnn():
     sc = tracking_scenario(chain, controllers=("PDServoController",))
     ps = ParameterSet.default("RBFNNController", sc.n).replace(
         **sc.trajectory, rbf_q_offset=sc.trajectory["traj_offset"], rbf_q_range=sc.trajectory["traj_amplitude"])
-    fmus = {"controller": Path(build_fmu(rbfnn_spec(arm=sc.chain, params=ps), CACHE)),
-            "plant": Path(build_fmu(sc.specs(("PDServoController",))["plant"], CACHE))}
+    folder = fmu_folder(FMU_CACHE, chain)
+    fmus = {"controller": Path(build_fmu(rbfnn_spec(arm=sc.chain, params=ps), folder)),
+            "plant": Path(build_fmu(sc.specs(("PDServoController",))["plant"], folder))}
     return sc, ps, fmus
 
 
