@@ -61,7 +61,8 @@ def robot_main(args: argparse.Namespace) -> int:
     chain = rs.arm_of(args.robot, args.urdf)
     sc = rs.tracking(chain, None, None, rs.controller_identifiers(None))
     folder = rs.fmu_folder(args.out, chain)
-    for ident, path in robot.build(rs.specs(sc), folder, force=args.force, keep_sources=args.keep_sources).items():
+    built = robot.build(rs.specs(sc), folder, force=args.force, keep_sources=args.keep_sources, what="--out")
+    for ident, path in built.items():
         print(f"{ident:24s} {path}")
     return 0
 

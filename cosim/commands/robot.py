@@ -47,18 +47,19 @@ def add_arm_options(parser: argparse.ArgumentParser, purpose: str, repeatable: b
                             f"last joint){more}")
 
 
-def build(model_specs, folder: Path, log=print, force: bool = False,
-          keep_sources: Path | None = None) -> dict[str, Path]:
+def build(model_specs, folder: Path, log=print, force: bool = False, keep_sources: Path | None = None,
+          what: str = "--fmu-dir") -> dict[str, Path]:
     """Build (or reuse, by spec hash) ``model_specs`` into ``folder``; model identifier -> FMU path.
 
     ``force`` rebuilds FMUs whose spec hash is already there; ``keep_sources`` also keeps each
-    FMU's generated sources and binary in ``keep_sources/<identifier>/``."""
+    FMU's generated sources and binary in ``keep_sources/<identifier>/``; ``what`` is the option
+    a refused folder is named by (:func:`cosim.commands.fmu_folder.check_fmu_folder`)."""
     import time
 
     from cosim.commands.fmu_folder import check_fmu_folder
     from fmu_src import build_fmu
 
-    check_fmu_folder(folder, list(model_specs))
+    check_fmu_folder(folder, list(model_specs), what=what)
     t0 = time.perf_counter()
     log(f"building the arm's FMUs (cached by spec hash) into {folder}/ ...", flush=True)
     out = {ident: Path(build_fmu(spec, folder, force=force,
