@@ -107,9 +107,33 @@ def manipulator_spec(
         feedthrough); states ``x[1..2n] = (q, qd)``.
     """
     model = _derived(arm)
-    n = model.n
     spatial = isinstance(model.manipulator, SerialChain)
-    parameters = model.manipulator.parameters()  # type: ignore[union-attr]
+    inputs, outputs, states, local = _variables(model, spatial)
+    ode, output, initial_state = _functions(model, spatial, model_identifier)
+    description, experiment, reason = _description(model, spatial)
+    return ModelSpec(
+        model_identifier=model_identifier,
+        description=description,
+        parameters=model.manipulator.parameters(),  # type: ignore[union-attr]
+        inputs=inputs,
+        outputs=outputs,
+        states=states,
+        ode=ode,
+        output=output,
+        initial_state=initial_state,
+        local_outputs=local,
+        default_max_internal_step=DEFAULT_MAX_INTERNAL_STEP,
+        max_internal_step_reason=reason,
+        default_step=experiment[0],
+        default_stop_time=experiment[1],
+    )
+
+
+def _variables(model: SymbolicModel, spatial: bool) -> tuple[tuple[Variable, ...], tuple[Variable, ...],
+                                                             tuple[Variable, ...], frozenset[str]]:
+    """The plant FMU's inputs ``tau``, outputs ``q, qd`` (and the local ``qdd``, ``energy``),
+    states ``x = (q, qd)``, and the names of the local outputs."""
+    n = model.n
     signals = {sg.name: sg for sg in model.manipulator.signals()}  # type: ignore[union-attr]
     inputs = tuple(
         Variable(sg.name, start=sg.start, unit=sg.unit, description=sg.description, variability="continuous")
@@ -130,7 +154,19 @@ def manipulator_spec(
         for i in range(2 * n)
     )
     local = frozenset([f"qdd[{k}]" for k in range(1, n + 1)] + ["energy"])
+    return inputs, outputs, states, local
 
+
+def _functions(model: SymbolicModel, spatial: bool,
+               model_identifier: str) -> tuple[casadi.Function, casadi.Function, casadi.Function]:
+    """The held-input ODE of eq. (1) as ``<id>_ode``, ``<id>_output`` and ``<id>_initial_state``.
+
+    .. math::
+
+        \\dot x = (\\dot q,\\; \\ddot q(t, q, \\dot q, \\tau, p)), \\quad
+        y = (q, \\dot q, \\ddot q, E), \\quad x(0) = (q_0, \\dot q_0)
+    """
+    n = model.n
     t, p = model.t, model.p
     x = casadi.vertcat(model.q, model.qd)
     u = model.tau
@@ -143,34 +179,24 @@ def manipulator_spec(
     ode = casadi.Function(f"{model_identifier}_ode", [t, x, u, p], [xdot], ["t", "x", "u", "p"], ["xdot"])
     output = casadi.Function(f"{model_identifier}_output", [t, x, u, p], [y], ["t", "x", "u", "p"], ["y"])
     initial_state = casadi.Function(f"{model_identifier}_initial_state", [p], [x0], ["p"], ["x0"])
+    return ode, output, initial_state
+
+
+def _description(model: SymbolicModel, spatial: bool) -> tuple[str, tuple[float, float], str]:
+    """The FMU's description, its DefaultExperiment ``(step, stop time)`` and the reason for its
+    internal step: those of a spatial chain or of the planar arm."""
+    n = model.n
     if spatial:
         description = (
             f"{n}-joint spatial manipulator {model.name}"
             f"{' (' + model.manipulator.source.split('/')[-1] + ')' if model.manipulator.source else ''}, "
             "eq. (1) of Vu Thi Yen (2022): M(q) qdd + C(q, qd) qd + G(q) + F(qd) + tau_d(t) = tau, M by composite "
             "rigid bodies, C qd + G by recursive Newton-Euler, qdd by L D L^T")
-        experiment, reason = SPATIAL_DEFAULT_EXPERIMENT, SPATIAL_MAX_INTERNAL_STEP_REASON
-    else:
-        description = (
-            f"{n}-link planar manipulator in a vertical plane ({model.name}), eq. (1) of Vu Thi Yen "
-            "(2022): M(q) qdd + C(q, qd) qd + G(q) + F(qd) + tau_d(t) = tau, derived from its Lagrangian")
-        experiment, reason = DEFAULT_EXPERIMENT, MAX_INTERNAL_STEP_REASON
-    return ModelSpec(
-        model_identifier=model_identifier,
-        description=description,
-        parameters=parameters,
-        inputs=inputs,
-        outputs=outputs,
-        states=states,
-        ode=ode,
-        output=output,
-        initial_state=initial_state,
-        local_outputs=local,
-        default_max_internal_step=DEFAULT_MAX_INTERNAL_STEP,
-        max_internal_step_reason=reason,
-        default_step=experiment[0],
-        default_stop_time=experiment[1],
-    )
+        return description, SPATIAL_DEFAULT_EXPERIMENT, SPATIAL_MAX_INTERNAL_STEP_REASON
+    description = (
+        f"{n}-link planar manipulator in a vertical plane ({model.name}), eq. (1) of Vu Thi Yen "
+        "(2022): M(q) qdd + C(q, qd) qd + G(q) + F(qd) + tau_d(t) = tau, derived from its Lagrangian")
+    return description, DEFAULT_EXPERIMENT, MAX_INTERNAL_STEP_REASON
 
 
 def _qdd_unit(model: SymbolicModel, k: int) -> str:

@@ -41,6 +41,7 @@ import io
 import logging
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -150,6 +151,167 @@ def _dynamics(joint) -> tuple[float, float]:
             float(d.damping) if d.damping is not None else 0.0)
 
 
+@dataclass(frozen=True)
+class _Tree:
+    """The URDF's kinematic tree, checked, with the joints ``lock`` holds fixed."""
+
+    path: Path
+    links: dict
+    by_child: dict
+    children: dict
+    root: str
+    lock: dict
+
+    @classmethod
+    def of(cls, path: Path, robot, lock: dict) -> _Tree:
+        """Check the joints (types, links, ``lock``'s names) and that they form one tree."""
+        links = {link.name: link for link in robot.links}
+        joints = {j.name: j for j in robot.joints}
+        unknown = sorted(set(lock) - set(joints))
+        if unknown:
+            raise UrdfError(f"{path}: lock names joints {unknown} that the file does not have; its joints: "
+                            f"{sorted(joints)}")
+        for j in robot.joints:
+            _check_joint(path, j, links)
+        by_child = {}
+        for j in robot.joints:
+            if j.child in by_child:
+                raise UrdfError(f"{path}: link {j.child!r} is the child of two joints ({by_child[j.child].name!r}, "
+                                f"{j.name!r}); a URDF is a tree")
+            by_child[j.child] = j
+        roots = [lk for lk in links if lk not in by_child]
+        if len(roots) != 1:
+            raise UrdfError(f"{path}: {len(roots)} root links {roots}; a URDF has exactly one (the base)")
+        children: dict[str, list] = {lk: [] for lk in links}
+        for j in robot.joints:
+            children[j.parent].append(j)
+        tree = cls(path, links, by_child, children, roots[0], lock)
+        for j in robot.joints:
+            if j.mimic is not None and tree.actuated(j):
+                raise UrdfError(
+                    f"{path}: joint {j.name!r} mimics joint {j.mimic.joint!r}; the plant has no coupled joints: "
+                    f"lock it at a position (lock={{{j.name!r}: value}}), and its leader too if that is not "
+                    "an arm joint")
+        return tree
+
+    def actuated(self, j) -> bool:
+        """Whether joint ``j`` is one of the plant's joints (actuated and not locked)."""
+        return j.type in ACTUATED and j.name not in self.lock
+
+    def path_to(self, link: str) -> list:
+        """The joints from the base to ``link``, in order."""
+        out = []
+        while link != self.root:
+            j = self.by_child[link]
+            out.append(j)
+            link = j.parent
+        return out[::-1]
+
+    def fixed_transform(self, j) -> np.ndarray:
+        """The placement of a fixed joint, or of a locked one at its lock position."""
+        T = _transform(j.origin)
+        if j.type != "fixed":  # locked
+            T = T @ _motion(j, float(self.lock[j.name]))
+        return T
+
+    def rigid_subtree(self, link: str, T_link: np.ndarray, found: list) -> None:
+        """Append ``(link, transform)`` for ``link`` and every link rigidly attached to it."""
+        found.append((link, T_link))
+        for j in self.children[link]:
+            if not self.actuated(j):
+                self.rigid_subtree(j.child, T_link @ self.fixed_transform(j), found)
+
+    def serial_path(self, robot, tool: str | None) -> tuple[str, list, list]:
+        """The tool link, the joints from the base to it, and the actuated ones among them;
+        refused when an actuated joint is off that path."""
+        path = self.path
+        all_actuated = [j for j in robot.joints if self.actuated(j)]
+        if not all_actuated:
+            raise UrdfError(f"{path}: no actuated (revolute, continuous or prismatic) joint that is not locked")
+        if tool is None:
+            # the deepest actuated joint: the one whose path from the base has the most actuated joints
+            last = max(all_actuated, key=lambda j: sum(self.actuated(x) for x in self.path_to(j.child)))
+            tool = last.child
+        if tool not in self.links:
+            raise UrdfError(f"{path}: tool link {tool!r} is not in the file; its links: {sorted(self.links)}")
+        chain_path = self.path_to(tool)
+        on_path = [j for j in chain_path if self.actuated(j)]
+        off_path = [j.name for j in all_actuated if j not in on_path]
+        if off_path:
+            raise UrdfError(
+                f"{path}: actuated joints {off_path} are not between the base {self.root!r} and the tool link "
+                f"{tool!r} (a branched tree); the plant is a serial chain: lock them (lock={{name: position, ...}}) "
+                "or choose a tool link beyond them (tool=...)")
+        if not on_path:
+            raise UrdfError(f"{path}: no actuated joint between the base {self.root!r} and the tool link {tool!r}")
+        return tool, chain_path, on_path
+
+    def placements(self, chain_path: list) -> tuple[list[np.ndarray], np.ndarray]:
+        """Each actuated joint's placement in the previous body's frame (the fixed transforms
+        between consecutive actuated joints composed), and the tool's in the last body's."""
+        placements = []
+        T = np.eye(4)
+        for j in chain_path:
+            if self.actuated(j):
+                placements.append(T @ _transform(j.origin))
+                T = np.eye(4)
+            else:
+                T = T @ self.fixed_transform(j)
+        return placements, T
+
+    def body(self, j, k: int, notes: list[str], massless: list[str]) -> Body:
+        """Body ``k``: the child link of actuated joint ``j`` merged with the links rigidly attached to it."""
+        parts: list = []
+        self.rigid_subtree(j.child, np.eye(4), parts)
+        bodies = []
+        for link_name, T_link in parts:
+            body, had = _link_body(self.links[link_name], self.path)
+            if not had:
+                massless.append(link_name)
+            bodies.append(body.moved(T_link[:3, :3], T_link[:3, 3]))
+        merged = [p[0] for p in parts]
+        if len(merged) > 1:
+            notes.append(f"body {k + 1} merges the links {merged} (fixed or locked joints)")
+        return merge_bodies("+".join(merged), bodies)
+
+
+def _check_joint(path: Path, j, links: dict) -> None:
+    """Refuse a joint of a refused or unknown type, or one naming a link the file lacks."""
+    if j.type in REFUSED:
+        raise UrdfError(
+            f"{path}: joint {j.name!r} is {j.type!r}: the plant is a fixed-base arm, it has no {j.type} "
+            "joints; remove that joint (attach its child to the world) or make it type='fixed'")
+    if j.type not in ACTUATED + ("fixed",):
+        raise UrdfError(f"{path}: joint {j.name!r} has unknown type {j.type!r}; use one of "
+                        "revolute, continuous, prismatic, fixed")
+    if j.parent not in links or j.child not in links:
+        raise UrdfError(f"{path}: joint {j.name!r} connects {j.parent!r} to {j.child!r}, but the file has no "
+                        "such link")
+
+
+def _joint(j, placement: np.ndarray, notes: list[str]) -> Joint:
+    """The :class:`plant.chain.Joint` of actuated joint ``j`` at ``placement``: its limits and friction."""
+    lim = _limits(j, notes)
+    friction, damping = _dynamics(j)
+    axis = j.axis if j.axis is not None else np.array([1.0, 0.0, 0.0])
+    return Joint(j.name, "prismatic" if j.type == "prismatic" else "revolute",
+                 rotation=placement[:3, :3], translation=placement[:3, 3], axis=tuple(axis),
+                 friction=friction, damping=damping, **lim)
+
+
+def _check_moves_mass(path: Path, joints: list[Joint], bodies: list[Body]) -> None:
+    """Refuse a joint that moves no mass at all (every body from it to the tool massless): M would be singular."""
+    beyond = 0.0
+    for k in reversed(range(len(bodies))):
+        b = bodies[k]
+        beyond += b.mass + float(np.sum(np.abs(b.inertia)))
+        if beyond == 0.0:
+            raise UrdfError(
+                f"{path}: joint {joints[k].name!r} moves no mass: the links beyond it "
+                f"({bodies[k].name}) have no <inertial> or zero mass and inertia, so M(q) would be singular; "
+                "give them their inertial data, or choose the tool link before that joint")
+
+
 def from_urdf(path: str | Path, tool: str | None = None, lock: Mapping[str, float] | None = None,
               name: str | None = None, **values: object) -> SerialChain:
     """Read a URDF file into a :class:`plant.chain.SerialChain` (module docstring).
@@ -185,135 +347,19 @@ def from_urdf(path: str | Path, tool: str | None = None, lock: Mapping[str, floa
     path = Path(path)
     robot = _load(path)
     lock = dict(lock or {})
+    tree = _Tree.of(path, robot, lock)
+    tool, chain_path, on_path = tree.serial_path(robot, tool)
+    placements, tool_T = tree.placements(chain_path)
     notes: list[str] = []
-    links = {link.name: link for link in robot.links}
-    joints = {j.name: j for j in robot.joints}
-    unknown = sorted(set(lock) - set(joints))
-    if unknown:
-        raise UrdfError(f"{path}: lock names joints {unknown} that the file does not have; its joints: "
-                        f"{sorted(joints)}")
-    for j in robot.joints:
-        if j.type in REFUSED:
-            raise UrdfError(
-                f"{path}: joint {j.name!r} is {j.type!r}: the plant is a fixed-base arm, it has no {j.type} "
-                "joints; remove that joint (attach its child to the world) or make it type='fixed'")
-        if j.type not in ACTUATED + ("fixed",):
-            raise UrdfError(f"{path}: joint {j.name!r} has unknown type {j.type!r}; use one of "
-                            "revolute, continuous, prismatic, fixed")
-        if j.parent not in links or j.child not in links:
-            raise UrdfError(f"{path}: joint {j.name!r} connects {j.parent!r} to {j.child!r}, but the file has no "
-                            "such link")
-    by_child = {}
-    for j in robot.joints:
-        if j.child in by_child:
-            raise UrdfError(f"{path}: link {j.child!r} is the child of two joints ({by_child[j.child].name!r}, "
-                            f"{j.name!r}); a URDF is a tree")
-        by_child[j.child] = j
-    roots = [lk for lk in links if lk not in by_child]
-    if len(roots) != 1:
-        raise UrdfError(f"{path}: {len(roots)} root links {roots}; a URDF has exactly one (the base)")
-    root = roots[0]
-    children: dict[str, list] = {lk: [] for lk in links}
-    for j in robot.joints:
-        children[j.parent].append(j)
-
-    def actuated(j) -> bool:
-        return j.type in ACTUATED and j.name not in lock
-
-    for j in robot.joints:
-        if j.mimic is not None and actuated(j):
-            raise UrdfError(
-                f"{path}: joint {j.name!r} mimics joint {j.mimic.joint!r}; the plant has no coupled joints: "
-                f"lock it at a position (lock={{{j.name!r}: value}}), and its leader too if that is not "
-                "an arm joint")
-
-    def path_to(link: str) -> list:
-        out = []
-        while link != root:
-            j = by_child[link]
-            out.append(j)
-            link = j.parent
-        return out[::-1]
-
-    all_actuated = [j for j in robot.joints if actuated(j)]
-    if not all_actuated:
-        raise UrdfError(f"{path}: no actuated (revolute, continuous or prismatic) joint that is not locked")
-    if tool is None:
-        # the deepest actuated joint: the one whose path from the base has the most actuated joints
-        last = max(all_actuated, key=lambda j: sum(actuated(x) for x in path_to(j.child)))
-        tool = last.child
-    if tool not in links:
-        raise UrdfError(f"{path}: tool link {tool!r} is not in the file; its links: {sorted(links)}")
-    chain_path = path_to(tool)
-    on_path = [j for j in chain_path if actuated(j)]
-    off_path = [j.name for j in all_actuated if j not in on_path]
-    if off_path:
-        raise UrdfError(
-            f"{path}: actuated joints {off_path} are not between the base {root!r} and the tool link {tool!r} "
-            "(a branched tree); the plant is a serial chain: lock them (lock={name: position, ...}) or "
-            "choose a tool link beyond them (tool=...)")
-    if not on_path:
-        raise UrdfError(f"{path}: no actuated joint between the base {root!r} and the tool link {tool!r}")
-
-    def fixed_transform(j) -> np.ndarray:
-        T = _transform(j.origin)
-        if j.type != "fixed":  # locked
-            T = T @ _motion(j, float(lock[j.name]))
-        return T
-
-    # placements: compose the fixed transforms between consecutive actuated joints
-    placements = []
-    T = np.eye(4)
-    for j in chain_path:
-        if actuated(j):
-            placements.append(T @ _transform(j.origin))
-            T = np.eye(4)
-        else:
-            T = T @ fixed_transform(j)
-    tool_T = T
-
-    def rigid_subtree(link: str, T_link: np.ndarray, found: list) -> None:
-        found.append((link, T_link))
-        for j in children[link]:
-            if not actuated(j):
-                rigid_subtree(j.child, T_link @ fixed_transform(j), found)
-
+    massless: list[str] = []
     out_joints, out_bodies = [], []
-    massless = []
     for k, (j, Tj) in enumerate(zip(on_path, placements)):
-        lim = _limits(j, notes)
-        friction, damping = _dynamics(j)
-        axis = j.axis if j.axis is not None else np.array([1.0, 0.0, 0.0])
-        out_joints.append(Joint(
-            j.name, "prismatic" if j.type == "prismatic" else "revolute",
-            rotation=Tj[:3, :3], translation=Tj[:3, 3], axis=tuple(axis), friction=friction, damping=damping,
-            **lim))
-        parts = []
-        rigid_subtree(j.child, np.eye(4), parts)
-        bodies = []
-        for link_name, T_link in parts:
-            body, had = _link_body(links[link_name], path)
-            if not had:
-                massless.append(link_name)
-            bodies.append(body.moved(T_link[:3, :3], T_link[:3, 3]))
-        merged = [p[0] for p in parts]
-        if len(merged) > 1:
-            notes.append(f"body {k + 1} merges the links {merged} (fixed or locked joints)")
-        out_bodies.append(merge_bodies("+".join(merged), bodies))
+        out_joints.append(_joint(j, Tj, notes))
+        out_bodies.append(tree.body(j, k, notes, massless))
     if massless:
         notes.append(f"links without <inertial>, read as massless: {massless}")
     for locked, value in lock.items():
         notes.append(f"joint {locked!r} locked at {value:g}")
-    # a joint that moves no mass at all (every body from it to the tool massless) makes M singular
-    beyond = 0.0
-    for k in reversed(range(len(out_bodies))):
-        b = out_bodies[k]
-        beyond += b.mass + float(np.sum(np.abs(b.inertia)))
-        if beyond == 0.0:
-            raise UrdfError(
-                f"{path}: joint {out_joints[k].name!r} moves no mass: the links beyond it "
-                f"({out_bodies[k].name}) have no <inertial> or zero mass and inertia, so M(q) would be singular; "
-                "give them their inertial data, or choose the tool link before that joint")
-    chain_values = dict(values)
+    _check_moves_mass(path, out_joints, out_bodies)
     return SerialChain(out_joints, out_bodies, tool=Frame(tool, tool_T[:3, :3], tool_T[:3, 3]),
-                       name=name or robot.name or path.stem, source=str(path), notes=notes, **chain_values)
+                       name=name or robot.name or path.stem, source=str(path), notes=notes, **values)
