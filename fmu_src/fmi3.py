@@ -49,7 +49,7 @@ import numpy as np
 from fmu_src import codegen
 from fmu_src.codegen import Generated
 from fmu_src.errors import SpecError
-from fmu_src.model_description import LOG_CATEGORIES, _unit_definitions, type_definitions
+from fmu_src.model_description import declaration_lines, opening_lines
 from fmu_src.spec import ModelSpec
 from fmu_src.variables import FmuVariable
 
@@ -234,13 +234,12 @@ def _variable(a: Fmi3Array, arrays_by_first: dict[int, Fmi3Array], n: int) -> st
     return "\n".join([f"    <{tag} {' '.join(attrs)}>", *dims, f"    </{tag}>"])
 
 
-def model_description_xml(spec: ModelSpec, table: tuple[FmuVariable, ...], generated: Generated,
-                          token: str, generation_tool: str, generation_date: str) -> str:
-    """The text of an FMI 3.0 ``modelDescription.xml``."""
-    n = n_joints(spec)
-    arrays = fmi3_arrays(table)
+def _structure(table: tuple[FmuVariable, ...], arrays: tuple[Fmi3Array, ...],
+               generated: Generated) -> tuple[list[tuple[str, int, set[int]]], list[tuple[int, set[int]]]]:
+    """The ``<ModelStructure>`` entries: ``(tag, vr, dependencies)`` of the outputs and the state
+    derivatives, and ``(vr, dependencies)`` of the initial unknowns, per array, from the sparsity
+    patterns of ``g``, ``f`` and ``x0`` (an array depends on every array one of its rows depends on)."""
     of_row = {r.vr: a for a in arrays for r in a.rows}
-    by_first = {a.first: a for a in arrays}
 
     def deps(pattern: np.ndarray, rows: list[int], cols: list[FmuVariable]) -> set[int]:
         return {of_row[cols[j].vr].vr for i in rows for j in np.flatnonzero(pattern[i])}
@@ -262,12 +261,11 @@ def model_description_xml(spec: ModelSpec, table: tuple[FmuVariable, ...], gener
             init.append((a.vr, deps(generated.init_f_up, idx, up)))
         elif a.kind == "state":
             init.append((a.vr, deps(generated.init_x_up, idx, up)))
+    return structure, init
 
-    def unknown(tag: str, vr: int, d: set[int]) -> str:
-        return f'    <{tag} valueReference="{vr}" dependencies="{" ".join(map(str, sorted(d)))}"/>'
 
-    units = sorted({row.variable.unit for row in table if row.variable.unit})
-    mid = spec.model_identifier
+def _interface_lines(mid: str, generated: Generated) -> list[str]:
+    """``<ModelExchange>`` (a model with states) and ``<CoSimulation>`` with their capability flags."""
     common = ['    needsExecutionTool="false"',
               '    canBeInstantiatedOnlyOncePerProcess="false"',
               '    canGetAndSetFMUState="true"',
@@ -275,22 +273,12 @@ def model_description_xml(spec: ModelSpec, table: tuple[FmuVariable, ...], gener
               '    providesDirectionalDerivatives="true"',
               '    providesAdjointDerivatives="true"',
               '    providesPerElementDependencies="false"']
-    parts = [
-        '<?xml version="1.0" encoding="UTF-8"?>',
-        "<fmiModelDescription",
-        '  fmiVersion="3.0"',
-        f"  modelName={quoteattr(mid)}",
-        f"  instantiationToken={quoteattr(token)}",
-        f"  description={quoteattr(spec.description)}",
-        f"  generationTool={quoteattr(generation_tool)}",
-        f"  generationDateAndTime={quoteattr(generation_date)}",
-        '  variableNamingConvention="structured">',
-    ]
+    lines = []
     if generated.model_exchange:
-        parts += ["  <ModelExchange", f"    modelIdentifier={quoteattr(mid)}", *common,
+        lines += ["  <ModelExchange", f"    modelIdentifier={quoteattr(mid)}", *common,
                   '    needsCompletedIntegratorStep="false"',
                   '    providesEvaluateDiscreteStates="false"/>']
-    parts += [
+    lines += [
         "  <CoSimulation",
         f"    modelIdentifier={quoteattr(mid)}",
         *common,
@@ -302,27 +290,44 @@ def model_description_xml(spec: ModelSpec, table: tuple[FmuVariable, ...], gener
         '    hasEventMode="false"',
         '    providesEvaluateDiscreteStates="false"/>',
     ]
-    if units:
-        parts.append(_unit_definitions(units))
-    parts += type_definitions(table, fmi_version=3)
-    parts.append("  <LogCategories>")
-    parts += [f"    <Category name={quoteattr(c)} description={quoteattr(d.replace('fmi2', 'fmi3'))}/>"
-              for c, d in LOG_CATEGORIES]
-    parts.append("  </LogCategories>")
-    parts.append(f'  <DefaultExperiment startTime="0.0" stopTime="{spec.default_stop_time!r}" '
-                 f'stepSize="{spec.default_step!r}"/>')
-    parts.append("  <ModelVariables>")
+    return lines
+
+
+def _variable_lines(arrays: tuple[Fmi3Array, ...], generated: Generated, n: int | None) -> list[str]:
+    """The elements of ``<ModelVariables>``: the structural parameter ``n`` (an arm's FMU), the
+    independent variable ``time``, the arrays, and ``event_indicator`` (switching points)."""
+    by_first = {a.first: a for a in arrays}
+    lines = []
     if n is not None:
-        parts.append(f'    <UInt64 name="{N_NAME}" valueReference="{N_VR}" description="number of joints '
+        lines.append(f'    <UInt64 name="{N_NAME}" valueReference="{N_VR}" description="number of joints '
                      f'of the arm (the length of q, qd, tau); fixed at build time: the binary accepts '
                      f'only {n}" causality="structuralParameter" variability="fixed" start="{n}"/>')
-    parts.append(f'    <Float64 name="time" valueReference="{time_vr(arrays)}" description="simulation '
+    lines.append(f'    <Float64 name="time" valueReference="{time_vr(arrays)}" description="simulation '
                  'time" causality="independent" variability="continuous" unit="s"/>')
-    parts += [_variable(a, by_first, n) for a in arrays]
+    lines += [_variable(a, by_first, n) for a in arrays]
     if generated.n_z > 0:
-        parts += [f'    <Float64 name="{INDICATOR_NAME}" valueReference="{time_vr(arrays) + 1}" description='
+        lines += [f'    <Float64 name="{INDICATOR_NAME}" valueReference="{time_vr(arrays) + 1}" description='
                   f'"{INDICATOR_DESCRIPTION}" causality="local" variability="continuous">',
                   f'      <Dimension start="{generated.n_z}"/>', "    </Float64>"]
+    return lines
+
+
+def model_description_xml(spec: ModelSpec, table: tuple[FmuVariable, ...], generated: Generated,
+                          token: str, generation_tool: str, generation_date: str) -> str:
+    """The text of an FMI 3.0 ``modelDescription.xml`` (module docstring)."""
+    n = n_joints(spec)
+    arrays = fmi3_arrays(table)
+    structure, init = _structure(table, arrays, generated)
+
+    def unknown(tag: str, vr: int, d: set[int]) -> str:
+        return f'    <{tag} valueReference="{vr}" dependencies="{" ".join(map(str, sorted(d)))}"/>'
+
+    parts = opening_lines(spec, "3.0", f"instantiationToken={quoteattr(token)}", generation_tool,
+                          generation_date)
+    parts += _interface_lines(spec.model_identifier, generated)
+    parts += declaration_lines(spec, table, 3)
+    parts.append("  <ModelVariables>")
+    parts += _variable_lines(arrays, generated, n)
     parts.append("  </ModelVariables>")
     parts.append("  <ModelStructure>")
     parts += [unknown(tag, vr, d) for tag, vr, d in structure if tag == "Output"]

@@ -182,19 +182,48 @@ def _unknown(index: int, deps: list[int]) -> str:
     return f'      <Unknown index="{index}" dependencies="{" ".join(str(d) for d in sorted(deps))}"/>'
 
 
-def model_description_xml(spec: ModelSpec, table: tuple[FmuVariable, ...], generated: Generated,
-                          guid: str, generation_tool: str, source_files: list[str],
-                          generation_date: str) -> str:
-    """The text of ``modelDescription.xml``."""
-    index_of = {row.vr: row.vr + 1 for row in table}
+def opening_lines(spec: ModelSpec, fmi_version: str, identity: str, generation_tool: str,
+                  generation_date: str, *extra: str) -> list[str]:
+    """The XML declaration and the ``<fmiModelDescription ...>`` start tag, FMI 2.0 or 3.0.
+
+    ``identity`` is the ``guid=`` (2.0) or ``instantiationToken=`` (3.0) attribute; ``extra``
+    attributes follow ``variableNamingConvention``."""
+    attrs = [f'fmiVersion="{fmi_version}"', f"modelName={quoteattr(spec.model_identifier)}", identity,
+             f"description={quoteattr(spec.description)}", f"generationTool={quoteattr(generation_tool)}",
+             f"generationDateAndTime={quoteattr(generation_date)}", 'variableNamingConvention="structured"',
+             *extra]
+    return ['<?xml version="1.0" encoding="UTF-8"?>', "<fmiModelDescription",
+            *[f"  {a}" for a in attrs[:-1]], f"  {attrs[-1]}>"]
+
+
+def declaration_lines(spec: ModelSpec, table: tuple[FmuVariable, ...], fmi_version: int) -> list[str]:
+    """``<UnitDefinitions>`` (when a variable has a unit), ``<TypeDefinitions>`` (when one has an
+    Enumeration type), ``<LogCategories>`` and ``<DefaultExperiment>``: the elements between the
+    interfaces and ``<ModelVariables>``, the same in FMI 2.0 and 3.0 but for the function names
+    the log categories mention."""
+    units = sorted({row.variable.unit for row in table if row.variable.unit})
+    lines = [_unit_definitions(units)] if units else []
+    lines += type_definitions(table, fmi_version=fmi_version)
+    lines.append("  <LogCategories>")
+    lines += [f"    <Category name={quoteattr(n)} "
+              f"description={quoteattr(d if fmi_version == 2 else d.replace('fmi2', 'fmi3'))}/>"
+              for n, d in LOG_CATEGORIES]
+    lines.append("  </LogCategories>")
+    lines.append(f'  <DefaultExperiment startTime="0.0" stopTime="{spec.default_stop_time!r}" '
+                 f'stepSize="{spec.default_step!r}"/>')
+    return lines
+
+
+def _structure(table: tuple[FmuVariable, ...], generated: Generated,
+               index_of: dict[int, int]) -> tuple[list[str], list[str], list[str]]:
+    """The ``<Unknown>`` lines of ``Outputs``, ``Derivatives`` and ``InitialUnknowns``, their
+    dependencies from the sparsity patterns of ``g``, ``f`` and ``x0`` (module docstring)."""
     by_kind: dict[str, list[FmuVariable]] = {}
     for row in table:
         by_kind.setdefault(row.kind, []).append(row)
     inputs = by_kind.get("input", [])
     params = by_kind.get("parameter", [])
     states = by_kind.get("state", [])
-    outputs = by_kind.get("output", [])
-    derivs = by_kind.get("derivative", [])
     up_index = [index_of[r.vr] for r in inputs] + [index_of[r.vr] for r in params]
 
     def deps(pattern: np.ndarray, row: int, cols: list[int]) -> list[int]:
@@ -203,41 +232,32 @@ def model_description_xml(spec: ModelSpec, table: tuple[FmuVariable, ...], gener
     x_idx = [index_of[r.vr] for r in states]
     u_idx = [index_of[r.vr] for r in inputs]
     out_lines, der_lines, init = [], [], []
-    for r in outputs:
+    for r in by_kind.get("output", []):
         if r.causality == "output":
             d = deps(generated.dgdx, r.index, x_idx) + deps(generated.dgdu, r.index, u_idx)
             out_lines.append(_unknown(index_of[r.vr], d))
             init.append((index_of[r.vr], deps(generated.init_g_up, r.index, up_index)))
-    for r in derivs:
+    for r in by_kind.get("derivative", []):
         d = deps(generated.dfdx, r.index, x_idx) + deps(generated.dfdu, r.index, u_idx)
         der_lines.append(_unknown(index_of[r.vr], d))
         init.append((index_of[r.vr], deps(generated.init_f_up, r.index, up_index)))
     for r in states:
         init.append((index_of[r.vr], deps(generated.init_x_up, r.index, up_index)))
-    init_lines = [_unknown(i, d) for i, d in sorted(init)]
+    return out_lines, der_lines, [_unknown(i, d) for i, d in sorted(init)]
 
-    units = sorted({row.variable.unit for row in table if row.variable.unit})
-    mid = spec.model_identifier
-    parts = [
-        '<?xml version="1.0" encoding="UTF-8"?>',
-        "<fmiModelDescription",
-        '  fmiVersion="2.0"',
-        f"  modelName={quoteattr(mid)}",
-        f"  guid={quoteattr(guid)}",
-        f"  description={quoteattr(spec.description)}",
-        f"  generationTool={quoteattr(generation_tool)}",
-        f"  generationDateAndTime={quoteattr(generation_date)}",
-        '  variableNamingConvention="structured"',
-        f'  numberOfEventIndicators="{generated.n_z}">',
-    ]
+
+def _interface_lines(mid: str, generated: Generated, source_files: list[str]) -> list[str]:
+    """``<ModelExchange>`` (a model with states) and ``<CoSimulation>``: the capability flags and
+    the compilation units."""
     files = ["    <SourceFiles>", *[f"      <File name={quoteattr(f)}/>" for f in source_files],
              "    </SourceFiles>"]
+    lines = []
     if generated.model_exchange:
-        parts += ["  <ModelExchange", f"    modelIdentifier={quoteattr(mid)}",
+        lines += ["  <ModelExchange", f"    modelIdentifier={quoteattr(mid)}",
                   '    completedIntegratorStepNotNeeded="true"',
                   *[f"    {flag}" for flag in _COMMON_FLAGS[:-1]], f"    {_COMMON_FLAGS[-1]}>",
                   *files, "  </ModelExchange>"]
-    parts += [
+    lines += [
         "  <CoSimulation",
         f"    modelIdentifier={quoteattr(mid)}",
         '    canHandleVariableCommunicationStepSize="true"',
@@ -249,15 +269,19 @@ def model_description_xml(spec: ModelSpec, table: tuple[FmuVariable, ...], gener
         *files,
         "  </CoSimulation>",
     ]
-    if units:
-        parts.append(_unit_definitions(units))
-    parts += type_definitions(table)
-    parts.append("  <LogCategories>")
-    parts += [f"    <Category name={quoteattr(n)} description={quoteattr(d)}/>"
-              for n, d in LOG_CATEGORIES]
-    parts.append("  </LogCategories>")
-    parts.append(f'  <DefaultExperiment startTime="0.0" stopTime="{spec.default_stop_time!r}" '
-                 f'stepSize="{spec.default_step!r}"/>')
+    return lines
+
+
+def model_description_xml(spec: ModelSpec, table: tuple[FmuVariable, ...], generated: Generated,
+                          guid: str, generation_tool: str, source_files: list[str],
+                          generation_date: str) -> str:
+    """The text of ``modelDescription.xml`` (FMI 2.0; module docstring)."""
+    index_of = {row.vr: row.vr + 1 for row in table}
+    out_lines, der_lines, init_lines = _structure(table, generated, index_of)
+    parts = opening_lines(spec, "2.0", f"guid={quoteattr(guid)}", generation_tool, generation_date,
+                          f'numberOfEventIndicators="{generated.n_z}"')
+    parts += _interface_lines(spec.model_identifier, generated, source_files)
+    parts += declaration_lines(spec, table, 2)
     parts.append("  <ModelVariables>")
     parts += [_scalar_variable(row, index_of) for row in table]
     parts.append("  </ModelVariables>")
