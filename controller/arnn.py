@@ -251,51 +251,95 @@ def _law_at(t, x, u, P, n: int, m: int, servo: bool, trajectory: str = "paper"):
     q, qd = u[:n], u[n:2 * n]
     q_d, qd_d, qdd_d = reference(t, P, servo, u, n, trajectory)
     z1, alpha1, z2, alpha1_dot = backstepping_errors(q, qd, q_d, qd_d, qdd_d, P["L1"])
+    alpha1, alpha1_dot, z2, v1, dx_filter = _command_filter(x, qd, z1, alpha1, alpha1_dot, z2, P, n, m, servo)
+    Xi = _bases(q, qd, P, servo)
+    W = split_weights(x, n, m)
+    y_hat = _estimate(W, Xi, alpha1, alpha1_dot, n)
+    tau, tau_smc, z2_learn = _torque(y_hat, z2, v1, P, servo)
+    dW = _adaptation(W, Xi, alpha1, alpha1_dot, z2, z2_learn, P, n, servo)
+    xdot = casadi.vertcat(*dW[0], *dW[1], *dW[2], *dW[3], *dx_filter)
 
-    # Command filter (off, or not compiled in: the paper's alpha1, alpha1', z2 and z1 themselves).
-    z2_law, v1, dx_filter = z2, z1, []
-    if servo:
-        nw = weight_count(n, m)
-        alpha1_c, alpha1_c_dot, chi1 = x[nw:nw + n], x[nw + n:nw + 2 * n], x[nw + 2 * n:nw + 3 * n]
-        filtered = P["command_filter"] > 0
-        d_alpha1_c, d_alpha1_c_dot, d_chi1 = command_filter_rhs(
-            alpha1_c, alpha1_c_dot, chi1, alpha1, P["L1"], P["filter_omega"], P["filter_zeta"])
-        zero = casadi.SX.zeros(n, 1)
-        alpha1 = casadi.if_else(filtered, alpha1_c, alpha1)
-        alpha1_dot = casadi.if_else(filtered, alpha1_c_dot, alpha1_dot)
-        z2_law = casadi.if_else(filtered, alpha1_c - qd, z2)
-        v1 = casadi.if_else(filtered, z1 - chi1, z1)
-        dx_filter = [casadi.if_else(filtered, d, zero) for d in (d_alpha1_c, d_alpha1_c_dot, d_chi1)]
+    def frobenius(blocks):
+        return casadi.sqrt(sum(casadi.sumsqr(b) for b in blocks))
 
+    W_M, W_C, W_G, W_F = W
+    signals = {
+        "tau": tau, "q_d": q_d, "z1": z1, "z2": z2, "y_hat": y_hat, "tau_smc": tau_smc,
+        "W_norm_M": frobenius(W_M), "W_norm_C": frobenius(W_C),
+        "W_norm_G": frobenius(W_G), "W_norm_F": frobenius(W_F),
+    }
+    return xdot, signals
+
+
+def _command_filter(x, qd, z1, alpha1, alpha1_dot, z2, P, n: int, m: int, servo: bool):
+    """``alpha1, alpha1', z2``, the coupling ``v1`` of (33) and the filter's state derivatives.
+
+    Off, or not compiled in (the paper's FMU): the paper's ``alpha1, alpha1', z2`` and ``v1 = z1``
+    themselves, no filter states.  On: the filter states ``alpha1_c, alpha1_c'``,
+    ``z2_c = alpha1_c - qd`` and ``v1 = z1 - chi1`` (:func:`law`)."""
+    if not servo:
+        return alpha1, alpha1_dot, z2, z1, []
+    nw = weight_count(n, m)
+    alpha1_c, alpha1_c_dot, chi1 = x[nw:nw + n], x[nw + n:nw + 2 * n], x[nw + 2 * n:nw + 3 * n]
+    filtered = P["command_filter"] > 0
+    d_alpha1_c, d_alpha1_c_dot, d_chi1 = command_filter_rhs(
+        alpha1_c, alpha1_c_dot, chi1, alpha1, P["L1"], P["filter_omega"], P["filter_zeta"])
+    zero = casadi.SX.zeros(n, 1)
+    return (casadi.if_else(filtered, alpha1_c, alpha1),
+            casadi.if_else(filtered, alpha1_c_dot, alpha1_dot),
+            casadi.if_else(filtered, alpha1_c - qd, z2),
+            casadi.if_else(filtered, z1 - chi1, z1),
+            [casadi.if_else(filtered, d, zero) for d in (d_alpha1_c, d_alpha1_c_dot, d_chi1)])
+
+
+def _bases(q, qd, P, servo: bool) -> tuple:
+    """The Gaussian bases (22) ``Xi_M(q), Xi_C(q, qd), Xi_G(q), Xi_F(qd)`` of the four networks
+    (the servo variant's over the scaled inputs of :func:`network_inputs`)."""
     centres, width = P["rbf_centre"], P["rbf_width"]
     s_q, s_qd = network_inputs(q, qd, P) if servo else (q, qd)
     Xi_M = gaussian_basis(s_q, centres, width)
     Xi_C = gaussian_basis(casadi.vertcat(s_q, s_qd), centres, width)
     Xi_G = Xi_M  # same input, centres and width: the same basis values, computed once
     Xi_F = gaussian_basis(s_qd, centres, width)
+    return Xi_M, Xi_C, Xi_G, Xi_F
 
-    W_M, W_C, W_G, W_F = split_weights(x, n, m)
+
+def _estimate(W: tuple, Xi: tuple, alpha1, alpha1_dot, n: int):
+    """``y_hat = Mhat alpha1' + Chat alpha1 + Ghat + Fhat``, eqs. (29)-(32), (35)."""
+    W_M, W_C, W_G, W_F = W
+    Xi_M, Xi_C, Xi_G, Xi_F = Xi
     M_hat = casadi.vertcat(*[casadi.horzcat(*[casadi.dot(W_M[k * n + j], Xi_M) for j in range(n)])
                              for k in range(n)])
     C_hat = casadi.vertcat(*[casadi.horzcat(*[casadi.dot(W_C[k * n + j], Xi_C) for j in range(n)])
                              for k in range(n)])
     G_hat = casadi.vertcat(*[casadi.dot(W_G[k], Xi_G) for k in range(n)])
     F_hat = casadi.vertcat(*[casadi.dot(W_F[k], Xi_F) for k in range(n)])
-    y_hat = casadi.mtimes(M_hat, alpha1_dot) + casadi.mtimes(C_hat, alpha1) + G_hat + F_hat
+    return casadi.mtimes(M_hat, alpha1_dot) + casadi.mtimes(C_hat, alpha1) + G_hat + F_hat
 
-    tau_smc = robust_term(z2_law, P["eta_P"], P["xi"], P["boundary_layer"])
-    tau_law = y_hat + P["L2"] * z2_law + v1 + tau_smc
-    if servo:
-        saturating = P["saturation"] > 0
-        tau = limit_torque(casadi.if_else(saturating, saturate(tau_law, P["tau_max"]), tau_law),
-                           P["tau_limit"])
-        # Adaptation (38); with the saturation on, no learning from saturated joints.
-        z2_learn = casadi.if_else(saturating, z2_law * unsaturated(tau_law, P["tau_max"]), z2_law)
-    else:
-        tau = limit_torque(tau_law, P["tau_limit"])
-        z2_learn = z2_law
-    z2 = z2_law
+
+def _torque(y_hat, z2, v1, P, servo: bool):
+    """``tau`` of (33) (saturated and limited), ``tau_SMC``, and the ``z2`` the adaptation learns
+    from (with the saturation on: 0 in the rows of saturated joints)."""
+    tau_smc = robust_term(z2, P["eta_P"], P["xi"], P["boundary_layer"])
+    tau_law = y_hat + P["L2"] * z2 + v1 + tau_smc
+    if not servo:
+        return limit_torque(tau_law, P["tau_limit"]), tau_smc, z2
+    saturating = P["saturation"] > 0
+    tau = limit_torque(casadi.if_else(saturating, saturate(tau_law, P["tau_max"]), tau_law),
+                       P["tau_limit"])
+    # Adaptation (38); with the saturation on, no learning from saturated joints.
+    z2_learn = casadi.if_else(saturating, z2 * unsaturated(tau_law, P["tau_max"]), z2)
+    return tau, tau_smc, z2_learn
+
+
+def _adaptation(W: tuple, Xi: tuple, alpha1, alpha1_dot, z2, z2_learn, P, n: int, servo: bool) -> tuple:
+    """The weight updates (38), ``dW_M, dW_C, dW_G, dW_F``, with the leakage ``eta k ||z2|| W``;
+    in the servo variant row ``k`` at the rates scaled by ``k_joint[k]`` and each update through
+    the smooth projection (off: the updates themselves)."""
+    W_M, W_C, W_G, W_F = W
+    Xi_M, Xi_C, Xi_G, Xi_F = Xi
     z2_norm = casadi.norm_2(z2)
+
     # The rates of row k: the four rates of (38); the servo variant scales row k by k_joint[k]
     # (controller.parameters.K_JOINT: a rate factor per row, compiled into that variant only).
     def rates(name):
@@ -308,30 +352,16 @@ def _law_at(t, x, u, P, n: int, m: int, servo: bool, trajectory: str = "paper"):
             for k in range(n) for j in range(n)]
     dW_G = [k_G[k] * Xi_G * z2_learn[k] - P["eta_G"] * k_G[k] * z2_norm * W_G[k] for k in range(n)]
     dW_F = [k_F[k] * Xi_F * z2_learn[k] - P["eta_F"] * k_F[k] * z2_norm * W_F[k] for k in range(n)]
+    if not servo:
+        return dW_M, dW_C, dW_G, dW_F
+    projecting = P["projection"] > 0
+    eps = P["projection_tolerance"]
 
-    # Projection (off, or not compiled in: the updates themselves).
-    if servo:
-        projecting = P["projection"] > 0
-        eps = P["projection_tolerance"]
+    def project(Ws, dWs, W_max):
+        return [smooth_projection(W, dW, W_max, eps, projecting) for W, dW in zip(Ws, dWs)]
 
-        def project(Ws, dWs, W_max):
-            return [smooth_projection(W, dW, W_max, eps, projecting) for W, dW in zip(Ws, dWs)]
-
-        dW_M = project(W_M, dW_M, P["W_max_M"])
-        dW_C = project(W_C, dW_C, P["W_max_C"])
-        dW_G = project(W_G, dW_G, P["W_max_G"])
-        dW_F = project(W_F, dW_F, P["W_max_F"])
-    xdot = casadi.vertcat(*dW_M, *dW_C, *dW_G, *dW_F, *dx_filter)
-
-    def frobenius(blocks):
-        return casadi.sqrt(sum(casadi.sumsqr(b) for b in blocks))
-
-    signals = {
-        "tau": tau, "q_d": q_d, "z1": z1, "z2": z2, "y_hat": y_hat, "tau_smc": tau_smc,
-        "W_norm_M": frobenius(W_M), "W_norm_C": frobenius(W_C),
-        "W_norm_G": frobenius(W_G), "W_norm_F": frobenius(W_F),
-    }
-    return xdot, signals
+    return (project(W_M, dW_M, P["W_max_M"]), project(W_C, dW_C, P["W_max_C"]),
+            project(W_G, dW_G, P["W_max_G"]), project(W_F, dW_F, P["W_max_F"]))
 
 
 def arnn_functions(n: int = 3, m: int = 5, servo: bool = False,

@@ -98,49 +98,13 @@ def arnn_reference(t: float, x: np.ndarray, q: np.ndarray, qd: np.ndarray,
         return arnn_reference(t - shift, x, q, qd, {**P, "state_time_shift": 0.0})[0], \
             arnn_reference(t, x, q, qd, {**P, "state_time_shift": 0.0})[1]
     n = q.size
-    c = np.asarray(P["rbf_centre"], dtype=float)
-    m = c.size
-    d = _scalar(P, "rbf_width")
-    nw = 2 * n * n * m + 2 * n * m
+    m = np.asarray(P["rbf_centre"]).size
     q_d, z1, alpha1, z2, alpha1_dot = _errors(t, q, qd, P)
     servo = "command_filter" in P  # the servo variant's parameters (ARNNServoController)
-    if servo and x.size == nw:
-        _, qd_d0, qdd_d0 = trajectory(0.0, P)
-        x = np.concatenate([x, qd_d0, qdd_d0, np.zeros(n)])
-    W_M = x[:n * n * m].reshape(n, n, m)
-    W_C = x[n * n * m:2 * n * n * m].reshape(n, n, m)
-    W_G = x[2 * n * n * m:2 * n * n * m + n * m].reshape(n, m)
-    W_F = x[2 * n * n * m + n * m:nw].reshape(n, m)
-    a_c, a_c_dot, chi1 = x[nw:nw + n], x[nw + n:nw + 2 * n], x[nw + 2 * n:nw + 3 * n]
-
-    filt = servo and _scalar(P, "command_filter") > 0
-    if filt:
-        w, zeta = _scalar(P, "filter_omega"), _scalar(P, "filter_zeta")
-        dx_filter = np.concatenate([a_c_dot, -2 * zeta * w * a_c_dot - w * w * (a_c - alpha1),
-                                    -P["L1"] * chi1 - (a_c - alpha1)])
-        alpha1, alpha1_dot, z2, v1 = a_c, a_c_dot, a_c - qd, z1 - chi1
-    else:
-        dx_filter = np.zeros(3 * n) if servo else np.zeros(0)
-        v1 = z1
-
-    # the servo variant's scaled network inputs (absent: the paper's q, qd)
-    s_q = (q - P["rbf_q_offset"]) / P["rbf_q_range"] if "rbf_q_offset" in P else q
-    s_qd = qd / P["rbf_qd_range"] if "rbf_qd_range" in P else qd
-    Xi_M = basis(s_q, c, d)
-    Xi_C = basis(np.concatenate([s_q, s_qd]), c, d)
-    Xi_G = basis(s_q, c, d)
-    Xi_F = basis(s_qd, c, d)
-
-    M_hat = np.zeros((n, n))
-    C_hat = np.zeros((n, n))
-    for k in range(n):
-        for j in range(n):
-            M_hat[k, j] = W_M[k, j] @ Xi_M
-            C_hat[k, j] = W_C[k, j] @ Xi_C
-    G_hat = W_G @ Xi_G
-    F_hat = W_F @ Xi_F
-    y_hat = M_hat @ alpha1_dot + C_hat @ alpha1 + G_hat + F_hat
-
+    W, filter_states = _arnn_state(x, n, m, servo, P)
+    alpha1, alpha1_dot, z2, v1, dx_filter = _arnn_filter(filter_states, qd, z1, alpha1, alpha1_dot, z2, P, servo)
+    Xi = _arnn_bases(q, qd, P)
+    y_hat = _arnn_estimate(W, Xi, alpha1, alpha1_dot)
     tau_smc = _robust(z2, P["eta_P"], _scalar(P, "xi"), _scalar(P, "boundary_layer"))
     tau_law = y_hat + P["L2"] * z2 + v1 + tau_smc
     z2_learn = z2
@@ -149,7 +113,74 @@ def arnn_reference(t: float, x: np.ndarray, q: np.ndarray, qd: np.ndarray,
         z2_learn = np.where(np.abs(tau_law) <= tau_max, z2, 0.0)
         tau_law = np.clip(tau_law, -tau_max, tau_max)
     tau = _limit(tau_law, _scalar(P, "tau_limit"))
+    dW = _arnn_adaptation(W, Xi, alpha1, alpha1_dot, z2, z2_learn, P, servo)
+    W_M, W_C, W_G, W_F = W
+    xdot = np.concatenate([*(d.ravel() for d in dW), dx_filter])
+    signals = {
+        "tau": tau, "q_d": q_d, "z1": z1, "z2": z2, "y_hat": y_hat, "tau_smc": tau_smc,
+        "W_norm_M": np.linalg.norm(W_M), "W_norm_C": np.linalg.norm(W_C),
+        "W_norm_G": np.linalg.norm(W_G), "W_norm_F": np.linalg.norm(W_F),
+    }
+    return xdot, signals
 
+
+def _arnn_state(x: np.ndarray, n: int, m: int, servo: bool, P) -> tuple[tuple, tuple]:
+    """The weight blocks ``W_M (n, n, m), W_C (n, n, m), W_G (n, m), W_F (n, m)`` and the command
+    filter's ``alpha1_c, alpha1_c', chi1`` (the weights only: the filter at its start values)."""
+    nw = 2 * n * n * m + 2 * n * m
+    if servo and x.size == nw:
+        _, qd_d0, qdd_d0 = trajectory(0.0, P)
+        x = np.concatenate([x, qd_d0, qdd_d0, np.zeros(n)])
+    W_M = x[:n * n * m].reshape(n, n, m)
+    W_C = x[n * n * m:2 * n * n * m].reshape(n, n, m)
+    W_G = x[2 * n * n * m:2 * n * n * m + n * m].reshape(n, m)
+    W_F = x[2 * n * n * m + n * m:nw].reshape(n, m)
+    return (W_M, W_C, W_G, W_F), (x[nw:nw + n], x[nw + n:nw + 2 * n], x[nw + 2 * n:nw + 3 * n])
+
+
+def _arnn_filter(filter_states: tuple, qd, z1, alpha1, alpha1_dot, z2, P, servo: bool):
+    """The command filter: ``alpha1, alpha1', z2``, ``v1`` and the filter's state derivatives
+    (off: the law's own, ``v1 = z1``, zero derivatives)."""
+    a_c, a_c_dot, chi1 = filter_states
+    n = qd.size
+    if servo and _scalar(P, "command_filter") > 0:
+        w, zeta = _scalar(P, "filter_omega"), _scalar(P, "filter_zeta")
+        dx_filter = np.concatenate([a_c_dot, -2 * zeta * w * a_c_dot - w * w * (a_c - alpha1),
+                                    -P["L1"] * chi1 - (a_c - alpha1)])
+        return a_c, a_c_dot, a_c - qd, z1 - chi1, dx_filter
+    return alpha1, alpha1_dot, z2, z1, np.zeros(3 * n) if servo else np.zeros(0)
+
+
+def _arnn_bases(q, qd, P) -> tuple:
+    """``Xi_M(q), Xi_C(q, qd), Xi_G(q), Xi_F(qd)``, eq. (22), over the servo variant's scaled
+    inputs when it has them (absent: the paper's ``q, qd``)."""
+    c = np.asarray(P["rbf_centre"], dtype=float)
+    d = _scalar(P, "rbf_width")
+    s_q = (q - P["rbf_q_offset"]) / P["rbf_q_range"] if "rbf_q_offset" in P else q
+    s_qd = qd / P["rbf_qd_range"] if "rbf_qd_range" in P else qd
+    return basis(s_q, c, d), basis(np.concatenate([s_q, s_qd]), c, d), basis(s_q, c, d), basis(s_qd, c, d)
+
+
+def _arnn_estimate(W: tuple, Xi: tuple, alpha1, alpha1_dot) -> np.ndarray:
+    """``y_hat = Mhat alpha1' + Chat alpha1 + Ghat + Fhat``, eqs. (29)-(32), (35)."""
+    W_M, W_C, W_G, W_F = W
+    Xi_M, Xi_C, Xi_G, Xi_F = Xi
+    n = W_G.shape[0]
+    M_hat = np.zeros((n, n))
+    C_hat = np.zeros((n, n))
+    for k in range(n):
+        for j in range(n):
+            M_hat[k, j] = W_M[k, j] @ Xi_M
+            C_hat[k, j] = W_C[k, j] @ Xi_C
+    return M_hat @ alpha1_dot + C_hat @ alpha1 + W_G @ Xi_G + W_F @ Xi_F
+
+
+def _arnn_adaptation(W: tuple, Xi: tuple, alpha1, alpha1_dot, z2, z2_learn, P, servo: bool) -> tuple:
+    """The weight updates (38) with the leakage ``eta k ||z2|| W``, row ``k`` at ``k_X k_joint[k]``,
+    through the smooth projection when it is on."""
+    W_M, W_C, W_G, W_F = W
+    Xi_M, Xi_C, Xi_G, Xi_F = Xi
+    n = W_G.shape[0]
     nz = np.linalg.norm(z2)
     # row k's rates: k_X k_joint[k] (k_joint absent: 1)
     k_joint = np.asarray(P["k_joint"], float) if "k_joint" in P else np.ones(n)
@@ -166,13 +197,7 @@ def arnn_reference(t: float, x: np.ndarray, q: np.ndarray, qd: np.ndarray,
         dW_C = _project(W_C, dW_C, _scalar(P, "W_max_C"), eps)
         dW_G = _project(W_G, dW_G, _scalar(P, "W_max_G"), eps)
         dW_F = _project(W_F, dW_F, _scalar(P, "W_max_F"), eps)
-    xdot = np.concatenate([dW_M.ravel(), dW_C.ravel(), dW_G.ravel(), dW_F.ravel(), dx_filter])
-    signals = {
-        "tau": tau, "q_d": q_d, "z1": z1, "z2": z2, "y_hat": y_hat, "tau_smc": tau_smc,
-        "W_norm_M": np.linalg.norm(W_M), "W_norm_C": np.linalg.norm(W_C),
-        "W_norm_G": np.linalg.norm(W_G), "W_norm_F": np.linalg.norm(W_F),
-    }
-    return xdot, signals
+    return dW_M, dW_C, dW_G, dW_F
 
 
 def lattice_basis(s: np.ndarray, levels: np.ndarray, width: float, order: int | None = None) -> np.ndarray:
