@@ -1,4 +1,4 @@
-"""The one helper that builds the FMUs of tests/cosim, tests/sweep and tests/fastloop.
+"""The helpers that build the FMUs of tests/cosim, tests/sweep and tests/fastloop, and set values by type.
 
 Imported as ``tests.shared_fmus`` (the suite runs as ``python -m pytest`` from the repository's
 root); the fixtures over it are in tests/conftest.py.

@@ -18,6 +18,7 @@ from controller.reference import (
     arnn_reference, backstepping_reference, pd_reference, rbfnn_reference, rk4_held,
 )
 from controller_test_helpers import arnn_state, as_dict
+from tests.shared_fmus import set_by_type
 
 fmpy = pytest.importorskip("fmpy")
 import fmpy.validation  # noqa: E402
@@ -103,13 +104,7 @@ class Instance:
             self.fmu.exitInitializationMode()
 
     def set(self, values: dict[str, float]) -> None:
-        types = {v.name: v.type for v in self.md.modelVariables}
-        reals = {k: v for k, v in values.items() if types[k] == "Real"}
-        switches = {k: v for k, v in values.items() if types[k] == "Boolean"}  # the on/off switches
-        if reals:
-            self.fmu.setReal([self.vr[k] for k in reals], list(reals.values()))
-        if switches:
-            self.fmu.setBoolean([self.vr[k] for k in switches], [bool(v) for v in switches.values()])
+        set_by_type(self.fmu, self.md, values)
 
     def get(self, names) -> np.ndarray:
         return np.array(self.fmu.getReal([self.vr[k] for k in names]))

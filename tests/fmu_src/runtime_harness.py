@@ -22,6 +22,8 @@ from fmpy.fmi2 import (
     fmi2FMUstate,
 )
 
+from tests.shared_fmus import set_by_type
+
 OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
 
 
@@ -90,15 +92,7 @@ class Slave:
         self.set_names(list(values), list(values.values()))
 
     def set_names(self, names, values) -> None:
-        reals = [(n, v) for n, v in zip(names, values) if self._type(n) == "Real"]
-        if reals:
-            self.fmu.setReal(self.refs([n for n, _ in reals]), [v for _, v in reals])
-        for n, v in zip(names, values):
-            t = self._type(n)
-            if t == "Boolean":
-                self.fmu.setBoolean([self.vr[n]], [bool(v)])
-            elif t in ("Enumeration", "Integer"):
-                self.fmu.setInteger([self.vr[n]], [int(v)])
+        set_by_type(self.fmu, self.md, dict(zip(names, values)))
 
     def initialize(self, start_time: float = 0.0, stop_time: float | None = None, **params) -> None:
         self.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
