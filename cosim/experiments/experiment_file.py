@@ -32,6 +32,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from cosim.errors import ScenarioError
+from cosim.experiments.number_syntax import is_decimal
 
 SCHEMES = ("gauss-seidel", "jacobi")
 
@@ -112,8 +113,6 @@ def _toml_value(v) -> str:
     return str(v)
 
 
-#: A number as arnn-cosim reads it: decimal digits, an optional fraction and exponent.
-_DECIMAL = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
 #: Where a TOML number starts: after ``=``, ``[``, ``,`` or ``{`` and optional blanks or line breaks.
 _NUMBER_TOKEN = re.compile(r"(?<=[=\[,{])\s*([+-]?(?:[0-9]|inf|nan)[0-9A-Za-z_.:+-]*)")
 
@@ -182,7 +181,7 @@ def _check_number_syntax(text: str, where: str) -> None:
     bare = _strip_strings_and_comments(text)
     for m in _NUMBER_TOKEN.finditer(bare):
         token = m.group(1).rstrip(",]} \t")
-        if token and not _DECIMAL.fullmatch(token):
+        if token and not is_decimal(token):
             line = text.count("\n", 0, m.start(1)) + 1
             raise ExperimentFileError(f"{where}, line {line}: {token!r} is not a number as arnn-cosim reads "
                                       "them: write decimal digits with an optional fraction and exponent, such as "

@@ -14,8 +14,9 @@ One vocabulary for every command, experiment file and the Python API: the FMU va
     A discrete parameter by the name of its value: an Enumeration's item (``rk4``, ``euler``; its
     integer value works too), a Boolean's ``true`` or ``false`` (or 1, 0).
 
-:func:`parse` checks the syntax, every value that is not a word with the one number parser :func:`parse_number`
-(decimal, finite, at most :data:`MAX_DIGITS` significant digits: ``1_5``, ``0x10`` or a
+:func:`parse` checks the syntax, every value that is not a word with the one number parser
+:func:`~cosim.experiments.number_syntax.parse_number` (the number syntax experiment files share;
+decimal, finite, at most :data:`~cosim.experiments.number_syntax.MAX_DIGITS` significant digits: ``1_5``, ``0x10`` or a
 400-digit integer are refused, not read as 15, 16 or infinity); :meth:`Catalogue.expand` checks
 the name (an unknown or misspelt one gets the closest known names), the count, and the range of
 every value with the project's one range check (:class:`fmu_src.ranges.Range`).  :func:`resolve`
@@ -29,13 +30,13 @@ from __future__ import annotations
 
 import difflib
 import functools
-import math
 import re
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 from cosim import registry
 from cosim.errors import ParameterError, ScenarioError
+from cosim.experiments.number_syntax import parse_number
 from fmu_src.ranges import Range
 from fmu_src.variables import variable_table
 
@@ -44,12 +45,7 @@ _ASSIGNMENT = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_-]*)\.([A-Za-z_][A-Za-z0-9_]
 _INDEXED = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\[([0-9]+)\]$")
 #: The value name of a discrete parameter (``euler``, ``false``).
 _WORD = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
-#: A decimal number: sign, digits with an optional fraction, an optional exponent.
-_NUMBER = re.compile(r"^[+-]?(?P<mantissa>[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE](?P<exponent>[+-]?[0-9]+))?$")
-#: Significant digits a number may have: a double holds 17, so more can only be a typo.
-MAX_DIGITS = 25
 EXAMPLE = "plant.m[3]=2.0, controller.L2=40 (every joint) or controller.L2=40,60,60"
-NUMBERS = "decimal numbers such as 3.2, -40, 1e-3 or 2.5E+2 (no underscores, hex, inf or nan)"
 
 #: Targets that mean an instance of every run.
 INSTANCES = ("plant", "controller")
@@ -78,32 +74,9 @@ class Assignment:
     text: str
 
 
-def parse_number(text: str, what: str) -> float:
-    """The finite float ``text`` writes in decimal, or a :class:`~fmu_src.errors.ParameterError`
-    naming ``what`` and saying what is accepted.
-
-    Python's ``float`` also reads ``1_5`` (as 15), ``inf`` and ``nan``, and ``int`` reads
-    ``0x10``; a parameter value is none of these.  At most :data:`MAX_DIGITS` significant digits
-    and a finite result (``1e400`` is refused).
-    """
-    t = text.strip()
-    m = _NUMBER.match(t)
-    if m is None:
-        finite = "finite " if t.lower().lstrip("+-") in ("inf", "infinity", "nan") else ""
-        raise ParameterError(f"{what}: {t!r} is not a {finite}number; write {NUMBERS}")
-    digits = m.group("mantissa").replace(".", "").lstrip("0")
-    if len(digits) > MAX_DIGITS:
-        raise ParameterError(f"{what}: {t[:20]}... has {len(digits)} significant digits; a value has at most "
-                             f"{MAX_DIGITS} (a double holds 17)")
-    x = float(t)
-    if not math.isfinite(x):
-        raise ParameterError(f"{what}: {t!r} is beyond the range of a double (about 1.8e308)")
-    return x
-
-
 def _is_word(text: str) -> bool:
     """A value name (``euler``, ``false``), not a number; ``nan`` and ``inf`` are neither: they
-    go to :func:`parse_number`, which refuses them with its reason."""
+    go to :func:`~cosim.experiments.number_syntax.parse_number`, which refuses them with its reason."""
     t = text.strip()
     return bool(_WORD.match(t)) and t.lower().lstrip("+-") not in ("inf", "infinity", "nan")
 
