@@ -568,7 +568,7 @@ def memory_table(t_stop: float, figures: dict | None = None) -> list[str]:
     return lines
 
 
-def main(argv: list[str] | None = None) -> int:
+def _arguments(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--t-stop", type=float, default=None, help="stop time of (b) and (c) (default: the scenario's)")
     ap.add_argument("--repeat", type=int, default=3, help="repetitions of (b) and (c)")
@@ -584,13 +584,51 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.smoke:
         args.t_stop, args.repeat, args.python_t_stop, args.toy_steps, args.memory = 0.02, 1, 0.01, 20_000, True
+    return args
+
+
+def _fast_and_c(run, scenario, fmus, t_stop: float, steps: int, repeat: int, tmp: Path):
+    """(b) and (c) alternately, so that a change of the machine's load hits both alike; the first
+    (b) run's parameters in effect initialise (c), and its result is (c)'s check (an exit when
+    they differ in any bit).  Returns (b)'s last result, its loop and wall times, its plans,
+    (c)'s times, the recorded names, the largest relative deviation and the differing values."""
+    from cosim.experiments.experiment import model_spec
+    from cosim.experiments.scenarios import loop_connections
+    from cosim.master.fastloop import advance_fast
+    from cosim.registry import PLANT
+
+    baseline = Baseline(model_spec(PLANT.identifier), model_spec(run.controller), tmp)
+    fast, fast_wall, plans, secs = [], [], [], []
+    for r in range(repeat):
+        res_fast, loop_s, wall = run_master(advance_fast, run, scenario, fmus, t_stop, plans)
+        fast.append(loop_s)
+        fast_wall.append(wall)
+        if r == 0:
+            record = list(res_fast.signals)
+            baseline.init(res_fast.metadata["parameters_in_effect"], loop_connections(), record, scenario.h)
+        times, rows, s = baseline.run(0.0, scenario.h, steps, scenario.record_every)
+        secs.append(s)
+    np.testing.assert_array_equal(times, res_fast.time)
+    ref = np.column_stack([res_fast[s] for s in record])
+    scale = np.maximum(np.max(np.abs(ref), axis=0), 1e-300)
+    dev = np.max(np.abs(rows - ref) / scale)
+    n_bits = int(np.sum(rows != ref))
+    baseline.close()
+    if n_bits:
+        raise SystemExit(f"(c) differs from (b) in {n_bits} values (max relative {dev:.3g}): the plain C "
+                         "loop no longer does the FMUs' arithmetic, so it no longer measures the same work; "
+                         "update it to the runtime's calls (fmu_src/c/fmu_runtime.c)")
+    return res_fast, fast, fast_wall, plans, secs, record, len(rows), dev, n_bits
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _arguments(argv)
     if args.memory_child:
         return memory_child(args.memory_child, args.t_stop or 10.0)
 
     import cosim.master.cosimulation as master
-    from cosim.experiments.experiment import build_fmus, model_spec, record_for
-    from cosim.master.fastloop import advance_fast
-    from cosim.experiments.scenarios import ARNN_DIST, get_scenario, loop_connections
+    from cosim.experiments.experiment import build_fmus
+    from cosim.experiments.scenarios import ARNN_DIST, get_scenario
     from cosim.registry import PLANT
 
     scenario, run = get_scenario("fig4"), ARNN_DIST
@@ -605,31 +643,8 @@ def main(argv: list[str] | None = None) -> int:
           f"(a): t_stop = {t_py:g} s ({steps_py} steps) x {rep_py}")
 
     with tempfile.TemporaryDirectory(prefix="cosim_speed_") as tmp:
-        # (b) and (c) alternately, so that a change of the machine's load hits both alike; the first
-        # (b) run's parameters in effect initialise (c), and its result is (c)'s check
-        baseline = Baseline(model_spec(PLANT.identifier), model_spec(run.controller), Path(tmp))
-        fast, fast_wall, plans, secs = [], [], [], []
-        for r in range(args.repeat):
-            res_fast, loop_s, wall = run_master(advance_fast, run, scenario, fmus, t_stop, plans)
-            fast.append(loop_s)
-            fast_wall.append(wall)
-            if r == 0:
-                record = list(res_fast.signals)
-                baseline.init(res_fast.metadata["parameters_in_effect"], loop_connections(), record, scenario.h)
-            times, rows, s = baseline.run(0.0, scenario.h, steps, scenario.record_every)
-            secs.append(s)
-        c = statistics.median(secs)
-        np.testing.assert_array_equal(times, res_fast.time)
-        ref = np.column_stack([res_fast[s] for s in record])
-        scale = np.maximum(np.max(np.abs(ref), axis=0), 1e-300)
-        dev = np.max(np.abs(rows - ref) / scale)
-        n_bits = int(np.sum(rows != ref))
-        baseline.close()
-        if n_bits:
-            raise SystemExit(f"(c) differs from (b) in {n_bits} values (max relative {dev:.3g}): the plain C "
-                             "loop no longer does the FMUs' arithmetic, so it no longer measures the same work; "
-                             "update it to the runtime's calls (fmu_src/c/fmu_runtime.c)")
-
+        res_fast, fast, fast_wall, plans, secs, record, n_rows, dev, n_bits = _fast_and_c(
+            run, scenario, fmus, t_stop, steps, args.repeat, Path(tmp))
         py, py_wall = [], []
         for _ in range(rep_py):
             res_py, loop_s, wall = run_master(master.advance, run, scenario, fmus, t_py)
@@ -642,6 +657,7 @@ def main(argv: list[str] | None = None) -> int:
 
     a = statistics.median(py) * steps / steps_py  # scaled to the (b), (c) run length if shorter
     b = statistics.median(fast)
+    c = statistics.median(secs)
     n_fmus = 2
     overhead = (b - c) / (steps * n_fmus) * 1e6
     toy = toy_overhead(args.toy_steps, args.repeat)
@@ -654,7 +670,7 @@ def main(argv: list[str] | None = None) -> int:
           f"[{', '.join(f'{x:.3f}' for x in fast)}]")
     print(f"(c) plain C:     {c:8.3f} s  ({us(c):6.2f} us/step)  [{', '.join(f'{x:.3f}' for x in secs)}]")
     print(f"(a) == (b) bit for bit over the first {n} rows: {same}")
-    print(f"(c) vs (b): times equal; {len(record)} signals x {len(rows)} rows, max |c - b| / max|b| = {dev:.3g} "
+    print(f"(c) vs (b): times equal; {len(record)} signals x {n_rows} rows, max |c - b| / max|b| = {dev:.3g} "
           f"({n_bits} values differ in any bit)")
     print(f"fast path on the toy FMUs: {toy:.3f} us per FMU-step ({args.toy_steps} steps, master + FMI runtime, "
           "nearly no model work)")

@@ -241,38 +241,52 @@ def build_fmu(spec: ModelSpec, out_dir: str | os.PathLike, *,
         work.mkdir(parents=True, exist_ok=True)
         units, xml = write_sources(spec, work, guid, digest, fmi_version)
         (work / "modelDescription.xml").write_text(xml)
-        folders = ((platform(), "win64") if fmi_version == 2
-                   else (fmi3.platform_folder(), "x86_64-windows"))
-        binary = work / "binaries" / folders[0] / f"{mid}.so"
-        sources = [work / "sources" / u for u in units]
-        binaries = [binary]
-        if builds_win64():
-            # the two compilers run side by side (each is one process waiting in a thread)
-            dll = work / "binaries" / folders[1] / f"{mid}.dll"
-            with ThreadPoolExecutor(max_workers=2) as pool:
-                jobs = [pool.submit(compile_shared, sources, work / "sources", binary),
-                        pool.submit(compile_win64, sources, work / "sources", dll)]
-                for job in jobs:
-                    job.result()
-            binaries.append(dll)
-        else:
-            compile_shared(sources, work / "sources", binary)
-            _warn_no_win64()
-        partial = out_dir / f".{mid}.fmu.{os.getpid()}.part"
-        try:
-            with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
-                zf.write(work / "modelDescription.xml", "modelDescription.xml")
-                for b in binaries:
-                    zf.write(b, b.relative_to(work).as_posix())
-                for f in sorted((work / "sources").iterdir()):
-                    zf.write(f, f"sources/{f.name}")
-            checksum = _sha256(partial)
-            os.replace(partial, target)
-            _checksum_path(target).write_text(f"{checksum} {guid}\n")
-        except OSError as exc:
-            partial.unlink(missing_ok=True)
-            raise BuildError(f"writing {target} failed: {exc}") from exc
+        binaries = _compile(work, mid, units, fmi_version)
+        if len(binaries) == 1:
+            _warn_no_win64()  # here, so that the warning points at the caller of build_fmu
+        _zip(work, binaries, target, guid)
     return target
+
+
+def _compile(work: Path, mid: str, units: list[str], fmi_version: int) -> list[Path]:
+    """Compile ``work/sources`` into the linux64 binary, and the win64 one when the cross compiler
+    is here; return the binaries' paths."""
+    folders = ((platform(), "win64") if fmi_version == 2
+               else (fmi3.platform_folder(), "x86_64-windows"))
+    binary = work / "binaries" / folders[0] / f"{mid}.so"
+    sources = [work / "sources" / u for u in units]
+    binaries = [binary]
+    if builds_win64():
+        # the two compilers run side by side (each is one process waiting in a thread)
+        dll = work / "binaries" / folders[1] / f"{mid}.dll"
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            jobs = [pool.submit(compile_shared, sources, work / "sources", binary),
+                    pool.submit(compile_win64, sources, work / "sources", dll)]
+            for job in jobs:
+                job.result()
+        binaries.append(dll)
+    else:
+        compile_shared(sources, work / "sources", binary)
+    return binaries
+
+
+def _zip(work: Path, binaries: list[Path], target: Path, guid: str) -> None:
+    """Zip the modelDescription, the binaries and the sources into ``target`` atomically (a
+    partial file renamed into place, removed on failure) and record its checksum beside it."""
+    partial = target.parent / f".{target.name}.{os.getpid()}.part"
+    try:
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
+            zf.write(work / "modelDescription.xml", "modelDescription.xml")
+            for b in binaries:
+                zf.write(b, b.relative_to(work).as_posix())
+            for f in sorted((work / "sources").iterdir()):
+                zf.write(f, f"sources/{f.name}")
+        checksum = _sha256(partial)
+        os.replace(partial, target)
+        _checksum_path(target).write_text(f"{checksum} {guid}\n")
+    except OSError as exc:
+        partial.unlink(missing_ok=True)
+        raise BuildError(f"writing {target} failed: {exc}") from exc
 
 
 def _checksum_path(fmu: Path) -> Path:

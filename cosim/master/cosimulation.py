@@ -296,6 +296,12 @@ class CoSimulation:
         timed = schedule(events, self.descriptions, opts, n_steps)
         plan = self.plan(record, scheme)
         _check_limited(plan, opts.stats_limits)
+        state, streamed, how = self._execute(plan, opts, n_steps, timed, stream)
+        return run_result(self, plan, state, opts, n_steps, how, streamed)
+
+    def _execute(self, plan: ExchangePlan, opts: RunOptions, n_steps: int, timed: list[ScheduledEvent],
+                 stream: str | Path | None) -> tuple[StepState | None, Any, RunRecord]:
+        """Instantiate, initialise and step the FMUs over ``plan``: the state, the streamed rows, how it went."""
         n_rows = chunk_rows(CHUNK, opts.record_every) if stream is not None else n_steps // opts.record_every + 2
         wall0 = _time.perf_counter()
         instances = self._instances()
@@ -312,9 +318,8 @@ class CoSimulation:
             divergence = None if stop is None else diagnose(stop, plan, state, instances)  # before a reset clears the logs
             self._keep_or_free(instances, stop, interrupted)
             streamed = _finish(state, rows)
-        how = RunRecord(divergence, interrupted, stepper, applied, _time.perf_counter() - wall0, loop_s, timed,
-                        None if stream is None else str(stream))
-        return run_result(self, plan, state, opts, n_steps, how, streamed)
+        return state, streamed, RunRecord(divergence, interrupted, stepper, applied, _time.perf_counter() - wall0,
+                                          loop_s, timed, None if stream is None else str(stream))
 
     def _instances(self) -> list[FMUInstance]:
         """The instances of a run, in stepping order: the kept ones when they match, else new ones."""

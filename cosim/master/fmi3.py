@@ -100,6 +100,57 @@ class _Exchange:
         self.do_step = _Call(binding, "step")
 
 
+def _scalar_view(md) -> tuple[dict[int, int], dict[int, list]]:
+    """Per array value reference: its number of elements and their start values (0 when none),
+    from the scalar view's variables (one per element)."""
+    sizes: dict[int, int] = {}
+    starts: dict[int, list] = {}
+    for v in md.modelVariables:
+        a = v.valueReference >> ELEMENT_BITS
+        sizes[a] = sizes.get(a, 0) + 1
+        starts.setdefault(a, []).append(v.start if v.start is not None else 0)
+    return sizes, starts
+
+
+def _functions(dll, log_callback) -> dict[str, Any]:
+    """The FMI 3.0 functions the binding calls, by name, with their C argument and result types."""
+    p, sz, d, b = _c.c_void_p, _c.c_size_t, _c.c_double, _c.c_bool
+    vrs = _c.POINTER(_c.c_uint32)
+    f = {}
+    for fname, args, res in (
+        ("fmi3InstantiateCoSimulation", [_c.c_char_p, _c.c_char_p, _c.c_char_p, b, b, b, b, vrs, sz, p,
+                                         log_callback, p], p),
+        ("fmi3InstantiateModelExchange", [_c.c_char_p, _c.c_char_p, _c.c_char_p, b, b, p, log_callback], p),
+        ("fmi3FreeInstance", [p], None),
+        ("fmi3SetDebugLogging", [p, b, sz, p], _c.c_int),
+        ("fmi3EnterInitializationMode", [p, b, d, d, b, d], _c.c_int),
+        ("fmi3ExitInitializationMode", [p], _c.c_int),
+        ("fmi3Terminate", [p], _c.c_int),
+        ("fmi3Reset", [p], _c.c_int),
+        ("fmi3GetFloat64", [p, p, sz, p, sz], _c.c_int),
+        ("fmi3SetFloat64", [p, p, sz, p, sz], _c.c_int),
+        ("fmi3GetBoolean", [p, p, sz, p, sz], _c.c_int),
+        ("fmi3SetBoolean", [p, p, sz, p, sz], _c.c_int),
+        ("fmi3GetInt64", [p, p, sz, p, sz], _c.c_int),
+        ("fmi3SetInt64", [p, p, sz, p, sz], _c.c_int),
+        ("fmi3DoStep", [p, d, d, b, p, p, p, p], _c.c_int),
+        ("fmi3SetTime", [p, d], _c.c_int),
+        ("fmi3SetContinuousStates", [p, p, sz], _c.c_int),
+        ("fmi3GetContinuousStates", [p, p, sz], _c.c_int),
+        ("fmi3GetContinuousStateDerivatives", [p, p, sz], _c.c_int),
+        ("fmi3GetEventIndicators", [p, p, sz], _c.c_int),
+        ("fmi3GetNominalsOfContinuousStates", [p, p, sz], _c.c_int),
+        ("fmi3EnterEventMode", [p], _c.c_int),
+        ("fmi3EnterContinuousTimeMode", [p], _c.c_int),
+        ("fmi3UpdateDiscreteStates", [p, p, p, p, p, p, p], _c.c_int),
+        ("fmi3CompletedIntegratorStep", [p, b, p, p], _c.c_int),
+    ):
+        fn = dll[fname]
+        fn.argtypes, fn.restype = args, res
+        f[fname] = fn
+    return f
+
+
 class Fmi3Binding:
     """One FMI 3.0 instance (:class:`cosim.master.fmi_api.Binding`); the parameters are those of
     :class:`cosim.master.fmi2.Fmi2Binding`.
@@ -148,50 +199,10 @@ class Fmi3Binding:
                         (message or b"").decode("utf-8", "replace")))
 
         self._log_message = fmi3LogMessageCallback(log_message)  # alive as long as the instance
-        self._sizes: dict[int, int] = {}
-        self._starts: dict[int, list] = {}
-        for v in md.modelVariables:  # the scalar view: one entry per element
-            a = v.valueReference >> ELEMENT_BITS
-            self._sizes[a] = self._sizes.get(a, 0) + 1
-            self._starts.setdefault(a, []).append(v.start if v.start is not None else 0)
+        self._sizes, self._starts = _scalar_view(md)
         self._plans: dict[tuple, _Plan] = {}
         self.reset_shadow()
-        f = {}
-        p, sz, d, b = _c.c_void_p, _c.c_size_t, _c.c_double, _c.c_bool
-        vrs = _c.POINTER(_c.c_uint32)
-        for fname, args, res in (
-            ("fmi3InstantiateCoSimulation", [_c.c_char_p, _c.c_char_p, _c.c_char_p, b, b, b, b, vrs, sz, p,
-                                             fmi3LogMessageCallback, p], p),
-            ("fmi3InstantiateModelExchange", [_c.c_char_p, _c.c_char_p, _c.c_char_p, b, b, p,
-                                              fmi3LogMessageCallback], p),
-            ("fmi3FreeInstance", [p], None),
-            ("fmi3SetDebugLogging", [p, b, sz, p], _c.c_int),
-            ("fmi3EnterInitializationMode", [p, b, d, d, b, d], _c.c_int),
-            ("fmi3ExitInitializationMode", [p], _c.c_int),
-            ("fmi3Terminate", [p], _c.c_int),
-            ("fmi3Reset", [p], _c.c_int),
-            ("fmi3GetFloat64", [p, p, sz, p, sz], _c.c_int),
-            ("fmi3SetFloat64", [p, p, sz, p, sz], _c.c_int),
-            ("fmi3GetBoolean", [p, p, sz, p, sz], _c.c_int),
-            ("fmi3SetBoolean", [p, p, sz, p, sz], _c.c_int),
-            ("fmi3GetInt64", [p, p, sz, p, sz], _c.c_int),
-            ("fmi3SetInt64", [p, p, sz, p, sz], _c.c_int),
-            ("fmi3DoStep", [p, d, d, b, p, p, p, p], _c.c_int),
-            ("fmi3SetTime", [p, d], _c.c_int),
-            ("fmi3SetContinuousStates", [p, p, sz], _c.c_int),
-            ("fmi3GetContinuousStates", [p, p, sz], _c.c_int),
-            ("fmi3GetContinuousStateDerivatives", [p, p, sz], _c.c_int),
-            ("fmi3GetEventIndicators", [p, p, sz], _c.c_int),
-            ("fmi3GetNominalsOfContinuousStates", [p, p, sz], _c.c_int),
-            ("fmi3EnterEventMode", [p], _c.c_int),
-            ("fmi3EnterContinuousTimeMode", [p], _c.c_int),
-            ("fmi3UpdateDiscreteStates", [p, p, p, p, p, p, p], _c.c_int),
-            ("fmi3CompletedIntegratorStep", [p, b, p, p], _c.c_int),
-        ):
-            fn = self.dll[fname]
-            fn.argtypes, fn.restype = args, res
-            f[fname] = fn
-        self._f = f
+        self._f = f = _functions(self.dll, fmi3LogMessageCallback)
         #: The FMI 3.0 functions the compiled loop calls, by name (fresh objects, no argtypes).
         self.raw = {fname: self.dll[fname] for fname in ("fmi3GetFloat64", "fmi3SetFloat64", "fmi3DoStep")}
         self._experiment = (False, 0.0, 0.0, False, 0.0)

@@ -36,6 +36,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
 
 
 @dataclass(frozen=True)
@@ -71,73 +73,30 @@ def run_jacobi(fmus: Mapping[str, Path], connections: Sequence[str], h: float, n
     ``"libcosim"``, libcosim's arithmetic, ``t_k = (k h_ns) / 1e9`` from integer nanoseconds and
     step ``t_{k+1} - t_k`` (which differs from ``h`` in the last bits).
     """
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
-
     if start not in ("exchange", "zero"):
         raise ValueError(f"start must be 'exchange' or 'zero', not {start!r}")
     if clock not in ("kh", "libcosim"):
         raise ValueError(f"clock must be 'kh' or 'libcosim', not {clock!r}")
     conns = links(connections)
-    t_stop = t0 + n_steps * h
     slaves, vrs, dirs = {}, {}, []
     try:
-        for name, path in fmus.items():
-            md = read_model_description(str(path))
-            d = extract(str(path))
-            dirs.append(d)
-            s = FMU2Slave(guid=md.guid, unzipDirectory=d,
-                          modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-            s.instantiate()
-            s.setupExperiment(startTime=t0, stopTime=t_stop)
-            vr = {v.name: v.valueReference for v in md.modelVariables}
-            for pname, value in (parameters or {}).get(name, {}).items():
-                s.setReal([vr[pname]], [float(value)])
-            slaves[name], vrs[name] = s, vr
+        _instantiate(fmus, t0, t0 + n_steps * h, parameters or {}, slaves, vrs, dirs)
         for s in slaves.values():
             s.enterInitializationMode()
         for s in slaves.values():
             s.exitInitializationMode()
-
-        # value references grouped per FMU, so each exchange is one getReal per source and one
-        # setReal per destination (the loop stays a plain transcription of the scheme)
-        src_vr = {n: [vrs[n][c.src_var] for c in conns if c.src == n] for n in slaves}
-        src_of = {n: [j for j, c in enumerate(conns) if c.src == n] for n in slaves}
-        dst_vr = {n: [vrs[n][c.dst_var] for c in conns if c.dst == n] for n in slaves}
-        dst_of = {n: [j for j, c in enumerate(conns) if c.dst == n] for n in slaves}
-        rec = [r.split(".", 1) for r in record]
-        rec_vr = {n: [vrs[n][v] for i, v in rec if i == n] for n in slaves}
-        rec_col = {n: [j for j, (i, _) in enumerate(rec) if i == n] for n in slaves}
-        values = np.zeros(len(conns))
-
-        def read_outputs(names) -> None:
-            for n in names:
-                if src_vr[n]:
-                    values[src_of[n]] = slaves[n].getReal(src_vr[n])
-
-        def set_inputs(n: str, zero: bool = False) -> None:
-            if dst_vr[n]:
-                slaves[n].setReal(dst_vr[n], [0.0 if zero else float(values[j]) for j in dst_of[n]])
-
+        ex = _Exchange(slaves, vrs, conns, record)
         if start == "exchange":
             for n in slaves:  # one Gauss-Seidel pass: inputs from the outputs already read
-                read_outputs([c.src for c in conns if c.dst == n])
-                set_inputs(n)
-        if clock == "kh":
-            times = t0 + h * np.arange(n_steps + 1)
-            steps = np.full(n_steps, h)
-        else:
-            ns = round(t0 * 1e9) + round(h * 1e9) * np.arange(n_steps + 1, dtype=np.int64)
-            times = ns / 1e9
-            steps = np.diff(times)
-        rows = np.empty((n_steps + 1, len(rec)))
+                ex.read_outputs([c.src for c in conns if c.dst == n])
+                ex.set_inputs(n)
+        times, steps = _communication_points(t0, h, n_steps, clock)
+        rows = np.empty((n_steps + 1, len(record)))
         for k in range(n_steps + 1):
-            read_outputs(slaves)
+            ex.read_outputs(slaves)
             for n in slaves:
-                set_inputs(n, zero=(k == 0 and start == "zero"))
-            for n in slaves:
-                if rec_vr[n]:
-                    rows[k, rec_col[n]] = slaves[n].getReal(rec_vr[n])
+                ex.set_inputs(n, zero=(k == 0 and start == "zero"))
+            ex.record(rows[k])
             if k < n_steps:
                 for s in slaves.values():
                     s.doStep(currentCommunicationPoint=times[k], communicationStepSize=steps[k])
@@ -152,3 +111,65 @@ def run_jacobi(fmus: Mapping[str, Path], connections: Sequence[str], h: float, n
         for d in dirs:
             shutil.rmtree(d, ignore_errors=True)
     return times, {r: rows[:, j] for j, r in enumerate(record)}
+
+
+def _instantiate(fmus: Mapping[str, Path], t0: float, t_stop: float,
+                 parameters: Mapping[str, Mapping[str, float]], slaves: dict, vrs: dict, dirs: list) -> None:
+    """Step 1 up to initialisation: extract (into ``dirs``), instantiate, set up the experiment and
+    set the parameters of each FMU; fills ``slaves`` and ``vrs`` (name -> value reference) as it goes,
+    so the caller frees whatever was made when one fails."""
+    for name, path in fmus.items():
+        md = read_model_description(str(path))
+        d = extract(str(path))
+        dirs.append(d)
+        s = FMU2Slave(guid=md.guid, unzipDirectory=d,
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        s.instantiate()
+        s.setupExperiment(startTime=t0, stopTime=t_stop)
+        vr = {v.name: v.valueReference for v in md.modelVariables}
+        for pname, value in parameters.get(name, {}).items():
+            s.setReal([vr[pname]], [float(value)])
+        slaves[name], vrs[name] = s, vr
+
+
+def _communication_points(t0: float, h: float, n_steps: int, clock: str) -> tuple[np.ndarray, np.ndarray]:
+    """The times ``t_0 .. t_N`` and the step sizes passed to ``fmi2DoStep`` (``clock``: see :func:`run_jacobi`)."""
+    if clock == "kh":
+        return t0 + h * np.arange(n_steps + 1), np.full(n_steps, h)
+    ns = round(t0 * 1e9) + round(h * 1e9) * np.arange(n_steps + 1, dtype=np.int64)
+    times = ns / 1e9
+    return times, np.diff(times)
+
+
+class _Exchange:
+    """The connected and recorded values, grouped per FMU, so each exchange is one getReal per
+    source and one setReal per destination (the loop stays a plain transcription of the scheme)."""
+
+    def __init__(self, slaves: Mapping, vrs: Mapping[str, Mapping[str, int]], conns: Sequence[Link],
+                 record: Sequence[str]) -> None:
+        self.slaves = slaves
+        self.src_vr = {n: [vrs[n][c.src_var] for c in conns if c.src == n] for n in slaves}
+        self.src_of = {n: [j for j, c in enumerate(conns) if c.src == n] for n in slaves}
+        self.dst_vr = {n: [vrs[n][c.dst_var] for c in conns if c.dst == n] for n in slaves}
+        self.dst_of = {n: [j for j, c in enumerate(conns) if c.dst == n] for n in slaves}
+        rec = [r.split(".", 1) for r in record]
+        self.rec_vr = {n: [vrs[n][v] for i, v in rec if i == n] for n in slaves}
+        self.rec_col = {n: [j for j, (i, _) in enumerate(rec) if i == n] for n in slaves}
+        self.values = np.zeros(len(conns))
+
+    def read_outputs(self, names) -> None:
+        """Read the connected outputs of the FMUs ``names``."""
+        for n in names:
+            if self.src_vr[n]:
+                self.values[self.src_of[n]] = self.slaves[n].getReal(self.src_vr[n])
+
+    def set_inputs(self, n: str, zero: bool = False) -> None:
+        """Set the connected inputs of FMU ``n`` from the values read (or to 0)."""
+        if self.dst_vr[n]:
+            self.slaves[n].setReal(self.dst_vr[n], [0.0 if zero else float(self.values[j]) for j in self.dst_of[n]])
+
+    def record(self, row: np.ndarray) -> None:
+        """Read the recorded variables into ``row``."""
+        for n, s in self.slaves.items():
+            if self.rec_vr[n]:
+                row[self.rec_col[n]] = s.getReal(self.rec_vr[n])
