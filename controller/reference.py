@@ -13,6 +13,7 @@ held and ``t`` advancing.
 
 from __future__ import annotations
 
+import itertools
 from typing import Callable, Mapping
 
 import numpy as np
@@ -208,8 +209,6 @@ def lattice_basis(s: np.ndarray, levels: np.ndarray, width: float, order: int | 
     keep only the points whose level index differs from the middle one, ``(p - 1) / 2``, in at
     most ``order`` coordinates (the truncated lattice).
     """
-    import itertools
-
     p = len(levels)
     index = [j for j in itertools.product(range(p), repeat=s.size)
              if order is None or sum(i != (p - 1) // 2 for i in j) <= order]

@@ -38,7 +38,9 @@ from __future__ import annotations
 
 import itertools
 import json
+import platform as _platform
 import re
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
@@ -467,9 +469,6 @@ def write_fmi3_sources(spec: ModelSpec, table: tuple[FmuVariable, ...], generate
 
 def platform_folder() -> str:
     """FMI 3.0 platform tuple of this machine (``x86_64-linux``)."""
-    import platform as _platform
-    import sys
-
     machine = {"AMD64": "x86_64", "arm64": "aarch64"}.get(_platform.machine(), _platform.machine())
     system = {"linux": "linux", "darwin": "darwin", "win32": "windows"}.get(sys.platform, sys.platform)
     return f"{machine}-{system}"

@@ -25,6 +25,7 @@ import shutil
 import tempfile
 import uuid
 import warnings
+import xml.etree.ElementTree as ET
 import zipfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -68,7 +69,7 @@ def _warn_no_win64() -> None:
 
 def platform() -> str:
     """FMI 2.0 platform folder name of this machine (``linux64`` here)."""
-    import fmpy
+    import fmpy  # local: fmpy takes about half a second to import; the packager needs only this name
 
     return fmpy.platform
 
@@ -124,8 +125,6 @@ def guid_of_hash(digest: str) -> str:
 
 def fmu_guid(fmu: Path) -> str | None:
     """GUID recorded in an FMU's modelDescription.xml, or None if unreadable."""
-    import xml.etree.ElementTree as ET
-
     try:
         with zipfile.ZipFile(fmu) as zf:
             root = ET.fromstring(zf.read("modelDescription.xml"))

@@ -234,7 +234,7 @@ def load_modelica_dynamics(folder: str | Path, model_name: str, n: int,
     ModelicaError
         pymoca cannot read the model, or its variables are not those of the plant.
     """
-    try:
+    try:  # local: pymoca is needed only to read Modelica back (the round-trip tests)
         from pymoca.backends.casadi.api import transfer_model
     except ImportError as exc:  # pragma: no cover - pymoca is a declared dependency
         raise ModelicaError(f"pymoca is not installed ({exc}); pip install pymoca") from None
@@ -284,7 +284,7 @@ def modelica_declarations(folder: str | Path, model_name: str) -> dict[str, dict
 
     (pymoca's CasADi backend does not keep units; the units are checked in the text.)
     """
-    from pymoca.backends.casadi.api import transfer_model
+    from pymoca.backends.casadi.api import transfer_model  # local: as in load_modelica_dynamics
 
     try:
         dae = transfer_model(str(folder), model_name, {"expand_vectors": True, "expand_mx": True})

@@ -54,7 +54,7 @@ REFUSED = ("floating", "planar")
 
 
 def _load(path: Path):
-    try:
+    try:  # local: yourdfpy (with trimesh) takes about a second to import; only URDF reading needs it
         import yourdfpy
     except ImportError as exc:  # pragma: no cover - a declared dependency
         raise UrdfError(f"reading URDF needs yourdfpy ({exc}); pip install yourdfpy") from None

@@ -181,6 +181,7 @@ class Fmi3Binding:
 
     def __init__(self, fmu, name: str, interface: str = CO_SIMULATION, debug_logging: bool = False,
                  log_size: int = 50) -> None:
+        # local: fmpy.fmi3 takes about half a second to import, and only an FMI 3.0 instance needs it
         import fmpy
         from fmpy.fmi3 import fmi3LogMessageCallback
 
