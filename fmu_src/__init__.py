@@ -1,6 +1,7 @@
-"""fmu_src: the generic FMI 2.0 Co-Simulation runtime (C, in ``c/``) and the packager.
+"""fmu_src: the generic FMI 2.0 and 3.0 runtime (C, in ``c/``; Co-Simulation, and Model Exchange
+for a model with states) and the packager.
 
-The same runtime and spec also give FMI 3.0 Co-Simulation FMUs (``build_fmu(spec, out_dir,
+The same runtime and spec give FMI 2.0 FMUs and FMI 3.0 FMUs (``build_fmu(spec, out_dir,
 fmi_version=3)``: array variables, a structural parameter ``n``, directional and adjoint
 derivatives, no event mode, early return, intermediate update or clocks; see
 :mod:`fmu_src.fmi3`).  FMI 2.0 stays the default.
