@@ -28,7 +28,7 @@ PACKAGES = ("plant", "controller", "fmu_src", "cosim")
 COSIM_LAYERS = ("errors", "registry", "results", "master", "experiments", "studies", "commands")
 
 #: Box height, gaps between columns and rows, margin, lane spacing (px); a bold 14 px character's width.
-BOX_H, GAP_X, GAP_Y, MARGIN, LANE, CHAR_W = 44, 56, 22, 20, 10, 9.0
+BOX_H, GAP_X, GAP_Y, MARGIN, LANE, CHAR_W = 44, 56, 22, 20, 10, 9.5
 
 
 def node_of(module: str) -> str | None:
@@ -120,7 +120,7 @@ def svg(graph: dict[str, set[str]]) -> str:
     level = _levels(graph)
     long = [e for e in edges if level[e[1]] - level[e[0]] > 1]
     columns = [sorted((n for n in graph if level[n] == k), key=_order) for k in range(max(level.values()) + 1)]
-    width_of = [max(int(len(n) * CHAR_W) + 24 for n in col) for col in columns]
+    width_of = [max(int(len(n) * CHAR_W) + 32 for n in col) for col in columns]
     x_of = [MARGIN + sum(width_of[:k]) + GAP_X * k for k in range(len(columns))]
     lanes = MARGIN + LANE * len(long)
     rows = max(len(c) for c in columns)
