@@ -28,7 +28,7 @@ def is_decimal(text: str) -> bool:
 
 
 def parse_number(text: str, what: str) -> float:
-    """The finite float ``text`` writes in decimal, or a :class:`~cosim.errors.ParameterError`
+    """The finite float ``text`` writes in decimal, or a :class:`~fmu_src.errors.ParameterError`
     naming ``what`` and saying what is accepted.
 
     Python's ``float`` also reads ``1_5`` (as 15), ``inf`` and ``nan``, and ``int`` reads
