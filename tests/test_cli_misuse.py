@@ -132,7 +132,9 @@ def test_the_command_line_wins_over_an_experiment_file(paper_fmus_for_cli, capsy
     assert [applied["controller"][f"L2[{i}]"] for i in (1, 2, 3)] == [55.0, 50.0, 50.0]
     assert applied["plant"]["m[3]"] == 3.0  # what the command line does not set stays the file's
     saved = (out / "experiment.toml").read_text()
-    assert '"controller.L2" = 50.0' in saved and '"controller.L2[1]" = 55.0' in saved and "40" not in saved
+    assignments = [line for line in saved.splitlines() if line.startswith('"controller.L2')]
+    # Only the parameter lines: the saved file also names its paths, which may contain any digits.
+    assert assignments == ['"controller.L2" = 50.0', '"controller.L2[1]" = 55.0'], saved
 
 
 @pytest.fixture
