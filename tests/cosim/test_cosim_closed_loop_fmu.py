@@ -2,7 +2,8 @@
 
 Its control period calls the plant's and the controller's generated functions as their FMUs'
 runtime does under the master, so its run equals the master's run of the two FMUs bit for bit:
-Gauss-Seidel (the paper's ARNN at 1e-5 s, the servo ARNN at 1 ms with the payload step) and
+Gauss-Seidel (the paper's ARNN at 1e-5 s, the servo ARNN at 1 ms, each over 10 s with the payload
+step, every communication point compared) and
 Jacobi (the torque the plant receives).  FMU states continue bit for bit, FMI 3.0 computes what
 FMI 2.0 does, a step that is not a multiple of ``h_control`` is refused with a message.
 """
@@ -20,6 +21,7 @@ from controller.parameters import ParameterSet
 from controller.servo import servo_parameters
 from cosim import CoSimulation
 from cosim.experiments.experiment import model_spec
+from cosim.experiments.scenarios import PAYLOAD_STEP
 from cosim.master.connections import connect_vectors
 from cosim.master.events import ParameterEvent
 from fmu_src.closed_loop import closed_loop_spec
@@ -64,6 +66,14 @@ def master_run(plant, controller, h, t_stop, scheme="gauss-seidel", events=()):
                     events=events)
     assert r.divergence is None
     return np.column_stack([r[f"plant.{v}"] for v in MEASURED + TAU])
+
+
+def member_run(loop, h, t_stop, events=()):
+    """The same rows from the master's run of the loop FMU as its one member (``robot``)."""
+    with CoSimulation({"robot": loop}, [], {"robot": {"h_control": h}}) as sim:
+        r = sim.run(h=h, t_stop=t_stop, record=[f"robot.{v}" for v in MEASURED + TAU], events=events)
+    assert r.divergence is None
+    return np.column_stack([r[f"robot.{v}"] for v in MEASURED + TAU])
 
 
 class Loop:
@@ -120,21 +130,42 @@ def loop_run(path, h, t_stop, changes=None):
         loop.close()
 
 
-def test_arnn_loop_fmu_equals_the_master_gauss_seidel_run_bit_for_bit(arnn):
+#: The payload step of the paper's parameter-variation scenario (time in s, mass in kg).
+T_PAYLOAD, PAYLOAD = PAYLOAD_STEP
+T_STOP = 10.0
+
+
+def test_arnn_loop_fmu_equals_the_master_gauss_seidel_run_bit_for_bit_for_10_s_with_the_payload(arnn):
+    """The paper's ARNN at h = 1e-5 s over the paper's 10 s with +1.6 kg at 5 s: every one of
+    the 1e6 + 1 communication points of q, qd and tau equal (the master's compiled stepper runs
+    both, about 1.5 s each)."""
     plant, controller, loop = arnn
-    expected = master_run(plant, controller, 1e-5, 0.05)
-    np.testing.assert_array_equal(loop_run(loop, 1e-5, 0.05), expected)
-
-
-def test_servo_arnn_loop_fmu_equals_the_master_at_1_ms_with_the_payload_step(tmp_path):
-    plant, controller, loop = _fmus(_servo_spec(1e-3))
-    h, t_stop, k_payload = 1e-3, 2.0, 1000
-    expected = master_run(plant, controller, h, t_stop,
-                          events=[ParameterEvent(k_payload * h, "plant", "payload", 1.6)])
-    got = loop_run(loop, h, t_stop, {k_payload: {"plant.payload": 1.6}})
+    h = 1e-5
+    expected = master_run(plant, controller, h, T_STOP,
+                          events=[ParameterEvent(T_PAYLOAD, "plant", "payload", PAYLOAD)])
+    got = member_run(loop, h, T_STOP, events=[ParameterEvent(T_PAYLOAD, "robot", "plant.payload", PAYLOAD)])
+    assert got.shape == (round(T_STOP / h) + 1, 3 * N)
     np.testing.assert_array_equal(got, expected)
-    # the step changed the run: without it the two differ after 1 s
-    assert not np.array_equal(loop_run(loop, h, t_stop)[k_payload + 10:], got[k_payload + 10:])
+    # the step changed the run: without it the rows differ after 5 s
+    k = round(T_PAYLOAD / h)
+    assert not np.array_equal(member_run(loop, h, T_STOP)[k + 10:], got[k + 10:])
+    # and the master's stepping of the loop FMU is FMPy's (the first 0.05 s, 5000 steps)
+    np.testing.assert_array_equal(loop_run(loop, h, 0.05), got[:5001])
+
+
+def test_servo_arnn_loop_fmu_equals_the_master_at_1_ms_for_10_s_with_the_payload_step():
+    plant, controller, loop = _fmus(_servo_spec(1e-3))
+    h = 1e-3
+    k_payload = round(T_PAYLOAD / h)
+    expected = master_run(plant, controller, h, T_STOP,
+                          events=[ParameterEvent(T_PAYLOAD, "plant", "payload", PAYLOAD)])
+    got = loop_run(loop, h, T_STOP, {k_payload: {"plant.payload": PAYLOAD}})
+    assert got.shape == (round(T_STOP / h) + 1, 3 * N)
+    np.testing.assert_array_equal(got, expected)
+    np.testing.assert_array_equal(
+        member_run(loop, h, T_STOP, events=[ParameterEvent(T_PAYLOAD, "robot", "plant.payload", PAYLOAD)]), expected)
+    # the step changed the run: without it the two differ after 5 s
+    assert not np.array_equal(loop_run(loop, h, T_STOP)[k_payload + 10:], got[k_payload + 10:])
 
 
 def test_jacobi_loop_fmu_equals_the_master_jacobi_run_bit_for_bit(pd_jacobi):
