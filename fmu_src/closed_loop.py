@@ -151,6 +151,36 @@ def closed_loop_spec(plant: ModelSpec, controller: ModelSpec, scheme: str = "gau
         raise SpecError("a closed loop is made of two models, not of a closed loop")
     mid = model_identifier or (f"{controller.model_identifier}{plant.model_identifier}Loop"
                                + ("Jacobi" if scheme == "jacobi" else ""))
+    loop, inputs = _wiring(plant, controller, scheme, mid)
+    inputs = _limited(inputs, input_limits, mid)
+    functions, outputs, local, held_states = _functions(loop, len(inputs), mid)
+    return ModelSpec(
+        model_identifier=mid,
+        description=description or (
+            f"Closed loop ({scheme}, the controller sampled every h_control) of the plant: "
+            f"{plant.description} With the controller: {controller.description}"),
+        parameters=(*(_qualified("plant", v) for v in plant.parameters),
+                    *(_qualified("controller", v) for v in controller.parameters), *_sub_steps(plant, controller)),
+        inputs=tuple(inputs),
+        outputs=tuple(outputs),
+        states=(*(_qualified("plant", v) for v in plant.states),
+                *(_qualified("controller", v) for v in controller.states), *held_states),
+        ode=functions[0],
+        output=functions[1],
+        initial_state=functions[2],
+        local_outputs=local,
+        default_max_internal_step=controller.default_step,
+        max_internal_step_reason=(
+            f"{controller.default_step:g} s, the controller's default communication step (the period "
+            "its FMU is run with)"),
+        default_step=controller.default_step,
+        default_stop_time=max(plant.default_stop_time, controller.default_stop_time),
+        loop=loop,
+    )
+
+
+def _wiring(plant: ModelSpec, controller: ModelSpec, scheme: str, mid: str) -> tuple[ClosedLoop, list[Variable]]:
+    """Who feeds which input (:class:`ClosedLoop`), and the inputs left to the loop's user."""
     copies = _state_copies(plant)
     plant_outputs = [v.name for v in plant.outputs]
     controller_outputs = [v.name for v in controller.outputs]
@@ -174,53 +204,83 @@ def closed_loop_spec(plant: ModelSpec, controller: ModelSpec, scheme: str = "gau
         else:
             plant_inputs.append(("input", len(inputs)))
             inputs.append(v)
-    limits = dict(input_limits or {})
-    unknown = sorted(set(limits) - {v.name for v in inputs})
-    if unknown:
-        raise SpecError(f"{mid}: input_limits names {unknown}, which are not inputs of the loop "
-                        f"({[v.name for v in inputs]})")
-    inputs = [replace(v, lower=float(limits[v.name][0]), upper=float(limits[v.name][1]),
-                      description=f"{v.description} Limited to [{limits[v.name][0]:g}, {limits[v.name][1]:g}].")
-              if v.name in limits else v for v in inputs]
     if not any(kind == "controller" for kind, _ in plant_inputs):
         raise SpecError(f"{mid}: no controller output feeds a plant input (names such as 'tau[1]' "
                         "must match)")
     held = tuple(i for i, (kind, _) in enumerate(controller_inputs) if kind == "plant") \
         if scheme == "jacobi" else ()
+    return ClosedLoop(plant, controller, scheme, tuple(controller_inputs), tuple(plant_inputs), held), inputs
 
+
+def _limited(inputs: list[Variable], input_limits, mid: str) -> list[Variable]:
+    """The loop's inputs with the ranges of ``input_limits`` (names checked)."""
+    limits = dict(input_limits or {})
+    unknown = sorted(set(limits) - {v.name for v in inputs})
+    if unknown:
+        raise SpecError(f"{mid}: input_limits names {unknown}, which are not inputs of the loop "
+                        f"({[v.name for v in inputs]})")
+    return [replace(v, lower=float(limits[v.name][0]), upper=float(limits[v.name][1]),
+                    description=f"{v.description} Limited to [{limits[v.name][0]:g}, {limits[v.name][1]:g}].")
+            if v.name in limits else v for v in inputs]
+
+
+def _functions(loop: ClosedLoop, n_inputs: int, mid: str):
+    """The loop's CasADi ``ode``, ``output`` and ``initial_state`` of ``x = (x_plant, x_controller[,
+    held])`` (module docstring), its outputs with their names, the local ones, and the held states."""
+    plant, controller, held = loop.plant, loop.controller, loop.held
     ode_p, out_p, x0_p = _sx(plant.ode), _sx(plant.output), _sx(plant.initial_state)
     ode_c, out_c, x0_c = _sx(controller.ode), _sx(controller.output), _sx(controller.initial_state)
-    nxp, nxc, npp, npc = len(plant.states), len(controller.states), len(plant.parameters), len(controller.parameters)
     t = casadi.SX.sym("t")
-    xp, xc, xh = casadi.SX.sym("xp", nxp), casadi.SX.sym("xc", nxc), casadi.SX.sym("xh", len(held))
-    u = casadi.SX.sym("u", len(inputs))
-    pp, pc, psub = casadi.SX.sym("pp", npp), casadi.SX.sym("pc", npc), casadi.SX.sym("psub", 2)
+    xp, xc = casadi.SX.sym("xp", len(plant.states)), casadi.SX.sym("xc", len(controller.states))
+    xh, u = casadi.SX.sym("xh", len(held)), casadi.SX.sym("u", n_inputs)
+    pp, pc = casadi.SX.sym("pp", len(plant.parameters)), casadi.SX.sym("pc", len(controller.parameters))
+    psub = casadi.SX.sym("psub", 2)
 
     def sample(source_of_plant):
         return casadi.vertcat(*[source_of_plant(i, j) if kind == "plant" else u[j]
-                                for i, (kind, j) in enumerate(controller_inputs)])
+                                for i, (kind, j) in enumerate(loop.controller_inputs)])
 
     uc = sample(lambda i, j: xp[j])
-    uc_tau = uc if scheme == "gauss-seidel" else sample(lambda i, j: xh[held.index(i)])
+    uc_tau = uc if loop.scheme == "gauss-seidel" else sample(lambda i, j: xh[held.index(i)])
     yc = out_c(t, xc, uc_tau, pc)
-    up = casadi.vertcat(*[yc[j] if kind == "controller" else u[j] for kind, j in plant_inputs])
+    up = casadi.vertcat(*[yc[j] if kind == "controller" else u[j] for kind, j in loop.plant_inputs])
     yp = out_p(t, xp, up, pp)
     xdot = casadi.vertcat(ode_p(t, xp, up, pp), ode_c(t, xc, uc, pc), casadi.SX.zeros(len(held), 1))
+    outputs, local = _outputs(loop)
+    y = [yp[i] for i in range(len(plant.outputs))] + [yc[i] for i in range(len(controller.outputs))]
+    x0p = x0_p(pp)
+    x0 = casadi.vertcat(x0p, x0_c(pc), *[x0p[loop.controller_inputs[i][1]] for i in held])
+    x, p, names = casadi.vertcat(xp, xc, xh), casadi.vertcat(pp, pc, psub), ["t", "x", "u", "p"]
+    functions = (
+        casadi.Function(f"{mid}_ode", [t, x, u, p], [casadi.densify(xdot)], names, ["xdot"]),
+        casadi.Function(f"{mid}_output", [t, x, u, p], [casadi.densify(casadi.vertcat(*y))], names, ["y"]),
+        casadi.Function(f"{mid}_initial_state", [p], [casadi.densify(x0)], ["p"], ["x0"]),
+    )
+    held_states = tuple(
+        replace(controller.inputs[i], name=f"held.{controller.inputs[i].name}", start=None,
+                description=f"Jacobi: the sample of {controller.inputs[i].name} the controller's "
+                            "output uses, taken one control period before")
+        for i in held)
+    return functions, outputs, local, held_states
 
-    fed_plant = {controller.inputs[i].name for i, (kind, _) in enumerate(controller_inputs) if kind == "plant"}
-    fed_controller = {plant.inputs[i].name for i, (kind, _) in enumerate(plant_inputs) if kind == "controller"}
-    outputs, y = [], []
-    for i, v in enumerate(plant.outputs):  # the measured joint state under its own name, the rest qualified
-        top = v.name in fed_plant
-        outputs.append(v if top else _qualified("plant", v))
-        y.append(yp[i])
-    for i, v in enumerate(controller.outputs):
-        top = v.name in fed_controller
-        outputs.append(v if top else _qualified("controller", v))
-        y.append(yc[i])
+
+def _outputs(loop: ClosedLoop) -> tuple[list[Variable], frozenset[str]]:
+    """The loop's outputs, the plant's then the controller's: the signals the two exchange
+    (``q``, ``qd``, ``tau``) under their own names, the rest qualified; and the local ones (the
+    rest)."""
+    plant, controller = loop.plant, loop.controller
+    fed_plant = {controller.inputs[i].name for i, (kind, _) in enumerate(loop.controller_inputs) if kind == "plant"}
+    fed_controller = {plant.inputs[i].name for i, (kind, _) in enumerate(loop.plant_inputs) if kind == "controller"}
+    outputs = [v if v.name in fed_plant else _qualified("plant", v) for v in plant.outputs]
+    outputs += [v if v.name in fed_controller else _qualified("controller", v) for v in controller.outputs]
     local = frozenset(v.name for v in outputs if not (v.name in fed_plant or v.name in fed_controller))
+    return outputs, local
 
-    sub_steps = (
+
+def _sub_steps(plant: ModelSpec, controller: ModelSpec) -> tuple[Variable, Variable]:
+    """The parameters ``plant.max_internal_step``, ``controller.max_internal_step``: the two
+    models' RK4 sub-steps inside a control period."""
+    return (
         Variable(f"plant.{SUB_STEP}", start=plant.default_max_internal_step, unit="s", lower=0.0,
                  lower_strict=True, variability="tunable",
                  description="Largest internal RK4 step of the plant inside a control period: "
@@ -231,40 +291,6 @@ def closed_loop_spec(plant: ModelSpec, controller: ModelSpec, scheme: str = "gau
                  description="Largest internal RK4 step of the controller's states inside a control "
                              "period, as for the plant. Default: "
                              f"{controller.max_internal_step_reason or 'the controller FMU default'}"),
-    )
-    states = (*(_qualified("plant", v) for v in plant.states),
-              *(_qualified("controller", v) for v in controller.states),
-              *(replace(controller.inputs[i], name=f"held.{controller.inputs[i].name}", start=None,
-                        description=f"Jacobi: the sample of {controller.inputs[i].name} the controller's "
-                                    "output uses, taken one control period before")
-                for i in held))
-    x = casadi.vertcat(xp, xc, xh)
-    p = casadi.vertcat(pp, pc, psub)
-    x0p = x0_p(pp)
-    x0 = casadi.vertcat(x0p, x0_c(pc), *[x0p[controller_inputs[i][1]] for i in held])
-    names = ["t", "x", "u", "p"]
-    loop = ClosedLoop(plant, controller, scheme, tuple(controller_inputs), tuple(plant_inputs), held)
-    return ModelSpec(
-        model_identifier=mid,
-        description=description or (
-            f"Closed loop ({scheme}, the controller sampled every h_control) of the plant: "
-            f"{plant.description} With the controller: {controller.description}"),
-        parameters=(*(_qualified("plant", v) for v in plant.parameters),
-                    *(_qualified("controller", v) for v in controller.parameters), *sub_steps),
-        inputs=tuple(inputs),
-        outputs=tuple(outputs),
-        states=tuple(states),
-        ode=casadi.Function(f"{mid}_ode", [t, x, u, p], [casadi.densify(xdot)], names, ["xdot"]),
-        output=casadi.Function(f"{mid}_output", [t, x, u, p], [casadi.densify(casadi.vertcat(*y))], names, ["y"]),
-        initial_state=casadi.Function(f"{mid}_initial_state", [p], [casadi.densify(x0)], ["p"], ["x0"]),
-        local_outputs=local,
-        default_max_internal_step=controller.default_step,
-        max_internal_step_reason=(
-            f"{controller.default_step:g} s, the controller's default communication step (the period "
-            "its FMU is run with)"),
-        default_step=controller.default_step,
-        default_stop_time=max(plant.default_stop_time, controller.default_stop_time),
-        loop=loop,
     )
 
 
