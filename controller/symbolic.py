@@ -87,10 +87,10 @@ class ControllerFunctions:
 
     @property
     def parameter_names(self) -> tuple[str, ...]:
-        """The names of the parameter table's entries in ``p`` (``traj_*`` left out for
-        trajectory inputs)."""
+        """The names of the parameter table's entries in ``p`` (``traj_*`` and the blend-in's
+        left out for trajectory inputs, :data:`controller.trajectory.PAPER_ONLY`)."""
         return tuple(d.name for d in parameters.table(self.law or self.model_identifier)
-                     if self.trajectory == "paper" or d.name not in trajectories.PARAMETERS)
+                     if self.trajectory == "paper" or d.name not in trajectories.PAPER_ONLY)
 
     def output_names(self) -> list[str]:
         """FMU names of the entries of ``y``."""
@@ -113,13 +113,14 @@ TRAJECTORY_INPUTS_SUFFIX = "TrajectoryInputs"
 
 def _law_parameters(model_identifier: str, p: casadi.SX, n: int, m: int) -> casadi.SX:
     """The law's full parameter vector from the FMU's ``p`` of a controller with trajectory
-    inputs: the ``traj_*`` entries, absent from ``p``, are 0 (the law does not read them; the
-    servo ARNN's command filter then starts at rest, ``alpha1_c(0) = alpha1_c'(0) = 0``, as no
-    trajectory is known before the first sample)."""
+    inputs: the ``traj_*`` and blend-in entries (:data:`controller.trajectory.PAPER_ONLY`),
+    absent from ``p``, are 0 (the law does not read them; with ``blend_time = 0`` nothing is
+    blended, and the servo ARNN's command filter starts at rest, ``alpha1_c(0) = alpha1_c'(0) =
+    0``, as no trajectory is known before the first sample)."""
     entries, k = [], 0
     for d in parameters.table(model_identifier):
         length = d.length(n, m)
-        if d.name in trajectories.PARAMETERS:
+        if d.name in trajectories.PAPER_ONLY:
             entries += [casadi.SX(0.0)] * length
         else:
             entries += [p[k + j] for j in range(length)]
@@ -156,7 +157,7 @@ def build_functions(
     else:
         model_identifier += TRAJECTORY_INPUTS_SUFFIX
         n_traj = sum(d.length(n, m) for d in parameters.table(law_identifier)
-                     if d.name in trajectories.PARAMETERS)
+                     if d.name in trajectories.PAPER_ONLY)
         p = casadi.SX.sym("p", n_parameters - n_traj)
         p_law = _law_parameters(law_identifier, p, n, m)
     xdot, values = law(t, x, u, p_law, n, m)

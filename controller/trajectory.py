@@ -33,6 +33,13 @@ from controller.errors import ParameterError
 TRAJECTORIES = ("paper", "inputs")
 #: The parameters of the paper's trajectory, absent from a controller with trajectory inputs.
 PARAMETERS = ("traj_offset", "traj_amplitude", "traj_omega", "traj_phase")
+#: Every parameter that means something only with the paper's trajectory, all absent from a
+#: controller with trajectory inputs: the trajectory's; the servo ARNN's start-up blend-in
+#: (:func:`blended_trajectory`: trajectory inputs are tracked as given, their source chooses
+#: where they start, so the blend's ``blend_time``, ``q_start``, ``qd_start`` would be inert);
+#: and its ``state_time_shift``, which delays the time the paper's reference is evaluated at
+#: (held inputs do not depend on the time).
+PAPER_ONLY = (*PARAMETERS, "blend_time", "q_start", "qd_start", "state_time_shift")
 #: The trajectory inputs, each one per joint: (name, unit, what it is).
 INPUTS = (
     ("q_d", "rad", "Desired position"),
