@@ -110,8 +110,20 @@ def model(name: str) -> Model:
 @functools.lru_cache(maxsize=None)
 def spec(name: str):
     """The :class:`fmu_src.spec.ModelSpec` of the model ``name`` (identifier or CLI name), built once
-    per process (a plant spec derives the dynamics symbolically: about a second)."""
+    per process (a plant spec derives the dynamics symbolically: about a second); also of a
+    closed-loop FMU, ``name`` a :func:`loop_identifier` of the plant and a controller."""
+    for ident in CONTROLLERS:
+        if name == loop_identifier(ident):
+            from fmu_src.closed_loop import closed_loop_spec  # the loop's spec, only when asked for
+
+            return closed_loop_spec(spec(PLANT.identifier), spec(ident))
     return model(name).spec()
+
+
+def loop_identifier(controller: str, plant: str = PLANT.identifier) -> str:
+    """The model identifier of the closed-loop FMU of ``plant`` under ``controller``
+    (:func:`fmu_src.closed_loop.closed_loop_spec`'s default: Gauss-Seidel inside)."""
+    return f"{controller}{plant}Loop"
 
 
 def controller(name: str) -> Model:

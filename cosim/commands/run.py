@@ -54,7 +54,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="an experiment file (TOML: scenarios, h, t_stop, scheme, out, fmu_dir, "
                              "[parameters]); options given here win over it")
     parser.add_argument("--scenarios", nargs="+", default=None, metavar="NAME",
-                        help="scenarios to run (default: all: fig4 fig5 baselines payload mismatch servo)")
+                        help="scenarios to run (default: all: fig4 fig5 baselines payload mismatch servo matched "
+                             "one_fmu)")
     parser.add_argument("-p", "--param", action="append", default=None, metavar="INSTANCE.NAME=VALUE",
                         help="a parameter value, e.g. plant.m[3]=3.2, controller.L2=40 (every joint), "
                              "controller.L2=40,60,60 (each joint), arnn.k_M=10 (only the ARNN's runs); "

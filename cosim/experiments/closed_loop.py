@@ -8,6 +8,12 @@ its own and a servo-rate design of the controller's gains.  Nothing here runs an
 scenario (:mod:`cosim.experiments.scenarios`) lists loops and compares them, a step-size study
 (:mod:`cosim.studies`) crosses them with variations and steps.
 
+A loop may also run as one FMU (``one_fmu``): the plant and the controller built as one
+closed-loop FMU (:mod:`fmu_src.closed_loop`, :func:`loop_identifier`), which the master runs as
+its one member :data:`ROBOT`, no connections, its control period ``h_control`` the run's step.
+The loop then maps the two-FMU names onto it (:meth:`ClosedLoop.member_parameters`,
+:meth:`ClosedLoop.member_signal`), so its parameters, events and records read as the two FMUs'.
+
 A loop is plain, immutable, picklable data (its parameter values are ``(name, value)`` pairs in
 the order given), so a study can hash it into a cache key and send it to other processes.
 """
@@ -21,12 +27,15 @@ from dataclasses import dataclass
 from cosim.errors import ScenarioError
 from cosim.master.connections import Connection, connect_vectors
 from cosim.master.events import ParameterEvent
-from cosim.registry import PLANT
+from cosim.registry import PLANT, loop_identifier
 
 #: Number of joints of the paper's arm.
 N_JOINTS = 3
 #: The paper's disturbance amplitude (N m): ``tau_d = 2 sin t`` on every joint.
 DISTURBANCE = 2.0
+#: The instance name of the closed-loop FMU in a one-FMU run.
+ROBOT = "robot"
+
 
 
 def loop_connections(n: int = N_JOINTS) -> list[Connection]:
@@ -86,6 +95,9 @@ class ClosedLoop:
     servo_design
         The controller's gains come from :func:`controller.servo.servo_parameters` for the
         sampling period ``servo_design`` (s) and the paper arm's torque limits.
+    one_fmu
+        Run the plant and the controller as one closed-loop FMU (module docstring): the same
+        loop, the master's Gauss-Seidel exchange inside it.
     """
 
     key: str
@@ -99,6 +111,7 @@ class ClosedLoop:
     events: tuple[ParameterEvent, ...] = ()
     h: float | None = None
     servo_design: float | None = None
+    one_fmu: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "plant_parameters", _pairs(self.plant_parameters))
@@ -113,12 +126,33 @@ class ClosedLoop:
             raise ScenarioError(f"closed loop {self.key!r}: events must be cosim.ParameterEvent objects, not {bad[0]!r}")
 
     def members(self) -> dict[str, str]:
-        """Instance name -> model identifier of the FMUs the loop couples."""
+        """Instance name -> model identifier of the FMUs the loop couples (one closed-loop FMU,
+        :data:`ROBOT`, for ``one_fmu``)."""
+        if self.one_fmu:
+            return {ROBOT: loop_identifier(self.controller, self.plant)}
         return {"plant": self.plant, "controller": self.controller}
 
     def connections(self) -> list[Connection]:
-        """The loop's connections (:func:`loop_connections` for its ``n``)."""
-        return loop_connections(self.n_joints)
+        """The loop's connections (:func:`loop_connections` for its ``n``; none for ``one_fmu``)."""
+        return [] if self.one_fmu else loop_connections(self.n_joints)
+
+    def member_parameters(self, values: Mapping[str, Mapping[str, float]], h: float) -> dict[str, dict[str, float]]:
+        """``values`` (``{"plant": {...}, "controller": {...}}``, as :meth:`parameters`) for the
+        members: the same for two FMUs; for ``one_fmu`` the closed-loop FMU's names
+        (``plant.m[3]``, ``controller.L2[1]``) and its control period ``h_control = h``."""
+        if not self.one_fmu:
+            return {inst: dict(v) for inst, v in values.items()}
+        return {ROBOT: {**{f"{inst}.{k}": v for inst, vs in values.items() for k, v in vs.items()}, "h_control": h}}
+
+    def member_signal(self, name: str) -> str:
+        """The members' name of the two-FMU signal ``name`` (``"plant.q[1]"``): itself for two
+        FMUs; for ``one_fmu`` the exchanged signals (``q``, ``qd``, ``tau``) under their own name,
+        ``robot.q[1]``, the others under their component, ``robot.controller.z1[1]``."""
+        if not self.one_fmu:
+            return name
+        inst, var = name.split(".", 1)
+        exchanged = {c.src_var for c in loop_connections(self.n_joints)}
+        return f"{ROBOT}.{var}" if var in exchanged else f"{ROBOT}.{inst}.{var}"
 
     def parameters(self) -> dict[str, dict[str, float]]:
         """``{"plant": {...}, "controller": {...}}`` for :class:`cosim.master.cosimulation.CoSimulation`."""
@@ -130,5 +164,9 @@ class ClosedLoop:
         }
 
     def events_until(self, t_stop: float) -> list[ParameterEvent]:
-        """The events of a run stopped at ``t_stop`` (a shortened run stops before some)."""
-        return [e for e in self.events if e.time <= t_stop]
+        """The events of a run stopped at ``t_stop`` (a shortened run stops before some), on the
+        closed-loop FMU's parameter (``plant.payload``) for ``one_fmu``."""
+        events = [e for e in self.events if e.time <= t_stop]
+        if self.one_fmu:
+            return [ParameterEvent(e.time, ROBOT, f"{e.instance}.{e.name}", e.value) for e in events]
+        return events

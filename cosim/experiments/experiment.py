@@ -65,17 +65,22 @@ def build_fmus(identifiers: Iterable[str], out_dir: str | Path = FMU_DIR) -> dic
 def identifiers_of(scenarios: Iterable[Scenario]) -> list[str]:
     """Every model the scenarios' loops use, each once, plants first."""
     loops = [r for sc in scenarios for r in sc.runs]
-    return list(dict.fromkeys([*(r.plant for r in loops), *(r.controller for r in loops)]))
+    return list(dict.fromkeys([*(r.plant for r in loops if not r.one_fmu), *(r.controller for r in loops if not r.one_fmu),
+                               *(ident for r in loops if r.one_fmu for ident in r.members().values())]))
 
 
 def cosimulation_for(loop: ClosedLoop, fmus: Mapping[str, Path], debug_logging: bool = False,
-                     stepper: str = "auto", extra_parameters: Overrides | None = None) -> CoSimulation:
+                     stepper: str = "auto", extra_parameters: Overrides | None = None,
+                     h: float | None = None) -> CoSimulation:
     """The co-simulation of ``loop`` (``fmus``: model identifier -> file): its members as instances,
-    its connections, its parameters with ``extra_parameters`` on top."""
+    its connections, its parameters with ``extra_parameters`` on top (for a one-FMU loop under
+    the closed-loop FMU's names, its ``h_control = h``: :meth:`ClosedLoop.member_parameters`)."""
+    if loop.one_fmu and h is None:
+        raise ScenarioError(f"closed loop {loop.key!r} runs as one FMU: give its step h (its h_control)")
     return CoSimulation(
         {inst: fmus[ident] for inst, ident in loop.members().items()},
         loop.connections(),
-        merged(loop.parameters(), extra_parameters or {}),
+        loop.member_parameters(merged(loop.parameters(), extra_parameters or {}), h),
         debug_logging=debug_logging,
         stepper=stepper,
     )
@@ -106,15 +111,44 @@ def run_cosim(
     t_run = scenario.t_stop if t_stop is None else t_stop
     h_run = run_step(run, scenario, h)
     every = max(1, round(scenario.record_every * scenario.h / h_run))  # the scenario's recording interval
-    with cosimulation_for(run, fmus, stepper=stepper, extra_parameters=extra_parameters) as sim:
+    with cosimulation_for(run, fmus, stepper=stepper, extra_parameters=extra_parameters, h=h_run) as sim:
+        if run.one_fmu:  # what the two FMUs' run records, by the closed-loop FMU's names
+            have = {f"{inst}.{v}" for inst in sim.files for v in sim.variables(inst)}
+            names = {r: run.member_signal(r) for r in record_names(scenario.n_joints) if run.member_signal(r) in have}
+            record = list(dict.fromkeys(names.values()))
+        else:
+            record = record_for(sim, scenario.n_joints)
         res = sim.run(
             h=h_run, t_stop=t_run, scheme=scheme,
-            record=record_for(sim, scenario.n_joints), record_every=every,
+            record=record, record_every=every,
             bound=scenario.bound, progress=progress, stats_from=scenario.transient,
             events=run.events_until(t_run),
         )
+    if run.one_fmu:
+        res = _as_two_fmus(res, names)
     res.metadata.update({"run": run.key, "label": run.label, "scenario": scenario.name})
     return res
+
+
+def _as_two_fmus(res: SimulationResult, names: Mapping[str, str]) -> SimulationResult:
+    """A one-FMU run's result under the two FMUs' names: ``names`` maps each recorded signal's
+    two-FMU name to the closed-loop FMU's, and the parameters in effect split into the plant's
+    and the controller's (``plant.m[3]`` -> ``plant``'s ``m[3]``; the loop's own ``h_control``
+    stays under its instance)."""
+    meta = dict(res.metadata)
+    split: dict[str, dict[str, float]] = {}
+    for inst, values in (meta.get("parameters_in_effect") or {}).items():
+        for name, value in values.items():
+            head, dot, rest = name.partition(".")
+            if dot and head in ("plant", "controller"):
+                split.setdefault(head, {})[rest] = value
+            else:
+                split.setdefault(inst, {})[name] = value
+    if split:
+        meta["parameters_in_effect"] = split
+    return SimulationResult(res.time, {r: res.signals[m] for r, m in names.items()},
+                            {r: res.units.get(m, "") for r, m in names.items()}, res.divergence,
+                            res.interrupted, meta)
 
 
 def run_step(run: ClosedLoop, scenario: Scenario, h: float | None = None) -> float:

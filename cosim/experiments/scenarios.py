@@ -16,8 +16,19 @@ scenario       runs                                                          pap
 ``servo``      ARNN, PD, backstepping designed for 1 ms; paper's law         (the project's variant)
 ``matched``    ``fig4`` with matched initial conditions, beside the ARNN     (the start-up's cause)
                with the paper's
+``one_fmu``    the servo ARNN with the payload step, as two FMUs and as one  (the closed-loop FMU)
+               closed-loop FMU (``ClosedLoop.one_fmu``)
 =============  ============================================================  =========================
 
+``one_fmu``
+    The servo ARNN at 1 ms with the disturbance and the ``payload`` scenario's step, run as the
+    plant's and the controller's FMUs and as their one closed-loop FMU
+    (:mod:`fmu_src.closed_loop`, the master's Gauss-Seidel loop inside): the two rows of its table
+    are the same loop, so they are equal, bit for bit in every recorded signal (a test checks it).
+    Every communication point is recorded (``record_every = 1``): the one FMU has no connections,
+    so the master's every-step torque window has nothing to summarise there, and its torque
+    metrics come from the recorded samples, which are all of them (the same values as the two
+    FMUs' window; the RMS and the total variation summed in another order, equal to rounding).
 ``matched``
     The paper's initial state ``q(0) = (0.1, 0, -0.1)``, ``qd(0) = 0`` is off the reference
     ``q_d(0) = 0``, ``q_d'(0) = (1.5, 1, 1.5)`` rad/s, so the law starts from
@@ -111,7 +122,7 @@ Numbers the paper leaves out, and the choices made here:
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from types import MappingProxyType
 
 from cosim import registry
@@ -123,7 +134,8 @@ from cosim.master.events import ParameterEvent
 from cosim.registry import ARNN, BACKSTEPPING, PD, RBFNN
 
 __all__ = [
-    "ARNN_DIST", "ARNN_MATCHED", "ARNN_NODIST", "ARNN_PAPER_REFERENCE", "ARNN_SERVO", "BACKSTEPPING_DIST", "BACKSTEPPING_SERVO",
+    "ARNN_DIST", "ARNN_MATCHED", "ARNN_NODIST", "ARNN_PAPER_REFERENCE", "ARNN_SERVO", "ARNN_SERVO_PAYLOAD",
+    "ARNN_SERVO_PAYLOAD_ONE_FMU", "BACKSTEPPING_DIST", "BACKSTEPPING_SERVO",
     "BOUND", "DEFAULT_H", "E_BAND", "MISMATCH", "MISMATCH_RUNS", "N_JOINTS", "PAYLOAD_RUNS", "PAYLOAD_STEP",
     "PD_DIST", "PD_SERVO", "RBFNN_DIST", "RBFNN_MATCHED", "RECORD_EVERY", "SCENARIOS", "SERVO_H", "Scenario", "TRANSIENT",
     "T_STOP", "disturbance_parameters", "get_scenario", "loop_connections", "matched_initial_state",
@@ -228,6 +240,12 @@ PD_SERVO = ClosedLoop("pd_servo", f"{PD.label}, re-tuned for {SERVO_H * 1e3:g} m
                       disturbance=True, servo_design=SERVO_H)
 BACKSTEPPING_SERVO = ClosedLoop("backstepping_servo", f"backstepping, re-tuned for {SERVO_H * 1e3:g} ms",
                                 registry.BACKSTEPPING_SERVO.identifier, disturbance=True, servo_design=SERVO_H)
+#: The servo ARNN with the payload step, as two FMUs and as one closed-loop FMU (``one_fmu``).
+ARNN_SERVO_PAYLOAD = ClosedLoop("arnn_servo_payload", f"{ARNN.label}, servo design, +{PAYLOAD_STEP[1]:g} kg at "
+                                f"{PAYLOAD_STEP[0]:g} s", registry.ARNN_SERVO.identifier, disturbance=True,
+                                servo_design=SERVO_H, events=PAYLOAD_RUNS[0].events)
+ARNN_SERVO_PAYLOAD_ONE_FMU = replace(ARNN_SERVO_PAYLOAD, key="arnn_servo_payload_one_fmu",
+                                     label=f"{ARNN_SERVO_PAYLOAD.label}, one FMU", one_fmu=True)
 ARNN_PAPER_REFERENCE = ClosedLoop("arnn_paper_1e-5", f"{ARNN.label}, paper's law at h = {DEFAULT_H:g} s",
                                   ARNN.identifier, disturbance=True, h=DEFAULT_H)
 
@@ -267,6 +285,13 @@ SCENARIOS: Mapping[str, Scenario] = MappingProxyType({
         "paper arm's torque limits (150, 60, 20) N m, with the disturbance; the paper's law at its stable "
         "1e-5 s beside them.",
         (ARNN_SERVO, PD_SERVO, BACKSTEPPING_SERVO, ARNN_PAPER_REFERENCE),
+        h=SERVO_H, record_every=1,
+    ),
+    "one_fmu": Scenario(
+        "one_fmu", "One FMU: the servo ARNN and the arm as one closed-loop FMU",
+        "The servo ARNN at 1 ms with the disturbance and a 1.6 kg payload at 5 s, run as the plant's and the "
+        "controller's FMUs and as their one closed-loop FMU: the same loop, the same values.",
+        (ARNN_SERVO_PAYLOAD, ARNN_SERVO_PAYLOAD_ONE_FMU),
         h=SERVO_H, record_every=1,
     ),
     "matched": Scenario(
