@@ -287,18 +287,18 @@ SCENARIOS: Mapping[str, Scenario] = MappingProxyType({
         (ARNN_SERVO, PD_SERVO, BACKSTEPPING_SERVO, ARNN_PAPER_REFERENCE),
         h=SERVO_H, record_every=1,
     ),
+    "matched": Scenario(
+        "matched", "Figure 4 from a matched start, q(0) = q_d(0), qd(0) = q_d'(0)",
+        "The ARNN and the RBFNN [3] started on the reference (z1(0) = z2(0) = 0), with the disturbance, "
+        "beside the ARNN from the paper's initial state: the start-up peak and its cause.",
+        (ARNN_DIST, ARNN_MATCHED, RBFNN_MATCHED),
+    ),
     "one_fmu": Scenario(
         "one_fmu", "One FMU: the servo ARNN and the arm as one closed-loop FMU",
         "The servo ARNN at 1 ms with the disturbance and a 1.6 kg payload at 5 s, run as the plant's and the "
         "controller's FMUs and as their one closed-loop FMU: the same loop, the same values.",
         (ARNN_SERVO_PAYLOAD, ARNN_SERVO_PAYLOAD_ONE_FMU),
         h=SERVO_H, record_every=1,
-    ),
-    "matched": Scenario(
-        "matched", "Figure 4 from a matched start, q(0) = q_d(0), qd(0) = q_d'(0)",
-        "The ARNN and the RBFNN [3] started on the reference (z1(0) = z2(0) = 0), with the disturbance, "
-        "beside the ARNN from the paper's initial state: the start-up peak and its cause.",
-        (ARNN_DIST, ARNN_MATCHED, RBFNN_MATCHED),
     ),
 })
 

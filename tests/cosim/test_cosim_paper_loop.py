@@ -87,7 +87,7 @@ def test_unknown_scenario_is_refused(capsys, tmp_path):
 
     assert cli.main(["run", "--scenarios", "fig6", "--out", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err
-    assert err.strip() == "arnn-cosim run: unknown scenario 'fig6'; known: fig4, fig5, baselines, payload, mismatch, servo, matched"
+    assert err.strip() == "arnn-cosim run: unknown scenario 'fig6'; known: fig4, fig5, baselines, payload, mismatch, servo, matched, one_fmu"
     assert not (tmp_path / "r").exists()  # refused before anything was created
 
 

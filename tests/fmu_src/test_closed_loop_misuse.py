@@ -4,18 +4,24 @@ computed variables written, fixed parameters after initialisation, values out of
 finite, a wrong token, bad steps, a step that overflows: each refused with an error status and a
 message naming it, nothing changed.  The loop is the paper's arm under PD with trajectory inputs,
 ``q_d[2]`` limited to [-0.5, 0.5] rad, so it has inputs, fixed and tunable parameters of both
-models, locals and states, and the loop's own ``h_control``.
+models, locals and states, and the loop's own ``h_control``.  The same sequences run once more in
+a child Python under valgrind memcheck: no error and no lost block in the FMU's code.
 """
 
 from __future__ import annotations
 
 import math
+import os
+import re
+import shutil
+import subprocess
+import sys
 from ctypes import c_double, c_size_t
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from fmu_src import build_fmu
 from harness import CS_APIS, DISCARD, ERROR, OK, Instance, status, uints, unzip
 
 #: The control period the instances run with (s), and the steps of these tests: one period.
@@ -23,10 +29,17 @@ H = 1e-3
 LIMIT = (-0.5, 0.5)
 
 
+#: Set by the memcheck test for its child: ``2=<folder>,3=<folder>``, the FMUs extracted there.
+PREBUILT = "ARNN_COSIM_MISUSE_LOOP_DIRS"
+
+
 @pytest.fixture(scope="module")
-def loop_dirs(tmp_path_factory) -> dict[int, object]:
+def loop_dirs(tmp_path_factory) -> dict[int, Path]:
+    if os.environ.get(PREBUILT):
+        return {int(k): Path(v) for k, v in (item.split("=", 1) for item in os.environ[PREBUILT].split(","))}
     from controller import fmu_spec
     from cosim.experiments.experiment import model_spec
+    from fmu_src import build_fmu
     from fmu_src.closed_loop import closed_loop_spec
 
     spec = closed_loop_spec(model_spec("ManipulatorPlant"), fmu_spec.pd_spec(trajectory="inputs"),
@@ -224,3 +237,28 @@ def test_misuse_forbidden_calls_of_the_state_machine(make, state, call):
     msg = s.last_error()
     assert "illegal call sequence: the call is not allowed in state" in msg or "not supported" in msg, msg
     assert s.messages[-1][0] == "machine"
+
+
+@pytest.mark.slow
+def test_misuse_sequences_leave_no_memory_error_or_leak_in_the_fmu_under_valgrind(loop_dirs):
+    """This module's misuse sequences (both versions) in a child Python under memcheck, on the
+    FMUs built here.  Python and NumPy have memcheck reports of their own (their allocators,
+    caches kept until exit), so the test counts the reports whose stack passes through the FMU's
+    binary: invalid reads or writes, uses of uninitialised values, and blocks definitely or
+    indirectly lost that the FMU allocated; there must be none."""
+    if shutil.which("valgrind") is None:
+        pytest.skip("valgrind is not installed (apt-get install valgrind): the memcheck run needs it")
+    env = {**os.environ, PREBUILT: ",".join(f"{v}={d}" for v, d in loop_dirs.items()), "PYTHONMALLOC": "malloc"}
+    proc = subprocess.run(
+        ["valgrind", "--tool=memcheck", "--leak-check=full", "--show-leak-kinds=definite,indirect",
+         "--num-callers=30", sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-x",
+         __file__, "-k", "misuse and not valgrind"],
+        capture_output=True, text=True, timeout=3000, env=env, cwd=Path(__file__).resolve().parents[2])
+    assert proc.returncode == 0 and " passed" in proc.stdout, proc.stdout[-3000:] + proc.stderr[-3000:]
+    assert re.search(r"\b9\d passed", proc.stdout), proc.stdout[-500:]
+    binaries = {p.name for d in loop_dirs.values() for p in Path(d).glob("binaries/*/*.so")}
+    records = re.split(r"\n==\d+== \n", proc.stderr)
+    in_fmu = [r for r in records if any(b in r for b in binaries)
+              and ("Invalid" in r or "uninitialised" in r or "definitely lost" in r or "indirectly lost" in r)]
+    assert in_fmu == [], "\n".join(in_fmu)[:6000]
+    assert "ERROR SUMMARY" in proc.stderr
