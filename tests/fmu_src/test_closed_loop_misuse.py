@@ -239,6 +239,17 @@ def test_misuse_forbidden_calls_of_the_state_machine(make, state, call):
     assert s.messages[-1][0] == "machine"
 
 
+def test_misuse_control_an_instance_left_unfreed(loop_dirs):
+    """Only in the memcheck child: one FMI 3.0 instance never freed, its address forgotten, so
+    memcheck must report its blocks lost in the FMU's code (the parent checks it finds them: its
+    search through the FMU's binary works)."""
+    if not os.environ.get(PREBUILT):
+        pytest.skip("the memcheck test's control: runs only in its child")
+    inst = Instance(loop_dirs[3], 3, "cs", name="control")
+    assert inst.c
+    inst.c = None  # the only reference to the instance, dropped
+
+
 @pytest.mark.slow
 def test_misuse_sequences_leave_no_memory_error_or_leak_in_the_fmu_under_valgrind(loop_dirs):
     """This module's misuse sequences (both versions) in a child Python under memcheck, on the
@@ -257,8 +268,12 @@ def test_misuse_sequences_leave_no_memory_error_or_leak_in_the_fmu_under_valgrin
     assert proc.returncode == 0 and " passed" in proc.stdout, proc.stdout[-3000:] + proc.stderr[-3000:]
     assert re.search(r"\b9\d passed", proc.stdout), proc.stdout[-500:]
     binaries = {p.name for d in loop_dirs.values() for p in Path(d).glob("binaries/*/*.so")}
-    records = re.split(r"\n==\d+== \n", proc.stderr)
-    in_fmu = [r for r in records if any(b in r for b in binaries)
-              and ("Invalid" in r or "uninitialised" in r or "definitely lost" in r or "indirectly lost" in r)]
-    assert in_fmu == [], "\n".join(in_fmu)[:6000]
-    assert "ERROR SUMMARY" in proc.stderr
+    records = [r for r in re.split(r"\n==\d+== \n", proc.stderr) if any(b in r for b in binaries)]
+    errors = [r for r in records if "Invalid" in r or "uninitialised" in r]
+    assert errors == [], "\n".join(errors)[:6000]
+    # the lost blocks in the FMU: exactly the control's instance (one block lost directly, what
+    # it owns indirectly), all from its instantiation
+    lost = [r for r in records if "definitely lost" in r or "indirectly lost" in r]
+    direct = [r for r in lost if "definitely lost" in r]
+    assert len(direct) == 1 and re.search(r"in 1 blocks are definitely lost", direct[0]), "\n".join(lost)[:6000]
+    assert all("fmi3InstantiateCoSimulation" in r for r in lost), "\n".join(lost)[:6000]
