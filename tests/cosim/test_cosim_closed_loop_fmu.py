@@ -374,7 +374,7 @@ def test_loop_fmu_life_cycles_leak_nothing_under_valgrind(tmp_path, fmu_cache, v
     assert "ERROR SUMMARY: 0 errors" in proc.stderr and "All heap blocks were freed" in proc.stderr
 
 
-def _container(plant_fmu, controller_fmu, h, folder):
+def _container(plant_fmu, controller_fmu, h, folder, payload_input=False):
     """FMPy's container FMU of the two FMUs (``fmpy.container_fmu``, FMI 3.0): outputs q, qd, tau,
     connections plant -> controller first (its fixed internal step then runs them in
     Gauss-Seidel order), and the fix it needs: the FMI 2.0 components' connections are typed
@@ -408,6 +408,11 @@ def _container(plant_fmu, controller_fmu, h, folder):
                           initial="calculated")
         md.modelVariables.append(v)
         mappings[v] = [(plant, pv[name])] if name in MEASURED else [(ctrl, cv[name])]
+    if payload_input:  # the plant's tunable payload, set through the container between steps
+        v = ModelVariable(name="payload", type="Float64", causality="input", variability="continuous")
+        v.start = "0.0"
+        md.modelVariables.append(v)
+        mappings[v] = [(plant, pv["payload"])]
     connections = [Connection(plant, [pv[v] for v in MEASURED], ctrl, [cv[v] for v in MEASURED]),
                    Connection(ctrl, [cv[v] for v in TAU], plant, [pv[v] for v in TAU])]
     unzip = folder / "unzip"
@@ -441,6 +446,39 @@ def test_fmpy_container_of_the_two_fmus_agrees_with_the_master_and_the_loop_fmu(
     from_container = np.column_stack([r[v] for v in MEASURED + TAU])
     np.testing.assert_array_equal(from_container, master_run(plant_fmu, controller_fmu, h, t_stop))
     np.testing.assert_array_equal(from_container, loop_run(loop, h, t_stop))
+
+
+def test_fmpy_container_agrees_with_the_master_for_the_servo_arnn_over_10_s_with_the_payload_step(tmp_path):
+    """The container of the servo ARNN's two FMUs at 1 ms, the payload mapped as a container input
+    and set before the step from 5 s (as the master's event is), every point of the 10 s equal to
+    the master's Gauss-Seidel run (and so to the loop FMU's, the test above)."""
+    from fmpy.fmi3 import FMU3Slave
+
+    plant_fmu, controller_fmu, _ = _fmus(_servo_spec(1e-3))
+    h = 1e-3
+    k_payload = round(T_PAYLOAD / h)
+    container = _container(plant_fmu, controller_fmu, h, tmp_path, payload_input=True)
+    md = fmpy.read_model_description(str(container), validate=False)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    slave = FMU3Slave(guid=md.guid, unzipDirectory=fmpy.extract(str(container)),
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="container")
+    slave.instantiate()
+    slave.enterInitializationMode(startTime=0.0)
+    slave.exitInitializationMode()
+    rows = []
+    try:
+        for k in range(round(T_STOP / h) + 1):
+            if k == k_payload:
+                slave.setFloat64([vr["payload"]], [PAYLOAD])
+            rows.append(slave.getFloat64([vr[v] for v in MEASURED + TAU]))
+            if k < round(T_STOP / h):
+                slave.doStep(k * h, h)
+    finally:
+        slave.terminate()
+        slave.freeInstance()
+    expected = master_run(plant_fmu, controller_fmu, h, T_STOP,
+                          events=[ParameterEvent(T_PAYLOAD, "plant", "payload", PAYLOAD)])
+    np.testing.assert_array_equal(np.array(rows), expected)
 
 
 def test_directional_derivatives_of_the_loop_are_the_laws(fmu_cache):
