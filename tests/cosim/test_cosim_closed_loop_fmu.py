@@ -298,7 +298,7 @@ def test_driven_by_a_spline_the_loop_tracks_it_as_the_builtin_trajectory_is_trac
     samples of another path every 0.2 s (values and the spline's own derivatives), tracks it as
     closely as the same loop tracks its built-in sinusoid: the RMS of z1 = q_d - q over the last
     two seconds within a factor of two (both are set by the same gains and sampling period;
-    measured 2.14e-3 rad for the spline, 2.30e-3 rad for the sinusoid)."""
+    measured 2.17e-3 rad for the spline, 5.22e-3 rad for the sinusoid)."""
     from scipy.interpolate import CubicSpline
 
     h, t_stop = 1e-3, 5.0
