@@ -26,7 +26,7 @@ from cosim.master.connections import connect_vectors
 from cosim.master.events import ParameterEvent
 from fmu_src.closed_loop import closed_loop_spec
 from fmu_src.errors import SpecError
-from tests.shared_fmus import build_test_fmu
+from tests.shared_fmus import FMU_CACHE, build_test_fmu
 
 fmpy = pytest.importorskip("fmpy")
 import fmpy.validation  # noqa: E402
@@ -38,10 +38,15 @@ TAU = [f"tau[{i}]" for i in range(1, N + 1)]
 CONNECTIONS = connect_vectors("plant", "controller", ["q", "qd"], N) + connect_vectors("controller", "plant", ["tau"], N)
 
 
-def _fmus(controller_spec, scheme="gauss-seidel"):
+def _fmus(controller_spec, scheme="gauss-seidel", folder=FMU_CACHE):
     plant = model_spec("ManipulatorPlant")
-    return (build_test_fmu(plant), build_test_fmu(controller_spec),
-            build_test_fmu(closed_loop_spec(plant, controller_spec, scheme=scheme)))
+    return (build_test_fmu(plant, folder), build_test_fmu(controller_spec, folder),
+            build_test_fmu(closed_loop_spec(plant, controller_spec, scheme=scheme), folder))
+
+
+#: The servo design's FMUs apart from the default ones of the same identifiers (a folder holds
+#: one FMU per identifier, so the two would rebuild each other in turn).
+SERVO_DESIGN_FMUS = FMU_CACHE / "servo-design"
 
 
 @pytest.fixture(scope="module")
@@ -154,7 +159,7 @@ def test_arnn_loop_fmu_equals_the_master_gauss_seidel_run_bit_for_bit_for_10_s_w
 
 
 def test_servo_arnn_loop_fmu_equals_the_master_at_1_ms_for_10_s_with_the_payload_step():
-    plant, controller, loop = _fmus(_servo_spec(1e-3))
+    plant, controller, loop = _fmus(_servo_spec(1e-3), folder=SERVO_DESIGN_FMUS)
     h = 1e-3
     k_payload = round(T_PAYLOAD / h)
     expected = master_run(plant, controller, h, T_STOP,
@@ -305,9 +310,9 @@ def test_driven_by_a_spline_the_loop_tracks_it_as_the_builtin_trajectory_is_trac
     design = servo_parameters(h, controller="ARNNServoController")
     ps = ParameterSet.default("ARNNServoController").replace(**design)
     plant = model_spec("ManipulatorPlant")
-    builtin = build_test_fmu(closed_loop_spec(plant, fmu_spec.arnn_spec(servo=True, params=ps)))
-    inputs = build_test_fmu(closed_loop_spec(plant, fmu_spec.arnn_spec(servo=True, params=ps,
-                                                                       trajectory="inputs")))
+    builtin = build_test_fmu(closed_loop_spec(plant, fmu_spec.arnn_spec(servo=True, params=ps)), SERVO_DESIGN_FMUS)
+    inputs = build_test_fmu(closed_loop_spec(plant, fmu_spec.arnn_spec(servo=True, params=ps, trajectory="inputs")),
+                            SERVO_DESIGN_FMUS)
     knots = np.arange(0.0, t_stop + 0.4, 0.2)
     path = np.column_stack([0.8 * np.sin(1.2 * knots) * np.exp(-0.05 * knots),
                             0.4 * np.sin(1.7 * knots + 0.5) - 0.2, 0.6 * np.cos(0.9 * knots) - 0.6])
@@ -454,7 +459,7 @@ def test_fmpy_container_agrees_with_the_master_for_the_servo_arnn_over_10_s_with
     the master's Gauss-Seidel run (and so to the loop FMU's, the test above)."""
     from fmpy.fmi3 import FMU3Slave
 
-    plant_fmu, controller_fmu, _ = _fmus(_servo_spec(1e-3))
+    plant_fmu, controller_fmu, _ = _fmus(_servo_spec(1e-3), folder=SERVO_DESIGN_FMUS)
     h = 1e-3
     k_payload = round(T_PAYLOAD / h)
     container = _container(plant_fmu, controller_fmu, h, tmp_path, payload_input=True)

@@ -121,9 +121,9 @@ def test_every_declared_parameter_changes_the_loop_or_is_documented_as_used_only
 def test_the_two_sub_steps_change_the_run(spec):
     import fmpy
 
-    from tests.shared_fmus import build_test_fmu
+    from tests.shared_fmus import FMU_CACHE, build_test_fmu
 
-    path = build_test_fmu(spec)
+    path = build_test_fmu(spec, FMU_CACHE / "servo-design")  # beside the other servo-design FMUs
     desired = {f"{b}[{i}]": 0.1 * i for b in ("q_d", "qd_d") for i in range(1, 4)}
     runs = {}
     for key, changes in (("default", {}), ("plant", {f"plant.{SUB_STEP}": 5e-5}),
