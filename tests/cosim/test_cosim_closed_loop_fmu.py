@@ -286,7 +286,7 @@ def test_the_master_runs_the_loop_fmu_as_one_member(arnn):
 def test_a_desired_position_beyond_its_limit_is_refused_with_its_name(fmu_cache):
     spec = closed_loop_spec(model_spec("ManipulatorPlant"), fmu_spec.pd_spec(trajectory="inputs"),
                             input_limits={"q_d[2]": (-0.5, 0.5)})
-    loop = Loop(build_test_fmu(spec), 1e-3)
+    loop = Loop(build_test_fmu(spec, FMU_CACHE / "input-limits"), 1e-3)  # apart from the unlimited one
     try:
         loop.set({"q_d[2]": 0.4})
         with pytest.raises(Exception, match="status 3"):
