@@ -9,10 +9,12 @@ scenario (:mod:`cosim.experiments.scenarios`) lists loops and compares them, a s
 (:mod:`cosim.studies`) crosses them with variations and steps.
 
 A loop may also run as one FMU (``one_fmu``): the plant and the controller built as one
-closed-loop FMU (:mod:`fmu_src.closed_loop`, :func:`loop_identifier`), which the master runs as
-its one member :data:`ROBOT`, no connections, its control period ``h_control`` the run's step.
-The loop then maps the two-FMU names onto it (:meth:`ClosedLoop.member_parameters`,
-:meth:`ClosedLoop.member_signal`), so its parameters, events and records read as the two FMUs'.
+closed-loop FMU (:mod:`fmu_src.closed_loop`, :func:`~cosim.registry.loop_identifier`), which the
+master runs as its one member :data:`ROBOT`, no connections, its control period ``h_control``
+the run's step.  The loop then maps the two-FMU names onto it
+(:meth:`~cosim.experiments.closed_loop.ClosedLoop.member_parameters`,
+:meth:`~cosim.experiments.closed_loop.ClosedLoop.member_signal`), so its parameters, events and
+records read as the two FMUs'.
 
 A loop is plain, immutable, picklable data (its parameter values are ``(name, value)`` pairs in
 the order given), so a study can hash it into a cache key and send it to other processes.

@@ -74,7 +74,8 @@ def cosimulation_for(loop: ClosedLoop, fmus: Mapping[str, Path], debug_logging: 
                      h: float | None = None) -> CoSimulation:
     """The co-simulation of ``loop`` (``fmus``: model identifier -> file): its members as instances,
     its connections, its parameters with ``extra_parameters`` on top (for a one-FMU loop under
-    the closed-loop FMU's names, its ``h_control = h``: :meth:`ClosedLoop.member_parameters`)."""
+    the closed-loop FMU's names, its ``h_control = h``:
+    :meth:`~cosim.experiments.closed_loop.ClosedLoop.member_parameters`)."""
     if loop.one_fmu and h is None:
         raise ScenarioError(f"closed loop {loop.key!r} runs as one FMU: give its step h (its h_control)")
     return CoSimulation(
