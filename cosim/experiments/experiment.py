@@ -65,8 +65,9 @@ def build_fmus(identifiers: Iterable[str], out_dir: str | Path = FMU_DIR) -> dic
 def identifiers_of(scenarios: Iterable[Scenario]) -> list[str]:
     """Every model the scenarios' loops use, each once, plants first."""
     loops = [r for sc in scenarios for r in sc.runs]
-    return list(dict.fromkeys([*(r.plant for r in loops if not r.one_fmu), *(r.controller for r in loops if not r.one_fmu),
-                               *(ident for r in loops if r.one_fmu for ident in r.members().values())]))
+    two, one = [r for r in loops if not r.one_fmu], [r for r in loops if r.one_fmu]
+    return list(dict.fromkeys([*(r.plant for r in two), *(r.controller for r in two),
+                               *(ident for r in one for ident in r.members().values())]))
 
 
 def cosimulation_for(loop: ClosedLoop, fmus: Mapping[str, Path], debug_logging: bool = False,

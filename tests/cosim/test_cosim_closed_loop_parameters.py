@@ -64,9 +64,9 @@ def test_every_declared_parameter_changes_the_loop_or_is_documented_as_used_only
     two active ones, every switch on and a 1.6 kg payload: one with every weight vector at 0.99
     of its W_max (inside the projection's band, so its bound and tolerance act; the saturation
     off there, as a saturated joint does not adapt), one with desired positions of 1-2 rad and
-    the command filter off (torques beyond tau_max, so the saturation acts).  A parameter that changes nothing at the first point must change something
-    at an active one and be documented as used only with that switch on (or be a switch, or need
-    the payload)."""
+    the command filter off (torques beyond tau_max, so the saturation acts).  A parameter that
+    changes nothing at the first point must change something at an active one and be documented
+    as used only with that switch on (or be a switch, or need the payload)."""
     rng = np.random.default_rng(7)
     params = list(spec.parameters)
     index = {v.name: i for i, v in enumerate(params)}
