@@ -69,7 +69,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="an experiment file (TOML: scenarios, h, t_stop, scheme, out, fmu_dir, "
                              "[parameters]); options given here win over it")
     parser.add_argument("--scenarios", nargs="+", default=None, metavar="NAME",
-                        help="scenarios to run (default: all: fig4 fig5 baselines payload mismatch servo)")
+                        help="scenarios to run (default: all: fig4 fig5 baselines payload mismatch servo matched "
+                             "one_fmu)")
     add_arm_options(parser, "run the robot scenario on")
     parser.add_argument("--controllers", nargs="+", default=None, metavar="NAME",
                         help="with --robot or --urdf: the controllers to run (default: all three: arnn-servo "

@@ -2,7 +2,8 @@
 
 Its control period calls the plant's and the controller's generated functions as their FMUs'
 runtime does under the master, so its run equals the master's run of the two FMUs bit for bit:
-Gauss-Seidel (the paper's ARNN at 1e-5 s, the servo ARNN at 1 ms with the payload step) and
+Gauss-Seidel (the paper's ARNN at 1e-5 s, the servo ARNN at 1 ms, each over 10 s with the payload
+step, every communication point compared) and
 Jacobi (the torque the plant receives).  FMU states continue bit for bit, FMI 3.0 computes what
 FMI 2.0 does, a step that is not a multiple of ``h_control`` is refused with a message.
 """
@@ -20,11 +21,12 @@ from controller.parameters import ParameterSet
 from controller.servo import servo_parameters
 from cosim import CoSimulation
 from cosim.experiments.experiment import model_spec
+from cosim.experiments.scenarios import PAYLOAD_STEP
 from cosim.master.connections import connect_vectors
 from cosim.master.events import ParameterEvent
 from fmu_src.closed_loop import closed_loop_spec
 from fmu_src.errors import SpecError
-from tests.shared_fmus import build_test_fmu
+from tests.shared_fmus import FMU_CACHE, build_test_fmu
 
 fmpy = pytest.importorskip("fmpy")
 import fmpy.validation  # noqa: E402
@@ -36,10 +38,15 @@ TAU = [f"tau[{i}]" for i in range(1, N + 1)]
 CONNECTIONS = connect_vectors("plant", "controller", ["q", "qd"], N) + connect_vectors("controller", "plant", ["tau"], N)
 
 
-def _fmus(controller_spec, scheme="gauss-seidel"):
+def _fmus(controller_spec, scheme="gauss-seidel", folder=FMU_CACHE):
     plant = model_spec("ManipulatorPlant")
-    return (build_test_fmu(plant), build_test_fmu(controller_spec),
-            build_test_fmu(closed_loop_spec(plant, controller_spec, scheme=scheme)))
+    return (build_test_fmu(plant, folder), build_test_fmu(controller_spec, folder),
+            build_test_fmu(closed_loop_spec(plant, controller_spec, scheme=scheme), folder))
+
+
+#: The servo design's FMUs apart from the default ones of the same identifiers (a folder holds
+#: one FMU per identifier, so the two would rebuild each other in turn).
+SERVO_DESIGN_FMUS = FMU_CACHE / "servo-design"
 
 
 @pytest.fixture(scope="module")
@@ -64,6 +71,14 @@ def master_run(plant, controller, h, t_stop, scheme="gauss-seidel", events=()):
                     events=events)
     assert r.divergence is None
     return np.column_stack([r[f"plant.{v}"] for v in MEASURED + TAU])
+
+
+def member_run(loop, h, t_stop, events=()):
+    """The same rows from the master's run of the loop FMU as its one member (``robot``)."""
+    with CoSimulation({"robot": loop}, [], {"robot": {"h_control": h}}) as sim:
+        r = sim.run(h=h, t_stop=t_stop, record=[f"robot.{v}" for v in MEASURED + TAU], events=events)
+    assert r.divergence is None
+    return np.column_stack([r[f"robot.{v}"] for v in MEASURED + TAU])
 
 
 class Loop:
@@ -120,21 +135,42 @@ def loop_run(path, h, t_stop, changes=None):
         loop.close()
 
 
-def test_arnn_loop_fmu_equals_the_master_gauss_seidel_run_bit_for_bit(arnn):
+#: The payload step of the paper's parameter-variation scenario (time in s, mass in kg).
+T_PAYLOAD, PAYLOAD = PAYLOAD_STEP
+T_STOP = 10.0
+
+
+def test_arnn_loop_fmu_equals_the_master_gauss_seidel_run_bit_for_bit_for_10_s_with_the_payload(arnn):
+    """The paper's ARNN at h = 1e-5 s over the paper's 10 s with +1.6 kg at 5 s: every one of
+    the 1e6 + 1 communication points of q, qd and tau equal (the master's compiled stepper runs
+    both, about 1.5 s each)."""
     plant, controller, loop = arnn
-    expected = master_run(plant, controller, 1e-5, 0.05)
-    np.testing.assert_array_equal(loop_run(loop, 1e-5, 0.05), expected)
-
-
-def test_servo_arnn_loop_fmu_equals_the_master_at_1_ms_with_the_payload_step(tmp_path):
-    plant, controller, loop = _fmus(_servo_spec(1e-3))
-    h, t_stop, k_payload = 1e-3, 2.0, 1000
-    expected = master_run(plant, controller, h, t_stop,
-                          events=[ParameterEvent(k_payload * h, "plant", "payload", 1.6)])
-    got = loop_run(loop, h, t_stop, {k_payload: {"plant.payload": 1.6}})
+    h = 1e-5
+    expected = master_run(plant, controller, h, T_STOP,
+                          events=[ParameterEvent(T_PAYLOAD, "plant", "payload", PAYLOAD)])
+    got = member_run(loop, h, T_STOP, events=[ParameterEvent(T_PAYLOAD, "robot", "plant.payload", PAYLOAD)])
+    assert got.shape == (round(T_STOP / h) + 1, 3 * N)
     np.testing.assert_array_equal(got, expected)
-    # the step changed the run: without it the two differ after 1 s
-    assert not np.array_equal(loop_run(loop, h, t_stop)[k_payload + 10:], got[k_payload + 10:])
+    # the step changed the run: without it the rows differ after 5 s
+    k = round(T_PAYLOAD / h)
+    assert not np.array_equal(member_run(loop, h, T_STOP)[k + 10:], got[k + 10:])
+    # and the master's stepping of the loop FMU is FMPy's (the first 0.05 s, 5000 steps)
+    np.testing.assert_array_equal(loop_run(loop, h, 0.05), got[:5001])
+
+
+def test_servo_arnn_loop_fmu_equals_the_master_at_1_ms_for_10_s_with_the_payload_step():
+    plant, controller, loop = _fmus(_servo_spec(1e-3), folder=SERVO_DESIGN_FMUS)
+    h = 1e-3
+    k_payload = round(T_PAYLOAD / h)
+    expected = master_run(plant, controller, h, T_STOP,
+                          events=[ParameterEvent(T_PAYLOAD, "plant", "payload", PAYLOAD)])
+    got = loop_run(loop, h, T_STOP, {k_payload: {"plant.payload": PAYLOAD}})
+    assert got.shape == (round(T_STOP / h) + 1, 3 * N)
+    np.testing.assert_array_equal(got, expected)
+    np.testing.assert_array_equal(
+        member_run(loop, h, T_STOP, events=[ParameterEvent(T_PAYLOAD, "robot", "plant.payload", PAYLOAD)]), expected)
+    # the step changed the run: without it the two differ after 5 s
+    assert not np.array_equal(loop_run(loop, h, T_STOP)[k_payload + 10:], got[k_payload + 10:])
 
 
 def test_jacobi_loop_fmu_equals_the_master_jacobi_run_bit_for_bit(pd_jacobi):
@@ -250,7 +286,7 @@ def test_the_master_runs_the_loop_fmu_as_one_member(arnn):
 def test_a_desired_position_beyond_its_limit_is_refused_with_its_name(fmu_cache):
     spec = closed_loop_spec(model_spec("ManipulatorPlant"), fmu_spec.pd_spec(trajectory="inputs"),
                             input_limits={"q_d[2]": (-0.5, 0.5)})
-    loop = Loop(build_test_fmu(spec), 1e-3)
+    loop = Loop(build_test_fmu(spec, FMU_CACHE / "input-limits"), 1e-3)  # apart from the unlimited one
     try:
         loop.set({"q_d[2]": 0.4})
         with pytest.raises(Exception, match="status 3"):
@@ -267,16 +303,16 @@ def test_driven_by_a_spline_the_loop_tracks_it_as_the_builtin_trajectory_is_trac
     samples of another path every 0.2 s (values and the spline's own derivatives), tracks it as
     closely as the same loop tracks its built-in sinusoid: the RMS of z1 = q_d - q over the last
     two seconds within a factor of two (both are set by the same gains and sampling period;
-    measured 2.14e-3 rad for the spline, 2.30e-3 rad for the sinusoid)."""
+    measured 2.17e-3 rad for the spline, 5.22e-3 rad for the sinusoid)."""
     from scipy.interpolate import CubicSpline
 
     h, t_stop = 1e-3, 5.0
     design = servo_parameters(h, controller="ARNNServoController")
     ps = ParameterSet.default("ARNNServoController").replace(**design)
     plant = model_spec("ManipulatorPlant")
-    builtin = build_test_fmu(closed_loop_spec(plant, fmu_spec.arnn_spec(servo=True, params=ps)))
-    inputs = build_test_fmu(closed_loop_spec(plant, fmu_spec.arnn_spec(servo=True, params=ps,
-                                                                       trajectory="inputs")))
+    builtin = build_test_fmu(closed_loop_spec(plant, fmu_spec.arnn_spec(servo=True, params=ps)), SERVO_DESIGN_FMUS)
+    inputs = build_test_fmu(closed_loop_spec(plant, fmu_spec.arnn_spec(servo=True, params=ps, trajectory="inputs")),
+                            SERVO_DESIGN_FMUS)
     knots = np.arange(0.0, t_stop + 0.4, 0.2)
     path = np.column_stack([0.8 * np.sin(1.2 * knots) * np.exp(-0.05 * knots),
                             0.4 * np.sin(1.7 * knots + 0.5) - 0.2, 0.6 * np.cos(0.9 * knots) - 0.6])
@@ -343,7 +379,7 @@ def test_loop_fmu_life_cycles_leak_nothing_under_valgrind(tmp_path, fmu_cache, v
     assert "ERROR SUMMARY: 0 errors" in proc.stderr and "All heap blocks were freed" in proc.stderr
 
 
-def _container(plant_fmu, controller_fmu, h, folder):
+def _container(plant_fmu, controller_fmu, h, folder, payload_input=False):
     """FMPy's container FMU of the two FMUs (``fmpy.container_fmu``, FMI 3.0): outputs q, qd, tau,
     connections plant -> controller first (its fixed internal step then runs them in
     Gauss-Seidel order), and the fix it needs: the FMI 2.0 components' connections are typed
@@ -377,6 +413,11 @@ def _container(plant_fmu, controller_fmu, h, folder):
                           initial="calculated")
         md.modelVariables.append(v)
         mappings[v] = [(plant, pv[name])] if name in MEASURED else [(ctrl, cv[name])]
+    if payload_input:  # the plant's tunable payload, set through the container between steps
+        v = ModelVariable(name="payload", type="Float64", causality="input", variability="continuous")
+        v.start = "0.0"
+        md.modelVariables.append(v)
+        mappings[v] = [(plant, pv["payload"])]
     connections = [Connection(plant, [pv[v] for v in MEASURED], ctrl, [cv[v] for v in MEASURED]),
                    Connection(ctrl, [cv[v] for v in TAU], plant, [pv[v] for v in TAU])]
     unzip = folder / "unzip"
@@ -410,6 +451,39 @@ def test_fmpy_container_of_the_two_fmus_agrees_with_the_master_and_the_loop_fmu(
     from_container = np.column_stack([r[v] for v in MEASURED + TAU])
     np.testing.assert_array_equal(from_container, master_run(plant_fmu, controller_fmu, h, t_stop))
     np.testing.assert_array_equal(from_container, loop_run(loop, h, t_stop))
+
+
+def test_fmpy_container_agrees_with_the_master_for_the_servo_arnn_over_10_s_with_the_payload_step(tmp_path):
+    """The container of the servo ARNN's two FMUs at 1 ms, the payload mapped as a container input
+    and set before the step from 5 s (as the master's event is), every point of the 10 s equal to
+    the master's Gauss-Seidel run (and so to the loop FMU's, the test above)."""
+    from fmpy.fmi3 import FMU3Slave
+
+    plant_fmu, controller_fmu, _ = _fmus(_servo_spec(1e-3), folder=SERVO_DESIGN_FMUS)
+    h = 1e-3
+    k_payload = round(T_PAYLOAD / h)
+    container = _container(plant_fmu, controller_fmu, h, tmp_path, payload_input=True)
+    md = fmpy.read_model_description(str(container), validate=False)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    slave = FMU3Slave(guid=md.guid, unzipDirectory=fmpy.extract(str(container)),
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="container")
+    slave.instantiate()
+    slave.enterInitializationMode(startTime=0.0)
+    slave.exitInitializationMode()
+    rows = []
+    try:
+        for k in range(round(T_STOP / h) + 1):
+            if k == k_payload:
+                slave.setFloat64([vr["payload"]], [PAYLOAD])
+            rows.append(slave.getFloat64([vr[v] for v in MEASURED + TAU]))
+            if k < round(T_STOP / h):
+                slave.doStep(k * h, h)
+    finally:
+        slave.terminate()
+        slave.freeInstance()
+    expected = master_run(plant_fmu, controller_fmu, h, T_STOP,
+                          events=[ParameterEvent(T_PAYLOAD, "plant", "payload", PAYLOAD)])
+    np.testing.assert_array_equal(np.array(rows), expected)
 
 
 def test_directional_derivatives_of_the_loop_are_the_laws(fmu_cache):
