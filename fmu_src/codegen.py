@@ -180,99 +180,108 @@ def _vertcat(kind, entries):
     return casadi.vertcat(*entries) if entries else kind(0, 1)
 
 
-def build_functions(spec: ModelSpec) -> tuple[dict[str, casadi.Function], dict[str, np.ndarray],
-                                               tuple[tuple[str, int], ...]]:
-    """The prefixed functions to generate (:data:`ROLES`), the sparsity patterns and where each
-    output comes from (see the module docstring)."""
-    mid = spec.model_identifier
-    ode = _expanded(spec.ode)
-    out = _expanded(spec.output)
-    x0f = _expanded(spec.initial_state)
-    sym_kind = casadi.SX if (ode.is_a("SXFunction") and out.is_a("SXFunction")
-                             and x0f.is_a("SXFunction")) else casadi.MX
-    nx, nu, np_ = spec.ode.size1_in(1), spec.ode.size1_in(2), spec.ode.size1_in(3)
-    t = sym_kind.sym("t")
-    x = sym_kind.sym("x", nx)
-    u = sym_kind.sym("u", nu)
-    p = sym_kind.sym("p", np_)
-    xdot = ode(t, x, u, p)
-    y = out(t, x, u, p)
-    x0 = x0f(p)
-    dx = sym_kind.sym("dx", nx)
-    du = sym_kind.sym("du", nu)
-    dp = sym_kind.sym("dp", np_)
-    z = casadi.vertcat(x, u, p)
-    dz = casadi.vertcat(dx, du, dp)
-    names = ["t", "x", "u", "p"]
+@dataclass(frozen=True)
+class _Symbols:
+    """The symbols of the generated functions and the model's expressions in them."""
 
-    # where each output comes from: a copy of a state or an input, or y_out / y_loc
+    kind: type
+    t: object
+    x: object
+    u: object
+    p: object
+    xdot: object
+    y: object
+    x0: object
+
+
+def _symbols(spec: ModelSpec, ode: casadi.Function, out: casadi.Function,
+             x0f: casadi.Function) -> _Symbols:
+    """Symbols ``t, x, u, p`` (SX when the three functions are SX, else MX) and ``xdot = f``,
+    ``y = g`` and ``x0(p)`` of them."""
+    kind = casadi.SX if (ode.is_a("SXFunction") and out.is_a("SXFunction")
+                         and x0f.is_a("SXFunction")) else casadi.MX
+    nx, nu, np_ = spec.ode.size1_in(1), spec.ode.size1_in(2), spec.ode.size1_in(3)
+    t = kind.sym("t")
+    x = kind.sym("x", nx)
+    u = kind.sym("u", nu)
+    p = kind.sym("p", np_)
+    return _Symbols(kind, t, x, u, p, ode(t, x, u, p), out(t, x, u, p), x0f(p))
+
+
+def _output_sources(spec: ModelSpec, s: _Symbols):
+    """Where each output comes from (a copy of a state or an input, or ``y_out`` / ``y_loc``),
+    and the expressions of ``y_out`` and ``y_loc``."""
     sources: list[tuple[str, int]] = []
     y_out, y_loc = [], []
     for i, v in enumerate(spec.outputs):
-        copied = _copied_from(y[i], {"state": x, "input": u}) if sym_kind is casadi.SX else None
+        copied = _copied_from(s.y[i], {"state": s.x, "input": s.u}) if s.kind is casadi.SX else None
         if copied is not None:
             sources.append(copied)
         elif v.name in spec.local_outputs:
             sources.append(("loc", len(y_loc)))
-            y_loc.append(y[i])
+            y_loc.append(s.y[i])
         else:
             sources.append(("out", len(y_out)))
-            y_out.append(y[i])
-    y_out_e = _vertcat(sym_kind, y_out)
-    y_loc_e = _vertcat(sym_kind, y_loc)
+            y_out.append(s.y[i])
+    return sources, _vertcat(s.kind, y_out), _vertcat(s.kind, y_loc)
 
-    # the step (fmu_src.rk4): the closed form of an affine-diagonal law, from scratch and from its
-    # time-t values, or the four stages in the runtime's operation order, with and without k1
-    dt, half, sixth = sym_kind.sym("dt"), sym_kind.sym("half"), sym_kind.sym("sixth")
+
+def _step(spec: ModelSpec, ode: casadi.Function, s: _Symbols, step_in, has_y_out: bool):
+    """``(k1_out, k1_in, x_next, x_next_k, k1_name)`` of the step (:mod:`fmu_src.rk4`): the
+    closed form of an affine-diagonal law, from scratch and from its time-t values, or the four
+    stages in the runtime's operation order, with and without ``k1``."""
+    kind, t, x, u, p, xdot = s.kind, s.t, s.x, s.u, s.p, s.xdot
+    dt, half, sixth = step_in
+    nx = x.numel()
     closed = spec.loop is None and rk4.is_affine_diagonal(ode)  # as rk4.step_function decides
     if spec.loop is not None:
         # a closed loop's step is one control period, the generated C of fmu_src.closed_loop over
         # the plant's and the controller's own steps: no RK4 of ode, nothing handed on
-        k1_out, k1_in, x_next = sym_kind(0, 1), sym_kind.sym("k1", 0), sym_kind(0, 1)
+        k1_out, k1_in, x_next = kind(0, 1), kind.sym("k1", 0), kind(0, 1)
         x_next_k = x_next
-    elif closed and sym_kind is casadi.SX:
+    elif closed and kind is casadi.SX:
         # the closed form's first-stage values, each distinct one once, are what out hands on
         x_next, stage1, given = rk4.affine_first_stage(ode, t, x, u, p, dt, half, sixth)
         k1_out, k1_in, x_next_k = _first_stage(stage1, given)
     elif closed:  # an SX law beside MX outputs: the same step, called, with nothing handed on
-        x_next = rk4.step_function(ode, f"{mid}_step")[0](t, x, u, p, dt, half, sixth)
-        k1_out, k1_in, x_next_k = sym_kind(0, 1), sym_kind.sym("k1", 0), x_next
+        x_next = rk4.step_function(ode, f"{spec.model_identifier}_step")[0](t, x, u, p, dt, half, sixth)
+        k1_out, k1_in, x_next_k = kind(0, 1), kind.sym("k1", 0), x_next
     else:
-        k1_in = sym_kind.sym("k1", nx)
+        k1_in = kind.sym("k1", nx)
         k1_out = xdot
         x_next = rk4.staged(ode, t, x, xdot, u, p, dt, half, sixth)
         x_next_k = rk4.staged(ode, t, x, k1_in, u, p, dt, half, sixth)
-    if not (nx > 0 and y_out):  # out is evaluated only for outputs: no first stage to hand on
-        k1_out, k1_in, x_next_k = sym_kind(0, 1), sym_kind.sym("k1", 0), x_next
+    if not (nx > 0 and has_y_out):  # out is evaluated only for outputs: no first stage to hand on
+        k1_out, k1_in, x_next_k = kind(0, 1), kind.sym("k1", 0), x_next
     k1_name = "stage1" if closed else "k1"  # what out hands to rk4k (k1: the derivative f)
-    pieces = [y_out_e, k1_out, y_loc_e, xdot, x_next, x_next_k]
+    return k1_out, k1_in, x_next, x_next_k, k1_name
+
+
+def _held(pieces: list, s: _Symbols):
+    """``(pieces, c_p, c_u, c)``: the pieces with every subexpression of ``p`` alone and then of
+    ``(u, p, c_p)`` alone cut out (``casadi.extract_parametric``), as symbols ``c = (c_p, c_u)``,
+    and the expressions ``c_p`` and ``c_u`` of them."""
     pieces = casadi.cse(pieces)  # one node per distinct subexpression, so c has no duplicates
     cp_syms, cp_exprs, cu_syms, cu_exprs = [], [], [], []
-    if np_ > 0:
-        pieces, cp_syms, cp_exprs = casadi.extract_parametric(pieces, p)
-    cp = _vertcat(sym_kind, cp_syms)
-    if nx > 0 and nu > 0:
-        pieces, cu_syms, cu_exprs = casadi.extract_parametric(pieces, casadi.vertcat(u, p, cp))
-    c = _vertcat(sym_kind, [*cp_syms, *cu_syms])
+    if s.p.numel() > 0:
+        pieces, cp_syms, cp_exprs = casadi.extract_parametric(pieces, s.p)
+    cp = _vertcat(s.kind, cp_syms)
+    if s.x.numel() > 0 and s.u.numel() > 0:
+        pieces, cu_syms, cu_exprs = casadi.extract_parametric(pieces, casadi.vertcat(s.u, s.p, cp))
+    c = _vertcat(s.kind, [*cp_syms, *cu_syms])
+    return pieces, (cp, _vertcat(s.kind, cp_exprs)), _vertcat(s.kind, cu_exprs), c
+
+
+def _step_functions(mid: str, s: _Symbols, pieces: list, c, step_in, k1_in,
+                    k1_name: str) -> dict[str, casadi.Function]:
+    """The functions of the communication step that take ``c``: ``out``, ``loc``, ``f``,
+    ``rk4``, ``rk4k`` (generated with common subexpression elimination)."""
+    t, x, u, p = s.t, s.x, s.u, s.p
+    names = ["t", "x", "u", "p"]
     y_out_c, k1_c, y_loc_c, xdot_c, rk4_c, rk4k_c = pieces
     cse = {"cse": True}
-    step_in = [dt, half, sixth]
     step_names = ["dt", "half", "sixth"]
-    funs = {
-        "ode": casadi.Function(f"{mid}_ode", [t, x, u, p], [xdot], names, ["xdot"]),
-        "output": casadi.Function(f"{mid}_output", [t, x, u, p], [y], names, ["y"]),
-        "x0": casadi.Function(f"{mid}_x0", [p], [x0], ["p"], ["x0"]),
-        "fwd": casadi.Function(
-            f"{mid}_fwd",
-            [t, x, u, p, dx, du, dp],
-            [casadi.densify(casadi.jtimes(e, z, dz)) for e in (xdot, y)],
-            [*names, "dx", "du", "dp"],
-            ["dxdot", "dy"],
-        ),
-        "param": casadi.Function(f"{mid}_param", [p], [_vertcat(sym_kind, cp_exprs)], ["p"],
-                                 ["c_p"], cse),
-        "hold": casadi.Function(f"{mid}_hold", [u, p, cp], [_vertcat(sym_kind, cu_exprs)],
-                                ["u", "p", "c_p"], ["c_u"], cse),
+    return {
         "out": casadi.Function(f"{mid}_out", [t, x, u, p, c], [y_out_c, k1_c], [*names, "c"],
                                ["y_out", k1_name], cse),
         "loc": casadi.Function(f"{mid}_loc", [t, x, u, p, c], [y_loc_c], [*names, "c"], ["y_loc"],
@@ -283,12 +292,43 @@ def build_functions(spec: ModelSpec) -> tuple[dict[str, casadi.Function], dict[s
         "rk4k": casadi.Function(f"{mid}_rk4k", [t, x, u, p, c, k1_in, *step_in], [rk4k_c],
                                 [*names, "c", k1_name, *step_names], ["x_next"], cse),
     }
-    if nx > 0 and spec.loop is None:  # a sampled closed loop is Co-Simulation only
-        funs.update(model_exchange_functions(spec, ode, out))
-    up = casadi.vertcat(u, p)
+
+
+def _model_functions(mid: str, s: _Symbols, cp, cp_expr, cu_expr) -> dict[str, casadi.Function]:
+    """``ode``, ``output``, ``x0``, ``fwd`` (forward directional derivatives), ``param`` and
+    ``hold`` (see the module docstring)."""
+    t, x, u, p, kind = s.t, s.x, s.u, s.p, s.kind
+    names = ["t", "x", "u", "p"]
+    dx = kind.sym("dx", x.numel())
+    du = kind.sym("du", u.numel())
+    dp = kind.sym("dp", p.numel())
+    z = casadi.vertcat(x, u, p)
+    dz = casadi.vertcat(dx, du, dp)
+    cse = {"cse": True}
+    return {
+        "ode": casadi.Function(f"{mid}_ode", [t, x, u, p], [s.xdot], names, ["xdot"]),
+        "output": casadi.Function(f"{mid}_output", [t, x, u, p], [s.y], names, ["y"]),
+        "x0": casadi.Function(f"{mid}_x0", [p], [s.x0], ["p"], ["x0"]),
+        "fwd": casadi.Function(
+            f"{mid}_fwd",
+            [t, x, u, p, dx, du, dp],
+            [casadi.densify(casadi.jtimes(e, z, dz)) for e in (s.xdot, s.y)],
+            [*names, "dx", "du", "dp"],
+            ["dxdot", "dy"],
+        ),
+        "param": casadi.Function(f"{mid}_param", [p], [cp_expr], ["p"], ["c_p"], cse),
+        "hold": casadi.Function(f"{mid}_hold", [u, p, cp], [cu_expr], ["u", "p", "c_p"], ["c_u"],
+                                cse),
+    }
+
+
+def _patterns(s: _Symbols) -> dict[str, np.ndarray]:
+    """The structural sparsity the XML needs (:class:`Generated`)."""
+    x, u, xdot, y, x0 = s.x, s.u, s.xdot, s.y, s.x0
+    up = casadi.vertcat(u, s.p)
     xdot0 = casadi.substitute(xdot, x, x0)
     y0 = casadi.substitute(y, x, x0)
-    patterns = {
+    return {
         "dfdx": _pattern(xdot, x),
         "dfdu": _pattern(xdot, u),
         "dgdx": _pattern(y, x),
@@ -297,7 +337,28 @@ def build_functions(spec: ModelSpec) -> tuple[dict[str, casadi.Function], dict[s
         "init_f_up": _pattern(xdot0, up),
         "init_g_up": _pattern(y0, up),
     }
-    return funs, patterns, tuple(sources)
+
+
+def build_functions(spec: ModelSpec) -> tuple[dict[str, casadi.Function], dict[str, np.ndarray],
+                                               tuple[tuple[str, int], ...]]:
+    """The prefixed functions to generate (:data:`ROLES`), the sparsity patterns and where each
+    output comes from (see the module docstring)."""
+    mid = spec.model_identifier
+    ode = _expanded(spec.ode)
+    out = _expanded(spec.output)
+    s = _symbols(spec, ode, out, _expanded(spec.initial_state))
+    sources, y_out_e, y_loc_e = _output_sources(spec, s)
+    step_in = [s.kind.sym("dt"), s.kind.sym("half"), s.kind.sym("sixth")]
+    k1_out, k1_in, x_next, x_next_k, k1_name = _step(spec, ode, s, step_in,
+                                                     y_out_e.numel() > 0)
+    pieces = [y_out_e, k1_out, y_loc_e, s.xdot, x_next, x_next_k]
+    pieces, (cp, cp_expr), cu_expr, c = _held(pieces, s)
+    funs = {**_model_functions(mid, s, cp, cp_expr, cu_expr),
+            **_step_functions(mid, s, pieces, c, step_in, k1_in, k1_name)}
+    funs = {role: funs[role] for role in ROLES}
+    if s.x.numel() > 0 and spec.loop is None:  # a sampled closed loop is Co-Simulation only
+        funs.update(model_exchange_functions(spec, ode, out))
+    return funs, _patterns(s), tuple(sources)
 
 
 def model_exchange_functions(spec: ModelSpec, ode: casadi.Function,
