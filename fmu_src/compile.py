@@ -15,9 +15,15 @@ from fmu_src.errors import BuildError
 #: exported (everything else hidden), all warnings as errors, libgcc linked statically so the
 #: binary needs only libc and libm, and the glibc symbols bound to GLIBC_2.2.5
 #: (``FMU_GLIBC_COMPAT``, see ``c/fmu_runtime.h``) so the binary loads on any x86-64 glibc.
+#: ``-flto``: the runtime, the FMI layer and the model glue are separate compilation units; link-time
+#: optimisation inlines across them (the model's generated step into the runtime's integration,
+#: the glue's argument arrays away, the model's sizes as constants).  It changes no floating-point
+#: operation: C99 mode contracts nothing (``-ffp-contract=off``) and x86-64 SSE2 rounds every
+#: operation to double, inlined or not.
 CFLAGS = (
     "-std=c99",
     "-O3",
+    "-flto",
     "-fPIC",
     "-shared",
     "-fvisibility=hidden",

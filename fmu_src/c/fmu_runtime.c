@@ -851,7 +851,15 @@ fmu_status fmu_get_rows(fmu_instance *inst, const char *function, const unsigned
     if (need & FMU_NOT_REAL) return get_reals_checked(inst, function, vr, nvr, values, nvr);
     need &= FMU_NEED_MASK;
     if ((need & ~inst->valid) || (inst->s.machine_state & (ST_INSTANTIATED | ST_INITIALIZATION_MODE))) {
-        return get_reals_evaluated(inst, function, vr, nvr, values, need);
+        /* the exchange's common evaluation (the outputs after a step or a set) here, every other
+           one by get_reals_evaluated */
+        if ((need & ~inst->valid) != FMU_VALID_OUT || inst->interface != FMU_CO_SIMULATION
+            || (inst->s.machine_state & (ST_INSTANTIATED | ST_INITIALIZATION_MODE))) {
+            return get_reals_evaluated(inst, function, vr, nvr, values, need);
+        }
+        if (evaluate_out(inst) != 0) {
+            return fmu_fail(inst, "%s: evaluating the model outputs failed", function);
+        }
     }
     {
         double *const *value_of = inst->value_of;
