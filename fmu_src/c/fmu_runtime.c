@@ -863,10 +863,11 @@ fmu_status fmu_get_rows(fmu_instance *inst, const char *function, const unsigned
     }
     {
         double *const *value_of = inst->value_of;
+        const int *state_index = inst->state_index;
         const double *x = inst->s.x;
         for (i = 0; i < nvr; i++) {
             const double *where = value_of[vr[i]];
-            values[i] = where != NULL ? *where : x[inst->state_index[vr[i]]];
+            values[i] = where != NULL ? *where : x[state_index[vr[i]]];
         }
     }
     return FMU_OK;
@@ -1151,7 +1152,7 @@ static FMU_NOINLINE fmu_status integrate(fmu_instance *inst, double t0, long lon
         return internal_steps(inst, t0, N);
     } else {
         const double dt = inst->dt, half = inst->half, sixth = inst->sixth;
-        const double tj = t0 + 0.0 * dt;
+        const double tj = t0 + 0.0;  /* t0 + 0 * dt of internal_steps, bit for bit (dt > 0) */
         double *xc = inst->s.x, *xn = inst->xa;
         const int fail = inst->k1_valid
             ? m->rk4k(tj, xc, inst->s.u, inst->s.p, inst->c, inst->k1, dt, half, sixth, xn,
