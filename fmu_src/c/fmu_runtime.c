@@ -732,13 +732,6 @@ static int all_finite(const double *v, size_t n)
     }
 }
 
-#if defined(__GNUC__) && !defined(__clang__)
-/* The exchange moves a few values per call: vectorised loops would spend more on their set-up
-   than they save. */
-#define FMU_SCALAR_LOOPS __attribute__((optimize("no-tree-vectorize")))
-#else
-#define FMU_SCALAR_LOOPS
-#endif
 
 /* The call's trace when logCalls is on. */
 static FMU_NOINLINE void log_call(const fmu_instance *inst, const char *function)
@@ -772,7 +765,16 @@ static FMU_NOINLINE fmu_status set_reals_checked(fmu_instance *inst, const char 
 }
 
 /* Read the elements the value references name (their rows known, the values up to date). */
-static void read_refs(const fmu_instance *inst, const unsigned vr[], size_t nvr, double values[])
+#if defined(__GNUC__) && !defined(__clang__)
+/* The exchange moves a few values per call: vectorised loops would spend more on their set-up
+   than they save. */
+#define FMU_SCALAR_LOOPS __attribute__((optimize("no-tree-vectorize")))
+#else
+#define FMU_SCALAR_LOOPS
+#endif
+
+/* (read_refs: see FMU_SCALAR_LOOPS) */
+static FMU_SCALAR_LOOPS void read_refs(const fmu_instance *inst, const unsigned vr[], size_t nvr, double values[])
 {
     double *const *value_of = inst->value_of;
     const int *state_index = inst->state_index;
@@ -790,9 +792,11 @@ static void read_refs(const fmu_instance *inst, const unsigned vr[], size_t nvr,
         const double *from = inst->span_ptr[vr[i]];
         unsigned j;
         if (from == NULL && inst->span_state[vr[i]] >= 0) from = x + inst->span_state[vr[i]];
-        if (from != NULL) {
-            memcpy(values + at, from, sp->count * sizeof(double));
-            at += sp->count;
+        if (from != NULL) {  /* a few values: a loop costs less than a call of memcpy */
+            const unsigned count = sp->count;
+            double *to = values + at;
+            for (j = 0; j < count; j++) to[j] = from[j];
+            at += count;
             continue;
         }
         for (j = sp->first; j < sp->first + sp->count; j++) {
@@ -896,7 +900,14 @@ fmu_status fmu_get_spans(fmu_instance *inst, const char *function, const unsigne
     if ((need & FMU_NOT_REAL) || n != n_values) return get_reals_checked(inst, function, vr, nvr, values, n_values);
     need &= FMU_NEED_MASK;
     if ((need & ~inst->valid) || (inst->s.machine_state & (ST_INSTANTIATED | ST_INITIALIZATION_MODE))) {
-        return get_reals_evaluated(inst, function, vr, nvr, values, need);
+        /* as in fmu_get_rows */
+        if ((need & ~inst->valid) != FMU_VALID_OUT || inst->interface != FMU_CO_SIMULATION
+            || (inst->s.machine_state & (ST_INSTANTIATED | ST_INITIALIZATION_MODE))) {
+            return get_reals_evaluated(inst, function, vr, nvr, values, need);
+        }
+        if (evaluate_out(inst) != 0) {
+            return fmu_fail(inst, "%s: evaluating the model outputs failed", function);
+        }
     }
     read_refs(inst, vr, nvr, values);
     return FMU_OK;
@@ -944,7 +955,7 @@ fmu_status fmu_set_rows(fmu_instance *inst, const char *function, const unsigned
 }
 
 /* FMI 3.0: value reference -> its span of rows. */
-fmu_status fmu_set_spans(fmu_instance *inst, const char *function, const unsigned vr[], size_t nvr,
+FMU_SCALAR_LOOPS fmu_status fmu_set_spans(fmu_instance *inst, const char *function, const unsigned vr[], size_t nvr,
                          const double values[], size_t n_values)
 {
     const fmu_span *spans = inst->spans;
@@ -976,7 +987,7 @@ fmu_status fmu_set_spans(fmu_instance *inst, const char *function, const unsigne
             double *to = inst->span_ptr[vr[i]];
             unsigned r;
             if (to != NULL) {
-                memcpy(to, from, count * sizeof(double));
+                for (r = 0; r < count; r++) to[r] = from[r];
             } else {
                 double *const *where = value_of + spans[vr[i]].first;
                 for (r = 0; r < count; r++) *where[r] = from[r];
