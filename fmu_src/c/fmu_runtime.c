@@ -878,7 +878,7 @@ fmu_status fmu_get_rows(fmu_instance *inst, const char *function, const unsigned
 }
 
 /* FMI 3.0: value reference -> its span of rows. */
-fmu_status fmu_get_spans(fmu_instance *inst, const char *function, const unsigned vr[], size_t nvr,
+FMU_SCALAR_LOOPS fmu_status fmu_get_spans(fmu_instance *inst, const char *function, const unsigned vr[], size_t nvr,
                          double values[], size_t n_values)
 {
     const fmu_span *spans = inst->spans;
@@ -909,7 +909,27 @@ fmu_status fmu_get_spans(fmu_instance *inst, const char *function, const unsigne
             return fmu_fail(inst, "%s: evaluating the model outputs failed", function);
         }
     }
-    read_refs(inst, vr, nvr, values);
+    {
+        /* read_refs, here for arrays stored in one piece (the usual case) */
+        double *const *span_ptr = inst->span_ptr;
+        const int *span_state = inst->span_state;
+        const double *x = inst->s.x;
+        double *to = values;
+        for (i = 0; i < nvr; i++) {
+            const unsigned count = spans[vr[i]].count;
+            const double *from = span_ptr[vr[i]];
+            unsigned j;
+            if (from == NULL) {
+                if (span_state[vr[i]] < 0) {  /* an array whose rows lie apart */
+                    read_refs(inst, vr, nvr, values);
+                    return FMU_OK;
+                }
+                from = x + span_state[vr[i]];
+            }
+            for (j = 0; j < count; j++) to[j] = from[j];
+            to += count;
+        }
+    }
     return FMU_OK;
 }
 
