@@ -157,6 +157,15 @@ static void fill_value_table(fmu_instance *inst)
         inst->state_index[i] = state;
         inst->access[i] = access;
     }
+    for (i = m->n_vars; i-- > 0;) {
+        const int next = i + 1 < inst->n_refs && inst->spans == NULL
+                         && inst->access[i + 1] == inst->access[i]
+                         && (inst->value_of[i] != NULL
+                             ? inst->value_of[i + 1] == inst->value_of[i] + 1
+                             : inst->value_of[i + 1] == NULL
+                               && inst->state_index[i + 1] == inst->state_index[i] + 1);
+        inst->run[i] = next ? inst->run[i + 1] + 1 : 1;
+    }
     if (inst->spans != NULL) {
         for (i = 0; i < inst->n_refs; i++) {
             const fmu_span *sp = &inst->spans[i];
@@ -217,7 +226,7 @@ fmu_instance *fmu_instance_new(const char *name, const fmu_environment *env)
                                                      + m->n_vars * sizeof(unsigned)
                                                      + 2 * inst->n_refs * sizeof(unsigned)
                                                      + inst->n_refs * (sizeof(double *) + sizeof(int))
-                                                     + m->n_vars * sizeof(int)));
+                                                     + m->n_vars * (sizeof(int) + sizeof(unsigned))));
     inst->buf2 = NULL;
     inst->work2.arg = NULL;
     if (has_work2) {
@@ -284,6 +293,8 @@ fmu_instance *fmu_instance_new(const char *name, const fmu_environment *env)
     inst->span_state = (int *)(void *)wb;
     wb += inst->n_refs * sizeof(int);
     inst->state_index = (int *)(void *)wb;
+    wb += m->n_vars * sizeof(int);
+    inst->run = (unsigned *)(void *)wb;
     if (has_work2) {
         wb = (unsigned char *)(void *)inst->work2.arg;
         wb += w2->n_arg * sizeof(double *);
@@ -836,6 +847,31 @@ static FMU_NOINLINE fmu_status set_reals_logged(fmu_instance *inst, const char *
                                                 const unsigned vr[], size_t nvr,
                                                 const double values[], size_t n_values);
 
+/* fmu_get_rows of the consecutive rows v0 .. v0 + n - 1 of one block (run[v0] >= n): the same
+   tests and evaluation, one access word, one copy. */
+static fmu_status get_block(fmu_instance *inst, const char *function, const unsigned vr[], size_t n,
+                            double values[])
+{
+    const unsigned v0 = vr[0];
+    unsigned need = inst->access[v0];
+    const double *from;
+    size_t i;
+    if (need & FMU_NOT_REAL) return get_reals_checked(inst, function, vr, n, values, n);
+    need &= FMU_NEED_MASK;
+    if ((need & ~inst->valid) || (inst->s.machine_state & (ST_INSTANTIATED | ST_INITIALIZATION_MODE))) {
+        if ((need & ~inst->valid) != FMU_VALID_OUT || inst->interface != FMU_CO_SIMULATION
+            || (inst->s.machine_state & (ST_INSTANTIATED | ST_INITIALIZATION_MODE))) {
+            return get_reals_evaluated(inst, function, vr, n, values, need);
+        }
+        if (evaluate_out(inst) != 0) {
+            return fmu_fail(inst, "%s: evaluating the model outputs failed", function);
+        }
+    }
+    from = inst->value_of[v0] != NULL ? inst->value_of[v0] : inst->s.x + inst->state_index[v0];
+    for (i = 0; i < n; i++) values[i] = from[i];
+    return FMU_OK;
+}
+
 /* FMI 2.0: value reference = row. */
 fmu_status fmu_get_rows(fmu_instance *inst, const char *function, const unsigned vr[], size_t nvr,
                         double values[])
@@ -847,6 +883,11 @@ fmu_status fmu_get_rows(fmu_instance *inst, const char *function, const unsigned
     if (inst->log_on[LOG_CALLS]) return get_reals_logged(inst, function, vr, nvr, values, nvr);
     if (nvr == 0 || vr == NULL || values == NULL || inst->spans != NULL) {
         return get_reals_checked(inst, function, vr, nvr, values, nvr);
+    }
+    if (vr[0] < n_refs && nvr <= inst->run[vr[0]]) {
+        const unsigned v0 = vr[0];
+        for (i = 1; i < nvr && vr[i] == v0 + i; i++) {}
+        if (i == nvr) return get_block(inst, function, vr, nvr, values);
     }
     for (i = 0; i < nvr; i++) {
         if (vr[i] >= n_refs) return get_reals_checked(inst, function, vr, nvr, values, nvr);

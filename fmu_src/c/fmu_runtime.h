@@ -364,6 +364,10 @@ typedef struct {
     double **value_of;         /* n_vars */
     int *state_index;          /* n_vars */
     unsigned *access;          /* n_vars */
+    /* per row of FMI 2.0: how many rows from it on (itself included) lie one after another, with
+       the same access bits (value_of consecutive, or consecutive states), so that a read naming
+       consecutive rows copies a block */
+    unsigned *run;             /* n_vars */
     /* per value reference of a spans API (FMI 3.0): the OR of its rows' access bits, and their
        AND (the fast paths decide per array, not per element) */
     unsigned *span_any, *span_all;
