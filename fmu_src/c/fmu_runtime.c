@@ -157,6 +157,15 @@ static void fill_value_table(fmu_instance *inst)
         inst->state_index[i] = state;
         inst->access[i] = access;
     }
+    for (i = m->n_vars; i-- > 0;) {
+        const int next = i + 1 < inst->n_refs && inst->spans == NULL
+                         && inst->access[i + 1] == inst->access[i]
+                         && (inst->value_of[i] != NULL
+                             ? inst->value_of[i + 1] == inst->value_of[i] + 1
+                             : inst->value_of[i + 1] == NULL
+                               && inst->state_index[i + 1] == inst->state_index[i] + 1);
+        inst->run[i] = next ? inst->run[i + 1] + 1 : 1;
+    }
     if (inst->spans != NULL) {
         for (i = 0; i < inst->n_refs; i++) {
             const fmu_span *sp = &inst->spans[i];
@@ -217,7 +226,7 @@ fmu_instance *fmu_instance_new(const char *name, const fmu_environment *env)
                                                      + m->n_vars * sizeof(unsigned)
                                                      + 2 * inst->n_refs * sizeof(unsigned)
                                                      + inst->n_refs * (sizeof(double *) + sizeof(int))
-                                                     + m->n_vars * sizeof(int)));
+                                                     + m->n_vars * (sizeof(int) + sizeof(unsigned))));
     inst->buf2 = NULL;
     inst->work2.arg = NULL;
     if (has_work2) {
@@ -284,6 +293,8 @@ fmu_instance *fmu_instance_new(const char *name, const fmu_environment *env)
     inst->span_state = (int *)(void *)wb;
     wb += inst->n_refs * sizeof(int);
     inst->state_index = (int *)(void *)wb;
+    wb += m->n_vars * sizeof(int);
+    inst->run = (unsigned *)(void *)wb;
     if (has_work2) {
         wb = (unsigned char *)(void *)inst->work2.arg;
         wb += w2->n_arg * sizeof(double *);
@@ -732,13 +743,6 @@ static int all_finite(const double *v, size_t n)
     }
 }
 
-#if defined(__GNUC__) && !defined(__clang__)
-/* The exchange moves a few values per call: vectorised loops would spend more on their set-up
-   than they save. */
-#define FMU_SCALAR_LOOPS __attribute__((optimize("no-tree-vectorize")))
-#else
-#define FMU_SCALAR_LOOPS
-#endif
 
 /* The call's trace when logCalls is on. */
 static FMU_NOINLINE void log_call(const fmu_instance *inst, const char *function)
@@ -772,7 +776,16 @@ static FMU_NOINLINE fmu_status set_reals_checked(fmu_instance *inst, const char 
 }
 
 /* Read the elements the value references name (their rows known, the values up to date). */
-static void read_refs(const fmu_instance *inst, const unsigned vr[], size_t nvr, double values[])
+#if defined(__GNUC__) && !defined(__clang__)
+/* The exchange moves a few values per call: vectorised loops would spend more on their set-up
+   than they save. */
+#define FMU_SCALAR_LOOPS __attribute__((optimize("no-tree-vectorize")))
+#else
+#define FMU_SCALAR_LOOPS
+#endif
+
+/* (read_refs: see FMU_SCALAR_LOOPS) */
+static FMU_SCALAR_LOOPS void read_refs(const fmu_instance *inst, const unsigned vr[], size_t nvr, double values[])
 {
     double *const *value_of = inst->value_of;
     const int *state_index = inst->state_index;
@@ -790,9 +803,11 @@ static void read_refs(const fmu_instance *inst, const unsigned vr[], size_t nvr,
         const double *from = inst->span_ptr[vr[i]];
         unsigned j;
         if (from == NULL && inst->span_state[vr[i]] >= 0) from = x + inst->span_state[vr[i]];
-        if (from != NULL) {
-            memcpy(values + at, from, sp->count * sizeof(double));
-            at += sp->count;
+        if (from != NULL) {  /* a few values: a loop costs less than a call of memcpy */
+            const unsigned count = sp->count;
+            double *to = values + at;
+            for (j = 0; j < count; j++) to[j] = from[j];
+            at += count;
             continue;
         }
         for (j = sp->first; j < sp->first + sp->count; j++) {
@@ -832,6 +847,31 @@ static FMU_NOINLINE fmu_status set_reals_logged(fmu_instance *inst, const char *
                                                 const unsigned vr[], size_t nvr,
                                                 const double values[], size_t n_values);
 
+/* fmu_get_rows of the consecutive rows v0 .. v0 + n - 1 of one block (run[v0] >= n): the same
+   tests and evaluation, one access word, one copy. */
+static fmu_status get_block(fmu_instance *inst, const char *function, const unsigned vr[], size_t n,
+                            double values[])
+{
+    const unsigned v0 = vr[0];
+    unsigned need = inst->access[v0];
+    const double *from;
+    size_t i;
+    if (need & FMU_NOT_REAL) return get_reals_checked(inst, function, vr, n, values, n);
+    need &= FMU_NEED_MASK;
+    if ((need & ~inst->valid) || (inst->s.machine_state & (ST_INSTANTIATED | ST_INITIALIZATION_MODE))) {
+        if ((need & ~inst->valid) != FMU_VALID_OUT || inst->interface != FMU_CO_SIMULATION
+            || (inst->s.machine_state & (ST_INSTANTIATED | ST_INITIALIZATION_MODE))) {
+            return get_reals_evaluated(inst, function, vr, n, values, need);
+        }
+        if (evaluate_out(inst) != 0) {
+            return fmu_fail(inst, "%s: evaluating the model outputs failed", function);
+        }
+    }
+    from = inst->value_of[v0] != NULL ? inst->value_of[v0] : inst->s.x + inst->state_index[v0];
+    for (i = 0; i < n; i++) values[i] = from[i];
+    return FMU_OK;
+}
+
 /* FMI 2.0: value reference = row. */
 fmu_status fmu_get_rows(fmu_instance *inst, const char *function, const unsigned vr[], size_t nvr,
                         double values[])
@@ -844,6 +884,11 @@ fmu_status fmu_get_rows(fmu_instance *inst, const char *function, const unsigned
     if (nvr == 0 || vr == NULL || values == NULL || inst->spans != NULL) {
         return get_reals_checked(inst, function, vr, nvr, values, nvr);
     }
+    if (vr[0] < n_refs && nvr <= inst->run[vr[0]]) {
+        const unsigned v0 = vr[0];
+        for (i = 1; i < nvr && vr[i] == v0 + i; i++) {}
+        if (i == nvr) return get_block(inst, function, vr, nvr, values);
+    }
     for (i = 0; i < nvr; i++) {
         if (vr[i] >= n_refs) return get_reals_checked(inst, function, vr, nvr, values, nvr);
         need |= access[vr[i]];
@@ -851,21 +896,30 @@ fmu_status fmu_get_rows(fmu_instance *inst, const char *function, const unsigned
     if (need & FMU_NOT_REAL) return get_reals_checked(inst, function, vr, nvr, values, nvr);
     need &= FMU_NEED_MASK;
     if ((need & ~inst->valid) || (inst->s.machine_state & (ST_INSTANTIATED | ST_INITIALIZATION_MODE))) {
-        return get_reals_evaluated(inst, function, vr, nvr, values, need);
+        /* the exchange's common evaluation (the outputs after a step or a set) here, every other
+           one by get_reals_evaluated */
+        if ((need & ~inst->valid) != FMU_VALID_OUT || inst->interface != FMU_CO_SIMULATION
+            || (inst->s.machine_state & (ST_INSTANTIATED | ST_INITIALIZATION_MODE))) {
+            return get_reals_evaluated(inst, function, vr, nvr, values, need);
+        }
+        if (evaluate_out(inst) != 0) {
+            return fmu_fail(inst, "%s: evaluating the model outputs failed", function);
+        }
     }
     {
         double *const *value_of = inst->value_of;
+        const int *state_index = inst->state_index;
         const double *x = inst->s.x;
         for (i = 0; i < nvr; i++) {
             const double *where = value_of[vr[i]];
-            values[i] = where != NULL ? *where : x[inst->state_index[vr[i]]];
+            values[i] = where != NULL ? *where : x[state_index[vr[i]]];
         }
     }
     return FMU_OK;
 }
 
 /* FMI 3.0: value reference -> its span of rows. */
-fmu_status fmu_get_spans(fmu_instance *inst, const char *function, const unsigned vr[], size_t nvr,
+FMU_SCALAR_LOOPS fmu_status fmu_get_spans(fmu_instance *inst, const char *function, const unsigned vr[], size_t nvr,
                          double values[], size_t n_values)
 {
     const fmu_span *spans = inst->spans;
@@ -887,9 +941,36 @@ fmu_status fmu_get_spans(fmu_instance *inst, const char *function, const unsigne
     if ((need & FMU_NOT_REAL) || n != n_values) return get_reals_checked(inst, function, vr, nvr, values, n_values);
     need &= FMU_NEED_MASK;
     if ((need & ~inst->valid) || (inst->s.machine_state & (ST_INSTANTIATED | ST_INITIALIZATION_MODE))) {
-        return get_reals_evaluated(inst, function, vr, nvr, values, need);
+        /* as in fmu_get_rows */
+        if ((need & ~inst->valid) != FMU_VALID_OUT || inst->interface != FMU_CO_SIMULATION
+            || (inst->s.machine_state & (ST_INSTANTIATED | ST_INITIALIZATION_MODE))) {
+            return get_reals_evaluated(inst, function, vr, nvr, values, need);
+        }
+        if (evaluate_out(inst) != 0) {
+            return fmu_fail(inst, "%s: evaluating the model outputs failed", function);
+        }
     }
-    read_refs(inst, vr, nvr, values);
+    {
+        /* read_refs, here for arrays stored in one piece (the usual case) */
+        double *const *span_ptr = inst->span_ptr;
+        const int *span_state = inst->span_state;
+        const double *x = inst->s.x;
+        double *to = values;
+        for (i = 0; i < nvr; i++) {
+            const unsigned count = spans[vr[i]].count;
+            const double *from = span_ptr[vr[i]];
+            unsigned j;
+            if (from == NULL) {
+                if (span_state[vr[i]] < 0) {  /* an array whose rows lie apart */
+                    read_refs(inst, vr, nvr, values);
+                    return FMU_OK;
+                }
+                from = x + span_state[vr[i]];
+            }
+            for (j = 0; j < count; j++) to[j] = from[j];
+            to += count;
+        }
+    }
     return FMU_OK;
 }
 
@@ -935,7 +1016,7 @@ fmu_status fmu_set_rows(fmu_instance *inst, const char *function, const unsigned
 }
 
 /* FMI 3.0: value reference -> its span of rows. */
-fmu_status fmu_set_spans(fmu_instance *inst, const char *function, const unsigned vr[], size_t nvr,
+FMU_SCALAR_LOOPS fmu_status fmu_set_spans(fmu_instance *inst, const char *function, const unsigned vr[], size_t nvr,
                          const double values[], size_t n_values)
 {
     const fmu_span *spans = inst->spans;
@@ -967,7 +1048,7 @@ fmu_status fmu_set_spans(fmu_instance *inst, const char *function, const unsigne
             double *to = inst->span_ptr[vr[i]];
             unsigned r;
             if (to != NULL) {
-                memcpy(to, from, count * sizeof(double));
+                for (r = 0; r < count; r++) to[r] = from[r];
             } else {
                 double *const *where = value_of + spans[vr[i]].first;
                 for (r = 0; r < count; r++) *where[r] = from[r];
@@ -1143,7 +1224,7 @@ static FMU_NOINLINE fmu_status integrate(fmu_instance *inst, double t0, long lon
         return internal_steps(inst, t0, N);
     } else {
         const double dt = inst->dt, half = inst->half, sixth = inst->sixth;
-        const double tj = t0 + 0.0 * dt;
+        const double tj = t0 + 0.0;  /* t0 + 0 * dt of internal_steps, bit for bit (dt > 0) */
         double *xc = inst->s.x, *xn = inst->xa;
         const int fail = inst->k1_valid
             ? m->rk4k(tj, xc, inst->s.u, inst->s.p, inst->c, inst->k1, dt, half, sixth, xn,
