@@ -15,6 +15,13 @@ prints every figure on ``figures:`` lines (``name = value``, the documentation's
 and writes them, with the summaries and the machine it ran on, as one record
 (``docs/_data/step_size_stability.json`` by default) the documentation quotes.  ``--smoke``: the
 PD loop alone, Gauss-Seidel, 2 s runs, and 2 s start-ups (seconds; what CI runs).
+
+Progress goes to stderr, one line per run and per prediction as each completes
+(:class:`cosim.studies.sweep.run_sweep`'s ``progress="lines"``) and one per start-up.  The
+study's runs and predictions are cached in ``--cache`` (default ``results/record/cache``): a
+second invocation reads back what the first completed, so an interrupted run resumes and a
+change to one part reruns only that part (the cache keys hold every input of a run,
+:mod:`cosim.studies.runner`).
 """
 
 from __future__ import annotations
@@ -31,6 +38,8 @@ from pathlib import Path
 
 #: Where the record goes by default (relative to the repository root).
 DEFAULT_RECORD = Path("docs") / "_data" / "step_size_stability.json"
+#: The study's run and prediction cache by default (module docstring).
+DEFAULT_CACHE = Path("results") / "record" / "cache"
 SCHEME_TAG = {"gauss-seidel": "gs", "jacobi": "jacobi"}
 
 
@@ -68,10 +77,13 @@ def startup_runs(fmus, t_stop: float, h: float = 1e-3) -> dict[str, list]:
     out = {}
     for name, changes in (("design", {}), ("without_blend", before)):
         loop = replace(ARNN_SERVO, controller_parameters=tuple(changes.items()))
+        wall0 = time.perf_counter()
         with cosimulation_for(loop, fmus) as sim:
             res = sim.run(h=h, t_stop=round(t_stop / h) * h, record=record, progress=False)
         limits = actuator_limits(loop.parameters()["controller"], 3)
         out[name] = startup_metrics(res, limits, window=(min(5.0, t_stop / 2), t_stop))
+        print(f"start-up {name}: h = {h:g} s, {t_stop:g} s ({time.perf_counter() - wall0:.1f} s)",
+              file=sys.stderr, flush=True)
     return out
 
 
@@ -119,19 +131,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--smoke", action="store_true", help="the PD loop alone, short runs (seconds)")
     ap.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
     ap.add_argument("--fmu-dir", type=Path, default=Path("build") / "fmus")
+    ap.add_argument("--cache", type=Path, default=DEFAULT_CACHE,
+                    help=f"the study's run and prediction cache (default: {DEFAULT_CACHE}; 'none': no cache)")
     args = ap.parse_args(argv)
     wall0 = time.perf_counter()
+    commit, dirty = _commit()  # the code that runs, before anything can change it
     loops = default_loops({"pd_dist"} if args.smoke else None)
     fmus = build_fmus([PLANT.identifier, "ARNNServoController", *[lp.controller for lp in loops]], args.fmu_dir)
     kw = dict(schemes=("gauss-seidel",), t_stop=1.0, boundary_t_stop=2.0, steps=[4e-3, 2e-3, 1e-3, 5e-4]) \
         if args.smoke else {}
-    study = run_sweep(loops, fmus, predict=True, workers=args.workers, **kw)
+    cache = None if str(args.cache) == "none" else args.cache
+    study = run_sweep(loops, fmus, predict=True, workers=args.workers, cache_dir=cache, progress="lines", **kw)
     runs = startup_runs(fmus, 2.0 if args.smoke else 10.0)
     figures = {**study_figures(study), **startup_figures(runs)}
     summary = study.summary()
     print(summary)
     print("figures: " + " ".join(f"{k} = {v}" for k, v in figures.items()), flush=True)
-    commit, dirty = _commit()
     record = {"format": "arnn-cosim figures", "version": 1, "name": args.out.stem,
               "command": [sys.executable, "-m", "cosim.studies.record", *(argv if argv is not None else sys.argv[1:])],
               "commit": commit, "dirty": dirty,

@@ -375,7 +375,8 @@ class Executor:
     cache
         The run cache (skips completed runs).
     progress
-        A callable ``progress(n_done_increment, n_total_increment)``, or ``None``.
+        A callable ``progress(n_done_increment, n_total_increment)``, or ``None``; when it has a
+        method ``outcome(case, outcome)``, that is called with every run made or read back.
     """
 
     def __init__(self, fmus: Mapping[str, str | os.PathLike], workers: int | None = None,
@@ -458,8 +459,12 @@ class Executor:
                 self.n_cached += 1
             else:
                 todo.append(i)
+        report = getattr(self.progress, "outcome", None)
         if self.progress:
             self.progress(len(cases) - len(todo), len(cases))
+        if report is not None:
+            for i in sorted(set(range(len(cases))) - set(todo)):
+                report(cases[i], out[i])
         if todo:
             for i, o in self._run_fresh([cases[i] for i in todo], todo):
                 o.row.cached = False
@@ -468,6 +473,8 @@ class Executor:
                 self.n_run += 1
                 if self.progress:
                     self.progress(1, 0)
+                if report is not None:
+                    report(cases[i], o)
         return out  # type: ignore[return-value]
 
     def submit(self, fn: Callable, items: Sequence) -> list:

@@ -318,18 +318,30 @@ def _json_value(v):
 
 
 class _Progress:
-    """A tqdm bar whose total grows as bisection rounds are planned (tqdm shows the time left)."""
+    """The study's progress on stderr: a tqdm bar whose total grows as bisection rounds are
+    planned (tqdm shows the time left), or, with ``enabled="lines"``, one line per run as it
+    completes (for a log file: no carriage returns) and one per prediction.
 
-    def __init__(self, enabled: bool | None) -> None:
+    A line: runs done of those planned so far, the elapsed time, the phase, the loop, the scheme,
+    ``h``, the run's length, its verdict and its wall time (``cached`` when read back); at most
+    :data:`PROGRESS_WIDTH` characters.
+    """
+
+    def __init__(self, enabled: bool | str | None) -> None:
         self.bar = None
+        self.lines = enabled == "lines"
+        self.done = self.total = 0
+        self.t0 = _time.perf_counter()
         if enabled is None:
             enabled = stderr_is_terminal()  # piped to a file: no carriage-return trail
-        if enabled:
+        if enabled and not self.lines:
             from tqdm import tqdm  # only when a bar is shown: tqdm costs about 30 ms to import
 
             self.bar = tqdm(total=0, unit="run", desc="sweep", file=sys.stderr, dynamic_ncols=True, smoothing=0.1)
 
     def __call__(self, done: int, total: int) -> None:
+        self.done += done
+        self.total += total
         if self.bar is None:
             return
         if total:
@@ -338,9 +350,29 @@ class _Progress:
         if done:
             self.bar.update(done)
 
+    def outcome(self, case: Case, outcome: Outcome) -> None:
+        """One line for a completed run (``lines`` mode)."""
+        if not self.lines:
+            return
+        r = outcome.row
+        took = "cached" if r.cached else f"{r.wall_s:.1f} s"
+        scheme = {"gauss-seidel": "GS"}.get(case.scheme, case.scheme)
+        self.note(f"{case.phase:<9} {case.loop.key} {scheme} h = {case.h:.5g} s, {case.t_stop:.3g} s: "
+                  f"{r.verdict or r.status} ({took})")
+
+    def note(self, text: str) -> None:
+        """A line of text (``lines`` mode), after the runs done and the elapsed time."""
+        if self.lines:
+            head = f"{self.done:>4}/{self.total:<4} {_time.perf_counter() - self.t0:5.0f} s  "
+            print((head + text)[:PROGRESS_WIDTH], file=sys.stderr, flush=True)
+
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
+
+
+#: Widest progress line (``lines`` mode of :class:`_Progress`).
+PROGRESS_WIDTH = 100
 
 
 # A group of a study, (loop key, variation label, scheme), and its (case, outcome) pairs, largest h first.
@@ -363,7 +395,7 @@ def run_sweep(
     workers: int | None = None,
     scheduler=None,
     cache_dir: str | Path | None = None,
-    progress: bool | None = False,
+    progress: bool | str | None = False,
     specs: Mapping[str, object] | None = None,
 ) -> SweepResult:
     """Run a step-size study (see the module docstring) and return its rows and derived results.
@@ -397,7 +429,8 @@ def run_sweep(
     cache_dir
         Run cache folder (``None``: no cache); predictions are cached in its ``predictions/``.
     progress
-        Show a progress bar with the estimated time left (``None``: when stderr is a terminal).
+        Show a progress bar with the estimated time left (``None``: when stderr is a terminal;
+        ``"lines"``: one line per run and per prediction, for a log).
     specs
         Model identifier -> :class:`fmu_src.spec.ModelSpec` for the prediction, for models that
         are not the registry's (a spec is used only when its FMU was built from it: same GUID);
@@ -493,7 +526,14 @@ def _predictions(ex: Executor, groups: _Groups, sets: Mapping, specs, t_stop: fl
             done[g] = hit
         else:
             tasks[g] = task
+    note = getattr(ex.progress, "note", None)
+    for g, hit in done.items():
+        if note is not None:
+            note(f"prediction {g[0]} {g[2]}: {_predicted_text(hit)} (cached)")
     handles = ex.submit(predict, list(tasks.values()))
+    for g, handle in zip(tasks, handles):
+        if note is not None and hasattr(handle, "add_done_callback"):  # a future: announce it when done
+            handle.add_done_callback(lambda f, g=g: note(f"prediction {g[0]} {g[2]}: {_future_text(f)}"))
 
     def collect() -> dict:
         for (g, task), out in zip(tasks.items(), ex.gather(handles)):
@@ -506,6 +546,21 @@ def _predictions(ex: Executor, groups: _Groups, sets: Mapping, specs, t_stop: fl
         return done
 
     return collect
+
+
+def _predicted_text(p: Prediction) -> str:
+    if p.h_limit is None:
+        return f"no limit ({p.note})"
+    return f"h = {p.h_limit:.4g} s ({p.wall_s:.0f} s)"
+
+
+def _future_text(future) -> str:
+    """A finished prediction future's line text (it never raises)."""
+    if future.cancelled():
+        return "cancelled"
+    if future.exception() is not None:
+        return f"failed ({future.exception()!r})"
+    return _predicted_text(future.result())
 
 
 def _group_result(members: list[tuple[Case, Outcome]], stable_set: StableSet, prediction: Prediction | None,
