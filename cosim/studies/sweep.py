@@ -65,11 +65,20 @@ steps ``4 ms 2^-k`` (:func:`default_steps`)
     Every transition bracketed to 1 %: four bisection rounds from a 9 % spacing.
 
 Both schemes, the four controllers with the disturbance on, and the ARNN's servo design.
+
+Workers
+-------
+Local workers are forked from a fork server that has imported the study's modules and nothing
+else (no inherited FMU library or CasADi state; :mod:`cosim.studies.runner`), or started with
+``spawn`` where there is no fork server (Windows).  Either way each worker imports the calling
+script (as ``__mp_main__``): call :func:`run_sweep` from under ``if __name__ == "__main__":`` in a
+script, or every run becomes an error row ("worker failure: BrokenProcessPool").
 """
 
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import math
 import sys
@@ -438,13 +447,7 @@ def run_sweep(
 
     Notes
     -----
-    Local workers are forked from a fork server that has imported the
-    study's modules and nothing else (no inherited FMU library or CasADi
-    state; :mod:`cosim.studies.runner`), or started with ``spawn`` where there
-    is no fork server (Windows).  Either way each worker imports the calling
-    script (as ``__mp_main__``): call ``run_sweep`` from under
-    ``if __name__ == "__main__":`` in a script, or every run becomes an error
-    row ("worker failure: BrokenProcessPool").
+    Call it from under ``if __name__ == "__main__":`` in a script (module docstring, *Workers*).
     """
     if not (0 < rtol < 1):
         raise SweepError(f"rtol must be in (0, 1), not {rtol!r}")
@@ -456,23 +459,29 @@ def run_sweep(
     wall0 = _time.perf_counter()
     executor = Executor({k: fmus[k] for k in used}, workers=workers, scheduler=scheduler, cache=RunCache(cache_dir))
     study = _Study(executor, grid, rtol, boundary_t_stop if bisect else None, density)
-    model_specs = matching_specs({k: fmus[k] for k in used}, specs) if predict else None
-    cache = PredictionCache(None if cache_dir is None else Path(cache_dir) / "predictions")
-    study.run(progress, lambda sets: _predictions(executor, study.groups, sets, model_specs, boundary_t_stop,
-                                                  rtol, cache, executor.sha) if predict else {})
+    start = (lambda sets: {}) if not predict else functools.partial(
+        _predictions, executor, study, matching_specs({k: fmus[k] for k in used}, specs), boundary_t_stop, rtol,
+        PredictionCache(None if cache_dir is None else Path(cache_dir) / "predictions"))
+    study.run(progress, start)
+    settings = {"t_stop": t_stop, "boundary_t_stop": boundary_t_stop, "schemes": list(schemes), "rtol": rtol,
+                "density": density, "steps": _json_steps(steps), **_recording_json(recording),
+                "variations": [v.label for v in variations], "loops": [lp.key for lp in loops],
+                "fmus": {k: str(v) for k, v in fmus.items() if k in used}}
+    return _sweep_result(study, settings, _time.perf_counter() - wall0)
+
+
+def _sweep_result(study: _Study, settings: dict, wall_s: float) -> SweepResult:
+    """The rows (grid runs by group, then the boundary runs by group, largest ``h`` first) and the
+    groups' results of a study that has run."""
     results = [_group_result(members, study.sets[g], study.predicted.get(g),
                              [o for c, o in study.boundary if c.group == g])
                for g, members in study.groups.items()]
     rows = [o.row for _, members in study.groups.items() for _, o in members]
     order = list(study.groups)
     rows += [o.row for _, o in sorted(study.boundary, key=lambda co: (order.index(co[0].group), -co[0].h))]
-    settings = {"t_stop": t_stop, "boundary_t_stop": boundary_t_stop, "schemes": list(schemes), "rtol": rtol,
-                "density": density, "steps": _json_steps(steps), **_recording_json(recording),
-                "variations": [v.label for v in variations], "loops": [lp.key for lp in loops],
-                "fmus": {k: str(v) for k, v in fmus.items() if k in used}}
     outcomes = {o.row.key: o for _, members in study.groups.items() for _, o in members}
-    return SweepResult(rows, results, settings, _time.perf_counter() - wall0, executor.n_cached, executor.n_run,
-                       outcomes, executor.backend)
+    ex = study.ex
+    return SweepResult(rows, results, settings, wall_s, ex.n_cached, ex.n_run, outcomes, ex.backend)
 
 
 def _recording_json(recording: Recording) -> dict:
@@ -510,12 +519,13 @@ class _Study:
             self.ex.progress.close()
 
 
-def _predictions(ex: Executor, groups: _Groups, sets: Mapping, specs, t_stop: float, rtol: float,
-                 cache: PredictionCache, fmu_sha: Mapping[str, str]):
-    """Submit the prediction of every group that has a stable grid step and matching model specs
-    (cached ones read back); return the function that collects them."""
+def _predictions(ex: Executor, study: _Study, specs, t_stop: float, rtol: float, cache: PredictionCache,
+                 sets: Mapping):
+    """Submit the prediction of every group of ``study`` that has a stable grid step in ``sets`` and
+    matching model specs (cached ones read back); return the function that collects them."""
     tasks, done = {}, {}
-    for g, members in groups.items():
+    fmu_sha = ex.sha
+    for g, members in study.groups.items():
         case = members[0][0]
         r = StableSet.dense_range(sets[g].ordered())
         task = prediction_task(case, specs or {}, r[0], t_stop, rtol, fmu_sha) if r is not None else None
