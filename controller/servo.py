@@ -298,25 +298,7 @@ def workspace_bounds(arm, params: ParameterSet, samples: int | None = None, seed
     n = params.n
     if samples is None:
         samples = SAMPLES if n <= 3 else SAMPLES_PER_JOINT * n
-    o, a, w = params["traj_offset"], params["traj_amplitude"], params["traj_omega"]
-    q_half = np.abs(a) + Q_MARGIN
-    qd_half = np.abs(a * w) + QD_MARGIN
-    lo, hi, v_max = _limits(model, n)
-    rng = np.random.default_rng(seed)
-    corners = np.array(np.meshgrid(*[[-1.0, 1.0]] * n)).reshape(n, -1).T
-    unit = np.vstack([rng.uniform(-1, 1, (samples, n)), corners])
-    qs = np.clip(o + unit * q_half, lo, hi)
-    qds = rng.uniform(-1, 1, (len(qs), n)) * qd_half
-    qds[-len(corners):] = corners * qd_half
-    qds = np.clip(qds, -v_max, v_max)
-    names = {name for name, _ in params.values}
-    scaled = "rbf_qd_range" in names
-    if scaled:
-        # the largest basis norms lie on the diagonal s_q = s_qd = t 1 of the scaled box (the
-        # centres' line), which random points in 2n dimensions all but miss: add that line
-        t_line = np.linspace(-1.0, 1.0, DIAGONAL_POINTS)[:, None]
-        qs = np.vstack([qs, np.clip(params["rbf_q_offset"] + t_line * params["rbf_q_range"], lo, hi)])
-        qds = np.vstack([qds, np.clip(t_line * params["rbf_qd_range"], -v_max, v_max)])
+    qs, qds = _box_points(model, params, samples, seed)
     N = len(qs)
 
     def stacked(fun, *args) -> np.ndarray:
@@ -328,6 +310,52 @@ def workspace_bounds(arm, params: ParameterSet, samples: int | None = None, seed
 
     M = stacked(model.M, qs)
     M = 0.5 * (M + M.transpose(0, 2, 1))
+    lam_lo, lam_hi, scale = _inertia_bounds(M, n, joint_scaling)
+    M_max = float(np.max(np.abs(M)))
+    C_max = float(np.max(np.abs(stacked(model.C, qs, qds))))
+    G_joint = np.max(np.abs(stacked(model.G, qs)), axis=(0, 2))
+    G_max = float(np.max(G_joint))
+    F_max = float(np.max(np.abs(stacked(model.F, qds))))
+    nq, nC, nF = _basis_norms(params, qs, qds)
+    return WorkspaceBounds(lam_lo, lam_hi, M_max, C_max, G_max, F_max,
+                           float(nq.min()), float(nC.min()), float(nF.min()),
+                           float(np.max(nq) ** 2), float(np.max(nC) ** 2), float(np.max(nF) ** 2),
+                           tuple(float(x) for x in scale), N, tuple(float(x) for x in G_joint))
+
+
+def _box_points(model, params: ParameterSet, samples: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(q, qd)`` rows of :func:`workspace_bounds`' points: ``samples`` seeded points and the
+    ``2^n`` corners of the box cut to the joint limits, and, for the scaled inputs, the scaled
+    box's diagonal."""
+    n = params.n
+    o, a, w = params["traj_offset"], params["traj_amplitude"], params["traj_omega"]
+    q_half = np.abs(a) + Q_MARGIN
+    qd_half = np.abs(a * w) + QD_MARGIN
+    lo, hi, v_max = _limits(model, n)
+    rng = np.random.default_rng(seed)
+    corners = np.array(np.meshgrid(*[[-1.0, 1.0]] * n)).reshape(n, -1).T
+    unit = np.vstack([rng.uniform(-1, 1, (samples, n)), corners])
+    qs = np.clip(o + unit * q_half, lo, hi)
+    qds = rng.uniform(-1, 1, (len(qs), n)) * qd_half
+    qds[-len(corners):] = corners * qd_half
+    qds = np.clip(qds, -v_max, v_max)
+    if _scaled_inputs(params):
+        # the largest basis norms lie on the diagonal s_q = s_qd = t 1 of the scaled box (the
+        # centres' line), which random points in 2n dimensions all but miss: add that line
+        t_line = np.linspace(-1.0, 1.0, DIAGONAL_POINTS)[:, None]
+        qs = np.vstack([qs, np.clip(params["rbf_q_offset"] + t_line * params["rbf_q_range"], lo, hi)])
+        qds = np.vstack([qds, np.clip(t_line * params["rbf_qd_range"], -v_max, v_max)])
+    return qs, qds
+
+
+def _scaled_inputs(params: ParameterSet) -> bool:
+    """Whether ``params`` has the servo variant's scaled network inputs."""
+    return "rbf_qd_range" in {name for name, _ in params.values}
+
+
+def _inertia_bounds(M: np.ndarray, n: int, joint_scaling: bool) -> tuple[float, float, np.ndarray]:
+    """``(lambda_min, lambda_max, D^)`` over the sampled inertia matrices ``M`` (``N x n x n``):
+    of ``M`` itself, or with ``joint_scaling`` of ``D^^-1/2 M D^^-1/2`` (module docstring)."""
     scale = np.ones(n)
     if joint_scaling:
         # D_k: the smallest effective inertia 1 / (M^-1)_kk of joint k, relative to the largest
@@ -339,23 +367,19 @@ def workspace_bounds(arm, params: ParameterSet, samples: int | None = None, seed
         ev = np.linalg.eigvalsh(M_scaled)
     else:
         ev = np.linalg.eigvalsh(M)
-    lam_lo, lam_hi = float(ev[:, 0].min()), float(ev[:, -1].max())
-    M_max = float(np.max(np.abs(M)))
-    C_max = float(np.max(np.abs(stacked(model.C, qs, qds))))
-    G_joint = np.max(np.abs(stacked(model.G, qs)), axis=(0, 2))
-    G_max = float(np.max(G_joint))
-    F_max = float(np.max(np.abs(stacked(model.F, qds))))
+    return float(ev[:, 0].min()), float(ev[:, -1].max()), scale
+
+
+def _basis_norms(params: ParameterSet, qs: np.ndarray, qds: np.ndarray):
+    """The basis norms ``||Xi||`` of the ``G``/``M``, ``C`` and ``F`` networks at every point."""
     c, d = params["rbf_centre"], float(params["rbf_width"][0])
+    scaled = _scaled_inputs(params)
     s_q = (qs - params["rbf_q_offset"]) / params["rbf_q_range"] if scaled else qs
     s_qd = qds / params["rbf_qd_range"] if scaled else qds
     Xq = _basis(s_q, c, d)
     XC = _basis(np.hstack([s_q, s_qd]), c, d)
     XF = _basis(s_qd, c, d)
-    nq, nC, nF = (np.sqrt(np.sum(X * X, axis=1)) for X in (Xq, XC, XF))
-    return WorkspaceBounds(lam_lo, lam_hi, M_max, C_max, G_max, F_max,
-                           float(nq.min()), float(nC.min()), float(nF.min()),
-                           float(np.max(nq) ** 2), float(np.max(nC) ** 2), float(np.max(nF) ** 2),
-                           tuple(float(x) for x in scale), N, tuple(float(x) for x in G_joint))
+    return (np.sqrt(np.sum(X * X, axis=1)) for X in (Xq, XC, XF))
 
 
 def _check(h: float, margin: float, tau_max, n: int) -> np.ndarray | None:
@@ -472,8 +496,7 @@ def _design(h, tau_max, arm, controller, margin, n, m, traj, joint_scaling) -> d
     D = np.asarray(b.joint_scale)
 
     def gains(reference: float):
-        # one gain for every joint (the paper's uniform diag), or each joint's share of it
-        return tuple(reference * D) if joint_scaling else reference
+        return _gains(reference, D, joint_scaling)
 
     L1 = min(float(np.max(base["L1"])), 2.0 / (margin * h))
     out: dict[str, object] = {"saturation": 1.0, "tau_max": tuple(map(float, lim)), "L1": L1, **traj}
@@ -488,6 +511,24 @@ def _design(h, tau_max, arm, controller, margin, n, m, traj, joint_scaling) -> d
         ps = ParameterSet.default(controller, n)
         out.update(_robust(float(ps["xi"][0]), float(np.max(ps["eta_P"])), L2, D, joint_scaling))
         return out
+    return _arnn_design(out, model, base, b, L1, h, margin, n, joint_scaling, network)
+
+
+def _gains(reference: float, D: np.ndarray, joint_scaling: bool):
+    """One gain for every joint (the paper's uniform diag), or each joint's share ``reference D^``."""
+    return tuple(reference * D) if joint_scaling else reference
+
+
+def _arnn_design(out: dict, model, base: ParameterSet, b: WorkspaceBounds, L1: float, h: float, margin: float,
+                 n: int, joint_scaling: bool, network: Mapping[str, object]) -> dict:
+    """The ARNN's rules (module docstring) added to ``out``, the saturation and ``L1`` of
+    :func:`_design`: ``L2``, the command filter, the robust terms, the projection, the rates, the
+    blend-in (or, ``joint_scaling``, the network scaling, ``k_joint`` and the state time shift)."""
+    D = np.asarray(b.joint_scale)
+
+    def gains(reference: float):
+        return _gains(reference, D, joint_scaling)
+
     # the paper arm's design filters the command, so the learnt Mhat alpha1' adds no velocity gain
     # (K_d = L2); the arm design does not (below), and then K_d = L2 + L1 Mhat -> L2 + L1 M
     filtered = not joint_scaling
