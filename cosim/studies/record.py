@@ -44,7 +44,8 @@ SCHEME_TAG = {"gauss-seidel": "gs", "jacobi": "jacobi"}
 
 
 def study_figures(study) -> dict[str, str]:
-    """``name -> value`` of every group of a study: guaranteed bracket, prediction and its error."""
+    """``name -> value`` of every group of a study: guaranteed bracket, prediction and its error
+    (in % of the guaranteed limit)."""
     out = {}
     for g in study.groups:
         tag = f"{g.loop}_{SCHEME_TAG[g.scheme]}"
@@ -58,6 +59,36 @@ def study_figures(study) -> dict[str, str]:
             err = g.prediction_error()
             if err is not None:
                 out[f"{tag}_prediction_error_pct"] = f"{100 * err:+.1f}"
+    return out
+
+
+def servo_figures(study, loop: str = "arnn_servo", scheme: str = "gauss-seidel") -> dict[str, str]:
+    """``name -> value`` of the servo loop's stable set under ``scheme``, as the step-size page quotes
+    them: its guaranteed limit in ms, the largest error after the blend-in of its stable runs (rad),
+    the share of the steps at a limit (%) of the first run above the limit and of the largest
+    sampled step's run, and that step (ms).  Empty when the study has no such group."""
+    group = next((g for g in study.groups if g.loop == loop and g.scheme == scheme), None)
+    lim = group.stable_set.guaranteed() if group is not None else None
+    if lim is None:
+        return {}
+    tag = f"{loop}_{SCHEME_TAG[scheme]}"
+    rows = [r for r in study.rows if r.loop == loop and r.scheme == scheme and r.ok]
+    out = {f"{tag}_limit_lo_ms": f"{1e3 * lim[0]:.4g}"}
+    if lim[1] is not None:
+        out[f"{tag}_limit_hi_ms"] = f"{1e3 * lim[1]:.4g}"
+    errors = [r.error_after for r in rows if r.stable and r.error_after is not None]
+    if errors:
+        out[f"{tag}_stable_error_max"] = f"{max(errors):.2g}"
+    long = [r for r in rows if r.time_at_limit is not None and r.t_stop >= 0.99 * study.settings["boundary_t_stop"]]
+    above = [r for r in long if lim[1] is not None and r.h >= lim[1] * (1 - 1e-9)]
+    if above:
+        first = min(above, key=lambda r: r.h)
+        out[f"{tag}_first_above_ms"] = f"{1e3 * first.h:.4g}"
+        out[f"{tag}_first_above_at_limit_pct"] = f"{100 * first.time_at_limit:.2g}"
+    top = max((r for r in rows if r.time_at_limit is not None), key=lambda r: (r.h, r.t_stop), default=None)
+    if top is not None:
+        out[f"{tag}_largest_ms"] = f"{1e3 * top.h:.4g}"
+        out[f"{tag}_largest_at_limit_pct"] = f"{100 * top.time_at_limit:.2g}"
     return out
 
 
@@ -143,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
     cache = None if str(args.cache) == "none" else args.cache
     study = run_sweep(loops, fmus, predict=True, workers=args.workers, cache_dir=cache, progress="lines", **kw)
     runs = startup_runs(fmus, 2.0 if args.smoke else 10.0)
-    figures = {**study_figures(study), **startup_figures(runs)}
+    figures = {**study_figures(study), **servo_figures(study), **startup_figures(runs)}
     summary = study.summary()
     print(summary)
     print("figures: " + " ".join(f"{k} = {v}" for k, v in figures.items()), flush=True)
