@@ -66,7 +66,8 @@ def servo_figures(study, loop: str = "arnn_servo", scheme: str = "gauss-seidel")
     """``name -> value`` of the servo loop's stable set under ``scheme``, as the step-size page quotes
     them: its guaranteed limit in ms, the largest error after the blend-in of its stable runs (rad),
     the share of the steps at a limit (%) of the first run above the limit and of the largest
-    sampled step's run, and that step (ms).  Empty when the study has no such group."""
+    sampled step's run, and that step (ms); the paper law's limit (us) and the ratio of the two.
+    Empty when the study has no such group."""
     group = next((g for g in study.groups if g.loop == loop and g.scheme == scheme), None)
     lim = group.stable_set.guaranteed() if group is not None else None
     if lim is None:
@@ -85,6 +86,13 @@ def servo_figures(study, loop: str = "arnn_servo", scheme: str = "gauss-seidel")
         first = min(above, key=lambda r: r.h)
         out[f"{tag}_first_above_ms"] = f"{1e3 * first.h:.4g}"
         out[f"{tag}_first_above_at_limit_pct"] = f"{100 * first.time_at_limit:.2g}"
+    paper = next((g for g in study.groups if g.loop == "arnn_dist" and g.scheme == scheme), None)
+    paper_lim = paper.stable_set.guaranteed() if paper is not None else None
+    if paper_lim is not None:  # the servo design's limit over the paper law's
+        out[f"arnn_dist_{SCHEME_TAG[scheme]}_limit_lo_us"] = f"{1e6 * paper_lim[0]:.4g}"
+        if paper_lim[1] is not None:
+            out[f"arnn_dist_{SCHEME_TAG[scheme]}_limit_hi_us"] = f"{1e6 * paper_lim[1]:.4g}"
+        out[f"{tag}_over_paper_limit"] = f"{lim[0] / paper_lim[0]:.0f}"
     top = max((r for r in rows if r.time_at_limit is not None), key=lambda r: (r.h, r.t_stop), default=None)
     if top is not None:
         out[f"{tag}_largest_ms"] = f"{1e3 * top.h:.4g}"
