@@ -541,9 +541,9 @@ def _predictions(ex: Executor, study: _Study, specs, t_stop: float, rtol: float,
         if note is not None:
             note(f"prediction {g[0]} {g[2]}: {_predicted_text(hit)} (cached)")
     handles = ex.submit(predict, list(tasks.values()))
-    for g, handle in zip(tasks, handles):
-        if note is not None and hasattr(handle, "add_done_callback"):  # a future: announce it when done
-            handle.add_done_callback(lambda f, g=g: note(f"prediction {g[0]} {g[2]}: {_future_text(f)}"))
+    for (g, task), handle in zip(tasks.items(), handles):
+        if hasattr(handle, "add_done_callback"):  # a future: cache and announce it when done
+            handle.add_done_callback(functools.partial(_prediction_done, g, task.key, cache, note))
 
     def collect() -> dict:
         for (g, task), out in zip(tasks.items(), ex.gather(handles)):
@@ -556,6 +556,15 @@ def _predictions(ex: Executor, study: _Study, specs, t_stop: float, rtol: float,
         return done
 
     return collect
+
+
+def _prediction_done(g, key: str, cache: PredictionCache, note, future) -> None:
+    """A finished prediction future: cached at once (an interrupted study keeps it), and announced."""
+    ok = not future.cancelled() and future.exception() is None
+    if ok:
+        cache.put(key, future.result())
+    if note is not None:
+        note(f"prediction {g[0]} {g[2]}: {_future_text(future)}")
 
 
 def _predicted_text(p: Prediction) -> str:
