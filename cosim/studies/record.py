@@ -17,7 +17,7 @@ and writes them, with the summaries and the machine it ran on, as one record
 PD loop alone, Gauss-Seidel, 2 s runs, and 2 s start-ups (seconds; what CI runs).
 
 Progress goes to stderr, one line per run and per prediction as each completes
-(:class:`cosim.studies.sweep.run_sweep`'s ``progress="lines"``) and one per start-up.  The
+(:func:`cosim.studies.sweep.run_sweep`'s ``progress="lines"``) and one per start-up.  The
 study's runs and predictions are cached in ``--cache`` (default ``results/record/cache``): a
 second invocation reads back what the first completed, so an interrupted run resumes and a
 change to one part reruns only that part (the cache keys hold every input of a run,

@@ -380,7 +380,7 @@ class _Progress:
             self.bar.close()
 
 
-#: Widest progress line (``lines`` mode of :class:`_Progress`).
+#: Widest progress line (the ``progress="lines"`` mode of :func:`run_sweep`).
 PROGRESS_WIDTH = 100
 
 
