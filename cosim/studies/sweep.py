@@ -65,11 +65,20 @@ steps ``4 ms 2^-k`` (:func:`default_steps`)
     Every transition bracketed to 1 %: four bisection rounds from a 9 % spacing.
 
 Both schemes, the four controllers with the disturbance on, and the ARNN's servo design.
+
+Workers
+-------
+Local workers are forked from a fork server that has imported the study's modules and nothing
+else (no inherited FMU library or CasADi state; :mod:`cosim.studies.runner`), or started with
+``spawn`` where there is no fork server (Windows).  Either way each worker imports the calling
+script (as ``__mp_main__``): call :func:`run_sweep` from under ``if __name__ == "__main__":`` in a
+script, or every run becomes an error row ("worker failure: BrokenProcessPool").
 """
 
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import math
 import sys
@@ -318,18 +327,30 @@ def _json_value(v):
 
 
 class _Progress:
-    """A tqdm bar whose total grows as bisection rounds are planned (tqdm shows the time left)."""
+    """The study's progress on stderr: a tqdm bar whose total grows as bisection rounds are
+    planned (tqdm shows the time left), or, with ``enabled="lines"``, one line per run as it
+    completes (for a log file: no carriage returns) and one per prediction.
 
-    def __init__(self, enabled: bool | None) -> None:
+    A line: runs done of those planned so far, the elapsed time, the phase, the loop, the scheme,
+    ``h``, the run's length, its verdict and its wall time (``cached`` when read back); at most
+    :data:`PROGRESS_WIDTH` characters.
+    """
+
+    def __init__(self, enabled: bool | str | None) -> None:
         self.bar = None
+        self.lines = enabled == "lines"
+        self.done = self.total = 0
+        self.t0 = _time.perf_counter()
         if enabled is None:
             enabled = stderr_is_terminal()  # piped to a file: no carriage-return trail
-        if enabled:
+        if enabled and not self.lines:
             from tqdm import tqdm  # only when a bar is shown: tqdm costs about 30 ms to import
 
             self.bar = tqdm(total=0, unit="run", desc="sweep", file=sys.stderr, dynamic_ncols=True, smoothing=0.1)
 
     def __call__(self, done: int, total: int) -> None:
+        self.done += done
+        self.total += total
         if self.bar is None:
             return
         if total:
@@ -338,9 +359,29 @@ class _Progress:
         if done:
             self.bar.update(done)
 
+    def outcome(self, case: Case, outcome: Outcome) -> None:
+        """One line for a completed run (``lines`` mode)."""
+        if not self.lines:
+            return
+        r = outcome.row
+        took = "cached" if r.cached else f"{r.wall_s:.1f} s"
+        scheme = {"gauss-seidel": "GS"}.get(case.scheme, case.scheme)
+        self.note(f"{case.phase:<9} {case.loop.key} {scheme} h = {case.h:.5g} s, {case.t_stop:.3g} s: "
+                  f"{r.verdict or r.status} ({took})")
+
+    def note(self, text: str) -> None:
+        """A line of text (``lines`` mode), after the runs done and the elapsed time."""
+        if self.lines:
+            head = f"{self.done:>4}/{self.total:<4} {_time.perf_counter() - self.t0:5.0f} s  "
+            print((head + text)[:PROGRESS_WIDTH], file=sys.stderr, flush=True)
+
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
+
+
+#: Widest progress line (the ``progress="lines"`` mode of :func:`run_sweep`).
+PROGRESS_WIDTH = 100
 
 
 # A group of a study, (loop key, variation label, scheme), and its (case, outcome) pairs, largest h first.
@@ -363,7 +404,7 @@ def run_sweep(
     workers: int | None = None,
     scheduler=None,
     cache_dir: str | Path | None = None,
-    progress: bool | None = False,
+    progress: bool | str | None = False,
     specs: Mapping[str, object] | None = None,
 ) -> SweepResult:
     """Run a step-size study (see the module docstring) and return its rows and derived results.
@@ -397,7 +438,8 @@ def run_sweep(
     cache_dir
         Run cache folder (``None``: no cache); predictions are cached in its ``predictions/``.
     progress
-        Show a progress bar with the estimated time left (``None``: when stderr is a terminal).
+        Show a progress bar with the estimated time left (``None``: when stderr is a terminal;
+        ``"lines"``: one line per run and per prediction, for a log).
     specs
         Model identifier -> :class:`fmu_src.spec.ModelSpec` for the prediction, for models that
         are not the registry's (a spec is used only when its FMU was built from it: same GUID);
@@ -405,13 +447,7 @@ def run_sweep(
 
     Notes
     -----
-    Local workers are forked from a fork server that has imported the
-    study's modules and nothing else (no inherited FMU library or CasADi
-    state; :mod:`cosim.studies.runner`), or started with ``spawn`` where there
-    is no fork server (Windows).  Either way each worker imports the calling
-    script (as ``__mp_main__``): call ``run_sweep`` from under
-    ``if __name__ == "__main__":`` in a script, or every run becomes an error
-    row ("worker failure: BrokenProcessPool").
+    Call it from under ``if __name__ == "__main__":`` in a script (module docstring, *Workers*).
     """
     if not (0 < rtol < 1):
         raise SweepError(f"rtol must be in (0, 1), not {rtol!r}")
@@ -423,23 +459,29 @@ def run_sweep(
     wall0 = _time.perf_counter()
     executor = Executor({k: fmus[k] for k in used}, workers=workers, scheduler=scheduler, cache=RunCache(cache_dir))
     study = _Study(executor, grid, rtol, boundary_t_stop if bisect else None, density)
-    model_specs = matching_specs({k: fmus[k] for k in used}, specs) if predict else None
-    cache = PredictionCache(None if cache_dir is None else Path(cache_dir) / "predictions")
-    study.run(progress, lambda sets: _predictions(executor, study.groups, sets, model_specs, boundary_t_stop,
-                                                  rtol, cache, executor.sha) if predict else {})
+    start = (lambda sets: {}) if not predict else functools.partial(
+        _predictions, executor, study, matching_specs({k: fmus[k] for k in used}, specs), boundary_t_stop, rtol,
+        PredictionCache(None if cache_dir is None else Path(cache_dir) / "predictions"))
+    study.run(progress, start)
+    settings = {"t_stop": t_stop, "boundary_t_stop": boundary_t_stop, "schemes": list(schemes), "rtol": rtol,
+                "density": density, "steps": _json_steps(steps), **_recording_json(recording),
+                "variations": [v.label for v in variations], "loops": [lp.key for lp in loops],
+                "fmus": {k: str(v) for k, v in fmus.items() if k in used}}
+    return _sweep_result(study, settings, _time.perf_counter() - wall0)
+
+
+def _sweep_result(study: _Study, settings: dict, wall_s: float) -> SweepResult:
+    """The rows (grid runs by group, then the boundary runs by group, largest ``h`` first) and the
+    groups' results of a study that has run."""
     results = [_group_result(members, study.sets[g], study.predicted.get(g),
                              [o for c, o in study.boundary if c.group == g])
                for g, members in study.groups.items()]
     rows = [o.row for _, members in study.groups.items() for _, o in members]
     order = list(study.groups)
     rows += [o.row for _, o in sorted(study.boundary, key=lambda co: (order.index(co[0].group), -co[0].h))]
-    settings = {"t_stop": t_stop, "boundary_t_stop": boundary_t_stop, "schemes": list(schemes), "rtol": rtol,
-                "density": density, "steps": _json_steps(steps), **_recording_json(recording),
-                "variations": [v.label for v in variations], "loops": [lp.key for lp in loops],
-                "fmus": {k: str(v) for k, v in fmus.items() if k in used}}
     outcomes = {o.row.key: o for _, members in study.groups.items() for _, o in members}
-    return SweepResult(rows, results, settings, _time.perf_counter() - wall0, executor.n_cached, executor.n_run,
-                       outcomes, executor.backend)
+    ex = study.ex
+    return SweepResult(rows, results, settings, wall_s, ex.n_cached, ex.n_run, outcomes, ex.backend)
 
 
 def _recording_json(recording: Recording) -> dict:
@@ -477,12 +519,13 @@ class _Study:
             self.ex.progress.close()
 
 
-def _predictions(ex: Executor, groups: _Groups, sets: Mapping, specs, t_stop: float, rtol: float,
-                 cache: PredictionCache, fmu_sha: Mapping[str, str]):
-    """Submit the prediction of every group that has a stable grid step and matching model specs
-    (cached ones read back); return the function that collects them."""
+def _predictions(ex: Executor, study: _Study, specs, t_stop: float, rtol: float, cache: PredictionCache,
+                 sets: Mapping):
+    """Submit the prediction of every group of ``study`` that has a stable grid step in ``sets`` and
+    matching model specs (cached ones read back); return the function that collects them."""
     tasks, done = {}, {}
-    for g, members in groups.items():
+    fmu_sha = ex.sha
+    for g, members in study.groups.items():
         case = members[0][0]
         r = StableSet.dense_range(sets[g].ordered())
         task = prediction_task(case, specs or {}, r[0], t_stop, rtol, fmu_sha) if r is not None else None
@@ -493,7 +536,14 @@ def _predictions(ex: Executor, groups: _Groups, sets: Mapping, specs, t_stop: fl
             done[g] = hit
         else:
             tasks[g] = task
+    note = getattr(ex.progress, "note", None)
+    for g, hit in done.items():
+        if note is not None:
+            note(f"prediction {g[0]} {g[2]}: {_predicted_text(hit)} (cached)")
     handles = ex.submit(predict, list(tasks.values()))
+    for (g, task), handle in zip(tasks.items(), handles):
+        if hasattr(handle, "add_done_callback"):  # a future: cache and announce it when done
+            handle.add_done_callback(functools.partial(_prediction_done, g, task.key, cache, note))
 
     def collect() -> dict:
         for (g, task), out in zip(tasks.items(), ex.gather(handles)):
@@ -506,6 +556,30 @@ def _predictions(ex: Executor, groups: _Groups, sets: Mapping, specs, t_stop: fl
         return done
 
     return collect
+
+
+def _prediction_done(g, key: str, cache: PredictionCache, note, future) -> None:
+    """A finished prediction future: cached at once (an interrupted study keeps it), and announced."""
+    ok = not future.cancelled() and future.exception() is None
+    if ok:
+        cache.put(key, future.result())
+    if note is not None:
+        note(f"prediction {g[0]} {g[2]}: {_future_text(future)}")
+
+
+def _predicted_text(p: Prediction) -> str:
+    if p.h_limit is None:
+        return f"no limit ({p.note})"
+    return f"h = {p.h_limit:.4g} s ({p.wall_s:.0f} s)"
+
+
+def _future_text(future) -> str:
+    """A finished prediction future's line text (it never raises)."""
+    if future.cancelled():
+        return "cancelled"
+    if future.exception() is not None:
+        return f"failed ({future.exception()!r})"
+    return _predicted_text(future.result())
 
 
 def _group_result(members: list[tuple[Case, Outcome]], stable_set: StableSet, prediction: Prediction | None,
