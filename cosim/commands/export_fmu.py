@@ -9,7 +9,7 @@ the controller in one FMU (:mod:`fmu_src.closed_loop`), the controller sampled e
 (a parameter, default the controller's 1e-5 s; a ``doStep`` may be any multiple of it), every
 parameter under its own name (``plant.m[3]``, ``controller.L2[1]``), outputs ``q``, ``qd``,
 ``tau`` and every other signal of the two (``controller.z1[1]``, ``plant.energy``, ...).  The arm
-is the paper's, a named robot of ``plant.robot`` or a URDF file (``--arm``); the controller any of
+is the paper's, a named robot (``--robot ur5``) or a URDF file (``--urdf FILE``); the controller any of
 :mod:`cosim.registry`, built for the arm's number of joints.  The FMU goes into ``--fmu-dir``
 (default ``build/fmus``, ``build/fmus3`` for FMI 3.0), cached by spec hash like every FMU there;
 with ``--trajectory inputs`` and an arm with position limits (a URDF arm), a desired position
@@ -24,6 +24,7 @@ import math
 import re
 from pathlib import Path
 
+from cosim.commands.robot import add_arm_options
 from cosim.registry import CONTROLLERS, MODELS
 
 #: The default FMU folder (FMI 2.0; FMI 3.0: build/fmus3), as ``arnn-cosim build``'s.
@@ -35,9 +36,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     names = sorted(MODELS[c].cli_name for c in CONTROLLERS)
     parser.add_argument("--controller", default="ARNNController", metavar="NAME",
                         help=f"the controller inside (default: %(default)s; one of {', '.join(names)})")
-    parser.add_argument("--arm", default="paper",
-                        help="the plant: 'paper' (the paper's 3-link arm, default), a robot name of "
-                             "plant.robot (such as ur5) or a .urdf file")
+    add_arm_options(parser, "export the closed loop of (default: the paper's 3-link arm)")
     parser.add_argument("--trajectory", choices=("paper", "inputs"), default="paper",
                         help="the desired trajectory: the paper's sinusoid inside (default) or inputs "
                              "q_d, qd_d, qdd_d per joint, held over the communication step")
@@ -51,18 +50,25 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="rebuild even when an FMU with the same spec hash is already there")
 
 
-def loop_spec(controller: str, arm: str = "paper", trajectory: str = "paper", scheme: str = "gauss-seidel"):
-    """The :class:`fmu_src.spec.ModelSpec` of the closed loop of ``arm`` under ``controller``.
+def loop_spec(controller: str, robot: str | None = None, urdf: str | Path | None = None,
+              trajectory: str = "paper", scheme: str = "gauss-seidel"):
+    """The :class:`fmu_src.spec.ModelSpec` of the closed loop of an arm under ``controller``.
+
+    The arm is the paper's when neither ``robot`` (a name of :func:`plant.robot_names`) nor
+    ``urdf`` (a URDF file) is given, as ``--robot`` / ``--urdf`` of the other commands.
 
     Raises
     ------
     ScenarioError
-        An unknown controller or arm, or a URDF file that is missing.
+        An unknown controller or robot name, or a URDF file that is missing.
+    plant.errors.UrdfError
+        A URDF the plant refuses.
     """
     import plant
     from controller import fmu_spec
     from cosim import registry
     from cosim.errors import ScenarioError
+    from cosim.experiments.robot_scenario import arm_of
     from fmu_src.closed_loop import closed_loop_spec
 
     known = {**{c: c for c in registry.CONTROLLERS}, **{m.cli_name: c for c, m in registry.CONTROLLERS.items()}}
@@ -70,20 +76,12 @@ def loop_spec(controller: str, arm: str = "paper", trajectory: str = "paper", sc
         raise ScenarioError(f"--controller {controller!r} is not a controller; give one of "
                             f"{', '.join(sorted(m.cli_name for m in registry.CONTROLLERS.values()))}")
     entry = registry.CONTROLLERS[known[controller]]
-    if arm == "paper":
+    paper = robot is None and urdf is None
+    if paper:
         model = plant.paper_arm()
         plant_spec = registry.spec(registry.PLANT.identifier)
     else:
-        if arm.lower().endswith(".urdf"):
-            if not Path(arm).is_file():
-                raise ScenarioError(f"--arm {arm}: no such URDF file; give a path to one, a robot name "
-                                    f"({', '.join(plant.robot_names())}) or 'paper'")
-            chain = plant.from_urdf(arm)
-        elif arm in plant.robot_names():
-            chain = plant.robot(arm)
-        else:
-            raise ScenarioError(f"--arm {arm!r}: give 'paper', a robot name ({', '.join(plant.robot_names())}) "
-                                "or a .urdf file")
+        chain = arm_of(robot, urdf)
         model = plant.derive_model(chain)
         plant_spec = plant.manipulator_spec(model)
     n = model.n
@@ -93,14 +91,14 @@ def loop_spec(controller: str, arm: str = "paper", trajectory: str = "paper", sc
     else:
         ctrl = fmu_spec.controller_spec(ident, n=n, trajectory=trajectory)
     name = None
-    if arm != "paper":  # the arm in the identifier, so loops of different arms do not share a file name
-        stem = re.sub(r"[^A-Za-z0-9]+", " ", Path(arm).stem if arm.lower().endswith(".urdf") else arm)
+    if not paper:  # the arm in the identifier, so loops of different arms do not share a file name
+        stem = re.sub(r"[^A-Za-z0-9]+", " ", str(robot).lower() if robot is not None else Path(urdf).stem)
         name = (f"{ctrl.model_identifier}{''.join(w.capitalize() for w in stem.split())}Loop"
                 + ("Jacobi" if scheme == "jacobi" else ""))
         if not re.match(r"^[A-Za-z_]", name):
             name = "Loop" + name
     limits = {}
-    if trajectory == "inputs" and arm != "paper":  # a desired position beyond a joint limit is refused
+    if trajectory == "inputs" and not paper:  # a desired position beyond a joint limit is refused
         limits = {f"q_d[{i}]": (j.lower, j.upper) for i, j in enumerate(chain.joints, start=1)
                   if math.isfinite(j.lower) and math.isfinite(j.upper)}
     return closed_loop_spec(plant_spec, ctrl, scheme=scheme, model_identifier=name, input_limits=limits)
@@ -112,7 +110,7 @@ def main(args: argparse.Namespace) -> int:
     from fmu_src.package import build_fmu
 
     out = Path("build") / "fmus3" if args.fmi_version == 3 and args.fmu_dir == DEFAULT_DIR else args.fmu_dir
-    spec = loop_spec(args.controller, args.arm, args.trajectory, args.scheme)
+    spec = loop_spec(args.controller, args.robot, args.urdf, args.trajectory, args.scheme)
     check_fmu_folder(out, [spec.model_identifier], what="--fmu-dir")
     print(build_fmu(spec, out, force=args.force, fmi_version=args.fmi_version))
     return 0

@@ -263,8 +263,11 @@ def test_export_fmu_refuses_unknown_names_with_what_to_give(capsys):
 
     assert main(["export-fmu", "--controller", "foo"]) != 0
     assert "give one of arnn" in capsys.readouterr().err
-    assert main(["export-fmu", "--arm", "missing.urdf"]) != 0
-    assert "no such URDF file" in capsys.readouterr().err
+    assert main(["export-fmu", "--urdf", "missing.urdf"]) != 0
+    assert "no such file" in capsys.readouterr().err
+    assert main(["export-fmu", "--robot", "ur55"]) != 0
+    err = capsys.readouterr().err
+    assert "'ur55' is not a robot" in err and "--urdf FILE" in err
 
 
 def test_the_master_runs_the_loop_fmu_as_one_member(arnn):

@@ -205,3 +205,19 @@ def test_run_urdf_takes_parameters_by_the_arms_fmu_names(arm, tmp_path, capsys):
     status, _, err = _run(argv[:-4] + ["--out", str(tmp_path / "o"), "--fmu-dir", str(FMUS), "-p", "plant.m[3]=2"],
                           capsys)
     assert status == 2 and "has no parameter 'm[3]'" in err
+
+
+def test_export_fmu_urdf_loop_refuses_desired_positions_beyond_the_files_limits(arm):
+    """``export-fmu --urdf``: the loop's identifier names the arm, and with trajectory inputs each
+    ``q_d[i]`` is bounded by joint ``i``'s ``<limit lower upper>`` of the file (read back from the
+    sample's text, not from the plant's data)."""
+    import xml.etree.ElementTree as ET
+
+    from cosim.commands.export_fmu import loop_spec
+
+    spec = loop_spec("pd-servo", urdf=arm, trajectory="inputs")
+    assert spec.model_identifier.lower().endswith(arm.stem.lower() + "loop"), spec.model_identifier
+    limits = [(float(e.get("lower")), float(e.get("upper")))
+              for e in ET.parse(arm).getroot().iter("limit")]
+    ranges = {v.name: (v.lower, v.upper) for v in spec.inputs if v.name.startswith("q_d[")}
+    assert ranges == {f"q_d[{i}]": lim for i, lim in enumerate(limits, start=1)}
