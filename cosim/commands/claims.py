@@ -31,20 +31,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from cosim.commands.run import positive_seconds
+from cosim.commands.arguments import add_force_option, add_progress_options, positive_seconds, whole_number
 
 #: The readings' names, for --readings (kept here so that --help imports nothing heavy).
 READING_NAMES = ("width", "xi", "lambda2", "rates", "rows", "plant", "baseline")
-
-
-def _count(text: str) -> int:
-    try:
-        k = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if k < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
-    return k
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -59,25 +49,20 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              "step at 5 s may fall outside the runs)")
     parser.add_argument("--h", type=positive_seconds, default=None,
                         help="communication step in s (default: the scenarios' 1e-5)")
-    parser.add_argument("--workers", type=_count, default=None, help="local worker processes (default: all cores)")
+    parser.add_argument("--workers", type=whole_number, default=None, help="local worker processes (default: all cores)")
     parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                         help="run on this Dask distributed scheduler instead of local processes")
     parser.add_argument("--out", type=Path, default=Path("results") / "claims",
                         help="output folder (default: results/claims/)")
     parser.add_argument("--fmu-dir", type=Path, default=Path("build") / "fmus",
                         help="where the FMUs are built and cached (default: build/fmus/)")
-    parser.add_argument("--force", action="store_true",
-                        help="write into --out although it holds files arnn-cosim did not write (they are "
-                             "kept; only a file at a path this command writes is replaced)")
+    add_force_option(parser)
     parser.add_argument("--no-cache", action="store_true", help="do not read or write the run cache")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.add_argument("--wide", action="store_true",
                         help="print the summary and the grid one line per row, with every reading's metric "
                              "values, however wide (the layout of sensitivity.txt)")
-    bars = parser.add_mutually_exclusive_group()
-    bars.add_argument("--progress", action="store_true", default=None,
-                      help="a progress bar even when stderr is not a terminal")
-    bars.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_progress_options(parser)
 
 
 def _list(width: int | None) -> str:

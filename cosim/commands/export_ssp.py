@@ -26,7 +26,7 @@ import sys
 from pathlib import Path
 
 from cosim.commands.robot import add_arm_options
-from cosim.commands.run import positive_seconds
+from cosim.commands.arguments import positive_seconds
 from cosim.registry import CONTROLLERS, PLANT
 
 

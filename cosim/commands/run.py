@@ -44,23 +44,12 @@ or environment error (one line on stderr, before any run), 130 on Ctrl-C.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
+from cosim.commands.arguments import add_force_option, add_progress_options, positive_seconds
 from cosim.commands.budget import MAX_INTERNAL_STEPS, count
 from cosim.commands.robot import add_arm_options
-
-
-def positive_seconds(text: str) -> float:
-    """argparse type: a finite number of seconds > 0 (0, negative, NaN and inf are refused)."""
-    try:
-        x = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
-    if not (math.isfinite(x) and x > 0):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number of seconds > 0")
-    return x
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -80,9 +69,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              "controller.L2=40,60,60 (each joint), arnn.k_M=10 (only the ARNN's runs); "
                              "repeatable")
     parser.add_argument("--out", type=Path, default=None, help="results folder (default: results/)")
-    parser.add_argument("--force", action="store_true",
-                        help="write into --out although it holds files arnn-cosim did not write (they are "
-                             "kept; only a file at a path this command writes is replaced)")
+    add_force_option(parser)
     parser.add_argument("--fmu-dir", type=Path, default=None,
                         help="where the FMUs are built and cached (default: build/fmus/)")
     parser.add_argument("--h", type=positive_seconds, default=None,
@@ -101,10 +88,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--wide", action="store_true",
                         help="print the tables one line per run and joint, however wide (the layout of "
                              "metrics.txt), instead of fitting them to the terminal")
-    bars = parser.add_mutually_exclusive_group()
-    bars.add_argument("--progress", action="store_true", default=None,
-                      help="progress bars even when stderr is not a terminal")
-    bars.add_argument("--no-progress", action="store_true", help="no progress bars")
+    add_progress_options(parser, "progress bars")
 
 
 def prepare(exp, out: Path, fmu_dir: Path, force: bool, max_internal: float) -> None:

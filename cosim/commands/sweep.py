@@ -44,10 +44,10 @@ import os
 import re
 from pathlib import Path
 
+from cosim.commands.arguments import add_force_option, add_progress_options, positive_seconds, whole_number
 from cosim.commands.budget import MAX_INTERNAL_STEPS, count
 
 from cosim.commands.robot import add_arm_options
-from cosim.commands.run import positive_seconds
 from cosim.registry import CONTROLLERS, PLANT
 
 #: ``--controllers`` names of a robot arm's study (``--robot``, ``--urdf``): the designs of
@@ -97,16 +97,6 @@ def _mass(text: str) -> float:
     return _number(text, "a payload mass (kg)", 0.0, False)
 
 
-def _count(text: str) -> int:
-    try:
-        k = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if k < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
-    return k
-
-
 #: A Dask scheduler address: ``[tcp|tls|ws|wss|ucx]://HOST:PORT`` or ``HOST:PORT``.
 _SCHEDULER = re.compile(r"^(?:(?:tcp|tls|ws|wss|ucx)://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):([0-9]{1,5})$")
 
@@ -125,7 +115,7 @@ class LogRange(argparse.Action):
     def __call__(self, parser, namespace, values, option_string=None):
         try:
             h_max, h_min = (positive_seconds(v) for v in values[:2])
-            count = _count(values[2])
+            count = whole_number(values[2])
             if count < 2:
                 raise argparse.ArgumentTypeError(f"COUNT {values[2]!r} must be >= 2")
         except argparse.ArgumentTypeError as e:
@@ -156,7 +146,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rtol", type=_rtol, default=None,
                         help="relative width of the bisected stability bracket, in (0, 1) (default: 0.01)")
     parser.add_argument("--no-bisect", action="store_true", help="grid only, no dense sampling of the stable set")
-    parser.add_argument("--density", type=_count, default=None,
+    parser.add_argument("--density", type=whole_number, default=None,
                         help="samples per octave of h where the verdict changes (default: 8, a 9 %% spacing)")
     parser.add_argument("--predict", action="store_true",
                         help="also predict each limit from the linearised communication step (minutes on two cores; "
@@ -180,15 +170,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              "saturated loop, in [0, 1) (default: 0.01)")
     parser.add_argument("--t-settle", type=_settle, default=None,
                         help="start of everything the verdict judges in s, >= 0 (default: 1)")
-    parser.add_argument("--workers", type=_count, default=None, help="local worker processes (default: all cores)")
+    parser.add_argument("--workers", type=whole_number, default=None, help="local worker processes (default: all cores)")
     parser.add_argument("--scheduler", type=_scheduler, default=None, metavar="tcp://HOST:PORT",
                         help="run on this Dask distributed scheduler instead of local processes")
     parser.add_argument("--out", type=Path, default=Path("results") / "sweep", help="output folder (default: results/sweep/)")
     parser.add_argument("--fmu-dir", type=Path, default=Path("build") / "fmus",
                         help="where the FMUs are built and cached (default: build/fmus/)")
-    parser.add_argument("--force", action="store_true",
-                        help="write into --out although it holds files arnn-cosim did not write (they are "
-                             "kept; only a file at a path this command writes is replaced)")
+    add_force_option(parser)
     parser.add_argument("--no-cache", action="store_true", help="do not read or write the run cache")
     parser.add_argument("--max-internal-steps", type=count, default=MAX_INTERNAL_STEPS, metavar="N",
                         help="refuse a study whose grid needs more internal RK4 steps than this, all runs and "
@@ -197,10 +185,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--wide", action="store_true",
                         help="print the summary one line per group, however wide (the layout of summary.txt), "
                              "instead of fitting it to the terminal")
-    bars = parser.add_mutually_exclusive_group()
-    bars.add_argument("--progress", action="store_true", default=None,
-                      help="a progress bar even when stderr is not a terminal")
-    bars.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_progress_options(parser)
 
 
 def _no_repeats(what: str, values) -> None:
