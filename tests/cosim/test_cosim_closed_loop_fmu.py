@@ -456,14 +456,20 @@ def test_fmpy_container_of_the_two_fmus_agrees_with_the_master_and_the_loop_fmu(
     np.testing.assert_array_equal(from_container, loop_run(loop, h, t_stop))
 
 
-def test_fmpy_container_agrees_with_the_master_for_the_servo_arnn_over_10_s_with_the_payload_step(tmp_path):
-    """The container of the servo ARNN's two FMUs at 1 ms, the payload mapped as a container input
-    and set before the step from 5 s (as the master's event is), every point of the 10 s equal to
-    the master's Gauss-Seidel run (and so to the loop FMU's, the test above)."""
+@pytest.mark.parametrize("law", ["servo ARNN at 1 ms", "paper's ARNN at 1e-5 s"])
+def test_fmpy_container_agrees_with_the_master_over_10_s_with_the_payload_step(tmp_path, law, arnn):
+    """The container of the two FMUs, the payload mapped as a container input and set before the
+    step from 5 s (as the master's event is), every point of the 10 s equal to the master's
+    Gauss-Seidel run (and so to the loop FMU's, the tests above): the servo ARNN at 1 ms and the
+    paper's ARNN at 1e-5 s (1e6 container steps, driven from Python: about a minute)."""
     from fmpy.fmi3 import FMU3Slave
 
-    plant_fmu, controller_fmu, _ = _fmus(_servo_spec(1e-3), folder=SERVO_DESIGN_FMUS)
-    h = 1e-3
+    if law.startswith("servo"):
+        plant_fmu, controller_fmu, _ = _fmus(_servo_spec(1e-3), folder=SERVO_DESIGN_FMUS)
+        h = 1e-3
+    else:
+        plant_fmu, controller_fmu, _ = arnn
+        h = 1e-5
     k_payload = round(T_PAYLOAD / h)
     container = _container(plant_fmu, controller_fmu, h, tmp_path, payload_input=True)
     md = fmpy.read_model_description(str(container), validate=False)
@@ -473,12 +479,13 @@ def test_fmpy_container_agrees_with_the_master_for_the_servo_arnn_over_10_s_with
     slave.instantiate()
     slave.enterInitializationMode(startTime=0.0)
     slave.exitInitializationMode()
-    rows = []
+    rows = np.empty((round(T_STOP / h) + 1, 3 * N))
     try:
+        out = [vr[v] for v in MEASURED + TAU]
         for k in range(round(T_STOP / h) + 1):
             if k == k_payload:
                 slave.setFloat64([vr["payload"]], [PAYLOAD])
-            rows.append(slave.getFloat64([vr[v] for v in MEASURED + TAU]))
+            rows[k] = slave.getFloat64(out)
             if k < round(T_STOP / h):
                 slave.doStep(k * h, h)
     finally:
@@ -486,7 +493,7 @@ def test_fmpy_container_agrees_with_the_master_for_the_servo_arnn_over_10_s_with
         slave.freeInstance()
     expected = master_run(plant_fmu, controller_fmu, h, T_STOP,
                           events=[ParameterEvent(T_PAYLOAD, "plant", "payload", PAYLOAD)])
-    np.testing.assert_array_equal(np.array(rows), expected)
+    np.testing.assert_array_equal(rows, expected)
 
 
 def test_directional_derivatives_of_the_loop_are_the_laws(fmu_cache):
