@@ -43,9 +43,11 @@ def _npz(path: Path) -> dict[str, np.ndarray]:
 
 
 @pytest.mark.slow
-def test_run_urdf_tracks_within_the_effort_limits(arm, tmp_path, capsys):
+def test_run_urdf_tracks_within_the_effort_limits(arm, tmp_path, capsys, monkeypatch):
     """``run --urdf``: both designs run on the arm of the file, every torque sample within the
-    file's effort limit, the error after 0.25 s under the verdict's 0.05 rad, each run judged."""
+    file's effort limit, the error after 0.25 s under the verdict's 0.05 rad, each run judged;
+    at ``COLUMNS=100`` no line it prints is wider."""
+    monkeypatch.setenv("COLUMNS", "100")
     out = tmp_path / "res"
     status, text, err = _run(["run", "--urdf", str(arm), "--controllers", "arnn-servo", "pd-servo",
                               "--t-stop", "0.5", "--out", str(out), "--fmu-dir", str(FMUS), "--no-progress"], capsys)
@@ -64,11 +66,14 @@ def test_run_urdf_tracks_within_the_effort_limits(arm, tmp_path, capsys):
     rows = json.loads((out / "metrics.json").read_text())[0]["rows"]
     assert sorted({r["joint"] for r in rows}) == [1, 2]
     assert "stable" in text and "verdicts" in text
+    assert max(len(line) for line in (text + err).splitlines()) <= 100
 
 
 @pytest.mark.slow
-def test_sweep_urdf_studies_the_arm(arm, tmp_path, capsys):
-    """``sweep --urdf``: the arm's PD design on a two-step grid, one row per step, both finite."""
+def test_sweep_urdf_studies_the_arm(arm, tmp_path, capsys, monkeypatch):
+    """``sweep --urdf``: the arm's PD design on a two-step grid, one row per step, both finite;
+    at ``COLUMNS=100`` no line it prints is wider."""
+    monkeypatch.setenv("COLUMNS", "100")
     out = tmp_path / "sweep"
     status, text, err = _run(["sweep", "--urdf", str(arm), "--controllers", "pd-servo", "--h", "2e-3", "1e-3",
                               "--t-stop", "0.5", "--no-bisect", "--schemes", "gauss-seidel", "--workers", "1",
@@ -77,6 +82,7 @@ def test_sweep_urdf_studies_the_arm(arm, tmp_path, capsys):
     rows = json.loads((out / "table.json").read_text())["rows"]
     assert sorted(r["h"] for r in rows) == [1e-3, 2e-3]
     assert all(r["verdict"] != "diverged" for r in rows)
+    assert max(len(line) for line in (text + err).splitlines()) <= 100
 
 
 @pytest.mark.slow
