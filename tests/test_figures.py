@@ -113,4 +113,5 @@ def test_no_page_of_the_project_counts_the_fmus_by_hand():
         if page.name in ("other-tools.md", "runtime.md"):
             continue  # pages of the FMU runtime's own documentation
         text = page.read_text(encoding="utf-8")
-        assert not re.search(rf"\b{words} FMUs\b", text), f"{page.name} types a count of FMUs"
+        # not a version number's last digit ("FMI 2.0 and 3.0 FMUs")
+        assert not re.search(rf"(?<![0-9.])\b{words} FMUs\b", text), f"{page.name} types a count of FMUs"
