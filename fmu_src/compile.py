@@ -19,11 +19,15 @@ from fmu_src.errors import BuildError
 #: optimisation inlines across them (the model's generated step into the runtime's integration,
 #: the glue's argument arrays away, the model's sizes as constants).  It changes no floating-point
 #: operation: C99 mode contracts nothing (``-ffp-contract=off``) and x86-64 SSE2 rounds every
-#: operation to double, inlined or not.
+#: operation to double, inlined or not.  ``-flto-partition=one``: the link-time code in one
+#: partition with the top-level ``.symver`` directives of ``fmu_runtime.h``; split into partitions,
+#: a partition without them binds ``exp`` to its newest version (GLIBC_2.29), and the binary no
+#: longer loads on an older glibc (``tests/interop/test_interop_binaries.py``).
 CFLAGS = (
     "-std=c99",
     "-O3",
     "-flto",
+    "-flto-partition=one",
     "-fPIC",
     "-shared",
     "-fvisibility=hidden",
