@@ -38,7 +38,8 @@ def main(argv: list[str] | None = None) -> int:
     runs = {}
     for sc in SCENARIOS.values():
         for r in sc.runs:
-            runs.setdefault(r.key, (r, sc))
+            if not r.one_fmu:  # a one-FMU loop is its two-FMU run's loop, whose rows it would repeat
+                runs.setdefault(r.key, (r, sc))
     print(f"{'run':<20} {'h [s]':>8} {'status':<26} {'max|e| t>=T_tr [rad]':>19} {'peak|tau| [N m]':>16} {'wall [s]':>8}")
     largest = {}
     for key, (run, sc) in runs.items():

@@ -162,7 +162,13 @@ def run_step(run: ClosedLoop, scenario: Scenario, h: float | None = None) -> flo
 
 def reference_for(run: ClosedLoop, jit: bool = True, extra_parameters: Overrides | None = None,
                   chunk: int = 2000) -> SampledReference:
-    """The monolithic sampled reference of ``run``."""
+    """The monolithic sampled reference of ``run``.
+
+    A ``one_fmu`` loop has the reference of its two FMUs (the closed-loop FMU runs that loop bit
+    for bit), so it is built from the same loop as two members.
+    """
+    if run.one_fmu:
+        run = replace(run, one_fmu=False)
     params = merged(run.parameters(), extra_parameters or {})
     return SampledReference(specs_for(run), run.connections(), params, jit=jit, chunk=chunk)
 

@@ -79,3 +79,17 @@ def test_a_parameter_on_the_command_line_reaches_the_one_fmu(fmu_cache, capsys, 
     default = tmp_path / "d"
     assert cli.main([*ARGS, "--t-stop", "0.2", "--fmu-dir", str(fmu_cache), "--out", str(default)]) == 0
     assert not np.array_equal(_results(default)[1]["plant.q[1]"], one["plant.q[1]"])
+
+
+def test_the_monolithic_reference_of_the_one_fmu_loop_is_its_two_fmu_loops():
+    """``reference_for`` of the one-FMU loop runs the two-FMU loop's reference: the same rows of
+    q, qd and tau over 20 samples of 1 ms (both are one monolithic CasADi evaluation)."""
+    from cosim.experiments.experiment import reference_for
+
+    names = [f"plant.{v}[{i}]" for v in ("q", "qd", "tau") for i in (1, 2, 3)]
+    rows = []
+    for run in (ARNN_SERVO_PAYLOAD, ARNN_SERVO_PAYLOAD_ONE_FMU):
+        r = reference_for(run, jit=False).run(h=1e-3, t_stop=0.02, record=names)
+        rows.append(np.column_stack([r[n] for n in names]))
+    assert rows[0].shape == (21, 9)
+    np.testing.assert_array_equal(rows[1], rows[0])
